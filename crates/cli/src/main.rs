@@ -1,0 +1,56 @@
+//! `capsimo` — the command-line front of capsimo.
+//!
+//! Results go to stdout (a table, or one JSON object with `--json`), progress
+//! and errors to stderr; a failure exits non-zero after printing the error
+//! chain once.
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+mod cycles;
+mod maps;
+mod simulate;
+
+/// capsimo: how much fuel can a hybrid powertrain concept save?
+///
+/// The pipeline: simulate a (possibly black-box) dynamic vehicle model over a
+/// driving cycle to get the demand; simulate it at gridded constant inputs
+/// until equilibrium to build quasi-static maps; run dynamic programming over
+/// the cycle for the fuel-optimal torque split. All units are SI (m/s, N, N·m,
+/// rad/s, kg, s, W); coolant temperature in °C.
+#[derive(Parser, Debug)]
+#[command(name = "capsimo", version, about, long_about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// List the shipped driving cycles with their statistics.
+    Cycles(cycles::Args),
+    /// Simulate a plant over a driving cycle with the plant's own controller.
+    Simulate(simulate::Args),
+    /// Generate the quasi-static maps of a plant and save them to HDF5.
+    Maps(maps::Args),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Cycles(args) => cycles::run(&args),
+        Command::Simulate(args) => simulate::run(&args),
+        Command::Maps(args) => maps::run(&args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(error) => {
+            eprintln!("error: {error}");
+            for cause in error.chain().skip(1) {
+                eprintln!("  caused by: {cause}");
+            }
+            ExitCode::FAILURE
+        }
+    }
+}
