@@ -1,0 +1,354 @@
+//! The hot path: grid indexing, cost-to-go lookup and the sinks that keep the
+//! best transition. Nothing here allocates after construction.
+
+use crate::space::SNAP;
+use crate::{NO_CONTROL, OutOfGrid, StateSpace, TransitionSink};
+
+/// Precomputed indexing data of a [`StateSpace`].
+#[derive(Debug, Clone)]
+pub(crate) struct Grid {
+    pub dc: usize,
+    pub dd: usize,
+    n: Vec<usize>,
+    min: Vec<f64>,
+    inv_step: Vec<f64>,
+    values: Vec<Vec<f64>>,
+    cstride: Vec<usize>,
+    dn: Vec<usize>,
+    dstride: Vec<usize>,
+    pub n_cont: usize,
+    pub n_states: usize,
+    corners: Vec<usize>,
+    clamp: bool,
+}
+
+/// Per-worker scratch buffers (allocated once per chunk, not per state).
+pub(crate) struct Scratch {
+    pub idx: Vec<usize>,
+    pub x: Vec<f64>,
+    pub d: Vec<u32>,
+    pub w: Vec<f64>,
+}
+
+impl Grid {
+    pub fn new(space: &StateSpace, out_of_grid: OutOfGrid) -> Option<Self> {
+        let c = space.continuous();
+        let n: Vec<usize> = c.iter().map(|a| a.len()).collect();
+        let mut cstride = vec![1; n.len()];
+        for j in (0..n.len().saturating_sub(1)).rev() {
+            cstride[j] = cstride[j + 1] * n[j + 1];
+        }
+        let dn: Vec<usize> = space.discrete().iter().map(|a| a.len()).collect();
+        let mut dstride = vec![1; dn.len()];
+        for j in (0..dn.len().saturating_sub(1)).rev() {
+            dstride[j] = dstride[j + 1] * dn[j + 1];
+        }
+        let n_cont = n.iter().try_fold(1usize, |a, &b| a.checked_mul(b))?;
+        let n_states = space.num_states()?;
+        let corners = (0..1usize << n.len())
+            .map(|cix| (0..n.len()).filter(|j| cix >> j & 1 == 1).map(|j| cstride[j]).sum())
+            .collect();
+        Some(Self {
+            dc: n.len(),
+            dd: dn.len(),
+            min: c.iter().map(|a| a.min()).collect(),
+            inv_step: c.iter().map(|a| 1.0 / a.step()).collect(),
+            values: c.iter().map(|a| a.values()).collect(),
+            n,
+            cstride,
+            dn,
+            dstride,
+            n_cont,
+            n_states,
+            corners,
+            clamp: out_of_grid == OutOfGrid::Clamp,
+        })
+    }
+
+    pub fn scratch(&self) -> Scratch {
+        Scratch { idx: vec![0; self.dc], x: vec![0.0; self.dc], d: vec![0; self.dd], w: vec![0.0; self.dc] }
+    }
+
+    /// Grid indices and values of flat point `s`.
+    pub fn decode(&self, s: usize, idx: &mut [usize], x: &mut [f64], d: &mut [u32]) {
+        let (mut disc, mut cont) = (s / self.n_cont, s % self.n_cont);
+        for j in 0..self.dc {
+            idx[j] = cont / self.cstride[j];
+            cont %= self.cstride[j];
+            x[j] = self.values[j][idx[j]];
+        }
+        for j in 0..self.dd {
+            d[j] = (disc / self.dstride[j]) as u32;
+            disc %= self.dstride[j];
+        }
+    }
+
+    /// Position of `x` along continuous dim `j` in grid steps, `None` when
+    /// outside the box (unless clamping); snapped onto nodes within [`SNAP`].
+    #[inline]
+    pub fn position(&self, j: usize, x: f64) -> Option<f64> {
+        let t = (x - self.min[j]) * self.inv_step[j];
+        let last = (self.n[j] - 1) as f64;
+        if t >= 0.0 && t <= last {
+            Some(t)
+        } else if t < 0.0 && (t >= -SNAP || (self.clamp && t > f64::NEG_INFINITY)) {
+            Some(0.0)
+        } else if t > last && (t <= last + SNAP || (self.clamp && t < f64::INFINITY)) {
+            Some(last)
+        } else {
+            None
+        }
+    }
+
+    /// Flat index of the lower interpolation corner of `(x, d)`, with the
+    /// weights of the upper corners in `w`; `None` when outside the grid.
+    #[inline]
+    pub fn locate(&self, x: &[f64], d: &[u32], w: &mut [f64]) -> Option<usize> {
+        let mut base = 0usize;
+        for j in 0..self.dd {
+            let dj = d[j] as usize;
+            if dj >= self.dn[j] {
+                return None;
+            }
+            base += dj * self.dstride[j];
+        }
+        base *= self.n_cont;
+        for j in 0..self.dc {
+            let t = self.position(j, x[j])?;
+            let mut i = t.floor();
+            let mut f = t - i;
+            if f < SNAP {
+                f = 0.0;
+            } else if f > 1.0 - SNAP {
+                i += 1.0;
+                f = 0.0;
+            }
+            let mut i = i as usize;
+            if i + 1 >= self.n[j] {
+                i = self.n[j] - 2;
+                f = 1.0;
+            }
+            w[j] = f;
+            base += i * self.cstride[j];
+        }
+        Some(base)
+    }
+
+    /// Multilinear interpolation of `a` at a located point. Corners of zero
+    /// weight are never read, so an infinite value there does not leak.
+    #[inline]
+    pub fn interp(&self, base: usize, w: &[f64], a: &[f64]) -> f64 {
+        if self.dc == 1 {
+            // The common case, unrolled.
+            let f = w[0];
+            return if f == 0.0 {
+                a[base]
+            } else if f == 1.0 {
+                a[base + 1]
+            } else {
+                (1.0 - f) * a[base] + f * a[base + 1]
+            };
+        }
+        let mut acc = 0.0;
+        for (c, &off) in self.corners.iter().enumerate() {
+            let mut wt = 1.0;
+            for (j, &wj) in w.iter().enumerate() {
+                wt *= if c >> j & 1 == 1 { wj } else { 1.0 - wj };
+            }
+            if wt != 0.0 {
+                acc += wt * a[base + off];
+            }
+        }
+        acc
+    }
+
+    /// Nearest grid point of `(x, d)` (for the stored-policy forward mode).
+    pub fn nearest(&self, x: &[f64], d: &[u32], w: &mut [f64]) -> Option<usize> {
+        let base = self.locate(x, d, w)?;
+        Some(base + (0..self.dc).filter(|&j| w[j] >= 0.5).map(|j| self.cstride[j]).sum::<usize>())
+    }
+}
+
+/// Boundary-line nodes of one stage (1-D problems only): the band
+/// `[lo, hi]` of states from which the final window is reachable and the
+/// optimal cost-to-go on each line.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct LineNodes {
+    pub lo: f64,
+    pub hi: f64,
+    pub v_lo: f64,
+    pub v_hi: f64,
+}
+
+/// The cost-to-go of stage `k+1` as seen from stage `k`.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Lookup<'a> {
+    Penalty { v: &'a [f64] },
+    Level { v: &'a [f64], l: &'a [f64] },
+    Line { v: &'a [f64], nodes: LineNodes },
+}
+
+impl Lookup<'_> {
+    /// `(level, cost-to-go)` at a next state, `None` if infeasible. `level`
+    /// is `<= 0` for feasible transitions (always `-1` outside level-set mode).
+    #[inline]
+    pub fn eval(&self, g: &Grid, x: &[f64], d: &[u32], w: &mut [f64]) -> Option<(f64, f64)> {
+        match *self {
+            Lookup::Penalty { v } => {
+                let base = g.locate(x, d, w)?;
+                Some((-1.0, g.interp(base, w, v)))
+            }
+            Lookup::Level { v, l } => {
+                let base = g.locate(x, d, w)?;
+                let lv = g.interp(base, w, l);
+                // An infinite corner (a point with no admissible control at
+                // all) makes the transition infeasible.
+                if !lv.is_finite() {
+                    return None;
+                }
+                Some((lv, g.interp(base, w, v)))
+            }
+            Lookup::Line { v, nodes } => line_eval(g, x[0], v, nodes).map(|val| (-1.0, val)),
+        }
+    }
+}
+
+/// Interpolation between grid points inside the band and the two lines.
+#[inline]
+fn line_eval(g: &Grid, x: f64, v: &[f64], nd: LineNodes) -> Option<f64> {
+    let tol = SNAP / g.inv_step[0];
+    if !(x >= nd.lo - tol && x <= nd.hi + tol) {
+        return None;
+    }
+    let x = x.clamp(nd.lo, nd.hi);
+    let t = g.position(0, x)?;
+    let i = (t.floor() as usize).min(g.n[0] - 2);
+    let (xl, xr) = (g.values[0][i], g.values[0][i + 1]);
+    let (pl, vl) = if xl >= nd.lo { (xl, v[i]) } else { (nd.lo, nd.v_lo) };
+    let (pr, vr) = if xr <= nd.hi { (xr, v[i + 1]) } else { (nd.hi, nd.v_hi) };
+    let span = pr - pl;
+    let f = if span > 0.0 { (x - pl) / span } else { 0.0 };
+    let val = if f <= SNAP {
+        vl
+    } else if f >= 1.0 - SNAP {
+        vr
+    } else {
+        (1.0 - f) * vl + f * vr
+    };
+    val.is_finite().then_some(val)
+}
+
+/// Keeps the best transition pushed: feasible ones (level `<= 0`) first, by
+/// total cost; otherwise the least-violating one. Ties keep the first pushed.
+/// With `RECORD` it also copies the best next state (forward pass).
+pub(crate) struct BestSink<'a, const RECORD: bool> {
+    g: &'a Grid,
+    lookup: Lookup<'a>,
+    w: &'a mut [f64],
+    cap: f64,
+    pub total: f64,
+    pub level: f64,
+    pub feasible: bool,
+    pub id: u32,
+    pub min_level: f64,
+    pub stage_cost: f64,
+    pub next_x: Vec<f64>,
+    pub next_d: Vec<u32>,
+    pub evals: u64,
+    pub bad: u64,
+}
+
+impl<'a, const RECORD: bool> BestSink<'a, RECORD> {
+    /// `cap`: stage totals are capped at it (the penalty), `INFINITY` otherwise.
+    pub fn new(g: &'a Grid, lookup: Lookup<'a>, w: &'a mut [f64], cap: f64) -> Self {
+        let (nx, nd) = if RECORD { (g.dc, g.dd) } else { (0, 0) };
+        Self {
+            g,
+            lookup,
+            w,
+            cap,
+            total: f64::INFINITY,
+            level: f64::INFINITY,
+            feasible: false,
+            id: NO_CONTROL,
+            min_level: f64::INFINITY,
+            stage_cost: f64::NAN,
+            next_x: vec![0.0; nx],
+            next_d: vec![0; nd],
+            evals: 0,
+            bad: 0,
+        }
+    }
+    pub fn reset(&mut self) {
+        self.total = f64::INFINITY;
+        self.level = f64::INFINITY;
+        self.feasible = false;
+        self.id = NO_CONTROL;
+        self.min_level = f64::INFINITY;
+    }
+}
+
+impl<const RECORD: bool> TransitionSink for BestSink<'_, RECORD> {
+    #[inline]
+    fn push(&mut self, control: u32, nx: &[f64], nd: &[u32], cost: f64) {
+        self.evals += 1;
+        if nx.len() != self.g.dc || nd.len() != self.g.dd || control == NO_CONTROL {
+            self.bad += 1;
+            return;
+        }
+        if !cost.is_finite() {
+            return;
+        }
+        let Some((lv, ctg)) = self.lookup.eval(self.g, nx, nd, self.w) else { return };
+        let total = (cost + ctg).min(self.cap);
+        let feasible = lv <= 0.0;
+        let better = if feasible {
+            !self.feasible || total < self.total
+        } else {
+            !self.feasible && (lv < self.level || (lv == self.level && total < self.total))
+        };
+        self.min_level = self.min_level.min(lv);
+        if better {
+            self.total = total;
+            self.level = lv;
+            self.feasible = feasible;
+            self.id = control;
+            if RECORD {
+                self.stage_cost = cost;
+                self.next_x.copy_from_slice(nx);
+                self.next_d.copy_from_slice(nd);
+            }
+        }
+    }
+}
+
+/// Finds the transition with a given control id (stored-policy replay).
+pub(crate) struct ReplaySink {
+    pub target: u32,
+    pub found: Option<(Vec<f64>, Vec<u32>, f64)>,
+}
+
+impl TransitionSink for ReplaySink {
+    fn push(&mut self, control: u32, nx: &[f64], nd: &[u32], cost: f64) {
+        if control == self.target && self.found.is_none() && cost.is_finite() {
+            self.found = Some((nx.to_vec(), nd.to_vec(), cost));
+        }
+    }
+}
+
+/// Extremes of the first continuous next-state value (boundary lines).
+pub(crate) struct ExtremeSink {
+    pub max: f64,
+    pub min: f64,
+}
+
+impl TransitionSink for ExtremeSink {
+    fn push(&mut self, _control: u32, nx: &[f64], _nd: &[u32], cost: f64) {
+        if let Some(&x) = nx.first() {
+            if cost.is_finite() && x.is_finite() {
+                self.max = self.max.max(x);
+                self.min = self.min.min(x);
+            }
+        }
+    }
+}

@@ -1,0 +1,600 @@
+//! The solver: memory check, backward recursion (parallel over the state
+//! grid), boundary lines, and the forward pass.
+
+use std::time::Instant;
+
+use rayon::prelude::*;
+
+use crate::engine::{BestSink, ExtremeSink, Grid, LineNodes, Lookup, ReplaySink};
+use crate::{
+    Boundary, DpError, FinalSet, FinalViolation, ForwardMode, NO_CONTROL, NoObserver, Observer, Point, Problem, Settings,
+    SolverBuilder, State, StateSpace,
+};
+
+/// The DP solver: settings plus (optionally) a dedicated thread pool.
+///
+/// ```no_run
+/// # use capsimo_dp::*;
+/// # fn demo<P: Problem>(problem: &P, x0: &Point) -> Result<(), DpError> {
+/// let solver = Solver::builder().boundary(Boundary::LevelSet).threads(2).build()?;
+/// let value = solver.backward(problem)?;     // cost-to-go and policy
+/// let traj = value.forward(problem, x0)?;    // optimal trajectory
+/// println!("cost {}", traj.total_cost);
+/// # Ok(()) }
+/// ```
+#[derive(Debug)]
+pub struct Solver {
+    pub(crate) settings: Settings,
+    pub(crate) pool: Option<rayon::ThreadPool>,
+}
+
+/// Memory the solver would allocate for a problem (see
+/// [`Solver::estimate_memory`]). The problem's own data are not included.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MemoryEstimate {
+    /// Estimated bytes (saturating).
+    pub bytes: u64,
+    /// Description of the grid: stages and state dimensions.
+    pub grid: String,
+}
+
+/// Compact storage of the optimal control id per (stage, grid point).
+#[derive(Debug, Clone)]
+enum PolicyStore {
+    U16(Vec<u16>),
+    U32(Vec<u32>),
+}
+
+impl PolicyStore {
+    fn get(&self, i: usize) -> u32 {
+        match self {
+            PolicyStore::U16(v) => match v[i] {
+                u16::MAX => NO_CONTROL,
+                c => u32::from(c),
+            },
+            PolicyStore::U32(v) => v[i],
+        }
+    }
+    fn put(&mut self, offset: usize, ids: &[u32]) {
+        match self {
+            // Ids are < control_count <= u16::MAX (checked), NO_CONTROL maps to u16::MAX.
+            PolicyStore::U16(v) => {
+                for (dst, &c) in v[offset..offset + ids.len()].iter_mut().zip(ids) {
+                    *dst = if c == NO_CONTROL { u16::MAX } else { c as u16 };
+                }
+            }
+            PolicyStore::U32(v) => v[offset..offset + ids.len()].copy_from_slice(ids),
+        }
+    }
+}
+
+/// Counters of a backward recursion.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SolveStats {
+    /// State-control evaluations (transitions pushed by the problem).
+    pub evaluations: u64,
+    /// Wall-clock time of the backward recursion, seconds.
+    pub seconds: f64,
+}
+
+impl SolveStats {
+    /// State-control evaluations per second.
+    pub fn evaluations_per_second(&self) -> f64 {
+        self.evaluations as f64 / self.seconds.max(1e-12)
+    }
+}
+
+/// Result of the backward recursion: the cost-to-go `V_k` on the grid at
+/// every stage `k = 0..=N`, the level set or boundary lines when used, and
+/// the optimal control id per (stage, grid point).
+#[derive(Debug, Clone)]
+pub struct ValueFunction {
+    settings: Settings,
+    space: StateSpace,
+    grid: Grid,
+    final_set: FinalSet,
+    stages: usize,
+    values: Vec<f64>,
+    level: Vec<f64>,
+    lines: Vec<LineNodes>,
+    policy: PolicyStore,
+    stats: SolveStats,
+}
+
+/// The optimal trajectory from one initial state.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub struct Trajectory {
+    /// States `x_0 ..= x_N` (`N + 1` entries).
+    pub states: Vec<Point>,
+    /// Control id applied at each stage (`N` entries).
+    pub controls: Vec<u32>,
+    /// Stage cost `g_k` of each stage as returned by the problem.
+    pub stage_costs: Vec<f64>,
+    /// Terminal cost `phi(x_N)`.
+    pub terminal_cost: f64,
+    /// Sum of the stage costs plus the terminal cost.
+    pub total_cost: f64,
+    /// Interpolated cost-to-go `V_0(x_0)` (what the backward pass predicted;
+    /// includes penalties in [`Boundary::Penalty`] mode).
+    pub predicted_cost: f64,
+    /// Final windows the trajectory misses (empty when all are met).
+    pub final_violations: Vec<FinalViolation>,
+    /// Stages at which no control was feasible by the level set and the
+    /// least-violating one was applied.
+    pub level_infeasible_stages: Vec<usize>,
+    /// Stages at which [`ForwardMode::Policy`] fell back to re-optimisation.
+    pub policy_fallbacks: usize,
+}
+
+impl Solver {
+    /// A builder with the documented defaults.
+    pub fn builder() -> SolverBuilder {
+        SolverBuilder::default()
+    }
+
+    /// The settings in force.
+    pub fn settings(&self) -> &Settings {
+        &self.settings
+    }
+
+    /// Memory the backward recursion would allocate for `problem`: the
+    /// cost-to-go of every stage (f64), the level set (f64, level-set mode),
+    /// the policy (u16 or u32) and per-stage buffers.
+    pub fn estimate_memory<P: Problem>(&self, problem: &P) -> MemoryEstimate {
+        let space = problem.state_space();
+        let n = problem.stages() as u64;
+        let s = space.num_states().map_or(u64::MAX, |s| s as u64);
+        let per_state = 8 // values
+            + if self.settings.boundary == Boundary::LevelSet { 8 } else { 0 }
+            + if problem.control_count() <= u32::from(u16::MAX) { 2 } else { 4 };
+        let bytes = s
+            .saturating_mul(n.saturating_add(1))
+            .saturating_mul(per_state)
+            .saturating_add(s.saturating_mul(4)) // stage policy buffer
+            .saturating_add(s.saturating_mul(8)); // grid values, scratch
+        MemoryEstimate { bytes, grid: format!("{} stages x {}", n, space.describe()) }
+    }
+
+    /// Backward recursion without progress reporting.
+    pub fn backward<P: Problem>(&self, problem: &P) -> Result<ValueFunction, DpError> {
+        self.backward_observed(problem, &mut NoObserver)
+    }
+
+    /// Backward recursion `V_k(x) = min_u g_k(x, u) + V_{k+1}(f_k(x, u))`,
+    /// `V_N = phi`, over every grid point, reporting progress to `observer`.
+    pub fn backward_observed<P: Problem>(&self, problem: &P, observer: &mut dyn Observer) -> Result<ValueFunction, DpError> {
+        let t0 = Instant::now();
+        let space = problem.state_space().clone();
+        let n = problem.stages();
+        if n == 0 {
+            return Err(DpError::InvalidProblem { reason: "the problem has 0 stages".into() });
+        }
+        let final_set = problem.final_set();
+        final_set.validate(&space)?;
+        let boundary = self.settings.boundary;
+        if boundary == Boundary::Line && (space.continuous().len() != 1 || !space.discrete().is_empty()) {
+            return Err(DpError::InvalidSettings {
+                setting: "boundary",
+                reason: format!(
+                    "the boundary-line method needs exactly one continuous and no discrete dimension, got {}",
+                    space.describe()
+                ),
+            });
+        }
+        let est = self.estimate_memory(problem);
+        if est.bytes > self.settings.memory_limit_bytes {
+            return Err(DpError::MemoryLimit {
+                grid: est.grid,
+                estimate_bytes: est.bytes,
+                limit_bytes: self.settings.memory_limit_bytes,
+            });
+        }
+        let overflow = || DpError::MemoryLimit { grid: est.grid.clone(), estimate_bytes: u64::MAX, limit_bytes: self.settings.memory_limit_bytes };
+        let grid = Grid::new(&space, self.settings.out_of_grid).ok_or_else(overflow)?;
+        let s = grid.n_states;
+        let total = s.checked_mul(n + 1).ok_or_else(overflow)?;
+        let cap = match boundary {
+            Boundary::Penalty { big } => big,
+            _ => f64::INFINITY,
+        };
+
+        let mut values = vec![0.0; total];
+        let mut level = if boundary == Boundary::LevelSet { vec![0.0; total] } else { Vec::new() };
+        let mut policy = if problem.control_count() <= u32::from(u16::MAX) {
+            PolicyStore::U16(vec![u16::MAX; s * n])
+        } else {
+            PolicyStore::U32(vec![NO_CONTROL; s * n])
+        };
+        let mut lines = vec![LineNodes { lo: 0.0, hi: 0.0, v_lo: f64::INFINITY, v_hi: f64::INFINITY }; if boundary == Boundary::Line { n + 1 } else { 0 }];
+
+        // Terminal stage.
+        {
+            let mut sc = grid.scratch();
+            for i in 0..s {
+                grid.decode(i, &mut sc.idx, &mut sc.x, &mut sc.d);
+                let st = State::on_grid(&sc.x, &sc.d, &sc.idx, i);
+                let phi = problem.terminal_cost(&st);
+                if !phi.is_finite() {
+                    return Err(DpError::InvalidProblem {
+                        reason: format!("terminal cost {phi} at grid point {i} is not finite (use final_set for hard constraints)"),
+                    });
+                }
+                let lv = final_set.level(&space, &sc.x);
+                values[n * s + i] = match boundary {
+                    Boundary::Penalty { big } => (phi + if lv > 0.0 { big } else { 0.0 }).min(big),
+                    Boundary::LevelSet => {
+                        level[n * s + i] = lv;
+                        phi
+                    }
+                    Boundary::Line => {
+                        if lv <= 0.0 {
+                            phi
+                        } else {
+                            f64::INFINITY
+                        }
+                    }
+                };
+            }
+            if boundary == Boundary::Line {
+                let ax = &space.continuous()[0];
+                let (lo, hi) = final_set
+                    .windows()
+                    .iter()
+                    .fold((ax.min(), ax.max()), |(a, b), &(_, lo, hi)| (a.max(lo), b.min(hi)));
+                let phi = |x: f64| problem.terminal_cost(&State::new(&[x], &[]));
+                lines[n] = LineNodes { lo, hi, v_lo: phi(lo), v_hi: phi(hi) };
+            }
+        }
+
+        observer.backward_started(n, s);
+        let threads = if self.settings.parallel {
+            self.pool.as_ref().map_or_else(rayon::current_num_threads, |p| p.current_num_threads())
+        } else {
+            1
+        };
+        let chunk = (s / (threads * 16)).clamp(16, 4096);
+        let mut stage_pol = vec![NO_CONTROL; s];
+        let mut evaluations = 0u64;
+        for k in (0..n).rev() {
+            let data = problem.prepare_stage(k);
+            let (head, next_v) = values.split_at_mut((k + 1) * s);
+            let cur_v = &mut head[k * s..];
+            let next_v = &next_v[..s];
+            let (cur_l, lookup) = match boundary {
+                Boundary::Penalty { .. } => (&mut [][..], Lookup::Penalty { v: next_v }),
+                Boundary::LevelSet => {
+                    let (lh, lt) = level.split_at_mut((k + 1) * s);
+                    (&mut lh[k * s..], Lookup::Level { v: next_v, l: &lt[..s] })
+                }
+                Boundary::Line => (&mut [][..], Lookup::Line { v: next_v, nodes: lines[k + 1] }),
+            };
+            let run = |(ci, (v, l, p)): (usize, (&mut [f64], &mut [f64], &mut [u32]))| {
+                stage_chunk(problem, &grid, k, &data, lookup, cap, ci * chunk, v, l, p)
+            };
+            let chunks = split_chunks(cur_v, &mut *cur_l, &mut stage_pol, chunk);
+            let (ev, bad) = match (&self.pool, self.settings.parallel) {
+                (_, false) => chunks.into_iter().enumerate().map(run).fold((0, 0), add2),
+                (Some(pool), true) => pool.install(|| chunks.into_par_iter().enumerate().map(run).reduce(|| (0, 0), add2)),
+                (None, true) => chunks.into_par_iter().enumerate().map(run).reduce(|| (0, 0), add2),
+            };
+            evaluations += ev;
+            if bad > 0 {
+                return Err(DpError::InvalidProblem {
+                    reason: format!(
+                        "stage {k}: {bad} transitions pushed with the wrong number of state values (expected {} continuous, {} discrete) or the reserved control id u32::MAX",
+                        grid.dc, grid.dd
+                    ),
+                });
+            }
+            policy.put(k * s, &stage_pol);
+            match boundary {
+                Boundary::LevelSet if cur_l.iter().all(|&l| !(l <= 0.0)) => {
+                    return Err(DpError::Infeasible { stage: k, reason: unreachable_reason(&space, &final_set) });
+                }
+                Boundary::Line => {
+                    lines[k] = boundary_line(problem, &grid, &space, k, &data, lookup, lines[k + 1])
+                        .ok_or_else(|| DpError::Infeasible { stage: k, reason: unreachable_reason(&space, &final_set) })?;
+                }
+                _ => {}
+            }
+            observer.stage_done(k, n - k, n);
+        }
+        let stats = SolveStats { evaluations, seconds: t0.elapsed().as_secs_f64() };
+        observer.backward_finished(stats.seconds);
+        Ok(ValueFunction { settings: self.settings.clone(), space, grid, final_set, stages: n, values, level, lines, policy, stats })
+    }
+
+    /// Backward recursion followed by the forward pass from `initial`.
+    pub fn solve<P: Problem>(&self, problem: &P, initial: &Point) -> Result<(ValueFunction, Trajectory), DpError> {
+        let vf = self.backward(problem)?;
+        let tr = vf.forward(problem, initial)?;
+        Ok((vf, tr))
+    }
+}
+
+fn add2(a: (u64, u64), b: (u64, u64)) -> (u64, u64) {
+    (a.0 + b.0, a.1 + b.1)
+}
+
+type Chunk<'a> = (&'a mut [f64], &'a mut [f64], &'a mut [u32]);
+
+/// Splits a stage's outputs into matching chunks (`l` may be empty).
+fn split_chunks<'a>(mut v: &'a mut [f64], mut l: &'a mut [f64], mut p: &'a mut [u32], size: usize) -> Vec<Chunk<'a>> {
+    let mut out = Vec::with_capacity(v.len() / size + 1);
+    while !v.is_empty() {
+        let m = size.min(v.len());
+        let (va, vb) = v.split_at_mut(m);
+        let (pa, pb) = p.split_at_mut(m);
+        let (la, lb) = l.split_at_mut(m.min(l.len()));
+        out.push((va, la, pa));
+        (v, l, p) = (vb, lb, pb);
+    }
+    out
+}
+
+/// One chunk of one stage of the backward recursion: every grid point's
+/// minimum is computed independently, so the result does not depend on how
+/// the stage is split between threads.
+#[allow(clippy::too_many_arguments)]
+fn stage_chunk<P: Problem>(
+    problem: &P,
+    grid: &Grid,
+    k: usize,
+    data: &P::StageData,
+    lookup: Lookup<'_>,
+    cap: f64,
+    start: usize,
+    v: &mut [f64],
+    l: &mut [f64],
+    p: &mut [u32],
+) -> (u64, u64) {
+    let mut sc = grid.scratch();
+    let mut sink = BestSink::<false>::new(grid, lookup, &mut sc.w, cap);
+    for (off, (vo, po)) in v.iter_mut().zip(p.iter_mut()).enumerate() {
+        let i = start + off;
+        grid.decode(i, &mut sc.idx, &mut sc.x, &mut sc.d);
+        sink.reset();
+        problem.transitions(k, data, &State::on_grid(&sc.x, &sc.d, &sc.idx, i), &mut sink);
+        *vo = if sink.id == NO_CONTROL { cap } else { sink.total };
+        *po = sink.id;
+        if let Some(lo) = l.get_mut(off) {
+            *lo = sink.min_level;
+        }
+    }
+    (sink.evals, sink.bad)
+}
+
+fn unreachable_reason(space: &StateSpace, fs: &FinalSet) -> String {
+    if fs.windows().is_empty() {
+        return "no grid point has an admissible control".into();
+    }
+    let w: Vec<String> = fs.windows().iter().map(|&(d, lo, hi)| format!("{} in [{lo}, {hi}]", space.continuous()[d].name())).collect();
+    format!("the final-state window {} cannot be reached from any grid state", w.join(", "))
+}
+
+/// Boundary lines of stage `k` from those of `k+1`: `lo_k` is where the
+/// largest reachable next state meets `lo_{k+1}`, `hi_k` where the smallest
+/// meets `hi_{k+1}` (bisection on the problem's own transitions). `None` when
+/// the band is empty.
+fn boundary_line<P: Problem>(
+    problem: &P,
+    grid: &Grid,
+    space: &StateSpace,
+    k: usize,
+    data: &P::StageData,
+    lookup: Lookup<'_>,
+    next: LineNodes,
+) -> Option<LineNodes> {
+    let ax = &space.continuous()[0];
+    let extremes = |x: f64| {
+        let mut s = ExtremeSink { max: f64::NEG_INFINITY, min: f64::INFINITY };
+        problem.transitions(k, data, &State::new(&[x], &[]), &mut s);
+        s
+    };
+    let reaches_lo = |x: f64| extremes(x).max >= next.lo;
+    let below_hi = |x: f64| extremes(x).min <= next.hi;
+    let tol = 1e-10 * (ax.max() - ax.min());
+    // Finds the boundary between `f_end` (predicate false) and `t_end` (true).
+    let boundary = |mut f_end: f64, mut t_end: f64, pred: &dyn Fn(f64) -> bool| {
+        while (t_end - f_end).abs() > tol {
+            let m = 0.5 * (f_end + t_end);
+            if pred(m) {
+                t_end = m;
+            } else {
+                f_end = m;
+            }
+        }
+        t_end
+    };
+    let lo = if reaches_lo(ax.min()) {
+        ax.min()
+    } else if reaches_lo(ax.max()) {
+        boundary(ax.min(), ax.max(), &reaches_lo)
+    } else {
+        return None;
+    };
+    let hi = if below_hi(ax.max()) {
+        ax.max()
+    } else if below_hi(ax.min()) {
+        boundary(ax.max(), ax.min(), &below_hi)
+    } else {
+        return None;
+    };
+    if lo > hi {
+        return None;
+    }
+    let mut w = [0.0];
+    let mut cost_at = |x: f64| {
+        let mut sink = BestSink::<false>::new(grid, lookup, &mut w, f64::INFINITY);
+        problem.transitions(k, data, &State::new(&[x], &[]), &mut sink);
+        sink.total
+    };
+    Some(LineNodes { lo, hi, v_lo: cost_at(lo), v_hi: cost_at(hi) })
+}
+
+impl ValueFunction {
+    /// Counters of the backward recursion.
+    pub fn stats(&self) -> SolveStats {
+        self.stats
+    }
+    /// Number of stages `N`.
+    pub fn stages(&self) -> usize {
+        self.stages
+    }
+    /// The state space solved over.
+    pub fn state_space(&self) -> &StateSpace {
+        &self.space
+    }
+    /// Cost-to-go `V_k` at every grid point of stage `k` (flat order of
+    /// [`StateSpace`]); `None` for `k > N`.
+    pub fn cost_to_go(&self, k: usize) -> Option<&[f64]> {
+        let s = self.grid.n_states;
+        self.values.get(k * s..(k + 1) * s)
+    }
+    /// Level set `L_k` at every grid point (level-set mode only).
+    pub fn level_set(&self, k: usize) -> Option<&[f64]> {
+        let s = self.grid.n_states;
+        self.level.get(k * s..(k + 1) * s)
+    }
+    /// Boundary lines `(lo_k, hi_k)` (line mode only).
+    pub fn boundary_lines(&self, k: usize) -> Option<(f64, f64)> {
+        self.lines.get(k).map(|l| (l.lo, l.hi))
+    }
+    /// Optimal control id at stage `k < N`, grid point `flat`
+    /// ([`NO_CONTROL`] where none is admissible).
+    pub fn policy(&self, k: usize, flat: usize) -> Option<u32> {
+        (k < self.stages && flat < self.grid.n_states).then(|| self.policy.get(k * self.grid.n_states + flat))
+    }
+
+    fn lookup(&self, k: usize) -> Lookup<'_> {
+        let s = self.grid.n_states;
+        let v = &self.values[k * s..(k + 1) * s];
+        match self.settings.boundary {
+            Boundary::Penalty { .. } => Lookup::Penalty { v },
+            Boundary::LevelSet => Lookup::Level { v, l: &self.level[k * s..(k + 1) * s] },
+            Boundary::Line => Lookup::Line { v, nodes: self.lines[k] },
+        }
+    }
+
+    fn cap(&self) -> f64 {
+        match self.settings.boundary {
+            Boundary::Penalty { big } => big,
+            _ => f64::INFINITY,
+        }
+    }
+
+    /// Forward pass from `initial` with the solver's [`ForwardMode`]. The
+    /// problem must be the one (or an identical one) that was solved.
+    ///
+    /// Errors: [`DpError::InvalidProblem`] for an initial state of the wrong
+    /// shape or outside the grid, [`DpError::Infeasible`] when the final set
+    /// cannot be reached from `initial` or no control is admissible at some
+    /// stage.
+    pub fn forward<P: Problem>(&self, problem: &P, initial: &Point) -> Result<Trajectory, DpError> {
+        let g = &self.grid;
+        if problem.stages() != self.stages || problem.state_space() != &self.space {
+            return Err(DpError::InvalidProblem { reason: "forward pass with a problem other than the one solved".into() });
+        }
+        if initial.continuous.len() != g.dc || initial.discrete.len() != g.dd {
+            return Err(DpError::InvalidProblem {
+                reason: format!(
+                    "initial state has {} continuous and {} discrete values, the state space {}",
+                    initial.continuous.len(),
+                    initial.discrete.len(),
+                    self.space.describe()
+                ),
+            });
+        }
+        let mut w = vec![0.0; g.dc];
+        let Some(base) = g.locate(&initial.continuous, &initial.discrete, &mut w) else {
+            return Err(DpError::InvalidProblem { reason: format!("initial state {initial:?} lies outside the grid of {}", self.space.describe()) });
+        };
+        self.check_initial(base, &w, initial)?;
+
+        let n = self.stages;
+        let mut tr = Trajectory {
+            states: Vec::with_capacity(n + 1),
+            controls: Vec::with_capacity(n),
+            stage_costs: Vec::with_capacity(n),
+            terminal_cost: 0.0,
+            total_cost: 0.0,
+            predicted_cost: g.interp(base, &w, &self.values[..g.n_states]),
+            final_violations: Vec::new(),
+            level_infeasible_stages: Vec::new(),
+            policy_fallbacks: 0,
+        };
+        let mut cur = initial.clone();
+        for k in 0..n {
+            let data = problem.prepare_stage(k);
+            let state = cur.as_state();
+            let replay = match self.settings.forward {
+                ForwardMode::Policy => self.replay(problem, k, &data, &cur, &mut w),
+                ForwardMode::Reoptimize => None,
+            };
+            let (id, next, cost) = match replay {
+                Some(r) => r,
+                None => {
+                    tr.policy_fallbacks += usize::from(self.settings.forward == ForwardMode::Policy);
+                    let mut sink = BestSink::<true>::new(g, self.lookup(k + 1), &mut w, self.cap());
+                    problem.transitions(k, &data, &state, &mut sink);
+                    if sink.id == NO_CONTROL {
+                        return Err(DpError::Infeasible { stage: k, reason: format!("no admissible control at state {cur:?}") });
+                    }
+                    if !sink.feasible {
+                        tr.level_infeasible_stages.push(k);
+                    }
+                    (sink.id, Point::new(sink.next_x, sink.next_d), sink.stage_cost)
+                }
+            };
+            tr.controls.push(id);
+            tr.stage_costs.push(cost);
+            tr.states.push(std::mem::replace(&mut cur, next));
+        }
+        tr.terminal_cost = problem.terminal_cost(&cur.as_state());
+        tr.final_violations = self.final_set.violations(&self.space, &cur.continuous);
+        tr.total_cost = tr.stage_costs.iter().sum::<f64>() + tr.terminal_cost;
+        tr.states.push(cur);
+        Ok(tr)
+    }
+
+    /// The stored policy of the nearest grid point, applied at `cur`; `None`
+    /// when it is not admissible there (or leads off the grid).
+    fn replay<P: Problem>(&self, problem: &P, k: usize, data: &P::StageData, cur: &Point, w: &mut [f64]) -> Option<(u32, Point, f64)> {
+        let g = &self.grid;
+        let id = self.policy(k, g.nearest(&cur.continuous, &cur.discrete, w)?)?;
+        if id == NO_CONTROL {
+            return None;
+        }
+        let mut sink = ReplaySink { target: id, found: None };
+        problem.transitions(k, data, &cur.as_state(), &mut sink);
+        let (x, d, c) = sink.found?;
+        self.lookup(k + 1).eval(g, &x, &d, w)?;
+        Some((id, Point::new(x, d), c))
+    }
+
+    fn check_initial(&self, base: usize, w: &[f64], x0: &Point) -> Result<(), DpError> {
+        let g = &self.grid;
+        let reason = match self.settings.boundary {
+            Boundary::Penalty { big } => {
+                let v = g.interp(base, w, &self.values[..g.n_states]);
+                (v >= big).then(|| format!("every trajectory from the initial state {x0:?} meets the penalty {big} (a constraint or the final window is violated)"))
+            }
+            Boundary::LevelSet => {
+                let l = g.interp(base, w, &self.level[..g.n_states]);
+                (!(l <= 0.0)).then(|| format!("{} from the initial state {x0:?} (level set {l:.3} > 0)", unreachable_reason(&self.space, &self.final_set).replace(" from any grid state", "")))
+            }
+            Boundary::Line => {
+                let nd = self.lines[0];
+                let x = x0.continuous[0];
+                (!(x >= nd.lo - 1e-12 && x <= nd.hi + 1e-12)).then(|| {
+                    format!("initial {} = {x} is outside the band [{}, {}] from which the final window can be reached", self.space.continuous()[0].name(), nd.lo, nd.hi)
+                })
+            }
+        };
+        match reason {
+            Some(reason) => Err(DpError::Infeasible { stage: 0, reason }),
+            None => Ok(()),
+        }
+    }
+}
