@@ -85,7 +85,7 @@ impl Grid {
 
     /// Position of `x` along continuous dim `j` in grid steps, `None` when
     /// outside the box (unless clamping); snapped onto nodes within [`SNAP`].
-    #[inline]
+    #[inline(always)]
     pub fn position(&self, j: usize, x: f64) -> Option<f64> {
         let t = (x - self.min[j]) * self.inv_step[j];
         let last = (self.n[j] - 1) as f64;
@@ -102,7 +102,7 @@ impl Grid {
 
     /// Flat index of the lower interpolation corner of `(x, d)`, with the
     /// weights of the upper corners in `w`; `None` when outside the grid.
-    #[inline]
+    #[inline(always)]
     pub fn locate(&self, x: &[f64], d: &[u32], w: &mut [f64]) -> Option<usize> {
         let mut base = 0usize;
         for j in 0..self.dd {
@@ -114,29 +114,36 @@ impl Grid {
         }
         base *= self.n_cont;
         for j in 0..self.dc {
-            let t = self.position(j, x[j])?;
-            let mut i = t.floor();
-            let mut f = t - i;
-            if f < SNAP {
-                f = 0.0;
-            } else if f > 1.0 - SNAP {
-                i += 1.0;
-                f = 0.0;
-            }
-            let mut i = i as usize;
-            if i + 1 >= self.n[j] {
-                i = self.n[j] - 2;
-                f = 1.0;
-            }
+            let (i, f) = self.cell(j, x[j])?;
             w[j] = f;
             base += i * self.cstride[j];
         }
         Some(base)
     }
 
+    /// Lower node index and weight of the upper node along dim `j`.
+    #[inline(always)]
+    fn cell(&self, j: usize, x: f64) -> Option<(usize, f64)> {
+        let t = self.position(j, x)?;
+        // t >= 0, so truncation is floor (and avoids a libm call).
+        let mut i = t as usize;
+        let mut f = t - i as f64;
+        if f < SNAP {
+            f = 0.0;
+        } else if f > 1.0 - SNAP {
+            i += 1;
+            f = 0.0;
+        }
+        if i + 1 >= self.n[j] {
+            i = self.n[j] - 2;
+            f = 1.0;
+        }
+        Some((i, f))
+    }
+
     /// Multilinear interpolation of `a` at a located point. Corners of zero
     /// weight are never read, so an infinite value there does not leak.
-    #[inline]
+    #[inline(always)]
     pub fn interp(&self, base: usize, w: &[f64], a: &[f64]) -> f64 {
         if self.dc == 1 {
             // The common case, unrolled.
@@ -191,8 +198,23 @@ pub(crate) enum Lookup<'a> {
 impl Lookup<'_> {
     /// `(level, cost-to-go)` at a next state, `None` if infeasible. `level`
     /// is `<= 0` for feasible transitions (always `-1` outside level-set mode).
-    #[inline]
+    #[inline(always)]
     pub fn eval(&self, g: &Grid, x: &[f64], d: &[u32], w: &mut [f64]) -> Option<(f64, f64)> {
+        if g.dc == 1 && g.dd == 0 {
+            // One continuous state, no discrete: the common small case.
+            if let Lookup::Line { v, nodes } = *self {
+                return line_eval(g, x[0], v, nodes).map(|val| (-1.0, val));
+            }
+            let (i, f) = g.cell(0, x[0])?;
+            let lerp = |a: &[f64]| if f == 0.0 { a[i] } else { (1.0 - f) * a[i] + f * a[i + 1] };
+            return match *self {
+                Lookup::Level { v, l } => {
+                    let lv = lerp(l);
+                    lv.is_finite().then(|| (lv, lerp(v)))
+                }
+                Lookup::Penalty { v } | Lookup::Line { v, .. } => Some((-1.0, lerp(v))),
+            };
+        }
         match *self {
             Lookup::Penalty { v } => {
                 let base = g.locate(x, d, w)?;
@@ -222,7 +244,7 @@ fn line_eval(g: &Grid, x: f64, v: &[f64], nd: LineNodes) -> Option<f64> {
     }
     let x = x.clamp(nd.lo, nd.hi);
     let t = g.position(0, x)?;
-    let i = (t.floor() as usize).min(g.n[0] - 2);
+    let i = (t as usize).min(g.n[0] - 2);
     let (xl, xr) = (g.values[0][i], g.values[0][i + 1]);
     let (pl, vl) = if xl >= nd.lo { (xl, v[i]) } else { (nd.lo, nd.v_lo) };
     let (pr, vr) = if xr <= nd.hi { (xr, v[i + 1]) } else { (nd.hi, nd.v_hi) };
