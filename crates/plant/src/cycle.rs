@@ -398,7 +398,7 @@ mod tests {
         assert_eq!(c.time_s(), &[0.0, 1.0, 2.0]);
         assert_eq!(c.speed_mps(), &[0.0, 2.5, 5.0]);
         assert_eq!(c.grade(), &[0.0, 0.0, 0.0]);
-        assert!((c.distance_m() - 6.25).abs() < 1e-12);
+        assert!((c.distance_m() - 5.0).abs() < 1e-12); // trapezoids 1.25 + 3.75 m
     }
 
     #[test]

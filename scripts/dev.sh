@@ -1,0 +1,123 @@
+#!/usr/bin/env bash
+# capsimo's one-command set-up for a fresh Debian/Ubuntu machine.
+#
+#   bash scripts/dev.sh run     # the main job (builds what is needed first)
+#   bash scripts/dev.sh test    # every test: Rust (cargo test) and Python (pytest)
+#   bash scripts/dev.sh setup   # only install what is missing
+#
+# Installs what is missing by itself: Debian packages (libhdf5-dev, pkg-config,
+# python3-venv) with apt-get (as root, or through sudo), and a project-local
+# Python venv in .venv with maturin, numpy, h5py and pytest. Needs a Rust
+# toolchain (cargo >= 1.85, e.g. from rustup) on PATH.
+set -euo pipefail
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+ROOT=$PWD
+VENV=$ROOT/.venv
+PY_PACKAGES=(maturin==1.* patchelf numpy h5py pytest)
+# Builds use the project's own target/ (ignore a caller's CARGO_TARGET_DIR so
+# the binaries are where the tests look for them).
+export CARGO_TARGET_DIR=$ROOT/target
+export PYO3_PYTHON=$VENV/bin/python
+
+say() { printf '\033[1m[capsimo] %s\033[0m\n' "$*" >&2; }
+
+install_system_packages() {
+    local missing=()
+    for pkg in libhdf5-dev pkg-config; do
+        dpkg -s "$pkg" >/dev/null 2>&1 || missing+=("$pkg")
+    done
+    if ! python3 -c 'import venv, ensurepip' >/dev/null 2>&1; then
+        missing+=(python3-venv)
+    fi
+    command -v python3 >/dev/null 2>&1 || missing+=(python3 python3-venv)
+    if ((${#missing[@]})); then
+        say "installing Debian packages: ${missing[*]}"
+        local sudo=""
+        [ "$(id -u)" -eq 0 ] || sudo=sudo
+        $sudo apt-get update -qq
+        DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq "${missing[@]}" >/dev/null
+    fi
+    if ! command -v cargo >/dev/null 2>&1; then
+        say "error: cargo not found. Install a Rust toolchain (>= 1.85, e.g. with rustup) and re-run."
+        exit 1
+    fi
+}
+
+install_venv() {
+    if [ ! -x "$VENV/bin/python" ]; then
+        say "creating the Python venv in .venv"
+        python3 -m venv "$VENV"
+    fi
+    if ! "$VENV/bin/python" -c 'import numpy, h5py, pytest' >/dev/null 2>&1 || [ ! -x "$VENV/bin/maturin" ] || [ ! -x "$VENV/bin/patchelf" ]; then
+        say "installing ${PY_PACKAGES[*]} into .venv"
+        "$VENV/bin/python" -m pip install -q --upgrade pip >/dev/null
+        "$VENV/bin/python" -m pip install -q "${PY_PACKAGES[@]}"
+    fi
+}
+
+setup() {
+    install_system_packages
+    install_venv
+}
+
+build_cli() {
+    say "building the capsimo CLI (release)"
+    cargo build --release -q -p capsimo-cli
+}
+
+build_python() {
+    say "building the Python package into .venv (maturin develop --release)"
+    (cd crates/py && VIRTUAL_ENV=$VENV PATH="$VENV/bin:$PATH" "$VENV/bin/maturin" develop --release -q)
+}
+
+main_job() {
+    local capsimo=$ROOT/target/release/capsimo
+    "$capsimo" cycles
+    if [ -f plants/compact-combined.toml ] && [ -f plants/compact-mild.toml ]; then
+        for plant in compact-combined compact-mild; do
+            for t0 in 30 100; do
+                say "simulate plants/$plant.toml on NEDC, T0 = $t0 degC"
+                "$capsimo" simulate --plant "plants/$plant.toml" --cycle nedc --t0 "$t0"
+            done
+        done
+    fi
+}
+
+run_tests() {
+    local cargo_log py_log status=0
+    cargo_log=$(mktemp)
+    py_log=$(mktemp)
+    say "cargo test (workspace default members)"
+    set +e
+    cargo test --workspace --no-fail-fast 2>&1 | tee "$cargo_log" | grep -E '^(test result|     Running|error|failures:|---- |thread .* panicked)'
+    [ "${PIPESTATUS[0]}" -eq 0 ] || status=1
+    set -e
+    build_cli
+    build_python
+    say "pytest tests/python"
+    set +e
+    CAPSIMO_BIN=$ROOT/target/release/capsimo "$VENV/bin/python" -m pytest tests/python -q 2>&1 | tee "$py_log"
+    [ "${PIPESTATUS[0]}" -eq 0 ] || status=1
+    set -e
+    # One closing line over both runners.
+    awk '/^test result:/ { for (i = 1; i <= NF; i++) { if ($(i+1) ~ /^passed/) p += $i; if ($(i+1) ~ /^failed/) f += $i } }
+         END { print p + 0, f + 0 }' "$cargo_log" > "$cargo_log.sum"
+    awk '/[0-9]+ (passed|failed)/ && !/^test result/ { p = 0; f = 0; for (i = 1; i <= NF; i++) { if ($(i+1) ~ /^passed/) p = $i; if ($(i+1) ~ /^failed/) f = $i } }
+         END { print p + 0, f + 0 }' "$py_log" > "$py_log.sum"
+    read -r cargo_passed cargo_failed < "$cargo_log.sum"
+    read -r py_passed py_failed < "$py_log.sum"
+    rm -f "$cargo_log" "$py_log" "$cargo_log.sum" "$py_log.sum"
+    echo "cargo test: $cargo_passed passed, $cargo_failed failed; pytest: $py_passed passed, $py_failed failed"
+    echo "capsimo: $((cargo_passed + py_passed)) passed, $((cargo_failed + py_failed)) failed"
+    return $status
+}
+
+case "${1:-}" in
+    setup) setup ;;
+    run) setup; build_cli; main_job ;;
+    test) setup; run_tests ;;
+    *)
+        echo "usage: bash scripts/dev.sh run|test|setup" >&2
+        exit 2
+        ;;
+esac
