@@ -15,3 +15,9 @@
 pub use capsimo_dp as dp;
 pub use capsimo_plant as plant;
 pub use capsimo_qsmodel as qsmodel;
+
+pub mod error;
+pub mod study;
+
+pub use error::Error;
+pub use study::Study;

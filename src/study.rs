@@ -1,0 +1,489 @@
+//! Study files: which concepts to compare, on which cycle, under which criterion.
+//!
+//! A study is a TOML file (see `studies/table1.toml`). Unknown keys are
+//! errors naming the key and its line; values out of range are errors naming
+//! the key, the value and what was expected. Paths (plant files, a cycle CSV)
+//! are relative to the study file's folder.
+
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+
+use crate::error::Error;
+
+/// A whole study, as written in its TOML file.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct StudyFile {
+    /// Short name of the study (used in file names and reports).
+    pub name: String,
+    /// Free text shown in reports.
+    #[serde(default)]
+    pub description: String,
+    /// Shipped cycle name (`capsimo cycles`) or a CSV path.
+    pub cycle: String,
+    /// Constant DP/QS step h, s.
+    #[serde(default = "default_step")]
+    pub step_s: f64,
+    /// The case results are normalised by, as `"plant/case"`. Default: the
+    /// first case of the first plant.
+    #[serde(default)]
+    pub baseline: Option<String>,
+    /// The concepts to compare.
+    #[serde(rename = "plant")]
+    pub plants: Vec<StudyPlant>,
+    /// The optimisation criterion of eq. (6) (defaults of the paper's study).
+    #[serde(default)]
+    pub criterion: Criterion,
+    /// DP grids and solver settings.
+    #[serde(default)]
+    pub dp: DpGrids,
+    /// Cases: initial conditions and criterion overrides.
+    #[serde(rename = "case")]
+    pub cases: Vec<Case>,
+}
+
+fn default_step() -> f64 {
+    1.0
+}
+
+/// One concept of a study.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct StudyPlant {
+    /// Name used in tables and results (e.g. `"combined"`).
+    pub name: String,
+    /// Plant parameter file, relative to the study file.
+    pub file: PathBuf,
+}
+
+/// The criterion of the paper's eq. (6) and the charge-sustaining constraint
+/// (7): `ψ = c1·ṁ_f + c2·(max(soc − soc_max, 0) + max(soc_min − soc, 0))² +
+/// c3·|Δon| + c4·min(|Δγ|, 1)`, `J = Σ ψ·h + c5·(soc(N) − soc(0))²`.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct Criterion {
+    /// c1: cost per kilogram of fuel, 1/kg (1000 makes the cost "grams").
+    pub c1_fuel_per_kg: f64,
+    /// c2: weight of the squared soc excursion outside the window, per second.
+    pub c2_soc_window: f64,
+    /// c3: cost of one engine start or stop, divided by h (cost·s⁻¹… applied as c3·h).
+    pub c3_engine_switch: f64,
+    /// c4: cost of one gear change, applied as c4·h.
+    pub c4_gear_shift: f64,
+    /// c5: weight of the squared terminal soc deviation `(soc(N) − soc(0))²`.
+    pub c5_terminal_soc: f64,
+    /// Lower edge of the soc window, fraction.
+    pub soc_min: f64,
+    /// Upper edge of the soc window, fraction.
+    pub soc_max: f64,
+    /// Initial soc, fraction (the paper: 0.5).
+    pub soc0: f64,
+    /// Hard charge-sustaining tolerance: |soc(N) − soc(0)| must not exceed it.
+    pub final_soc_tolerance: f64,
+}
+
+impl Default for Criterion {
+    fn default() -> Self {
+        Criterion {
+            c1_fuel_per_kg: 1000.0,
+            c2_soc_window: 1.0e4,
+            c3_engine_switch: 0.5,
+            c4_gear_shift: 0.1,
+            c5_terminal_soc: 1.0e5,
+            soc_min: 0.4,
+            soc_max: 0.6,
+            soc0: 0.5,
+            final_soc_tolerance: 0.005,
+        }
+    }
+}
+
+/// DP grids and solver settings.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct DpGrids {
+    /// Lowest soc of the grid, fraction.
+    pub soc_min: f64,
+    /// Highest soc of the grid, fraction.
+    pub soc_max: f64,
+    /// Number of soc grid points.
+    pub soc_points: usize,
+    /// Lowest coolant temperature of the grid, °C.
+    pub coolant_min_c: f64,
+    /// Highest coolant temperature of the grid, °C.
+    pub coolant_max_c: f64,
+    /// Number of coolant-temperature grid points.
+    pub coolant_points: usize,
+    /// Number of engine-torque values per state (between the map's bounds).
+    pub ice_torque_points: usize,
+    /// Number of EM2-force values per state (between the map's bounds).
+    pub em2_force_points: usize,
+    /// Number of shaft-speed values in series mode (neutral, engine on).
+    pub series_speed_points: usize,
+    /// Largest memory the DP may use, GiB (checked before allocating).
+    pub memory_limit_gib: f64,
+}
+
+impl Default for DpGrids {
+    fn default() -> Self {
+        DpGrids {
+            soc_min: 0.3,
+            soc_max: 0.7,
+            soc_points: 81,
+            coolant_min_c: 20.0,
+            coolant_max_c: 110.0,
+            coolant_points: 10,
+            ice_torque_points: 15,
+            em2_force_points: 15,
+            series_speed_points: 6,
+            memory_limit_gib: 8.0,
+        }
+    }
+}
+
+/// One case: initial conditions and overrides of the criterion.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Case {
+    /// Name used in tables and results (e.g. `"cold"`).
+    pub name: String,
+    /// Initial coolant temperature, °C.
+    pub t0_c: f64,
+    /// Override of c1, 1/kg.
+    #[serde(default)]
+    pub c1_fuel_per_kg: Option<f64>,
+    /// Override of c2.
+    #[serde(default)]
+    pub c2_soc_window: Option<f64>,
+    /// Override of c3.
+    #[serde(default)]
+    pub c3_engine_switch: Option<f64>,
+    /// Override of c4.
+    #[serde(default)]
+    pub c4_gear_shift: Option<f64>,
+    /// Override of c5.
+    #[serde(default)]
+    pub c5_terminal_soc: Option<f64>,
+    /// Override of the initial soc, fraction.
+    #[serde(default)]
+    pub soc0: Option<f64>,
+}
+
+impl Case {
+    /// The study's criterion with this case's overrides applied.
+    pub fn criterion(&self, base: &Criterion) -> Criterion {
+        Criterion {
+            c1_fuel_per_kg: self.c1_fuel_per_kg.unwrap_or(base.c1_fuel_per_kg),
+            c2_soc_window: self.c2_soc_window.unwrap_or(base.c2_soc_window),
+            c3_engine_switch: self.c3_engine_switch.unwrap_or(base.c3_engine_switch),
+            c4_gear_shift: self.c4_gear_shift.unwrap_or(base.c4_gear_shift),
+            c5_terminal_soc: self.c5_terminal_soc.unwrap_or(base.c5_terminal_soc),
+            soc0: self.soc0.unwrap_or(base.soc0),
+            ..*base
+        }
+    }
+}
+
+/// A loaded, validated study: the file's content plus where it came from.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Study {
+    /// The parsed file.
+    pub file: StudyFile,
+    /// The study file's path.
+    pub path: PathBuf,
+    /// The TOML text as read (stored in results files).
+    pub text: String,
+}
+
+impl Study {
+    /// Reads, parses and validates a study file.
+    pub fn load(path: &Path) -> Result<Study, Error> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::study(path, format!("cannot read: {e}")))?;
+        Self::from_toml(&text, path)
+    }
+
+    /// Parses and validates study text; `path` names the source in errors and
+    /// anchors relative paths.
+    pub fn from_toml(text: &str, path: &Path) -> Result<Study, Error> {
+        let file: StudyFile = toml::from_str(text).map_err(|e| Error::study(path, toml_message(&e, text)))?;
+        let study = Study { file, path: path.to_path_buf(), text: text.to_string() };
+        study.validate()?;
+        Ok(study)
+    }
+
+    /// The folder relative paths are resolved against.
+    pub fn base_dir(&self) -> PathBuf {
+        self.path.parent().map(Path::to_path_buf).unwrap_or_default()
+    }
+
+    /// A plant's parameter file, resolved against the study's folder.
+    pub fn plant_path(&self, plant: &StudyPlant) -> PathBuf {
+        if plant.file.is_absolute() { plant.file.clone() } else { self.base_dir().join(&plant.file) }
+    }
+
+    /// The cycle argument resolved: a shipped name stays as it is, a path is
+    /// made relative to the study's folder.
+    pub fn cycle_arg(&self) -> String {
+        if capsimo_plant::Cycle::shipped_description(&self.file.cycle).is_some() {
+            return self.file.cycle.clone();
+        }
+        let p = Path::new(&self.file.cycle);
+        if p.is_absolute() { self.file.cycle.clone() } else { self.base_dir().join(p).display().to_string() }
+    }
+
+    /// The baseline as (plant index, case index).
+    pub fn baseline(&self) -> Result<(usize, usize), Error> {
+        let Some(spec) = &self.file.baseline else { return Ok((0, 0)) };
+        let bad = || {
+            Error::study(
+                &self.path,
+                format!(
+                    "baseline = \"{spec}\": expected \"plant/case\" naming one of the plants ({}) and cases ({})",
+                    self.file.plants.iter().map(|p| p.name.as_str()).collect::<Vec<_>>().join(", "),
+                    self.file.cases.iter().map(|c| c.name.as_str()).collect::<Vec<_>>().join(", ")
+                ),
+            )
+        };
+        let (plant, case) = spec.split_once('/').ok_or_else(bad)?;
+        let p = self.file.plants.iter().position(|x| x.name == plant).ok_or_else(bad)?;
+        let c = self.file.cases.iter().position(|x| x.name == case).ok_or_else(bad)?;
+        Ok((p, c))
+    }
+
+    fn validate(&self) -> Result<(), Error> {
+        let f = &self.file;
+        let err = |key: &str, value: String, expected: &str| {
+            Error::study(&self.path, format!("{key} = {value}: expected {expected}"))
+        };
+        if !(f.step_s.is_finite() && f.step_s > 0.0 && f.step_s <= 10.0) {
+            return Err(err("step_s", f.step_s.to_string(), "a step in (0, 10] s"));
+        }
+        if f.plants.is_empty() {
+            return Err(err("plant", "[]".into(), "at least one [[plant]] table"));
+        }
+        if f.cases.is_empty() {
+            return Err(err("case", "[]".into(), "at least one [[case]] table"));
+        }
+        unique_names(f.plants.iter().map(|p| p.name.as_str()), "plant.name").map_err(|m| Error::study(&self.path, m))?;
+        unique_names(f.cases.iter().map(|c| c.name.as_str()), "case.name").map_err(|m| Error::study(&self.path, m))?;
+        for plant in &f.plants {
+            let path = self.plant_path(plant);
+            if !path.is_file() {
+                return Err(err(
+                    &format!("plant \"{}\" file", plant.name),
+                    format!("\"{}\"", plant.file.display()),
+                    &format!("an existing plant file (looked for {})", path.display()),
+                ));
+            }
+        }
+        check_criterion(&f.criterion, "criterion").map_err(|m| Error::study(&self.path, m))?;
+        for case in &f.cases {
+            if !(case.t0_c.is_finite() && (-40.0..=130.0).contains(&case.t0_c)) {
+                return Err(err(&format!("case \"{}\" t0_c", case.name), case.t0_c.to_string(), "a coolant temperature in -40..=130 degC"));
+            }
+            check_criterion(&case.criterion(&f.criterion), &format!("case \"{}\"", case.name))
+                .map_err(|m| Error::study(&self.path, m))?;
+            let d = &f.dp;
+            if case.t0_c < d.coolant_min_c || case.t0_c > d.coolant_max_c {
+                return Err(err(
+                    &format!("case \"{}\" t0_c", case.name),
+                    case.t0_c.to_string(),
+                    &format!("a temperature inside the DP grid dp.coolant_min_c..dp.coolant_max_c = {}..{} degC", d.coolant_min_c, d.coolant_max_c),
+                ));
+            }
+        }
+        check_dp(&f.dp, &f.criterion).map_err(|m| Error::study(&self.path, m))?;
+        self.baseline()?;
+        Ok(())
+    }
+}
+
+fn unique_names<'a>(names: impl Iterator<Item = &'a str>, key: &str) -> Result<(), String> {
+    let mut seen = std::collections::BTreeSet::new();
+    for name in names {
+        if name.is_empty() || name.contains('/') {
+            return Err(format!("{key} = \"{name}\": expected a non-empty name without '/'"));
+        }
+        if !seen.insert(name) {
+            return Err(format!("{key} = \"{name}\": expected unique names, this one is repeated"));
+        }
+    }
+    Ok(())
+}
+
+fn check_criterion(c: &Criterion, table: &str) -> Result<(), String> {
+    let weights = [
+        ("c1_fuel_per_kg", c.c1_fuel_per_kg),
+        ("c2_soc_window", c.c2_soc_window),
+        ("c3_engine_switch", c.c3_engine_switch),
+        ("c4_gear_shift", c.c4_gear_shift),
+        ("c5_terminal_soc", c.c5_terminal_soc),
+    ];
+    for (key, value) in weights {
+        if !(value.is_finite() && value >= 0.0) {
+            return Err(format!("{table}.{key} = {value}: expected a finite weight >= 0"));
+        }
+    }
+    if c.c1_fuel_per_kg <= 0.0 {
+        return Err(format!("{table}.c1_fuel_per_kg = {}: expected a fuel weight > 0", c.c1_fuel_per_kg));
+    }
+    if !(0.0 < c.soc_min && c.soc_min < c.soc_max && c.soc_max < 1.0) {
+        return Err(format!(
+            "{table}.soc_min, soc_max = {}, {}: expected 0 < soc_min < soc_max < 1",
+            c.soc_min, c.soc_max
+        ));
+    }
+    if !(c.soc0 > 0.0 && c.soc0 < 1.0) {
+        return Err(format!("{table}.soc0 = {}: expected an initial soc in (0, 1)", c.soc0));
+    }
+    if !(c.final_soc_tolerance.is_finite() && c.final_soc_tolerance > 0.0) {
+        return Err(format!("{table}.final_soc_tolerance = {}: expected a tolerance > 0", c.final_soc_tolerance));
+    }
+    Ok(())
+}
+
+fn check_dp(d: &DpGrids, c: &Criterion) -> Result<(), String> {
+    if !(0.0 <= d.soc_min && d.soc_min < d.soc_max && d.soc_max <= 1.0) {
+        return Err(format!("dp.soc_min, soc_max = {}, {}: expected 0 <= soc_min < soc_max <= 1", d.soc_min, d.soc_max));
+    }
+    if c.soc0 < d.soc_min || c.soc0 > d.soc_max {
+        return Err(format!("criterion.soc0 = {}: expected inside the DP grid {}..{}", c.soc0, d.soc_min, d.soc_max));
+    }
+    if !(d.coolant_min_c < d.coolant_max_c && d.coolant_min_c >= -40.0 && d.coolant_max_c <= 130.0) {
+        return Err(format!(
+            "dp.coolant_min_c, coolant_max_c = {}, {}: expected -40 <= min < max <= 130 degC",
+            d.coolant_min_c, d.coolant_max_c
+        ));
+    }
+    let counts = [
+        ("soc_points", d.soc_points, 3, 2001),
+        ("coolant_points", d.coolant_points, 2, 101),
+        ("ice_torque_points", d.ice_torque_points, 2, 401),
+        ("em2_force_points", d.em2_force_points, 2, 401),
+        ("series_speed_points", d.series_speed_points, 1, 101),
+    ];
+    for (key, value, lo, hi) in counts {
+        if !(lo..=hi).contains(&value) {
+            return Err(format!("dp.{key} = {value}: expected {lo}..={hi} points"));
+        }
+    }
+    if !(d.memory_limit_gib.is_finite() && d.memory_limit_gib > 0.0) {
+        return Err(format!("dp.memory_limit_gib = {}: expected a limit > 0 GiB", d.memory_limit_gib));
+    }
+    Ok(())
+}
+
+/// A TOML error as `line L, column C: message` (toml's own rendering also
+/// shows the line and a caret under the key).
+fn toml_message(error: &toml::de::Error, text: &str) -> String {
+    match error.span() {
+        Some(span) => {
+            let line = text[..span.start.min(text.len())].matches('\n').count() + 1;
+            let line_start = text[..span.start.min(text.len())].rfind('\n').map_or(0, |i| i + 1);
+            let column = span.start - line_start + 1;
+            format!("line {line}, column {column}: {}", error.message())
+        }
+        None => error.message().to_string(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+
+    const GOOD: &str = r#"
+name = "t"
+cycle = "nedc"
+baseline = "b/cold"
+
+[[plant]]
+name = "a"
+file = "a.toml"
+
+[[plant]]
+name = "b"
+file = "a.toml"
+
+[criterion]
+c3_engine_switch = 1.0
+
+[[case]]
+name = "cold"
+t0_c = 30.0
+
+[[case]]
+name = "free"
+t0_c = 30.0
+c3_engine_switch = 0.0
+c4_gear_shift = 0.0
+"#;
+
+    fn load(text: &str) -> Result<Study, Error> {
+        let dir = tempfile::tempdir().unwrap();
+        write(dir.path(), "a.toml", "");
+        let path = write(dir.path(), "study.toml", text);
+        Study::load(&path)
+    }
+
+    fn message(text: &str) -> String {
+        load(text).unwrap_err().to_string()
+    }
+
+    #[test]
+    fn a_good_study_loads_with_defaults_and_overrides() {
+        let s = load(GOOD).unwrap();
+        assert_eq!(s.file.step_s, 1.0);
+        assert_eq!(s.baseline().unwrap(), (1, 0));
+        let free = s.file.cases[1].criterion(&s.file.criterion);
+        assert_eq!(free.c3_engine_switch, 0.0);
+        assert_eq!(free.c4_gear_shift, 0.0);
+        assert_eq!(free.c1_fuel_per_kg, 1000.0);
+        let cold = s.file.cases[0].criterion(&s.file.criterion);
+        assert_eq!(cold.c3_engine_switch, 1.0);
+        assert!(s.plant_path(&s.file.plants[0]).ends_with("a.toml"));
+        assert_eq!(s.cycle_arg(), "nedc");
+    }
+
+    #[test]
+    fn unknown_keys_are_named_with_their_line() {
+        let text = GOOD.replace("c3_engine_switch = 1.0", "c3_engine_switch = 1.0\nc9 = 2");
+        let m = message(&text);
+        assert!(m.contains("unknown field `c9`"), "{m}");
+        assert!(m.contains("line 16"), "{m}");
+        assert!(m.contains("study.toml"), "{m}");
+        let m = message(&GOOD.replace("t0_c = 30.0\n\n[[case]]", "t0_c = 30.0\ncolour = 1\n\n[[case]]"));
+        assert!(m.contains("unknown field `colour`"), "{m}");
+    }
+
+    #[test]
+    fn bad_values_name_key_value_and_expectation() {
+        let cases = [
+            (GOOD.replace("name = \"t\"", "name = \"t\"\nstep_s = -1"), "step_s = -1"),
+            (GOOD.replace("c3_engine_switch = 1.0", "c3_engine_switch = -1.0"), "criterion.c3_engine_switch = -1"),
+            (GOOD.replace("c3_engine_switch = 1.0", "soc_min = 0.7"), "soc_min, soc_max = 0.7, 0.6"),
+            (GOOD.replace("t0_c = 30.0\n\n", "t0_c = 300.0\n\n"), "case \"cold\" t0_c = 300"),
+            (GOOD.replace("t0_c = 30.0\n\n", "t0_c = 15.0\n\n"), "inside the DP grid"),
+            (GOOD.replace("baseline = \"b/cold\"", "baseline = \"c/cold\""), "baseline = \"c/cold\""),
+            (GOOD.replace("name = \"b\"", "name = \"a\""), "plant.name = \"a\": expected unique"),
+            (GOOD.replace("file = \"a.toml\"\n\n[[plant]]", "file = \"missing.toml\"\n\n[[plant]]"), "an existing plant file"),
+            (format!("{GOOD}\n[dp]\nsoc_points = 1\n"), "dp.soc_points = 1"),
+        ];
+        for (text, expected) in cases {
+            let m = message(&text);
+            assert!(m.contains(expected), "expected `{expected}` in: {m}");
+        }
+    }
+
+    #[test]
+    fn missing_required_keys_are_named() {
+        let m = message(&GOOD.replace("cycle = \"nedc\"\n", ""));
+        assert!(m.contains("missing field `cycle`"), "{m}");
+    }
+}
