@@ -5,6 +5,7 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
+use crate::space::SNAP;
 use crate::engine::{BestSink, ExtremeSink, Grid, LineNodes, Lookup, ReplaySink};
 use crate::{
     Boundary, DpError, FinalSet, FinalViolation, ForwardMode, NO_CONTROL, NoObserver, Observer, Point, Problem, Settings,
@@ -394,7 +395,8 @@ fn boundary_line<P: Problem>(
     };
     let reaches_lo = |x: f64| extremes(x).max >= next.lo;
     let below_hi = |x: f64| extremes(x).min <= next.hi;
-    let tol = 1e-10 * (ax.max() - ax.min());
+    let step = ax.step();
+    let tol = 0.1 * SNAP * step;
     // Finds the boundary between `f_end` (predicate false) and `t_end` (true).
     let boundary = |mut f_end: f64, mut t_end: f64, pred: &dyn Fn(f64) -> bool| {
         while (t_end - f_end).abs() > tol {
@@ -430,7 +432,15 @@ fn boundary_line<P: Problem>(
         problem.transitions(k, data, &State::new(&[x], &[]), &mut sink);
         sink.total
     };
-    Some(LineNodes { lo, hi, v_lo: cost_at(lo), v_hi: cost_at(hi) })
+    // A line within snapping distance of a grid node is put on the node (so
+    // grid-aligned problems stay exact), unless the node is infeasible.
+    let mut snapped = |x: f64| {
+        let node = ax.value(((x - ax.min()) / step).round().clamp(0.0, (ax.len() - 1) as f64) as usize);
+        let v_node = if (node - x).abs() <= SNAP * step { cost_at(node) } else { f64::INFINITY };
+        if v_node.is_finite() { (node, v_node) } else { (x, cost_at(x)) }
+    };
+    let ((lo, v_lo), (hi, v_hi)) = (snapped(lo), snapped(hi));
+    Some(LineNodes { lo, hi, v_lo, v_hi })
 }
 
 impl ValueFunction {
@@ -587,7 +597,8 @@ impl ValueFunction {
             Boundary::Line => {
                 let nd = self.lines[0];
                 let x = x0.continuous[0];
-                (!(x >= nd.lo - 1e-12 && x <= nd.hi + 1e-12)).then(|| {
+                let tol = SNAP * self.space.continuous()[0].step();
+                (!(x >= nd.lo - tol && x <= nd.hi + tol)).then(|| {
                     format!("initial {} = {x} is outside the band [{}, {}] from which the final window can be reached", self.space.continuous()[0].name(), nd.lo, nd.hi)
                 })
             }

@@ -1,0 +1,59 @@
+//! Parallel and single-threaded runs give bit-identical results.
+
+mod common;
+#[path = "../benches/support/hev4d.rs"]
+mod hev4d;
+#[path = "../examples/dpm_parallel_hev/model.rs"]
+mod model;
+
+use capsimo_dp::*;
+
+fn bits(v: &[f64]) -> Vec<u64> {
+    v.iter().map(|x| x.to_bits()).collect()
+}
+
+fn compare<P: Problem>(p: &P, x0: &Point, boundary: Boundary) {
+    let runs: Vec<(ValueFunction, Trajectory)> = [
+        Solver::builder().parallel(false),
+        Solver::builder().threads(1),
+        Solver::builder().threads(2),
+        Solver::builder().threads(3),
+    ]
+    .into_iter()
+    .map(|b| b.boundary(boundary).build().unwrap().solve(p, x0).unwrap())
+    .collect();
+    let (v0, t0) = &runs[0];
+    for (v, t) in &runs[1..] {
+        for k in 0..=p.stages() {
+            assert_eq!(bits(v.cost_to_go(k).unwrap()), bits(v0.cost_to_go(k).unwrap()), "stage {k}");
+            if let Some(l) = v.level_set(k) {
+                assert_eq!(bits(l), bits(v0.level_set(k).unwrap()));
+            }
+        }
+        let s = p.state_space().num_states().unwrap();
+        for k in 0..p.stages() {
+            for i in 0..s {
+                assert_eq!(v.policy(k, i), v0.policy(k, i));
+            }
+        }
+        assert_eq!(t, t0);
+        assert_eq!(v.stats().evaluations, v0.stats().evaluations);
+    }
+}
+
+#[test]
+fn dpm_benchmark_is_bit_identical() {
+    let cycle = model::Cycle::parse(model::CYCLE_CSV).unwrap();
+    let p = model::DpmHev::new(cycle, 61, 21).unwrap();
+    let x0 = Point::new(vec![0.55], vec![]);
+    for b in [Boundary::Penalty { big: 1000.0 }, Boundary::LevelSet, Boundary::Line] {
+        compare(&p, &x0, b);
+    }
+}
+
+#[test]
+fn synthetic_4d_is_bit_identical() {
+    let p = hev4d::Hev4d::new(4, 9, 4, 3, 6).unwrap();
+    compare(&p, &p.initial(), Boundary::LevelSet);
+    compare(&p, &p.initial(), Boundary::Penalty { big: 1e3 });
+}
