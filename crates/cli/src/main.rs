@@ -11,6 +11,7 @@ use clap::{Parser, Subcommand};
 mod cycles;
 mod maps;
 mod simulate;
+mod trajectory;
 
 /// capsimo: how much fuel can a hybrid powertrain concept save?
 ///

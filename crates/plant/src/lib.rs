@@ -28,6 +28,9 @@
 pub mod contract;
 pub mod cycle;
 pub mod error;
+pub mod ode;
+pub mod reference;
+pub mod simulate;
 
 pub use contract::{
     Enables, InitialState, Observation, Plant, PlantFactory, PlantInfo, PlantInputs, SplitCommand, check_initial_state,
@@ -35,3 +38,5 @@ pub use contract::{
 };
 pub use cycle::{Cycle, CycleError};
 pub use error::PlantError;
+pub use reference::{PlantKind, PlantParams, ReferencePlant, ReferencePlantFactory};
+pub use simulate::{CycleRun, SimulateOptions, simulate_cycle};

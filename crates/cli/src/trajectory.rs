@@ -1,0 +1,107 @@
+//! Writing a simulated demand trajectory to CSV or HDF5, atomically: the data
+//! go to a temporary file in the target's folder, which is renamed over the
+//! target only when complete.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, bail};
+use capsimo_plant::{CycleRun, Observation};
+
+/// The output formats, chosen by extension.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Format {
+    Csv,
+    Hdf5,
+}
+
+fn format_of(path: &Path) -> anyhow::Result<Format> {
+    match path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
+        Some("csv") => Ok(Format::Csv),
+        Some("h5" | "hdf5") => Ok(Format::Hdf5),
+        _ => bail!("{}: unknown output format: expected a .csv, .h5 or .hdf5 file", path.display()),
+    }
+}
+
+/// Fails early (before simulating) for an unknown extension.
+pub fn check_extension(path: &Path) -> anyhow::Result<()> {
+    format_of(path).map(|_| ())
+}
+
+/// Column names with units: the observations plus the demanded speed.
+fn columns() -> Vec<(&'static str, &'static str)> {
+    let mut cols: Vec<_> = Observation::FIELDS.to_vec();
+    cols.insert(1, ("v_dem", "m/s"));
+    cols
+}
+
+fn rows(run: &CycleRun) -> impl Iterator<Item = Vec<f64>> + '_ {
+    run.samples.iter().zip(&run.v_dem_mps).map(|(o, &vd)| {
+        let mut row = o.values().to_vec();
+        row.insert(1, vd);
+        row
+    })
+}
+
+/// A temporary path next to `path`.
+fn temp_path(path: &Path) -> PathBuf {
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
+    path.with_file_name(format!(".{name}.{}.tmp", std::process::id()))
+}
+
+/// Writes the trajectory of `run` to `path` (.csv or .h5/.hdf5).
+pub fn write(path: &Path, run: &CycleRun, plant: &str) -> anyhow::Result<()> {
+    let format = format_of(path)?;
+    let tmp = temp_path(path);
+    let result = match format {
+        Format::Csv => write_csv(&tmp, run, plant),
+        Format::Hdf5 => write_hdf5(&tmp, run, plant),
+    };
+    if let Err(e) = result {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e);
+    }
+    std::fs::rename(&tmp, path).with_context(|| format!("renaming {} to {}", tmp.display(), path.display())).inspect_err(|_| {
+        let _ = std::fs::remove_file(&tmp);
+    })
+}
+
+fn write_csv(path: &Path, run: &CycleRun, plant: &str) -> anyhow::Result<()> {
+    let file = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
+    let mut w = std::io::BufWriter::new(file);
+    writeln!(w, "# capsimo simulate: plant {plant}, cycle {}, soc0 {}, T0 {} degC", run.cycle, run.init.soc, run.init.coolant_temp_c)?;
+    let header: Vec<String> = columns().iter().map(|(n, u)| format!("{n} [{u}]")).collect();
+    writeln!(w, "{}", header.join(","))?;
+    for row in rows(run) {
+        let cells: Vec<String> = row.iter().map(|v| format!("{v}")).collect();
+        writeln!(w, "{}", cells.join(","))?;
+    }
+    w.flush()?;
+    w.get_ref().sync_all()?;
+    Ok(())
+}
+
+fn write_hdf5(path: &Path, run: &CycleRun, plant: &str) -> anyhow::Result<()> {
+    use hdf5::types::VarLenUnicode;
+    let file = hdf5::File::create(path).with_context(|| format!("creating {}", path.display()))?;
+    let attr_str = |loc: &hdf5::Location, name: &str, value: &str| -> anyhow::Result<()> {
+        let v: VarLenUnicode = value.parse().map_err(|e| anyhow::anyhow!("attribute {name}: {e:?}"))?;
+        loc.new_attr::<VarLenUnicode>().create(name)?.write_scalar(&v)?;
+        Ok(())
+    };
+    attr_str(&file, "plant", plant)?;
+    attr_str(&file, "cycle", &run.cycle)?;
+    file.new_attr::<f64>().create("soc0")?.write_scalar(&run.init.soc)?;
+    file.new_attr::<f64>().create("t0_degC")?.write_scalar(&run.init.coolant_temp_c)?;
+    file.new_attr::<f64>().create("fuel_kg")?.write_scalar(&run.fuel_kg)?;
+    file.new_attr::<f64>().create("distance_m")?.write_scalar(&run.distance_m)?;
+    let group = file.create_group("demand")?;
+    let data: Vec<Vec<f64>> = rows(run).collect();
+    for (j, (name, unit)) in columns().iter().enumerate() {
+        let column: Vec<f64> = data.iter().map(|r| r[j]).collect();
+        let ds = group.new_dataset_builder().with_data(&column).create(*name)?;
+        attr_str(&ds, "units", unit)?;
+    }
+    file.flush()?;
+    Ok(())
+}

@@ -1,0 +1,327 @@
+//! Continuous dynamics `f_veh,c` and outputs `g_veh` of the reference plants.
+//!
+//! States (`x_c`): vehicle speed, engine/EM1 shaft speed, half-shaft twist,
+//! soc, coolant temperature, battery polarisation voltage, and an energy
+//! ledger of pure quadratures (not error-controlled). The ECU's command is
+//! held constant between ticks, so the right-hand side is smooth inside every
+//! integration interval.
+
+use super::components::smooth_sign;
+use super::params::{BatteryParams, PlantParams};
+use crate::contract::PlantInputs;
+
+/// Index of the vehicle speed, m/s.
+pub(crate) const V: usize = 0;
+/// Index of the engine/EM1 shaft speed, rad/s.
+pub(crate) const W: usize = 1;
+/// Index of the half-shaft twist at the wheels, rad.
+pub(crate) const PHI: usize = 2;
+/// Index of the state of charge, 1.
+pub(crate) const SOC: usize = 3;
+/// Index of the coolant temperature, °C.
+pub(crate) const TEMP: usize = 4;
+/// Index of the polarisation voltage of the RC branch, V.
+pub(crate) const URC: usize = 5;
+/// First index of the energy ledger, J (see [`Ledger`] for the order).
+pub(crate) const LEDGER: usize = 6;
+/// Number of ledger entries.
+pub(crate) const N_LEDGER: usize = 12;
+/// Number of states.
+pub(crate) const N: usize = LEDGER + N_LEDGER;
+
+/// State of the clutch between EM1 and the transmission.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Clutch {
+    /// Open: no torque to the transmission.
+    Open,
+    /// Slipping: transmits the commanded (signed) clutch torque.
+    Slipping,
+    /// Locked: the shaft drives the half shafts through the gear ratio.
+    Locked,
+}
+
+/// What the ECU commands over one tick (zero-order hold).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Command {
+    /// The engine is fuelled (running).
+    pub fuel: bool,
+    /// Requested engine brake torque (limited to `[-friction, full load]`), N·m.
+    pub ice_nm: f64,
+    /// Requested EM1 torque, N·m.
+    pub em1_nm: f64,
+    /// Requested EM2 torque at the machine, N·m.
+    pub em2_nm: f64,
+    /// Requested friction brake force magnitude, N.
+    pub brake_n: f64,
+    /// Clutch state.
+    pub clutch: Clutch,
+    /// Clutch torque while slipping (positive: shaft drives the car), N·m.
+    pub clutch_nm: f64,
+    /// Engaged gear (0 = neutral).
+    pub gear: u8,
+}
+
+impl Default for Command {
+    fn default() -> Self {
+        Command { fuel: false, ice_nm: 0.0, em1_nm: 0.0, em2_nm: 0.0, brake_n: 0.0, clutch: Clutch::Open, clutch_nm: 0.0, gear: 0 }
+    }
+}
+
+/// Everything the right-hand side computes besides the derivatives.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(crate) struct Outputs {
+    /// Fuel mass flow, kg/s.
+    pub fuel_kg_s: f64,
+    /// Wheel force front + rear + brakes, N.
+    pub f_veh_n: f64,
+    /// Front (transmission) wheel force, N.
+    pub f_front_n: f64,
+    /// EM2 wheel force, N.
+    pub f_em2_n: f64,
+    /// Friction brake force (≤ 0 when moving forward), N.
+    pub f_brake_n: f64,
+    /// Torque of the shaft between EM1 and the transmission, N·m.
+    pub tau_s_nm: f64,
+    /// Actual engine brake torque, N·m.
+    pub ice_nm: f64,
+    /// Actual EM1 torque, N·m.
+    pub em1_nm: f64,
+    /// Actual EM2 torque, N·m.
+    pub em2_nm: f64,
+    /// Engine friction torque magnitude, N·m.
+    pub friction_nm: f64,
+    /// Battery terminal power (positive discharging), W.
+    pub p_batt_w: f64,
+    /// Battery current (positive discharging), A.
+    pub i_batt_a: f64,
+    /// d soc/dt including the external rate, 1/s.
+    pub dsoc: f64,
+    /// d T/dt including the external rate, K/s.
+    pub dtemp: f64,
+}
+
+/// The energy ledger: integrated powers since reset, J.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Ledger {
+    /// Fuel chemical energy burnt.
+    pub fuel_j: f64,
+    /// Chemical energy taken from the battery (`∫ OCV·i_eff dt`).
+    pub battery_chemical_j: f64,
+    /// Engine losses (fuel power − brake power; friction when motored).
+    pub engine_loss_j: f64,
+    /// EM1 and EM2 electrical losses.
+    pub machine_loss_j: f64,
+    /// Battery ohmic, polarisation and coulombic losses.
+    pub battery_loss_j: f64,
+    /// Auxiliary electrical consumption.
+    pub aux_j: f64,
+    /// Transmission, half-shaft damping, clutch slip and clutch-opening losses.
+    pub driveline_loss_j: f64,
+    /// Friction brake work.
+    pub brake_j: f64,
+    /// Rolling-resistance and aerodynamic work.
+    pub road_j: f64,
+    /// Work against gravity (potential energy gained).
+    pub grade_j: f64,
+    /// Work against the external loads `F_load`, `tau_load`.
+    pub external_load_j: f64,
+    /// Energy added by the external soc rate (`soc_ext`) at OCV.
+    pub external_soc_j: f64,
+}
+
+impl Ledger {
+    pub(crate) fn from_state(x: &[f64; N]) -> Ledger {
+        let l = &x[LEDGER..];
+        Ledger {
+            fuel_j: l[0],
+            battery_chemical_j: l[1],
+            engine_loss_j: l[2],
+            machine_loss_j: l[3],
+            battery_loss_j: l[4],
+            aux_j: l[5],
+            driveline_loss_j: l[6],
+            brake_j: l[7],
+            road_j: l[8],
+            grade_j: l[9],
+            external_load_j: l[10],
+            external_soc_j: l[11],
+        }
+    }
+}
+
+/// Parameters pre-computed for the right-hand side.
+#[derive(Clone, Debug)]
+pub(crate) struct Model {
+    /// The parameter file.
+    pub p: PlantParams,
+    /// Equivalent vehicle mass (body + wheels + EM2 rotor), kg.
+    pub m_eq: f64,
+    /// Engine + EM1 inertia, kg·m².
+    pub j_shaft: f64,
+    /// Battery polarisation resistance, Ω.
+    pub r1: f64,
+    /// Battery polarisation capacitance, F.
+    pub c1: f64,
+}
+
+impl Model {
+    pub(crate) fn new(p: PlantParams) -> Model {
+        let r = p.vehicle.wheel_radius_m;
+        let mut j_wheels = 4.0 * p.vehicle.wheel_inertia_kg_m2;
+        if let Some(em2) = &p.em2 {
+            j_wheels += em2.inertia_kg_m2 * em2.reduction_ratio * em2.reduction_ratio;
+        }
+        let m_eq = p.vehicle.mass_kg + j_wheels / (r * r);
+        let j_shaft = p.engine.inertia_kg_m2 + p.em1.inertia_kg_m2;
+        let r1 = p.battery.polarization_resistance_ohm();
+        let c1 = p.battery.polarization_capacitance_f();
+        Model { p, m_eq, j_shaft, r1, c1 }
+    }
+
+    /// Overall ratio of gear `g` (0 for neutral).
+    pub(crate) fn ratio(&self, g: u8) -> f64 {
+        if g == 0 { 0.0 } else { self.p.driveline.gear_ratios[usize::from(g) - 1] }
+    }
+
+    /// Number of forward gears.
+    pub(crate) fn gears(&self) -> u8 {
+        self.p.driveline.gear_ratios.len() as u8
+    }
+
+    /// Kinetic and elastic energy stored in the mechanics, J.
+    pub(crate) fn mechanical_energy_j(&self, x: &[f64; N]) -> f64 {
+        0.5 * self.m_eq * x[V] * x[V]
+            + 0.5 * self.j_shaft * x[W] * x[W]
+            + 0.5 * self.p.driveline.stiffness_nm_per_rad * x[PHI] * x[PHI]
+    }
+
+    /// Energy stored in the polarisation capacitance, J.
+    pub(crate) fn polarization_energy_j(&self, x: &[f64; N]) -> f64 {
+        0.5 * self.c1 * x[URC] * x[URC]
+    }
+
+    /// Evaluates the right-hand side: derivatives into `dx`, outputs returned.
+    pub(crate) fn rhs(&self, x: &[f64; N], cmd: &Command, inp: &PlantInputs, dx: &mut [f64; N]) -> Outputs {
+        let p = &self.p;
+        let en = inp.enables;
+        let r = p.vehicle.wheel_radius_m;
+        let v = x[V];
+        let w = x[W];
+        let soc = x[SOC];
+        let temp = x[TEMP];
+        let urc = x[URC];
+        let ww = v / r;
+
+        // Engine: Willans fuel model, viscosity-dependent friction.
+        let friction = p.engine.friction_nm(w, temp);
+        let friction_signed = friction * w.signum();
+        let fuelled = cmd.fuel && en.ice && w > p.engine.min_fuel_speed_rad_s * 0.5 && w < p.engine.max_speed_rad_s;
+        let (tau_ice, p_fuel) = if fuelled {
+            let tau = cmd.ice_nm.clamp(-friction, p.engine.max_brake_torque_nm(w, temp));
+            (tau, p.engine.fuel_power_w(tau, friction, w))
+        } else {
+            (-friction_signed, 0.0)
+        };
+
+        // EM1 on the shaft.
+        let tau1 = if en.em1 { cmd.em1_nm.clamp(-p.em1.max_regen_nm(w), p.em1.max_torque_nm(w)) } else { 0.0 };
+        let loss1 = if en.em1 { p.em1.loss_w(tau1, w) } else { 0.0 };
+        let p1 = tau1 * w + loss1;
+
+        // EM2 on the rear axle.
+        let (tau2, loss2, f_em2, p2) = match &p.em2 {
+            Some(m) if en.em2 => {
+                let w2 = ww * m.reduction_ratio;
+                let tau = cmd.em2_nm.clamp(-m.max_regen_nm(w2), m.max_torque_nm(w2));
+                let loss = m.loss_w(tau, w2);
+                (tau, loss, tau * m.reduction_ratio / r, tau * w2 + loss)
+            }
+            _ => (0.0, 0.0, 0.0, 0.0),
+        };
+
+        // Battery: R0 + one RC branch, coulombic efficiency when charging.
+        let b: &BatteryParams = &p.battery;
+        let p_batt = p1 + p2 + b.aux_power_w;
+        let ocv = b.ocv_v(soc);
+        let r0 = b.resistance_ohm(soc, p_batt);
+        let i = BatteryParams::current_a(ocv - urc, r0, p_batt);
+        let i_eff = if i > 0.0 { i } else { b.coulombic_efficiency * i };
+        let dsoc = -i_eff / b.capacity_c() + inp.soc_ext_per_s;
+        let durc = i / self.c1 - urc / (self.r1 * self.c1);
+
+        // Driveline: clutch, gearbox (efficiency as a torque loss), half shafts.
+        let d = &p.driveline;
+        let ig = self.ratio(cmd.gear);
+        let eta_loss = 1.0 - d.efficiency;
+        let (tau_in, f_front, dphi, p_drv) = match cmd.clutch {
+            Clutch::Locked if cmd.gear > 0 => {
+                let w_out = w / ig;
+                let dphi = w_out - ww;
+                let tau_sp = d.stiffness_nm_per_rad * x[PHI] + d.damping_nm_s_per_rad * dphi;
+                let tau_loss = eta_loss * tau_sp.abs() * smooth_sign(w_out, 1.0);
+                let tau_in = (tau_sp + tau_loss) / ig;
+                (tau_in, tau_sp / r, dphi, tau_loss * w_out + d.damping_nm_s_per_rad * dphi * dphi)
+            }
+            Clutch::Slipping if cmd.gear > 0 => {
+                let tau_c = cmd.clutch_nm;
+                let tau_out = ig * tau_c;
+                let tau_loss = eta_loss * tau_out.abs() * smooth_sign(ww, 1.0);
+                let w_t = ig * ww;
+                (tau_c, (tau_out - tau_loss) / r, 0.0, tau_loss * ww + tau_c * (w - w_t))
+            }
+            _ => (0.0, 0.0, 0.0, 0.0),
+        };
+        let dw = (tau_ice + tau1 - inp.tau_load_nm - tau_in) / self.j_shaft;
+
+        // Friction brakes and road load.
+        let f_brake = if en.brake { -cmd.brake_n * smooth_sign(v, 3.0 * p.vehicle.standstill_speed_m_per_s) } else { 0.0 };
+        let f_roll = p.vehicle.rolling_n(v, inp.slope_rad);
+        let f_aero = p.vehicle.aero_n(v);
+        let f_grade = p.vehicle.grade_n(inp.slope_rad);
+        let f_veh = f_front + f_em2 + f_brake;
+        let dv = (f_veh - f_roll - f_aero - f_grade - inp.f_load_n) / self.m_eq;
+
+        // Coolant: share of fuel power (friction heat when motored), radiator
+        // through the thermostat, convection, external rate.
+        let t = &p.thermal;
+        let q_in = if p_fuel > 0.0 { t.coolant_heat_fraction * p_fuel } else { friction * w.abs() };
+        let dtemp = (q_in - t.conductance_w_per_k(temp) * (temp - t.ambient_temp_c)) / t.capacity_j_per_k + inp.coolant_ext_k_per_s;
+
+        dx[V] = dv;
+        dx[W] = dw;
+        dx[PHI] = dphi;
+        dx[SOC] = dsoc;
+        dx[TEMP] = dtemp;
+        dx[URC] = durc;
+        let l = &mut dx[LEDGER..];
+        l[0] = p_fuel;
+        l[1] = ocv * i_eff;
+        l[2] = p_fuel - tau_ice * w;
+        l[3] = loss1 + loss2;
+        l[4] = r0 * i * i + urc * urc / self.r1 + ocv * (i_eff - i);
+        l[5] = b.aux_power_w;
+        l[6] = p_drv;
+        l[7] = -f_brake * v;
+        l[8] = (f_roll + f_aero) * v;
+        l[9] = f_grade * v;
+        l[10] = inp.f_load_n * v + inp.tau_load_nm * w;
+        l[11] = ocv * b.capacity_c() * inp.soc_ext_per_s;
+
+        Outputs {
+            fuel_kg_s: p_fuel / p.engine.fuel_lhv_j_per_kg,
+            f_veh_n: f_veh,
+            f_front_n: f_front,
+            f_em2_n: f_em2,
+            f_brake_n: f_brake,
+            tau_s_nm: tau_in + inp.tau_load_nm,
+            ice_nm: tau_ice,
+            em1_nm: tau1,
+            em2_nm: tau2,
+            friction_nm: friction,
+            p_batt_w: p_batt,
+            i_batt_a: i,
+            dsoc,
+            dtemp,
+        }
+    }
+}
