@@ -17,6 +17,7 @@ pub use capsimo_plant as plant;
 pub use capsimo_qsmodel as qsmodel;
 
 pub mod error;
+pub mod hev;
 pub mod study;
 
 pub use error::Error;
