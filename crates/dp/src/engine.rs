@@ -77,9 +77,9 @@ impl Grid {
             cont %= self.cstride[j];
             x[j] = self.values[j][idx[j]];
         }
-        for j in 0..self.dd {
-            d[j] = (disc / self.dstride[j]) as u32;
-            disc %= self.dstride[j];
+        for (dj, &stride) in d.iter_mut().zip(&self.dstride) {
+            *dj = (disc / stride) as u32;
+            disc %= stride;
         }
     }
 
@@ -105,12 +105,11 @@ impl Grid {
     #[inline(always)]
     pub fn locate(&self, x: &[f64], d: &[u32], w: &mut [f64]) -> Option<usize> {
         let mut base = 0usize;
-        for j in 0..self.dd {
-            let dj = d[j] as usize;
-            if dj >= self.dn[j] {
+        for ((&dj, &n), &stride) in d.iter().zip(&self.dn).zip(&self.dstride) {
+            if dj as usize >= n {
                 return None;
             }
-            base += dj * self.dstride[j];
+            base += dj as usize * stride;
         }
         base *= self.n_cont;
         for j in 0..self.dc {
@@ -169,6 +168,23 @@ impl Grid {
         acc
     }
 
+    /// Products of the per-dimension weights for every corner (`dc <= 4`);
+    /// returns the number of corners.
+    #[inline(always)]
+    fn corner_weights(&self, w: &[f64], cw: &mut [f64; 16]) -> usize {
+        let nc = 1usize << self.dc;
+        cw[0] = 1.0;
+        // Corner c's weight is built dimension by dimension (bit j = dim j).
+        for (j, &wj) in w.iter().enumerate() {
+            let half = 1usize << j;
+            for c in 0..half {
+                cw[c + half] = cw[c] * wj;
+                cw[c] *= 1.0 - wj;
+            }
+        }
+        nc
+    }
+
     /// Nearest grid point of `(x, d)` (for the stored-policy forward mode).
     pub fn nearest(&self, x: &[f64], d: &[u32], w: &mut [f64]) -> Option<usize> {
         let base = self.locate(x, d, w)?;
@@ -215,22 +231,36 @@ impl Lookup<'_> {
                 Lookup::Penalty { v } | Lookup::Line { v, .. } => Some((-1.0, lerp(v))),
             };
         }
-        match *self {
-            Lookup::Penalty { v } => {
-                let base = g.locate(x, d, w)?;
-                Some((-1.0, g.interp(base, w, v)))
-            }
-            Lookup::Level { v, l } => {
-                let base = g.locate(x, d, w)?;
-                let lv = g.interp(base, w, l);
-                // An infinite corner (a point with no admissible control at
-                // all) makes the transition infeasible.
-                if !lv.is_finite() {
-                    return None;
+        let base = g.locate(x, d, w)?;
+        if g.dc <= 4 {
+            // Corner weights once, shared by the level set and the value.
+            let mut cw = [0.0f64; 16];
+            let nc = g.corner_weights(w, &mut cw);
+            let sum = |a: &[f64]| {
+                let mut acc = 0.0;
+                for (&wt, &off) in cw[..nc].iter().zip(&g.corners) {
+                    if wt != 0.0 {
+                        acc += wt * a[base + off];
+                    }
                 }
-                Some((lv, g.interp(base, w, v)))
+                acc
+            };
+            return self.combine(sum);
+        }
+        self.combine(|a: &[f64]| g.interp(base, w, a))
+    }
+
+    /// `(level, value)` from an interpolation of the stored arrays. An
+    /// infinite level (a corner with no admissible control at all) makes the
+    /// transition infeasible.
+    #[inline(always)]
+    fn combine(&self, interp: impl Fn(&[f64]) -> f64) -> Option<(f64, f64)> {
+        match *self {
+            Lookup::Level { v, l } => {
+                let lv = interp(l);
+                lv.is_finite().then(|| (lv, interp(v)))
             }
-            Lookup::Line { v, nodes } => line_eval(g, x[0], v, nodes).map(|val| (-1.0, val)),
+            Lookup::Penalty { v } | Lookup::Line { v, .. } => Some((-1.0, interp(v))),
         }
     }
 }

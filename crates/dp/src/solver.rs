@@ -195,10 +195,7 @@ impl Solver {
         let grid = Grid::new(&space, self.settings.out_of_grid).ok_or_else(overflow)?;
         let s = grid.n_states;
         let total = s.checked_mul(n + 1).ok_or_else(overflow)?;
-        let cap = match boundary {
-            Boundary::Penalty { big } => big,
-            _ => f64::INFINITY,
-        };
+        let cap = cap_of(boundary);
 
         let mut values = vec![0.0; total];
         let mut level = if boundary == Boundary::LevelSet { vec![0.0; total] } else { Vec::new() };
@@ -270,7 +267,7 @@ impl Solver {
                 }
                 Boundary::Line => (&mut [][..], Lookup::Line { v: next_v, nodes: lines[k + 1] }),
             };
-            let run = |(ci, (v, l, p)): (usize, (&mut [f64], &mut [f64], &mut [u32]))| {
+            let run = |(ci, (v, l, p)): (usize, Chunk<'_>)| {
                 stage_chunk(problem, &grid, k, &data, lookup, cap, ci * chunk, v, l, p)
             };
             let chunks = split_chunks(cur_v, &mut *cur_l, &mut stage_pol, chunk);
@@ -290,7 +287,7 @@ impl Solver {
             }
             policy.put(k * s, &stage_pol);
             match boundary {
-                Boundary::LevelSet if cur_l.iter().all(|&l| !(l <= 0.0)) => {
+                Boundary::LevelSet if !cur_l.iter().any(|&l| l <= 0.0) => {
                     return Err(DpError::Infeasible { stage: k, reason: unreachable_reason(&space, &final_set) });
                 }
                 Boundary::Line => {
@@ -312,6 +309,31 @@ impl Solver {
         let tr = vf.forward(problem, initial)?;
         Ok((vf, tr))
     }
+}
+
+/// The cap on stage totals: the penalty in penalty mode, none otherwise.
+fn cap_of(boundary: Boundary) -> f64 {
+    match boundary {
+        Boundary::Penalty { big } => big,
+        _ => f64::INFINITY,
+    }
+}
+
+/// Best transition from `state` by `lookup` (stage totals capped at `cap`).
+#[allow(clippy::too_many_arguments)]
+fn best<'a, P: Problem, const RECORD: bool>(
+    problem: &P,
+    grid: &'a Grid,
+    k: usize,
+    data: &P::StageData,
+    lookup: Lookup<'a>,
+    cap: f64,
+    w: &'a mut [f64],
+    state: &State<'_>,
+) -> BestSink<'a, RECORD> {
+    let mut sink = BestSink::<RECORD>::new(grid, lookup, w, cap);
+    problem.transitions(k, data, state, &mut sink);
+    sink
 }
 
 fn add2(a: (u64, u64), b: (u64, u64)) -> (u64, u64) {
@@ -427,11 +449,7 @@ fn boundary_line<P: Problem>(
         return None;
     }
     let mut w = [0.0];
-    let mut cost_at = |x: f64| {
-        let mut sink = BestSink::<false>::new(grid, lookup, &mut w, f64::INFINITY);
-        problem.transitions(k, data, &State::new(&[x], &[]), &mut sink);
-        sink.total
-    };
+    let mut cost_at = |x: f64| best::<P, false>(problem, grid, k, data, lookup, f64::INFINITY, &mut w, &State::new(&[x], &[])).total;
     // A line within snapping distance of a grid node is put on the node (so
     // grid-aligned problems stay exact), unless the node is infeasible.
     let mut snapped = |x: f64| {
@@ -487,12 +505,6 @@ impl ValueFunction {
         }
     }
 
-    fn cap(&self) -> f64 {
-        match self.settings.boundary {
-            Boundary::Penalty { big } => big,
-            _ => f64::INFINITY,
-        }
-    }
 
     /// Forward pass from `initial` with the solver's [`ForwardMode`]. The
     /// problem must be the one (or an identical one) that was solved.
@@ -546,8 +558,7 @@ impl ValueFunction {
                 Some(r) => r,
                 None => {
                     tr.policy_fallbacks += usize::from(self.settings.forward == ForwardMode::Policy);
-                    let mut sink = BestSink::<true>::new(g, self.lookup(k + 1), &mut w, self.cap());
-                    problem.transitions(k, &data, &state, &mut sink);
+                    let sink = best::<P, true>(problem, g, k, &data, self.lookup(k + 1), cap_of(self.settings.boundary), &mut w, &state);
                     if sink.id == NO_CONTROL {
                         return Err(DpError::Infeasible { stage: k, reason: format!("no admissible control at state {cur:?}") });
                     }
@@ -592,7 +603,7 @@ impl ValueFunction {
             }
             Boundary::LevelSet => {
                 let l = g.interp(base, w, &self.level[..g.n_states]);
-                (!(l <= 0.0)).then(|| format!("{} from the initial state {x0:?} (level set {l:.3} > 0)", unreachable_reason(&self.space, &self.final_set).replace(" from any grid state", "")))
+                (l.is_nan() || l > 0.0).then(|| format!("{} from the initial state {x0:?} (level set {l:.3} > 0)", unreachable_reason(&self.space, &self.final_set).replace(" from any grid state", "")))
             }
             Boundary::Line => {
                 let nd = self.lines[0];

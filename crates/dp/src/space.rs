@@ -248,7 +248,7 @@ impl FinalSet {
             let Some(axis) = space.continuous().get(dim) else {
                 return Err(DpError::InvalidProblem { reason: format!("final window on continuous dimension {dim}, which does not exist") });
             };
-            if !(lo <= hi) || hi < axis.min() || lo > axis.max() {
+            if lo.is_nan() || hi.is_nan() || lo > hi || hi < axis.min() || lo > axis.max() {
                 return Err(DpError::InvalidProblem {
                     reason: format!(
                         "final window [{lo}, {hi}] on `{}` is empty or outside its grid [{}, {}]",

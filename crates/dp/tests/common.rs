@@ -167,3 +167,35 @@ pub fn solver(b: Boundary) -> Solver {
 }
 
 pub const ALL: [Boundary; 3] = [Boundary::Penalty { big: 1e6 }, Boundary::LevelSet, Boundary::Line];
+
+/// Transitions of a [`Scripted`] problem: (control, next state, cost).
+pub type Script = fn(usize, f64) -> Vec<(u32, Vec<f64>, f64)>;
+
+/// A one-dimensional problem on x in [0, 1] (3 points) whose transitions are
+/// given by a function of (stage, x): for error-path tests.
+pub struct Scripted {
+    pub space: StateSpace,
+    pub n: usize,
+    pub f: Script,
+}
+
+impl Scripted {
+    pub fn new(n: usize, f: Script) -> Self {
+        Self { space: StateSpace::new(vec![Axis::new("x", 0.0, 1.0, 3).unwrap()], vec![]).unwrap(), n, f }
+    }
+}
+
+impl Problem for Scripted {
+    type StageData = ();
+    fn state_space(&self) -> &StateSpace {
+        &self.space
+    }
+    fn stages(&self) -> usize {
+        self.n
+    }
+    fn transitions<S: TransitionSink>(&self, k: usize, _: &(), x: &State<'_>, sink: &mut S) {
+        for (id, nx, c) in (self.f)(k, x.continuous()[0]) {
+            sink.push(id, &nx, &[], c);
+        }
+    }
+}

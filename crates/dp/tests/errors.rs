@@ -78,40 +78,15 @@ fn bad_final_window_and_terminal_cost() {
 
 #[test]
 fn malformed_transitions_are_rejected() {
-    struct Bad(StateSpace);
-    impl Problem for Bad {
-        type StageData = ();
-        fn state_space(&self) -> &StateSpace {
-            &self.0
-        }
-        fn stages(&self) -> usize {
-            2
-        }
-        fn transitions<S: TransitionSink>(&self, _: usize, _: &(), x: &State<'_>, sink: &mut S) {
-            sink.push(0, &[x.continuous()[0], 1.0], &[], 0.0); // two values for one dim
-        }
-    }
-    let p = Bad(StateSpace::new(vec![Axis::new("x", 0.0, 1.0, 3).unwrap()], vec![]).unwrap());
+    // two values for one continuous dimension
+    let p = Scripted::new(2, |_, x| vec![(0, vec![x, 1.0], 0.0)]);
     let e = solver(Boundary::LevelSet).backward(&p).unwrap_err();
     assert!(matches!(e, DpError::InvalidProblem { .. }) && e.to_string().contains("stage 1"), "{e}");
 }
 
 #[test]
 fn no_admissible_control_anywhere() {
-    struct Dead(StateSpace);
-    impl Problem for Dead {
-        type StageData = ();
-        fn state_space(&self) -> &StateSpace {
-            &self.0
-        }
-        fn stages(&self) -> usize {
-            3
-        }
-        fn transitions<S: TransitionSink>(&self, _: usize, _: &(), x: &State<'_>, sink: &mut S) {
-            sink.push(0, &[x.continuous()[0] + 5.0], &[], 1.0); // always leaves the grid
-        }
-    }
-    let p = Dead(StateSpace::new(vec![Axis::new("x", 0.0, 1.0, 3).unwrap()], vec![]).unwrap());
+    let p = Scripted::new(3, |_, x| vec![(0, vec![x + 5.0], 1.0)]); // always leaves the grid
     let e = solver(Boundary::LevelSet).backward(&p).unwrap_err();
     assert!(matches!(e, DpError::Infeasible { stage: 2, .. }), "{e}");
     let e = solver(Boundary::Penalty { big: 10.0 }).solve(&p, &Point::new(vec![0.0], vec![])).unwrap_err();
@@ -121,20 +96,7 @@ fn no_admissible_control_anywhere() {
 #[test]
 fn clamping_is_explicit() {
     // Next state 1.5 is off the grid [0, 1]: infeasible by default, clamped on request.
-    struct Over(StateSpace);
-    impl Problem for Over {
-        type StageData = ();
-        fn state_space(&self) -> &StateSpace {
-            &self.0
-        }
-        fn stages(&self) -> usize {
-            1
-        }
-        fn transitions<S: TransitionSink>(&self, _: usize, _: &(), _: &State<'_>, sink: &mut S) {
-            sink.push(0, &[1.5], &[], 1.0);
-        }
-    }
-    let p = Over(StateSpace::new(vec![Axis::new("x", 0.0, 1.0, 3).unwrap()], vec![]).unwrap());
+    let p = Scripted::new(1, |_, _| vec![(0, vec![1.5], 1.0)]);
     let x0 = Point::new(vec![0.0], vec![]);
     assert!(solver(Boundary::LevelSet).solve(&p, &x0).is_err());
     let s = Solver::builder().out_of_grid(OutOfGrid::Clamp).build().unwrap();

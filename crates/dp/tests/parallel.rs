@@ -57,3 +57,11 @@ fn synthetic_4d_is_bit_identical() {
     compare(&p, &p.initial(), Boundary::LevelSet);
     compare(&p, &p.initial(), Boundary::Penalty { big: 1e3 });
 }
+
+#[test]
+fn synthetic_4d_has_about_5000_controls_per_state() {
+    let p = hev4d::Hev4d::new(8, 41, 28, 36, 1).unwrap();
+    let vf = Solver::builder().build().unwrap().backward(&p).unwrap();
+    let per_state = vf.stats().evaluations as f64 / p.state_space().num_states().unwrap() as f64;
+    assert!((4000.0..6000.0).contains(&per_state), "{per_state} controls per state");
+}
