@@ -5,4 +5,55 @@
 //! through the [`capsimo_plant::Plant`] contract at gridded constant inputs until
 //! equilibrium, records the static maps `f_ICE`, `f_EM1`, `f_trn`, `f_EM2` with
 //! their operating regions, and evaluates the QS model of eqs. (3)–(4) on them.
+//!
+//! ## A tour
+//! - [`MapGrids`] is the configuration (grids, held states, tolerances; the
+//!   `[maps]` table of a study file, every key defaulted).
+//! - [`MapGenerator`] runs the sweeps in parallel, each worker owning a plant
+//!   from the [`capsimo_plant::PlantFactory`]; [`EquilibriumDetector`] decides
+//!   when a point has settled; a [`GenerationObserver`] sees the progress.
+//! - The result is a [`MapSet`] of typed maps ([`IceMap`], [`Em1Map`],
+//!   [`TrnMap`], [`Em2Map`], [`EngineOff`]) over the regular-grid [`Map3`],
+//!   saved to and loaded from HDF5 ([`MapSet::save`], [`MapSet::load`]).
+//! - [`QsModel::evaluate`] composes them per eqs. (3)–(4) for the DP.
+//!
+//! ```no_run
+//! use capsimo_qsmodel::{Demand, GeneratorOptions, MapGenerator, MapGrids, NoObserver, QsControl, QsModel, QsState};
+//! # fn run(factory: &dyn capsimo_plant::PlantFactory) -> Result<(), capsimo_qsmodel::QsError> {
+//! let generator = MapGenerator::new(factory, MapGrids::default(), GeneratorOptions::default())?;
+//! let (maps, report) = generator.generate(&NoObserver)?;
+//! println!("f_ICE: {} points, {} s simulated", report.ice.points, report.ice.simulated_s);
+//! maps.save(std::path::Path::new("maps.h5"), Some(&report))?;
+//! let qs = QsModel::new(maps);
+//! let r = qs.evaluate(
+//!     &Demand { v_mps: 15.0, f_veh_n: 400.0 },
+//!     &QsState { temp_c: 90.0, soc: 0.5 },
+//!     &QsControl { engine_on: true, gear: 4, tau_ice_nm: 60.0, ..Default::default() },
+//! );
+//! println!("fuel {} kg/s, d soc/dt {} 1/s, feasible {}", r.fuel_kg_s, r.dsoc_per_s, r.feasible);
+//! # Ok(()) }
+//! ```
+//! All quantities are SI (m/s, N, N·m, rad/s, kg, s); coolant temperature in °C.
 #![warn(missing_docs)]
+
+pub mod config;
+pub mod detector;
+pub mod error;
+pub mod generate;
+pub mod grid;
+pub mod io;
+pub mod maps;
+pub mod qs;
+#[cfg(feature = "testing")]
+pub mod testing;
+
+pub use config::{GridSpec, MapGrids};
+pub use detector::{DetectorConfig, EquilibriumDetector, Verdict};
+pub use error::QsError;
+pub use generate::{
+    GenerationObserver, GenerationReport, GeneratorOptions, MapGenerator, MapStats, Mode, NoObserver, PointRecord,
+    PointStatus, UnsettledPoint,
+};
+pub use grid::{Axis, Map3, Table1};
+pub use maps::{Em1Map, Em2Map, EngineOff, IceMap, IceOut, MapKind, MapMeta, MapSet, MapSetInfo, TrnMap, TrnOut};
+pub use qs::{Demand, QsControl, QsModel, QsResult, QsState};

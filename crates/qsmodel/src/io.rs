@@ -1,0 +1,233 @@
+//! Saving and loading a [`MapSet`] as HDF5 (readable by h5py and MATLAB).
+//!
+//! Layout (row-major; every dataset has a `units` attribute):
+//! ```text
+//! /                      attrs format = "capsimo-maps", format_version = 1, plant_name,
+//!                              gears, has_em2, mode, config_toml, [report_json]
+//! /ratios_rad_per_m      [gears]        measured ω_s / v_veh per gear
+//! /<map> (ice, em1, trn, em2)  attrs title (f_ICE…), axes = "x,y,z", outputs = "a,b"
+//!   <x>, <y>, <z>        1-D axes, attrs units, start, step
+//!   <output>…            [nx, ny, nz]   values (extrapolated beyond the bounds)
+//!   feasible             [nx, ny, nz]   uint8, 1 inside the operating region
+//!   <z>_min, <z>_max     [nx, ny]       operating-region bounds of the load axis (NaN: none)
+//! /engine_off            temp [nT], dtemp_dt [nT], dsoc_aux_dt [nT],
+//!                        soc [nS], dsoc_aux_dt_vs_soc [nS]
+//! ```
+//! The file is written to a temporary file in the target's directory and
+//! renamed over the target, so an error never leaves a partial file.
+
+use std::path::{Path, PathBuf};
+use std::str::FromStr;
+
+use hdf5::types::VarLenUnicode;
+use ndarray::{Array1, Array2, Array3};
+
+use crate::error::QsError;
+use crate::generate::GenerationReport;
+use crate::grid::{Axis, Map3, Table1};
+use crate::maps::{Em1Map, Em2Map, EngineOff, IceMap, MapMeta, MapSet, MapSetInfo, TrnMap};
+
+/// Value of the root `format` attribute.
+pub const FORMAT: &str = "capsimo-maps";
+/// Value of the root `format_version` attribute.
+pub const FORMAT_VERSION: u32 = 1;
+
+fn h5err(path: &Path) -> impl Fn(hdf5::Error) -> QsError + '_ {
+    move |e| QsError::Hdf5 { path: path.to_path_buf(), message: e.to_string() }
+}
+
+fn write_str(loc: &hdf5::Location, name: &str, value: &str) -> hdf5::Result<()> {
+    let v = VarLenUnicode::from_str(value).map_err(|e| hdf5::Error::from(e.to_string()))?;
+    loc.new_attr::<VarLenUnicode>().shape(()).create(name)?.write_scalar(&v)
+}
+
+fn read_str(loc: &hdf5::Location, name: &str) -> hdf5::Result<String> {
+    let v: VarLenUnicode = loc.attr(name)?.read_scalar()?;
+    Ok(v.as_str().to_string())
+}
+
+fn write_f64(loc: &hdf5::Location, name: &str, value: f64) -> hdf5::Result<()> {
+    loc.new_attr::<f64>().shape(()).create(name)?.write_scalar(&value)
+}
+
+fn write_axis(group: &hdf5::Group, (name, units): (&str, &str), axis: &Axis) -> hdf5::Result<()> {
+    let ds = group.new_dataset_builder().with_data(&Array1::from(axis.nodes())).create(name)?;
+    write_str(&ds, "units", units)?;
+    write_f64(&ds, "start", axis.start())?;
+    write_f64(&ds, "step", axis.step())
+}
+
+fn read_axis(group: &hdf5::Group, name: &str) -> hdf5::Result<Axis> {
+    let ds = group.dataset(name)?;
+    let n = ds.shape().first().copied().unwrap_or(0);
+    let start: f64 = ds.attr("start")?.read_scalar()?;
+    let step: f64 = ds.attr("step")?.read_scalar()?;
+    Axis::new(start, step, n).map_err(|e| hdf5::Error::from(e.to_string()))
+}
+
+fn write_map<const N: usize>(file: &hdf5::File, meta: &MapMeta, map: &Map3<N>) -> hdf5::Result<()> {
+    let g = file.create_group(meta.name)?;
+    write_str(&g, "title", meta.title)?;
+    write_str(&g, "axes", &meta.axes.map(|a| a.0).join(","))?;
+    write_str(&g, "outputs", &meta.outputs.iter().map(|o| o.0).collect::<Vec<_>>().join(","))?;
+    let axes = map.axes();
+    for (a, m) in axes.iter().zip(meta.axes) {
+        write_axis(&g, m, a)?;
+    }
+    let shape3 = (axes[0].len(), axes[1].len(), axes[2].len());
+    let shape2 = (axes[0].len(), axes[1].len());
+    for (o, (name, units)) in meta.outputs.iter().enumerate() {
+        let data: Vec<f64> = map.values().iter().map(|v| v[o]).collect();
+        let arr = Array3::from_shape_vec(shape3, data).map_err(|e| hdf5::Error::from(e.to_string()))?;
+        let ds = g.new_dataset_builder().with_data(&arr).create(*name)?;
+        write_str(&ds, "units", units)?;
+    }
+    let mask: Vec<u8> = map.feasible().iter().map(|&f| u8::from(f)).collect();
+    let ds = g
+        .new_dataset_builder()
+        .with_data(&Array3::from_shape_vec(shape3, mask).map_err(|e| hdf5::Error::from(e.to_string()))?)
+        .create("feasible")?;
+    write_str(&ds, "units", "1")?;
+    let (zname, zunits) = meta.axes[2];
+    for (suffix, data) in [("min", map.lower()), ("max", map.upper())] {
+        let arr = Array2::from_shape_vec(shape2, data.to_vec()).map_err(|e| hdf5::Error::from(e.to_string()))?;
+        let ds = g.new_dataset_builder().with_data(&arr).create(format!("{zname}_{suffix}").as_str())?;
+        write_str(&ds, "units", zunits)?;
+    }
+    Ok(())
+}
+
+fn read_map<const N: usize>(file: &hdf5::File, meta: &MapMeta) -> hdf5::Result<Map3<N>> {
+    let g = file.group(meta.name)?;
+    let axes = [read_axis(&g, meta.axes[0].0)?, read_axis(&g, meta.axes[1].0)?, read_axis(&g, meta.axes[2].0)?];
+    let nodes = axes[0].len() * axes[1].len() * axes[2].len();
+    let mut values = vec![[0.0; N]; nodes];
+    for (o, (name, _)) in meta.outputs.iter().enumerate() {
+        let data: Vec<f64> = g.dataset(name)?.read_raw()?;
+        if data.len() != nodes {
+            return Err(format!("{}/{name} has {} values for {nodes} nodes", meta.name, data.len()).into());
+        }
+        for (v, d) in values.iter_mut().zip(data) {
+            v[o] = d;
+        }
+    }
+    let feasible: Vec<bool> = g.dataset("feasible")?.read_raw::<u8>()?.into_iter().map(|b| b != 0).collect();
+    let zname = meta.axes[2].0;
+    let lower: Vec<f64> = g.dataset(&format!("{zname}_min"))?.read_raw()?;
+    let upper: Vec<f64> = g.dataset(&format!("{zname}_max"))?.read_raw()?;
+    Map3::new(axes, values, feasible, lower, upper).map_err(|e| hdf5::Error::from(e.to_string()))
+}
+
+fn write_table(g: &hdf5::Group, axis: (&str, &str), table_axis: &Axis, columns: &[(&str, &str, Vec<f64>)]) -> hdf5::Result<()> {
+    write_axis(g, axis, table_axis)?;
+    for (name, units, data) in columns {
+        let ds = g.new_dataset_builder().with_data(&Array1::from(data.clone())).create(*name)?;
+        write_str(&ds, "units", units)?;
+    }
+    Ok(())
+}
+
+fn write_all(file: &hdf5::File, maps: &MapSet, report: Option<&GenerationReport>) -> hdf5::Result<()> {
+    write_str(file, "format", FORMAT)?;
+    file.new_attr::<u32>().shape(()).create("format_version")?.write_scalar(&FORMAT_VERSION)?;
+    write_str(file, "plant_name", &maps.info.plant_name)?;
+    file.new_attr::<u32>().shape(()).create("gears")?.write_scalar(&u32::from(maps.info.gears))?;
+    file.new_attr::<u8>().shape(()).create("has_em2")?.write_scalar(&u8::from(maps.em2.is_some()))?;
+    write_str(file, "mode", &maps.info.mode)?;
+    write_str(file, "config_toml", &maps.info.config_toml)?;
+    if let Some(r) = report {
+        let json = serde_json::to_string(r).map_err(|e| hdf5::Error::from(e.to_string()))?;
+        write_str(file, "report_json", &json)?;
+    }
+    let ds = file.new_dataset_builder().with_data(&Array1::from(maps.info.ratios_rad_per_m.clone())).create("ratios_rad_per_m")?;
+    write_str(&ds, "units", "rad/m")?;
+    write_map(file, &IceMap::META, maps.ice.map())?;
+    write_map(file, &Em1Map::META, maps.em1.map())?;
+    write_map(file, &TrnMap::META, maps.trn.map())?;
+    if let Some(em2) = &maps.em2 {
+        write_map(file, &Em2Map::META, em2.map())?;
+    }
+    let g = file.create_group("engine_off")?;
+    let c = &maps.engine_off.cooling;
+    write_table(
+        &g,
+        ("temp", "degC"),
+        c.axis(),
+        &[
+            ("dtemp_dt", "K/s", c.values().iter().map(|v| v[0]).collect()),
+            ("dsoc_aux_dt", "1/s", c.values().iter().map(|v| v[1]).collect()),
+        ],
+    )?;
+    let a = &maps.engine_off.aux;
+    write_table(&g, ("soc", "1"), a.axis(), &[("dsoc_aux_dt_vs_soc", "1/s", a.values().iter().map(|v| v[0]).collect())])
+}
+
+fn read_all(file: &hdf5::File) -> hdf5::Result<MapSet> {
+    let format = read_str(file, "format")?;
+    let version: u32 = file.attr("format_version")?.read_scalar()?;
+    if format != FORMAT || version != FORMAT_VERSION {
+        return Err(format!("not a capsimo map file (format `{format}` version {version})").into());
+    }
+    let gears: u32 = file.attr("gears")?.read_scalar()?;
+    let has_em2: u8 = file.attr("has_em2")?.read_scalar()?;
+    let info = MapSetInfo {
+        plant_name: read_str(file, "plant_name")?,
+        gears: u8::try_from(gears).map_err(|e| hdf5::Error::from(e.to_string()))?,
+        config_toml: read_str(file, "config_toml")?,
+        mode: read_str(file, "mode")?,
+        ratios_rad_per_m: file.dataset("ratios_rad_per_m")?.read_raw()?,
+    };
+    let g = file.group("engine_off")?;
+    let temp = read_axis(&g, "temp")?;
+    let dt: Vec<f64> = g.dataset("dtemp_dt")?.read_raw()?;
+    let aux_t: Vec<f64> = g.dataset("dsoc_aux_dt")?.read_raw()?;
+    let soc = read_axis(&g, "soc")?;
+    let aux_s: Vec<f64> = g.dataset("dsoc_aux_dt_vs_soc")?.read_raw()?;
+    let to_h5 = |e: QsError| hdf5::Error::from(e.to_string());
+    let engine_off = EngineOff {
+        cooling: Table1::new(temp, dt.into_iter().zip(aux_t).map(|(a, b)| [a, b]).collect()).map_err(to_h5)?,
+        aux: Table1::new(soc, aux_s.into_iter().map(|a| [a]).collect()).map_err(to_h5)?,
+    };
+    Ok(MapSet {
+        ice: IceMap(read_map(file, &IceMap::META)?),
+        em1: Em1Map(read_map(file, &Em1Map::META)?),
+        trn: TrnMap(read_map(file, &TrnMap::META)?),
+        em2: if has_em2 != 0 { Some(Em2Map(read_map(file, &Em2Map::META)?)) } else { None },
+        engine_off,
+        info,
+    })
+}
+
+/// A temporary path next to `path` (same directory, so the rename is atomic).
+fn temp_path(path: &Path) -> PathBuf {
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "maps.h5".into());
+    let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.subsec_nanos());
+    path.with_file_name(format!(".{name}.tmp-{}-{nanos}", std::process::id()))
+}
+
+impl MapSet {
+    /// Saves the maps (and optionally the generation report, as JSON) to
+    /// `path`, atomically.
+    pub fn save(&self, path: &Path, report: Option<&GenerationReport>) -> Result<(), QsError> {
+        let tmp = temp_path(path);
+        let result = (|| {
+            let file = hdf5::File::create(&tmp)?;
+            write_all(&file, self, report)?;
+            file.close()
+        })();
+        if let Err(e) = result {
+            let _ = std::fs::remove_file(&tmp);
+            return Err(h5err(path)(e));
+        }
+        std::fs::rename(&tmp, path).map_err(|e| {
+            let _ = std::fs::remove_file(&tmp);
+            QsError::Hdf5 { path: path.to_path_buf(), message: format!("cannot move the finished file into place: {e}") }
+        })
+    }
+
+    /// Loads maps saved by [`MapSet::save`].
+    pub fn load(path: &Path) -> Result<MapSet, QsError> {
+        let file = hdf5::File::open(path).map_err(h5err(path))?;
+        read_all(&file).map_err(h5err(path))
+    }
+}

@@ -1,0 +1,262 @@
+//! The four maps of the QS model (paper eq. 4) and the engine-off curves, as
+//! typed wrappers over [`Map3`] with fast scalar lookups.
+
+use crate::grid::{Map3, Table1};
+
+/// Names and units of a map's axes and outputs (as saved to HDF5).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct MapMeta {
+    /// Short name (`ice`, `em1`, `trn`, `em2`), also the HDF5 group.
+    pub name: &'static str,
+    /// The paper's name (`f_ICE`, …).
+    pub title: &'static str,
+    /// Axes `[x, y, z]` as (name, unit); `z` is the load axis.
+    pub axes: [(&'static str, &'static str); 3],
+    /// Outputs as (name, unit).
+    pub outputs: &'static [(&'static str, &'static str)],
+}
+
+/// Which map (or curve) a simulation belongs to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum MapKind {
+    /// `f_ICE`.
+    Ice,
+    /// `f_EM1`.
+    Em1,
+    /// `f_trn`.
+    Trn,
+    /// `f_EM2`.
+    Em2,
+    /// The engine-off cooling and auxiliary-drain curves.
+    EngineOff,
+}
+
+impl MapKind {
+    /// All kinds in generation order.
+    pub const ALL: [MapKind; 5] = [MapKind::EngineOff, MapKind::Trn, MapKind::Ice, MapKind::Em1, MapKind::Em2];
+
+    /// Short name (`ice`, `em1`, `trn`, `em2`, `engine_off`).
+    pub fn name(self) -> &'static str {
+        match self {
+            MapKind::Ice => "ice",
+            MapKind::Em1 => "em1",
+            MapKind::Trn => "trn",
+            MapKind::Em2 => "em2",
+            MapKind::EngineOff => "engine_off",
+        }
+    }
+}
+
+/// Outputs of `f_ICE`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct IceOut {
+    /// Fuel mass flow, kg/s.
+    pub fuel_kg_s: f64,
+    /// Natural coolant temperature rate (without external heating), K/s.
+    pub dtemp_k_per_s: f64,
+    /// d soc/dt of the auxiliary load, 1/s.
+    pub dsoc_aux_per_s: f64,
+}
+
+/// `f_ICE(ω_s, τ_ICE, T) → [ṁ_f, Ṫ, soċ_aux]`, axes `[ω_s, T, τ_s]`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct IceMap(pub Map3<3>);
+
+impl IceMap {
+    /// Names and units.
+    pub const META: MapMeta = MapMeta {
+        name: "ice",
+        title: "f_ICE",
+        axes: [("omega_s", "rad/s"), ("temp", "degC"), ("tau_s", "N*m")],
+        outputs: &[("fuel_flow", "kg/s"), ("dtemp_dt", "K/s"), ("dsoc_aux_dt", "1/s")],
+    };
+
+    /// The outputs at shaft speed `omega_rad_s` (rad/s), engine torque
+    /// `tau_nm` (N·m) and coolant temperature `temp_c` (°C); `None` outside
+    /// the operating region.
+    #[inline]
+    pub fn eval(&self, omega_rad_s: f64, tau_nm: f64, temp_c: f64) -> Option<IceOut> {
+        self.0.eval(omega_rad_s, temp_c, tau_nm).map(|[f, t, s]| IceOut {
+            fuel_kg_s: f.max(0.0),
+            dtemp_k_per_s: t,
+            dsoc_aux_per_s: s,
+        })
+    }
+
+    /// Achievable engine torque `(min, max)` at `omega_rad_s` and `temp_c`, N·m;
+    /// the minimum is the drag (motoring) torque. NaN outside the map.
+    #[inline]
+    pub fn torque_bounds(&self, omega_rad_s: f64, temp_c: f64) -> (f64, f64) {
+        self.0.bounds(omega_rad_s, temp_c)
+    }
+
+    /// The underlying grid map.
+    pub fn map(&self) -> &Map3<3> {
+        &self.0
+    }
+}
+
+/// `f_EM1(ω_s, τ_EM1, soc) → soċ_EM1`, axes `[ω_s, soc, τ_EM1]`. `τ_EM1` is
+/// the machine's own torque (shaft torque minus the drag of the unfuelled
+/// ICE), and `soċ_EM1` excludes the auxiliary drain.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Em1Map(pub Map3<1>);
+
+impl Em1Map {
+    /// Names and units.
+    pub const META: MapMeta = MapMeta {
+        name: "em1",
+        title: "f_EM1",
+        axes: [("omega_s", "rad/s"), ("soc", "1"), ("tau_em1", "N*m")],
+        outputs: &[("dsoc_em1_dt", "1/s")],
+    };
+
+    /// d soc/dt of EM1 (1/s) at `omega_rad_s` (rad/s), EM1 torque `tau_nm`
+    /// (N·m, > 0 motoring) and `soc`; `None` outside the operating region.
+    #[inline]
+    pub fn eval(&self, omega_rad_s: f64, tau_nm: f64, soc: f64) -> Option<f64> {
+        self.0.eval(omega_rad_s, soc, tau_nm).map(|[d]| d)
+    }
+
+    /// Achievable EM1 torque `(min, max)`, N·m; NaN outside the map.
+    #[inline]
+    pub fn torque_bounds(&self, omega_rad_s: f64, soc: f64) -> (f64, f64) {
+        self.0.bounds(omega_rad_s, soc)
+    }
+
+    /// The underlying grid map.
+    pub fn map(&self) -> &Map3<1> {
+        &self.0
+    }
+}
+
+/// Outputs of `f_trn`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TrnOut {
+    /// Shaft speed, rad/s.
+    pub omega_s_rad_s: f64,
+    /// Shaft torque the transmission needs, N·m.
+    pub tau_s_nm: f64,
+}
+
+/// `f_trn(γ, v_veh, F_trn) → [ω_s, τ_s]`, axes `[γ, v_veh, F_trn]` (γ = 1..=gears).
+#[derive(Clone, Debug, PartialEq)]
+pub struct TrnMap(pub Map3<2>);
+
+impl TrnMap {
+    /// Names and units.
+    pub const META: MapMeta = MapMeta {
+        name: "trn",
+        title: "f_trn",
+        axes: [("gear", "1"), ("v_veh", "m/s"), ("f_trn", "N")],
+        outputs: &[("omega_s", "rad/s"), ("tau_s", "N*m")],
+    };
+
+    /// Shaft speed and torque in `gear` (≥ 1) at `v_mps` (m/s) for the
+    /// transmission output force `f_n` (N); `None` outside the region.
+    #[inline]
+    pub fn eval(&self, gear: u8, v_mps: f64, f_n: f64) -> Option<TrnOut> {
+        self.0.eval(f64::from(gear), v_mps, f_n).map(|[w, t]| TrnOut { omega_s_rad_s: w, tau_s_nm: t })
+    }
+
+    /// Achievable transmission force `(min, max)` in `gear` at `v_mps`, N.
+    #[inline]
+    pub fn force_bounds(&self, gear: u8, v_mps: f64) -> (f64, f64) {
+        self.0.bounds(f64::from(gear), v_mps)
+    }
+
+    /// The underlying grid map.
+    pub fn map(&self) -> &Map3<2> {
+        &self.0
+    }
+}
+
+/// `f_EM2(v_veh, F_EM2, soc) → soċ_EM2`, axes `[v_veh, soc, F_EM2]`,
+/// excluding the auxiliary drain.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Em2Map(pub Map3<1>);
+
+impl Em2Map {
+    /// Names and units.
+    pub const META: MapMeta = MapMeta {
+        name: "em2",
+        title: "f_EM2",
+        axes: [("v_veh", "m/s"), ("soc", "1"), ("f_em2", "N")],
+        outputs: &[("dsoc_em2_dt", "1/s")],
+    };
+
+    /// d soc/dt of EM2 (1/s) at `v_mps` (m/s), force `f_n` (N, > 0 driving)
+    /// and `soc`; `None` outside the operating region.
+    #[inline]
+    pub fn eval(&self, v_mps: f64, f_n: f64, soc: f64) -> Option<f64> {
+        self.0.eval(v_mps, soc, f_n).map(|[d]| d)
+    }
+
+    /// Achievable EM2 force `(min, max)` at `v_mps` and `soc`, N.
+    #[inline]
+    pub fn force_bounds(&self, v_mps: f64, soc: f64) -> (f64, f64) {
+        self.0.bounds(v_mps, soc)
+    }
+
+    /// The underlying grid map.
+    pub fn map(&self) -> &Map3<1> {
+        &self.0
+    }
+}
+
+/// What the QS model needs while the engine is off: the natural coolant rate
+/// and auxiliary drain vs temperature, and the auxiliary drain vs soc (used to
+/// net the EM maps).
+#[derive(Clone, Debug, PartialEq)]
+pub struct EngineOff {
+    /// Over coolant temperature (°C): `[dT/dt (K/s), d soc_aux/dt (1/s)]`.
+    pub cooling: Table1<2>,
+    /// Over soc: `[d soc_aux/dt (1/s)]`.
+    pub aux: Table1<1>,
+}
+
+impl EngineOff {
+    /// Natural coolant rate with the engine off at `temp_c` (°C), K/s.
+    #[inline]
+    pub fn dtemp_k_per_s(&self, temp_c: f64) -> f64 {
+        self.cooling.eval(temp_c)[0]
+    }
+
+    /// Auxiliary d soc/dt with the engine off, 1/s.
+    #[inline]
+    pub fn dsoc_aux_per_s(&self, temp_c: f64) -> f64 {
+        self.cooling.eval(temp_c)[1]
+    }
+}
+
+/// Facts about how a map set was made.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MapSetInfo {
+    /// The plant's name.
+    pub plant_name: String,
+    /// Forward gears of the plant.
+    pub gears: u8,
+    /// The generating configuration ([`crate::MapGrids`]) as TOML.
+    pub config_toml: String,
+    /// `adaptive` or `fixed_horizon`.
+    pub mode: String,
+    /// Measured overall ratio `ω_s / v_veh` per gear 1..=gears, rad/m (NaN if unknown).
+    pub ratios_rad_per_m: Vec<f64>,
+}
+
+/// The complete quasi-static model data of one plant.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MapSet {
+    /// `f_ICE`.
+    pub ice: IceMap,
+    /// `f_EM1`.
+    pub em1: Em1Map,
+    /// `f_trn`.
+    pub trn: TrnMap,
+    /// `f_EM2` (`None` for a plant without EM2).
+    pub em2: Option<Em2Map>,
+    /// Engine-off curves.
+    pub engine_off: EngineOff,
+    /// Provenance.
+    pub info: MapSetInfo,
+}
