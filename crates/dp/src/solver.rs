@@ -267,9 +267,8 @@ impl Solver {
                 }
                 Boundary::Line => (&mut [][..], Lookup::Line { v: next_v, nodes: lines[k + 1] }),
             };
-            let run = |(ci, (v, l, p)): (usize, Chunk<'_>)| {
-                stage_chunk(problem, &grid, k, &data, lookup, cap, ci * chunk, v, l, p)
-            };
+            let st = Stage { problem, grid: &grid, k, data: &data, lookup, cap };
+            let run = |(ci, (v, l, p)): (usize, Chunk<'_>)| stage_chunk(&st, ci * chunk, v, l, p);
             let chunks = split_chunks(cur_v, &mut *cur_l, &mut stage_pol, chunk);
             let (ev, bad) = match (&self.pool, self.settings.parallel) {
                 (_, false) => chunks.into_iter().enumerate().map(run).fold((0, 0), add2),
@@ -291,7 +290,7 @@ impl Solver {
                     return Err(DpError::Infeasible { stage: k, reason: unreachable_reason(&space, &final_set) });
                 }
                 Boundary::Line => {
-                    lines[k] = boundary_line(problem, &grid, &space, k, &data, lookup, lines[k + 1])
+                    lines[k] = boundary_line(&st, &space, lines[k + 1])
                         .ok_or_else(|| DpError::Infeasible { stage: k, reason: unreachable_reason(&space, &final_set) })?;
                 }
                 _ => {}
@@ -319,21 +318,25 @@ fn cap_of(boundary: Boundary) -> f64 {
     }
 }
 
-/// Best transition from `state` by `lookup` (stage totals capped at `cap`).
-#[allow(clippy::too_many_arguments)]
-fn best<'a, P: Problem, const RECORD: bool>(
-    problem: &P,
+/// Everything one stage of either pass needs: the problem, its prepared
+/// stage data, and the cost-to-go of the next stage.
+struct Stage<'a, P: Problem> {
+    problem: &'a P,
     grid: &'a Grid,
     k: usize,
-    data: &P::StageData,
+    data: &'a P::StageData,
     lookup: Lookup<'a>,
+    /// Stage totals are capped at this (the penalty), `INFINITY` otherwise.
     cap: f64,
-    w: &'a mut [f64],
-    state: &State<'_>,
-) -> BestSink<'a, RECORD> {
-    let mut sink = BestSink::<RECORD>::new(grid, lookup, w, cap);
-    problem.transitions(k, data, state, &mut sink);
-    sink
+}
+
+impl<'a, P: Problem> Stage<'a, P> {
+    /// The best transition from `state`.
+    fn best<const RECORD: bool>(&self, w: &'a mut [f64], state: &State<'_>) -> BestSink<'a, RECORD> {
+        let mut sink = BestSink::<RECORD>::new(self.grid, self.lookup, w, self.cap);
+        self.problem.transitions(self.k, self.data, state, &mut sink);
+        sink
+    }
 }
 
 fn add2(a: (u64, u64), b: (u64, u64)) -> (u64, u64) {
@@ -359,27 +362,16 @@ fn split_chunks<'a>(mut v: &'a mut [f64], mut l: &'a mut [f64], mut p: &'a mut [
 /// One chunk of one stage of the backward recursion: every grid point's
 /// minimum is computed independently, so the result does not depend on how
 /// the stage is split between threads.
-#[allow(clippy::too_many_arguments)]
-fn stage_chunk<P: Problem>(
-    problem: &P,
-    grid: &Grid,
-    k: usize,
-    data: &P::StageData,
-    lookup: Lookup<'_>,
-    cap: f64,
-    start: usize,
-    v: &mut [f64],
-    l: &mut [f64],
-    p: &mut [u32],
-) -> (u64, u64) {
+fn stage_chunk<P: Problem>(st: &Stage<'_, P>, start: usize, v: &mut [f64], l: &mut [f64], p: &mut [u32]) -> (u64, u64) {
+    let grid = st.grid;
     let mut sc = grid.scratch();
-    let mut sink = BestSink::<false>::new(grid, lookup, &mut sc.w, cap);
+    let mut sink = BestSink::<false>::new(grid, st.lookup, &mut sc.w, st.cap);
     for (off, (vo, po)) in v.iter_mut().zip(p.iter_mut()).enumerate() {
         let i = start + off;
         grid.decode(i, &mut sc.idx, &mut sc.x, &mut sc.d);
         sink.reset();
-        problem.transitions(k, data, &State::on_grid(&sc.x, &sc.d, &sc.idx, i), &mut sink);
-        *vo = if sink.id == NO_CONTROL { cap } else { sink.total };
+        st.problem.transitions(st.k, st.data, &State::on_grid(&sc.x, &sc.d, &sc.idx, i), &mut sink);
+        *vo = if sink.id == NO_CONTROL { st.cap } else { sink.total };
         *po = sink.id;
         if let Some(lo) = l.get_mut(off) {
             *lo = sink.min_level;
@@ -400,19 +392,11 @@ fn unreachable_reason(space: &StateSpace, fs: &FinalSet) -> String {
 /// largest reachable next state meets `lo_{k+1}`, `hi_k` where the smallest
 /// meets `hi_{k+1}` (bisection on the problem's own transitions). `None` when
 /// the band is empty.
-fn boundary_line<P: Problem>(
-    problem: &P,
-    grid: &Grid,
-    space: &StateSpace,
-    k: usize,
-    data: &P::StageData,
-    lookup: Lookup<'_>,
-    next: LineNodes,
-) -> Option<LineNodes> {
+fn boundary_line<P: Problem>(st: &Stage<'_, P>, space: &StateSpace, next: LineNodes) -> Option<LineNodes> {
     let ax = &space.continuous()[0];
     let extremes = |x: f64| {
         let mut s = ExtremeSink { max: f64::NEG_INFINITY, min: f64::INFINITY };
-        problem.transitions(k, data, &State::new(&[x], &[]), &mut s);
+        st.problem.transitions(st.k, st.data, &State::new(&[x], &[]), &mut s);
         s
     };
     let reaches_lo = |x: f64| extremes(x).max >= next.lo;
@@ -449,7 +433,7 @@ fn boundary_line<P: Problem>(
         return None;
     }
     let mut w = [0.0];
-    let mut cost_at = |x: f64| best::<P, false>(problem, grid, k, data, lookup, f64::INFINITY, &mut w, &State::new(&[x], &[])).total;
+    let mut cost_at = |x: f64| st.best::<false>(&mut w, &State::new(&[x], &[])).total;
     // A line within snapping distance of a grid node is put on the node (so
     // grid-aligned problems stay exact), unless the node is infeasible.
     let mut snapped = |x: f64| {
@@ -558,7 +542,8 @@ impl ValueFunction {
                 Some(r) => r,
                 None => {
                     tr.policy_fallbacks += usize::from(self.settings.forward == ForwardMode::Policy);
-                    let sink = best::<P, true>(problem, g, k, &data, self.lookup(k + 1), cap_of(self.settings.boundary), &mut w, &state);
+                    let st = Stage { problem, grid: g, k, data: &data, lookup: self.lookup(k + 1), cap: cap_of(self.settings.boundary) };
+                    let sink = st.best::<true>(&mut w, &state);
                     if sink.id == NO_CONTROL {
                         return Err(DpError::Infeasible { stage: k, reason: format!("no admissible control at state {cur:?}") });
                     }
