@@ -10,6 +10,7 @@ use clap::{Parser, Subcommand};
 
 mod cycles;
 mod maps;
+mod run;
 mod simulate;
 mod trajectory;
 
@@ -35,6 +36,10 @@ enum Command {
     Simulate(simulate::Args),
     /// Generate the quasi-static maps of a plant and save them to HDF5.
     Maps(maps::Args),
+    /// Run a study: demand, maps, DP per case, verification, Table 1.
+    Run(run::RunArgs),
+    /// Validate a study file and estimate the DP's memory and time.
+    Check(run::CheckArgs),
 }
 
 fn main() -> ExitCode {
@@ -43,6 +48,8 @@ fn main() -> ExitCode {
         Command::Cycles(args) => cycles::run(&args),
         Command::Simulate(args) => simulate::run(&args),
         Command::Maps(args) => maps::run(&args),
+        Command::Run(args) => run::run(&args),
+        Command::Check(args) => run::check(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

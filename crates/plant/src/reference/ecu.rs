@@ -59,6 +59,8 @@ pub(crate) struct Ecu {
     phase_timer_s: f64,
     shift_timer_s: f64,
     speed_integ_nm: f64,
+    braking_timer_s: f64,
+    low_demand_timer_s: f64,
 }
 
 /// Torque limits of the shaft machines and the front force conversion.
@@ -88,6 +90,8 @@ impl Ecu {
             phase_timer_s: 0.0,
             shift_timer_s: 1e3,
             speed_integ_nm: 0.0,
+            braking_timer_s: 0.0,
+            low_demand_timer_s: 0.0,
         }
     }
 
@@ -181,7 +185,9 @@ impl Ecu {
         let eta = p.driveline.efficiency;
         let feasible = |g: u8| {
             let wg = m.ratio(g) * ww;
-            if wg > c.shift_max_speed_rad_s {
+            // A gear other than the current one must leave room below the upshift speed.
+            let margin = if g == current { 0.0 } else { 2.0 * c.shift_hysteresis_rad_s };
+            if wg > c.shift_max_speed_rad_s - margin {
                 return false;
             }
             if f_dem <= 0.0 {
@@ -207,10 +213,17 @@ impl Ecu {
         }
         if best == 0 {
             // Too slow for every gear's threshold: the lowest gear that is not over-revving.
-            best = (1..=n).find(|&g| m.ratio(g) * ww <= c.shift_max_speed_rad_s).unwrap_or(n);
+            // Too slow for every threshold: the lowest gear with room below the upshift speed.
+            let room = c.shift_max_speed_rad_s - 2.0 * c.shift_hysteresis_rad_s;
+            best = (1..=n).find(|&g| m.ratio(g) * ww <= room).unwrap_or(n);
         }
         if initial {
             return best;
+        }
+        // No new decision while a shift is under way (unless the engine over-revs).
+        let shifting = matches!(self.phase, Phase::Syncing | Phase::Slipping) && self.shift_timer_s < c.shift_min_dwell_s;
+        if shifting && m.ratio(current) * ww <= c.shift_max_speed_rad_s {
+            return current;
         }
         let current_ok = feasible(current) && m.ratio(current) * ww >= p.engine.min_fuel_speed_rad_s;
         if best > current && self.shift_timer_s < c.shift_min_dwell_s && current_ok {
@@ -251,13 +264,7 @@ impl Ecu {
         let p_el_chg = p_chg + aux;
         let regen_fade = (v / c.regen_min_speed_mps.max(1e-3)).clamp(0.0, 1.0);
         let mut lim = Limits { t1_min: 0.0, t1_max: 0.0, f2_min: 0.0, f2_max: 0.0, friction: 0.0, t_ice_max: 0.0 };
-        if let (Some(m2), true) = (&p.em2, em2) {
-            let w2 = ww * m2.reduction_ratio;
-            let t_max = m2.max_torque_nm(w2).min(m2.torque_for_power_nm(p_el_dis, w2));
-            let t_min = -m2.max_regen_nm(w2).min(-m2.torque_for_power_nm(-p_el_chg, w2)) * regen_fade;
-            lim.f2_max = t_max * m2.reduction_ratio / r;
-            lim.f2_min = t_min * m2.reduction_ratio / r;
-        }
+        Self::em2_limits(m, &mut lim, ww, p_el_dis, p_el_chg, em2, regen_fade);
 
         // Gear.
         let gear_target = match inp.gear_hold {
@@ -274,6 +281,14 @@ impl Ecu {
         let series_ok = em2 && en.ice && en.em1 && !soc_ok && v <= c.series_max_speed_mps * widen && p_dem <= c.ev_max_power_w * widen && f_dem <= 0.9 * lim.f2_max.max(0.0);
         let ev_ok = em2 && soc_ok && low_demand && f_dem <= 0.9 * lim.f2_max.max(0.0);
         let braking = f_dem < 0.0;
+        // Low demand must hold for a while before the engine stops or decouples.
+        self.low_demand_timer_s = if low_demand || braking { self.low_demand_timer_s + dt } else { 0.0 };
+        let low_sustained = self.low_demand_timer_s >= 2.0;
+        // Demand beyond electric driving: start now, whatever the dwell.
+        let urgent = p_dem > c.ev_max_power_w * (1.0 + hyst) || self.sat_pos && f_dem > 0.0;
+        self.braking_timer_s = if braking { self.braking_timer_s + dt } else { 0.0 };
+        // A short lift-off does not decouple a running engine.
+        let sustained_braking = self.braking_timer_s >= 1.5;
         let mut electric = if !front_possible {
             true
         } else if !em2 {
@@ -282,9 +297,9 @@ impl Ecu {
             // A replayed split decides itself: coupled unless the gear is neutral.
             false
         } else if braking {
-            self.electric || self.engine_timer_s >= c.engine_min_on_s || !self.engine_on
+            self.electric || !self.engine_on || sustained_braking && self.engine_timer_s >= c.engine_min_on_s
         } else {
-            ev_ok || series_ok
+            (ev_ok || series_ok) && (self.electric || low_sustained || !self.engine_on)
         };
         if electric != self.electric && front_possible && self.mode_timer_s < 1.0 && split.engine_on.is_none() {
             electric = self.electric;
@@ -295,16 +310,19 @@ impl Ecu {
         }
 
         // Engine on/off.
+        let min_fuel_speed = p.engine.min_fuel_speed_rad_s;
         let sole_ice = en.ice && !en.em1 && !em2;
         let mut on = if em2 {
             if self.electric { series_ok || (!soc_ok && v <= c.series_max_speed_mps && en.em1) && !braking } else { true }
         } else {
             // Mild (or combined with EM2 disabled): stop when braking or at low demand.
             let em1_can = en.em1 && p_el_dis > 1000.0;
-            let want = !(braking || (soc_ok && low_demand && em1_can));
-            want || !em1_can && !braking
+            // Braking needs no stop: the engine is unfuelled (fuel cut) anyway.
+            let want = !(soc_ok && low_sustained && em1_can && !braking) || braking && self.engine_on && !low_sustained;
+            let stopped = w < min_fuel_speed && v < 0.5;
+            (want || !em1_can) && !stopped
         };
-        let mut forced = false;
+        let mut forced = urgent && on && !self.engine_on;
         if sole_ice {
             on = true;
             forced = true;
@@ -359,11 +377,21 @@ impl Ecu {
             if self.phase == Phase::Syncing {
                 if slip.abs() < p.driveline.lock_slip_rad_s && self.phase_timer_s >= p.driveline.shift_time_s - 1e-9 && !needs_idle {
                     self.set_phase(Phase::Locked);
-                } else if self.phase_timer_s >= p.driveline.sync_timeout_s || (needs_idle && fuelled_now && self.phase_timer_s >= p.driveline.shift_time_s) {
+                } else if self.phase_timer_s >= p.driveline.sync_timeout_s
+                    || (self.phase_timer_s >= p.driveline.shift_time_s - 1e-9 && (slip > 0.0 && w > idle || needs_idle && fuelled_now))
+                {
+                    // Upshift (shaft faster than the gearbox): close slipping, the
+                    // clutch pulls the shaft down while it drives the car.
                     self.set_phase(Phase::Slipping);
                 }
-            } else if self.phase == Phase::Slipping && slip.abs() < p.driveline.lock_slip_rad_s && !needs_idle {
-                self.set_phase(Phase::Locked);
+            } else if self.phase == Phase::Slipping {
+                let bump_start = !fuelled_now && !en.em1;
+                if slip.abs() < p.driveline.lock_slip_rad_s && !needs_idle {
+                    self.set_phase(Phase::Locked);
+                } else if slip < 0.0 && !bump_start {
+                    // The shaft fell below the gearbox: open and synchronise again.
+                    self.set_phase(Phase::Syncing);
+                }
             }
         }
 
@@ -399,12 +427,11 @@ impl Ecu {
                 (ice, em1, 0.0, f_front)
             }
             Phase::Open | Phase::Syncing => {
+                // The shaft first (cranking, synchronising, generating), EM2 with what is left.
+                self.em1_limits(m, &mut lim, w, p_el_dis, p_el_chg, en.em1, 1.0);
                 if em2 {
                     f2 = split.em2_force_n.unwrap_or(f_dem).clamp(lim.f2_min, lim.f2_max);
                 }
-                let p_left_dis = (p_el_dis - (f2 * v).max(0.0) / 0.9).max(0.0);
-                let p_left_chg = (p_el_chg + (f2 * v).min(0.0) * 0.9).max(0.0);
-                self.em1_limits(m, &mut lim, w, p_left_dis, p_left_chg, en.em1, 1.0);
                 let target = if self.phase == Phase::Syncing {
                     Some(if self.engine_on { w_sync.max(idle) } else { w_sync })
                 } else if self.engine_on {
@@ -426,6 +453,11 @@ impl Ecu {
                         (-lim.friction, 0.0)
                     }
                 };
+                if em2 {
+                    let p1 = if en.em1 { Self::em1_power_w(m, em1, w) } else { 0.0 };
+                    Self::em2_limits(m, &mut lim, ww, p_el_dis - p1, p_el_chg + p1, em2, regen_fade);
+                    f2 = f2.clamp(lim.f2_min, lim.f2_max);
+                }
                 (ice, em1, 0.0, 0.0)
             }
             Phase::Slipping => {
@@ -442,9 +474,11 @@ impl Ecu {
                 } else {
                     -(m.j_shaft * (-slip) / (4.0 * dt)).clamp(5.0, 0.3 * cap)
                 };
-                let target = if fuel || self.engine_on { idle.max(w_sync) } else { w_sync };
+                // Aim a little above the gearbox speed so that the slip closes from above.
+                let target = (w_sync + 0.5 * p.driveline.lock_slip_rad_s).max(if self.engine_on { idle } else { 0.0 });
                 let (ice, em1) = if slip >= 0.0 || fuel {
-                    self.speed_control(m, &lim, target, w, clutch_nm, 0.0, fuel, en.em1, dt)
+                    // The engine feeds the clutch torque forward, EM1 corrects the speed.
+                    self.speed_control(m, &lim, target, w, clutch_nm, clutch_nm, fuel, en.em1, dt)
                 } else {
                     (-lim.friction, 0.0)
                 };
@@ -476,6 +510,24 @@ impl Ecu {
         self.phase_timer_s = 0.0;
     }
 
+    /// EM2 wheel-force limits from its curve and the electrical budget.
+    fn em2_limits(m: &Model, lim: &mut Limits, ww: f64, p_dis: f64, p_chg: f64, enabled: bool, regen_fade: f64) {
+        lim.f2_min = 0.0;
+        lim.f2_max = 0.0;
+        if let (Some(m2), true) = (&m.p.em2, enabled) {
+            let w2 = ww * m2.reduction_ratio;
+            let t_max = m2.max_torque_nm(w2).min(m2.torque_for_power_nm(p_dis.max(0.0), w2)).max(0.0);
+            let t_min = -m2.max_regen_nm(w2).min(-m2.torque_for_power_nm(-p_chg.max(0.0), w2)).max(0.0) * regen_fade;
+            lim.f2_max = t_max * m2.reduction_ratio / m.p.vehicle.wheel_radius_m;
+            lim.f2_min = t_min * m2.reduction_ratio / m.p.vehicle.wheel_radius_m;
+        }
+    }
+
+    /// Electrical power of EM1 at torque `tau` and speed `w` (the ECU's estimate), W.
+    fn em1_power_w(m: &Model, tau: f64, w: f64) -> f64 {
+        tau * w + m.p.em1.loss_w(tau, w)
+    }
+
     /// EM1 torque limits from its curve and the electrical budget.
     #[allow(clippy::too_many_arguments)]
     fn em1_limits(&self, m: &Model, lim: &mut Limits, w: f64, p_dis: f64, p_chg: f64, enabled: bool, regen_fade: f64) {
@@ -502,7 +554,9 @@ impl Ecu {
             None if tau_dem <= 0.0 => -lim.friction,
             None => {
                 let charge = (c.lps_torque_per_soc_nm * (c.soc_target - soc)).clamp(-c.lps_max_torque_nm, c.lps_max_torque_nm);
-                let floor = if soc < m.p.battery.soc_max - 0.05 { c.lps_min_load_fraction * lim.t_ice_max } else { 0.0 };
+                // Raise the load point towards efficient torque only below the target soc.
+                let below = ((c.soc_target + 0.02 - soc) / 0.04).clamp(0.0, 1.0);
+                let floor = below * c.lps_min_load_fraction * lim.t_ice_max;
                 (tau_dem + charge).max(floor).clamp(0.0, lim.t_ice_max)
             }
         };

@@ -254,15 +254,17 @@ impl Plant for ReferencePlant {
         }
         let tick = self.model.p.controller.tick_s;
         let t_end = self.t + dt_s;
+        // Times within `eps` of a tick count as the tick (no slivers from rounding).
+        let eps = 1e-6 * tick;
         while self.t < t_end {
             let next_tick = self.ticks as f64 * tick;
-            if self.t >= next_tick - 1e-9 * tick {
+            if self.t >= next_tick - eps {
                 let cmd = self.ecu.tick(&self.model, &self.x, &self.inputs, tick);
                 self.apply(cmd);
                 self.ticks += 1;
                 continue;
             }
-            let t1 = if next_tick < t_end - 1e-12 { next_tick } else { t_end };
+            let t1 = if next_tick < t_end - eps { next_tick } else { t_end };
             let model = &self.model;
             let cmd = self.cmd;
             let inputs = self.inputs;
