@@ -254,8 +254,8 @@ impl Default for SignalScales {
             tau_s_nm: 2.0,
             f_veh_n: 20.0,
             fuel_kg_s: 1e-4,
-            dsoc_per_s: 1e-5,
-            dtemp_k_per_s: 1e-3,
+            dsoc_per_s: 1e-4,
+            dtemp_k_per_s: 1e-2,
         }
     }
 }

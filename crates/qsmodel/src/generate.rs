@@ -556,7 +556,7 @@ impl<'a> MapGenerator<'a> {
                     || None::<Worker<'_>>,
                     |worker, spec| {
                         if worker.is_none() {
-                            *worker = Some(Worker::new(self.factory.create()?, &self.grids, self.options.mode));
+                            *worker = Some(Worker::new(self.factory.create()?, &self.grids, self.options.mode, map));
                         }
                         let w = worker.as_mut().ok_or_else(|| QsError::ThreadPool("no worker".into()))?;
                         let r = w.run_line(spec)?;
@@ -695,6 +695,20 @@ fn follows(spec: &LineSpec, prev: &Point, p: &Point, resp_slope: Option<f64>, sa
 /// away from a zero key.
 const SLOPE_TOL: f64 = 0.03;
 
+/// The signals (see [`SIGNALS`]) whose settling matters for a map: its key,
+/// its outputs and the vehicle speed. Others may keep moving (e.g. a plant
+/// controller cycling the engine's start/stop only moves the coolant rate,
+/// which `f_trn` does not record).
+pub fn watched(map: MapKind) -> [bool; 7] {
+    match map {
+        MapKind::Ice => [true, true, true, false, true, true, true],
+        MapKind::Em1 => [true, true, true, false, false, true, false],
+        MapKind::Trn => [true, true, true, true, false, false, false],
+        MapKind::Em2 => [true, false, false, true, false, true, false],
+        MapKind::EngineOff => [true, false, false, false, false, true, true],
+    }
+}
+
 /// A worker: one plant instance and its detector.
 struct Worker<'g> {
     plant: Box<dyn Plant>,
@@ -707,8 +721,11 @@ struct Worker<'g> {
 }
 
 impl<'g> Worker<'g> {
-    fn new(plant: Box<dyn Plant>, grids: &'g MapGrids, mode: Mode) -> Self {
-        let detector = EquilibriumDetector::new(grids.detector, &grids.scales.as_array());
+    fn new(plant: Box<dyn Plant>, grids: &'g MapGrids, mode: Mode, map: MapKind) -> Self {
+        let watched = watched(map);
+        let scales: Vec<f64> =
+            grids.scales.as_array().iter().zip(watched).map(|(&s, w)| if w { s } else { f64::INFINITY }).collect();
+        let detector = EquilibriumDetector::new(grids.detector, &scales);
         Worker { plant, grids, mode, detector, inputs: PlantInputs::default(), obs: Observation::default(), simulated_s: 0.0 }
     }
 
@@ -798,15 +815,17 @@ impl<'g> Worker<'g> {
                     p.status = PointStatus::Infeasible; // outside this map's region: the brakes act
                 }
                 points.push(p);
+                let moved = (p.key - prev.key).abs();
+                let asked = (node - prev.key).abs();
                 match p.status {
+                    // Not recorded, but a key that stopped following the load still ends the sweep.
+                    PointStatus::Unsettled if moved < sat * asked => break,
                     PointStatus::Unsettled => continue,
                     PointStatus::Infeasible => {
                         self.refine_bound(spec, prev, load, resp_slope, points)?;
                         break;
                     }
                     PointStatus::Settled => {
-                        let moved = (p.key - prev.key).abs();
-                        let asked = (node - prev.key).abs();
                         if moved < sat * asked {
                             break; // the key saturated: brakes or a limit took over
                         }

@@ -52,7 +52,7 @@ pub use detector::{DetectorConfig, EquilibriumDetector, Verdict};
 pub use error::QsError;
 pub use generate::{
     GenerationObserver, GenerationReport, GeneratorOptions, MapGenerator, MapStats, Mode, NoObserver, PointRecord,
-    PointStatus, UnsettledPoint,
+    PointStatus, SIGNALS, UnsettledPoint, watched,
 };
 pub use grid::{Axis, Map3, Table1};
 pub use maps::{Em1Map, Em2Map, EngineOff, IceMap, IceOut, MapKind, MapMeta, MapSet, MapSetInfo, TrnMap, TrnOut};
