@@ -37,7 +37,7 @@ pub struct SimulateOptions {
 
 impl Default for SimulateOptions {
     fn default() -> Self {
-        SimulateOptions { substep_s: 0.1, inputs: PlantInputs::default() }
+        SimulateOptions { substep_s: 0.05, inputs: PlantInputs::default() }
     }
 }
 

@@ -46,7 +46,9 @@ pub(crate) enum Phase {
 #[derive(Clone, Debug)]
 pub(crate) struct Ecu {
     integ_n: f64,
-    v_dem_prev: Option<f64>,
+    /// The last demanded speeds (ring buffer), m/s.
+    v_dem_hist: [f64; 4],
+    v_dem_count: usize,
     a_ff: f64,
     sat_pos: bool,
     sat_neg: bool,
@@ -61,6 +63,7 @@ pub(crate) struct Ecu {
     speed_integ_nm: f64,
     braking_timer_s: f64,
     low_demand_timer_s: f64,
+    charge_request: bool,
 }
 
 /// Torque limits of the shaft machines and the front force conversion.
@@ -77,7 +80,8 @@ impl Ecu {
     pub(crate) fn new() -> Ecu {
         Ecu {
             integ_n: 0.0,
-            v_dem_prev: None,
+            v_dem_hist: [0.0; 4],
+            v_dem_count: 0,
             a_ff: 0.0,
             sat_pos: false,
             sat_neg: false,
@@ -92,6 +96,7 @@ impl Ecu {
             speed_integ_nm: 0.0,
             braking_timer_s: 0.0,
             low_demand_timer_s: 0.0,
+            charge_request: false,
         }
     }
 
@@ -109,7 +114,7 @@ impl Ecu {
         let v = x[V];
         let r = p.vehicle.wheel_radius_m;
         *self = Ecu::new();
-        self.v_dem_prev = Some(inp.v_dem_mps);
+        self.push_v_dem(inp.v_dem_mps);
         let f_road = p.vehicle.road_load_n(v, inp.slope_rad);
         self.gear = match inp.gear_hold {
             Some(g) => g,
@@ -117,7 +122,8 @@ impl Ecu {
         };
         let em2 = Self::em2_usable(m, inp);
         let c = &p.controller;
-        self.electric = em2 && v <= c.ev_max_speed_mps && x[SOC] > c.soc_low;
+        self.charge_request = x[SOC] < c.soc_low;
+        self.electric = em2 && v <= c.ev_max_speed_mps && !self.charge_request;
         let front = self.gear > 0 && (en.ice || en.em1) && !self.electric;
         let w_sync = m.ratio(self.gear) * v / r;
         let sole_ice = en.ice && !en.em1 && !em2;
@@ -148,11 +154,27 @@ impl Ecu {
         Command { fuel: false, ice_nm: ice, em1_nm: em1, em2_nm: em2, brake_n: brake, clutch, clutch_nm, gear: self.gear }
     }
 
+    fn push_v_dem(&mut self, v_dem: f64) {
+        let n = self.v_dem_hist.len();
+        if self.v_dem_count < n {
+            // Not full yet: the oldest sample stays at index 0.
+            self.v_dem_hist[self.v_dem_count] = v_dem;
+        } else {
+            self.v_dem_hist[self.v_dem_count % n] = v_dem;
+        }
+        self.v_dem_count += 1;
+    }
+
     /// The driver: wheel force demand, N.
     fn driver(&mut self, m: &Model, v: f64, inp: &PlantInputs, dt: f64) -> f64 {
         let d = &m.p.driver;
-        let raw = self.v_dem_prev.map_or(0.0, |prev| (inp.v_dem_mps - prev) / dt);
-        self.v_dem_prev = Some(inp.v_dem_mps);
+        // Feedforward acceleration over the last ticks, so that a reference
+        // refreshed slower than the ECU (a staircase) gives a smooth estimate.
+        let n = self.v_dem_hist.len();
+        let oldest = if self.v_dem_count < n { self.v_dem_hist[0] } else { self.v_dem_hist[self.v_dem_count % n] };
+        let span = self.v_dem_count.min(n);
+        let raw = if span == 0 { 0.0 } else { (inp.v_dem_mps - oldest) / (span as f64 * dt) };
+        self.push_v_dem(inp.v_dem_mps);
         let alpha = dt / (dt + d.feedforward_filter_s);
         self.a_ff += alpha * (raw - self.a_ff);
         if inp.v_dem_mps < 0.01 && v < 0.3 {
@@ -274,9 +296,17 @@ impl Ecu {
 
         // Mode (combined): electric/series with the clutch open, or parallel.
         let hyst = c.threshold_hysteresis;
-        let (widen, soc_margin) = if self.electric { (1.0 + hyst, -c.soc_hysteresis) } else { (1.0 - hyst, c.soc_hysteresis) };
-        let soc_ok = soc > c.soc_low + soc_margin;
-        let low_demand = p_dem <= c.ev_max_power_w * widen && v <= c.ev_max_speed_mps * widen;
+        let widen = if self.electric { 1.0 + hyst } else { 1.0 - hyst };
+        // Charge request latch: set below soc_low, cleared above soc_low + 2·hysteresis.
+        if soc < c.soc_low {
+            self.charge_request = true;
+        } else if soc > c.soc_low + 2.0 * c.soc_hysteresis {
+            self.charge_request = false;
+        }
+        let soc_ok = !self.charge_request;
+        // Electric driving takes more power the fuller the battery (uses the charge of load-point shifting).
+        let ev_power = c.ev_max_power_w * (1.0 + (soc - c.soc_target) / 0.1).clamp(0.5, 2.0);
+        let low_demand = p_dem <= ev_power * widen && v <= c.ev_max_speed_mps * widen;
         let front_possible = gear_target > 0 && (en.ice || en.em1);
         let series_ok = em2 && en.ice && en.em1 && !soc_ok && v <= c.series_max_speed_mps * widen && p_dem <= c.ev_max_power_w * widen && f_dem <= 0.9 * lim.f2_max.max(0.0);
         let ev_ok = em2 && soc_ok && low_demand && f_dem <= 0.9 * lim.f2_max.max(0.0);
@@ -386,7 +416,10 @@ impl Ecu {
                 }
             } else if self.phase == Phase::Slipping {
                 let bump_start = !fuelled_now && !en.em1;
-                if slip.abs() < p.driveline.lock_slip_rad_s && !needs_idle {
+                let tol = p.driveline.lock_slip_rad_s;
+                // The slip may pass zero within a tick: lock on a small overshoot too.
+                let lockable = if bump_start { slip.abs() < tol } else { slip < tol && slip > -4.0 * tol };
+                if lockable && !needs_idle {
                     self.set_phase(Phase::Locked);
                 } else if slip < 0.0 && !bump_start {
                     // The shaft fell below the gearbox: open and synchronise again.
@@ -445,7 +478,11 @@ impl Ecu {
                         let p_em2 = if f2 >= 0.0 { f2 * v / 0.9 } else { f2 * v * 0.9 };
                         let charge = (c.series_charge_power_w * (c.soc_target - soc) / 0.05).clamp(0.0, c.series_charge_power_w);
                         let p_gen = (p_em2 + aux + charge).max(0.0) / 0.88;
-                        let ice_target = split.ice_torque_nm.unwrap_or(if self.phase == Phase::Open && en.em1 { p_gen / w.max(idle) } else { 0.0 });
+                        // Series: at least the efficient load while the battery takes charge.
+                        let below = ((c.lps_floor_max_soc - soc) / 0.04).clamp(0.0, 1.0);
+                        let floor = below * c.lps_min_load_fraction * lim.t_ice_max;
+                        let series = (p_gen / w.max(idle)).max(floor);
+                        let ice_target = split.ice_torque_nm.unwrap_or(if self.phase == Phase::Open && en.em1 { series } else { 0.0 });
                         self.speed_control(m, &lim, target, w, 0.0, ice_target, fuel, en.em1, dt)
                     }
                     None => {
@@ -508,6 +545,7 @@ impl Ecu {
     fn set_phase(&mut self, phase: Phase) {
         self.phase = phase;
         self.phase_timer_s = 0.0;
+        self.speed_integ_nm = 0.0;
     }
 
     /// EM2 wheel-force limits from its curve and the electrical budget.
@@ -554,8 +592,8 @@ impl Ecu {
             None if tau_dem <= 0.0 => -lim.friction,
             None => {
                 let charge = (c.lps_torque_per_soc_nm * (c.soc_target - soc)).clamp(-c.lps_max_torque_nm, c.lps_max_torque_nm);
-                // Raise the load point towards efficient torque only below the target soc.
-                let below = ((c.soc_target + 0.02 - soc) / 0.04).clamp(0.0, 1.0);
+                // Raise the load point towards efficient torque below `lps_floor_max_soc`.
+                let below = ((c.lps_floor_max_soc - soc) / 0.04).clamp(0.0, 1.0);
                 let floor = below * c.lps_min_load_fraction * lim.t_ice_max;
                 (tau_dem + charge).max(floor).clamp(0.0, lim.t_ice_max)
             }

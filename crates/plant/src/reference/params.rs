@@ -271,6 +271,8 @@ pub struct ControllerParams {
     /// Load-point shift: lowest engine torque when driving, as a fraction of
     /// full load, 1.
     pub lps_min_load_fraction: f64,
+    /// Load-point shift: the torque floor fades out below this soc, 1.
+    pub lps_floor_max_soc: f64,
     /// Speed below which regenerative braking fades out, m/s.
     pub regen_min_speed_mps: f64,
     /// Bandwidth of the shaft speed controller (sync, idle, series), 1/s.
@@ -437,6 +439,7 @@ impl PlantParams {
         c.range("controller.lps_torque_per_soc_nm", k.lps_torque_per_soc_nm, 0.0, 1e4);
         c.range("controller.lps_max_torque_nm", k.lps_max_torque_nm, 0.0, 500.0);
         c.range("controller.lps_min_load_fraction", k.lps_min_load_fraction, 0.0, 0.9);
+        c.range("controller.lps_floor_max_soc", k.lps_floor_max_soc, k.soc_target, b.soc_max);
         c.range("controller.regen_min_speed_mps", k.regen_min_speed_mps, 0.0, 10.0);
         c.range("controller.speed_control_bandwidth_per_s", k.speed_control_bandwidth_per_s, 0.1, 0.9 / k.tick_s.max(1e-3));
         c.range("controller.shift_low_speed_rad_s", k.shift_low_speed_rad_s, e.min_fuel_speed_rad_s, e.max_speed_rad_s);

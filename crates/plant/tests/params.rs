@@ -1,0 +1,106 @@
+//! Parameter files: the shipped ones load; bad ones give errors naming the key.
+
+use capsimo_plant::{PlantError, PlantKind, PlantParams, ReferencePlantFactory};
+use std::path::Path;
+
+fn text(kind: &str) -> String {
+    std::fs::read_to_string(format!("{}/../../plants/compact-{kind}.toml", env!("CARGO_MANIFEST_DIR"))).unwrap()
+}
+
+fn error(text: &str) -> String {
+    match PlantParams::from_toml_str(text, Path::new("concept.toml")) {
+        Err(PlantError::Parameters { path, message }) => {
+            assert_eq!(path, Path::new("concept.toml"));
+            message
+        }
+        Err(e) => panic!("wrong error kind: {e}"),
+        Ok(_) => panic!("accepted a bad file"),
+    }
+}
+
+#[test]
+fn shipped_files_load_with_their_kind() {
+    let c = PlantParams::from_toml_str(&text("combined"), Path::new("c")).unwrap();
+    assert_eq!(c.kind, PlantKind::Combined);
+    assert!(c.em2.is_some());
+    let m = PlantParams::from_toml_str(&text("mild"), Path::new("m")).unwrap();
+    assert_eq!(m.kind, PlantKind::Mild);
+    assert!(m.em2.is_none());
+    let path = format!("{}/../../plants/compact-combined.toml", env!("CARGO_MANIFEST_DIR"));
+    assert!(ReferencePlantFactory::from_file(path.as_ref()).is_ok());
+}
+
+#[test]
+fn every_value_names_its_source() {
+    for kind in ["combined", "mild"] {
+        let file = text(kind);
+        let lines: Vec<&str> = file.lines().collect();
+        for (i, line) in lines.iter().enumerate() {
+            let l = line.trim();
+            if l.contains('=') && !l.starts_with('#') && !l.starts_with("name") {
+                let above = i > 0 && lines[i - 1].trim_start().starts_with('#') || i > 1 && lines[i - 2].trim_start().starts_with('#');
+                assert!(l.contains('#') || above, "{kind}:{}: value without a source comment: {l}", i + 1);
+            }
+        }
+    }
+}
+
+#[test]
+fn unknown_key_is_named_with_its_line() {
+    let t = text("combined").replace("mass_kg = 1530.0", "mass_kg = 1530.0\nmas_kg = 1.0");
+    let e = error(&t);
+    assert!(e.contains("mas_kg") && e.contains("line"), "{e}");
+}
+
+#[test]
+fn missing_key_is_named() {
+    let t: String = text("mild").lines().filter(|l| !l.starts_with("displacement_l")).map(|l| format!("{l}\n")).collect();
+    let e = error(&t);
+    assert!(e.contains("displacement_l"), "{e}");
+}
+
+#[test]
+fn out_of_range_values_are_named() {
+    let cases = [
+        ("displacement_l = 1.9", "displacement_l = -1", "engine.displacement_l = -1"),
+        ("efficiency = 0.95", "efficiency = 1.5", "driveline.efficiency = 1.5"),
+        ("capacity_ah = 7.0", "capacity_ah = 0.0", "battery.capacity_ah = 0"),
+        ("tick_s = 0.05", "tick_s = 0.5", "controller.tick_s = 0.5"),
+    ];
+    for (from, to, expect) in cases {
+        let t = text("combined").replace(from, to);
+        let e = error(&t);
+        assert!(e.contains(expect), "{to}: {e}");
+    }
+    // Tables: a wrong length names the key.
+    let t = text("combined").replace("cell_ocv_v = [3.124, ", "cell_ocv_v = [");
+    assert!(error(&t).contains("battery.cell_ocv_v"));
+    // Gear ratios must decrease.
+    let t = text("combined").replace("[17.0, 9.6, 6.3", "[17.0, 19.6, 6.3");
+    assert!(error(&t).contains("driveline.gear_ratios[1]"));
+}
+
+#[test]
+fn kind_and_em2_table_must_agree() {
+    let t = text("combined").replace("kind = \"combined\"", "kind = \"mild\"");
+    assert!(error(&t).contains("em2"));
+    let t = text("mild").replace("kind = \"mild\"", "kind = \"combined\"");
+    assert!(error(&t).contains("em2"));
+    let t = text("mild").replace("kind = \"mild\"", "kind = \"series\"");
+    assert!(error(&t).contains("kind") || error(&t).contains("series"));
+}
+
+#[test]
+fn a_new_concept_is_a_copied_file() {
+    // A 25 % downsized engine: scale the full-load curve; it still loads and drives.
+    let mut p = PlantParams::from_toml_str(&text("combined"), Path::new("c")).unwrap();
+    for t in &mut p.engine.full_load_torque_nm {
+        *t *= 0.75;
+    }
+    p.engine.displacement_l *= 0.75;
+    let factory = ReferencePlantFactory::new(p).unwrap();
+    let mut plant = factory.create_reference().unwrap();
+    let cycle = capsimo_plant::Cycle::shipped("nedc").unwrap();
+    let run = capsimo_plant::simulate_cycle(&mut plant, &cycle, &Default::default(), &Default::default()).unwrap();
+    assert!(run.max_speed_error_mps < 2.0 / 3.6);
+}
