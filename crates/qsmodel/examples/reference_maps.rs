@@ -24,8 +24,10 @@ fn main() -> Result<(), QsError> {
     }
     let longest = report.points.iter().map(|p| p.duration_s).fold(0.0, f64::max);
     let settled = report.points.iter().filter(|p| p.status == capsimo_qsmodel::PointStatus::Settled);
-    let longest_settled = settled.map(|p| p.duration_s).fold(0.0, f64::max);
-    eprintln!("longest point {longest:.1} s, longest settled point {longest_settled:.1} s");
+    let mut d: Vec<f64> = settled.map(|p| p.duration_s).collect();
+    d.sort_by(f64::total_cmp);
+    let q = |f: f64| d.get(((d.len() as f64 - 1.0) * f) as usize).copied().unwrap_or(0.0);
+    eprintln!("longest point {longest:.1} s; settled points: median {:.1} s, 95 % {:.1} s, 99 % {:.1} s", q(0.5), q(0.95), q(0.99));
     maps.save(std::path::Path::new("/tmp/qs-ref-maps.h5"), Some(&report))?;
     Ok(())
 }

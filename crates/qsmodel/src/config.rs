@@ -189,7 +189,7 @@ pub struct ShaftSpeedConfig {
 
 impl Default for ShaftSpeedConfig {
     fn default() -> Self {
-        ShaftSpeedConfig { v_pref_mps: 8.0, v_min_mps: 1.5, v_max_mps: 45.0, v_ratio_mps: 10.0 }
+        ShaftSpeedConfig { v_pref_mps: 20.0, v_min_mps: 1.5, v_max_mps: 45.0, v_ratio_mps: 10.0 }
     }
 }
 
@@ -216,8 +216,8 @@ pub struct FeasibilityConfig {
 impl Default for FeasibilityConfig {
     fn default() -> Self {
         FeasibilityConfig {
-            speed_tol_mps: 0.3,
-            speed_tol_rel: 0.01,
+            speed_tol_mps: 1.0,
+            speed_tol_rel: 0.03,
             settled_speed_tol_mps: 0.1,
             bound_refinements: 2,
             saturation_ratio: 0.25,
