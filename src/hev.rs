@@ -523,6 +523,17 @@ impl<M: PowertrainMaps> Problem for HevProblem<'_, M> {
         }
     }
 
+    fn control_count(&self) -> u32 {
+        // Upper bound of the ids one flow stage hands out (see `options`), so
+        // that the solver can store the policy compactly.
+        let g = &self.grids;
+        let gears = u64::from(self.gears) + 1;
+        let decoupled = gears * (1 + (g.series_speed_points * g.ice_torque_points) as u64);
+        let coupled = gears * (g.em2_force_points as u64 + 1) * (g.ice_torque_points as u64 + 1);
+        let bound = decoupled + coupled + 2 * gears;
+        u32::try_from(bound).unwrap_or(u32::MAX)
+    }
+
     fn terminal_cost(&self, state: &State<'_>) -> f64 {
         let ds = state.continuous()[SOC] - self.criterion.soc0;
         self.criterion.c5_terminal_soc * ds * ds
@@ -532,6 +543,78 @@ impl<M: PowertrainMaps> Problem for HevProblem<'_, M> {
         let c = &self.criterion;
         FinalSet::unconstrained().with_window(SOC, c.soc0 - c.final_soc_tolerance, c.soc0 + c.final_soc_tolerance)
     }
+}
+
+/// The generated maps of a plant, seen through [`PowertrainMaps`].
+impl PowertrainMaps for capsimo_qsmodel::MapSet {
+    fn has_em2(&self) -> bool {
+        self.em2.is_some()
+    }
+
+    fn gears(&self) -> u8 {
+        self.info.gears
+    }
+
+    #[inline]
+    fn ice(&self, omega_rad_s: f64, torque_nm: f64, temp_c: f64) -> Option<IcePoint> {
+        self.ice.eval(omega_rad_s, torque_nm, temp_c).map(|o| IcePoint {
+            fuel_kg_s: o.fuel_kg_s,
+            coolant_rate_k_s: o.dtemp_k_per_s,
+            aux_soc_rate: o.dsoc_aux_per_s,
+        })
+    }
+
+    #[inline]
+    fn ice_torque_bounds(&self, omega_rad_s: f64, temp_c: f64) -> Option<(f64, f64)> {
+        finite_pair(self.ice.torque_bounds(omega_rad_s, temp_c))
+    }
+
+    fn ice_speed_range(&self) -> (f64, f64) {
+        let axis = &self.ice.map().axes()[0];
+        (axis.start(), axis.stop())
+    }
+
+    #[inline]
+    fn em1(&self, omega_rad_s: f64, torque_nm: f64, soc: f64) -> Option<f64> {
+        self.em1.eval(omega_rad_s, torque_nm, soc)
+    }
+
+    #[inline]
+    fn em1_torque_bounds(&self, omega_rad_s: f64, soc: f64) -> Option<(f64, f64)> {
+        finite_pair(self.em1.torque_bounds(omega_rad_s, soc))
+    }
+
+    #[inline]
+    fn trn(&self, gear: u8, v_mps: f64, force_n: f64) -> Option<(f64, f64)> {
+        self.trn.eval(gear, v_mps, force_n).map(|o| (o.omega_s_rad_s, o.tau_s_nm))
+    }
+
+    #[inline]
+    fn trn_force_bounds(&self, gear: u8, v_mps: f64) -> Option<(f64, f64)> {
+        finite_pair(self.trn.force_bounds(gear, v_mps))
+    }
+
+    #[inline]
+    fn em2(&self, v_mps: f64, force_n: f64, soc: f64) -> Option<f64> {
+        self.em2.as_ref()?.eval(v_mps, force_n, soc)
+    }
+
+    #[inline]
+    fn em2_force_bounds(&self, v_mps: f64, soc: f64) -> Option<(f64, f64)> {
+        finite_pair(self.em2.as_ref()?.force_bounds(v_mps, soc))
+    }
+
+    fn engine_off_coolant_rate(&self, temp_c: f64) -> f64 {
+        self.engine_off.dtemp_k_per_s(temp_c)
+    }
+
+    fn aux_soc_rate(&self, soc: f64) -> f64 {
+        self.engine_off.aux.eval(soc)[0]
+    }
+}
+
+fn finite_pair((lo, hi): (f64, f64)) -> Option<(f64, f64)> {
+    (lo.is_finite() && hi.is_finite() && lo <= hi).then_some((lo, hi))
 }
 
 #[cfg(test)]

@@ -18,7 +18,11 @@ pub use capsimo_qsmodel as qsmodel;
 
 pub mod error;
 pub mod hev;
+pub mod pipeline;
+pub mod report;
+pub mod results;
 pub mod study;
+pub mod verify;
 
 pub use error::Error;
 pub use study::Study;

@@ -38,6 +38,13 @@ pub struct StudyFile {
     /// DP grids and solver settings.
     #[serde(default)]
     pub dp: DpGrids,
+    /// Map-generation grids and tolerances (defaults suit the reference plants).
+    #[serde(default)]
+    pub maps: capsimo_qsmodel::MapGrids,
+    /// Largest speed error allowed in the forward simulation that gives the
+    /// demand, km/h: a plant that cannot follow the cycle closer is an error.
+    #[serde(default = "default_speed_error")]
+    pub max_speed_error_kmh: f64,
     /// Cases: initial conditions and criterion overrides.
     #[serde(rename = "case")]
     pub cases: Vec<Case>,
@@ -45,6 +52,10 @@ pub struct StudyFile {
 
 fn default_step() -> f64 {
     1.0
+}
+
+fn default_speed_error() -> f64 {
+    3.0
 }
 
 /// One concept of a study.
@@ -232,6 +243,11 @@ impl Study {
         if p.is_absolute() { self.file.cycle.clone() } else { self.base_dir().join(p).display().to_string() }
     }
 
+    /// Start times of the first `n` intervals of the resampled cycle, s.
+    pub fn cycle_times(&self, n: usize) -> Vec<f64> {
+        (0..n).map(|k| k as f64 * self.file.step_s).collect()
+    }
+
     /// The baseline as (plant index, case index).
     pub fn baseline(&self) -> Result<(usize, usize), Error> {
         let Some(spec) = &self.file.baseline else { return Ok((0, 0)) };
@@ -277,6 +293,10 @@ impl Study {
                 ));
             }
         }
+        if !(f.max_speed_error_kmh.is_finite() && f.max_speed_error_kmh > 0.0) {
+            return Err(err("max_speed_error_kmh", f.max_speed_error_kmh.to_string(), "a speed error > 0 km/h"));
+        }
+        f.maps.validate().map_err(|e| Error::study(&self.path, format!("[maps]: {e}")))?;
         check_criterion(&f.criterion, "criterion").map_err(|m| Error::study(&self.path, m))?;
         for case in &f.cases {
             if !(case.t0_c.is_finite() && (-40.0..=130.0).contains(&case.t0_c)) {

@@ -1,0 +1,99 @@
+//! `capsimo run` and `capsimo check`: a whole study.
+
+use std::path::PathBuf;
+
+use capsimo::Study;
+use capsimo::pipeline::{RunObserver, RunOptions, run_study};
+
+/// Arguments of `capsimo run`.
+#[derive(clap::Args, Debug)]
+pub struct RunArgs {
+    /// Study file (TOML), e.g. studies/table1.toml.
+    study: PathBuf,
+    /// Write the results (study, cycle, demand, maps, trajectories) to this HDF5 file.
+    #[arg(short, long)]
+    output: Option<PathBuf>,
+    /// Write plots (PNG and SVG) into this folder.
+    #[arg(long)]
+    plots: Option<PathBuf>,
+    /// Print one JSON object instead of the tables.
+    #[arg(long)]
+    json: bool,
+    /// Regenerate the maps even when the cache has them.
+    #[arg(long)]
+    no_cache: bool,
+    /// Map cache folder (default: .capsimo-cache beside the study file).
+    #[arg(long)]
+    cache_dir: Option<PathBuf>,
+    /// No progress on stderr.
+    #[arg(short, long)]
+    quiet: bool,
+}
+
+/// Arguments of `capsimo check`.
+#[derive(clap::Args, Debug)]
+pub struct CheckArgs {
+    /// Study file (TOML).
+    study: PathBuf,
+    /// Print one JSON object.
+    #[arg(long)]
+    json: bool,
+}
+
+struct Progress {
+    quiet: bool,
+    start: std::time::Instant,
+}
+
+impl RunObserver for Progress {
+    fn stage(&self, stage: &str, what: &str) {
+        if !self.quiet {
+            eprintln!("[{:>7.1} s] {stage:<6} {what}", self.start.elapsed().as_secs_f64());
+        }
+    }
+}
+
+pub fn run(args: &RunArgs) -> anyhow::Result<()> {
+    let study = Study::load(&args.study)?;
+    let options = RunOptions { cache_dir: args.cache_dir.clone(), no_cache: args.no_cache };
+    let progress = Progress { quiet: args.quiet, start: std::time::Instant::now() };
+    let results = run_study(&study, &options, &progress)?;
+    if let Some(path) = &args.output {
+        capsimo::results::write_hdf5(&results, path)?;
+    }
+    if let Some(dir) = &args.plots {
+        let files = capsimo::results::write_plots(&results, dir)?;
+        if !args.quiet {
+            for f in files {
+                eprintln!("plot: {}", f.display());
+            }
+        }
+    }
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&capsimo::report::summary_json(&results))?);
+    } else {
+        println!("{}", capsimo::report::details(&results));
+        println!("{}", capsimo::report::table1(&results));
+        println!("wall time {:.1} s", results.wall_s);
+    }
+    Ok(())
+}
+
+pub fn check(args: &CheckArgs) -> anyhow::Result<()> {
+    let study = Study::load(&args.study)?;
+    let estimate = capsimo::pipeline::estimate(&study)?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&estimate)?);
+    } else {
+        println!("{}: valid", args.study.display());
+        println!(
+            "DP per case: {} states x {} stages, about {:.0} MiB and {:.1e} state-control evaluations (~{:.0} s on 2 cores); {} cases",
+            estimate["dp_states"], estimate["dp_stages"],
+            estimate["dp_memory_bytes"].as_f64().unwrap_or(0.0) / f64::from(1u32 << 20),
+            estimate["dp_evaluations"].as_f64().unwrap_or(0.0),
+            estimate["dp_seconds_estimate"].as_f64().unwrap_or(0.0),
+            estimate["cases"]
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,124 @@
+//! Reports of a study: the paper's Table 1 as text, and the JSON summary that
+//! `capsimo run --json` prints and Python returns.
+
+use std::fmt::Write as _;
+
+use serde_json::{Value, json};
+
+use crate::pipeline::StudyResults;
+
+/// The JSON summary: `{ "cases": [ {plant, case, fuel_g, fuel_l_per_100km,
+/// normalized, soc_final, engine_starts, gear_shifts, verify: {fuel_g,
+/// discrepancy_pct, soc_final, …}, dp_wall_s, …} ], "wall_s": .. }`.
+pub fn summary_json(results: &StudyResults) -> Value {
+    let cases: Vec<Value> = results
+        .cases
+        .iter()
+        .map(|c| {
+            json!({
+                "plant": c.plant,
+                "case": c.case,
+                "t0_c": c.t0_c,
+                "fuel_g": c.fuel_g,
+                "fuel_l_per_100km": c.fuel_l_per_100km,
+                "normalized": c.normalized,
+                "soc_final": c.soc_final,
+                "engine_starts": c.engine_starts,
+                "gear_shifts": c.gear_shifts,
+                "cost": c.cost,
+                "verify": {
+                    "fuel_g": c.verify.fuel_g,
+                    "discrepancy_pct": c.verify.discrepancy_pct,
+                    "soc_final": c.verify.soc_final,
+                    "soc_difference": c.verify.soc_difference,
+                    "max_speed_error_kmh": c.verify.max_speed_error_kmh,
+                    "split_forced": c.verify.split_forced,
+                },
+                "dp_wall_s": c.dp_wall_s,
+                "dp_memory_bytes": c.dp_memory_bytes,
+                "dp_evaluations_per_s": c.dp_evaluations_per_s,
+            })
+        })
+        .collect();
+    let plants: Vec<Value> = results
+        .plants
+        .iter()
+        .map(|p| {
+            json!({
+                "plant": p.name,
+                "file": p.file.display().to_string(),
+                "own_controller_fuel_g": p.demand.own_controller_fuel_g,
+                "demand_max_speed_error_kmh": p.demand.max_speed_error_kmh,
+                "maps_file": p.maps_file.display().to_string(),
+                "maps_cached": p.maps_cached,
+                "maps_wall_s": p.maps_wall_s,
+            })
+        })
+        .collect();
+    json!({ "study": results.study.file.name, "cycle": results.cycle.name(), "cases": cases, "plants": plants, "wall_s": results.wall_s })
+}
+
+/// The paper's Table 1: normalised fuel per plant (rows) and case (columns),
+/// and the improvement of every other plant over the baseline's plant, %.
+pub fn table1(results: &StudyResults) -> String {
+    let f = &results.study.file;
+    let (base_plant, _) = results.study.baseline().unwrap_or((0, 0));
+    let cases = f.cases.len();
+    let width = f.cases.iter().map(|c| c.name.len()).max().unwrap_or(0).max(10) + 2;
+    let label = f.plants.iter().map(|p| p.name.len()).max().unwrap_or(0).max("Improvement [%]".len() + 2) + 2;
+    let mut out = String::new();
+    let _ = write!(out, "{:<label$}", "Normalized fuel");
+    for c in &f.cases {
+        let _ = write!(out, "{:>width$}", c.name);
+    }
+    out.push('\n');
+    for (p, plant) in f.plants.iter().enumerate() {
+        let _ = write!(out, "{:<label$}", plant.name);
+        for c in 0..cases {
+            let _ = write!(out, "{:>width$.3}", results.cases[p * cases + c].normalized);
+        }
+        out.push('\n');
+    }
+    for (p, plant) in f.plants.iter().enumerate() {
+        if p == base_plant {
+            continue;
+        }
+        let name = if f.plants.len() > 2 { format!("Improvement {} [%]", plant.name) } else { "Improvement [%]".to_string() };
+        let _ = write!(out, "{name:<label$}");
+        for c in 0..cases {
+            let base = results.cases[base_plant * cases + c].fuel_g;
+            let this = results.cases[p * cases + c].fuel_g;
+            let _ = write!(out, "{:>width$.2}", (base - this) / base * 100.0);
+        }
+        out.push('\n');
+    }
+    out
+}
+
+/// Per-case details: fuel, soc, switching counts, verification, DP time.
+pub fn details(results: &StudyResults) -> String {
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "{:<12} {:<11} {:>8} {:>9} {:>9} {:>7} {:>7} {:>10} {:>9} {:>9} {:>8}",
+        "plant", "case", "fuel g", "L/100km", "soc end", "starts", "shifts", "replay g", "diff %", "soc diff", "DP s"
+    );
+    for c in &results.cases {
+        let _ = writeln!(
+            out,
+            "{:<12} {:<11} {:>8.1} {:>9.2} {:>9.4} {:>7} {:>7} {:>10.1} {:>9.2} {:>9.4} {:>8.2}",
+            c.plant,
+            c.case,
+            c.fuel_g,
+            c.fuel_l_per_100km,
+            c.soc_final,
+            c.engine_starts,
+            c.gear_shifts,
+            c.verify.fuel_g,
+            c.verify.discrepancy_pct,
+            c.verify.soc_difference,
+            c.dp_wall_s
+        );
+    }
+    out
+}

@@ -1,0 +1,161 @@
+//! Results files (HDF5) and plots of a study.
+//!
+//! # HDF5 layout
+//! Every dataset has a `units` attribute; the file is written to a temporary
+//! file beside the target and renamed into place, so an error never leaves a
+//! partial file.
+//! ```text
+//! /                          attrs format = "capsimo-results", format_version = 1,
+//!                                  capsimo_version, study_name, study_toml, wall_s [s]
+//! /cycle                     t [s], v_dem [m/s], grade [1]        (resampled at step_s)
+//! /plants/<plant>            attrs file, gears, has_em2, mass_kg [kg], fuel_density [kg/m^3],
+//!                                  own_controller_fuel_g [g], maps_wall_s [s], maps_cached
+//!   demand/                  t [s], v_veh [m/s], f_veh [N]     (forward simulation, per sample)
+//!                            v_interval [m/s], f_interval [N]  (the QS demand, per interval)
+//!   maps/                    the map set (layout of capsimo-qsmodel's map files)
+//! /cases/<plant>/<case>      attrs t0_c [degC], fuel_g [g], fuel_l_per_100km [L/100km],
+//!                                  normalized [1], soc_final [1], engine_starts, gear_shifts,
+//!                                  cost, dp_wall_s [s], dp_memory_bytes [B],
+//!                                  verify_fuel_g [g], verify_discrepancy_pct [%],
+//!                                  verify_soc_final [1], verify_split_forced
+//!                            t [s], v_veh [m/s], f_veh [N], soc [1] (N+1), coolant_temp [degC] (N+1),
+//!                            gear [1], engine_on [1], tau_ice [N*m], tau_em1 [N*m], tau_s [N*m],
+//!                            omega_s [rad/s], f_em2 [N], f_trn [N], f_brk [N], fuel_flow [kg/s]
+//! ```
+
+use std::path::{Path, PathBuf};
+use std::str::FromStr;
+
+use hdf5::types::VarLenUnicode;
+use ndarray::Array1;
+
+use crate::error::Error;
+use crate::pipeline::StudyResults;
+
+/// Value of the root `format` attribute.
+pub const FORMAT: &str = "capsimo-results";
+/// Value of the root `format_version` attribute.
+pub const FORMAT_VERSION: u32 = 1;
+
+fn str_attr(loc: &hdf5::Location, name: &str, value: &str) -> hdf5::Result<()> {
+    let v = VarLenUnicode::from_str(value).map_err(|e| hdf5::Error::from(e.to_string()))?;
+    loc.new_attr::<VarLenUnicode>().shape(()).create(name)?.write_scalar(&v)
+}
+
+fn f64_attr(loc: &hdf5::Location, name: &str, value: f64) -> hdf5::Result<()> {
+    loc.new_attr::<f64>().shape(()).create(name)?.write_scalar(&value)
+}
+
+fn u64_attr(loc: &hdf5::Location, name: &str, value: u64) -> hdf5::Result<()> {
+    loc.new_attr::<u64>().shape(()).create(name)?.write_scalar(&value)
+}
+
+fn dataset<T: hdf5::H5Type + Clone>(group: &hdf5::Group, name: &str, units: &str, data: &[T]) -> hdf5::Result<()> {
+    let ds = group.new_dataset_builder().with_data(&Array1::from(data.to_vec())).create(name)?;
+    str_attr(&ds, "units", units)
+}
+
+/// A temporary path beside `path` (same folder, so the rename is atomic).
+pub(crate) fn temp_path(path: &Path) -> PathBuf {
+    let name = path.file_name().map_or_else(|| "results".into(), |n| n.to_string_lossy().into_owned());
+    path.with_file_name(format!(".{name}.tmp-{}", std::process::id()))
+}
+
+/// Writes the results to `path` atomically (see the module docs for the layout).
+pub fn write_hdf5(results: &StudyResults, path: &Path) -> Result<(), Error> {
+    let tmp = temp_path(path);
+    let outcome = (|| {
+        let file = hdf5::File::create(&tmp)?;
+        write_all(&file, results)?;
+        file.close()
+    })();
+    let fail = |message: String| {
+        let _ = std::fs::remove_file(&tmp);
+        Error::Output { path: path.to_path_buf(), message }
+    };
+    outcome.map_err(|e| fail(e.to_string()))?;
+    std::fs::rename(&tmp, path).map_err(|e| fail(format!("cannot move the finished file into place: {e}")))
+}
+
+fn write_all(file: &hdf5::File, r: &StudyResults) -> hdf5::Result<()> {
+    str_attr(file, "format", FORMAT)?;
+    u64_attr(file, "format_version", u64::from(FORMAT_VERSION))?;
+    str_attr(file, "capsimo_version", env!("CARGO_PKG_VERSION"))?;
+    str_attr(file, "study_name", &r.study.file.name)?;
+    str_attr(file, "study_toml", &r.study.text)?;
+    f64_attr(file, "wall_s", r.wall_s)?;
+    let cycle = file.create_group("cycle")?;
+    str_attr(&cycle, "name", r.cycle.name())?;
+    dataset(&cycle, "t", "s", r.cycle.time_s())?;
+    dataset(&cycle, "v_dem", "m/s", r.cycle.speed_mps())?;
+    dataset(&cycle, "grade", "1", r.cycle.grade())?;
+    let plants = file.create_group("plants")?;
+    for p in &r.plants {
+        let g = plants.create_group(&p.name)?;
+        str_attr(&g, "file", &p.file.display().to_string())?;
+        u64_attr(&g, "gears", u64::from(p.info.gears))?;
+        u64_attr(&g, "has_em2", u64::from(p.info.has_em2))?;
+        f64_attr(&g, "mass_kg", p.info.mass_kg)?;
+        f64_attr(&g, "fuel_density", p.info.fuel_density_kg_per_m3)?;
+        f64_attr(&g, "own_controller_fuel_g", p.demand.own_controller_fuel_g)?;
+        f64_attr(&g, "maps_wall_s", p.maps_wall_s)?;
+        u64_attr(&g, "maps_cached", u64::from(p.maps_cached))?;
+        let d = g.create_group("demand")?;
+        dataset(&d, "t", "s", r.cycle.time_s())?;
+        dataset(&d, "v_veh", "m/s", &p.demand.v_samples_mps)?;
+        dataset(&d, "f_veh", "N", &p.demand.f_samples_n)?;
+        dataset(&d, "v_interval", "m/s", &p.demand.demand.v_mps)?;
+        dataset(&d, "f_interval", "N", &p.demand.demand.f_n)?;
+        // TODO(maps in results): embed the map set once capsimo-qsmodel can write into a group.
+        str_attr(&g, "maps_file", &p.maps_file.display().to_string())?;
+    }
+    let cases = file.create_group("cases")?;
+    for c in &r.cases {
+        let pg = match cases.group(&c.plant) {
+            Ok(g) => g,
+            Err(_) => cases.create_group(&c.plant)?,
+        };
+        let g = pg.create_group(&c.case)?;
+        for (name, value) in [
+            ("t0_c", c.t0_c),
+            ("fuel_g", c.fuel_g),
+            ("fuel_l_per_100km", c.fuel_l_per_100km),
+            ("normalized", c.normalized),
+            ("soc_final", c.soc_final),
+            ("cost", c.cost),
+            ("dp_wall_s", c.dp_wall_s),
+            ("verify_fuel_g", c.verify.fuel_g),
+            ("verify_discrepancy_pct", c.verify.discrepancy_pct),
+            ("verify_soc_final", c.verify.soc_final),
+        ] {
+            f64_attr(&g, name, value)?;
+        }
+        u64_attr(&g, "engine_starts", c.engine_starts as u64)?;
+        u64_attr(&g, "gear_shifts", c.gear_shifts as u64)?;
+        u64_attr(&g, "dp_memory_bytes", c.dp_memory_bytes)?;
+        u64_attr(&g, "verify_split_forced", u64::from(c.verify.split_forced))?;
+        let t = &c.trajectory;
+        dataset(&g, "t", "s", &t.t_s)?;
+        dataset(&g, "v_veh", "m/s", &t.v_mps)?;
+        dataset(&g, "f_veh", "N", &t.f_veh_n)?;
+        dataset(&g, "soc", "1", &t.soc)?;
+        dataset(&g, "coolant_temp", "degC", &t.coolant_c)?;
+        dataset(&g, "gear", "1", &t.gear)?;
+        dataset(&g, "engine_on", "1", &t.engine_on.iter().map(|&b| u8::from(b)).collect::<Vec<_>>())?;
+        dataset(&g, "tau_ice", "N*m", &t.tau_ice_nm)?;
+        dataset(&g, "tau_em1", "N*m", &t.tau_em1_nm)?;
+        dataset(&g, "tau_s", "N*m", &t.tau_s_nm)?;
+        dataset(&g, "omega_s", "rad/s", &t.omega_s_rad_s)?;
+        dataset(&g, "f_em2", "N", &t.f_em2_n)?;
+        dataset(&g, "f_trn", "N", &t.f_trn_n)?;
+        dataset(&g, "f_brk", "N", &t.f_brk_n)?;
+        dataset(&g, "fuel_flow", "kg/s", &t.fuel_kg_s)?;
+    }
+    Ok(())
+}
+
+/// Writes the study's plots into `dir` (created if missing); returns the files.
+pub fn write_plots(results: &StudyResults, dir: &Path) -> Result<Vec<PathBuf>, Error> {
+    let _ = (results, dir);
+    Err(Error::Output { path: dir.to_path_buf(), message: "plots are not available yet".into() })
+}
