@@ -340,7 +340,7 @@ impl<'a> MapGenerator<'a> {
         let settled_or_nan = |r: &LineResult| {
             r.points.first().filter(|p| p.status == PointStatus::Settled).map_or([f64::NAN; 7], |p| p.signals)
         };
-        let cooling: Vec<[f64; 2]> = off[..off_t.len()].iter().map(|r| settled_or_nan(r)).map(|s| [s[6], s[5]]).collect();
+        let cooling: Vec<[f64; 2]> = off[..off_t.len()].iter().map(settled_or_nan).map(|s| [s[6], s[5]]).collect();
         let aux_rows: Vec<[f64; 1]> = off[off_t.len()..].iter().map(|r| [settled_or_nan(r)[5]]).collect();
         let engine_off = EngineOff { cooling: Table1::new(off_t, cooling)?, aux: Table1::new(off_soc, aux_rows)? };
         report.engine_off.nodes = off_t.len() + off_soc.len();
