@@ -12,12 +12,44 @@ use capsimo_qsmodel::{GenerationObserver, GenerationReport, GeneratorOptions, Ma
 
 use crate::error::Error;
 use crate::hev::{Demand, HevProblem, STANDSTILL_MPS};
-use crate::study::Study;
+use crate::study::{Study, StudyPlant};
 use crate::verify::{Replay, replay};
 
-/// A plant factory for a plant parameter file.
+/// A plant factory for a plant file: the reference plants (`kind =
+/// "combined"` or `"mild"`).
 pub fn plant_factory(path: &Path) -> Result<Box<dyn PlantFactory>, Error> {
     Ok(Box::new(ReferencePlantFactory::from_file(path)?))
+}
+
+/// A plant of a study, ready to be simulated.
+pub struct PlantSource {
+    /// Creates instances (one per worker).
+    pub factory: Box<dyn PlantFactory>,
+    /// The file it came from (shown in reports), if any.
+    pub file: Option<PathBuf>,
+    /// Text identifying the plant's parameters for the map cache (`None`:
+    /// never cache its maps).
+    pub cache_key: Option<String>,
+}
+
+/// Turns the `[[plant]]` entries of a study into plants. The CLI uses
+/// [`FileResolver`]; Python adds plants written in Python.
+pub trait PlantResolver: Sync {
+    /// The plant for one entry.
+    fn resolve(&self, study: &Study, plant: &StudyPlant) -> Result<PlantSource, Error>;
+}
+
+/// Plants from their files (`file = ...` of each `[[plant]]`).
+pub struct FileResolver;
+
+impl PlantResolver for FileResolver {
+    fn resolve(&self, study: &Study, plant: &StudyPlant) -> Result<PlantSource, Error> {
+        let path = study.plant_path(plant).ok_or_else(|| {
+            Error::study(&study.path, format!("plant \"{}\": no `file` given (only Python can supply a plant object)", plant.name))
+        })?;
+        let text = std::fs::read_to_string(&path).map_err(|e| Error::study(&path, format!("cannot read: {e}")))?;
+        Ok(PlantSource { factory: plant_factory(&path)?, file: Some(path), cache_key: Some(text) })
+    }
 }
 
 /// Progress hooks of a study run; every hook does nothing by default.
@@ -191,31 +223,45 @@ pub struct PlantResults {
     pub maps_wall_s: f64,
 }
 
-/// Runs a whole study.
+/// Runs a whole study with plants from their files.
 pub fn run_study(study: &Study, options: &RunOptions, observer: &dyn RunObserver) -> Result<StudyResults, Error> {
+    run_study_with(study, options, observer, &FileResolver)
+}
+
+/// Runs a whole study, taking the plants from `resolver`.
+pub fn run_study_with(study: &Study, options: &RunOptions, observer: &dyn RunObserver, resolver: &dyn PlantResolver) -> Result<StudyResults, Error> {
     let start = Instant::now();
     let f = &study.file;
     let cycle = Cycle::load(&study.cycle_arg())?.resample(f.step_s)?;
     let mut plants = Vec::with_capacity(f.plants.len());
+    let mut sources = Vec::with_capacity(f.plants.len());
     for plant in &f.plants {
-        let path = study.plant_path(plant);
-        let factory = plant_factory(&path)?;
+        let source = resolver.resolve(study, plant)?;
         observer.stage("demand", &plant.name);
-        let (info, demand) = plant_demand(factory.as_ref(), &cycle, f.criterion.soc0, f.max_speed_error_kmh, &plant.name)?;
+        let (info, demand) = plant_demand(source.factory.as_ref(), &cycle, f.criterion.soc0, f.max_speed_error_kmh, &plant.name)?;
         observer.stage("maps", &plant.name);
-        let (maps, maps_file, cached, maps_wall_s) = maps_for(study, &path, factory.as_ref(), options, observer)?;
-        plants.push(PlantResults { name: plant.name.clone(), file: path, info, demand, maps, maps_file, maps_cached: cached, maps_wall_s });
+        let (maps, maps_file, cached, maps_wall_s) = maps_for(study, &plant.name, &source, options, observer)?;
+        plants.push(PlantResults {
+            name: plant.name.clone(),
+            file: source.file.clone().unwrap_or_default(),
+            info,
+            demand,
+            maps,
+            maps_file,
+            maps_cached: cached,
+            maps_wall_s,
+        });
+        sources.push(source);
     }
     let mut cases = Vec::new();
-    for (p, plant) in plants.iter().enumerate() {
-        let factory = plant_factory(&plant.file)?;
+    for (plant, source) in plants.iter().zip(&sources) {
         for case in &f.cases {
             observer.stage("dp", &format!("{} / {}", plant.name, case.name));
             let mut result = solve_case(study, plant, case)?;
             observer.stage("verify", &format!("{} / {}", plant.name, case.name));
-            result.verify = replay(factory.as_ref(), &cycle, &result.trajectory, &plant.info, case.t0_c, case.criterion(&f.criterion).soc0)?;
+            let soc0 = case.criterion(&f.criterion).soc0;
+            result.verify = replay(source.factory.as_ref(), &cycle, &result.trajectory, &plant.info, case.t0_c, soc0)?;
             result.verify.set_reference(result.fuel_g, result.soc_final);
-            let _ = p;
             cases.push(result);
         }
     }
@@ -269,29 +315,37 @@ fn plant_demand(factory: &dyn PlantFactory, cycle: &Cycle, soc0: f64, tolerance_
     ))
 }
 
-/// The maps of a plant: from the cache when the plant file and the map
-/// configuration are unchanged, else generated and cached.
-fn maps_for(study: &Study, plant_path: &Path, factory: &dyn PlantFactory, options: &RunOptions, observer: &dyn RunObserver) -> Result<(MapSet, PathBuf, bool, f64), Error> {
-    let plant_text = std::fs::read_to_string(plant_path).map_err(|e| Error::study(plant_path, format!("cannot read: {e}")))?;
+/// The maps of a plant: from the cache when the plant and the map
+/// configuration are unchanged, else generated (and cached when the plant
+/// has a cache key). Returns the maps, their file, whether cached, wall s.
+fn maps_for(study: &Study, name: &str, source: &PlantSource, options: &RunOptions, observer: &dyn RunObserver) -> Result<(MapSet, PathBuf, bool, f64), Error> {
     let grids = &study.file.maps;
     let config = grids.to_toml_string()?;
-    let key = fnv1a(&[env!("CARGO_PKG_VERSION"), &plant_text, &config]);
     let dir = options.cache_dir.clone().unwrap_or_else(|| study.base_dir().join(".capsimo-cache"));
-    let stem = plant_path.file_stem().map_or_else(|| "plant".into(), |s| s.to_string_lossy().into_owned());
-    let file = dir.join(format!("{stem}-{key:016x}.h5"));
-    if !options.no_cache && file.is_file() {
-        match MapSet::load(&file) {
-            Ok(maps) if maps.info.config_toml == config => return Ok((maps, file, true, 0.0)),
+    let stem = source.file.as_ref().and_then(|f| f.file_stem()).map_or_else(|| name.to_string(), |s| s.to_string_lossy().into_owned());
+    let file = source.cache_key.as_ref().map(|key| dir.join(format!("{stem}-{:016x}.h5", fnv1a(&[env!("CARGO_PKG_VERSION"), key, &config]))));
+    if let Some(file) = &file
+        && !options.no_cache
+        && file.is_file()
+    {
+        match MapSet::load(file) {
+            Ok(maps) if maps.info.config_toml == config => return Ok((maps, file.clone(), true, 0.0)),
             // A cache file from another version or a damaged one: regenerate.
             _ => {}
         }
     }
     let start = Instant::now();
-    let generator = MapGenerator::new(factory, grids.clone(), GeneratorOptions::default())?;
+    let generator = MapGenerator::new(source.factory.as_ref(), grids.clone(), GeneratorOptions::default())?;
     let (maps, report): (MapSet, GenerationReport) = generator.generate(observer.maps())?;
-    std::fs::create_dir_all(&dir).map_err(|e| Error::study(&dir, format!("cannot create the map cache folder: {e}")))?;
-    maps.save(&file, Some(&report))?;
-    Ok((maps, file, false, start.elapsed().as_secs_f64()))
+    let wall = start.elapsed().as_secs_f64();
+    match file {
+        Some(file) => {
+            std::fs::create_dir_all(&dir).map_err(|e| Error::study(&dir, format!("cannot create the map cache folder: {e}")))?;
+            maps.save(&file, Some(&report))?;
+            Ok((maps, file, false, wall))
+        }
+        None => Ok((maps, PathBuf::new(), false, wall)),
+    }
 }
 
 /// 64-bit FNV-1a over several strings (a stable cache key, not security).
@@ -386,7 +440,8 @@ pub fn estimate(study: &Study) -> Result<serde_json::Value, Error> {
     let mut gears = 0u8;
     let mut has_em2 = false;
     for plant in &f.plants {
-        let info = plant_factory(&study.plant_path(plant))?.create()?.info();
+        let Some(path) = study.plant_path(plant) else { continue };
+        let info = plant_factory(&path)?.create()?.info();
         gears = gears.max(info.gears);
         has_em2 |= info.has_em2;
     }

@@ -64,8 +64,10 @@ fn default_speed_error() -> f64 {
 pub struct StudyPlant {
     /// Name used in tables and results (e.g. `"combined"`).
     pub name: String,
-    /// Plant parameter file, relative to the study file.
-    pub file: PathBuf,
+    /// Plant file, relative to the study file. Only a plant supplied from
+    /// Python (an object, not a file) may leave it out.
+    #[serde(default)]
+    pub file: Option<PathBuf>,
 }
 
 /// The criterion of the paper's eq. (6) and the charge-sustaining constraint
@@ -228,9 +230,11 @@ impl Study {
         self.path.parent().map(Path::to_path_buf).unwrap_or_default()
     }
 
-    /// A plant's parameter file, resolved against the study's folder.
-    pub fn plant_path(&self, plant: &StudyPlant) -> PathBuf {
-        if plant.file.is_absolute() { plant.file.clone() } else { self.base_dir().join(&plant.file) }
+    /// A plant's file resolved against the study's folder (`None` when the
+    /// entry has none).
+    pub fn plant_path(&self, plant: &StudyPlant) -> Option<PathBuf> {
+        let file = plant.file.as_ref()?;
+        Some(if file.is_absolute() { file.clone() } else { self.base_dir().join(file) })
     }
 
     /// The cycle argument resolved: a shipped name stays as it is, a path is
@@ -284,11 +288,11 @@ impl Study {
         unique_names(f.plants.iter().map(|p| p.name.as_str()), "plant.name").map_err(|m| Error::study(&self.path, m))?;
         unique_names(f.cases.iter().map(|c| c.name.as_str()), "case.name").map_err(|m| Error::study(&self.path, m))?;
         for plant in &f.plants {
-            let path = self.plant_path(plant);
+            let (Some(path), Some(file)) = (self.plant_path(plant), &plant.file) else { continue };
             if !path.is_file() {
                 return Err(err(
                     &format!("plant \"{}\" file", plant.name),
-                    format!("\"{}\"", plant.file.display()),
+                    format!("\"{}\"", file.display()),
                     &format!("an existing plant file (looked for {})", path.display()),
                 ));
             }
@@ -467,7 +471,7 @@ c4_gear_shift = 0.0
         assert_eq!(free.c1_fuel_per_kg, 1000.0);
         let cold = s.file.cases[0].criterion(&s.file.criterion);
         assert_eq!(cold.c3_engine_switch, 1.0);
-        assert!(s.plant_path(&s.file.plants[0]).ends_with("a.toml"));
+        assert!(s.plant_path(&s.file.plants[0]).unwrap().ends_with("a.toml"));
         assert_eq!(s.cycle_arg(), "nedc");
     }
 
