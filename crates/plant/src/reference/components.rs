@@ -7,6 +7,7 @@
 use super::params::{BatteryParams, EngineParams, MachineParams, ThermalParams, VehicleParams};
 
 /// Linear interpolation in a table with increasing `xs`, clamped at the ends.
+#[inline]
 pub(crate) fn interp(xs: &[f64], ys: &[f64], x: f64) -> f64 {
     let n = xs.len();
     if x <= xs[0] {
@@ -43,16 +44,25 @@ impl EngineParams {
     /// Friction torque magnitude at speed `omega` (rad/s) and coolant
     /// temperature (°C), N·m; fades to zero at standstill.
     pub fn friction_nm(&self, omega: f64, coolant_c: f64) -> f64 {
-        interp(&self.willans_speed_rad_s, &self.friction_torque_hot_nm, omega.abs())
-            * self.friction_factor(coolant_c)
-            * smooth_sign(omega, 5.0).abs()
+        self.friction_with_factor_nm(omega, self.friction_factor(coolant_c))
+    }
+
+    /// [`EngineParams::friction_nm`] for a known [`EngineParams::friction_factor`].
+    #[inline]
+    pub fn friction_with_factor_nm(&self, omega: f64, factor: f64) -> f64 {
+        interp(&self.willans_speed_rad_s, &self.friction_torque_hot_nm, omega.abs()) * factor * smooth_sign(omega, 5.0).abs()
     }
 
     /// Largest brake torque: hot full load less the extra friction of a cold engine, N·m.
     pub fn max_brake_torque_nm(&self, omega: f64, coolant_c: f64) -> f64 {
+        self.max_brake_torque_with_factor_nm(omega, self.friction_factor(coolant_c))
+    }
+
+    /// [`EngineParams::max_brake_torque_nm`] for a known friction factor.
+    #[inline]
+    pub fn max_brake_torque_with_factor_nm(&self, omega: f64, factor: f64) -> f64 {
         let hot = interp(&self.willans_speed_rad_s, &self.friction_torque_hot_nm, omega.abs());
-        let extra = hot * (self.friction_factor(coolant_c) - 1.0);
-        (interp(&self.full_load_speed_rad_s, &self.full_load_torque_nm, omega) - extra).max(0.0)
+        (interp(&self.full_load_speed_rad_s, &self.full_load_torque_nm, omega) - hot * (factor - 1.0)).max(0.0)
     }
 
     /// Willans efficiency e(ω) (scaled), 1.

@@ -213,11 +213,12 @@ impl Model {
         let ww = v / r;
 
         // Engine: Willans fuel model, viscosity-dependent friction.
-        let friction = p.engine.friction_nm(w, temp);
+        let friction_factor = p.engine.friction_factor(temp);
+        let friction = p.engine.friction_with_factor_nm(w, friction_factor);
         let friction_signed = friction * w.signum();
         let fuelled = cmd.fuel && en.ice && w > p.engine.min_fuel_speed_rad_s * 0.5 && w < p.engine.max_speed_rad_s;
         let (tau_ice, p_fuel) = if fuelled {
-            let tau = cmd.ice_nm.clamp(-friction, p.engine.max_brake_torque_nm(w, temp));
+            let tau = cmd.ice_nm.clamp(-friction, p.engine.max_brake_torque_with_factor_nm(w, friction_factor));
             (tau, p.engine.fuel_power_w(tau, friction, w))
         } else {
             (-friction_signed, 0.0)
