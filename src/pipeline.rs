@@ -323,7 +323,7 @@ fn maps_for(study: &Study, name: &str, source: &PlantSource, options: &RunOption
     let config = grids.to_toml_string()?;
     let dir = options.cache_dir.clone().unwrap_or_else(|| study.base_dir().join(".capsimo-cache"));
     let stem = source.file.as_ref().and_then(|f| f.file_stem()).map_or_else(|| name.to_string(), |s| s.to_string_lossy().into_owned());
-    let file = source.cache_key.as_ref().map(|key| dir.join(format!("{stem}-{:016x}.h5", fnv1a(&[env!("CARGO_PKG_VERSION"), key, &config]))));
+    let file = source.cache_key.as_ref().map(|key| dir.join(format!("{stem}-{:016x}.h5", fnv1a(&[env!("CARGO_PKG_VERSION"), &capsimo_qsmodel::io::FORMAT_VERSION.to_string(), key, &config]))));
     if let Some(file) = &file
         && !options.no_cache
         && file.is_file()

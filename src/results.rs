@@ -106,8 +106,9 @@ fn write_all(file: &hdf5::File, r: &StudyResults) -> hdf5::Result<()> {
         dataset(&d, "f_veh", "N", &p.demand.f_samples_n)?;
         dataset(&d, "v_interval", "m/s", &p.demand.demand.v_mps)?;
         dataset(&d, "f_interval", "N", &p.demand.demand.f_n)?;
-        // TODO(maps in results): embed the map set once capsimo-qsmodel can write into a group.
         str_attr(&g, "maps_file", &p.maps_file.display().to_string())?;
+        let maps = g.create_group("maps")?;
+        p.maps.write_to_group(&maps, None).map_err(|e| hdf5::Error::from(e.to_string()))?;
     }
     let cases = file.create_group("cases")?;
     for c in &r.cases {

@@ -65,7 +65,7 @@ fn read_axis(group: &hdf5::Group, name: &str) -> hdf5::Result<Axis> {
     Axis::new(start, step, n).map_err(|e| hdf5::Error::from(e.to_string()))
 }
 
-fn write_map<const N: usize>(file: &hdf5::File, meta: &MapMeta, map: &Map3<N>) -> hdf5::Result<()> {
+fn write_map<const N: usize>(file: &hdf5::Group, meta: &MapMeta, map: &Map3<N>) -> hdf5::Result<()> {
     let g = file.create_group(meta.name)?;
     write_str(&g, "title", meta.title)?;
     write_str(&g, "axes", &meta.axes.map(|a| a.0).join(","))?;
@@ -97,7 +97,7 @@ fn write_map<const N: usize>(file: &hdf5::File, meta: &MapMeta, map: &Map3<N>) -
     Ok(())
 }
 
-fn read_map<const N: usize>(file: &hdf5::File, meta: &MapMeta) -> hdf5::Result<Map3<N>> {
+fn read_map<const N: usize>(file: &hdf5::Group, meta: &MapMeta) -> hdf5::Result<Map3<N>> {
     let g = file.group(meta.name)?;
     let axes = [read_axis(&g, meta.axes[0].0)?, read_axis(&g, meta.axes[1].0)?, read_axis(&g, meta.axes[2].0)?];
     let nodes = axes[0].len() * axes[1].len() * axes[2].len();
@@ -127,7 +127,7 @@ fn write_table(g: &hdf5::Group, axis: (&str, &str), table_axis: &Axis, columns: 
     Ok(())
 }
 
-fn write_all(file: &hdf5::File, maps: &MapSet, report: Option<&GenerationReport>) -> hdf5::Result<()> {
+fn write_all(file: &hdf5::Group, maps: &MapSet, report: Option<&GenerationReport>) -> hdf5::Result<()> {
     write_str(file, "format", FORMAT)?;
     file.new_attr::<u32>().shape(()).create("format_version")?.write_scalar(&FORMAT_VERSION)?;
     write_str(file, "plant_name", &maps.info.plant_name)?;
@@ -162,7 +162,7 @@ fn write_all(file: &hdf5::File, maps: &MapSet, report: Option<&GenerationReport>
     write_table(&g, ("soc", "1"), a.axis(), &[("dsoc_aux_dt_vs_soc", "1/s", a.values().iter().map(|v| v[0]).collect())])
 }
 
-fn read_all(file: &hdf5::File) -> hdf5::Result<MapSet> {
+fn read_all(file: &hdf5::Group) -> hdf5::Result<MapSet> {
     let format = read_str(file, "format")?;
     let version: u32 = file.attr("format_version")?.read_scalar()?;
     if format != FORMAT || version != FORMAT_VERSION {
@@ -223,6 +223,19 @@ impl MapSet {
             let _ = std::fs::remove_file(&tmp);
             QsError::Hdf5 { path: path.to_path_buf(), message: format!("cannot move the finished file into place: {e}") }
         })
+    }
+
+    /// Writes the maps (the layout of a map file) into `group` of an open
+    /// HDF5 file, e.g. a results file's `/plants/<plant>/maps`.
+    pub fn write_to_group(&self, group: &hdf5::Group, report: Option<&GenerationReport>) -> Result<(), QsError> {
+        let path = PathBuf::from(group.filename());
+        write_all(group, self, report).map_err(h5err(&path))
+    }
+
+    /// Reads maps written by [`MapSet::write_to_group`] (or a map file's root).
+    pub fn read_from_group(group: &hdf5::Group) -> Result<MapSet, QsError> {
+        let path = PathBuf::from(group.filename());
+        read_all(group).map_err(h5err(&path))
     }
 
     /// Loads maps saved by [`MapSet::save`].
