@@ -19,6 +19,7 @@ pub use capsimo_qsmodel as qsmodel;
 pub mod error;
 pub mod hev;
 pub mod pipeline;
+pub mod plots;
 pub mod report;
 pub mod results;
 pub mod study;
