@@ -21,6 +21,11 @@
 //!     Ok(plant.observe().v_veh_mps)
 //! }
 //! ```
+//! The built-in reference plants ([`reference`]: a combined and a mild
+//! parallel HEV from `plants/*.toml`) implement the contract with an adaptive
+//! Dormand–Prince integrator ([`ode`]); [`simulate::simulate_cycle`] drives any
+//! plant over a cycle with its own controller to get the demand.
+//!
 //! All quantities are SI (m/s, N, N·m, rad/s, kg, s, W); coolant temperature
 //! is in °C and says so in its name.
 #![warn(missing_docs)]

@@ -176,19 +176,35 @@ fn assert_settled(name: &str, obs: &[capsimo_plant::Observation], battery_a: f64
     assert!(span(obs, |o| o.dsoc_dt_per_s) < 0.01 * rate + 1e-7, "{name}: dsoc/dt not settled {} (rate {rate})", span(obs, |o| o.dsoc_dt_per_s));
 }
 
+/// Which kept state a map point holds with its external rate.
+enum Held {
+    Coolant,
+    Soc,
+}
+
+/// One map point as the generator runs it: reset at the speed, constant
+/// inputs, the held state's external rate refined three times, then 20 s more.
+/// Returns the plant, the final inputs and the observations of the last 5 s.
+fn map_point(kind: &str, v: f64, mut inputs: PlantInputs, held: Held) -> (ReferencePlant, PlantInputs, Vec<capsimo_plant::Observation>) {
+    let mut p = plant(kind);
+    p.reset(&init(90.0, v)).unwrap();
+    for _ in 0..3 {
+        let o = *settle(&mut p, &inputs, 10.0, 1.0).last().unwrap();
+        match held {
+            Held::Coolant => inputs.coolant_ext_k_per_s -= o.dcoolant_dt_k_per_s,
+            Held::Soc => inputs.soc_ext_per_s -= o.dsoc_dt_per_s,
+        }
+    }
+    let obs = settle(&mut p, &inputs, 20.0, 5.0);
+    (p, inputs, obs)
+}
+
 #[test]
 fn f_ice_pattern_settles_and_only_the_engine_drives() {
     for kind in ["combined", "mild"] {
         for (gear, v, tau_load) in [(3u8, 12.0, 20.0), (5, 25.0, -15.0), (2, 8.0, 60.0)] {
-            let mut p = plant(kind);
-            p.reset(&init(90.0, v)).unwrap();
-            // Hold T by the external rate, refined as the tool does.
-            let mut inputs = PlantInputs { enables: Enables::ICE_MAP, gear_hold: Some(gear), tau_load_nm: tau_load, v_dem_mps: v, ..Default::default() };
-            for _ in 0..3 {
-                let obs = settle(&mut p, &inputs, 10.0, 1.0);
-                inputs.coolant_ext_k_per_s -= obs.last().unwrap().dcoolant_dt_k_per_s;
-            }
-            let obs = settle(&mut p, &inputs, 20.0, 5.0);
+            let inputs = PlantInputs { enables: Enables::ICE_MAP, gear_hold: Some(gear), tau_load_nm: tau_load, v_dem_mps: v, ..Default::default() };
+            let (mut p, _, obs) = map_point(kind, v, inputs, Held::Coolant);
             let name = format!("{kind} f_ICE g{gear} v{v} tau_load {tau_load}");
             assert_settled(&name, &obs, p.internals().battery_current_a);
             let o = obs.last().unwrap();
@@ -212,14 +228,8 @@ fn f_ice_pattern_settles_and_only_the_engine_drives() {
 fn f_em1_pattern_settles_drags_the_unfuelled_engine_and_holds_soc() {
     for kind in ["combined", "mild"] {
         for (gear, v, tau_load) in [(3u8, 12.0, 10.0), (4, 18.0, -30.0)] {
-            let mut p = plant(kind);
-            p.reset(&init(90.0, v)).unwrap();
-            let mut inputs = PlantInputs { enables: Enables::EM1_MAP, gear_hold: Some(gear), tau_load_nm: tau_load, v_dem_mps: v, ..Default::default() };
-            for _ in 0..3 {
-                let obs = settle(&mut p, &inputs, 10.0, 1.0);
-                inputs.soc_ext_per_s -= obs.last().unwrap().dsoc_dt_per_s;
-            }
-            let obs = settle(&mut p, &inputs, 20.0, 5.0);
+            let inputs = PlantInputs { enables: Enables::EM1_MAP, gear_hold: Some(gear), tau_load_nm: tau_load, v_dem_mps: v, ..Default::default() };
+            let (mut p, mut inputs, obs) = map_point(kind, v, inputs, Held::Soc);
             let name = format!("{kind} f_EM1 g{gear} v{v} tau_load {tau_load}");
             assert_settled(&name, &obs, p.internals().battery_current_a);
             let o = obs.last().unwrap();

@@ -183,7 +183,8 @@ impl Ecu {
             return -d.hold_force_n;
         }
         let e = inp.v_dem_mps - v;
-        if !(self.sat_pos && e > 0.0) && !(self.sat_neg && e < 0.0) {
+        let winding_up = (self.sat_pos && e > 0.0) || (self.sat_neg && e < 0.0);
+        if !winding_up {
             self.integ_n = (self.integ_n + d.ki_per_s2 * m.m_eq * e * dt).clamp(-d.integrator_limit_n, d.integrator_limit_n);
         }
         let f_ff = m.m_eq * self.a_ff + m.p.vehicle.road_load_n(inp.v_dem_mps, inp.slope_rad);
@@ -343,12 +344,12 @@ impl Ecu {
         let min_fuel_speed = p.engine.min_fuel_speed_rad_s;
         let sole_ice = en.ice && !en.em1 && !em2;
         let mut on = if em2 {
-            if self.electric { series_ok || (!soc_ok && v <= c.series_max_speed_mps && en.em1) && !braking } else { true }
+            if self.electric { series_ok || (!soc_ok && v <= c.series_max_speed_mps && en.em1 && !braking) } else { true }
         } else {
             // Mild (or combined with EM2 disabled): stop when braking or at low demand.
             let em1_can = en.em1 && p_el_dis > 1000.0;
             // Braking needs no stop: the engine is unfuelled (fuel cut) anyway.
-            let want = !(soc_ok && low_sustained && em1_can && !braking) || braking && self.engine_on && !low_sustained;
+            let want = braking || !(soc_ok && low_sustained && em1_can);
             let stopped = w < min_fuel_speed && v < 0.5;
             (want || !em1_can) && !stopped
         };
@@ -381,9 +382,7 @@ impl Ecu {
         let idle = p.engine.idle_speed_rad_s;
         let min_fuel = p.engine.min_fuel_speed_rad_s;
         if gear_target != self.gear {
-            if self.phase == Phase::Locked {
-                self.set_phase(Phase::Syncing);
-            } else if self.phase == Phase::Slipping {
+            if matches!(self.phase, Phase::Locked | Phase::Slipping) {
                 self.set_phase(Phase::Syncing);
             }
             self.gear = gear_target;

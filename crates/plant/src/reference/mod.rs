@@ -86,7 +86,7 @@ pub struct Internals {
 #[derive(Clone, Debug)]
 pub struct ReferencePlant {
     model: Model,
-    name: String,
+    info: PlantInfo,
     x: [f64; N],
     t: f64,
     ticks: u64,
@@ -114,10 +114,20 @@ impl ReferencePlant {
         let mut solver = Dopri5::new(s.rtol, atol);
         solver.h_max = s.max_step_s;
         solver.h_min = 1e-10;
-        let name = params.name.clone();
+        let model = Model::new(params);
+        let p = &model.p;
+        let info = PlantInfo {
+            name: p.name.clone(),
+            gears: model.gears(),
+            has_em2: p.em2.is_some(),
+            split_commands: true,
+            mass_kg: p.vehicle.mass_kg,
+            fuel_lhv_j_per_kg: p.engine.fuel_lhv_j_per_kg,
+            fuel_density_kg_per_m3: p.engine.fuel_density_kg_per_m3,
+        };
         Ok(ReferencePlant {
-            model: Model::new(params),
-            name,
+            model,
+            info,
             x: [0.0; N],
             t: 0.0,
             ticks: 0,
@@ -205,16 +215,7 @@ impl ReferencePlant {
 
 impl Plant for ReferencePlant {
     fn info(&self) -> PlantInfo {
-        let p = &self.model.p;
-        PlantInfo {
-            name: self.name.clone(),
-            gears: self.model.gears(),
-            has_em2: p.em2.is_some(),
-            split_commands: true,
-            mass_kg: p.vehicle.mass_kg,
-            fuel_lhv_j_per_kg: p.engine.fuel_lhv_j_per_kg,
-            fuel_density_kg_per_m3: p.engine.fuel_density_kg_per_m3,
-        }
+        self.info.clone()
     }
 
     fn reset(&mut self, init: &InitialState) -> Result<(), PlantError> {
@@ -236,7 +237,7 @@ impl Plant for ReferencePlant {
         if !self.ready {
             return Err(PlantError::NotReset);
         }
-        check_inputs(inputs, &self.info())?;
+        check_inputs(inputs, &self.info)?;
         self.inputs = *inputs;
         if self.fresh {
             // Before the first step: start the driveline consistently with the inputs.
