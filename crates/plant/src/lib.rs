@@ -21,7 +21,7 @@
 //!     Ok(plant.observe().v_veh_mps)
 //! }
 //! ```
-//! The built-in reference plants ([`reference`]: a combined and a mild
+//! The built-in reference plants ([`reference`](mod@reference): a combined and a mild
 //! parallel HEV from `plants/*.toml`) implement the contract with an adaptive
 //! Dormand–Prince integrator ([`ode`]); [`simulate::simulate_cycle`] drives any
 //! plant over a cycle with its own controller to get the demand.

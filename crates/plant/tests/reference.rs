@@ -438,3 +438,23 @@ fn the_plant_must_be_reset_and_rejects_bad_steps() {
     assert!(info.has_em2 && info.split_commands);
     assert!(!plant("mild").info().has_em2);
 }
+
+/// What the QS model needs when the ICE is off: the coolant's cooling rate vs
+/// T, by convection only (the crank-driven pump stands still).
+#[test]
+fn a_stopped_engine_cools_by_convection_only() {
+    let mut p = plant("combined");
+    let th = p.params().thermal.clone();
+    let mut last = 0.0;
+    for t0 in [40.0, 70.0, 90.0, 100.0] {
+        p.reset(&init(t0, 0.0)).unwrap();
+        let off = Enables { ice: false, em1: false, em2: false, brake: true };
+        p.set_inputs(&PlantInputs { enables: off, v_dem_mps: 0.0, ..Default::default() }).unwrap();
+        p.advance(1.0).unwrap();
+        let o = p.observe();
+        let expected = -th.convection_conductance_w_per_k * (o.coolant_temp_c - th.ambient_temp_c) / th.capacity_j_per_k;
+        assert!((o.dcoolant_dt_k_per_s - expected).abs() < 1e-9, "T {t0}: {} vs {expected}", o.dcoolant_dt_k_per_s);
+        assert!(o.dcoolant_dt_k_per_s < last, "faster cooling when hotter");
+        last = o.dcoolant_dt_k_per_s;
+    }
+}

@@ -176,11 +176,13 @@ impl BatteryParams {
 impl ThermalParams {
     /// Heat conductance to ambient (radiator through the thermostat plus
     /// convection), W/K. The thermostat opening is a smoothstep between the
-    /// opening and the fully-open temperature.
-    pub fn conductance_w_per_k(&self, coolant_c: f64) -> f64 {
+    /// opening and the fully-open temperature; the radiator flow scales with
+    /// `pump` (0..1, the crank-driven pump's speed relative to idle), so a
+    /// stopped engine cools by convection only.
+    pub fn conductance_w_per_k(&self, coolant_c: f64, pump: f64) -> f64 {
         let x = ((coolant_c - self.thermostat_open_c) / (self.thermostat_full_c - self.thermostat_open_c)).clamp(0.0, 1.0);
         let opening = x * x * (3.0 - 2.0 * x);
-        self.radiator_conductance_w_per_k * opening + self.convection_conductance_w_per_k
+        self.radiator_conductance_w_per_k * opening * pump.clamp(0.0, 1.0) + self.convection_conductance_w_per_k
     }
 }
 

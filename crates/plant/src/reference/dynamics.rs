@@ -283,10 +283,11 @@ impl Model {
         let dv = (f_veh - f_roll - f_aero - f_grade - inp.f_load_n) / self.m_eq;
 
         // Coolant: share of fuel power (friction heat when motored), radiator
-        // through the thermostat, convection, external rate.
+        // through the thermostat with the crank-driven pump, convection, external rate.
         let t = &p.thermal;
         let q_in = if p_fuel > 0.0 { t.coolant_heat_fraction * p_fuel } else { friction * w.abs() };
-        let dtemp = (q_in - t.conductance_w_per_k(temp) * (temp - t.ambient_temp_c)) / t.capacity_j_per_k + inp.coolant_ext_k_per_s;
+        let pump = w.abs() / p.engine.idle_speed_rad_s;
+        let dtemp = (q_in - t.conductance_w_per_k(temp, pump) * (temp - t.ambient_temp_c)) / t.capacity_j_per_k + inp.coolant_ext_k_per_s;
 
         dx[V] = dv;
         dx[W] = dw;
