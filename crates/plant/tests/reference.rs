@@ -204,7 +204,7 @@ fn f_ice_pattern_settles_and_only_the_engine_drives() {
     for kind in ["combined", "mild"] {
         for (gear, v, tau_load) in [(3u8, 12.0, 20.0), (5, 25.0, -15.0), (2, 8.0, 60.0)] {
             let inputs = PlantInputs { enables: Enables::ICE_MAP, gear_hold: Some(gear), tau_load_nm: tau_load, v_dem_mps: v, ..Default::default() };
-            let (mut p, _, obs) = map_point(kind, v, inputs, Held::Coolant);
+            let (p, _, obs) = map_point(kind, v, inputs, Held::Coolant);
             let name = format!("{kind} f_ICE g{gear} v{v} tau_load {tau_load}");
             assert_settled(&name, &obs, p.internals().battery_current_a);
             let o = obs.last().unwrap();
