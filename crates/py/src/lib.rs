@@ -1,23 +1,35 @@
 //! # capsimo-py — the Python package `capsimo`
 //!
 //! A thin PyO3 layer over the root `capsimo` crate: wrapper functions and
-//! classes that hold Rust values, one error-mapping place, no logic of their
-//! own. Built by maturin into the native module `capsimo._capsimo`; the pure
-//! Python package in `python/capsimo` re-exports it with type stubs.
+//! classes that hold Rust values, one error-mapping module ([`errors`]), no
+//! logic of their own. Built by maturin into the native module
+//! `capsimo._capsimo`; the pure Python package in `python/capsimo`
+//! re-exports it with type stubs. Long calls (a study, map generation, a
+//! cycle simulation) run with the GIL released; Python plants
+//! ([`pyplant`]) take it back for each call.
 
-use pyo3::exceptions::PyException;
+use std::collections::HashMap;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Instant;
+
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyString};
 
-use capsimo::plant::Cycle;
+use capsimo::Study;
+use capsimo::pipeline::{RunObserver, RunOptions, run_study_with};
+use capsimo::plant::{Cycle, InitialState, PlantFactory, SimulateOptions, simulate_cycle};
+use capsimo::qsmodel::{GenerationObserver, GeneratorOptions, MapGenerator, MapGrids, MapKind, MapSet, MapStats, Mode};
 
-pyo3::create_exception!(_capsimo, CapsimoError, PyException, "Base class of every capsimo error.");
-pyo3::create_exception!(_capsimo, CycleError, CapsimoError, "A driving cycle name or file is invalid.");
+mod convert;
+mod errors;
+mod load;
+mod pyplant;
+mod results;
 
-/// Maps a cycle error to `capsimo.CycleError` with the CLI's message.
-fn cycle_error(error: capsimo::plant::CycleError) -> PyErr {
-    CycleError::new_err(error.to_string())
-}
+use convert::{json_to_py, owned1, path_arg, require_file, to_toml};
+use pyplant::{PyPlantFactory, PyResolver, Raised};
+use results::{CaseResult, Inner, Maps, MapsOwner, PlantCalls, Simulation, StudyResult};
 
 /// Summaries of the shipped driving cycles, as a list of dicts with `name`,
 /// `samples`, `duration_s` (s), `distance_km` (km), `max_speed_kmh` (km/h)
@@ -26,7 +38,7 @@ fn cycle_error(error: capsimo::plant::CycleError) -> PyErr {
 fn cycles(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyDict>>> {
     let mut out = Vec::new();
     for name in Cycle::shipped_names() {
-        let cycle = Cycle::shipped(name).map_err(cycle_error)?;
+        let cycle = Cycle::shipped(name).map_err(|e| errors::cycle(&e))?;
         let row = PyDict::new(py);
         row.set_item("name", name)?;
         row.set_item("samples", cycle.len())?;
@@ -40,24 +52,426 @@ fn cycles(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyDict>>> {
 }
 
 /// A driving cycle (shipped name or CSV path), optionally resampled at step
-/// `h` (s): returns `(time_s, speed_mps, grade)` as three lists of floats.
+/// `h` (s): returns `(time_s, speed_mps, grade)` as three numpy arrays.
 #[pyfunction]
 #[pyo3(signature = (name_or_path, h=None))]
-fn load_cycle(name_or_path: &str, h: Option<f64>) -> PyResult<(Vec<f64>, Vec<f64>, Vec<f64>)> {
-    let mut cycle = Cycle::load(name_or_path).map_err(cycle_error)?;
-    if let Some(h) = h {
-        cycle = cycle.resample(h).map_err(cycle_error)?;
+fn load_cycle<'py>(py: Python<'py>, name_or_path: &Bound<'py, PyAny>, h: Option<f64>) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
+    let cycle = load_cycle_arg(name_or_path)?;
+    let cycle = match h {
+        Some(h) => cycle.resample(h).map_err(|e| errors::cycle(&e))?,
+        None => cycle,
+    };
+    pyo3::types::PyTuple::new(
+        py,
+        [owned1(py, cycle.time_s().to_vec()), owned1(py, cycle.speed_mps().to_vec()), owned1(py, cycle.grade().to_vec())],
+    )
+}
+
+fn load_cycle_arg(arg: &Bound<'_, PyAny>) -> PyResult<Cycle> {
+    let text = match arg.cast::<PyString>() {
+        Ok(s) => s.to_str()?.to_string(),
+        Err(_) => path_arg(arg)?.display().to_string(),
+    };
+    Cycle::load(&text).map_err(|e| errors::cycle(&e))
+}
+
+/// Stage lines on `sys.stderr` (like the CLI's) or calls to a function.
+struct Progress {
+    start: Instant,
+    target: Option<Py<PyAny>>,
+    to_stderr: bool,
+}
+
+impl Progress {
+    fn new(progress: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
+        let (target, to_stderr) = match progress {
+            None => (None, false),
+            Some(p) if p.is_callable() => (Some(p.clone().unbind()), false),
+            Some(p) => (None, p.is_truthy()?),
+        };
+        Ok(Progress { start: Instant::now(), target, to_stderr })
     }
-    Ok((cycle.time_s().to_vec(), cycle.speed_mps().to_vec(), cycle.grade().to_vec()))
+
+    fn emit(&self, stage: &str, what: &str) {
+        if self.target.is_none() && !self.to_stderr {
+            return;
+        }
+        Python::attach(|py| {
+            let result = match &self.target {
+                Some(f) => f.call1(py, (stage, what)).map(|_| ()),
+                None => py.import("sys").and_then(|sys| {
+                    let line = format!("[{:>7.1} s] {stage:<6} {what}\n", self.start.elapsed().as_secs_f64());
+                    sys.getattr("stderr")?.call_method1("write", (line,)).map(|_| ())
+                }),
+            };
+            if let Err(e) = result {
+                e.write_unraisable(py, None);
+            }
+        });
+    }
+}
+
+impl RunObserver for Progress {
+    fn stage(&self, stage: &str, what: &str) {
+        self.emit(stage, what);
+    }
+    fn maps(&self) -> &dyn GenerationObserver {
+        self
+    }
+}
+
+impl GenerationObserver for Progress {
+    fn map_started(&self, map: MapKind, lines: usize) {
+        self.emit("map", &format!("{}: {lines} sweep lines", map.name()));
+    }
+    fn map_done(&self, map: MapKind, stats: &MapStats) {
+        self.emit(
+            "map",
+            &format!(
+                "{} done: {} points ({} settled, {} infeasible, {} unsettled), {:.0} s simulated in {:.2} s",
+                map.name(),
+                stats.points,
+                stats.settled,
+                stats.infeasible,
+                stats.unsettled,
+                stats.simulated_s,
+                stats.wall_s
+            ),
+        );
+    }
+}
+
+/// A study from a path or a dict.
+fn study_arg(study: &Bound<'_, PyAny>, base_dir: Option<PathBuf>) -> PyResult<Study> {
+    if let Ok(dict) = study.cast::<PyDict>() {
+        let base = match base_dir {
+            Some(b) => b,
+            None => std::env::current_dir()?,
+        };
+        let source = base.join("<dict>");
+        let value = to_toml(dict.as_any(), "").map_err(|e| {
+            errors::to_py(&capsimo::Error::study(&source, format!("key `{}`: {}", e.key, e.message)))
+        })?;
+        let text = toml::to_string(&value)
+            .map_err(|e| errors::to_py(&capsimo::Error::study(&source, format!("cannot render as TOML: {e}"))))?;
+        return Study::from_toml(&text, &source).map_err(|e| match e {
+            capsimo::Error::Study { path, message } => errors::to_py(&capsimo::Error::Study { path, message: name_key(&text, &message) }),
+            other => errors::to_py(&other),
+        });
+    }
+    let path = path_arg(study).map_err(|_| {
+        pyo3::exceptions::PyTypeError::new_err(format!(
+            "study must be a path (str or os.PathLike) or a dict, got {}",
+            convert::type_name(study)
+        ))
+    })?;
+    require_file(&path)?;
+    Study::load(&path).map_err(|e| errors::to_py(&e))
+}
+
+/// Rewrites `line L, column C: …` of a TOML error in the rendering of a study
+/// dict into `key `a.b`: …` (the line means nothing to the dict's author).
+fn name_key(text: &str, message: &str) -> String {
+    let Some(rest) = message.strip_prefix("line ") else { return message.to_string() };
+    let Some((line, rest)) = rest.split_once(", column ") else { return message.to_string() };
+    let Some((_, rest)) = rest.split_once(": ") else { return message.to_string() };
+    let Ok(line) = line.parse::<usize>() else { return message.to_string() };
+    let mut header = String::new();
+    let mut counts: HashMap<String, usize> = HashMap::new();
+    let mut key = String::new();
+    for (i, l) in text.lines().enumerate().take(line) {
+        let l = l.trim();
+        if let Some(name) = l.strip_prefix("[[").and_then(|s| s.strip_suffix("]]")) {
+            let n = counts.entry(name.to_string()).or_insert(0);
+            header = format!("{name}[{n}]");
+            *n += 1;
+            key.clear();
+        } else if let Some(name) = l.strip_prefix('[').and_then(|s| s.strip_suffix(']')) {
+            header = name.to_string();
+            key.clear();
+        } else if i + 1 == line
+            && let Some((k, _)) = l.split_once('=')
+        {
+            key = k.trim().trim_matches('"').to_string();
+        }
+    }
+    let path = match (header.is_empty(), key.is_empty() || rest.starts_with("missing field")) {
+        (true, true) => return rest.to_string(),
+        (true, false) => key,
+        (false, true) => header,
+        (false, false) => format!("{header}.{key}"),
+    };
+    if rest.starts_with("missing field") { format!("in `{path}`: {rest}") } else { format!("key `{path}`: {rest}") }
+}
+
+/// Python plants by study name.
+fn plants_arg(py: Python<'_>, plants: Option<&Bound<'_, PyDict>>, raised: &Arc<Raised>) -> PyResult<HashMap<String, Arc<PyPlantFactory>>> {
+    let mut out = HashMap::new();
+    if let Some(plants) = plants {
+        for (name, class) in plants.iter() {
+            let name: String = name.extract()?;
+            out.insert(name, Arc::new(PyPlantFactory::new(py, &class, raised.clone())?));
+        }
+    }
+    Ok(out)
+}
+
+fn chain_cause(py: Python<'_>, err: PyErr, raised: &Raised) -> PyErr {
+    let text = err.value(py).str().map(|s| s.to_string()).unwrap_or_default();
+    if text.contains("Python plant: ")
+        && let Some(cause) = raised.cause_for(py, &text)
+    {
+        err.set_cause(py, Some(cause));
+    }
+    err
+}
+
+/// Runs a whole study: demand, maps (cached), DP per case, verification.
+///
+/// `study` is a study file path or a dict with the schema of the TOML file
+/// (relative paths resolve against `base_dir`, default the current folder).
+/// `plants` maps study plant names to Python plant classes (see
+/// `capsimo.PlantProtocol`); such entries may omit `file`. `output` writes
+/// the HDF5 results file (atomically; nothing is written on error).
+/// `progress=True` prints stage lines to stderr; a callable gets
+/// `(stage, what)`.
+#[pyfunction]
+#[pyo3(signature = (study, *, plants=None, base_dir=None, output=None, cache_dir=None, no_cache=false, progress=None))]
+#[allow(clippy::too_many_arguments)]
+fn run(
+    py: Python<'_>,
+    study: &Bound<'_, PyAny>,
+    plants: Option<&Bound<'_, PyDict>>,
+    base_dir: Option<PathBuf>,
+    output: Option<PathBuf>,
+    cache_dir: Option<PathBuf>,
+    no_cache: bool,
+    progress: Option<&Bound<'_, PyAny>>,
+) -> PyResult<StudyResult> {
+    let study = study_arg(study, base_dir)?;
+    let raised = Arc::new(Raised::default());
+    let factories = plants_arg(py, plants, &raised)?;
+    for name in factories.keys() {
+        if !study.file.plants.iter().any(|p| &p.name == name) {
+            let names: Vec<&str> = study.file.plants.iter().map(|p| p.name.as_str()).collect();
+            return Err(errors::to_py(&capsimo::Error::study(
+                &study.path,
+                format!("plants: \"{name}\" is not a [[plant]] of the study (plants: {})", names.join(", ")),
+            )));
+        }
+    }
+    let calls_of: Vec<(String, String, Arc<pyplant::CallStats>)> =
+        factories.iter().map(|(n, f)| (n.clone(), f.class_name().to_string(), f.stats())).collect();
+    let resolver = PyResolver { plants: factories };
+    let options = RunOptions { cache_dir, no_cache };
+    let observer = Progress::new(progress)?;
+    let outcome = py.detach(|| {
+        let results = run_study_with(&study, &options, &observer, &resolver)?;
+        if let Some(path) = &output {
+            capsimo::results::write_hdf5(&results, path)?;
+        }
+        Ok::<_, capsimo::Error>(results)
+    });
+    let results = outcome.map_err(|e| chain_cause(py, errors::to_py(&e), &raised))?;
+    let mut calls: Vec<PlantCalls> = calls_of
+        .into_iter()
+        .map(|(plant, class_name, stats)| {
+            let (calls, python_s) = stats.get();
+            PlantCalls { plant, class_name, calls, python_s }
+        })
+        .collect();
+    calls.sort_by(|a, b| a.plant.cmp(&b.plant));
+    Ok(StudyResult { inner: Arc::new(Inner::Run(results)), calls })
+}
+
+/// Validates a study and estimates the DP's size, memory and time per case
+/// without running it (what `capsimo check --json` prints), as a dict.
+#[pyfunction]
+#[pyo3(signature = (study, *, base_dir=None))]
+fn check<'py>(py: Python<'py>, study: &Bound<'py, PyAny>, base_dir: Option<PathBuf>) -> PyResult<Bound<'py, PyAny>> {
+    let study = study_arg(study, base_dir)?;
+    let estimate = py.detach(|| capsimo::pipeline::estimate(&study)).map_err(|e| errors::to_py(&e))?;
+    json_to_py(py, &estimate)
+}
+
+/// A plant argument: a plant file (str / os.PathLike) or a Python plant class.
+enum PlantArg {
+    File(Box<dyn PlantFactory>),
+    Python(Arc<PyPlantFactory>),
+}
+
+impl PlantArg {
+    fn new(py: Python<'_>, plant: &Bound<'_, PyAny>, raised: &Arc<Raised>) -> PyResult<Self> {
+        if plant.is_instance_of::<PyString>() || plant.hasattr("__fspath__")? {
+            let path = path_arg(plant)?;
+            require_file(&path)?;
+            let factory = py.detach(|| capsimo::pipeline::plant_factory(&path)).map_err(|e| errors::to_py(&e))?;
+            return Ok(PlantArg::File(factory));
+        }
+        Ok(PlantArg::Python(Arc::new(PyPlantFactory::new(py, plant, raised.clone())?)))
+    }
+
+    fn factory(&self) -> &dyn PlantFactory {
+        match self {
+            PlantArg::File(f) => f.as_ref(),
+            PlantArg::Python(f) => f.as_ref(),
+        }
+    }
+
+    fn calls(&self, plant: &str) -> Vec<PlantCalls> {
+        match self {
+            PlantArg::File(..) => Vec::new(),
+            PlantArg::Python(f) => {
+                let (calls, python_s) = f.stats().get();
+                vec![PlantCalls { plant: plant.to_string(), class_name: f.class_name().to_string(), calls, python_s }]
+            }
+        }
+    }
+}
+
+/// Simulates a plant over a cycle with the plant's own controller (what
+/// `capsimo simulate` does). `plant` is a plant file or a Python plant
+/// class; `cycle` a shipped name or a CSV path; `t0` the initial coolant
+/// temperature (degC), `soc0` the initial soc, `substep_s` the longest
+/// `advance` step (s).
+#[pyfunction]
+#[pyo3(signature = (plant, cycle, *, t0=20.0, soc0=0.5, substep_s=0.05))]
+fn simulate(py: Python<'_>, plant: &Bound<'_, PyAny>, cycle: &Bound<'_, PyAny>, t0: f64, soc0: f64, substep_s: f64) -> PyResult<Simulation> {
+    let raised = Arc::new(Raised::default());
+    let arg = PlantArg::new(py, plant, &raised)?;
+    let cycle = load_cycle_arg(cycle)?;
+    let init = InitialState { soc: soc0, coolant_temp_c: t0, v_veh_mps: 0.0 };
+    let options = SimulateOptions { substep_s, ..Default::default() };
+    let start = Instant::now();
+    let outcome = py.detach(|| {
+        let mut p = arg.factory().create()?;
+        let name = p.info().name;
+        simulate_cycle(p.as_mut(), &cycle, &init, &options).map(|r| (r, name))
+    });
+    let wall_s = start.elapsed().as_secs_f64();
+    let (run, name) = outcome.map_err(|e| chain_cause(py, errors::plant(&e), &raised))?;
+    let summary = PyDict::new(py);
+    summary.set_item("plant", &name)?;
+    summary.set_item("cycle", cycle.name())?;
+    summary.set_item("fuel_g", run.fuel_kg * 1000.0)?;
+    summary.set_item("fuel_l_per_100km", run.fuel_l_per_100km())?;
+    summary.set_item("distance_km", run.distance_m / 1000.0)?;
+    summary.set_item("soc_final", run.soc_final())?;
+    summary.set_item("max_speed_error_kmh", run.max_speed_error_mps * 3.6)?;
+    summary.set_item("max_speed_error_t_s", run.max_speed_error_t_s)?;
+    summary.set_item("t0_c", t0)?;
+    summary.set_item("soc0", soc0)?;
+    summary.set_item("wall_s", wall_s)?;
+    let trajectory = PyDict::new(py);
+    let col = |f: fn(&capsimo::plant::Observation) -> f64| run.samples.iter().map(f).collect::<Vec<f64>>();
+    trajectory.set_item("t", owned1(py, col(|o| o.t_s)))?;
+    trajectory.set_item("v_dem", owned1(py, run.v_dem_mps.clone()))?;
+    trajectory.set_item("soc", owned1(py, col(|o| o.soc)))?;
+    trajectory.set_item("dsoc_dt", owned1(py, col(|o| o.dsoc_dt_per_s)))?;
+    trajectory.set_item("coolant_temp", owned1(py, col(|o| o.coolant_temp_c)))?;
+    trajectory.set_item("dcoolant_dt", owned1(py, col(|o| o.dcoolant_dt_k_per_s)))?;
+    trajectory.set_item("gear", owned1(py, run.samples.iter().map(|o| o.gear).collect::<Vec<u8>>()))?;
+    trajectory.set_item("fuel_flow", owned1(py, col(|o| o.fuel_flow_kg_s)))?;
+    trajectory.set_item("v_veh", owned1(py, col(|o| o.v_veh_mps)))?;
+    trajectory.set_item("f_veh", owned1(py, col(|o| o.f_veh_n)))?;
+    trajectory.set_item("tau_s", owned1(py, col(|o| o.tau_s_nm)))?;
+    trajectory.set_item("omega_s", owned1(py, col(|o| o.omega_s_rad_s)))?;
+    Ok(Simulation { summary: summary.unbind(), trajectory: trajectory.unbind(), calls: arg.calls(&name), wall_s })
+}
+
+/// Generates the quasi-static maps of a plant (what `capsimo maps` does).
+///
+/// `plant` is a plant file or a Python plant class; `grids` the `[maps]`
+/// table of a study as a dict (default grids when None); `threads` the
+/// worker count (default: all cores); `fixed_horizon_s` the baseline mode
+/// (every point from a reset for that many seconds); `strict` fails on the
+/// first point that never settles; `output` saves the maps to HDF5.
+#[pyfunction]
+#[pyo3(signature = (plant, *, grids=None, threads=None, fixed_horizon_s=None, strict=false, output=None, progress=None))]
+#[allow(clippy::too_many_arguments)]
+fn generate_maps(
+    py: Python<'_>,
+    plant: &Bound<'_, PyAny>,
+    grids: Option<&Bound<'_, PyDict>>,
+    threads: Option<usize>,
+    fixed_horizon_s: Option<f64>,
+    strict: bool,
+    output: Option<PathBuf>,
+    progress: Option<&Bound<'_, PyAny>>,
+) -> PyResult<Maps> {
+    let grids = match grids {
+        None => MapGrids::default(),
+        Some(d) => {
+            let value = to_toml(d.as_any(), "").map_err(|e| {
+                errors::qs(&capsimo::qsmodel::QsError::Config { key: e.key, message: e.message })
+            })?;
+            let text = toml::to_string(&value).map_err(|e| errors::MapError::new_err(e.to_string()))?;
+            MapGrids::from_toml_str(&text).map_err(|e| errors::qs(&e))?
+        }
+    };
+    let raised = Arc::new(Raised::default());
+    let arg = PlantArg::new(py, plant, &raised)?;
+    let mode = match fixed_horizon_s {
+        Some(horizon_s) => Mode::FixedHorizon { horizon_s },
+        None => Mode::Adaptive,
+    };
+    let options = GeneratorOptions { mode, threads, fail_on_unsettled: strict };
+    let observer = Progress::new(progress)?;
+    let outcome = py.detach(|| {
+        let generator = MapGenerator::new(arg.factory(), grids, options)?;
+        let (maps, report) = generator.generate(&observer)?;
+        if let Some(path) = &output {
+            maps.save(path, Some(&report))?;
+        }
+        Ok::<_, capsimo::qsmodel::QsError>((maps, report))
+    });
+    let (maps, report) = outcome.map_err(|e| chain_cause(py, errors::qs(&e), &raised))?;
+    Ok(Maps { owner: MapsOwner::Own(maps, Some(report)) })
+}
+
+/// Loads a map file written by `capsimo maps` or `Maps.save`.
+#[pyfunction]
+fn load_maps(py: Python<'_>, path: PathBuf) -> PyResult<Maps> {
+    require_file(&path)?;
+    let maps = py.detach(|| MapSet::load(&path)).map_err(|e| errors::qs(&e))?;
+    Ok(Maps { owner: MapsOwner::Own(maps, None) })
+}
+
+/// Reads a results file written by `capsimo run -o` or
+/// `StudyResult.to_hdf5` back into a `StudyResult` (figures, trajectories,
+/// demand, maps). Values a results file does not store are NaN / None.
+#[pyfunction]
+fn load_results(py: Python<'_>, path: PathBuf) -> PyResult<StudyResult> {
+    require_file(&path)?;
+    let loaded = py.detach(|| load::read_hdf5(&path)).map_err(|e| errors::to_py(&e))?;
+    Ok(StudyResult { inner: Arc::new(Inner::Loaded(loaded)), calls: Vec::new() })
+}
+
+/// The protocol keys, for the Python side's documentation and checks.
+fn protocol(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("methods", pyplant::METHODS.to_vec())?;
+    d.set_item("observation_keys", pyplant::OBSERVATION_KEYS.to_vec())?;
+    Ok(d)
 }
 
 /// The native module `capsimo._capsimo`.
 #[pymodule]
 fn _capsimo(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add("CapsimoError", m.py().get_type::<CapsimoError>())?;
-    m.add("CycleError", m.py().get_type::<CycleError>())?;
+    errors::register(m)?;
+    m.add_class::<StudyResult>()?;
+    m.add_class::<CaseResult>()?;
+    m.add_class::<Maps>()?;
+    m.add_class::<Simulation>()?;
     m.add_function(wrap_pyfunction!(cycles, m)?)?;
     m.add_function(wrap_pyfunction!(load_cycle, m)?)?;
+    m.add_function(wrap_pyfunction!(run, m)?)?;
+    m.add_function(wrap_pyfunction!(check, m)?)?;
+    m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(generate_maps, m)?)?;
+    m.add_function(wrap_pyfunction!(load_maps, m)?)?;
+    m.add_function(wrap_pyfunction!(load_results, m)?)?;
+    m.add("PROTOCOL", protocol(m.py())?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -1,10 +1,153 @@
 """capsimo: the optimal fuel-saving potential of a hybrid powertrain concept.
 
 A thin Python skin over the Rust crates: every function here calls into the
-native module ``capsimo._capsimo``. Units are SI (m/s, N, N*m, rad/s, kg, s, W);
-coolant temperature in degC.
+native module ``capsimo._capsimo``; long calls release the GIL. Units are SI
+(m/s, N, N*m, rad/s, kg, s, W); coolant temperature in degC.
+
+Functions
+---------
+``run(study, *, plants=None, ...)``
+    A whole study (a TOML path or a dict of the same schema): demand, maps,
+    DP per case, verification. Returns a ``StudyResult``.
+``check(study)``
+    Validates a study and estimates the DP's memory and time.
+``simulate(plant, cycle, *, t0=20.0, soc0=0.5)``
+    A plant over a cycle with its own controller. Returns a ``Simulation``.
+``generate_maps(plant, *, grids=None, ...)`` / ``load_maps(path)``
+    The quasi-static maps of a plant. Returns a ``Maps``.
+``load_results(path)``
+    A results file (``capsimo run -o``, ``StudyResult.to_hdf5``) read back.
+``cycles()`` / ``load_cycle(name_or_path, h=None)``
+    The shipped driving cycles.
+
+Plants written in Python
+------------------------
+Any class with the methods of ``PlantProtocol`` can stand where a plant file
+can: ``run(study, plants={"mine": MyPlant})`` (the study's ``[[plant]]``
+entry named ``mine`` then needs no ``file``), ``simulate(MyPlant, "nedc")``,
+``generate_maps(MyPlant)``. capsimo creates one instance per worker thread by
+calling the class with no arguments and drives it exactly like a built-in
+plant, through nothing but this contract:
+
+``info() -> dict``
+    Static facts: ``gears`` (forward gears, int), ``has_em2`` (bool),
+    ``mass_kg``; optional ``name`` (default: the class name),
+    ``split_commands`` (default False), ``fuel_lhv_j_per_kg`` (default
+    42.6e6), ``fuel_density_kg_per_m3`` (default 745).
+``reset(soc, coolant_temp_c, v_veh_mps)``
+    Restart at time 0 with these kept states; inputs return to their
+    defaults with ``v_dem_mps = v_veh_mps``.
+``set_inputs(inputs)``
+    ``inputs`` is a dict held over the following ``advance`` calls:
+    ``enables`` (dict of bools ``ice``, ``em1``, ``em2``, ``brake``: a
+    disabled source delivers nothing), ``f_load_n`` (extra load at the
+    wheels, N), ``tau_load_nm`` (extra load on the shaft between EM1 and the
+    transmission, N*m), ``soc_ext_per_s`` and ``coolant_ext_k_per_s``
+    (added to d soc/dt and dT/dt, so the tool can hold those states),
+    ``gear_hold`` (None: your shift logic; int: hold that gear, 0 =
+    neutral), ``v_dem_mps`` and ``slope_rad`` (the reference), ``split``
+    (dict ``ice_torque_nm``, ``em2_force_n``, ``shaft_speed_rad_s``,
+    ``engine_on``, each None unless ``split_commands`` is True). Inputs are
+    checked against the contract before they reach the plant.
+``advance(dt_s)``
+    Integrate the hidden dynamics and run the plant's own controller for
+    ``dt_s`` seconds.
+``observe() -> dict``
+    ``soc``, ``dsoc_dt_per_s``, ``coolant_temp_c``, ``dcoolant_dt_k_per_s``,
+    ``gear`` (int), ``fuel_flow_kg_s``, ``v_veh_mps``, ``f_veh_n`` (traction
+    force at the wheels), ``tau_s_nm`` and ``omega_s_rad_s`` (shaft between
+    EM1 and the transmission); ``t_s`` optional. capsimo calls it after every
+    ``reset`` and ``advance`` and checks that the values are finite and the
+    gear in range.
+
+An exception raised by any of these methods stops the run with a
+``PlantError`` naming the call and the simulation time, e.g. ``Python
+plant: MyPlant.advance(dt=0.1) at t = 12.300 s raised ValueError: ...``,
+with the original exception as ``__cause__``; nothing is written.
+``StudyResult.python_plants`` tells how many calls were made and how much
+time was spent in Python. ``crates/py/examples/python_plant.py`` is a
+complete example.
+
+Exceptions
+----------
+Every error is a ``CapsimoError``: ``StudyError``, ``PlantError``,
+``CycleError``, ``MapError``, ``DpError``, ``OutputError``, with the
+messages of the CLI. A missing input file raises ``FileNotFoundError``.
 """
 
-from capsimo._capsimo import CapsimoError, CycleError, __version__, cycles, load_cycle
+from typing import Any, Protocol, runtime_checkable
 
-__all__ = ["CapsimoError", "CycleError", "__version__", "cycles", "load_cycle"]
+from capsimo._capsimo import (
+    PROTOCOL,
+    CapsimoError,
+    CaseResult,
+    CycleError,
+    DpError,
+    MapError,
+    Maps,
+    OutputError,
+    PlantError,
+    Simulation,
+    StudyError,
+    StudyResult,
+    __version__,
+    check,
+    cycles,
+    generate_maps,
+    load_cycle,
+    load_maps,
+    load_results,
+    run,
+    simulate,
+)
+
+
+@runtime_checkable
+class PlantProtocol(Protocol):
+    """The methods of a plant written in Python (see the module docs)."""
+
+    def info(self) -> dict[str, Any]:
+        """Static facts: gears, has_em2, mass_kg [, name, split_commands, fuel_lhv_j_per_kg, fuel_density_kg_per_m3]."""
+        ...
+
+    def reset(self, soc: float, coolant_temp_c: float, v_veh_mps: float) -> None:
+        """Restart at time 0 with these kept states."""
+        ...
+
+    def set_inputs(self, inputs: dict[str, Any]) -> None:
+        """Inputs held over the following advance calls."""
+        ...
+
+    def advance(self, dt_s: float) -> None:
+        """Integrate the hidden dynamics for dt_s seconds."""
+        ...
+
+    def observe(self) -> dict[str, float]:
+        """The observation (keys of PROTOCOL['observation_keys'])."""
+        ...
+
+
+__all__ = [
+    "PROTOCOL",
+    "CapsimoError",
+    "CaseResult",
+    "CycleError",
+    "DpError",
+    "MapError",
+    "Maps",
+    "OutputError",
+    "PlantError",
+    "PlantProtocol",
+    "Simulation",
+    "StudyError",
+    "StudyResult",
+    "__version__",
+    "check",
+    "cycles",
+    "generate_maps",
+    "load_cycle",
+    "load_maps",
+    "load_results",
+    "run",
+    "simulate",
+]
