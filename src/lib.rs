@@ -13,6 +13,7 @@
 #![warn(missing_docs)]
 
 pub use capsimo_dp as dp;
+pub use capsimo_fmu as fmu;
 pub use capsimo_plant as plant;
 pub use capsimo_qsmodel as qsmodel;
 

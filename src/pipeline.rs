@@ -15,9 +15,15 @@ use crate::hev::{Demand, HevProblem, STANDSTILL_MPS};
 use crate::study::{Study, StudyPlant};
 use crate::verify::{Replay, replay};
 
-/// A plant factory for a plant file: the reference plants (`kind =
+/// A plant factory for a plant file: an FMU plant (`kind = "fmu"`,
+/// [`capsimo_fmu::FmuPlantFactory`]) or a reference plant (`kind =
 /// "combined"` or `"mild"`).
 pub fn plant_factory(path: &Path) -> Result<Box<dyn PlantFactory>, Error> {
+    let kind = std::fs::read_to_string(path).ok().and_then(|text| capsimo_fmu::peek_kind(&text));
+    if kind.as_deref() == Some("fmu") {
+        let factory = capsimo_fmu::FmuPlantFactory::from_file(path).map_err(capsimo_plant::PlantError::from)?;
+        return Ok(Box::new(factory));
+    }
     Ok(Box::new(ReferencePlantFactory::from_file(path)?))
 }
 

@@ -9,6 +9,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod cycles;
+mod export_fmu;
 mod maps;
 mod run;
 mod simulate;
@@ -40,6 +41,9 @@ enum Command {
     Run(run::RunArgs),
     /// Validate a study file and estimate the DP's memory and time.
     Check(run::CheckArgs),
+    /// Export a reference plant (plants/*.toml) as an FMI 2.0 co-simulation FMU
+    /// for this platform, e.g. `capsimo export-fmu plants/compact-combined.toml -o combined.fmu`.
+    ExportFmu(export_fmu::Args),
 }
 
 fn main() -> ExitCode {
@@ -50,6 +54,7 @@ fn main() -> ExitCode {
         Command::Maps(args) => maps::run(&args),
         Command::Run(args) => run::run(&args),
         Command::Check(args) => run::check(&args),
+        Command::ExportFmu(args) => export_fmu::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,0 +1,578 @@
+//! [`FmuPlant`]: an FMI 2.0 co-simulation FMU behind the plant contract.
+//!
+//! * `reset(init)` → (`fmi2Reset` after the first time) + the `[parameters]`
+//!   and `[initial]` values + default inputs (`v_dem = init.v_veh`) +
+//!   `fmi2SetupExperiment(0)` + enter/exit initialisation mode;
+//! * `set_inputs` → `fmi2SetReal/Integer/Boolean` of the mapped inputs;
+//! * `advance(dt)` → `fmi2DoStep(t, dt)` (split by `max_step_s`);
+//! * `observe()` → the outputs read after each of those (cached).
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use capsimo_plant::{
+    InitialState, Observation, Plant, PlantError, PlantFactory, PlantInfo, PlantInputs,
+    check_initial_state, check_inputs, check_observation,
+};
+
+use crate::error::FmuError;
+use crate::loader::{Fmu, Instance, preload};
+use crate::md::VarType;
+use crate::schema::{FmuPlantFile, ParamValue, VarMap};
+
+/// A mapped variable: contract value = `scale` × FMU value + `offset`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Bound {
+    ty: VarType,
+    vr: u32,
+    scale: f64,
+    offset: f64,
+}
+
+/// Values to write, grouped by type.
+#[derive(Default)]
+struct Writes {
+    real: (Vec<u32>, Vec<f64>),
+    int: (Vec<u32>, Vec<i32>),
+    bool: (Vec<u32>, Vec<bool>),
+}
+
+impl Writes {
+    /// Queues a contract value for `b`.
+    fn put(&mut self, b: &Bound, value: f64) {
+        match b.ty {
+            VarType::Real => {
+                self.real.0.push(b.vr);
+                self.real.1.push((value - b.offset) / b.scale);
+            }
+            VarType::Integer => {
+                self.int.0.push(b.vr);
+                self.int.1.push(value.round() as i32);
+            }
+            VarType::Boolean | VarType::String => {
+                self.bool.0.push(b.vr);
+                self.bool.1.push(value != 0.0);
+            }
+        }
+    }
+
+    fn flush(self, inst: &mut Instance) -> Result<(), FmuError> {
+        if !self.real.0.is_empty() {
+            inst.set_real(&self.real.0, &self.real.1)?;
+        }
+        if !self.int.0.is_empty() {
+            inst.set_integer(&self.int.0, &self.int.1)?;
+        }
+        if !self.bool.0.is_empty() {
+            inst.set_boolean(&self.bool.0, &self.bool.1)?;
+        }
+        Ok(())
+    }
+}
+
+/// A split command: value and optional "set" flag.
+type Command = (Option<Bound>, Option<Bound>);
+
+/// The plant file's mapping, resolved against the model description.
+struct Mapping {
+    enables: [Option<Bound>; 4],
+    /// f_load, tau_load, soc_ext, coolant_ext, v_dem.
+    reals: [Bound; 5],
+    slope: Option<Bound>,
+    gear_hold: Bound,
+    /// ice_torque, em2_force, shaft_speed, engine_on.
+    split: [Command; 4],
+    initial: [Bound; 3],
+    /// In [`Observation::FIELDS`] order without `t`.
+    outputs: [Bound; 10],
+    parameters: Vec<(Bound, f64)>,
+}
+
+struct Shared {
+    fmu: Arc<Fmu>,
+    map: Mapping,
+    info: PlantInfo,
+    max_step_s: Option<f64>,
+    instances: AtomicUsize,
+}
+
+/// Creates [`FmuPlant`]s of one FMU (one loaded library, one instance per plant).
+pub struct FmuPlantFactory {
+    shared: Arc<Shared>,
+    file: PathBuf,
+}
+
+impl std::fmt::Debug for FmuPlantFactory {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("FmuPlantFactory")
+            .field("file", &self.file)
+            .field("fmu", &self.shared.fmu)
+            .finish_non_exhaustive()
+    }
+}
+
+fn resolve(
+    fmu: &Fmu,
+    key: &str,
+    m: &VarMap,
+    causalities: &[&str],
+    types: &[VarType],
+) -> Result<Bound, FmuError> {
+    let (name, scale, offset) = m.parts();
+    let problem = |problem: String| FmuError::Variable {
+        path: fmu.path().to_path_buf(),
+        key: key.to_string(),
+        variable: name.to_string(),
+        problem,
+    };
+    let v = fmu
+        .model_description()
+        .variable(name)
+        .ok_or_else(|| problem("no such variable in modelDescription.xml".into()))?;
+    if !causalities.contains(&v.causality.as_str()) {
+        return Err(problem(format!(
+            "causality \"{}\", expected {}",
+            v.causality,
+            causalities.join(" or ")
+        )));
+    }
+    if !types.contains(&v.ty) {
+        return Err(problem(format!("type {:?}, expected {types:?}", v.ty)));
+    }
+    Ok(Bound {
+        ty: v.ty,
+        vr: v.vr,
+        scale,
+        offset,
+    })
+}
+
+const INPUT: &[&str] = &["input"];
+const START: &[&str] = &["parameter", "input"];
+const OUTPUT: &[&str] = &["output", "local"];
+const REAL: &[VarType] = &[VarType::Real];
+const FLAG: &[VarType] = &[VarType::Boolean, VarType::Integer, VarType::Real];
+const WHOLE: &[VarType] = &[VarType::Integer, VarType::Real];
+
+impl Mapping {
+    fn resolve(fmu: &Fmu, file: &FmuPlantFile) -> Result<Mapping, FmuError> {
+        let i = &file.inputs;
+        let o = &file.outputs;
+        let r = |key: &str, m: &VarMap, c: &[&str], t: &[VarType]| resolve(fmu, key, m, c, t);
+        let opt = |key: &str, m: &Option<VarMap>, t: &[VarType]| {
+            m.as_ref().map(|m| r(key, m, INPUT, t)).transpose()
+        };
+        let mut parameters = Vec::new();
+        for (name, value) in &file.parameters {
+            let types = match value {
+                ParamValue::Float(_) => REAL,
+                _ => FLAG,
+            };
+            let b = r(
+                &format!("parameters.{name}"),
+                &VarMap::Name(name.clone()),
+                START,
+                types,
+            )?;
+            parameters.push((b, value.as_f64()));
+        }
+        Ok(Mapping {
+            enables: [
+                Some(r("inputs.ice_enable", &i.ice_enable, INPUT, FLAG)?),
+                Some(r("inputs.em1_enable", &i.em1_enable, INPUT, FLAG)?),
+                opt("inputs.em2_enable", &i.em2_enable, FLAG)?,
+                Some(r("inputs.brake_enable", &i.brake_enable, INPUT, FLAG)?),
+            ],
+            reals: [
+                r("inputs.f_load", &i.f_load, INPUT, REAL)?,
+                r("inputs.tau_load", &i.tau_load, INPUT, REAL)?,
+                r("inputs.soc_ext", &i.soc_ext, INPUT, REAL)?,
+                r("inputs.coolant_ext", &i.coolant_ext, INPUT, REAL)?,
+                r("inputs.v_dem", &i.v_dem, INPUT, REAL)?,
+            ],
+            slope: opt("inputs.slope", &i.slope, REAL)?,
+            gear_hold: r("inputs.gear_hold", &i.gear_hold, INPUT, WHOLE)?,
+            split: [
+                (
+                    opt("inputs.ice_torque", &i.ice_torque, REAL)?,
+                    opt("inputs.ice_torque_set", &i.ice_torque_set, FLAG)?,
+                ),
+                (
+                    opt("inputs.em2_force", &i.em2_force, REAL)?,
+                    opt("inputs.em2_force_set", &i.em2_force_set, FLAG)?,
+                ),
+                (
+                    opt("inputs.shaft_speed", &i.shaft_speed, REAL)?,
+                    opt("inputs.shaft_speed_set", &i.shaft_speed_set, FLAG)?,
+                ),
+                (
+                    opt("inputs.engine_on", &i.engine_on, FLAG)?,
+                    opt("inputs.engine_on_set", &i.engine_on_set, FLAG)?,
+                ),
+            ],
+            initial: [
+                r("initial.soc", &file.initial.soc, START, REAL)?,
+                r(
+                    "initial.coolant_temp",
+                    &file.initial.coolant_temp,
+                    START,
+                    REAL,
+                )?,
+                r("initial.v_veh", &file.initial.v_veh, START, REAL)?,
+            ],
+            outputs: [
+                r("outputs.soc", &o.soc, OUTPUT, REAL)?,
+                r("outputs.dsoc_dt", &o.dsoc_dt, OUTPUT, REAL)?,
+                r("outputs.coolant_temp", &o.coolant_temp, OUTPUT, REAL)?,
+                r("outputs.dcoolant_dt", &o.dcoolant_dt, OUTPUT, REAL)?,
+                r("outputs.gear", &o.gear, OUTPUT, WHOLE)?,
+                r("outputs.fuel_flow", &o.fuel_flow, OUTPUT, REAL)?,
+                r("outputs.v_veh", &o.v_veh, OUTPUT, REAL)?,
+                r("outputs.f_veh", &o.f_veh, OUTPUT, REAL)?,
+                r("outputs.tau_s", &o.tau_s, OUTPUT, REAL)?,
+                r("outputs.omega_s", &o.omega_s, OUTPUT, REAL)?,
+            ],
+            parameters,
+        })
+    }
+
+    /// Whether every split command the contract has is mapped.
+    fn split_commands(&self, has_em2: bool) -> bool {
+        let [ice, em2, shaft, on] = &self.split;
+        ice.0.is_some() && shaft.0.is_some() && on.0.is_some() && (em2.0.is_some() || !has_em2)
+    }
+
+    fn write_inputs(&self, inputs: &PlantInputs, w: &mut Writes) {
+        let e = inputs.enables;
+        for (b, on) in self.enables.iter().zip([e.ice, e.em1, e.em2, e.brake]) {
+            if let Some(b) = b {
+                w.put(b, f64::from(u8::from(on)));
+            }
+        }
+        let values = [
+            inputs.f_load_n,
+            inputs.tau_load_nm,
+            inputs.soc_ext_per_s,
+            inputs.coolant_ext_k_per_s,
+            inputs.v_dem_mps,
+        ];
+        for (b, v) in self.reals.iter().zip(values) {
+            w.put(b, v);
+        }
+        if let Some(b) = &self.slope {
+            w.put(b, inputs.slope_rad);
+        }
+        w.put(&self.gear_hold, inputs.gear_hold.map_or(-1.0, f64::from));
+        let s = inputs.split;
+        let commands = [
+            s.ice_torque_nm,
+            s.em2_force_n,
+            s.shaft_speed_rad_s,
+            s.engine_on.map(|on| f64::from(u8::from(on))),
+        ];
+        for ((value, flag), command) in self.split.iter().zip(commands) {
+            if let Some(value) = value {
+                match flag {
+                    Some(flag) => {
+                        w.put(flag, f64::from(u8::from(command.is_some())));
+                        w.put(value, command.unwrap_or(0.0));
+                    }
+                    None => w.put(value, command.unwrap_or(f64::NAN)),
+                }
+            }
+        }
+    }
+}
+
+impl FmuPlantFactory {
+    /// Loads an FMU plant file (`kind = "fmu"`), its FMU, and checks that one
+    /// instance can be created.
+    pub fn from_file(path: &Path) -> Result<FmuPlantFactory, FmuError> {
+        let file = FmuPlantFile::load(path)?;
+        let dir = path.parent().unwrap_or(Path::new("."));
+        let fmu_path = dir.join(&file.fmu);
+        let libs: Vec<PathBuf> = file.preload.iter().map(|p| dir.join(p)).collect();
+        preload(&fmu_path, &libs)?;
+        let fmu = Fmu::open(&fmu_path)?;
+        let md = fmu.model_description();
+        if let Some(expected) = &file.guid
+            && *expected != md.guid
+        {
+            return Err(FmuError::Guid {
+                path: fmu_path,
+                expected: expected.clone(),
+                found: md.guid.clone(),
+            });
+        }
+        let map = Mapping::resolve(&fmu, &file)?;
+        let name = file.name.clone().unwrap_or_else(|| {
+            path.file_stem()
+                .map_or_else(|| "fmu".into(), |s| s.to_string_lossy().into_owned())
+        });
+        let i = &file.info;
+        let info = PlantInfo {
+            name,
+            gears: i.gears,
+            has_em2: i.has_em2,
+            split_commands: map.split_commands(i.has_em2),
+            mass_kg: i.mass_kg,
+            fuel_lhv_j_per_kg: i.fuel_lhv_j_per_kg,
+            fuel_density_kg_per_m3: i.fuel_density_kg_per_m3,
+        };
+        let shared = Arc::new(Shared {
+            fmu,
+            map,
+            info,
+            max_step_s: file.max_step_s,
+            instances: AtomicUsize::new(0),
+        });
+        let factory = FmuPlantFactory {
+            shared,
+            file: path.to_path_buf(),
+        };
+        // Fail here, with the FMU's own message, rather than in a worker.
+        drop(factory.create_fmu()?);
+        Ok(factory)
+    }
+
+    /// A concrete plant (instantiated, not yet reset).
+    pub fn create_fmu(&self) -> Result<FmuPlant, FmuError> {
+        let n = self.shared.instances.fetch_add(1, Ordering::Relaxed);
+        let name = format!("{}-{n}", self.shared.info.name);
+        let inst = Instance::new(&self.shared.fmu, &name)?;
+        Ok(FmuPlant {
+            shared: Arc::clone(&self.shared),
+            name,
+            inst: Some(inst),
+            initialised: false,
+            ready: false,
+            obs: Observation::default(),
+        })
+    }
+
+    /// The plant facts every instance reports.
+    pub fn info(&self) -> &PlantInfo {
+        &self.shared.info
+    }
+
+    /// The loaded FMU.
+    pub fn fmu(&self) -> &Fmu {
+        &self.shared.fmu
+    }
+}
+
+impl PlantFactory for FmuPlantFactory {
+    fn create(&self) -> Result<Box<dyn Plant>, PlantError> {
+        Ok(Box::new(self.create_fmu()?))
+    }
+
+    fn max_instances(&self) -> Option<usize> {
+        self.shared
+            .fmu
+            .model_description()
+            .only_once_per_process
+            .then_some(1)
+    }
+}
+
+/// One FMU instance behind the [`Plant`] contract.
+pub struct FmuPlant {
+    shared: Arc<Shared>,
+    name: String,
+    inst: Option<Instance>,
+    /// Initialised at least once (the next reset calls `fmi2Reset`).
+    initialised: bool,
+    ready: bool,
+    obs: Observation,
+}
+
+impl FmuPlant {
+    fn instance(&mut self) -> Result<&mut Instance, FmuError> {
+        let inst = match self.inst.take() {
+            Some(inst) => inst,
+            None => {
+                self.initialised = false;
+                Instance::new(&self.shared.fmu, &self.name)?
+            }
+        };
+        Ok(self.inst.insert(inst))
+    }
+
+    /// Drops a dead instance after a fatal error, so that the next reset makes a new one.
+    fn failed(&mut self, e: &FmuError) {
+        self.ready = false;
+        if Instance::is_fatal(e) {
+            self.inst = None;
+        }
+    }
+
+    fn try_reset(&mut self, init: &InitialState) -> Result<(), FmuError> {
+        let shared = Arc::clone(&self.shared);
+        let map = &shared.map;
+        let initialised = self.initialised;
+        let inst = self.instance()?;
+        if initialised {
+            inst.reset()?;
+        }
+        let mut w = Writes::default();
+        for (b, v) in &map.parameters {
+            w.put(b, *v);
+        }
+        for (b, v) in map
+            .initial
+            .iter()
+            .zip([init.soc, init.coolant_temp_c, init.v_veh_mps])
+        {
+            w.put(b, v);
+        }
+        map.write_inputs(
+            &PlantInputs {
+                v_dem_mps: init.v_veh_mps,
+                ..PlantInputs::default()
+            },
+            &mut w,
+        );
+        w.flush(inst)?;
+        inst.setup_experiment(0.0)?;
+        inst.enter_initialization_mode()?;
+        inst.exit_initialization_mode()?;
+        self.initialised = true;
+        Ok(())
+    }
+
+    /// Reads the mapped outputs into the cached observation at time `t_s`.
+    fn read(&mut self, t_s: f64) -> Result<(), PlantError> {
+        let shared = Arc::clone(&self.shared);
+        let inst = self.instance()?;
+        let mut values = [0.0; 10];
+        for (k, b) in shared.map.outputs.iter().enumerate() {
+            let v = match b.ty {
+                VarType::Integer => {
+                    let mut x = [0];
+                    inst.get_integer(&[b.vr], &mut x)?;
+                    f64::from(x[0])
+                }
+                _ => {
+                    let mut x = [0.0];
+                    inst.get_real(&[b.vr], &mut x)?;
+                    x[0]
+                }
+            };
+            values[k] = b.scale * v + b.offset;
+        }
+        let gear = values[4].round();
+        if !(0.0..=255.0).contains(&gear) {
+            return Err(PlantError::BadObservation {
+                t_s,
+                field: "gear",
+                value: values[4],
+                expected: "a gear 0..=255".into(),
+            });
+        }
+        let [soc, dsoc, temp, dtemp, _, fuel, v, f, tau, omega] = values;
+        let obs = Observation {
+            t_s,
+            soc,
+            dsoc_dt_per_s: dsoc,
+            coolant_temp_c: temp,
+            dcoolant_dt_k_per_s: dtemp,
+            gear: gear as u8,
+            fuel_flow_kg_s: fuel,
+            v_veh_mps: v,
+            f_veh_n: f,
+            tau_s_nm: tau,
+            omega_s_rad_s: omega,
+        };
+        check_observation(&obs, &shared.info)?;
+        self.obs = obs;
+        Ok(())
+    }
+
+    fn guard<T>(&mut self, result: Result<T, PlantError>) -> Result<T, PlantError> {
+        if result.is_err() {
+            self.ready = false;
+        }
+        result
+    }
+}
+
+impl Plant for FmuPlant {
+    fn info(&self) -> PlantInfo {
+        self.shared.info.clone()
+    }
+
+    fn reset(&mut self, init: &InitialState) -> Result<(), PlantError> {
+        check_initial_state(init)?;
+        self.ready = false;
+        if let Err(e) = self.try_reset(init) {
+            self.failed(&e);
+            return Err(e.into());
+        }
+        let result = self.read(0.0);
+        self.guard(result)?;
+        self.ready = true;
+        Ok(())
+    }
+
+    fn set_inputs(&mut self, inputs: &PlantInputs) -> Result<(), PlantError> {
+        if !self.ready {
+            return Err(PlantError::NotReset);
+        }
+        check_inputs(inputs, &self.shared.info)?;
+        if self.shared.map.slope.is_none() && inputs.slope_rad != 0.0 {
+            return Err(PlantError::invalid_input(
+                "slope_rad",
+                inputs.slope_rad,
+                "0: the FMU plant file maps no slope input",
+            ));
+        }
+        let shared = Arc::clone(&self.shared);
+        let mut w = Writes::default();
+        shared.map.write_inputs(inputs, &mut w);
+        let written = self.instance().and_then(|inst| w.flush(inst));
+        if let Err(e) = written {
+            self.failed(&e);
+            return Err(e.into());
+        }
+        let t = self.obs.t_s;
+        let result = self.read(t);
+        self.guard(result)
+    }
+
+    fn advance(&mut self, dt_s: f64) -> Result<(), PlantError> {
+        if !self.ready {
+            return Err(PlantError::NotReset);
+        }
+        if !(dt_s.is_finite() && dt_s > 0.0) {
+            return Err(PlantError::invalid_input(
+                "dt_s",
+                dt_s,
+                "a finite step > 0 s",
+            ));
+        }
+        let steps = self
+            .shared
+            .max_step_s
+            .map_or(1.0, |h| (dt_s / h).ceil().max(1.0));
+        let h = dt_s / steps;
+        let t0 = self.obs.t_s;
+        for k in 0..steps as u64 {
+            let t = t0 + k as f64 * h;
+            let stepped = self.instance().and_then(|inst| inst.do_step(t, h));
+            if let Err(e) = stepped {
+                self.failed(&e);
+                return Err(PlantError::StepFailed {
+                    t_s: t,
+                    reason: e.to_string(),
+                });
+            }
+        }
+        let result = self.read(t0 + dt_s);
+        self.guard(result)
+    }
+
+    fn observe(&self) -> Observation {
+        self.obs
+    }
+}
