@@ -1,0 +1,167 @@
+"""Plants written in Python: the example through the whole pipeline, the
+protocol's errors, and the overhead of driving Python from Rust."""
+
+import threading
+import time
+
+import numpy as np
+import pytest
+
+import capsimo
+from python_plant import SimpleHybrid, small_study
+
+
+def test_the_example_plant_goes_through_a_whole_study(tmp_path):
+    out = tmp_path / "mine.h5"
+    stages = []
+    start = time.perf_counter()
+    r = capsimo.run(small_study(), plants={"mine": SimpleHybrid}, output=out, progress=lambda s, w: stages.append(s))
+    wall = time.perf_counter() - start
+    assert {"demand", "maps", "map", "dp", "verify"} <= set(stages)
+    (case,) = r.cases
+    assert case.plant == "mine" and case.case == "hot"
+    assert 50.0 < case.fuel_g < 400.0 and case.normalized == 1.0
+    assert abs(case.soc_final - 0.5) <= 0.02
+    assert case.verify["fuel_g"] > 0.0 and not case.verify["split_forced"]
+    assert r.summary["plants"][0]["maps_cached"] is False  # Python plants are never cached
+    assert r.maps("mine").em2 is None and r.maps("mine").info["plant_name"] == "simple-hybrid-mild"
+    calls = r.python_plants["mine"]
+    assert calls["class"] == "SimpleHybrid" and calls["calls"] > 10_000
+    assert calls["share_of_wall"] > 0.0  # summed over worker threads: may exceed 1
+    print(
+        f"\nPython plant study: wall {wall:.1f} s, {calls['calls']} calls, {calls['python_s']:.1f} s in Python "
+        f"({calls['share_of_wall'] * 100:.0f} % of wall), {calls['calls_per_s']:.0f} calls/s"
+    )
+    back = capsimo.load_results(out)
+    assert back.cases[0].fuel_g == case.fuel_g
+
+
+def test_simulate_and_generate_maps_take_a_python_class(tmp_path):
+    s = capsimo.simulate(SimpleHybrid, "jp_10_15", t0=90.0)
+    assert s.summary["plant"] == "simple-hybrid-mild" and s.summary["max_speed_error_kmh"] < 3.0
+    assert len(s.trajectory["t"]) == 661 and s.trajectory["gear"].dtype == np.uint8
+    assert s.python_plants["simple-hybrid-mild"]["calls"] > 1000
+    g = small_study()["maps"]
+    path = tmp_path / "maps.h5"
+    m = capsimo.generate_maps(SimpleHybrid, grids=g, output=path, threads=2)
+    assert m.report["ice"]["points"] > 0 and m.report["unsettled"] == []
+    ice = m.ice
+    # The engine map of an analytic engine: fuel = (tau + friction) * omega / (eta * LHV) where feasible.
+    p = SimpleHybrid()
+    w, temp, tau = np.meshgrid(ice["omega_s"], ice["temp"], ice["tau_s"], indexing="ij")
+    fuel = np.maximum((tau + p.friction_nm(w, temp)) * w / (p.eta_ice * 43.0e6), 0.0)
+    ok = ice["feasible"]
+    assert ok.sum() > 20
+    np.testing.assert_allclose(ice["fuel_flow"][ok], fuel[ok], rtol=0.02, atol=2e-5)
+    again = capsimo.load_maps(path)
+    np.testing.assert_array_equal(again.ice["fuel_flow"], ice["fuel_flow"])
+    assert again.report is None
+
+
+class Exploding(SimpleHybrid):
+    """Raises in advance once the simulation passes 2 s."""
+
+    def advance(self, dt_s):
+        if self.t >= 2.0:
+            raise ValueError("the model diverged")
+        super().advance(dt_s)
+
+
+def test_an_exception_in_advance_names_the_call_and_the_time(tmp_path):
+    out = tmp_path / "never.h5"
+    with pytest.raises(capsimo.PlantError) as info:
+        capsimo.run(small_study(), plants={"mine": Exploding}, output=out, cache_dir=tmp_path / "cache")
+    message = str(info.value)
+    assert "Python plant: Exploding.advance(dt=0.05) at t = 2.000 s raised ValueError: the model diverged" in message
+    assert isinstance(info.value.__cause__, ValueError)
+    assert list(tmp_path.iterdir()) == []  # no results file, no temporary file, no cache
+    with pytest.raises(capsimo.PlantError, match=r"Exploding.advance\(dt=0.05\) at t = 2.000 s"):
+        capsimo.simulate(Exploding, "jp_10_15")
+
+
+class RaisesInMaps(SimpleHybrid):
+    """Fine over the cycle, raises when a map run holds the engine temperature."""
+
+    def set_inputs(self, inputs):
+        if inputs.get("coolant_ext_k_per_s", 0.0) != 0.0:
+            raise RuntimeError("no external heating in this model")
+        super().set_inputs(inputs)
+
+
+def test_an_exception_in_a_map_worker_surfaces_without_deadlock():
+    done = threading.Event()
+    with pytest.raises(capsimo.PlantError, match=r"RaisesInMaps.set_inputs\(...\) at t = .* raised RuntimeError"):
+        capsimo.generate_maps(RaisesInMaps, grids=small_study()["maps"], threads=2)
+    done.set()
+    assert done.is_set()
+
+
+class BadObservation(SimpleHybrid):
+    def observe(self):
+        obs = dict(super().observe())
+        if self.t > 1.0:
+            obs["fuel_flow_kg_s"] = float("nan")
+        return obs
+
+
+class MissingKey(SimpleHybrid):
+    def observe(self):
+        obs = dict(super().observe())
+        del obs["soc"]
+        return obs
+
+
+def test_broken_observations_are_plant_errors():
+    with pytest.raises(capsimo.PlantError, match=r"observation `fuel_flow` = NaN at t = 1\.0[05]0 s: expected a finite number"):
+        capsimo.simulate(BadObservation, "jp_10_15")
+    with pytest.raises(capsimo.PlantError, match=r"MissingKey.observe\(\) at t = 0.000 s returned no `soc`"):
+        capsimo.simulate(MissingKey, "jp_10_15")
+
+
+def test_not_a_plant_is_a_type_error():
+    class NoAdvance:
+        def info(self):
+            return {}
+
+        def reset(self, soc, coolant_temp_c, v_veh_mps):
+            pass
+
+        def set_inputs(self, inputs):
+            pass
+
+        def observe(self):
+            return {}
+
+    with pytest.raises(TypeError, match="no method `advance`"):
+        capsimo.simulate(NoAdvance, "nedc")
+    with pytest.raises(TypeError, match="must be a class"):
+        capsimo.simulate(SimpleHybrid(), "nedc")
+
+    class BadInfo(SimpleHybrid):
+        def info(self):
+            return {"gears": 6}
+
+    with pytest.raises(capsimo.PlantError, match=r"BadInfo.info\(\) raised KeyError"):
+        capsimo.simulate(BadInfo, "nedc")
+
+
+def test_python_plant_overhead_per_call():
+    """Calls per second through the contract against the model's own time."""
+    s = capsimo.simulate(SimpleHybrid, "jp_10_15", t0=90.0)
+    stats = s.python_plants["simple-hybrid-mild"]
+    start = time.perf_counter()
+    p = SimpleHybrid()
+    p.reset(0.5, 90.0, 0.0)
+    n = 2000
+    for k in range(n):
+        p.set_inputs({"v_dem_mps": 5.0})
+        p.advance(0.05)
+        p.observe()
+    direct = (time.perf_counter() - start) / (3 * n)
+    through = stats["python_s"] / stats["calls"]
+    print(
+        f"\nPython plant: {stats['calls_per_s']:.0f} calls/s through capsimo "
+        f"({through * 1e6:.1f} us per call, {direct * 1e6:.1f} us called directly from Python), "
+        f"{stats['share_of_wall'] * 100:.0f} % of the simulation's wall time in Python"
+    )
+    assert stats["share_of_wall"] > 0.5

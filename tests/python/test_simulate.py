@@ -1,0 +1,36 @@
+"""capsimo.simulate and capsimo.generate_maps with built-in plants, against the CLI."""
+
+import json
+import subprocess
+
+import numpy as np
+
+import capsimo
+from conftest import ROOT, capsimo_bin
+
+
+def test_simulate_matches_the_cli():
+    plant = ROOT / "plants" / "compact-combined.toml"
+    s = capsimo.simulate(plant, "nedc", t0=30.0)
+    out = subprocess.run([capsimo_bin(), "simulate", "--plant", str(plant), "--cycle", "nedc", "--t0", "30", "--json"],
+                         check=True, capture_output=True, text=True)
+    cli = json.loads(out.stdout)
+    for key in ("plant", "cycle", "fuel_g", "fuel_l_per_100km", "distance_km", "soc_final", "max_speed_error_kmh"):
+        assert s.summary[key] == cli[key], key
+    t = s.trajectory
+    assert len(t["t"]) == 1181 and np.all(np.diff(t["t"]) > 0)
+    assert set(t) == {"t", "v_dem", "soc", "dsoc_dt", "coolant_temp", "dcoolant_dt", "gear", "fuel_flow", "v_veh",
+                      "f_veh", "tau_s", "omega_s"}
+    assert s.python_plants == {}
+    assert "Simulation" in repr(s)
+
+
+def test_cycles_and_protocol_constants():
+    assert "nedc" in [c["name"] for c in capsimo.cycles()]
+    t, v, g = capsimo.load_cycle("jp_10_15")
+    assert t.dtype == np.float64 and len(t) == len(v) == len(g) == 661
+    assert capsimo.PROTOCOL["methods"] == ["info", "reset", "set_inputs", "advance", "observe"]
+    assert "soc" in capsimo.PROTOCOL["observation_keys"]
+    from python_plant import SimpleHybrid
+
+    assert isinstance(SimpleHybrid(), capsimo.PlantProtocol)
