@@ -24,6 +24,8 @@ pub(crate) struct Slave {
     /// Inputs changed since they were last handed to the plant.
     dirty: bool,
     obs: Observation,
+    /// `obs` is up to date (the plant has not changed since it was read).
+    obs_valid: bool,
     time_s: f64,
 }
 
@@ -37,6 +39,7 @@ impl Slave {
             needs_reset: true,
             dirty: true,
             obs: Observation::default(),
+            obs_valid: false,
             time_s: 0.0,
         };
         slave.start_values();
@@ -125,6 +128,7 @@ impl Slave {
     /// `fmi2ExitInitializationMode`: start the plant at `time_s`.
     pub(crate) fn initialise(&mut self, start_s: f64) -> Result<(), String> {
         self.needs_reset = true;
+        self.obs_valid = false;
         self.sync()?;
         self.time_s = start_s;
         Ok(())
@@ -221,7 +225,7 @@ impl Slave {
             e.to_string()
         })?;
         self.time_s = t_s + h_s;
-        self.obs = self.plant.observe();
+        self.obs_valid = false;
         Ok(())
     }
 }

@@ -30,9 +30,10 @@ pub fn slave_file_name() -> String {
     format!("{prefix}{MODEL_IDENTIFIER}{suffix}")
 }
 
-/// Finds the slave library: `explicit`, else `$CAPSIMO_FMU_SLAVE`, else next
-/// to the running executable (where `cargo build -p capsimo-fmu-slave` puts
-/// it beside `capsimo`), else in that folder's `deps/`.
+/// Finds the slave library: `explicit`, else `$CAPSIMO_FMU_SLAVE`, else in
+/// the `deps/` folder beside the running executable (where cargo rebuilds it
+/// together with `capsimo`, so it always matches), else beside the executable
+/// (an installed copy, or `cargo build -p capsimo-fmu-slave`).
 pub fn find_slave_library(explicit: Option<&Path>) -> Result<PathBuf, FmuError> {
     let missing = |path: PathBuf, why: &str| FmuError::Export {
         path,
@@ -63,7 +64,7 @@ pub fn find_slave_library(explicit: Option<&Path>) -> Result<PathBuf, FmuError> 
     let exe_dir = std::env::current_exe()
         .ok()
         .and_then(|e| e.parent().map(Path::to_path_buf));
-    for dir in exe_dir.iter().flat_map(|d| [d.clone(), d.join("deps")]) {
+    for dir in exe_dir.iter().flat_map(|d| [d.join("deps"), d.clone()]) {
         if dir.join(&name).is_file() {
             return Ok(dir.join(&name));
         }

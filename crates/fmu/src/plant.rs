@@ -86,6 +86,9 @@ struct Mapping {
     initial: [Bound; 3],
     /// In [`Observation::FIELDS`] order without `t`.
     outputs: [Bound; 10],
+    /// The outputs grouped for one `fmi2GetReal` and one `fmi2GetInteger`:
+    /// (value references, indices into `outputs`).
+    reads: ((Vec<u32>, Vec<usize>), (Vec<u32>, Vec<usize>)),
     parameters: Vec<(Bound, f64)>,
 }
 
@@ -177,7 +180,7 @@ impl Mapping {
             )?;
             parameters.push((b, value.as_f64()));
         }
-        Ok(Mapping {
+        let mut map = Mapping {
             enables: [
                 Some(r("inputs.ice_enable", &i.ice_enable, INPUT, FLAG)?),
                 Some(r("inputs.em1_enable", &i.em1_enable, INPUT, FLAG)?),
@@ -234,7 +237,14 @@ impl Mapping {
                 r("outputs.omega_s", &o.omega_s, OUTPUT, REAL)?,
             ],
             parameters,
-        })
+            reads: Default::default(),
+        };
+        for (k, b) in map.outputs.iter().enumerate() {
+            let group = if b.ty == VarType::Integer { &mut map.reads.1 } else { &mut map.reads.0 };
+            group.0.push(b.vr);
+            group.1.push(k);
+        }
+        Ok(map)
     }
 
     /// Whether every split command the contract has is mapped.
@@ -446,20 +456,21 @@ impl FmuPlant {
         let shared = Arc::clone(&self.shared);
         let inst = self.instance()?;
         let mut values = [0.0; 10];
-        for (k, b) in shared.map.outputs.iter().enumerate() {
-            let v = match b.ty {
-                VarType::Integer => {
-                    let mut x = [0];
-                    inst.get_integer(&[b.vr], &mut x)?;
-                    f64::from(x[0])
-                }
-                _ => {
-                    let mut x = [0.0];
-                    inst.get_real(&[b.vr], &mut x)?;
-                    x[0]
-                }
-            };
-            values[k] = b.scale * v + b.offset;
+        let (real, int) = &shared.map.reads;
+        let mut buf = vec![0.0; real.0.len()];
+        inst.get_real(&real.0, &mut buf)?;
+        for (&k, v) in real.1.iter().zip(&buf) {
+            values[k] = *v;
+        }
+        let mut ibuf = vec![0; int.0.len()];
+        if !int.0.is_empty() {
+            inst.get_integer(&int.0, &mut ibuf)?;
+        }
+        for (&k, v) in int.1.iter().zip(&ibuf) {
+            values[k] = f64::from(*v);
+        }
+        for (v, b) in values.iter_mut().zip(&shared.map.outputs) {
+            *v = b.scale * *v + b.offset;
         }
         let gear = values[4].round();
         if !(0.0..=255.0).contains(&gear) {

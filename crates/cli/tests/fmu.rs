@@ -1,0 +1,140 @@
+//! `capsimo export-fmu`, and `capsimo run` on a study whose plant is the
+//! exported FMU (acceptance: maps and optimal fuel within 0.5 % of the
+//! built-in plant).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn capsimo(args: &[&str], dir: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_capsimo")).args(args).current_dir(dir).output().unwrap()
+}
+
+fn ok(out: &Output) -> String {
+    assert!(out.status.success(), "stdout: {}\nstderr: {}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+/// Exports plants/compact-combined.toml into `dir` as combined.fmu with a plant file combined-fmu.toml.
+fn export(dir: &Path) {
+    let plant = root().join("plants/compact-combined.toml");
+    let out = capsimo(&["export-fmu", plant.to_str().unwrap(), "-o", "combined.fmu", "--plant-file", "combined-fmu.toml"], dir);
+    let text = ok(&out);
+    assert!(text.contains("FMI 2.0 co-simulation, guid {"), "{text}");
+}
+
+#[test]
+fn export_fmu_writes_an_fmi2_archive_and_a_plant_file() {
+    let dir = tempfile::tempdir().unwrap();
+    export(dir.path());
+    let bytes = std::fs::read(dir.path().join("combined.fmu")).unwrap();
+    assert_eq!(&bytes[..2], b"PK", "a zip archive");
+    let plant_file = std::fs::read_to_string(dir.path().join("combined-fmu.toml")).unwrap();
+    assert!(plant_file.contains("kind = \"fmu\"") && plant_file.contains("fmu = \"combined.fmu\""), "{plant_file}");
+    // The FMU plant runs through the plant-file dispatch of the pipeline.
+    let factory = capsimo::pipeline::plant_factory(&dir.path().join("combined-fmu.toml")).unwrap();
+    let info = factory.create().unwrap().info();
+    assert_eq!((info.name.as_str(), info.gears, info.has_em2), ("compact-combined-fmu", 6, true));
+}
+
+#[test]
+fn export_errors_are_clear_and_nothing_is_left_behind() {
+    let dir = tempfile::tempdir().unwrap();
+    let plant = root().join("plants/compact-combined.toml");
+    let out = Command::new(env!("CARGO_BIN_EXE_capsimo"))
+        .args(["export-fmu", plant.to_str().unwrap(), "-o", "x.fmu"])
+        .env("CAPSIMO_FMU_SLAVE", "/nonexistent/libcapsimo_fmu_slave.so")
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("CAPSIMO_FMU_SLAVE names a file that does not exist"), "{err}");
+    let out = capsimo(&["export-fmu", "no-such-plant.toml", "-o", "x.fmu"], dir.path());
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no-such-plant.toml: cannot read the plant file"));
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0, "no partial FMU");
+}
+
+#[test]
+fn a_broken_fmu_in_a_study_is_an_error_not_a_crash() {
+    let dir = tempfile::tempdir().unwrap();
+    export(dir.path());
+    std::fs::write(dir.path().join("combined.fmu"), "not a zip").unwrap();
+    let study = "name = \"s\"\ncycle = \"nedc\"\n[[plant]]\nname = \"fmu\"\nfile = \"combined-fmu.toml\"\n[[case]]\nname = \"hot\"\nt0_c = 90.0\n";
+    std::fs::write(dir.path().join("study.toml"), study).unwrap();
+    let out = capsimo(&["run", "study.toml", "--quiet"], dir.path());
+    assert_eq!(out.status.code(), Some(1), "an error exit, not a signal");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("combined.fmu: not a zip archive"), "{err}");
+}
+
+/// Largest relative difference of two map arrays, relative to the larger magnitude of the map.
+fn map_deviation(a: &[f64], b: &[f64]) -> f64 {
+    let scale = a.iter().chain(b).filter(|v| v.is_finite()).fold(0.0_f64, |m, v| m.max(v.abs())).max(1e-300);
+    a.iter().zip(b).filter(|(x, y)| x.is_finite() || y.is_finite()).map(|(x, y)| (x - y).abs() / scale).fold(0.0, f64::max)
+}
+
+fn flat<const N: usize>(m: &capsimo::qsmodel::grid::Map3<N>) -> Vec<f64> {
+    m.values().iter().flatten().copied().collect()
+}
+
+#[test]
+fn a_study_on_the_exported_fmu_matches_the_built_in_plant_within_half_a_percent() {
+    let dir = tempfile::tempdir().unwrap();
+    export(dir.path());
+    let plant = root().join("plants/compact-combined.toml");
+    let study = format!(
+        r#"name = "fmu-vs-builtin"
+description = "The combined HEV on NEDC, hot start: built-in plant against the same plant exported as an FMU"
+cycle = "nedc"
+step_s = 1.0
+baseline = "builtin/hot"
+
+[[plant]]
+name = "builtin"
+file = "{}"
+
+[[plant]]
+name = "fmu"
+file = "combined-fmu.toml"
+
+[[case]]
+name = "hot"
+t0_c = 90.0
+"#,
+        plant.display()
+    );
+    std::fs::write(dir.path().join("study.toml"), study).unwrap();
+    let out = capsimo(&["run", "study.toml", "--json", "--quiet", "--cache-dir", "cache"], dir.path());
+    let v: serde_json::Value = serde_json::from_str(&ok(&out)).unwrap();
+    let fuel = |plant: &str| {
+        v["cases"].as_array().unwrap().iter().find(|c| c["plant"] == plant).unwrap()["fuel_g"].as_f64().unwrap()
+    };
+    let (builtin, fmu) = (fuel("builtin"), fuel("fmu"));
+    let diff_pct = 100.0 * (fmu - builtin).abs() / builtin;
+    let plants = v["plants"].as_array().unwrap();
+    let wall = |name: &str| plants.iter().find(|p| p["plant"] == name).unwrap()["maps_wall_s"].as_f64().unwrap();
+    let maps = |name: &str| {
+        let file = plants.iter().find(|p| p["plant"] == name).unwrap()["maps_file"].as_str().unwrap().to_string();
+        capsimo::qsmodel::MapSet::load(&dir.path().join(file)).unwrap()
+    };
+    let (a, b) = (maps("builtin"), maps("fmu"));
+    let deviations = [
+        map_deviation(&flat(&a.ice.0), &flat(&b.ice.0)),
+        map_deviation(&flat(&a.em1.0), &flat(&b.em1.0)),
+        map_deviation(&flat(&a.trn.0), &flat(&b.trn.0)),
+    ];
+    println!(
+        "optimal fuel: built-in {builtin:.3} g, FMU {fmu:.3} g ({diff_pct:.4} %); map wall time built-in {:.2} s, FMU {:.2} s; map deviations {deviations:?}",
+        wall("builtin"),
+        wall("fmu")
+    );
+    assert!(diff_pct <= 0.5, "optimal fuel differs by {diff_pct} %");
+    for d in deviations {
+        assert!(d <= 0.005, "maps differ by {d}");
+    }
+}
