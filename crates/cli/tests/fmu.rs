@@ -105,6 +105,13 @@ file = "combined-fmu.toml"
 [[case]]
 name = "hot"
 t0_c = 90.0
+
+# A coarser DP than the default keeps the test short; both plants get the same.
+[dp]
+soc_points = 41
+coolant_points = 5
+ice_torque_points = 11
+em2_force_points = 11
 "#,
         plant.display()
     );

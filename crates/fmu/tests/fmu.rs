@@ -267,3 +267,15 @@ fn scale_and_offset_convert_units_both_ways() {
     }
     assert!((p.observe().v_veh_mps - 28.8).abs() < 0.5, "{}", p.observe().v_veh_mps);
 }
+
+#[test]
+fn the_example_plant_file_maps_an_exported_fmu() {
+    let dir = tempfile::tempdir().unwrap();
+    exported(dir.path(), "compact-combined");
+    std::fs::rename(dir.path().join("compact-combined.fmu"), dir.path().join("combined.fmu")).unwrap();
+    let example = dir.path().join("example-fmu.toml");
+    std::fs::copy(plant_params("example-fmu"), &example).unwrap();
+    let factory = FmuPlantFactory::from_file(&example).unwrap();
+    let info = factory.info();
+    assert_eq!((info.name.as_str(), info.gears, info.has_em2, info.split_commands), ("compact-combined-fmu", 6, true, true));
+}
