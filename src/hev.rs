@@ -555,8 +555,11 @@ impl PowertrainMaps for capsimo_qsmodel::MapSet {
         self.info.gears
     }
 
+    // Temperatures and socs beyond a map's axis take the value at its end
+    // (above its hottest temperature the thermostat holds the engine there).
     #[inline]
     fn ice(&self, omega_rad_s: f64, torque_nm: f64, temp_c: f64) -> Option<IcePoint> {
+        let temp_c = clamp_to(&self.ice.map().axes()[1], temp_c);
         self.ice.eval(omega_rad_s, torque_nm, temp_c).map(|o| IcePoint {
             fuel_kg_s: o.fuel_kg_s,
             coolant_rate_k_s: o.dtemp_k_per_s,
@@ -566,6 +569,7 @@ impl PowertrainMaps for capsimo_qsmodel::MapSet {
 
     #[inline]
     fn ice_torque_bounds(&self, omega_rad_s: f64, temp_c: f64) -> Option<(f64, f64)> {
+        let temp_c = clamp_to(&self.ice.map().axes()[1], temp_c);
         finite_pair(self.ice.torque_bounds(omega_rad_s, temp_c))
     }
 
@@ -576,41 +580,52 @@ impl PowertrainMaps for capsimo_qsmodel::MapSet {
 
     #[inline]
     fn em1(&self, omega_rad_s: f64, torque_nm: f64, soc: f64) -> Option<f64> {
-        self.em1.eval(omega_rad_s, torque_nm, soc)
+        self.em1.eval(omega_rad_s, torque_nm, clamp_to(&self.em1.map().axes()[1], soc))
     }
 
     #[inline]
     fn em1_torque_bounds(&self, omega_rad_s: f64, soc: f64) -> Option<(f64, f64)> {
-        finite_pair(self.em1.torque_bounds(omega_rad_s, soc))
+        finite_pair(self.em1.torque_bounds(omega_rad_s, clamp_to(&self.em1.map().axes()[1], soc)))
     }
 
     #[inline]
     fn trn(&self, gear: u8, v_mps: f64, force_n: f64) -> Option<(f64, f64)> {
+        // Below the map's lowest speed (launch) the torque is that of its
+        // lowest speed; the clutch slips there anyway.
+        let v_mps = clamp_to(&self.trn.map().axes()[1], v_mps);
         self.trn.eval(gear, v_mps, force_n).map(|o| (o.omega_s_rad_s, o.tau_s_nm))
     }
 
     #[inline]
     fn trn_force_bounds(&self, gear: u8, v_mps: f64) -> Option<(f64, f64)> {
-        finite_pair(self.trn.force_bounds(gear, v_mps))
+        finite_pair(self.trn.force_bounds(gear, clamp_to(&self.trn.map().axes()[1], v_mps)))
     }
 
     #[inline]
     fn em2(&self, v_mps: f64, force_n: f64, soc: f64) -> Option<f64> {
-        self.em2.as_ref()?.eval(v_mps, force_n, soc)
+        let em2 = self.em2.as_ref()?;
+        let axes = em2.map().axes();
+        em2.eval(clamp_to(&axes[0], v_mps), force_n, clamp_to(&axes[1], soc))
     }
 
     #[inline]
     fn em2_force_bounds(&self, v_mps: f64, soc: f64) -> Option<(f64, f64)> {
-        finite_pair(self.em2.as_ref()?.force_bounds(v_mps, soc))
+        let em2 = self.em2.as_ref()?;
+        let axes = em2.map().axes();
+        finite_pair(em2.force_bounds(clamp_to(&axes[0], v_mps), clamp_to(&axes[1], soc)))
     }
 
     fn engine_off_coolant_rate(&self, temp_c: f64) -> f64 {
-        self.engine_off.dtemp_k_per_s(temp_c)
+        self.engine_off.dtemp_k_per_s(clamp_to(self.engine_off.cooling.axis(), temp_c))
     }
 
     fn aux_soc_rate(&self, soc: f64) -> f64 {
-        self.engine_off.aux.eval(soc)[0]
+        self.engine_off.aux.eval(clamp_to(self.engine_off.aux.axis(), soc))[0]
     }
+}
+
+fn clamp_to(axis: &capsimo_qsmodel::Axis, x: f64) -> f64 {
+    x.clamp(axis.start(), axis.stop())
 }
 
 fn finite_pair((lo, hi): (f64, f64)) -> Option<(f64, f64)> {

@@ -155,8 +155,118 @@ fn write_all(file: &hdf5::File, r: &StudyResults) -> hdf5::Result<()> {
     Ok(())
 }
 
-/// Writes the study's plots into `dir` (created if missing); returns the files.
+/// Writes the study's plots into `dir` (created if missing); returns the files:
+/// `trajectories` (paper Fig. 3), `ice_operating_points_<plant>` (Fig. 4, for
+/// the last case of each plant — the paper shows cold start without switching
+/// penalties), and `maps_<plant>` (slices of the generated maps).
 pub fn write_plots(results: &StudyResults, dir: &Path) -> Result<Vec<PathBuf>, Error> {
-    let _ = (results, dir);
-    Err(Error::Output { path: dir.to_path_buf(), message: "plots are not available yet".into() })
+    let out = |e: crate::plots::PlotError| Error::Output { path: dir.to_path_buf(), message: e.to_string() };
+    let mut files = Vec::new();
+    let cases: Vec<plots::CaseTrajectory<'_>> = results
+        .cases
+        .iter()
+        .map(|c| {
+            let t = &c.trajectory;
+            let n = t.t_s.len();
+            plots::CaseTrajectory {
+                plant: &c.plant,
+                case: &c.case,
+                t_s: &t.t_s,
+                v_mps: &t.v_mps,
+                soc: &t.soc[..n],
+                coolant_c: &t.coolant_c[..n],
+                gear: &t.gear,
+                engine_on: &t.engine_on,
+            }
+        })
+        .collect();
+    files.extend(plots::plot_trajectories(dir, "trajectories", &cases).map_err(out)?);
+    for plant in &results.plants {
+        let ice = ice_efficiency(&plant.maps, plant.info.fuel_lhv_j_per_kg, 100.0);
+        let mut sets = Vec::new();
+        let mut points: Vec<(String, Vec<f64>, Vec<f64>)> = Vec::new();
+        if let Some(case) = results.cases.iter().rev().find(|c| c.plant == plant.name) {
+            let t = &case.trajectory;
+            let (w, tq): (Vec<f64>, Vec<f64>) = (0..t.gear.len())
+                .filter(|&k| t.engine_on[k] && t.fuel_kg_s[k] > 0.0)
+                .map(|k| (t.omega_s_rad_s[k], t.tau_ice_nm[k]))
+                .unzip();
+            points.push((format!("{} — {}", plant.name, case.case), w, tq));
+        }
+        for (label, w, tq) in &points {
+            sets.push(plots::OperatingPoints { label, omega_rad_s: w, torque_nm: tq });
+        }
+        let stem = format!("ice_operating_points_{}", plant.name);
+        files.extend(plots::plot_ice_operating_points(dir, &stem, &ice, &sets).map_err(out)?);
+        files.extend(plots::plot_heatmaps(dir, &format!("maps_{}", plant.name), &map_slices(&plant.maps)).map_err(out)?);
+    }
+    Ok(files)
+}
+
+use crate::plots;
+use capsimo_qsmodel::{Map3, MapSet};
+
+/// Index of the node of `axis` nearest to `x`.
+fn nearest(axis: &capsimo_qsmodel::Axis, x: f64) -> usize {
+    (((x - axis.start()) / axis.step()).round().max(0.0) as usize).min(axis.len() - 1)
+}
+
+/// ICE brake efficiency `τ·ω / (ṁ_f·H_l)` on the map's (ω, τ) grid at the
+/// map temperature nearest `temp_c`, NaN where infeasible or not fuelled.
+fn ice_efficiency(maps: &MapSet, lhv_j_per_kg: f64, temp_c: f64) -> plots::IceEfficiency {
+    let m = maps.ice.map();
+    let [wa, ta, qa] = m.axes();
+    let it = nearest(ta, temp_c);
+    let omega = wa.nodes();
+    let torque: Vec<f64> = qa.nodes().into_iter().filter(|&q| q >= 0.0).collect();
+    let mut efficiency = Vec::with_capacity(omega.len() * torque.len());
+    for &w in &omega {
+        for &q in &torque {
+            let eta = maps.ice.eval(w, q, ta.node(it)).map_or(f64::NAN, |o| {
+                if o.fuel_kg_s > 0.0 && q > 0.0 { (q * w / (o.fuel_kg_s * lhv_j_per_kg)).clamp(0.0, 1.0) } else { f64::NAN }
+            });
+            efficiency.push(eta);
+        }
+    }
+    let full_load = omega.iter().map(|&w| (w, m.bounds(w, ta.node(it)).1)).filter(|p| p.1.is_finite()).collect();
+    plots::IceEfficiency { omega_rad_s: omega, torque_nm: torque, efficiency, full_load, coolant_c: ta.node(it) }
+}
+
+/// A 2-D slice `(x, z)` of a map at the `y` node nearest `y`, output `o`
+/// scaled by `scale`; NaN where infeasible.
+fn slice<const N: usize>(m: &Map3<N>, y: f64, o: usize, scale: f64, title: String, labels: [&str; 3]) -> plots::Heatmap {
+    let [xa, ya, za] = m.axes();
+    let iy = nearest(ya, y);
+    let (nx, ny, nz) = (xa.len(), ya.len(), za.len());
+    let mut values = Vec::with_capacity(nx * nz);
+    for ix in 0..nx {
+        for iz in 0..nz {
+            let i = (ix * ny + iy) * nz + iz;
+            values.push(if m.feasible()[i] { m.values()[i][o] * scale } else { f64::NAN });
+        }
+    }
+    plots::Heatmap {
+        title,
+        x_label: labels[0].to_string(),
+        y_label: labels[1].to_string(),
+        value_label: labels[2].to_string(),
+        x: xa.nodes(),
+        y: za.nodes(),
+        values,
+    }
+}
+
+/// The maps as heat maps: fuel flow of f_ICE (hot), the soc rates of f_EM1
+/// and f_EM2 (at soc 0.5), the shaft torque of f_trn (3rd gear).
+fn map_slices(maps: &MapSet) -> Vec<plots::Heatmap> {
+    let hot = maps.ice.map().axes()[1].stop().min(90.0);
+    let mut out = vec![
+        slice(maps.ice.map(), hot, 0, 1000.0, format!("f_ICE fuel flow at T = {hot:.0} °C"), ["ω_s [rad/s]", "τ_ICE [N·m]", "ṁ_f [g/s]"]),
+        slice(maps.em1.map(), 0.5, 0, 100.0, "f_EM1 soc rate at soc = 0.5".into(), ["ω_s [rad/s]", "τ_EM1 [N·m]", "d soc/dt [%/s]"]),
+        slice(maps.trn.map(), 3.0, 1, 1.0, "f_trn shaft torque in gear 3".into(), ["v_veh [m/s]", "F_trn [N]", "τ_s [N·m]"]),
+    ];
+    if let Some(em2) = &maps.em2 {
+        out.push(slice(em2.map(), 0.5, 0, 100.0, "f_EM2 soc rate at soc = 0.5".into(), ["v_veh [m/s]", "F_EM2 [N]", "d soc/dt [%/s]"]));
+    }
+    out
 }

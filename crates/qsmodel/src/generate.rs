@@ -49,7 +49,7 @@ use serde::Serialize;
 use crate::config::MapGrids;
 use crate::detector::{EquilibriumDetector, Verdict};
 use crate::error::QsError;
-use crate::grid::{Axis, Map3, Table1, interp_extrapolate};
+use crate::grid::{Axis, Map3, Table1, interp_extrapolate, interp_extrapolate_spanned};
 use crate::maps::{Em1Map, Em2Map, EngineOff, IceMap, MapKind, MapSet, MapSetInfo, TrnMap};
 
 /// Names of the watched signals, in the order of [`SignalScales::as_array`](crate::config::SignalScales::as_array).
@@ -660,7 +660,7 @@ fn assemble_with<const N: usize>(
         for o in 0..N {
             let ys: Vec<f64> = pts.iter().map(|p| p.1[o]).collect();
             for (k, &zk) in z.iter().enumerate() {
-                values[li * nz + k][o] = interp_extrapolate(&xs, &ys, zk);
+                values[li * nz + k][o] = interp_extrapolate_spanned(&xs, &ys, zk, axes[2].step().abs());
             }
         }
         for (k, &zk) in z.iter().enumerate() {

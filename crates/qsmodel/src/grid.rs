@@ -300,9 +300,44 @@ pub fn interp_extrapolate(xs: &[f64], ys: &[f64], x: f64) -> f64 {
     }
 }
 
+/// As [`interp_extrapolate`], but beyond the ends the slope is taken over at
+/// least `min_span` of `x` (from the end point back to the first point that
+/// far away, or the farthest one). Measured points crowd at an operating-region
+/// bound (bisection), where a limit already acts; a slope over such a sliver
+/// extrapolates wildly, one over a grid step does not.
+pub fn interp_extrapolate_spanned(xs: &[f64], ys: &[f64], x: f64, min_span: f64) -> f64 {
+    let n = xs.len();
+    if n < 2 || (x >= xs[0] && x <= xs[n - 1]) {
+        return interp_extrapolate(xs, ys, x);
+    }
+    let (end, back) = if x < xs[0] {
+        let k = (1..n).find(|&k| xs[k] - xs[0] >= min_span).unwrap_or(n - 1);
+        (0, k)
+    } else {
+        let k = (0..n - 1).rev().find(|&k| xs[n - 1] - xs[k] >= min_span).unwrap_or(0);
+        (n - 1, k)
+    };
+    let slope = (ys[end] - ys[back]) / (xs[end] - xs[back]);
+    ys[end] + slope * (x - xs[end])
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn spanned_extrapolation_ignores_slivers_at_the_ends() {
+        // A limit bends the last sliver: 0..3 linear (slope 1), then a jump.
+        let xs = [0.0, 1.0, 2.0, 3.0, 3.01];
+        let ys = [0.0, 1.0, 2.0, 3.0, 4.0];
+        // Slope over [2, 3.01]: (4 − 2) / 1.01.
+        assert!((interp_extrapolate_spanned(&xs, &ys, 4.01, 1.0) - (4.0 + 2.0 / 1.01)).abs() < 1e-12);
+        assert!(interp_extrapolate(&xs, &ys, 4.01) > 100.0);
+        // Inside and with few points it is the plain interpolation.
+        assert_eq!(interp_extrapolate_spanned(&xs, &ys, 1.5, 1.0), 1.5);
+        assert_eq!(interp_extrapolate_spanned(&[1.0], &[2.0], 5.0, 1.0), 2.0);
+        assert_eq!(interp_extrapolate_spanned(&xs, &ys, -1.0, 1.0), -1.0);
+    }
 
     fn map() -> Map3<2> {
         let ax = Axis::new(0.0, 1.0, 3).unwrap();
