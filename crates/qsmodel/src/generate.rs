@@ -49,7 +49,7 @@ use serde::Serialize;
 use crate::config::MapGrids;
 use crate::detector::{EquilibriumDetector, Verdict};
 use crate::error::QsError;
-use crate::grid::{Axis, Map3, Table1, interp_extrapolate, interp_extrapolate_spanned};
+use crate::grid::{Axis, Map3, Table1, interp_extrapolate_spanned};
 use crate::maps::{Em1Map, Em2Map, EngineOff, IceMap, MapKind, MapSet, MapSetInfo, TrnMap};
 
 /// Names of the watched signals, in the order of [`SignalScales::as_array`](crate::config::SignalScales::as_array).
