@@ -25,6 +25,8 @@ def table1():
     cache), then the same study from Python; both timed."""
     import capsimo
 
+    if os.environ.get("CAPSIMO_SKIP_TABLE1"):
+        pytest.skip("CAPSIMO_SKIP_TABLE1 is set (the full Table 1 study runs twice: CLI and Python)")
     study = ROOT / "studies" / "table1.toml"
     start = time.perf_counter()
     out = subprocess.run([capsimo_bin(), "run", str(study), "--json", "--quiet"], capture_output=True, text=True)

@@ -4,6 +4,7 @@ import json
 import subprocess
 
 import numpy as np
+import pytest
 
 import capsimo
 from conftest import ROOT, capsimo_bin
@@ -15,8 +16,10 @@ def test_simulate_matches_the_cli():
     out = subprocess.run([capsimo_bin(), "simulate", "--plant", str(plant), "--cycle", "nedc", "--t0", "30", "--json"],
                          check=True, capture_output=True, text=True)
     cli = json.loads(out.stdout)
-    for key in ("plant", "cycle", "fuel_g", "fuel_l_per_100km", "distance_km", "soc_final", "max_speed_error_kmh"):
+    for key in ("plant", "cycle", "fuel_g", "fuel_l_per_100km", "distance_km", "max_speed_error_kmh"):
         assert s.summary[key] == cli[key], key
+    # The soc can differ in the last bits between the two builds (cdylib vs binary).
+    assert s.summary["soc_final"] == pytest.approx(cli["soc_final"], rel=1e-12)
     t = s.trajectory
     assert len(t["t"]) == 1181 and np.all(np.diff(t["t"]) > 0)
     assert set(t) == {"t", "v_dem", "soc", "dsoc_dt", "coolant_temp", "dcoolant_dt", "gear", "fuel_flow", "v_veh",

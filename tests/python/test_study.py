@@ -125,7 +125,7 @@ def test_load_results_reads_back_what_to_hdf5_wrote(table1, tmp_path):
     s = back.summary
     assert s["cases"][0]["verify"]["max_speed_error_kmh"] is None  # not stored in the file
     assert s["cases"][0]["fuel_g"] == r.summary["cases"][0]["fuel_g"]
-    np.testing.assert_array_equal(back.maps("combined").em1["dsoc_dt"], r.maps("combined").em1["dsoc_dt"])
+    np.testing.assert_array_equal(back.maps("combined").em1["dsoc_em1_dt"], r.maps("combined").em1["dsoc_em1_dt"])
     np.testing.assert_array_equal(back.demand("mild")["f_veh"], r.demand("mild")["f_veh"])
     copy = tmp_path / "copy.h5"
     back.to_hdf5(copy)

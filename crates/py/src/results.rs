@@ -568,7 +568,7 @@ impl Maps {
     fn ice<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyDict>> {
         Self::__getitem__(slf, "ice")
     }
-    /// `f_EM1(omega_s, soc, tau_em1) -> dsoc_dt`.
+    /// `f_EM1(omega_s, soc, tau_em1) -> dsoc_em1_dt`.
     #[getter]
     fn em1<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyDict>> {
         Self::__getitem__(slf, "em1")
@@ -578,7 +578,7 @@ impl Maps {
     fn trn<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyDict>> {
         Self::__getitem__(slf, "trn")
     }
-    /// `f_EM2(v_veh, soc, f_em2) -> dsoc_dt`, or None without EM2.
+    /// `f_EM2(v_veh, soc, f_em2) -> dsoc_em2_dt`, or None without EM2.
     #[getter]
     fn em2<'py>(slf: &Bound<'py, Self>) -> PyResult<Option<Bound<'py, PyDict>>> {
         if slf.get().set().em2.is_none() {

@@ -175,13 +175,13 @@ class Maps:
         """f_ICE(omega_s, temp, tau_s) -> fuel_flow, dtemp_dt, dsoc_aux_dt."""
     @property
     def em1(self) -> dict[str, Any]:
-        """f_EM1(omega_s, soc, tau_em1) -> dsoc_dt."""
+        """f_EM1(omega_s, soc, tau_em1) -> dsoc_em1_dt."""
     @property
     def trn(self) -> dict[str, Any]:
         """f_trn(gear, v_veh, f_trn) -> omega_s, tau_s."""
     @property
     def em2(self) -> dict[str, Any] | None:
-        """f_EM2(v_veh, soc, f_em2) -> dsoc_dt, None without EM2."""
+        """f_EM2(v_veh, soc, f_em2) -> dsoc_em2_dt, None without EM2."""
     @property
     def engine_off(self) -> dict[str, Any]:
         """temp, dtemp_dt, dsoc_aux_dt, soc, dsoc_aux_dt_vs_soc."""
