@@ -34,6 +34,7 @@
 //!   its bound — the rest is braked at the wheels.
 
 use capsimo_dp::{Axis, DiscreteAxis, FinalSet, Problem, State, StateSpace, TransitionSink};
+use rayon::prelude::*;
 
 use crate::study::{Criterion, DpGrids};
 
@@ -158,8 +159,11 @@ pub struct FlowStage {
     /// `ice[slot][i]` = (fuel, coolant rate, aux soc rate, drag torque) with
     /// NaN fuel when infeasible. `slot` is the option's position across all lists.
     ice: Vec<[f64; 4]>,
-    /// EM part per option and soc index (on options: EM1 + EM2 rate).
+    /// EM1 soc rate blocks: per soc index for a running engine, per
+    /// (temperature, soc) index for a dragged one (its drag depends on T).
     em: Vec<f64>,
+    /// Start of each option's block in `em` (`u32::MAX`: stopped engine).
+    em_index: Vec<u32>,
     /// Offset of each options list in the flattened tables.
     offsets: Vec<usize>,
     /// EM2 soc rate per (EM2 force index, soc index).
@@ -440,34 +444,47 @@ impl<M: PowertrainMaps> Problem for HevProblem<'_, M> {
             total += list.len();
         }
         offsets.push(total);
-        let nt = self.temps.len();
-        let ns = self.socs.len();
-        let mut ice = Vec::with_capacity(total * nt);
-        let mut em = Vec::with_capacity(total * ns);
-        for list in &options {
-            for o in list {
-                for &t in &self.temps {
-                    ice.push(self.ice_part(o, t));
-                }
-                // EM1 rate per soc for running engines (τ_EM1 does not depend on T);
-                // for dragged/stopped engines it does, so those are evaluated per state.
-                for &s in &self.socs {
-                    let rate = if o.tau_ice.is_finite() {
-                        self.em1_part(o, o.tau_ice, s, k).map_or(f64::NAN, |r| r.0)
-                    } else {
-                        f64::NAN
-                    };
-                    em.push(rate);
-                }
-            }
+        let flat: Vec<&FlowOption> = options.iter().flatten().collect();
+        // The tables are independent per option: build them in parallel.
+        let parts: Vec<(Vec<[f64; 4]>, Vec<f64>)> = flat
+            .par_iter()
+            .map(|o| {
+                let ice: Vec<[f64; 4]> = self.temps.iter().map(|&t| self.ice_part(o, t)).collect();
+                let em = if o.tau_ice.is_finite() {
+                    // Running engine: τ_EM1 does not depend on T.
+                    self.socs.iter().map(|&s| self.em1_part(o, o.tau_ice, s, k).map_or(f64::NAN, |r| r.0)).collect()
+                } else if o.omega > 0.0 {
+                    // Dragged engine: τ_EM1 = τ_s − drag(ω, T) depends on T and soc.
+                    let mut block = Vec::with_capacity(self.temps.len() * self.socs.len());
+                    for row in &ice {
+                        for &s in &self.socs {
+                            let rate = if row[0].is_finite() { self.em1_part(o, row[3], s, k).map_or(f64::NAN, |r| r.0) } else { f64::NAN };
+                            block.push(rate);
+                        }
+                    }
+                    block
+                } else {
+                    Vec::new() // stopped engine: no EM1
+                };
+                (ice, em)
+            })
+            .collect();
+        let mut ice = Vec::with_capacity(total * self.temps.len());
+        let mut em = Vec::new();
+        let mut em_index = Vec::with_capacity(total);
+        for (rows, block) in parts {
+            ice.extend(rows);
+            em_index.push(if block.is_empty() { u32::MAX } else { em.len() as u32 });
+            em.extend(block);
         }
+        let ns = self.socs.len();
         let mut em2 = Vec::with_capacity(em2_forces.len() * ns);
         for &f in &em2_forces {
             for &s in &self.socs {
                 em2.push(self.em2_rate(f, k, s).unwrap_or(f64::NAN));
             }
         }
-        FlowStage { options, ice, em, offsets, em2, em2_forces }
+        FlowStage { options, ice, em, em_index, offsets, em2, em2_forces }
     }
 
     fn transitions<S: TransitionSink>(&self, stage: usize, data: &FlowStage, state: &State<'_>, sink: &mut S) {
@@ -499,11 +516,12 @@ impl<M: PowertrainMaps> Problem for HevProblem<'_, M> {
         let mut next = [0.0; 2];
         for (n, o) in list.iter().enumerate() {
             let (fuel, coolant, soc_rate) = match grid {
-                Some(idx) if o.tau_ice.is_finite() => {
+                Some(idx) if o.omega > 0.0 => {
                     let (i, j) = (idx[TEMP], idx[SOC]);
                     let flat = data.offsets[slot] + n;
                     let [fuel, coolant, aux, _] = data.ice[flat * self.temps.len() + i];
-                    let em1 = data.em[flat * self.socs.len() + j];
+                    let start = data.em_index[flat] as usize;
+                    let em1 = if o.tau_ice.is_finite() { data.em[start + j] } else { data.em[start + i * self.socs.len() + j] };
                     let em2 = data.em2[usize::from(o.em2_index) * self.socs.len() + j];
                     (fuel, coolant, aux + em1 + em2)
                 }
