@@ -33,7 +33,8 @@ pub fn slave_file_name() -> String {
 /// Finds the slave library: `explicit`, else `$CAPSIMO_FMU_SLAVE`, else in
 /// the `deps/` folder beside the running executable (where cargo rebuilds it
 /// together with `capsimo`, so it always matches), else beside the executable
-/// (an installed copy, or `cargo build -p capsimo-fmu-slave`).
+/// (an installed copy, or `cargo build -p capsimo-fmu-slave`), else in
+/// `../deps` (for cargo examples).
 pub fn find_slave_library(explicit: Option<&Path>) -> Result<PathBuf, FmuError> {
     let missing = |path: PathBuf, why: &str| FmuError::Export {
         path,
@@ -64,7 +65,7 @@ pub fn find_slave_library(explicit: Option<&Path>) -> Result<PathBuf, FmuError> 
     let exe_dir = std::env::current_exe()
         .ok()
         .and_then(|e| e.parent().map(Path::to_path_buf));
-    for dir in exe_dir.iter().flat_map(|d| [d.join("deps"), d.clone()]) {
+    for dir in exe_dir.iter().flat_map(|d| [d.join("deps"), d.clone(), d.join("../deps")]) {
         if dir.join(&name).is_file() {
             return Ok(dir.join(&name));
         }

@@ -7,8 +7,9 @@
 //! * `advance(dt)` → `fmi2DoStep(t, dt)` (split by `max_step_s`);
 //! * `observe()` → the outputs read after each of those (cached).
 
+use std::cell::RefCell;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use capsimo_plant::{
@@ -31,7 +32,7 @@ struct Bound {
 }
 
 /// Values to write, grouped by type.
-#[derive(Default)]
+#[derive(Clone, Default)]
 struct Writes {
     real: (Vec<u32>, Vec<f64>),
     int: (Vec<u32>, Vec<i32>),
@@ -57,6 +58,25 @@ impl Writes {
         }
     }
 
+    /// The entries whose value differs from `previous` (same mapping, same order).
+    fn changed_since(&self, previous: &Writes) -> Writes {
+        fn diff<T: Copy + PartialEq>(now: &(Vec<u32>, Vec<T>), before: &(Vec<u32>, Vec<T>), same: impl Fn(T, T) -> bool) -> (Vec<u32>, Vec<T>) {
+            let mut out = (Vec::new(), Vec::new());
+            for (k, (&vr, &v)) in now.0.iter().zip(&now.1).enumerate() {
+                if before.0.get(k) != Some(&vr) || !before.1.get(k).is_some_and(|&b| same(b, v)) {
+                    out.0.push(vr);
+                    out.1.push(v);
+                }
+            }
+            out
+        }
+        Writes {
+            real: diff(&self.real, &previous.real, |a: f64, b: f64| a.to_bits() == b.to_bits()),
+            int: diff(&self.int, &previous.int, |a, b| a == b),
+            bool: diff(&self.bool, &previous.bool, |a, b| a == b),
+        }
+    }
+
     fn flush(self, inst: &mut Instance) -> Result<(), FmuError> {
         if !self.real.0.is_empty() {
             inst.set_real(&self.real.0, &self.real.1)?;
@@ -70,6 +90,9 @@ impl Writes {
         Ok(())
     }
 }
+
+/// Outputs read in one call: (value references, indices into `Mapping::outputs`).
+type ReadGroup = (Vec<u32>, Vec<usize>);
 
 /// A split command: value and optional "set" flag.
 type Command = (Option<Bound>, Option<Bound>);
@@ -88,7 +111,7 @@ struct Mapping {
     outputs: [Bound; 10],
     /// The outputs grouped for one `fmi2GetReal` and one `fmi2GetInteger`:
     /// (value references, indices into `outputs`).
-    reads: ((Vec<u32>, Vec<usize>), (Vec<u32>, Vec<usize>)),
+    reads: (ReadGroup, ReadGroup),
     parameters: Vec<(Bound, f64)>,
 }
 
@@ -98,6 +121,9 @@ struct Shared {
     info: PlantInfo,
     max_step_s: Option<f64>,
     instances: AtomicUsize,
+    /// Initialised instances of dropped plants, reused by `create` (the map
+    /// generator creates a plant per sweep line; instantiating is costly).
+    pool: Mutex<Vec<(String, Instance)>>,
 }
 
 /// Creates [`FmuPlant`]s of one FMU (one loaded library, one instance per plant).
@@ -336,6 +362,7 @@ impl FmuPlantFactory {
             info,
             max_step_s: file.max_step_s,
             instances: AtomicUsize::new(0),
+            pool: Mutex::new(Vec::new()),
         });
         let factory = FmuPlantFactory {
             shared,
@@ -348,16 +375,27 @@ impl FmuPlantFactory {
 
     /// A concrete plant (instantiated, not yet reset).
     pub fn create_fmu(&self) -> Result<FmuPlant, FmuError> {
+        let pooled = self.shared.pool.lock().ok().and_then(|mut pool| pool.pop());
+        if let Some((name, inst)) = pooled {
+            return Ok(FmuPlant {
+                shared: Arc::clone(&self.shared),
+                name,
+                live: RefCell::new(Live { inst: Some(inst), obs: Observation::default(), t_s: 0.0, stale: false, error: None }),
+                written: None,
+                initialised: true,
+                ready: false,
+            });
+        }
         let n = self.shared.instances.fetch_add(1, Ordering::Relaxed);
         let name = format!("{}-{n}", self.shared.info.name);
         let inst = Instance::new(&self.shared.fmu, &name)?;
         Ok(FmuPlant {
             shared: Arc::clone(&self.shared),
             name,
-            inst: Some(inst),
+            live: RefCell::new(Live { inst: Some(inst), obs: Observation::default(), t_s: 0.0, stale: false, error: None }),
+            written: None,
             initialised: false,
             ready: false,
-            obs: Observation::default(),
         })
     }
 
@@ -386,75 +424,32 @@ impl PlantFactory for FmuPlantFactory {
     }
 }
 
-/// One FMU instance behind the [`Plant`] contract.
-pub struct FmuPlant {
-    shared: Arc<Shared>,
-    name: String,
+/// The instance and what was last read from it; in a [`RefCell`] so that
+/// [`Plant::observe`] (`&self`) can read outputs lazily after `set_inputs`.
+struct Live {
     inst: Option<Instance>,
-    /// Initialised at least once (the next reset calls `fmi2Reset`).
-    initialised: bool,
-    ready: bool,
     obs: Observation,
+    /// Simulation time since reset, s.
+    t_s: f64,
+    /// Inputs changed or time moved on since `obs` was read.
+    stale: bool,
+    /// A failed lazy read, returned by the next `set_inputs`/`advance`.
+    error: Option<PlantError>,
 }
 
-impl FmuPlant {
-    fn instance(&mut self) -> Result<&mut Instance, FmuError> {
+impl Live {
+    fn instance(&mut self, shared: &Shared, name: &str) -> Result<&mut Instance, FmuError> {
         let inst = match self.inst.take() {
             Some(inst) => inst,
-            None => {
-                self.initialised = false;
-                Instance::new(&self.shared.fmu, &self.name)?
-            }
+            None => Instance::new(&shared.fmu, name)?,
         };
         Ok(self.inst.insert(inst))
     }
 
-    /// Drops a dead instance after a fatal error, so that the next reset makes a new one.
-    fn failed(&mut self, e: &FmuError) {
-        self.ready = false;
-        if Instance::is_fatal(e) {
-            self.inst = None;
-        }
-    }
-
-    fn try_reset(&mut self, init: &InitialState) -> Result<(), FmuError> {
-        let shared = Arc::clone(&self.shared);
-        let map = &shared.map;
-        let initialised = self.initialised;
-        let inst = self.instance()?;
-        if initialised {
-            inst.reset()?;
-        }
-        let mut w = Writes::default();
-        for (b, v) in &map.parameters {
-            w.put(b, *v);
-        }
-        for (b, v) in map
-            .initial
-            .iter()
-            .zip([init.soc, init.coolant_temp_c, init.v_veh_mps])
-        {
-            w.put(b, v);
-        }
-        map.write_inputs(
-            &PlantInputs {
-                v_dem_mps: init.v_veh_mps,
-                ..PlantInputs::default()
-            },
-            &mut w,
-        );
-        w.flush(inst)?;
-        inst.setup_experiment(0.0)?;
-        inst.enter_initialization_mode()?;
-        inst.exit_initialization_mode()?;
-        self.initialised = true;
-        Ok(())
-    }
-
-    /// Reads the mapped outputs into the cached observation at time `t_s`.
-    fn read(&mut self, t_s: f64) -> Result<(), PlantError> {
-        let shared = Arc::clone(&self.shared);
-        let inst = self.instance()?;
+    /// Reads the mapped outputs (one `fmi2GetReal`, one `fmi2GetInteger`) into `obs`.
+    fn read(&mut self, shared: &Shared, name: &str) -> Result<(), PlantError> {
+        let t_s = self.t_s;
+        let inst = self.instance(shared, name)?;
         let mut values = [0.0; 10];
         let (real, int) = &shared.map.reads;
         let mut buf = vec![0.0; real.0.len()];
@@ -474,12 +469,7 @@ impl FmuPlant {
         }
         let gear = values[4].round();
         if !(0.0..=255.0).contains(&gear) {
-            return Err(PlantError::BadObservation {
-                t_s,
-                field: "gear",
-                value: values[4],
-                expected: "a gear 0..=255".into(),
-            });
+            return Err(PlantError::BadObservation { t_s, field: "gear", value: values[4], expected: "a gear 0..=255".into() });
         }
         let [soc, dsoc, temp, dtemp, _, fuel, v, f, tau, omega] = values;
         let obs = Observation {
@@ -497,14 +487,97 @@ impl FmuPlant {
         };
         check_observation(&obs, &shared.info)?;
         self.obs = obs;
+        self.stale = false;
+        Ok(())
+    }
+}
+
+/// One FMU instance behind the [`Plant`] contract.
+pub struct FmuPlant {
+    shared: Arc<Shared>,
+    name: String,
+    live: RefCell<Live>,
+    /// The input values last written (only changed ones are written again).
+    written: Option<Writes>,
+    /// Initialised at least once (the next reset calls `fmi2Reset`).
+    initialised: bool,
+    ready: bool,
+}
+
+impl FmuPlant {
+    /// After an error: not ready; a fatal error also drops the dead instance,
+    /// so that the next reset makes a new one.
+    fn failed(&mut self, e: &FmuError) {
+        self.ready = false;
+        if Instance::is_fatal(e) {
+            self.live.get_mut().inst = None;
+            self.initialised = false;
+        }
+    }
+
+    fn try_reset(&mut self, init: &InitialState) -> Result<(), FmuError> {
+        let shared = Arc::clone(&self.shared);
+        let map = &shared.map;
+        let live = self.live.get_mut();
+        if live.inst.is_none() {
+            self.initialised = false;
+        }
+        let inst = live.instance(&shared, &self.name)?;
+        if self.initialised {
+            inst.reset()?;
+        }
+        let mut w = Writes::default();
+        for (b, v) in &map.parameters {
+            w.put(b, *v);
+        }
+        for (b, v) in map.initial.iter().zip([init.soc, init.coolant_temp_c, init.v_veh_mps]) {
+            w.put(b, v);
+        }
+        w.flush(inst)?;
+        let mut inputs = Writes::default();
+        map.write_inputs(&PlantInputs { v_dem_mps: init.v_veh_mps, ..PlantInputs::default() }, &mut inputs);
+        inputs.clone().flush(inst)?;
+        self.written = Some(inputs);
+        inst.setup_experiment(0.0)?;
+        inst.enter_initialization_mode()?;
+        inst.exit_initialization_mode()?;
+        self.initialised = true;
         Ok(())
     }
 
-    fn guard<T>(&mut self, result: Result<T, PlantError>) -> Result<T, PlantError> {
+    /// Reads the outputs now, marking the plant failed on an error.
+    fn read_now(&mut self) -> Result<(), PlantError> {
+        let result = self.live.get_mut().read(&self.shared, &self.name);
         if result.is_err() {
             self.ready = false;
         }
         result
+    }
+
+    /// Fails with a lazy read's error, if one happened.
+    fn deferred_error(&mut self) -> Result<(), PlantError> {
+        match self.live.get_mut().error.take() {
+            Some(e) => {
+                self.ready = false;
+                Err(e)
+            }
+            None => Ok(()),
+        }
+    }
+}
+
+impl Drop for FmuPlant {
+    /// A healthy instance goes back to the factory's pool (a fatal error has
+    /// already dropped a broken one; the next user resets it with `fmi2Reset`).
+    fn drop(&mut self) {
+        if !self.initialised {
+            return;
+        }
+        if let Some(inst) = self.live.get_mut().inst.take()
+            && let Ok(mut pool) = self.shared.pool.lock()
+        {
+            pool.push((std::mem::take(&mut self.name), inst));
+        }
     }
 }
 
@@ -516,12 +589,13 @@ impl Plant for FmuPlant {
     fn reset(&mut self, init: &InitialState) -> Result<(), PlantError> {
         check_initial_state(init)?;
         self.ready = false;
+        self.live.get_mut().error = None;
         if let Err(e) = self.try_reset(init) {
             self.failed(&e);
             return Err(e.into());
         }
-        let result = self.read(0.0);
-        self.guard(result)?;
+        self.live.get_mut().t_s = 0.0;
+        self.read_now()?;
         self.ready = true;
         Ok(())
     }
@@ -530,60 +604,64 @@ impl Plant for FmuPlant {
         if !self.ready {
             return Err(PlantError::NotReset);
         }
+        self.deferred_error()?;
         check_inputs(inputs, &self.shared.info)?;
         if self.shared.map.slope.is_none() && inputs.slope_rad != 0.0 {
-            return Err(PlantError::invalid_input(
-                "slope_rad",
-                inputs.slope_rad,
-                "0: the FMU plant file maps no slope input",
-            ));
+            return Err(PlantError::invalid_input("slope_rad", inputs.slope_rad, "0: the FMU plant file maps no slope input"));
         }
         let shared = Arc::clone(&self.shared);
         let mut w = Writes::default();
         shared.map.write_inputs(inputs, &mut w);
-        let written = self.instance().and_then(|inst| w.flush(inst));
+        let changed = match &self.written {
+            Some(previous) => w.changed_since(previous),
+            None => w.clone(),
+        };
+        let live = self.live.get_mut();
+        let written = live.instance(&shared, &self.name).and_then(|inst| changed.flush(inst));
         if let Err(e) = written {
             self.failed(&e);
             return Err(e.into());
         }
-        let t = self.obs.t_s;
-        let result = self.read(t);
-        self.guard(result)
+        self.written = Some(w);
+        live.stale = true;
+        Ok(())
     }
 
     fn advance(&mut self, dt_s: f64) -> Result<(), PlantError> {
         if !self.ready {
             return Err(PlantError::NotReset);
         }
+        self.deferred_error()?;
         if !(dt_s.is_finite() && dt_s > 0.0) {
-            return Err(PlantError::invalid_input(
-                "dt_s",
-                dt_s,
-                "a finite step > 0 s",
-            ));
+            return Err(PlantError::invalid_input("dt_s", dt_s, "a finite step > 0 s"));
         }
-        let steps = self
-            .shared
-            .max_step_s
-            .map_or(1.0, |h| (dt_s / h).ceil().max(1.0));
+        let steps = self.shared.max_step_s.map_or(1.0, |h| (dt_s / h).ceil().max(1.0));
         let h = dt_s / steps;
-        let t0 = self.obs.t_s;
+        let shared = Arc::clone(&self.shared);
+        let t0 = self.live.get_mut().t_s;
         for k in 0..steps as u64 {
             let t = t0 + k as f64 * h;
-            let stepped = self.instance().and_then(|inst| inst.do_step(t, h));
+            let stepped = self.live.get_mut().instance(&shared, &self.name).and_then(|inst| inst.do_step(t, h));
             if let Err(e) = stepped {
                 self.failed(&e);
-                return Err(PlantError::StepFailed {
-                    t_s: t,
-                    reason: e.to_string(),
-                });
+                return Err(PlantError::StepFailed { t_s: t, reason: e.to_string() });
             }
         }
-        let result = self.read(t0 + dt_s);
-        self.guard(result)
+        // Outputs are read when observed: a step costs one fmi2DoStep.
+        let live = self.live.get_mut();
+        live.t_s = t0 + dt_s;
+        live.stale = true;
+        Ok(())
     }
 
     fn observe(&self) -> Observation {
-        self.obs
+        let mut live = self.live.borrow_mut();
+        if live.stale && live.error.is_none() {
+            if let Err(e) = live.read(&self.shared, &self.name) {
+                // Reported by the next set_inputs/advance; the last good observation stands.
+                live.error = Some(e);
+            }
+        }
+        live.obs
     }
 }
