@@ -239,6 +239,8 @@ pub fn run_study_with(study: &Study, options: &RunOptions, observer: &dyn RunObs
     let start = Instant::now();
     let f = &study.file;
     let cycle = Cycle::load(&study.cycle_arg())?.resample(f.step_s)?;
+    // Refuse a DP that cannot fit before any simulation starts.
+    check_memory(study, cycle.len() - 1, 6)?;
     let mut plants = Vec::with_capacity(f.plants.len());
     let mut sources = Vec::with_capacity(f.plants.len());
     for plant in &f.plants {
@@ -454,18 +456,7 @@ pub fn estimate(study: &Study) -> Result<serde_json::Value, Error> {
     let cycle = Cycle::load(&study.cycle_arg())?.resample(f.step_s)?;
     let samples = cycle.len() - 1;
     let d = &f.dp;
-    let states = d.coolant_points * d.soc_points * (usize::from(gears) + 1) * 2;
-    let stages = 2 * samples;
-    let policy_bytes = 2; // u16 ids
-    let memory = (states * (stages + 1) * (8 + 8 + policy_bytes) + states * 12) as u64;
-    let limit = (d.memory_limit_gib * f64::from(1u32 << 30)) as u64;
-    if memory > limit {
-        return Err(Error::Dp(capsimo_dp::DpError::MemoryLimit {
-            grid: format!("{stages} stages x coolant_temp_c {} x soc {} x gear {} x engine_on 2", d.coolant_points, d.soc_points, usize::from(gears) + 1),
-            estimate_bytes: memory,
-            limit_bytes: limit,
-        }));
-    }
+    let (states, stages, memory, limit) = check_memory(study, samples, gears)?;
     // Options per flow-stage state: running engine in gear (EM2 values x torques),
     // stopped engine, series mode; the switch stage tries up to 18 (gear, on) pairs.
     let em2 = if has_em2 { d.em2_force_points } else { 1 };
@@ -487,6 +478,34 @@ pub fn estimate(study: &Study) -> Result<serde_json::Value, Error> {
         "dp_evaluations": evaluations,
         "dp_seconds_estimate": seconds,
     }))
+}
+
+/// The DP's memory per case against the study's limit, before allocating:
+/// (states, stages, estimated bytes, limit bytes) or [`capsimo_dp::DpError::MemoryLimit`].
+fn check_memory(study: &Study, samples: usize, gears: u8) -> Result<(usize, usize, u64, u64), Error> {
+    let d = &study.file.dp;
+    let states = d.coolant_points * d.soc_points * (usize::from(gears) + 1) * 2;
+    let stages = 2 * samples;
+    let policy_bytes = 2; // u16 control ids
+    let memory = (states as u64)
+        .saturating_mul(stages as u64 + 1)
+        .saturating_mul(8 + 8 + policy_bytes)
+        .saturating_add(states as u64 * 12);
+    let limit = (d.memory_limit_gib * f64::from(1u32 << 30)) as u64;
+    if memory > limit {
+        return Err(Error::Dp(capsimo_dp::DpError::MemoryLimit {
+            grid: format!(
+                "{stages} stages x coolant_temp_c {} x soc {} x gear {} x engine_on 2 (dp.memory_limit_gib = {})",
+                d.coolant_points,
+                d.soc_points,
+                usize::from(gears) + 1,
+                d.memory_limit_gib
+            ),
+            estimate_bytes: memory,
+            limit_bytes: limit,
+        }));
+    }
+    Ok((states, stages, memory, limit))
 }
 
 /// Throughput assumed by [`estimate`], state-control evaluations per second.

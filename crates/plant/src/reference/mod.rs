@@ -226,6 +226,10 @@ impl Plant for ReferencePlant {
         self.x[TEMP] = init.coolant_temp_c;
         self.t = 0.0;
         self.ticks = 0;
+        // A reset plant must not remember its past: the step-size controller
+        // restarts too, so a run never depends on what the instance did before
+        // (map workers reuse instances across sweep lines).
+        self.solver.reset();
         self.inputs = PlantInputs { v_dem_mps: init.v_veh_mps, ..PlantInputs::default() };
         self.cmd = self.ecu.initialise(&self.model, &mut self.x, &self.inputs);
         self.ready = true;

@@ -1,0 +1,107 @@
+//! `capsimo run` and `capsimo check`: bad input gets a clear error and leaves
+//! no results file. (The full study is exercised by the Python suite, which
+//! compares `capsimo run --json` with `capsimo.run`.)
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn capsimo(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_capsimo")).args(args).output().expect("run capsimo")
+}
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+/// A copy of the Table 1 study in a temp folder with `edit` applied.
+fn study(dir: &Path, edit: impl Fn(String) -> String) -> PathBuf {
+    let text = std::fs::read_to_string(root().join("studies/table1.toml")).unwrap();
+    let plants = root().join("plants");
+    let text = text.replace("../plants/", &format!("{}/", plants.display()));
+    let path = dir.join("study.toml");
+    std::fs::write(&path, edit(text)).unwrap();
+    path
+}
+
+fn fails_with(args: &[&str], expected: &[&str]) {
+    let out = capsimo(args);
+    assert!(!out.status.success(), "{args:?} succeeded");
+    let err = String::from_utf8_lossy(&out.stderr);
+    for e in expected {
+        assert!(err.contains(e), "expected `{e}` in stderr of {args:?}:\n{err}");
+    }
+}
+
+#[test]
+fn check_validates_and_estimates() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = study(dir.path(), |t| t);
+    let out = capsimo(&["check", s.to_str().unwrap(), "--json"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["cases"], 3);
+    assert_eq!(v["dp_stages"], 2 * 1180);
+    assert_eq!(v["dp_states"], 9 * 61 * 7 * 2);
+    assert!(v["dp_memory_bytes"].as_f64().unwrap() > 1e8);
+}
+
+#[test]
+fn unknown_keys_are_named_with_file_and_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = study(dir.path(), |t| t.replace("step_s = 1.0", "step_s = 1.0\nstepsize = 2"));
+    fails_with(&["check", s.to_str().unwrap()], &["study.toml", "unknown field `stepsize`", "line 15"]);
+    fails_with(&["run", s.to_str().unwrap()], &["unknown field `stepsize`"]);
+}
+
+#[test]
+fn a_grid_too_large_is_refused_before_any_work() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("results.h5");
+    let s = study(dir.path(), |t| t.replace("soc_points = 61", "soc_points = 2001").replace("memory_limit_gib = 8.0", "memory_limit_gib = 1.0"));
+    fails_with(&["check", s.to_str().unwrap()], &["DP grid too large", "soc 2001", "dp.memory_limit_gib = 1"]);
+    let t0 = std::time::Instant::now();
+    fails_with(&["run", s.to_str().unwrap(), "-o", out.to_str().unwrap()], &["DP grid too large"]);
+    assert!(t0.elapsed().as_secs() < 20, "refused only after simulating");
+    assert!(!out.exists());
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "only the study file is left");
+}
+
+#[test]
+fn a_cycle_the_plant_cannot_follow_names_the_time() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("results.h5");
+    let s = study(dir.path(), |t| t.replace("step_s = 1.0", "step_s = 1.0\nmax_speed_error_kmh = 0.01"));
+    fails_with(&["run", s.to_str().unwrap(), "-o", out.to_str().unwrap(), "-q"], &["cannot follow cycle nedc", "at t = ", "km/h"]);
+    assert!(!out.exists());
+}
+
+#[test]
+fn map_cache_is_reused_and_a_damaged_entry_is_regenerated() {
+    let dir = tempfile::tempdir().unwrap();
+    let cache = dir.path().join("cache");
+    let s = study(dir.path(), |t| {
+        t.replace("cycle = \"nedc\"", "cycle = \"jp_10_15\"")
+            .replace("[[case]]\nname = \"hot\"\nt0_c = 100.0\n", "")
+    });
+    let run = || {
+        let out = capsimo(&["run", s.to_str().unwrap(), "--json", "-q", "--cache-dir", cache.to_str().unwrap()]);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap()
+    };
+    let first = run();
+    assert_eq!(first["cases"].as_array().unwrap().len(), 4);
+    assert_eq!(first["plants"][0]["maps_cached"], false);
+    let second = run();
+    assert_eq!(second["plants"][0]["maps_cached"], true);
+    assert_eq!(first["cases"][0]["fuel_g"], second["cases"][0]["fuel_g"], "cached maps give the same optimum");
+    // Damage every cache entry (as a file from another version or a crash would).
+    for entry in std::fs::read_dir(&cache).unwrap() {
+        std::fs::write(entry.unwrap().path(), b"not an HDF5 file").unwrap();
+    }
+    let third = run();
+    assert_eq!(third["plants"][0]["maps_cached"], false);
+    assert_eq!(first["cases"][0]["fuel_g"], third["cases"][0]["fuel_g"]);
+    // Combined less fuel than mild in both cases; the paper's qualitative findings.
+    let fuel = |i: usize| first["cases"][i]["fuel_g"].as_f64().unwrap();
+    assert!(fuel(2) < fuel(0) && fuel(3) < fuel(1), "{first}");
+}
