@@ -72,16 +72,11 @@ build_python() {
 }
 
 main_job() {
+    # The paper's Table 1 study: combined vs mild HEV on NEDC, cold / hot /
+    # cold without switching penalties. Results, plots and the table.
     local capsimo=$ROOT/target/release/capsimo
-    "$capsimo" cycles
-    if [ -f plants/compact-combined.toml ] && [ -f plants/compact-mild.toml ]; then
-        for plant in compact-combined compact-mild; do
-            for t0 in 30 100; do
-                say "simulate plants/$plant.toml on NEDC, T0 = $t0 degC"
-                "$capsimo" simulate --plant "plants/$plant.toml" --cycle nedc --t0 "$t0"
-            done
-        done
-    fi
+    mkdir -p out
+    "$capsimo" run studies/table1.toml -o out/table1.h5 --plots out/plots
 }
 
 run_tests() {
