@@ -10,18 +10,37 @@ fn root() -> PathBuf {
 }
 
 fn capsimo(args: &[&str], dir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_capsimo")).args(args).current_dir(dir).output().unwrap()
+    Command::new(env!("CARGO_BIN_EXE_capsimo"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .unwrap()
 }
 
 fn ok(out: &Output) -> String {
-    assert!(out.status.success(), "stdout: {}\nstderr: {}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "stdout: {}\nstderr: {}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
     String::from_utf8_lossy(&out.stdout).into_owned()
 }
 
 /// Exports plants/compact-combined.toml into `dir` as combined.fmu with a plant file combined-fmu.toml.
 fn export(dir: &Path) {
     let plant = root().join("plants/compact-combined.toml");
-    let out = capsimo(&["export-fmu", plant.to_str().unwrap(), "-o", "combined.fmu", "--plant-file", "combined-fmu.toml"], dir);
+    let out = capsimo(
+        &[
+            "export-fmu",
+            plant.to_str().unwrap(),
+            "-o",
+            "combined.fmu",
+            "--plant-file",
+            "combined-fmu.toml",
+        ],
+        dir,
+    );
     let text = ok(&out);
     assert!(text.contains("FMI 2.0 co-simulation, guid {"), "{text}");
 }
@@ -33,11 +52,17 @@ fn export_fmu_writes_an_fmi2_archive_and_a_plant_file() {
     let bytes = std::fs::read(dir.path().join("combined.fmu")).unwrap();
     assert_eq!(&bytes[..2], b"PK", "a zip archive");
     let plant_file = std::fs::read_to_string(dir.path().join("combined-fmu.toml")).unwrap();
-    assert!(plant_file.contains("kind = \"fmu\"") && plant_file.contains("fmu = \"combined.fmu\""), "{plant_file}");
+    assert!(
+        plant_file.contains("kind = \"fmu\"") && plant_file.contains("fmu = \"combined.fmu\""),
+        "{plant_file}"
+    );
     // The FMU plant runs through the plant-file dispatch of the pipeline.
     let factory = capsimo::pipeline::plant_factory(&dir.path().join("combined-fmu.toml")).unwrap();
     let info = factory.create().unwrap().info();
-    assert_eq!((info.name.as_str(), info.gears, info.has_em2), ("compact-combined-fmu", 6, true));
+    assert_eq!(
+        (info.name.as_str(), info.gears, info.has_em2),
+        ("compact-combined-fmu", 6, true)
+    );
 }
 
 #[test]
@@ -52,11 +77,24 @@ fn export_errors_are_clear_and_nothing_is_left_behind() {
         .unwrap();
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("CAPSIMO_FMU_SLAVE names a file that does not exist"), "{err}");
-    let out = capsimo(&["export-fmu", "no-such-plant.toml", "-o", "x.fmu"], dir.path());
+    assert!(
+        err.contains("CAPSIMO_FMU_SLAVE names a file that does not exist"),
+        "{err}"
+    );
+    let out = capsimo(
+        &["export-fmu", "no-such-plant.toml", "-o", "x.fmu"],
+        dir.path(),
+    );
     assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("no-such-plant.toml: cannot read the plant file"));
-    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0, "no partial FMU");
+    assert!(
+        String::from_utf8_lossy(&out.stderr)
+            .contains("no-such-plant.toml: cannot read the plant file")
+    );
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        0,
+        "no partial FMU"
+    );
 }
 
 #[test]
@@ -74,8 +112,17 @@ fn a_broken_fmu_in_a_study_is_an_error_not_a_crash() {
 
 /// Largest relative difference of two map arrays, relative to the larger magnitude of the map.
 fn map_deviation(a: &[f64], b: &[f64]) -> f64 {
-    let scale = a.iter().chain(b).filter(|v| v.is_finite()).fold(0.0_f64, |m, v| m.max(v.abs())).max(1e-300);
-    a.iter().zip(b).filter(|(x, y)| x.is_finite() || y.is_finite()).map(|(x, y)| (x - y).abs() / scale).fold(0.0, f64::max)
+    let scale = a
+        .iter()
+        .chain(b)
+        .filter(|v| v.is_finite())
+        .fold(0.0_f64, |m, v| m.max(v.abs()))
+        .max(1e-300);
+    a.iter()
+        .zip(b)
+        .filter(|(x, y)| x.is_finite() || y.is_finite())
+        .map(|(x, y)| (x - y).abs() / scale)
+        .fold(0.0, f64::max)
 }
 
 fn flat<const N: usize>(m: &capsimo::qsmodel::grid::Map3<N>) -> Vec<f64> {
@@ -117,17 +164,41 @@ series_speed_points = 4
         plant.display()
     );
     std::fs::write(dir.path().join("study.toml"), study).unwrap();
-    let out = capsimo(&["run", "study.toml", "--json", "--quiet", "--cache-dir", "cache"], dir.path());
+    let out = capsimo(
+        &[
+            "run",
+            "study.toml",
+            "--json",
+            "--quiet",
+            "--cache-dir",
+            "cache",
+        ],
+        dir.path(),
+    );
     let v: serde_json::Value = serde_json::from_str(&ok(&out)).unwrap();
     let fuel = |plant: &str| {
-        v["cases"].as_array().unwrap().iter().find(|c| c["plant"] == plant).unwrap()["fuel_g"].as_f64().unwrap()
+        v["cases"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|c| c["plant"] == plant)
+            .unwrap()["fuel_g"]
+            .as_f64()
+            .unwrap()
     };
     let (builtin, fmu) = (fuel("builtin"), fuel("fmu"));
     let diff_pct = 100.0 * (fmu - builtin).abs() / builtin;
     let plants = v["plants"].as_array().unwrap();
-    let wall = |name: &str| plants.iter().find(|p| p["plant"] == name).unwrap()["maps_wall_s"].as_f64().unwrap();
+    let wall = |name: &str| {
+        plants.iter().find(|p| p["plant"] == name).unwrap()["maps_wall_s"]
+            .as_f64()
+            .unwrap()
+    };
     let maps = |name: &str| {
-        let file = plants.iter().find(|p| p["plant"] == name).unwrap()["maps_file"].as_str().unwrap().to_string();
+        let file = plants.iter().find(|p| p["plant"] == name).unwrap()["maps_file"]
+            .as_str()
+            .unwrap()
+            .to_string();
         capsimo::qsmodel::MapSet::load(&dir.path().join(file)).unwrap()
     };
     let (a, b) = (maps("builtin"), maps("fmu"));

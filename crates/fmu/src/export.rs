@@ -65,7 +65,10 @@ pub fn find_slave_library(explicit: Option<&Path>) -> Result<PathBuf, FmuError> 
     let exe_dir = std::env::current_exe()
         .ok()
         .and_then(|e| e.parent().map(Path::to_path_buf));
-    for dir in exe_dir.iter().flat_map(|d| [d.join("deps"), d.clone(), d.join("../deps")]) {
+    for dir in exe_dir
+        .iter()
+        .flat_map(|d| [d.join("deps"), d.clone(), d.join("../deps")])
+    {
         if dir.join(&name).is_file() {
             return Ok(dir.join(&name));
         }

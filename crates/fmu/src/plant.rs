@@ -9,8 +9,8 @@
 
 use std::cell::RefCell;
 use std::path::{Path, PathBuf};
-use std::sync::{Arc, Mutex};
 use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
 
 use capsimo_plant::{
     InitialState, Observation, Plant, PlantError, PlantFactory, PlantInfo, PlantInputs,
@@ -60,7 +60,11 @@ impl Writes {
 
     /// The entries whose value differs from `previous` (same mapping, same order).
     fn changed_since(&self, previous: &Writes) -> Writes {
-        fn diff<T: Copy + PartialEq>(now: &(Vec<u32>, Vec<T>), before: &(Vec<u32>, Vec<T>), same: impl Fn(T, T) -> bool) -> (Vec<u32>, Vec<T>) {
+        fn diff<T: Copy + PartialEq>(
+            now: &(Vec<u32>, Vec<T>),
+            before: &(Vec<u32>, Vec<T>),
+            same: impl Fn(T, T) -> bool,
+        ) -> (Vec<u32>, Vec<T>) {
             let mut out = (Vec::new(), Vec::new());
             for (k, (&vr, &v)) in now.0.iter().zip(&now.1).enumerate() {
                 if before.0.get(k) != Some(&vr) || !before.1.get(k).is_some_and(|&b| same(b, v)) {
@@ -71,7 +75,9 @@ impl Writes {
             out
         }
         Writes {
-            real: diff(&self.real, &previous.real, |a: f64, b: f64| a.to_bits() == b.to_bits()),
+            real: diff(&self.real, &previous.real, |a: f64, b: f64| {
+                a.to_bits() == b.to_bits()
+            }),
             int: diff(&self.int, &previous.int, |a, b| a == b),
             bool: diff(&self.bool, &previous.bool, |a, b| a == b),
         }
@@ -266,7 +272,11 @@ impl Mapping {
             reads: Default::default(),
         };
         for (k, b) in map.outputs.iter().enumerate() {
-            let group = if b.ty == VarType::Integer { &mut map.reads.1 } else { &mut map.reads.0 };
+            let group = if b.ty == VarType::Integer {
+                &mut map.reads.1
+            } else {
+                &mut map.reads.0
+            };
             group.0.push(b.vr);
             group.1.push(k);
         }
@@ -380,7 +390,13 @@ impl FmuPlantFactory {
             return Ok(FmuPlant {
                 shared: Arc::clone(&self.shared),
                 name,
-                live: RefCell::new(Live { inst: Some(inst), obs: Observation::default(), t_s: 0.0, stale: false, error: None }),
+                live: RefCell::new(Live {
+                    inst: Some(inst),
+                    obs: Observation::default(),
+                    t_s: 0.0,
+                    stale: false,
+                    error: None,
+                }),
                 written: None,
                 initialised: true,
                 ready: false,
@@ -392,7 +408,13 @@ impl FmuPlantFactory {
         Ok(FmuPlant {
             shared: Arc::clone(&self.shared),
             name,
-            live: RefCell::new(Live { inst: Some(inst), obs: Observation::default(), t_s: 0.0, stale: false, error: None }),
+            live: RefCell::new(Live {
+                inst: Some(inst),
+                obs: Observation::default(),
+                t_s: 0.0,
+                stale: false,
+                error: None,
+            }),
             written: None,
             initialised: false,
             ready: false,
@@ -469,7 +491,12 @@ impl Live {
         }
         let gear = values[4].round();
         if !(0.0..=255.0).contains(&gear) {
-            return Err(PlantError::BadObservation { t_s, field: "gear", value: values[4], expected: "a gear 0..=255".into() });
+            return Err(PlantError::BadObservation {
+                t_s,
+                field: "gear",
+                value: values[4],
+                expected: "a gear 0..=255".into(),
+            });
         }
         let [soc, dsoc, temp, dtemp, _, fuel, v, f, tau, omega] = values;
         let obs = Observation {
@@ -530,12 +557,22 @@ impl FmuPlant {
         for (b, v) in &map.parameters {
             w.put(b, *v);
         }
-        for (b, v) in map.initial.iter().zip([init.soc, init.coolant_temp_c, init.v_veh_mps]) {
+        for (b, v) in map
+            .initial
+            .iter()
+            .zip([init.soc, init.coolant_temp_c, init.v_veh_mps])
+        {
             w.put(b, v);
         }
         w.flush(inst)?;
         let mut inputs = Writes::default();
-        map.write_inputs(&PlantInputs { v_dem_mps: init.v_veh_mps, ..PlantInputs::default() }, &mut inputs);
+        map.write_inputs(
+            &PlantInputs {
+                v_dem_mps: init.v_veh_mps,
+                ..PlantInputs::default()
+            },
+            &mut inputs,
+        );
         inputs.clone().flush(inst)?;
         self.written = Some(inputs);
         inst.setup_experiment(0.0)?;
@@ -607,7 +644,11 @@ impl Plant for FmuPlant {
         self.deferred_error()?;
         check_inputs(inputs, &self.shared.info)?;
         if self.shared.map.slope.is_none() && inputs.slope_rad != 0.0 {
-            return Err(PlantError::invalid_input("slope_rad", inputs.slope_rad, "0: the FMU plant file maps no slope input"));
+            return Err(PlantError::invalid_input(
+                "slope_rad",
+                inputs.slope_rad,
+                "0: the FMU plant file maps no slope input",
+            ));
         }
         let shared = Arc::clone(&self.shared);
         let mut w = Writes::default();
@@ -617,7 +658,9 @@ impl Plant for FmuPlant {
             None => w.clone(),
         };
         let live = self.live.get_mut();
-        let written = live.instance(&shared, &self.name).and_then(|inst| changed.flush(inst));
+        let written = live
+            .instance(&shared, &self.name)
+            .and_then(|inst| changed.flush(inst));
         if let Err(e) = written {
             self.failed(&e);
             return Err(e.into());
@@ -633,18 +676,32 @@ impl Plant for FmuPlant {
         }
         self.deferred_error()?;
         if !(dt_s.is_finite() && dt_s > 0.0) {
-            return Err(PlantError::invalid_input("dt_s", dt_s, "a finite step > 0 s"));
+            return Err(PlantError::invalid_input(
+                "dt_s",
+                dt_s,
+                "a finite step > 0 s",
+            ));
         }
-        let steps = self.shared.max_step_s.map_or(1.0, |h| (dt_s / h).ceil().max(1.0));
+        let steps = self
+            .shared
+            .max_step_s
+            .map_or(1.0, |h| (dt_s / h).ceil().max(1.0));
         let h = dt_s / steps;
         let shared = Arc::clone(&self.shared);
         let t0 = self.live.get_mut().t_s;
         for k in 0..steps as u64 {
             let t = t0 + k as f64 * h;
-            let stepped = self.live.get_mut().instance(&shared, &self.name).and_then(|inst| inst.do_step(t, h));
+            let stepped = self
+                .live
+                .get_mut()
+                .instance(&shared, &self.name)
+                .and_then(|inst| inst.do_step(t, h));
             if let Err(e) = stepped {
                 self.failed(&e);
-                return Err(PlantError::StepFailed { t_s: t, reason: e.to_string() });
+                return Err(PlantError::StepFailed {
+                    t_s: t,
+                    reason: e.to_string(),
+                });
             }
         }
         // Outputs are read when observed: a step costs one fmi2DoStep.

@@ -7,11 +7,14 @@ use std::path::{Path, PathBuf};
 
 use capsimo_fmu::{FmuError, FmuPlantFactory, export};
 use capsimo_plant::{
-    Enables, InitialState, Plant, PlantError, PlantFactory, PlantInputs, ReferencePlantFactory, SplitCommand,
+    Enables, InitialState, Plant, PlantError, PlantFactory, PlantInputs, ReferencePlantFactory,
+    SplitCommand,
 };
 
 fn plant_params(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../plants").join(format!("{name}.toml"))
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../plants")
+        .join(format!("{name}.toml"))
 }
 
 /// Exports `plants/<name>.toml` into `dir`; returns the FMU plant file.
@@ -21,7 +24,11 @@ fn exported(dir: &Path, name: &str) -> PathBuf {
     let done = export::export_fmu(&plant_params(name), &fmu, &slave).unwrap();
     let params = capsimo_plant::PlantParams::load(&plant_params(name)).unwrap();
     let file = dir.join(format!("{name}-fmu.toml"));
-    std::fs::write(&file, export::plant_file_toml(&params, &format!("{name}.fmu"), &done.guid)).unwrap();
+    std::fs::write(
+        &file,
+        export::plant_file_toml(&params, &format!("{name}.fmu"), &done.guid),
+    )
+    .unwrap();
     file
 }
 
@@ -35,7 +42,8 @@ fn rezip(src: &Path, dst: &Path, mut f: impl FnMut(&str, Vec<u8>) -> Option<(Str
         let mut bytes = Vec::new();
         entry.read_to_end(&mut bytes).unwrap();
         if let Some((name, bytes)) = f(&name, bytes) {
-            out.start_file(name, zip::write::SimpleFileOptions::default()).unwrap();
+            out.start_file(name, zip::write::SimpleFileOptions::default())
+                .unwrap();
             out.write_all(&bytes).unwrap();
         }
     }
@@ -44,28 +52,96 @@ fn rezip(src: &Path, dst: &Path, mut f: impl FnMut(&str, Vec<u8>) -> Option<(Str
 
 /// Input scenarios that touch every mapped input: (inputs, steps, dt).
 fn scenarios(has_em2: bool) -> Vec<(PlantInputs, usize, f64)> {
-    let base = PlantInputs { v_dem_mps: 15.0, ..Default::default() };
+    let base = PlantInputs {
+        v_dem_mps: 15.0,
+        ..Default::default()
+    };
     vec![
         (base, 20, 0.5),
-        (PlantInputs { v_dem_mps: 25.0, slope_rad: 0.03, f_load_n: 300.0, ..base }, 10, 1.0),
-        (PlantInputs { gear_hold: Some(3), tau_load_nm: 20.0, soc_ext_per_s: 1e-4, coolant_ext_k_per_s: 0.2, ..base }, 15, 0.2),
-        (PlantInputs { enables: Enables::ICE_MAP, ..base }, 5, 2.0),
-        (PlantInputs { enables: Enables::EM2_MAP, v_dem_mps: 10.0, ..base }, 5, 1.0),
         (
             PlantInputs {
-                split: SplitCommand { ice_torque_nm: Some(60.0), em2_force_n: has_em2.then_some(-200.0), engine_on: Some(true), ..Default::default() },
+                v_dem_mps: 25.0,
+                slope_rad: 0.03,
+                f_load_n: 300.0,
+                ..base
+            },
+            10,
+            1.0,
+        ),
+        (
+            PlantInputs {
+                gear_hold: Some(3),
+                tau_load_nm: 20.0,
+                soc_ext_per_s: 1e-4,
+                coolant_ext_k_per_s: 0.2,
+                ..base
+            },
+            15,
+            0.2,
+        ),
+        (
+            PlantInputs {
+                enables: Enables::ICE_MAP,
+                ..base
+            },
+            5,
+            2.0,
+        ),
+        (
+            PlantInputs {
+                enables: Enables::EM2_MAP,
+                v_dem_mps: 10.0,
+                ..base
+            },
+            5,
+            1.0,
+        ),
+        (
+            PlantInputs {
+                split: SplitCommand {
+                    ice_torque_nm: Some(60.0),
+                    em2_force_n: has_em2.then_some(-200.0),
+                    engine_on: Some(true),
+                    ..Default::default()
+                },
                 ..base
             },
             10,
             0.5,
         ),
-        (PlantInputs { gear_hold: Some(0), split: SplitCommand { shaft_speed_rad_s: Some(200.0), ..Default::default() }, ..base }, 10, 0.5),
-        (PlantInputs { split: SplitCommand { engine_on: Some(false), ..Default::default() }, v_dem_mps: 0.0, ..base }, 10, 1.0),
+        (
+            PlantInputs {
+                gear_hold: Some(0),
+                split: SplitCommand {
+                    shaft_speed_rad_s: Some(200.0),
+                    ..Default::default()
+                },
+                ..base
+            },
+            10,
+            0.5,
+        ),
+        (
+            PlantInputs {
+                split: SplitCommand {
+                    engine_on: Some(false),
+                    ..Default::default()
+                },
+                v_dem_mps: 0.0,
+                ..base
+            },
+            10,
+            1.0,
+        ),
     ]
 }
 
 fn max_deviation(a: &mut dyn Plant, b: &mut dyn Plant) -> f64 {
-    let init = InitialState { soc: 0.55, coolant_temp_c: 40.0, v_veh_mps: 12.0 };
+    let init = InitialState {
+        soc: 0.55,
+        coolant_temp_c: 40.0,
+        v_veh_mps: 12.0,
+    };
     a.reset(&init).unwrap();
     b.reset(&init).unwrap();
     let mut worst: f64 = 0.0;
@@ -94,10 +170,16 @@ fn the_exported_fmu_behaves_exactly_like_the_built_in_plant() {
     for name in ["compact-combined", "compact-mild"] {
         let fmu = FmuPlantFactory::from_file(&exported(dir.path(), name)).unwrap();
         let reference = ReferencePlantFactory::from_file(&plant_params(name)).unwrap();
-        assert_eq!(fmu.max_instances(), None, "the export can be instantiated many times");
+        assert_eq!(
+            fmu.max_instances(),
+            None,
+            "the export can be instantiated many times"
+        );
         let (mut a, mut b) = (fmu.create().unwrap(), reference.create().unwrap());
         let info = a.info();
-        assert!(info.split_commands && info.gears == 6 && info.has_em2 == (name == "compact-combined"));
+        assert!(
+            info.split_commands && info.gears == 6 && info.has_em2 == (name == "compact-combined")
+        );
         let worst = max_deviation(a.as_mut(), b.as_mut());
         println!("{name}: max relative deviation FMU vs built-in {worst:e}");
         assert!(worst <= 1e-12, "{name}: {worst}");
@@ -116,8 +198,17 @@ fn instances_of_one_fmu_run_in_parallel_threads() {
                 let factory = &factory;
                 s.spawn(move || {
                     let mut p = factory.create().unwrap();
-                    p.reset(&InitialState { soc: 0.5, coolant_temp_c: 90.0, v_veh_mps: 5.0 }).unwrap();
-                    p.set_inputs(&PlantInputs { v_dem_mps: 5.0 + 5.0 * f64::from(k), ..Default::default() }).unwrap();
+                    p.reset(&InitialState {
+                        soc: 0.5,
+                        coolant_temp_c: 90.0,
+                        v_veh_mps: 5.0,
+                    })
+                    .unwrap();
+                    p.set_inputs(&PlantInputs {
+                        v_dem_mps: 5.0 + 5.0 * f64::from(k),
+                        ..Default::default()
+                    })
+                    .unwrap();
                     for _ in 0..40 {
                         p.advance(0.5).unwrap();
                     }
@@ -128,7 +219,10 @@ fn instances_of_one_fmu_run_in_parallel_threads() {
         handles.into_iter().map(|h| h.join().unwrap()).collect()
     });
     for (k, v) in speeds.iter().enumerate() {
-        assert!((v - (5.0 + 5.0 * k as f64)).abs() < 0.3, "instance {k}: {v} m/s");
+        assert!(
+            (v - (5.0 + 5.0 * k as f64)).abs() < 0.3,
+            "instance {k}: {v} m/s"
+        );
     }
 }
 
@@ -137,14 +231,28 @@ fn a_failing_do_step_is_an_error_naming_the_fmu_and_the_plant_recovers_after_res
     let dir = tempfile::tempdir().unwrap();
     let factory = FmuPlantFactory::from_file(&exported(dir.path(), "compact-mild")).unwrap();
     let mut p = factory.create().unwrap();
-    let init = InitialState { soc: 0.5, coolant_temp_c: 90.0, v_veh_mps: 0.0 };
+    let init = InitialState {
+        soc: 0.5,
+        coolant_temp_c: 90.0,
+        v_veh_mps: 0.0,
+    };
     p.reset(&init).unwrap();
-    p.set_inputs(&PlantInputs { soc_ext_per_s: 0.5, ..Default::default() }).unwrap();
+    p.set_inputs(&PlantInputs {
+        soc_ext_per_s: 0.5,
+        ..Default::default()
+    })
+    .unwrap();
     let err = p.advance(5.0).unwrap_err();
     let text = err.to_string();
     assert!(matches!(err, PlantError::StepFailed { .. }), "{err}");
-    assert!(text.contains("compact-mild.fmu") && text.contains("fmi2DoStep returned fmi2Error"), "{text}");
-    assert!(text.contains("state of charge"), "the slave's own message is passed on: {text}");
+    assert!(
+        text.contains("compact-mild.fmu") && text.contains("fmi2DoStep returned fmi2Error"),
+        "{text}"
+    );
+    assert!(
+        text.contains("state of charge"),
+        "the slave's own message is passed on: {text}"
+    );
     assert!(matches!(p.advance(1.0), Err(PlantError::NotReset)));
     p.reset(&init).unwrap();
     p.advance(1.0).unwrap();
@@ -165,64 +273,146 @@ fn broken_fmus_are_named_errors() {
     // Each case: a variant of the FMU under the name the plant file uses.
     let with_fmu = |name: &str| {
         let file = d.join(format!("{name}.toml"));
-        std::fs::write(&file, text.replace("fmu = \"compact-mild.fmu\"", &format!("fmu = \"{name}.fmu\""))).unwrap();
+        std::fs::write(
+            &file,
+            text.replace(
+                "fmu = \"compact-mild.fmu\"",
+                &format!("fmu = \"{name}.fmu\""),
+            ),
+        )
+        .unwrap();
         (file, d.join(format!("{name}.fmu")))
     };
 
     let (file, fmu) = with_fmu("not-a-zip");
     std::fs::write(&fmu, "hello").unwrap();
     let e = load_error(&file);
-    assert!(matches!(e, FmuError::NotZip { .. }) && e.to_string().contains("not-a-zip.fmu: not a zip archive"), "{e}");
+    assert!(
+        matches!(e, FmuError::NotZip { .. })
+            && e.to_string().contains("not-a-zip.fmu: not a zip archive"),
+        "{e}"
+    );
 
     let (file, fmu) = with_fmu("no-md");
-    rezip(&good, &fmu, |n, b| (n != "modelDescription.xml").then(|| (n.to_string(), b)));
+    rezip(&good, &fmu, |n, b| {
+        (n != "modelDescription.xml").then(|| (n.to_string(), b))
+    });
     let e = load_error(&file);
-    assert!(matches!(e, FmuError::NoModelDescription { .. }) && e.to_string().contains("no-md.fmu: no modelDescription.xml"), "{e}");
+    assert!(
+        matches!(e, FmuError::NoModelDescription { .. })
+            && e.to_string().contains("no-md.fmu: no modelDescription.xml"),
+        "{e}"
+    );
 
     let edit_md = |name: &str, from: &str, to: &str| {
         let (file, fmu) = with_fmu(name);
         rezip(&good, &fmu, |n, b| {
-            let b = if n == "modelDescription.xml" { String::from_utf8(b).unwrap().replacen(from, to, 1).into_bytes() } else { b };
+            let b = if n == "modelDescription.xml" {
+                String::from_utf8(b)
+                    .unwrap()
+                    .replacen(from, to, 1)
+                    .into_bytes()
+            } else {
+                b
+            };
             Some((n.to_string(), b))
         });
         file
     };
     let e = load_error(&edit_md("fmi3", "fmiVersion=\"2.0\"", "fmiVersion=\"3.0\""));
-    assert!(matches!(e, FmuError::Version { .. }) && e.to_string().contains("fmi3.fmu: fmiVersion \"3.0\""), "{e}");
+    assert!(
+        matches!(e, FmuError::Version { .. })
+            && e.to_string().contains("fmi3.fmu: fmiVersion \"3.0\""),
+        "{e}"
+    );
 
     let (file, fmu) = with_fmu("no-binary");
-    rezip(&good, &fmu, |n, b| (!n.starts_with("binaries/")).then(|| (n.to_string(), b)));
+    rezip(&good, &fmu, |n, b| {
+        (!n.starts_with("binaries/")).then(|| (n.to_string(), b))
+    });
     let e = load_error(&file);
     assert!(matches!(e, FmuError::NoBinary { .. }), "{e}");
     assert!(e.to_string().contains("no-binary.fmu: no binary for this platform: binaries/linux64/capsimo_fmu_slave.so is missing"), "{e}");
 
     // The binary checks the GUID against its resources: a tampered model description fails to instantiate.
     let tampered = edit_md("tampered", "guid=\"{", "guid=\"{0");
-    let unpinned = std::fs::read_to_string(&tampered).unwrap().lines().filter(|l| !l.starts_with("guid")).collect::<Vec<_>>().join("\n");
+    let unpinned = std::fs::read_to_string(&tampered)
+        .unwrap()
+        .lines()
+        .filter(|l| !l.starts_with("guid"))
+        .collect::<Vec<_>>()
+        .join("\n");
     std::fs::write(&tampered, unpinned).unwrap();
     let e = load_error(&tampered);
-    assert!(matches!(e, FmuError::Call { function: "fmi2Instantiate", .. }), "{e}");
-    assert!(e.to_string().contains("tampered.fmu") && e.to_string().contains("GUID mismatch"), "{e}");
+    assert!(
+        matches!(
+            e,
+            FmuError::Call {
+                function: "fmi2Instantiate",
+                ..
+            }
+        ),
+        "{e}"
+    );
+    assert!(
+        e.to_string().contains("tampered.fmu") && e.to_string().contains("GUID mismatch"),
+        "{e}"
+    );
 
     // The plant file pins a GUID.
     let pinned = d.join("pinned.toml");
-    let wrong = text.lines().map(|l| if l.starts_with("guid") { "guid = \"{wrong}\"" } else { l }).collect::<Vec<_>>().join("\n");
+    let wrong = text
+        .lines()
+        .map(|l| {
+            if l.starts_with("guid") {
+                "guid = \"{wrong}\""
+            } else {
+                l
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
     std::fs::write(&pinned, wrong).unwrap();
     let e = load_error(&pinned);
-    assert!(matches!(e, FmuError::Guid { .. }) && e.to_string().contains("GUID mismatch: the plant file expects {wrong}"), "{e}");
+    assert!(
+        matches!(e, FmuError::Guid { .. })
+            && e.to_string()
+                .contains("GUID mismatch: the plant file expects {wrong}"),
+        "{e}"
+    );
 
     // A mapped variable the FMU lacks.
     let missing = d.join("missing.toml");
-    std::fs::write(&missing, text.replace("soc = \"soc\"", "soc = \"SOC_battery\"")).unwrap();
+    std::fs::write(
+        &missing,
+        text.replace("soc = \"soc\"", "soc = \"SOC_battery\""),
+    )
+    .unwrap();
     let e = load_error(&missing);
-    assert!(matches!(&e, FmuError::Variable { key, .. } if key == "outputs.soc"), "{e}");
-    assert!(e.to_string().contains("`outputs.soc` maps to variable \"SOC_battery\": no such variable"), "{e}");
+    assert!(
+        matches!(&e, FmuError::Variable { key, .. } if key == "outputs.soc"),
+        "{e}"
+    );
+    assert!(
+        e.to_string()
+            .contains("`outputs.soc` maps to variable \"SOC_battery\": no such variable"),
+        "{e}"
+    );
 
     // An output mapped as an input.
     let wrong_causality = d.join("causality.toml");
-    std::fs::write(&wrong_causality, text.replace("v_dem = \"v_dem\"", "v_dem = \"v_veh\"")).unwrap();
+    std::fs::write(
+        &wrong_causality,
+        text.replace("v_dem = \"v_dem\"", "v_dem = \"v_veh\""),
+    )
+    .unwrap();
     let e = load_error(&wrong_causality);
-    assert!(e.to_string().contains("`inputs.v_dem` maps to variable \"v_veh\": causality \"output\", expected input"), "{e}");
+    assert!(
+        e.to_string().contains(
+            "`inputs.v_dem` maps to variable \"v_veh\": causality \"output\", expected input"
+        ),
+        "{e}"
+    );
 }
 
 #[test]
@@ -230,18 +420,33 @@ fn plant_file_mistakes_name_the_key_and_line() {
     let dir = tempfile::tempdir().unwrap();
     let text = std::fs::read_to_string(exported(dir.path(), "compact-mild")).unwrap();
     let cases = [
-        (text.replace("[info]\n", "[info]\ncolour = 3\n"), "unknown field `colour`"),
+        (
+            text.replace("[info]\n", "[info]\ncolour = 3\n"),
+            "unknown field `colour`",
+        ),
         (text.replace("gears = 6", "gears = \"six\""), "line 8"),
-        (text.replace("soc = \"soc\"", "soc = { name = \"soc\", scale = 0.0 }"), "outputs.soc: scale = 0"),
-        (text.replace("kind = \"fmu\"", "kind = \"fmi\""), "kind = \"fmi\": expected \"fmu\""),
-        (text.replace("v_dem = \"v_dem\"\n", ""), "missing field `v_dem`"),
+        (
+            text.replace("soc = \"soc\"", "soc = { name = \"soc\", scale = 0.0 }"),
+            "outputs.soc: scale = 0",
+        ),
+        (
+            text.replace("kind = \"fmu\"", "kind = \"fmi\""),
+            "kind = \"fmi\": expected \"fmu\"",
+        ),
+        (
+            text.replace("v_dem = \"v_dem\"\n", ""),
+            "missing field `v_dem`",
+        ),
     ];
     for (k, (bad, expected)) in cases.into_iter().enumerate() {
         let file = dir.path().join(format!("bad{k}.toml"));
         std::fs::write(&file, bad).unwrap();
         let e = load_error(&file);
         assert!(matches!(e, FmuError::PlantFile { .. }), "{e}");
-        assert!(e.to_string().contains(&format!("bad{k}.toml")) && e.to_string().contains(expected), "case {k}: {e}");
+        assert!(
+            e.to_string().contains(&format!("bad{k}.toml")) && e.to_string().contains(expected),
+            "case {k}: {e}"
+        );
     }
 }
 
@@ -251,31 +456,68 @@ fn scale_and_offset_convert_units_both_ways() {
     let dir = tempfile::tempdir().unwrap();
     let text = std::fs::read_to_string(exported(dir.path(), "compact-mild")).unwrap();
     let scaled = text
-        .replace("v_veh = \"v_veh\"", "v_veh = { name = \"v_veh\", scale = 3.6 }")
-        .replace("coolant_temp = \"T\"", "coolant_temp = { name = \"T\", offset = 273.15 }")
-        .replace("v_dem = \"v_dem\"", "v_dem = { name = \"v_dem\", scale = 2.0 }");
+        .replace(
+            "v_veh = \"v_veh\"",
+            "v_veh = { name = \"v_veh\", scale = 3.6 }",
+        )
+        .replace(
+            "coolant_temp = \"T\"",
+            "coolant_temp = { name = \"T\", offset = 273.15 }",
+        )
+        .replace(
+            "v_dem = \"v_dem\"",
+            "v_dem = { name = \"v_dem\", scale = 2.0 }",
+        );
     let file = dir.path().join("scaled.toml");
     std::fs::write(&file, scaled).unwrap();
     let mut p = FmuPlantFactory::from_file(&file).unwrap().create().unwrap();
-    p.reset(&InitialState { soc: 0.5, coolant_temp_c: 60.0, v_veh_mps: 5.0 }).unwrap();
+    p.reset(&InitialState {
+        soc: 0.5,
+        coolant_temp_c: 60.0,
+        v_veh_mps: 5.0,
+    })
+    .unwrap();
     let o = p.observe();
-    assert!((o.coolant_temp_c - 333.15).abs() < 1e-9 && (o.v_veh_mps - 18.0).abs() < 1e-9, "{o:?}");
+    assert!(
+        (o.coolant_temp_c - 333.15).abs() < 1e-9 && (o.v_veh_mps - 18.0).abs() < 1e-9,
+        "{o:?}"
+    );
     // v_dem = 16 is written as 8 m/s; the speed is read back as 3.6 * 8.
-    p.set_inputs(&PlantInputs { v_dem_mps: 16.0, ..Default::default() }).unwrap();
+    p.set_inputs(&PlantInputs {
+        v_dem_mps: 16.0,
+        ..Default::default()
+    })
+    .unwrap();
     for _ in 0..30 {
         p.advance(1.0).unwrap();
     }
-    assert!((p.observe().v_veh_mps - 28.8).abs() < 0.5, "{}", p.observe().v_veh_mps);
+    assert!(
+        (p.observe().v_veh_mps - 28.8).abs() < 0.5,
+        "{}",
+        p.observe().v_veh_mps
+    );
 }
 
 #[test]
 fn the_example_plant_file_maps_an_exported_fmu() {
     let dir = tempfile::tempdir().unwrap();
     exported(dir.path(), "compact-combined");
-    std::fs::rename(dir.path().join("compact-combined.fmu"), dir.path().join("combined.fmu")).unwrap();
+    std::fs::rename(
+        dir.path().join("compact-combined.fmu"),
+        dir.path().join("combined.fmu"),
+    )
+    .unwrap();
     let example = dir.path().join("example-fmu.toml");
     std::fs::copy(plant_params("example-fmu"), &example).unwrap();
     let factory = FmuPlantFactory::from_file(&example).unwrap();
     let info = factory.info();
-    assert_eq!((info.name.as_str(), info.gears, info.has_em2, info.split_commands), ("compact-combined-fmu", 6, true, true));
+    assert_eq!(
+        (
+            info.name.as_str(),
+            info.gears,
+            info.has_em2,
+            info.split_commands
+        ),
+        ("compact-combined-fmu", 6, true, true)
+    );
 }
