@@ -2,10 +2,18 @@
 //!
 //! * `reset(init)` → (`fmi2Reset` after the first time) + the `[parameters]`
 //!   and `[initial]` values + default inputs (`v_dem = init.v_veh`) +
-//!   `fmi2SetupExperiment(0)` + enter/exit initialisation mode;
-//! * `set_inputs` → `fmi2SetReal/Integer/Boolean` of the mapped inputs;
+//!   `fmi2SetupExperiment(0)` + enter/exit initialisation mode, then the
+//!   outputs are read (errors surface here);
+//! * `set_inputs` → `fmi2SetReal/Integer/Boolean` of the mapped inputs whose
+//!   value changed since the last call;
 //! * `advance(dt)` → `fmi2DoStep(t, dt)` (split by `max_step_s`);
-//! * `observe()` → the outputs read after each of those (cached).
+//! * `observe()` → one `fmi2GetReal` (+ `fmi2GetInteger`) of the mapped
+//!   outputs when something changed since the last read, else the cached
+//!   observation. A failed or contract-breaking read keeps the last good
+//!   observation and is returned by the next `set_inputs`/`advance`.
+//!
+//! Instances of dropped plants go back to a pool in the factory and are reused
+//! (after `fmi2Reset`): the map generator creates a plant per sweep line.
 
 use std::cell::RefCell;
 use std::path::{Path, PathBuf};
@@ -383,40 +391,33 @@ impl FmuPlantFactory {
         Ok(factory)
     }
 
-    /// A concrete plant (instantiated, not yet reset).
+    /// A concrete plant (instantiated, not yet reset): a pooled instance of
+    /// a dropped plant if there is one (`initialised`: reset with `fmi2Reset`),
+    /// else a new one.
     pub fn create_fmu(&self) -> Result<FmuPlant, FmuError> {
         let pooled = self.shared.pool.lock().ok().and_then(|mut pool| pool.pop());
-        if let Some((name, inst)) = pooled {
-            return Ok(FmuPlant {
-                shared: Arc::clone(&self.shared),
-                name,
-                live: RefCell::new(Live {
-                    inst: Some(inst),
-                    obs: Observation::default(),
-                    t_s: 0.0,
-                    stale: false,
-                    error: None,
-                }),
-                written: None,
-                initialised: true,
-                ready: false,
-            });
-        }
-        let n = self.shared.instances.fetch_add(1, Ordering::Relaxed);
-        let name = format!("{}-{n}", self.shared.info.name);
-        let inst = Instance::new(&self.shared.fmu, &name)?;
+        let (name, inst, initialised) = match pooled {
+            Some((name, inst)) => (name, inst, true),
+            None => {
+                let n = self.shared.instances.fetch_add(1, Ordering::Relaxed);
+                let name = format!("{}-{n}", self.shared.info.name);
+                let inst = Instance::new(&self.shared.fmu, &name)?;
+                (name, inst, false)
+            }
+        };
+        let live = Live {
+            inst: Some(inst),
+            obs: Observation::default(),
+            t_s: 0.0,
+            stale: false,
+            error: None,
+        };
         Ok(FmuPlant {
             shared: Arc::clone(&self.shared),
             name,
-            live: RefCell::new(Live {
-                inst: Some(inst),
-                obs: Observation::default(),
-                t_s: 0.0,
-                stale: false,
-                error: None,
-            }),
+            live: RefCell::new(live),
             written: None,
-            initialised: false,
+            initialised,
             ready: false,
         })
     }
