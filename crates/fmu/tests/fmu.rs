@@ -521,3 +521,45 @@ fn the_example_plant_file_maps_an_exported_fmu() {
         ("compact-combined-fmu", 6, true, true)
     );
 }
+
+#[test]
+fn an_fmu_instantiable_once_per_process_gets_one_worker_and_still_makes_maps() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = exported(dir.path(), "compact-mild");
+    let good = dir.path().join("compact-mild.fmu");
+    let once = dir.path().join("once.fmu");
+    rezip(&good, &once, |n, b| {
+        let b = if n == "modelDescription.xml" {
+            String::from_utf8(b)
+                .unwrap()
+                .replace(
+                    "canBeInstantiatedOnlyOncePerProcess=\"false\"",
+                    "canBeInstantiatedOnlyOncePerProcess=\"true\"",
+                )
+                .into_bytes()
+        } else {
+            b
+        };
+        Some((n.to_string(), b))
+    });
+    let text = std::fs::read_to_string(&file)
+        .unwrap()
+        .replace("compact-mild.fmu", "once.fmu");
+    let once_file = dir.path().join("once.toml");
+    std::fs::write(&once_file, text).unwrap();
+    let factory = FmuPlantFactory::from_file(&once_file).unwrap();
+    assert_eq!(factory.max_instances(), Some(1));
+    // Coarse grids: the point is that the generator runs with the single instance.
+    let grids: capsimo_qsmodel::MapGrids = toml::from_str(
+        "[ice]\nomega_s_rad_s = { start = 150.0, stop = 450.0, n = 3 }\ntemp_c = { start = 90.0, stop = 90.0, n = 1 }\n\
+         tau_s_nm = { start = 0.0, stop = 120.0, n = 4 }\n\
+         [em1]\nomega_s_rad_s = { start = 150.0, stop = 450.0, n = 3 }\nsoc = { start = 0.5, stop = 0.5, n = 1 }\n\
+         tau_em1_nm = { start = -40.0, stop = 40.0, n = 3 }\n\
+         [trn]\nv_veh_mps = { start = 5.0, stop = 25.0, n = 3 }\nf_trn_n = { start = -1000.0, stop = 2000.0, n = 4 }\n",
+    )
+    .unwrap();
+    let generator =
+        capsimo_qsmodel::MapGenerator::new(&factory, grids, Default::default()).unwrap();
+    let (maps, report) = generator.generate(&capsimo_qsmodel::NoObserver).unwrap();
+    assert!(maps.em2.is_none() && report.simulated_s_total > 0.0);
+}
