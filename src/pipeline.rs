@@ -53,7 +53,15 @@ impl PlantResolver for FileResolver {
         let path = study.plant_path(plant).ok_or_else(|| {
             Error::study(&study.path, format!("plant \"{}\": no `file` given (only Python can supply a plant object)", plant.name))
         })?;
-        let text = std::fs::read_to_string(&path).map_err(|e| Error::study(&path, format!("cannot read: {e}")))?;
+        let mut text = std::fs::read_to_string(&path).map_err(|e| Error::study(&path, format!("cannot read: {e}")))?;
+        // An FMU plant file names a binary: a rebuilt FMU must not reuse old maps.
+        if let Ok(table) = text.parse::<toml::Table>()
+            && let Some(fmu) = table.get("fmu").and_then(|v| v.as_str())
+        {
+            let fmu_path = path.parent().unwrap_or(Path::new(".")).join(fmu);
+            let bytes = std::fs::read(&fmu_path).map_err(|e| Error::study(&path, format!("fmu = \"{fmu}\": cannot read {}: {e}", fmu_path.display())))?;
+            text.push_str(&format!("\n# fmu content hash {:016x}", fnv1a_bytes(&bytes)));
+        }
         Ok(PlantSource { factory: plant_factory(&path)?, file: Some(path), cache_key: Some(text) })
     }
 }
@@ -354,6 +362,11 @@ fn maps_for(study: &Study, name: &str, source: &PlantSource, options: &RunOption
         }
         None => Ok((maps, PathBuf::new(), false, wall)),
     }
+}
+
+/// 64-bit FNV-1a over bytes.
+fn fnv1a_bytes(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325_u64, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3))
 }
 
 /// 64-bit FNV-1a over several strings (a stable cache key, not security).

@@ -4,7 +4,6 @@ use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
 use anyhow::Context;
-use capsimo_plant::ReferencePlantFactory;
 use capsimo_qsmodel::{GenerationObserver, GenerationReport, GeneratorOptions, MapGenerator, MapGrids, MapKind, MapStats, Mode};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde::Serialize;
@@ -91,13 +90,13 @@ impl GenerationObserver for Bar {
 
 pub fn run(args: &Args) -> anyhow::Result<()> {
     let (plant_path, grids) = resolve(&args.input)?;
-    let factory = ReferencePlantFactory::from_file(&plant_path)?;
+    let factory = capsimo::pipeline::plant_factory(&plant_path)?;
     let mode = match args.fixed_horizon {
         Some(horizon_s) => Mode::FixedHorizon { horizon_s },
         None => Mode::Adaptive,
     };
     let options = GeneratorOptions { mode, threads: args.threads, fail_on_unsettled: args.strict };
-    let generator = MapGenerator::new(&factory, grids, options)?;
+    let generator = MapGenerator::new(factory.as_ref(), grids, options)?;
     let plant = generator.plant_info().name.clone();
     let bar = ProgressBar::with_draw_target(Some(0), ProgressDrawTarget::stderr());
     if args.quiet || bar.is_hidden() {

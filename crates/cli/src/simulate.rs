@@ -4,7 +4,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::Context;
-use capsimo_plant::{Cycle, InitialState, PlantFactory, ReferencePlantFactory, SimulateOptions, simulate_cycle};
+use capsimo_plant::{Cycle, InitialState, SimulateOptions, simulate_cycle};
 use serde::Serialize;
 
 use crate::trajectory;
@@ -50,7 +50,7 @@ struct Summary {
 }
 
 pub fn run(args: &Args) -> anyhow::Result<()> {
-    let factory = ReferencePlantFactory::from_file(&args.plant)?;
+    let factory = capsimo::pipeline::plant_factory(&args.plant)?;
     let cycle = Cycle::load(&args.cycle)?;
     if let Some(out) = &args.out {
         trajectory::check_extension(out)?;
@@ -62,10 +62,10 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         .with_context(|| format!("simulating `{}` over `{}`", args.plant.display(), cycle.name()))?;
     let wall_s = start.elapsed().as_secs_f64();
     if let Some(out) = &args.out {
-        trajectory::write(out, &run, &factory.params().name).with_context(|| format!("writing {}", out.display()))?;
+        trajectory::write(out, &run, &plant.info().name).with_context(|| format!("writing {}", out.display()))?;
     }
     let summary = Summary {
-        plant: factory.params().name.clone(),
+        plant: plant.info().name,
         cycle: cycle.name().to_string(),
         fuel_g: run.fuel_kg * 1000.0,
         fuel_l_per_100km: run.fuel_l_per_100km(),
