@@ -219,7 +219,7 @@ impl Study {
     /// Parses and validates study text; `path` names the source in errors and
     /// anchors relative paths.
     pub fn from_toml(text: &str, path: &Path) -> Result<Study, Error> {
-        let file: StudyFile = toml::from_str(text).map_err(|e| Error::study(path, toml_message(&e, text)))?;
+        let file: StudyFile = toml::from_str(text).map_err(|e| Error::study(path, capsimo_plant::error::toml_error_message(text, &e)))?;
         let study = Study { file, path: path.to_path_buf(), text: text.to_string() };
         study.validate()?;
         Ok(study)
@@ -396,20 +396,6 @@ fn check_dp(d: &DpGrids, c: &Criterion) -> Result<(), String> {
         return Err(format!("dp.memory_limit_gib = {}: expected a limit > 0 GiB", d.memory_limit_gib));
     }
     Ok(())
-}
-
-/// A TOML error as `line L, column C: message` (toml's own rendering also
-/// shows the line and a caret under the key).
-fn toml_message(error: &toml::de::Error, text: &str) -> String {
-    match error.span() {
-        Some(span) => {
-            let line = text[..span.start.min(text.len())].matches('\n').count() + 1;
-            let line_start = text[..span.start.min(text.len())].rfind('\n').map_or(0, |i| i + 1);
-            let column = span.start - line_start + 1;
-            format!("line {line}, column {column}: {}", error.message())
-        }
-        None => error.message().to_string(),
-    }
 }
 
 #[cfg(test)]

@@ -216,21 +216,9 @@ impl ParamValue {
     }
 }
 
-/// `line L:C: ` of a toml error's span.
+/// A toml error naming line and column.
 fn toml_error(path: &Path, text: &str, e: &toml::de::Error) -> FmuError {
-    let location = e
-        .span()
-        .map(|span| {
-            let before = &text[..span.start.min(text.len())];
-            let line = before.matches('\n').count() + 1;
-            let col = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
-            format!("line {line}:{col}: ")
-        })
-        .unwrap_or_default();
-    FmuError::PlantFile {
-        path: path.to_path_buf(),
-        message: format!("{location}{}", e.message().trim()),
-    }
+    FmuError::PlantFile { path: path.to_path_buf(), message: capsimo_plant::error::toml_error_message(text, e) }
 }
 
 impl FmuPlantFile {

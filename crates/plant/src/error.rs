@@ -66,3 +66,17 @@ impl PlantError {
         PlantError::InvalidInput { name, value, expected: expected.to_string() }
     }
 }
+
+/// A TOML error as `line L, column C: message` — the one rendering every
+/// capsimo file (plant, FMU plant, study) uses, so that messages name the place.
+pub fn toml_error_message(text: &str, error: &toml::de::Error) -> String {
+    match error.span() {
+        Some(span) => {
+            let before = &text[..span.start.min(text.len())];
+            let line = before.matches('\n').count() + 1;
+            let column = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
+            format!("line {line}, column {column}: {}", error.message().trim())
+        }
+        None => error.message().trim().to_string(),
+    }
+}

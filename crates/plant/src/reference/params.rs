@@ -305,18 +305,9 @@ pub struct SolverParams {
     pub max_step_s: f64,
 }
 
-/// Maps a toml error to a [`PlantError::Parameters`] with `line:col`.
+/// Maps a toml error to a [`PlantError::Parameters`] naming line and column.
 fn toml_error(path: &Path, text: &str, e: &toml::de::Error) -> PlantError {
-    let location = e
-        .span()
-        .map(|span| {
-            let before = &text[..span.start.min(text.len())];
-            let line = before.matches('\n').count() + 1;
-            let col = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
-            format!("line {line}:{col}: ")
-        })
-        .unwrap_or_default();
-    PlantError::Parameters { path: path.to_path_buf(), message: format!("{location}{}", e.message().trim()) }
+    PlantError::Parameters { path: path.to_path_buf(), message: crate::error::toml_error_message(text, e) }
 }
 
 impl PlantParams {
