@@ -55,6 +55,13 @@ impl RunObserver for Progress {
 
 pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     let study = Study::load(&args.study)?;
+    // Fail before the run, not after it, when an output cannot be written.
+    if let Some(path) = &args.output {
+        capsimo::results::check_output(path)?;
+    }
+    if let Some(dir) = &args.plots {
+        capsimo::results::check_output(&dir.join("trajectories.png"))?;
+    }
     let options = RunOptions { cache_dir: args.cache_dir.clone(), no_cache: args.no_cache };
     let progress = Progress { quiet: args.quiet, start: std::time::Instant::now() };
     let results = run_study(&study, &options, &progress)?;

@@ -105,3 +105,21 @@ fn map_cache_is_reused_and_a_damaged_entry_is_regenerated() {
     let fuel = |i: usize| first["cases"][i]["fuel_g"].as_f64().unwrap();
     assert!(fuel(2) < fuel(0) && fuel(3) < fuel(1), "{first}");
 }
+
+#[test]
+fn an_unwritable_output_is_refused_before_the_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = study(dir.path(), |t| t);
+    let blocker = dir.path().join("file");
+    std::fs::write(&blocker, b"x").unwrap();
+    let out = blocker.join("results.h5"); // a folder that cannot exist
+    let t0 = std::time::Instant::now();
+    fails_with(&["run", s.to_str().unwrap(), "-o", out.to_str().unwrap(), "-q"], &["results.h5", "cannot create the folder"]);
+    assert!(t0.elapsed().as_secs() < 10, "refused only after the run");
+    // A missing folder is created.
+    let nested = dir.path().join("new/sub/results.h5");
+    let out = capsimo(&["check", s.to_str().unwrap()]);
+    assert!(out.status.success());
+    capsimo::results::check_output(&nested).unwrap();
+    assert!(nested.parent().unwrap().is_dir() && !nested.exists());
+}
