@@ -62,14 +62,16 @@ pub(crate) fn temp_path(path: &Path) -> PathBuf {
 }
 
 /// Checks, before a long run, that `path` can be written: its folder exists
-/// (it is created if missing) and is writable. Nothing is left behind.
+/// and is writable. Nothing is left behind.
 pub fn check_output(path: &Path) -> Result<(), Error> {
     let bad = |message: String| Error::Output { path: path.to_path_buf(), message };
     if path.is_dir() {
         return Err(bad("is a folder: expected a file name, e.g. results.h5".into()));
     }
     let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    std::fs::create_dir_all(dir).map_err(|e| bad(format!("cannot create the folder {}: {e}", dir.display())))?;
+    if !dir.is_dir() {
+        return Err(bad(format!("the folder {} does not exist: expected an existing folder", dir.display())));
+    }
     let probe = temp_path(path);
     std::fs::write(&probe, b"").map_err(|e| bad(format!("cannot write in {}: {e}", dir.display())))?;
     let _ = std::fs::remove_file(&probe);

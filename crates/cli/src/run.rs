@@ -60,6 +60,8 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         capsimo::results::check_output(path)?;
     }
     if let Some(dir) = &args.plots {
+        // The plot folder is created if missing.
+        std::fs::create_dir_all(dir).map_err(|e| anyhow::anyhow!("{}: cannot create the plot folder: {e}", dir.display()))?;
         capsimo::results::check_output(&dir.join("trajectories.png"))?;
     }
     let options = RunOptions { cache_dir: args.cache_dir.clone(), no_cache: args.no_cache };

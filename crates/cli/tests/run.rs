@@ -114,12 +114,9 @@ fn an_unwritable_output_is_refused_before_the_run() {
     std::fs::write(&blocker, b"x").unwrap();
     let out = blocker.join("results.h5"); // a folder that cannot exist
     let t0 = std::time::Instant::now();
-    fails_with(&["run", s.to_str().unwrap(), "-o", out.to_str().unwrap(), "-q"], &["results.h5", "cannot create the folder"]);
+    fails_with(&["run", s.to_str().unwrap(), "-o", out.to_str().unwrap(), "-q"], &["results.h5", "does not exist"]);
     assert!(t0.elapsed().as_secs() < 10, "refused only after the run");
-    // A missing folder is created.
-    let nested = dir.path().join("new/sub/results.h5");
-    let out = capsimo(&["check", s.to_str().unwrap()]);
-    assert!(out.status.success());
-    capsimo::results::check_output(&nested).unwrap();
-    assert!(nested.parent().unwrap().is_dir() && !nested.exists());
+    let missing = dir.path().join("new/sub/results.h5");
+    fails_with(&["run", s.to_str().unwrap(), "-o", missing.to_str().unwrap(), "-q"], &["new/sub", "does not exist"]);
+    assert!(!dir.path().join("new").exists());
 }
