@@ -250,16 +250,36 @@ fn ice_efficiency(maps: &MapSet, lhv_j_per_kg: f64, temp_c: f64) -> plots::IceEf
     plots::IceEfficiency { omega_rad_s: omega, torque_nm: torque, efficiency, full_load, coolant_c: ta.node(it) }
 }
 
-/// A 2-D slice `(x, z)` of a map at the `y` node nearest `y`, output `o`
-/// scaled by `scale`; NaN where infeasible.
-fn slice<const N: usize>(m: &Map3<N>, y: f64, o: usize, scale: f64, title: String, labels: [&str; 3]) -> plots::Heatmap {
+/// Which map axis a slice holds fixed.
+#[derive(Clone, Copy)]
+enum Fixed {
+    /// The first axis (e.g. the gear of `f_trn`).
+    X(f64),
+    /// The second axis (temperature or soc).
+    Y(f64),
+}
+
+/// A 2-D slice of a map against its load axis `z`, at the node nearest the
+/// fixed value of one of the other two axes; output `o` scaled by `scale`,
+/// NaN where infeasible.
+fn slice<const N: usize>(m: &Map3<N>, fixed: Fixed, o: usize, scale: f64, title: String, labels: [&str; 3]) -> plots::Heatmap {
     let [xa, ya, za] = m.axes();
-    let iy = nearest(ya, y);
-    let (nx, ny, nz) = (xa.len(), ya.len(), za.len());
-    let mut values = Vec::with_capacity(nx * nz);
-    for ix in 0..nx {
+    let (ny, nz) = (ya.len(), za.len());
+    // The free axis and the flat (ix·ny + iy) line index of its i-th node.
+    let (free, line): (&capsimo_qsmodel::Axis, Box<dyn Fn(usize) -> usize>) = match fixed {
+        Fixed::Y(y) => {
+            let iy = nearest(ya, y);
+            (xa, Box::new(move |ix| ix * ny + iy))
+        }
+        Fixed::X(x) => {
+            let ix = nearest(xa, x);
+            (ya, Box::new(move |iy| ix * ny + iy))
+        }
+    };
+    let mut values = Vec::with_capacity(free.len() * nz);
+    for k in 0..free.len() {
         for iz in 0..nz {
-            let i = (ix * ny + iy) * nz + iz;
+            let i = line(k) * nz + iz;
             values.push(if m.feasible()[i] { m.values()[i][o] * scale } else { f64::NAN });
         }
     }
@@ -268,7 +288,7 @@ fn slice<const N: usize>(m: &Map3<N>, y: f64, o: usize, scale: f64, title: Strin
         x_label: labels[0].to_string(),
         y_label: labels[1].to_string(),
         value_label: labels[2].to_string(),
-        x: xa.nodes(),
+        x: free.nodes(),
         y: za.nodes(),
         values,
     }
@@ -279,12 +299,12 @@ fn slice<const N: usize>(m: &Map3<N>, y: f64, o: usize, scale: f64, title: Strin
 fn map_slices(maps: &MapSet) -> Vec<plots::Heatmap> {
     let hot = maps.ice.map().axes()[1].stop().min(90.0);
     let mut out = vec![
-        slice(maps.ice.map(), hot, 0, 1000.0, format!("f_ICE fuel flow at T = {hot:.0} °C"), ["ω_s [rad/s]", "τ_ICE [N·m]", "ṁ_f [g/s]"]),
-        slice(maps.em1.map(), 0.5, 0, 100.0, "f_EM1 soc rate at soc = 0.5".into(), ["ω_s [rad/s]", "τ_EM1 [N·m]", "d soc/dt [%/s]"]),
-        slice(maps.trn.map(), 3.0, 1, 1.0, "f_trn shaft torque in gear 3".into(), ["v_veh [m/s]", "F_trn [N]", "τ_s [N·m]"]),
+        slice(maps.ice.map(), Fixed::Y(hot), 0, 1000.0, format!("f_ICE fuel flow at T = {hot:.0} °C"), ["ω_s [rad/s]", "τ_ICE [N·m]", "ṁ_f [g/s]"]),
+        slice(maps.em1.map(), Fixed::Y(0.5), 0, 100.0, "f_EM1 soc rate at soc = 0.5".into(), ["ω_s [rad/s]", "τ_EM1 [N·m]", "d soc/dt [%/s]"]),
+        slice(maps.trn.map(), Fixed::X(3.0), 1, 1.0, "f_trn shaft torque in gear 3".into(), ["v_veh [m/s]", "F_trn [N]", "τ_s [N·m]"]),
     ];
     if let Some(em2) = &maps.em2 {
-        out.push(slice(em2.map(), 0.5, 0, 100.0, "f_EM2 soc rate at soc = 0.5".into(), ["v_veh [m/s]", "F_EM2 [N]", "d soc/dt [%/s]"]));
+        out.push(slice(em2.map(), Fixed::Y(0.5), 0, 100.0, "f_EM2 soc rate at soc = 0.5".into(), ["v_veh [m/s]", "F_EM2 [N]", "d soc/dt [%/s]"]));
     }
     out
 }
