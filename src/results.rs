@@ -55,11 +55,7 @@ fn dataset<T: hdf5::H5Type + Clone>(group: &hdf5::Group, name: &str, units: &str
     str_attr(&ds, "units", units)
 }
 
-/// A temporary path beside `path` (same folder, so the rename is atomic).
-pub(crate) fn temp_path(path: &Path) -> PathBuf {
-    let name = path.file_name().map_or_else(|| "results".into(), |n| n.to_string_lossy().into_owned());
-    path.with_file_name(format!(".{name}.tmp-{}", std::process::id()))
-}
+use capsimo_qsmodel::io::temp_path;
 
 /// Checks, before a long run, that `path` can be written: its folder exists
 /// and is writable. Nothing is left behind.

@@ -3,7 +3,7 @@
 //! target only when complete.
 
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use anyhow::{Context, bail};
 use capsimo_plant::{CycleRun, Observation};
@@ -43,11 +43,7 @@ fn rows(run: &CycleRun) -> impl Iterator<Item = Vec<f64>> + '_ {
     })
 }
 
-/// A temporary path next to `path`.
-fn temp_path(path: &Path) -> PathBuf {
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
-    path.with_file_name(format!(".{name}.{}.tmp", std::process::id()))
-}
+use capsimo_qsmodel::io::temp_path;
 
 /// Writes the trajectory of `run` to `path` (.csv or .h5/.hdf5).
 pub fn write(path: &Path, run: &CycleRun, plant: &str) -> anyhow::Result<()> {

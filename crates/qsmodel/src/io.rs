@@ -198,8 +198,9 @@ fn read_all(file: &hdf5::Group) -> hdf5::Result<MapSet> {
     })
 }
 
-/// A temporary path next to `path` (same directory, so the rename is atomic).
-fn temp_path(path: &Path) -> PathBuf {
+/// A temporary path next to `path` (same directory, so the rename that puts
+/// the finished file in place is atomic). Used by every capsimo writer.
+pub fn temp_path(path: &Path) -> PathBuf {
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "maps.h5".into());
     let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.subsec_nanos());
     path.with_file_name(format!(".{name}.tmp-{}-{nanos}", std::process::id()))
