@@ -75,11 +75,18 @@ pub enum Error {
 impl Error {
     /// Shorthand for [`Error::Case`].
     pub fn case(plant: &str, case: &str, source: capsimo_dp::DpError) -> Self {
-        Error::Case { plant: plant.to_string(), case: case.to_string(), error: source }
+        Error::Case {
+            plant: plant.to_string(),
+            case: case.to_string(),
+            error: source,
+        }
     }
 
     /// Shorthand for [`Error::Study`].
     pub fn study(path: &Path, message: impl Into<String>) -> Self {
-        Error::Study { path: path.to_path_buf(), message: message.into() }
+        Error::Study {
+            path: path.to_path_buf(),
+            message: message.into(),
+        }
     }
 }

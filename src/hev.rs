@@ -189,18 +189,41 @@ pub struct HevProblem<'m, M: PowertrainMaps> {
 
 impl<'m, M: PowertrainMaps> HevProblem<'m, M> {
     /// The problem for one case: maps, demand per interval, criterion and grids.
-    pub fn new(maps: &'m M, demand: Demand, criterion: Criterion, grids: DpGrids) -> Result<Self, capsimo_dp::DpError> {
+    pub fn new(
+        maps: &'m M,
+        demand: Demand,
+        criterion: Criterion,
+        grids: DpGrids,
+    ) -> Result<Self, capsimo_dp::DpError> {
         let gears = maps.gears();
         let space = StateSpace::new(
             vec![
-                Axis::new("coolant_temp_c", grids.coolant_min_c, grids.coolant_max_c, grids.coolant_points)?,
+                Axis::new(
+                    "coolant_temp_c",
+                    grids.coolant_min_c,
+                    grids.coolant_max_c,
+                    grids.coolant_points,
+                )?,
                 Axis::new("soc", grids.soc_min, grids.soc_max, grids.soc_points)?,
             ],
-            vec![DiscreteAxis::new("gear", usize::from(gears) + 1)?, DiscreteAxis::new("engine_on", 2)?],
+            vec![
+                DiscreteAxis::new("gear", usize::from(gears) + 1)?,
+                DiscreteAxis::new("engine_on", 2)?,
+            ],
         )?;
         let temps = space.continuous()[TEMP].values();
         let socs = space.continuous()[SOC].values();
-        Ok(HevProblem { maps, demand, criterion, space, temps, socs, grids, gears, use_tables: true })
+        Ok(HevProblem {
+            maps,
+            demand,
+            criterion,
+            space,
+            temps,
+            socs,
+            grids,
+            gears,
+            use_tables: true,
+        })
     }
 
     /// The demand the problem was built with.
@@ -224,7 +247,10 @@ impl<'m, M: PowertrainMaps> HevProblem<'m, M> {
         let mut lists = vec![Vec::new(); (usize::from(self.gears) + 1) * 2];
         let mut next_id = 0_u32;
         let mut push = |list: &mut Vec<FlowOption>, option: FlowOption| {
-            list.push(FlowOption { id: next_id, ..option });
+            list.push(FlowOption {
+                id: next_id,
+                ..option
+            });
             next_id += 1;
         };
         // EM2 force values of this stage (a single zero for the mild plant or at standstill).
@@ -234,8 +260,15 @@ impl<'m, M: PowertrainMaps> HevProblem<'m, M> {
             let mid_soc = 0.5 * (g.soc_min + g.soc_max);
             match m.em2_force_bounds(v, mid_soc) {
                 Some((lo, hi)) => {
-                    let trn_max = (1..=self.gears).filter_map(|gear| m.trn_force_bounds(gear, v)).map(|b| b.1).fold(f64::NEG_INFINITY, f64::max);
-                    let lo = lo.max(f_veh.min(0.0)).max(if trn_max.is_finite() { f_veh - trn_max } else { lo });
+                    let trn_max = (1..=self.gears)
+                        .filter_map(|gear| m.trn_force_bounds(gear, v))
+                        .map(|b| b.1)
+                        .fold(f64::NEG_INFINITY, f64::max);
+                    let lo = lo.max(f_veh.min(0.0)).max(if trn_max.is_finite() {
+                        f_veh - trn_max
+                    } else {
+                        lo
+                    });
                     let hi = hi.min(f_veh.max(0.0));
                     let mut values = linspace(lo.min(hi), hi.max(lo), g.em2_force_points);
                     // Neutral needs exactly F_veh (driving) or full regeneration (braking).
@@ -258,17 +291,41 @@ impl<'m, M: PowertrainMaps> HevProblem<'m, M> {
         } else {
             (f64::NAN, f64::NAN, 0) // mild plant cannot drive in neutral
         };
-        let decoupled_gears: Vec<u8> = if standstill { (0..=self.gears).collect() } else { vec![0] };
+        let decoupled_gears: Vec<u8> = if standstill {
+            (0..=self.gears).collect()
+        } else {
+            vec![0]
+        };
         if f_em2.is_finite() {
-            let base = FlowOption { id: 0, omega: 0.0, tau_s: 0.0, tau_ice: f64::NAN, f_em2, f_trn: 0.0, f_brk, em2_index: em2_index as u16 };
+            let base = FlowOption {
+                id: 0,
+                omega: 0.0,
+                tau_s: 0.0,
+                tau_ice: f64::NAN,
+                f_em2,
+                f_trn: 0.0,
+                f_brk,
+                em2_index: em2_index as u16,
+            };
             for &gear in &decoupled_gears {
                 let off = usize::from(gear) * 2;
                 push(&mut lists[off], base);
                 // Series mode: engine drives EM1 at a chosen speed.
-                for omega in linspace(w_lo, (w_lo + 0.5 * (w_hi - w_lo)).min(w_hi), g.series_speed_points) {
+                for omega in linspace(
+                    w_lo,
+                    (w_lo + 0.5 * (w_hi - w_lo)).min(w_hi),
+                    g.series_speed_points,
+                ) {
                     if let Some((_, tmax)) = m.ice_torque_bounds(omega, self.grids.coolant_max_c) {
                         for tau in linspace(0.0, tmax, g.ice_torque_points) {
-                            push(&mut lists[off + 1], FlowOption { omega, tau_ice: tau, ..base });
+                            push(
+                                &mut lists[off + 1],
+                                FlowOption {
+                                    omega,
+                                    tau_ice: tau,
+                                    ..base
+                                },
+                            );
                         }
                     }
                 }
@@ -276,27 +333,50 @@ impl<'m, M: PowertrainMaps> HevProblem<'m, M> {
         }
         if !standstill {
             for gear in 1..=self.gears {
-                let Some((trn_lo, trn_hi)) = m.trn_force_bounds(gear, v) else { continue };
+                let Some((trn_lo, trn_hi)) = m.trn_force_bounds(gear, v) else {
+                    continue;
+                };
                 let off = usize::from(gear) * 2;
-                for (fi, &f_em2) in em2_forces.iter().enumerate().take(if m.has_em2() { neutral_em2_index } else { 1 }) {
+                for (fi, &f_em2) in em2_forces.iter().enumerate().take(if m.has_em2() {
+                    neutral_em2_index
+                } else {
+                    1
+                }) {
                     let rest = f_veh - f_em2;
                     if rest > trn_hi {
                         continue;
                     }
                     let f_trn = rest.max(trn_lo);
                     let f_brk = rest - f_trn;
-                    let Some((omega, tau_s)) = m.trn(gear, v, f_trn) else { continue };
+                    let Some((omega, tau_s)) = m.trn(gear, v, f_trn) else {
+                        continue;
+                    };
                     if omega > w_hi {
                         continue;
                     }
                     // Below the engine's lowest speed the clutch slips (launch): the
                     // engine side turns at that speed, the clutch passes τ_s.
                     let omega = omega.max(w_lo);
-                    let base = FlowOption { id: 0, omega, tau_s, tau_ice: f64::NAN, f_em2, f_trn, f_brk, em2_index: fi as u16 };
+                    let base = FlowOption {
+                        id: 0,
+                        omega,
+                        tau_s,
+                        tau_ice: f64::NAN,
+                        f_em2,
+                        f_trn,
+                        f_brk,
+                        em2_index: fi as u16,
+                    };
                     push(&mut lists[off], base);
                     if let Some((_, tmax)) = m.ice_torque_bounds(omega, self.grids.coolant_max_c) {
                         for tau in linspace(0.0, tmax, g.ice_torque_points) {
-                            push(&mut lists[off + 1], FlowOption { tau_ice: tau, ..base });
+                            push(
+                                &mut lists[off + 1],
+                                FlowOption {
+                                    tau_ice: tau,
+                                    ..base
+                                },
+                            );
                         }
                     }
                 }
@@ -331,12 +411,23 @@ impl<'m, M: PowertrainMaps> HevProblem<'m, M> {
     }
 
     /// The whole flow of an option at (T, soc), evaluated directly on the maps.
-    fn flow(&self, o: &FlowOption, em2_forces: &[f64], k: usize, temp_c: f64, soc: f64) -> Option<Flow> {
+    fn flow(
+        &self,
+        o: &FlowOption,
+        em2_forces: &[f64],
+        k: usize,
+        temp_c: f64,
+        soc: f64,
+    ) -> Option<Flow> {
         let [fuel, coolant, aux, tau_ice] = self.ice_part(o, temp_c);
         if !fuel.is_finite() {
             return None;
         }
-        let aux = if aux.is_finite() { aux } else { self.maps.aux_soc_rate(soc) };
+        let aux = if aux.is_finite() {
+            aux
+        } else {
+            self.maps.aux_soc_rate(soc)
+        };
         let (em1_rate, tau_em1, f_brk) = self.em1_part(o, tau_ice, soc, k)?;
         let em2_rate = self.em2_rate(em2_forces[usize::from(o.em2_index)], k, soc)?;
         Some(Flow {
@@ -356,7 +447,13 @@ impl<'m, M: PowertrainMaps> HevProblem<'m, M> {
     /// EM1's soc rate, torque and the brake force for an option given the
     /// engine torque. A stopped engine's EM1 limit moves the excess braking to
     /// the friction brakes; a running engine's does not (infeasible).
-    fn em1_part(&self, o: &FlowOption, tau_ice: f64, soc: f64, k: usize) -> Option<(f64, f64, f64)> {
+    fn em1_part(
+        &self,
+        o: &FlowOption,
+        tau_ice: f64,
+        soc: f64,
+        k: usize,
+    ) -> Option<(f64, f64, f64)> {
         if o.omega == 0.0 {
             return Some((0.0, 0.0, o.f_brk));
         }
@@ -380,7 +477,8 @@ impl<'m, M: PowertrainMaps> HevProblem<'m, M> {
             return None;
         };
         let _ = k;
-        m.em1(o.omega, tau_em1, soc).map(|rate| (rate, tau_em1, f_brk))
+        m.em1(o.omega, tau_em1, soc)
+            .map(|rate| (rate, tau_em1, f_brk))
     }
 
     fn em2_rate(&self, f_em2: f64, k: usize, soc: f64) -> Option<f64> {
@@ -417,7 +515,9 @@ fn linspace(lo: f64, hi: f64, n: usize) -> Vec<f64> {
     if n <= 1 || hi <= lo {
         return vec![lo];
     }
-    (0..n).map(|i| lo + (hi - lo) * i as f64 / (n - 1) as f64).collect()
+    (0..n)
+        .map(|i| lo + (hi - lo) * i as f64 / (n - 1) as f64)
+        .collect()
 }
 
 impl<M: PowertrainMaps> Problem for HevProblem<'_, M> {
@@ -452,13 +552,20 @@ impl<M: PowertrainMaps> Problem for HevProblem<'_, M> {
                 let ice: Vec<[f64; 4]> = self.temps.iter().map(|&t| self.ice_part(o, t)).collect();
                 let em = if o.tau_ice.is_finite() {
                     // Running engine: τ_EM1 does not depend on T.
-                    self.socs.iter().map(|&s| self.em1_part(o, o.tau_ice, s, k).map_or(f64::NAN, |r| r.0)).collect()
+                    self.socs
+                        .iter()
+                        .map(|&s| self.em1_part(o, o.tau_ice, s, k).map_or(f64::NAN, |r| r.0))
+                        .collect()
                 } else if o.omega > 0.0 {
                     // Dragged engine: τ_EM1 = τ_s − drag(ω, T) depends on T and soc.
                     let mut block = Vec::with_capacity(self.temps.len() * self.socs.len());
                     for row in &ice {
                         for &s in &self.socs {
-                            let rate = if row[0].is_finite() { self.em1_part(o, row[3], s, k).map_or(f64::NAN, |r| r.0) } else { f64::NAN };
+                            let rate = if row[0].is_finite() {
+                                self.em1_part(o, row[3], s, k).map_or(f64::NAN, |r| r.0)
+                            } else {
+                                f64::NAN
+                            };
                             block.push(rate);
                         }
                     }
@@ -474,7 +581,11 @@ impl<M: PowertrainMaps> Problem for HevProblem<'_, M> {
         let mut em_index = Vec::with_capacity(total);
         for (rows, block) in parts {
             ice.extend(rows);
-            em_index.push(if block.is_empty() { u32::MAX } else { em.len() as u32 });
+            em_index.push(if block.is_empty() {
+                u32::MAX
+            } else {
+                em.len() as u32
+            });
             em.extend(block);
         }
         let ns = self.socs.len();
@@ -484,10 +595,24 @@ impl<M: PowertrainMaps> Problem for HevProblem<'_, M> {
                 em2.push(self.em2_rate(f, k, s).unwrap_or(f64::NAN));
             }
         }
-        FlowStage { options, ice, em, em_index, offsets, em2, em2_forces }
+        FlowStage {
+            options,
+            ice,
+            em,
+            em_index,
+            offsets,
+            em2,
+            em2_forces,
+        }
     }
 
-    fn transitions<S: TransitionSink>(&self, stage: usize, data: &FlowStage, state: &State<'_>, sink: &mut S) {
+    fn transitions<S: TransitionSink>(
+        &self,
+        stage: usize,
+        data: &FlowStage,
+        state: &State<'_>,
+        sink: &mut S,
+    ) {
         let x = state.continuous();
         let d = state.discrete();
         let (gear, on) = (d[0], d[1]);
@@ -512,7 +637,11 @@ impl<M: PowertrainMaps> Problem for HevProblem<'_, M> {
         let list = &data.options[slot];
         let (temp, soc) = (x[TEMP], x[SOC]);
         let penalty = self.soc_penalty(soc) * h;
-        let grid = if self.use_tables { state.grid_index() } else { None };
+        let grid = if self.use_tables {
+            state.grid_index()
+        } else {
+            None
+        };
         let mut next = [0.0; 2];
         for (n, o) in list.iter().enumerate() {
             let (fuel, coolant, soc_rate) = match grid {
@@ -521,7 +650,11 @@ impl<M: PowertrainMaps> Problem for HevProblem<'_, M> {
                     let flat = data.offsets[slot] + n;
                     let [fuel, coolant, aux, _] = data.ice[flat * self.temps.len() + i];
                     let start = data.em_index[flat] as usize;
-                    let em1 = if o.tau_ice.is_finite() { data.em[start + j] } else { data.em[start + i * self.socs.len() + j] };
+                    let em1 = if o.tau_ice.is_finite() {
+                        data.em[start + j]
+                    } else {
+                        data.em[start + i * self.socs.len() + j]
+                    };
                     let em2 = data.em2[usize::from(o.em2_index) * self.socs.len() + j];
                     (fuel, coolant, aux + em1 + em2)
                 }
@@ -535,7 +668,8 @@ impl<M: PowertrainMaps> Problem for HevProblem<'_, M> {
             }
             // The coolant grid spans the temperatures that matter; beyond its ends
             // the thermostat (top) or the ambient (bottom) holds T, so clamp.
-            next[TEMP] = (temp + coolant * h).clamp(self.grids.coolant_min_c, self.grids.coolant_max_c);
+            next[TEMP] =
+                (temp + coolant * h).clamp(self.grids.coolant_min_c, self.grids.coolant_max_c);
             next[SOC] = soc + soc_rate * h;
             sink.push(o.id, &next, d, c.c1_fuel_per_kg * fuel * h + penalty);
         }
@@ -559,7 +693,11 @@ impl<M: PowertrainMaps> Problem for HevProblem<'_, M> {
 
     fn final_set(&self) -> FinalSet {
         let c = &self.criterion;
-        FinalSet::unconstrained().with_window(SOC, c.soc0 - c.final_soc_tolerance, c.soc0 + c.final_soc_tolerance)
+        FinalSet::unconstrained().with_window(
+            SOC,
+            c.soc0 - c.final_soc_tolerance,
+            c.soc0 + c.final_soc_tolerance,
+        )
     }
 }
 
@@ -578,11 +716,13 @@ impl PowertrainMaps for capsimo_qsmodel::MapSet {
     #[inline]
     fn ice(&self, omega_rad_s: f64, torque_nm: f64, temp_c: f64) -> Option<IcePoint> {
         let temp_c = clamp_to(&self.ice.map().axes()[1], temp_c);
-        self.ice.eval(omega_rad_s, torque_nm, temp_c).map(|o| IcePoint {
-            fuel_kg_s: o.fuel_kg_s,
-            coolant_rate_k_s: o.dtemp_k_per_s,
-            aux_soc_rate: o.dsoc_aux_per_s,
-        })
+        self.ice
+            .eval(omega_rad_s, torque_nm, temp_c)
+            .map(|o| IcePoint {
+                fuel_kg_s: o.fuel_kg_s,
+                coolant_rate_k_s: o.dtemp_k_per_s,
+                aux_soc_rate: o.dsoc_aux_per_s,
+            })
     }
 
     #[inline]
@@ -598,12 +738,19 @@ impl PowertrainMaps for capsimo_qsmodel::MapSet {
 
     #[inline]
     fn em1(&self, omega_rad_s: f64, torque_nm: f64, soc: f64) -> Option<f64> {
-        self.em1.eval(omega_rad_s, torque_nm, clamp_to(&self.em1.map().axes()[1], soc))
+        self.em1.eval(
+            omega_rad_s,
+            torque_nm,
+            clamp_to(&self.em1.map().axes()[1], soc),
+        )
     }
 
     #[inline]
     fn em1_torque_bounds(&self, omega_rad_s: f64, soc: f64) -> Option<(f64, f64)> {
-        finite_pair(self.em1.torque_bounds(omega_rad_s, clamp_to(&self.em1.map().axes()[1], soc)))
+        finite_pair(
+            self.em1
+                .torque_bounds(omega_rad_s, clamp_to(&self.em1.map().axes()[1], soc)),
+        )
     }
 
     #[inline]
@@ -611,12 +758,17 @@ impl PowertrainMaps for capsimo_qsmodel::MapSet {
         // Below the map's lowest speed (launch) the torque is that of its
         // lowest speed; the clutch slips there anyway.
         let v_mps = clamp_to(&self.trn.map().axes()[1], v_mps);
-        self.trn.eval(gear, v_mps, force_n).map(|o| (o.omega_s_rad_s, o.tau_s_nm))
+        self.trn
+            .eval(gear, v_mps, force_n)
+            .map(|o| (o.omega_s_rad_s, o.tau_s_nm))
     }
 
     #[inline]
     fn trn_force_bounds(&self, gear: u8, v_mps: f64) -> Option<(f64, f64)> {
-        finite_pair(self.trn.force_bounds(gear, clamp_to(&self.trn.map().axes()[1], v_mps)))
+        finite_pair(
+            self.trn
+                .force_bounds(gear, clamp_to(&self.trn.map().axes()[1], v_mps)),
+        )
     }
 
     #[inline]
@@ -634,11 +786,14 @@ impl PowertrainMaps for capsimo_qsmodel::MapSet {
     }
 
     fn engine_off_coolant_rate(&self, temp_c: f64) -> f64 {
-        self.engine_off.dtemp_k_per_s(clamp_to(self.engine_off.cooling.axis(), temp_c))
+        self.engine_off
+            .dtemp_k_per_s(clamp_to(self.engine_off.cooling.axis(), temp_c))
     }
 
     fn aux_soc_rate(&self, soc: f64) -> f64 {
-        self.engine_off.aux.eval(clamp_to(self.engine_off.aux.axis(), soc))[0]
+        self.engine_off
+            .aux
+            .eval(clamp_to(self.engine_off.aux.axis(), soc))[0]
     }
 }
 
@@ -683,13 +838,19 @@ pub(crate) mod tests {
                 return None;
             }
             // Willans: fuel power = (τ − drag)·ω / e, and an idle offset.
-            let fuel_power = ((tau - drag(omega, temp)) * omega / 0.4 + 2000.0) * f64::from(u8::from(tau > lo + 1e-9));
+            let fuel_power = ((tau - drag(omega, temp)) * omega / 0.4 + 2000.0)
+                * f64::from(u8::from(tau > lo + 1e-9));
             let fuel = fuel_power / LHV;
-            Some(IcePoint { fuel_kg_s: fuel, coolant_rate_k_s: 0.3 * fuel_power / 1.0e5 - (temp - 20.0) * 1e-4, aux_soc_rate: -400.0 / E_BATT_J })
+            Some(IcePoint {
+                fuel_kg_s: fuel,
+                coolant_rate_k_s: 0.3 * fuel_power / 1.0e5 - (temp - 20.0) * 1e-4,
+                aux_soc_rate: -400.0 / E_BATT_J,
+            })
         }
         fn ice_torque_bounds(&self, omega: f64, temp: f64) -> Option<(f64, f64)> {
             let (lo, hi) = self.ice_speed_range();
-            (omega >= lo - 1e-9 && omega <= hi + 1e-9).then(|| (drag(omega, temp), 140.0 - 0.05 * (omega - 300.0).abs()))
+            (omega >= lo - 1e-9 && omega <= hi + 1e-9)
+                .then(|| (drag(omega, temp), 140.0 - 0.05 * (omega - 300.0).abs()))
         }
         fn ice_speed_range(&self) -> (f64, f64) {
             (80.0, 600.0)
@@ -700,7 +861,8 @@ pub(crate) mod tests {
                 return None;
             }
             let p_mech = tau * omega;
-            let p_elec = p_mech + 0.004 * tau * tau * omega.max(1.0) / 10.0 + 150.0 + 0.05 * p_mech.abs();
+            let p_elec =
+                p_mech + 0.004 * tau * tau * omega.max(1.0) / 10.0 + 150.0 + 0.05 * p_mech.abs();
             Some(-p_elec / E_BATT_J * (1.0 + 0.1 * (0.5 - soc)))
         }
         fn em1_torque_bounds(&self, omega: f64, _soc: f64) -> Option<(f64, f64)> {
@@ -714,7 +876,11 @@ pub(crate) mod tests {
                 return None;
             }
             let omega = v * i / R_W;
-            let tau = if f >= 0.0 { f * R_W / (i * ETA_TRN) } else { f * R_W * ETA_TRN / i } + 1.0;
+            let tau = if f >= 0.0 {
+                f * R_W / (i * ETA_TRN)
+            } else {
+                f * R_W * ETA_TRN / i
+            } + 1.0;
             Some((omega, tau))
         }
         fn trn_force_bounds(&self, gear: u8, _v: f64) -> Option<(f64, f64)> {
@@ -758,24 +924,57 @@ pub(crate) mod tests {
             let next = (speed + a).max(0.0);
             let mean = 0.5 * (speed + next);
             v.push(mean);
-            f.push(if mean > 0.0 { mass * a + 150.0 + 0.4 * mean * mean } else { 0.0 });
+            f.push(if mean > 0.0 {
+                mass * a + 150.0 + 0.4 * mean * mean
+            } else {
+                0.0
+            });
             speed = next;
         }
-        Demand { v_mps: v, f_n: f, h_s: 1.0 }
+        Demand {
+            v_mps: v,
+            f_n: f,
+            h_s: 1.0,
+        }
     }
 
     fn grids() -> DpGrids {
-        DpGrids { soc_min: 0.4, soc_max: 0.6, soc_points: 41, coolant_min_c: 20.0, coolant_max_c: 100.0, coolant_points: 5, ice_torque_points: 9, em2_force_points: 9, series_speed_points: 4, memory_limit_gib: 2.0 }
+        DpGrids {
+            soc_min: 0.4,
+            soc_max: 0.6,
+            soc_points: 41,
+            coolant_min_c: 20.0,
+            coolant_max_c: 100.0,
+            coolant_points: 5,
+            ice_torque_points: 9,
+            em2_force_points: 9,
+            series_speed_points: 4,
+            memory_limit_gib: 2.0,
+        }
     }
 
     fn criterion() -> Criterion {
-        Criterion { final_soc_tolerance: 0.01, ..Criterion::default() }
+        Criterion {
+            final_soc_tolerance: 0.01,
+            ..Criterion::default()
+        }
     }
 
     struct Recorder(Vec<(u32, Vec<f64>, Vec<u32>, f64)>);
     impl TransitionSink for Recorder {
-        fn push(&mut self, control: u32, next_continuous: &[f64], next_discrete: &[u32], cost: f64) {
-            self.0.push((control, next_continuous.to_vec(), next_discrete.to_vec(), cost));
+        fn push(
+            &mut self,
+            control: u32,
+            next_continuous: &[f64],
+            next_discrete: &[u32],
+            cost: f64,
+        ) {
+            self.0.push((
+                control,
+                next_continuous.to_vec(),
+                next_discrete.to_vec(),
+                cost,
+            ));
         }
     }
 
@@ -802,7 +1001,11 @@ pub(crate) mod tests {
                             assert!((flow.tau_ice + flow.tau_em1 - flow.tau_s).abs() < 1e-9);
                             let wheel = flow.f_em2 + flow.f_trn + flow.f_brk;
                             if d.v_mps[k] >= STANDSTILL_MPS {
-                                assert!((wheel - d.f_n[k]).abs() < 1e-6, "k {k} gear {gear} on {on}: {wheel} vs {}", d.f_n[k]);
+                                assert!(
+                                    (wheel - d.f_n[k]).abs() < 1e-6,
+                                    "k {k} gear {gear} on {on}: {wheel} vs {}",
+                                    d.f_n[k]
+                                );
                             }
                             assert!(flow.f_brk <= 1e-12);
                             if !em2 {
@@ -830,7 +1033,12 @@ pub(crate) mod tests {
             let p = HevProblem::new(&maps, demand(), criterion(), grids()).unwrap();
             let data = p.prepare_stage(2 * k + 1);
             let mut rec = Recorder(Vec::new());
-            p.transitions(2 * k + 1, &data, &State::new(&[60.0, 0.5], &[0, 0]), &mut rec);
+            p.transitions(
+                2 * k + 1,
+                &data,
+                &State::new(&[60.0, 0.5], &[0, 0]),
+                &mut rec,
+            );
             assert_eq!(rec.0.len(), expect);
         }
     }
@@ -838,10 +1046,19 @@ pub(crate) mod tests {
     #[test]
     fn switch_stage_limits_upshifts_to_two_gears_and_charges_switches() {
         let maps = AnalyticMaps { em2: true };
-        let crit = Criterion { c3_engine_switch: 2.0, c4_gear_shift: 0.5, ..criterion() };
+        let crit = Criterion {
+            c3_engine_switch: 2.0,
+            c4_gear_shift: 0.5,
+            ..criterion()
+        };
         let p = HevProblem::new(&maps, demand(), crit, grids()).unwrap();
         let mut rec = Recorder(Vec::new());
-        p.transitions(0, &FlowStage::default(), &State::new(&[60.0, 0.5], &[0, 0]), &mut rec);
+        p.transitions(
+            0,
+            &FlowStage::default(),
+            &State::new(&[60.0, 0.5], &[0, 0]),
+            &mut rec,
+        );
         let gears: std::collections::BTreeSet<u32> = rec.0.iter().map(|r| r.2[0]).collect();
         assert_eq!(gears.into_iter().collect::<Vec<_>>(), [0, 1, 2]);
         for (_, next, nd, cost) in &rec.0 {
@@ -860,10 +1077,19 @@ pub(crate) mod tests {
         let c = *p.criterion();
         for k in 0..p.samples() {
             let v = p.demand.v_mps[k];
-            let want_gear = if v < STANDSTILL_MPS { 0 } else if v < 4.0 { 1 } else if v < 9.0 { 2 } else { 3 };
+            let want_gear = if v < STANDSTILL_MPS {
+                0
+            } else if v < 4.0 {
+                1
+            } else if v < 9.0 {
+                2
+            } else {
+                3
+            };
             let want_gear = want_gear.min(gear + 2);
             let want_on = u32::from(v >= STANDSTILL_MPS);
-            cost += c.c3_engine_switch * f64::from(want_on.abs_diff(on)) + c.c4_gear_shift * f64::from(u8::from(want_gear != gear));
+            cost += c.c3_engine_switch * f64::from(want_on.abs_diff(on))
+                + c.c4_gear_shift * f64::from(u8::from(want_gear != gear));
             gear = want_gear;
             on = want_on;
             let data = p.prepare_stage(2 * k + 1);
@@ -886,12 +1112,24 @@ pub(crate) mod tests {
         for em2 in [false, true] {
             let maps = AnalyticMaps { em2 };
             let p = HevProblem::new(&maps, demand(), criterion(), grids()).unwrap();
-            let solver = Solver::builder().forward(ForwardMode::Reoptimize).build().unwrap();
-            let (_, traj) = solver.solve(&p, &Point::new(vec![60.0, 0.5], vec![0, 0])).unwrap();
-            assert!(traj.final_violations.is_empty(), "{:?}", traj.final_violations);
+            let solver = Solver::builder()
+                .forward(ForwardMode::Reoptimize)
+                .build()
+                .unwrap();
+            let (_, traj) = solver
+                .solve(&p, &Point::new(vec![60.0, 0.5], vec![0, 0]))
+                .unwrap();
+            assert!(
+                traj.final_violations.is_empty(),
+                "{:?}",
+                traj.final_violations
+            );
             let (rule_cost, rule_soc) = rule_based_cost(&p).unwrap();
             let dp_cost = traj.total_cost;
-            assert!(dp_cost <= rule_cost + 1e-9, "em2 {em2}: DP {dp_cost} vs rule {rule_cost} (soc {rule_soc})");
+            assert!(
+                dp_cost <= rule_cost + 1e-9,
+                "em2 {em2}: DP {dp_cost} vs rule {rule_cost} (soc {rule_soc})"
+            );
         }
     }
 
@@ -900,13 +1138,30 @@ pub(crate) mod tests {
         let maps = AnalyticMaps { em2: true };
         let mut gaps = Vec::new();
         for soc_points in [41, 81, 161] {
-            let p = HevProblem::new(&maps, demand(), criterion(), DpGrids { soc_points, ..grids() }).unwrap();
-            let solver = Solver::builder().forward(ForwardMode::Reoptimize).build().unwrap();
-            let (_, traj) = solver.solve(&p, &Point::new(vec![60.0, 0.5], vec![0, 0])).unwrap();
+            let p = HevProblem::new(
+                &maps,
+                demand(),
+                criterion(),
+                DpGrids {
+                    soc_points,
+                    ..grids()
+                },
+            )
+            .unwrap();
+            let solver = Solver::builder()
+                .forward(ForwardMode::Reoptimize)
+                .build()
+                .unwrap();
+            let (_, traj) = solver
+                .solve(&p, &Point::new(vec![60.0, 0.5], vec![0, 0]))
+                .unwrap();
             gaps.push((traj.predicted_cost - traj.total_cost).abs() / traj.total_cost);
         }
         eprintln!("relative gaps predicted vs realised: {gaps:?}");
-        assert!(gaps[1] < gaps[0] && gaps[2] < gaps[0] && gaps[2] < 0.005, "{gaps:?}");
+        assert!(
+            gaps[1] < gaps[0] && gaps[2] < gaps[0] && gaps[2] < 0.005,
+            "{gaps:?}"
+        );
     }
 
     #[test]
@@ -921,7 +1176,10 @@ pub(crate) mod tests {
             for k in 0..p.stages() {
                 let (a, b) = (fast.cost_to_go(k).unwrap(), direct.cost_to_go(k).unwrap());
                 for (x, y) in a.iter().zip(b) {
-                    assert!(x == y || (x - y).abs() <= 1e-9 * x.abs().max(1.0), "stage {k}: {x} vs {y}");
+                    assert!(
+                        x == y || (x - y).abs() <= 1e-9 * x.abs().max(1.0),
+                        "stage {k}: {x} vs {y}"
+                    );
                 }
             }
         }
@@ -933,15 +1191,28 @@ pub(crate) mod tests {
         for em2 in [false, true] {
             let maps = AnalyticMaps { em2 };
             let p = HevProblem::new(&maps, demand(), criterion(), grids()).unwrap();
-            let solver = Solver::builder().forward(ForwardMode::Reoptimize).build().unwrap();
-            let (_, traj) = solver.solve(&p, &Point::new(vec![60.0, 0.5], vec![0, 0])).unwrap();
+            let solver = Solver::builder()
+                .forward(ForwardMode::Reoptimize)
+                .build()
+                .unwrap();
+            let (_, traj) = solver
+                .solve(&p, &Point::new(vec![60.0, 0.5], vec![0, 0]))
+                .unwrap();
             let mut grams = 0.0;
             for k in 0..p.samples() {
                 let s = &traj.states[2 * k + 1];
-                grams += 1000.0 * p.decode(k, &s.as_state(), traj.controls[2 * k + 1]).unwrap().fuel_kg_s;
+                grams += 1000.0
+                    * p.decode(k, &s.as_state(), traj.controls[2 * k + 1])
+                        .unwrap()
+                        .fuel_kg_s;
             }
             fuel.push(grams);
         }
-        assert!(fuel[1] < fuel[0], "combined {} g vs mild {} g", fuel[1], fuel[0]);
+        assert!(
+            fuel[1] < fuel[0],
+            "combined {} g vs mild {} g",
+            fuel[1],
+            fuel[0]
+        );
     }
 }

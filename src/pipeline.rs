@@ -8,7 +8,9 @@ use capsimo_dp::{Boundary, ForwardMode, Point, Solver};
 use capsimo_plant::reference::ReferencePlantFactory;
 use capsimo_plant::simulate::{SimulateOptions, simulate_cycle};
 use capsimo_plant::{Cycle, InitialState, PlantFactory, PlantInfo};
-use capsimo_qsmodel::{GenerationObserver, GenerationReport, GeneratorOptions, MapGenerator, MapSet};
+use capsimo_qsmodel::{
+    GenerationObserver, GenerationReport, GeneratorOptions, MapGenerator, MapSet,
+};
 
 use crate::error::Error;
 use crate::hev::{Demand, HevProblem, STANDSTILL_MPS};
@@ -19,9 +21,12 @@ use crate::verify::{Replay, replay};
 /// [`capsimo_fmu::FmuPlantFactory`]) or a reference plant (`kind =
 /// "combined"` or `"mild"`).
 pub fn plant_factory(path: &Path) -> Result<Box<dyn PlantFactory>, Error> {
-    let kind = std::fs::read_to_string(path).ok().and_then(|text| capsimo_fmu::peek_kind(&text));
+    let kind = std::fs::read_to_string(path)
+        .ok()
+        .and_then(|text| capsimo_fmu::peek_kind(&text));
     if kind.as_deref() == Some("fmu") {
-        let factory = capsimo_fmu::FmuPlantFactory::from_file(path).map_err(capsimo_plant::PlantError::from)?;
+        let factory = capsimo_fmu::FmuPlantFactory::from_file(path)
+            .map_err(capsimo_plant::PlantError::from)?;
         return Ok(Box::new(factory));
     }
     Ok(Box::new(ReferencePlantFactory::from_file(path)?))
@@ -51,18 +56,37 @@ pub struct FileResolver;
 impl PlantResolver for FileResolver {
     fn resolve(&self, study: &Study, plant: &StudyPlant) -> Result<PlantSource, Error> {
         let path = study.plant_path(plant).ok_or_else(|| {
-            Error::study(&study.path, format!("plant \"{}\": no `file` given (only Python can supply a plant object)", plant.name))
+            Error::study(
+                &study.path,
+                format!(
+                    "plant \"{}\": no `file` given (only Python can supply a plant object)",
+                    plant.name
+                ),
+            )
         })?;
-        let mut text = std::fs::read_to_string(&path).map_err(|e| Error::study(&path, format!("cannot read: {e}")))?;
+        let mut text = std::fs::read_to_string(&path)
+            .map_err(|e| Error::study(&path, format!("cannot read: {e}")))?;
         // An FMU plant file names a binary: a rebuilt FMU must not reuse old maps.
         if let Ok(table) = text.parse::<toml::Table>()
             && let Some(fmu) = table.get("fmu").and_then(|v| v.as_str())
         {
             let fmu_path = path.parent().unwrap_or(Path::new(".")).join(fmu);
-            let bytes = std::fs::read(&fmu_path).map_err(|e| Error::study(&path, format!("fmu = \"{fmu}\": cannot read {}: {e}", fmu_path.display())))?;
-            text.push_str(&format!("\n# fmu content hash {:016x}", fnv1a_bytes(&bytes)));
+            let bytes = std::fs::read(&fmu_path).map_err(|e| {
+                Error::study(
+                    &path,
+                    format!("fmu = \"{fmu}\": cannot read {}: {e}", fmu_path.display()),
+                )
+            })?;
+            text.push_str(&format!(
+                "\n# fmu content hash {:016x}",
+                fnv1a_bytes(&bytes)
+            ));
         }
-        Ok(PlantSource { factory: plant_factory(&path)?, file: Some(path), cache_key: Some(text) })
+        Ok(PlantSource {
+            factory: plant_factory(&path)?,
+            file: Some(path),
+            cache_key: Some(text),
+        })
     }
 }
 
@@ -238,12 +262,21 @@ pub struct PlantResults {
 }
 
 /// Runs a whole study with plants from their files.
-pub fn run_study(study: &Study, options: &RunOptions, observer: &dyn RunObserver) -> Result<StudyResults, Error> {
+pub fn run_study(
+    study: &Study,
+    options: &RunOptions,
+    observer: &dyn RunObserver,
+) -> Result<StudyResults, Error> {
     run_study_with(study, options, observer, &FileResolver)
 }
 
 /// Runs a whole study, taking the plants from `resolver`.
-pub fn run_study_with(study: &Study, options: &RunOptions, observer: &dyn RunObserver, resolver: &dyn PlantResolver) -> Result<StudyResults, Error> {
+pub fn run_study_with(
+    study: &Study,
+    options: &RunOptions,
+    observer: &dyn RunObserver,
+    resolver: &dyn PlantResolver,
+) -> Result<StudyResults, Error> {
     let start = Instant::now();
     let f = &study.file;
     let cycle = Cycle::load(&study.cycle_arg())?.resample(f.step_s)?;
@@ -254,9 +287,16 @@ pub fn run_study_with(study: &Study, options: &RunOptions, observer: &dyn RunObs
     for plant in &f.plants {
         let source = resolver.resolve(study, plant)?;
         observer.stage("demand", &plant.name);
-        let (info, demand) = plant_demand(source.factory.as_ref(), &cycle, f.criterion.soc0, f.max_speed_error_kmh, &plant.name)?;
+        let (info, demand) = plant_demand(
+            source.factory.as_ref(),
+            &cycle,
+            f.criterion.soc0,
+            f.max_speed_error_kmh,
+            &plant.name,
+        )?;
         observer.stage("maps", &plant.name);
-        let (maps, maps_file, cached, maps_wall_s) = maps_for(study, &plant.name, &source, options, observer)?;
+        let (maps, maps_file, cached, maps_wall_s) =
+            maps_for(study, &plant.name, &source, options, observer)?;
         plants.push(PlantResults {
             name: plant.name.clone(),
             file: source.file.clone().unwrap_or_default(),
@@ -276,7 +316,14 @@ pub fn run_study_with(study: &Study, options: &RunOptions, observer: &dyn RunObs
             let mut result = solve_case(study, plant, case)?;
             observer.stage("verify", &format!("{} / {}", plant.name, case.name));
             let soc0 = case.criterion(&f.criterion).soc0;
-            result.verify = replay(source.factory.as_ref(), &cycle, &result.trajectory, &plant.info, case.t0_c, soc0)?;
+            result.verify = replay(
+                source.factory.as_ref(),
+                &cycle,
+                &result.trajectory,
+                &plant.info,
+                case.t0_c,
+                soc0,
+            )?;
             result.verify.set_reference(result.fuel_g, result.soc_final);
             cases.push(result);
         }
@@ -286,18 +333,38 @@ pub fn run_study_with(study: &Study, options: &RunOptions, observer: &dyn RunObs
     for c in &mut cases {
         c.normalized = c.fuel_g / base;
     }
-    Ok(StudyResults { study: study.clone(), cycle, plants, cases, wall_s: start.elapsed().as_secs_f64() })
+    Ok(StudyResults {
+        study: study.clone(),
+        cycle,
+        plants,
+        cases,
+        wall_s: start.elapsed().as_secs_f64(),
+    })
 }
 
 /// Forward simulation of a plant with its own controller for the demand.
-fn plant_demand(factory: &dyn PlantFactory, cycle: &Cycle, soc0: f64, tolerance_kmh: f64, name: &str) -> Result<(PlantInfo, PlantDemand), Error> {
+fn plant_demand(
+    factory: &dyn PlantFactory,
+    cycle: &Cycle,
+    soc0: f64,
+    tolerance_kmh: f64,
+    name: &str,
+) -> Result<(PlantInfo, PlantDemand), Error> {
     let mut plant = factory.create()?;
     let info = plant.info();
-    let init = InitialState { soc: soc0, coolant_temp_c: 90.0, v_veh_mps: 0.0 };
+    let init = InitialState {
+        soc: soc0,
+        coolant_temp_c: 90.0,
+        v_veh_mps: 0.0,
+    };
     let run = simulate_cycle(plant.as_mut(), cycle, &init, &SimulateOptions::default())?;
     let max_err_kmh = run.max_speed_error_mps * 3.6;
     if max_err_kmh > tolerance_kmh {
-        let k = cycle.time_s().iter().position(|&t| t == run.max_speed_error_t_s).unwrap_or(0);
+        let k = cycle
+            .time_s()
+            .iter()
+            .position(|&t| t == run.max_speed_error_t_s)
+            .unwrap_or(0);
         return Err(Error::CannotFollow {
             plant: name.to_string(),
             cycle: cycle.name().to_string(),
@@ -311,13 +378,21 @@ fn plant_demand(factory: &dyn PlantFactory, cycle: &Cycle, soc0: f64, tolerance_
     let v: Vec<f64> = run.samples.iter().map(|o| o.v_veh_mps).collect();
     let force: Vec<f64> = run.samples.iter().map(|o| o.f_veh_n).collect();
     let n = v.len() - 1;
-    let mut demand = Demand { v_mps: Vec::with_capacity(n), f_n: Vec::with_capacity(n), h_s: cycle.time_s()[1] - cycle.time_s()[0] };
+    let mut demand = Demand {
+        v_mps: Vec::with_capacity(n),
+        f_n: Vec::with_capacity(n),
+        h_s: cycle.time_s()[1] - cycle.time_s()[0],
+    };
     for k in 0..n {
         // Interval means (trapezoid) of the true output of the dynamic model.
         let vm = 0.5 * (v[k] + v[k + 1]);
         let standing = cycle.speed_mps()[k] == 0.0 && cycle.speed_mps()[k + 1] == 0.0;
         demand.v_mps.push(if standing { 0.0 } else { vm });
-        demand.f_n.push(if standing || vm < STANDSTILL_MPS { 0.0 } else { 0.5 * (force[k] + force[k + 1]) });
+        demand.f_n.push(if standing || vm < STANDSTILL_MPS {
+            0.0
+        } else {
+            0.5 * (force[k] + force[k + 1])
+        });
     }
     Ok((
         info,
@@ -334,29 +409,60 @@ fn plant_demand(factory: &dyn PlantFactory, cycle: &Cycle, soc0: f64, tolerance_
 /// The maps of a plant: from the cache when the plant and the map
 /// configuration are unchanged, else generated (and cached when the plant
 /// has a cache key). Returns the maps, their file, whether cached, wall s.
-fn maps_for(study: &Study, name: &str, source: &PlantSource, options: &RunOptions, observer: &dyn RunObserver) -> Result<(MapSet, PathBuf, bool, f64), Error> {
+fn maps_for(
+    study: &Study,
+    name: &str,
+    source: &PlantSource,
+    options: &RunOptions,
+    observer: &dyn RunObserver,
+) -> Result<(MapSet, PathBuf, bool, f64), Error> {
     let grids = &study.file.maps;
     let config = grids.to_toml_string()?;
-    let dir = options.cache_dir.clone().unwrap_or_else(|| study.base_dir().join(".capsimo-cache"));
-    let stem = source.file.as_ref().and_then(|f| f.file_stem()).map_or_else(|| name.to_string(), |s| s.to_string_lossy().into_owned());
-    let file = source.cache_key.as_ref().map(|key| dir.join(format!("{stem}-{:016x}.h5", fnv1a(&[env!("CARGO_PKG_VERSION"), &capsimo_qsmodel::io::FORMAT_VERSION.to_string(), key, &config]))));
+    let dir = options
+        .cache_dir
+        .clone()
+        .unwrap_or_else(|| study.base_dir().join(".capsimo-cache"));
+    let stem = source
+        .file
+        .as_ref()
+        .and_then(|f| f.file_stem())
+        .map_or_else(|| name.to_string(), |s| s.to_string_lossy().into_owned());
+    let file = source.cache_key.as_ref().map(|key| {
+        dir.join(format!(
+            "{stem}-{:016x}.h5",
+            fnv1a(&[
+                env!("CARGO_PKG_VERSION"),
+                &capsimo_qsmodel::io::FORMAT_VERSION.to_string(),
+                key,
+                &config
+            ])
+        ))
+    });
     if let Some(file) = &file
         && !options.no_cache
         && file.is_file()
     {
         match MapSet::load(file) {
-            Ok(maps) if maps.info.config_toml == config => return Ok((maps, file.clone(), true, 0.0)),
+            Ok(maps) if maps.info.config_toml == config => {
+                return Ok((maps, file.clone(), true, 0.0));
+            }
             // A cache file from another version or a damaged one: regenerate.
             _ => {}
         }
     }
     let start = Instant::now();
-    let generator = MapGenerator::new(source.factory.as_ref(), grids.clone(), GeneratorOptions::default())?;
+    let generator = MapGenerator::new(
+        source.factory.as_ref(),
+        grids.clone(),
+        GeneratorOptions::default(),
+    )?;
     let (maps, report): (MapSet, GenerationReport) = generator.generate(observer.maps())?;
     let wall = start.elapsed().as_secs_f64();
     match file {
         Some(file) => {
-            std::fs::create_dir_all(&dir).map_err(|e| Error::study(&dir, format!("cannot create the map cache folder: {e}")))?;
+            std::fs::create_dir_all(&dir).map_err(|e| {
+                Error::study(&dir, format!("cannot create the map cache folder: {e}"))
+            })?;
             maps.save(&file, Some(&report))?;
             Ok((maps, file, false, wall))
         }
@@ -366,7 +472,9 @@ fn maps_for(study: &Study, name: &str, source: &PlantSource, options: &RunOption
 
 /// 64-bit FNV-1a over bytes.
 fn fnv1a_bytes(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325_u64, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3))
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325_u64, |h, &b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
+    })
 }
 
 /// 64-bit FNV-1a over several strings (a stable cache key, not security).
@@ -382,7 +490,11 @@ fn fnv1a(parts: &[&str]) -> u64 {
 }
 
 /// Solves the DP of one (plant, case) and decodes its trajectory.
-fn solve_case(study: &Study, plant: &PlantResults, case: &crate::study::Case) -> Result<CaseResult, Error> {
+fn solve_case(
+    study: &Study,
+    plant: &PlantResults,
+    case: &crate::study::Case,
+) -> Result<CaseResult, Error> {
     let f = &study.file;
     let criterion = case.criterion(&f.criterion);
     let problem = HevProblem::new(&plant.maps, plant.demand.demand.clone(), criterion, f.dp)?;
@@ -394,9 +506,15 @@ fn solve_case(study: &Study, plant: &PlantResults, case: &crate::study::Case) ->
     let memory = solver.estimate_memory(&problem);
     let start = Instant::now();
     let initial = Point::new(vec![case.t0_c, criterion.soc0], vec![0, 0]);
-    let (value, dp) = solver.solve(&problem, &initial).map_err(|e| Error::case(&plant.name, &case.name, e))?;
+    let (value, dp) = solver
+        .solve(&problem, &initial)
+        .map_err(|e| Error::case(&plant.name, &case.name, e))?;
     let dp_wall_s = start.elapsed().as_secs_f64();
-    let trajectory = decode(&problem, &dp, study.cycle_times(problem.samples()).as_slice())?;
+    let trajectory = decode(
+        &problem,
+        &dp,
+        study.cycle_times(problem.samples()).as_slice(),
+    )?;
     let fuel_g: f64 = trajectory.fuel_kg_s.iter().sum::<f64>() * problem.demand().h_s * 1000.0;
     let distance_m: f64 = problem.demand().v_mps.iter().sum::<f64>() * problem.demand().h_s;
     let density = plant.info.fuel_density_kg_per_m3;
@@ -420,15 +538,23 @@ fn solve_case(study: &Study, plant: &PlantResults, case: &crate::study::Case) ->
 }
 
 /// The optimal trajectory per sample from the DP's (switch, flow) stages.
-fn decode<M: crate::hev::PowertrainMaps>(problem: &HevProblem<'_, M>, dp: &capsimo_dp::Trajectory, t: &[f64]) -> Result<Trajectory, Error> {
+fn decode<M: crate::hev::PowertrainMaps>(
+    problem: &HevProblem<'_, M>,
+    dp: &capsimo_dp::Trajectory,
+    t: &[f64],
+) -> Result<Trajectory, Error> {
     let n = problem.samples();
     let d = problem.demand();
     let mut out = Trajectory::default();
     for k in 0..n {
         let state = &dp.states[2 * k + 1]; // after the switch stage: gear and on of interval k
-        let flow = problem.decode(k, &state.as_state(), dp.controls[2 * k + 1]).ok_or_else(|| Error::Internal {
-            message: format!("the optimal control of sample {k} does not decode (this is a bug)"),
-        })?;
+        let flow = problem
+            .decode(k, &state.as_state(), dp.controls[2 * k + 1])
+            .ok_or_else(|| Error::Internal {
+                message: format!(
+                    "the optimal control of sample {k} does not decode (this is a bug)"
+                ),
+            })?;
         let x = &dp.states[2 * k].continuous;
         out.t_s.push(t.get(k).copied().unwrap_or(k as f64 * d.h_s));
         out.v_mps.push(d.v_mps[k]);
@@ -461,7 +587,9 @@ pub fn estimate(study: &Study) -> Result<serde_json::Value, Error> {
     let mut gears = 0u8;
     let mut has_em2 = false;
     for plant in &f.plants {
-        let Some(path) = study.plant_path(plant) else { continue };
+        let Some(path) = study.plant_path(plant) else {
+            continue;
+        };
         let info = plant_factory(&path)?.create()?.info();
         gears = gears.max(info.gears);
         has_em2 |= info.has_em2;
@@ -495,7 +623,11 @@ pub fn estimate(study: &Study) -> Result<serde_json::Value, Error> {
 
 /// The DP's memory per case against the study's limit, before allocating:
 /// (states, stages, estimated bytes, limit bytes) or [`capsimo_dp::DpError::MemoryLimit`].
-fn check_memory(study: &Study, samples: usize, gears: u8) -> Result<(usize, usize, u64, u64), Error> {
+fn check_memory(
+    study: &Study,
+    samples: usize,
+    gears: u8,
+) -> Result<(usize, usize, u64, u64), Error> {
     let d = &study.file.dp;
     let states = d.coolant_points * d.soc_points * (usize::from(gears) + 1) * 2;
     let stages = 2 * samples;

@@ -177,8 +177,12 @@ const SET_COLORS: [RGBColor; 6] = [
     RGBColor(0, 0, 0),
 ];
 /// Colour ramp for occurrence counts (light yellow → dark red).
-const COUNT_RAMP: [RGBColor; 4] =
-    [RGBColor(255, 237, 160), RGBColor(254, 178, 76), RGBColor(240, 59, 32), RGBColor(128, 0, 38)];
+const COUNT_RAMP: [RGBColor; 4] = [
+    RGBColor(255, 237, 160),
+    RGBColor(254, 178, 76),
+    RGBColor(240, 59, 32),
+    RGBColor(128, 0, 38),
+];
 
 fn register_fonts() {
     static DONE: OnceLock<()> = OnceLock::new();
@@ -219,7 +223,11 @@ fn panel_font() -> TextStyle<'static> {
 /// of one case differ in length, a value is not finite, time decreases, or a
 /// (plant, case) pair appears twice; [`PlotError::Io`] / [`PlotError::Draw`]
 /// if writing fails.
-pub fn plot_trajectories(dir: &Path, stem: &str, cases: &[CaseTrajectory<'_>]) -> Result<Vec<PathBuf>, PlotError> {
+pub fn plot_trajectories(
+    dir: &Path,
+    stem: &str,
+    cases: &[CaseTrajectory<'_>],
+) -> Result<Vec<PathBuf>, PlotError> {
     let fig = TrajectoryFigure::new(cases)?;
     write_figure(dir, stem, &fig)
 }
@@ -285,10 +293,15 @@ trait Figure {
 
 fn write_figure<F: Figure>(dir: &Path, stem: &str, fig: &F) -> Result<Vec<PathBuf>, PlotError> {
     if stem.is_empty() || stem.contains(['/', '\\']) || stem == "." || stem == ".." {
-        return Err(bad(format!("file stem {stem:?} must be a plain, non-empty file name")));
+        return Err(bad(format!(
+            "file stem {stem:?} must be a plain, non-empty file name"
+        )));
     }
     register_fonts();
-    fs::create_dir_all(dir).map_err(|source| PlotError::Io { path: dir.to_path_buf(), source })?;
+    fs::create_dir_all(dir).map_err(|source| PlotError::Io {
+        path: dir.to_path_buf(),
+        source,
+    })?;
 
     let png = dir.join(format!("{stem}.png"));
     // The bitmap encoder picks the format from the extension: keep ".png" last.
@@ -296,7 +309,9 @@ fn write_figure<F: Figure>(dir: &Path, stem: &str, fig: &F) -> Result<Vec<PathBu
     with_cleanup(&png_tmp, || {
         draw_guarded(&png, || {
             let root = BitMapBackend::new(&png_tmp, fig.size()).into_drawing_area();
-            fig.draw(&root).and_then(|()| root.present()).map_err(|e| e.to_string())
+            fig.draw(&root)
+                .and_then(|()| root.present())
+                .map_err(|e| e.to_string())
         })?;
         rename(&png_tmp, &png)
     })?;
@@ -307,9 +322,14 @@ fn write_figure<F: Figure>(dir: &Path, stem: &str, fig: &F) -> Result<Vec<PathBu
         let mut text = String::new();
         draw_guarded(&svg, || {
             let root = SVGBackend::with_string(&mut text, fig.size()).into_drawing_area();
-            fig.draw(&root).and_then(|()| root.present()).map_err(|e| e.to_string())
+            fig.draw(&root)
+                .and_then(|()| root.present())
+                .map_err(|e| e.to_string())
         })?;
-        fs::write(&svg_tmp, text).map_err(|source| PlotError::Io { path: svg_tmp.clone(), source })?;
+        fs::write(&svg_tmp, text).map_err(|source| PlotError::Io {
+            path: svg_tmp.clone(),
+            source,
+        })?;
         rename(&svg_tmp, &svg)
     })?;
 
@@ -340,11 +360,17 @@ fn draw_guarded(path: &Path, f: impl FnOnce() -> Result<(), String>) -> Result<(
             format!("plotting backend panicked: {what}")
         }
     };
-    Err(PlotError::Draw { path: path.to_path_buf(), message })
+    Err(PlotError::Draw {
+        path: path.to_path_buf(),
+        message,
+    })
 }
 
 fn rename(from: &Path, to: &Path) -> Result<(), PlotError> {
-    fs::rename(from, to).map_err(|source| PlotError::Io { path: to.to_path_buf(), source })
+    fs::rename(from, to).map_err(|source| PlotError::Io {
+        path: to.to_path_buf(),
+        source,
+    })
 }
 
 // ---------------------------------------------------------------------------
@@ -353,10 +379,13 @@ fn rename(from: &Path, to: &Path) -> Result<(), PlotError> {
 
 /// Min and max of the finite values, if any.
 fn finite_bounds(values: impl IntoIterator<Item = f64>) -> Option<(f64, f64)> {
-    values.into_iter().filter(|v| v.is_finite()).fold(None, |acc, v| match acc {
-        None => Some((v, v)),
-        Some((lo, hi)) => Some((lo.min(v), hi.max(v))),
-    })
+    values
+        .into_iter()
+        .filter(|v| v.is_finite())
+        .fold(None, |acc, v| match acc {
+            None => Some((v, v)),
+            Some((lo, hi)) => Some((lo.min(v), hi.max(v))),
+        })
 }
 
 fn union(a: Option<(f64, f64)>, b: Option<(f64, f64)>) -> Option<(f64, f64)> {
@@ -440,7 +469,11 @@ fn interpolate(curve: &[(f64, f64)], x: f64) -> Option<f64> {
         return Some(first.1);
     }
     let (a, b) = (curve[k - 1], curve[k]);
-    if b.0 > a.0 { Some(a.1 + (x - a.0) / (b.0 - a.0) * (b.1 - a.1)) } else { Some(b.1) }
+    if b.0 > a.0 {
+        Some(a.1 + (x - a.0) / (b.0 - a.0) * (b.1 - a.1))
+    } else {
+        Some(b.1)
+    }
 }
 
 /// Vertices of an upward triangle of circumradius `r` around (0, 0) \[px\].
@@ -449,7 +482,10 @@ fn triangle(r: i32) -> Vec<(i32, i32)> {
         .iter()
         .map(|deg| {
             let a = deg.to_radians();
-            ((a.cos() * f64::from(r)).round() as i32, (a.sin() * f64::from(r)).round() as i32)
+            (
+                (a.cos() * f64::from(r)).round() as i32,
+                (a.sin() * f64::from(r)).round() as i32,
+            )
         })
         .collect()
 }
@@ -526,7 +562,10 @@ fn tick_label(v: f64, step: f64) -> String {
     let decimals = decimals.unwrap_or(6) as usize;
     let s = format!("{v:.decimals$}");
     // Avoid "-0".
-    if s.trim_start_matches('-').chars().all(|c| c == '0' || c == '.') {
+    if s.trim_start_matches('-')
+        .chars()
+        .all(|c| c == '0' || c == '.')
+    {
         s.trim_start_matches('-').to_string()
     } else {
         s
@@ -628,14 +667,22 @@ fn draw_colorbar<DB: DrawingBackend>(
         let v0 = range.start + k as f64 * h;
         Rectangle::new([(0.0, v0), (1.0, v0 + h)], color(v0 + 0.5 * h).filled())
     }))?;
-    chart
-        .draw_series(std::iter::once(Rectangle::new([(0.0, range.start), (1.0, range.end)], BLACK.stroke_width(1))))?;
+    chart.draw_series(std::iter::once(Rectangle::new(
+        [(0.0, range.start), (1.0, range.end)],
+        BLACK.stroke_width(1),
+    )))?;
     if infeasible_swatch {
         let (xs, ys) = chart.plotting_area().get_pixel_range();
         let (ox, oy) = area.get_base_pixel();
         let (x0, y0) = (xs.start - ox, ys.end - oy + 14);
-        area.draw(&Rectangle::new([(x0, y0), (xs.end - ox, y0 + 16)], INFEASIBLE.filled()))?;
-        area.draw(&Rectangle::new([(x0, y0), (xs.end - ox, y0 + 16)], BLACK.stroke_width(1)))?;
+        area.draw(&Rectangle::new(
+            [(x0, y0), (xs.end - ox, y0 + 16)],
+            INFEASIBLE.filled(),
+        ))?;
+        area.draw(&Rectangle::new(
+            [(x0, y0), (xs.end - ox, y0 + 16)],
+            BLACK.stroke_width(1),
+        ))?;
         area.draw(&Text::new("n/a", (xs.end - ox + 6, y0), (FONT, LABEL_PX)))?;
     }
     Ok(())
@@ -647,7 +694,11 @@ fn draw_no_data<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, what: &str) -
     let style = TextStyle::from((FONT, DESC_PX).into_font())
         .color(&RGBColor(120, 120, 120))
         .pos(Pos::new(HPos::Center, VPos::Center));
-    area.draw(&Text::new(what.to_string(), (w as i32 / 2, h as i32 / 2), style))
+    area.draw(&Text::new(
+        what.to_string(),
+        (w as i32 / 2, h as i32 / 2),
+        style,
+    ))
 }
 
 fn viridis(lo: f64, hi: f64) -> impl Fn(f64) -> RGBColor {
@@ -680,12 +731,19 @@ fn draw_cells<DB: DrawingBackend>(
 ) -> DrawResult<DB> {
     let (nx, ny) = (x_edges.len() - 1, y_edges.len() - 1);
     let clip = clipper(&chart.x_range(), &chart.y_range());
-    chart.draw_series((0..nx).flat_map(|i| (0..ny).map(move |j| (i, j))).filter_map(|(i, j)| {
-        let v = values[i * ny + j];
-        let fill = if v.is_nan() { nan? } else { color(v) };
-        let corners = [clip((x_edges[i], y_edges[j])), clip((x_edges[i + 1], y_edges[j + 1]))];
-        Some(Rectangle::new(corners, fill.filled()))
-    }))?;
+    chart.draw_series(
+        (0..nx)
+            .flat_map(|i| (0..ny).map(move |j| (i, j)))
+            .filter_map(|(i, j)| {
+                let v = values[i * ny + j];
+                let fill = if v.is_nan() { nan? } else { color(v) };
+                let corners = [
+                    clip((x_edges[i], y_edges[j])),
+                    clip((x_edges[i + 1], y_edges[j + 1])),
+                ];
+                Some(Rectangle::new(corners, fill.filled()))
+            }),
+    )?;
     Ok(())
 }
 
@@ -763,7 +821,12 @@ fn draw_field<DB: DrawingBackend>(
                     if !feasible {
                         continue;
                     }
-                    let weights = [(1.0 - fx) * (1.0 - fy), fx * (1.0 - fy), (1.0 - fx) * fy, fx * fy];
+                    let weights = [
+                        (1.0 - fx) * (1.0 - fy),
+                        fx * (1.0 - fy),
+                        (1.0 - fx) * fy,
+                        fx * fy,
+                    ];
                     let (mut sum, mut wsum) = (0.0, 0.0);
                     for (v, w) in corners.iter().zip(weights) {
                         if !v.is_nan() {
@@ -775,7 +838,10 @@ fn draw_field<DB: DrawingBackend>(
                     let x1 = x[i] + (x[i + 1] - x[i]) * (a + 1) as f64 / sx as f64;
                     let y0 = y[j] + (y[j + 1] - y[j]) * b as f64 / sy as f64;
                     let y1 = y[j] + (y[j + 1] - y[j]) * (b + 1) as f64 / sy as f64;
-                    rects.push(Rectangle::new([clip((x0, y0)), clip((x1, y1))], color(sum / wsum).filled()));
+                    rects.push(Rectangle::new(
+                        [clip((x0, y0)), clip((x1, y1))],
+                        color(sum / wsum).filled(),
+                    ));
                 }
             }
         }
@@ -836,7 +902,12 @@ impl<'c, 'a> TrajectoryFigure<'c, 'a> {
                     return Err(bad(format!("{who}: {name} has {len} samples, t_s has {n}")));
                 }
             }
-            for (name, s) in [("t_s", c.t_s), ("v_mps", c.v_mps), ("soc", c.soc), ("coolant_c", c.coolant_c)] {
+            for (name, s) in [
+                ("t_s", c.t_s),
+                ("v_mps", c.v_mps),
+                ("soc", c.soc),
+                ("coolant_c", c.coolant_c),
+            ] {
                 check_finite(&format!("{who}: {name}"), s)?;
             }
             if let Some(i) = c.t_s.windows(2).position(|w| w[1] < w[0]) {
@@ -847,7 +918,10 @@ impl<'c, 'a> TrajectoryFigure<'c, 'a> {
                     c.t_s[i]
                 )));
             }
-            if cases[..k].iter().any(|o| o.plant == c.plant && o.case == c.case) {
+            if cases[..k]
+                .iter()
+                .any(|o| o.plant == c.plant && o.case == c.case)
+            {
                 return Err(bad(format!("{who}: this (plant, case) pair appears twice")));
             }
             if !plants.contains(&c.plant) {
@@ -857,15 +931,26 @@ impl<'c, 'a> TrajectoryFigure<'c, 'a> {
                 case_names.push(c.case);
             }
         }
-        let all = |f: fn(&CaseTrajectory<'a>) -> &'a [f64]| cases.iter().flat_map(move |c| f(c).iter().copied());
+        let all = |f: fn(&CaseTrajectory<'a>) -> &'a [f64]| {
+            cases.iter().flat_map(move |c| f(c).iter().copied())
+        };
         let v = finite_bounds(all(|c| c.v_mps).map(|v| v * 3.6));
         let v = union(v, Some((0.0, 0.0))).map(|(lo, hi)| (lo, hi.max(10.0)));
-        let gear_max = cases.iter().flat_map(|c| c.gear.iter().copied()).max().unwrap_or(0).max(6);
+        let gear_max = cases
+            .iter()
+            .flat_map(|c| c.gear.iter().copied())
+            .max()
+            .unwrap_or(0)
+            .max(6);
         Ok(Self {
             cases,
             t: axis_range(finite_bounds(all(|c| c.t_s)), 0.0, 1.0),
             v_kmh: axis_range(v, 0.04, 1.0),
-            soc: axis_range(union(finite_bounds(all(|c| c.soc)), Some(SOC_WINDOW)), 0.08, 0.05),
+            soc: axis_range(
+                union(finite_bounds(all(|c| c.soc)), Some(SOC_WINDOW)),
+                0.08,
+                0.05,
+            ),
             coolant: axis_range(finite_bounds(all(|c| c.coolant_c)), 0.06, 5.0),
             gear: -0.4..gear_max as f64 + 0.4,
             plants,
@@ -877,36 +962,48 @@ impl<'c, 'a> TrajectoryFigure<'c, 'a> {
         CELL_TITLE_PX + 5 * STRIP_PX + STRIP_X_LABELS + 16
     }
 
-    fn draw_cell<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>, c: &CaseTrajectory<'_>) -> DrawResult<DB> {
+    fn draw_cell<DB: DrawingBackend>(
+        &self,
+        area: &DrawingArea<DB, Shift>,
+        c: &CaseTrajectory<'_>,
+    ) -> DrawResult<DB> {
         let (_, h) = area.dim_in_pixel();
         let strip = ((h.saturating_sub(STRIP_X_LABELS)) / 5) as i32;
-        let strips = area.split_by_breakpoints([] as [i32; 0], [strip, 2 * strip, 3 * strip, 4 * strip]);
+        let strips =
+            area.split_by_breakpoints([] as [i32; 0], [strip, 2 * strip, 3 * strip, 4 * strip]);
         let t_fmt = ticks(&self.t, 12);
         let n = c.t_s.len();
         let single = n == 1;
         let blue = RGBColor(31, 90, 180);
 
-        let config =
-            |chart: &mut Chart<'_, DB>, y_desc: &str, last: bool, y_fmt: &dyn Fn(&f64) -> String, y_labels: usize| {
-                let mut mesh = chart.configure_mesh();
-                mesh.x_labels(12)
-                    .y_labels(y_labels)
-                    .x_label_formatter(&t_fmt)
-                    .y_label_formatter(y_fmt)
-                    .label_style((FONT, LABEL_PX))
-                    .axis_desc_style((FONT, DESC_PX))
-                    .x_max_light_lines(1)
-                    .y_max_light_lines(1)
-                    .light_line_style(RGBColor(242, 242, 242))
-                    .bold_line_style(RGBColor(215, 215, 215))
-                    .y_desc(y_desc);
-                if last {
-                    mesh.x_desc("t [s]");
-                }
-                mesh.draw()
-            };
-        let frame =
-            |last: bool| Frame { x_labels: if last { STRIP_X_LABELS } else { 0 }, y_labels: 76, top: 5, right: 18 };
+        let config = |chart: &mut Chart<'_, DB>,
+                      y_desc: &str,
+                      last: bool,
+                      y_fmt: &dyn Fn(&f64) -> String,
+                      y_labels: usize| {
+            let mut mesh = chart.configure_mesh();
+            mesh.x_labels(12)
+                .y_labels(y_labels)
+                .x_label_formatter(&t_fmt)
+                .y_label_formatter(y_fmt)
+                .label_style((FONT, LABEL_PX))
+                .axis_desc_style((FONT, DESC_PX))
+                .x_max_light_lines(1)
+                .y_max_light_lines(1)
+                .light_line_style(RGBColor(242, 242, 242))
+                .bold_line_style(RGBColor(215, 215, 215))
+                .y_desc(y_desc);
+            if last {
+                mesh.x_desc("t [s]");
+            }
+            mesh.draw()
+        };
+        let frame = |last: bool| Frame {
+            x_labels: if last { STRIP_X_LABELS } else { 0 },
+            y_labels: 76,
+            top: 5,
+            right: 18,
+        };
         let steps = |vals: &dyn Fn(usize) -> f64| -> Vec<(f64, f64)> {
             let mut pts = Vec::with_capacity(2 * n);
             for i in 0..n {
@@ -920,14 +1017,21 @@ impl<'c, 'a> TrajectoryFigure<'c, 'a> {
 
         // Speed.
         {
-            let mut chart = build_chart(&strips[0], frame(false), self.t.clone(), self.v_kmh.clone())?;
+            let mut chart =
+                build_chart(&strips[0], frame(false), self.t.clone(), self.v_kmh.clone())?;
             config(&mut chart, "v [km/h]", false, &ticks(&self.v_kmh, 5), 5)?;
-            let pts: Vec<_> = c.t_s.iter().zip(c.v_mps).map(|(&t, &v)| (t, v * 3.6)).collect();
+            let pts: Vec<_> = c
+                .t_s
+                .iter()
+                .zip(c.v_mps)
+                .map(|(&t, &v)| (t, v * 3.6))
+                .collect();
             plot_series(&mut chart, pts, RGBColor(40, 40, 40), single)?;
         }
         // State of charge with the admissible window.
         {
-            let mut chart = build_chart(&strips[1], frame(false), self.t.clone(), self.soc.clone())?;
+            let mut chart =
+                build_chart(&strips[1], frame(false), self.t.clone(), self.soc.clone())?;
             config(&mut chart, "soc [-]", false, &ticks(&self.soc, 5), 5)?;
             for bound in [SOC_WINDOW.0, SOC_WINDOW.1] {
                 chart.draw_series(DashedLineSeries::new(
@@ -942,16 +1046,33 @@ impl<'c, 'a> TrajectoryFigure<'c, 'a> {
         }
         // Coolant temperature.
         {
-            let mut chart = build_chart(&strips[2], frame(false), self.t.clone(), self.coolant.clone())?;
+            let mut chart = build_chart(
+                &strips[2],
+                frame(false),
+                self.t.clone(),
+                self.coolant.clone(),
+            )?;
             config(&mut chart, "T [°C]", false, &ticks(&self.coolant, 5), 5)?;
-            let pts: Vec<_> = c.t_s.iter().copied().zip(c.coolant_c.iter().copied()).collect();
+            let pts: Vec<_> = c
+                .t_s
+                .iter()
+                .copied()
+                .zip(c.coolant_c.iter().copied())
+                .collect();
             let red = RGBColor(200, 60, 20);
             plot_series(&mut chart, pts, red, single)?;
         }
         // Gear.
-        let integer_fmt = |v: &f64| if (v - v.round()).abs() < 1e-6 { format!("{:.0}", v) } else { String::new() };
+        let integer_fmt = |v: &f64| {
+            if (v - v.round()).abs() < 1e-6 {
+                format!("{:.0}", v)
+            } else {
+                String::new()
+            }
+        };
         {
-            let mut chart = build_chart(&strips[3], frame(false), self.t.clone(), self.gear.clone())?;
+            let mut chart =
+                build_chart(&strips[3], frame(false), self.t.clone(), self.gear.clone())?;
             config(&mut chart, "gear [-]", false, &integer_fmt, 4)?;
             let pts = steps(&|i| f64::from(c.gear[i]));
             let green = RGBColor(20, 130, 60);
@@ -963,9 +1084,16 @@ impl<'c, 'a> TrajectoryFigure<'c, 'a> {
             config(&mut chart, "on [-]", true, &integer_fmt, 2)?;
             let purple = RGBColor(120, 40, 150);
             let clip = clipper(&self.t, &(0.0..1.0));
-            chart.draw_series((0..n.saturating_sub(1)).filter(|&i| c.engine_on[i]).map(|i| {
-                Rectangle::new([clip((c.t_s[i], 0.0)), clip((c.t_s[i + 1], 1.0))], purple.mix(0.18).filled())
-            }))?;
+            chart.draw_series(
+                (0..n.saturating_sub(1))
+                    .filter(|&i| c.engine_on[i])
+                    .map(|i| {
+                        Rectangle::new(
+                            [clip((c.t_s[i], 0.0)), clip((c.t_s[i + 1], 1.0))],
+                            purple.mix(0.18).filled(),
+                        )
+                    }),
+            )?;
             let pts = steps(&|i| if c.engine_on[i] { 1.0 } else { 0.0 });
             plot_series(&mut chart, pts, purple, single)?;
         }
@@ -977,7 +1105,10 @@ impl Figure for TrajectoryFigure<'_, '_> {
     fn size(&self) -> (u32, u32) {
         let cols = self.plants.len() as u32;
         let width = WIDTH.max(700 * cols);
-        (width, 16 + self.case_names.len() as u32 * Self::cell_height())
+        (
+            width,
+            16 + self.case_names.len() as u32 * Self::cell_height(),
+        )
     }
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
@@ -987,8 +1118,14 @@ impl Figure for TrajectoryFigure<'_, '_> {
         for (row, case) in self.case_names.iter().enumerate() {
             for (col, plant) in self.plants.iter().enumerate() {
                 let cell = &cells[row * self.plants.len() + col];
-                let inner = cell.margin(0, 12, 4, 4).titled(&format!("{plant} — {case}"), panel_font())?;
-                match self.cases.iter().find(|c| c.plant == *plant && c.case == *case) {
+                let inner = cell
+                    .margin(0, 12, 4, 4)
+                    .titled(&format!("{plant} — {case}"), panel_font())?;
+                match self
+                    .cases
+                    .iter()
+                    .find(|c| c.plant == *plant && c.case == *case)
+                {
                     Some(c) => self.draw_cell(&inner, c)?,
                     None => draw_no_data(&inner, "no data")?,
                 }
@@ -1028,14 +1165,25 @@ impl<'m, 'p, 'a> IceFigure<'m, 'p, 'a> {
                 nw * nt
             )));
         }
-        if let Some(k) = map.efficiency.iter().position(|e| !e.is_nan() && !(0.0..=1.0).contains(e)) {
+        if let Some(k) = map
+            .efficiency
+            .iter()
+            .position(|e| !e.is_nan() && !(0.0..=1.0).contains(e))
+        {
             return Err(bad(format!(
                 "efficiency[{k}] = {} is outside 0..1 (a fraction, not percent; NaN marks infeasible)",
                 map.efficiency[k]
             )));
         }
-        if let Some(k) = map.full_load.iter().position(|(w, t)| !(w.is_finite() && t.is_finite())) {
-            return Err(bad(format!("full_load[{k}] = {:?} is not finite", map.full_load[k])));
+        if let Some(k) = map
+            .full_load
+            .iter()
+            .position(|(w, t)| !(w.is_finite() && t.is_finite()))
+        {
+            return Err(bad(format!(
+                "full_load[{k}] = {:?} is not finite",
+                map.full_load[k]
+            )));
         }
         if !map.coolant_c.is_finite() {
             return Err(bad(format!("coolant_c = {} is not finite", map.coolant_c)));
@@ -1075,10 +1223,19 @@ impl<'m, 'p, 'a> IceFigure<'m, 'p, 'a> {
     }
 
     fn frame() -> Frame {
-        Frame { x_labels: 56, y_labels: 76, top: 10, right: 20 }
+        Frame {
+            x_labels: 56,
+            y_labels: 76,
+            top: 10,
+            right: 20,
+        }
     }
 
-    fn axis_formatters(&self, nx: usize, ny: usize) -> (impl Fn(&f64) -> String, impl Fn(&f64) -> String) {
+    fn axis_formatters(
+        &self,
+        nx: usize,
+        ny: usize,
+    ) -> (impl Fn(&f64) -> String, impl Fn(&f64) -> String) {
         (ticks(&self.omega, nx), ticks(&self.torque, ny))
     }
 
@@ -1095,13 +1252,18 @@ impl<'m, 'p, 'a> IceFigure<'m, 'p, 'a> {
         let curve = self.map.full_load.iter().copied().map(clip);
         let s = chart.draw_series(LineSeries::new(curve, BLACK.stroke_width(width)))?;
         if legend {
-            s.label("full load").legend(|(x, y)| PathElement::new([(x - 12, y), (x + 12, y)], BLACK.stroke_width(3)));
+            s.label("full load").legend(|(x, y)| {
+                PathElement::new([(x - 12, y), (x + 12, y)], BLACK.stroke_width(3))
+            });
         }
         Ok(())
     }
 
     fn draw_efficiency<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
-        let title = format!("ICE efficiency at T = {} °C", fmt_number(self.map.coolant_c));
+        let title = format!(
+            "ICE efficiency at T = {} °C",
+            fmt_number(self.map.coolant_c)
+        );
         let area = area.titled(&title, title_font())?;
         let (main, bar) = split_colorbar(&area, 140);
         let frame = Self::frame();
@@ -1123,17 +1285,29 @@ impl<'m, 'p, 'a> IceFigure<'m, 'p, 'a> {
         let eta_pct: Vec<f64> = self.map.efficiency.iter().map(|e| e * 100.0).collect();
         let full_load = sorted_curve(&self.map.full_load);
         let limit = |w: f64| interpolate(&full_load, w);
-        draw_field(&mut chart, &self.map.omega_rad_s, &self.map.torque_nm, &eta_pct, &color, &limit)?;
+        draw_field(
+            &mut chart,
+            &self.map.omega_rad_s,
+            &self.map.torque_nm,
+            &eta_pct,
+            &color,
+            &limit,
+        )?;
 
         // Iso-efficiency lines; their labels are drawn last, on top of the markers.
         let step = nice_step(self.eta.end - self.eta.start, 8.0);
         let mut labels = Vec::new();
         let mut level = (self.eta.start / step).ceil() * step;
         while level < self.eta.end - 1e-9 * step {
-            let segments = contour_segments(&self.map.omega_rad_s, &self.map.torque_nm, &eta_pct, level);
+            let segments =
+                contour_segments(&self.map.omega_rad_s, &self.map.torque_nm, &eta_pct, level);
             let ink = WHITE.mix(0.6).stroke_width(1);
             let clip = clipper(&self.omega, &self.torque);
-            chart.draw_series(segments.iter().map(|s| PathElement::new(vec![clip(s.0), clip(s.1)], ink)))?;
+            chart.draw_series(
+                segments
+                    .iter()
+                    .map(|s| PathElement::new(vec![clip(s.0), clip(s.1)], ink)),
+            )?;
             if let Some(pos) = label_position(&segments, &self.omega, &self.torque) {
                 labels.push((tick_label(level, step), pos));
             }
@@ -1146,8 +1320,12 @@ impl<'m, 'p, 'a> IceFigure<'m, 'p, 'a> {
             let fill = SET_COLORS[k % SET_COLORS.len()].filled();
             let edge = BLACK.stroke_width(1);
             let label = format!("{} ({} points)", p.label, p.omega_rad_s.len());
-            let pts =
-                p.omega_rad_s.iter().copied().zip(p.torque_nm.iter().copied()).map(clipper(&self.omega, &self.torque));
+            let pts = p
+                .omega_rad_s
+                .iter()
+                .copied()
+                .zip(p.torque_nm.iter().copied())
+                .map(clipper(&self.omega, &self.torque));
             // The legend shows the same shape a bit larger.
             macro_rules! draw_set {
                 ($fill:expr, $edge:expr) => {{
@@ -1165,18 +1343,22 @@ impl<'m, 'p, 'a> IceFigure<'m, 'p, 'a> {
                         |r: i32, st: ShapeStyle| Circle::new((0, 0), r, st)
                     )
                 }
-                1 => draw_set!(|r: i32, st: ShapeStyle| Polygon::new(triangle(r + 1), st), |r: i32, st: ShapeStyle| {
-                    let mut v = triangle(r + 1);
-                    v.push(v[0]);
-                    PathElement::new(v, st)
-                }),
+                1 => draw_set!(
+                    |r: i32, st: ShapeStyle| Polygon::new(triangle(r + 1), st),
+                    |r: i32, st: ShapeStyle| {
+                        let mut v = triangle(r + 1);
+                        v.push(v[0]);
+                        PathElement::new(v, st)
+                    }
+                ),
                 _ => draw_set!(
                     |r: i32, st: ShapeStyle| Rectangle::new([(-r, -r), (r, r)], st),
                     |r: i32, st: ShapeStyle| Rectangle::new([(-r, -r), (r, r)], st)
                 ),
             }
         }
-        let label_style = TextStyle::from((FONT, LABEL_PX - 1).into_font()).pos(Pos::new(HPos::Center, VPos::Center));
+        let label_style = TextStyle::from((FONT, LABEL_PX - 1).into_font())
+            .pos(Pos::new(HPos::Center, VPos::Center));
         for (text, pos) in labels {
             let (w, h) = main.estimate_text_size(&text, &label_style)?;
             let (hw, hh) = (w as i32 / 2 + 3, h as i32 / 2 + 1);
@@ -1221,7 +1403,10 @@ impl<'m, 'p, 'a> IceFigure<'m, 'p, 'a> {
         }
         let bar_px = 118;
         let (main, bar) = split_colorbar(&area, bar_px);
-        let frame = Frame { top: 6, ..Self::frame() };
+        let frame = Frame {
+            top: 6,
+            ..Self::frame()
+        };
         let mut chart = build_chart(&main, frame, self.omega.clone(), self.torque.clone())?;
         let (wf, tf) = self.axis_formatters(8, 6);
         chart
@@ -1238,8 +1423,12 @@ impl<'m, 'p, 'a> IceFigure<'m, 'p, 'a> {
             .x_desc("ω [rad/s]")
             .y_desc("τ [N·m]")
             .draw()?;
-        let xe: Vec<f64> = (0..=nx).map(|i| self.omega.start + i as f64 * bin_w).collect();
-        let ye: Vec<f64> = (0..=ny).map(|j| self.torque.start + j as f64 * bin_t).collect();
+        let xe: Vec<f64> = (0..=nx)
+            .map(|i| self.omega.start + i as f64 * bin_w)
+            .collect();
+        let ye: Vec<f64> = (0..=ny)
+            .map(|j| self.torque.start + j as f64 * bin_t)
+            .collect();
         let color = count_ramp(max.max(1.0));
         draw_cells(&mut chart, &xe, &ye, &counts, &color, None)?;
         self.draw_full_load(&mut chart, 2, false)?;
@@ -1247,17 +1436,33 @@ impl<'m, 'p, 'a> IceFigure<'m, 'p, 'a> {
             let plot = chart.plotting_area().strip_coord_spec();
             draw_no_data(&plot, "engine never on")?;
         }
-        draw_colorbar(&bar, frame, axis_range(Some((0.0, max.max(1.0))), 0.0, 1.0), "occurrences [-]", &color, false)
+        draw_colorbar(
+            &bar,
+            frame,
+            axis_range(Some((0.0, max.max(1.0))), 0.0, 1.0),
+            "occurrences [-]",
+            &color,
+            false,
+        )
     }
 }
 
 fn fmt_number(v: f64) -> String {
-    if (v - v.round()).abs() < 1e-9 { format!("{v:.0}") } else { format!("{v:.1}") }
+    if (v - v.round()).abs() < 1e-9 {
+        format!("{v:.0}")
+    } else {
+        format!("{v:.1}")
+    }
 }
 
 /// Marching squares: the segments of the iso-line `field == level` on the grid
 /// x × y (row-major `[ix * ny + iy]`); cells with a NaN corner are skipped.
-fn contour_segments(x: &[f64], y: &[f64], field: &[f64], level: f64) -> Vec<((f64, f64), (f64, f64))> {
+fn contour_segments(
+    x: &[f64],
+    y: &[f64],
+    field: &[f64],
+    level: f64,
+) -> Vec<((f64, f64), (f64, f64))> {
     let (nx, ny) = (x.len(), y.len());
     let mut out = Vec::new();
     if nx < 2 || ny < 2 {
@@ -1265,7 +1470,11 @@ fn contour_segments(x: &[f64], y: &[f64], field: &[f64], level: f64) -> Vec<((f6
     }
     let at = |i: usize, j: usize| field[i * ny + j];
     let lerp = |a: (f64, f64, f64), b: (f64, f64, f64)| {
-        let f = if (b.2 - a.2).abs() > 0.0 { (level - a.2) / (b.2 - a.2) } else { 0.5 };
+        let f = if (b.2 - a.2).abs() > 0.0 {
+            (level - a.2) / (b.2 - a.2)
+        } else {
+            0.5
+        };
         (a.0 + f * (b.0 - a.0), a.1 + f * (b.1 - a.1))
     };
     for i in 0..nx - 1 {
@@ -1309,18 +1518,28 @@ fn contour_segments(x: &[f64], y: &[f64], field: &[f64], level: f64) -> Vec<((f6
 
 /// Where to label an iso-line: the segment midpoint nearest the middle of the
 /// chart's right half (a stable, usually uncluttered spot).
-fn label_position(segs: &[((f64, f64), (f64, f64))], x: &Range<f64>, y: &Range<f64>) -> Option<(f64, f64)> {
+fn label_position(
+    segs: &[((f64, f64), (f64, f64))],
+    x: &Range<f64>,
+    y: &Range<f64>,
+) -> Option<(f64, f64)> {
     let (sx, sy) = (x.end - x.start, y.end - y.start);
     let target = (x.start + 0.62 * sx, y.start + 0.5 * sy);
-    segs.iter().map(|(a, b)| (0.5 * (a.0 + b.0), 0.5 * (a.1 + b.1))).min_by(|p, q| {
-        let d = |p: &(f64, f64)| ((p.0 - target.0) / sx).powi(2) + ((p.1 - target.1) / sy).powi(2);
-        d(p).total_cmp(&d(q))
-    })
+    segs.iter()
+        .map(|(a, b)| (0.5 * (a.0 + b.0), 0.5 * (a.1 + b.1)))
+        .min_by(|p, q| {
+            let d =
+                |p: &(f64, f64)| ((p.0 - target.0) / sx).powi(2) + ((p.1 - target.1) / sy).powi(2);
+            d(p).total_cmp(&d(q))
+        })
 }
 
 impl Figure for IceFigure<'_, '_, '_> {
     fn size(&self) -> (u32, u32) {
-        (WIDTH, ICE_MAIN_PX + self.occurrence_rows() as u32 * ICE_OCC_PX + 16)
+        (
+            WIDTH,
+            ICE_MAIN_PX + self.occurrence_rows() as u32 * ICE_OCC_PX + 16,
+        )
     }
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
@@ -1369,7 +1588,10 @@ impl<'m> HeatmapFigure<'m> {
                 )));
             }
             if let Some(i) = m.values.iter().position(|v| v.is_infinite()) {
-                return Err(bad(format!("{who}: values[{i}] = {} (use NaN for infeasible cells)", m.values[i])));
+                return Err(bad(format!(
+                    "{who}: values[{i}] = {} (use NaN for infeasible cells)",
+                    m.values[i]
+                )));
             }
         }
         let cols = match maps.len() {
@@ -1390,7 +1612,11 @@ impl<'m> HeatmapFigure<'m> {
         (w, h)
     }
 
-    fn draw_map<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>, m: &Heatmap) -> DrawResult<DB> {
+    fn draw_map<DB: DrawingBackend>(
+        &self,
+        area: &DrawingArea<DB, Shift>,
+        m: &Heatmap,
+    ) -> DrawResult<DB> {
         let area = area.titled(&m.title, panel_font())?;
         let xe = cell_edges(&m.x);
         let ye = cell_edges(&m.y);
@@ -1399,10 +1625,23 @@ impl<'m> HeatmapFigure<'m> {
         let value_bounds = finite_bounds(m.values.iter().copied());
         // A constant map gets a colour range of ±1 % around its value (or ±0.5 around 0).
         let magnitude = value_bounds.map_or(0.0, |(lo, hi)| lo.abs().max(hi.abs()));
-        let vr = axis_range(value_bounds, 0.0, if magnitude > 0.0 { 0.02 * magnitude } else { 1.0 });
+        let vr = axis_range(
+            value_bounds,
+            0.0,
+            if magnitude > 0.0 {
+                0.02 * magnitude
+            } else {
+                1.0
+            },
+        );
         let has_nan = m.values.iter().any(|v| v.is_nan());
         let (main, bar) = split_colorbar(&area, 128);
-        let frame = Frame { x_labels: 54, y_labels: 74, top: 6, right: 14 };
+        let frame = Frame {
+            x_labels: 54,
+            y_labels: 74,
+            top: 6,
+            right: 14,
+        };
         let mut chart = build_chart(&main, frame, x.clone(), y.clone())?;
         let labels = if self.cols >= 3 { 6 } else { 8 };
         let (xf, yf) = (ticks(&x, labels), ticks(&y, labels));
@@ -1498,9 +1737,16 @@ mod tests {
         let v = t
             .iter()
             .map(|&t| {
-                let k = knots.windows(2).position(|w| t <= w[1].0).unwrap_or(knots.len() - 2);
+                let k = knots
+                    .windows(2)
+                    .position(|w| t <= w[1].0)
+                    .unwrap_or(knots.len() - 2);
                 let (a, b) = (knots[k], knots[k + 1]);
-                let f = if b.0 > a.0 { (t - a.0) / (b.0 - a.0) } else { 1.0 };
+                let f = if b.0 > a.0 {
+                    (t - a.0) / (b.0 - a.0)
+                } else {
+                    1.0
+                };
                 (a.1 + f * (b.1 - a.1)) / 3.6
             })
             .collect();
@@ -1520,7 +1766,8 @@ mod tests {
     fn trajectory(t0_c: f64, burst_s: usize, mild: bool) -> Traj {
         let (t, v) = nedc_like();
         let n = t.len();
-        let (mut soc, mut temp, mut gear, mut on) = (vec![0.5; n], vec![t0_c; n], vec![0u8; n], vec![false; n]);
+        let (mut soc, mut temp, mut gear, mut on) =
+            (vec![0.5; n], vec![t0_c; n], vec![0u8; n], vec![false; n]);
         let mut engine = false;
         let mut timer = 0;
         for k in 0..n {
@@ -1537,23 +1784,40 @@ mod tests {
             timer += 1;
             if k > 0 {
                 let s = soc[k - 1];
-                if (engine && (timer > burst_s || s > 0.59)) || (!engine && (timer > burst_s || s < 0.41)) {
+                if (engine && (timer > burst_s || s > 0.59))
+                    || (!engine && (timer > burst_s || s < 0.41))
+                {
                     engine = !engine;
                     timer = 0;
                 }
                 if mild && kmh > 90.0 {
                     engine = true;
                 }
-                let d = if engine { 0.0009 } else { -0.0006 * (0.3 + kmh / 60.0) };
+                let d = if engine {
+                    0.0009
+                } else {
+                    -0.0006 * (0.3 + kmh / 60.0)
+                };
                 soc[k] = (s + d).clamp(0.4, 0.6);
                 let heat = if engine { 0.25 } else { 0.0 };
                 let tk = temp[k - 1];
-                let cool = if tk > 90.0 { 0.08 * (tk - 90.0) } else { 0.002 * (tk - 20.0) };
+                let cool = if tk > 90.0 {
+                    0.08 * (tk - 90.0)
+                } else {
+                    0.002 * (tk - 20.0)
+                };
                 temp[k] = tk + heat - cool;
             }
             on[k] = engine;
         }
-        Traj { t, v, soc, temp, gear, on }
+        Traj {
+            t,
+            v,
+            soc,
+            temp,
+            gear,
+            on,
+        }
     }
 
     fn case<'a>(plant: &'a str, case: &'a str, d: &'a Traj) -> CaseTrajectory<'a> {
@@ -1571,8 +1835,12 @@ mod tests {
 
     /// A Willans-like ICE: P_fuel = (P_mech + ω·τ_friction(ω) + P_0) / e.
     fn willans(n_omega: usize, n_torque: usize) -> IceEfficiency {
-        let omega: Vec<f64> = (0..n_omega).map(|i| 80.0 + 520.0 * i as f64 / (n_omega - 1) as f64).collect();
-        let torque: Vec<f64> = (0..n_torque).map(|j| 180.0 * j as f64 / (n_torque - 1) as f64).collect();
+        let omega: Vec<f64> = (0..n_omega)
+            .map(|i| 80.0 + 520.0 * i as f64 / (n_omega - 1) as f64)
+            .collect();
+        let torque: Vec<f64> = (0..n_torque)
+            .map(|j| 180.0 * j as f64 / (n_torque - 1) as f64)
+            .collect();
         let full = |w: f64| (165.0 - 0.0007 * (w - 330.0).powi(2)).max(60.0);
         let mut eff = Vec::with_capacity(n_omega * n_torque);
         for &w in &omega {
@@ -1583,17 +1851,33 @@ mod tests {
                 eff.push(if tq > full(w) { f64::NAN } else { p / fuel });
             }
         }
-        let full_load = (0..=60).map(|k| 80.0 + 520.0 * k as f64 / 60.0).map(|w| (w, full(w))).collect();
-        IceEfficiency { omega_rad_s: omega, torque_nm: torque, efficiency: eff, full_load, coolant_c: 100.0 }
+        let full_load = (0..=60)
+            .map(|k| 80.0 + 520.0 * k as f64 / 60.0)
+            .map(|w| (w, full(w)))
+            .collect();
+        IceEfficiency {
+            omega_rad_s: omega,
+            torque_nm: torque,
+            efficiency: eff,
+            full_load,
+            coolant_c: 100.0,
+        }
     }
 
     /// Deterministic pseudo-random numbers in [0, 1).
     fn lcg(seed: &mut u64) -> f64 {
-        *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        *seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         (*seed >> 11) as f64 / (1u64 << 53) as f64
     }
 
-    fn point_cloud(n: usize, centre: (f64, f64), spread: (f64, f64), seed: u64) -> (Vec<f64>, Vec<f64>) {
+    fn point_cloud(
+        n: usize,
+        centre: (f64, f64),
+        spread: (f64, f64),
+        seed: u64,
+    ) -> (Vec<f64>, Vec<f64>) {
         let mut s = seed;
         (0..n)
             .map(|_| {
@@ -1610,7 +1894,11 @@ mod tests {
         let mut values = Vec::new();
         for &xi in &x {
             for &yj in &y {
-                values.push(if yj > 120.0 - 0.05 * (xi - 300.0).abs() { f64::NAN } else { xi * yj / 1000.0 + 5.0 });
+                values.push(if yj > 120.0 - 0.05 * (xi - 300.0).abs() {
+                    f64::NAN
+                } else {
+                    xi * yj / 1000.0 + 5.0
+                });
             }
         }
         Heatmap {
@@ -1628,7 +1916,12 @@ mod tests {
 
     fn png_size(path: &Path) -> (u32, u32) {
         let bytes = fs::read(path).unwrap();
-        assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "{} is not a PNG", path.display());
+        assert_eq!(
+            &bytes[..8],
+            b"\x89PNG\r\n\x1a\n",
+            "{} is not a PNG",
+            path.display()
+        );
         assert_eq!(&bytes[12..16], b"IHDR");
         let be = |b: &[u8]| u32::from_be_bytes([b[0], b[1], b[2], b[3]]);
         (be(&bytes[16..20]), be(&bytes[20..24]))
@@ -1637,9 +1930,19 @@ mod tests {
     /// Both files exist, are non-empty, the PNG has the figure's size, the SVG
     /// holds every expected text and no temporary file is left behind.
     fn check_outputs(dir: &Path, stem: &str, files: &[PathBuf], size: (u32, u32), texts: &[&str]) {
-        assert_eq!(files, [dir.join(format!("{stem}.png")), dir.join(format!("{stem}.svg"))]);
+        assert_eq!(
+            files,
+            [
+                dir.join(format!("{stem}.png")),
+                dir.join(format!("{stem}.svg"))
+            ]
+        );
         for f in files {
-            assert!(fs::metadata(f).unwrap().len() > 1000, "{} is (nearly) empty", f.display());
+            assert!(
+                fs::metadata(f).unwrap().len() > 1000,
+                "{} is (nearly) empty",
+                f.display()
+            );
         }
         assert_eq!(png_size(&files[0]), size);
         let svg = fs::read_to_string(&files[1]).unwrap();
@@ -1656,7 +1959,9 @@ mod tests {
 
     fn expect_bad(result: Result<Vec<PathBuf>, PlotError>, needle: &str) {
         match result {
-            Err(PlotError::BadData { what }) => assert!(what.contains(needle), "{what:?} lacks {needle:?}"),
+            Err(PlotError::BadData { what }) => {
+                assert!(what.contains(needle), "{what:?} lacks {needle:?}")
+            }
             other => panic!("expected BadData mentioning {needle:?}, got {other:?}"),
         }
     }
@@ -1667,8 +1972,16 @@ mod tests {
     fn trajectories_write_png_and_svg_with_labels() {
         let dir = tempfile::tempdir().unwrap();
         let out = dir.path().join("new/sub"); // created on demand
-        let (a, b, c) = (trajectory(30.0, 60, false), trajectory(100.0, 60, true), trajectory(30.0, 300, false));
-        let cases = [case("combined", "cold", &a), case("mild", "cold", &b), case("combined", "hot", &c)];
+        let (a, b, c) = (
+            trajectory(30.0, 60, false),
+            trajectory(100.0, 60, true),
+            trajectory(30.0, 300, false),
+        );
+        let cases = [
+            case("combined", "cold", &a),
+            case("mild", "cold", &b),
+            case("combined", "hot", &c),
+        ];
         let files = plot_trajectories(&out, "traj", &cases).unwrap();
         let size = TrajectoryFigure::new(&cases).unwrap().size();
         assert_eq!(size.0, 1400);
@@ -1694,7 +2007,11 @@ mod tests {
     #[test]
     fn trajectories_order_follows_first_appearance() {
         let a = trajectory(30.0, 60, false);
-        let cases = [case("mild", "z", &a), case("combined", "a", &a), case("mild", "a", &a)];
+        let cases = [
+            case("mild", "z", &a),
+            case("combined", "a", &a),
+            case("mild", "a", &a),
+        ];
         let fig = TrajectoryFigure::new(&cases).unwrap();
         assert_eq!(fig.plants, ["mild", "combined"]);
         assert_eq!(fig.case_names, ["z", "a"]);
@@ -1729,10 +2046,23 @@ mod tests {
             ..case("p", "c", &a)
         };
         expect_bad(plot_trajectories(dir.path(), "x", &[c]), "empty");
-        expect_bad(plot_trajectories(dir.path(), "x", &[case("p", "c", &a), case("p", "c", &a)]), "twice");
-        expect_bad(plot_trajectories(dir.path(), "a/b", &[case("p", "c", &a)]), "file stem");
-        expect_bad(plot_trajectories(dir.path(), "", &[case("p", "c", &a)]), "file stem");
-        assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 0, "nothing written on bad data");
+        expect_bad(
+            plot_trajectories(dir.path(), "x", &[case("p", "c", &a), case("p", "c", &a)]),
+            "twice",
+        );
+        expect_bad(
+            plot_trajectories(dir.path(), "a/b", &[case("p", "c", &a)]),
+            "file stem",
+        );
+        expect_bad(
+            plot_trajectories(dir.path(), "", &[case("p", "c", &a)]),
+            "file stem",
+        );
+        assert_eq!(
+            fs::read_dir(dir.path()).unwrap().count(),
+            0,
+            "nothing written on bad data"
+        );
     }
 
     #[test]
@@ -1790,8 +2120,16 @@ mod tests {
         let (w1, t1) = point_cloud(400, (260.0, 140.0), (60.0, 25.0), 1);
         let (w2, t2) = point_cloud(300, (200.0, 60.0), (120.0, 60.0), 2);
         let pts = [
-            OperatingPoints { label: "combined", omega_rad_s: &w1, torque_nm: &t1 },
-            OperatingPoints { label: "mild", omega_rad_s: &w2, torque_nm: &t2 },
+            OperatingPoints {
+                label: "combined",
+                omega_rad_s: &w1,
+                torque_nm: &t1,
+            },
+            OperatingPoints {
+                label: "mild",
+                omega_rad_s: &w2,
+                torque_nm: &t2,
+            },
         ];
         let files = plot_ice_operating_points(dir.path(), "ice", &map, &pts).unwrap();
         let size = IceFigure::new(&map, &pts).unwrap().size();
@@ -1818,7 +2156,13 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let map = willans(20, 15);
         let files = plot_ice_operating_points(dir.path(), "field_only", &map, &[]).unwrap();
-        check_outputs(dir.path(), "field_only", &files, IceFigure::new(&map, &[]).unwrap().size(), &["τ [N·m]"]);
+        check_outputs(
+            dir.path(),
+            "field_only",
+            &files,
+            IceFigure::new(&map, &[]).unwrap().size(),
+            &["τ [N·m]"],
+        );
 
         // One grid node, constant efficiency, no full-load curve, one point, one empty set.
         let tiny = IceEfficiency {
@@ -1829,8 +2173,16 @@ mod tests {
             coolant_c: 87.5,
         };
         let pts = [
-            OperatingPoints { label: "one", omega_rad_s: &[100.0], torque_nm: &[50.0] },
-            OperatingPoints { label: "none", omega_rad_s: &[], torque_nm: &[] },
+            OperatingPoints {
+                label: "one",
+                omega_rad_s: &[100.0],
+                torque_nm: &[50.0],
+            },
+            OperatingPoints {
+                label: "none",
+                omega_rad_s: &[],
+                torque_nm: &[],
+            },
         ];
         let files = plot_ice_operating_points(dir.path(), "tiny", &tiny, &pts).unwrap();
         check_outputs(
@@ -1842,12 +2194,18 @@ mod tests {
         );
 
         // Outliers of extreme magnitude.
-        let far =
-            [OperatingPoints { label: "far", omega_rad_s: &[1e300, -1e300, 200.0], torque_nm: &[0.0, 1e300, 50.0] }];
+        let far = [OperatingPoints {
+            label: "far",
+            omega_rad_s: &[1e300, -1e300, 200.0],
+            torque_nm: &[0.0, 1e300, 50.0],
+        }];
         plot_ice_operating_points(dir.path(), "far", &map, &far).unwrap();
 
         // An all-infeasible field.
-        let nan = IceEfficiency { efficiency: vec![f64::NAN; 20 * 15], ..willans(20, 15) };
+        let nan = IceEfficiency {
+            efficiency: vec![f64::NAN; 20 * 15],
+            ..willans(20, 15)
+        };
         plot_ice_operating_points(dir.path(), "nan", &nan, &pts).unwrap();
     }
 
@@ -1855,25 +2213,67 @@ mod tests {
     fn ice_rejects_bad_data() {
         let dir = tempfile::tempdir().unwrap();
         let ok = willans(10, 8);
-        let bad_len = IceEfficiency { efficiency: vec![0.3; 7], ..ok.clone() };
-        expect_bad(plot_ice_operating_points(dir.path(), "x", &bad_len, &[]), "efficiency has 7");
+        let bad_len = IceEfficiency {
+            efficiency: vec![0.3; 7],
+            ..ok.clone()
+        };
+        expect_bad(
+            plot_ice_operating_points(dir.path(), "x", &bad_len, &[]),
+            "efficiency has 7",
+        );
         let mut pct = ok.clone();
         pct.efficiency[5] = 38.0;
-        expect_bad(plot_ice_operating_points(dir.path(), "x", &pct, &[]), "not percent");
+        expect_bad(
+            plot_ice_operating_points(dir.path(), "x", &pct, &[]),
+            "not percent",
+        );
         let mut unsorted = ok.clone();
         unsorted.omega_rad_s.swap(2, 3);
-        expect_bad(plot_ice_operating_points(dir.path(), "x", &unsorted, &[]), "strictly increasing");
-        let empty = IceEfficiency { torque_nm: vec![], efficiency: vec![], ..ok.clone() };
-        expect_bad(plot_ice_operating_points(dir.path(), "x", &empty, &[]), "torque_nm is empty");
+        expect_bad(
+            plot_ice_operating_points(dir.path(), "x", &unsorted, &[]),
+            "strictly increasing",
+        );
+        let empty = IceEfficiency {
+            torque_nm: vec![],
+            efficiency: vec![],
+            ..ok.clone()
+        };
+        expect_bad(
+            plot_ice_operating_points(dir.path(), "x", &empty, &[]),
+            "torque_nm is empty",
+        );
         let mut fl = ok.clone();
         fl.full_load[2].1 = f64::INFINITY;
-        expect_bad(plot_ice_operating_points(dir.path(), "x", &fl, &[]), "full_load[2]");
-        let hot = IceEfficiency { coolant_c: f64::NAN, ..ok.clone() };
-        expect_bad(plot_ice_operating_points(dir.path(), "x", &hot, &[]), "coolant_c");
-        let uneven = [OperatingPoints { label: "u", omega_rad_s: &[1.0, 2.0], torque_nm: &[1.0] }];
-        expect_bad(plot_ice_operating_points(dir.path(), "x", &ok, &uneven), "points[0] (u)");
-        let nan = [OperatingPoints { label: "n", omega_rad_s: &[1.0], torque_nm: &[f64::NAN] }];
-        expect_bad(plot_ice_operating_points(dir.path(), "x", &ok, &nan), "torque_nm[0]");
+        expect_bad(
+            plot_ice_operating_points(dir.path(), "x", &fl, &[]),
+            "full_load[2]",
+        );
+        let hot = IceEfficiency {
+            coolant_c: f64::NAN,
+            ..ok.clone()
+        };
+        expect_bad(
+            plot_ice_operating_points(dir.path(), "x", &hot, &[]),
+            "coolant_c",
+        );
+        let uneven = [OperatingPoints {
+            label: "u",
+            omega_rad_s: &[1.0, 2.0],
+            torque_nm: &[1.0],
+        }];
+        expect_bad(
+            plot_ice_operating_points(dir.path(), "x", &ok, &uneven),
+            "points[0] (u)",
+        );
+        let nan = [OperatingPoints {
+            label: "n",
+            omega_rad_s: &[1.0],
+            torque_nm: &[f64::NAN],
+        }];
+        expect_bad(
+            plot_ice_operating_points(dir.path(), "x", &ok, &nan),
+            "torque_nm[0]",
+        );
     }
 
     // ---- heat maps ------------------------------------------------------
@@ -1882,21 +2282,40 @@ mod tests {
     fn heatmaps_write_png_and_svg_with_labels() {
         let dir = tempfile::tempdir().unwrap();
         for n in [1, 2, 3, 5] {
-            let maps: Vec<_> = (0..n).map(|k| heatmap(&format!("Map {k}"), 12, 20)).collect();
+            let maps: Vec<_> = (0..n)
+                .map(|k| heatmap(&format!("Map {k}"), 12, 20))
+                .collect();
             let stem = format!("maps{n}");
             let files = plot_heatmaps(dir.path(), &stem, &maps).unwrap();
             let size = HeatmapFigure::new(&maps).unwrap().size();
             assert_eq!(size.0, 1400);
-            check_outputs(dir.path(), &stem, &files, size, &["ω [rad/s]", "τ_EM [N·m]", "P_el [kW]", "n/a", "Map 0"]);
+            check_outputs(
+                dir.path(),
+                &stem,
+                &files,
+                size,
+                &["ω [rad/s]", "τ_EM [N·m]", "P_el [kW]", "n/a", "Map 0"],
+            );
         }
     }
 
     #[test]
     fn heatmaps_degenerate_data_still_plot() {
         let dir = tempfile::tempdir().unwrap();
-        let single = Heatmap { x: vec![0.0], y: vec![0.0], values: vec![7.0], ..heatmap("single", 1, 1) };
-        let constant = Heatmap { values: vec![3.0; 12 * 20], ..heatmap("constant", 12, 20) };
-        let all_nan = Heatmap { values: vec![f64::NAN; 12 * 20], ..heatmap("infeasible", 12, 20) };
+        let single = Heatmap {
+            x: vec![0.0],
+            y: vec![0.0],
+            values: vec![7.0],
+            ..heatmap("single", 1, 1)
+        };
+        let constant = Heatmap {
+            values: vec![3.0; 12 * 20],
+            ..heatmap("constant", 12, 20)
+        };
+        let all_nan = Heatmap {
+            values: vec![f64::NAN; 12 * 20],
+            ..heatmap("infeasible", 12, 20)
+        };
         let huge = Heatmap {
             x: vec![1e12, 1e12 + 1.0],
             y: vec![-1e-12, 0.0],
@@ -1911,22 +2330,38 @@ mod tests {
         };
         let maps = [single, constant, all_nan, huge, extreme];
         let files = plot_heatmaps(dir.path(), "degenerate", &maps).unwrap();
-        check_outputs(dir.path(), "degenerate", &files, HeatmapFigure::new(&maps).unwrap().size(), &["single"]);
+        check_outputs(
+            dir.path(),
+            "degenerate",
+            &files,
+            HeatmapFigure::new(&maps).unwrap().size(),
+            &["single"],
+        );
     }
 
     #[test]
     fn heatmaps_reject_bad_data() {
         let dir = tempfile::tempdir().unwrap();
         expect_bad(plot_heatmaps(dir.path(), "x", &[]), "no heat maps");
-        let short = Heatmap { values: vec![1.0; 5], ..heatmap("short", 3, 3) };
-        expect_bad(plot_heatmaps(dir.path(), "x", &[heatmap("fine", 3, 3), short]), "maps[1] (short): values has 5");
+        let short = Heatmap {
+            values: vec![1.0; 5],
+            ..heatmap("short", 3, 3)
+        };
+        expect_bad(
+            plot_heatmaps(dir.path(), "x", &[heatmap("fine", 3, 3), short]),
+            "maps[1] (short): values has 5",
+        );
         let mut inf = heatmap("inf", 3, 3);
         inf.values[4] = f64::NEG_INFINITY;
         expect_bad(plot_heatmaps(dir.path(), "x", &[inf]), "values[4]");
         let mut nan_grid = heatmap("g", 3, 3);
         nan_grid.y[1] = f64::NAN;
         expect_bad(plot_heatmaps(dir.path(), "x", &[nan_grid]), "y[1]");
-        let empty = Heatmap { x: vec![], values: vec![], ..heatmap("e", 3, 3) };
+        let empty = Heatmap {
+            x: vec![],
+            values: vec![],
+            ..heatmap("e", 3, 3)
+        };
         expect_bad(plot_heatmaps(dir.path(), "x", &[empty]), "x is empty");
     }
 
@@ -2015,10 +2450,25 @@ mod tests {
                 g
             };
             let (x, y) = (grid(&mut seed), grid(&mut seed));
-            let values: Vec<f64> =
-                (0..x.len() * y.len()).map(|k| if k % 3 == 1 { f64::NAN } else { pick(&mut seed) }).collect();
-            let eff: Vec<f64> = values.iter().map(|v| if v.is_nan() { *v } else { v.abs().min(1.0) }).collect();
-            let map = Heatmap { x: x.clone(), y: y.clone(), values, ..heatmap("r", 1, 1) };
+            let values: Vec<f64> = (0..x.len() * y.len())
+                .map(|k| {
+                    if k % 3 == 1 {
+                        f64::NAN
+                    } else {
+                        pick(&mut seed)
+                    }
+                })
+                .collect();
+            let eff: Vec<f64> = values
+                .iter()
+                .map(|v| if v.is_nan() { *v } else { v.abs().min(1.0) })
+                .collect();
+            let map = Heatmap {
+                x: x.clone(),
+                y: y.clone(),
+                values,
+                ..heatmap("r", 1, 1)
+            };
             ok(plot_heatmaps(dir.path(), &format!("h{round}"), &[map]));
             let ice = IceEfficiency {
                 omega_rad_s: x,
@@ -2027,8 +2477,17 @@ mod tests {
                 full_load: (0..n).map(|k| (t[k], v[k])).collect(),
                 coolant_c: pick(&mut seed),
             };
-            let pts = [OperatingPoints { label: "r", omega_rad_s: &soc, torque_nm: &temp }];
-            ok(plot_ice_operating_points(dir.path(), &format!("i{round}"), &ice, &pts));
+            let pts = [OperatingPoints {
+                label: "r",
+                omega_rad_s: &soc,
+                torque_nm: &temp,
+            }];
+            ok(plot_ice_operating_points(
+                dir.path(),
+                &format!("i{round}"),
+                &ice,
+                &pts,
+            ));
         }
     }
 
@@ -2056,13 +2515,27 @@ mod tests {
         t1.extend(std::iter::repeat_n(150.0, 150));
         let (w2, t2) = point_cloud(600, (220.0, 50.0), (140.0, 70.0), 2);
         let pts = [
-            OperatingPoints { label: "combined", omega_rad_s: &w1, torque_nm: &t1 },
-            OperatingPoints { label: "mild parallel", omega_rad_s: &w2, torque_nm: &t2 },
+            OperatingPoints {
+                label: "combined",
+                omega_rad_s: &w1,
+                torque_nm: &t1,
+            },
+            OperatingPoints {
+                label: "mild parallel",
+                omega_rad_s: &w2,
+                torque_nm: &t2,
+            },
         ];
         plot_ice_operating_points(out, "ice_operating_points", &map, &pts).unwrap();
 
-        let mut maps = vec![heatmap("EM1 electric power", 30, 40), heatmap("EM2 electric power", 20, 25)];
-        maps.push(Heatmap { value_label: "η [-]".into(), ..heatmap("Battery", 10, 10) });
+        let mut maps = vec![
+            heatmap("EM1 electric power", 30, 40),
+            heatmap("EM2 electric power", 20, 25),
+        ];
+        maps.push(Heatmap {
+            value_label: "η [-]".into(),
+            ..heatmap("Battery", 10, 10)
+        });
         plot_heatmaps(out, "heatmaps", &maps).unwrap();
 
         // Degenerate inputs, to see that they stay readable.
@@ -2086,12 +2559,28 @@ mod tests {
             coolant_c: 87.5,
         };
         let pts = [
-            OperatingPoints { label: "one", omega_rad_s: &[100.0], torque_nm: &[50.0] },
-            OperatingPoints { label: "none", omega_rad_s: &[], torque_nm: &[] },
+            OperatingPoints {
+                label: "one",
+                omega_rad_s: &[100.0],
+                torque_nm: &[50.0],
+            },
+            OperatingPoints {
+                label: "none",
+                omega_rad_s: &[],
+                torque_nm: &[],
+            },
         ];
         plot_ice_operating_points(out, "degenerate_ice", &tiny, &pts).unwrap();
-        let single = Heatmap { x: vec![0.0], y: vec![0.0], values: vec![7.0], ..heatmap("single node", 1, 1) };
-        let constant = Heatmap { values: vec![3.0; 12 * 20], ..heatmap("constant", 12, 20) };
+        let single = Heatmap {
+            x: vec![0.0],
+            y: vec![0.0],
+            values: vec![7.0],
+            ..heatmap("single node", 1, 1)
+        };
+        let constant = Heatmap {
+            values: vec![3.0; 12 * 20],
+            ..heatmap("constant", 12, 20)
+        };
         plot_heatmaps(out, "degenerate_heatmaps", &[single, constant]).unwrap();
     }
 }

@@ -64,8 +64,22 @@ pub fn table1(results: &StudyResults) -> String {
     let f = &results.study.file;
     let (base_plant, _) = results.study.baseline().unwrap_or((0, 0));
     let cases = f.cases.len();
-    let width = f.cases.iter().map(|c| c.name.len()).max().unwrap_or(0).max(10) + 2;
-    let label = f.plants.iter().map(|p| p.name.len()).max().unwrap_or(0).max("Improvement [%]".len() + 2) + 2;
+    let width = f
+        .cases
+        .iter()
+        .map(|c| c.name.len())
+        .max()
+        .unwrap_or(0)
+        .max(10)
+        + 2;
+    let label = f
+        .plants
+        .iter()
+        .map(|p| p.name.len())
+        .max()
+        .unwrap_or(0)
+        .max("Improvement [%]".len() + 2)
+        + 2;
     let mut out = String::new();
     let _ = write!(out, "{:<label$}", "Normalized fuel");
     for c in &f.cases {
@@ -83,7 +97,11 @@ pub fn table1(results: &StudyResults) -> String {
         if p == base_plant {
             continue;
         }
-        let name = if f.plants.len() > 2 { format!("Improvement {} [%]", plant.name) } else { "Improvement [%]".to_string() };
+        let name = if f.plants.len() > 2 {
+            format!("Improvement {} [%]", plant.name)
+        } else {
+            "Improvement [%]".to_string()
+        };
         let _ = write!(out, "{name:<label$}");
         for c in 0..cases {
             let base = results.cases[base_plant * cases + c].fuel_g;
@@ -101,7 +119,17 @@ pub fn details(results: &StudyResults) -> String {
     let _ = writeln!(
         out,
         "{:<12} {:<11} {:>8} {:>9} {:>9} {:>7} {:>7} {:>10} {:>9} {:>9} {:>8}",
-        "plant", "case", "fuel g", "L/100km", "soc end", "starts", "shifts", "replay g", "diff %", "soc diff", "DP s"
+        "plant",
+        "case",
+        "fuel g",
+        "L/100km",
+        "soc end",
+        "starts",
+        "shifts",
+        "replay g",
+        "diff %",
+        "soc diff",
+        "DP s"
     );
     for c in &results.cases {
         let _ = writeln!(

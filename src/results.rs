@@ -39,19 +39,36 @@ pub const FORMAT_VERSION: u32 = 1;
 
 fn str_attr(loc: &hdf5::Location, name: &str, value: &str) -> hdf5::Result<()> {
     let v = VarLenUnicode::from_str(value).map_err(|e| hdf5::Error::from(e.to_string()))?;
-    loc.new_attr::<VarLenUnicode>().shape(()).create(name)?.write_scalar(&v)
+    loc.new_attr::<VarLenUnicode>()
+        .shape(())
+        .create(name)?
+        .write_scalar(&v)
 }
 
 fn f64_attr(loc: &hdf5::Location, name: &str, value: f64) -> hdf5::Result<()> {
-    loc.new_attr::<f64>().shape(()).create(name)?.write_scalar(&value)
+    loc.new_attr::<f64>()
+        .shape(())
+        .create(name)?
+        .write_scalar(&value)
 }
 
 fn u64_attr(loc: &hdf5::Location, name: &str, value: u64) -> hdf5::Result<()> {
-    loc.new_attr::<u64>().shape(()).create(name)?.write_scalar(&value)
+    loc.new_attr::<u64>()
+        .shape(())
+        .create(name)?
+        .write_scalar(&value)
 }
 
-fn dataset<T: hdf5::H5Type + Clone>(group: &hdf5::Group, name: &str, units: &str, data: &[T]) -> hdf5::Result<()> {
-    let ds = group.new_dataset_builder().with_data(&Array1::from(data.to_vec())).create(name)?;
+fn dataset<T: hdf5::H5Type + Clone>(
+    group: &hdf5::Group,
+    name: &str,
+    units: &str,
+    data: &[T],
+) -> hdf5::Result<()> {
+    let ds = group
+        .new_dataset_builder()
+        .with_data(&Array1::from(data.to_vec()))
+        .create(name)?;
     str_attr(&ds, "units", units)
 }
 
@@ -60,16 +77,28 @@ use capsimo_qsmodel::io::temp_path;
 /// Checks, before a long run, that `path` can be written: its folder exists
 /// and is writable. Nothing is left behind.
 pub fn check_output(path: &Path) -> Result<(), Error> {
-    let bad = |message: String| Error::Output { path: path.to_path_buf(), message };
+    let bad = |message: String| Error::Output {
+        path: path.to_path_buf(),
+        message,
+    };
     if path.is_dir() {
-        return Err(bad("is a folder: expected a file name, e.g. results.h5".into()));
+        return Err(bad(
+            "is a folder: expected a file name, e.g. results.h5".into()
+        ));
     }
-    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let dir = path
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
     if !dir.is_dir() {
-        return Err(bad(format!("the folder {} does not exist: expected an existing folder", dir.display())));
+        return Err(bad(format!(
+            "the folder {} does not exist: expected an existing folder",
+            dir.display()
+        )));
     }
     let probe = temp_path(path);
-    std::fs::write(&probe, b"").map_err(|e| bad(format!("cannot write in {}: {e}", dir.display())))?;
+    std::fs::write(&probe, b"")
+        .map_err(|e| bad(format!("cannot write in {}: {e}", dir.display())))?;
     let _ = std::fs::remove_file(&probe);
     Ok(())
 }
@@ -85,10 +114,14 @@ pub fn write_hdf5(results: &StudyResults, path: &Path) -> Result<(), Error> {
     })();
     let fail = |message: String| {
         let _ = std::fs::remove_file(&tmp);
-        Error::Output { path: path.to_path_buf(), message }
+        Error::Output {
+            path: path.to_path_buf(),
+            message,
+        }
     };
     outcome.map_err(|e| fail(e.to_string()))?;
-    std::fs::rename(&tmp, path).map_err(|e| fail(format!("cannot move the finished file into place: {e}")))
+    std::fs::rename(&tmp, path)
+        .map_err(|e| fail(format!("cannot move the finished file into place: {e}")))
 }
 
 fn write_all(file: &hdf5::File, r: &StudyResults) -> hdf5::Result<()> {
@@ -122,7 +155,9 @@ fn write_all(file: &hdf5::File, r: &StudyResults) -> hdf5::Result<()> {
         dataset(&d, "f_interval", "N", &p.demand.demand.f_n)?;
         str_attr(&g, "maps_file", &p.maps_file.display().to_string())?;
         let maps = g.create_group("maps")?;
-        p.maps.write_to_group(&maps, None).map_err(|e| hdf5::Error::from(e.to_string()))?;
+        p.maps
+            .write_to_group(&maps, None)
+            .map_err(|e| hdf5::Error::from(e.to_string()))?;
     }
     let cases = file.create_group("cases")?;
     for c in &r.cases {
@@ -156,7 +191,12 @@ fn write_all(file: &hdf5::File, r: &StudyResults) -> hdf5::Result<()> {
         dataset(&g, "soc", "1", &t.soc)?;
         dataset(&g, "coolant_temp", "degC", &t.coolant_c)?;
         dataset(&g, "gear", "1", &t.gear)?;
-        dataset(&g, "engine_on", "1", &t.engine_on.iter().map(|&b| u8::from(b)).collect::<Vec<_>>())?;
+        dataset(
+            &g,
+            "engine_on",
+            "1",
+            &t.engine_on.iter().map(|&b| u8::from(b)).collect::<Vec<_>>(),
+        )?;
         dataset(&g, "tau_ice", "N*m", &t.tau_ice_nm)?;
         dataset(&g, "tau_em1", "N*m", &t.tau_em1_nm)?;
         dataset(&g, "tau_s", "N*m", &t.tau_s_nm)?;
@@ -174,7 +214,10 @@ fn write_all(file: &hdf5::File, r: &StudyResults) -> hdf5::Result<()> {
 /// the last case of each plant — the paper shows cold start without switching
 /// penalties), and `maps_<plant>` (slices of the generated maps).
 pub fn write_plots(results: &StudyResults, dir: &Path) -> Result<Vec<PathBuf>, Error> {
-    let out = |e: crate::plots::PlotError| Error::Output { path: dir.to_path_buf(), message: e.to_string() };
+    let out = |e: crate::plots::PlotError| Error::Output {
+        path: dir.to_path_buf(),
+        message: e.to_string(),
+    };
     let mut files = Vec::new();
     let cases: Vec<plots::CaseTrajectory<'_>> = results
         .cases
@@ -208,11 +251,22 @@ pub fn write_plots(results: &StudyResults, dir: &Path) -> Result<Vec<PathBuf>, E
             points.push((format!("{} — {}", plant.name, case.case), w, tq));
         }
         for (label, w, tq) in &points {
-            sets.push(plots::OperatingPoints { label, omega_rad_s: w, torque_nm: tq });
+            sets.push(plots::OperatingPoints {
+                label,
+                omega_rad_s: w,
+                torque_nm: tq,
+            });
         }
         let stem = format!("ice_operating_points_{}", plant.name);
         files.extend(plots::plot_ice_operating_points(dir, &stem, &ice, &sets).map_err(out)?);
-        files.extend(plots::plot_heatmaps(dir, &format!("maps_{}", plant.name), &map_slices(&plant.maps)).map_err(out)?);
+        files.extend(
+            plots::plot_heatmaps(
+                dir,
+                &format!("maps_{}", plant.name),
+                &map_slices(&plant.maps),
+            )
+            .map_err(out)?,
+        );
     }
     Ok(files)
 }
@@ -237,13 +291,27 @@ fn ice_efficiency(maps: &MapSet, lhv_j_per_kg: f64, temp_c: f64) -> plots::IceEf
     for &w in &omega {
         for &q in &torque {
             let eta = maps.ice.eval(w, q, ta.node(it)).map_or(f64::NAN, |o| {
-                if o.fuel_kg_s > 0.0 && q > 0.0 { (q * w / (o.fuel_kg_s * lhv_j_per_kg)).clamp(0.0, 1.0) } else { f64::NAN }
+                if o.fuel_kg_s > 0.0 && q > 0.0 {
+                    (q * w / (o.fuel_kg_s * lhv_j_per_kg)).clamp(0.0, 1.0)
+                } else {
+                    f64::NAN
+                }
             });
             efficiency.push(eta);
         }
     }
-    let full_load = omega.iter().map(|&w| (w, m.bounds(w, ta.node(it)).1)).filter(|p| p.1.is_finite()).collect();
-    plots::IceEfficiency { omega_rad_s: omega, torque_nm: torque, efficiency, full_load, coolant_c: ta.node(it) }
+    let full_load = omega
+        .iter()
+        .map(|&w| (w, m.bounds(w, ta.node(it)).1))
+        .filter(|p| p.1.is_finite())
+        .collect();
+    plots::IceEfficiency {
+        omega_rad_s: omega,
+        torque_nm: torque,
+        efficiency,
+        full_load,
+        coolant_c: ta.node(it),
+    }
 }
 
 /// Which map axis a slice holds fixed.
@@ -258,7 +326,14 @@ enum Fixed {
 /// A 2-D slice of a map against its load axis `z`, at the node nearest the
 /// fixed value of one of the other two axes; output `o` scaled by `scale`,
 /// NaN where infeasible.
-fn slice<const N: usize>(m: &Map3<N>, fixed: Fixed, o: usize, scale: f64, title: String, labels: [&str; 3]) -> plots::Heatmap {
+fn slice<const N: usize>(
+    m: &Map3<N>,
+    fixed: Fixed,
+    o: usize,
+    scale: f64,
+    title: String,
+    labels: [&str; 3],
+) -> plots::Heatmap {
     let [xa, ya, za] = m.axes();
     let (ny, nz) = (ya.len(), za.len());
     // The free axis and the flat (ix·ny + iy) line index of its i-th node.
@@ -276,7 +351,11 @@ fn slice<const N: usize>(m: &Map3<N>, fixed: Fixed, o: usize, scale: f64, title:
     for k in 0..free.len() {
         for iz in 0..nz {
             let i = line(k) * nz + iz;
-            values.push(if m.feasible()[i] { m.values()[i][o] * scale } else { f64::NAN });
+            values.push(if m.feasible()[i] {
+                m.values()[i][o] * scale
+            } else {
+                f64::NAN
+            });
         }
     }
     plots::Heatmap {
@@ -295,12 +374,40 @@ fn slice<const N: usize>(m: &Map3<N>, fixed: Fixed, o: usize, scale: f64, title:
 fn map_slices(maps: &MapSet) -> Vec<plots::Heatmap> {
     let hot = maps.ice.map().axes()[1].stop().min(90.0);
     let mut out = vec![
-        slice(maps.ice.map(), Fixed::Y(hot), 0, 1000.0, format!("f_ICE fuel flow at T = {hot:.0} °C"), ["ω_s [rad/s]", "τ_ICE [N·m]", "ṁ_f [g/s]"]),
-        slice(maps.em1.map(), Fixed::Y(0.5), 0, 100.0, "f_EM1 soc rate at soc = 0.5".into(), ["ω_s [rad/s]", "τ_EM1 [N·m]", "d soc/dt [%/s]"]),
-        slice(maps.trn.map(), Fixed::X(3.0), 1, 1.0, "f_trn shaft torque in gear 3".into(), ["v_veh [m/s]", "F_trn [N]", "τ_s [N·m]"]),
+        slice(
+            maps.ice.map(),
+            Fixed::Y(hot),
+            0,
+            1000.0,
+            format!("f_ICE fuel flow at T = {hot:.0} °C"),
+            ["ω_s [rad/s]", "τ_ICE [N·m]", "ṁ_f [g/s]"],
+        ),
+        slice(
+            maps.em1.map(),
+            Fixed::Y(0.5),
+            0,
+            100.0,
+            "f_EM1 soc rate at soc = 0.5".into(),
+            ["ω_s [rad/s]", "τ_EM1 [N·m]", "d soc/dt [%/s]"],
+        ),
+        slice(
+            maps.trn.map(),
+            Fixed::X(3.0),
+            1,
+            1.0,
+            "f_trn shaft torque in gear 3".into(),
+            ["v_veh [m/s]", "F_trn [N]", "τ_s [N·m]"],
+        ),
     ];
     if let Some(em2) = &maps.em2 {
-        out.push(slice(em2.map(), Fixed::Y(0.5), 0, 100.0, "f_EM2 soc rate at soc = 0.5".into(), ["v_veh [m/s]", "F_EM2 [N]", "d soc/dt [%/s]"]));
+        out.push(slice(
+            em2.map(),
+            Fixed::Y(0.5),
+            0,
+            100.0,
+            "f_EM2 soc rate at soc = 0.5".into(),
+            ["v_veh [m/s]", "F_EM2 [N]", "d soc/dt [%/s]"],
+        ));
     }
     out
 }

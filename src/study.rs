@@ -212,29 +212,42 @@ pub struct Study {
 impl Study {
     /// Reads, parses and validates a study file.
     pub fn load(path: &Path) -> Result<Study, Error> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::study(path, format!("cannot read: {e}")))?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| Error::study(path, format!("cannot read: {e}")))?;
         Self::from_toml(&text, path)
     }
 
     /// Parses and validates study text; `path` names the source in errors and
     /// anchors relative paths.
     pub fn from_toml(text: &str, path: &Path) -> Result<Study, Error> {
-        let file: StudyFile = toml::from_str(text).map_err(|e| Error::study(path, capsimo_plant::error::toml_error_message(text, &e)))?;
-        let study = Study { file, path: path.to_path_buf(), text: text.to_string() };
+        let file: StudyFile = toml::from_str(text)
+            .map_err(|e| Error::study(path, capsimo_plant::error::toml_error_message(text, &e)))?;
+        let study = Study {
+            file,
+            path: path.to_path_buf(),
+            text: text.to_string(),
+        };
         study.validate()?;
         Ok(study)
     }
 
     /// The folder relative paths are resolved against.
     pub fn base_dir(&self) -> PathBuf {
-        self.path.parent().map(Path::to_path_buf).unwrap_or_default()
+        self.path
+            .parent()
+            .map(Path::to_path_buf)
+            .unwrap_or_default()
     }
 
     /// A plant's file resolved against the study's folder (`None` when the
     /// entry has none).
     pub fn plant_path(&self, plant: &StudyPlant) -> Option<PathBuf> {
         let file = plant.file.as_ref()?;
-        Some(if file.is_absolute() { file.clone() } else { self.base_dir().join(file) })
+        Some(if file.is_absolute() {
+            file.clone()
+        } else {
+            self.base_dir().join(file)
+        })
     }
 
     /// The cycle argument resolved: a shipped name stays as it is, a path is
@@ -244,7 +257,11 @@ impl Study {
             return self.file.cycle.clone();
         }
         let p = Path::new(&self.file.cycle);
-        if p.is_absolute() { self.file.cycle.clone() } else { self.base_dir().join(p).display().to_string() }
+        if p.is_absolute() {
+            self.file.cycle.clone()
+        } else {
+            self.base_dir().join(p).display().to_string()
+        }
     }
 
     /// Start times of the first `n` intervals of the resampled cycle, s.
@@ -254,20 +271,42 @@ impl Study {
 
     /// The baseline as (plant index, case index).
     pub fn baseline(&self) -> Result<(usize, usize), Error> {
-        let Some(spec) = &self.file.baseline else { return Ok((0, 0)) };
+        let Some(spec) = &self.file.baseline else {
+            return Ok((0, 0));
+        };
         let bad = || {
             Error::study(
                 &self.path,
                 format!(
                     "baseline = \"{spec}\": expected \"plant/case\" naming one of the plants ({}) and cases ({})",
-                    self.file.plants.iter().map(|p| p.name.as_str()).collect::<Vec<_>>().join(", "),
-                    self.file.cases.iter().map(|c| c.name.as_str()).collect::<Vec<_>>().join(", ")
+                    self.file
+                        .plants
+                        .iter()
+                        .map(|p| p.name.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                    self.file
+                        .cases
+                        .iter()
+                        .map(|c| c.name.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
                 ),
             )
         };
         let (plant, case) = spec.split_once('/').ok_or_else(bad)?;
-        let p = self.file.plants.iter().position(|x| x.name == plant).ok_or_else(bad)?;
-        let c = self.file.cases.iter().position(|x| x.name == case).ok_or_else(bad)?;
+        let p = self
+            .file
+            .plants
+            .iter()
+            .position(|x| x.name == plant)
+            .ok_or_else(bad)?;
+        let c = self
+            .file
+            .cases
+            .iter()
+            .position(|x| x.name == case)
+            .ok_or_else(bad)?;
         Ok((p, c))
     }
 
@@ -285,10 +324,14 @@ impl Study {
         if f.cases.is_empty() {
             return Err(err("case", "[]".into(), "at least one [[case]] table"));
         }
-        unique_names(f.plants.iter().map(|p| p.name.as_str()), "plant.name").map_err(|m| Error::study(&self.path, m))?;
-        unique_names(f.cases.iter().map(|c| c.name.as_str()), "case.name").map_err(|m| Error::study(&self.path, m))?;
+        unique_names(f.plants.iter().map(|p| p.name.as_str()), "plant.name")
+            .map_err(|m| Error::study(&self.path, m))?;
+        unique_names(f.cases.iter().map(|c| c.name.as_str()), "case.name")
+            .map_err(|m| Error::study(&self.path, m))?;
         for plant in &f.plants {
-            let (Some(path), Some(file)) = (self.plant_path(plant), &plant.file) else { continue };
+            let (Some(path), Some(file)) = (self.plant_path(plant), &plant.file) else {
+                continue;
+            };
             if !path.is_file() {
                 return Err(err(
                     &format!("plant \"{}\" file", plant.name),
@@ -298,22 +341,38 @@ impl Study {
             }
         }
         if !(f.max_speed_error_kmh.is_finite() && f.max_speed_error_kmh > 0.0) {
-            return Err(err("max_speed_error_kmh", f.max_speed_error_kmh.to_string(), "a speed error > 0 km/h"));
+            return Err(err(
+                "max_speed_error_kmh",
+                f.max_speed_error_kmh.to_string(),
+                "a speed error > 0 km/h",
+            ));
         }
-        f.maps.validate().map_err(|e| Error::study(&self.path, format!("[maps]: {e}")))?;
+        f.maps
+            .validate()
+            .map_err(|e| Error::study(&self.path, format!("[maps]: {e}")))?;
         check_criterion(&f.criterion, "criterion").map_err(|m| Error::study(&self.path, m))?;
         for case in &f.cases {
             if !(case.t0_c.is_finite() && (-40.0..=130.0).contains(&case.t0_c)) {
-                return Err(err(&format!("case \"{}\" t0_c", case.name), case.t0_c.to_string(), "a coolant temperature in -40..=130 degC"));
+                return Err(err(
+                    &format!("case \"{}\" t0_c", case.name),
+                    case.t0_c.to_string(),
+                    "a coolant temperature in -40..=130 degC",
+                ));
             }
-            check_criterion(&case.criterion(&f.criterion), &format!("case \"{}\"", case.name))
-                .map_err(|m| Error::study(&self.path, m))?;
+            check_criterion(
+                &case.criterion(&f.criterion),
+                &format!("case \"{}\"", case.name),
+            )
+            .map_err(|m| Error::study(&self.path, m))?;
             let d = &f.dp;
             if case.t0_c < d.coolant_min_c || case.t0_c > d.coolant_max_c {
                 return Err(err(
                     &format!("case \"{}\" t0_c", case.name),
                     case.t0_c.to_string(),
-                    &format!("a temperature inside the DP grid dp.coolant_min_c..dp.coolant_max_c = {}..{} degC", d.coolant_min_c, d.coolant_max_c),
+                    &format!(
+                        "a temperature inside the DP grid dp.coolant_min_c..dp.coolant_max_c = {}..{} degC",
+                        d.coolant_min_c, d.coolant_max_c
+                    ),
                 ));
             }
         }
@@ -327,10 +386,14 @@ fn unique_names<'a>(names: impl Iterator<Item = &'a str>, key: &str) -> Result<(
     let mut seen = std::collections::BTreeSet::new();
     for name in names {
         if name.is_empty() || name.contains('/') {
-            return Err(format!("{key} = \"{name}\": expected a non-empty name without '/'"));
+            return Err(format!(
+                "{key} = \"{name}\": expected a non-empty name without '/'"
+            ));
         }
         if !seen.insert(name) {
-            return Err(format!("{key} = \"{name}\": expected unique names, this one is repeated"));
+            return Err(format!(
+                "{key} = \"{name}\": expected unique names, this one is repeated"
+            ));
         }
     }
     Ok(())
@@ -346,11 +409,16 @@ fn check_criterion(c: &Criterion, table: &str) -> Result<(), String> {
     ];
     for (key, value) in weights {
         if !(value.is_finite() && value >= 0.0) {
-            return Err(format!("{table}.{key} = {value}: expected a finite weight >= 0"));
+            return Err(format!(
+                "{table}.{key} = {value}: expected a finite weight >= 0"
+            ));
         }
     }
     if c.c1_fuel_per_kg <= 0.0 {
-        return Err(format!("{table}.c1_fuel_per_kg = {}: expected a fuel weight > 0", c.c1_fuel_per_kg));
+        return Err(format!(
+            "{table}.c1_fuel_per_kg = {}: expected a fuel weight > 0",
+            c.c1_fuel_per_kg
+        ));
     }
     if !(0.0 < c.soc_min && c.soc_min < c.soc_max && c.soc_max < 1.0) {
         return Err(format!(
@@ -359,22 +427,35 @@ fn check_criterion(c: &Criterion, table: &str) -> Result<(), String> {
         ));
     }
     if !(c.soc0 > 0.0 && c.soc0 < 1.0) {
-        return Err(format!("{table}.soc0 = {}: expected an initial soc in (0, 1)", c.soc0));
+        return Err(format!(
+            "{table}.soc0 = {}: expected an initial soc in (0, 1)",
+            c.soc0
+        ));
     }
     if !(c.final_soc_tolerance.is_finite() && c.final_soc_tolerance > 0.0) {
-        return Err(format!("{table}.final_soc_tolerance = {}: expected a tolerance > 0", c.final_soc_tolerance));
+        return Err(format!(
+            "{table}.final_soc_tolerance = {}: expected a tolerance > 0",
+            c.final_soc_tolerance
+        ));
     }
     Ok(())
 }
 
 fn check_dp(d: &DpGrids, c: &Criterion) -> Result<(), String> {
     if !(0.0 <= d.soc_min && d.soc_min < d.soc_max && d.soc_max <= 1.0) {
-        return Err(format!("dp.soc_min, soc_max = {}, {}: expected 0 <= soc_min < soc_max <= 1", d.soc_min, d.soc_max));
+        return Err(format!(
+            "dp.soc_min, soc_max = {}, {}: expected 0 <= soc_min < soc_max <= 1",
+            d.soc_min, d.soc_max
+        ));
     }
     if c.soc0 < d.soc_min || c.soc0 > d.soc_max {
-        return Err(format!("criterion.soc0 = {}: expected inside the DP grid {}..{}", c.soc0, d.soc_min, d.soc_max));
+        return Err(format!(
+            "criterion.soc0 = {}: expected inside the DP grid {}..{}",
+            c.soc0, d.soc_min, d.soc_max
+        ));
     }
-    if !(d.coolant_min_c < d.coolant_max_c && d.coolant_min_c >= -40.0 && d.coolant_max_c <= 130.0) {
+    if !(d.coolant_min_c < d.coolant_max_c && d.coolant_min_c >= -40.0 && d.coolant_max_c <= 130.0)
+    {
         return Err(format!(
             "dp.coolant_min_c, coolant_max_c = {}, {}: expected -40 <= min < max <= 130 degC",
             d.coolant_min_c, d.coolant_max_c
@@ -393,7 +474,10 @@ fn check_dp(d: &DpGrids, c: &Criterion) -> Result<(), String> {
         }
     }
     if !(d.memory_limit_gib.is_finite() && d.memory_limit_gib > 0.0) {
-        return Err(format!("dp.memory_limit_gib = {}: expected a limit > 0 GiB", d.memory_limit_gib));
+        return Err(format!(
+            "dp.memory_limit_gib = {}: expected a limit > 0 GiB",
+            d.memory_limit_gib
+        ));
     }
     Ok(())
 }
@@ -468,22 +552,55 @@ c4_gear_shift = 0.0
         assert!(m.contains("unknown field `c9`"), "{m}");
         assert!(m.contains("line 16"), "{m}");
         assert!(m.contains("study.toml"), "{m}");
-        let m = message(&GOOD.replace("t0_c = 30.0\n\n[[case]]", "t0_c = 30.0\ncolour = 1\n\n[[case]]"));
+        let m = message(&GOOD.replace(
+            "t0_c = 30.0\n\n[[case]]",
+            "t0_c = 30.0\ncolour = 1\n\n[[case]]",
+        ));
         assert!(m.contains("unknown field `colour`"), "{m}");
     }
 
     #[test]
     fn bad_values_name_key_value_and_expectation() {
         let cases = [
-            (GOOD.replace("name = \"t\"", "name = \"t\"\nstep_s = -1"), "step_s = -1"),
-            (GOOD.replace("c3_engine_switch = 1.0", "c3_engine_switch = -1.0"), "criterion.c3_engine_switch = -1"),
-            (GOOD.replace("c3_engine_switch = 1.0", "soc_min = 0.7"), "soc_min, soc_max = 0.7, 0.6"),
-            (GOOD.replace("t0_c = 30.0\n\n", "t0_c = 300.0\n\n"), "case \"cold\" t0_c = 300"),
-            (GOOD.replace("t0_c = 30.0\n\n", "t0_c = 15.0\n\n"), "inside the DP grid"),
-            (GOOD.replace("baseline = \"b/cold\"", "baseline = \"c/cold\""), "baseline = \"c/cold\""),
-            (GOOD.replace("name = \"b\"", "name = \"a\""), "plant.name = \"a\": expected unique"),
-            (GOOD.replace("file = \"a.toml\"\n\n[[plant]]", "file = \"missing.toml\"\n\n[[plant]]"), "an existing plant file"),
-            (format!("{GOOD}\n[dp]\nsoc_points = 1\n"), "dp.soc_points = 1"),
+            (
+                GOOD.replace("name = \"t\"", "name = \"t\"\nstep_s = -1"),
+                "step_s = -1",
+            ),
+            (
+                GOOD.replace("c3_engine_switch = 1.0", "c3_engine_switch = -1.0"),
+                "criterion.c3_engine_switch = -1",
+            ),
+            (
+                GOOD.replace("c3_engine_switch = 1.0", "soc_min = 0.7"),
+                "soc_min, soc_max = 0.7, 0.6",
+            ),
+            (
+                GOOD.replace("t0_c = 30.0\n\n", "t0_c = 300.0\n\n"),
+                "case \"cold\" t0_c = 300",
+            ),
+            (
+                GOOD.replace("t0_c = 30.0\n\n", "t0_c = 15.0\n\n"),
+                "inside the DP grid",
+            ),
+            (
+                GOOD.replace("baseline = \"b/cold\"", "baseline = \"c/cold\""),
+                "baseline = \"c/cold\"",
+            ),
+            (
+                GOOD.replace("name = \"b\"", "name = \"a\""),
+                "plant.name = \"a\": expected unique",
+            ),
+            (
+                GOOD.replace(
+                    "file = \"a.toml\"\n\n[[plant]]",
+                    "file = \"missing.toml\"\n\n[[plant]]",
+                ),
+                "an existing plant file",
+            ),
+            (
+                format!("{GOOD}\n[dp]\nsoc_points = 1\n"),
+                "dp.soc_points = 1",
+            ),
         ];
         for (text, expected) in cases {
             let m = message(&text);

@@ -7,7 +7,10 @@
 //! loop, so EM1 takes the remainder of the shaft torque and the brakes the
 //! rest. Fuel and final soc are compared with the QS model's prediction.
 
-use capsimo_plant::{Cycle, Enables, InitialState, PlantFactory, PlantInfo, PlantInputs, SplitCommand, check_observation};
+use capsimo_plant::{
+    Cycle, Enables, InitialState, PlantFactory, PlantInfo, PlantInputs, SplitCommand,
+    check_observation,
+};
 
 use crate::error::Error;
 use crate::pipeline::Trajectory;
@@ -36,7 +39,11 @@ pub struct Replay {
 impl Replay {
     /// Fills the comparison with the QS prediction (fuel g, final soc).
     pub fn set_reference(&mut self, qs_fuel_g: f64, qs_soc_final: f64) {
-        self.discrepancy_pct = if qs_fuel_g > 0.0 { (self.fuel_g - qs_fuel_g) / qs_fuel_g * 100.0 } else { 0.0 };
+        self.discrepancy_pct = if qs_fuel_g > 0.0 {
+            (self.fuel_g - qs_fuel_g) / qs_fuel_g * 100.0
+        } else {
+            0.0
+        };
         self.soc_difference = self.soc_final - qs_soc_final;
     }
 }
@@ -56,7 +63,10 @@ pub fn forced_inputs(traj: &Trajectory, k: usize, info: &PlantInfo) -> PlantInpu
         SplitCommand::default()
     };
     PlantInputs {
-        enables: Enables { ice: on || info.split_commands, ..Enables::ALL },
+        enables: Enables {
+            ice: on || info.split_commands,
+            ..Enables::ALL
+        },
         gear_hold: Some(gear),
         split,
         ..PlantInputs::default()
@@ -64,10 +74,21 @@ pub fn forced_inputs(traj: &Trajectory, k: usize, info: &PlantInfo) -> PlantInpu
 }
 
 /// Replays `traj` (on `cycle`, resampled at the study's step) in a fresh plant.
-pub fn replay(factory: &dyn PlantFactory, cycle: &Cycle, traj: &Trajectory, info: &PlantInfo, t0_c: f64, soc0: f64) -> Result<Replay, Error> {
+pub fn replay(
+    factory: &dyn PlantFactory,
+    cycle: &Cycle,
+    traj: &Trajectory,
+    info: &PlantInfo,
+    t0_c: f64,
+    soc0: f64,
+) -> Result<Replay, Error> {
     let mut plant = factory.create()?;
     let t = cycle.time_s();
-    plant.reset(&InitialState { soc: soc0, coolant_temp_c: t0_c, v_veh_mps: cycle.speed_mps()[0] })?;
+    plant.reset(&InitialState {
+        soc: soc0,
+        coolant_temp_c: t0_c,
+        v_veh_mps: cycle.speed_mps()[0],
+    })?;
     let mut last = plant.observe();
     let (mut fuel, mut max_err) = (0.0, 0.0_f64);
     let intervals = traj.gear.len().min(t.len() - 1);

@@ -24,12 +24,24 @@ fn shipped_cycles_match_published_statistics() {
         assert_eq!(c.len(), samples, "{name} samples");
         assert_eq!(c.duration_s(), duration, "{name} duration");
         let d = c.distance_m() / 1000.0;
-        assert!((d - distance_km).abs() <= tol_km, "{name}: {d} km vs {distance_km}");
-        assert!((kmh(c.max_speed_mps()) - vmax_kmh).abs() < 0.06, "{name}: {} km/h", kmh(c.max_speed_mps()));
+        assert!(
+            (d - distance_km).abs() <= tol_km,
+            "{name}: {d} km vs {distance_km}"
+        );
+        assert!(
+            (kmh(c.max_speed_mps()) - vmax_kmh).abs() < 0.06,
+            "{name}: {} km/h",
+            kmh(c.max_speed_mps())
+        );
         assert!(c.grade().iter().all(|&g| g == 0.0), "{name} is flat");
     }
     let names: Vec<_> = Cycle::shipped_names().collect();
-    assert_eq!(names, ["nedc", "wltc_3b", "udds", "ftp75", "hwfet", "us06", "jp_10_15"]);
+    assert_eq!(
+        names,
+        [
+            "nedc", "wltc_3b", "udds", "ftp75", "hwfet", "us06", "jp_10_15"
+        ]
+    );
 }
 
 #[test]
@@ -41,7 +53,12 @@ fn nedc_mean_speed_is_33_6_kmh() {
 #[test]
 fn wltc_3b_phases_match_the_regulation() {
     // Phase boundaries (s) and published distance (km) / peak speed (km/h).
-    let phases = [(0.0, 589.0, 3.095, 56.5), (589.0, 1022.0, 4.756, 76.6), (1022.0, 1477.0, 7.162, 97.4), (1477.0, 1800.0, 8.254, 131.3)];
+    let phases = [
+        (0.0, 589.0, 3.095, 56.5),
+        (589.0, 1022.0, 4.756, 76.6),
+        (1022.0, 1477.0, 7.162, 97.4),
+        (1477.0, 1800.0, 8.254, 131.3),
+    ];
     let c = Cycle::shipped("wltc_3b").unwrap();
     for (start, end, distance_km, peak_kmh) in phases {
         let mut d = 0.0;
@@ -53,8 +70,16 @@ fn wltc_3b_phases_match_the_regulation() {
                 peak = peak.max(c.speed_mps()[i]);
             }
         }
-        assert!((d / 1000.0 - distance_km).abs() < 0.01, "phase {start}-{end}: {} km", d / 1000.0);
-        assert!((kmh(peak) - peak_kmh).abs() < 0.1, "phase {start}-{end}: {} km/h", kmh(peak));
+        assert!(
+            (d / 1000.0 - distance_km).abs() < 0.01,
+            "phase {start}-{end}: {} km",
+            d / 1000.0
+        );
+        assert!(
+            (kmh(peak) - peak_kmh).abs() < 0.1,
+            "phase {start}-{end}: {} km/h",
+            kmh(peak)
+        );
     }
 }
 
@@ -67,7 +92,11 @@ fn ftp75_is_udds_plus_the_first_505_s() {
         assert_eq!(ftp.speed_mps()[i], udds.speed_mps()[i]);
     }
     for i in 0..=505 {
-        assert_eq!(ftp.speed_mps()[udds.len() - 1 + i], udds.speed_mps()[i], "repeat sample {i}");
+        assert_eq!(
+            ftp.speed_mps()[udds.len() - 1 + i],
+            udds.speed_mps()[i],
+            "repeat sample {i}"
+        );
     }
     // Published FTP-75 distance: 17.77 km (11.04 mi).
     assert!((ftp.distance_m() / 1000.0 - 17.77).abs() < 0.01);

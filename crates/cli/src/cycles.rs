@@ -49,9 +49,17 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     for r in &rows {
         println!(
             "{:<10} {:>7} {:>10.0} {:>13.3} {:>13.1} {:>14.1}  {}",
-            r.name, r.samples, r.duration_s, r.distance_km, r.max_speed_kmh, r.mean_speed_kmh, r.description
+            r.name,
+            r.samples,
+            r.duration_s,
+            r.distance_km,
+            r.max_speed_kmh,
+            r.mean_speed_kmh,
+            r.description
         );
     }
-    println!("\nUser cycles: a CSV file with columns time (s), speed (m/s) and optional grade (rise/run).");
+    println!(
+        "\nUser cycles: a CSV file with columns time (s), speed (m/s) and optional grade (rise/run)."
+    );
     Ok(())
 }

@@ -4,7 +4,10 @@ use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
 use anyhow::Context;
-use capsimo_qsmodel::{GenerationObserver, GenerationReport, GeneratorOptions, MapGenerator, MapGrids, MapKind, MapStats, Mode};
+use capsimo_qsmodel::{
+    GenerationObserver, GenerationReport, GeneratorOptions, MapGenerator, MapGrids, MapKind,
+    MapStats, Mode,
+};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde::Serialize;
 
@@ -49,20 +52,28 @@ struct Summary<'a> {
 
 /// The plant file and map grids named by the input file.
 fn resolve(input: &Path) -> anyhow::Result<(PathBuf, MapGrids)> {
-    let text = std::fs::read_to_string(input).with_context(|| format!("cannot read {}", input.display()))?;
-    let table: toml::Table = toml::from_str(&text).with_context(|| format!("{} is not valid TOML", input.display()))?;
+    let text = std::fs::read_to_string(input)
+        .with_context(|| format!("cannot read {}", input.display()))?;
+    let table: toml::Table =
+        toml::from_str(&text).with_context(|| format!("{} is not valid TOML", input.display()))?;
     if !table.contains_key("maps") && !table.contains_key("plant") {
         return Ok((input.to_path_buf(), MapGrids::default()));
     }
     let plant = table
         .get("plant")
         .and_then(|p| p.as_str())
-        .with_context(|| format!("{}: a study file needs `plant = \"path/to/plant.toml\"`", input.display()))?;
+        .with_context(|| {
+            format!(
+                "{}: a study file needs `plant = \"path/to/plant.toml\"`",
+                input.display()
+            )
+        })?;
     let plant = input.parent().unwrap_or(Path::new(".")).join(plant);
     let grids = match table.get("maps") {
         Some(maps) => {
             let text = toml::to_string(maps)?;
-            MapGrids::from_toml_str(&text).with_context(|| format!("{}: [maps]", input.display()))?
+            MapGrids::from_toml_str(&text)
+                .with_context(|| format!("{}: [maps]", input.display()))?
         }
         None => MapGrids::default(),
     };
@@ -95,7 +106,11 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         Some(horizon_s) => Mode::FixedHorizon { horizon_s },
         None => Mode::Adaptive,
     };
-    let options = GeneratorOptions { mode, threads: args.threads, fail_on_unsettled: args.strict };
+    let options = GeneratorOptions {
+        mode,
+        threads: args.threads,
+        fail_on_unsettled: args.strict,
+    };
     let generator = MapGenerator::new(factory.as_ref(), grids, options)?;
     let plant = generator.plant_info().name.clone();
     let bar = ProgressBar::with_draw_target(Some(0), ProgressDrawTarget::stderr());
@@ -107,7 +122,10 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             .unwrap_or_else(|_| ProgressStyle::default_bar())
             .progress_chars("=> "),
     );
-    let observer = Bar { bar, total: Mutex::new(0) };
+    let observer = Bar {
+        bar,
+        total: Mutex::new(0),
+    };
     let (maps, report) = generator.generate(&observer)?;
     observer.bar.finish_and_clear();
     maps.save(&args.output, Some(&report))?;
@@ -136,7 +154,10 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
 
 fn print_table(plant: &str, output: &Path, report: &GenerationReport, has_em2: bool) {
     println!("maps of {plant} -> {}", output.display());
-    println!("{:<11}{:>8}{:>9}{:>11}{:>10}{:>13}{:>9}", "map", "points", "settled", "infeasible", "unsettled", "simulated s", "wall s");
+    println!(
+        "{:<11}{:>8}{:>9}{:>11}{:>10}{:>13}{:>9}",
+        "map", "points", "settled", "infeasible", "unsettled", "simulated s", "wall s"
+    );
     for kind in MapKind::ALL {
         if kind == MapKind::Em2 && !has_em2 {
             println!("{:<11}{:>8}", "em2", "- (no EM2)");
@@ -154,8 +175,14 @@ fn print_table(plant: &str, output: &Path, report: &GenerationReport, has_em2: b
             s.wall_s
         );
     }
-    println!("total simulated {:.0} s, wall {:.2} s", report.simulated_s_total, report.wall_s);
+    println!(
+        "total simulated {:.0} s, wall {:.2} s",
+        report.simulated_s_total, report.wall_s
+    );
     for u in &report.unsettled {
-        println!("unsettled: {} at {} (`{}` kept moving)", u.map, u.point, u.signal);
+        println!(
+            "unsettled: {} at {} (`{}` kept moving)",
+            u.map, u.point, u.signal
+        );
     }
 }

@@ -48,7 +48,10 @@ struct Progress {
 impl RunObserver for Progress {
     fn stage(&self, stage: &str, what: &str) {
         if !self.quiet {
-            eprintln!("[{:>7.1} s] {stage:<6} {what}", self.start.elapsed().as_secs_f64());
+            eprintln!(
+                "[{:>7.1} s] {stage:<6} {what}",
+                self.start.elapsed().as_secs_f64()
+            );
         }
     }
 }
@@ -61,11 +64,19 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     }
     if let Some(dir) = &args.plots {
         // The plot folder is created if missing.
-        std::fs::create_dir_all(dir).map_err(|e| anyhow::anyhow!("{}: cannot create the plot folder: {e}", dir.display()))?;
+        std::fs::create_dir_all(dir).map_err(|e| {
+            anyhow::anyhow!("{}: cannot create the plot folder: {e}", dir.display())
+        })?;
         capsimo::results::check_output(&dir.join("trajectories.png"))?;
     }
-    let options = RunOptions { cache_dir: args.cache_dir.clone(), no_cache: args.no_cache };
-    let progress = Progress { quiet: args.quiet, start: std::time::Instant::now() };
+    let options = RunOptions {
+        cache_dir: args.cache_dir.clone(),
+        no_cache: args.no_cache,
+    };
+    let progress = Progress {
+        quiet: args.quiet,
+        start: std::time::Instant::now(),
+    };
     let results = run_study(&study, &options, &progress)?;
     if let Some(path) = &args.output {
         capsimo::results::write_hdf5(&results, path)?;
@@ -79,7 +90,10 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         }
     }
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&capsimo::report::summary_json(&results))?);
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&capsimo::report::summary_json(&results))?
+        );
     } else {
         println!("{}", capsimo::report::details(&results));
         println!("{}", capsimo::report::table1(&results));
@@ -97,7 +111,8 @@ pub fn check(args: &CheckArgs) -> anyhow::Result<()> {
         println!("{}: valid", args.study.display());
         println!(
             "DP per case: {} states x {} stages, about {:.0} MiB and {:.1e} state-control evaluations (~{:.0} s on 2 cores); {} cases",
-            estimate["dp_states"], estimate["dp_stages"],
+            estimate["dp_states"],
+            estimate["dp_stages"],
             estimate["dp_memory_bytes"].as_f64().unwrap_or(0.0) / f64::from(1u32 << 20),
             estimate["dp_evaluations"].as_f64().unwrap_or(0.0),
             estimate["dp_seconds_estimate"].as_f64().unwrap_or(0.0),

@@ -55,14 +55,25 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     if let Some(out) = &args.out {
         trajectory::check_extension(out)?;
     }
-    let init = InitialState { soc: args.soc0, coolant_temp_c: args.t0_c, v_veh_mps: 0.0 };
+    let init = InitialState {
+        soc: args.soc0,
+        coolant_temp_c: args.t0_c,
+        v_veh_mps: 0.0,
+    };
     let mut plant = factory.create()?;
     let start = Instant::now();
     let run = simulate_cycle(plant.as_mut(), &cycle, &init, &SimulateOptions::default())
-        .with_context(|| format!("simulating `{}` over `{}`", args.plant.display(), cycle.name()))?;
+        .with_context(|| {
+            format!(
+                "simulating `{}` over `{}`",
+                args.plant.display(),
+                cycle.name()
+            )
+        })?;
     let wall_s = start.elapsed().as_secs_f64();
     if let Some(out) = &args.out {
-        trajectory::write(out, &run, &plant.info().name).with_context(|| format!("writing {}", out.display()))?;
+        trajectory::write(out, &run, &plant.info().name)
+            .with_context(|| format!("writing {}", out.display()))?;
     }
     let summary = Summary {
         plant: plant.info().name,
@@ -83,11 +94,20 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     }
     println!("plant               {}", summary.plant);
     println!("cycle               {}", summary.cycle);
-    println!("fuel                {:.1} g  ({:.2} L/100 km)", summary.fuel_g, summary.fuel_l_per_100km);
+    println!(
+        "fuel                {:.1} g  ({:.2} L/100 km)",
+        summary.fuel_g, summary.fuel_l_per_100km
+    );
     println!("distance            {:.3} km", summary.distance_km);
-    println!("soc                 {:.3} -> {:.3}", summary.soc0, summary.soc_final);
+    println!(
+        "soc                 {:.3} -> {:.3}",
+        summary.soc0, summary.soc_final
+    );
     println!("coolant start       {:.1} degC", summary.t0_c);
-    println!("max |v - v_dem|     {:.2} km/h at t = {:.0} s", summary.max_speed_error_kmh, summary.max_speed_error_t_s);
+    println!(
+        "max |v - v_dem|     {:.2} km/h at t = {:.0} s",
+        summary.max_speed_error_kmh, summary.max_speed_error_t_s
+    );
     println!("wall time           {:.3} s", summary.wall_s);
     Ok(())
 }

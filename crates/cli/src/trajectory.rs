@@ -16,10 +16,18 @@ enum Format {
 }
 
 fn format_of(path: &Path) -> anyhow::Result<Format> {
-    match path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
+    match path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .as_deref()
+    {
         Some("csv") => Ok(Format::Csv),
         Some("h5" | "hdf5") => Ok(Format::Hdf5),
-        _ => bail!("{}: unknown output format: expected a .csv, .h5 or .hdf5 file", path.display()),
+        _ => bail!(
+            "{}: unknown output format: expected a .csv, .h5 or .hdf5 file",
+            path.display()
+        ),
     }
 }
 
@@ -57,16 +65,26 @@ pub fn write(path: &Path, run: &CycleRun, plant: &str) -> anyhow::Result<()> {
         let _ = std::fs::remove_file(&tmp);
         return Err(e);
     }
-    std::fs::rename(&tmp, path).with_context(|| format!("renaming {} to {}", tmp.display(), path.display())).inspect_err(|_| {
-        let _ = std::fs::remove_file(&tmp);
-    })
+    std::fs::rename(&tmp, path)
+        .with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))
+        .inspect_err(|_| {
+            let _ = std::fs::remove_file(&tmp);
+        })
 }
 
 fn write_csv(path: &Path, run: &CycleRun, plant: &str) -> anyhow::Result<()> {
-    let file = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
+    let file =
+        std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
     let mut w = std::io::BufWriter::new(file);
-    writeln!(w, "# capsimo simulate: plant {plant}, cycle {}, soc0 {}, T0 {} degC", run.cycle, run.init.soc, run.init.coolant_temp_c)?;
-    let header: Vec<String> = columns().iter().map(|(n, u)| format!("{n} [{u}]")).collect();
+    writeln!(
+        w,
+        "# capsimo simulate: plant {plant}, cycle {}, soc0 {}, T0 {} degC",
+        run.cycle, run.init.soc, run.init.coolant_temp_c
+    )?;
+    let header: Vec<String> = columns()
+        .iter()
+        .map(|(n, u)| format!("{n} [{u}]"))
+        .collect();
     writeln!(w, "{}", header.join(","))?;
     for row in rows(run) {
         let cells: Vec<String> = row.iter().map(|v| format!("{v}")).collect();
@@ -81,21 +99,36 @@ fn write_hdf5(path: &Path, run: &CycleRun, plant: &str) -> anyhow::Result<()> {
     use hdf5::types::VarLenUnicode;
     let file = hdf5::File::create(path).with_context(|| format!("creating {}", path.display()))?;
     let attr_str = |loc: &hdf5::Location, name: &str, value: &str| -> anyhow::Result<()> {
-        let v: VarLenUnicode = value.parse().map_err(|e| anyhow::anyhow!("attribute {name}: {e:?}"))?;
-        loc.new_attr::<VarLenUnicode>().create(name)?.write_scalar(&v)?;
+        let v: VarLenUnicode = value
+            .parse()
+            .map_err(|e| anyhow::anyhow!("attribute {name}: {e:?}"))?;
+        loc.new_attr::<VarLenUnicode>()
+            .create(name)?
+            .write_scalar(&v)?;
         Ok(())
     };
     attr_str(&file, "plant", plant)?;
     attr_str(&file, "cycle", &run.cycle)?;
-    file.new_attr::<f64>().create("soc0")?.write_scalar(&run.init.soc)?;
-    file.new_attr::<f64>().create("t0_degC")?.write_scalar(&run.init.coolant_temp_c)?;
-    file.new_attr::<f64>().create("fuel_kg")?.write_scalar(&run.fuel_kg)?;
-    file.new_attr::<f64>().create("distance_m")?.write_scalar(&run.distance_m)?;
+    file.new_attr::<f64>()
+        .create("soc0")?
+        .write_scalar(&run.init.soc)?;
+    file.new_attr::<f64>()
+        .create("t0_degC")?
+        .write_scalar(&run.init.coolant_temp_c)?;
+    file.new_attr::<f64>()
+        .create("fuel_kg")?
+        .write_scalar(&run.fuel_kg)?;
+    file.new_attr::<f64>()
+        .create("distance_m")?
+        .write_scalar(&run.distance_m)?;
     let group = file.create_group("demand")?;
     let data: Vec<Vec<f64>> = rows(run).collect();
     for (j, (name, unit)) in columns().iter().enumerate() {
         let column: Vec<f64> = data.iter().map(|r| r[j]).collect();
-        let ds = group.new_dataset_builder().with_data(&column).create(*name)?;
+        let ds = group
+            .new_dataset_builder()
+            .with_data(&column)
+            .create(*name)?;
         attr_str(&ds, "units", unit)?;
     }
     file.flush()?;

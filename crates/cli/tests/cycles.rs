@@ -3,13 +3,20 @@
 use std::process::Command;
 
 fn capsimo(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_capsimo")).args(args).output().expect("run capsimo")
+    Command::new(env!("CARGO_BIN_EXE_capsimo"))
+        .args(args)
+        .output()
+        .expect("run capsimo")
 }
 
 #[test]
 fn cycles_json_lists_every_shipped_cycle_with_statistics() {
     let out = capsimo(&["cycles", "--json"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let rows: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let rows = rows.as_array().unwrap();
     assert_eq!(rows.len(), 7);
@@ -22,7 +29,13 @@ fn cycles_json_lists_every_shipped_cycle_with_statistics() {
     assert_eq!(wltc["duration_s"], 1800.0);
     assert!((wltc["distance_km"].as_f64().unwrap() - 23.27).abs() < 0.005);
     for r in rows {
-        for key in ["name", "samples", "duration_s", "distance_km", "max_speed_kmh"] {
+        for key in [
+            "name",
+            "samples",
+            "duration_s",
+            "distance_km",
+            "max_speed_kmh",
+        ] {
             assert!(!r[key].is_null(), "{key} missing in {r}");
         }
     }
@@ -33,15 +46,26 @@ fn cycles_table_is_readable() {
     let out = capsimo(&["cycles"]);
     assert!(out.status.success());
     let text = String::from_utf8(out.stdout).unwrap();
-    assert!(text.contains("nedc") && text.contains("distance km"), "{text}");
+    assert!(
+        text.contains("nedc") && text.contains("distance km"),
+        "{text}"
+    );
 }
 
 #[test]
 fn help_is_available_for_every_subcommand() {
-    for sub in [vec!["--help"], vec!["cycles", "--help"], vec!["simulate", "--help"], vec!["maps", "--help"]] {
+    for sub in [
+        vec!["--help"],
+        vec!["cycles", "--help"],
+        vec!["simulate", "--help"],
+        vec!["maps", "--help"],
+    ] {
         let out = capsimo(&sub);
         assert!(out.status.success(), "{sub:?}");
-        assert!(String::from_utf8_lossy(&out.stdout).contains("Usage"), "{sub:?}");
+        assert!(
+            String::from_utf8_lossy(&out.stdout).contains("Usage"),
+            "{sub:?}"
+        );
     }
 }
 

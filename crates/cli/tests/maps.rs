@@ -13,14 +13,27 @@ fn maps_json_lists_every_map_and_writes_a_loadable_file() {
         .args(["--json", "--quiet"])
         .output()
         .unwrap();
-    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
     for map in ["ice", "em1", "trn"] {
-        for key in ["points", "settled", "infeasible", "unsettled", "simulated_s"] {
+        for key in [
+            "points",
+            "settled",
+            "infeasible",
+            "unsettled",
+            "simulated_s",
+        ] {
             assert!(v["maps"][map][key].is_number(), "{map}.{key} in {v}");
         }
     }
-    assert!(v["maps"].get("em2").is_none(), "the mild plant has no f_EM2");
+    assert!(
+        v["maps"].get("em2").is_none(),
+        "the mild plant has no f_EM2"
+    );
     assert!(v["simulated_s_total"].as_f64().unwrap() > 0.0);
     assert!(v["wall_s"].is_number());
     let maps = capsimo::qsmodel::MapSet::load(&out).unwrap();
@@ -34,7 +47,11 @@ fn a_bad_maps_table_is_a_clear_error() {
     let dir = tempfile::tempdir().unwrap();
     let study = dir.path().join("study.toml");
     let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
-    std::fs::write(&study, format!("plant = \"{root}/plants/compact-mild.toml\"\n[maps.ice]\nomega_rpm = 3\n")).unwrap();
+    std::fs::write(
+        &study,
+        format!("plant = \"{root}/plants/compact-mild.toml\"\n[maps.ice]\nomega_rpm = 3\n"),
+    )
+    .unwrap();
     let output = Command::new(env!("CARGO_BIN_EXE_capsimo"))
         .args(["maps"])
         .arg(&study)

@@ -6,7 +6,10 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 fn capsimo(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_capsimo")).args(args).output().expect("run capsimo")
+    Command::new(env!("CARGO_BIN_EXE_capsimo"))
+        .args(args)
+        .output()
+        .expect("run capsimo")
 }
 
 fn root() -> PathBuf {
@@ -28,7 +31,10 @@ fn fails_with(args: &[&str], expected: &[&str]) {
     assert!(!out.status.success(), "{args:?} succeeded");
     let err = String::from_utf8_lossy(&out.stderr);
     for e in expected {
-        assert!(err.contains(e), "expected `{e}` in stderr of {args:?}:\n{err}");
+        assert!(
+            err.contains(e),
+            "expected `{e}` in stderr of {args:?}:\n{err}"
+        );
     }
 }
 
@@ -37,7 +43,11 @@ fn check_validates_and_estimates() {
     let dir = tempfile::tempdir().unwrap();
     let s = study(dir.path(), |t| t);
     let out = capsimo(&["check", s.to_str().unwrap(), "--json"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["cases"], 3);
     assert_eq!(v["dp_stages"], 2 * 1180);
@@ -48,8 +58,13 @@ fn check_validates_and_estimates() {
 #[test]
 fn unknown_keys_are_named_with_file_and_line() {
     let dir = tempfile::tempdir().unwrap();
-    let s = study(dir.path(), |t| t.replace("step_s = 1.0", "step_s = 1.0\nstepsize = 2"));
-    fails_with(&["check", s.to_str().unwrap()], &["study.toml", "unknown field `stepsize`", "line 15"]);
+    let s = study(dir.path(), |t| {
+        t.replace("step_s = 1.0", "step_s = 1.0\nstepsize = 2")
+    });
+    fails_with(
+        &["check", s.to_str().unwrap()],
+        &["study.toml", "unknown field `stepsize`", "line 15"],
+    );
     fails_with(&["run", s.to_str().unwrap()], &["unknown field `stepsize`"]);
 }
 
@@ -57,21 +72,45 @@ fn unknown_keys_are_named_with_file_and_line() {
 fn a_grid_too_large_is_refused_before_any_work() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("results.h5");
-    let s = study(dir.path(), |t| t.replace("soc_points = 61", "soc_points = 2001").replace("memory_limit_gib = 8.0", "memory_limit_gib = 1.0"));
-    fails_with(&["check", s.to_str().unwrap()], &["DP grid too large", "soc 2001", "dp.memory_limit_gib = 1"]);
+    let s = study(dir.path(), |t| {
+        t.replace("soc_points = 61", "soc_points = 2001")
+            .replace("memory_limit_gib = 8.0", "memory_limit_gib = 1.0")
+    });
+    fails_with(
+        &["check", s.to_str().unwrap()],
+        &["DP grid too large", "soc 2001", "dp.memory_limit_gib = 1"],
+    );
     let t0 = std::time::Instant::now();
-    fails_with(&["run", s.to_str().unwrap(), "-o", out.to_str().unwrap()], &["DP grid too large"]);
+    fails_with(
+        &["run", s.to_str().unwrap(), "-o", out.to_str().unwrap()],
+        &["DP grid too large"],
+    );
     assert!(t0.elapsed().as_secs() < 20, "refused only after simulating");
     assert!(!out.exists());
-    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "only the study file is left");
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        1,
+        "only the study file is left"
+    );
 }
 
 #[test]
 fn a_cycle_the_plant_cannot_follow_names_the_time() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("results.h5");
-    let s = study(dir.path(), |t| t.replace("step_s = 1.0", "step_s = 1.0\nmax_speed_error_kmh = 0.01"));
-    fails_with(&["run", s.to_str().unwrap(), "-o", out.to_str().unwrap(), "-q"], &["cannot follow cycle nedc", "at t = ", "km/h"]);
+    let s = study(dir.path(), |t| {
+        t.replace("step_s = 1.0", "step_s = 1.0\nmax_speed_error_kmh = 0.01")
+    });
+    fails_with(
+        &[
+            "run",
+            s.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "-q",
+        ],
+        &["cannot follow cycle nedc", "at t = ", "km/h"],
+    );
     assert!(!out.exists());
 }
 
@@ -84,8 +123,19 @@ fn map_cache_is_reused_and_a_damaged_entry_is_regenerated() {
             .replace("[[case]]\nname = \"hot\"\nt0_c = 100.0\n", "")
     });
     let run = || {
-        let out = capsimo(&["run", s.to_str().unwrap(), "--json", "-q", "--cache-dir", cache.to_str().unwrap()]);
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let out = capsimo(&[
+            "run",
+            s.to_str().unwrap(),
+            "--json",
+            "-q",
+            "--cache-dir",
+            cache.to_str().unwrap(),
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
         serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap()
     };
     let first = run();
@@ -93,7 +143,10 @@ fn map_cache_is_reused_and_a_damaged_entry_is_regenerated() {
     assert_eq!(first["plants"][0]["maps_cached"], false);
     let second = run();
     assert_eq!(second["plants"][0]["maps_cached"], true);
-    assert_eq!(first["cases"][0]["fuel_g"], second["cases"][0]["fuel_g"], "cached maps give the same optimum");
+    assert_eq!(
+        first["cases"][0]["fuel_g"], second["cases"][0]["fuel_g"],
+        "cached maps give the same optimum"
+    );
     // Damage every cache entry (as a file from another version or a crash would).
     for entry in std::fs::read_dir(&cache).unwrap() {
         std::fs::write(entry.unwrap().path(), b"not an HDF5 file").unwrap();
@@ -114,9 +167,27 @@ fn an_unwritable_output_is_refused_before_the_run() {
     std::fs::write(&blocker, b"x").unwrap();
     let out = blocker.join("results.h5"); // a folder that cannot exist
     let t0 = std::time::Instant::now();
-    fails_with(&["run", s.to_str().unwrap(), "-o", out.to_str().unwrap(), "-q"], &["results.h5", "does not exist"]);
+    fails_with(
+        &[
+            "run",
+            s.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "-q",
+        ],
+        &["results.h5", "does not exist"],
+    );
     assert!(t0.elapsed().as_secs() < 10, "refused only after the run");
     let missing = dir.path().join("new/sub/results.h5");
-    fails_with(&["run", s.to_str().unwrap(), "-o", missing.to_str().unwrap(), "-q"], &["new/sub", "does not exist"]);
+    fails_with(
+        &[
+            "run",
+            s.to_str().unwrap(),
+            "-o",
+            missing.to_str().unwrap(),
+            "-q",
+        ],
+        &["new/sub", "does not exist"],
+    );
     assert!(!dir.path().join("new").exists());
 }

@@ -17,10 +17,16 @@ fn bench_problem<P: Problem>(c: &mut Criterion, group: &str, name: &str, p: &P, 
     let mut g = c.benchmark_group(group);
     g.sample_size(samples);
     for (label, threads) in [("1 thread", 1), ("2 threads", 2)] {
-        let solver = Solver::builder().boundary(Boundary::LevelSet).threads(threads).build().expect("settings");
+        let solver = Solver::builder()
+            .boundary(Boundary::LevelSet)
+            .threads(threads)
+            .build()
+            .expect("settings");
         let evals = solver.backward(p).expect("solvable").stats().evaluations;
         g.throughput(Throughput::Elements(evals));
-        g.bench_function(format!("{name}/{label}"), |b| b.iter(|| solver.backward(p).expect("solvable")));
+        g.bench_function(format!("{name}/{label}"), |b| {
+            b.iter(|| solver.backward(p).expect("solvable"))
+        });
     }
     g.finish();
 }
@@ -37,7 +43,13 @@ fn hev4d(c: &mut Criterion) {
     // soc 41 x T 8 x gear 7 x on 2 = 4592 states, 3*9*28*36 = 27216 nominal
     // controls of which ~5000 are admissible per state, 2 stages.
     let p = Hev4d::new(8, 41, 28, 36, 2).expect("grid");
-    bench_problem(c, "synthetic_hev4d", &format!("{}states", p.state_space().num_states().unwrap_or(0)), &p, 10);
+    bench_problem(
+        c,
+        "synthetic_hev4d",
+        &format!("{}states", p.state_space().num_states().unwrap_or(0)),
+        &p,
+        10,
+    );
 }
 
 criterion_group!(benches, dpm, hev4d);

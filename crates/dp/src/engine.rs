@@ -46,7 +46,12 @@ impl Grid {
         let n_cont = n.iter().try_fold(1usize, |a, &b| a.checked_mul(b))?;
         let n_states = space.num_states()?;
         let corners = (0..1usize << n.len())
-            .map(|cix| (0..n.len()).filter(|j| cix >> j & 1 == 1).map(|j| cstride[j]).sum())
+            .map(|cix| {
+                (0..n.len())
+                    .filter(|j| cix >> j & 1 == 1)
+                    .map(|j| cstride[j])
+                    .sum()
+            })
             .collect();
         Some(Self {
             dc: n.len(),
@@ -66,7 +71,12 @@ impl Grid {
     }
 
     pub fn scratch(&self) -> Scratch {
-        Scratch { idx: vec![0; self.dc], x: vec![0.0; self.dc], d: vec![0; self.dd], w: vec![0.0; self.dc] }
+        Scratch {
+            idx: vec![0; self.dc],
+            x: vec![0.0; self.dc],
+            d: vec![0; self.dd],
+            w: vec![0.0; self.dc],
+        }
     }
 
     /// Grid indices and values of flat point `s`.
@@ -188,7 +198,12 @@ impl Grid {
     /// Nearest grid point of `(x, d)` (for the stored-policy forward mode).
     pub fn nearest(&self, x: &[f64], d: &[u32], w: &mut [f64]) -> Option<usize> {
         let base = self.locate(x, d, w)?;
-        Some(base + (0..self.dc).filter(|&j| w[j] >= 0.5).map(|j| self.cstride[j]).sum::<usize>())
+        Some(
+            base + (0..self.dc)
+                .filter(|&j| w[j] >= 0.5)
+                .map(|j| self.cstride[j])
+                .sum::<usize>(),
+        )
     }
 }
 
@@ -222,7 +237,13 @@ impl Lookup<'_> {
                 return line_eval(g, x[0], v, nodes).map(|val| (-1.0, val));
             }
             let (i, f) = g.cell(0, x[0])?;
-            let lerp = |a: &[f64]| if f == 0.0 { a[i] } else { (1.0 - f) * a[i] + f * a[i + 1] };
+            let lerp = |a: &[f64]| {
+                if f == 0.0 {
+                    a[i]
+                } else {
+                    (1.0 - f) * a[i] + f * a[i + 1]
+                }
+            };
             return match *self {
                 Lookup::Level { v, l } => {
                     let lv = lerp(l);
@@ -276,8 +297,16 @@ fn line_eval(g: &Grid, x: f64, v: &[f64], nd: LineNodes) -> Option<f64> {
     let t = g.position(0, x)?;
     let i = (t as usize).min(g.n[0] - 2);
     let (xl, xr) = (g.values[0][i], g.values[0][i + 1]);
-    let (pl, vl) = if xl >= nd.lo { (xl, v[i]) } else { (nd.lo, nd.v_lo) };
-    let (pr, vr) = if xr <= nd.hi { (xr, v[i + 1]) } else { (nd.hi, nd.v_hi) };
+    let (pl, vl) = if xl >= nd.lo {
+        (xl, v[i])
+    } else {
+        (nd.lo, nd.v_lo)
+    };
+    let (pr, vr) = if xr <= nd.hi {
+        (xr, v[i + 1])
+    } else {
+        (nd.hi, nd.v_hi)
+    };
     let span = pr - pl;
     let f = if span > 0.0 { (x - pl) / span } else { 0.0 };
     let val = if f <= SNAP {
@@ -351,7 +380,9 @@ impl<const RECORD: bool> TransitionSink for BestSink<'_, RECORD> {
         if !cost.is_finite() {
             return;
         }
-        let Some((lv, ctg)) = self.lookup.eval(self.g, nx, nd, self.w) else { return };
+        let Some((lv, ctg)) = self.lookup.eval(self.g, nx, nd, self.w) else {
+            return;
+        };
         let total = (cost + ctg).min(self.cap);
         let feasible = lv <= 0.0;
         let better = if feasible {

@@ -83,6 +83,8 @@ mod space;
 
 pub use error::DpError;
 pub use problem::{NO_CONTROL, Problem, TransitionSink};
-pub use settings::{Boundary, ForwardMode, NoObserver, Observer, OutOfGrid, Settings, SolverBuilder};
+pub use settings::{
+    Boundary, ForwardMode, NoObserver, Observer, OutOfGrid, Settings, SolverBuilder,
+};
 pub use solver::{MemoryEstimate, SolveStats, Solver, Trajectory, ValueFunction};
 pub use space::{Axis, DiscreteAxis, FinalSet, FinalViolation, Point, State, StateSpace};

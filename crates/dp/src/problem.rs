@@ -68,7 +68,13 @@ pub trait Problem: Sync {
     }
 
     /// Pushes every admissible transition from `state` at `stage` into `sink`.
-    fn transitions<S: TransitionSink>(&self, stage: usize, data: &Self::StageData, state: &State<'_>, sink: &mut S);
+    fn transitions<S: TransitionSink>(
+        &self,
+        stage: usize,
+        data: &Self::StageData,
+        state: &State<'_>,
+        sink: &mut S,
+    );
 
     /// Terminal cost `phi(x_N)`; must be finite. Default 0.
     fn terminal_cost(&self, state: &State<'_>) -> f64 {

@@ -159,10 +159,16 @@ impl SolverBuilder {
     pub fn build(self) -> Result<crate::Solver, DpError> {
         let s = self.s;
         if s.threads == Some(0) {
-            return Err(DpError::InvalidSettings { setting: "threads", reason: "must be at least 1".into() });
+            return Err(DpError::InvalidSettings {
+                setting: "threads",
+                reason: "must be at least 1".into(),
+            });
         }
         if s.memory_limit_bytes == 0 {
-            return Err(DpError::InvalidSettings { setting: "memory_limit_bytes", reason: "must be positive".into() });
+            return Err(DpError::InvalidSettings {
+                setting: "memory_limit_bytes",
+                reason: "must be positive".into(),
+            });
         }
         if let Boundary::Penalty { big } = s.boundary {
             if !(big.is_finite() && big > 0.0) {
@@ -174,7 +180,10 @@ impl SolverBuilder {
         }
         let pool = match (s.parallel, s.threads) {
             (true, Some(n)) => Some(
-                rayon::ThreadPoolBuilder::new().num_threads(n).build().map_err(|e| DpError::ThreadPool(e.to_string()))?,
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(n)
+                    .build()
+                    .map_err(|e| DpError::ThreadPool(e.to_string()))?,
             ),
             _ => None,
         };

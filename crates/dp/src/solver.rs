@@ -5,11 +5,11 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
-use crate::space::SNAP;
 use crate::engine::{BestSink, ExtremeSink, Grid, LineNodes, Lookup, ReplaySink};
+use crate::space::SNAP;
 use crate::{
-    Boundary, DpError, FinalSet, FinalViolation, ForwardMode, NO_CONTROL, NoObserver, Observer, Point, Problem, Settings,
-    SolverBuilder, State, StateSpace,
+    Boundary, DpError, FinalSet, FinalViolation, ForwardMode, NO_CONTROL, NoObserver, Observer,
+    Point, Problem, Settings, SolverBuilder, State, StateSpace,
 };
 
 /// The DP solver: settings plus (optionally) a dedicated thread pool.
@@ -154,7 +154,10 @@ impl Solver {
             .saturating_mul(per_state)
             .saturating_add(s.saturating_mul(4)) // stage policy buffer
             .saturating_add(s.saturating_mul(8)); // grid values, scratch
-        MemoryEstimate { bytes, grid: format!("{} stages x {}", n, space.describe()) }
+        MemoryEstimate {
+            bytes,
+            grid: format!("{} stages x {}", n, space.describe()),
+        }
     }
 
     /// Backward recursion without progress reporting.
@@ -164,17 +167,25 @@ impl Solver {
 
     /// Backward recursion `V_k(x) = min_u g_k(x, u) + V_{k+1}(f_k(x, u))`,
     /// `V_N = phi`, over every grid point, reporting progress to `observer`.
-    pub fn backward_observed<P: Problem>(&self, problem: &P, observer: &mut dyn Observer) -> Result<ValueFunction, DpError> {
+    pub fn backward_observed<P: Problem>(
+        &self,
+        problem: &P,
+        observer: &mut dyn Observer,
+    ) -> Result<ValueFunction, DpError> {
         let t0 = Instant::now();
         let space = problem.state_space().clone();
         let n = problem.stages();
         if n == 0 {
-            return Err(DpError::InvalidProblem { reason: "the problem has 0 stages".into() });
+            return Err(DpError::InvalidProblem {
+                reason: "the problem has 0 stages".into(),
+            });
         }
         let final_set = problem.final_set();
         final_set.validate(&space)?;
         let boundary = self.settings.boundary;
-        if boundary == Boundary::Line && (space.continuous().len() != 1 || !space.discrete().is_empty()) {
+        if boundary == Boundary::Line
+            && (space.continuous().len() != 1 || !space.discrete().is_empty())
+        {
             return Err(DpError::InvalidSettings {
                 setting: "boundary",
                 reason: format!(
@@ -191,20 +202,36 @@ impl Solver {
                 limit_bytes: self.settings.memory_limit_bytes,
             });
         }
-        let overflow = || DpError::MemoryLimit { grid: est.grid.clone(), estimate_bytes: u64::MAX, limit_bytes: self.settings.memory_limit_bytes };
+        let overflow = || DpError::MemoryLimit {
+            grid: est.grid.clone(),
+            estimate_bytes: u64::MAX,
+            limit_bytes: self.settings.memory_limit_bytes,
+        };
         let grid = Grid::new(&space, self.settings.out_of_grid).ok_or_else(overflow)?;
         let s = grid.n_states;
         let total = s.checked_mul(n + 1).ok_or_else(overflow)?;
         let cap = cap_of(boundary);
 
         let mut values = vec![0.0; total];
-        let mut level = if boundary == Boundary::LevelSet { vec![0.0; total] } else { Vec::new() };
+        let mut level = if boundary == Boundary::LevelSet {
+            vec![0.0; total]
+        } else {
+            Vec::new()
+        };
         let mut policy = if problem.control_count() <= u32::from(u16::MAX) {
             PolicyStore::U16(vec![u16::MAX; s * n])
         } else {
             PolicyStore::U32(vec![NO_CONTROL; s * n])
         };
-        let mut lines = vec![LineNodes { lo: 0.0, hi: 0.0, v_lo: f64::INFINITY, v_hi: f64::INFINITY }; if boundary == Boundary::Line { n + 1 } else { 0 }];
+        let mut lines = vec![
+            LineNodes {
+                lo: 0.0,
+                hi: 0.0,
+                v_lo: f64::INFINITY,
+                v_hi: f64::INFINITY
+            };
+            if boundary == Boundary::Line { n + 1 } else { 0 }
+        ];
 
         // Terminal stage.
         {
@@ -215,7 +242,9 @@ impl Solver {
                 let phi = problem.terminal_cost(&st);
                 if !phi.is_finite() {
                     return Err(DpError::InvalidProblem {
-                        reason: format!("terminal cost {phi} at grid point {i} is not finite (use final_set for hard constraints)"),
+                        reason: format!(
+                            "terminal cost {phi} at grid point {i} is not finite (use final_set for hard constraints)"
+                        ),
                     });
                 }
                 let lv = final_set.level(&space, &sc.x);
@@ -239,15 +268,24 @@ impl Solver {
                 let (lo, hi) = final_set
                     .windows()
                     .iter()
-                    .fold((ax.min(), ax.max()), |(a, b), &(_, lo, hi)| (a.max(lo), b.min(hi)));
+                    .fold((ax.min(), ax.max()), |(a, b), &(_, lo, hi)| {
+                        (a.max(lo), b.min(hi))
+                    });
                 let phi = |x: f64| problem.terminal_cost(&State::new(&[x], &[]));
-                lines[n] = LineNodes { lo, hi, v_lo: phi(lo), v_hi: phi(hi) };
+                lines[n] = LineNodes {
+                    lo,
+                    hi,
+                    v_lo: phi(lo),
+                    v_hi: phi(hi),
+                };
             }
         }
 
         observer.backward_started(n, s);
         let threads = if self.settings.parallel {
-            self.pool.as_ref().map_or_else(rayon::current_num_threads, |p| p.current_num_threads())
+            self.pool
+                .as_ref()
+                .map_or_else(rayon::current_num_threads, |p| p.current_num_threads())
         } else {
             1
         };
@@ -263,17 +301,46 @@ impl Solver {
                 Boundary::Penalty { .. } => (&mut [][..], Lookup::Penalty { v: next_v }),
                 Boundary::LevelSet => {
                     let (lh, lt) = level.split_at_mut((k + 1) * s);
-                    (&mut lh[k * s..], Lookup::Level { v: next_v, l: &lt[..s] })
+                    (
+                        &mut lh[k * s..],
+                        Lookup::Level {
+                            v: next_v,
+                            l: &lt[..s],
+                        },
+                    )
                 }
-                Boundary::Line => (&mut [][..], Lookup::Line { v: next_v, nodes: lines[k + 1] }),
+                Boundary::Line => (
+                    &mut [][..],
+                    Lookup::Line {
+                        v: next_v,
+                        nodes: lines[k + 1],
+                    },
+                ),
             };
-            let st = Stage { problem, grid: &grid, k, data: &data, lookup, cap };
+            let st = Stage {
+                problem,
+                grid: &grid,
+                k,
+                data: &data,
+                lookup,
+                cap,
+            };
             let run = |(ci, (v, l, p)): (usize, Chunk<'_>)| stage_chunk(&st, ci * chunk, v, l, p);
             let chunks = split_chunks(cur_v, &mut *cur_l, &mut stage_pol, chunk);
             let (ev, bad) = match (&self.pool, self.settings.parallel) {
                 (_, false) => chunks.into_iter().enumerate().map(run).fold((0, 0), add2),
-                (Some(pool), true) => pool.install(|| chunks.into_par_iter().enumerate().map(run).reduce(|| (0, 0), add2)),
-                (None, true) => chunks.into_par_iter().enumerate().map(run).reduce(|| (0, 0), add2),
+                (Some(pool), true) => pool.install(|| {
+                    chunks
+                        .into_par_iter()
+                        .enumerate()
+                        .map(run)
+                        .reduce(|| (0, 0), add2)
+                }),
+                (None, true) => chunks
+                    .into_par_iter()
+                    .enumerate()
+                    .map(run)
+                    .reduce(|| (0, 0), add2),
             };
             evaluations += ev;
             if bad > 0 {
@@ -287,23 +354,48 @@ impl Solver {
             policy.put(k * s, &stage_pol);
             match boundary {
                 Boundary::LevelSet if !cur_l.iter().any(|&l| l <= 0.0) => {
-                    return Err(DpError::Infeasible { stage: k, reason: unreachable_reason(&space, &final_set) });
+                    return Err(DpError::Infeasible {
+                        stage: k,
+                        reason: unreachable_reason(&space, &final_set),
+                    });
                 }
                 Boundary::Line => {
-                    lines[k] = boundary_line(&st, &space, lines[k + 1])
-                        .ok_or_else(|| DpError::Infeasible { stage: k, reason: unreachable_reason(&space, &final_set) })?;
+                    lines[k] = boundary_line(&st, &space, lines[k + 1]).ok_or_else(|| {
+                        DpError::Infeasible {
+                            stage: k,
+                            reason: unreachable_reason(&space, &final_set),
+                        }
+                    })?;
                 }
                 _ => {}
             }
             observer.stage_done(k, n - k, n);
         }
-        let stats = SolveStats { evaluations, seconds: t0.elapsed().as_secs_f64() };
+        let stats = SolveStats {
+            evaluations,
+            seconds: t0.elapsed().as_secs_f64(),
+        };
         observer.backward_finished(stats.seconds);
-        Ok(ValueFunction { settings: self.settings.clone(), space, grid, final_set, stages: n, values, level, lines, policy, stats })
+        Ok(ValueFunction {
+            settings: self.settings.clone(),
+            space,
+            grid,
+            final_set,
+            stages: n,
+            values,
+            level,
+            lines,
+            policy,
+            stats,
+        })
     }
 
     /// Backward recursion followed by the forward pass from `initial`.
-    pub fn solve<P: Problem>(&self, problem: &P, initial: &Point) -> Result<(ValueFunction, Trajectory), DpError> {
+    pub fn solve<P: Problem>(
+        &self,
+        problem: &P,
+        initial: &Point,
+    ) -> Result<(ValueFunction, Trajectory), DpError> {
         let vf = self.backward(problem)?;
         let tr = vf.forward(problem, initial)?;
         Ok((vf, tr))
@@ -332,9 +424,14 @@ struct Stage<'a, P: Problem> {
 
 impl<'a, P: Problem> Stage<'a, P> {
     /// The best transition from `state`.
-    fn best<const RECORD: bool>(&self, w: &'a mut [f64], state: &State<'_>) -> BestSink<'a, RECORD> {
+    fn best<const RECORD: bool>(
+        &self,
+        w: &'a mut [f64],
+        state: &State<'_>,
+    ) -> BestSink<'a, RECORD> {
         let mut sink = BestSink::<RECORD>::new(self.grid, self.lookup, w, self.cap);
-        self.problem.transitions(self.k, self.data, state, &mut sink);
+        self.problem
+            .transitions(self.k, self.data, state, &mut sink);
         sink
     }
 }
@@ -346,7 +443,12 @@ fn add2(a: (u64, u64), b: (u64, u64)) -> (u64, u64) {
 type Chunk<'a> = (&'a mut [f64], &'a mut [f64], &'a mut [u32]);
 
 /// Splits a stage's outputs into matching chunks (`l` may be empty).
-fn split_chunks<'a>(mut v: &'a mut [f64], mut l: &'a mut [f64], mut p: &'a mut [u32], size: usize) -> Vec<Chunk<'a>> {
+fn split_chunks<'a>(
+    mut v: &'a mut [f64],
+    mut l: &'a mut [f64],
+    mut p: &'a mut [u32],
+    size: usize,
+) -> Vec<Chunk<'a>> {
     let mut out = Vec::with_capacity(v.len() / size + 1);
     while !v.is_empty() {
         let m = size.min(v.len());
@@ -362,7 +464,13 @@ fn split_chunks<'a>(mut v: &'a mut [f64], mut l: &'a mut [f64], mut p: &'a mut [
 /// One chunk of one stage of the backward recursion: every grid point's
 /// minimum is computed independently, so the result does not depend on how
 /// the stage is split between threads.
-fn stage_chunk<P: Problem>(st: &Stage<'_, P>, start: usize, v: &mut [f64], l: &mut [f64], p: &mut [u32]) -> (u64, u64) {
+fn stage_chunk<P: Problem>(
+    st: &Stage<'_, P>,
+    start: usize,
+    v: &mut [f64],
+    l: &mut [f64],
+    p: &mut [u32],
+) -> (u64, u64) {
     let grid = st.grid;
     let mut sc = grid.scratch();
     let mut sink = BestSink::<false>::new(grid, st.lookup, &mut sc.w, st.cap);
@@ -370,8 +478,17 @@ fn stage_chunk<P: Problem>(st: &Stage<'_, P>, start: usize, v: &mut [f64], l: &m
         let i = start + off;
         grid.decode(i, &mut sc.idx, &mut sc.x, &mut sc.d);
         sink.reset();
-        st.problem.transitions(st.k, st.data, &State::on_grid(&sc.x, &sc.d, &sc.idx, i), &mut sink);
-        *vo = if sink.id == NO_CONTROL { st.cap } else { sink.total };
+        st.problem.transitions(
+            st.k,
+            st.data,
+            &State::on_grid(&sc.x, &sc.d, &sc.idx, i),
+            &mut sink,
+        );
+        *vo = if sink.id == NO_CONTROL {
+            st.cap
+        } else {
+            sink.total
+        };
         *po = sink.id;
         if let Some(lo) = l.get_mut(off) {
             *lo = sink.min_level;
@@ -384,19 +501,34 @@ fn unreachable_reason(space: &StateSpace, fs: &FinalSet) -> String {
     if fs.windows().is_empty() {
         return "no grid point has an admissible control".into();
     }
-    let w: Vec<String> = fs.windows().iter().map(|&(d, lo, hi)| format!("{} in [{lo}, {hi}]", space.continuous()[d].name())).collect();
-    format!("the final-state window {} cannot be reached from any grid state", w.join(", "))
+    let w: Vec<String> = fs
+        .windows()
+        .iter()
+        .map(|&(d, lo, hi)| format!("{} in [{lo}, {hi}]", space.continuous()[d].name()))
+        .collect();
+    format!(
+        "the final-state window {} cannot be reached from any grid state",
+        w.join(", ")
+    )
 }
 
 /// Boundary lines of stage `k` from those of `k+1`: `lo_k` is where the
 /// largest reachable next state meets `lo_{k+1}`, `hi_k` where the smallest
 /// meets `hi_{k+1}` (bisection on the problem's own transitions). `None` when
 /// the band is empty.
-fn boundary_line<P: Problem>(st: &Stage<'_, P>, space: &StateSpace, next: LineNodes) -> Option<LineNodes> {
+fn boundary_line<P: Problem>(
+    st: &Stage<'_, P>,
+    space: &StateSpace,
+    next: LineNodes,
+) -> Option<LineNodes> {
     let ax = &space.continuous()[0];
     let extremes = |x: f64| {
-        let mut s = ExtremeSink { max: f64::NEG_INFINITY, min: f64::INFINITY };
-        st.problem.transitions(st.k, st.data, &State::new(&[x], &[]), &mut s);
+        let mut s = ExtremeSink {
+            max: f64::NEG_INFINITY,
+            min: f64::INFINITY,
+        };
+        st.problem
+            .transitions(st.k, st.data, &State::new(&[x], &[]), &mut s);
         s
     };
     let reaches_lo = |x: f64| extremes(x).max >= next.lo;
@@ -437,9 +569,21 @@ fn boundary_line<P: Problem>(st: &Stage<'_, P>, space: &StateSpace, next: LineNo
     // A line within snapping distance of a grid node is put on the node (so
     // grid-aligned problems stay exact), unless the node is infeasible.
     let mut snapped = |x: f64| {
-        let node = ax.value(((x - ax.min()) / step).round().clamp(0.0, (ax.len() - 1) as f64) as usize);
-        let v_node = if (node - x).abs() <= SNAP * step { cost_at(node) } else { f64::INFINITY };
-        if v_node.is_finite() { (node, v_node) } else { (x, cost_at(x)) }
+        let node = ax.value(
+            ((x - ax.min()) / step)
+                .round()
+                .clamp(0.0, (ax.len() - 1) as f64) as usize,
+        );
+        let v_node = if (node - x).abs() <= SNAP * step {
+            cost_at(node)
+        } else {
+            f64::INFINITY
+        };
+        if v_node.is_finite() {
+            (node, v_node)
+        } else {
+            (x, cost_at(x))
+        }
     };
     let ((lo, v_lo), (hi, v_hi)) = (snapped(lo), snapped(hi));
     Some(LineNodes { lo, hi, v_lo, v_hi })
@@ -476,7 +620,8 @@ impl ValueFunction {
     /// Optimal control id at stage `k < N`, grid point `flat`
     /// ([`NO_CONTROL`] where none is admissible).
     pub fn policy(&self, k: usize, flat: usize) -> Option<u32> {
-        (k < self.stages && flat < self.grid.n_states).then(|| self.policy.get(k * self.grid.n_states + flat))
+        (k < self.stages && flat < self.grid.n_states)
+            .then(|| self.policy.get(k * self.grid.n_states + flat))
     }
 
     fn lookup(&self, k: usize) -> Lookup<'_> {
@@ -484,11 +629,16 @@ impl ValueFunction {
         let v = &self.values[k * s..(k + 1) * s];
         match self.settings.boundary {
             Boundary::Penalty { .. } => Lookup::Penalty { v },
-            Boundary::LevelSet => Lookup::Level { v, l: &self.level[k * s..(k + 1) * s] },
-            Boundary::Line => Lookup::Line { v, nodes: self.lines[k] },
+            Boundary::LevelSet => Lookup::Level {
+                v,
+                l: &self.level[k * s..(k + 1) * s],
+            },
+            Boundary::Line => Lookup::Line {
+                v,
+                nodes: self.lines[k],
+            },
         }
     }
-
 
     /// Forward pass from `initial` with the solver's [`ForwardMode`]. The
     /// problem must be the one (or an identical one) that was solved.
@@ -500,7 +650,9 @@ impl ValueFunction {
     pub fn forward<P: Problem>(&self, problem: &P, initial: &Point) -> Result<Trajectory, DpError> {
         let g = &self.grid;
         if problem.stages() != self.stages || problem.state_space() != &self.space {
-            return Err(DpError::InvalidProblem { reason: "forward pass with a problem other than the one solved".into() });
+            return Err(DpError::InvalidProblem {
+                reason: "forward pass with a problem other than the one solved".into(),
+            });
         }
         if initial.continuous.len() != g.dc || initial.discrete.len() != g.dd {
             return Err(DpError::InvalidProblem {
@@ -514,7 +666,12 @@ impl ValueFunction {
         }
         let mut w = vec![0.0; g.dc];
         let Some(base) = g.locate(&initial.continuous, &initial.discrete, &mut w) else {
-            return Err(DpError::InvalidProblem { reason: format!("initial state {initial:?} lies outside the grid of {}", self.space.describe()) });
+            return Err(DpError::InvalidProblem {
+                reason: format!(
+                    "initial state {initial:?} lies outside the grid of {}",
+                    self.space.describe()
+                ),
+            });
         };
         self.check_initial(base, &w, initial)?;
 
@@ -541,16 +698,31 @@ impl ValueFunction {
             let (id, next, cost) = match replay {
                 Some(r) => r,
                 None => {
-                    tr.policy_fallbacks += usize::from(self.settings.forward == ForwardMode::Policy);
-                    let st = Stage { problem, grid: g, k, data: &data, lookup: self.lookup(k + 1), cap: cap_of(self.settings.boundary) };
+                    tr.policy_fallbacks +=
+                        usize::from(self.settings.forward == ForwardMode::Policy);
+                    let st = Stage {
+                        problem,
+                        grid: g,
+                        k,
+                        data: &data,
+                        lookup: self.lookup(k + 1),
+                        cap: cap_of(self.settings.boundary),
+                    };
                     let sink = st.best::<true>(&mut w, &state);
                     if sink.id == NO_CONTROL {
-                        return Err(DpError::Infeasible { stage: k, reason: format!("no admissible control at state {cur:?}") });
+                        return Err(DpError::Infeasible {
+                            stage: k,
+                            reason: format!("no admissible control at state {cur:?}"),
+                        });
                     }
                     if !sink.feasible {
                         tr.level_infeasible_stages.push(k);
                     }
-                    (sink.id, Point::new(sink.next_x, sink.next_d), sink.stage_cost)
+                    (
+                        sink.id,
+                        Point::new(sink.next_x, sink.next_d),
+                        sink.stage_cost,
+                    )
                 }
             };
             tr.controls.push(id);
@@ -566,13 +738,23 @@ impl ValueFunction {
 
     /// The stored policy of the nearest grid point, applied at `cur`; `None`
     /// when it is not admissible there (or leads off the grid).
-    fn replay<P: Problem>(&self, problem: &P, k: usize, data: &P::StageData, cur: &Point, w: &mut [f64]) -> Option<(u32, Point, f64)> {
+    fn replay<P: Problem>(
+        &self,
+        problem: &P,
+        k: usize,
+        data: &P::StageData,
+        cur: &Point,
+        w: &mut [f64],
+    ) -> Option<(u32, Point, f64)> {
         let g = &self.grid;
         let id = self.policy(k, g.nearest(&cur.continuous, &cur.discrete, w)?)?;
         if id == NO_CONTROL {
             return None;
         }
-        let mut sink = ReplaySink { target: id, found: None };
+        let mut sink = ReplaySink {
+            target: id,
+            found: None,
+        };
         problem.transitions(k, data, &cur.as_state(), &mut sink);
         let (x, d, c) = sink.found?;
         self.lookup(k + 1).eval(g, &x, &d, w)?;
@@ -588,7 +770,13 @@ impl ValueFunction {
             }
             Boundary::LevelSet => {
                 let l = g.interp(base, w, &self.level[..g.n_states]);
-                (l.is_nan() || l > 0.0).then(|| format!("{} from the initial state {x0:?} (level set {l:.3} > 0)", unreachable_reason(&self.space, &self.final_set).replace(" from any grid state", "")))
+                (l.is_nan() || l > 0.0).then(|| {
+                    format!(
+                        "{} from the initial state {x0:?} (level set {l:.3} > 0)",
+                        unreachable_reason(&self.space, &self.final_set)
+                            .replace(" from any grid state", "")
+                    )
+                })
             }
             Boundary::Line => {
                 let nd = self.lines[0];

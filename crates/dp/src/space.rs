@@ -25,7 +25,10 @@ impl Axis {
     /// `min < max`.
     pub fn new(name: impl Into<String>, min: f64, max: f64, n: usize) -> Result<Self, DpError> {
         let name = name.into();
-        let bad = |reason: String| DpError::InvalidGrid { dim: name.clone(), reason };
+        let bad = |reason: String| DpError::InvalidGrid {
+            dim: name.clone(),
+            reason,
+        };
         if n < 2 {
             return Err(bad(format!("needs at least 2 points, got {n}")));
         }
@@ -86,7 +89,10 @@ impl DiscreteAxis {
     pub fn new(name: impl Into<String>, n: usize) -> Result<Self, DpError> {
         let name = name.into();
         if n == 0 || n > u32::MAX as usize {
-            return Err(DpError::InvalidGrid { dim: name, reason: format!("needs 1..=2^32-1 values, got {n}") });
+            return Err(DpError::InvalidGrid {
+                dim: name,
+                reason: format!("needs 1..=2^32-1 values, got {n}"),
+            });
         }
         Ok(Self { name, n })
     }
@@ -119,7 +125,10 @@ impl StateSpace {
     /// A state space from its continuous and discrete dimensions.
     pub fn new(continuous: Vec<Axis>, discrete: Vec<DiscreteAxis>) -> Result<Self, DpError> {
         if continuous.is_empty() && discrete.is_empty() {
-            return Err(DpError::InvalidGrid { dim: "<none>".into(), reason: "a state space needs at least one dimension".into() });
+            return Err(DpError::InvalidGrid {
+                dim: "<none>".into(),
+                reason: "a state space needs at least one dimension".into(),
+            });
         }
         if continuous.len() > 16 {
             return Err(DpError::InvalidGrid {
@@ -127,7 +136,10 @@ impl StateSpace {
                 reason: "at most 16 continuous dimensions (2^d interpolation corners)".into(),
             });
         }
-        Ok(Self { continuous, discrete })
+        Ok(Self {
+            continuous,
+            discrete,
+        })
     }
     /// The continuous dimensions.
     pub fn continuous(&self) -> &[Axis] {
@@ -152,7 +164,11 @@ impl StateSpace {
             .continuous
             .iter()
             .map(|a| format!("{}[{}]", a.name, a.n))
-            .chain(self.discrete.iter().map(|a| format!("{}{{{}}}", a.name, a.n)))
+            .chain(
+                self.discrete
+                    .iter()
+                    .map(|a| format!("{}{{{}}}", a.name, a.n)),
+            )
             .collect();
         match self.num_states() {
             Some(n) => format!("{} = {n} points", dims.join(" x ")),
@@ -176,10 +192,23 @@ pub struct State<'a> {
 impl<'a> State<'a> {
     /// An off-grid state (for calling a problem directly, e.g. in tests).
     pub fn new(continuous: &'a [f64], discrete: &'a [u32]) -> Self {
-        Self { continuous, discrete, grid: None }
+        Self {
+            continuous,
+            discrete,
+            grid: None,
+        }
     }
-    pub(crate) fn on_grid(continuous: &'a [f64], discrete: &'a [u32], idx: &'a [usize], flat: usize) -> Self {
-        Self { continuous, discrete, grid: Some((idx, flat)) }
+    pub(crate) fn on_grid(
+        continuous: &'a [f64],
+        discrete: &'a [u32],
+        idx: &'a [usize],
+        flat: usize,
+    ) -> Self {
+        Self {
+            continuous,
+            discrete,
+            grid: Some((idx, flat)),
+        }
     }
     /// Values of the continuous dimensions, in state-space order.
     pub fn continuous(&self) -> &'a [f64] {
@@ -212,7 +241,10 @@ pub struct Point {
 impl Point {
     /// A point from its continuous values and discrete indices.
     pub fn new(continuous: Vec<f64>, discrete: Vec<u32>) -> Self {
-        Self { continuous, discrete }
+        Self {
+            continuous,
+            discrete,
+        }
     }
     /// Borrow as a [`State`] (off-grid).
     pub fn as_state(&self) -> State<'_> {
@@ -246,7 +278,11 @@ impl FinalSet {
     pub(crate) fn validate(&self, space: &StateSpace) -> Result<(), DpError> {
         for &(dim, lo, hi) in &self.windows {
             let Some(axis) = space.continuous().get(dim) else {
-                return Err(DpError::InvalidProblem { reason: format!("final window on continuous dimension {dim}, which does not exist") });
+                return Err(DpError::InvalidProblem {
+                    reason: format!(
+                        "final window on continuous dimension {dim}, which does not exist"
+                    ),
+                });
             };
             if lo.is_nan() || hi.is_nan() || lo > hi || hi < axis.min() || lo > axis.max() {
                 return Err(DpError::InvalidProblem {
@@ -264,10 +300,17 @@ impl FinalSet {
     /// Signed violation in grid steps: `<= 0` inside every window (the more
     /// negative the deeper inside), `> 0` outside. `-1` when unconstrained.
     pub(crate) fn level(&self, space: &StateSpace, x: &[f64]) -> f64 {
-        self.windows.iter().fold(if self.windows.is_empty() { -1.0 } else { f64::NEG_INFINITY }, |acc, &(dim, lo, hi)| {
-            let step = space.continuous()[dim].step();
-            acc.max((lo - x[dim]).max(x[dim] - hi) / step)
-        })
+        self.windows.iter().fold(
+            if self.windows.is_empty() {
+                -1.0
+            } else {
+                f64::NEG_INFINITY
+            },
+            |acc, &(dim, lo, hi)| {
+                let step = space.continuous()[dim].step();
+                acc.max((lo - x[dim]).max(x[dim] - hi) / step)
+            },
+        )
     }
     /// Amount by which `x` lies outside each window, in state units.
     pub(crate) fn violations(&self, space: &StateSpace, x: &[f64]) -> Vec<FinalViolation> {
@@ -275,7 +318,12 @@ impl FinalSet {
             .iter()
             .filter_map(|&(dim, lo, hi)| {
                 let v = x[dim];
-                (v < lo || v > hi).then(|| FinalViolation { dim: space.continuous()[dim].name().to_owned(), value: v, lo, hi })
+                (v < lo || v > hi).then(|| FinalViolation {
+                    dim: space.continuous()[dim].name().to_owned(),
+                    value: v,
+                    lo,
+                    hi,
+                })
             })
             .collect()
     }

@@ -15,18 +15,42 @@ pub struct Lattice {
 }
 
 impl Lattice {
-    pub fn new(cont: &[usize], modes: usize, n: usize, seed: u64, window: Option<(usize, f64, f64)>) -> Self {
-        let axes = cont.iter().enumerate().map(|(j, &m)| Axis::new(format!("x{j}"), 0.0, (m - 1) as f64, m).unwrap()).collect();
-        let disc = if modes > 1 { vec![DiscreteAxis::new("mode", modes).unwrap()] } else { vec![] };
+    pub fn new(
+        cont: &[usize],
+        modes: usize,
+        n: usize,
+        seed: u64,
+        window: Option<(usize, f64, f64)>,
+    ) -> Self {
+        let axes = cont
+            .iter()
+            .enumerate()
+            .map(|(j, &m)| Axis::new(format!("x{j}"), 0.0, (m - 1) as f64, m).unwrap())
+            .collect();
+        let disc = if modes > 1 {
+            vec![DiscreteAxis::new("mode", modes).unwrap()]
+        } else {
+            vec![]
+        };
         let space = StateSpace::new(axes, disc).unwrap();
-        let mut s = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        let mut s = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         let costs = (0..4096)
             .map(|_| {
-                s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                s = s
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
                 ((s >> 33) % 1000) as f64 / 8.0 // multiples of 1/8: exact sums
             })
             .collect();
-        Self { space, n, costs, window, modes }
+        Self {
+            space,
+            n,
+            costs,
+            window,
+            modes,
+        }
     }
     fn dc(&self) -> usize {
         self.space.continuous().len()
@@ -51,7 +75,9 @@ impl Lattice {
         (nx, nd, self.costs[h % self.costs.len()])
     }
     fn inside(&self, x: &[f64]) -> bool {
-        x.iter().zip(self.space.continuous()).all(|(&v, a)| v >= a.min() && v <= a.max())
+        x.iter()
+            .zip(self.space.continuous())
+            .all(|(&v, a)| v >= a.min() && v <= a.max())
     }
     /// Exhaustive search over all control sequences from `x0`.
     pub fn brute_force(&self, x0: &Point) -> Option<f64> {
@@ -130,14 +156,26 @@ pub struct Lq {
 impl Lq {
     pub fn new(nx: usize, nu: usize, n: usize) -> Self {
         let space = StateSpace::new(vec![Axis::new("x", -2.0, 2.0, nx).unwrap()], vec![]).unwrap();
-        let u = (0..nu).map(|i| -3.0 + 6.0 * i as f64 / (nu - 1) as f64).collect();
-        Self { space, u, n, a: 1.0, b: 0.5, q: 1.0, r: 0.5, s: 2.0 }
+        let u = (0..nu)
+            .map(|i| -3.0 + 6.0 * i as f64 / (nu - 1) as f64)
+            .collect();
+        Self {
+            space,
+            u,
+            n,
+            a: 1.0,
+            b: 0.5,
+            q: 1.0,
+            r: 0.5,
+            s: 2.0,
+        }
     }
     /// Riccati cost-to-go coefficient P_0 (V_0(x) = P_0 x^2).
     pub fn riccati_p0(&self) -> f64 {
         let mut p = self.s;
         for _ in 0..self.n {
-            p = self.q + self.a * self.a * p - (self.a * self.b * p).powi(2) / (self.r + self.b * self.b * p);
+            p = self.q + self.a * self.a * p
+                - (self.a * self.b * p).powi(2) / (self.r + self.b * self.b * p);
         }
         p
     }
@@ -154,7 +192,12 @@ impl Problem for Lq {
     fn transitions<S: TransitionSink>(&self, _k: usize, _: &(), x: &State<'_>, sink: &mut S) {
         let x = x.continuous()[0];
         for (i, &u) in self.u.iter().enumerate() {
-            sink.push(i as u32, &[self.a * x + self.b * u], &[], self.q * x * x + self.r * u * u);
+            sink.push(
+                i as u32,
+                &[self.a * x + self.b * u],
+                &[],
+                self.q * x * x + self.r * u * u,
+            );
         }
     }
     fn terminal_cost(&self, x: &State<'_>) -> f64 {
@@ -166,7 +209,11 @@ pub fn solver(b: Boundary) -> Solver {
     Solver::builder().boundary(b).build().unwrap()
 }
 
-pub const ALL: [Boundary; 3] = [Boundary::Penalty { big: 1e6 }, Boundary::LevelSet, Boundary::Line];
+pub const ALL: [Boundary; 3] = [
+    Boundary::Penalty { big: 1e6 },
+    Boundary::LevelSet,
+    Boundary::Line,
+];
 
 /// Transitions of a [`Scripted`] problem: (control, next state, cost).
 pub type Script = fn(usize, f64) -> Vec<(u32, Vec<f64>, f64)>;
@@ -181,7 +228,11 @@ pub struct Scripted {
 
 impl Scripted {
     pub fn new(n: usize, f: Script) -> Self {
-        Self { space: StateSpace::new(vec![Axis::new("x", 0.0, 1.0, 3).unwrap()], vec![]).unwrap(), n, f }
+        Self {
+            space: StateSpace::new(vec![Axis::new("x", 0.0, 1.0, 3).unwrap()], vec![]).unwrap(),
+            n,
+            f,
+        }
     }
 }
 

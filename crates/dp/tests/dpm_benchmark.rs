@@ -31,12 +31,23 @@ fn coarse_grid_with_boundary_treatment_is_close_to_fine_grid() {
     let rel = |g: f64| (g - FINE_G).abs() / FINE_G;
     let (line, _) = fuel(61, 21, Boundary::Line, ForwardMode::Reoptimize);
     let (level, _) = fuel(61, 21, Boundary::LevelSet, ForwardMode::Reoptimize);
-    let (none, _) = fuel(61, 21, Boundary::Penalty { big: 1000.0 }, ForwardMode::Reoptimize);
+    let (none, _) = fuel(
+        61,
+        21,
+        Boundary::Penalty { big: 1000.0 },
+        ForwardMode::Reoptimize,
+    );
     assert!(rel(line) < 0.005, "line {line}");
     assert!(rel(level) < 0.025, "level set {level}");
-    assert!(rel(none) > 0.05, "penalty {none} should show the MyInf error");
+    assert!(
+        rel(none) > 0.05,
+        "penalty {none} should show the MyInf error"
+    );
     let (mid, _) = fuel(201, 51, Boundary::LevelSet, ForwardMode::Reoptimize);
-    assert!(rel(mid) < rel(level) && rel(mid) < 0.005, "level set 201x51 {mid}");
+    assert!(
+        rel(mid) < rel(level) && rel(mid) < 0.005,
+        "level set 201x51 {mid}"
+    );
 }
 
 #[test]

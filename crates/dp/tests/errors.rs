@@ -7,14 +7,24 @@ use common::*;
 #[test]
 fn memory_limit_names_grid_and_estimate() {
     let p = Lq::new(1001, 11, 1000);
-    let s = Solver::builder().memory_limit_bytes(1 << 20).build().unwrap();
+    let s = Solver::builder()
+        .memory_limit_bytes(1 << 20)
+        .build()
+        .unwrap();
     let est = s.estimate_memory(&p);
     assert!(est.bytes > 1 << 20);
     match s.backward(&p).unwrap_err() {
-        DpError::MemoryLimit { grid, estimate_bytes, limit_bytes } => {
+        DpError::MemoryLimit {
+            grid,
+            estimate_bytes,
+            limit_bytes,
+        } => {
             assert_eq!(estimate_bytes, est.bytes);
             assert_eq!(limit_bytes, 1 << 20);
-            assert!(grid.contains("x[1001]") && grid.contains("1000 stages"), "{grid}");
+            assert!(
+                grid.contains("x[1001]") && grid.contains("1000 stages"),
+                "{grid}"
+            );
         }
         e => panic!("{e}"),
     }
@@ -24,37 +34,85 @@ fn memory_limit_names_grid_and_estimate() {
 
 #[test]
 fn invalid_settings_and_grids() {
-    assert!(matches!(Solver::builder().threads(0).build(), Err(DpError::InvalidSettings { setting: "threads", .. })));
-    assert!(matches!(Solver::builder().memory_limit_bytes(0).build(), Err(DpError::InvalidSettings { .. })));
-    assert!(matches!(Solver::builder().boundary(Boundary::Penalty { big: f64::NAN }).build(), Err(DpError::InvalidSettings { .. })));
-    assert!(matches!(Axis::new("soc", 0.7, 0.4, 10), Err(DpError::InvalidGrid { .. })));
-    assert!(matches!(Axis::new("soc", 0.4, 0.7, 1), Err(DpError::InvalidGrid { .. })));
-    assert!(matches!(DiscreteAxis::new("gear", 0), Err(DpError::InvalidGrid { .. })));
-    assert!(matches!(StateSpace::new(vec![], vec![]), Err(DpError::InvalidGrid { .. })));
+    assert!(matches!(
+        Solver::builder().threads(0).build(),
+        Err(DpError::InvalidSettings {
+            setting: "threads",
+            ..
+        })
+    ));
+    assert!(matches!(
+        Solver::builder().memory_limit_bytes(0).build(),
+        Err(DpError::InvalidSettings { .. })
+    ));
+    assert!(matches!(
+        Solver::builder()
+            .boundary(Boundary::Penalty { big: f64::NAN })
+            .build(),
+        Err(DpError::InvalidSettings { .. })
+    ));
+    assert!(matches!(
+        Axis::new("soc", 0.7, 0.4, 10),
+        Err(DpError::InvalidGrid { .. })
+    ));
+    assert!(matches!(
+        Axis::new("soc", 0.4, 0.7, 1),
+        Err(DpError::InvalidGrid { .. })
+    ));
+    assert!(matches!(
+        DiscreteAxis::new("gear", 0),
+        Err(DpError::InvalidGrid { .. })
+    ));
+    assert!(matches!(
+        StateSpace::new(vec![], vec![]),
+        Err(DpError::InvalidGrid { .. })
+    ));
 }
 
 #[test]
 fn line_needs_one_continuous_state() {
     let p = Lattice::new(&[3, 3], 1, 2, 0, None);
     let e = solver(Boundary::Line).backward(&p).unwrap_err();
-    assert!(matches!(e, DpError::InvalidSettings { setting: "boundary", .. }), "{e}");
+    assert!(
+        matches!(
+            e,
+            DpError::InvalidSettings {
+                setting: "boundary",
+                ..
+            }
+        ),
+        "{e}"
+    );
 }
 
 #[test]
 fn bad_initial_states() {
     let p = Lattice::new(&[5], 2, 2, 0, None);
     let vf = solver(Boundary::LevelSet).backward(&p).unwrap();
-    for x0 in [Point::new(vec![7.0], vec![0]), Point::new(vec![1.0], vec![]), Point::new(vec![1.0], vec![5])] {
-        assert!(matches!(vf.forward(&p, &x0), Err(DpError::InvalidProblem { .. })), "{x0:?}");
+    for x0 in [
+        Point::new(vec![7.0], vec![0]),
+        Point::new(vec![1.0], vec![]),
+        Point::new(vec![1.0], vec![5]),
+    ] {
+        assert!(
+            matches!(vf.forward(&p, &x0), Err(DpError::InvalidProblem { .. })),
+            "{x0:?}"
+        );
     }
 }
 
 #[test]
 fn bad_final_window_and_terminal_cost() {
     let mut p = Lattice::new(&[5], 1, 2, 0, Some((0, 8.0, 9.0)));
-    assert!(matches!(solver(Boundary::LevelSet).backward(&p), Err(DpError::InvalidProblem { .. })));
+    assert!(matches!(
+        solver(Boundary::LevelSet).backward(&p),
+        Err(DpError::InvalidProblem { .. })
+    ));
     p.window = Some((3, 1.0, 2.0));
-    assert!(matches!(solver(Boundary::LevelSet).backward(&p), Err(DpError::InvalidProblem { .. })));
+    assert!(matches!(
+        solver(Boundary::LevelSet).backward(&p),
+        Err(DpError::InvalidProblem { .. })
+    ));
 
     struct InfTerminal(Lq);
     impl Problem for InfTerminal {
@@ -72,7 +130,9 @@ fn bad_final_window_and_terminal_cost() {
             f64::INFINITY
         }
     }
-    let e = solver(Boundary::LevelSet).backward(&InfTerminal(Lq::new(5, 5, 1))).unwrap_err();
+    let e = solver(Boundary::LevelSet)
+        .backward(&InfTerminal(Lq::new(5, 5, 1)))
+        .unwrap_err();
     assert!(e.to_string().contains("terminal cost"), "{e}");
 }
 
@@ -81,7 +141,10 @@ fn malformed_transitions_are_rejected() {
     // two values for one continuous dimension
     let p = Scripted::new(2, |_, x| vec![(0, vec![x, 1.0], 0.0)]);
     let e = solver(Boundary::LevelSet).backward(&p).unwrap_err();
-    assert!(matches!(e, DpError::InvalidProblem { .. }) && e.to_string().contains("stage 1"), "{e}");
+    assert!(
+        matches!(e, DpError::InvalidProblem { .. }) && e.to_string().contains("stage 1"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -89,7 +152,9 @@ fn no_admissible_control_anywhere() {
     let p = Scripted::new(3, |_, x| vec![(0, vec![x + 5.0], 1.0)]); // always leaves the grid
     let e = solver(Boundary::LevelSet).backward(&p).unwrap_err();
     assert!(matches!(e, DpError::Infeasible { stage: 2, .. }), "{e}");
-    let e = solver(Boundary::Penalty { big: 10.0 }).solve(&p, &Point::new(vec![0.0], vec![])).unwrap_err();
+    let e = solver(Boundary::Penalty { big: 10.0 })
+        .solve(&p, &Point::new(vec![0.0], vec![]))
+        .unwrap_err();
     assert!(matches!(e, DpError::Infeasible { stage: 0, .. }), "{e}");
 }
 
@@ -99,7 +164,10 @@ fn clamping_is_explicit() {
     let p = Scripted::new(1, |_, _| vec![(0, vec![1.5], 1.0)]);
     let x0 = Point::new(vec![0.0], vec![]);
     assert!(solver(Boundary::LevelSet).solve(&p, &x0).is_err());
-    let s = Solver::builder().out_of_grid(OutOfGrid::Clamp).build().unwrap();
+    let s = Solver::builder()
+        .out_of_grid(OutOfGrid::Clamp)
+        .build()
+        .unwrap();
     let (_, tr) = s.solve(&p, &x0).unwrap();
     assert_eq!(tr.states[1].continuous, vec![1.5]); // the true state is kept
 }
@@ -118,7 +186,9 @@ fn observer_sees_every_stage() {
     }
     let p = Lq::new(11, 5, 7);
     let mut c = Count::default();
-    solver(Boundary::LevelSet).backward_observed(&p, &mut c).unwrap();
+    solver(Boundary::LevelSet)
+        .backward_observed(&p, &mut c)
+        .unwrap();
     assert_eq!(c.0, vec![6, 5, 4, 3, 2, 1, 0]);
     assert!(c.1);
 }

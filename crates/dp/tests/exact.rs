@@ -20,7 +20,10 @@ fn check(p: &Lattice, x0: Point, boundaries: &[Boundary]) {
                 assert!(tr.level_infeasible_stages.is_empty(), "{b:?}");
             }
             (Err(DpError::Infeasible { .. }), None) => {}
-            (r, brute) => panic!("{b:?}: solver {:?} vs brute force {brute:?}", r.map(|t| t.1.total_cost)),
+            (r, brute) => panic!(
+                "{b:?}: solver {:?} vs brute force {brute:?}",
+                r.map(|t| t.1.total_cost)
+            ),
         }
     }
 }
@@ -49,7 +52,16 @@ fn discrete_only_states_are_exact() {
         type StageData = ();
         fn state_space(&self) -> &StateSpace {
             static S: std::sync::OnceLock<StateSpace> = std::sync::OnceLock::new();
-            S.get_or_init(|| StateSpace::new(vec![], vec![DiscreteAxis::new("node", 5).unwrap(), DiscreteAxis::new("flag", 2).unwrap()]).unwrap())
+            S.get_or_init(|| {
+                StateSpace::new(
+                    vec![],
+                    vec![
+                        DiscreteAxis::new("node", 5).unwrap(),
+                        DiscreteAxis::new("flag", 2).unwrap(),
+                    ],
+                )
+                .unwrap()
+            })
         }
         fn stages(&self) -> usize {
             4
@@ -58,7 +70,8 @@ fn discrete_only_states_are_exact() {
             let (n, f) = (x.discrete()[0], x.discrete()[1]);
             for to in 0..5u32 {
                 for f2 in 0..2u32 {
-                    let c = f64::from((n * 7 + to * 3 + f2 * 5 + k as u32 * 11) % 13) + f64::from(f != f2) * 2.5;
+                    let c = f64::from((n * 7 + to * 3 + f2 * 5 + k as u32 * 11) % 13)
+                        + f64::from(f != f2) * 2.5;
                     sink.push(to * 2 + f2, &[], &[to, f2], c);
                 }
             }
@@ -74,7 +87,8 @@ fn discrete_only_states_are_exact() {
         let mut best = f64::INFINITY;
         for to in 0..5u32 {
             for f2 in 0..2u32 {
-                let c = f64::from((n * 7 + to * 3 + f2 * 5 + k as u32 * 11) % 13) + f64::from(f != f2) * 2.5;
+                let c = f64::from((n * 7 + to * 3 + f2 * 5 + k as u32 * 11) % 13)
+                    + f64::from(f != f2) * 2.5;
                 best = best.min(c + brute(k + 1, to, f2));
             }
         }
@@ -82,9 +96,14 @@ fn discrete_only_states_are_exact() {
     }
     for b in &ALL[..2] {
         for n0 in 0..5 {
-            let (vf, tr) = solver(*b).solve(&Graph, &Point::new(vec![], vec![n0, 1])).unwrap();
+            let (vf, tr) = solver(*b)
+                .solve(&Graph, &Point::new(vec![], vec![n0, 1]))
+                .unwrap();
             assert_eq!(tr.total_cost, brute(0, n0, 1));
-            assert_eq!(vf.cost_to_go(0).unwrap()[(n0 * 2 + 1) as usize], brute(0, n0, 1));
+            assert_eq!(
+                vf.cost_to_go(0).unwrap()[(n0 * 2 + 1) as usize],
+                brute(0, n0, 1)
+            );
         }
     }
 }
@@ -94,10 +113,16 @@ fn unreachable_window_is_reported_for_every_boundary() {
     // From 0, moving at most +1 per stage for 2 stages, [5, 6] is out of reach.
     let p = Lattice::new(&[7], 1, 2, 1, Some((0, 5.0, 6.0)));
     for b in ALL {
-        let err = solver(b).solve(&p, &Point::new(vec![0.0], vec![])).unwrap_err();
+        let err = solver(b)
+            .solve(&p, &Point::new(vec![0.0], vec![]))
+            .unwrap_err();
         match err {
             DpError::Infeasible { stage: 0, reason } => {
-                let expect = if matches!(b, Boundary::Penalty { .. }) { "penalty" } else { "x0" };
+                let expect = if matches!(b, Boundary::Penalty { .. }) {
+                    "penalty"
+                } else {
+                    "x0"
+                };
                 assert!(reason.contains(expect), "{b:?}: {reason}");
             }
             e => panic!("{b:?}: unexpected {e}"),

@@ -13,21 +13,38 @@ fn lq_matches_riccati_and_converges() {
         let p = Lq::new(nx, nu, 10);
         let exact = p.riccati_p0() * x0 * x0;
         for fwd in [ForwardMode::Reoptimize, ForwardMode::Policy] {
-            let s = Solver::builder().out_of_grid(OutOfGrid::Clamp).forward(fwd).build().unwrap();
+            let s = Solver::builder()
+                .out_of_grid(OutOfGrid::Clamp)
+                .forward(fwd)
+                .build()
+                .unwrap();
             let (_, tr) = s.solve(&p, &Point::new(vec![x0], vec![])).unwrap();
             let err = (tr.total_cost - exact) / exact;
-            assert!(err > -1e-9, "DP beat the optimum: {} < {exact}", tr.total_cost);
+            assert!(
+                err > -1e-9,
+                "DP beat the optimum: {} < {exact}",
+                tr.total_cost
+            );
             if fwd == ForwardMode::Reoptimize {
                 errs.push(err);
             }
         }
         // The interpolated cost-to-go also approaches the Riccati value.
-        let s = Solver::builder().out_of_grid(OutOfGrid::Clamp).build().unwrap();
+        let s = Solver::builder()
+            .out_of_grid(OutOfGrid::Clamp)
+            .build()
+            .unwrap();
         let vf = s.backward(&p).unwrap();
         let mid = (nx - 1) * 4 / 5; // x = 1.2
         let v0 = vf.cost_to_go(0).unwrap()[mid];
-        assert!((v0 - exact).abs() / exact < 0.05, "V_0(1.2) = {v0}, exact {exact}");
+        assert!(
+            (v0 - exact).abs() / exact < 0.05,
+            "V_0(1.2) = {v0}, exact {exact}"
+        );
     }
-    assert!(errs[0] > errs[1] && errs[1] > errs[2], "no convergence: {errs:?}");
+    assert!(
+        errs[0] > errs[1] && errs[1] > errs[2],
+        "no convergence: {errs:?}"
+    );
     assert!(errs[2] < 2e-3, "finest grid error {}", errs[2]);
 }

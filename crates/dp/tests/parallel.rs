@@ -25,7 +25,11 @@ fn compare<P: Problem>(p: &P, x0: &Point, boundary: Boundary) {
     let (v0, t0) = &runs[0];
     for (v, t) in &runs[1..] {
         for k in 0..=p.stages() {
-            assert_eq!(bits(v.cost_to_go(k).unwrap()), bits(v0.cost_to_go(k).unwrap()), "stage {k}");
+            assert_eq!(
+                bits(v.cost_to_go(k).unwrap()),
+                bits(v0.cost_to_go(k).unwrap()),
+                "stage {k}"
+            );
             if let Some(l) = v.level_set(k) {
                 assert_eq!(bits(l), bits(v0.level_set(k).unwrap()));
             }
@@ -46,7 +50,11 @@ fn dpm_benchmark_is_bit_identical() {
     let cycle = model::Cycle::parse(model::CYCLE_CSV).unwrap();
     let p = model::DpmHev::new(cycle, 61, 21).unwrap();
     let x0 = Point::new(vec![0.55], vec![]);
-    for b in [Boundary::Penalty { big: 1000.0 }, Boundary::LevelSet, Boundary::Line] {
+    for b in [
+        Boundary::Penalty { big: 1000.0 },
+        Boundary::LevelSet,
+        Boundary::Line,
+    ] {
         compare(&p, &x0, b);
     }
 }
@@ -63,5 +71,8 @@ fn synthetic_4d_has_about_5000_controls_per_state() {
     let p = hev4d::Hev4d::new(8, 41, 28, 36, 1).unwrap();
     let vf = Solver::builder().build().unwrap().backward(&p).unwrap();
     let per_state = vf.stats().evaluations as f64 / p.state_space().num_states().unwrap() as f64;
-    assert!((4000.0..6000.0).contains(&per_state), "{per_state} controls per state");
+    assert!(
+        (4000.0..6000.0).contains(&per_state),
+        "{per_state} controls per state"
+    );
 }

@@ -218,7 +218,10 @@ impl ParamValue {
 
 /// A toml error naming line and column.
 fn toml_error(path: &Path, text: &str, e: &toml::de::Error) -> FmuError {
-    FmuError::PlantFile { path: path.to_path_buf(), message: capsimo_plant::error::toml_error_message(text, e) }
+    FmuError::PlantFile {
+        path: path.to_path_buf(),
+        message: capsimo_plant::error::toml_error_message(text, e),
+    }
 }
 
 impl FmuPlantFile {

@@ -41,16 +41,41 @@ pub struct Enables {
 
 impl Enables {
     /// Everything enabled: the plant runs as its own controller intends.
-    pub const ALL: Enables = Enables { ice: true, em1: true, em2: true, brake: true };
+    pub const ALL: Enables = Enables {
+        ice: true,
+        em1: true,
+        em2: true,
+        brake: true,
+    };
     /// Pattern `{1,0,0,1}` used to generate `f_ICE`.
-    pub const ICE_MAP: Enables = Enables { ice: true, em1: false, em2: false, brake: true };
+    pub const ICE_MAP: Enables = Enables {
+        ice: true,
+        em1: false,
+        em2: false,
+        brake: true,
+    };
     /// Pattern `{0,1,0,1}` used to generate `f_EM1`.
-    pub const EM1_MAP: Enables = Enables { ice: false, em1: true, em2: false, brake: true };
+    pub const EM1_MAP: Enables = Enables {
+        ice: false,
+        em1: true,
+        em2: false,
+        brake: true,
+    };
     /// Pattern `{1,1,0,1}` used to generate `f_trn`.
-    pub const TRN_MAP: Enables = Enables { ice: true, em1: true, em2: false, brake: true };
+    pub const TRN_MAP: Enables = Enables {
+        ice: true,
+        em1: true,
+        em2: false,
+        brake: true,
+    };
     /// Pattern `{0,0,1,0}` used to generate `f_EM2` (brakes off, so that the
     /// largest regenerative force of EM2 is found).
-    pub const EM2_MAP: Enables = Enables { ice: false, em1: false, em2: true, brake: false };
+    pub const EM2_MAP: Enables = Enables {
+        ice: false,
+        em1: false,
+        em2: true,
+        brake: false,
+    };
 }
 
 impl Default for Enables {
@@ -134,7 +159,11 @@ pub struct InitialState {
 
 impl Default for InitialState {
     fn default() -> Self {
-        InitialState { soc: 0.5, coolant_temp_c: 20.0, v_veh_mps: 0.0 }
+        InitialState {
+            soc: 0.5,
+            coolant_temp_c: 20.0,
+            v_veh_mps: 0.0,
+        }
     }
 }
 
@@ -274,10 +303,18 @@ pub fn check_inputs(inputs: &PlantInputs, info: &PlantInfo) -> Result<(), PlantE
         }
     }
     if inputs.v_dem_mps < 0.0 {
-        return Err(PlantError::invalid_input("v_dem_mps", inputs.v_dem_mps, "a speed >= 0 m/s"));
+        return Err(PlantError::invalid_input(
+            "v_dem_mps",
+            inputs.v_dem_mps,
+            "a speed >= 0 m/s",
+        ));
     }
     if inputs.slope_rad.abs() >= std::f64::consts::FRAC_PI_4 {
-        return Err(PlantError::invalid_input("slope_rad", inputs.slope_rad, "|slope| < pi/4 rad"));
+        return Err(PlantError::invalid_input(
+            "slope_rad",
+            inputs.slope_rad,
+            "|slope| < pi/4 rad",
+        ));
     }
     if let Some(g) = inputs.gear_hold
         && g > info.gears
@@ -303,7 +340,11 @@ pub fn check_inputs(inputs: &PlantInputs, info: &PlantInfo) -> Result<(), PlantE
     for (name, value) in split {
         if let Some(v) = value {
             if !info.split_commands {
-                return Err(PlantError::invalid_input(name, v, "None: this plant takes no split commands"));
+                return Err(PlantError::invalid_input(
+                    name,
+                    v,
+                    "None: this plant takes no split commands",
+                ));
             }
             if !v.is_finite() {
                 return Err(PlantError::invalid_input(name, v, "a finite number"));
@@ -323,7 +364,11 @@ pub fn check_inputs(inputs: &PlantInputs, info: &PlantInfo) -> Result<(), PlantE
 /// Checks an initial state against the contract.
 pub fn check_initial_state(init: &InitialState) -> Result<(), PlantError> {
     if !(init.soc.is_finite() && (0.0..=1.0).contains(&init.soc)) {
-        return Err(PlantError::invalid_input("soc", init.soc, "a state of charge in 0..=1"));
+        return Err(PlantError::invalid_input(
+            "soc",
+            init.soc,
+            "a state of charge in 0..=1",
+        ));
     }
     if !(init.coolant_temp_c.is_finite() && (-40.0..=130.0).contains(&init.coolant_temp_c)) {
         return Err(PlantError::invalid_input(
@@ -333,7 +378,11 @@ pub fn check_initial_state(init: &InitialState) -> Result<(), PlantError> {
         ));
     }
     if !(init.v_veh_mps.is_finite() && init.v_veh_mps >= 0.0) {
-        return Err(PlantError::invalid_input("v_veh_mps", init.v_veh_mps, "a speed >= 0 m/s"));
+        return Err(PlantError::invalid_input(
+            "v_veh_mps",
+            init.v_veh_mps,
+            "a speed >= 0 m/s",
+        ));
     }
     Ok(())
 }
@@ -407,19 +456,73 @@ mod tests {
         let info = info();
         let base = PlantInputs::default();
         let cases: [(PlantInputs, &str); 9] = [
-            (PlantInputs { f_load_n: f64::NAN, ..base }, "f_load_n"),
-            (PlantInputs { tau_load_nm: f64::INFINITY, ..base }, "tau_load_nm"),
-            (PlantInputs { soc_ext_per_s: f64::NAN, ..base }, "soc_ext_per_s"),
-            (PlantInputs { coolant_ext_k_per_s: f64::NEG_INFINITY, ..base }, "coolant_ext_k_per_s"),
-            (PlantInputs { v_dem_mps: -1.0, ..base }, "v_dem_mps"),
-            (PlantInputs { slope_rad: 1.0, ..base }, "slope_rad"),
-            (PlantInputs { gear_hold: Some(7), ..base }, "gear_hold"),
             (
-                PlantInputs { split: SplitCommand { ice_torque_nm: Some(10.0), ..Default::default() }, ..base },
+                PlantInputs {
+                    f_load_n: f64::NAN,
+                    ..base
+                },
+                "f_load_n",
+            ),
+            (
+                PlantInputs {
+                    tau_load_nm: f64::INFINITY,
+                    ..base
+                },
+                "tau_load_nm",
+            ),
+            (
+                PlantInputs {
+                    soc_ext_per_s: f64::NAN,
+                    ..base
+                },
+                "soc_ext_per_s",
+            ),
+            (
+                PlantInputs {
+                    coolant_ext_k_per_s: f64::NEG_INFINITY,
+                    ..base
+                },
+                "coolant_ext_k_per_s",
+            ),
+            (
+                PlantInputs {
+                    v_dem_mps: -1.0,
+                    ..base
+                },
+                "v_dem_mps",
+            ),
+            (
+                PlantInputs {
+                    slope_rad: 1.0,
+                    ..base
+                },
+                "slope_rad",
+            ),
+            (
+                PlantInputs {
+                    gear_hold: Some(7),
+                    ..base
+                },
+                "gear_hold",
+            ),
+            (
+                PlantInputs {
+                    split: SplitCommand {
+                        ice_torque_nm: Some(10.0),
+                        ..Default::default()
+                    },
+                    ..base
+                },
                 "split.ice_torque_nm",
             ),
             (
-                PlantInputs { split: SplitCommand { engine_on: Some(true), ..Default::default() }, ..base },
+                PlantInputs {
+                    split: SplitCommand {
+                        engine_on: Some(true),
+                        ..Default::default()
+                    },
+                    ..base
+                },
                 "split.engine_on",
             ),
         ];
@@ -427,14 +530,46 @@ mod tests {
             assert_eq!(rejected_field(&inputs, &info), field);
         }
         // Gear 6 and neutral are fine on a 6-speed.
-        assert!(check_inputs(&PlantInputs { gear_hold: Some(6), ..base }, &info).is_ok());
-        assert!(check_inputs(&PlantInputs { gear_hold: Some(0), ..base }, &info).is_ok());
+        assert!(
+            check_inputs(
+                &PlantInputs {
+                    gear_hold: Some(6),
+                    ..base
+                },
+                &info
+            )
+            .is_ok()
+        );
+        assert!(
+            check_inputs(
+                &PlantInputs {
+                    gear_hold: Some(0),
+                    ..base
+                },
+                &info
+            )
+            .is_ok()
+        );
         // Split commands are accepted when the plant supports them, but must be finite.
-        let supporting = PlantInfo { split_commands: true, has_em2: true, ..info };
-        let split = SplitCommand { ice_torque_nm: Some(50.0), em2_force_n: Some(-300.0), ..Default::default() };
+        let supporting = PlantInfo {
+            split_commands: true,
+            has_em2: true,
+            ..info
+        };
+        let split = SplitCommand {
+            ice_torque_nm: Some(50.0),
+            em2_force_n: Some(-300.0),
+            ..Default::default()
+        };
         assert!(check_inputs(&PlantInputs { split, ..base }, &supporting).is_ok());
-        let split = SplitCommand { shaft_speed_rad_s: Some(f64::NAN), ..Default::default() };
-        assert_eq!(rejected_field(&PlantInputs { split, ..base }, &supporting), "split.shaft_speed_rad_s");
+        let split = SplitCommand {
+            shaft_speed_rad_s: Some(f64::NAN),
+            ..Default::default()
+        };
+        assert_eq!(
+            rejected_field(&PlantInputs { split, ..base }, &supporting),
+            "split.shaft_speed_rad_s"
+        );
     }
 
     #[test]
@@ -445,20 +580,62 @@ mod tests {
         };
         let base = InitialState::default();
         assert_eq!(name(InitialState { soc: 1.2, ..base }), "soc");
-        assert_eq!(name(InitialState { soc: f64::NAN, ..base }), "soc");
-        assert_eq!(name(InitialState { coolant_temp_c: 400.0, ..base }), "coolant_temp_c");
-        assert_eq!(name(InitialState { v_veh_mps: -3.0, ..base }), "v_veh_mps");
+        assert_eq!(
+            name(InitialState {
+                soc: f64::NAN,
+                ..base
+            }),
+            "soc"
+        );
+        assert_eq!(
+            name(InitialState {
+                coolant_temp_c: 400.0,
+                ..base
+            }),
+            "coolant_temp_c"
+        );
+        assert_eq!(
+            name(InitialState {
+                v_veh_mps: -3.0,
+                ..base
+            }),
+            "v_veh_mps"
+        );
     }
 
     #[test]
     fn observations_must_be_finite_with_gear_in_range() {
         let info = info();
-        let good = Observation { t_s: 1.0, soc: 0.5, gear: 3, ..Default::default() };
+        let good = Observation {
+            t_s: 1.0,
+            soc: 0.5,
+            gear: 3,
+            ..Default::default()
+        };
         assert!(check_observation(&good, &info).is_ok());
-        let err = check_observation(&Observation { fuel_flow_kg_s: f64::NAN, ..good }, &info).unwrap_err();
-        assert!(matches!(err, PlantError::BadObservation { field: "fuel_flow", .. }), "{err}");
+        let err = check_observation(
+            &Observation {
+                fuel_flow_kg_s: f64::NAN,
+                ..good
+            },
+            &info,
+        )
+        .unwrap_err();
+        assert!(
+            matches!(
+                err,
+                PlantError::BadObservation {
+                    field: "fuel_flow",
+                    ..
+                }
+            ),
+            "{err}"
+        );
         let err = check_observation(&Observation { gear: 9, ..good }, &info).unwrap_err();
-        assert!(matches!(err, PlantError::BadObservation { field: "gear", .. }), "{err}");
+        assert!(
+            matches!(err, PlantError::BadObservation { field: "gear", .. }),
+            "{err}"
+        );
         assert!(err.to_string().contains("t = 1.000 s"), "{err}");
     }
 
@@ -476,8 +653,16 @@ mod tests {
         }
         fn reset(&mut self, init: &InitialState) -> Result<(), PlantError> {
             check_initial_state(init)?;
-            self.obs = Observation { soc: init.soc, coolant_temp_c: init.coolant_temp_c, v_veh_mps: init.v_veh_mps, ..Default::default() };
-            self.inputs = PlantInputs { v_dem_mps: init.v_veh_mps, ..Default::default() };
+            self.obs = Observation {
+                soc: init.soc,
+                coolant_temp_c: init.coolant_temp_c,
+                v_veh_mps: init.v_veh_mps,
+                ..Default::default()
+            };
+            self.inputs = PlantInputs {
+                v_dem_mps: init.v_veh_mps,
+                ..Default::default()
+            };
             self.ready = true;
             Ok(())
         }
@@ -508,7 +693,11 @@ mod tests {
 
     impl PlantFactory for PointMassFactory {
         fn create(&self) -> Result<Box<dyn Plant>, PlantError> {
-            Ok(Box::new(PointMass { obs: Observation::default(), inputs: PlantInputs::default(), ready: false }))
+            Ok(Box::new(PointMass {
+                obs: Observation::default(),
+                inputs: PlantInputs::default(),
+                ready: false,
+            }))
         }
     }
 
@@ -523,7 +712,12 @@ mod tests {
                         let mut plant = factory.create().unwrap();
                         assert!(matches!(plant.advance(0.1), Err(PlantError::NotReset)));
                         plant.reset(&InitialState::default()).unwrap();
-                        plant.set_inputs(&PlantInputs { v_dem_mps: f64::from(k), ..Default::default() }).unwrap();
+                        plant
+                            .set_inputs(&PlantInputs {
+                                v_dem_mps: f64::from(k),
+                                ..Default::default()
+                            })
+                            .unwrap();
                         for _ in 0..400 {
                             plant.advance(0.1).unwrap();
                         }
@@ -542,7 +736,12 @@ mod tests {
 
     #[test]
     fn observation_fields_and_values_agree() {
-        let obs = Observation { t_s: 1.0, gear: 2, omega_s_rad_s: 7.0, ..Default::default() };
+        let obs = Observation {
+            t_s: 1.0,
+            gear: 2,
+            omega_s_rad_s: 7.0,
+            ..Default::default()
+        };
         let values = obs.values();
         assert_eq!(values.len(), Observation::FIELDS.len());
         assert_eq!(values[0], 1.0);

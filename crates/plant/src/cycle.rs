@@ -54,7 +54,9 @@ pub enum CycleError {
         known: String,
     },
     /// A resampling step that is not a positive finite number of seconds.
-    #[error("cycle resampling step h = {h_s} s: expected a finite step > 0 s, at most the cycle duration")]
+    #[error(
+        "cycle resampling step h = {h_s} s: expected a finite step > 0 s, at most the cycle duration"
+    )]
     BadStep {
         /// The step, s.
         h_s: f64,
@@ -117,15 +119,27 @@ const SHIPPED: &[ShippedCycle] = &[
 
 /// Normalises a cycle name for lookup: lower case, no `-`, `_` or spaces.
 fn normalise(name: &str) -> String {
-    name.chars().filter(|c| !matches!(c, '-' | '_' | ' ')).flat_map(char::to_lowercase).collect()
+    name.chars()
+        .filter(|c| !matches!(c, '-' | '_' | ' '))
+        .flat_map(char::to_lowercase)
+        .collect()
 }
 
 impl Cycle {
     /// Builds a cycle from samples, validating them (see [`Cycle::from_csv_str`]
     /// for the rules). `grade` may be empty (flat road).
-    pub fn new(name: &str, t_s: Vec<f64>, v_mps: Vec<f64>, grade: Vec<f64>) -> Result<Cycle, CycleError> {
+    pub fn new(
+        name: &str,
+        t_s: Vec<f64>,
+        v_mps: Vec<f64>,
+        grade: Vec<f64>,
+    ) -> Result<Cycle, CycleError> {
         let path = PathBuf::from(name);
-        let grade = if grade.is_empty() { vec![0.0; t_s.len()] } else { grade };
+        let grade = if grade.is_empty() {
+            vec![0.0; t_s.len()]
+        } else {
+            grade
+        };
         if t_s.len() != v_mps.len() || t_s.len() != grade.len() {
             return Err(CycleError::Invalid {
                 path,
@@ -139,7 +153,14 @@ impl Cycle {
         }
         for i in 0..t_s.len() {
             // Sample i stands for data line i+1 when there is no header.
-            check_sample(&path, i + 1, t_s[i], v_mps[i], grade[i], (i > 0).then(|| t_s[i - 1]))?;
+            check_sample(
+                &path,
+                i + 1,
+                t_s[i],
+                v_mps[i],
+                grade[i],
+                (i > 0).then(|| t_s[i - 1]),
+            )?;
         }
         if t_s.len() < 2 {
             return Err(CycleError::Invalid {
@@ -147,7 +168,12 @@ impl Cycle {
                 reason: format!("{} sample(s): expected at least two", t_s.len()),
             });
         }
-        Ok(Cycle { name: name.to_string(), t_s, v_mps, grade })
+        Ok(Cycle {
+            name: name.to_string(),
+            t_s,
+            v_mps,
+            grade,
+        })
     }
 
     /// The names of the shipped cycles.
@@ -158,17 +184,23 @@ impl Cycle {
     /// A one-line description of a shipped cycle.
     pub fn shipped_description(name: &str) -> Option<&'static str> {
         let key = normalise(name);
-        SHIPPED.iter().find(|c| normalise(c.name) == key).map(|c| c.description)
+        SHIPPED
+            .iter()
+            .find(|c| normalise(c.name) == key)
+            .map(|c| c.description)
     }
 
     /// A shipped cycle by name (case, `-` and `_` do not matter: `WLTC-3b`,
     /// `wltc3b` and `wltc_3b` are the same).
     pub fn shipped(name: &str) -> Result<Cycle, CycleError> {
         let key = normalise(name);
-        let shipped = SHIPPED.iter().find(|c| normalise(c.name) == key).ok_or_else(|| CycleError::Unknown {
-            name: name.to_string(),
-            known: Self::shipped_names().collect::<Vec<_>>().join(", "),
-        })?;
+        let shipped = SHIPPED
+            .iter()
+            .find(|c| normalise(c.name) == key)
+            .ok_or_else(|| CycleError::Unknown {
+                name: name.to_string(),
+                known: Self::shipped_names().collect::<Vec<_>>().join(", "),
+            })?;
         let mut cycle = Cycle::from_csv_str(shipped.csv, Path::new(shipped.name))?;
         cycle.name = shipped.name.to_string();
         Ok(cycle)
@@ -191,10 +223,15 @@ impl Cycle {
 
     /// Reads a CSV cycle file (see [`Cycle::from_csv_str`]).
     pub fn from_csv_file(path: &Path) -> Result<Cycle, CycleError> {
-        let text =
-            std::fs::read_to_string(path).map_err(|source| CycleError::Io { path: path.to_path_buf(), source })?;
+        let text = std::fs::read_to_string(path).map_err(|source| CycleError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
         let mut cycle = Self::from_csv_str(&text, path)?;
-        cycle.name = path.file_stem().map_or_else(|| path.display().to_string(), |s| s.to_string_lossy().into());
+        cycle.name = path.file_stem().map_or_else(
+            || path.display().to_string(),
+            |s| s.to_string_lossy().into(),
+        );
         Ok(cycle)
     }
 
@@ -220,7 +257,11 @@ impl Cycle {
                 continue;
             }
             seen_data = true;
-            let bad = |reason: String| CycleError::Line { path: path.to_path_buf(), line, reason };
+            let bad = |reason: String| CycleError::Line {
+                path: path.to_path_buf(),
+                line,
+                reason,
+            };
             if !(2..=3).contains(&fields.len()) {
                 return Err(bad(format!(
                     "{} columns: expected 2 or 3 (time s, speed m/s, optional grade)",
@@ -234,7 +275,14 @@ impl Cycle {
                     bad(format!("{column} `{field}` is not a number"))
                 })?;
             }
-            check_sample(path, line, numbers[0], numbers[1], numbers[2], t_s.last().copied())?;
+            check_sample(
+                path,
+                line,
+                numbers[0],
+                numbers[1],
+                numbers[2],
+                t_s.last().copied(),
+            )?;
             t_s.push(numbers[0]);
             v_mps.push(numbers[1]);
             grade.push(numbers[2]);
@@ -245,7 +293,12 @@ impl Cycle {
                 reason: format!("{} sample(s): expected at least two", t_s.len()),
             });
         }
-        Ok(Cycle { name: path.display().to_string(), t_s, v_mps, grade })
+        Ok(Cycle {
+            name: path.display().to_string(),
+            t_s,
+            v_mps,
+            grade,
+        })
     }
 
     /// The cycle's name (shipped name, or the file stem).
@@ -316,7 +369,10 @@ impl Cycle {
         let i = self.t_s.partition_point(|&x| x <= t_s);
         let w = (t_s - self.t_s[i - 1]) / (self.t_s[i] - self.t_s[i - 1]);
         let lerp = |a: f64, b: f64| a + w * (b - a);
-        (lerp(self.v_mps[i - 1], self.v_mps[i]), lerp(self.grade[i - 1], self.grade[i]))
+        (
+            lerp(self.v_mps[i - 1], self.v_mps[i]),
+            lerp(self.grade[i - 1], self.grade[i]),
+        )
     }
 
     /// The cycle resampled at constant step `h_s` s from its first time, by
@@ -354,22 +410,34 @@ fn check_sample(
     grade: f64,
     previous_t: Option<f64>,
 ) -> Result<(), CycleError> {
-    let bad = |reason: String| CycleError::Line { path: path.to_path_buf(), line, reason };
+    let bad = |reason: String| CycleError::Line {
+        path: path.to_path_buf(),
+        line,
+        reason,
+    };
     for (column, value) in [("time", t), ("speed", v), ("grade", grade)] {
         if !value.is_finite() {
-            return Err(bad(format!("{column} {value} is not finite: expected a finite number")));
+            return Err(bad(format!(
+                "{column} {value} is not finite: expected a finite number"
+            )));
         }
     }
     if let Some(previous) = previous_t
         && t <= previous
     {
-        return Err(bad(format!("time {t} s is not after the previous sample's {previous} s: expected strictly increasing time")));
+        return Err(bad(format!(
+            "time {t} s is not after the previous sample's {previous} s: expected strictly increasing time"
+        )));
     }
     if v < 0.0 {
-        return Err(bad(format!("speed {v} m/s is negative: expected a speed >= 0 m/s")));
+        return Err(bad(format!(
+            "speed {v} m/s is negative: expected a speed >= 0 m/s"
+        )));
     }
     if grade.abs() >= 1.0 {
-        return Err(bad(format!("grade {grade} is out of range: expected rise/run with |grade| < 1")));
+        return Err(bad(format!(
+            "grade {grade} is out of range: expected rise/run with |grade| < 1"
+        )));
     }
     Ok(())
 }
@@ -436,7 +504,9 @@ mod tests {
     fn too_few_samples() {
         for text in ["", "time,speed\n", "0,0\n"] {
             match parse(text) {
-                Err(CycleError::Invalid { reason, .. }) => assert!(reason.contains("at least two"), "{reason}"),
+                Err(CycleError::Invalid { reason, .. }) => {
+                    assert!(reason.contains("at least two"), "{reason}")
+                }
                 other => panic!("expected Invalid, got {other:?}"),
             }
         }

@@ -63,7 +63,11 @@ pub enum PlantError {
 impl PlantError {
     /// Shorthand for [`PlantError::InvalidInput`].
     pub fn invalid_input(name: &'static str, value: f64, expected: &str) -> Self {
-        PlantError::InvalidInput { name, value, expected: expected.to_string() }
+        PlantError::InvalidInput {
+            name,
+            value,
+            expected: expected.to_string(),
+        }
     }
 }
 

@@ -118,7 +118,16 @@ impl<const N: usize> Dopri5<N> {
     /// A solver with the given tolerances, `h_max = ∞`, `h_min = 1e-12 s`,
     /// 100 000 steps per call.
     pub fn new(rtol: f64, atol: [f64; N]) -> Self {
-        Dopri5 { rtol, atol, h_max: f64::INFINITY, h_min: 1e-12, max_steps: 100_000, h: 0.0, err_old: 1e-4, stats: OdeStats::default() }
+        Dopri5 {
+            rtol,
+            atol,
+            h_max: f64::INFINITY,
+            h_min: 1e-12,
+            max_steps: 100_000,
+            h: 0.0,
+            err_old: 1e-4,
+            stats: OdeStats::default(),
+        }
     }
 
     /// Counters accumulated since creation or [`Dopri5::reset`].
@@ -170,7 +179,8 @@ impl<const N: usize> Dopri5<N> {
         }
         f(t + C5 * h, &tmp, &mut k5);
         for i in 0..N {
-            tmp[i] = y[i] + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i]);
+            tmp[i] =
+                y[i] + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i]);
         }
         f(t + h, &tmp, &mut k6);
         for i in 0..N {
@@ -184,12 +194,17 @@ impl<const N: usize> Dopri5<N> {
             if !self.atol[i].is_finite() {
                 continue;
             }
-            let err = h * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
+            let err =
+                h * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
             let scale = self.atol[i] + self.rtol * y[i].abs().max(y_new[i].abs());
             sum += (err / scale).powi(2);
             count += 1;
         }
-        if count == 0 { 0.0 } else { (sum / count as f64).sqrt() }
+        if count == 0 {
+            0.0
+        } else {
+            (sum / count as f64).sqrt()
+        }
     }
 
     /// Integrates `y` from `t0` to `t1 > t0` in place with step control.
@@ -210,7 +225,11 @@ impl<const N: usize> Dopri5<N> {
         let mut k1 = [0.0; N];
         f(t0, y, &mut k1);
         self.stats.evaluations += 1;
-        let mut h = if self.h > 0.0 { self.h } else { (span * 0.1).min(0.01) };
+        let mut h = if self.h > 0.0 {
+            self.h
+        } else {
+            (span * 0.1).min(0.01)
+        };
         h = h.min(self.h_max);
         let mut t = t0;
         let mut y_new = [0.0; N];
@@ -225,7 +244,11 @@ impl<const N: usize> Dopri5<N> {
             let err = self.step(&mut f, t, y, &k1, h_try, &mut y_new, &mut k7);
             steps += 1;
             if steps > self.max_steps {
-                return Err(OdeError::TooManySteps { t0_s: t0, t1_s: t1, max_steps: self.max_steps });
+                return Err(OdeError::TooManySteps {
+                    t0_s: t0,
+                    t1_s: t1,
+                    max_steps: self.max_steps,
+                });
             }
             if !err.is_finite() || y_new.iter().any(|v| !v.is_finite()) {
                 // Treat like a large error: shrink hard.
@@ -317,9 +340,14 @@ mod tests {
         for &tol in &[1e-4, 1e-6, 1e-8, 1e-10] {
             let mut s = Dopri5::<1>::new(tol, [tol]);
             let mut y = [1.0];
-            s.integrate(|_t, y, dy| dy[0] = -0.7 * y[0], 0.0, &mut y, 5.0).unwrap();
+            s.integrate(|_t, y, dy| dy[0] = -0.7 * y[0], 0.0, &mut y, 5.0)
+                .unwrap();
             let exact = (-3.5f64).exp();
-            assert!((y[0] - exact).abs() < 20.0 * tol, "tol {tol}: error {}", (y[0] - exact).abs());
+            assert!(
+                (y[0] - exact).abs() < 20.0 * tol,
+                "tol {tol}: error {}",
+                (y[0] - exact).abs()
+            );
         }
     }
 
@@ -357,7 +385,16 @@ mod tests {
         let mut s = Dopri5::<2>::new(1e-6, [1e-8, f64::INFINITY]);
         let mut y = [1.0, 0.0];
         // y1 is a quadrature of y0.
-        s.integrate(|_t, y, dy| { dy[0] = -y[0]; dy[1] = y[0]; }, 0.0, &mut y, 3.0).unwrap();
+        s.integrate(
+            |_t, y, dy| {
+                dy[0] = -y[0];
+                dy[1] = y[0];
+            },
+            0.0,
+            &mut y,
+            3.0,
+        )
+        .unwrap();
         assert!((y[1] - (1.0 - (-3.0f64).exp())).abs() < 1e-6);
     }
 
@@ -375,7 +412,8 @@ mod tests {
         let mut y = [1.0];
         let mut t = 0.0;
         for _ in 0..100 {
-            s.integrate(|_t, y, dy| dy[0] = -y[0], t, &mut y, t + 0.05).unwrap();
+            s.integrate(|_t, y, dy| dy[0] = -y[0], t, &mut y, t + 0.05)
+                .unwrap();
             t += 0.05;
         }
         assert!((y[0] - (-5.0f64).exp()).abs() < 1e-7);

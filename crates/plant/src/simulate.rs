@@ -37,7 +37,10 @@ pub struct SimulateOptions {
 
 impl Default for SimulateOptions {
     fn default() -> Self {
-        SimulateOptions { substep_s: 0.05, inputs: PlantInputs::default() }
+        SimulateOptions {
+            substep_s: 0.05,
+            inputs: PlantInputs::default(),
+        }
     }
 }
 
@@ -83,15 +86,27 @@ impl CycleRun {
 ///
 /// Fails with the plant's error, or with [`PlantError::InvalidInput`] for a
 /// bad sub-step.
-pub fn simulate_cycle(plant: &mut dyn Plant, cycle: &Cycle, init: &InitialState, options: &SimulateOptions) -> Result<CycleRun, PlantError> {
+pub fn simulate_cycle(
+    plant: &mut dyn Plant,
+    cycle: &Cycle,
+    init: &InitialState,
+    options: &SimulateOptions,
+) -> Result<CycleRun, PlantError> {
     if !(options.substep_s.is_finite() && options.substep_s > 0.0) {
-        return Err(PlantError::invalid_input("substep_s", options.substep_s, "a finite step > 0 s"));
+        return Err(PlantError::invalid_input(
+            "substep_s",
+            options.substep_s,
+            "a finite step > 0 s",
+        ));
     }
     let info = plant.info();
     let t = cycle.time_s();
     let v = cycle.speed_mps();
     let n = cycle.len();
-    let start = InitialState { v_veh_mps: v[0], ..*init };
+    let start = InitialState {
+        v_veh_mps: v[0],
+        ..*init
+    };
     plant.reset(&start)?;
     let mut inputs = options.inputs;
     let (v0, g0) = cycle.at(t[0]);
@@ -111,7 +126,11 @@ pub fn simulate_cycle(plant: &mut dyn Plant, cycle: &Cycle, init: &InitialState,
         let subs = (span / options.substep_s).ceil().max(1.0) as usize;
         let h = span / subs as f64;
         for j in 1..=subs {
-            let t_end = if j == subs { t[k] } else { t[k - 1] + j as f64 * h };
+            let t_end = if j == subs {
+                t[k]
+            } else {
+                t[k - 1] + j as f64 * h
+            };
             let (vd, grade) = cycle.at(t_end);
             inputs.v_dem_mps = vd;
             inputs.slope_rad = grade.atan();

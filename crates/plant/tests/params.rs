@@ -4,7 +4,11 @@ use capsimo_plant::{PlantError, PlantKind, PlantParams, ReferencePlantFactory};
 use std::path::Path;
 
 fn text(kind: &str) -> String {
-    std::fs::read_to_string(format!("{}/../../plants/compact-{kind}.toml", env!("CARGO_MANIFEST_DIR"))).unwrap()
+    std::fs::read_to_string(format!(
+        "{}/../../plants/compact-{kind}.toml",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .unwrap()
 }
 
 fn error(text: &str) -> String {
@@ -26,7 +30,10 @@ fn shipped_files_load_with_their_kind() {
     let m = PlantParams::from_toml_str(&text("mild"), Path::new("m")).unwrap();
     assert_eq!(m.kind, PlantKind::Mild);
     assert!(m.em2.is_none());
-    let path = format!("{}/../../plants/compact-combined.toml", env!("CARGO_MANIFEST_DIR"));
+    let path = format!(
+        "{}/../../plants/compact-combined.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
     assert!(ReferencePlantFactory::from_file(path.as_ref()).is_ok());
 }
 
@@ -38,8 +45,13 @@ fn every_value_names_its_source() {
         for (i, line) in lines.iter().enumerate() {
             let l = line.trim();
             if l.contains('=') && !l.starts_with('#') && !l.starts_with("name") {
-                let above = i > 0 && lines[i - 1].trim_start().starts_with('#') || i > 1 && lines[i - 2].trim_start().starts_with('#');
-                assert!(l.contains('#') || above, "{kind}:{}: value without a source comment: {l}", i + 1);
+                let above = i > 0 && lines[i - 1].trim_start().starts_with('#')
+                    || i > 1 && lines[i - 2].trim_start().starts_with('#');
+                assert!(
+                    l.contains('#') || above,
+                    "{kind}:{}: value without a source comment: {l}",
+                    i + 1
+                );
             }
         }
     }
@@ -54,7 +66,11 @@ fn unknown_key_is_named_with_its_line() {
 
 #[test]
 fn missing_key_is_named() {
-    let t: String = text("mild").lines().filter(|l| !l.starts_with("displacement_l")).map(|l| format!("{l}\n")).collect();
+    let t: String = text("mild")
+        .lines()
+        .filter(|l| !l.starts_with("displacement_l"))
+        .map(|l| format!("{l}\n"))
+        .collect();
     let e = error(&t);
     assert!(e.contains("displacement_l"), "{e}");
 }
@@ -62,9 +78,21 @@ fn missing_key_is_named() {
 #[test]
 fn out_of_range_values_are_named() {
     let cases = [
-        ("displacement_l = 1.9", "displacement_l = -1", "engine.displacement_l = -1"),
-        ("efficiency = 0.95", "efficiency = 1.5", "driveline.efficiency = 1.5"),
-        ("capacity_ah = 7.0", "capacity_ah = 0.0", "battery.capacity_ah = 0"),
+        (
+            "displacement_l = 1.9",
+            "displacement_l = -1",
+            "engine.displacement_l = -1",
+        ),
+        (
+            "efficiency = 0.95",
+            "efficiency = 1.5",
+            "driveline.efficiency = 1.5",
+        ),
+        (
+            "capacity_ah = 7.0",
+            "capacity_ah = 0.0",
+            "battery.capacity_ah = 0",
+        ),
         ("tick_s = 0.05", "tick_s = 0.5", "controller.tick_s = 0.5"),
     ];
     for (from, to, expect) in cases {
@@ -101,6 +129,8 @@ fn a_new_concept_is_a_copied_file() {
     let factory = ReferencePlantFactory::new(p).unwrap();
     let mut plant = factory.create_reference().unwrap();
     let cycle = capsimo_plant::Cycle::shipped("nedc").unwrap();
-    let run = capsimo_plant::simulate_cycle(&mut plant, &cycle, &Default::default(), &Default::default()).unwrap();
+    let run =
+        capsimo_plant::simulate_cycle(&mut plant, &cycle, &Default::default(), &Default::default())
+            .unwrap();
     assert!(run.max_speed_error_mps < 2.0 / 3.6);
 }

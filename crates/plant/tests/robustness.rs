@@ -5,7 +5,14 @@ use capsimo_plant::{Enables, InitialState, Plant, PlantInputs, ReferencePlant, c
 use proptest::prelude::*;
 
 fn plant(kind: &str) -> ReferencePlant {
-    ReferencePlant::from_file(format!("{}/../../plants/compact-{kind}.toml", env!("CARGO_MANIFEST_DIR")).as_ref()).unwrap()
+    ReferencePlant::from_file(
+        format!(
+            "{}/../../plants/compact-{kind}.toml",
+            env!("CARGO_MANIFEST_DIR")
+        )
+        .as_ref(),
+    )
+    .unwrap()
 }
 
 proptest! {

@@ -14,18 +14,32 @@ pub struct TomlValueError {
 }
 
 fn join(key: &str, sub: &str) -> String {
-    if key.is_empty() { sub.to_string() } else { format!("{key}.{sub}") }
+    if key.is_empty() {
+        sub.to_string()
+    } else {
+        format!("{key}.{sub}")
+    }
 }
 
 /// A Python value as a TOML value (str, int, float, bool, os.PathLike, list
 /// or tuple, dict with str keys); anything else is an error naming `key`.
 pub fn to_toml(value: &Bound<'_, PyAny>, key: &str) -> Result<toml::Value, TomlValueError> {
-    let bad = |message: String| TomlValueError { key: key.to_string(), message };
+    let bad = |message: String| TomlValueError {
+        key: key.to_string(),
+        message,
+    };
     if value.is_instance_of::<PyBool>() {
-        return Ok(toml::Value::Boolean(value.extract::<bool>().map_err(|e| bad(e.to_string()))?));
+        return Ok(toml::Value::Boolean(
+            value.extract::<bool>().map_err(|e| bad(e.to_string()))?,
+        ));
     }
-    if value.is_instance_of::<PyInt>() || (!value.is_instance_of::<PyFloat>() && value.hasattr("__index__").unwrap_or(false)) {
-        return value.extract::<i64>().map(toml::Value::Integer).map_err(|_| bad(format!("the integer {value} does not fit 64 bits")));
+    if value.is_instance_of::<PyInt>()
+        || (!value.is_instance_of::<PyFloat>() && value.hasattr("__index__").unwrap_or(false))
+    {
+        return value
+            .extract::<i64>()
+            .map(toml::Value::Integer)
+            .map_err(|_| bad(format!("the integer {value} does not fit 64 bits")));
     }
     if value.is_instance_of::<PyFloat>() || value.hasattr("__float__").unwrap_or(false) {
         if let Ok(x) = value.extract::<f64>() {
@@ -33,10 +47,14 @@ pub fn to_toml(value: &Bound<'_, PyAny>, key: &str) -> Result<toml::Value, TomlV
         }
     }
     if let Ok(s) = value.cast::<PyString>() {
-        return Ok(toml::Value::String(s.to_str().map_err(|e| bad(e.to_string()))?.to_string()));
+        return Ok(toml::Value::String(
+            s.to_str().map_err(|e| bad(e.to_string()))?.to_string(),
+        ));
     }
     if value.is_none() {
-        return Err(bad("None has no TOML equivalent (leave the key out for its default)".into()));
+        return Err(bad(
+            "None has no TOML equivalent (leave the key out for its default)".into(),
+        ));
     }
     if let Ok(dict) = value.cast::<PyDict>() {
         let mut table = toml::Table::new();
@@ -51,7 +69,11 @@ pub fn to_toml(value: &Bound<'_, PyAny>, key: &str) -> Result<toml::Value, TomlV
     }
     if value.is_instance_of::<PyList>() || value.is_instance_of::<PyTuple>() {
         let mut items = Vec::new();
-        for (i, v) in value.try_iter().map_err(|e| bad(e.to_string()))?.enumerate() {
+        for (i, v) in value
+            .try_iter()
+            .map_err(|e| bad(e.to_string()))?
+            .enumerate()
+        {
             let v = v.map_err(|e| bad(e.to_string()))?;
             items.push(to_toml(&v, &format!("{key}[{i}]"))?);
         }
@@ -61,12 +83,19 @@ pub fn to_toml(value: &Bound<'_, PyAny>, key: &str) -> Result<toml::Value, TomlV
         let path: PathBuf = value.extract().map_err(|e: PyErr| bad(e.to_string()))?;
         return Ok(toml::Value::String(path.display().to_string()));
     }
-    Err(bad(format!("a value of type {} has no TOML equivalent (use str, int, float, bool, list or dict)", type_name(value))))
+    Err(bad(format!(
+        "a value of type {} has no TOML equivalent (use str, int, float, bool, list or dict)",
+        type_name(value)
+    )))
 }
 
 /// The name of a value's type, for messages.
 pub fn type_name(value: &Bound<'_, PyAny>) -> String {
-    value.get_type().name().map(|n| n.to_string()).unwrap_or_else(|_| "?".into())
+    value
+        .get_type()
+        .name()
+        .map(|n| n.to_string())
+        .unwrap_or_else(|_| "?".into())
 }
 
 /// A JSON value as a Python object (objects become dicts, null None).
@@ -102,7 +131,10 @@ pub fn json_to_py<'py>(py: Python<'py>, value: &serde_json::Value) -> PyResult<B
 ///
 /// # Safety
 /// `data` must live inside `owner` and never move or change while `owner` lives.
-pub unsafe fn view1<'py, T: Element>(owner: &Bound<'py, PyAny>, data: &[T]) -> PyResult<Bound<'py, PyAny>> {
+pub unsafe fn view1<'py, T: Element>(
+    owner: &Bound<'py, PyAny>,
+    data: &[T],
+) -> PyResult<Bound<'py, PyAny>> {
     let view = ndarray::ArrayView1::from(data);
     // SAFETY: guaranteed by the caller.
     let array = unsafe { PyArray1::borrow_from_array(&view, owner.clone()) };
@@ -139,5 +171,9 @@ pub fn require_file(path: &Path) -> PyResult<()> {
     if path.exists() {
         return Ok(());
     }
-    Err(pyo3::exceptions::PyFileNotFoundError::new_err((2, "No such file or directory", path.display().to_string())))
+    Err(pyo3::exceptions::PyFileNotFoundError::new_err((
+        2,
+        "No such file or directory",
+        path.display().to_string(),
+    )))
 }

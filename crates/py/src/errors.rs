@@ -6,7 +6,6 @@
 //! source). An exception raised inside a Python plant is chained as the
 //! `__cause__` of the `capsimo.PlantError` that reports it.
 
-
 use pyo3::exceptions::PyException;
 use pyo3::prelude::*;
 
@@ -14,7 +13,12 @@ use capsimo::Error;
 use capsimo::plant::{CycleError as RustCycleError, PlantError as RustPlantError};
 use capsimo::qsmodel::QsError;
 
-pyo3::create_exception!(capsimo, CapsimoError, PyException, "Base class of every capsimo error.");
+pyo3::create_exception!(
+    capsimo,
+    CapsimoError,
+    PyException,
+    "Base class of every capsimo error."
+);
 pyo3::create_exception!(
     capsimo,
     StudyError,
@@ -27,15 +31,30 @@ pyo3::create_exception!(
     CapsimoError,
     "A plant failed: bad parameters, a failed step, a broken contract, a Python plant that raised, or a plant that cannot follow the cycle."
 );
-pyo3::create_exception!(capsimo, CycleError, CapsimoError, "A driving cycle name or file is invalid.");
-pyo3::create_exception!(capsimo, MapError, CapsimoError, "Map generation, a map configuration or a map file failed.");
+pyo3::create_exception!(
+    capsimo,
+    CycleError,
+    CapsimoError,
+    "A driving cycle name or file is invalid."
+);
+pyo3::create_exception!(
+    capsimo,
+    MapError,
+    CapsimoError,
+    "Map generation, a map configuration or a map file failed."
+);
 pyo3::create_exception!(
     capsimo,
     DpError,
     CapsimoError,
     "The dynamic programme failed: infeasible, too large for the memory limit, or a bad solver setting."
 );
-pyo3::create_exception!(capsimo, OutputError, CapsimoError, "Writing (or reading back) a results file failed.");
+pyo3::create_exception!(
+    capsimo,
+    OutputError,
+    CapsimoError,
+    "Writing (or reading back) a results file failed."
+);
 
 /// Registers the exception classes on the module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {

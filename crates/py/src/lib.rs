@@ -19,7 +19,9 @@ use pyo3::types::{PyDict, PyString};
 use capsimo::Study;
 use capsimo::pipeline::{RunObserver, RunOptions, run_study_with};
 use capsimo::plant::{Cycle, InitialState, PlantFactory, SimulateOptions, simulate_cycle};
-use capsimo::qsmodel::{GenerationObserver, GeneratorOptions, MapGenerator, MapGrids, MapKind, MapSet, MapStats, Mode};
+use capsimo::qsmodel::{
+    GenerationObserver, GeneratorOptions, MapGenerator, MapGrids, MapKind, MapSet, MapStats, Mode,
+};
 
 mod convert;
 mod errors;
@@ -45,7 +47,10 @@ fn cycles(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyDict>>> {
         row.set_item("duration_s", cycle.duration_s())?;
         row.set_item("distance_km", cycle.distance_m() / 1000.0)?;
         row.set_item("max_speed_kmh", cycle.max_speed_mps() * 3.6)?;
-        row.set_item("description", Cycle::shipped_description(name).unwrap_or(""))?;
+        row.set_item(
+            "description",
+            Cycle::shipped_description(name).unwrap_or(""),
+        )?;
         out.push(row);
     }
     Ok(out)
@@ -55,7 +60,11 @@ fn cycles(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyDict>>> {
 /// `h` (s): returns `(time_s, speed_mps, grade)` as three numpy arrays.
 #[pyfunction]
 #[pyo3(signature = (name_or_path, h=None))]
-fn load_cycle<'py>(py: Python<'py>, name_or_path: &Bound<'py, PyAny>, h: Option<f64>) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
+fn load_cycle<'py>(
+    py: Python<'py>,
+    name_or_path: &Bound<'py, PyAny>,
+    h: Option<f64>,
+) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
     let cycle = load_cycle_arg(name_or_path)?;
     let cycle = match h {
         Some(h) => cycle.resample(h).map_err(|e| errors::cycle(&e))?,
@@ -63,7 +72,11 @@ fn load_cycle<'py>(py: Python<'py>, name_or_path: &Bound<'py, PyAny>, h: Option<
     };
     pyo3::types::PyTuple::new(
         py,
-        [owned1(py, cycle.time_s().to_vec()), owned1(py, cycle.speed_mps().to_vec()), owned1(py, cycle.grade().to_vec())],
+        [
+            owned1(py, cycle.time_s().to_vec()),
+            owned1(py, cycle.speed_mps().to_vec()),
+            owned1(py, cycle.grade().to_vec()),
+        ],
     )
 }
 
@@ -89,7 +102,11 @@ impl Progress {
             Some(p) if p.is_callable() => (Some(p.clone().unbind()), false),
             Some(p) => (None, p.is_truthy()?),
         };
-        Ok(Progress { start: Instant::now(), target, to_stderr })
+        Ok(Progress {
+            start: Instant::now(),
+            target,
+            to_stderr,
+        })
     }
 
     fn emit(&self, stage: &str, what: &str) {
@@ -100,8 +117,13 @@ impl Progress {
             let result = match &self.target {
                 Some(f) => f.call1(py, (stage, what)).map(|_| ()),
                 None => py.import("sys").and_then(|sys| {
-                    let line = format!("[{:>7.1} s] {stage:<6} {what}\n", self.start.elapsed().as_secs_f64());
-                    sys.getattr("stderr")?.call_method1("write", (line,)).map(|_| ())
+                    let line = format!(
+                        "[{:>7.1} s] {stage:<6} {what}\n",
+                        self.start.elapsed().as_secs_f64()
+                    );
+                    sys.getattr("stderr")?
+                        .call_method1("write", (line,))
+                        .map(|_| ())
                 }),
             };
             if let Err(e) = result {
@@ -150,12 +172,22 @@ fn study_arg(study: &Bound<'_, PyAny>, base_dir: Option<PathBuf>) -> PyResult<St
         };
         let source = base.join("<dict>");
         let value = to_toml(dict.as_any(), "").map_err(|e| {
-            errors::to_py(&capsimo::Error::study(&source, format!("key `{}`: {}", e.key, e.message)))
+            errors::to_py(&capsimo::Error::study(
+                &source,
+                format!("key `{}`: {}", e.key, e.message),
+            ))
         })?;
-        let text = toml::to_string(&value)
-            .map_err(|e| errors::to_py(&capsimo::Error::study(&source, format!("cannot render as TOML: {e}"))))?;
+        let text = toml::to_string(&value).map_err(|e| {
+            errors::to_py(&capsimo::Error::study(
+                &source,
+                format!("cannot render as TOML: {e}"),
+            ))
+        })?;
         return Study::from_toml(&text, &source).map_err(|e| match e {
-            capsimo::Error::Study { path, message } => errors::to_py(&capsimo::Error::Study { path, message: name_key(&text, &message) }),
+            capsimo::Error::Study { path, message } => errors::to_py(&capsimo::Error::Study {
+                path,
+                message: name_key(&text, &message),
+            }),
             other => errors::to_py(&other),
         });
     }
@@ -172,10 +204,18 @@ fn study_arg(study: &Bound<'_, PyAny>, base_dir: Option<PathBuf>) -> PyResult<St
 /// Rewrites `line L, column C: …` of a TOML error in the rendering of a study
 /// dict into `key `a.b`: …` (the line means nothing to the dict's author).
 fn name_key(text: &str, message: &str) -> String {
-    let Some(rest) = message.strip_prefix("line ") else { return message.to_string() };
-    let Some((line, rest)) = rest.split_once(", column ") else { return message.to_string() };
-    let Some((_, rest)) = rest.split_once(": ") else { return message.to_string() };
-    let Ok(line) = line.parse::<usize>() else { return message.to_string() };
+    let Some(rest) = message.strip_prefix("line ") else {
+        return message.to_string();
+    };
+    let Some((line, rest)) = rest.split_once(", column ") else {
+        return message.to_string();
+    };
+    let Some((_, rest)) = rest.split_once(": ") else {
+        return message.to_string();
+    };
+    let Ok(line) = line.parse::<usize>() else {
+        return message.to_string();
+    };
     let mut header = String::new();
     let mut counts: HashMap<String, usize> = HashMap::new();
     let mut key = String::new();
@@ -195,29 +235,47 @@ fn name_key(text: &str, message: &str) -> String {
             key = k.trim().trim_matches('"').to_string();
         }
     }
-    let path = match (header.is_empty(), key.is_empty() || rest.starts_with("missing field")) {
+    let path = match (
+        header.is_empty(),
+        key.is_empty() || rest.starts_with("missing field"),
+    ) {
         (true, true) => return rest.to_string(),
         (true, false) => key,
         (false, true) => header,
         (false, false) => format!("{header}.{key}"),
     };
-    if rest.starts_with("missing field") { format!("in `{path}`: {rest}") } else { format!("key `{path}`: {rest}") }
+    if rest.starts_with("missing field") {
+        format!("in `{path}`: {rest}")
+    } else {
+        format!("key `{path}`: {rest}")
+    }
 }
 
 /// Python plants by study name.
-fn plants_arg(py: Python<'_>, plants: Option<&Bound<'_, PyDict>>, raised: &Arc<Raised>) -> PyResult<HashMap<String, Arc<PyPlantFactory>>> {
+fn plants_arg(
+    py: Python<'_>,
+    plants: Option<&Bound<'_, PyDict>>,
+    raised: &Arc<Raised>,
+) -> PyResult<HashMap<String, Arc<PyPlantFactory>>> {
     let mut out = HashMap::new();
     if let Some(plants) = plants {
         for (name, class) in plants.iter() {
             let name: String = name.extract()?;
-            out.insert(name, Arc::new(PyPlantFactory::new(py, &class, raised.clone())?));
+            out.insert(
+                name,
+                Arc::new(PyPlantFactory::new(py, &class, raised.clone())?),
+            );
         }
     }
     Ok(out)
 }
 
 fn chain_cause(py: Python<'_>, err: PyErr, raised: &Raised) -> PyErr {
-    let text = err.value(py).str().map(|s| s.to_string()).unwrap_or_default();
+    let text = err
+        .value(py)
+        .str()
+        .map(|s| s.to_string())
+        .unwrap_or_default();
     if text.contains("Python plant: ")
         && let Some(cause) = raised.cause_for(py, &text)
     {
@@ -256,14 +314,22 @@ fn run(
             let names: Vec<&str> = study.file.plants.iter().map(|p| p.name.as_str()).collect();
             return Err(errors::to_py(&capsimo::Error::study(
                 &study.path,
-                format!("plants: \"{name}\" is not a [[plant]] of the study (plants: {})", names.join(", ")),
+                format!(
+                    "plants: \"{name}\" is not a [[plant]] of the study (plants: {})",
+                    names.join(", ")
+                ),
             )));
         }
     }
-    let calls_of: Vec<(String, String, Arc<pyplant::CallStats>)> =
-        factories.iter().map(|(n, f)| (n.clone(), f.class_name().to_string(), f.stats())).collect();
+    let calls_of: Vec<(String, String, Arc<pyplant::CallStats>)> = factories
+        .iter()
+        .map(|(n, f)| (n.clone(), f.class_name().to_string(), f.stats()))
+        .collect();
     let resolver = PyResolver { plants: factories };
-    let options = RunOptions { cache_dir, no_cache };
+    let options = RunOptions {
+        cache_dir,
+        no_cache,
+    };
     let observer = Progress::new(progress)?;
     let outcome = py.detach(|| {
         let results = run_study_with(&study, &options, &observer, &resolver)?;
@@ -277,20 +343,34 @@ fn run(
         .into_iter()
         .map(|(plant, class_name, stats)| {
             let (calls, python_s) = stats.get();
-            PlantCalls { plant, class_name, calls, python_s }
+            PlantCalls {
+                plant,
+                class_name,
+                calls,
+                python_s,
+            }
         })
         .collect();
     calls.sort_by(|a, b| a.plant.cmp(&b.plant));
-    Ok(StudyResult { inner: Arc::new(Inner::Run(results)), calls })
+    Ok(StudyResult {
+        inner: Arc::new(Inner::Run(results)),
+        calls,
+    })
 }
 
 /// Validates a study and estimates the DP's size, memory and time per case
 /// without running it (what `capsimo check --json` prints), as a dict.
 #[pyfunction]
 #[pyo3(signature = (study, *, base_dir=None))]
-fn check<'py>(py: Python<'py>, study: &Bound<'py, PyAny>, base_dir: Option<PathBuf>) -> PyResult<Bound<'py, PyAny>> {
+fn check<'py>(
+    py: Python<'py>,
+    study: &Bound<'py, PyAny>,
+    base_dir: Option<PathBuf>,
+) -> PyResult<Bound<'py, PyAny>> {
     let study = study_arg(study, base_dir)?;
-    let estimate = py.detach(|| capsimo::pipeline::estimate(&study)).map_err(|e| errors::to_py(&e))?;
+    let estimate = py
+        .detach(|| capsimo::pipeline::estimate(&study))
+        .map_err(|e| errors::to_py(&e))?;
     json_to_py(py, &estimate)
 }
 
@@ -305,10 +385,16 @@ impl PlantArg {
         if plant.is_instance_of::<PyString>() || plant.hasattr("__fspath__")? {
             let path = path_arg(plant)?;
             require_file(&path)?;
-            let factory = py.detach(|| capsimo::pipeline::plant_factory(&path)).map_err(|e| errors::to_py(&e))?;
+            let factory = py
+                .detach(|| capsimo::pipeline::plant_factory(&path))
+                .map_err(|e| errors::to_py(&e))?;
             return Ok(PlantArg::File(factory));
         }
-        Ok(PlantArg::Python(Arc::new(PyPlantFactory::new(py, plant, raised.clone())?)))
+        Ok(PlantArg::Python(Arc::new(PyPlantFactory::new(
+            py,
+            plant,
+            raised.clone(),
+        )?)))
     }
 
     fn factory(&self) -> &dyn PlantFactory {
@@ -323,7 +409,12 @@ impl PlantArg {
             PlantArg::File(..) => Vec::new(),
             PlantArg::Python(f) => {
                 let (calls, python_s) = f.stats().get();
-                vec![PlantCalls { plant: plant.to_string(), class_name: f.class_name().to_string(), calls, python_s }]
+                vec![PlantCalls {
+                    plant: plant.to_string(),
+                    class_name: f.class_name().to_string(),
+                    calls,
+                    python_s,
+                }]
             }
         }
     }
@@ -336,12 +427,26 @@ impl PlantArg {
 /// `advance` step (s).
 #[pyfunction]
 #[pyo3(signature = (plant, cycle, *, t0=20.0, soc0=0.5, substep_s=0.05))]
-fn simulate(py: Python<'_>, plant: &Bound<'_, PyAny>, cycle: &Bound<'_, PyAny>, t0: f64, soc0: f64, substep_s: f64) -> PyResult<Simulation> {
+fn simulate(
+    py: Python<'_>,
+    plant: &Bound<'_, PyAny>,
+    cycle: &Bound<'_, PyAny>,
+    t0: f64,
+    soc0: f64,
+    substep_s: f64,
+) -> PyResult<Simulation> {
     let raised = Arc::new(Raised::default());
     let arg = PlantArg::new(py, plant, &raised)?;
     let cycle = load_cycle_arg(cycle)?;
-    let init = InitialState { soc: soc0, coolant_temp_c: t0, v_veh_mps: 0.0 };
-    let options = SimulateOptions { substep_s, ..Default::default() };
+    let init = InitialState {
+        soc: soc0,
+        coolant_temp_c: t0,
+        v_veh_mps: 0.0,
+    };
+    let options = SimulateOptions {
+        substep_s,
+        ..Default::default()
+    };
     let start = Instant::now();
     let outcome = py.detach(|| {
         let mut p = arg.factory().create()?;
@@ -363,20 +468,30 @@ fn simulate(py: Python<'_>, plant: &Bound<'_, PyAny>, cycle: &Bound<'_, PyAny>, 
     summary.set_item("soc0", soc0)?;
     summary.set_item("wall_s", wall_s)?;
     let trajectory = PyDict::new(py);
-    let col = |f: fn(&capsimo::plant::Observation) -> f64| run.samples.iter().map(f).collect::<Vec<f64>>();
+    let col = |f: fn(&capsimo::plant::Observation) -> f64| {
+        run.samples.iter().map(f).collect::<Vec<f64>>()
+    };
     trajectory.set_item("t", owned1(py, col(|o| o.t_s)))?;
     trajectory.set_item("v_dem", owned1(py, run.v_dem_mps.clone()))?;
     trajectory.set_item("soc", owned1(py, col(|o| o.soc)))?;
     trajectory.set_item("dsoc_dt", owned1(py, col(|o| o.dsoc_dt_per_s)))?;
     trajectory.set_item("coolant_temp", owned1(py, col(|o| o.coolant_temp_c)))?;
     trajectory.set_item("dcoolant_dt", owned1(py, col(|o| o.dcoolant_dt_k_per_s)))?;
-    trajectory.set_item("gear", owned1(py, run.samples.iter().map(|o| o.gear).collect::<Vec<u8>>()))?;
+    trajectory.set_item(
+        "gear",
+        owned1(py, run.samples.iter().map(|o| o.gear).collect::<Vec<u8>>()),
+    )?;
     trajectory.set_item("fuel_flow", owned1(py, col(|o| o.fuel_flow_kg_s)))?;
     trajectory.set_item("v_veh", owned1(py, col(|o| o.v_veh_mps)))?;
     trajectory.set_item("f_veh", owned1(py, col(|o| o.f_veh_n)))?;
     trajectory.set_item("tau_s", owned1(py, col(|o| o.tau_s_nm)))?;
     trajectory.set_item("omega_s", owned1(py, col(|o| o.omega_s_rad_s)))?;
-    Ok(Simulation { summary: summary.unbind(), trajectory: trajectory.unbind(), calls: arg.calls(&name), wall_s })
+    Ok(Simulation {
+        summary: summary.unbind(),
+        trajectory: trajectory.unbind(),
+        calls: arg.calls(&name),
+        wall_s,
+    })
 }
 
 /// Generates the quasi-static maps of a plant (what `capsimo maps` does).
@@ -403,9 +518,13 @@ fn generate_maps(
         None => MapGrids::default(),
         Some(d) => {
             let value = to_toml(d.as_any(), "").map_err(|e| {
-                errors::qs(&capsimo::qsmodel::QsError::Config { key: e.key, message: e.message })
+                errors::qs(&capsimo::qsmodel::QsError::Config {
+                    key: e.key,
+                    message: e.message,
+                })
             })?;
-            let text = toml::to_string(&value).map_err(|e| errors::MapError::new_err(e.to_string()))?;
+            let text =
+                toml::to_string(&value).map_err(|e| errors::MapError::new_err(e.to_string()))?;
             MapGrids::from_toml_str(&text).map_err(|e| errors::qs(&e))?
         }
     };
@@ -415,7 +534,11 @@ fn generate_maps(
         Some(horizon_s) => Mode::FixedHorizon { horizon_s },
         None => Mode::Adaptive,
     };
-    let options = GeneratorOptions { mode, threads, fail_on_unsettled: strict };
+    let options = GeneratorOptions {
+        mode,
+        threads,
+        fail_on_unsettled: strict,
+    };
     let observer = Progress::new(progress)?;
     let outcome = py.detach(|| {
         let generator = MapGenerator::new(arg.factory(), grids, options)?;
@@ -426,15 +549,21 @@ fn generate_maps(
         Ok::<_, capsimo::qsmodel::QsError>((maps, report))
     });
     let (maps, report) = outcome.map_err(|e| chain_cause(py, errors::qs(&e), &raised))?;
-    Ok(Maps { owner: MapsOwner::Own(maps, Some(report)) })
+    Ok(Maps {
+        owner: MapsOwner::Own(maps, Some(report)),
+    })
 }
 
 /// Loads a map file written by `capsimo maps` or `Maps.save`.
 #[pyfunction]
 fn load_maps(py: Python<'_>, path: PathBuf) -> PyResult<Maps> {
     require_file(&path)?;
-    let maps = py.detach(|| MapSet::load(&path)).map_err(|e| errors::qs(&e))?;
-    Ok(Maps { owner: MapsOwner::Own(maps, None) })
+    let maps = py
+        .detach(|| MapSet::load(&path))
+        .map_err(|e| errors::qs(&e))?;
+    Ok(Maps {
+        owner: MapsOwner::Own(maps, None),
+    })
 }
 
 /// Reads a results file written by `capsimo run -o` or
@@ -443,8 +572,13 @@ fn load_maps(py: Python<'_>, path: PathBuf) -> PyResult<Maps> {
 #[pyfunction]
 fn load_results(py: Python<'_>, path: PathBuf) -> PyResult<StudyResult> {
     require_file(&path)?;
-    let loaded = py.detach(|| load::read_hdf5(&path)).map_err(|e| errors::to_py(&e))?;
-    Ok(StudyResult { inner: Arc::new(Inner::Loaded(loaded)), calls: Vec::new() })
+    let loaded = py
+        .detach(|| load::read_hdf5(&path))
+        .map_err(|e| errors::to_py(&e))?;
+    Ok(StudyResult {
+        inner: Arc::new(Inner::Loaded(loaded)),
+        calls: Vec::new(),
+    })
 }
 
 /// The protocol keys, for the Python side's documentation and checks.

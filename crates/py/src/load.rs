@@ -63,14 +63,21 @@ fn v(g: &hdf5::Group, name: &str) -> hdf5::Result<Vec<f64>> {
 
 /// Member names in the study's order (names missing from the study last).
 fn ordered(members: Vec<String>, order: &[String]) -> Vec<String> {
-    let mut out: Vec<String> = order.iter().filter(|n| members.contains(n)).cloned().collect();
+    let mut out: Vec<String> = order
+        .iter()
+        .filter(|n| members.contains(n))
+        .cloned()
+        .collect();
     out.extend(members.into_iter().filter(|n| !order.contains(n)));
     out
 }
 
 /// Reads a results file.
 pub fn read_hdf5(path: &Path) -> Result<LoadedResults, Error> {
-    let fail = |message: String| Error::Output { path: path.to_path_buf(), message };
+    let fail = |message: String| Error::Output {
+        path: path.to_path_buf(),
+        message,
+    };
     read(path).map_err(|e| fail(e.to_string()))
 }
 
@@ -78,7 +85,8 @@ fn read(path: &Path) -> hdf5::Result<LoadedResults> {
     let file = hdf5::File::open(path)?;
     let format = s(&file, "format").unwrap_or_default();
     let version = u(&file, "format_version").unwrap_or(0);
-    if format != capsimo::results::FORMAT || version != u64::from(capsimo::results::FORMAT_VERSION) {
+    if format != capsimo::results::FORMAT || version != u64::from(capsimo::results::FORMAT_VERSION)
+    {
         return Err(format!(
             "not a capsimo results file (format `{format}` version {version}; expected `{}` version {})",
             capsimo::results::FORMAT,
@@ -88,8 +96,14 @@ fn read(path: &Path) -> hdf5::Result<LoadedResults> {
     }
     let study_toml = s(&file, "study_toml")?;
     let study: Option<StudyFile> = toml::from_str(&study_toml).ok();
-    let plant_order: Vec<String> = study.as_ref().map(|s| s.plants.iter().map(|p| p.name.clone()).collect()).unwrap_or_default();
-    let case_order: Vec<String> = study.as_ref().map(|s| s.cases.iter().map(|c| c.name.clone()).collect()).unwrap_or_default();
+    let plant_order: Vec<String> = study
+        .as_ref()
+        .map(|s| s.plants.iter().map(|p| p.name.clone()).collect())
+        .unwrap_or_default();
+    let case_order: Vec<String> = study
+        .as_ref()
+        .map(|s| s.cases.iter().map(|c| c.name.clone()).collect())
+        .unwrap_or_default();
     let cycle = file.group("cycle")?;
     let mut out = LoadedResults {
         path: path.to_path_buf(),
@@ -106,7 +120,8 @@ fn read(path: &Path) -> hdf5::Result<LoadedResults> {
     for name in ordered(plants.member_names()?, &plant_order) {
         let g = plants.group(&name)?;
         let d = g.group("demand")?;
-        let maps = MapSet::read_from_group(&g.group("maps")?).map_err(|e| hdf5::Error::from(e.to_string()))?;
+        let maps = MapSet::read_from_group(&g.group("maps")?)
+            .map_err(|e| hdf5::Error::from(e.to_string()))?;
         out.plants.push(LoadedPlant {
             file: s(&g, "file")?,
             gears: u(&g, "gears")?,
@@ -117,7 +132,13 @@ fn read(path: &Path) -> hdf5::Result<LoadedResults> {
             maps_wall_s: f(&g, "maps_wall_s")?,
             maps_cached: u(&g, "maps_cached")? != 0,
             maps_file: s(&g, "maps_file")?,
-            demand: [v(&d, "t")?, v(&d, "v_veh")?, v(&d, "f_veh")?, v(&d, "v_interval")?, v(&d, "f_interval")?],
+            demand: [
+                v(&d, "t")?,
+                v(&d, "v_veh")?,
+                v(&d, "f_veh")?,
+                v(&d, "v_interval")?,
+                v(&d, "f_interval")?,
+            ],
             maps,
             name,
         });
@@ -135,7 +156,12 @@ fn read(path: &Path) -> hdf5::Result<LoadedResults> {
                 soc: v(&g, "soc")?,
                 coolant_c: v(&g, "coolant_temp")?,
                 gear: g.dataset("gear")?.read_raw()?,
-                engine_on: g.dataset("engine_on")?.read_raw::<u8>()?.into_iter().map(|b| b != 0).collect(),
+                engine_on: g
+                    .dataset("engine_on")?
+                    .read_raw::<u8>()?
+                    .into_iter()
+                    .map(|b| b != 0)
+                    .collect(),
                 tau_ice_nm: v(&g, "tau_ice")?,
                 tau_em1_nm: v(&g, "tau_em1")?,
                 tau_s_nm: v(&g, "tau_s")?,

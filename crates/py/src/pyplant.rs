@@ -21,8 +21,8 @@ use pyo3::{IntoPyObjectExt, intern};
 use capsimo::Study;
 use capsimo::pipeline::{FileResolver, PlantResolver, PlantSource};
 use capsimo::plant::{
-    InitialState, Observation, Plant, PlantError, PlantFactory, PlantInfo, PlantInputs, check_initial_state,
-    check_inputs, check_observation,
+    InitialState, Observation, Plant, PlantError, PlantFactory, PlantInfo, PlantInputs,
+    check_initial_state, check_inputs, check_observation,
 };
 use capsimo::study::StudyPlant;
 
@@ -55,7 +55,10 @@ pub struct CallStats {
 impl CallStats {
     /// (calls, seconds spent running Python code).
     pub fn get(&self) -> (u64, f64) {
-        (self.calls.load(Ordering::Relaxed), self.nanos.load(Ordering::Relaxed) as f64 * 1e-9)
+        (
+            self.calls.load(Ordering::Relaxed),
+            self.nanos.load(Ordering::Relaxed) as f64 * 1e-9,
+        )
     }
 }
 
@@ -76,7 +79,10 @@ impl Raised {
     /// The exception whose message appears in `text` (else the first one).
     pub fn cause_for(&self, py: Python<'_>, text: &str) -> Option<PyErr> {
         let v = self.0.lock().ok()?;
-        v.iter().find(|(m, _)| text.contains(m.as_str())).or(v.first()).map(|(_, e)| e.clone_ref(py))
+        v.iter()
+            .find(|(m, _)| text.contains(m.as_str()))
+            .or(v.first())
+            .map(|(_, e)| e.clone_ref(py))
     }
 }
 
@@ -97,9 +103,21 @@ fn type_name(obj: &Bound<'_, PyAny>) -> String {
 }
 
 fn exception_text(py: Python<'_>, err: &PyErr) -> String {
-    let kind = err.get_type(py).name().map(|n| n.to_string()).unwrap_or_else(|_| "Exception".into());
-    let value = err.value(py).str().map(|s| s.to_string()).unwrap_or_default();
-    if value.is_empty() { kind } else { format!("{kind}: {value}") }
+    let kind = err
+        .get_type(py)
+        .name()
+        .map(|n| n.to_string())
+        .unwrap_or_else(|_| "Exception".into());
+    let value = err
+        .value(py)
+        .str()
+        .map(|s| s.to_string())
+        .unwrap_or_default();
+    if value.is_empty() {
+        kind
+    } else {
+        format!("{kind}: {value}")
+    }
 }
 
 impl PyPlantFactory {
@@ -113,7 +131,10 @@ impl PyPlantFactory {
         }
         let class_name = type_name(class);
         let probe = class.call0().map_err(|e| {
-            let err = crate::errors::PlantError::new_err(format!("Python plant: {class_name}() raised {}", exception_text(py, &e)));
+            let err = crate::errors::PlantError::new_err(format!(
+                "Python plant: {class_name}() raised {}",
+                exception_text(py, &e)
+            ));
             err.set_cause(py, Some(e));
             err
         })?;
@@ -125,12 +146,24 @@ impl PyPlantFactory {
                 )));
             }
         }
-        let info = probe.call_method0("info").and_then(|d| parse_info(&d, &class_name)).map_err(|e| {
-            let err = crate::errors::PlantError::new_err(format!("Python plant: {class_name}.info() raised {}", exception_text(py, &e)));
-            err.set_cause(py, Some(e));
-            err
-        })?;
-        Ok(PyPlantFactory { class: class.clone().unbind(), class_name, info, stats: Arc::default(), raised })
+        let info = probe
+            .call_method0("info")
+            .and_then(|d| parse_info(&d, &class_name))
+            .map_err(|e| {
+                let err = crate::errors::PlantError::new_err(format!(
+                    "Python plant: {class_name}.info() raised {}",
+                    exception_text(py, &e)
+                ));
+                err.set_cause(py, Some(e));
+                err
+            })?;
+        Ok(PyPlantFactory {
+            class: class.clone().unbind(),
+            class_name,
+            info,
+            stats: Arc::default(),
+            raised,
+        })
     }
 
     /// The class name.
@@ -153,20 +186,29 @@ fn parse_info(d: &Bound<'_, PyAny>, class_name: &str) -> PyResult<PlantInfo> {
         }
     };
     let need = |key: &str| -> PyResult<Bound<'_, PyAny>> {
-        get(key)?.ok_or_else(|| pyo3::exceptions::PyKeyError::new_err(format!("info() has no `{key}`")))
+        get(key)?
+            .ok_or_else(|| pyo3::exceptions::PyKeyError::new_err(format!("info() has no `{key}`")))
     };
     let gears: i64 = need("gears")?.extract()?;
     let gears = u8::try_from(gears)
         .ok()
         .filter(|&g| g >= 1)
-        .ok_or_else(|| pyo3::exceptions::PyValueError::new_err(format!("info()['gears'] = {gears}: expected 1..=255 forward gears")))?;
+        .ok_or_else(|| {
+            pyo3::exceptions::PyValueError::new_err(format!(
+                "info()['gears'] = {gears}: expected 1..=255 forward gears"
+            ))
+        })?;
     let num = |key: &str, default: Option<f64>| -> PyResult<f64> {
         let v = match get(key)? {
             Some(v) => v.extract::<f64>()?,
-            None => default.ok_or_else(|| pyo3::exceptions::PyKeyError::new_err(format!("info() has no `{key}`")))?,
+            None => default.ok_or_else(|| {
+                pyo3::exceptions::PyKeyError::new_err(format!("info() has no `{key}`"))
+            })?,
         };
         if !(v.is_finite() && v > 0.0) {
-            return Err(pyo3::exceptions::PyValueError::new_err(format!("info()['{key}'] = {v}: expected a finite value > 0")));
+            return Err(pyo3::exceptions::PyValueError::new_err(format!(
+                "info()['{key}'] = {v}: expected a finite value > 0"
+            )));
         }
         Ok(v)
     };
@@ -192,7 +234,9 @@ impl PlantFactory for PyPlantFactory {
         Python::attach(|py| {
             let start = Instant::now();
             let made = self.class.bind(py).call0();
-            self.stats.nanos.fetch_add(start.elapsed().as_nanos() as u64, Ordering::Relaxed);
+            self.stats
+                .nanos
+                .fetch_add(start.elapsed().as_nanos() as u64, Ordering::Relaxed);
             match made {
                 Ok(obj) => Ok(Box::new(PyPlant {
                     obj: obj.unbind(),
@@ -205,9 +249,13 @@ impl PlantFactory for PyPlantFactory {
                     raised: self.raised.clone(),
                 }) as Box<dyn Plant>),
                 Err(e) => {
-                    let message = format!("{}() raised {}", self.class_name, exception_text(py, &e));
+                    let message =
+                        format!("{}() raised {}", self.class_name, exception_text(py, &e));
                     self.raised.push(&message, e);
-                    Err(PlantError::Backend { backend: "Python".into(), message })
+                    Err(PlantError::Backend {
+                        backend: "Python".into(),
+                        message,
+                    })
                 }
             }
         })
@@ -230,16 +278,31 @@ pub struct PyPlant {
 impl PyPlant {
     /// Runs `f` with the GIL, counting the call and its time in Python, and
     /// turns a Python exception into a [`PlantError::Backend`] naming `call`.
-    fn call<R>(&self, call: &dyn Fn() -> String, f: impl FnOnce(Python<'_>, &Bound<'_, PyAny>) -> PyResult<R>) -> Result<R, PlantError> {
+    fn call<R>(
+        &self,
+        call: &dyn Fn() -> String,
+        f: impl FnOnce(Python<'_>, &Bound<'_, PyAny>) -> PyResult<R>,
+    ) -> Result<R, PlantError> {
         Python::attach(|py| {
             let start = Instant::now();
             let out = f(py, self.obj.bind(py));
-            self.stats.nanos.fetch_add(start.elapsed().as_nanos() as u64, Ordering::Relaxed);
+            self.stats
+                .nanos
+                .fetch_add(start.elapsed().as_nanos() as u64, Ordering::Relaxed);
             self.stats.calls.fetch_add(1, Ordering::Relaxed);
             out.map_err(|e| {
-                let message = format!("{}.{} at t = {:.3} s raised {}", self.class_name, call(), self.t_s, exception_text(py, &e));
+                let message = format!(
+                    "{}.{} at t = {:.3} s raised {}",
+                    self.class_name,
+                    call(),
+                    self.t_s,
+                    exception_text(py, &e)
+                );
                 self.raised.push(&message, e);
-                PlantError::Backend { backend: "Python".into(), message }
+                PlantError::Backend {
+                    backend: "Python".into(),
+                    message,
+                }
             })
         })
     }
@@ -278,7 +341,11 @@ impl PyPlant {
             });
         }
         let gear = values[5];
-        if !(gear.is_finite() && gear >= 0.0 && gear <= f64::from(self.info.gears) && gear.fract() == 0.0) {
+        if !(gear.is_finite()
+            && gear >= 0.0
+            && gear <= f64::from(self.info.gears)
+            && gear.fract() == 0.0)
+        {
             return Err(PlantError::BadObservation {
                 t_s: t,
                 field: "gear",
@@ -347,8 +414,19 @@ impl Plant for PyPlant {
         self.t_s = 0.0;
         self.ready = false;
         let r = self.call(
-            &|| format!("reset(soc={}, coolant_temp_c={}, v_veh_mps={})", init.soc, init.coolant_temp_c, init.v_veh_mps),
-            |py, obj| obj.call_method1(intern!(py, "reset"), (init.soc, init.coolant_temp_c, init.v_veh_mps)).map(|_| ()),
+            &|| {
+                format!(
+                    "reset(soc={}, coolant_temp_c={}, v_veh_mps={})",
+                    init.soc, init.coolant_temp_c, init.v_veh_mps
+                )
+            },
+            |py, obj| {
+                obj.call_method1(
+                    intern!(py, "reset"),
+                    (init.soc, init.coolant_temp_c, init.v_veh_mps),
+                )
+                .map(|_| ())
+            },
         );
         self.fail(r)?;
         let r = self.refresh();
@@ -360,7 +438,8 @@ impl Plant for PyPlant {
     fn set_inputs(&mut self, inputs: &PlantInputs) -> Result<(), PlantError> {
         check_inputs(inputs, &self.info)?;
         let r = self.call(&|| "set_inputs(...)".to_string(), |py, obj| {
-            obj.call_method1(intern!(py, "set_inputs"), (inputs_dict(py, inputs)?,)).map(|_| ())
+            obj.call_method1(intern!(py, "set_inputs"), (inputs_dict(py, inputs)?,))
+                .map(|_| ())
         });
         self.fail(r)
     }
@@ -373,7 +452,8 @@ impl Plant for PyPlant {
             return Err(PlantError::invalid_input("dt_s", dt_s, "a step > 0 s"));
         }
         let r = self.call(&|| format!("advance(dt={dt_s})"), |py, obj| {
-            obj.call_method1(intern!(py, "advance"), (dt_s.into_py_any(py)?,)).map(|_| ())
+            obj.call_method1(intern!(py, "advance"), (dt_s.into_py_any(py)?,))
+                .map(|_| ())
         });
         self.fail(r)?;
         self.t_s += dt_s;
@@ -404,7 +484,11 @@ impl PlantFactory for SharedFactory {
 impl PlantResolver for PyResolver {
     fn resolve(&self, study: &Study, plant: &StudyPlant) -> Result<PlantSource, capsimo::Error> {
         match self.plants.get(&plant.name) {
-            Some(f) => Ok(PlantSource { factory: Box::new(SharedFactory(f.clone())), file: None, cache_key: None }),
+            Some(f) => Ok(PlantSource {
+                factory: Box::new(SharedFactory(f.clone())),
+                file: None,
+                cache_key: None,
+            }),
             None => FileResolver.resolve(study, plant),
         }
     }

@@ -52,7 +52,10 @@ impl Inner {
     fn plant_index(&self, name: &str) -> PyResult<usize> {
         let names = self.plant_names();
         names.iter().position(|n| n == name).ok_or_else(|| {
-            pyo3::exceptions::PyKeyError::new_err(format!("no plant \"{name}\" in these results (plants: {})", names.join(", ")))
+            pyo3::exceptions::PyKeyError::new_err(format!(
+                "no plant \"{name}\" in these results (plants: {})",
+                names.join(", ")
+            ))
         })
     }
 
@@ -68,7 +71,13 @@ impl Inner {
         match self {
             Inner::Run(r) => {
                 let d = &r.plants[i].demand;
-                [r.cycle.time_s(), &d.v_samples_mps, &d.f_samples_n, &d.demand.v_mps, &d.demand.f_n]
+                [
+                    r.cycle.time_s(),
+                    &d.v_samples_mps,
+                    &d.f_samples_n,
+                    &d.demand.v_mps,
+                    &d.demand.f_n,
+                ]
             }
             Inner::Loaded(l) => {
                 let d = &l.plants[i].demand;
@@ -79,7 +88,10 @@ impl Inner {
 
     fn cycle(&self) -> (&str, [&[f64]; 3]) {
         match self {
-            Inner::Run(r) => (r.cycle.name(), [r.cycle.time_s(), r.cycle.speed_mps(), r.cycle.grade()]),
+            Inner::Run(r) => (
+                r.cycle.name(),
+                [r.cycle.time_s(), r.cycle.speed_mps(), r.cycle.grade()],
+            ),
             Inner::Loaded(l) => (&l.cycle_name, [&l.cycle[0], &l.cycle[1], &l.cycle[2]]),
         }
     }
@@ -165,15 +177,30 @@ impl StudyResult {
     /// The cases in study order (plant-major), as `CaseResult` objects.
     #[getter]
     fn cases(&self) -> Vec<CaseResult> {
-        (0..self.inner.cases().len()).map(|index| CaseResult { owner: self.inner.clone(), index }).collect()
+        (0..self.inner.cases().len())
+            .map(|index| CaseResult {
+                owner: self.inner.clone(),
+                index,
+            })
+            .collect()
     }
 
     /// The result of one (plant, case).
     fn case(&self, plant: &str, case: &str) -> PyResult<CaseResult> {
-        let index = self.inner.cases().iter().position(|c| c.plant == plant && c.case == case).ok_or_else(|| {
-            pyo3::exceptions::PyKeyError::new_err(format!("no case \"{plant}/{case}\" in these results"))
-        })?;
-        Ok(CaseResult { owner: self.inner.clone(), index })
+        let index = self
+            .inner
+            .cases()
+            .iter()
+            .position(|c| c.plant == plant && c.case == case)
+            .ok_or_else(|| {
+                pyo3::exceptions::PyKeyError::new_err(format!(
+                    "no case \"{plant}/{case}\" in these results"
+                ))
+            })?;
+        Ok(CaseResult {
+            owner: self.inner.clone(),
+            index,
+        })
     }
 
     /// Names of the plants, in study order.
@@ -200,7 +227,9 @@ impl StudyResult {
     /// The QS maps of `plant` (a `Maps` object).
     fn maps(&self, plant: &str) -> PyResult<Maps> {
         let i = self.inner.plant_index(plant)?;
-        Ok(Maps { owner: MapsOwner::Results(self.inner.clone(), i) })
+        Ok(Maps {
+            owner: MapsOwner::Results(self.inner.clone(), i),
+        })
     }
 
     /// The demand of `plant` on the cycle: dict of numpy arrays `t` [s],
@@ -212,7 +241,10 @@ impl StudyResult {
         let d = this.inner.demand(i);
         let out = PyDict::new(slf.py());
         let owner = slf.as_any();
-        for (name, data) in ["t", "v_veh", "f_veh", "v_interval", "f_interval"].into_iter().zip(d) {
+        for (name, data) in ["t", "v_veh", "f_veh", "v_interval", "f_interval"]
+            .into_iter()
+            .zip(d)
+        {
             // SAFETY: the data live in `self.inner` (an immutable Arc) that `owner` keeps alive.
             out.set_item(name, unsafe { view1(owner, data)? })?;
         }
@@ -253,7 +285,9 @@ impl StudyResult {
     fn table(&self) -> PyResult<String> {
         match &*self.inner {
             Inner::Run(r) => Ok(capsimo::report::table1(r)),
-            Inner::Loaded(_) => Err(errors::CapsimoError::new_err("table() needs the results of a run (capsimo.run), not of a file")),
+            Inner::Loaded(_) => Err(errors::CapsimoError::new_err(
+                "table() needs the results of a run (capsimo.run), not of a file",
+            )),
         }
     }
 
@@ -262,7 +296,9 @@ impl StudyResult {
     fn details(&self) -> PyResult<String> {
         match &*self.inner {
             Inner::Run(r) => Ok(capsimo::report::details(r)),
-            Inner::Loaded(_) => Err(errors::CapsimoError::new_err("details() needs the results of a run (capsimo.run), not of a file")),
+            Inner::Loaded(_) => Err(errors::CapsimoError::new_err(
+                "details() needs the results of a run (capsimo.run), not of a file",
+            )),
         }
     }
 
@@ -276,28 +312,58 @@ impl StudyResult {
 
     fn __repr__(&self) -> String {
         let cases = self.inner.cases();
-        let fuel: Vec<String> = cases.iter().map(|c| format!("{}/{}: {:.1} g", c.plant, c.case, c.fuel_g)).collect();
-        format!("<capsimo.StudyResult {} cases: {}>", cases.len(), fuel.join(", "))
+        let fuel: Vec<String> = cases
+            .iter()
+            .map(|c| format!("{}/{}: {:.1} g", c.plant, c.case, c.fuel_g))
+            .collect();
+        format!(
+            "<capsimo.StudyResult {} cases: {}>",
+            cases.len(),
+            fuel.join(", ")
+        )
     }
 }
 
-pub fn calls_dict<'py>(py: Python<'py>, calls: &[PlantCalls], wall_s: f64) -> PyResult<Bound<'py, PyDict>> {
+pub fn calls_dict<'py>(
+    py: Python<'py>,
+    calls: &[PlantCalls],
+    wall_s: f64,
+) -> PyResult<Bound<'py, PyDict>> {
     let out = PyDict::new(py);
     for c in calls {
         let d = PyDict::new(py);
         d.set_item("class", &c.class_name)?;
         d.set_item("calls", c.calls)?;
         d.set_item("python_s", c.python_s)?;
-        d.set_item("calls_per_s", if c.python_s > 0.0 { c.calls as f64 / c.python_s } else { f64::NAN })?;
-        d.set_item("share_of_wall", if wall_s > 0.0 { c.python_s / wall_s } else { f64::NAN })?;
+        d.set_item(
+            "calls_per_s",
+            if c.python_s > 0.0 {
+                c.calls as f64 / c.python_s
+            } else {
+                f64::NAN
+            },
+        )?;
+        d.set_item(
+            "share_of_wall",
+            if wall_s > 0.0 {
+                c.python_s / wall_s
+            } else {
+                f64::NAN
+            },
+        )?;
         out.set_item(&c.plant, d)?;
     }
     Ok(out)
 }
 
 fn copy_atomically(from: &std::path::Path, to: &std::path::Path) -> Result<(), capsimo::Error> {
-    let fail = |message: String| capsimo::Error::Output { path: to.to_path_buf(), message };
-    let name = to.file_name().map_or_else(|| "results".into(), |n| n.to_string_lossy().into_owned());
+    let fail = |message: String| capsimo::Error::Output {
+        path: to.to_path_buf(),
+        message,
+    };
+    let name = to
+        .file_name()
+        .map_or_else(|| "results".into(), |n| n.to_string_lossy().into_owned());
     let tmp = to.with_file_name(format!(".{name}.tmp-{}", std::process::id()));
     std::fs::copy(from, &tmp).map_err(|e| {
         let _ = std::fs::remove_file(&tmp);
@@ -435,7 +501,10 @@ impl CaseResult {
 
     fn __repr__(&self) -> String {
         let c = self.get();
-        format!("<capsimo.CaseResult {}/{}: {:.2} g, normalized {:.3}, soc end {:.3}>", c.plant, c.case, c.fuel_g, c.normalized, c.soc_final)
+        format!(
+            "<capsimo.CaseResult {}/{}: {:.2} g, normalized {:.3}, soc end {:.3}>",
+            c.plant, c.case, c.fuel_g, c.normalized, c.soc_final
+        )
     }
 }
 
@@ -471,7 +540,11 @@ fn shape_err(e: ndarray::ShapeError) -> PyErr {
     errors::MapError::new_err(format!("invalid map data: {e}"))
 }
 
-fn map_dict<'py, const N: usize>(owner: &Bound<'py, PyAny>, meta: &MapMeta, map: &Map3<N>) -> PyResult<Bound<'py, PyDict>> {
+fn map_dict<'py, const N: usize>(
+    owner: &Bound<'py, PyAny>,
+    meta: &MapMeta,
+    map: &Map3<N>,
+) -> PyResult<Bound<'py, PyDict>> {
     let py = owner.py();
     let out = PyDict::new(py);
     let axes = map.axes();
@@ -492,25 +565,41 @@ fn map_dict<'py, const N: usize>(owner: &Bound<'py, PyAny>, meta: &MapMeta, map:
     }
     let flat = map.values().as_flattened();
     for (o, (name, _)) in meta.outputs.iter().enumerate() {
-        let view = ArrayView3::from_shape((nx, ny, nz).strides((ny * nz * N, nz * N, N)), &flat[o..]).map_err(shape_err)?;
+        let view =
+            ArrayView3::from_shape((nx, ny, nz).strides((ny * nz * N, nz * N, N)), &flat[o..])
+                .map_err(shape_err)?;
         // SAFETY: the map lives in the immutable storage `owner` keeps alive.
-        out.set_item(*name, readonly(unsafe { PyArray3::borrow_from_array(&view, owner.clone()) }.into_any())?)?;
+        out.set_item(
+            *name,
+            readonly(unsafe { PyArray3::borrow_from_array(&view, owner.clone()) }.into_any())?,
+        )?;
     }
     let feasible = ArrayView3::from_shape((nx, ny, nz), map.feasible()).map_err(shape_err)?;
     // SAFETY: as above.
-    out.set_item("feasible", readonly(unsafe { PyArray3::borrow_from_array(&feasible, owner.clone()) }.into_any())?)?;
+    out.set_item(
+        "feasible",
+        readonly(unsafe { PyArray3::borrow_from_array(&feasible, owner.clone()) }.into_any())?,
+    )?;
     for (suffix, data) in [("min", map.lower()), ("max", map.upper())] {
         let view = ArrayView2::from_shape((nx, ny), data).map_err(shape_err)?;
         // SAFETY: as above.
-        out.set_item(format!("{zname}_{suffix}"), readonly(unsafe { PyArray2::borrow_from_array(&view, owner.clone()) }.into_any())?)?;
+        out.set_item(
+            format!("{zname}_{suffix}"),
+            readonly(unsafe { PyArray2::borrow_from_array(&view, owner.clone()) }.into_any())?,
+        )?;
     }
     Ok(out)
 }
 
 /// A strided view of column `o` of `N`-wide rows.
-fn column<'py, const N: usize, T: Element>(owner: &Bound<'py, PyAny>, rows: &[[T; N]], o: usize) -> PyResult<Bound<'py, PyAny>> {
+fn column<'py, const N: usize, T: Element>(
+    owner: &Bound<'py, PyAny>,
+    rows: &[[T; N]],
+    o: usize,
+) -> PyResult<Bound<'py, PyAny>> {
     let flat = rows.as_flattened();
-    let view = ArrayView1::from_shape((rows.len(),).strides((N,)), &flat[o..]).map_err(shape_err)?;
+    let view =
+        ArrayView1::from_shape((rows.len(),).strides((N,)), &flat[o..]).map_err(shape_err)?;
     // SAFETY: the rows live in the immutable storage `owner` keeps alive.
     readonly(unsafe { PyArray1::borrow_from_array(&view, owner.clone()) }.into_any())
 }
@@ -521,7 +610,10 @@ const NAMES: [&str; 5] = ["ice", "em1", "trn", "em2", "engine_off"];
 impl Maps {
     /// Names of the maps present (`em2` only for a plant with EM2).
     fn names(&self) -> Vec<&'static str> {
-        NAMES.into_iter().filter(|n| *n != "em2" || self.set().em2.is_some()).collect()
+        NAMES
+            .into_iter()
+            .filter(|n| *n != "em2" || self.set().em2.is_some())
+            .collect()
     }
 
     fn __contains__(&self, name: &str) -> bool {
@@ -540,7 +632,9 @@ impl Maps {
             "trn" => map_dict(owner, &TrnMap::META, set.trn.map()),
             "em2" => match &set.em2 {
                 Some(m) => map_dict(owner, &Em2Map::META, m.map()),
-                None => Err(pyo3::exceptions::PyKeyError::new_err("em2: this plant has no EM2")),
+                None => Err(pyo3::exceptions::PyKeyError::new_err(
+                    "em2: this plant has no EM2",
+                )),
             },
             "engine_off" => {
                 let py = slf.py();
@@ -553,13 +647,22 @@ impl Maps {
                 out.set_item("soc", readonly(owned1(py, a.axis().nodes()))?)?;
                 out.set_item("dsoc_aux_dt_vs_soc", column(owner, a.values(), 0)?)?;
                 let units = PyDict::new(py);
-                for (k, u) in [("temp", "degC"), ("dtemp_dt", "K/s"), ("dsoc_aux_dt", "1/s"), ("soc", "1"), ("dsoc_aux_dt_vs_soc", "1/s")] {
+                for (k, u) in [
+                    ("temp", "degC"),
+                    ("dtemp_dt", "K/s"),
+                    ("dsoc_aux_dt", "1/s"),
+                    ("soc", "1"),
+                    ("dsoc_aux_dt_vs_soc", "1/s"),
+                ] {
                     units.set_item(k, u)?;
                 }
                 out.set_item("units", units)?;
                 Ok(out)
             }
-            _ => Err(pyo3::exceptions::PyKeyError::new_err(format!("no map `{name}` (maps: {})", NAMES.join(", ")))),
+            _ => Err(pyo3::exceptions::PyKeyError::new_err(format!(
+                "no map `{name}` (maps: {})",
+                NAMES.join(", ")
+            ))),
         }
     }
 
@@ -603,7 +706,10 @@ impl Maps {
         d.set_item("has_em2", set.em2.is_some())?;
         d.set_item("mode", &set.info.mode)?;
         d.set_item("config_toml", &set.info.config_toml)?;
-        d.set_item("ratios_rad_per_m", PyList::new(py, &set.info.ratios_rad_per_m)?)?;
+        d.set_item(
+            "ratios_rad_per_m",
+            PyList::new(py, &set.info.ratios_rad_per_m)?,
+        )?;
         Ok(d)
     }
 
@@ -614,7 +720,8 @@ impl Maps {
     fn report<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyAny>>> {
         match &self.owner {
             MapsOwner::Own(_, Some(r)) => {
-                let v = serde_json::to_value(r).map_err(|e| errors::CapsimoError::new_err(e.to_string()))?;
+                let v = serde_json::to_value(r)
+                    .map_err(|e| errors::CapsimoError::new_err(e.to_string()))?;
                 json_to_py(py, &v).map(Some)
             }
             _ => Ok(None),
@@ -629,11 +736,16 @@ impl Maps {
             MapsOwner::Results(..) => None,
         };
         let set = self.set();
-        py.detach(|| set.save(&path, report)).map_err(|e| errors::qs(&e))
+        py.detach(|| set.save(&path, report))
+            .map_err(|e| errors::qs(&e))
     }
 
     fn __repr__(&self) -> String {
-        format!("<capsimo.Maps of {}: {}>", self.set().info.plant_name, self.names().join(", "))
+        format!(
+            "<capsimo.Maps of {}: {}>",
+            self.set().info.plant_name,
+            self.names().join(", ")
+        )
     }
 }
 
@@ -667,7 +779,18 @@ impl Simulation {
 
     fn __repr__(&self, py: Python<'_>) -> String {
         let s = self.summary.bind(py);
-        let get = |k: &str| s.get_item(k).ok().flatten().map(|v| v.to_string()).unwrap_or_default();
-        format!("<capsimo.Simulation {} on {}: {} g>", get("plant"), get("cycle"), get("fuel_g"))
+        let get = |k: &str| {
+            s.get_item(k)
+                .ok()
+                .flatten()
+                .map(|v| v.to_string())
+                .unwrap_or_default()
+        };
+        format!(
+            "<capsimo.Simulation {} on {}: {} g>",
+            get("plant"),
+            get("cycle"),
+            get("fuel_g")
+        )
     }
 }

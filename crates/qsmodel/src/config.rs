@@ -39,7 +39,10 @@ impl GridSpec {
 
     /// The axis, or a configuration error naming `key`.
     pub fn axis(&self, key: &str) -> Result<Axis, QsError> {
-        if !(self.start.is_finite() && self.stop.is_finite()) || self.n == 0 || (self.n > 1 && self.stop <= self.start) {
+        if !(self.start.is_finite() && self.stop.is_finite())
+            || self.n == 0
+            || (self.n > 1 && self.stop <= self.start)
+        {
             return Err(QsError::Config {
                 key: key.into(),
                 message: format!(
@@ -109,7 +112,10 @@ pub struct TrnGrid {
 
 impl Default for TrnGrid {
     fn default() -> Self {
-        TrnGrid { v_veh_mps: GridSpec::new(1.0, 45.0, 12), f_trn_n: GridSpec::new(-4000.0, 6000.0, 26) }
+        TrnGrid {
+            v_veh_mps: GridSpec::new(1.0, 45.0, 12),
+            f_trn_n: GridSpec::new(-4000.0, 6000.0, 26),
+        }
     }
 }
 
@@ -147,7 +153,10 @@ pub struct EngineOffGrid {
 
 impl Default for EngineOffGrid {
     fn default() -> Self {
-        EngineOffGrid { temp_c: GridSpec::new(-10.0, 110.0, 13), soc: GridSpec::new(0.2, 0.8, 7) }
+        EngineOffGrid {
+            temp_c: GridSpec::new(-10.0, 110.0, 13),
+            soc: GridSpec::new(0.2, 0.8, 7),
+        }
     }
 }
 
@@ -167,7 +176,11 @@ pub struct HoldConfig {
 
 impl Default for HoldConfig {
     fn default() -> Self {
-        HoldConfig { soc: 0.5, temp_c: 90.0, gain_per_s: 4.0 }
+        HoldConfig {
+            soc: 0.5,
+            temp_c: 90.0,
+            gain_per_s: 4.0,
+        }
     }
 }
 
@@ -189,7 +202,12 @@ pub struct ShaftSpeedConfig {
 
 impl Default for ShaftSpeedConfig {
     fn default() -> Self {
-        ShaftSpeedConfig { v_pref_mps: 20.0, v_min_mps: 1.5, v_max_mps: 45.0, v_ratio_mps: 10.0 }
+        ShaftSpeedConfig {
+            v_pref_mps: 20.0,
+            v_min_mps: 1.5,
+            v_max_mps: 45.0,
+            v_ratio_mps: 10.0,
+        }
     }
 }
 
@@ -323,13 +341,25 @@ impl MapGrids {
         for (key, g) in grids {
             g.axis(key)?;
         }
-        let bad = |key: &str, message: String| Err(QsError::Config { key: key.into(), message });
-        for (key, g) in [("em1.soc", self.em1.soc), ("em2.soc", self.em2.soc), ("engine_off.soc", self.engine_off.soc)] {
+        let bad = |key: &str, message: String| {
+            Err(QsError::Config {
+                key: key.into(),
+                message,
+            })
+        };
+        for (key, g) in [
+            ("em1.soc", self.em1.soc),
+            ("em2.soc", self.em2.soc),
+            ("engine_off.soc", self.engine_off.soc),
+        ] {
             if g.start < 0.0 || g.stop > 1.0 {
                 return bad(key, "a state of charge must lie in 0..=1".into());
             }
         }
-        for (key, g) in [("trn.v_veh_mps", self.trn.v_veh_mps), ("em2.v_veh_mps", self.em2.v_veh_mps)] {
+        for (key, g) in [
+            ("trn.v_veh_mps", self.trn.v_veh_mps),
+            ("em2.v_veh_mps", self.em2.v_veh_mps),
+        ] {
             if g.start <= 0.0 {
                 return bad(key, "vehicle speeds must be > 0 m/s".into());
             }
@@ -338,16 +368,26 @@ impl MapGrids {
             return bad("ice.omega_s_rad_s", "shaft speeds must be > 0 rad/s".into());
         }
         if !(0.0..=1.0).contains(&self.hold.soc) {
-            return bad("hold.soc", format!("{} is not a state of charge in 0..=1", self.hold.soc));
+            return bad(
+                "hold.soc",
+                format!("{} is not a state of charge in 0..=1", self.hold.soc),
+            );
         }
         if !(self.hold.gain_per_s > 0.0 && self.hold.gain_per_s * self.detector.dt_s <= 1.0) {
-            return bad("hold.gain_per_s", "must be > 0 and <= 1 / detector.dt_s for a stable hold".into());
+            return bad(
+                "hold.gain_per_s",
+                "must be > 0 and <= 1 / detector.dt_s for a stable hold".into(),
+            );
         }
         let d = &self.detector;
-        if !(d.dt_s > 0.0 && d.window_s >= 2.0 * d.dt_s && d.max_time_s > d.min_time_s.max(d.window_s)) {
+        if !(d.dt_s > 0.0
+            && d.window_s >= 2.0 * d.dt_s
+            && d.max_time_s > d.min_time_s.max(d.window_s))
+        {
             return bad(
                 "detector",
-                "need dt_s > 0, window_s >= 2·dt_s and max_time_s > max(min_time_s, window_s)".into(),
+                "need dt_s > 0, window_s >= 2·dt_s and max_time_s > max(min_time_s, window_s)"
+                    .into(),
             );
         }
         if !(d.range_tol > 0.0 && d.deriv_tol_per_s > 0.0) {
@@ -358,26 +398,40 @@ impl MapGrids {
         }
         let s = &self.shaft_speed;
         if !(s.v_min_mps > 0.0 && s.v_min_mps < s.v_max_mps && s.v_ratio_mps > 0.0) {
-            return bad("shaft_speed", "need 0 < v_min_mps < v_max_mps and v_ratio_mps > 0".into());
+            return bad(
+                "shaft_speed",
+                "need 0 < v_min_mps < v_max_mps and v_ratio_mps > 0".into(),
+            );
         }
         let f = &self.feasibility;
-        if !(f.speed_tol_mps > 0.0 && f.settled_speed_tol_mps > 0.0 && (0.0..1.0).contains(&f.saturation_ratio)) {
-            return bad("feasibility", "need positive speed tolerances and saturation_ratio in 0..1".into());
+        if !(f.speed_tol_mps > 0.0
+            && f.settled_speed_tol_mps > 0.0
+            && (0.0..1.0).contains(&f.saturation_ratio))
+        {
+            return bad(
+                "feasibility",
+                "need positive speed tolerances and saturation_ratio in 0..1".into(),
+            );
         }
         Ok(())
     }
 
     /// Parses a TOML `[maps]` table body (unknown keys rejected) and validates it.
     pub fn from_toml_str(text: &str) -> Result<Self, QsError> {
-        let grids: MapGrids =
-            toml::from_str(text).map_err(|e| QsError::Config { key: "maps".into(), message: e.to_string() })?;
+        let grids: MapGrids = toml::from_str(text).map_err(|e| QsError::Config {
+            key: "maps".into(),
+            message: e.to_string(),
+        })?;
         grids.validate()?;
         Ok(grids)
     }
 
     /// The configuration as TOML text (saved with the maps).
     pub fn to_toml_string(&self) -> Result<String, QsError> {
-        toml::to_string(self).map_err(|e| QsError::Config { key: "maps".into(), message: e.to_string() })
+        toml::to_string(self).map_err(|e| QsError::Config {
+            key: "maps".into(),
+            message: e.to_string(),
+        })
     }
 }
 
@@ -397,9 +451,11 @@ mod tests {
     fn unknown_keys_and_bad_ranges_are_rejected() {
         let e = MapGrids::from_toml_str("[ice]\nomega_rpm = 3\n").unwrap_err();
         assert!(e.to_string().contains("omega_rpm"), "{e}");
-        let e = MapGrids::from_toml_str("[em1]\nsoc = { start = 0.5, stop = 1.5, n = 3 }\n").unwrap_err();
+        let e = MapGrids::from_toml_str("[em1]\nsoc = { start = 0.5, stop = 1.5, n = 3 }\n")
+            .unwrap_err();
         assert!(e.to_string().contains("em1.soc"), "{e}");
-        let e = MapGrids::from_toml_str("[ice]\ntau_s_nm = { start = 5.0, stop = 1.0, n = 3 }\n").unwrap_err();
+        let e = MapGrids::from_toml_str("[ice]\ntau_s_nm = { start = 5.0, stop = 1.0, n = 3 }\n")
+            .unwrap_err();
         assert!(e.to_string().contains("ice.tau_s_nm"), "{e}");
     }
 }

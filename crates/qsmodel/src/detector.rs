@@ -121,7 +121,9 @@ impl EquilibriumDetector {
         self.count += 1;
         let verdict = self.judge();
         match verdict {
-            Verdict::Moving(i) if self.elapsed_s() >= self.config.max_time_s - 1e-9 => Verdict::Capped(i),
+            Verdict::Moving(i) if self.elapsed_s() >= self.config.max_time_s - 1e-9 => {
+                Verdict::Capped(i)
+            }
             v => v,
         }
     }
@@ -146,7 +148,9 @@ impl EquilibriumDetector {
                 num += (k as f64 - kbar) * y;
             }
             let slope = num / denom;
-            if !(hi - lo <= self.config.range_tol * scale && slope.abs() <= self.config.deriv_tol_per_s * scale) {
+            if !(hi - lo <= self.config.range_tol * scale
+                && slope.abs() <= self.config.deriv_tol_per_s * scale)
+            {
                 return Verdict::Moving(i);
             }
         }
@@ -198,10 +202,16 @@ mod tests {
             let f = |t: f64| 5.0 - 4.0 * (-t / tau).exp();
             let t_det = detect(c, 1.0, f).unwrap();
             let t_true = true_settling(f, 5.0, c.range_tol / 2.0, c.deriv_tol_per_s);
-            assert!(t_det <= t_true + c.window_s + 2.0 * c.dt_s, "tau {tau}: {t_det} vs {t_true}");
+            assert!(
+                t_det <= t_true + c.window_s + 2.0 * c.dt_s,
+                "tau {tau}: {t_det} vs {t_true}"
+            );
             // Not too early: the residual is within the documented bound.
             let resid = (f(t_det) - 5.0).abs();
-            assert!(resid <= c.range_tol.max(tau * c.deriv_tol_per_s) * 1.0 + 1e-12, "tau {tau}: {resid}");
+            assert!(
+                resid <= c.range_tol.max(tau * c.deriv_tol_per_s) * 1.0 + 1e-12,
+                "tau {tau}: {resid}"
+            );
         }
     }
 
@@ -210,17 +220,25 @@ mod tests {
         let c = DetectorConfig::default();
         let (wn, zeta) = (2.0_f64, 0.2_f64);
         let wd = wn * (1.0 - zeta * zeta).sqrt();
-        let f = |t: f64| 1.0 - (-zeta * wn * t).exp() * ((wd * t).cos() + zeta * wn / wd * (wd * t).sin());
+        let f = |t: f64| {
+            1.0 - (-zeta * wn * t).exp() * ((wd * t).cos() + zeta * wn / wd * (wd * t).sin())
+        };
         let t_det = detect(c, 1.0, f).unwrap();
         let t_true = true_settling(f, 1.0, c.range_tol / 2.0, c.deriv_tol_per_s);
         assert!(t_det >= t_true - c.window_s, "{t_det} vs {t_true}");
-        assert!(t_det <= t_true + c.window_s + 2.0 * c.dt_s, "{t_det} vs {t_true}");
+        assert!(
+            t_det <= t_true + c.window_s + 2.0 * c.dt_s,
+            "{t_det} vs {t_true}"
+        );
         assert!((f(t_det) - 1.0).abs() <= c.range_tol);
     }
 
     #[test]
     fn a_ramp_never_settles_and_is_capped() {
-        let c = DetectorConfig { max_time_s: 10.0, ..Default::default() };
+        let c = DetectorConfig {
+            max_time_s: 10.0,
+            ..Default::default()
+        };
         assert_eq!(detect(c, 1.0, |t| 0.1 * t), None);
     }
 

@@ -20,7 +20,9 @@ pub enum QsError {
     /// A grid point never settled within the time cap (raised only when the
     /// generator is configured to fail on unsettled points; otherwise they are
     /// reported in [`crate::GenerationReport::unsettled`]).
-    #[error("map {map}: the point {point} did not settle within {cap_s} s (`{signal}` kept moving)")]
+    #[error(
+        "map {map}: the point {point} did not settle within {cap_s} s (`{signal}` kept moving)"
+    )]
     Unsettled {
         /// Map name (`ice`, `em1`, `trn`, `em2`, `engine_off`).
         map: &'static str,

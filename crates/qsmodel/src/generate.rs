@@ -42,7 +42,9 @@
 
 use std::time::Instant;
 
-use capsimo_plant::{Enables, InitialState, Observation, Plant, PlantFactory, PlantInfo, PlantInputs};
+use capsimo_plant::{
+    Enables, InitialState, Observation, Plant, PlantFactory, PlantInfo, PlantInputs,
+};
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -53,7 +55,15 @@ use crate::grid::{Axis, Map3, Table1, interp_extrapolate_spanned};
 use crate::maps::{Em1Map, Em2Map, EngineOff, IceMap, MapKind, MapSet, MapSetInfo, TrnMap};
 
 /// Names of the watched signals, in the order of [`SignalScales::as_array`](crate::config::SignalScales::as_array).
-pub const SIGNALS: [&str; 7] = ["v_veh", "omega_s", "tau_s", "f_veh", "fuel_flow", "dsoc_dt_natural", "dtemp_dt_natural"];
+pub const SIGNALS: [&str; 7] = [
+    "v_veh",
+    "omega_s",
+    "tau_s",
+    "f_veh",
+    "fuel_flow",
+    "dsoc_dt_natural",
+    "dtemp_dt_natural",
+];
 
 /// How each point is simulated.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -84,7 +94,11 @@ pub struct GeneratorOptions {
 
 impl Default for GeneratorOptions {
     fn default() -> Self {
-        GeneratorOptions { mode: Mode::Adaptive, threads: None, fail_on_unsettled: false }
+        GeneratorOptions {
+            mode: Mode::Adaptive,
+            threads: None,
+            fail_on_unsettled: false,
+        }
     }
 }
 
@@ -280,22 +294,32 @@ pub struct MapGenerator<'a> {
 
 impl<'a> MapGenerator<'a> {
     /// A generator for the plants of `factory`, checking the configuration.
-    pub fn new(factory: &'a dyn PlantFactory, grids: MapGrids, options: GeneratorOptions) -> Result<Self, QsError> {
+    pub fn new(
+        factory: &'a dyn PlantFactory,
+        grids: MapGrids,
+        options: GeneratorOptions,
+    ) -> Result<Self, QsError> {
         grids.validate()?;
         if let Mode::FixedHorizon { horizon_s } = options.mode
             && !(horizon_s > grids.detector.window_s)
         {
             return Err(QsError::Config {
                 key: "mode.horizon_s".into(),
-                message: format!("the fixed horizon ({horizon_s} s) must exceed the detector window"),
+                message: format!(
+                    "the fixed horizon ({horizon_s} s) must exceed the detector window"
+                ),
             });
         }
         let info = factory.create()?.info();
         let (ice, em1) = (&grids.ice, &grids.em1);
-        if em1.omega_s_rad_s.start < ice.omega_s_rad_s.start || em1.omega_s_rad_s.stop > ice.omega_s_rad_s.stop {
+        if em1.omega_s_rad_s.start < ice.omega_s_rad_s.start
+            || em1.omega_s_rad_s.stop > ice.omega_s_rad_s.stop
+        {
             return Err(QsError::Config {
                 key: "em1.omega_s_rad_s".into(),
-                message: "must lie within ice.omega_s_rad_s (f_EM1 is keyed by the ICE drag from f_ICE)".into(),
+                message:
+                    "must lie within ice.omega_s_rad_s (f_EM1 is keyed by the ICE drag from f_ICE)"
+                        .into(),
             });
         }
         if grids.hold.temp_c < ice.temp_c.start || grids.hold.temp_c > ice.temp_c.stop {
@@ -304,7 +328,12 @@ impl<'a> MapGenerator<'a> {
                 message: "must lie within ice.temp_c (the ICE drag of f_EM1 is read there)".into(),
             });
         }
-        Ok(MapGenerator { factory, grids, options, info })
+        Ok(MapGenerator {
+            factory,
+            grids,
+            options,
+            info,
+        })
     }
 
     /// The plant's facts.
@@ -315,10 +344,20 @@ impl<'a> MapGenerator<'a> {
     /// Generates every map: engine-off curves, `f_trn` (which also gives the
     /// gear ratios), `f_ICE`, `f_EM1` (keyed by the ICE drag) and `f_EM2`
     /// (skipped for a plant without EM2).
-    pub fn generate(&self, observer: &dyn GenerationObserver) -> Result<(MapSet, GenerationReport), QsError> {
+    pub fn generate(
+        &self,
+        observer: &dyn GenerationObserver,
+    ) -> Result<(MapSet, GenerationReport), QsError> {
         let start = Instant::now();
-        let threads = self.options.threads.unwrap_or_else(rayon::current_num_threads).max(1);
-        let threads = self.factory.max_instances().map_or(threads, |m| threads.min(m.max(1)));
+        let threads = self
+            .options
+            .threads
+            .unwrap_or_else(rayon::current_num_threads)
+            .max(1);
+        let threads = self
+            .factory
+            .max_instances()
+            .map_or(threads, |m| threads.min(m.max(1)));
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
@@ -331,18 +370,41 @@ impl<'a> MapGenerator<'a> {
         let off_soc = g.engine_off.soc.axis("engine_off.soc")?;
         let mut off_lines = Vec::new();
         for (i, t) in off_t.nodes().into_iter().enumerate() {
-            off_lines.push(self.idle_line(i, t, g.hold.soc, format!("temp = {t} degC, soc = {}", g.hold.soc)));
+            off_lines.push(self.idle_line(
+                i,
+                t,
+                g.hold.soc,
+                format!("temp = {t} degC, soc = {}", g.hold.soc),
+            ));
         }
         for (j, s) in off_soc.nodes().into_iter().enumerate() {
-            off_lines.push(self.idle_line(off_t.len() + j, g.hold.temp_c, s, format!("temp = {} degC, soc = {s}", g.hold.temp_c)));
+            off_lines.push(self.idle_line(
+                off_t.len() + j,
+                g.hold.temp_c,
+                s,
+                format!("temp = {} degC, soc = {s}", g.hold.temp_c),
+            ));
         }
         let off = self.run_map(&pool, MapKind::EngineOff, &off_lines, observer, &mut report)?;
         let settled_or_nan = |r: &LineResult| {
-            r.points.first().filter(|p| p.status == PointStatus::Settled).map_or([f64::NAN; 7], |p| p.signals)
+            r.points
+                .first()
+                .filter(|p| p.status == PointStatus::Settled)
+                .map_or([f64::NAN; 7], |p| p.signals)
         };
-        let cooling: Vec<[f64; 2]> = off[..off_t.len()].iter().map(settled_or_nan).map(|s| [s[6], s[5]]).collect();
-        let aux_rows: Vec<[f64; 1]> = off[off_t.len()..].iter().map(|r| [settled_or_nan(r)[5]]).collect();
-        let engine_off = EngineOff { cooling: Table1::new(off_t, cooling)?, aux: Table1::new(off_soc, aux_rows)? };
+        let cooling: Vec<[f64; 2]> = off[..off_t.len()]
+            .iter()
+            .map(settled_or_nan)
+            .map(|s| [s[6], s[5]])
+            .collect();
+        let aux_rows: Vec<[f64; 1]> = off[off_t.len()..]
+            .iter()
+            .map(|r| [settled_or_nan(r)[5]])
+            .collect();
+        let engine_off = EngineOff {
+            cooling: Table1::new(off_t, cooling)?,
+            aux: Table1::new(off_soc, aux_rows)?,
+        };
         report.engine_off.nodes = off_t.len() + off_soc.len();
 
         // f_trn: every forward gear × speed, sweeping F_load.
@@ -371,7 +433,12 @@ impl<'a> MapGenerator<'a> {
             }
         }
         let trn_res = self.run_map(&pool, MapKind::Trn, &lines, observer, &mut report)?;
-        let trn = TrnMap(assemble([gear_axis, trn_v, trn_f], &lines, &trn_res, |s| [s[1], s[2]])?);
+        let trn = TrnMap(assemble(
+            [gear_axis, trn_v, trn_f],
+            &lines,
+            &trn_res,
+            |s| [s[1], s[2]],
+        )?);
         // Ratios ω_s / v per gear from the zero-load equilibria.
         let mut ratios = vec![f64::NAN; gear_axis.len()];
         for (gi, ratio) in ratios.iter_mut().enumerate() {
@@ -396,11 +463,22 @@ impl<'a> MapGenerator<'a> {
         let mut lines = Vec::new();
         for w in ice_w.nodes() {
             for t in ice_t.nodes() {
-                lines.push(self.shaft_line(MapKind::Ice, lines.len(), w, t, g.hold.soc, 0.0, &ratios, ice_tau.nodes()));
+                lines.push(self.shaft_line(
+                    MapKind::Ice,
+                    lines.len(),
+                    w,
+                    t,
+                    g.hold.soc,
+                    0.0,
+                    &ratios,
+                    ice_tau.nodes(),
+                ));
             }
         }
         let ice_res = self.run_map(&pool, MapKind::Ice, &lines, observer, &mut report)?;
-        let ice = IceMap(assemble([ice_w, ice_t, ice_tau], &lines, &ice_res, |s| [s[4], s[6], s[5]])?);
+        let ice = IceMap(assemble([ice_w, ice_t, ice_tau], &lines, &ice_res, |s| {
+            [s[4], s[6], s[5]]
+        })?);
         finish_stats(&mut report, MapKind::Ice, ice.map());
 
         // f_EM1: shaft speed × soc, sweeping tau_load, keyed by τ_s − drag.
@@ -411,7 +489,16 @@ impl<'a> MapGenerator<'a> {
         for w in em1_w.nodes() {
             let drag = ice.torque_bounds(w, g.hold.temp_c).0;
             for s in em1_soc.nodes() {
-                let mut l = self.shaft_line(MapKind::Em1, lines.len(), w, g.hold.temp_c, s, drag, &ratios, em1_tau.nodes());
+                let mut l = self.shaft_line(
+                    MapKind::Em1,
+                    lines.len(),
+                    w,
+                    g.hold.temp_c,
+                    s,
+                    drag,
+                    &ratios,
+                    em1_tau.nodes(),
+                );
                 l.runnable &= drag.is_finite();
                 lines.push(l);
             }
@@ -453,16 +540,22 @@ impl<'a> MapGenerator<'a> {
             }
             let res = self.run_map(&pool, MapKind::Em2, &lines, observer, &mut report)?;
             let socs: Vec<f64> = lines.iter().map(|l| l.soc).collect();
-            let map = Em2Map(assemble_with([em2_v, em2_soc, em2_f], &lines, &res, |li, s| {
-                [s[5] - engine_off.aux.eval(socs[li])[0]]
-            })?);
+            let map = Em2Map(assemble_with(
+                [em2_v, em2_soc, em2_f],
+                &lines,
+                &res,
+                |li, s| [s[5] - engine_off.aux.eval(socs[li])[0]],
+            )?);
             finish_stats(&mut report, MapKind::Em2, map.map());
             Some(map)
         } else {
             None
         };
 
-        report.simulated_s_total = MapKind::ALL.iter().map(|&k| report.stats(k).simulated_s).sum();
+        report.simulated_s_total = MapKind::ALL
+            .iter()
+            .map(|&k| report.stats(k).simulated_s)
+            .sum();
         report.wall_s = start.elapsed().as_secs_f64();
         let mode = match self.options.mode {
             Mode::Adaptive => "adaptive".to_string(),
@@ -475,7 +568,17 @@ impl<'a> MapGenerator<'a> {
             mode,
             ratios_rad_per_m: ratios,
         };
-        Ok((MapSet { ice, em1, trn, em2, engine_off, info }, report))
+        Ok((
+            MapSet {
+                ice,
+                em1,
+                trn,
+                em2,
+                engine_off,
+                info,
+            },
+            report,
+        ))
     }
 
     /// A standing-still point with every source off.
@@ -484,7 +587,12 @@ impl<'a> MapGenerator<'a> {
             map: MapKind::EngineOff,
             index,
             label,
-            enables: Enables { ice: false, em1: false, em2: false, brake: true },
+            enables: Enables {
+                ice: false,
+                em1: false,
+                em2: false,
+                brake: true,
+            },
             gear: Some(0),
             v_dem: 0.0,
             soc,
@@ -518,14 +626,26 @@ impl<'a> MapGenerator<'a> {
             .filter(|(_, r)| r.is_finite() && **r > 0.0)
             .map(|(i, r)| ((i + 1) as u8, omega / r))
             .filter(|(_, v)| (s.v_min_mps..=s.v_max_mps).contains(v))
-            .min_by(|a, b| (a.1 - s.v_pref_mps).abs().total_cmp(&(b.1 - s.v_pref_mps).abs()));
+            .min_by(|a, b| {
+                (a.1 - s.v_pref_mps)
+                    .abs()
+                    .total_cmp(&(b.1 - s.v_pref_mps).abs())
+            });
         let (gear, v) = choice.unwrap_or((1, 0.0));
-        let second = if map == MapKind::Ice { format!("temp = {temp_c} degC") } else { format!("soc = {soc}") };
+        let second = if map == MapKind::Ice {
+            format!("temp = {temp_c} degC")
+        } else {
+            format!("soc = {soc}")
+        };
         LineSpec {
             map,
             index,
             label: format!("omega_s = {omega} rad/s, {second} (gear {gear}, v_dem = {v:.3} m/s)"),
-            enables: if map == MapKind::Ice { Enables::ICE_MAP } else { Enables::EM1_MAP },
+            enables: if map == MapKind::Ice {
+                Enables::ICE_MAP
+            } else {
+                Enables::EM1_MAP
+            },
             gear: Some(gear),
             v_dem: v,
             soc,
@@ -556,9 +676,16 @@ impl<'a> MapGenerator<'a> {
                     || None::<Worker<'_>>,
                     |worker, spec| {
                         if worker.is_none() {
-                            *worker = Some(Worker::new(self.factory.create()?, &self.grids, self.options.mode, map));
+                            *worker = Some(Worker::new(
+                                self.factory.create()?,
+                                &self.grids,
+                                self.options.mode,
+                                map,
+                            ));
                         }
-                        let w = worker.as_mut().ok_or_else(|| QsError::ThreadPool("no worker".into()))?;
+                        let w = worker
+                            .as_mut()
+                            .ok_or_else(|| QsError::ThreadPool("no worker".into()))?;
                         let r = w.run_line(spec)?;
                         observer.line_done(map, r.points.len());
                         Ok(r)
@@ -574,9 +701,18 @@ impl<'a> MapGenerator<'a> {
                 if p.status == PointStatus::Unsettled {
                     let point = format!("{}, load = {:.4}", spec.label, p.load);
                     if self.options.fail_on_unsettled {
-                        return Err(QsError::Unsettled { map: map.name(), point, signal: SIGNALS[p.signal], cap_s: cap });
+                        return Err(QsError::Unsettled {
+                            map: map.name(),
+                            point,
+                            signal: SIGNALS[p.signal],
+                            cap_s: cap,
+                        });
                     }
-                    report.unsettled.push(UnsettledPoint { map: map.name(), point, signal: SIGNALS[p.signal] });
+                    report.unsettled.push(UnsettledPoint {
+                        map: map.name(),
+                        point,
+                        signal: SIGNALS[p.signal],
+                    });
                 }
                 report.points.push(PointRecord {
                     map: map.name(),
@@ -660,7 +796,8 @@ fn assemble_with<const N: usize>(
         for o in 0..N {
             let ys: Vec<f64> = pts.iter().map(|p| p.1[o]).collect();
             for (k, &zk) in z.iter().enumerate() {
-                values[li * nz + k][o] = interp_extrapolate_spanned(&xs, &ys, zk, axes[2].step().abs());
+                values[li * nz + k][o] =
+                    interp_extrapolate_spanned(&xs, &ys, zk, axes[2].step().abs());
             }
         }
         for (k, &zk) in z.iter().enumerate() {
@@ -723,23 +860,50 @@ struct Worker<'g> {
 impl<'g> Worker<'g> {
     fn new(plant: Box<dyn Plant>, grids: &'g MapGrids, mode: Mode, map: MapKind) -> Self {
         let watched = watched(map);
-        let scales: Vec<f64> =
-            grids.scales.as_array().iter().zip(watched).map(|(&s, w)| if w { s } else { f64::INFINITY }).collect();
+        let scales: Vec<f64> = grids
+            .scales
+            .as_array()
+            .iter()
+            .zip(watched)
+            .map(|(&s, w)| if w { s } else { f64::INFINITY })
+            .collect();
         let detector = EquilibriumDetector::new(grids.detector, &scales);
-        Worker { plant, grids, mode, detector, inputs: PlantInputs::default(), obs: Observation::default(), simulated_s: 0.0 }
+        Worker {
+            plant,
+            grids,
+            mode,
+            detector,
+            inputs: PlantInputs::default(),
+            obs: Observation::default(),
+            simulated_s: 0.0,
+        }
     }
 
     fn point_label(spec: &LineSpec, load: f64) -> String {
-        let unit = if spec.load == Load::Shaft { "tau_load = {load} N*m" } else { "F_load = {load} N" };
-        format!("{}, {}", spec.label, unit.replace("{load}", &format!("{load:.4}")))
+        let unit = if spec.load == Load::Shaft {
+            "tau_load = {load} N*m"
+        } else {
+            "F_load = {load} N"
+        };
+        format!(
+            "{}, {}",
+            spec.label,
+            unit.replace("{load}", &format!("{load:.4}"))
+        )
     }
 
     /// Resets the plant for a line.
     fn reset(&mut self, spec: &LineSpec) -> Result<(), QsError> {
-        let init = InitialState { soc: spec.soc, coolant_temp_c: spec.temp_c, v_veh_mps: spec.v_dem };
-        self.plant
-            .reset(&init)
-            .map_err(|source| QsError::PlantAt { map: spec.map.name(), point: spec.label.clone(), source })?;
+        let init = InitialState {
+            soc: spec.soc,
+            coolant_temp_c: spec.temp_c,
+            v_veh_mps: spec.v_dem,
+        };
+        self.plant.reset(&init).map_err(|source| QsError::PlantAt {
+            map: spec.map.name(),
+            point: spec.label.clone(),
+            source,
+        })?;
         self.inputs = PlantInputs {
             enables: spec.enables,
             gear_hold: spec.gear,
@@ -757,7 +921,9 @@ impl<'g> Worker<'g> {
         if spec.runnable {
             match self.mode {
                 Mode::Adaptive => self.sweep_adaptive(spec, &mut points)?,
-                Mode::FixedHorizon { horizon_s } => self.sweep_fixed(spec, horizon_s, &mut points)?,
+                Mode::FixedHorizon { horizon_s } => {
+                    self.sweep_fixed(spec, horizon_s, &mut points)?
+                }
             }
         } else {
             points.push(Point {
@@ -777,7 +943,12 @@ impl<'g> Worker<'g> {
         })
     }
 
-    fn sweep_fixed(&mut self, spec: &LineSpec, horizon_s: f64, points: &mut Vec<Point>) -> Result<(), QsError> {
+    fn sweep_fixed(
+        &mut self,
+        spec: &LineSpec,
+        horizon_s: f64,
+        points: &mut Vec<Point>,
+    ) -> Result<(), QsError> {
         self.reset(spec)?;
         let p0 = self.run_point(spec, 0.0, Some(horizon_s))?;
         points.push(p0);
@@ -799,9 +970,23 @@ impl<'g> Worker<'g> {
         if p0.status != PointStatus::Settled || spec.nodes.is_empty() {
             return Ok(());
         }
-        let eps = 1e-6 * (spec.nodes.last().copied().unwrap_or(0.0) - spec.nodes[0]).abs().max(1.0);
-        let down: Vec<f64> = spec.nodes.iter().rev().copied().filter(|&z| z < p0.key - eps).collect();
-        let up: Vec<f64> = spec.nodes.iter().copied().filter(|&z| z > p0.key + eps).collect();
+        let eps = 1e-6
+            * (spec.nodes.last().copied().unwrap_or(0.0) - spec.nodes[0])
+                .abs()
+                .max(1.0);
+        let down: Vec<f64> = spec
+            .nodes
+            .iter()
+            .rev()
+            .copied()
+            .filter(|&z| z < p0.key - eps)
+            .collect();
+        let up: Vec<f64> = spec
+            .nodes
+            .iter()
+            .copied()
+            .filter(|&z| z > p0.key + eps)
+            .collect();
         let sat = self.grids.feasibility.saturation_ratio;
         for dir in [down, up] {
             let mut prev = p0;
@@ -832,7 +1017,8 @@ impl<'g> Worker<'g> {
                         if (p.load - prev.load).abs() > 0.0 {
                             slope = ((p.key - prev.key) / (p.load - prev.load)).clamp(0.2, 5.0);
                             if let Some(r) = spec.response {
-                                resp_slope = Some((p.signals[r] - prev.signals[r]) / (p.load - prev.load));
+                                resp_slope =
+                                    Some((p.signals[r] - prev.signals[r]) / (p.load - prev.load));
                             }
                         }
                         prev = p;
@@ -872,7 +1058,12 @@ impl<'g> Worker<'g> {
 
     /// Applies `load` and simulates until equilibrium, infeasibility or the cap
     /// (or for `horizon` seconds in fixed-horizon mode).
-    fn run_point(&mut self, spec: &LineSpec, load: f64, horizon: Option<f64>) -> Result<Point, QsError> {
+    fn run_point(
+        &mut self,
+        spec: &LineSpec,
+        load: f64,
+        horizon: Option<f64>,
+    ) -> Result<Point, QsError> {
         match spec.load {
             Load::Shaft => self.inputs.tau_load_nm = load,
             Load::Wheel => self.inputs.f_load_n = load,
@@ -894,7 +1085,11 @@ impl<'g> Worker<'g> {
             let nat_t = self.obs.dcoolant_dt_k_per_s - self.inputs.coolant_ext_k_per_s;
             self.inputs.soc_ext_per_s = -nat_soc - k * (self.obs.soc - spec.soc);
             self.inputs.coolant_ext_k_per_s = -nat_t - k * (self.obs.coolant_temp_c - spec.temp_c);
-            let at = |source| QsError::PlantAt { map: spec.map.name(), point: Self::point_label(spec, load), source };
+            let at = |source| QsError::PlantAt {
+                map: spec.map.name(),
+                point: Self::point_label(spec, load),
+                source,
+            };
             self.plant.set_inputs(&self.inputs).map_err(at)?;
             self.plant.advance(dt).map_err(at)?;
             self.simulated_s += dt;
@@ -913,26 +1108,40 @@ impl<'g> Worker<'g> {
             let err = (o.v_veh_mps - spec.v_dem).abs();
             if let Some(h) = horizon {
                 if self.detector.elapsed_s() >= h - 1e-9 {
-                    status = if err <= f.settled_speed_tol_mps { PointStatus::Settled } else { PointStatus::Infeasible };
+                    status = if err <= f.settled_speed_tol_mps {
+                        PointStatus::Settled
+                    } else {
+                        PointStatus::Infeasible
+                    };
                     break;
                 }
                 continue;
             }
             // Speed error beyond the tolerance and still growing: the plant cannot hold it.
-            let growing = self.detector.past(0, lag).is_some_and(|v| err > (v - spec.v_dem).abs() + 1e-3 * tol);
+            let growing = self
+                .detector
+                .past(0, lag)
+                .is_some_and(|v| err > (v - spec.v_dem).abs() + 1e-3 * tol);
             if err > tol && growing {
                 status = PointStatus::Infeasible;
                 break;
             }
             match verdict {
                 Verdict::Settled => {
-                    status = if err <= f.settled_speed_tol_mps { PointStatus::Settled } else { PointStatus::Infeasible };
+                    status = if err <= f.settled_speed_tol_mps {
+                        PointStatus::Settled
+                    } else {
+                        PointStatus::Infeasible
+                    };
                     break;
                 }
                 Verdict::Capped(i) => {
                     // Still off the demanded speed at the cap: the plant cannot hold it.
-                    status =
-                        if err > f.settled_speed_tol_mps { PointStatus::Infeasible } else { PointStatus::Unsettled };
+                    status = if err > f.settled_speed_tol_mps {
+                        PointStatus::Infeasible
+                    } else {
+                        PointStatus::Unsettled
+                    };
                     signal = i;
                     break;
                 }
@@ -943,6 +1152,13 @@ impl<'g> Worker<'g> {
             Load::Shaft => signals[2] - spec.key_offset,
             Load::Wheel => signals[3],
         };
-        Ok(Point { load, key, status, signal, duration_s: self.detector.elapsed_s(), signals })
+        Ok(Point {
+            load,
+            key,
+            status,
+            signal,
+            duration_s: self.detector.elapsed_s(),
+            signals,
+        })
     }
 }

@@ -26,16 +26,27 @@ impl Axis {
         if n == 0 || !start.is_finite() || !step.is_finite() || (n > 1 && step <= 0.0) {
             return Err(QsError::Config {
                 key: "axis".into(),
-                message: format!("a regular axis needs n >= 1 and step > 0 (start {start}, step {step}, n {n})"),
+                message: format!(
+                    "a regular axis needs n >= 1 and step > 0 (start {start}, step {step}, n {n})"
+                ),
             });
         }
         let step = if n == 1 { 1.0 } else { step };
-        Ok(Axis { start, step, n, inv_step: 1.0 / step })
+        Ok(Axis {
+            start,
+            step,
+            n,
+            inv_step: 1.0 / step,
+        })
     }
 
     /// An axis of `n` nodes from `start` to `stop` inclusive.
     pub fn linspace(start: f64, stop: f64, n: usize) -> Result<Axis, QsError> {
-        let step = if n > 1 { (stop - start) / (n - 1) as f64 } else { 1.0 };
+        let step = if n > 1 {
+            (stop - start) / (n - 1) as f64
+        } else {
+            1.0
+        };
         Axis::new(start, step, n)
     }
 
@@ -124,7 +135,11 @@ impl<const N: usize> Map3<N> {
     ) -> Result<Self, QsError> {
         let nodes = axes[0].n * axes[1].n * axes[2].n;
         let lines = axes[0].n * axes[1].n;
-        if values.len() != nodes || feasible.len() != nodes || lower.len() != lines || upper.len() != lines {
+        if values.len() != nodes
+            || feasible.len() != nodes
+            || lower.len() != lines
+            || upper.len() != lines
+        {
             return Err(QsError::Format {
                 message: format!(
                     "map sizes do not match its axes: {} values, {} mask, {}/{} bounds for {nodes} nodes",
@@ -135,7 +150,13 @@ impl<const N: usize> Map3<N> {
                 ),
             });
         }
-        Ok(Map3 { axes, values, feasible, lower, upper })
+        Ok(Map3 {
+            axes,
+            values,
+            feasible,
+            lower,
+            upper,
+        })
     }
 
     /// The axes `[x, y, z]`.
@@ -181,7 +202,12 @@ impl<const N: usize> Map3<N> {
         let ix1 = (ix + 1).min(self.axes[0].n - 1);
         let iy1 = (iy + 1).min(ny - 1);
         let lines = [ix * ny + iy, ix * ny + iy1, ix1 * ny + iy, ix1 * ny + iy1];
-        let w = [(1.0 - fx) * (1.0 - fy), (1.0 - fx) * fy, fx * (1.0 - fy), fx * fy];
+        let w = [
+            (1.0 - fx) * (1.0 - fy),
+            (1.0 - fx) * fy,
+            fx * (1.0 - fy),
+            fx * fy,
+        ];
         Some((lines, w))
     }
 
@@ -239,7 +265,11 @@ impl<const N: usize> Map3<N> {
             return None;
         }
         let out = self.interpolate(x, y, z)?;
-        if out.iter().all(|v| v.is_finite()) { Some(out) } else { None }
+        if out.iter().all(|v| v.is_finite()) {
+            Some(out)
+        } else {
+            None
+        }
     }
 }
 
@@ -314,7 +344,10 @@ pub fn interp_extrapolate_spanned(xs: &[f64], ys: &[f64], x: f64, min_span: f64)
         let k = (1..n).find(|&k| xs[k] - xs[0] >= min_span).unwrap_or(n - 1);
         (0, k)
     } else {
-        let k = (0..n - 1).rev().find(|&k| xs[n - 1] - xs[k] >= min_span).unwrap_or(0);
+        let k = (0..n - 1)
+            .rev()
+            .find(|&k| xs[n - 1] - xs[k] >= min_span)
+            .unwrap_or(0);
         (n - 1, k)
     };
     let slope = (ys[end] - ys[back]) / (xs[end] - xs[back]);
@@ -331,7 +364,9 @@ mod tests {
         let xs = [0.0, 1.0, 2.0, 3.0, 3.01];
         let ys = [0.0, 1.0, 2.0, 3.0, 4.0];
         // Slope over [2, 3.01]: (4 − 2) / 1.01.
-        assert!((interp_extrapolate_spanned(&xs, &ys, 4.01, 1.0) - (4.0 + 2.0 / 1.01)).abs() < 1e-12);
+        assert!(
+            (interp_extrapolate_spanned(&xs, &ys, 4.01, 1.0) - (4.0 + 2.0 / 1.01)).abs() < 1e-12
+        );
         assert!(interp_extrapolate(&xs, &ys, 4.01) > 100.0);
         // Inside and with few points it is the plain interpolation.
         assert_eq!(interp_extrapolate_spanned(&xs, &ys, 1.5, 1.0), 1.5);
@@ -351,7 +386,14 @@ mod tests {
                 }
             }
         }
-        Map3::new([ax, ax, az], values, vec![true; 45], vec![-1.0; 9], vec![0.5; 9]).unwrap()
+        Map3::new(
+            [ax, ax, az],
+            values,
+            vec![true; 45],
+            vec![-1.0; 9],
+            vec![0.5; 9],
+        )
+        .unwrap()
     }
 
     #[test]

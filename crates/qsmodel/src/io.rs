@@ -33,12 +33,18 @@ pub const FORMAT: &str = "capsimo-maps";
 pub const FORMAT_VERSION: u32 = 1;
 
 fn h5err(path: &Path) -> impl Fn(hdf5::Error) -> QsError + '_ {
-    move |e| QsError::Hdf5 { path: path.to_path_buf(), message: e.to_string() }
+    move |e| QsError::Hdf5 {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    }
 }
 
 fn write_str(loc: &hdf5::Location, name: &str, value: &str) -> hdf5::Result<()> {
     let v = VarLenUnicode::from_str(value).map_err(|e| hdf5::Error::from(e.to_string()))?;
-    loc.new_attr::<VarLenUnicode>().shape(()).create(name)?.write_scalar(&v)
+    loc.new_attr::<VarLenUnicode>()
+        .shape(())
+        .create(name)?
+        .write_scalar(&v)
 }
 
 fn read_str(loc: &hdf5::Location, name: &str) -> hdf5::Result<String> {
@@ -47,11 +53,17 @@ fn read_str(loc: &hdf5::Location, name: &str) -> hdf5::Result<String> {
 }
 
 fn write_f64(loc: &hdf5::Location, name: &str, value: f64) -> hdf5::Result<()> {
-    loc.new_attr::<f64>().shape(()).create(name)?.write_scalar(&value)
+    loc.new_attr::<f64>()
+        .shape(())
+        .create(name)?
+        .write_scalar(&value)
 }
 
 fn write_axis(group: &hdf5::Group, (name, units): (&str, &str), axis: &Axis) -> hdf5::Result<()> {
-    let ds = group.new_dataset_builder().with_data(&Array1::from(axis.nodes())).create(name)?;
+    let ds = group
+        .new_dataset_builder()
+        .with_data(&Array1::from(axis.nodes()))
+        .create(name)?;
     write_str(&ds, "units", units)?;
     write_f64(&ds, "start", axis.start())?;
     write_f64(&ds, "step", axis.step())
@@ -65,11 +77,24 @@ fn read_axis(group: &hdf5::Group, name: &str) -> hdf5::Result<Axis> {
     Axis::new(start, step, n).map_err(|e| hdf5::Error::from(e.to_string()))
 }
 
-fn write_map<const N: usize>(file: &hdf5::Group, meta: &MapMeta, map: &Map3<N>) -> hdf5::Result<()> {
+fn write_map<const N: usize>(
+    file: &hdf5::Group,
+    meta: &MapMeta,
+    map: &Map3<N>,
+) -> hdf5::Result<()> {
     let g = file.create_group(meta.name)?;
     write_str(&g, "title", meta.title)?;
     write_str(&g, "axes", &meta.axes.map(|a| a.0).join(","))?;
-    write_str(&g, "outputs", &meta.outputs.iter().map(|o| o.0).collect::<Vec<_>>().join(","))?;
+    write_str(
+        &g,
+        "outputs",
+        &meta
+            .outputs
+            .iter()
+            .map(|o| o.0)
+            .collect::<Vec<_>>()
+            .join(","),
+    )?;
     let axes = map.axes();
     for (a, m) in axes.iter().zip(meta.axes) {
         write_axis(&g, m, a)?;
@@ -78,20 +103,27 @@ fn write_map<const N: usize>(file: &hdf5::Group, meta: &MapMeta, map: &Map3<N>) 
     let shape2 = (axes[0].len(), axes[1].len());
     for (o, (name, units)) in meta.outputs.iter().enumerate() {
         let data: Vec<f64> = map.values().iter().map(|v| v[o]).collect();
-        let arr = Array3::from_shape_vec(shape3, data).map_err(|e| hdf5::Error::from(e.to_string()))?;
+        let arr =
+            Array3::from_shape_vec(shape3, data).map_err(|e| hdf5::Error::from(e.to_string()))?;
         let ds = g.new_dataset_builder().with_data(&arr).create(*name)?;
         write_str(&ds, "units", units)?;
     }
     let mask: Vec<u8> = map.feasible().iter().map(|&f| u8::from(f)).collect();
     let ds = g
         .new_dataset_builder()
-        .with_data(&Array3::from_shape_vec(shape3, mask).map_err(|e| hdf5::Error::from(e.to_string()))?)
+        .with_data(
+            &Array3::from_shape_vec(shape3, mask).map_err(|e| hdf5::Error::from(e.to_string()))?,
+        )
         .create("feasible")?;
     write_str(&ds, "units", "1")?;
     let (zname, zunits) = meta.axes[2];
     for (suffix, data) in [("min", map.lower()), ("max", map.upper())] {
-        let arr = Array2::from_shape_vec(shape2, data.to_vec()).map_err(|e| hdf5::Error::from(e.to_string()))?;
-        let ds = g.new_dataset_builder().with_data(&arr).create(format!("{zname}_{suffix}").as_str())?;
+        let arr = Array2::from_shape_vec(shape2, data.to_vec())
+            .map_err(|e| hdf5::Error::from(e.to_string()))?;
+        let ds = g
+            .new_dataset_builder()
+            .with_data(&arr)
+            .create(format!("{zname}_{suffix}").as_str())?;
         write_str(&ds, "units", zunits)?;
     }
     Ok(())
@@ -99,47 +131,85 @@ fn write_map<const N: usize>(file: &hdf5::Group, meta: &MapMeta, map: &Map3<N>) 
 
 fn read_map<const N: usize>(file: &hdf5::Group, meta: &MapMeta) -> hdf5::Result<Map3<N>> {
     let g = file.group(meta.name)?;
-    let axes = [read_axis(&g, meta.axes[0].0)?, read_axis(&g, meta.axes[1].0)?, read_axis(&g, meta.axes[2].0)?];
+    let axes = [
+        read_axis(&g, meta.axes[0].0)?,
+        read_axis(&g, meta.axes[1].0)?,
+        read_axis(&g, meta.axes[2].0)?,
+    ];
     let nodes = axes[0].len() * axes[1].len() * axes[2].len();
     let mut values = vec![[0.0; N]; nodes];
     for (o, (name, _)) in meta.outputs.iter().enumerate() {
         let data: Vec<f64> = g.dataset(name)?.read_raw()?;
         if data.len() != nodes {
-            return Err(format!("{}/{name} has {} values for {nodes} nodes", meta.name, data.len()).into());
+            return Err(format!(
+                "{}/{name} has {} values for {nodes} nodes",
+                meta.name,
+                data.len()
+            )
+            .into());
         }
         for (v, d) in values.iter_mut().zip(data) {
             v[o] = d;
         }
     }
-    let feasible: Vec<bool> = g.dataset("feasible")?.read_raw::<u8>()?.into_iter().map(|b| b != 0).collect();
+    let feasible: Vec<bool> = g
+        .dataset("feasible")?
+        .read_raw::<u8>()?
+        .into_iter()
+        .map(|b| b != 0)
+        .collect();
     let zname = meta.axes[2].0;
     let lower: Vec<f64> = g.dataset(&format!("{zname}_min"))?.read_raw()?;
     let upper: Vec<f64> = g.dataset(&format!("{zname}_max"))?.read_raw()?;
     Map3::new(axes, values, feasible, lower, upper).map_err(|e| hdf5::Error::from(e.to_string()))
 }
 
-fn write_table(g: &hdf5::Group, axis: (&str, &str), table_axis: &Axis, columns: &[(&str, &str, Vec<f64>)]) -> hdf5::Result<()> {
+fn write_table(
+    g: &hdf5::Group,
+    axis: (&str, &str),
+    table_axis: &Axis,
+    columns: &[(&str, &str, Vec<f64>)],
+) -> hdf5::Result<()> {
     write_axis(g, axis, table_axis)?;
     for (name, units, data) in columns {
-        let ds = g.new_dataset_builder().with_data(&Array1::from(data.clone())).create(*name)?;
+        let ds = g
+            .new_dataset_builder()
+            .with_data(&Array1::from(data.clone()))
+            .create(*name)?;
         write_str(&ds, "units", units)?;
     }
     Ok(())
 }
 
-fn write_all(file: &hdf5::Group, maps: &MapSet, report: Option<&GenerationReport>) -> hdf5::Result<()> {
+fn write_all(
+    file: &hdf5::Group,
+    maps: &MapSet,
+    report: Option<&GenerationReport>,
+) -> hdf5::Result<()> {
     write_str(file, "format", FORMAT)?;
-    file.new_attr::<u32>().shape(()).create("format_version")?.write_scalar(&FORMAT_VERSION)?;
+    file.new_attr::<u32>()
+        .shape(())
+        .create("format_version")?
+        .write_scalar(&FORMAT_VERSION)?;
     write_str(file, "plant_name", &maps.info.plant_name)?;
-    file.new_attr::<u32>().shape(()).create("gears")?.write_scalar(&u32::from(maps.info.gears))?;
-    file.new_attr::<u8>().shape(()).create("has_em2")?.write_scalar(&u8::from(maps.em2.is_some()))?;
+    file.new_attr::<u32>()
+        .shape(())
+        .create("gears")?
+        .write_scalar(&u32::from(maps.info.gears))?;
+    file.new_attr::<u8>()
+        .shape(())
+        .create("has_em2")?
+        .write_scalar(&u8::from(maps.em2.is_some()))?;
     write_str(file, "mode", &maps.info.mode)?;
     write_str(file, "config_toml", &maps.info.config_toml)?;
     if let Some(r) = report {
         let json = serde_json::to_string(r).map_err(|e| hdf5::Error::from(e.to_string()))?;
         write_str(file, "report_json", &json)?;
     }
-    let ds = file.new_dataset_builder().with_data(&Array1::from(maps.info.ratios_rad_per_m.clone())).create("ratios_rad_per_m")?;
+    let ds = file
+        .new_dataset_builder()
+        .with_data(&Array1::from(maps.info.ratios_rad_per_m.clone()))
+        .create("ratios_rad_per_m")?;
     write_str(&ds, "units", "rad/m")?;
     write_map(file, &IceMap::META, maps.ice.map())?;
     write_map(file, &Em1Map::META, maps.em1.map())?;
@@ -155,11 +225,24 @@ fn write_all(file: &hdf5::Group, maps: &MapSet, report: Option<&GenerationReport
         c.axis(),
         &[
             ("dtemp_dt", "K/s", c.values().iter().map(|v| v[0]).collect()),
-            ("dsoc_aux_dt", "1/s", c.values().iter().map(|v| v[1]).collect()),
+            (
+                "dsoc_aux_dt",
+                "1/s",
+                c.values().iter().map(|v| v[1]).collect(),
+            ),
         ],
     )?;
     let a = &maps.engine_off.aux;
-    write_table(&g, ("soc", "1"), a.axis(), &[("dsoc_aux_dt_vs_soc", "1/s", a.values().iter().map(|v| v[0]).collect())])
+    write_table(
+        &g,
+        ("soc", "1"),
+        a.axis(),
+        &[(
+            "dsoc_aux_dt_vs_soc",
+            "1/s",
+            a.values().iter().map(|v| v[0]).collect(),
+        )],
+    )
 }
 
 fn read_all(file: &hdf5::Group) -> hdf5::Result<MapSet> {
@@ -185,14 +268,22 @@ fn read_all(file: &hdf5::Group) -> hdf5::Result<MapSet> {
     let aux_s: Vec<f64> = g.dataset("dsoc_aux_dt_vs_soc")?.read_raw()?;
     let to_h5 = |e: QsError| hdf5::Error::from(e.to_string());
     let engine_off = EngineOff {
-        cooling: Table1::new(temp, dt.into_iter().zip(aux_t).map(|(a, b)| [a, b]).collect()).map_err(to_h5)?,
+        cooling: Table1::new(
+            temp,
+            dt.into_iter().zip(aux_t).map(|(a, b)| [a, b]).collect(),
+        )
+        .map_err(to_h5)?,
         aux: Table1::new(soc, aux_s.into_iter().map(|a| [a]).collect()).map_err(to_h5)?,
     };
     Ok(MapSet {
         ice: IceMap(read_map(file, &IceMap::META)?),
         em1: Em1Map(read_map(file, &Em1Map::META)?),
         trn: TrnMap(read_map(file, &TrnMap::META)?),
-        em2: if has_em2 != 0 { Some(Em2Map(read_map(file, &Em2Map::META)?)) } else { None },
+        em2: if has_em2 != 0 {
+            Some(Em2Map(read_map(file, &Em2Map::META)?))
+        } else {
+            None
+        },
         engine_off,
         info,
     })
@@ -201,8 +292,13 @@ fn read_all(file: &hdf5::Group) -> hdf5::Result<MapSet> {
 /// A temporary path next to `path` (same directory, so the rename that puts
 /// the finished file in place is atomic). Used by every capsimo writer.
 pub fn temp_path(path: &Path) -> PathBuf {
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "maps.h5".into());
-    let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.subsec_nanos());
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "maps.h5".into());
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.subsec_nanos());
     path.with_file_name(format!(".{name}.tmp-{}-{nanos}", std::process::id()))
 }
 
@@ -222,13 +318,20 @@ impl MapSet {
         }
         std::fs::rename(&tmp, path).map_err(|e| {
             let _ = std::fs::remove_file(&tmp);
-            QsError::Hdf5 { path: path.to_path_buf(), message: format!("cannot move the finished file into place: {e}") }
+            QsError::Hdf5 {
+                path: path.to_path_buf(),
+                message: format!("cannot move the finished file into place: {e}"),
+            }
         })
     }
 
     /// Writes the maps (the layout of a map file) into `group` of an open
     /// HDF5 file, e.g. a results file's `/plants/<plant>/maps`.
-    pub fn write_to_group(&self, group: &hdf5::Group, report: Option<&GenerationReport>) -> Result<(), QsError> {
+    pub fn write_to_group(
+        &self,
+        group: &hdf5::Group,
+        report: Option<&GenerationReport>,
+    ) -> Result<(), QsError> {
         let path = PathBuf::from(group.filename());
         write_all(group, self, report).map_err(h5err(&path))
     }

@@ -54,9 +54,11 @@ pub use config::{GridSpec, MapGrids};
 pub use detector::{DetectorConfig, EquilibriumDetector, Verdict};
 pub use error::QsError;
 pub use generate::{
-    GenerationObserver, GenerationReport, GeneratorOptions, MapGenerator, MapStats, Mode, NoObserver, PointRecord,
-    PointStatus, SIGNALS, UnsettledPoint, watched,
+    GenerationObserver, GenerationReport, GeneratorOptions, MapGenerator, MapStats, Mode,
+    NoObserver, PointRecord, PointStatus, SIGNALS, UnsettledPoint, watched,
 };
 pub use grid::{Axis, Map3, Table1};
-pub use maps::{Em1Map, Em2Map, EngineOff, IceMap, IceOut, MapKind, MapMeta, MapSet, MapSetInfo, TrnMap, TrnOut};
+pub use maps::{
+    Em1Map, Em2Map, EngineOff, IceMap, IceOut, MapKind, MapMeta, MapSet, MapSetInfo, TrnMap, TrnOut,
+};
 pub use qs::{Demand, QsControl, QsModel, QsResult, QsState};

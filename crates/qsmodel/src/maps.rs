@@ -33,7 +33,13 @@ pub enum MapKind {
 
 impl MapKind {
     /// All kinds in generation order.
-    pub const ALL: [MapKind; 5] = [MapKind::EngineOff, MapKind::Trn, MapKind::Ice, MapKind::Em1, MapKind::Em2];
+    pub const ALL: [MapKind; 5] = [
+        MapKind::EngineOff,
+        MapKind::Trn,
+        MapKind::Ice,
+        MapKind::Em1,
+        MapKind::Em2,
+    ];
 
     /// Short name (`ice`, `em1`, `trn`, `em2`, `engine_off`).
     pub fn name(self) -> &'static str {
@@ -68,7 +74,11 @@ impl IceMap {
         name: "ice",
         title: "f_ICE",
         axes: [("omega_s", "rad/s"), ("temp", "degC"), ("tau_s", "N*m")],
-        outputs: &[("fuel_flow", "kg/s"), ("dtemp_dt", "K/s"), ("dsoc_aux_dt", "1/s")],
+        outputs: &[
+            ("fuel_flow", "kg/s"),
+            ("dtemp_dt", "K/s"),
+            ("dsoc_aux_dt", "1/s"),
+        ],
     };
 
     /// The outputs at shaft speed `omega_rad_s` (rad/s), engine torque
@@ -76,11 +86,13 @@ impl IceMap {
     /// the operating region.
     #[inline]
     pub fn eval(&self, omega_rad_s: f64, tau_nm: f64, temp_c: f64) -> Option<IceOut> {
-        self.0.eval(omega_rad_s, temp_c, tau_nm).map(|[f, t, s]| IceOut {
-            fuel_kg_s: f.max(0.0),
-            dtemp_k_per_s: t,
-            dsoc_aux_per_s: s,
-        })
+        self.0
+            .eval(omega_rad_s, temp_c, tau_nm)
+            .map(|[f, t, s]| IceOut {
+                fuel_kg_s: f.max(0.0),
+                dtemp_k_per_s: t,
+                dsoc_aux_per_s: s,
+            })
     }
 
     /// Achievable engine torque `(min, max)` at `omega_rad_s` and `temp_c`, N·m;
@@ -156,7 +168,12 @@ impl TrnMap {
     /// transmission output force `f_n` (N); `None` outside the region.
     #[inline]
     pub fn eval(&self, gear: u8, v_mps: f64, f_n: f64) -> Option<TrnOut> {
-        self.0.eval(f64::from(gear), v_mps, f_n).map(|[w, t]| TrnOut { omega_s_rad_s: w, tau_s_nm: t })
+        self.0
+            .eval(f64::from(gear), v_mps, f_n)
+            .map(|[w, t]| TrnOut {
+                omega_s_rad_s: w,
+                tau_s_nm: t,
+            })
     }
 
     /// Achievable transmission force `(min, max)` in `gear` at `v_mps`, N.

@@ -116,7 +116,8 @@ impl QsModel {
     /// Evaluates one sample (see the [module docs](self)); allocation-free.
     #[inline]
     pub fn evaluate(&self, demand: &Demand, state: &QsState, control: &QsControl) -> QsResult {
-        self.try_evaluate(demand, state, control).unwrap_or(QsResult::INFEASIBLE)
+        self.try_evaluate(demand, state, control)
+            .unwrap_or(QsResult::INFEASIBLE)
     }
 
     #[inline]
@@ -124,7 +125,9 @@ impl QsModel {
         let m = &self.maps;
         let (v, soc, temp) = (d.v_mps, x.soc, x.temp_c);
         let dsoc_em2 = match &m.em2 {
-            Some(em2) => em2.eval(v, u.f_em2_n, soc).or((u.f_em2_n == 0.0).then_some(0.0))?,
+            Some(em2) => em2
+                .eval(v, u.f_em2_n, soc)
+                .or((u.f_em2_n == 0.0).then_some(0.0))?,
             None if u.f_em2_n == 0.0 => 0.0,
             None => return None,
         };
@@ -133,7 +136,12 @@ impl QsModel {
             if f_req > 1e-9 * (1.0 + d.f_veh_n.abs()) {
                 return None;
             }
-            (if u.engine_on { u.omega_s_rad_s } else { 0.0 }, 0.0, 0.0, f_req.min(0.0))
+            (
+                if u.engine_on { u.omega_s_rad_s } else { 0.0 },
+                0.0,
+                0.0,
+                f_req.min(0.0),
+            )
         } else {
             let (lo, hi) = m.trn.force_bounds(u.gear, v);
             if !(f_req <= hi) {
@@ -145,14 +153,34 @@ impl QsModel {
         };
         let rotating = u.gear != 0 || u.engine_on;
         let (tau_ice, fuel, dtemp, aux) = if rotating {
-            let tau_ice = if u.engine_on { u.tau_ice_nm } else { m.ice.torque_bounds(omega, temp).0 };
+            let tau_ice = if u.engine_on {
+                u.tau_ice_nm
+            } else {
+                m.ice.torque_bounds(omega, temp).0
+            };
             let o = m.ice.eval(omega, tau_ice, temp)?;
-            (tau_ice, if u.engine_on { o.fuel_kg_s } else { 0.0 }, o.dtemp_k_per_s, o.dsoc_aux_per_s)
+            (
+                tau_ice,
+                if u.engine_on { o.fuel_kg_s } else { 0.0 },
+                o.dtemp_k_per_s,
+                o.dsoc_aux_per_s,
+            )
         } else {
-            (0.0, 0.0, m.engine_off.dtemp_k_per_s(temp), m.engine_off.dsoc_aux_per_s(temp))
+            (
+                0.0,
+                0.0,
+                m.engine_off.dtemp_k_per_s(temp),
+                m.engine_off.dsoc_aux_per_s(temp),
+            )
         };
         let tau_em1 = tau_s - tau_ice;
-        let dsoc_em1 = if rotating { m.em1.eval(omega, tau_em1, soc).or((tau_em1 == 0.0).then_some(0.0))? } else { 0.0 };
+        let dsoc_em1 = if rotating {
+            m.em1
+                .eval(omega, tau_em1, soc)
+                .or((tau_em1 == 0.0).then_some(0.0))?
+        } else {
+            0.0
+        };
         Some(QsResult {
             feasible: true,
             fuel_kg_s: fuel,

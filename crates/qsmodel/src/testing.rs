@@ -12,7 +12,9 @@
 //! signal approaches its steady state as `e^{−t/τ_load}`. The
 //! `expected_*` functions give the exact maps.
 
-use capsimo_plant::{Enables, InitialState, Observation, Plant, PlantError, PlantFactory, PlantInfo, PlantInputs};
+use capsimo_plant::{
+    Enables, InitialState, Observation, Plant, PlantError, PlantFactory, PlantInfo, PlantInputs,
+};
 
 /// Parameters of the analytic plant (SI units, temperature in °C).
 #[derive(Clone, Debug, PartialEq)]
@@ -101,12 +103,20 @@ impl AnalyticParams {
     /// Shaft torque the transmission needs for output force `f` in `gear`, N·m.
     pub fn trn_tau_nm(&self, gear: u8, f: f64) -> f64 {
         let i = self.ratios[usize::from(gear) - 1];
-        if f >= 0.0 { f * self.wheel_radius_m / (i * self.eta_trn) } else { f * self.wheel_radius_m * self.eta_trn / i }
+        if f >= 0.0 {
+            f * self.wheel_radius_m / (i * self.eta_trn)
+        } else {
+            f * self.wheel_radius_m * self.eta_trn / i
+        }
     }
     /// Inverse of [`AnalyticParams::trn_tau_nm`].
     fn trn_force_n(&self, gear: u8, tau: f64) -> f64 {
         let i = self.ratios[usize::from(gear) - 1];
-        if tau >= 0.0 { tau * i * self.eta_trn / self.wheel_radius_m } else { tau * i / (self.wheel_radius_m * self.eta_trn) }
+        if tau >= 0.0 {
+            tau * i * self.eta_trn / self.wheel_radius_m
+        } else {
+            tau * i / (self.wheel_radius_m * self.eta_trn)
+        }
     }
     fn fuel(&self, omega: f64, tau_ice: f64, temp_c: f64) -> f64 {
         ((tau_ice + self.fric_nm(omega, temp_c)) * omega / (self.eta_ice * LHV_J_PER_KG)).max(0.0)
@@ -121,7 +131,11 @@ impl AnalyticParams {
     /// Exact `f_ICE`: `[fuel kg/s, dT/dt K/s, d soc_aux/dt 1/s]` at the held soc.
     pub fn expected_ice(&self, omega: f64, tau: f64, temp_c: f64, soc_hold: f64) -> [f64; 3] {
         let fuel = self.fuel(omega, tau, temp_c);
-        [fuel, self.dtemp_natural(fuel, temp_c), self.dsoc(self.aux_w, soc_hold)]
+        [
+            fuel,
+            self.dtemp_natural(fuel, temp_c),
+            self.dsoc(self.aux_w, soc_hold),
+        ]
     }
     /// Exact ICE torque range `(drag, max)`, N·m.
     pub fn expected_ice_bounds(&self, omega: f64, temp_c: f64) -> (f64, f64) {
@@ -133,7 +147,10 @@ impl AnalyticParams {
     }
     /// Exact `f_trn`: `[ω_s rad/s, τ_s N·m]`.
     pub fn expected_trn(&self, gear: u8, v: f64, f: f64) -> [f64; 2] {
-        [v * self.ratios[usize::from(gear) - 1] / self.wheel_radius_m, self.trn_tau_nm(gear, f)]
+        [
+            v * self.ratios[usize::from(gear) - 1] / self.wheel_radius_m,
+            self.trn_tau_nm(gear, f),
+        ]
     }
     /// Exact `f_EM2` (without the auxiliary drain), 1/s.
     pub fn expected_em2(&self, v: f64, f: f64, soc: f64) -> f64 {
@@ -189,7 +206,9 @@ impl AnalyticPlant {
             None => {
                 let p = &self.p;
                 let n = p.ratios.len();
-                (1..=n).find(|&g| v * p.ratios[g - 1] / p.wheel_radius_m < 300.0).unwrap_or(n) as u8
+                (1..=n)
+                    .find(|&g| v * p.ratios[g - 1] / p.wheel_radius_m < 300.0)
+                    .unwrap_or(n) as u8
             }
         }
     }
@@ -197,10 +216,17 @@ impl AnalyticPlant {
     fn split(&self, x: &[f64; 5]) -> Split {
         let p = &self.p;
         let e: Enables = self.inputs.enables;
-        let e = Enables { em2: e.em2 && self.has_em2, ..e };
+        let e = Enables {
+            em2: e.em2 && self.has_em2,
+            ..e
+        };
         let [v, lf, lt, temp, _soc] = *x;
         let gear = self.gear(v);
-        let omega = if gear == 0 { 0.0 } else { v * p.ratios[usize::from(gear) - 1] / p.wheel_radius_m };
+        let omega = if gear == 0 {
+            0.0
+        } else {
+            v * p.ratios[usize::from(gear) - 1] / p.wheel_radius_m
+        };
         let fric = p.fric_nm(omega, temp);
         // Shaft source ranges.
         let (ice_lo, ice_hi) = match (gear, e.ice) {
@@ -208,13 +234,23 @@ impl AnalyticPlant {
             (_, true) => (-fric, p.ice_tau_max_nm),
             (_, false) => (-fric, -fric),
         };
-        let (em1_lo, em1_hi) =
-            if e.em1 && gear != 0 { (-p.em1_tau_max_nm, p.em1_tau_max_nm) } else { (0.0, 0.0) };
-        let (em2_lo, em2_hi) = if e.em2 { (-p.em2_f_max_n, p.em2_f_max_n) } else { (0.0, 0.0) };
+        let (em1_lo, em1_hi) = if e.em1 && gear != 0 {
+            (-p.em1_tau_max_nm, p.em1_tau_max_nm)
+        } else {
+            (0.0, 0.0)
+        };
+        let (em2_lo, em2_hi) = if e.em2 {
+            (-p.em2_f_max_n, p.em2_f_max_n)
+        } else {
+            (0.0, 0.0)
+        };
         let (trn_lo, trn_hi) = if gear == 0 {
             (0.0, 0.0)
         } else {
-            (p.trn_force_n(gear, ice_lo + em1_lo - lt), p.trn_force_n(gear, ice_hi + em1_hi - lt))
+            (
+                p.trn_force_n(gear, ice_lo + em1_lo - lt),
+                p.trn_force_n(gear, ice_hi + em1_hi - lt),
+            )
         };
         let brake_lo = if e.brake { f64::NEG_INFINITY } else { 0.0 };
         let road = if v > 0.0 { p.road_n(v) } else { 0.0 };
@@ -222,7 +258,9 @@ impl AnalyticPlant {
         let v_ref = if gear == 0 {
             self.inputs.v_dem_mps
         } else {
-            self.inputs.v_dem_mps.min(p.omega_max_rad_s * p.wheel_radius_m / p.ratios[usize::from(gear) - 1])
+            self.inputs
+                .v_dem_mps
+                .min(p.omega_max_rad_s * p.wheel_radius_m / p.ratios[usize::from(gear) - 1])
         };
         let f_des = p.mass_kg * (v_ref - v) / p.tau_v_s + road + lf;
         let f_lo = em2_lo + trn_lo + brake_lo;
@@ -230,11 +268,19 @@ impl AnalyticPlant {
         let f_act = f_des.clamp(f_lo.min(f_hi), f_hi);
         let f_em2 = f_act.clamp(em2_lo, em2_hi);
         let f_trn = (f_act - f_em2).clamp(trn_lo, trn_hi);
-        let tau_src = if gear == 0 { 0.0 } else { p.trn_tau_nm(gear, f_trn) + lt };
+        let tau_src = if gear == 0 {
+            0.0
+        } else {
+            p.trn_tau_nm(gear, f_trn) + lt
+        };
         let tau_ice = tau_src.clamp(ice_lo, ice_hi);
         let tau_em1 = (tau_src - tau_ice).clamp(em1_lo, em1_hi);
         let tau_s = tau_ice + tau_em1;
-        let fuel = if e.ice && gear != 0 { p.fuel(omega, tau_ice, temp) } else { 0.0 };
+        let fuel = if e.ice && gear != 0 {
+            p.fuel(omega, tau_ice, temp)
+        } else {
+            0.0
+        };
         let mut power_w = p.aux_w;
         if e.em1 && gear != 0 {
             power_w += p.em1_power_w(omega, tau_em1);
@@ -243,7 +289,15 @@ impl AnalyticPlant {
             power_w += p.em2_power_w(v, f_em2);
         }
         let accel = (f_act - road - lf) / p.mass_kg;
-        Split { accel, gear, omega, tau_s, f_veh: f_act, fuel, power_w }
+        Split {
+            accel,
+            gear,
+            omega,
+            tau_s,
+            f_veh: f_act,
+            fuel,
+            power_w,
+        }
     }
 
     fn deriv(&self, x: &[f64; 5]) -> ([f64; 5], Split) {
@@ -286,7 +340,11 @@ impl AnalyticPlant {
 impl Plant for AnalyticPlant {
     fn info(&self) -> PlantInfo {
         PlantInfo {
-            name: if self.has_em2 { "analytic-combined".into() } else { "analytic-mild".into() },
+            name: if self.has_em2 {
+                "analytic-combined".into()
+            } else {
+                "analytic-mild".into()
+            },
             gears: self.p.ratios.len() as u8,
             has_em2: self.has_em2,
             split_commands: false,
@@ -298,7 +356,10 @@ impl Plant for AnalyticPlant {
 
     fn reset(&mut self, init: &InitialState) -> Result<(), PlantError> {
         capsimo_plant::check_initial_state(init)?;
-        self.inputs = PlantInputs { v_dem_mps: init.v_veh_mps, ..PlantInputs::default() };
+        self.inputs = PlantInputs {
+            v_dem_mps: init.v_veh_mps,
+            ..PlantInputs::default()
+        };
         self.t = 0.0;
         self.x = [init.v_veh_mps, 0.0, 0.0, init.coolant_temp_c, init.soc];
         self.ready = true;
@@ -326,12 +387,16 @@ impl Plant for AnalyticPlant {
         let h = dt_s / n as f64;
         for _ in 0..n {
             let x = self.x;
-            let add = |a: &[f64; 5], k: &[f64; 5], c: f64| std::array::from_fn::<f64, 5, _>(|i| a[i] + c * k[i]);
+            let add = |a: &[f64; 5], k: &[f64; 5], c: f64| {
+                std::array::from_fn::<f64, 5, _>(|i| a[i] + c * k[i])
+            };
             let (k1, _) = self.deriv(&x);
             let (k2, _) = self.deriv(&add(&x, &k1, h / 2.0));
             let (k3, _) = self.deriv(&add(&x, &k2, h / 2.0));
             let (k4, _) = self.deriv(&add(&x, &k3, h));
-            self.x = std::array::from_fn(|i| x[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
+            self.x = std::array::from_fn(|i| {
+                x[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            });
             self.x[0] = self.x[0].max(0.0);
         }
         self.t += dt_s;
@@ -355,6 +420,9 @@ pub struct AnalyticFactory {
 
 impl PlantFactory for AnalyticFactory {
     fn create(&self) -> Result<Box<dyn Plant>, PlantError> {
-        Ok(Box::new(AnalyticPlant::new(self.params.clone(), !self.without_em2)))
+        Ok(Box::new(AnalyticPlant::new(
+            self.params.clone(),
+            !self.without_em2,
+        )))
     }
 }

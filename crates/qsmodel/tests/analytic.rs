@@ -4,15 +4,16 @@ use std::sync::OnceLock;
 
 use capsimo_qsmodel::testing::{AnalyticFactory, AnalyticParams};
 use capsimo_qsmodel::{
-    Demand, GenerationReport, GeneratorOptions, Map3, MapGenerator, MapGrids, MapSet, Mode, NoObserver, PointStatus,
-    QsControl, QsModel, QsState,
+    Demand, GenerationReport, GeneratorOptions, Map3, MapGenerator, MapGrids, MapSet, Mode,
+    NoObserver, PointStatus, QsControl, QsModel, QsState,
 };
 
 fn generated() -> &'static (MapSet, GenerationReport) {
     static CELL: OnceLock<(MapSet, GenerationReport)> = OnceLock::new();
     CELL.get_or_init(|| {
         let factory = AnalyticFactory::default();
-        let g = MapGenerator::new(&factory, MapGrids::default(), GeneratorOptions::default()).unwrap();
+        let g =
+            MapGenerator::new(&factory, MapGrids::default(), GeneratorOptions::default()).unwrap();
         let r = g.generate(&NoObserver).unwrap();
         for k in capsimo_qsmodel::MapKind::ALL {
             eprintln!("{}: {:?}", k.name(), r.1.stats(k));
@@ -28,7 +29,11 @@ fn close(a: f64, b: f64, scale: f64) -> bool {
 }
 
 /// Checks every feasible node of `map` against `expected(x, y, z)`.
-fn check_map<const N: usize>(name: &str, map: &Map3<N>, expected: impl Fn(f64, f64, f64) -> [f64; N]) -> usize {
+fn check_map<const N: usize>(
+    name: &str,
+    map: &Map3<N>,
+    expected: impl Fn(f64, f64, f64) -> [f64; N],
+) -> usize {
     let [ax, ay, az] = *map.axes();
     let mut scale = [0.0f64; N];
     for ix in 0..ax.len() {
@@ -53,7 +58,11 @@ fn check_map<const N: usize>(name: &str, map: &Map3<N>, expected: impl Fn(f64, f
                 let e = expected(x, y, z);
                 for o in 0..N {
                     let v = map.values()[k][o];
-                    assert!(close(v, e[o], scale[o]), "{name} output {o} at ({x}, {y}, {z}): {v} vs {}", e[o]);
+                    assert!(
+                        close(v, e[o], scale[o]),
+                        "{name} output {o} at ({x}, {y}, {z}): {v} vs {}",
+                        e[o]
+                    );
                 }
                 checked += 1;
             }
@@ -69,13 +78,21 @@ fn maps_match_the_closed_form_within_half_a_percent() {
     let grids = MapGrids::default();
     let soc_hold = grids.hold.soc;
     assert!(report.unsettled.is_empty(), "{:?}", report.unsettled);
-    let n = check_map("ice", maps.ice.map(), |w, t, tau| p.expected_ice(w, tau, t, soc_hold));
+    let n = check_map("ice", maps.ice.map(), |w, t, tau| {
+        p.expected_ice(w, tau, t, soc_hold)
+    });
     assert!(n > 300, "only {n} feasible ICE nodes");
-    let n = check_map("em1", maps.em1.map(), |w, s, tau| [p.expected_em1(w, tau, s)]);
+    let n = check_map("em1", maps.em1.map(), |w, s, tau| {
+        [p.expected_em1(w, tau, s)]
+    });
     assert!(n > 300, "only {n} feasible EM1 nodes");
-    let n = check_map("trn", maps.trn.map(), |g, v, f| p.expected_trn(g as u8, v, f));
+    let n = check_map("trn", maps.trn.map(), |g, v, f| {
+        p.expected_trn(g as u8, v, f)
+    });
     assert!(n > 500, "only {n} feasible trn nodes");
-    let n = check_map("em2", maps.em2.as_ref().unwrap().map(), |v, s, f| [p.expected_em2(v, f, s)]);
+    let n = check_map("em2", maps.em2.as_ref().unwrap().map(), |v, s, f| {
+        [p.expected_em2(v, f, s)]
+    });
     assert!(n > 200, "only {n} feasible EM2 nodes");
     let off = &maps.engine_off;
     for t in off.cooling.axis().nodes() {
@@ -96,9 +113,15 @@ fn bounds_match_the_plant_limits() {
             let (lo, hi) = ice.torque_bounds(w, t);
             let (elo, ehi) = p.expected_ice_bounds(w, t);
             // The drag is found where the brakes take over: within a fraction of a step.
-            assert!((lo - elo).abs() < 0.05 * atau.step(), "ICE drag at {w}, {t}: {lo} vs {elo}");
+            assert!(
+                (lo - elo).abs() < 0.05 * atau.step(),
+                "ICE drag at {w}, {t}: {lo} vs {elo}"
+            );
             // The upper bound is bisected to within a quarter of a step.
-            assert!(hi <= ehi + 1e-6 && hi >= ehi - 0.3 * atau.step(), "ICE max at {w}, {t}: {hi} vs {ehi}");
+            assert!(
+                hi <= ehi + 1e-6 && hi >= ehi - 0.3 * atau.step(),
+                "ICE max at {w}, {t}: {hi} vs {ehi}"
+            );
         }
     }
     // The mask agrees with the bounds.
@@ -108,7 +131,10 @@ fn bounds_match_the_plant_limits() {
             let (lo, hi) = ice.torque_bounds(aw.node(iw), at.node(it));
             for k in 0..atau.len() {
                 let z = atau.node(k);
-                assert_eq!(m.feasible()[m.index(iw, it, k)], z >= lo - 1e-6 && z <= hi + 1e-6);
+                assert_eq!(
+                    m.feasible()[m.index(iw, it, k)],
+                    z >= lo - 1e-6 && z <= hi + 1e-6
+                );
             }
         }
     }
@@ -129,7 +155,11 @@ fn detection_stops_soon_after_the_true_settling_time() {
     let pts = &report.points;
     for w in pts.windows(2) {
         let (a, b) = (&w[0], &w[1]);
-        if a.map != "trn" || a.line != b.line || a.status != PointStatus::Settled || b.status != PointStatus::Settled {
+        if a.map != "trn"
+            || a.line != b.line
+            || a.status != PointStatus::Settled
+            || b.status != PointStatus::Settled
+        {
             continue;
         }
         // Within one regime (positive force: the ICE alone drives, no limit active),
@@ -140,13 +170,19 @@ fn detection_stops_soon_after_the_true_settling_time() {
         let mut t_true: f64 = 0.0;
         for i in 0..7 {
             let dy = (b.signals[i] - a.signals[i]).abs();
-            let band = (d.range_tol * scales[i] / 2.0).min(p.tau_load_s * d.deriv_tol_per_s * scales[i]);
+            let band =
+                (d.range_tol * scales[i] / 2.0).min(p.tau_load_s * d.deriv_tol_per_s * scales[i]);
             if dy > band {
                 t_true = t_true.max(p.tau_load_s * (dy / band).ln());
             }
         }
         let bound = t_true.max(d.min_time_s) + d.window_s + 2.0 * d.dt_s;
-        assert!(b.duration_s <= bound, "line {}: detected after {} s, bound {bound} s\n{a:?}\n{b:?}", b.line, b.duration_s);
+        assert!(
+            b.duration_s <= bound,
+            "line {}: detected after {} s, bound {bound} s\n{a:?}\n{b:?}",
+            b.line,
+            b.duration_s
+        );
         checked += 1;
     }
     assert!(checked > 100, "{checked}");
@@ -156,11 +192,21 @@ fn detection_stops_soon_after_the_true_settling_time() {
 fn warm_start_and_detection_need_five_times_fewer_simulated_seconds() {
     let (_, adaptive) = generated();
     // The longest time any adaptive point needed (from a reset or a jump) sets a fair fixed horizon.
-    let longest = adaptive.points.iter().map(|p| p.duration_s).fold(0.0, f64::max);
+    let longest = adaptive
+        .points
+        .iter()
+        .map(|p| p.duration_s)
+        .fold(0.0, f64::max);
     let horizon_s = (1.2 * longest).ceil();
     let factory = AnalyticFactory::default();
-    let options = GeneratorOptions { mode: Mode::FixedHorizon { horizon_s }, ..Default::default() };
-    let (_, fixed) = MapGenerator::new(&factory, MapGrids::default(), options).unwrap().generate(&NoObserver).unwrap();
+    let options = GeneratorOptions {
+        mode: Mode::FixedHorizon { horizon_s },
+        ..Default::default()
+    };
+    let (_, fixed) = MapGenerator::new(&factory, MapGrids::default(), options)
+        .unwrap()
+        .generate(&NoObserver)
+        .unwrap();
     let ratio = fixed.simulated_s_total / adaptive.simulated_s_total;
     eprintln!(
         "adaptive {:.0} s, fixed horizon {horizon_s} s: {:.0} s, ratio {ratio:.1}",
@@ -171,13 +217,19 @@ fn warm_start_and_detection_need_five_times_fewer_simulated_seconds() {
 
 #[test]
 fn the_mild_plant_has_no_em2_map() {
-    let factory = AnalyticFactory { without_em2: true, ..Default::default() };
+    let factory = AnalyticFactory {
+        without_em2: true,
+        ..Default::default()
+    };
     let mut grids = MapGrids::default();
     grids.ice.temp_c.n = 2;
     grids.ice.omega_s_rad_s.n = 4;
     grids.em1.omega_s_rad_s.n = 4;
     grids.trn.v_veh_mps.n = 4;
-    let (maps, report) = MapGenerator::new(&factory, grids, GeneratorOptions::default()).unwrap().generate(&NoObserver).unwrap();
+    let (maps, report) = MapGenerator::new(&factory, grids, GeneratorOptions::default())
+        .unwrap()
+        .generate(&NoObserver)
+        .unwrap();
     assert!(maps.em2.is_none());
     assert_eq!(report.em2.points, 0);
 }
@@ -193,23 +245,94 @@ fn qs_model_reproduces_steady_states_off_grid() {
     let [omega, tau_s] = p.expected_trn(gear, v, f_veh);
     let tau_em1 = 7.3;
     let tau_ice = tau_s - tau_em1;
-    let u = QsControl { engine_on: true, gear, tau_ice_nm: tau_ice, f_em2_n: 120.0, ..Default::default() };
-    let r = qs.evaluate(&Demand { v_mps: v, f_veh_n: f_veh + 120.0 }, &QsState { temp_c: temp, soc }, &u);
+    let u = QsControl {
+        engine_on: true,
+        gear,
+        tau_ice_nm: tau_ice,
+        f_em2_n: 120.0,
+        ..Default::default()
+    };
+    let r = qs.evaluate(
+        &Demand {
+            v_mps: v,
+            f_veh_n: f_veh + 120.0,
+        },
+        &QsState { temp_c: temp, soc },
+        &u,
+    );
     assert!(r.feasible);
-    assert!((r.omega_s_rad_s - omega).abs() < 1e-6 * omega, "{} vs {omega}", r.omega_s_rad_s);
+    assert!(
+        (r.omega_s_rad_s - omega).abs() < 1e-6 * omega,
+        "{} vs {omega}",
+        r.omega_s_rad_s
+    );
     assert!((r.tau_em1_nm - tau_em1).abs() < 0.01, "{}", r.tau_em1_nm);
     let ice = p.expected_ice(omega, tau_ice, temp, 0.5);
-    assert!((r.fuel_kg_s - ice[0]).abs() < 0.01 * ice[0], "fuel {} vs {}", r.fuel_kg_s, ice[0]);
-    assert!((r.dtemp_k_per_s - ice[1]).abs() < 0.02 * ice[1].abs().max(0.05), "dT {} vs {}", r.dtemp_k_per_s, ice[1]);
+    assert!(
+        (r.fuel_kg_s - ice[0]).abs() < 0.01 * ice[0],
+        "fuel {} vs {}",
+        r.fuel_kg_s,
+        ice[0]
+    );
+    assert!(
+        (r.dtemp_k_per_s - ice[1]).abs() < 0.02 * ice[1].abs().max(0.05),
+        "dT {} vs {}",
+        r.dtemp_k_per_s,
+        ice[1]
+    );
     let dsoc = ice[2] + p.expected_em1(omega, tau_em1, soc) + p.expected_em2(v, 120.0, soc);
-    assert!((r.dsoc_per_s - dsoc).abs() < 0.01 * dsoc.abs(), "dsoc {} vs {dsoc}", r.dsoc_per_s);
+    assert!(
+        (r.dsoc_per_s - dsoc).abs() < 0.01 * dsoc.abs(),
+        "dsoc {} vs {dsoc}",
+        r.dsoc_per_s
+    );
     // Series mode in neutral: EM2 drives, the engine charges through EM1.
-    let u = QsControl { engine_on: true, gear: 0, omega_s_rad_s: 250.0, tau_ice_nm: 70.0, f_em2_n: 500.0 };
-    let r = qs.evaluate(&Demand { v_mps: 11.0, f_veh_n: 500.0 }, &QsState { temp_c: 90.0, soc: 0.5 }, &u);
+    let u = QsControl {
+        engine_on: true,
+        gear: 0,
+        omega_s_rad_s: 250.0,
+        tau_ice_nm: 70.0,
+        f_em2_n: 500.0,
+    };
+    let r = qs.evaluate(
+        &Demand {
+            v_mps: 11.0,
+            f_veh_n: 500.0,
+        },
+        &QsState {
+            temp_c: 90.0,
+            soc: 0.5,
+        },
+        &u,
+    );
     assert!(r.feasible);
-    let expect = p.expected_ice(250.0, 70.0, 90.0, 0.5)[2] + p.expected_em1(250.0, -70.0, 0.5) + p.expected_em2(11.0, 500.0, 0.5);
-    assert!((r.dsoc_per_s - expect).abs() < 0.01 * expect.abs(), "{} vs {expect}", r.dsoc_per_s);
+    let expect = p.expected_ice(250.0, 70.0, 90.0, 0.5)[2]
+        + p.expected_em1(250.0, -70.0, 0.5)
+        + p.expected_em2(11.0, 500.0, 0.5);
+    assert!(
+        (r.dsoc_per_s - expect).abs() < 0.01 * expect.abs(),
+        "{} vs {expect}",
+        r.dsoc_per_s
+    );
     // Beyond the engine's torque: infeasible.
-    let u = QsControl { engine_on: true, gear: 3, tau_ice_nm: 175.0, ..Default::default() };
-    assert!(!qs.evaluate(&Demand { v_mps: 13.7, f_veh_n: 2000.0 }, &QsState { temp_c: 90.0, soc: 0.5 }, &u).feasible);
+    let u = QsControl {
+        engine_on: true,
+        gear: 3,
+        tau_ice_nm: 175.0,
+        ..Default::default()
+    };
+    assert!(
+        !qs.evaluate(
+            &Demand {
+                v_mps: 13.7,
+                f_veh_n: 2000.0
+            },
+            &QsState {
+                temp_c: 90.0,
+                soc: 0.5
+            },
+            &u
+        )
+        .feasible
+    );
 }

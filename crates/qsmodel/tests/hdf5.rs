@@ -16,17 +16,25 @@ fn small_grids() -> MapGrids {
 #[test]
 fn round_trip_is_exact_and_atomic() {
     let factory = AnalyticFactory::default();
-    let (maps, report) =
-        MapGenerator::new(&factory, small_grids(), GeneratorOptions::default()).unwrap().generate(&NoObserver).unwrap();
+    let (maps, report) = MapGenerator::new(&factory, small_grids(), GeneratorOptions::default())
+        .unwrap()
+        .generate(&NoObserver)
+        .unwrap();
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("maps.h5");
     maps.save(&path, Some(&report)).unwrap();
     let back = MapSet::load(&path).unwrap();
     // Bit-exact (NaN-aware): compare the debug renderings, which print every f64 exactly.
     assert_eq!(format!("{back:?}"), format!("{maps:?}"));
-    assert_eq!(MapGrids::from_toml_str(&back.info.config_toml).unwrap(), small_grids());
+    assert_eq!(
+        MapGrids::from_toml_str(&back.info.config_toml).unwrap(),
+        small_grids()
+    );
     // No temporary file left behind.
-    let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+    let names: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
     assert_eq!(names.len(), 1, "{names:?}");
     // A failed write leaves nothing.
     let bad = dir.path().join("missing-dir").join("maps.h5");
@@ -36,9 +44,14 @@ fn round_trip_is_exact_and_atomic() {
 
 #[test]
 fn the_mild_plant_round_trips_without_em2() {
-    let factory = AnalyticFactory { without_em2: true, ..Default::default() };
-    let (maps, _) =
-        MapGenerator::new(&factory, small_grids(), GeneratorOptions::default()).unwrap().generate(&NoObserver).unwrap();
+    let factory = AnalyticFactory {
+        without_em2: true,
+        ..Default::default()
+    };
+    let (maps, _) = MapGenerator::new(&factory, small_grids(), GeneratorOptions::default())
+        .unwrap()
+        .generate(&NoObserver)
+        .unwrap();
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("mild.h5");
     maps.save(&path, None).unwrap();

@@ -6,7 +6,10 @@ use capsimo_plant::{Enables, InitialState, Observation, Plant, PlantFactory, Pla
 use capsimo_qsmodel::{GeneratorOptions, MapGenerator, MapGrids, MapSet, NoObserver};
 
 fn factory() -> ReferencePlantFactory {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../plants/compact-combined.toml");
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../plants/compact-combined.toml"
+    );
     ReferencePlantFactory::from_file(path.as_ref()).unwrap()
 }
 
@@ -18,7 +21,12 @@ fn maps(f: &ReferencePlantFactory) -> MapSet {
 /// Holds `inputs` for `seconds`, keeping the coolant at `temp_c` with the
 /// external rate (as the map generator does); returns the last observation
 /// and the natural coolant rate.
-fn settle(plant: &mut dyn Plant, mut inputs: PlantInputs, temp_c: f64, seconds: f64) -> (Observation, f64) {
+fn settle(
+    plant: &mut dyn Plant,
+    mut inputs: PlantInputs,
+    temp_c: f64,
+    seconds: f64,
+) -> (Observation, f64) {
     let dt = 0.05;
     let mut obs = plant.observe();
     for _ in 0..(seconds / dt) as usize {
@@ -37,28 +45,73 @@ fn engine_and_transmission_steady_states_off_the_grid() {
     let m = maps(&f);
     let mut checked = 0;
     // (gear, shaft speed rad/s, load torque N·m, coolant °C): between grid nodes.
-    for (gear, omega, tau_load, temp) in [(4_u8, 250.0, 35.0, 85.0), (3, 330.0, 55.0, 65.0), (5, 215.0, 75.0, 90.0)] {
+    for (gear, omega, tau_load, temp) in [
+        (4_u8, 250.0, 35.0, 85.0),
+        (3, 330.0, 55.0, 65.0),
+        (5, 215.0, 75.0, 90.0),
+    ] {
         let ratio = m.info.ratios_rad_per_m[usize::from(gear) - 1];
         let v = omega / ratio;
         let mut plant = f.create().unwrap();
-        plant.reset(&InitialState { soc: 0.5, coolant_temp_c: temp, v_veh_mps: v }).unwrap();
-        let inputs = PlantInputs { enables: Enables::ICE_MAP, gear_hold: Some(gear), v_dem_mps: v, tau_load_nm: tau_load, ..PlantInputs::default() };
+        plant
+            .reset(&InitialState {
+                soc: 0.5,
+                coolant_temp_c: temp,
+                v_veh_mps: v,
+            })
+            .unwrap();
+        let inputs = PlantInputs {
+            enables: Enables::ICE_MAP,
+            gear_hold: Some(gear),
+            v_dem_mps: v,
+            tau_load_nm: tau_load,
+            ..PlantInputs::default()
+        };
         let (obs, natural_rate) = settle(plant.as_mut(), inputs, temp, 40.0);
         assert!((obs.v_veh_mps - v).abs() < 0.2, "speed held");
-        let q = m.ice.eval(obs.omega_s_rad_s, obs.tau_s_nm, obs.coolant_temp_c).expect("inside the map");
+        let q = m
+            .ice
+            .eval(obs.omega_s_rad_s, obs.tau_s_nm, obs.coolant_temp_c)
+            .expect("inside the map");
         let rel = (q.fuel_kg_s - obs.fuel_flow_kg_s).abs() / obs.fuel_flow_kg_s;
-        assert!(rel < 0.03, "fuel at ({:.1} rad/s, {:.1} N·m, {:.1} °C): map {} vs plant {} ({:.2} %)", obs.omega_s_rad_s, obs.tau_s_nm, obs.coolant_temp_c, q.fuel_kg_s, obs.fuel_flow_kg_s, rel * 100.0);
+        assert!(
+            rel < 0.03,
+            "fuel at ({:.1} rad/s, {:.1} N·m, {:.1} °C): map {} vs plant {} ({:.2} %)",
+            obs.omega_s_rad_s,
+            obs.tau_s_nm,
+            obs.coolant_temp_c,
+            q.fuel_kg_s,
+            obs.fuel_flow_kg_s,
+            rel * 100.0
+        );
         // Below the thermostat band the coolant rate is smooth in T; inside it
         // (85–95 °C) a 10 K map grid cannot follow the opening thermostat.
         if temp < 80.0 {
-            assert!((q.dtemp_k_per_s - natural_rate).abs() < 0.02 + 0.05 * natural_rate.abs(), "coolant rate: map {} vs plant {natural_rate}", q.dtemp_k_per_s);
+            assert!(
+                (q.dtemp_k_per_s - natural_rate).abs() < 0.02 + 0.05 * natural_rate.abs(),
+                "coolant rate: map {} vs plant {natural_rate}",
+                q.dtemp_k_per_s
+            );
         }
         // The transmission map at the same operating point: ω_s and τ_s from F_veh.
-        let t = m.trn.eval(gear, obs.v_veh_mps, obs.f_veh_n).expect("inside the trn map");
-        assert!((t.omega_s_rad_s - obs.omega_s_rad_s).abs() < 0.01 * obs.omega_s_rad_s, "ω_s {} vs {}", t.omega_s_rad_s, obs.omega_s_rad_s);
+        let t = m
+            .trn
+            .eval(gear, obs.v_veh_mps, obs.f_veh_n)
+            .expect("inside the trn map");
+        assert!(
+            (t.omega_s_rad_s - obs.omega_s_rad_s).abs() < 0.01 * obs.omega_s_rad_s,
+            "ω_s {} vs {}",
+            t.omega_s_rad_s,
+            obs.omega_s_rad_s
+        );
         // τ_s also carries tau_load, which the transmission does not see.
         let tau_trn = obs.tau_s_nm - tau_load;
-        assert!((t.tau_s_nm - tau_trn).abs() < 1.0 + 0.03 * tau_trn.abs(), "τ_s {} vs {}", t.tau_s_nm, tau_trn);
+        assert!(
+            (t.tau_s_nm - tau_trn).abs() < 1.0 + 0.03 * tau_trn.abs(),
+            "τ_s {} vs {}",
+            t.tau_s_nm,
+            tau_trn
+        );
         checked += 1;
     }
     assert_eq!(checked, 3);

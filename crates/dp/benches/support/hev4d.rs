@@ -6,7 +6,9 @@
 //! (prepare_stage), state-dependent pruning, off-grid next states.
 #![allow(dead_code)]
 
-use capsimo_dp::{Axis, DiscreteAxis, DpError, FinalSet, Problem, State, StateSpace, TransitionSink};
+use capsimo_dp::{
+    Axis, DiscreteAxis, DpError, FinalSet, Problem, State, StateSpace, TransitionSink,
+};
 
 const RATIO: [f64; 7] = [0.0, 14.0, 8.5, 5.8, 4.3, 3.4, 2.8];
 const H: f64 = 1.0;
@@ -48,14 +50,31 @@ impl Hev4d {
     /// `n` stages of a made-up speed profile.
     pub fn new(nt: usize, nsoc: usize, ntau: usize, nf: usize, n: usize) -> Result<Self, DpError> {
         let space = StateSpace::new(
-            vec![Axis::new("T", 20.0, 100.0, nt)?, Axis::new("soc", 0.3, 0.8, nsoc)?],
+            vec![
+                Axis::new("T", 20.0, 100.0, nt)?,
+                Axis::new("soc", 0.3, 0.8, nsoc)?,
+            ],
             vec![DiscreteAxis::new("gear", 7)?, DiscreteAxis::new("on", 2)?],
         )?;
-        let v: Vec<f64> = (0..n).map(|k| 12.0 + 8.0 * (k as f64 * 0.13).sin()).collect();
-        let p_dem = (0..n).map(|k| 6000.0 + 9000.0 * (k as f64 * 0.29).cos()).collect();
-        let tau = (0..ntau).map(|i| 150.0 * i as f64 / (ntau - 1).max(1) as f64).collect();
-        let force = (0..nf).map(|i| -1500.0 + 3000.0 * i as f64 / (nf - 1).max(1) as f64).collect();
-        Ok(Self { space, v, p_dem, tau, force })
+        let v: Vec<f64> = (0..n)
+            .map(|k| 12.0 + 8.0 * (k as f64 * 0.13).sin())
+            .collect();
+        let p_dem = (0..n)
+            .map(|k| 6000.0 + 9000.0 * (k as f64 * 0.29).cos())
+            .collect();
+        let tau = (0..ntau)
+            .map(|i| 150.0 * i as f64 / (ntau - 1).max(1) as f64)
+            .collect();
+        let force = (0..nf)
+            .map(|i| -1500.0 + 3000.0 * i as f64 / (nf - 1).max(1) as f64)
+            .collect();
+        Ok(Self {
+            space,
+            v,
+            p_dem,
+            tau,
+            force,
+        })
     }
     /// Nominal controls per state: 3 x 9 x ntau x nf.
     pub fn nominal_controls(&self) -> usize {
@@ -78,10 +97,17 @@ impl Problem for Hev4d {
     fn prepare_stage(&self, k: usize) -> Table {
         let (v, p_dem) = (self.v[k], self.p_dem[k]);
         let (nt, nf) = (self.tau.len(), self.force.len());
-        let mut t = Table { cands: Vec::new(), group: vec![0] };
+        let mut t = Table {
+            cands: Vec::new(),
+            group: vec![0],
+        };
         for on in 0..2u32 {
             for gear in 0..7u32 {
-                let omega = if gear == 0 { 90.0 } else { RATIO[gear as usize] * v / 0.3 };
+                let omega = if gear == 0 {
+                    90.0
+                } else {
+                    RATIO[gear as usize] * v / 0.3
+                };
                 for (it, &tau) in self.tau.iter().enumerate() {
                     if (on == 0 && it > 0) || omega > 600.0 || tau > 160.0 - 0.1 * omega {
                         continue;
@@ -94,7 +120,14 @@ impl Problem for Hev4d {
                         let p_gen = if gear == 0 { p_ice } else { 0.0 };
                         let p_bat = p_em1 / 0.9 + p_em2 / 0.88 - 0.92 * p_gen;
                         let id = ((gear * 2 + on) * nt as u32 + it as u32) * nf as u32 + jf as u32;
-                        t.cands.push(Cand { id, gear, on, e_bat: p_bat * H, fuel_w: p_ice / 0.36, omega });
+                        t.cands.push(Cand {
+                            id,
+                            gear,
+                            on,
+                            e_bat: p_bat * H,
+                            fuel_w: p_ice / 0.36,
+                            omega,
+                        });
                     }
                 }
                 t.group.push(t.cands.len());
@@ -114,7 +147,12 @@ impl Problem for Hev4d {
                 let grp = (on2 * 7 + g2 as u32) as usize;
                 let switch = 2e-4 * f64::from(on2 != on) + 1e-4 * f64::from(g2 != gear);
                 for c in &t.cands[t.group[grp]..t.group[grp + 1]] {
-                    let fuel = c.fuel_w * friction + if c.on == 1 { 8.0 * c.omega * (friction - 1.0) } else { 0.0 };
+                    let fuel = c.fuel_w * friction
+                        + if c.on == 1 {
+                            8.0 * c.omega * (friction - 1.0)
+                        } else {
+                            0.0
+                        };
                     let soc2 = soc - c.e_bat / E_BAT;
                     let heat = if c.on == 1 { 2e-4 * fuel } else { 0.0 };
                     let temp2 = (temp + H * (heat - 0.01 * (temp - 20.0))).min(100.0);

@@ -12,7 +12,7 @@ use std::time::Instant;
 
 use capsimo_dp::{Boundary, ForwardMode, Point, Solver};
 use clap::{Parser, ValueEnum};
-use model::{Cycle, DpmHev, CYCLE_CSV};
+use model::{CYCLE_CSV, Cycle, DpmHev};
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
 enum BoundaryArg {
@@ -97,10 +97,27 @@ fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
         });
         println!("{obj}");
     } else {
-        println!("DPM parallel HEV, JN1015, {} x {}, boundary {name}", args.nx, args.nu);
-        println!("fuel        {:.3} g  ({l_per_100km:.4} L/100 km)", fuel_kg * 1000.0);
-        println!("final soc   {soc_final:.6}  (window [0.55, 0.56]{})", if traj.final_violations.is_empty() { ", met" } else { ", MISSED" });
-        println!("solve time  {solve_s:.3} s  (backward {:.3} s, {:.1} M evaluations/s)", stats.seconds, stats.evaluations_per_second() / 1e6);
+        println!(
+            "DPM parallel HEV, JN1015, {} x {}, boundary {name}",
+            args.nx, args.nu
+        );
+        println!(
+            "fuel        {:.3} g  ({l_per_100km:.4} L/100 km)",
+            fuel_kg * 1000.0
+        );
+        println!(
+            "final soc   {soc_final:.6}  (window [0.55, 0.56]{})",
+            if traj.final_violations.is_empty() {
+                ", met"
+            } else {
+                ", MISSED"
+            }
+        );
+        println!(
+            "solve time  {solve_s:.3} s  (backward {:.3} s, {:.1} M evaluations/s)",
+            stats.seconds,
+            stats.evaluations_per_second() / 1e6
+        );
     }
     Ok(())
 }

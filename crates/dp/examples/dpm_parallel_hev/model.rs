@@ -23,13 +23,21 @@ pub struct Cycle {
 impl Cycle {
     /// Parses `k,t_s,speed_m_per_s,acceleration_m_per_s2,gear` rows.
     pub fn parse(text: &str) -> Result<Self, String> {
-        let mut c = Cycle { v: vec![], a: vec![], gear: vec![] };
+        let mut c = Cycle {
+            v: vec![],
+            a: vec![],
+            gear: vec![],
+        };
         for (ln, line) in text.lines().enumerate().skip(1) {
             let f: Vec<&str> = line.trim().split(',').collect();
             if f.len() != 5 {
                 return Err(format!("line {}: expected 5 fields", ln + 1));
             }
-            let num = |i: usize| f[i].trim().parse::<f64>().map_err(|e| format!("line {}: {e}", ln + 1));
+            let num = |i: usize| {
+                f[i].trim()
+                    .parse::<f64>()
+                    .map_err(|e| format!("line {}: {e}", ln + 1))
+            };
             c.v.push(num(2)?);
             c.a.push(num(3)?);
             let g = num(4)?;
@@ -57,8 +65,12 @@ const WE: [f64; 8] = [112.0, 168.0, 224.0, 280.0, 336.0, 392.0, 447.0, 503.0];
 const TE0: [f64; 8] = [22.24, 22.24, 22.47, 23.37, 24.65, 27.27, 29.85, 29.77];
 const ETA_E: [f64; 8] = [0.423, 0.420, 0.446, 0.445, 0.446, 0.445, 0.440, 0.423];
 const TE_MAX: [f64; 8] = [129.0, 163.0, 190.0, 194.0, 197.0, 199.0, 198.0, 196.0];
-const WM: [f64; 13] = [0.0, 50.0, 100.0, 150.0, 200.0, 250.0, 300.0, 350.0, 400.0, 450.0, 500.0, 550.0, 600.0];
-const TM_MAX: [f64; 13] = [130.0, 130.0, 130.0, 110.0, 105.0, 95.0, 80.0, 70.0, 59.0, 50.0, 40.0, 32.0, 28.0];
+const WM: [f64; 13] = [
+    0.0, 50.0, 100.0, 150.0, 200.0, 250.0, 300.0, 350.0, 400.0, 450.0, 500.0, 550.0, 600.0,
+];
+const TM_MAX: [f64; 13] = [
+    130.0, 130.0, 130.0, 110.0, 105.0, 95.0, 80.0, 70.0, 59.0, 50.0, 40.0, 32.0, 28.0,
+];
 #[rustfmt::skip]
 const EM_MAP: [[f64; 17]; 13] = [
     [50., 50., 50., 50., 50., 50., 50., 50., 50., 50., 50., 50., 50., 50., 50., 50., 50.],
@@ -114,12 +126,20 @@ pub fn split(v: f64, a: f64, g: usize, u: f64) -> Option<Split> {
     let tv = (144.0 + 0.48 * v * v + 1800.0 * a) * 0.3;
     let r = RATIOS[g - 1];
     let (wg, dwg) = (r * wv, r * dwv);
-    let tg = if tv > 0.0 { tv / (r * 0.95) } else { tv * 0.95 / r };
+    let tg = if tv > 0.0 {
+        tv / (r * 0.95)
+    } else {
+        tv * 0.95 / r
+    };
     let te0 = 0.14 * dwg + lin(&WE, &TE0, wg.clamp(112.0, 503.0));
     let tm0 = 0.03 * dwg;
     let ttot = if u != 1.0 { te0 } else { 0.0 } + tm0 + tg;
     let moving = wg > 0.0;
-    let te = if moving && ttot > 0.0 { (1.0 - u) * ttot } else { 0.0 };
+    let te = if moving && ttot > 0.0 {
+        (1.0 - u) * ttot
+    } else {
+        0.0
+    };
     let tm = if moving { u * ttot } else { 0.0 };
     if (te > 0.0 && wg < 100.0) || (ttot < 0.0 && tm > 0.0) {
         return None;
@@ -155,7 +175,13 @@ impl Battery {
         let v = lin(&SOC_BP, &V_OC, soc);
         let (rd, rc) = (lin(&SOC_BP, &R_DIS, soc), lin(&SOC_BP, &R_CHG, soc));
         // index 0: discharging (eta 1, R_dis), 1: charging (eta 0.9, R_chg)
-        Battery { soc, v2: v * v, v, r4: [4.0 * rd, 4.0 * rc], scale: [1.0 / (2.0 * rd), 0.9 / (2.0 * rc)] }
+        Battery {
+            soc,
+            v2: v * v,
+            v,
+            r4: [4.0 * rd, 4.0 * rc],
+            scale: [1.0 / (2.0 * rd), 0.9 / (2.0 * rc)],
+        }
     }
     /// Next soc for motor power `p_m` [W], `None` if infeasible (complex
     /// root or current beyond 100 A discharge / 125 A charge).
@@ -176,7 +202,9 @@ impl Battery {
 
 /// `linspace(a, b, n)` as MATLAB computes it (the last value exactly `b`).
 pub fn linspace(a: f64, b: f64, n: usize) -> Vec<f64> {
-    let mut v: Vec<f64> = (0..n.saturating_sub(1)).map(|i| a + i as f64 * (b - a) / (n - 1) as f64).collect();
+    let mut v: Vec<f64> = (0..n.saturating_sub(1))
+        .map(|i| a + i as f64 * (b - a) / (n - 1) as f64)
+        .collect();
     v.push(b);
     v
 }
@@ -200,10 +228,17 @@ impl DpmHev {
     /// The benchmark on an `nx` x `nu` grid over `cycle`.
     pub fn new(cycle: Cycle, nx: usize, nu: usize) -> Result<Self, DpError> {
         if nu < 2 {
-            return Err(DpError::InvalidGrid { dim: "u".into(), reason: format!("needs at least 2 controls, got {nu}") });
+            return Err(DpError::InvalidGrid {
+                dim: "u".into(),
+                reason: format!("needs at least 2 controls, got {nu}"),
+            });
         }
         let space = StateSpace::new(vec![Axis::new("soc", 0.4, 0.7, nx)?], vec![])?;
-        Ok(Self { space, u: linspace(-1.0, 1.0, nu), cycle })
+        Ok(Self {
+            space,
+            u: linspace(-1.0, 1.0, nu),
+            cycle,
+        })
     }
     /// The control value of id `id`.
     pub fn control(&self, id: u32) -> f64 {
@@ -227,10 +262,20 @@ impl Problem for DpmHev {
     }
     fn prepare_stage(&self, k: usize) -> StageTable {
         let (v, a, g) = (self.cycle.v[k], self.cycle.a[k], self.cycle.gear[k]);
-        StageTable { ok: (0..self.u.len() as u32).filter_map(|j| split(v, a, g, self.u[j as usize]).map(|s| (j, s))).collect() }
+        StageTable {
+            ok: (0..self.u.len() as u32)
+                .filter_map(|j| split(v, a, g, self.u[j as usize]).map(|s| (j, s)))
+                .collect(),
+        }
     }
     #[inline]
-    fn transitions<S: TransitionSink>(&self, _k: usize, t: &StageTable, x: &State<'_>, sink: &mut S) {
+    fn transitions<S: TransitionSink>(
+        &self,
+        _k: usize,
+        t: &StageTable,
+        x: &State<'_>,
+        sink: &mut S,
+    ) {
         let bat = Battery::at(x.continuous()[0]);
         for &(j, s) in &t.ok {
             if let Some(next) = bat.next(s.p_m) {

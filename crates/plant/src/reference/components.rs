@@ -36,8 +36,9 @@ impl EngineParams {
     /// temperature as its proxy), 1.
     pub fn friction_factor(&self, coolant_c: f64) -> f64 {
         let t = coolant_c.min(self.friction_reference_temp_c);
-        let ln_ratio =
-            self.oil_viscosity_b_k * (1.0 / (t + self.oil_viscosity_c_k) - 1.0 / (self.friction_reference_temp_c + self.oil_viscosity_c_k));
+        let ln_ratio = self.oil_viscosity_b_k
+            * (1.0 / (t + self.oil_viscosity_c_k)
+                - 1.0 / (self.friction_reference_temp_c + self.oil_viscosity_c_k));
         (ln_ratio * self.friction_viscosity_exponent).exp()
     }
 
@@ -50,7 +51,12 @@ impl EngineParams {
     /// [`EngineParams::friction_nm`] for a known [`EngineParams::friction_factor`].
     #[inline]
     pub fn friction_with_factor_nm(&self, omega: f64, factor: f64) -> f64 {
-        interp(&self.willans_speed_rad_s, &self.friction_torque_hot_nm, omega.abs()) * factor * smooth_sign(omega, 5.0).abs()
+        interp(
+            &self.willans_speed_rad_s,
+            &self.friction_torque_hot_nm,
+            omega.abs(),
+        ) * factor
+            * smooth_sign(omega, 5.0).abs()
     }
 
     /// Largest brake torque: hot full load less the extra friction of a cold engine, N·m.
@@ -61,13 +67,23 @@ impl EngineParams {
     /// [`EngineParams::max_brake_torque_nm`] for a known friction factor.
     #[inline]
     pub fn max_brake_torque_with_factor_nm(&self, omega: f64, factor: f64) -> f64 {
-        let hot = interp(&self.willans_speed_rad_s, &self.friction_torque_hot_nm, omega.abs());
-        (interp(&self.full_load_speed_rad_s, &self.full_load_torque_nm, omega) - hot * (factor - 1.0)).max(0.0)
+        let hot = interp(
+            &self.willans_speed_rad_s,
+            &self.friction_torque_hot_nm,
+            omega.abs(),
+        );
+        (interp(
+            &self.full_load_speed_rad_s,
+            &self.full_load_torque_nm,
+            omega,
+        ) - hot * (factor - 1.0))
+            .max(0.0)
     }
 
     /// Willans efficiency e(ω) (scaled), 1.
     pub fn willans_e(&self, omega: f64) -> f64 {
-        interp(&self.willans_speed_rad_s, &self.willans_efficiency, omega) * self.willans_efficiency_scale
+        interp(&self.willans_speed_rad_s, &self.willans_efficiency, omega)
+            * self.willans_efficiency_scale
     }
 
     /// Fuel power of a fuelled engine delivering brake torque `tau` (already
@@ -80,7 +96,11 @@ impl EngineParams {
 impl MachineParams {
     /// Largest motoring torque at machine speed `omega`, N·m.
     pub fn max_torque_nm(&self, omega: f64) -> f64 {
-        interp(&self.max_torque_speed_rad_s, &self.max_torque_nm, omega.abs())
+        interp(
+            &self.max_torque_speed_rad_s,
+            &self.max_torque_nm,
+            omega.abs(),
+        )
     }
 
     /// Largest generating torque (magnitude) at `omega`, N·m.
@@ -91,7 +111,9 @@ impl MachineParams {
     /// Speed-dependent loss with the inverter active `k_i|ω| + k_w|ω|³ + C`, W.
     fn speed_loss_w(&self, omega: f64) -> f64 {
         let w = omega.abs();
-        self.loss_iron_w_s_per_rad * w + self.loss_windage_w_s3_per_rad3 * w * w * w + self.loss_constant_w
+        self.loss_iron_w_s_per_rad * w
+            + self.loss_windage_w_s3_per_rad3 * w * w * w
+            + self.loss_constant_w
     }
 
     /// Electrical loss at torque `tau` and speed `omega`, W:
@@ -116,7 +138,11 @@ impl MachineParams {
         } else {
             // kc τ² + w τ + p0 + |P| = 0 with τ < 0: the root nearer to zero.
             let disc = w * w - 4.0 * kc * (p0 - p_el_w);
-            if disc <= 0.0 { -w / (2.0 * kc) } else { (-w + disc.sqrt()) / (2.0 * kc) }
+            if disc <= 0.0 {
+                -w / (2.0 * kc)
+            } else {
+                (-w + disc.sqrt()) / (2.0 * kc)
+            }
         }
     }
 }
@@ -129,7 +155,11 @@ impl BatteryParams {
 
     /// Pack ohmic resistance for discharging (`p_w > 0`) or charging, Ω.
     pub fn resistance_ohm(&self, soc: f64, p_w: f64) -> f64 {
-        let table = if p_w > 0.0 { &self.cell_resistance_discharge_ohm } else { &self.cell_resistance_charge_ohm };
+        let table = if p_w > 0.0 {
+            &self.cell_resistance_discharge_ohm
+        } else {
+            &self.cell_resistance_charge_ohm
+        };
         interp(&self.soc_breakpoints, table, soc) * f64::from(self.cells_in_series)
     }
 
@@ -180,16 +210,23 @@ impl ThermalParams {
     /// `pump` (0..1, the crank-driven pump's speed relative to idle), so a
     /// stopped engine cools by convection only.
     pub fn conductance_w_per_k(&self, coolant_c: f64, pump: f64) -> f64 {
-        let x = ((coolant_c - self.thermostat_open_c) / (self.thermostat_full_c - self.thermostat_open_c)).clamp(0.0, 1.0);
+        let x = ((coolant_c - self.thermostat_open_c)
+            / (self.thermostat_full_c - self.thermostat_open_c))
+            .clamp(0.0, 1.0);
         let opening = x * x * (3.0 - 2.0 * x);
-        self.radiator_conductance_w_per_k * opening * pump.clamp(0.0, 1.0) + self.convection_conductance_w_per_k
+        self.radiator_conductance_w_per_k * opening * pump.clamp(0.0, 1.0)
+            + self.convection_conductance_w_per_k
     }
 }
 
 impl VehicleParams {
     /// Rolling resistance force (opposing forward motion) at speed `v` and slope, N.
     pub fn rolling_n(&self, v: f64, slope_rad: f64) -> f64 {
-        self.rolling_coefficient * self.mass_kg * self.gravity_m_per_s2 * slope_rad.cos() * smooth_sign(v, self.standstill_speed_m_per_s)
+        self.rolling_coefficient
+            * self.mass_kg
+            * self.gravity_m_per_s2
+            * slope_rad.cos()
+            * smooth_sign(v, self.standstill_speed_m_per_s)
     }
 
     /// Aerodynamic drag at speed `v` (still air), N.
@@ -227,7 +264,10 @@ mod tests {
         let (v0, r) = (270.0, 0.375);
         for p in [-20e3, -1e3, 0.0, 5e3, 30e3] {
             let i = BatteryParams::current_a(v0, r, p);
-            assert!(((v0 - r * i) * i - p).abs() < 1e-6 * p.abs().max(1.0), "p {p}");
+            assert!(
+                ((v0 - r * i) * i - p).abs() < 1e-6 * p.abs().max(1.0),
+                "p {p}"
+            );
         }
     }
 }

@@ -63,7 +63,16 @@ pub(crate) struct Command {
 
 impl Default for Command {
     fn default() -> Self {
-        Command { fuel: false, ice_nm: 0.0, em1_nm: 0.0, em2_nm: 0.0, brake_n: 0.0, clutch: Clutch::Open, clutch_nm: 0.0, gear: 0 }
+        Command {
+            fuel: false,
+            ice_nm: 0.0,
+            em1_nm: 0.0,
+            em2_nm: 0.0,
+            brake_n: 0.0,
+            clutch: Clutch::Open,
+            clutch_nm: 0.0,
+            gear: 0,
+        }
     }
 }
 
@@ -175,12 +184,22 @@ impl Model {
         let j_shaft = p.engine.inertia_kg_m2 + p.em1.inertia_kg_m2;
         let r1 = p.battery.polarization_resistance_ohm();
         let c1 = p.battery.polarization_capacitance_f();
-        Model { p, m_eq, j_shaft, r1, c1 }
+        Model {
+            p,
+            m_eq,
+            j_shaft,
+            r1,
+            c1,
+        }
     }
 
     /// Overall ratio of gear `g` (0 for neutral).
     pub(crate) fn ratio(&self, g: u8) -> f64 {
-        if g == 0 { 0.0 } else { self.p.driveline.gear_ratios[usize::from(g) - 1] }
+        if g == 0 {
+            0.0
+        } else {
+            self.p.driveline.gear_ratios[usize::from(g) - 1]
+        }
     }
 
     /// Number of forward gears.
@@ -201,7 +220,13 @@ impl Model {
     }
 
     /// Evaluates the right-hand side: derivatives into `dx`, outputs returned.
-    pub(crate) fn rhs(&self, x: &[f64; N], cmd: &Command, inp: &PlantInputs, dx: &mut [f64; N]) -> Outputs {
+    pub(crate) fn rhs(
+        &self,
+        x: &[f64; N],
+        cmd: &Command,
+        inp: &PlantInputs,
+        dx: &mut [f64; N],
+    ) -> Outputs {
         let p = &self.p;
         let en = inp.enables;
         let r = p.vehicle.wheel_radius_m;
@@ -216,16 +241,27 @@ impl Model {
         let friction_factor = p.engine.friction_factor(temp);
         let friction = p.engine.friction_with_factor_nm(w, friction_factor);
         let friction_signed = friction * w.signum();
-        let fuelled = cmd.fuel && en.ice && w > p.engine.min_fuel_speed_rad_s * 0.5 && w < p.engine.max_speed_rad_s;
+        let fuelled = cmd.fuel
+            && en.ice
+            && w > p.engine.min_fuel_speed_rad_s * 0.5
+            && w < p.engine.max_speed_rad_s;
         let (tau_ice, p_fuel) = if fuelled {
-            let tau = cmd.ice_nm.clamp(-friction, p.engine.max_brake_torque_with_factor_nm(w, friction_factor));
+            let tau = cmd.ice_nm.clamp(
+                -friction,
+                p.engine.max_brake_torque_with_factor_nm(w, friction_factor),
+            );
             (tau, p.engine.fuel_power_w(tau, friction, w))
         } else {
             (-friction_signed, 0.0)
         };
 
         // EM1 on the shaft.
-        let tau1 = if en.em1 { cmd.em1_nm.clamp(-p.em1.max_regen_nm(w), p.em1.max_torque_nm(w)) } else { 0.0 };
+        let tau1 = if en.em1 {
+            cmd.em1_nm
+                .clamp(-p.em1.max_regen_nm(w), p.em1.max_torque_nm(w))
+        } else {
+            0.0
+        };
         let loss1 = if en.em1 { p.em1.loss_w(tau1, w) } else { 0.0 };
         let p1 = tau1 * w + loss1;
 
@@ -246,7 +282,11 @@ impl Model {
         let ocv = b.ocv_v(soc);
         let r0 = b.resistance_ohm(soc, p_batt);
         let i = BatteryParams::current_a(ocv - urc, r0, p_batt);
-        let i_eff = if i > 0.0 { i } else { b.coulombic_efficiency * i };
+        let i_eff = if i > 0.0 {
+            i
+        } else {
+            b.coulombic_efficiency * i
+        };
         let dsoc = -i_eff / b.capacity_c() + inp.soc_ext_per_s;
         let durc = i / self.c1 - urc / (self.r1 * self.c1);
 
@@ -261,21 +301,35 @@ impl Model {
                 let tau_sp = d.stiffness_nm_per_rad * x[PHI] + d.damping_nm_s_per_rad * dphi;
                 let tau_loss = eta_loss * tau_sp.abs() * smooth_sign(w_out, 1.0);
                 let tau_in = (tau_sp + tau_loss) / ig;
-                (tau_in, tau_sp / r, dphi, tau_loss * w_out + d.damping_nm_s_per_rad * dphi * dphi)
+                (
+                    tau_in,
+                    tau_sp / r,
+                    dphi,
+                    tau_loss * w_out + d.damping_nm_s_per_rad * dphi * dphi,
+                )
             }
             Clutch::Slipping if cmd.gear > 0 => {
                 let tau_c = cmd.clutch_nm;
                 let tau_out = ig * tau_c;
                 let tau_loss = eta_loss * tau_out.abs() * smooth_sign(ww, 1.0);
                 let w_t = ig * ww;
-                (tau_c, (tau_out - tau_loss) / r, 0.0, tau_loss * ww + tau_c * (w - w_t))
+                (
+                    tau_c,
+                    (tau_out - tau_loss) / r,
+                    0.0,
+                    tau_loss * ww + tau_c * (w - w_t),
+                )
             }
             _ => (0.0, 0.0, 0.0, 0.0),
         };
         let dw = (tau_ice + tau1 - inp.tau_load_nm - tau_in) / self.j_shaft;
 
         // Friction brakes and road load.
-        let f_brake = if en.brake { -cmd.brake_n * smooth_sign(v, 3.0 * p.vehicle.standstill_speed_m_per_s) } else { 0.0 };
+        let f_brake = if en.brake {
+            -cmd.brake_n * smooth_sign(v, 3.0 * p.vehicle.standstill_speed_m_per_s)
+        } else {
+            0.0
+        };
         let f_roll = p.vehicle.rolling_n(v, inp.slope_rad);
         let f_aero = p.vehicle.aero_n(v);
         let f_grade = p.vehicle.grade_n(inp.slope_rad);
@@ -285,9 +339,15 @@ impl Model {
         // Coolant: share of fuel power (friction heat when motored), radiator
         // through the thermostat with the crank-driven pump, convection, external rate.
         let t = &p.thermal;
-        let q_in = if p_fuel > 0.0 { t.coolant_heat_fraction * p_fuel } else { friction * w.abs() };
+        let q_in = if p_fuel > 0.0 {
+            t.coolant_heat_fraction * p_fuel
+        } else {
+            friction * w.abs()
+        };
         let pump = w.abs() / p.engine.idle_speed_rad_s;
-        let dtemp = (q_in - t.conductance_w_per_k(temp, pump) * (temp - t.ambient_temp_c)) / t.capacity_j_per_k + inp.coolant_ext_k_per_s;
+        let dtemp = (q_in - t.conductance_w_per_k(temp, pump) * (temp - t.ambient_temp_c))
+            / t.capacity_j_per_k
+            + inp.coolant_ext_k_per_s;
 
         dx[V] = dv;
         dx[W] = dw;

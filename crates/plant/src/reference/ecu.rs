@@ -131,7 +131,9 @@ impl Ecu {
         if front && (w_sync >= p.engine.min_fuel_speed_rad_s || !sole_ice) {
             self.phase = Phase::Locked;
             x[W] = w_sync;
-            self.engine_on = en.ice && w_sync >= p.engine.idle_speed_rad_s && (v > p.controller.ev_max_speed_mps || !em2 && v > 0.5 || sole_ice);
+            self.engine_on = en.ice
+                && w_sync >= p.engine.idle_speed_rad_s
+                && (v > p.controller.ev_max_speed_mps || !em2 && v > 0.5 || sole_ice);
         } else if sole_ice {
             // No starter other than EM1: an engine that must run on its own starts at reset.
             self.phase = if front { Phase::Slipping } else { Phase::Open };
@@ -151,7 +153,16 @@ impl Ecu {
             Phase::Slipping => Clutch::Slipping,
             _ => Clutch::Open,
         };
-        Command { fuel: false, ice_nm: ice, em1_nm: em1, em2_nm: em2, brake_n: brake, clutch, clutch_nm, gear: self.gear }
+        Command {
+            fuel: false,
+            ice_nm: ice,
+            em1_nm: em1,
+            em2_nm: em2,
+            brake_n: brake,
+            clutch,
+            clutch_nm,
+            gear: self.gear,
+        }
     }
 
     fn push_v_dem(&mut self, v_dem: f64) {
@@ -171,9 +182,17 @@ impl Ecu {
         // Feedforward acceleration over the last ticks, so that a reference
         // refreshed slower than the ECU (a staircase) gives a smooth estimate.
         let n = self.v_dem_hist.len();
-        let oldest = if self.v_dem_count < n { self.v_dem_hist[0] } else { self.v_dem_hist[self.v_dem_count % n] };
+        let oldest = if self.v_dem_count < n {
+            self.v_dem_hist[0]
+        } else {
+            self.v_dem_hist[self.v_dem_count % n]
+        };
         let span = self.v_dem_count.min(n);
-        let raw = if span == 0 { 0.0 } else { (inp.v_dem_mps - oldest) / (span as f64 * dt) };
+        let raw = if span == 0 {
+            0.0
+        } else {
+            (inp.v_dem_mps - oldest) / (span as f64 * dt)
+        };
         self.push_v_dem(inp.v_dem_mps);
         let alpha = dt / (dt + d.feedforward_filter_s);
         self.a_ff += alpha * (raw - self.a_ff);
@@ -185,14 +204,23 @@ impl Ecu {
         let e = inp.v_dem_mps - v;
         let winding_up = (self.sat_pos && e > 0.0) || (self.sat_neg && e < 0.0);
         if !winding_up {
-            self.integ_n = (self.integ_n + d.ki_per_s2 * m.m_eq * e * dt).clamp(-d.integrator_limit_n, d.integrator_limit_n);
+            self.integ_n = (self.integ_n + d.ki_per_s2 * m.m_eq * e * dt)
+                .clamp(-d.integrator_limit_n, d.integrator_limit_n);
         }
         let f_ff = m.m_eq * self.a_ff + m.p.vehicle.road_load_n(inp.v_dem_mps, inp.slope_rad);
         f_ff + d.kp_per_s * m.m_eq * e + self.integ_n
     }
 
     /// The shift schedule: the gear to be in, with hysteresis and dwell.
-    fn schedule(&self, m: &Model, v: f64, f_dem: f64, temp: f64, inp: &PlantInputs, initial: bool) -> u8 {
+    fn schedule(
+        &self,
+        m: &Model,
+        v: f64,
+        f_dem: f64,
+        temp: f64,
+        inp: &PlantInputs,
+        initial: bool,
+    ) -> u8 {
         let p = &m.p;
         let c = &p.controller;
         let en = inp.enables;
@@ -203,13 +231,19 @@ impl Ecu {
         }
         let ww = v / r;
         let power = (f_dem * v).max(0.0);
-        let w_min = c.shift_low_speed_rad_s + (c.shift_high_speed_rad_s - c.shift_low_speed_rad_s) * (power / c.shift_reference_power_w).min(1.0);
+        let w_min = c.shift_low_speed_rad_s
+            + (c.shift_high_speed_rad_s - c.shift_low_speed_rad_s)
+                * (power / c.shift_reference_power_w).min(1.0);
         let current = self.gear.max(1);
         let eta = p.driveline.efficiency;
         let feasible = |g: u8| {
             let wg = m.ratio(g) * ww;
             // A gear other than the current one must leave room below the upshift speed.
-            let margin = if g == current { 0.0 } else { 2.0 * c.shift_hysteresis_rad_s };
+            let margin = if g == current {
+                0.0
+            } else {
+                2.0 * c.shift_hysteresis_rad_s
+            };
             if wg > c.shift_max_speed_rad_s - margin {
                 return false;
             }
@@ -229,7 +263,16 @@ impl Ecu {
         let mut best = 0u8;
         for g in 1..=n {
             let wg = m.ratio(g) * ww;
-            let threshold = if initial || g <= current { w_min - if g == current { c.shift_hysteresis_rad_s } else { 0.0 } } else { w_min + c.shift_hysteresis_rad_s };
+            let threshold = if initial || g <= current {
+                w_min
+                    - if g == current {
+                        c.shift_hysteresis_rad_s
+                    } else {
+                        0.0
+                    }
+            } else {
+                w_min + c.shift_hysteresis_rad_s
+            };
             if wg >= threshold && feasible(g) {
                 best = g;
             }
@@ -244,11 +287,13 @@ impl Ecu {
             return best;
         }
         // No new decision while a shift is under way (unless the engine over-revs).
-        let shifting = matches!(self.phase, Phase::Syncing | Phase::Slipping) && self.shift_timer_s < c.shift_min_dwell_s;
+        let shifting = matches!(self.phase, Phase::Syncing | Phase::Slipping)
+            && self.shift_timer_s < c.shift_min_dwell_s;
         if shifting && m.ratio(current) * ww <= c.shift_max_speed_rad_s {
             return current;
         }
-        let current_ok = feasible(current) && m.ratio(current) * ww >= p.engine.min_fuel_speed_rad_s;
+        let current_ok =
+            feasible(current) && m.ratio(current) * ww >= p.engine.min_fuel_speed_rad_s;
         if best > current && self.shift_timer_s < c.shift_min_dwell_s && current_ok {
             return current;
         }
@@ -286,7 +331,14 @@ impl Ecu {
         let p_el_dis = (p_dis - aux).max(0.0);
         let p_el_chg = p_chg + aux;
         let regen_fade = (v / c.regen_min_speed_mps.max(1e-3)).clamp(0.0, 1.0);
-        let mut lim = Limits { t1_min: 0.0, t1_max: 0.0, f2_min: 0.0, f2_max: 0.0, friction: 0.0, t_ice_max: 0.0 };
+        let mut lim = Limits {
+            t1_min: 0.0,
+            t1_max: 0.0,
+            f2_min: 0.0,
+            f2_max: 0.0,
+            friction: 0.0,
+            t_ice_max: 0.0,
+        };
         Self::em2_limits(m, &mut lim, ww, p_el_dis, p_el_chg, em2, regen_fade);
 
         // Gear.
@@ -297,7 +349,11 @@ impl Ecu {
 
         // Mode (combined): electric/series with the clutch open, or parallel.
         let hyst = c.threshold_hysteresis;
-        let widen = if self.electric { 1.0 + hyst } else { 1.0 - hyst };
+        let widen = if self.electric {
+            1.0 + hyst
+        } else {
+            1.0 - hyst
+        };
         // Charge request latch: set below soc_low, cleared above soc_low + 2·hysteresis.
         if soc < c.soc_low {
             self.charge_request = true;
@@ -309,15 +365,29 @@ impl Ecu {
         let ev_power = c.ev_max_power_w * (1.0 + (soc - c.soc_target) / 0.1).clamp(0.5, 2.0);
         let low_demand = p_dem <= ev_power * widen && v <= c.ev_max_speed_mps * widen;
         let front_possible = gear_target > 0 && (en.ice || en.em1);
-        let series_ok = em2 && en.ice && en.em1 && !soc_ok && v <= c.series_max_speed_mps * widen && p_dem <= c.ev_max_power_w * widen && f_dem <= 0.9 * lim.f2_max.max(0.0);
+        let series_ok = em2
+            && en.ice
+            && en.em1
+            && !soc_ok
+            && v <= c.series_max_speed_mps * widen
+            && p_dem <= c.ev_max_power_w * widen
+            && f_dem <= 0.9 * lim.f2_max.max(0.0);
         let ev_ok = em2 && soc_ok && low_demand && f_dem <= 0.9 * lim.f2_max.max(0.0);
         let braking = f_dem < 0.0;
         // Low demand must hold for a while before the engine stops or decouples.
-        self.low_demand_timer_s = if low_demand || braking { self.low_demand_timer_s + dt } else { 0.0 };
+        self.low_demand_timer_s = if low_demand || braking {
+            self.low_demand_timer_s + dt
+        } else {
+            0.0
+        };
         let low_sustained = self.low_demand_timer_s >= 2.0;
         // Demand beyond electric driving: start now, whatever the dwell.
         let urgent = p_dem > c.ev_max_power_w * (1.0 + hyst) || self.sat_pos && f_dem > 0.0;
-        self.braking_timer_s = if braking { self.braking_timer_s + dt } else { 0.0 };
+        self.braking_timer_s = if braking {
+            self.braking_timer_s + dt
+        } else {
+            0.0
+        };
         // A short lift-off does not decouple a running engine.
         let sustained_braking = self.braking_timer_s >= 1.5;
         let mut electric = if !front_possible {
@@ -328,11 +398,17 @@ impl Ecu {
             // A replayed split decides itself: coupled unless the gear is neutral.
             false
         } else if braking {
-            self.electric || !self.engine_on || sustained_braking && self.engine_timer_s >= c.engine_min_on_s
+            self.electric
+                || !self.engine_on
+                || sustained_braking && self.engine_timer_s >= c.engine_min_on_s
         } else {
             (ev_ok || series_ok) && (self.electric || low_sustained || !self.engine_on)
         };
-        if electric != self.electric && front_possible && self.mode_timer_s < 1.0 && split.engine_on.is_none() {
+        if electric != self.electric
+            && front_possible
+            && self.mode_timer_s < 1.0
+            && split.engine_on.is_none()
+        {
             electric = self.electric;
         }
         if electric != self.electric {
@@ -344,7 +420,11 @@ impl Ecu {
         let min_fuel_speed = p.engine.min_fuel_speed_rad_s;
         let sole_ice = en.ice && !en.em1 && !em2;
         let mut on = if em2 {
-            if self.electric { series_ok || (!soc_ok && v <= c.series_max_speed_mps && en.em1 && !braking) } else { true }
+            if self.electric {
+                series_ok || (!soc_ok && v <= c.series_max_speed_mps && en.em1 && !braking)
+            } else {
+                true
+            }
         } else {
             // Mild (or combined with EM2 disabled): stop when braking or at low demand.
             let em1_can = en.em1 && p_el_dis > 1000.0;
@@ -367,7 +447,11 @@ impl Ecu {
             forced = true;
         }
         if on != self.engine_on && !forced {
-            let dwell = if self.engine_on { c.engine_min_on_s } else { c.engine_min_off_s };
+            let dwell = if self.engine_on {
+                c.engine_min_on_s
+            } else {
+                c.engine_min_off_s
+            };
             if self.engine_timer_s < dwell {
                 on = self.engine_on;
             }
@@ -391,7 +475,10 @@ impl Ecu {
         let w_sync = m.ratio(self.gear) * ww;
         let fuelled_now = self.engine_on && en.ice && w >= min_fuel;
         // An engine that has to run cannot be locked below its lowest speed.
-        let needs_idle = self.engine_on && en.ice && w_sync < min_fuel + 2.0 && (sole_ice || !en.em1 || p_el_dis < 1000.0);
+        let needs_idle = self.engine_on
+            && en.ice
+            && w_sync < min_fuel + 2.0
+            && (sole_ice || !en.em1 || p_el_dis < 1000.0);
         if !want_locked {
             if self.phase != Phase::Open {
                 self.set_phase(Phase::Open);
@@ -400,14 +487,20 @@ impl Ecu {
             let slip = w - w_sync;
             match self.phase {
                 Phase::Open => self.set_phase(Phase::Syncing),
-                Phase::Locked if self.engine_on && en.ice && w < min_fuel && needs_idle => self.set_phase(Phase::Slipping),
+                Phase::Locked if self.engine_on && en.ice && w < min_fuel && needs_idle => {
+                    self.set_phase(Phase::Slipping)
+                }
                 _ => {}
             }
             if self.phase == Phase::Syncing {
-                if slip.abs() < p.driveline.lock_slip_rad_s && self.phase_timer_s >= p.driveline.shift_time_s - 1e-9 && !needs_idle {
+                if slip.abs() < p.driveline.lock_slip_rad_s
+                    && self.phase_timer_s >= p.driveline.shift_time_s - 1e-9
+                    && !needs_idle
+                {
                     self.set_phase(Phase::Locked);
                 } else if self.phase_timer_s >= p.driveline.sync_timeout_s
-                    || (self.phase_timer_s >= p.driveline.shift_time_s - 1e-9 && (slip > 0.0 && w > idle || needs_idle && fuelled_now))
+                    || (self.phase_timer_s >= p.driveline.shift_time_s - 1e-9
+                        && (slip > 0.0 && w > idle || needs_idle && fuelled_now))
                 {
                     // Upshift (shaft faster than the gearbox): close slipping, the
                     // clutch pulls the shaft down while it drives the car.
@@ -417,7 +510,11 @@ impl Ecu {
                 let bump_start = !fuelled_now && !en.em1;
                 let tol = p.driveline.lock_slip_rad_s;
                 // The slip may pass zero within a tick: lock on a small overshoot too.
-                let lockable = if bump_start { slip.abs() < tol } else { slip < tol && slip > -4.0 * tol };
+                let lockable = if bump_start {
+                    slip.abs() < tol
+                } else {
+                    slip < tol && slip > -4.0 * tol
+                };
                 if lockable && !needs_idle {
                     self.set_phase(Phase::Locked);
                 } else if slip < 0.0 && !bump_start {
@@ -431,7 +528,11 @@ impl Ecu {
         lim.friction = p.engine.friction_nm(w, temp);
         lim.t_ice_max = p.engine.max_brake_torque_nm(w, temp);
         let fuel = self.engine_on && en.ice && w >= min_fuel && w < p.engine.max_speed_rad_s;
-        let em1_regen_fade = if self.phase == Phase::Locked { regen_fade } else { 1.0 };
+        let em1_regen_fade = if self.phase == Phase::Locked {
+            regen_fade
+        } else {
+            1.0
+        };
 
         // Allocation.
         let mut f2 = 0.0;
@@ -449,12 +550,29 @@ impl Ecu {
                 }
                 let p_left_dis = (p_el_dis - (f2 * v).max(0.0) / 0.9).max(0.0);
                 let p_left_chg = (p_el_chg + (f2 * v).min(0.0) * 0.9).max(0.0);
-                self.em1_limits(m, &mut lim, w, p_left_dis, p_left_chg, en.em1, em1_regen_fade);
+                self.em1_limits(
+                    m,
+                    &mut lim,
+                    w,
+                    p_left_dis,
+                    p_left_chg,
+                    en.em1,
+                    em1_regen_fade,
+                );
                 let f_front_dem = f_dem - f2;
-                let tau_dem = if f_front_dem >= 0.0 { f_front_dem * r / (ig * eta) } else { f_front_dem * r * eta / ig };
-                let (ice, em1) = self.split_parallel(m, &lim, tau_dem, soc, fuel, split.ice_torque_nm);
+                let tau_dem = if f_front_dem >= 0.0 {
+                    f_front_dem * r / (ig * eta)
+                } else {
+                    f_front_dem * r * eta / ig
+                };
+                let (ice, em1) =
+                    self.split_parallel(m, &lim, tau_dem, soc, fuel, split.ice_torque_nm);
                 let shaft = ice + em1;
-                let f_front = if shaft >= 0.0 { shaft * ig * eta / r } else { shaft * ig / (eta * r) };
+                let f_front = if shaft >= 0.0 {
+                    shaft * ig * eta / r
+                } else {
+                    shaft * ig / (eta * r)
+                };
                 self.speed_integ_nm = 0.0;
                 (ice, em1, 0.0, f_front)
             }
@@ -462,26 +580,49 @@ impl Ecu {
                 // The shaft first (cranking, synchronising, generating), EM2 with what is left.
                 self.em1_limits(m, &mut lim, w, p_el_dis, p_el_chg, en.em1, 1.0);
                 if em2 {
-                    f2 = split.em2_force_n.unwrap_or(f_dem).clamp(lim.f2_min, lim.f2_max);
+                    f2 = split
+                        .em2_force_n
+                        .unwrap_or(f_dem)
+                        .clamp(lim.f2_min, lim.f2_max);
                 }
                 let target = if self.phase == Phase::Syncing {
-                    Some(if self.engine_on { w_sync.max(idle) } else { w_sync })
+                    Some(if self.engine_on {
+                        w_sync.max(idle)
+                    } else {
+                        w_sync
+                    })
                 } else if self.engine_on {
-                    Some(split.shaft_speed_rad_s.unwrap_or(if en.em1 { c.series_speed_rad_s } else { idle }))
+                    Some(split.shaft_speed_rad_s.unwrap_or(if en.em1 {
+                        c.series_speed_rad_s
+                    } else {
+                        idle
+                    }))
                 } else {
                     None
                 };
                 let (ice, em1) = match target {
                     Some(target) => {
                         // Series power: what EM2 and the aux draw plus charging below target soc.
-                        let p_em2 = if f2 >= 0.0 { f2 * v / 0.9 } else { f2 * v * 0.9 };
-                        let charge = (c.series_charge_power_w * (c.soc_target - soc) / 0.05).clamp(0.0, c.series_charge_power_w);
+                        let p_em2 = if f2 >= 0.0 {
+                            f2 * v / 0.9
+                        } else {
+                            f2 * v * 0.9
+                        };
+                        let charge = (c.series_charge_power_w * (c.soc_target - soc) / 0.05)
+                            .clamp(0.0, c.series_charge_power_w);
                         let p_gen = (p_em2 + aux + charge).max(0.0) / 0.88;
                         // Series: at least the efficient load while the battery takes charge.
                         let below = ((c.lps_floor_max_soc - soc) / 0.04).clamp(0.0, 1.0);
                         let floor = below * c.lps_min_load_fraction * lim.t_ice_max;
                         let series = (p_gen / w.max(idle)).max(floor);
-                        let ice_target = split.ice_torque_nm.unwrap_or(if self.phase == Phase::Open && en.em1 { series } else { 0.0 });
+                        let ice_target =
+                            split
+                                .ice_torque_nm
+                                .unwrap_or(if self.phase == Phase::Open && en.em1 {
+                                    series
+                                } else {
+                                    0.0
+                                });
                         self.speed_control(m, &lim, target, w, 0.0, ice_target, fuel, en.em1, dt)
                     }
                     None => {
@@ -490,8 +631,20 @@ impl Ecu {
                     }
                 };
                 if em2 {
-                    let p1 = if en.em1 { Self::em1_power_w(m, em1, w) } else { 0.0 };
-                    Self::em2_limits(m, &mut lim, ww, p_el_dis - p1, p_el_chg + p1, em2, regen_fade);
+                    let p1 = if en.em1 {
+                        Self::em1_power_w(m, em1, w)
+                    } else {
+                        0.0
+                    };
+                    Self::em2_limits(
+                        m,
+                        &mut lim,
+                        ww,
+                        p_el_dis - p1,
+                        p_el_chg + p1,
+                        em2,
+                        regen_fade,
+                    );
                     f2 = f2.clamp(lim.f2_min, lim.f2_max);
                 }
                 (ice, em1, 0.0, 0.0)
@@ -499,7 +652,10 @@ impl Ecu {
             Phase::Slipping => {
                 let ig = m.ratio(self.gear);
                 if em2 {
-                    f2 = split.em2_force_n.unwrap_or(0.0).clamp(lim.f2_min, lim.f2_max);
+                    f2 = split
+                        .em2_force_n
+                        .unwrap_or(0.0)
+                        .clamp(lim.f2_min, lim.f2_max);
                 }
                 self.em1_limits(m, &mut lim, w, p_el_dis, p_el_chg, en.em1, 1.0);
                 let slip = w - w_sync;
@@ -511,7 +667,11 @@ impl Ecu {
                     -(m.j_shaft * (-slip) / (4.0 * dt)).clamp(5.0, 0.3 * cap)
                 };
                 // Aim a little above the gearbox speed so that the slip closes from above.
-                let target = (w_sync + 0.5 * p.driveline.lock_slip_rad_s).max(if self.engine_on { idle } else { 0.0 });
+                let target = (w_sync + 0.5 * p.driveline.lock_slip_rad_s).max(if self.engine_on {
+                    idle
+                } else {
+                    0.0
+                });
                 let (ice, em1) = if slip >= 0.0 || fuel {
                     // The engine feeds the clutch torque forward, EM1 corrects the speed.
                     self.speed_control(m, &lim, target, w, clutch_nm, clutch_nm, fuel, en.em1, dt)
@@ -519,7 +679,12 @@ impl Ecu {
                     (-lim.friction, 0.0)
                 };
                 let tau_out = ig * clutch_nm;
-                (ice, em1, clutch_nm, tau_out * (1.0 - (1.0 - eta) * tau_out.signum()) / r)
+                (
+                    ice,
+                    em1,
+                    clutch_nm,
+                    tau_out * (1.0 - (1.0 - eta) * tau_out.signum()) / r,
+                )
             }
         };
         // Remaining force: EM2 boost (combined), brakes for the negative rest.
@@ -536,7 +701,13 @@ impl Ecu {
         self.sat_pos = rest > 0.02 * f_dem.abs().max(100.0) || self.phase == Phase::Syncing;
         self.sat_neg = rest < -0.02 * f_dem.abs().max(100.0);
         let em2_nm = p.em2.as_ref().map_or(0.0, |m2| f2 * r / m2.reduction_ratio);
-        let mut cmd = self.command(ice, if en.em1 { em1 } else { 0.0 }, if em2 { em2_nm } else { 0.0 }, brake, clutch_nm);
+        let mut cmd = self.command(
+            ice,
+            if en.em1 { em1 } else { 0.0 },
+            if em2 { em2_nm } else { 0.0 },
+            brake,
+            clutch_nm,
+        );
         cmd.fuel = fuel;
         cmd
     }
@@ -548,13 +719,28 @@ impl Ecu {
     }
 
     /// EM2 wheel-force limits from its curve and the electrical budget.
-    fn em2_limits(m: &Model, lim: &mut Limits, ww: f64, p_dis: f64, p_chg: f64, enabled: bool, regen_fade: f64) {
+    fn em2_limits(
+        m: &Model,
+        lim: &mut Limits,
+        ww: f64,
+        p_dis: f64,
+        p_chg: f64,
+        enabled: bool,
+        regen_fade: f64,
+    ) {
         lim.f2_min = 0.0;
         lim.f2_max = 0.0;
         if let (Some(m2), true) = (&m.p.em2, enabled) {
             let w2 = ww * m2.reduction_ratio;
-            let t_max = m2.max_torque_nm(w2).min(m2.torque_for_power_nm(p_dis.max(0.0), w2)).max(0.0);
-            let t_min = -m2.max_regen_nm(w2).min(-m2.torque_for_power_nm(-p_chg.max(0.0), w2)).max(0.0) * regen_fade;
+            let t_max = m2
+                .max_torque_nm(w2)
+                .min(m2.torque_for_power_nm(p_dis.max(0.0), w2))
+                .max(0.0);
+            let t_min = -m2
+                .max_regen_nm(w2)
+                .min(-m2.torque_for_power_nm(-p_chg.max(0.0), w2))
+                .max(0.0)
+                * regen_fade;
             lim.f2_max = t_max * m2.reduction_ratio / m.p.vehicle.wheel_radius_m;
             lim.f2_min = t_min * m2.reduction_ratio / m.p.vehicle.wheel_radius_m;
         }
@@ -567,20 +753,41 @@ impl Ecu {
 
     /// EM1 torque limits from its curve and the electrical budget.
     #[allow(clippy::too_many_arguments)]
-    fn em1_limits(&self, m: &Model, lim: &mut Limits, w: f64, p_dis: f64, p_chg: f64, enabled: bool, regen_fade: f64) {
+    fn em1_limits(
+        &self,
+        m: &Model,
+        lim: &mut Limits,
+        w: f64,
+        p_dis: f64,
+        p_chg: f64,
+        enabled: bool,
+        regen_fade: f64,
+    ) {
         if !enabled {
             lim.t1_min = 0.0;
             lim.t1_max = 0.0;
             return;
         }
         let e = &m.p.em1;
-        lim.t1_max = e.max_torque_nm(w).min(e.torque_for_power_nm(p_dis, w)).max(0.0);
-        lim.t1_min = -(e.max_regen_nm(w).min(-e.torque_for_power_nm(-p_chg, w))).max(0.0) * regen_fade;
+        lim.t1_max = e
+            .max_torque_nm(w)
+            .min(e.torque_for_power_nm(p_dis, w))
+            .max(0.0);
+        lim.t1_min =
+            -(e.max_regen_nm(w).min(-e.torque_for_power_nm(-p_chg, w))).max(0.0) * regen_fade;
     }
 
     /// Parallel split of a shaft torque demand between engine and EM1 with
     /// load-point shifting. Returns (engine brake torque, EM1 torque).
-    fn split_parallel(&self, m: &Model, lim: &Limits, tau_dem: f64, soc: f64, fuel: bool, ice_cmd: Option<f64>) -> (f64, f64) {
+    fn split_parallel(
+        &self,
+        m: &Model,
+        lim: &Limits,
+        tau_dem: f64,
+        soc: f64,
+        fuel: bool,
+        ice_cmd: Option<f64>,
+    ) -> (f64, f64) {
         let c = &m.p.controller;
         if !fuel {
             let ice = -lim.friction;
@@ -590,7 +797,8 @@ impl Ecu {
             Some(t) => t,
             None if tau_dem <= 0.0 => -lim.friction,
             None => {
-                let charge = (c.lps_torque_per_soc_nm * (c.soc_target - soc)).clamp(-c.lps_max_torque_nm, c.lps_max_torque_nm);
+                let charge = (c.lps_torque_per_soc_nm * (c.soc_target - soc))
+                    .clamp(-c.lps_max_torque_nm, c.lps_max_torque_nm);
                 // Raise the load point towards efficient torque below `lps_floor_max_soc`.
                 let below = ((c.lps_floor_max_soc - soc) / 0.04).clamp(0.0, 1.0);
                 let floor = below * c.lps_min_load_fraction * lim.t_ice_max;
@@ -599,14 +807,29 @@ impl Ecu {
         };
         let ice = target.clamp(-lim.friction, lim.t_ice_max);
         let em1 = (tau_dem - ice).clamp(lim.t1_min, lim.t1_max);
-        let ice = if ice_cmd.is_none() { (tau_dem - em1).clamp(-lim.friction, lim.t_ice_max) } else { ice };
+        let ice = if ice_cmd.is_none() {
+            (tau_dem - em1).clamp(-lim.friction, lim.t_ice_max)
+        } else {
+            ice
+        };
         (ice, em1)
     }
 
     /// Shaft speed control (synchronisation, idle, series): PI on the shaft
     /// speed with feedforward of the clutch torque. Returns (engine, EM1).
     #[allow(clippy::too_many_arguments)]
-    fn speed_control(&mut self, m: &Model, lim: &Limits, target: f64, w: f64, tau_clutch: f64, ice_target: f64, fuel: bool, em1: bool, dt: f64) -> (f64, f64) {
+    fn speed_control(
+        &mut self,
+        m: &Model,
+        lim: &Limits,
+        target: f64,
+        w: f64,
+        tau_clutch: f64,
+        ice_target: f64,
+        fuel: bool,
+        em1: bool,
+        dt: f64,
+    ) -> (f64, f64) {
         let k = m.p.controller.speed_control_bandwidth_per_s;
         let err = target - w;
         let ki = 0.25 * k * k * m.j_shaft;
@@ -619,7 +842,10 @@ impl Ecu {
                 ((tau_net - t1).clamp(-lim.friction, lim.t_ice_max), t1)
             }
             (true, false) => (tau_net.clamp(-lim.friction, lim.t_ice_max), 0.0),
-            (false, true) => (-lim.friction, (tau_net + lim.friction).clamp(lim.t1_min, lim.t1_max)),
+            (false, true) => (
+                -lim.friction,
+                (tau_net + lim.friction).clamp(lim.t1_min, lim.t1_max),
+            ),
             (false, false) => (-lim.friction, 0.0),
         }
     }

@@ -46,7 +46,10 @@ use std::path::Path;
 pub use dynamics::Ledger;
 pub use params::{PlantKind, PlantParams};
 
-use crate::contract::{InitialState, Observation, Plant, PlantFactory, PlantInfo, PlantInputs, check_initial_state, check_inputs};
+use crate::contract::{
+    InitialState, Observation, Plant, PlantFactory, PlantInfo, PlantInputs, check_initial_state,
+    check_inputs,
+};
 use crate::error::PlantError;
 use crate::ode::Dopri5;
 use dynamics::{Clutch, Command, LEDGER, Model, N, PHI, SOC, TEMP, URC, V, W};
@@ -101,7 +104,12 @@ pub struct ReferencePlant {
 impl ReferencePlant {
     /// A plant from validated parameters.
     pub fn new(params: PlantParams) -> Result<ReferencePlant, PlantError> {
-        params.validate().map_err(|message| PlantError::Parameters { path: params.name.clone().into(), message })?;
+        params
+            .validate()
+            .map_err(|message| PlantError::Parameters {
+                path: params.name.clone().into(),
+                message,
+            })?;
         let s = &params.solver;
         let a = s.atol_speed_mps;
         let mut atol = [f64::INFINITY; N];
@@ -209,7 +217,10 @@ impl ReferencePlant {
 
     fn fail(&mut self, reason: String) -> PlantError {
         self.ready = false;
-        PlantError::StepFailed { t_s: self.t, reason }
+        PlantError::StepFailed {
+            t_s: self.t,
+            reason,
+        }
     }
 }
 
@@ -230,7 +241,10 @@ impl Plant for ReferencePlant {
         // restarts too, so a run never depends on what the instance did before
         // (map workers reuse instances across sweep lines).
         self.solver.reset();
-        self.inputs = PlantInputs { v_dem_mps: init.v_veh_mps, ..PlantInputs::default() };
+        self.inputs = PlantInputs {
+            v_dem_mps: init.v_veh_mps,
+            ..PlantInputs::default()
+        };
         self.cmd = self.ecu.initialise(&self.model, &mut self.x, &self.inputs);
         self.ready = true;
         self.fresh = true;
@@ -255,7 +269,11 @@ impl Plant for ReferencePlant {
             return Err(PlantError::NotReset);
         }
         if !(dt_s.is_finite() && dt_s > 0.0) {
-            return Err(PlantError::invalid_input("dt_s", dt_s, "a finite step > 0 s"));
+            return Err(PlantError::invalid_input(
+                "dt_s",
+                dt_s,
+                "a finite step > 0 s",
+            ));
         }
         let tick = self.model.p.controller.tick_s;
         let t_end = self.t + dt_s;
@@ -269,11 +287,22 @@ impl Plant for ReferencePlant {
                 self.ticks += 1;
                 continue;
             }
-            let t1 = if next_tick < t_end - eps { next_tick } else { t_end };
+            let t1 = if next_tick < t_end - eps {
+                next_tick
+            } else {
+                t_end
+            };
             let model = &self.model;
             let cmd = self.cmd;
             let inputs = self.inputs;
-            let result = self.solver.integrate(|_t, y, dy| { model.rhs(y, &cmd, &inputs, dy); }, self.t, &mut self.x, t1);
+            let result = self.solver.integrate(
+                |_t, y, dy| {
+                    model.rhs(y, &cmd, &inputs, dy);
+                },
+                self.t,
+                &mut self.x,
+                t1,
+            );
             if let Err(e) = result {
                 return Err(self.fail(e.to_string()));
             }
@@ -329,13 +358,20 @@ pub struct ReferencePlantFactory {
 impl ReferencePlantFactory {
     /// A factory for validated parameters.
     pub fn new(params: PlantParams) -> Result<ReferencePlantFactory, PlantError> {
-        params.validate().map_err(|message| PlantError::Parameters { path: params.name.clone().into(), message })?;
+        params
+            .validate()
+            .map_err(|message| PlantError::Parameters {
+                path: params.name.clone().into(),
+                message,
+            })?;
         Ok(ReferencePlantFactory { params })
     }
 
     /// Loads and validates a parameter file.
     pub fn from_file(path: &Path) -> Result<ReferencePlantFactory, PlantError> {
-        Ok(ReferencePlantFactory { params: PlantParams::load(path)? })
+        Ok(ReferencePlantFactory {
+            params: PlantParams::load(path)?,
+        })
     }
 
     /// The parameters every plant gets.

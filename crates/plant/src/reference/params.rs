@@ -307,7 +307,10 @@ pub struct SolverParams {
 
 /// Maps a toml error to a [`PlantError::Parameters`] naming line and column.
 fn toml_error(path: &Path, text: &str, e: &toml::de::Error) -> PlantError {
-    PlantError::Parameters { path: path.to_path_buf(), message: crate::error::toml_error_message(text, e) }
+    PlantError::Parameters {
+        path: path.to_path_buf(),
+        message: crate::error::toml_error_message(text, e),
+    }
 }
 
 impl PlantParams {
@@ -325,7 +328,10 @@ impl PlantParams {
         let params: PlantParams = toml::from_str(text).map_err(|e| toml_error(path, text, &e))?;
         params
             .validate()
-            .map_err(|message| PlantError::Parameters { path: path.to_path_buf(), message })?;
+            .map_err(|message| PlantError::Parameters {
+                path: path.to_path_buf(),
+                message,
+            })?;
         Ok(params)
     }
 
@@ -335,20 +341,46 @@ impl PlantParams {
         let v = &self.vehicle;
         c.range("vehicle.mass_kg", v.mass_kg, 300.0, 5000.0);
         c.range("vehicle.drag_area_m2", v.drag_area_m2, 0.1, 3.0);
-        c.range("vehicle.rolling_coefficient", v.rolling_coefficient, 0.0, 0.05);
+        c.range(
+            "vehicle.rolling_coefficient",
+            v.rolling_coefficient,
+            0.0,
+            0.05,
+        );
         c.range("vehicle.wheel_radius_m", v.wheel_radius_m, 0.15, 0.6);
-        c.range("vehicle.wheel_inertia_kg_m2", v.wheel_inertia_kg_m2, 0.0, 5.0);
-        c.range("vehicle.air_density_kg_per_m3", v.air_density_kg_per_m3, 0.5, 1.5);
+        c.range(
+            "vehicle.wheel_inertia_kg_m2",
+            v.wheel_inertia_kg_m2,
+            0.0,
+            5.0,
+        );
+        c.range(
+            "vehicle.air_density_kg_per_m3",
+            v.air_density_kg_per_m3,
+            0.5,
+            1.5,
+        );
         c.range("vehicle.gravity_m_per_s2", v.gravity_m_per_s2, 9.7, 9.9);
-        c.range("vehicle.standstill_speed_m_per_s", v.standstill_speed_m_per_s, 0.01, 1.0);
+        c.range(
+            "vehicle.standstill_speed_m_per_s",
+            v.standstill_speed_m_per_s,
+            0.01,
+            1.0,
+        );
         let d = &self.driveline;
         if d.gear_ratios.is_empty() || d.gear_ratios.len() > 12 {
-            c.fail("driveline.gear_ratios", &format!("{} ratios: expected 1..=12", d.gear_ratios.len()));
+            c.fail(
+                "driveline.gear_ratios",
+                &format!("{} ratios: expected 1..=12", d.gear_ratios.len()),
+            );
         }
         for (i, &r) in d.gear_ratios.iter().enumerate() {
             c.range(&format!("driveline.gear_ratios[{i}]"), r, 0.5, 40.0);
             if i > 0 && r >= d.gear_ratios[i - 1] {
-                c.fail(&format!("driveline.gear_ratios[{i}]"), &format!("{r}: expected below the ratio of the gear before"));
+                c.fail(
+                    &format!("driveline.gear_ratios[{i}]"),
+                    &format!("{r}: expected below the ratio of the gear before"),
+                );
             }
         }
         c.range("driveline.efficiency", d.efficiency, 0.5, 1.0);
@@ -362,47 +394,165 @@ impl PlantParams {
         c.range("engine.displacement_l", e.displacement_l, 0.3, 8.0);
         c.positive("engine.inertia_kg_m2", e.inertia_kg_m2);
         c.range("engine.idle_speed_rad_s", e.idle_speed_rad_s, 40.0, 200.0);
-        c.range("engine.min_fuel_speed_rad_s", e.min_fuel_speed_rad_s, 20.0, e.idle_speed_rad_s);
-        c.range("engine.max_speed_rad_s", e.max_speed_rad_s, e.idle_speed_rad_s * 2.0, 1500.0);
-        c.table("engine.full_load_speed_rad_s", &e.full_load_speed_rad_s, "engine.full_load_torque_nm", &e.full_load_torque_nm, 0.0, 2000.0);
-        c.table("engine.willans_speed_rad_s", &e.willans_speed_rad_s, "engine.willans_efficiency", &e.willans_efficiency, 0.05, 0.6);
-        c.table("engine.willans_speed_rad_s", &e.willans_speed_rad_s, "engine.friction_torque_hot_nm", &e.friction_torque_hot_nm, 0.0, 500.0);
-        c.range("engine.willans_efficiency_scale", e.willans_efficiency_scale, 0.5, 1.2);
-        c.range("engine.friction_reference_temp_c", e.friction_reference_temp_c, 40.0, 130.0);
+        c.range(
+            "engine.min_fuel_speed_rad_s",
+            e.min_fuel_speed_rad_s,
+            20.0,
+            e.idle_speed_rad_s,
+        );
+        c.range(
+            "engine.max_speed_rad_s",
+            e.max_speed_rad_s,
+            e.idle_speed_rad_s * 2.0,
+            1500.0,
+        );
+        c.table(
+            "engine.full_load_speed_rad_s",
+            &e.full_load_speed_rad_s,
+            "engine.full_load_torque_nm",
+            &e.full_load_torque_nm,
+            0.0,
+            2000.0,
+        );
+        c.table(
+            "engine.willans_speed_rad_s",
+            &e.willans_speed_rad_s,
+            "engine.willans_efficiency",
+            &e.willans_efficiency,
+            0.05,
+            0.6,
+        );
+        c.table(
+            "engine.willans_speed_rad_s",
+            &e.willans_speed_rad_s,
+            "engine.friction_torque_hot_nm",
+            &e.friction_torque_hot_nm,
+            0.0,
+            500.0,
+        );
+        c.range(
+            "engine.willans_efficiency_scale",
+            e.willans_efficiency_scale,
+            0.5,
+            1.2,
+        );
+        c.range(
+            "engine.friction_reference_temp_c",
+            e.friction_reference_temp_c,
+            40.0,
+            130.0,
+        );
         c.positive("engine.oil_viscosity_b_k", e.oil_viscosity_b_k);
         c.range("engine.oil_viscosity_c_k", e.oil_viscosity_c_k, 50.0, 400.0);
-        c.range("engine.friction_viscosity_exponent", e.friction_viscosity_exponent, 0.0, 1.0);
+        c.range(
+            "engine.friction_viscosity_exponent",
+            e.friction_viscosity_exponent,
+            0.0,
+            1.0,
+        );
         c.range("engine.fuel_lhv_j_per_kg", e.fuel_lhv_j_per_kg, 1e7, 1.3e8);
-        c.range("engine.fuel_density_kg_per_m3", e.fuel_density_kg_per_m3, 400.0, 1100.0);
+        c.range(
+            "engine.fuel_density_kg_per_m3",
+            e.fuel_density_kg_per_m3,
+            400.0,
+            1100.0,
+        );
         let t = &self.thermal;
         c.range("thermal.capacity_j_per_k", t.capacity_j_per_k, 5e3, 1e6);
-        c.range("thermal.coolant_heat_fraction", t.coolant_heat_fraction, 0.0, 0.6);
+        c.range(
+            "thermal.coolant_heat_fraction",
+            t.coolant_heat_fraction,
+            0.0,
+            0.6,
+        );
         c.range("thermal.ambient_temp_c", t.ambient_temp_c, -40.0, 50.0);
-        c.range("thermal.thermostat_open_c", t.thermostat_open_c, 50.0, 120.0);
-        c.range("thermal.thermostat_full_c", t.thermostat_full_c, t.thermostat_open_c + 1.0, 130.0);
-        c.positive("thermal.radiator_conductance_w_per_k", t.radiator_conductance_w_per_k);
-        c.positive("thermal.convection_conductance_w_per_k", t.convection_conductance_w_per_k);
+        c.range(
+            "thermal.thermostat_open_c",
+            t.thermostat_open_c,
+            50.0,
+            120.0,
+        );
+        c.range(
+            "thermal.thermostat_full_c",
+            t.thermostat_full_c,
+            t.thermostat_open_c + 1.0,
+            130.0,
+        );
+        c.positive(
+            "thermal.radiator_conductance_w_per_k",
+            t.radiator_conductance_w_per_k,
+        );
+        c.positive(
+            "thermal.convection_conductance_w_per_k",
+            t.convection_conductance_w_per_k,
+        );
         c.machine("em1", &self.em1);
         match (self.kind, &self.em2) {
             (PlantKind::Combined, Some(m)) => c.machine("em2", m),
-            (PlantKind::Combined, None) => c.fail("em2", "missing: kind = \"combined\" needs an [em2] table"),
-            (PlantKind::Mild, Some(_)) => c.fail("em2", "present: kind = \"mild\" has no EM2 (remove [em2] or set kind = \"combined\")"),
+            (PlantKind::Combined, None) => {
+                c.fail("em2", "missing: kind = \"combined\" needs an [em2] table")
+            }
+            (PlantKind::Mild, Some(_)) => c.fail(
+                "em2",
+                "present: kind = \"mild\" has no EM2 (remove [em2] or set kind = \"combined\")",
+            ),
             (PlantKind::Mild, None) => {}
         }
         let b = &self.battery;
         if b.cells_in_series == 0 || b.cells_in_series > 1000 {
-            c.fail("battery.cells_in_series", &format!("{}: expected 1..=1000", b.cells_in_series));
+            c.fail(
+                "battery.cells_in_series",
+                &format!("{}: expected 1..=1000", b.cells_in_series),
+            );
         }
         c.range("battery.capacity_ah", b.capacity_ah, 0.1, 500.0);
-        c.table("battery.soc_breakpoints", &b.soc_breakpoints, "battery.cell_ocv_v", &b.cell_ocv_v, 0.5, 5.0);
-        c.table("battery.soc_breakpoints", &b.soc_breakpoints, "battery.cell_resistance_discharge_ohm", &b.cell_resistance_discharge_ohm, 1e-5, 1.0);
-        c.table("battery.soc_breakpoints", &b.soc_breakpoints, "battery.cell_resistance_charge_ohm", &b.cell_resistance_charge_ohm, 1e-5, 1.0);
-        if b.soc_breakpoints.first().is_some_and(|&s| s > 0.0) || b.soc_breakpoints.last().is_some_and(|&s| s < 1.0) {
+        c.table(
+            "battery.soc_breakpoints",
+            &b.soc_breakpoints,
+            "battery.cell_ocv_v",
+            &b.cell_ocv_v,
+            0.5,
+            5.0,
+        );
+        c.table(
+            "battery.soc_breakpoints",
+            &b.soc_breakpoints,
+            "battery.cell_resistance_discharge_ohm",
+            &b.cell_resistance_discharge_ohm,
+            1e-5,
+            1.0,
+        );
+        c.table(
+            "battery.soc_breakpoints",
+            &b.soc_breakpoints,
+            "battery.cell_resistance_charge_ohm",
+            &b.cell_resistance_charge_ohm,
+            1e-5,
+            1.0,
+        );
+        if b.soc_breakpoints.first().is_some_and(|&s| s > 0.0)
+            || b.soc_breakpoints.last().is_some_and(|&s| s < 1.0)
+        {
             c.fail("battery.soc_breakpoints", "expected to span 0..=1");
         }
-        c.range("battery.cell_polarization_resistance_ohm", b.cell_polarization_resistance_ohm, 1e-6, 1.0);
-        c.range("battery.polarization_time_constant_s", b.polarization_time_constant_s, 0.1, 1000.0);
-        c.range("battery.coulombic_efficiency", b.coulombic_efficiency, 0.8, 1.0);
+        c.range(
+            "battery.cell_polarization_resistance_ohm",
+            b.cell_polarization_resistance_ohm,
+            1e-6,
+            1.0,
+        );
+        c.range(
+            "battery.polarization_time_constant_s",
+            b.polarization_time_constant_s,
+            0.1,
+            1000.0,
+        );
+        c.range(
+            "battery.coulombic_efficiency",
+            b.coulombic_efficiency,
+            0.8,
+            1.0,
+        );
         c.positive("battery.max_discharge_current_a", b.max_discharge_current_a);
         c.positive("battery.max_charge_current_a", b.max_charge_current_a);
         c.range("battery.soc_min", b.soc_min, 0.0, 0.9);
@@ -412,7 +562,12 @@ impl PlantParams {
         c.range("driver.kp_per_s", dr.kp_per_s, 0.01, 20.0);
         c.range("driver.ki_per_s2", dr.ki_per_s2, 0.0, 20.0);
         c.range("driver.integrator_limit_n", dr.integrator_limit_n, 0.0, 1e5);
-        c.range("driver.feedforward_filter_s", dr.feedforward_filter_s, 0.0, 5.0);
+        c.range(
+            "driver.feedforward_filter_s",
+            dr.feedforward_filter_s,
+            0.0,
+            5.0,
+        );
         c.range("driver.hold_force_n", dr.hold_force_n, 0.0, 2e4);
         let k = &self.controller;
         c.range("controller.tick_s", k.tick_s, 0.001, 0.2);
@@ -421,25 +576,108 @@ impl PlantParams {
         c.range("controller.soc_hysteresis", k.soc_hysteresis, 0.0, 0.2);
         c.range("controller.ev_max_power_w", k.ev_max_power_w, 0.0, 2e5);
         c.range("controller.ev_max_speed_mps", k.ev_max_speed_mps, 0.0, 60.0);
-        c.range("controller.threshold_hysteresis", k.threshold_hysteresis, 0.0, 0.9);
+        c.range(
+            "controller.threshold_hysteresis",
+            k.threshold_hysteresis,
+            0.0,
+            0.9,
+        );
         c.range("controller.engine_min_on_s", k.engine_min_on_s, 0.0, 60.0);
         c.range("controller.engine_min_off_s", k.engine_min_off_s, 0.0, 60.0);
-        c.range("controller.series_max_speed_mps", k.series_max_speed_mps, 0.0, 60.0);
-        c.range("controller.series_speed_rad_s", k.series_speed_rad_s, e.idle_speed_rad_s, e.max_speed_rad_s);
-        c.range("controller.series_charge_power_w", k.series_charge_power_w, 0.0, 1e5);
-        c.range("controller.lps_torque_per_soc_nm", k.lps_torque_per_soc_nm, 0.0, 1e4);
-        c.range("controller.lps_max_torque_nm", k.lps_max_torque_nm, 0.0, 500.0);
-        c.range("controller.lps_min_load_fraction", k.lps_min_load_fraction, 0.0, 0.9);
-        c.range("controller.lps_floor_max_soc", k.lps_floor_max_soc, k.soc_target, b.soc_max);
-        c.range("controller.regen_min_speed_mps", k.regen_min_speed_mps, 0.0, 10.0);
-        c.range("controller.speed_control_bandwidth_per_s", k.speed_control_bandwidth_per_s, 0.1, 0.9 / k.tick_s.max(1e-3));
-        c.range("controller.shift_low_speed_rad_s", k.shift_low_speed_rad_s, e.min_fuel_speed_rad_s, e.max_speed_rad_s);
-        c.range("controller.shift_high_speed_rad_s", k.shift_high_speed_rad_s, k.shift_low_speed_rad_s, e.max_speed_rad_s);
-        c.positive("controller.shift_reference_power_w", k.shift_reference_power_w);
-        c.range("controller.shift_max_speed_rad_s", k.shift_max_speed_rad_s, k.shift_high_speed_rad_s, e.max_speed_rad_s);
-        c.range("controller.shift_hysteresis_rad_s", k.shift_hysteresis_rad_s, 0.0, 200.0);
-        c.range("controller.shift_torque_reserve", k.shift_torque_reserve, 0.1, 1.0);
-        c.range("controller.shift_min_dwell_s", k.shift_min_dwell_s, 0.0, 20.0);
+        c.range(
+            "controller.series_max_speed_mps",
+            k.series_max_speed_mps,
+            0.0,
+            60.0,
+        );
+        c.range(
+            "controller.series_speed_rad_s",
+            k.series_speed_rad_s,
+            e.idle_speed_rad_s,
+            e.max_speed_rad_s,
+        );
+        c.range(
+            "controller.series_charge_power_w",
+            k.series_charge_power_w,
+            0.0,
+            1e5,
+        );
+        c.range(
+            "controller.lps_torque_per_soc_nm",
+            k.lps_torque_per_soc_nm,
+            0.0,
+            1e4,
+        );
+        c.range(
+            "controller.lps_max_torque_nm",
+            k.lps_max_torque_nm,
+            0.0,
+            500.0,
+        );
+        c.range(
+            "controller.lps_min_load_fraction",
+            k.lps_min_load_fraction,
+            0.0,
+            0.9,
+        );
+        c.range(
+            "controller.lps_floor_max_soc",
+            k.lps_floor_max_soc,
+            k.soc_target,
+            b.soc_max,
+        );
+        c.range(
+            "controller.regen_min_speed_mps",
+            k.regen_min_speed_mps,
+            0.0,
+            10.0,
+        );
+        c.range(
+            "controller.speed_control_bandwidth_per_s",
+            k.speed_control_bandwidth_per_s,
+            0.1,
+            0.9 / k.tick_s.max(1e-3),
+        );
+        c.range(
+            "controller.shift_low_speed_rad_s",
+            k.shift_low_speed_rad_s,
+            e.min_fuel_speed_rad_s,
+            e.max_speed_rad_s,
+        );
+        c.range(
+            "controller.shift_high_speed_rad_s",
+            k.shift_high_speed_rad_s,
+            k.shift_low_speed_rad_s,
+            e.max_speed_rad_s,
+        );
+        c.positive(
+            "controller.shift_reference_power_w",
+            k.shift_reference_power_w,
+        );
+        c.range(
+            "controller.shift_max_speed_rad_s",
+            k.shift_max_speed_rad_s,
+            k.shift_high_speed_rad_s,
+            e.max_speed_rad_s,
+        );
+        c.range(
+            "controller.shift_hysteresis_rad_s",
+            k.shift_hysteresis_rad_s,
+            0.0,
+            200.0,
+        );
+        c.range(
+            "controller.shift_torque_reserve",
+            k.shift_torque_reserve,
+            0.1,
+            1.0,
+        );
+        c.range(
+            "controller.shift_min_dwell_s",
+            k.shift_min_dwell_s,
+            0.0,
+            20.0,
+        );
         let s = &self.solver;
         c.range("solver.rtol", s.rtol, 1e-10, 1e-2);
         c.range("solver.atol_speed_mps", s.atol_speed_mps, 1e-10, 1.0);
@@ -475,16 +713,29 @@ impl Check {
 
     fn table(&mut self, xkey: &str, xs: &[f64], ykey: &str, ys: &[f64], ylo: f64, yhi: f64) {
         if xs.len() < 2 {
-            self.fail(xkey, &format!("{} breakpoints: expected at least 2", xs.len()));
+            self.fail(
+                xkey,
+                &format!("{} breakpoints: expected at least 2", xs.len()),
+            );
             return;
         }
         if xs.len() != ys.len() {
-            self.fail(ykey, &format!("{} values: expected {} (one per `{xkey}`)", ys.len(), xs.len()));
+            self.fail(
+                ykey,
+                &format!(
+                    "{} values: expected {} (one per `{xkey}`)",
+                    ys.len(),
+                    xs.len()
+                ),
+            );
             return;
         }
         for i in 0..xs.len() {
             if !xs[i].is_finite() || (i > 0 && xs[i] <= xs[i - 1]) {
-                self.fail(&format!("{xkey}[{i}]"), &format!("{}: expected finite and increasing", xs[i]));
+                self.fail(
+                    &format!("{xkey}[{i}]"),
+                    &format!("{}: expected finite and increasing", xs[i]),
+                );
             }
             self.range(&format!("{ykey}[{i}]"), ys[i], ylo, yhi);
         }
@@ -500,13 +751,48 @@ impl Check {
             0.0,
             5000.0,
         );
-        self.range(&format!("{name}.max_regen_torque_nm"), m.max_regen_torque_nm, 0.0, 5000.0);
-        self.range(&format!("{name}.loss_copper_w_per_nm2"), m.loss_copper_w_per_nm2, 0.0, 100.0);
-        self.range(&format!("{name}.loss_iron_w_s_per_rad"), m.loss_iron_w_s_per_rad, 0.0, 100.0);
-        self.range(&format!("{name}.loss_windage_w_s3_per_rad3"), m.loss_windage_w_s3_per_rad3, 0.0, 1.0);
-        self.range(&format!("{name}.loss_constant_w"), m.loss_constant_w, 0.0, 1e4);
-        self.range(&format!("{name}.gate_torque_nm"), m.gate_torque_nm, 1e-3, 100.0);
-        self.range(&format!("{name}.reduction_ratio"), m.reduction_ratio, 0.1, 30.0);
+        self.range(
+            &format!("{name}.max_regen_torque_nm"),
+            m.max_regen_torque_nm,
+            0.0,
+            5000.0,
+        );
+        self.range(
+            &format!("{name}.loss_copper_w_per_nm2"),
+            m.loss_copper_w_per_nm2,
+            0.0,
+            100.0,
+        );
+        self.range(
+            &format!("{name}.loss_iron_w_s_per_rad"),
+            m.loss_iron_w_s_per_rad,
+            0.0,
+            100.0,
+        );
+        self.range(
+            &format!("{name}.loss_windage_w_s3_per_rad3"),
+            m.loss_windage_w_s3_per_rad3,
+            0.0,
+            1.0,
+        );
+        self.range(
+            &format!("{name}.loss_constant_w"),
+            m.loss_constant_w,
+            0.0,
+            1e4,
+        );
+        self.range(
+            &format!("{name}.gate_torque_nm"),
+            m.gate_torque_nm,
+            1e-3,
+            100.0,
+        );
+        self.range(
+            &format!("{name}.reduction_ratio"),
+            m.reduction_ratio,
+            0.1,
+            30.0,
+        );
     }
 
     fn finish(self) -> Result<(), String> {
