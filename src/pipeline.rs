@@ -212,6 +212,11 @@ pub struct CaseResult {
     pub gear_shifts: usize,
     /// Total DP cost (criterion eq. 6 + terminal).
     pub cost: f64,
+    /// Marginal value of charge at the start, g of fuel per unit soc: the
+    /// slope of the DP's cost-to-go in soc at the initial state, divided by
+    /// the fuel weight c1 (NaN when c1 = 0 or the slope is not finite). It
+    /// prices the replay's soc difference in fuel.
+    pub soc_value_g: f64,
     /// Replay of the optimal control in the dynamic plant.
     pub verify: Replay,
     /// DP wall time, s.
@@ -324,7 +329,9 @@ pub fn run_study_with(
                 case.t0_c,
                 soc0,
             )?;
-            result.verify.set_reference(result.fuel_g, result.soc_final);
+            result
+                .verify
+                .set_reference(result.fuel_g, result.soc_final, result.soc_value_g);
             cases.push(result);
         }
     }
@@ -510,6 +517,7 @@ fn solve_case(
         .solve(&problem, &initial)
         .map_err(|e| Error::case(&plant.name, &case.name, e))?;
     let dp_wall_s = start.elapsed().as_secs_f64();
+    let soc_value_g = soc_value(&value, &f.dp, &criterion, case.t0_c);
     let trajectory = decode(
         &problem,
         &dp,
@@ -529,12 +537,33 @@ fn solve_case(
         engine_starts: trajectory.engine_starts(),
         gear_shifts: trajectory.gear_shifts(),
         cost: dp.total_cost,
+        soc_value_g,
         verify: Replay::default(),
         dp_wall_s,
         dp_memory_bytes: memory.bytes,
         dp_evaluations_per_s: value.stats().evaluations_per_second(),
         trajectory,
     })
+}
+
+/// The marginal value of charge at the initial state (see
+/// [`CaseResult::soc_value_g`]): a central difference of the cost-to-go over
+/// one soc grid step, in grams of fuel per unit soc.
+fn soc_value(
+    value: &capsimo_dp::ValueFunction,
+    grids: &crate::study::DpGrids,
+    criterion: &crate::study::Criterion,
+    t0_c: f64,
+) -> f64 {
+    if criterion.c1_fuel_per_kg <= 0.0 || grids.soc_points < 2 {
+        return f64::NAN;
+    }
+    let step = (grids.soc_max - grids.soc_min) / (grids.soc_points - 1) as f64;
+    let at = |soc: f64| value.value_at(0, &Point::new(vec![t0_c, soc], vec![0, 0]));
+    match (at(criterion.soc0 - step), at(criterion.soc0 + step)) {
+        (Some(lo), Some(hi)) => (lo - hi) / (2.0 * step) / criterion.c1_fuel_per_kg * 1000.0,
+        _ => f64::NAN,
+    }
 }
 
 /// The optimal trajectory per sample from the DP's (switch, flow) stages.

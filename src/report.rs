@@ -5,41 +5,43 @@ use std::fmt::Write as _;
 
 use serde_json::{Value, json};
 
-use crate::pipeline::StudyResults;
+use crate::pipeline::{CaseResult, StudyResults};
+
+/// One case of the JSON summary (NaN becomes null).
+pub fn case_json(c: &CaseResult) -> Value {
+    json!({
+        "plant": c.plant,
+        "case": c.case,
+        "t0_c": c.t0_c,
+        "fuel_g": c.fuel_g,
+        "fuel_l_per_100km": c.fuel_l_per_100km,
+        "normalized": c.normalized,
+        "soc_final": c.soc_final,
+        "engine_starts": c.engine_starts,
+        "gear_shifts": c.gear_shifts,
+        "cost": c.cost,
+        "soc_value_g": c.soc_value_g,
+        "verify": {
+            "fuel_g": c.verify.fuel_g,
+            "discrepancy_pct": c.verify.discrepancy_pct,
+            "soc_final": c.verify.soc_final,
+            "soc_difference": c.verify.soc_difference,
+            "fuel_soc_corrected_g": c.verify.fuel_soc_corrected_g,
+            "corrected_discrepancy_pct": c.verify.corrected_discrepancy_pct,
+            "max_speed_error_kmh": c.verify.max_speed_error_kmh,
+            "split_forced": c.verify.split_forced,
+        },
+        "dp_wall_s": c.dp_wall_s,
+        "dp_memory_bytes": c.dp_memory_bytes,
+        "dp_evaluations_per_s": c.dp_evaluations_per_s,
+    })
+}
 
 /// The JSON summary: `{ "cases": [ {plant, case, fuel_g, fuel_l_per_100km,
 /// normalized, soc_final, engine_starts, gear_shifts, verify: {fuel_g,
 /// discrepancy_pct, soc_final, …}, dp_wall_s, …} ], "wall_s": .. }`.
 pub fn summary_json(results: &StudyResults) -> Value {
-    let cases: Vec<Value> = results
-        .cases
-        .iter()
-        .map(|c| {
-            json!({
-                "plant": c.plant,
-                "case": c.case,
-                "t0_c": c.t0_c,
-                "fuel_g": c.fuel_g,
-                "fuel_l_per_100km": c.fuel_l_per_100km,
-                "normalized": c.normalized,
-                "soc_final": c.soc_final,
-                "engine_starts": c.engine_starts,
-                "gear_shifts": c.gear_shifts,
-                "cost": c.cost,
-                "verify": {
-                    "fuel_g": c.verify.fuel_g,
-                    "discrepancy_pct": c.verify.discrepancy_pct,
-                    "soc_final": c.verify.soc_final,
-                    "soc_difference": c.verify.soc_difference,
-                    "max_speed_error_kmh": c.verify.max_speed_error_kmh,
-                    "split_forced": c.verify.split_forced,
-                },
-                "dp_wall_s": c.dp_wall_s,
-                "dp_memory_bytes": c.dp_memory_bytes,
-                "dp_evaluations_per_s": c.dp_evaluations_per_s,
-            })
-        })
-        .collect();
+    let cases: Vec<Value> = results.cases.iter().map(case_json).collect();
     let plants: Vec<Value> = results
         .plants
         .iter()
@@ -118,7 +120,7 @@ pub fn details(results: &StudyResults) -> String {
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "{:<12} {:<11} {:>8} {:>9} {:>9} {:>7} {:>7} {:>10} {:>9} {:>9} {:>8}",
+        "{:<12} {:<11} {:>8} {:>9} {:>9} {:>7} {:>7} {:>10} {:>9} {:>9} {:>8} {:>8}",
         "plant",
         "case",
         "fuel g",
@@ -129,12 +131,13 @@ pub fn details(results: &StudyResults) -> String {
         "replay g",
         "diff %",
         "soc diff",
+        "corr %",
         "DP s"
     );
     for c in &results.cases {
         let _ = writeln!(
             out,
-            "{:<12} {:<11} {:>8.1} {:>9.2} {:>9.4} {:>7} {:>7} {:>10.1} {:>9.2} {:>9.4} {:>8.2}",
+            "{:<12} {:<11} {:>8.1} {:>9.2} {:>9.4} {:>7} {:>7} {:>10.1} {:>9.2} {:>9.4} {:>8.2} {:>8.2}",
             c.plant,
             c.case,
             c.fuel_g,
@@ -145,6 +148,7 @@ pub fn details(results: &StudyResults) -> String {
             c.verify.fuel_g,
             c.verify.discrepancy_pct,
             c.verify.soc_difference,
+            c.verify.corrected_discrepancy_pct,
             c.dp_wall_s
         );
     }

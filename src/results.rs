@@ -17,10 +17,14 @@
 //!                                  normalized [1], soc_final [1], engine_starts, gear_shifts,
 //!                                  cost, dp_wall_s [s], dp_memory_bytes [B],
 //!                                  verify_fuel_g [g], verify_discrepancy_pct [%],
-//!                                  verify_soc_final [1], verify_split_forced
+//!                                  verify_soc_final [1], verify_split_forced,
+//!                                  verify_fuel_soc_corrected_g [g], verify_corrected_discrepancy_pct [%],
+//!                                  soc_value_g [g] (marginal fuel value of one unit of soc)
 //!                            t [s], v_veh [m/s], f_veh [N], soc [1] (N+1), coolant_temp [degC] (N+1),
 //!                            gear [1], engine_on [1], tau_ice [N*m], tau_em1 [N*m], tau_s [N*m],
 //!                            omega_s [rad/s], f_em2 [N], f_trn [N], f_brk [N], fuel_flow [kg/s]
+//!     verify/                the dynamic replay at each sample time (N+1):
+//!                            soc [1], coolant_temp [degC], fuel [g] (cumulative), v_veh [m/s]
 //! ```
 
 use std::path::{Path, PathBuf};
@@ -177,6 +181,12 @@ fn write_all(file: &hdf5::File, r: &StudyResults) -> hdf5::Result<()> {
             ("verify_fuel_g", c.verify.fuel_g),
             ("verify_discrepancy_pct", c.verify.discrepancy_pct),
             ("verify_soc_final", c.verify.soc_final),
+            ("verify_fuel_soc_corrected_g", c.verify.fuel_soc_corrected_g),
+            (
+                "verify_corrected_discrepancy_pct",
+                c.verify.corrected_discrepancy_pct,
+            ),
+            ("soc_value_g", c.soc_value_g),
         ] {
             f64_attr(&g, name, value)?;
         }
@@ -205,6 +215,14 @@ fn write_all(file: &hdf5::File, r: &StudyResults) -> hdf5::Result<()> {
         dataset(&g, "f_trn", "N", &t.f_trn_n)?;
         dataset(&g, "f_brk", "N", &t.f_brk_n)?;
         dataset(&g, "fuel_flow", "kg/s", &t.fuel_kg_s)?;
+        let trace = &c.verify.trace;
+        if !trace.soc.is_empty() {
+            let v = g.create_group("verify")?;
+            dataset(&v, "soc", "1", &trace.soc)?;
+            dataset(&v, "coolant_temp", "degC", &trace.coolant_temp_c)?;
+            dataset(&v, "fuel", "g", &trace.fuel_g)?;
+            dataset(&v, "v_veh", "m/s", &trace.v_veh_mps)?;
+        }
     }
     Ok(())
 }

@@ -19,7 +19,7 @@ use crate::pipeline::Trajectory;
 const SUBSTEP_S: f64 = 0.1;
 
 /// The outcome of a replay.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct Replay {
     /// Fuel of the dynamic plant, g.
     pub fuel_g: f64,
@@ -29,22 +29,61 @@ pub struct Replay {
     pub discrepancy_pct: f64,
     /// Dynamic − QS final soc.
     pub soc_difference: f64,
+    /// Dynamic fuel with its soc difference priced at the DP's marginal
+    /// value of charge, g: `fuel_g − soc_value_g · soc_difference` (the fuel
+    /// the replay would have used to end at the QS prediction's soc).
+    pub fuel_soc_corrected_g: f64,
+    /// (soc-corrected dynamic − QS) / QS fuel, %.
+    pub corrected_discrepancy_pct: f64,
     /// Largest |v − v_dem| of the replay, km/h.
     pub max_speed_error_kmh: f64,
     /// Whether the torque split was forced (the plant takes split commands);
     /// otherwise only enables and gears were.
     pub split_forced: bool,
+    /// The dynamic plant at every sample boundary (same length as the
+    /// optimal trajectory's `t`; empty when not recorded).
+    pub trace: ReplayTrace,
+}
+
+/// The replay's states at each sample time, for comparison with the QS
+/// prediction sample by sample.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ReplayTrace {
+    /// State of charge, 1.
+    pub soc: Vec<f64>,
+    /// Coolant temperature, °C.
+    pub coolant_temp_c: Vec<f64>,
+    /// Fuel used since the start, g.
+    pub fuel_g: Vec<f64>,
+    /// Vehicle speed, m/s.
+    pub v_veh_mps: Vec<f64>,
+}
+
+impl ReplayTrace {
+    fn push(&mut self, obs: &capsimo_plant::Observation, fuel_kg: f64) {
+        self.soc.push(obs.soc);
+        self.coolant_temp_c.push(obs.coolant_temp_c);
+        self.fuel_g.push(fuel_kg * 1000.0);
+        self.v_veh_mps.push(obs.v_veh_mps);
+    }
 }
 
 impl Replay {
     /// Fills the comparison with the QS prediction (fuel g, final soc).
-    pub fn set_reference(&mut self, qs_fuel_g: f64, qs_soc_final: f64) {
-        self.discrepancy_pct = if qs_fuel_g > 0.0 {
-            (self.fuel_g - qs_fuel_g) / qs_fuel_g * 100.0
-        } else {
-            0.0
+    /// `soc_value_g` is the marginal value of charge, g per unit soc (NaN:
+    /// unknown, the corrected figures are NaN too).
+    pub fn set_reference(&mut self, qs_fuel_g: f64, qs_soc_final: f64, soc_value_g: f64) {
+        let pct = |fuel: f64| {
+            if qs_fuel_g > 0.0 {
+                (fuel - qs_fuel_g) / qs_fuel_g * 100.0
+            } else {
+                0.0
+            }
         };
+        self.discrepancy_pct = pct(self.fuel_g);
         self.soc_difference = self.soc_final - qs_soc_final;
+        self.fuel_soc_corrected_g = self.fuel_g - soc_value_g * self.soc_difference;
+        self.corrected_discrepancy_pct = pct(self.fuel_soc_corrected_g);
     }
 }
 
@@ -92,6 +131,8 @@ pub fn replay(
     let mut last = plant.observe();
     let (mut fuel, mut max_err) = (0.0, 0.0_f64);
     let intervals = traj.gear.len().min(t.len() - 1);
+    let mut trace = ReplayTrace::default();
+    trace.push(&last, 0.0);
     for k in 0..intervals {
         let mut inputs = forced_inputs(traj, k, info);
         let span = t[k + 1] - t[k];
@@ -109,13 +150,17 @@ pub fn replay(
             last = obs;
         }
         max_err = max_err.max((last.v_veh_mps - cycle.speed_mps()[k + 1]).abs());
+        trace.push(&last, fuel);
     }
     Ok(Replay {
         fuel_g: fuel * 1000.0,
         soc_final: last.soc,
         discrepancy_pct: 0.0,
         soc_difference: 0.0,
+        fuel_soc_corrected_g: f64::NAN,
+        corrected_discrepancy_pct: f64::NAN,
         max_speed_error_kmh: max_err * 3.6,
         split_forced: info.split_commands,
+        trace,
     })
 }

@@ -608,6 +608,21 @@ impl ValueFunction {
         let s = self.grid.n_states;
         self.values.get(k * s..(k + 1) * s)
     }
+    /// Cost-to-go `V_k` at any state of the grid (interpolated like the
+    /// backward pass reads it); `None` outside the grid (unless the solver
+    /// clamps to it), for `k > N`, for a point of the wrong shape, or
+    /// where the state cannot reach the final set (level-set mode).
+    pub fn value_at(&self, k: usize, point: &Point) -> Option<f64> {
+        let g = &self.grid;
+        if k > self.stages || point.continuous.len() != g.dc || point.discrete.len() != g.dd {
+            return None;
+        }
+        let mut w = vec![0.0; g.dc];
+        let (level, value) = self
+            .lookup(k)
+            .eval(g, &point.continuous, &point.discrete, &mut w)?;
+        (level <= 0.0 && value.is_finite()).then_some(value)
+    }
     /// Level set `L_k` at every grid point (level-set mode only).
     pub fn level_set(&self, k: usize) -> Option<&[f64]> {
         let s = self.grid.n_states;

@@ -772,3 +772,56 @@ fn a_stopped_engine_cools_by_convection_only() {
         last = o.dcoolant_dt_k_per_s;
     }
 }
+
+/// A split command that asks a running engine for torque at launch (gear
+/// held, wheels still below the engine's lowest speed) is honoured: the
+/// clutch slips with the engine fuelled at its lowest speed, as the QS model
+/// assumes — the engine is not dragged up unfuelled with the wheels.
+#[test]
+fn a_commanded_engine_torque_at_launch_slips_the_clutch_with_the_engine_fuelled() {
+    for kind in ["mild", "combined"] {
+        let mut p = plant(kind);
+        p.reset(&init(60.0, 0.0)).unwrap();
+        let mut inputs = PlantInputs {
+            gear_hold: Some(2),
+            split: SplitCommand {
+                engine_on: Some(true),
+                ice_torque_nm: Some(60.0),
+                ..SplitCommand::default()
+            },
+            ..PlantInputs::default()
+        };
+        let dt = 0.05;
+        let mut fuelled_slipping = 0;
+        for i in 1..=40 {
+            inputs.v_dem_mps = 1.0 * (i as f64 * dt); // 1 m/s² launch: 2 m/s after 2 s
+            p.set_inputs(&inputs).unwrap();
+            p.advance(dt).unwrap();
+            let o = p.observe();
+            let gearbox_speed = o.v_veh_mps * p.params().driveline.gear_ratios[1]
+                / p.params().vehicle.wheel_radius_m;
+            if i as f64 * dt >= 1.0 {
+                let inside = p.internals();
+                assert!(
+                    inside.engine_fuelled,
+                    "{kind}: engine not fuelled at t = {:.2} s (ω_s {:.1} rad/s)",
+                    o.t_s, o.omega_s_rad_s
+                );
+                assert!(
+                    o.omega_s_rad_s >= p.params().engine.min_fuel_speed_rad_s,
+                    "{kind}: ω_s {:.1} rad/s below the fuel speed",
+                    o.omega_s_rad_s
+                );
+                fuelled_slipping += usize::from(gearbox_speed < o.omega_s_rad_s - 5.0);
+            }
+        }
+        assert!(
+            fuelled_slipping > 10,
+            "{kind}: the clutch should slip while the wheels are slow ({fuelled_slipping} samples)"
+        );
+        assert!(
+            (p.observe().v_veh_mps - 2.0).abs() < 0.3,
+            "{kind}: the launch follows the demand"
+        );
+    }
+}

@@ -9,7 +9,7 @@ use capsimo::Error;
 use capsimo::pipeline::{CaseResult, Trajectory};
 use capsimo::qsmodel::MapSet;
 use capsimo::study::StudyFile;
-use capsimo::verify::Replay;
+use capsimo::verify::{Replay, ReplayTrace};
 
 /// One plant of a results file.
 pub struct LoadedPlant {
@@ -51,6 +51,11 @@ fn s(loc: &hdf5::Location, name: &str) -> hdf5::Result<String> {
 
 fn f(loc: &hdf5::Location, name: &str) -> hdf5::Result<f64> {
     loc.attr(name)?.read_scalar()
+}
+
+/// An attribute that older results files lack: NaN when missing.
+fn f_or_nan(loc: &hdf5::Location, name: &str) -> f64 {
+    f(loc, name).unwrap_or(f64::NAN)
 }
 
 fn u(loc: &hdf5::Location, name: &str) -> hdf5::Result<u64> {
@@ -184,13 +189,25 @@ fn read(path: &Path) -> hdf5::Result<LoadedResults> {
                 engine_starts: u(&g, "engine_starts")? as usize,
                 gear_shifts: u(&g, "gear_shifts")? as usize,
                 cost: f(&g, "cost")?,
+                soc_value_g: f_or_nan(&g, "soc_value_g"),
                 verify: Replay {
                     fuel_g: f(&g, "verify_fuel_g")?,
                     soc_final: verify_soc_final,
                     discrepancy_pct: f(&g, "verify_discrepancy_pct")?,
                     soc_difference: verify_soc_final - soc_final,
+                    fuel_soc_corrected_g: f_or_nan(&g, "verify_fuel_soc_corrected_g"),
+                    corrected_discrepancy_pct: f_or_nan(&g, "verify_corrected_discrepancy_pct"),
                     max_speed_error_kmh: f64::NAN,
                     split_forced: u(&g, "verify_split_forced")? != 0,
+                    trace: match g.group("verify") {
+                        Ok(t) => ReplayTrace {
+                            soc: v(&t, "soc")?,
+                            coolant_temp_c: v(&t, "coolant_temp")?,
+                            fuel_g: v(&t, "fuel")?,
+                            v_veh_mps: v(&t, "v_veh")?,
+                        },
+                        Err(_) => ReplayTrace::default(),
+                    },
                 },
                 dp_wall_s: f(&g, "dp_wall_s")?,
                 dp_memory_bytes: u(&g, "dp_memory_bytes")?,

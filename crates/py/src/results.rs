@@ -131,29 +131,7 @@ impl Inner {
 
 /// One case as in `summary_json` (NaN becomes null).
 fn case_json(c: &RustCase) -> Value {
-    json!({
-        "plant": c.plant,
-        "case": c.case,
-        "t0_c": c.t0_c,
-        "fuel_g": c.fuel_g,
-        "fuel_l_per_100km": c.fuel_l_per_100km,
-        "normalized": c.normalized,
-        "soc_final": c.soc_final,
-        "engine_starts": c.engine_starts,
-        "gear_shifts": c.gear_shifts,
-        "cost": c.cost,
-        "verify": {
-            "fuel_g": c.verify.fuel_g,
-            "discrepancy_pct": c.verify.discrepancy_pct,
-            "soc_final": c.verify.soc_final,
-            "soc_difference": c.verify.soc_difference,
-            "max_speed_error_kmh": c.verify.max_speed_error_kmh,
-            "split_forced": c.verify.split_forced,
-        },
-        "dp_wall_s": c.dp_wall_s,
-        "dp_memory_bytes": c.dp_memory_bytes,
-        "dp_evaluations_per_s": c.dp_evaluations_per_s,
-    })
+    capsimo::report::case_json(c)
 }
 
 /// The results of a study: per-case figures and trajectories, per-plant

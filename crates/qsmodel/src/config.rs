@@ -8,7 +8,7 @@
 //! [maps.ice]
 //! omega_s_rad_s = { start = 80.0, stop = 600.0, n = 14 }
 //! temp_c = { start = 20.0, stop = 100.0, n = 5 }
-//! tau_s_nm = { start = -40.0, stop = 180.0, n = 23 }
+//! tau_s_nm = { start = -80.0, stop = 180.0, n = 27 }
 //! [maps.detector]
 //! window_s = 1.5
 //! ```
@@ -72,7 +72,7 @@ impl Default for IceGrid {
         IceGrid {
             omega_s_rad_s: GridSpec::new(80.0, 600.0, 14),
             temp_c: GridSpec::new(20.0, 100.0, 5),
-            tau_s_nm: GridSpec::new(-40.0, 180.0, 23),
+            tau_s_nm: GridSpec::new(-80.0, 180.0, 27),
         }
     }
 }
@@ -237,7 +237,7 @@ impl Default for FeasibilityConfig {
             speed_tol_mps: 1.0,
             speed_tol_rel: 0.03,
             settled_speed_tol_mps: 0.1,
-            bound_refinements: 2,
+            bound_refinements: 4,
             saturation_ratio: 0.25,
         }
     }

@@ -993,6 +993,8 @@ impl<'g> Worker<'g> {
             let mut slope = 1.0;
             // Slope of the response signal vs the load between the last two good points.
             let mut resp_slope: Option<f64> = None;
+            // Load of the first unsettled point after `prev` (the bound lies between).
+            let mut first_unsettled: Option<f64> = None;
             for node in dir {
                 let load = prev.load + (node - prev.key) / slope;
                 let mut p = self.run_point(spec, load, None)?;
@@ -1003,11 +1005,33 @@ impl<'g> Worker<'g> {
                 let moved = (p.key - prev.key).abs();
                 let asked = (node - prev.key).abs();
                 match p.status {
-                    // Not recorded, but a key that stopped following the load still ends the sweep.
-                    PointStatus::Unsettled if moved < sat * asked => break,
-                    PointStatus::Unsettled => continue,
+                    // Not recorded, but a key that stopped following the load still ends
+                    // the sweep: the bound (e.g. an engine's drag torque) lies between the
+                    // last equilibrium and the first point that did not settle.
+                    PointStatus::Unsettled if moved < sat * asked => {
+                        self.refine_bound(
+                            spec,
+                            prev,
+                            first_unsettled.unwrap_or(load),
+                            resp_slope,
+                            points,
+                        )?;
+                        first_unsettled = None;
+                        break;
+                    }
+                    PointStatus::Unsettled => {
+                        first_unsettled.get_or_insert(load);
+                        continue;
+                    }
                     PointStatus::Infeasible => {
-                        self.refine_bound(spec, prev, load, resp_slope, points)?;
+                        self.refine_bound(
+                            spec,
+                            prev,
+                            first_unsettled.unwrap_or(load),
+                            resp_slope,
+                            points,
+                        )?;
+                        first_unsettled = None;
                         break;
                     }
                     PointStatus::Settled => {
@@ -1022,8 +1046,13 @@ impl<'g> Worker<'g> {
                             }
                         }
                         prev = p;
+                        first_unsettled = None;
                     }
                 }
+            }
+            // The nodes ran out beyond an unsettled point: the bound lies between.
+            if let Some(failed) = first_unsettled {
+                self.refine_bound(spec, prev, failed, resp_slope, points)?;
             }
         }
         Ok(())

@@ -2,7 +2,7 @@
 //!
 //! Layout (row-major; every dataset has a `units` attribute):
 //! ```text
-//! /                      attrs format = "capsimo-maps", format_version = 1, plant_name,
+//! /                      attrs format = "capsimo-maps", format_version = 2, plant_name,
 //!                              gears, has_em2, mode, config_toml, [report_json]
 //! /ratios_rad_per_m      [gears]        measured ω_s / v_veh per gear
 //! /<map> (ice, em1, trn, em2)  attrs title (f_ICE…), axes = "x,y,z", outputs = "a,b"
@@ -30,7 +30,7 @@ use crate::maps::{Em1Map, Em2Map, EngineOff, IceMap, MapMeta, MapSet, MapSetInfo
 /// Value of the root `format` attribute.
 pub const FORMAT: &str = "capsimo-maps";
 /// Value of the root `format_version` attribute.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 
 fn h5err(path: &Path) -> impl Fn(hdf5::Error) -> QsError + '_ {
     move |e| QsError::Hdf5 {

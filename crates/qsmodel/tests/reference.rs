@@ -116,3 +116,35 @@ fn engine_and_transmission_steady_states_off_the_grid() {
     }
     assert_eq!(checked, 3);
 }
+
+/// The lower torque bound of `f_ICE` is the engine's drag (motoring friction
+/// with fuel cut), which the QS model uses for a stopped engine in gear: it
+/// must match the plant's friction at every grid node, cold ones included
+/// (the sweep ends there without settling, so the bound is bisected).
+#[test]
+fn ice_drag_bound_is_the_plant_friction() {
+    let f = factory();
+    let m = maps(&f);
+    let engine = &f.params().engine;
+    let axes = m.ice.map().axes();
+    let mut checked = 0;
+    for w in axes[0].nodes() {
+        for t in axes[1].nodes() {
+            let (drag, _) = m.ice.torque_bounds(w, t);
+            if !drag.is_finite() {
+                continue;
+            }
+            let friction = engine.friction_nm(w, t);
+            // Four bisections of a 10 N·m step: within 10/16 N·m, and never beyond.
+            assert!(
+                drag >= -friction - 0.05 && drag <= -friction + 10.0 / 16.0 + 0.05,
+                "drag at {w} rad/s, {t} °C: map {drag:.2} N·m, plant -{friction:.2} N·m"
+            );
+            checked += 1;
+        }
+    }
+    assert!(
+        checked >= axes[0].len() * axes[1].len() - 2,
+        "only {checked} nodes hold a bound"
+    );
+}

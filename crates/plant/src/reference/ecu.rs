@@ -474,11 +474,15 @@ impl Ecu {
         }
         let w_sync = m.ratio(self.gear) * ww;
         let fuelled_now = self.engine_on && en.ice && w >= min_fuel;
-        // An engine that has to run cannot be locked below its lowest speed.
+        // An engine that has to run cannot be locked below its lowest speed: when it
+        // is the only source, when EM1 cannot launch, or when a split command asks
+        // for its torque (a commanded running engine slips the clutch at idle
+        // instead of being dragged up from standstill by EM1).
+        let forced_running = split.ice_torque_nm.is_some();
         let needs_idle = self.engine_on
             && en.ice
             && w_sync < min_fuel + 2.0
-            && (sole_ice || !en.em1 || p_el_dis < 1000.0);
+            && (sole_ice || !en.em1 || p_el_dis < 1000.0 || forced_running);
         if !want_locked {
             if self.phase != Phase::Open {
                 self.set_phase(Phase::Open);
@@ -673,8 +677,10 @@ impl Ecu {
                     0.0
                 });
                 let (ice, em1) = if slip >= 0.0 || fuel {
-                    // The engine feeds the clutch torque forward, EM1 corrects the speed.
-                    self.speed_control(m, &lim, target, w, clutch_nm, clutch_nm, fuel, en.em1, dt)
+                    // The engine feeds the clutch torque forward (or gives the commanded
+                    // torque of a split command), EM1 corrects the speed.
+                    let ice_target = split.ice_torque_nm.unwrap_or(clutch_nm);
+                    self.speed_control(m, &lim, target, w, clutch_nm, ice_target, fuel, en.em1, dt)
                 } else {
                     (-lim.friction, 0.0)
                 };
