@@ -27,7 +27,7 @@ pub enum Error {
     #[error(transparent)]
     Maps(#[from] capsimo_qsmodel::QsError),
     /// The DP of one (plant, case) failed.
-    #[error("plant \"{plant}\", case \"{case}\": {error}")]
+    #[error("plant \"{plant}\", case \"{case}\": {error}{hint}")]
     Case {
         /// Plant name.
         plant: String,
@@ -35,6 +35,9 @@ pub enum Error {
         case: String,
         /// The solver's error.
         error: capsimo_dp::DpError,
+        /// What it means for the study (sample, time, the keys to change);
+        /// empty or starting with "; ".
+        hint: String,
     },
     /// The plant cannot follow the cycle with its own controller.
     #[error(
@@ -74,11 +77,12 @@ pub enum Error {
 
 impl Error {
     /// Shorthand for [`Error::Case`].
-    pub fn case(plant: &str, case: &str, source: capsimo_dp::DpError) -> Self {
+    pub fn case(plant: &str, case: &str, source: capsimo_dp::DpError, hint: String) -> Self {
         Error::Case {
             plant: plant.to_string(),
             case: case.to_string(),
             error: source,
+            hint,
         }
     }
 

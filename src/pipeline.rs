@@ -11,6 +11,7 @@ use capsimo_plant::{Cycle, InitialState, PlantFactory, PlantInfo};
 use capsimo_qsmodel::{
     GenerationObserver, GenerationReport, GeneratorOptions, MapGenerator, MapSet,
 };
+use rayon::prelude::*;
 
 use crate::error::Error;
 use crate::hev::{Demand, HevProblem, STANDSTILL_MPS};
@@ -98,6 +99,33 @@ pub trait RunObserver: Sync {
     /// The map generator's observer.
     fn maps(&self) -> &dyn GenerationObserver {
         &capsimo_qsmodel::NoObserver
+    }
+    /// Progress of one case's DP backward pass: `done` of `total` stages.
+    /// Cases run in parallel, so this is called from worker threads.
+    fn dp_progress(&self, _plant: &str, _case: &str, _done: usize, _total: usize) {}
+    /// One case's DP finished after `seconds`.
+    fn dp_done(&self, _plant: &str, _case: &str, _seconds: f64) {}
+}
+
+/// Forwards the solver's stage counts to [`RunObserver::dp_progress`],
+/// about every 1 % of the stages.
+struct DpProgress<'a> {
+    observer: &'a dyn RunObserver,
+    plant: &'a str,
+    case: &'a str,
+    every: usize,
+}
+
+impl capsimo_dp::Observer for DpProgress<'_> {
+    fn backward_started(&mut self, stages: usize, _states: usize) {
+        self.every = (stages / 100).max(1);
+        self.observer.dp_progress(self.plant, self.case, 0, stages);
+    }
+    fn stage_done(&mut self, _stage: usize, done: usize, total: usize) {
+        if done % self.every == 0 || done == total {
+            self.observer
+                .dp_progress(self.plant, self.case, done, total);
+        }
     }
 }
 
@@ -314,26 +342,63 @@ pub fn run_study_with(
         });
         sources.push(source);
     }
-    let mut cases = Vec::new();
-    for (plant, source) in plants.iter().zip(&sources) {
-        for case in &f.cases {
-            observer.stage("dp", &format!("{} / {}", plant.name, case.name));
-            let mut result = solve_case(study, plant, case)?;
-            observer.stage("verify", &format!("{} / {}", plant.name, case.name));
-            let soc0 = case.criterion(&f.criterion).soc0;
-            result.verify = replay(
-                source.factory.as_ref(),
-                &cycle,
-                &result.trajectory,
-                &plant.info,
-                case.t0_c,
-                soc0,
-            )?;
-            result
-                .verify
-                .set_reference(result.fuel_g, result.soc_final, result.soc_value_g);
-            cases.push(result);
-        }
+    // The DP of every case, several at once where memory allows (each also
+    // runs in parallel inside); then the replays one after another, since a
+    // plant factory may hand out a single instance at a time.
+    let jobs: Vec<(usize, &crate::study::Case)> = (0..plants.len())
+        .flat_map(|p| f.cases.iter().map(move |c| (p, c)))
+        .collect();
+    let gears = plants.iter().map(|p| p.info.gears).max().unwrap_or(1);
+    let lanes = parallel_cases(study, cycle.len() - 1, gears, jobs.len())?;
+    let mut solved: Vec<Option<Result<CaseResult, Error>>> =
+        (0..jobs.len()).map(|_| None).collect();
+    let lane_results: Vec<Vec<(usize, Result<CaseResult, Error>)>> = (0..lanes)
+        .into_par_iter()
+        .map(|lane| {
+            let mut out = Vec::new();
+            for (j, &(p, case)) in jobs.iter().enumerate().skip(lane).step_by(lanes) {
+                let plant = &plants[p];
+                observer.stage("dp", &format!("{} / {}", plant.name, case.name));
+                let result = solve_case(study, plant, case, observer);
+                let failed = result.is_err();
+                out.push((j, result));
+                if failed {
+                    break; // the first error ends this lane; others finish theirs
+                }
+            }
+            out
+        })
+        .collect();
+    for (j, result) in lane_results.into_iter().flatten() {
+        solved[j] = Some(result);
+    }
+    // The first error in study order, before any replay.
+    let solved: Vec<CaseResult> = solved
+        .into_iter()
+        .flatten() // a lane stops after its first error: later slots stay empty
+        .collect::<Result<_, _>>()?;
+    if solved.len() != jobs.len() {
+        return Err(Error::Internal {
+            message: "a case was neither solved nor failed (this is a bug)".into(),
+        });
+    }
+    let mut cases = Vec::with_capacity(jobs.len());
+    for (mut result, &(p, case)) in solved.into_iter().zip(&jobs) {
+        let (plant, source) = (&plants[p], &sources[p]);
+        observer.stage("verify", &format!("{} / {}", plant.name, case.name));
+        let soc0 = case.criterion(&f.criterion).soc0;
+        result.verify = replay(
+            source.factory.as_ref(),
+            &cycle,
+            &result.trajectory,
+            &plant.info,
+            case.t0_c,
+            soc0,
+        )?;
+        result
+            .verify
+            .set_reference(result.fuel_g, result.soc_final, result.soc_value_g);
+        cases.push(result);
     }
     let (bp, bc) = study.baseline()?;
     let base = cases[bp * f.cases.len() + bc].fuel_g;
@@ -501,6 +566,7 @@ fn solve_case(
     study: &Study,
     plant: &PlantResults,
     case: &crate::study::Case,
+    observer: &dyn RunObserver,
 ) -> Result<CaseResult, Error> {
     let f = &study.file;
     let criterion = case.criterion(&f.criterion);
@@ -513,10 +579,21 @@ fn solve_case(
     let memory = solver.estimate_memory(&problem);
     let start = Instant::now();
     let initial = Point::new(vec![case.t0_c, criterion.soc0], vec![0, 0]);
+    let mut progress = DpProgress {
+        observer,
+        plant: &plant.name,
+        case: &case.name,
+        every: 1,
+    };
     let (value, dp) = solver
-        .solve(&problem, &initial)
-        .map_err(|e| Error::case(&plant.name, &case.name, e))?;
+        .backward_observed(&problem, &mut progress)
+        .and_then(|value| value.forward(&problem, &initial).map(|dp| (value, dp)))
+        .map_err(|e| {
+            let hint = infeasible_hint(&e, study, &criterion, problem.demand().h_s);
+            Error::case(&plant.name, &case.name, e, hint)
+        })?;
     let dp_wall_s = start.elapsed().as_secs_f64();
+    observer.dp_done(&plant.name, &case.name, dp_wall_s);
     let soc_value_g = soc_value(&value, &f.dp, &criterion, case.t0_c);
     let trajectory = decode(
         &problem,
@@ -680,6 +757,51 @@ fn check_memory(
         }));
     }
     Ok((states, stages, memory, limit))
+}
+
+/// Says what an infeasible DP means for the study: the sample and time of
+/// the stage, and which study keys set the constraint that failed.
+fn infeasible_hint(
+    error: &capsimo_dp::DpError,
+    study: &Study,
+    criterion: &crate::study::Criterion,
+    h_s: f64,
+) -> String {
+    let capsimo_dp::DpError::Infeasible { stage, reason } = error else {
+        return String::new();
+    };
+    let d = &study.file.dp;
+    let sample = stage / 2;
+    let when = format!(
+        "; stage {stage} is sample {sample} (t = {:.1} s)",
+        sample as f64 * h_s
+    );
+    let soc_step = (d.soc_max - d.soc_min) / (d.soc_points.max(2) - 1) as f64;
+    if reason.contains("final-state window") {
+        format!(
+            "{when}: the charge-sustaining window |soc(N) - soc0| <= criterion.final_soc_tolerance = {} around soc0 = {} cannot be met on a soc grid of step {soc_step:.4} (dp.soc_points = {}); widen the tolerance or refine the grid",
+            criterion.final_soc_tolerance, criterion.soc0, d.soc_points
+        )
+    } else if reason.contains("no admissible control") {
+        format!(
+            "{when}: no gear, engine state and torque split meets the demand there within the maps' operating regions and the DP grid (dp.soc_min = {}, dp.soc_max = {}, dp.coolant_min_c = {}, dp.coolant_max_c = {})",
+            d.soc_min, d.soc_max, d.coolant_min_c, d.coolant_max_c
+        )
+    } else {
+        when
+    }
+}
+
+/// How many cases' DPs run at once: as many as the memory limit holds
+/// (each holds its whole value function and policy), at most one per worker
+/// thread and per case.
+fn parallel_cases(study: &Study, samples: usize, gears: u8, cases: usize) -> Result<usize, Error> {
+    let (_, _, per_case, limit) = check_memory(study, samples, gears)?;
+    let by_memory = usize::try_from(limit / per_case.max(1)).unwrap_or(usize::MAX);
+    Ok(by_memory
+        .min(rayon::current_num_threads())
+        .min(cases)
+        .max(1))
 }
 
 /// Throughput assumed by [`estimate`], state-control evaluations per second.

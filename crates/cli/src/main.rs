@@ -11,6 +11,7 @@ use clap::{Parser, Subcommand};
 mod cycles;
 mod export_fmu;
 mod maps;
+mod progress;
 mod run;
 mod simulate;
 mod trajectory;

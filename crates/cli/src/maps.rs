@@ -1,14 +1,11 @@
 //! `capsimo maps`: generate and save the quasi-static maps of a plant.
 
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
 
 use anyhow::Context;
 use capsimo_qsmodel::{
-    GenerationObserver, GenerationReport, GeneratorOptions, MapGenerator, MapGrids, MapKind,
-    MapStats, Mode,
+    GenerationReport, GeneratorOptions, MapGenerator, MapGrids, MapKind, MapStats, Mode,
 };
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde::Serialize;
 
 /// Arguments of `capsimo maps`.
@@ -80,25 +77,6 @@ fn resolve(input: &Path) -> anyhow::Result<(PathBuf, MapGrids)> {
     Ok((plant, grids))
 }
 
-/// A progress bar over the sweep lines of all maps.
-struct Bar {
-    bar: ProgressBar,
-    total: Mutex<u64>,
-}
-
-impl GenerationObserver for Bar {
-    fn map_started(&self, map: MapKind, lines: usize) {
-        if let Ok(mut t) = self.total.lock() {
-            *t += lines as u64;
-            self.bar.set_length(*t);
-        }
-        self.bar.set_message(map.name());
-    }
-    fn line_done(&self, _map: MapKind, _points: usize) {
-        self.bar.inc(1);
-    }
-}
-
 pub fn run(args: &Args) -> anyhow::Result<()> {
     let (plant_path, grids) = resolve(&args.input)?;
     let factory = capsimo::pipeline::plant_factory(&plant_path)?;
@@ -113,21 +91,11 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     };
     let generator = MapGenerator::new(factory.as_ref(), grids, options)?;
     let plant = generator.plant_info().name.clone();
-    let bar = ProgressBar::with_draw_target(Some(0), ProgressDrawTarget::stderr());
-    if args.quiet || bar.is_hidden() {
-        bar.set_draw_target(ProgressDrawTarget::hidden());
-    }
-    bar.set_style(
-        ProgressStyle::with_template("{msg:>10} [{bar:40}] {pos}/{len} lines, {elapsed}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> "),
-    );
-    let observer = Bar {
-        bar,
-        total: Mutex::new(0),
-    };
-    let (maps, report) = generator.generate(&observer)?;
-    observer.bar.finish_and_clear();
+    let multi = crate::progress::terminal_bars(args.quiet);
+    let observer = crate::progress::MapBar::new(multi.as_ref(), &format!("maps {plant}"));
+    let generated = generator.generate(&observer);
+    observer.finish();
+    let (maps, report) = generated?;
     maps.save(&args.output, Some(&report))?;
     if args.json {
         let mut per_map = std::collections::BTreeMap::new();

@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use capsimo::Study;
-use capsimo::pipeline::{RunObserver, RunOptions, run_study};
+use capsimo::pipeline::{RunOptions, run_study};
 
 /// Arguments of `capsimo run`.
 #[derive(clap::Args, Debug)]
@@ -40,22 +40,6 @@ pub struct CheckArgs {
     json: bool,
 }
 
-struct Progress {
-    quiet: bool,
-    start: std::time::Instant,
-}
-
-impl RunObserver for Progress {
-    fn stage(&self, stage: &str, what: &str) {
-        if !self.quiet {
-            eprintln!(
-                "[{:>7.1} s] {stage:<6} {what}",
-                self.start.elapsed().as_secs_f64()
-            );
-        }
-    }
-}
-
 pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     let study = Study::load(&args.study)?;
     // Fail before the run, not after it, when an output cannot be written.
@@ -73,11 +57,10 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         cache_dir: args.cache_dir.clone(),
         no_cache: args.no_cache,
     };
-    let progress = Progress {
-        quiet: args.quiet,
-        start: std::time::Instant::now(),
-    };
-    let results = run_study(&study, &options, &progress)?;
+    let progress = crate::progress::RunProgress::new(args.quiet);
+    let results = run_study(&study, &options, &progress);
+    progress.finish();
+    let results = results?;
     if let Some(path) = &args.output {
         capsimo::results::write_hdf5(&results, path)?;
     }

@@ -191,3 +191,27 @@ fn an_unwritable_output_is_refused_before_the_run() {
     );
     assert!(!dir.path().join("new").exists());
 }
+
+#[test]
+fn an_infeasible_dp_names_the_constraint_the_sample_and_the_keys() {
+    // A charge-sustaining window far narrower than the soc grid: no grid
+    // state reaches it, and the error says which study keys set it.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("results.h5");
+    let s = study(dir.path(), |t| {
+        t.replace("final_soc_tolerance = 0.005", "final_soc_tolerance = 0.00001")
+            .replace("soc_points = 61", "soc_points = 5")
+    });
+    fails_with(
+        &["run", s.to_str().unwrap(), "-o", out.to_str().unwrap(), "-q"],
+        &[
+            "case \"cold\"",
+            "problem infeasible",
+            "final-state window",
+            "sample 1179 (t = 1179.0 s)",
+            "criterion.final_soc_tolerance = 0.00001",
+            "dp.soc_points = 5",
+        ],
+    );
+    assert!(!out.exists(), "no partial results file");
+}
