@@ -20,20 +20,24 @@ def capsimo_bin() -> str:
 
 
 @pytest.fixture(scope="session")
-def table1():
-    """`capsimo run studies/table1.toml --json` (CLI first: it fills the map
-    cache), then the same study from Python; both timed."""
+def table1(tmp_path_factory):
+    """`capsimo run studies/table1.toml --json -o <tmp>/cli.h5` (CLI first: it
+    fills the map cache), then the same study from Python; both timed (the
+    CLI's time includes writing its results file)."""
     import capsimo
 
     if os.environ.get("CAPSIMO_SKIP_TABLE1"):
         pytest.skip("CAPSIMO_SKIP_TABLE1 is set (the full Table 1 study runs twice: CLI and Python)")
     study = ROOT / "studies" / "table1.toml"
+    h5 = tmp_path_factory.mktemp("table1-cli") / "cli.h5"
     start = time.perf_counter()
-    out = subprocess.run([capsimo_bin(), "run", str(study), "--json", "--quiet"], capture_output=True, text=True)
+    out = subprocess.run(
+        [capsimo_bin(), "run", str(study), "--json", "--quiet", "-o", str(h5)], capture_output=True, text=True
+    )
     cli_wall = time.perf_counter() - start
     if out.returncode != 0:
         pytest.fail(f"capsimo run failed: {out.stderr.strip()}")
     start = time.perf_counter()
     result = capsimo.run(study)
     py_wall = time.perf_counter() - start
-    return {"cli": json.loads(out.stdout), "cli_wall": cli_wall, "py": result, "py_wall": py_wall}
+    return {"cli": json.loads(out.stdout), "cli_wall": cli_wall, "cli_h5": h5, "py": result, "py_wall": py_wall}

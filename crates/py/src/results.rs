@@ -96,6 +96,11 @@ impl Inner {
         }
     }
 
+    /// The sample times of the cycle the study ran on (N+1 values), s.
+    fn sample_times(&self) -> &[f64] {
+        self.cycle().1[0]
+    }
+
     fn study_toml(&self) -> &str {
         match self {
             Inner::Run(r) => &r.study.text,
@@ -424,9 +429,18 @@ impl CaseResult {
     fn dp_wall_s(&self) -> f64 {
         self.get().dp_wall_s
     }
+    /// Marginal value of charge from the DP, g of fuel per unit soc (NaN
+    /// when unknown, e.g. for a results file without it).
+    #[getter]
+    fn soc_value_g(&self) -> f64 {
+        self.get().soc_value_g
+    }
     /// The replay of the optimal control in the dynamic plant: dict with
-    /// `fuel_g`, `discrepancy_pct`, `soc_final`, `soc_difference`,
-    /// `max_speed_error_kmh`, `split_forced`.
+    /// `fuel_g` [g], `discrepancy_pct` [%], `soc_final` [1],
+    /// `soc_difference` [1] (replay - QS), `fuel_soc_corrected_g` [g]
+    /// (`fuel_g - soc_value_g * soc_difference`),
+    /// `corrected_discrepancy_pct` [%], `max_speed_error_kmh` [km/h],
+    /// `split_forced` (bool). NaN figures are None.
     #[getter]
     fn verify<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         json_to_py(py, &case_json(self.get())["verify"])
@@ -470,6 +484,45 @@ impl CaseResult {
                 ("f_trn", &t.f_trn_n),
                 ("f_brk", &t.f_brk_n),
                 ("fuel_flow", &t.fuel_kg_s),
+            ] {
+                out.set_item(name, view1(owner, data)?)?;
+            }
+        }
+        Ok(out)
+    }
+
+    /// The replay of the optimal control in the dynamic plant, sample by
+    /// sample: dict of read-only numpy arrays (views, no copy), one value
+    /// per sample time (N+1, like the trajectory's `soc`): `t` [s] (the
+    /// cycle's sample times: the trajectory's `t` and the final time),
+    /// `soc` [1], `coolant_temp` [degC], `fuel` [g] (cumulative since the
+    /// start; `fuel[-1]` is `verify["fuel_g"]`), `v_veh` [m/s]. All arrays
+    /// are empty when the replay was not recorded (older results files).
+    #[getter]
+    fn replay<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyDict>> {
+        let this = slf.get();
+        let trace = &this.get().verify.trace;
+        let n = trace.soc.len();
+        let times = this.owner.sample_times();
+        let t = times.get(..n).ok_or_else(|| {
+            errors::CapsimoError::new_err(format!(
+                "the replay of {}/{} has {n} samples, the cycle only {}",
+                this.get().plant,
+                this.get().case,
+                times.len()
+            ))
+        })?;
+        let owner = slf.as_any();
+        let out = PyDict::new(slf.py());
+        // SAFETY: the trace and the cycle live in the immutable Arc that
+        // `owner` holds.
+        unsafe {
+            for (name, data) in [
+                ("t", t),
+                ("soc", &trace.soc[..]),
+                ("coolant_temp", &trace.coolant_temp_c[..]),
+                ("fuel", &trace.fuel_g[..]),
+                ("v_veh", &trace.v_veh_mps[..]),
             ] {
                 out.set_item(name, view1(owner, data)?)?;
             }

@@ -150,9 +150,15 @@ class CaseResult:
     @property
     def dp_wall_s(self) -> float: ...
     @property
+    def soc_value_g(self) -> float:
+        """Marginal value of charge from the DP, g of fuel per unit soc (NaN
+        when unknown)."""
+    @property
     def verify(self) -> dict[str, Any]:
-        """The replay in the dynamic plant: fuel_g, discrepancy_pct, soc_final,
-        soc_difference, max_speed_error_kmh, split_forced."""
+        """The replay in the dynamic plant: fuel_g [g], discrepancy_pct [%],
+        soc_final [1], soc_difference [1] (replay - QS), fuel_soc_corrected_g
+        [g] (fuel_g - soc_value_g * soc_difference), corrected_discrepancy_pct
+        [%], max_speed_error_kmh [km/h], split_forced; NaN figures are None."""
     @property
     def summary(self) -> dict[str, Any]:
         """This case's entry of StudyResult.summary."""
@@ -161,6 +167,13 @@ class CaseResult:
         """Read-only numpy views: t, v_veh, f_veh, soc (N+1), coolant_temp (N+1),
         gear (uint8), engine_on (bool), tau_ice, tau_em1, tau_s, omega_s,
         f_em2, f_trn, f_brk, fuel_flow."""
+    @property
+    def replay(self) -> dict[str, npt.NDArray[np.float64]]:
+        """The replay in the dynamic plant per sample time (N+1 values, like
+        trajectory["soc"]), read-only numpy views: t [s] (trajectory["t"] and
+        the final time), soc [1], coolant_temp [degC], fuel [g] (cumulative;
+        fuel[-1] == verify["fuel_g"]), v_veh [m/s]. Empty arrays when the
+        replay was not recorded."""
 
 class Maps:
     """The QS maps of one plant; ``maps["ice"]`` is a dict of axes, outputs
