@@ -149,6 +149,21 @@ pub struct Flow {
     pub f_brk: f64,
 }
 
+/// The controls of one sample given explicitly (see [`HevProblem::evaluate`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SampleControls {
+    /// Gear, 0 = neutral.
+    pub gear: u8,
+    /// Engine running (fuelled).
+    pub engine_on: bool,
+    /// Engine torque, N·m (used when running).
+    pub tau_ice_nm: f64,
+    /// EM2 force, N (ignored without EM2).
+    pub f_em2_n: f64,
+    /// Shaft speed of a running engine in neutral or at standstill, rad/s.
+    pub omega_s_rad_s: f64,
+}
+
 /// Per flow-stage data: the options per (gear, on) and the state-separable
 /// tables the backward pass reads at grid points.
 #[derive(Default)]
@@ -346,50 +361,12 @@ impl<'m, M: PowertrainMaps> HevProblem<'m, M> {
                 } else {
                     1
                 }) {
-                    let rest = f_veh - f_em2;
-                    if rest > trn_hi {
-                        continue;
-                    }
-                    let f_trn = rest.max(trn_lo);
-                    let f_brk = rest - f_trn;
-                    let Some((omega, tau_s)) = m.trn(gear, v, f_trn) else {
+                    let Some((dragged, base)) =
+                        self.coupled(gear, k, f_em2, fi as u16, (trn_lo, trn_hi))
+                    else {
                         continue;
                     };
-                    if omega > w_hi {
-                        continue;
-                    }
-                    // A stopped engine stays coupled and is dragged at the gearbox speed,
-                    // however low (fuel cut: it needs no lowest speed).
-                    let base = FlowOption {
-                        id: 0,
-                        omega,
-                        tau_s,
-                        tau_ice: f64::NAN,
-                        f_em2,
-                        f_trn,
-                        f_brk,
-                        em2_index: fi as u16,
-                    };
-                    push(&mut lists[off], base);
-                    // A running engine turns at least at its lowest speed: below it the
-                    // clutch slips (launch) and passes τ_s — but only forwards; a slipping
-                    // clutch cannot brake the wheels, so braking goes to the brakes.
-                    let base = if omega >= w_lo {
-                        base
-                    } else if tau_s >= 0.0 {
-                        FlowOption {
-                            omega: w_lo,
-                            ..base
-                        }
-                    } else {
-                        FlowOption {
-                            omega: w_lo,
-                            tau_s: 0.0,
-                            f_trn: 0.0,
-                            f_brk: rest.min(0.0),
-                            ..base
-                        }
-                    };
+                    push(&mut lists[off], dragged);
                     let (omega, tau_s) = (base.omega, base.tau_s);
                     if let Some((_, tmax)) = m.ice_torque_bounds(omega, self.grids.coolant_max_c) {
                         let taus = linspace(0.0, tmax, g.ice_torque_points);
@@ -412,6 +389,109 @@ impl<'m, M: PowertrainMaps> HevProblem<'m, M> {
             }
         }
         (lists, em2_forces)
+    }
+
+    /// The two in-gear operating points for EM2 force `f_em2` in sample `k`:
+    /// with the engine stopped (dragged at the gearbox speed, however low —
+    /// fuel cut needs no lowest speed) and running (`tau_ice` still NaN, to
+    /// be set). A running engine turns at least at its lowest speed: below it
+    /// the clutch slips (launch) and passes τ_s — but only forwards; a
+    /// slipping clutch cannot brake the wheels, so braking goes to the brakes.
+    /// `None` when the transmission cannot take the rest of the force.
+    fn coupled(
+        &self,
+        gear: u8,
+        k: usize,
+        f_em2: f64,
+        em2_index: u16,
+        (trn_lo, trn_hi): (f64, f64),
+    ) -> Option<(FlowOption, FlowOption)> {
+        let m = self.maps;
+        let (w_lo, w_hi) = m.ice_speed_range();
+        let (v, f_veh) = (self.demand.v_mps[k], self.demand.f_n[k]);
+        let rest = f_veh - f_em2;
+        if rest > trn_hi {
+            return None;
+        }
+        let f_trn = rest.max(trn_lo);
+        let f_brk = rest - f_trn;
+        let (omega, tau_s) = m.trn(gear, v, f_trn)?;
+        if omega > w_hi {
+            return None;
+        }
+        let dragged = FlowOption {
+            id: 0,
+            omega,
+            tau_s,
+            tau_ice: f64::NAN,
+            f_em2,
+            f_trn,
+            f_brk,
+            em2_index,
+        };
+        let running = if omega >= w_lo {
+            dragged
+        } else if tau_s >= 0.0 {
+            FlowOption {
+                omega: w_lo,
+                ..dragged
+            }
+        } else {
+            FlowOption {
+                omega: w_lo,
+                tau_s: 0.0,
+                f_trn: 0.0,
+                f_brk: rest.min(0.0),
+                ..dragged
+            }
+        };
+        Some((dragged, running))
+    }
+
+    /// The flow of explicitly given controls in sample `k` at coolant
+    /// temperature `temp_c` (°C) and `soc` — e.g. a rule-based controller's
+    /// choice, not one of the DP's gridded options — with the same semantics
+    /// as the options (see the module doc). `None` where the QS model says
+    /// the controls are infeasible.
+    pub fn evaluate(&self, k: usize, temp_c: f64, soc: f64, c: &SampleControls) -> Option<Flow> {
+        let m = self.maps;
+        let (v, f_veh) = (*self.demand.v_mps.get(k)?, self.demand.f_n[k]);
+        let moving = v >= STANDSTILL_MPS;
+        let neutral = !moving || c.gear == 0;
+        let f_em2 = match (m.has_em2() && moving, neutral) {
+            (false, _) => 0.0,
+            // In neutral EM2 alone drives the wheels: it delivers F_veh; when
+            // braking, what it regenerates (the brakes take the rest).
+            (true, true) if f_veh > 0.0 => f_veh,
+            (true, true) => c.f_em2_n.clamp(f_veh, 0.0),
+            (true, false) => c.f_em2_n,
+        };
+        let tau_ice = if c.engine_on { c.tau_ice_nm } else { f64::NAN };
+        let o = if neutral {
+            if moving && f_veh - f_em2 > 1e-9 * f_veh.abs().max(1.0) {
+                return None; // in neutral without EM2 nothing drives the wheels
+            }
+            let omega = if c.engine_on { c.omega_s_rad_s } else { 0.0 };
+            FlowOption {
+                id: 0,
+                omega,
+                tau_s: 0.0,
+                tau_ice,
+                f_em2,
+                f_trn: 0.0,
+                f_brk: (f_veh - f_em2).min(0.0),
+                em2_index: 0,
+            }
+        } else {
+            let bounds = m.trn_force_bounds(c.gear, v)?;
+            let (dragged, running) = self.coupled(c.gear, k, f_em2, 0, bounds)?;
+            if c.engine_on {
+                FlowOption { tau_ice, ..running }
+            } else {
+                dragged
+            }
+        };
+        self.flow(&o, &[f_em2], k, temp_c, soc)
     }
 
     /// The ICE part of an option at temperature T: (fuel, coolant rate, aux
@@ -721,7 +801,7 @@ impl<M: PowertrainMaps> Problem for HevProblem<'_, M> {
     }
 
     fn terminal_cost(&self, state: &State<'_>) -> f64 {
-        let ds = state.continuous()[SOC] - self.criterion.soc0;
+        let ds = state.continuous()[SOC] - self.criterion.soc_target();
         self.criterion.c5_terminal_soc * ds * ds
     }
 
@@ -729,8 +809,8 @@ impl<M: PowertrainMaps> Problem for HevProblem<'_, M> {
         let c = &self.criterion;
         FinalSet::unconstrained().with_window(
             SOC,
-            c.soc0 - c.final_soc_tolerance,
-            c.soc0 + c.final_soc_tolerance,
+            c.soc_target() - c.final_soc_tolerance,
+            c.soc_target() + c.final_soc_tolerance,
         )
     }
 }

@@ -779,8 +779,10 @@ fn infeasible_hint(
     let soc_step = (d.soc_max - d.soc_min) / (d.soc_points.max(2) - 1) as f64;
     if reason.contains("final-state window") {
         format!(
-            "{when}: the charge-sustaining window |soc(N) - soc0| <= criterion.final_soc_tolerance = {} around soc0 = {} cannot be met on a soc grid of step {soc_step:.4} (dp.soc_points = {}); widen the tolerance or refine the grid",
-            criterion.final_soc_tolerance, criterion.soc0, d.soc_points
+            "{when}: the charge-sustaining window |soc(N) - soc_final| <= criterion.final_soc_tolerance = {} around {} cannot be met on a soc grid of step {soc_step:.4} (dp.soc_points = {}); widen the tolerance or refine the grid",
+            criterion.final_soc_tolerance,
+            criterion.soc_target(),
+            d.soc_points
         )
     } else if reason.contains("no admissible control") {
         format!(

@@ -92,8 +92,18 @@ pub struct Criterion {
     pub soc_max: f64,
     /// Initial soc, fraction (the paper: 0.5).
     pub soc0: f64,
-    /// Hard charge-sustaining tolerance: |soc(N) − soc(0)| must not exceed it.
+    /// Hard charge-sustaining tolerance: |soc(N) − soc_final| must not exceed it.
     pub final_soc_tolerance: f64,
+    /// Target final soc, fraction (default: `soc0`, charge sustaining). Set
+    /// it to compare with a controller that ends elsewhere.
+    pub soc_final: Option<f64>,
+}
+
+impl Criterion {
+    /// The soc the trajectory must end at (within `final_soc_tolerance`).
+    pub fn soc_target(&self) -> f64 {
+        self.soc_final.unwrap_or(self.soc0)
+    }
 }
 
 impl Default for Criterion {
@@ -108,6 +118,7 @@ impl Default for Criterion {
             soc_max: 0.6,
             soc0: 0.5,
             final_soc_tolerance: 0.005,
+            soc_final: None,
         }
     }
 }
@@ -181,6 +192,9 @@ pub struct Case {
     /// Override of the initial soc, fraction.
     #[serde(default)]
     pub soc0: Option<f64>,
+    /// Override of the target final soc, fraction.
+    #[serde(default)]
+    pub soc_final: Option<f64>,
 }
 
 impl Case {
@@ -193,6 +207,7 @@ impl Case {
             c4_gear_shift: self.c4_gear_shift.unwrap_or(base.c4_gear_shift),
             c5_terminal_soc: self.c5_terminal_soc.unwrap_or(base.c5_terminal_soc),
             soc0: self.soc0.unwrap_or(base.soc0),
+            soc_final: self.soc_final.or(base.soc_final),
             ..*base
         }
     }
@@ -453,6 +468,14 @@ fn check_dp(d: &DpGrids, c: &Criterion) -> Result<(), String> {
             "criterion.soc0 = {}: expected inside the DP grid {}..{}",
             c.soc0, d.soc_min, d.soc_max
         ));
+    }
+    if let Some(end) = c.soc_final {
+        if !(end >= d.soc_min && end <= d.soc_max) {
+            return Err(format!(
+                "criterion.soc_final = {end}: expected inside the DP grid {}..{}",
+                d.soc_min, d.soc_max
+            ));
+        }
     }
     if !(d.coolant_min_c < d.coolant_max_c && d.coolant_min_c >= -40.0 && d.coolant_max_c <= 130.0)
     {

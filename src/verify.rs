@@ -40,8 +40,8 @@ pub struct Replay {
     /// Whether the torque split was forced (the plant takes split commands);
     /// otherwise only enables and gears were.
     pub split_forced: bool,
-    /// The dynamic plant at every sample boundary (same length as the
-    /// optimal trajectory's `t`; empty when not recorded).
+    /// The dynamic plant at every sample time, N + 1 values like the optimal
+    /// trajectory's soc (empty when not recorded).
     pub trace: ReplayTrace,
 }
 

@@ -1,0 +1,214 @@
+//! The DP optimum is never worse than the plant's own rule-based controller
+//! evaluated on the same QS model (issue 6 acceptance).
+//!
+//! The reference plant drives NEDC with its own ECU; its choices per sample
+//! (gear, engine on, engine torque, EM2 force, shaft speed — read from the
+//! plant's internals, which the black-box contract does not expose) are
+//! replayed through the QS model with [`HevProblem::evaluate`], costed with
+//! the study's criterion. The DP then solves the same problem, ending at the
+//! soc the rule ended at, and must cost no more.
+
+use capsimo::Study;
+use capsimo::hev::{HevProblem, PowertrainMaps, SampleControls};
+use capsimo::pipeline::{QuietRun, RunOptions, run_study};
+use capsimo::plant::{Cycle, InitialState, Plant, PlantInputs, ReferencePlant};
+
+const T0_C: f64 = 90.0;
+
+/// The rule's choices per interval of `cycle` (1 s samples, 0.1 s sub-steps).
+fn rule_controls(plant_file: &std::path::Path, cycle: &Cycle) -> Vec<SampleControls> {
+    let mut p = ReferencePlant::from_file(plant_file).unwrap();
+    p.reset(&InitialState {
+        soc: 0.5,
+        coolant_temp_c: T0_C,
+        v_veh_mps: 0.0,
+    })
+    .unwrap();
+    let t = cycle.time_s();
+    let mut out = Vec::new();
+    for k in 0..t.len() - 1 {
+        let subs = 10_u32;
+        let h = (t[k + 1] - t[k]) / f64::from(subs);
+        let (mut fuelled, mut closed, mut tau, mut f2, mut w, mut gears) =
+            (0_u32, 0_u32, 0.0, 0.0, 0.0, [0usize; 16]);
+        for j in 1..=subs {
+            let (v_dem, grade) = cycle.at(t[k] + f64::from(j) * h);
+            p.set_inputs(&PlantInputs {
+                v_dem_mps: v_dem,
+                slope_rad: grade.atan(),
+                ..PlantInputs::default()
+            })
+            .unwrap();
+            p.advance(h).unwrap();
+            let (o, i) = (p.observe(), p.internals());
+            if i.engine_fuelled {
+                fuelled += 1;
+                tau += i.ice_nm;
+            }
+            closed += u32::from(i.clutch_closed);
+            f2 += i.em2_n;
+            w += o.omega_s_rad_s;
+            gears[usize::from(o.gear).min(15)] += 1;
+        }
+        let gear = (0..16).max_by_key(|&g| gears[g]).unwrap() as u8;
+        let engine_on = 2 * fuelled > subs;
+        out.push(SampleControls {
+            // A clutch open for most of the interval (electric or series
+            // driving) is neutral in the QS model; a shift's short opening is not.
+            gear: if 2 * closed > subs { gear } else { 0 },
+            engine_on,
+            tau_ice_nm: if fuelled > 0 {
+                tau / f64::from(fuelled)
+            } else {
+                0.0
+            },
+            // An idle EM2 (beyond its speed range at 120 km/h) is exactly 0.
+            f_em2_n: if (f2 / f64::from(subs)).abs() < 1e-6 {
+                0.0
+            } else {
+                f2 / f64::from(subs)
+            },
+            omega_s_rad_s: w / f64::from(subs),
+        });
+    }
+    out
+}
+
+/// The rule's cost on the QS model (the DP's stage costs) and its final soc;
+/// samples where the QS model rejects the rule's exact choice take the
+/// nearest one it accepts (counted).
+fn rule_cost<M: PowertrainMaps>(
+    p: &HevProblem<'_, M>,
+    controls: &[SampleControls],
+) -> (f64, f64, usize) {
+    let c = *p.criterion();
+    let h = p.demand().h_s;
+    let (mut temp, mut soc) = (T0_C, c.soc0);
+    let (mut gear, mut on) = (0_u8, false);
+    let (mut cost, mut substituted) = (0.0, 0);
+    for (k, u) in controls.iter().enumerate() {
+        cost += (c.c3_engine_switch * f64::from(u8::from(u.engine_on != on))
+            + c.c4_gear_shift * f64::from(u8::from(u.gear != gear)))
+            * h;
+        let scaled = |f: f64| SampleControls {
+            tau_ice_nm: u.tau_ice_nm * f,
+            ..*u
+        };
+        let tries = [
+            *u,
+            scaled(0.98),
+            scaled(1.02),
+            scaled(0.95),
+            scaled(1.05),
+            scaled(0.9),
+            scaled(1.1),
+            scaled(0.8),
+            scaled(1.2),
+            SampleControls {
+                engine_on: false,
+                ..*u
+            },
+            // EM2 near the end of its map's speed range (the map's bounds
+            // interpolate to nothing there): the brakes or the front take it.
+            SampleControls { f_em2_n: 0.0, ..*u },
+            SampleControls { f_em2_n: 0.0, engine_on: false, ..*u },
+        ];
+        let (i, flow) = tries
+            .iter()
+            .enumerate()
+            .find_map(|(i, t)| p.evaluate(k, temp, soc, t).map(|f| (i, f)))
+            .unwrap_or_else(|| {
+                panic!(
+                    "sample {k}: no variant of the rule's choice {u:?} is feasible on the QS model"
+                )
+            });
+        substituted += usize::from(i > 0);
+        gear = u.gear;
+        on = tries[i].engine_on;
+        let out = (soc - c.soc_max).max(0.0) + (c.soc_min - soc).max(0.0);
+        cost += c.c1_fuel_per_kg * flow.fuel_kg_s * h + c.c2_soc_window * out * out * h;
+        soc += flow.soc_rate * h;
+        temp = (temp + flow.coolant_rate_k_s * h).clamp(20.0, 100.0);
+    }
+    (cost, soc, substituted)
+}
+
+fn study_text(plant: &str, soc_final: Option<f64>) -> String {
+    let plants = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("plants");
+    let end = soc_final.map_or(String::new(), |s| format!("soc_final = {s}\n"));
+    format!(
+        r#"name = "own-controller"
+cycle = "nedc"
+step_s = 1.0
+baseline = "p/hot"
+[[plant]]
+name = "p"
+file = "{}/{plant}"
+[criterion]
+c1_fuel_per_kg = 1000.0
+c2_soc_window = 1.0e4
+c3_engine_switch = 1.0
+c4_gear_shift = 0.2
+c5_terminal_soc = 0.0
+final_soc_tolerance = 0.002
+{end}[dp]
+soc_points = 41
+coolant_points = 9
+[[case]]
+name = "hot"
+t0_c = {T0_C}
+"#,
+        plants.display()
+    )
+}
+
+#[test]
+fn dp_is_never_worse_than_the_plants_own_controller_on_the_same_qs_model() {
+    let dir = tempfile::tempdir().unwrap();
+    let cache = RunOptions {
+        cache_dir: Some(dir.path().join("cache")),
+        no_cache: false,
+    };
+    for plant in ["compact-mild.toml", "compact-combined.toml"] {
+        let path = dir.path().join("study.toml");
+        std::fs::write(&path, study_text(plant, None)).unwrap();
+        let study = Study::load(&path).unwrap();
+        let first = run_study(&study, &cache, &QuietRun).unwrap();
+        let maps = &first.plants[0].maps;
+        let demand = first.plants[0].demand.demand.clone();
+        let criterion = study.file.cases[0].criterion(&study.file.criterion);
+        let problem = HevProblem::new(maps, demand, criterion, study.file.dp).unwrap();
+        let plant_file = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("plants")
+            .join(plant);
+        let controls = rule_controls(&plant_file, &first.cycle);
+        let (rule, rule_soc, substituted) = rule_cost(&problem, &controls);
+        assert!(
+            substituted * 50 <= controls.len(),
+            "{plant}: {substituted} of {} samples substituted",
+            controls.len()
+        );
+        // The DP over the same QS model, ending where the rule ended.
+        let end = (rule_soc * 1e4).round() / 1e4;
+        std::fs::write(&path, study_text(plant, Some(end))).unwrap();
+        let study = Study::load(&path).unwrap();
+        let dp = run_study(&study, &cache, &QuietRun).unwrap();
+        let case = &dp.cases[0];
+        assert!(
+            (case.soc_final - end).abs() <= 0.002 + 1e-9,
+            "{plant}: DP ends at {}",
+            case.soc_final
+        );
+        eprintln!(
+            "{plant}: rule on the QS model {rule:.1} (final soc {rule_soc:.4}, {substituted} samples substituted), DP {:.1} ({:.1} g fuel)",
+            case.cost, case.fuel_g
+        );
+        // The rule's end soc is rounded to 1e-4 for the study file; that much
+        // soc is worth well under 1 g (soc_value_g ~ 400-600 g per unit).
+        assert!(
+            case.cost <= rule + 0.1,
+            "{plant}: DP {} is worse than the rule {rule}",
+            case.cost
+        );
+    }
+}
