@@ -1005,33 +1005,19 @@ impl<'g> Worker<'g> {
                 let moved = (p.key - prev.key).abs();
                 let asked = (node - prev.key).abs();
                 match p.status {
-                    // Not recorded, but a key that stopped following the load still ends
-                    // the sweep: the bound (e.g. an engine's drag torque) lies between the
-                    // last equilibrium and the first point that did not settle.
-                    PointStatus::Unsettled if moved < sat * asked => {
-                        self.refine_bound(
-                            spec,
-                            prev,
-                            first_unsettled.unwrap_or(load),
-                            resp_slope,
-                            points,
-                        )?;
-                        first_unsettled = None;
-                        break;
-                    }
-                    PointStatus::Unsettled => {
+                    // An unsettled point is not recorded, and the sweep goes on while
+                    // its key still follows the load.
+                    PointStatus::Unsettled if !(moved < sat * asked) => {
                         first_unsettled.get_or_insert(load);
                         continue;
                     }
-                    PointStatus::Infeasible => {
-                        self.refine_bound(
-                            spec,
-                            prev,
-                            first_unsettled.unwrap_or(load),
-                            resp_slope,
-                            points,
-                        )?;
-                        first_unsettled = None;
+                    // An infeasible point ends the sweep, and so does an unsettled one
+                    // whose key stopped following the load. The bound (e.g. an engine's
+                    // drag torque) lies between the last equilibrium and the first
+                    // point that did not settle.
+                    PointStatus::Unsettled | PointStatus::Infeasible => {
+                        let failed = first_unsettled.take().unwrap_or(load);
+                        self.refine_bound(spec, prev, failed, resp_slope, points)?;
                         break;
                     }
                     PointStatus::Settled => {
