@@ -6,7 +6,11 @@
 //! shaft speed and coolant temperature) and the load input (`tau_load` or
 //! `F_load`) is swept. Each line
 //! 1. resets a plant at the held states, runs a first point at zero load and
-//!    records the measured key (`τ_s` or `F_veh`) there;
+//!    records the measured key (`τ_s` or `F_veh`) there; a line of one
+//!    electric machine alone (`f_EM1`, `f_EM2`) whose zero-load point fails
+//!    (the machine cannot carry the road load by itself, e.g. EM2 above its
+//!    battery-limited top speed) starts instead at the nearest load step,
+//!    towards the side that helps, where the speed is held;
 //! 2. sweeps *down* through the map's load nodes below that key, then *up*
 //!    through the nodes above it, so that the demanded power changes
 //!    gradually; every point starts from the previous equilibrium (the plant
@@ -261,6 +265,14 @@ struct LineSpec {
     response: Option<usize>,
     /// `false`: skip the line (no gear realises the speed, no drag known).
     runnable: bool,
+    /// The first point may move away from zero load when the plant cannot
+    /// hold the speed there (see `Worker::first_point`): lines of one
+    /// electric machine holding the speed alone (`f_EM1`, `f_EM2`), whose
+    /// zero-load point fails where the machine cannot carry the road load
+    /// (and, for EM1, the engine's drag) although smaller torques are within
+    /// its reach. Not `f_trn`, whose zero-load failures are shaft speeds
+    /// beyond the engine's (fuel cut), nor `f_ICE`.
+    move_start: bool,
 }
 
 /// A simulated equilibrium (or failure).
@@ -429,6 +441,7 @@ impl<'a> MapGenerator<'a> {
                     nodes: trn_f.nodes(),
                     response: Some(2),
                     runnable: true,
+                    move_start: false,
                 });
             }
         }
@@ -535,6 +548,7 @@ impl<'a> MapGenerator<'a> {
                         nodes: em2_f.nodes(),
                         response: None,
                         runnable: true,
+                        move_start: true,
                     });
                 }
             }
@@ -602,6 +616,7 @@ impl<'a> MapGenerator<'a> {
             nodes: Vec::new(),
             response: None,
             runnable: true,
+            move_start: false,
         }
     }
 
@@ -655,6 +670,7 @@ impl<'a> MapGenerator<'a> {
             nodes,
             response: None,
             runnable: choice.is_some(),
+            move_start: map == MapKind::Em1,
         }
     }
 
@@ -832,6 +848,10 @@ fn follows(spec: &LineSpec, prev: &Point, p: &Point, resp_slope: Option<f64>, sa
 /// away from a zero key.
 const SLOPE_TOL: f64 = 0.03;
 
+/// Load steps a line's first point may move away from zero load when the
+/// plant cannot hold the speed there (see `Worker::first_point`).
+const START_STEPS: usize = 4;
+
 /// The signals (see [`SIGNALS`]) whose settling matters for a map: its key,
 /// its outputs and the vehicle speed. Others may keep moving (e.g. a plant
 /// controller cycling the engine's start/stop only moves the coolant rate,
@@ -949,23 +969,65 @@ impl<'g> Worker<'g> {
         horizon_s: f64,
         points: &mut Vec<Point>,
     ) -> Result<(), QsError> {
-        self.reset(spec)?;
-        let p0 = self.run_point(spec, 0.0, Some(horizon_s))?;
+        let p0 = self.first_point(spec, Some(horizon_s), points)?;
         points.push(p0);
         if p0.status != PointStatus::Settled {
             return Ok(());
         }
         for &node in &spec.nodes {
             self.reset(spec)?;
-            let p = self.run_point(spec, node - p0.key, Some(horizon_s))?;
+            let p = self.run_point(spec, p0.load + node - p0.key, Some(horizon_s))?;
             points.push(p);
         }
         Ok(())
     }
 
-    fn sweep_adaptive(&mut self, spec: &LineSpec, points: &mut Vec<Point>) -> Result<(), QsError> {
+    /// The first point of a line, from a reset: at zero load, or, when the
+    /// plant cannot hold the demanded speed there and the line may move its
+    /// start (`LineSpec::move_start`), at the nearest load (in steps of the
+    /// load axis' spacing, at most [`START_STEPS`], each from a reset,
+    /// towards the side that helps: a negative load when the speed fell
+    /// short) at which it can. Without this, a machine that cannot carry the
+    /// road load alone (EM2 above its battery-limited top speed) would get no
+    /// map at all at that speed, although every smaller force is within its
+    /// reach. The failed attempts are pushed to `points`; the returned one is
+    /// not.
+    fn first_point(
+        &mut self,
+        spec: &LineSpec,
+        horizon: Option<f64>,
+        points: &mut Vec<Point>,
+    ) -> Result<Point, QsError> {
         self.reset(spec)?;
-        let p0 = self.run_point(spec, 0.0, None)?;
+        let mut p = self.run_point(spec, 0.0, horizon)?;
+        let step = match spec.nodes.as_slice() {
+            [a, b, ..] => (b - a).abs(),
+            _ => 0.0,
+        };
+        let mut dir = 0.0;
+        for _ in 0..START_STEPS {
+            if !spec.move_start || p.status != PointStatus::Infeasible || step == 0.0 {
+                break;
+            }
+            // Too slow: the sources cannot drive the road load, a negative load helps.
+            let d = if self.obs.v_veh_mps < spec.v_dem {
+                -1.0
+            } else {
+                1.0
+            };
+            if dir != 0.0 && d != dir {
+                break; // it fails on both sides
+            }
+            dir = d;
+            points.push(p);
+            self.reset(spec)?;
+            p = self.run_point(spec, p.load + d * step, horizon)?;
+        }
+        Ok(p)
+    }
+
+    fn sweep_adaptive(&mut self, spec: &LineSpec, points: &mut Vec<Point>) -> Result<(), QsError> {
+        let p0 = self.first_point(spec, None, points)?;
         points.push(p0);
         if p0.status != PointStatus::Settled || spec.nodes.is_empty() {
             return Ok(());

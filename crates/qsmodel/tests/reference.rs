@@ -148,3 +148,81 @@ fn ice_drag_bound_is_the_plant_friction() {
         "only {checked} nodes hold a bound"
     );
 }
+
+/// EM2 alone cannot carry the road load above its battery-limited top speed
+/// (150 A of discharge: 25-30 kW at the terminals, so 36.5 m/s at soc 0.3 and
+/// 38.6-39.1 m/s at 0.5-0.7, whereas its torque curve would reach ~50 m/s),
+/// yet every smaller force is within its reach there, e.g. boosting the front
+/// at 41 or 45 m/s. The `f_EM2` lines whose zero-load point fails must start
+/// at a helping load: bounds at every node, the upper one the battery-limited
+/// force (below the road load at those speeds).
+#[test]
+fn em2_map_covers_speeds_above_its_electric_top_speed() {
+    let f = factory();
+    let m = maps(&f);
+    let p = f.params();
+    let (b, m2, r) = (
+        &p.battery,
+        p.em2.as_ref().unwrap(),
+        p.vehicle.wheel_radius_m,
+    );
+    let em2 = m.em2.as_ref().expect("combined plant");
+    let axes = em2.map().axes();
+    let mut beyond = 0;
+    for v in axes[0].nodes() {
+        for soc in axes[1].nodes() {
+            let (lo, hi) = em2.force_bounds(v, soc);
+            assert!(
+                lo < -500.0 && hi > 400.0,
+                "v {v} m/s, soc {soc}: bounds [{lo:.1}, {hi:.1}] N"
+            );
+            // Largest steady EM2 force: 150 A with the polarisation settled
+            // (u_rc = R_p·I), the auxiliary load first, then the machine's losses.
+            let i = b.max_discharge_current_a;
+            let res = b.resistance_ohm(soc, 1.0) + b.polarization_resistance_ohm();
+            let p_em2 = i * (b.ocv_v(soc) - res * i) - b.aux_power_w;
+            let w2 = v / r * m2.reduction_ratio;
+            let tau = m2.torque_for_power_nm(p_em2, w2).min(m2.max_torque_nm(w2));
+            let f_batt = tau * m2.reduction_ratio / r;
+            let road = p.vehicle.road_load_n(v, 0.0);
+            if road > f_batt {
+                // Four bisections of a 250 N step (twice their resolution), never beyond.
+                assert!(
+                    hi <= f_batt + 5.0 && hi >= f_batt - 2.0 * 250.0 / 16.0,
+                    "v {v} m/s, soc {soc}: upper bound {hi:.1} N, battery limit {f_batt:.1} N"
+                );
+                beyond += 1;
+            }
+        }
+    }
+    // 37 m/s at soc 0.3, 41 and 45 m/s at every soc.
+    assert_eq!(beyond, 7);
+}
+
+/// Likewise EM1 alone cannot drag the unfuelled engine and drive the car at
+/// the highest shaft speeds (its torque curve falls to 37-28 N·m at 520-600
+/// rad/s, the hot drag is ~30 N·m): `f_EM1` must still hold its torque range
+/// there, up to the torque curve.
+#[test]
+fn em1_map_covers_the_highest_shaft_speeds() {
+    let f = factory();
+    let m = maps(&f);
+    let e = &f.params().em1;
+    let axes = m.em1.map().axes();
+    let mut checked = 0;
+    for w in axes[0].nodes().into_iter().filter(|&w| w >= 480.0) {
+        for soc in axes[1].nodes() {
+            let (lo, hi) = m.em1.torque_bounds(w, soc);
+            let curve = e.max_torque_nm(w);
+            // The key subtracts f_ICE's drag bound at the held temperature,
+            // not the plant's exact friction: within 2 N·m of the curve.
+            assert!(
+                (hi - curve).abs() < 2.0 && (lo + e.max_regen_nm(w)).abs() < 2.0,
+                "{w} rad/s, soc {soc}: bounds [{lo:.1}, {hi:.1}] N·m, curve {curve:.1} N·m"
+            );
+            checked += 1;
+        }
+    }
+    // 480, 520, 560 and 600 rad/s at every soc.
+    assert_eq!(checked, 12);
+}
