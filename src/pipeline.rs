@@ -505,6 +505,7 @@ fn maps_for(
             fnv1a(&[
                 env!("CARGO_PKG_VERSION"),
                 &capsimo_qsmodel::io::FORMAT_VERSION.to_string(),
+                &capsimo_qsmodel::GENERATOR_REVISION.to_string(),
                 key,
                 &config
             ])

@@ -50,6 +50,12 @@ pub mod qs;
 #[cfg(feature = "testing")]
 pub mod testing;
 
+/// Revision of the map generator's semantics (how points are simulated,
+/// bounds found and lines started). Caches of generated maps key on it, so
+/// maps made by an older generator are regenerated even when the file format
+/// is unchanged.
+pub const GENERATOR_REVISION: u32 = 3;
+
 pub use config::{GridSpec, MapGrids};
 pub use detector::{DetectorConfig, EquilibriumDetector, Verdict};
 pub use error::QsError;
