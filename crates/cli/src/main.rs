@@ -48,6 +48,14 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    // A closed pipe (`capsimo cycles | head -1`) ends the program quietly, as
+    // it ends other Unix tools, instead of a panic in `println!`.
+    #[cfg(unix)]
+    // SAFETY: restoring the default action of one signal before any thread
+    // starts; no handler runs Rust code.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Cycles(args) => cycles::run(&args),

@@ -76,3 +76,32 @@ fn errors_go_to_stderr_with_a_non_zero_exit() {
     assert!(out.stdout.is_empty());
     assert!(!out.stderr.is_empty());
 }
+
+#[test]
+fn a_closed_stdout_pipe_ends_quietly() {
+    // The reader goes away before capsimo writes: no panic message, and no
+    // "failed printing to stdout" error exit.
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_capsimo"))
+        .args(["cycles", "--json"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("run capsimo");
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !err.contains("panicked") && !err.contains("Broken pipe"),
+        "stderr: {err}"
+    );
+    #[cfg(unix)]
+    {
+        use std::os::unix::process::ExitStatusExt;
+        const SIGPIPE: i32 = 13; // Linux and the BSDs
+        assert!(
+            out.status.success() || out.status.signal() == Some(SIGPIPE),
+            "{:?}",
+            out.status
+        );
+    }
+}
