@@ -25,7 +25,6 @@ use capsimo::qsmodel::{
 
 mod convert;
 mod errors;
-mod load;
 mod pyplant;
 mod results;
 
@@ -573,7 +572,7 @@ fn load_maps(py: Python<'_>, path: PathBuf) -> PyResult<Maps> {
 fn load_results(py: Python<'_>, path: PathBuf) -> PyResult<StudyResult> {
     require_file(&path)?;
     let loaded = py
-        .detach(|| load::read_hdf5(&path))
+        .detach(|| capsimo::results::read_hdf5(&path))
         .map_err(|e| errors::to_py(&e))?;
     Ok(StudyResult {
         inner: Arc::new(Inner::Loaded(loaded)),

@@ -15,7 +15,7 @@ use capsimo::qsmodel::{Em1Map, Em2Map, GenerationReport, IceMap, Map3, MapMeta, 
 
 use crate::convert::{json_to_py, owned1, readonly, view1};
 use crate::errors;
-use crate::load::LoadedResults;
+use capsimo::results::LoadedResults;
 
 /// What a [`StudyResult`] holds: a run's results or a file's content.
 pub enum Inner {

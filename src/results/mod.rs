@@ -33,6 +33,10 @@ use std::str::FromStr;
 use hdf5::types::VarLenUnicode;
 use ndarray::Array1;
 
+mod read;
+
+pub use read::{LoadedPlant, LoadedResults, read_hdf5};
+
 use crate::error::Error;
 use crate::pipeline::StudyResults;
 

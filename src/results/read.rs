@@ -5,42 +5,62 @@ use std::path::{Path, PathBuf};
 
 use hdf5::types::VarLenUnicode;
 
-use capsimo::Error;
-use capsimo::pipeline::{CaseResult, Trajectory};
-use capsimo::qsmodel::MapSet;
-use capsimo::study::StudyFile;
-use capsimo::verify::{Replay, ReplayTrace};
+use crate::Error;
+use crate::pipeline::{CaseResult, Trajectory};
+use crate::study::StudyFile;
+use crate::verify::{Replay, ReplayTrace};
+use capsimo_qsmodel::MapSet;
 
-/// One plant of a results file.
+/// One plant of a results file (`/plants/<plant>`).
 pub struct LoadedPlant {
+    /// Name in the study.
     pub name: String,
+    /// The plant's parameter file, as written.
     pub file: String,
+    /// Forward gears.
     pub gears: u64,
+    /// Whether the plant has an EM2.
     pub has_em2: bool,
+    /// Vehicle mass, kg.
     pub mass_kg: f64,
+    /// Fuel density, kg/m³.
     pub fuel_density_kg_per_m3: f64,
+    /// Fuel of the plant's own controller on the cycle, g.
     pub own_controller_fuel_g: f64,
+    /// Map generation wall time, s (0 when cached).
     pub maps_wall_s: f64,
+    /// Whether the maps came from the cache.
     pub maps_cached: bool,
+    /// The map cache file.
     pub maps_file: String,
-    /// t, v_veh, f_veh (per sample), v_interval, f_interval (per interval).
+    /// Demand: t (s), v_veh (m/s), f_veh (N) per sample; v_interval (m/s),
+    /// f_interval (N) per interval.
     pub demand: [Vec<f64>; 5],
+    /// The QS maps.
     pub maps: MapSet,
 }
 
-/// A results file read back.
+/// A results file read back ([`read_hdf5`]).
 pub struct LoadedResults {
+    /// The file read.
     pub path: PathBuf,
+    /// The study's name.
     pub study_name: String,
+    /// The study file's text.
     pub study_toml: String,
+    /// Version of the capsimo that wrote the file.
     pub capsimo_version: String,
+    /// Wall time of the run, s.
     pub wall_s: f64,
+    /// The cycle's name.
     pub cycle_name: String,
-    /// t, v_dem, grade.
+    /// The cycle: t (s), v_dem (m/s), grade (1).
     pub cycle: [Vec<f64>; 3],
+    /// Per plant, in study order.
     pub plants: Vec<LoadedPlant>,
-    /// Fields a results file does not store (the replay's speed error, the
-    /// DP's evaluation rate) are NaN.
+    /// Per (plant, case), plant-major in study order. Fields a results file
+    /// does not store (the replay's speed error, the DP's evaluation rate)
+    /// are NaN.
     pub cases: Vec<CaseResult>,
 }
 
@@ -90,12 +110,11 @@ fn read(path: &Path) -> hdf5::Result<LoadedResults> {
     let file = hdf5::File::open(path)?;
     let format = s(&file, "format").unwrap_or_default();
     let version = u(&file, "format_version").unwrap_or(0);
-    if format != capsimo::results::FORMAT || version != u64::from(capsimo::results::FORMAT_VERSION)
-    {
+    if format != super::FORMAT || version != u64::from(super::FORMAT_VERSION) {
         return Err(format!(
             "not a capsimo results file (format `{format}` version {version}; expected `{}` version {})",
-            capsimo::results::FORMAT,
-            capsimo::results::FORMAT_VERSION
+            super::FORMAT,
+            super::FORMAT_VERSION
         )
         .into());
     }

@@ -1,0 +1,70 @@
+//! A results file read back with `capsimo::results::read_hdf5` holds what the
+//! run produced (the Python package reads results files through it).
+
+use capsimo::Study;
+use capsimo::pipeline::{QuietRun, RunOptions, run_study};
+
+#[test]
+fn results_file_round_trip() {
+    let dir = tempfile::tempdir().unwrap();
+    let plants = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("plants");
+    let study = dir.path().join("study.toml");
+    std::fs::write(
+        &study,
+        format!(
+            "name = \"roundtrip\"\ncycle = \"nedc\"\nstep_s = 1.0\nbaseline = \"mild/warm\"\n\
+             [[plant]]\nname = \"mild\"\nfile = \"{}/compact-mild.toml\"\n\
+             [dp]\nsoc_points = 21\ncoolant_points = 5\n\
+             [[case]]\nname = \"warm\"\nt0_c = 60.0\n",
+            plants.display()
+        ),
+    )
+    .unwrap();
+    let study = Study::load(&study).unwrap();
+    let options = RunOptions {
+        cache_dir: Some(dir.path().join("cache")),
+        no_cache: false,
+    };
+    let run = run_study(&study, &options, &QuietRun).unwrap();
+    let path = dir.path().join("results.h5");
+    capsimo::results::write_hdf5(&run, &path).unwrap();
+    let back = capsimo::results::read_hdf5(&path).unwrap();
+
+    assert_eq!(back.study_name, "roundtrip");
+    assert_eq!(back.study_toml, study.text);
+    assert_eq!(back.cycle[0], run.cycle.time_s());
+    assert_eq!(back.plants.len(), 1);
+    // NaN marks values beyond the operating region: compare the printed form.
+    let printed = |m: &capsimo::qsmodel::MapSet| format!("{m:?}");
+    assert!(
+        printed(&back.plants[0].maps) == printed(&run.plants[0].maps),
+        "maps round trip exactly"
+    );
+    let (a, b) = (&run.cases[0], &back.cases[0]);
+    assert_eq!(
+        (a.plant.as_str(), a.case.as_str()),
+        (b.plant.as_str(), b.case.as_str())
+    );
+    for (name, x, y) in [
+        ("fuel_g", a.fuel_g, b.fuel_g),
+        ("soc_final", a.soc_final, b.soc_final),
+        ("cost", a.cost, b.cost),
+        ("soc_value_g", a.soc_value_g, b.soc_value_g),
+        ("verify.fuel_g", a.verify.fuel_g, b.verify.fuel_g),
+        (
+            "verify.corrected",
+            a.verify.corrected_discrepancy_pct,
+            b.verify.corrected_discrepancy_pct,
+        ),
+    ] {
+        assert_eq!(x, y, "{name}");
+    }
+    assert_eq!(a.trajectory, b.trajectory);
+    assert_eq!(a.verify.trace, b.verify.trace);
+    assert_eq!(b.verify.trace.soc.len(), a.trajectory.soc.len());
+    assert!(
+        a.soc_value_g > 100.0 && a.soc_value_g < 2000.0,
+        "soc value {} g",
+        a.soc_value_g
+    );
+}
