@@ -1299,6 +1299,85 @@ pub(crate) mod tests {
     }
 
     #[test]
+    fn every_running_in_gear_list_offers_the_engine_alone() {
+        // τ_EM1 = 0 exactly, not a grid torque next to it (EM1's losses jump
+        // at small torques: inverter gating).
+        let maps = AnalyticMaps { em2: true };
+        let p = HevProblem::new(&maps, demand(), criterion(), grids()).unwrap();
+        let mut checked = 0;
+        for k in (0..p.samples())
+            .filter(|&k| p.demand.f_n[k] > 0.0 && p.demand.v_mps[k] >= STANDSTILL_MPS)
+        {
+            let (lists, _) = p.options(k);
+            for gear in 1..=p.gears {
+                let running = &lists[usize::from(gear) * 2 + 1];
+                for o in running.iter().filter(|o| o.tau_s > 0.0) {
+                    let (_, tmax) = maps
+                        .ice_torque_bounds(o.omega, p.grids.coolant_max_c)
+                        .unwrap();
+                    if o.tau_s < tmax {
+                        let alone = running
+                            .iter()
+                            .any(|a| a.f_em2 == o.f_em2 && a.tau_ice == a.tau_s);
+                        assert!(
+                            alone,
+                            "sample {k}, gear {gear}, F_EM2 {}: no engine-alone option",
+                            o.f_em2
+                        );
+                        checked += 1;
+                    }
+                }
+            }
+        }
+        assert!(checked > 100, "{checked}");
+    }
+
+    #[test]
+    fn below_the_engine_speed_a_stopped_engine_is_dragged_and_a_slipping_clutch_does_not_brake() {
+        let maps = AnalyticMaps { em2: false };
+        let p = HevProblem::new(&maps, demand(), criterion(), grids()).unwrap();
+        let (w_lo, _) = maps.ice_speed_range();
+        let (mut braking, mut driving) = (0, 0);
+        for k in (0..p.samples()).filter(|&k| p.demand.v_mps[k] >= STANDSTILL_MPS) {
+            let (lists, _) = p.options(k);
+            let w_trn = p.demand.v_mps[k] * RATIOS[0] / R_W;
+            if w_trn >= w_lo {
+                continue;
+            }
+            let stopped = &lists[2];
+            let running = &lists[3];
+            assert!(
+                stopped.iter().all(|o| (o.omega - w_trn).abs() < 1e-9),
+                "sample {k}: a stopped engine turns with the gearbox"
+            );
+            assert!(
+                running.iter().all(|o| o.omega == w_lo),
+                "sample {k}: a running engine turns at its lowest speed"
+            );
+            if p.demand.f_n[k] < 0.0 {
+                // Braking: no option passes a negative torque through the slipping clutch.
+                assert!(
+                    running.iter().all(|o| o.tau_s == 0.0
+                        && o.f_trn == 0.0
+                        && o.f_brk <= p.demand.f_n[k] + 1e-9),
+                    "sample {k}"
+                );
+                braking += 1;
+            } else {
+                assert!(
+                    running.iter().all(|o| o.tau_s > 0.0),
+                    "sample {k}: launch through the slipping clutch"
+                );
+                driving += 1;
+            }
+        }
+        assert!(
+            braking > 0 && driving > 0,
+            "braking {braking}, driving {driving} samples below the engine speed"
+        );
+    }
+
+    #[test]
     fn stage_tables_agree_with_direct_map_evaluation() {
         for em2 in [false, true] {
             let maps = AnalyticMaps { em2 };
