@@ -350,38 +350,27 @@ pub fn run_study_with(
         .collect();
     let gears = plants.iter().map(|p| p.info.gears).max().unwrap_or(1);
     let lanes = parallel_cases(study, cycle.len() - 1, gears, jobs.len())?;
-    let mut solved: Vec<Option<Result<CaseResult, Error>>> =
-        (0..jobs.len()).map(|_| None).collect();
-    let lane_results: Vec<Vec<(usize, Result<CaseResult, Error>)>> = (0..lanes)
+    // Lane `l` solves jobs l, l + lanes, … one after another.
+    let mut solved: Vec<(usize, Result<CaseResult, Error>)> = (0..lanes)
         .into_par_iter()
-        .map(|lane| {
-            let mut out = Vec::new();
-            for (j, &(p, case)) in jobs.iter().enumerate().skip(lane).step_by(lanes) {
-                let plant = &plants[p];
-                observer.stage("dp", &format!("{} / {}", plant.name, case.name));
-                let result = solve_case(study, plant, case, observer);
-                let failed = result.is_err();
-                out.push((j, result));
-                if failed {
-                    break; // the first error ends this lane; others finish theirs
-                }
-            }
-            out
+        .flat_map_iter(|lane| {
+            jobs.iter()
+                .enumerate()
+                .skip(lane)
+                .step_by(lanes)
+                .map(|(j, &(p, case))| {
+                    let plant = &plants[p];
+                    observer.stage("dp", &format!("{} / {}", plant.name, case.name));
+                    (j, solve_case(study, plant, case, observer))
+                })
         })
         .collect();
-    for (j, result) in lane_results.into_iter().flatten() {
-        solved[j] = Some(result);
-    }
     // The first error in study order, before any replay.
+    solved.sort_by_key(|(j, _)| *j);
     let solved: Vec<CaseResult> = solved
         .into_iter()
-        .flatten() // a lane stops after its first error: later slots stay empty
+        .map(|(_, r)| r)
         .collect::<Result<_, _>>()?;
-    if solved.len() != jobs.len() {
-        return Err(Error::Internal {
-            message: "a case was neither solved nor failed (this is a bug)".into(),
-        });
-    }
     let mut cases = Vec::with_capacity(jobs.len());
     for (mut result, &(p, case)) in solved.into_iter().zip(&jobs) {
         let (plant, source) = (&plants[p], &sources[p]);
@@ -633,10 +622,10 @@ fn soc_value(
     criterion: &crate::study::Criterion,
     t0_c: f64,
 ) -> f64 {
-    if criterion.c1_fuel_per_kg <= 0.0 || grids.soc_points < 2 {
+    if criterion.c1_fuel_per_kg <= 0.0 {
         return f64::NAN;
     }
-    let step = (grids.soc_max - grids.soc_min) / (grids.soc_points - 1) as f64;
+    let step = grids.soc_step();
     let at = |soc: f64| value.value_at(0, &Point::new(vec![t0_c, soc], vec![0, 0]));
     match (at(criterion.soc0 - step), at(criterion.soc0 + step)) {
         (Some(lo), Some(hi)) => (lo - hi) / (2.0 * step) / criterion.c1_fuel_per_kg * 1000.0,
@@ -768,7 +757,11 @@ fn infeasible_hint(
     criterion: &crate::study::Criterion,
     h_s: f64,
 ) -> String {
-    let capsimo_dp::DpError::Infeasible { stage, reason } = error else {
+    use capsimo_dp::Infeasibility;
+    let capsimo_dp::DpError::Infeasible {
+        stage, constraint, ..
+    } = error
+    else {
         return String::new();
     };
     let d = &study.file.dp;
@@ -777,21 +770,23 @@ fn infeasible_hint(
         "; stage {stage} is sample {sample} (t = {:.1} s)",
         sample as f64 * h_s
     );
-    let soc_step = (d.soc_max - d.soc_min) / (d.soc_points.max(2) - 1) as f64;
-    if reason.contains("final-state window") {
-        format!(
-            "{when}: the charge-sustaining window |soc(N) - soc_final| <= criterion.final_soc_tolerance = {} around {} cannot be met on a soc grid of step {soc_step:.4} (dp.soc_points = {}); widen the tolerance or refine the grid",
-            criterion.final_soc_tolerance,
-            criterion.soc_target(),
-            d.soc_points
-        )
-    } else if reason.contains("no admissible control") {
-        format!(
-            "{when}: no gear, engine state and torque split meets the demand there within the maps' operating regions and the DP grid (dp.soc_min = {}, dp.soc_max = {}, dp.coolant_min_c = {}, dp.coolant_max_c = {})",
-            d.soc_min, d.soc_max, d.coolant_min_c, d.coolant_max_c
-        )
-    } else {
-        when
+    let soc_step = d.soc_step();
+    match constraint {
+        Infeasibility::FinalSet => {
+            format!(
+                "{when}: the charge-sustaining window |soc(N) - soc_final| <= criterion.final_soc_tolerance = {} around {} cannot be met on a soc grid of step {soc_step:.4} (dp.soc_points = {}); widen the tolerance or refine the grid",
+                criterion.final_soc_tolerance,
+                criterion.soc_target(),
+                d.soc_points
+            )
+        }
+        Infeasibility::NoAdmissibleControl => {
+            format!(
+                "{when}: no gear, engine state and torque split meets the demand there within the maps' operating regions and the DP grid (dp.soc_min = {}, dp.soc_max = {}, dp.coolant_min_c = {}, dp.coolant_max_c = {})",
+                d.soc_min, d.soc_max, d.coolant_min_c, d.coolant_max_c
+            )
+        }
+        Infeasibility::Penalty => when,
     }
 }
 

@@ -149,6 +149,13 @@ pub struct DpGrids {
     pub memory_limit_gib: f64,
 }
 
+impl DpGrids {
+    /// Spacing of the soc grid (soc_points ≥ 3 after validation).
+    pub fn soc_step(&self) -> f64 {
+        (self.soc_max - self.soc_min) / (self.soc_points.max(2) - 1) as f64
+    }
+}
+
 impl Default for DpGrids {
     fn default() -> Self {
         DpGrids {
@@ -392,6 +399,14 @@ impl Study {
             }
         }
         check_dp(&f.dp, &f.criterion).map_err(|m| Error::study(&self.path, m))?;
+        for case in &f.cases {
+            check_socs_in_grid(
+                &f.dp,
+                &case.criterion(&f.criterion),
+                &format!("case \"{}\"", case.name),
+            )
+            .map_err(|m| Error::study(&self.path, m))?;
+        }
         self.baseline()?;
         Ok(())
     }
@@ -456,6 +471,22 @@ fn check_criterion(c: &Criterion, table: &str) -> Result<(), String> {
     Ok(())
 }
 
+/// The initial and target final soc of `c` (the study's criterion or a
+/// case's, named `table`) lie inside the DP's soc grid.
+fn check_socs_in_grid(d: &DpGrids, c: &Criterion, table: &str) -> Result<(), String> {
+    for (key, value) in [("soc0", Some(c.soc0)), ("soc_final", c.soc_final)] {
+        if let Some(v) = value
+            && !(v >= d.soc_min && v <= d.soc_max)
+        {
+            return Err(format!(
+                "{table}.{key} = {v}: expected inside the DP grid {}..{}",
+                d.soc_min, d.soc_max
+            ));
+        }
+    }
+    Ok(())
+}
+
 fn check_dp(d: &DpGrids, c: &Criterion) -> Result<(), String> {
     if !(0.0 <= d.soc_min && d.soc_min < d.soc_max && d.soc_max <= 1.0) {
         return Err(format!(
@@ -463,20 +494,7 @@ fn check_dp(d: &DpGrids, c: &Criterion) -> Result<(), String> {
             d.soc_min, d.soc_max
         ));
     }
-    if c.soc0 < d.soc_min || c.soc0 > d.soc_max {
-        return Err(format!(
-            "criterion.soc0 = {}: expected inside the DP grid {}..{}",
-            c.soc0, d.soc_min, d.soc_max
-        ));
-    }
-    if let Some(end) = c.soc_final {
-        if !(end >= d.soc_min && end <= d.soc_max) {
-            return Err(format!(
-                "criterion.soc_final = {end}: expected inside the DP grid {}..{}",
-                d.soc_min, d.soc_max
-            ));
-        }
-    }
+    check_socs_in_grid(d, c, "criterion")?;
     if !(d.coolant_min_c < d.coolant_max_c && d.coolant_min_c >= -40.0 && d.coolant_max_c <= 130.0)
     {
         return Err(format!(

@@ -199,11 +199,20 @@ fn an_infeasible_dp_names_the_constraint_the_sample_and_the_keys() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("results.h5");
     let s = study(dir.path(), |t| {
-        t.replace("final_soc_tolerance = 0.005", "final_soc_tolerance = 0.00001")
-            .replace("soc_points = 61", "soc_points = 5")
+        t.replace(
+            "final_soc_tolerance = 0.005",
+            "final_soc_tolerance = 0.00001",
+        )
+        .replace("soc_points = 61", "soc_points = 5")
     });
     fails_with(
-        &["run", s.to_str().unwrap(), "-o", out.to_str().unwrap(), "-q"],
+        &[
+            "run",
+            s.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "-q",
+        ],
         &[
             "case \"cold\"",
             "problem infeasible",
@@ -214,4 +223,36 @@ fn an_infeasible_dp_names_the_constraint_the_sample_and_the_keys() {
         ],
     );
     assert!(!out.exists(), "no partial results file");
+}
+
+#[test]
+fn a_target_soc_outside_the_dp_grid_is_named_with_its_case() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = study(dir.path(), |t| {
+        t.replacen("soc0 = 0.5", "soc0 = 0.5\nsoc_final = 0.95", 1)
+    });
+    fails_with(
+        &["check", s.to_str().unwrap()],
+        &[
+            "criterion.soc_final = 0.95",
+            "expected inside the DP grid 0.3..0.7",
+        ],
+    );
+    let s = study(dir.path(), |t| {
+        t.replace("t0_c = 100.0", "t0_c = 100.0\nsoc_final = 0.1")
+    });
+    fails_with(
+        &["check", s.to_str().unwrap()],
+        &[
+            "case \"hot\".soc_final = 0.1",
+            "expected inside the DP grid",
+        ],
+    );
+    let s = study(dir.path(), |t| {
+        t.replace("t0_c = 100.0", "t0_c = 100.0\nsoc0 = 0.8")
+    });
+    fails_with(
+        &["check", s.to_str().unwrap()],
+        &["case \"hot\".soc0 = 0.8", "expected inside the DP grid"],
+    );
 }

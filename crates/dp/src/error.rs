@@ -54,10 +54,26 @@ pub enum DpError {
     Infeasible {
         /// Stage at which infeasibility was detected (0 = initial state).
         stage: usize,
-        /// Which constraint cannot be met.
+        /// Which kind of constraint cannot be met (for callers that explain it
+        /// in their own terms).
+        constraint: Infeasibility,
+        /// Which constraint cannot be met, in words.
         reason: String,
     },
     /// The rayon thread pool could not be built.
     #[error("cannot build the thread pool: {0}")]
     ThreadPool(String),
+}
+
+/// The kind of constraint behind [`DpError::Infeasible`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Infeasibility {
+    /// The final-state window cannot be reached (from any grid state at that
+    /// stage, or from the initial state).
+    FinalSet,
+    /// No control is admissible at a state of the forward pass.
+    NoAdmissibleControl,
+    /// Every trajectory meets the penalty (penalty boundary: a constraint or
+    /// the final window is violated).
+    Penalty,
 }

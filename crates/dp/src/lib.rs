@@ -81,7 +81,7 @@ mod settings;
 mod solver;
 mod space;
 
-pub use error::DpError;
+pub use error::{DpError, Infeasibility};
 pub use problem::{NO_CONTROL, Problem, TransitionSink};
 pub use settings::{
     Boundary, ForwardMode, NoObserver, Observer, OutOfGrid, Settings, SolverBuilder,

@@ -8,8 +8,8 @@ use rayon::prelude::*;
 use crate::engine::{BestSink, ExtremeSink, Grid, LineNodes, Lookup, ReplaySink};
 use crate::space::SNAP;
 use crate::{
-    Boundary, DpError, FinalSet, FinalViolation, ForwardMode, NO_CONTROL, NoObserver, Observer,
-    Point, Problem, Settings, SolverBuilder, State, StateSpace,
+    Boundary, DpError, FinalSet, FinalViolation, ForwardMode, Infeasibility, NO_CONTROL,
+    NoObserver, Observer, Point, Problem, Settings, SolverBuilder, State, StateSpace,
 };
 
 /// The DP solver: settings plus (optionally) a dedicated thread pool.
@@ -356,6 +356,7 @@ impl Solver {
                 Boundary::LevelSet if !cur_l.iter().any(|&l| l <= 0.0) => {
                     return Err(DpError::Infeasible {
                         stage: k,
+                        constraint: Infeasibility::FinalSet,
                         reason: unreachable_reason(&space, &final_set),
                     });
                 }
@@ -363,6 +364,7 @@ impl Solver {
                     lines[k] = boundary_line(&st, &space, lines[k + 1]).ok_or_else(|| {
                         DpError::Infeasible {
                             stage: k,
+                            constraint: Infeasibility::FinalSet,
                             reason: unreachable_reason(&space, &final_set),
                         }
                     })?;
@@ -727,6 +729,7 @@ impl ValueFunction {
                     if sink.id == NO_CONTROL {
                         return Err(DpError::Infeasible {
                             stage: k,
+                            constraint: Infeasibility::NoAdmissibleControl,
                             reason: format!("no admissible control at state {cur:?}"),
                         });
                     }
@@ -778,18 +781,21 @@ impl ValueFunction {
 
     fn check_initial(&self, base: usize, w: &[f64], x0: &Point) -> Result<(), DpError> {
         let g = &self.grid;
-        let reason = match self.settings.boundary {
+        let failed = match self.settings.boundary {
             Boundary::Penalty { big } => {
                 let v = g.interp(base, w, &self.values[..g.n_states]);
-                (v >= big).then(|| format!("every trajectory from the initial state {x0:?} meets the penalty {big} (a constraint or the final window is violated)"))
+                (v >= big).then(|| (Infeasibility::Penalty, format!("every trajectory from the initial state {x0:?} meets the penalty {big} (a constraint or the final window is violated)")))
             }
             Boundary::LevelSet => {
                 let l = g.interp(base, w, &self.level[..g.n_states]);
                 (l.is_nan() || l > 0.0).then(|| {
-                    format!(
-                        "{} from the initial state {x0:?} (level set {l:.3} > 0)",
-                        unreachable_reason(&self.space, &self.final_set)
-                            .replace(" from any grid state", "")
+                    (
+                        Infeasibility::FinalSet,
+                        format!(
+                            "{} from the initial state {x0:?} (level set {l:.3} > 0)",
+                            unreachable_reason(&self.space, &self.final_set)
+                                .replace(" from any grid state", "")
+                        ),
                     )
                 })
             }
@@ -798,12 +804,16 @@ impl ValueFunction {
                 let x = x0.continuous[0];
                 let tol = SNAP * self.space.continuous()[0].step();
                 (!(x >= nd.lo - tol && x <= nd.hi + tol)).then(|| {
-                    format!("initial {} = {x} is outside the band [{}, {}] from which the final window can be reached", self.space.continuous()[0].name(), nd.lo, nd.hi)
+                    (Infeasibility::FinalSet, format!("initial {} = {x} is outside the band [{}, {}] from which the final window can be reached", self.space.continuous()[0].name(), nd.lo, nd.hi))
                 })
             }
         };
-        match reason {
-            Some(reason) => Err(DpError::Infeasible { stage: 0, reason }),
+        match failed {
+            Some((constraint, reason)) => Err(DpError::Infeasible {
+                stage: 0,
+                constraint,
+                reason,
+            }),
             None => Ok(()),
         }
     }

@@ -117,7 +117,9 @@ fn unreachable_window_is_reported_for_every_boundary() {
             .solve(&p, &Point::new(vec![0.0], vec![]))
             .unwrap_err();
         match err {
-            DpError::Infeasible { stage: 0, reason } => {
+            DpError::Infeasible {
+                stage: 0, reason, ..
+            } => {
                 let expect = if matches!(b, Boundary::Penalty { .. }) {
                     "penalty"
                 } else {
