@@ -1,19 +1,19 @@
-//! The root crate's error: one enum wrapping each stage's error.
+//! The root crate's error: one enum wrapping each stage's error, with the
+//! place (file, key, line), the plant, the case or the sample as fields.
+//! Messages are rendered from the fields; bindings build their exceptions
+//! from them too.
 
 use std::path::{Path, PathBuf};
+
+use capsimo_plant::error::TomlProblem;
 
 /// Anything that can stop a study.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum Error {
-    /// The study file is unreadable or invalid (the message names key and line).
-    #[error("{path}: {message}")]
-    Study {
-        /// The study file.
-        path: PathBuf,
-        /// What is wrong.
-        message: String,
-    },
+    /// The study (file or dict) is unreadable or invalid.
+    #[error(transparent)]
+    Study(#[from] StudyError),
     /// A plant, its parameters or a cycle failed.
     #[error(transparent)]
     Plant(#[from] capsimo_plant::PlantError),
@@ -27,7 +27,7 @@ pub enum Error {
     #[error(transparent)]
     Maps(#[from] capsimo_qsmodel::QsError),
     /// The DP of one (plant, case) failed.
-    #[error("plant \"{plant}\", case \"{case}\": {error}{hint}")]
+    #[error("plant \"{plant}\", case \"{case}\": {error}{}", hint.as_ref().map(|h| format!("; {h}")).unwrap_or_default())]
     Case {
         /// Plant name.
         plant: String,
@@ -35,9 +35,9 @@ pub enum Error {
         case: String,
         /// The solver's error.
         error: capsimo_dp::DpError,
-        /// What it means for the study (sample, time, the keys to change);
-        /// empty or starting with "; ".
-        hint: String,
+        /// What it means for the study: the sample, the time and the keys
+        /// to change (for an infeasible DP).
+        hint: Option<InfeasibleHint>,
     },
     /// The plant cannot follow the cycle with its own controller.
     #[error(
@@ -59,8 +59,9 @@ pub enum Error {
         /// Allowed error, km/h.
         tolerance_kmh: f64,
     },
-    /// Writing an output file failed (nothing partial is left behind).
-    #[error("{path}: {message}")]
+    /// Writing (or reading back) an output file failed; nothing partial is
+    /// left behind.
+    #[error("{}: {message}", path.display())]
     Output {
         /// The output file.
         path: PathBuf,
@@ -76,21 +77,159 @@ pub enum Error {
 }
 
 impl Error {
-    /// Shorthand for [`Error::Case`].
-    pub fn case(plant: &str, case: &str, source: capsimo_dp::DpError, hint: String) -> Self {
-        Error::Case {
-            plant: plant.to_string(),
-            case: case.to_string(),
-            error: source,
-            hint,
-        }
-    }
-
-    /// Shorthand for [`Error::Study`].
-    pub fn study(path: &Path, message: impl Into<String>) -> Self {
-        Error::Study {
+    /// Shorthand for [`Error::Output`].
+    pub fn output(path: &Path, message: impl Into<String>) -> Self {
+        Error::Output {
             path: path.to_path_buf(),
             message: message.into(),
         }
     }
+
+    /// The plant error inside this error, if a plant failed (directly, during
+    /// map generation or in the replay).
+    pub fn plant_error(&self) -> Option<&capsimo_plant::PlantError> {
+        use capsimo_qsmodel::QsError;
+        match self {
+            Error::Plant(p) => Some(p),
+            Error::Maps(QsError::Plant(p) | QsError::PlantAt { source: p, .. }) => Some(p),
+            _ => None,
+        }
+    }
+}
+
+/// A study (file or dict) that cannot be used: which file, and what is wrong
+/// where.
+#[derive(Debug, thiserror::Error)]
+#[error("{}: {problem}", file.display())]
+pub struct StudyError {
+    /// The study file (for a dict, `<base_dir>/<dict>`).
+    pub file: PathBuf,
+    /// What is wrong.
+    pub problem: StudyProblem,
+}
+
+/// What is wrong with a study.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum StudyProblem {
+    /// The file cannot be read.
+    #[error("cannot read: {cause}")]
+    Unreadable {
+        /// The operating system's message.
+        cause: String,
+    },
+    /// The TOML does not parse or does not fit the schema (unknown or
+    /// missing keys, wrong types): where, and the parser's message.
+    #[error(transparent)]
+    Toml(TomlProblem),
+    /// A value out of range: `key = value: expected …`.
+    #[error("{key} = {value}: expected {expected}")]
+    Invalid {
+        /// The key with its table, e.g. `dp.soc_points` or `case "cold" t0_c`.
+        key: String,
+        /// The value as written.
+        value: String,
+        /// What was expected.
+        expected: String,
+    },
+    /// Something else about one key (a plant without a file, an unknown
+    /// Python plant, a file a key names that cannot be read, …).
+    #[error("{key}: {message}")]
+    Key {
+        /// The key (or entry) concerned, e.g. `plant "mild"` or `plants`.
+        key: String,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+impl StudyError {
+    /// The error of `file` with `problem`.
+    pub fn new(file: &Path, problem: StudyProblem) -> Self {
+        StudyError {
+            file: file.to_path_buf(),
+            problem,
+        }
+    }
+
+    /// A value out of range in `file`.
+    pub fn invalid(
+        file: &Path,
+        key: impl Into<String>,
+        value: impl ToString,
+        expected: impl Into<String>,
+    ) -> Self {
+        StudyError::new(
+            file,
+            StudyProblem::Invalid {
+                key: key.into(),
+                value: value.to_string(),
+                expected: expected.into(),
+            },
+        )
+    }
+
+    /// Another problem with one key of `file`.
+    pub fn key(file: &Path, key: impl Into<String>, message: impl Into<String>) -> Self {
+        StudyError::new(
+            file,
+            StudyProblem::Key {
+                key: key.into(),
+                message: message.into(),
+            },
+        )
+    }
+}
+
+/// What an infeasible DP means for the study: the sample and time of the
+/// stage that failed, and the keys that set the constraint.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum InfeasibleHint {
+    /// The charge-sustaining window cannot be met.
+    #[error("stage {stage} is sample {sample} (t = {t_s:.1} s): the charge-sustaining window |soc(N) - soc_final| <= criterion.final_soc_tolerance = {tolerance} around {soc_target} cannot be met on a soc grid of step {soc_step:.4} (dp.soc_points = {soc_points}); widen the tolerance or refine the grid")]
+    FinalWindow {
+        /// DP stage.
+        stage: usize,
+        /// Sample (interval) of the stage.
+        sample: usize,
+        /// Its time, s.
+        t_s: f64,
+        /// `criterion.final_soc_tolerance`, 1.
+        tolerance: f64,
+        /// The target final soc, 1.
+        soc_target: f64,
+        /// Step of the soc grid, 1.
+        soc_step: f64,
+        /// `dp.soc_points`.
+        soc_points: usize,
+    },
+    /// No control meets the demand.
+    #[error("stage {stage} is sample {sample} (t = {t_s:.1} s): no gear, engine state and torque split meets the demand there within the maps' operating regions and the DP grid (dp.soc_min = {soc_min}, dp.soc_max = {soc_max}, dp.coolant_min_c = {coolant_min_c}, dp.coolant_max_c = {coolant_max_c})")]
+    NoControl {
+        /// DP stage.
+        stage: usize,
+        /// Sample (interval) of the stage.
+        sample: usize,
+        /// Its time, s.
+        t_s: f64,
+        /// `dp.soc_min`, 1.
+        soc_min: f64,
+        /// `dp.soc_max`, 1.
+        soc_max: f64,
+        /// `dp.coolant_min_c`, °C.
+        coolant_min_c: f64,
+        /// `dp.coolant_max_c`, °C.
+        coolant_max_c: f64,
+    },
+    /// Only penalised states remain.
+    #[error("stage {stage} is sample {sample} (t = {t_s:.1} s)")]
+    Penalty {
+        /// DP stage.
+        stage: usize,
+        /// Sample (interval) of the stage.
+        sample: usize,
+        /// Its time, s.
+        t_s: f64,
+    },
 }

@@ -9,7 +9,9 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
-use crate::error::Error;
+pub use capsimo_hev::{Criterion, DpSettings};
+
+use crate::error::{StudyError, StudyProblem};
 
 /// A whole study, as written in its TOML file.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
@@ -35,9 +37,9 @@ pub struct StudyFile {
     /// The optimisation criterion of eq. (6) (defaults of the paper's study).
     #[serde(default)]
     pub criterion: Criterion,
-    /// DP grids and solver settings.
+    /// DP grids and memory limit.
     #[serde(default)]
-    pub dp: DpGrids,
+    pub dp: DpSettings,
     /// Map-generation grids and tolerances (defaults suit the reference plants).
     #[serde(default)]
     pub maps: capsimo_qsmodel::MapGrids,
@@ -68,109 +70,6 @@ pub struct StudyPlant {
     /// Python (an object, not a file) may leave it out.
     #[serde(default)]
     pub file: Option<PathBuf>,
-}
-
-/// The criterion of the paper's eq. (6) and the charge-sustaining constraint
-/// (7): `ψ = c1·ṁ_f + c2·(max(soc − soc_max, 0) + max(soc_min − soc, 0))² +
-/// c3·|Δon| + c4·min(|Δγ|, 1)`, `J = Σ ψ·h + c5·(soc(N) − soc(0))²`.
-#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields, default)]
-pub struct Criterion {
-    /// c1: cost per kilogram of fuel, 1/kg (1000 makes the cost "grams").
-    pub c1_fuel_per_kg: f64,
-    /// c2: weight of the squared soc excursion outside the window, per second.
-    pub c2_soc_window: f64,
-    /// c3: cost of one engine start or stop, divided by h (cost·s⁻¹… applied as c3·h).
-    pub c3_engine_switch: f64,
-    /// c4: cost of one gear change, applied as c4·h.
-    pub c4_gear_shift: f64,
-    /// c5: weight of the squared terminal soc deviation `(soc(N) − soc(0))²`.
-    pub c5_terminal_soc: f64,
-    /// Lower edge of the soc window, fraction.
-    pub soc_min: f64,
-    /// Upper edge of the soc window, fraction.
-    pub soc_max: f64,
-    /// Initial soc, fraction (the paper: 0.5).
-    pub soc0: f64,
-    /// Hard charge-sustaining tolerance: |soc(N) − soc_final| must not exceed it.
-    pub final_soc_tolerance: f64,
-    /// Target final soc, fraction (default: `soc0`, charge sustaining). Set
-    /// it to compare with a controller that ends elsewhere.
-    pub soc_final: Option<f64>,
-}
-
-impl Criterion {
-    /// The soc the trajectory must end at (within `final_soc_tolerance`).
-    pub fn soc_target(&self) -> f64 {
-        self.soc_final.unwrap_or(self.soc0)
-    }
-}
-
-impl Default for Criterion {
-    fn default() -> Self {
-        Criterion {
-            c1_fuel_per_kg: 1000.0,
-            c2_soc_window: 1.0e4,
-            c3_engine_switch: 0.5,
-            c4_gear_shift: 0.1,
-            c5_terminal_soc: 1.0e5,
-            soc_min: 0.4,
-            soc_max: 0.6,
-            soc0: 0.5,
-            final_soc_tolerance: 0.005,
-            soc_final: None,
-        }
-    }
-}
-
-/// DP grids and solver settings.
-#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields, default)]
-pub struct DpGrids {
-    /// Lowest soc of the grid, fraction.
-    pub soc_min: f64,
-    /// Highest soc of the grid, fraction.
-    pub soc_max: f64,
-    /// Number of soc grid points.
-    pub soc_points: usize,
-    /// Lowest coolant temperature of the grid, °C.
-    pub coolant_min_c: f64,
-    /// Highest coolant temperature of the grid, °C.
-    pub coolant_max_c: f64,
-    /// Number of coolant-temperature grid points.
-    pub coolant_points: usize,
-    /// Number of engine-torque values per state (between the map's bounds).
-    pub ice_torque_points: usize,
-    /// Number of EM2-force values per state (between the map's bounds).
-    pub em2_force_points: usize,
-    /// Number of shaft-speed values in series mode (neutral, engine on).
-    pub series_speed_points: usize,
-    /// Largest memory the DP may use, GiB (checked before allocating).
-    pub memory_limit_gib: f64,
-}
-
-impl DpGrids {
-    /// Spacing of the soc grid (soc_points ≥ 3 after validation).
-    pub fn soc_step(&self) -> f64 {
-        (self.soc_max - self.soc_min) / (self.soc_points.max(2) - 1) as f64
-    }
-}
-
-impl Default for DpGrids {
-    fn default() -> Self {
-        DpGrids {
-            soc_min: 0.3,
-            soc_max: 0.7,
-            soc_points: 81,
-            coolant_min_c: 20.0,
-            coolant_max_c: 110.0,
-            coolant_points: 10,
-            ice_torque_points: 15,
-            em2_force_points: 15,
-            series_speed_points: 6,
-            memory_limit_gib: 8.0,
-        }
-    }
 }
 
 /// One case: initial conditions and overrides of the criterion.
@@ -232,18 +131,37 @@ pub struct Study {
 }
 
 impl Study {
-    /// Reads, parses and validates a study file.
-    pub fn load(path: &Path) -> Result<Study, Error> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| Error::study(path, format!("cannot read: {e}")))?;
+    /// Reads, parses and validates a study file (its plant files must exist).
+    pub fn load(path: &Path) -> Result<Study, StudyError> {
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            StudyError::new(
+                path,
+                StudyProblem::Unreadable {
+                    cause: e.to_string(),
+                },
+            )
+        })?;
         Self::from_toml(&text, path)
     }
 
     /// Parses and validates study text; `path` names the source in errors and
-    /// anchors relative paths.
-    pub fn from_toml(text: &str, path: &Path) -> Result<Study, Error> {
-        let file: StudyFile = toml::from_str(text)
-            .map_err(|e| Error::study(path, capsimo_plant::error::toml_error_message(text, &e)))?;
+    /// anchors relative paths, against which the plant files must exist.
+    pub fn from_toml(text: &str, path: &Path) -> Result<Study, StudyError> {
+        let study = Self::parse(text, path)?;
+        study.check_plant_files()?;
+        Ok(study)
+    }
+
+    /// Parses and validates study text without looking at the file system
+    /// (e.g. the study stored in a results file, whose plant files may be
+    /// elsewhere).
+    pub fn parse(text: &str, path: &Path) -> Result<Study, StudyError> {
+        let file: StudyFile = toml::from_str(text).map_err(|e| {
+            StudyError::new(
+                path,
+                StudyProblem::Toml(capsimo_plant::error::TomlProblem::new(text, &e)),
+            )
+        })?;
         let study = Study {
             file,
             path: path.to_path_buf(),
@@ -286,21 +204,18 @@ impl Study {
         }
     }
 
-    /// Start times of the first `n` intervals of the resampled cycle, s.
-    pub fn cycle_times(&self, n: usize) -> Vec<f64> {
-        (0..n).map(|k| k as f64 * self.file.step_s).collect()
-    }
-
     /// The baseline as (plant index, case index).
-    pub fn baseline(&self) -> Result<(usize, usize), Error> {
+    pub fn baseline(&self) -> Result<(usize, usize), StudyError> {
         let Some(spec) = &self.file.baseline else {
             return Ok((0, 0));
         };
         let bad = || {
-            Error::study(
+            StudyError::invalid(
                 &self.path,
+                "baseline",
+                format!("\"{spec}\""),
                 format!(
-                    "baseline = \"{spec}\": expected \"plant/case\" naming one of the plants ({}) and cases ({})",
+                    "\"plant/case\" naming one of the plants ({}) and cases ({})",
                     self.file
                         .plants
                         .iter()
@@ -332,10 +247,32 @@ impl Study {
         Ok((p, c))
     }
 
-    fn validate(&self) -> Result<(), Error> {
+    /// Checks that every plant file named exists.
+    pub fn check_plant_files(&self) -> Result<(), StudyError> {
+        for plant in &self.file.plants {
+            let (Some(path), Some(file)) = (self.plant_path(plant), &plant.file) else {
+                continue;
+            };
+            if !path.is_file() {
+                return Err(StudyError::invalid(
+                    &self.path,
+                    format!("plant \"{}\" file", plant.name),
+                    format!("\"{}\"", file.display()),
+                    format!("an existing plant file (looked for {})", path.display()),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    fn validate(&self) -> Result<(), StudyError> {
         let f = &self.file;
         let err = |key: &str, value: String, expected: &str| {
-            Error::study(&self.path, format!("{key} = {value}: expected {expected}"))
+            StudyError::invalid(&self.path, key, value, expected)
+        };
+        // A setting of a table, with the table named in the key.
+        let in_table = |table: &str, e: capsimo_hev::InvalidSetting| {
+            StudyError::invalid(&self.path, format!("{table}.{}", e.key), e.value, e.expected)
         };
         if !(f.step_s.is_finite() && f.step_s > 0.0 && f.step_s <= 10.0) {
             return Err(err("step_s", f.step_s.to_string(), "a step in (0, 10] s"));
@@ -346,22 +283,8 @@ impl Study {
         if f.cases.is_empty() {
             return Err(err("case", "[]".into(), "at least one [[case]] table"));
         }
-        unique_names(f.plants.iter().map(|p| p.name.as_str()), "plant.name")
-            .map_err(|m| Error::study(&self.path, m))?;
-        unique_names(f.cases.iter().map(|c| c.name.as_str()), "case.name")
-            .map_err(|m| Error::study(&self.path, m))?;
-        for plant in &f.plants {
-            let (Some(path), Some(file)) = (self.plant_path(plant), &plant.file) else {
-                continue;
-            };
-            if !path.is_file() {
-                return Err(err(
-                    &format!("plant \"{}\" file", plant.name),
-                    format!("\"{}\"", file.display()),
-                    &format!("an existing plant file (looked for {})", path.display()),
-                ));
-            }
-        }
+        self.unique_names(f.plants.iter().map(|p| p.name.as_str()), "plant.name")?;
+        self.unique_names(f.cases.iter().map(|c| c.name.as_str()), "case.name")?;
         if !(f.max_speed_error_kmh.is_finite() && f.max_speed_error_kmh > 0.0) {
             return Err(err(
                 "max_speed_error_kmh",
@@ -371,25 +294,26 @@ impl Study {
         }
         f.maps
             .validate()
-            .map_err(|e| Error::study(&self.path, format!("[maps]: {e}")))?;
-        check_criterion(&f.criterion, "criterion").map_err(|m| Error::study(&self.path, m))?;
+            .map_err(|e| StudyError::key(&self.path, "[maps]", e.to_string()))?;
+        f.criterion
+            .validate()
+            .map_err(|e| in_table("criterion", e))?;
         for case in &f.cases {
+            let table = format!("case \"{}\"", case.name);
             if !(case.t0_c.is_finite() && (-40.0..=130.0).contains(&case.t0_c)) {
                 return Err(err(
-                    &format!("case \"{}\" t0_c", case.name),
+                    &format!("{table} t0_c"),
                     case.t0_c.to_string(),
                     "a coolant temperature in -40..=130 degC",
                 ));
             }
-            check_criterion(
-                &case.criterion(&f.criterion),
-                &format!("case \"{}\"", case.name),
-            )
-            .map_err(|m| Error::study(&self.path, m))?;
+            case.criterion(&f.criterion)
+                .validate()
+                .map_err(|e| in_table(&table, e))?;
             let d = &f.dp;
             if case.t0_c < d.coolant_min_c || case.t0_c > d.coolant_max_c {
                 return Err(err(
-                    &format!("case \"{}\" t0_c", case.name),
+                    &format!("{table} t0_c"),
                     case.t0_c.to_string(),
                     &format!(
                         "a temperature inside the DP grid dp.coolant_min_c..dp.coolant_max_c = {}..{} degC",
@@ -398,129 +322,43 @@ impl Study {
                 ));
             }
         }
-        check_dp(&f.dp, &f.criterion).map_err(|m| Error::study(&self.path, m))?;
+        f.dp.validate().map_err(|e| in_table("dp", e))?;
+        f.dp.check_socs_on_grid(&f.criterion)
+            .map_err(|e| in_table("criterion", e))?;
         for case in &f.cases {
-            check_socs_in_grid(
-                &f.dp,
-                &case.criterion(&f.criterion),
-                &format!("case \"{}\"", case.name),
-            )
-            .map_err(|m| Error::study(&self.path, m))?;
+            f.dp.check_socs_on_grid(&case.criterion(&f.criterion))
+                .map_err(|e| in_table(&format!("case \"{}\"", case.name), e))?;
         }
         self.baseline()?;
         Ok(())
     }
-}
 
-fn unique_names<'a>(names: impl Iterator<Item = &'a str>, key: &str) -> Result<(), String> {
-    let mut seen = std::collections::BTreeSet::new();
-    for name in names {
-        if name.is_empty() || name.contains('/') {
-            return Err(format!(
-                "{key} = \"{name}\": expected a non-empty name without '/'"
-            ));
+    fn unique_names<'a>(
+        &self,
+        names: impl Iterator<Item = &'a str>,
+        key: &str,
+    ) -> Result<(), StudyError> {
+        let mut seen = std::collections::BTreeSet::new();
+        for name in names {
+            if name.is_empty() || name.contains('/') {
+                return Err(StudyError::invalid(
+                    &self.path,
+                    key,
+                    format!("\"{name}\""),
+                    "a non-empty name without '/'",
+                ));
+            }
+            if !seen.insert(name) {
+                return Err(StudyError::invalid(
+                    &self.path,
+                    key,
+                    format!("\"{name}\""),
+                    "unique names, this one is repeated",
+                ));
+            }
         }
-        if !seen.insert(name) {
-            return Err(format!(
-                "{key} = \"{name}\": expected unique names, this one is repeated"
-            ));
-        }
+        Ok(())
     }
-    Ok(())
-}
-
-fn check_criterion(c: &Criterion, table: &str) -> Result<(), String> {
-    let weights = [
-        ("c1_fuel_per_kg", c.c1_fuel_per_kg),
-        ("c2_soc_window", c.c2_soc_window),
-        ("c3_engine_switch", c.c3_engine_switch),
-        ("c4_gear_shift", c.c4_gear_shift),
-        ("c5_terminal_soc", c.c5_terminal_soc),
-    ];
-    for (key, value) in weights {
-        if !(value.is_finite() && value >= 0.0) {
-            return Err(format!(
-                "{table}.{key} = {value}: expected a finite weight >= 0"
-            ));
-        }
-    }
-    if c.c1_fuel_per_kg <= 0.0 {
-        return Err(format!(
-            "{table}.c1_fuel_per_kg = {}: expected a fuel weight > 0",
-            c.c1_fuel_per_kg
-        ));
-    }
-    if !(0.0 < c.soc_min && c.soc_min < c.soc_max && c.soc_max < 1.0) {
-        return Err(format!(
-            "{table}.soc_min, soc_max = {}, {}: expected 0 < soc_min < soc_max < 1",
-            c.soc_min, c.soc_max
-        ));
-    }
-    if !(c.soc0 > 0.0 && c.soc0 < 1.0) {
-        return Err(format!(
-            "{table}.soc0 = {}: expected an initial soc in (0, 1)",
-            c.soc0
-        ));
-    }
-    if !(c.final_soc_tolerance.is_finite() && c.final_soc_tolerance > 0.0) {
-        return Err(format!(
-            "{table}.final_soc_tolerance = {}: expected a tolerance > 0",
-            c.final_soc_tolerance
-        ));
-    }
-    Ok(())
-}
-
-/// The initial and target final soc of `c` (the study's criterion or a
-/// case's, named `table`) lie inside the DP's soc grid.
-fn check_socs_in_grid(d: &DpGrids, c: &Criterion, table: &str) -> Result<(), String> {
-    for (key, value) in [("soc0", Some(c.soc0)), ("soc_final", c.soc_final)] {
-        if let Some(v) = value
-            && !(v >= d.soc_min && v <= d.soc_max)
-        {
-            return Err(format!(
-                "{table}.{key} = {v}: expected inside the DP grid {}..{}",
-                d.soc_min, d.soc_max
-            ));
-        }
-    }
-    Ok(())
-}
-
-fn check_dp(d: &DpGrids, c: &Criterion) -> Result<(), String> {
-    if !(0.0 <= d.soc_min && d.soc_min < d.soc_max && d.soc_max <= 1.0) {
-        return Err(format!(
-            "dp.soc_min, soc_max = {}, {}: expected 0 <= soc_min < soc_max <= 1",
-            d.soc_min, d.soc_max
-        ));
-    }
-    check_socs_in_grid(d, c, "criterion")?;
-    if !(d.coolant_min_c < d.coolant_max_c && d.coolant_min_c >= -40.0 && d.coolant_max_c <= 130.0)
-    {
-        return Err(format!(
-            "dp.coolant_min_c, coolant_max_c = {}, {}: expected -40 <= min < max <= 130 degC",
-            d.coolant_min_c, d.coolant_max_c
-        ));
-    }
-    let counts = [
-        ("soc_points", d.soc_points, 3, 2001),
-        ("coolant_points", d.coolant_points, 2, 101),
-        ("ice_torque_points", d.ice_torque_points, 2, 401),
-        ("em2_force_points", d.em2_force_points, 2, 401),
-        ("series_speed_points", d.series_speed_points, 1, 101),
-    ];
-    for (key, value, lo, hi) in counts {
-        if !(lo..=hi).contains(&value) {
-            return Err(format!("dp.{key} = {value}: expected {lo}..={hi} points"));
-        }
-    }
-    if !(d.memory_limit_gib.is_finite() && d.memory_limit_gib > 0.0) {
-        return Err(format!(
-            "dp.memory_limit_gib = {}: expected a limit > 0 GiB",
-            d.memory_limit_gib
-        ));
-    }
-    Ok(())
 }
 
 #[cfg(test)]
@@ -560,7 +398,7 @@ c3_engine_switch = 0.0
 c4_gear_shift = 0.0
 "#;
 
-    fn load(text: &str) -> Result<Study, Error> {
+    fn load(text: &str) -> Result<Study, StudyError> {
         let dir = tempfile::tempdir().unwrap();
         write(dir.path(), "a.toml", "");
         let path = write(dir.path(), "study.toml", text);

@@ -1,89 +1,31 @@
-//! Reading a results file written by `capsimo::results::write_hdf5` (the
-//! layout is documented there) back into Rust values.
+//! Reading a results file written by [`super::write_hdf5`] (the layout is in
+//! the [module docs](super)) back into the [`StudyResults`] a run produces.
 
 use std::path::{Path, PathBuf};
 
-use hdf5::types::VarLenUnicode;
-
-use crate::Error;
-use crate::pipeline::{CaseResult, Trajectory};
-use crate::study::StudyFile;
-use crate::verify::{Replay, ReplayTrace};
+use capsimo_files::h5::{read_attr, read_series, read_str_attr};
+use capsimo_hev::{Demand, PowertrainTrajectory};
+use capsimo_plant::{Cycle, PlantInfo};
 use capsimo_qsmodel::MapSet;
 
-/// One plant of a results file (`/plants/<plant>`).
-pub struct LoadedPlant {
-    /// Name in the study.
-    pub name: String,
-    /// The plant's parameter file, as written.
-    pub file: String,
-    /// Forward gears.
-    pub gears: u64,
-    /// Whether the plant has an EM2.
-    pub has_em2: bool,
-    /// Vehicle mass, kg.
-    pub mass_kg: f64,
-    /// Fuel density, kg/m³.
-    pub fuel_density_kg_per_m3: f64,
-    /// Fuel of the plant's own controller on the cycle, g.
-    pub own_controller_fuel_g: f64,
-    /// Map generation wall time, s (0 when cached).
-    pub maps_wall_s: f64,
-    /// Whether the maps came from the cache.
-    pub maps_cached: bool,
-    /// The map cache file.
-    pub maps_file: String,
-    /// Demand: t (s), v_veh (m/s), f_veh (N) per sample; v_interval (m/s),
-    /// f_interval (N) per interval.
-    pub demand: [Vec<f64>; 5],
-    /// The QS maps.
-    pub maps: MapSet,
-}
-
-/// A results file read back ([`read_hdf5`]).
-pub struct LoadedResults {
-    /// The file read.
-    pub path: PathBuf,
-    /// The study's name.
-    pub study_name: String,
-    /// The study file's text.
-    pub study_toml: String,
-    /// Version of the capsimo that wrote the file.
-    pub capsimo_version: String,
-    /// Wall time of the run, s.
-    pub wall_s: f64,
-    /// The cycle's name.
-    pub cycle_name: String,
-    /// The cycle: t (s), v_dem (m/s), grade (1).
-    pub cycle: [Vec<f64>; 3],
-    /// Per plant, in study order.
-    pub plants: Vec<LoadedPlant>,
-    /// Per (plant, case), plant-major in study order. Fields a results file
-    /// does not store (the replay's speed error, the DP's evaluation rate)
-    /// are NaN.
-    pub cases: Vec<CaseResult>,
-}
-
-fn s(loc: &hdf5::Location, name: &str) -> hdf5::Result<String> {
-    let v: VarLenUnicode = loc.attr(name)?.read_scalar()?;
-    Ok(v.as_str().to_string())
-}
-
-fn f(loc: &hdf5::Location, name: &str) -> hdf5::Result<f64> {
-    loc.attr(name)?.read_scalar()
-}
+use super::{
+    CaseResult, DemandRun, FORMAT, FORMAT_VERSION, PlantResults, Replay, ReplayTrace,
+    StudyResults,
+};
+use crate::Error;
+use crate::study::Study;
 
 /// An attribute that older results files lack: NaN when missing.
 fn f_or_nan(loc: &hdf5::Location, name: &str) -> f64 {
-    f(loc, name).unwrap_or(f64::NAN)
+    read_attr(loc, name).unwrap_or(f64::NAN)
 }
 
-fn u(loc: &hdf5::Location, name: &str) -> hdf5::Result<u64> {
-    loc.attr(name)?.read_scalar()
+fn flag(loc: &hdf5::Location, name: &str) -> hdf5::Result<bool> {
+    Ok(read_attr::<u64>(loc, name)? != 0)
 }
 
 fn v(g: &hdf5::Group, name: &str) -> hdf5::Result<Vec<f64>> {
-    g.dataset(name)?.read_raw()
+    read_series(g, name)
 }
 
 /// Member names in the study's order (names missing from the study last).
@@ -97,143 +39,160 @@ fn ordered(members: Vec<String>, order: &[String]) -> Vec<String> {
     out
 }
 
-/// Reads a results file.
-pub fn read_hdf5(path: &Path) -> Result<LoadedResults, Error> {
-    let fail = |message: String| Error::Output {
-        path: path.to_path_buf(),
-        message,
-    };
-    read(path).map_err(|e| fail(e.to_string()))
+/// Reads a results file. Fields a results file does not store (a Python
+/// plant's file, facts of older files) are empty, NaN or false.
+pub fn read_hdf5(path: &Path) -> Result<StudyResults, Error> {
+    read(path).map_err(|e| Error::output(path, e))
 }
 
-fn read(path: &Path) -> hdf5::Result<LoadedResults> {
-    let file = hdf5::File::open(path)?;
-    let format = s(&file, "format").unwrap_or_default();
-    let version = u(&file, "format_version").unwrap_or(0);
-    if format != super::FORMAT || version != u64::from(super::FORMAT_VERSION) {
+fn read(path: &Path) -> Result<StudyResults, String> {
+    let file = hdf5::File::open(path).map_err(|e| e.to_string())?;
+    let format: String = read_str_attr(&file, "format").unwrap_or_default();
+    let version: u64 = read_attr(&file, "format_version").unwrap_or(0);
+    if format != FORMAT || version != u64::from(FORMAT_VERSION) {
         return Err(format!(
-            "not a capsimo results file (format `{format}` version {version}; expected `{}` version {})",
-            super::FORMAT,
-            super::FORMAT_VERSION
-        )
-        .into());
+            "not a capsimo results file (format `{format}` version {version}; expected `{FORMAT}` version {FORMAT_VERSION})"
+        ));
     }
-    let study_toml = s(&file, "study_toml")?;
-    let study: Option<StudyFile> = toml::from_str(&study_toml).ok();
-    let plant_order: Vec<String> = study
-        .as_ref()
-        .map(|s| s.plants.iter().map(|p| p.name.clone()).collect())
-        .unwrap_or_default();
-    let case_order: Vec<String> = study
-        .as_ref()
-        .map(|s| s.cases.iter().map(|c| c.name.clone()).collect())
-        .unwrap_or_default();
-    let cycle = file.group("cycle")?;
-    let mut out = LoadedResults {
-        path: path.to_path_buf(),
-        study_name: s(&file, "study_name")?,
-        study_toml,
-        capsimo_version: s(&file, "capsimo_version")?,
-        wall_s: f(&file, "wall_s")?,
-        cycle_name: s(&cycle, "name")?,
-        cycle: [v(&cycle, "t")?, v(&cycle, "v_dem")?, v(&cycle, "grade")?],
-        plants: Vec::new(),
-        cases: Vec::new(),
-    };
-    let plants = file.group("plants")?;
-    for name in ordered(plants.member_names()?, &plant_order) {
-        let g = plants.group(&name)?;
-        let d = g.group("demand")?;
-        let maps = MapSet::read_from_group(&g.group("maps")?)
-            .map_err(|e| hdf5::Error::from(e.to_string()))?;
-        out.plants.push(LoadedPlant {
-            file: s(&g, "file")?,
-            gears: u(&g, "gears")?,
-            has_em2: u(&g, "has_em2")? != 0,
-            mass_kg: f(&g, "mass_kg")?,
-            fuel_density_kg_per_m3: f(&g, "fuel_density")?,
-            own_controller_fuel_g: f(&g, "own_controller_fuel_g")?,
-            maps_wall_s: f(&g, "maps_wall_s")?,
-            maps_cached: u(&g, "maps_cached")? != 0,
-            maps_file: s(&g, "maps_file")?,
-            demand: [
-                v(&d, "t")?,
-                v(&d, "v_veh")?,
-                v(&d, "f_veh")?,
-                v(&d, "v_interval")?,
-                v(&d, "f_interval")?,
-            ],
-            maps,
-            name,
-        });
+    let study_toml = read_str_attr(&file, "study_toml").map_err(|e| e.to_string())?;
+    // The study as it was run; its plant files need not exist here.
+    let study = Study::parse(&study_toml, path)
+        .map_err(|e| format!("the stored study is invalid: {}", e.problem))?;
+    read_contents(&file, study).map_err(|e| e.to_string())
+}
+
+fn read_contents(file: &hdf5::File, study: Study) -> hdf5::Result<StudyResults> {
+    let cycle_group = file.group("cycle")?;
+    let cycle = Cycle::new(
+        &read_str_attr(&cycle_group, "name")?,
+        v(&cycle_group, "t")?,
+        v(&cycle_group, "v_dem")?,
+        v(&cycle_group, "grade")?,
+    )
+    .map_err(|e| hdf5::Error::from(e.to_string()))?;
+    let h_s = study.file.step_s;
+    let plant_order: Vec<String> = study.file.plants.iter().map(|p| p.name.clone()).collect();
+    let case_order: Vec<String> = study.file.cases.iter().map(|c| c.name.clone()).collect();
+    let plants_group = file.group("plants")?;
+    let mut plants = Vec::new();
+    for name in ordered(plants_group.member_names()?, &plant_order) {
+        plants.push(read_plant(&plants_group.group(&name)?, name, h_s)?);
     }
-    let cases = file.group("cases")?;
-    let plant_names: Vec<String> = out.plants.iter().map(|p| p.name.clone()).collect();
-    for plant in ordered(cases.member_names()?, &plant_names) {
-        let pg = cases.group(&plant)?;
+    let cases_group = file.group("cases")?;
+    let plant_names: Vec<String> = plants.iter().map(|p| p.name.clone()).collect();
+    let mut cases = Vec::new();
+    for plant in ordered(cases_group.member_names()?, &plant_names) {
+        let pg = cases_group.group(&plant)?;
         for case in ordered(pg.member_names()?, &case_order) {
-            let g = pg.group(&case)?;
-            let trajectory = Trajectory {
-                t_s: v(&g, "t")?,
-                v_mps: v(&g, "v_veh")?,
-                f_veh_n: v(&g, "f_veh")?,
-                soc: v(&g, "soc")?,
-                coolant_c: v(&g, "coolant_temp")?,
-                gear: g.dataset("gear")?.read_raw()?,
-                engine_on: g
-                    .dataset("engine_on")?
-                    .read_raw::<u8>()?
-                    .into_iter()
-                    .map(|b| b != 0)
-                    .collect(),
-                tau_ice_nm: v(&g, "tau_ice")?,
-                tau_em1_nm: v(&g, "tau_em1")?,
-                tau_s_nm: v(&g, "tau_s")?,
-                omega_s_rad_s: v(&g, "omega_s")?,
-                f_em2_n: v(&g, "f_em2")?,
-                f_trn_n: v(&g, "f_trn")?,
-                f_brk_n: v(&g, "f_brk")?,
-                fuel_kg_s: v(&g, "fuel_flow")?,
-            };
-            let soc_final = f(&g, "soc_final")?;
-            let verify_soc_final = f(&g, "verify_soc_final")?;
-            out.cases.push(CaseResult {
-                plant: plant.clone(),
-                case: case.clone(),
-                t0_c: f(&g, "t0_c")?,
-                fuel_g: f(&g, "fuel_g")?,
-                fuel_l_per_100km: f(&g, "fuel_l_per_100km")?,
-                normalized: f(&g, "normalized")?,
-                soc_final,
-                engine_starts: u(&g, "engine_starts")? as usize,
-                gear_shifts: u(&g, "gear_shifts")? as usize,
-                cost: f(&g, "cost")?,
-                soc_value_g: f_or_nan(&g, "soc_value_g"),
-                verify: Replay {
-                    fuel_g: f(&g, "verify_fuel_g")?,
-                    soc_final: verify_soc_final,
-                    discrepancy_pct: f(&g, "verify_discrepancy_pct")?,
-                    soc_difference: verify_soc_final - soc_final,
-                    fuel_soc_corrected_g: f_or_nan(&g, "verify_fuel_soc_corrected_g"),
-                    corrected_discrepancy_pct: f_or_nan(&g, "verify_corrected_discrepancy_pct"),
-                    max_speed_error_kmh: f64::NAN,
-                    split_forced: u(&g, "verify_split_forced")? != 0,
-                    trace: match g.group("verify") {
-                        Ok(t) => ReplayTrace {
-                            soc: v(&t, "soc")?,
-                            coolant_temp_c: v(&t, "coolant_temp")?,
-                            fuel_g: v(&t, "fuel")?,
-                            v_veh_mps: v(&t, "v_veh")?,
-                        },
-                        Err(_) => ReplayTrace::default(),
-                    },
-                },
-                dp_wall_s: f(&g, "dp_wall_s")?,
-                dp_memory_bytes: u(&g, "dp_memory_bytes")?,
-                dp_evaluations_per_s: f64::NAN,
-                trajectory,
-            });
+            cases.push(read_case(&pg.group(&case)?, &plant, case)?);
         }
     }
-    Ok(out)
+    Ok(StudyResults {
+        capsimo_version: read_str_attr(file, "capsimo_version")?,
+        wall_s: read_attr(file, "wall_s")?,
+        study,
+        cycle,
+        plants,
+        cases,
+    })
+}
+
+fn read_plant(g: &hdf5::Group, name: String, h_s: f64) -> hdf5::Result<PlantResults> {
+    let d = g.group("demand")?;
+    let maps =
+        MapSet::read_from_group(&g.group("maps")?).map_err(|e| hdf5::Error::from(e.to_string()))?;
+    let gears: u64 = read_attr(g, "gears")?;
+    Ok(PlantResults {
+        file: PathBuf::from(read_str_attr(g, "file")?),
+        info: PlantInfo {
+            name: maps.info.plant_name.clone(),
+            gears: u8::try_from(gears).map_err(|e| hdf5::Error::from(e.to_string()))?,
+            has_em2: flag(g, "has_em2")?,
+            split_commands: flag(g, "split_commands").unwrap_or(false),
+            mass_kg: read_attr(g, "mass_kg")?,
+            fuel_lhv_j_per_kg: f_or_nan(g, "fuel_lhv"),
+            fuel_density_kg_per_m3: read_attr(g, "fuel_density")?,
+        },
+        demand: DemandRun {
+            demand: Demand {
+                v_mps: v(&d, "v_interval")?,
+                f_n: v(&d, "f_interval")?,
+                h_s,
+            },
+            v_samples_mps: v(&d, "v_veh")?,
+            f_samples_n: v(&d, "f_veh")?,
+            own_controller_fuel_g: read_attr(g, "own_controller_fuel_g")?,
+            max_speed_error_kmh: f_or_nan(g, "demand_max_speed_error_kmh"),
+        },
+        maps,
+        maps_file: PathBuf::from(read_str_attr(g, "maps_file")?),
+        maps_cached: flag(g, "maps_cached")?,
+        maps_wall_s: read_attr(g, "maps_wall_s")?,
+        name,
+    })
+}
+
+fn read_trajectory(g: &hdf5::Group) -> hdf5::Result<PowertrainTrajectory> {
+    Ok(PowertrainTrajectory {
+        t_s: v(g, "t")?,
+        v_mps: v(g, "v_veh")?,
+        f_veh_n: v(g, "f_veh")?,
+        soc: v(g, "soc")?,
+        coolant_temp_c: v(g, "coolant_temp")?,
+        gear: read_series(g, "gear")?,
+        engine_on: read_series::<u8>(g, "engine_on")?
+            .into_iter()
+            .map(|b| b != 0)
+            .collect(),
+        tau_ice_nm: v(g, "tau_ice")?,
+        tau_em1_nm: v(g, "tau_em1")?,
+        tau_s_nm: v(g, "tau_s")?,
+        omega_s_rad_s: v(g, "omega_s")?,
+        f_em2_n: v(g, "f_em2")?,
+        f_trn_n: v(g, "f_trn")?,
+        f_brk_n: v(g, "f_brk")?,
+        fuel_kg_s: v(g, "fuel_flow")?,
+    })
+}
+
+fn read_case(g: &hdf5::Group, plant: &str, case: String) -> hdf5::Result<CaseResult> {
+    let soc_final: f64 = read_attr(g, "soc_final")?;
+    let verify_soc_final: f64 = read_attr(g, "verify_soc_final")?;
+    let trace = match g.group("verify") {
+        Ok(t) => ReplayTrace {
+            soc: v(&t, "soc")?,
+            coolant_temp_c: v(&t, "coolant_temp")?,
+            fuel_g: v(&t, "fuel")?,
+            v_veh_mps: v(&t, "v_veh")?,
+        },
+        Err(_) => ReplayTrace::default(),
+    };
+    Ok(CaseResult {
+        plant: plant.to_string(),
+        t0_c: read_attr(g, "t0_c")?,
+        fuel_g: read_attr(g, "fuel_g")?,
+        fuel_l_per_100km: read_attr(g, "fuel_l_per_100km")?,
+        normalized: read_attr(g, "normalized")?,
+        soc_final,
+        engine_starts: read_attr::<u64>(g, "engine_starts")? as usize,
+        gear_shifts: read_attr::<u64>(g, "gear_shifts")? as usize,
+        cost: read_attr(g, "cost")?,
+        soc_value_g: f_or_nan(g, "soc_value_g"),
+        verify: Replay {
+            fuel_g: read_attr(g, "verify_fuel_g")?,
+            soc_final: verify_soc_final,
+            discrepancy_pct: read_attr(g, "verify_discrepancy_pct")?,
+            soc_difference: verify_soc_final - soc_final,
+            fuel_soc_corrected_g: f_or_nan(g, "verify_fuel_soc_corrected_g"),
+            corrected_discrepancy_pct: f_or_nan(g, "verify_corrected_discrepancy_pct"),
+            max_speed_error_kmh: f_or_nan(g, "verify_max_speed_error_kmh"),
+            split_forced: flag(g, "verify_split_forced")?,
+            trace,
+        },
+        dp_wall_s: read_attr(g, "dp_wall_s")?,
+        dp_memory_bytes: read_attr(g, "dp_memory_bytes")?,
+        dp_evaluations_per_s: f_or_nan(g, "dp_evaluations_per_s"),
+        trajectory: read_trajectory(g)?,
+        case,
+    })
 }

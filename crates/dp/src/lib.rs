@@ -8,7 +8,7 @@
 //!
 //! ## A tour
 //!
-//! * A [`StateSpace`] holds any number of continuous dimensions ([`Axis`]:
+//! * A [`StateSpace`] holds any number of continuous dimensions ([`ContinuousAxis`]:
 //!   regular grids, multilinear interpolation of the cost-to-go) and discrete
 //!   dimensions ([`DiscreteAxis`]: exact, never interpolated — gear, engine
 //!   on/off).
@@ -62,7 +62,7 @@
 //!
 //! # fn main() -> Result<(), DpError> {
 //! let store = Store {
-//!     space: StateSpace::new(vec![Axis::new("stock", 0.0, 10.0, 11)?], vec![])?,
+//!     space: StateSpace::new(vec![ContinuousAxis::new("stock", 0.0, 10.0, 11)?], vec![])?,
 //!     price: vec![3.0, 1.0, 2.0, 1.0],
 //! };
 //! let solver = Solver::builder().build()?;
@@ -87,4 +87,4 @@ pub use settings::{
     Boundary, ForwardMode, NoObserver, Observer, OutOfGrid, Settings, SolverBuilder,
 };
 pub use solver::{MemoryEstimate, SolveStats, Solver, Trajectory, ValueFunction};
-pub use space::{Axis, DiscreteAxis, FinalSet, FinalViolation, Point, State, StateSpace};
+pub use space::{ContinuousAxis, DiscreteAxis, FinalSet, FinalViolation, Point, State, StateSpace};

@@ -143,12 +143,28 @@ impl Solver {
     /// cost-to-go of every stage (f64), the level set (f64, level-set mode),
     /// the policy (u16 or u32) and per-stage buffers.
     pub fn estimate_memory<P: Problem>(&self, problem: &P) -> MemoryEstimate {
-        let space = problem.state_space();
-        let n = problem.stages() as u64;
+        self.estimate_memory_for(
+            problem.state_space(),
+            problem.stages(),
+            problem.control_count(),
+        )
+    }
+
+    /// [`Solver::estimate_memory`] from the sizes alone: a problem's state
+    /// space, its number of stages and its control-id bound
+    /// ([`Problem::control_count`]) — e.g. to refuse a grid before the
+    /// problem's data exist.
+    pub fn estimate_memory_for(
+        &self,
+        space: &StateSpace,
+        stages: usize,
+        control_count: u32,
+    ) -> MemoryEstimate {
+        let n = stages as u64;
         let s = space.num_states().map_or(u64::MAX, |s| s as u64);
         let per_state = 8 // values
             + if self.settings.boundary == Boundary::LevelSet { 8 } else { 0 }
-            + if problem.control_count() <= u32::from(u16::MAX) { 2 } else { 4 };
+            + if control_count <= u32::from(u16::MAX) { 2 } else { 4 };
         let bytes = s
             .saturating_mul(n.saturating_add(1))
             .saturating_mul(per_state)

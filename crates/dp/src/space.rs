@@ -13,14 +13,14 @@ pub(crate) const SNAP: f64 = 1e-9;
 /// linearly between the points; values outside `[min, max]` are outside the
 /// state space (see [`OutOfGrid`](crate::OutOfGrid)).
 #[derive(Debug, Clone, PartialEq)]
-pub struct Axis {
+pub struct ContinuousAxis {
     name: String,
     min: f64,
     max: f64,
     n: usize,
 }
 
-impl Axis {
+impl ContinuousAxis {
     /// A regular grid `linspace(min, max, n)`; needs `n >= 2`, finite
     /// `min < max`.
     pub fn new(name: impl Into<String>, min: f64, max: f64, n: usize) -> Result<Self, DpError> {
@@ -110,20 +110,20 @@ impl DiscreteAxis {
     }
 }
 
-/// The state space: any number of continuous [`Axis`] dimensions and any
+/// The state space: any number of continuous [`ContinuousAxis`] dimensions and any
 /// number of [`DiscreteAxis`] dimensions (at least one dimension in all).
 ///
 /// Grid points are numbered with the discrete dimensions outermost and the
 /// last continuous dimension fastest; [`State::flat_index`] gives this number.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StateSpace {
-    continuous: Vec<Axis>,
+    continuous: Vec<ContinuousAxis>,
     discrete: Vec<DiscreteAxis>,
 }
 
 impl StateSpace {
     /// A state space from its continuous and discrete dimensions.
-    pub fn new(continuous: Vec<Axis>, discrete: Vec<DiscreteAxis>) -> Result<Self, DpError> {
+    pub fn new(continuous: Vec<ContinuousAxis>, discrete: Vec<DiscreteAxis>) -> Result<Self, DpError> {
         if continuous.is_empty() && discrete.is_empty() {
             return Err(DpError::InvalidGrid {
                 dim: "<none>".into(),
@@ -142,7 +142,7 @@ impl StateSpace {
         })
     }
     /// The continuous dimensions.
-    pub fn continuous(&self) -> &[Axis] {
+    pub fn continuous(&self) -> &[ContinuousAxis] {
         &self.continuous
     }
     /// The discrete dimensions.
@@ -154,7 +154,7 @@ impl StateSpace {
     pub fn num_states(&self) -> Option<usize> {
         self.continuous
             .iter()
-            .map(Axis::len)
+            .map(ContinuousAxis::len)
             .chain(self.discrete.iter().map(DiscreteAxis::len))
             .try_fold(1usize, |a, n| a.checked_mul(n))
     }

@@ -52,11 +52,11 @@ fn invalid_settings_and_grids() {
         Err(DpError::InvalidSettings { .. })
     ));
     assert!(matches!(
-        Axis::new("soc", 0.7, 0.4, 10),
+        ContinuousAxis::new("soc", 0.7, 0.4, 10),
         Err(DpError::InvalidGrid { .. })
     ));
     assert!(matches!(
-        Axis::new("soc", 0.4, 0.7, 1),
+        ContinuousAxis::new("soc", 0.4, 0.7, 1),
         Err(DpError::InvalidGrid { .. })
     ));
     assert!(matches!(

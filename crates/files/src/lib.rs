@@ -114,7 +114,7 @@ pub fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
 #[non_exhaustive]
 pub enum NotWritable {
     /// The path is an existing folder.
-    #[error("is a folder: expected a file path")]
+    #[error("is a folder: expected a file name, e.g. results.h5")]
     IsFolder,
     /// The parent folder does not exist.
     #[error("the folder {} does not exist: expected an existing folder", folder.display())]

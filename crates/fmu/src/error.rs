@@ -136,6 +136,7 @@ impl From<FmuError> for PlantError {
             other => PlantError::Backend {
                 backend: "FMU".into(),
                 message: other.to_string(),
+                cause: None,
             },
         }
     }

@@ -57,6 +57,10 @@ pub enum PlantError {
         backend: String,
         /// What failed.
         message: String,
+        /// The backend's own handle of the error it caught (e.g. which Python
+        /// exception), so that a binding can chain the original; `None` when
+        /// there is none.
+        cause: Option<u64>,
     },
 }
 
@@ -71,16 +75,97 @@ impl PlantError {
     }
 }
 
-/// A TOML error as `line L, column C: message` — the one rendering every
-/// capsimo file (plant, FMU plant, study) uses, so that messages name the place.
-pub fn toml_error_message(text: &str, error: &toml::de::Error) -> String {
-    match error.span() {
-        Some(span) => {
-            let before = &text[..span.start.min(text.len())];
-            let line = before.matches('\n').count() + 1;
-            let column = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
-            format!("line {line}, column {column}: {}", error.message().trim())
+/// What is wrong with a TOML document (plant, FMU plant or study file), and
+/// where: the one rendering every capsimo file uses, `line L, column C:
+/// message`, so that messages name the place.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub struct TomlProblem {
+    /// 1-based line of the offending span, if the parser gave one.
+    pub line: Option<usize>,
+    /// 1-based column (in bytes) of the span's start.
+    pub column: Option<usize>,
+    /// The table the span lies in, e.g. `criterion` or `case[1]` (the n-th
+    /// `[[case]]`, 0-based), if any.
+    pub table: Option<String>,
+    /// The key on the offending line, if the span is a `key = value` line.
+    pub key: Option<String>,
+    /// The parser's message, e.g. ``unknown field `c9`, expected one of …``.
+    pub message: String,
+}
+
+impl std::fmt::Display for TomlProblem {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match (self.line, self.column) {
+            (Some(line), Some(column)) => write!(f, "line {line}, column {column}: {}", self.message),
+            _ => f.write_str(&self.message),
         }
-        None => error.message().trim().to_string(),
     }
+}
+
+impl TomlProblem {
+    /// The problem of a deserialisation error of `text`.
+    pub fn new(text: &str, error: &toml::de::Error) -> Self {
+        let message = error.message().trim().to_string();
+        let Some(span) = error.span() else {
+            return TomlProblem {
+                line: None,
+                column: None,
+                table: None,
+                key: None,
+                message,
+            };
+        };
+        let before = &text[..span.start.min(text.len())];
+        let line = before.matches('\n').count() + 1;
+        let column = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
+        let (table, key) = table_and_key_at(text, line);
+        TomlProblem {
+            line: Some(line),
+            column: Some(column),
+            table,
+            key,
+            message,
+        }
+    }
+
+    /// The dotted path of the offending key (`table.key`, the table or the
+    /// key alone), if known.
+    pub fn key_path(&self) -> Option<String> {
+        match (&self.table, &self.key) {
+            (Some(t), Some(k)) => Some(format!("{t}.{k}")),
+            (Some(t), None) => Some(t.clone()),
+            (None, Some(k)) => Some(k.clone()),
+            (None, None) => None,
+        }
+    }
+}
+
+/// The table (`name`, or `name[n]` for the n-th `[[name]]`) a 1-based `line`
+/// of a TOML text lies in, and the key defined on that line.
+fn table_and_key_at(text: &str, line: usize) -> (Option<String>, Option<String>) {
+    let mut table = None;
+    let mut key = None;
+    let mut counts: std::collections::HashMap<String, usize> = std::collections::HashMap::new();
+    for (i, l) in text.lines().enumerate().take(line) {
+        let l = l.trim();
+        if let Some(name) = l.strip_prefix("[[").and_then(|s| s.strip_suffix("]]")) {
+            let n = counts.entry(name.to_string()).or_insert(0);
+            table = Some(format!("{name}[{n}]"));
+            *n += 1;
+            key = None;
+        } else if let Some(name) = l.strip_prefix('[').and_then(|s| s.strip_suffix(']')) {
+            table = Some(name.to_string());
+            key = None;
+        } else if i + 1 == line
+            && let Some((k, _)) = l.split_once('=')
+        {
+            key = Some(k.trim().trim_matches('"').to_string());
+        }
+    }
+    (table, key)
+}
+
+/// A TOML error as `line L, column C: message` (see [`TomlProblem`]).
+pub fn toml_error_message(text: &str, error: &toml::de::Error) -> String {
+    TomlProblem::new(text, error).to_string()
 }

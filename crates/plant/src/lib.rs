@@ -44,4 +44,4 @@ pub use contract::{
 pub use cycle::{Cycle, CycleError};
 pub use error::PlantError;
 pub use reference::{PlantKind, PlantParams, ReferencePlant, ReferencePlantFactory};
-pub use simulate::{CycleRun, SimulateOptions, simulate_cycle};
+pub use simulate::{CycleRun, SimulateOptions, drive_cycle, fuel_l_per_100km, simulate_cycle};

@@ -53,6 +53,8 @@ pub struct CycleRun {
     pub samples: Vec<Observation>,
     /// The demanded speed at each sample, m/s.
     pub v_dem_mps: Vec<f64>,
+    /// Fuel burnt since the start at each sample, kg (the first is 0).
+    pub fuel_kg_at_samples: Vec<f64>,
     /// Fuel burnt, kg.
     pub fuel_kg: f64,
     /// Distance driven, m.
@@ -70,16 +72,23 @@ pub struct CycleRun {
 impl CycleRun {
     /// Fuel volume per distance, L/100 km (0 for a zero distance).
     pub fn fuel_l_per_100km(&self) -> f64 {
-        if self.distance_m <= 0.0 {
-            return 0.0;
-        }
-        self.fuel_kg / self.fuel_density_kg_per_m3 * 1000.0 / (self.distance_m / 1e5)
+        fuel_l_per_100km(self.fuel_kg, self.fuel_density_kg_per_m3, self.distance_m)
     }
 
     /// State of charge at the end, 1.
     pub fn soc_final(&self) -> f64 {
         self.samples.last().map_or(self.init.soc, |o| o.soc)
     }
+}
+
+/// Fuel volume per distance, L/100 km, of `fuel_kg` (kg) of a fuel of
+/// density `density_kg_per_m3` (kg/m³) over `distance_m` (m); 0 for a zero
+/// distance.
+pub fn fuel_l_per_100km(fuel_kg: f64, density_kg_per_m3: f64, distance_m: f64) -> f64 {
+    if distance_m <= 0.0 {
+        return 0.0;
+    }
+    fuel_kg / density_kg_per_m3 * 1000.0 / (distance_m / 1e5)
 }
 
 /// Simulates `plant` over `cycle` from `init` with its own controller.
@@ -92,10 +101,30 @@ pub fn simulate_cycle(
     init: &InitialState,
     options: &SimulateOptions,
 ) -> Result<CycleRun, PlantError> {
-    if !(options.substep_s.is_finite() && options.substep_s > 0.0) {
+    drive_cycle(plant, cycle, init, options.substep_s, |_| options.inputs)
+}
+
+/// Drives `plant` over `cycle` from `init` (its speed taken from the cycle's
+/// first sample) with the inputs `inputs_for(k)` over interval `k` (from
+/// sample `k` to `k + 1`; `v_dem_mps` and `slope_rad` are overwritten from
+/// the cycle) — the one simulation loop of capsimo: the forward simulation
+/// with the plant's own controller ([`simulate_cycle`]) and the replay of an
+/// optimal control both run it. The inputs of interval 0 are set before the
+/// first observation (the plant starts consistently with them).
+///
+/// Fails with the plant's error, or with [`PlantError::InvalidInput`] for a
+/// bad sub-step `substep_s` (s).
+pub fn drive_cycle(
+    plant: &mut dyn Plant,
+    cycle: &Cycle,
+    init: &InitialState,
+    substep_s: f64,
+    mut inputs_for: impl FnMut(usize) -> PlantInputs,
+) -> Result<CycleRun, PlantError> {
+    if !(substep_s.is_finite() && substep_s > 0.0) {
         return Err(PlantError::invalid_input(
             "substep_s",
-            options.substep_s,
+            substep_s,
             "a finite step > 0 s",
         ));
     }
@@ -108,22 +137,25 @@ pub fn simulate_cycle(
         ..*init
     };
     plant.reset(&start)?;
-    let mut inputs = options.inputs;
+    let mut inputs = inputs_for(0);
     let (v0, g0) = cycle.at(t[0]);
     inputs.v_dem_mps = v0;
     inputs.slope_rad = g0.atan();
     plant.set_inputs(&inputs)?;
     let mut samples = Vec::with_capacity(n);
     let mut v_dem = Vec::with_capacity(n);
+    let mut fuel_at = Vec::with_capacity(n);
     let mut last = plant.observe();
     check_observation(&last, &info)?;
     samples.push(last);
     v_dem.push(v[0]);
+    fuel_at.push(0.0);
     let (mut fuel, mut distance) = (0.0, 0.0);
     let (mut max_err, mut max_err_t) = ((last.v_veh_mps - v[0]).abs(), t[0]);
     for k in 1..n {
+        let mut inputs = inputs_for(k - 1);
         let span = t[k] - t[k - 1];
-        let subs = (span / options.substep_s).ceil().max(1.0) as usize;
+        let subs = (span / substep_s).ceil().max(1.0) as usize;
         let h = span / subs as f64;
         for j in 1..=subs {
             let t_end = if j == subs {
@@ -149,11 +181,13 @@ pub fn simulate_cycle(
         }
         samples.push(last);
         v_dem.push(v[k]);
+        fuel_at.push(fuel);
     }
     Ok(CycleRun {
         cycle: cycle.name().to_string(),
         samples,
         v_dem_mps: v_dem,
+        fuel_kg_at_samples: fuel_at,
         fuel_kg: fuel,
         distance_m: distance,
         max_speed_error_mps: max_err,

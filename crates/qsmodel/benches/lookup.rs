@@ -2,7 +2,7 @@
 
 use capsimo_qsmodel::testing::AnalyticFactory;
 use capsimo_qsmodel::{
-    Demand, GeneratorOptions, MapGenerator, MapGrids, NoObserver, QsControl, QsModel, QsState,
+    GeneratorOptions, MapGenerator, MapGrids, NoObserver, QsControl, QsModel, QsState, SampleDemand,
 };
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
@@ -17,12 +17,12 @@ fn bench(c: &mut Criterion) {
     c.bench_function("ice.eval", |b| {
         b.iter(|| ice.eval(black_box(233.0), black_box(61.0), black_box(71.0)))
     });
-    let d = Demand {
+    let d = SampleDemand {
         v_mps: 13.7,
         f_veh_n: 900.0,
     };
     let x = QsState {
-        temp_c: 63.0,
+        coolant_temp_c: 63.0,
         soc: 0.47,
     };
     let u = QsControl {

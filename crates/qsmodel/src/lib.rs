@@ -15,10 +15,13 @@
 //! - The result is a [`MapSet`] of typed maps ([`IceMap`], [`Em1Map`],
 //!   [`TrnMap`], [`Em2Map`], [`EngineOff`]) over the regular-grid [`Map3`],
 //!   saved to and loaded from HDF5 ([`MapSet::save`], [`MapSet::load`]).
-//! - [`QsModel::evaluate`] composes them per eqs. (3)–(4) for the DP.
+//! - [`QsModel`] composes them per eqs. (3)–(4) — the one quasi-static model,
+//!   shared by the DP (`capsimo-hev`), explicit-control evaluation and any
+//!   library user — over anything that implements [`PowertrainMaps`] (the
+//!   generated [`MapSet`], or closed-form maps in tests).
 //!
 //! ```no_run
-//! use capsimo_qsmodel::{Demand, GeneratorOptions, MapGenerator, MapGrids, NoObserver, QsControl, QsModel, QsState};
+//! use capsimo_qsmodel::{GeneratorOptions, MapGenerator, MapGrids, NoObserver, QsControl, QsModel, QsState, SampleDemand};
 //! # fn run(factory: &dyn capsimo_plant::PlantFactory) -> Result<(), capsimo_qsmodel::QsError> {
 //! let generator = MapGenerator::new(factory, MapGrids::default(), GeneratorOptions::default())?;
 //! let (maps, report) = generator.generate(&NoObserver)?;
@@ -26,11 +29,14 @@
 //! maps.save(std::path::Path::new("maps.h5"), Some(&report))?;
 //! let qs = QsModel::new(maps);
 //! let r = qs.evaluate(
-//!     &Demand { v_mps: 15.0, f_veh_n: 400.0 },
-//!     &QsState { temp_c: 90.0, soc: 0.5 },
+//!     &SampleDemand { v_mps: 15.0, f_veh_n: 400.0 },
+//!     &QsState { coolant_temp_c: 90.0, soc: 0.5 },
 //!     &QsControl { engine_on: true, gear: 4, tau_ice_nm: 60.0, ..Default::default() },
 //! );
-//! println!("fuel {} kg/s, d soc/dt {} 1/s, feasible {}", r.fuel_kg_s, r.dsoc_per_s, r.feasible);
+//! match r {
+//!     Some(r) => println!("fuel {} kg/s, d soc/dt {} 1/s", r.fuel_kg_s, r.soc_rate_per_s),
+//!     None => println!("infeasible"),
+//! }
 //! # Ok(()) }
 //! ```
 //! All quantities are SI (m/s, N, N·m, rad/s, kg, s); coolant temperature in °C.
@@ -46,6 +52,7 @@ pub mod generate;
 pub mod grid;
 pub mod io;
 pub mod maps;
+pub mod powertrain;
 pub mod qs;
 #[cfg(feature = "testing")]
 pub mod testing;
@@ -67,4 +74,8 @@ pub use grid::{Axis, Map3, Table1};
 pub use maps::{
     Em1Map, Em2Map, EngineOff, IceMap, IceOut, MapKind, MapMeta, MapSet, MapSetInfo, TrnMap, TrnOut,
 };
-pub use qs::{Demand, QsControl, QsModel, QsResult, QsState};
+pub use powertrain::{IcePoint, PowertrainMaps};
+pub use qs::{
+    Em1Part, IcePart, OperatingPoint, QsControl, QsModel, QsResult, QsState, STANDSTILL_MPS,
+    SampleDemand,
+};

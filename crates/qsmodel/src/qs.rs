@@ -1,197 +1,437 @@
-//! The quasi-static model of paper eqs. (3)–(4) on top of the maps.
+//! The quasi-static model of paper eqs. (3)–(4) on top of the maps — the one
+//! implementation that the DP, explicit-control evaluation and library users
+//! share.
 //!
-//! Given the demand of a sample (`v_veh`, `F_veh`), the continuous states
-//! (`T`, `soc`) and a control (engine on/off, gear, engine torque, EM2 force,
-//! and the shaft speed in neutral), [`QsModel::evaluate`] closes the power
-//! balances
-//! `τ_ICE + τ_EM1 = τ_s` and `F_EM2 + F_trn + F_brk = F_veh` and returns the
-//! fuel flow, `d soc/dt = soċ_aux + soċ_EM1 + soċ_EM2`, the coolant rate and
-//! whether the point is feasible.
+//! A sample's demand (`v_veh`, `F_veh`) and a control (gear, engine on/off,
+//! engine torque, EM2 force, and the shaft speed in series mode) fix an
+//! [`OperatingPoint`] — speeds, torques and forces that close both power
+//! balances `τ_ICE + τ_EM1 = τ_s` and `F_EM2 + F_trn + F_brk = F_veh`. The
+//! continuous states (coolant temperature `T`, `soc`) then give, through the
+//! maps, the fuel flow, the coolant rate and
+//! `d soc/dt = soċ_aux + soċ_EM1 + soċ_EM2` ([`QsResult`]).
 //!
-//! Rules of the composition:
-//! - In gear (`γ ≥ 1`): `F_trn = max(F_veh − F_EM2, F_trn,min(γ, v))`, the rest
-//!   (≤ 0) is friction braking; `f_trn` gives `ω_s, τ_s`; with the engine on
-//!   `τ_ICE` is the control, with it off the engine is dragged
-//!   (`τ_ICE = τ_ICE,drag(ω_s, T)`, no fuel, coolant and auxiliary rates from
-//!   `f_ICE` at the drag torque); `τ_EM1 = τ_s − τ_ICE`.
-//! - In neutral (`γ = 0`, series mode): `F_trn = 0`, `F_veh − F_EM2 ≤ 0` is
-//!   braked; with the engine on it runs at the control's `ω_s` and EM1
-//!   absorbs its torque (`τ_EM1 = −τ_ICE`); off, the shaft stands still and
-//!   the engine-off curves give the coolant and auxiliary rates.
-//! - A zero EM torque outside its map counts as zero electrical power.
+//! The split into an operating point (state-independent) and its
+//! state-dependent parts ([`QsModel::ice_part`], [`QsModel::em1_part`],
+//! [`QsModel::em2_soc_rate`]) is what lets a DP tabulate each part once per
+//! grid node; [`QsModel::evaluate`] composes them for one point.
+//!
+//! ## Semantics (sample demand `F_veh`, `v_veh`)
+//! * Standstill (`v_veh <` [`STANDSTILL_MPS`]): the clutch is open whatever
+//!   the gear; the wheels need no force; a running engine can charge through
+//!   EM1.
+//! * Neutral (γ = 0): the front driveline is open. EM2 delivers `F_veh`
+//!   (braking: as much regeneration as EM2 allows, friction brakes the rest);
+//!   a running engine drives EM1 as a generator at a chosen `ω_s` (series
+//!   mode); a stopped engine does not turn.
+//! * In gear: `F_trn = F_veh − F_EM2` goes through `f_trn` to `(ω_s, τ_s)`
+//!   (below the engine's lowest speed the clutch slips: ω_s is raised to it,
+//!   and a slipping clutch cannot brake); when `F_trn` is below the
+//!   transmission's lower bound the friction brakes take the rest. A running
+//!   engine gives `τ_ICE` and EM1 the remainder `τ_EM1 = τ_s − τ_ICE`; a
+//!   stopped engine is dragged at the gearbox speed (fuel cut, its drag
+//!   torque is the ICE map's lowest torque) and EM1 regenerates no more than
+//!   its bound — the rest is braked at the wheels.
+//! * With the engine stopped, the auxiliary load's soc rate comes from the
+//!   engine-off curve over soc; with it turning, from `f_ICE`.
 
-use crate::maps::MapSet;
+use crate::powertrain::PowertrainMaps;
+
+/// Speed below which the vehicle counts as standing, m/s.
+pub const STANDSTILL_MPS: f64 = 0.1;
 
 /// The demand of one sample (from the cycle simulation of the dynamic model).
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
-pub struct Demand {
+pub struct SampleDemand {
     /// Vehicle speed, m/s.
     pub v_mps: f64,
     /// Traction force at the wheels, N.
     pub f_veh_n: f64,
 }
 
+impl SampleDemand {
+    /// Whether the vehicle stands (speed below [`STANDSTILL_MPS`]).
+    pub fn standstill(&self) -> bool {
+        self.v_mps < STANDSTILL_MPS
+    }
+}
+
 /// The continuous states of the QS model.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct QsState {
     /// Coolant temperature, °C.
-    pub temp_c: f64,
-    /// Battery state of charge, fraction.
+    pub coolant_temp_c: f64,
+    /// Battery state of charge, 1.
     pub soc: f64,
 }
 
-/// The powertrain settings during one sample.
+/// The powertrain controls of one sample.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct QsControl {
-    /// Engine running (fuelled) during the sample.
-    pub engine_on: bool,
     /// Gear during the sample, 0 = neutral.
     pub gear: u8,
-    /// Shaft speed in neutral with the engine on, rad/s (ignored in gear).
-    pub omega_s_rad_s: f64,
-    /// Engine torque when on, N·m.
+    /// Engine running (fuelled) during the sample.
+    pub engine_on: bool,
+    /// Engine torque when running, N·m.
     pub tau_ice_nm: f64,
-    /// EM2 force at the wheels, N (> 0 driving).
+    /// EM2 force at the wheels, N (> 0 driving; ignored without EM2).
     pub f_em2_n: f64,
+    /// Shaft speed of a running engine in neutral or at standstill (series
+    /// mode), rad/s (ignored in gear).
+    pub omega_s_rad_s: f64,
+}
+
+/// Speeds, torques and forces of one sample that close both power balances
+/// before the state-dependent maps are applied.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OperatingPoint {
+    /// Shaft speed, rad/s (0: engine stopped and decoupled).
+    pub omega_s_rad_s: f64,
+    /// Shaft torque demanded by the wheels, N·m (0 in neutral and at standstill).
+    pub tau_s_nm: f64,
+    /// Engine torque, N·m; NaN when the engine is not fuelled (stopped, or
+    /// dragged at its drag torque when the shaft turns).
+    pub tau_ice_nm: f64,
+    /// EM2 force, N.
+    pub f_em2_n: f64,
+    /// Transmission output force, N.
+    pub f_trn_n: f64,
+    /// Friction brake force before any EM1-limit correction, N (≤ 0).
+    pub f_brk_n: f64,
+}
+
+impl OperatingPoint {
+    /// Whether the engine runs (is fuelled).
+    pub fn engine_running(&self) -> bool {
+        self.tau_ice_nm.is_finite()
+    }
+
+    /// Whether the shaft of engine and EM1 turns (running or dragged).
+    pub fn shaft_turning(&self) -> bool {
+        self.omega_s_rad_s != 0.0
+    }
+}
+
+/// The engine's part of an operating point at one coolant temperature.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct IcePart {
+    /// Fuel mass flow, kg/s (NaN: infeasible).
+    pub fuel_kg_s: f64,
+    /// Coolant temperature rate, K/s.
+    pub coolant_rate_k_s: f64,
+    /// Soc rate of the auxiliary load, 1/s; NaN for a stopped engine, whose
+    /// auxiliary drain depends on soc ([`PowertrainMaps::aux_soc_rate`]).
+    pub aux_soc_rate: f64,
+    /// Engine torque, N·m (the drag torque when dragged, 0 when stopped).
+    pub tau_ice_nm: f64,
+}
+
+impl IcePart {
+    /// An infeasible engine part (every quantity NaN).
+    pub const INFEASIBLE: IcePart = IcePart {
+        fuel_kg_s: f64::NAN,
+        coolant_rate_k_s: f64::NAN,
+        aux_soc_rate: f64::NAN,
+        tau_ice_nm: f64::NAN,
+    };
+
+    /// Whether the engine can run this point.
+    pub fn feasible(&self) -> bool {
+        self.fuel_kg_s.is_finite()
+    }
+}
+
+/// EM1's part of an operating point at one soc.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Em1Part {
+    /// Soc rate of EM1, 1/s.
+    pub soc_rate: f64,
+    /// EM1 torque, N·m.
+    pub tau_em1_nm: f64,
+    /// Friction brake force, N (≤ 0): more than the operating point's when
+    /// EM1 cannot absorb a dragged engine's braking torque.
+    pub f_brk_n: f64,
 }
 
 /// What one sample costs and does.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct QsResult {
-    /// Whether every component is inside its operating region.
-    pub feasible: bool,
     /// Fuel mass flow, kg/s.
     pub fuel_kg_s: f64,
-    /// d soc/dt, 1/s.
-    pub dsoc_per_s: f64,
     /// Coolant temperature rate, K/s.
-    pub dtemp_k_per_s: f64,
+    pub coolant_rate_k_s: f64,
+    /// Total soc rate `soċ_aux + soċ_EM1 + soċ_EM2`, 1/s.
+    pub soc_rate_per_s: f64,
     /// Shaft speed, rad/s.
     pub omega_s_rad_s: f64,
     /// Shaft torque, N·m.
     pub tau_s_nm: f64,
-    /// Engine torque, N·m.
+    /// Engine torque, N·m (negative when dragged unfuelled, 0 when stopped).
     pub tau_ice_nm: f64,
     /// EM1 torque, N·m.
     pub tau_em1_nm: f64,
+    /// EM2 force, N.
+    pub f_em2_n: f64,
     /// Transmission output force, N.
     pub f_trn_n: f64,
-    /// Friction brake force (≤ 0), N.
+    /// Friction brake force, N (≤ 0).
     pub f_brk_n: f64,
 }
 
-impl QsResult {
-    /// An infeasible result (every quantity NaN).
-    pub const INFEASIBLE: QsResult = QsResult {
-        feasible: false,
-        fuel_kg_s: f64::NAN,
-        dsoc_per_s: f64::NAN,
-        dtemp_k_per_s: f64::NAN,
-        omega_s_rad_s: f64::NAN,
-        tau_s_nm: f64::NAN,
-        tau_ice_nm: f64::NAN,
-        tau_em1_nm: f64::NAN,
-        f_trn_n: f64::NAN,
-        f_brk_n: f64::NAN,
-    };
-}
-
-/// The QS model: the maps of one plant and the eq. 3–4 composition.
+/// The QS model: a powertrain's maps and the eq. 3–4 composition. `M` may be
+/// owned ([`crate::MapSet`]) or borrowed (`&MapSet`).
 #[derive(Clone, Debug, PartialEq)]
-pub struct QsModel {
-    maps: MapSet,
+pub struct QsModel<M> {
+    maps: M,
 }
 
-impl QsModel {
-    /// The model over a generated or loaded map set.
-    pub fn new(maps: MapSet) -> Self {
+impl<M: PowertrainMaps> QsModel<M> {
+    /// The model over a generated, loaded or closed-form map set.
+    pub fn new(maps: M) -> Self {
         QsModel { maps }
     }
 
     /// The maps.
-    pub fn maps(&self) -> &MapSet {
+    pub fn maps(&self) -> &M {
         &self.maps
     }
 
-    /// Evaluates one sample (see the [module docs](self)); allocation-free.
-    #[inline]
-    pub fn evaluate(&self, demand: &Demand, state: &QsState, control: &QsControl) -> QsResult {
-        self.try_evaluate(demand, state, control)
-            .unwrap_or(QsResult::INFEASIBLE)
+    /// Evaluates one sample (see the [module docs](self)); `None` where the
+    /// maps say the controls are infeasible.
+    pub fn evaluate(
+        &self,
+        demand: &SampleDemand,
+        state: &QsState,
+        control: &QsControl,
+    ) -> Option<QsResult> {
+        let point = self.operating_point(demand, control)?;
+        self.result(demand, &point, state)
     }
 
-    #[inline]
-    fn try_evaluate(&self, d: &Demand, x: &QsState, u: &QsControl) -> Option<QsResult> {
+    /// The operating point of explicitly given controls; `None` where the
+    /// transmission cannot take the force or nothing drives the wheels.
+    pub fn operating_point(
+        &self,
+        demand: &SampleDemand,
+        control: &QsControl,
+    ) -> Option<OperatingPoint> {
         let m = &self.maps;
-        let (v, soc, temp) = (d.v_mps, x.soc, x.temp_c);
-        let dsoc_em2 = match &m.em2 {
-            Some(em2) => em2
-                .eval(v, u.f_em2_n, soc)
-                .or((u.f_em2_n == 0.0).then_some(0.0))?,
-            None if u.f_em2_n == 0.0 => 0.0,
-            None => return None,
+        let f_veh = demand.f_veh_n;
+        let moving = !demand.standstill();
+        let neutral = !moving || control.gear == 0;
+        let f_em2 = match (m.has_em2() && moving, neutral) {
+            (false, _) => 0.0,
+            // In neutral EM2 alone drives the wheels: it delivers F_veh; when
+            // braking, what it regenerates (the brakes take the rest).
+            (true, true) if f_veh > 0.0 => f_veh,
+            (true, true) => control.f_em2_n.clamp(f_veh, 0.0),
+            (true, false) => control.f_em2_n,
         };
-        let f_req = d.f_veh_n - u.f_em2_n;
-        let (omega, tau_s, f_trn, f_brk) = if u.gear == 0 {
-            if f_req > 1e-9 * (1.0 + d.f_veh_n.abs()) {
-                return None;
-            }
-            (
-                if u.engine_on { u.omega_s_rad_s } else { 0.0 },
-                0.0,
-                0.0,
-                f_req.min(0.0),
-            )
+        let tau_ice = if control.engine_on {
+            control.tau_ice_nm
         } else {
-            let (lo, hi) = m.trn.force_bounds(u.gear, v);
-            if !(f_req <= hi) {
-                return None;
-            }
-            let f_trn = f_req.max(lo);
-            let t = m.trn.eval(u.gear, v, f_trn)?;
-            (t.omega_s_rad_s, t.tau_s_nm, f_trn, f_req - f_trn)
+            f64::NAN
         };
-        let rotating = u.gear != 0 || u.engine_on;
-        let (tau_ice, fuel, dtemp, aux) = if rotating {
-            let tau_ice = if u.engine_on {
-                u.tau_ice_nm
+        if !neutral {
+            let (dragged, running) = self.in_gear(control.gear, demand, f_em2)?;
+            return Some(if control.engine_on {
+                OperatingPoint {
+                    tau_ice_nm: tau_ice,
+                    ..running
+                }
             } else {
-                m.ice.torque_bounds(omega, temp).0
-            };
-            let o = m.ice.eval(omega, tau_ice, temp)?;
-            (
-                tau_ice,
-                if u.engine_on { o.fuel_kg_s } else { 0.0 },
-                o.dtemp_k_per_s,
-                o.dsoc_aux_per_s,
-            )
-        } else {
-            (
-                0.0,
-                0.0,
-                m.engine_off.dtemp_k_per_s(temp),
-                m.engine_off.dsoc_aux_per_s(temp),
-            )
-        };
-        let tau_em1 = tau_s - tau_ice;
-        let dsoc_em1 = if rotating {
-            m.em1
-                .eval(omega, tau_em1, soc)
-                .or((tau_em1 == 0.0).then_some(0.0))?
-        } else {
-            0.0
-        };
-        Some(QsResult {
-            feasible: true,
-            fuel_kg_s: fuel,
-            dsoc_per_s: aux + dsoc_em1 + dsoc_em2,
-            dtemp_k_per_s: dtemp,
+                dragged
+            });
+        }
+        if moving && f_veh - f_em2 > 1e-9 * f_veh.abs().max(1.0) {
+            return None; // in neutral without EM2 nothing drives the wheels
+        }
+        Some(OperatingPoint {
+            omega_s_rad_s: if control.engine_on {
+                control.omega_s_rad_s
+            } else {
+                0.0
+            },
+            tau_s_nm: 0.0,
+            tau_ice_nm: tau_ice,
+            f_em2_n: f_em2,
+            f_trn_n: 0.0,
+            f_brk_n: (f_veh - f_em2).min(0.0),
+        })
+    }
+
+    /// The two in-gear operating points for EM2 force `f_em2_n` (N): with the
+    /// engine stopped (dragged at the gearbox speed, however low — fuel cut
+    /// needs no lowest speed; `tau_ice_nm` NaN) and running (`tau_ice_nm`
+    /// still NaN, to be set). A running engine turns at least at its lowest
+    /// speed: below it the clutch slips (launch) and passes τ_s — but only
+    /// forwards; a slipping clutch cannot brake the wheels, so braking goes to
+    /// the brakes. `None` when the transmission cannot take the rest of the
+    /// force or the shaft would turn faster than the engine's highest speed.
+    pub fn in_gear(
+        &self,
+        gear: u8,
+        demand: &SampleDemand,
+        f_em2_n: f64,
+    ) -> Option<(OperatingPoint, OperatingPoint)> {
+        let m = &self.maps;
+        let (trn_lo, trn_hi) = m.trn_force_bounds(gear, demand.v_mps)?;
+        let (w_lo, w_hi) = m.ice_speed_range();
+        let rest = demand.f_veh_n - f_em2_n;
+        if rest > trn_hi {
+            return None;
+        }
+        let f_trn = rest.max(trn_lo);
+        let f_brk = rest - f_trn;
+        let (omega, tau_s) = m.trn(gear, demand.v_mps, f_trn)?;
+        if omega > w_hi {
+            return None;
+        }
+        let dragged = OperatingPoint {
             omega_s_rad_s: omega,
             tau_s_nm: tau_s,
-            tau_ice_nm: tau_ice,
-            tau_em1_nm: tau_em1,
+            tau_ice_nm: f64::NAN,
+            f_em2_n,
             f_trn_n: f_trn,
             f_brk_n: f_brk,
+        };
+        let running = if omega >= w_lo {
+            dragged
+        } else if tau_s >= 0.0 {
+            OperatingPoint {
+                omega_s_rad_s: w_lo,
+                ..dragged
+            }
+        } else {
+            OperatingPoint {
+                omega_s_rad_s: w_lo,
+                tau_s_nm: 0.0,
+                f_trn_n: 0.0,
+                f_brk_n: rest.min(0.0),
+                ..dragged
+            }
+        };
+        Some((dragged, running))
+    }
+
+    /// The engine's part of an operating point at coolant temperature
+    /// `coolant_temp_c` (°C); [`IcePart::INFEASIBLE`] outside `f_ICE`.
+    pub fn ice_part(&self, point: &OperatingPoint, coolant_temp_c: f64) -> IcePart {
+        let m = &self.maps;
+        if point.engine_running() {
+            return match m.ice(point.omega_s_rad_s, point.tau_ice_nm, coolant_temp_c) {
+                Some(p) => IcePart {
+                    fuel_kg_s: p.fuel_kg_s,
+                    coolant_rate_k_s: p.coolant_rate_k_s,
+                    aux_soc_rate: p.aux_soc_rate,
+                    tau_ice_nm: point.tau_ice_nm,
+                },
+                None => IcePart::INFEASIBLE,
+            };
+        }
+        if !point.shaft_turning() {
+            // Engine stopped and decoupled.
+            return IcePart {
+                fuel_kg_s: 0.0,
+                coolant_rate_k_s: m.engine_off_coolant_rate(coolant_temp_c),
+                aux_soc_rate: f64::NAN,
+                tau_ice_nm: 0.0,
+            };
+        }
+        // Engine dragged unfuelled at its drag torque. Below the maps' lowest
+        // speed (a stopped engine dragged at a low gearbox speed) the drag and
+        // the coolant rate are those of that speed.
+        let omega = point.omega_s_rad_s.max(m.ice_speed_range().0);
+        match m.ice_torque_bounds(omega, coolant_temp_c) {
+            Some((drag, _)) => match m.ice(omega, drag, coolant_temp_c) {
+                Some(p) => IcePart {
+                    fuel_kg_s: 0.0,
+                    coolant_rate_k_s: p.coolant_rate_k_s,
+                    aux_soc_rate: p.aux_soc_rate,
+                    tau_ice_nm: drag,
+                },
+                None => IcePart::INFEASIBLE,
+            },
+            None => IcePart::INFEASIBLE,
+        }
+    }
+
+    /// EM1's part of an operating point given the engine torque `tau_ice_nm`
+    /// (N·m, from [`QsModel::ice_part`]) at `soc`. A dragged engine's EM1
+    /// limit moves the excess braking to the friction brakes; a running
+    /// engine's does not (`None`: infeasible).
+    pub fn em1_part(&self, point: &OperatingPoint, tau_ice_nm: f64, soc: f64) -> Option<Em1Part> {
+        if !point.shaft_turning() {
+            return Some(Em1Part {
+                soc_rate: 0.0,
+                tau_em1_nm: 0.0,
+                f_brk_n: point.f_brk_n,
+            });
+        }
+        let m = &self.maps;
+        let want = point.tau_s_nm - tau_ice_nm;
+        let (lo, hi) = m.em1_torque_bounds(point.omega_s_rad_s, soc)?;
+        if want > hi {
+            return None;
+        }
+        let (tau_em1, f_brk) = if want >= lo {
+            (want, point.f_brk_n)
+        } else if !point.engine_running() && point.tau_s_nm < 0.0 {
+            // Dragged engine while braking: EM1 takes what it can, the brakes the
+            // rest. The shaft torque shrinks in proportion (f_trn is nearly
+            // proportional to τ_s at fixed gear and speed).
+            let taken = lo + tau_ice_nm; // shaft torque actually absorbed
+            let share = (taken / point.tau_s_nm).clamp(0.0, 1.0);
+            let f_trn = point.f_trn_n * share;
+            (lo, point.f_brk_n + (point.f_trn_n - f_trn))
+        } else {
+            return None;
+        };
+        m.em1(point.omega_s_rad_s, tau_em1, soc)
+            .map(|soc_rate| Em1Part {
+                soc_rate,
+                tau_em1_nm: tau_em1,
+                f_brk_n: f_brk,
+            })
+    }
+
+    /// EM2's soc rate (1/s) giving `f_em2_n` (N) at `v_mps` (m/s) and `soc`:
+    /// 0 for a zero force or without EM2.
+    pub fn em2_soc_rate(&self, v_mps: f64, f_em2_n: f64, soc: f64) -> Option<f64> {
+        if f_em2_n == 0.0 || !self.maps.has_em2() {
+            return Some(0.0);
+        }
+        self.maps.em2(v_mps, f_em2_n, soc)
+    }
+
+    /// The whole sample of an operating point at the continuous states.
+    pub fn result(
+        &self,
+        demand: &SampleDemand,
+        point: &OperatingPoint,
+        state: &QsState,
+    ) -> Option<QsResult> {
+        let ice = self.ice_part(point, state.coolant_temp_c);
+        if !ice.feasible() {
+            return None;
+        }
+        let aux = if ice.aux_soc_rate.is_finite() {
+            ice.aux_soc_rate
+        } else {
+            self.maps.aux_soc_rate(state.soc)
+        };
+        let em1 = self.em1_part(point, ice.tau_ice_nm, state.soc)?;
+        let em2 = self.em2_soc_rate(demand.v_mps, point.f_em2_n, state.soc)?;
+        Some(QsResult {
+            fuel_kg_s: ice.fuel_kg_s,
+            coolant_rate_k_s: ice.coolant_rate_k_s,
+            soc_rate_per_s: aux + em1.soc_rate + em2,
+            omega_s_rad_s: point.omega_s_rad_s,
+            tau_s_nm: ice.tau_ice_nm + em1.tau_em1_nm,
+            tau_ice_nm: ice.tau_ice_nm,
+            tau_em1_nm: em1.tau_em1_nm,
+            f_em2_n: point.f_em2_n,
+            f_trn_n: point.f_trn_n,
+            f_brk_n: em1.f_brk_n,
         })
     }
 }

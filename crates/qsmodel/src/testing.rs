@@ -426,3 +426,6 @@ impl PlantFactory for AnalyticFactory {
         )))
     }
 }
+
+mod maps;
+pub use maps::{ANALYTIC_RATIOS, ANALYTIC_WHEEL_RADIUS_M, AnalyticMaps};

@@ -4,8 +4,8 @@ use std::sync::OnceLock;
 
 use capsimo_qsmodel::testing::{AnalyticFactory, AnalyticParams};
 use capsimo_qsmodel::{
-    Demand, GenerationReport, GeneratorOptions, Map3, MapGenerator, MapGrids, MapSet, Mode,
-    NoObserver, PointStatus, QsControl, QsModel, QsState,
+    GenerationReport, GeneratorOptions, Map3, MapGenerator, MapGrids, MapSet, Mode,
+    NoObserver, PointStatus, QsControl, QsModel, QsState, SampleDemand,
 };
 
 fn generated() -> &'static (MapSet, GenerationReport) {
@@ -252,15 +252,19 @@ fn qs_model_reproduces_steady_states_off_grid() {
         f_em2_n: 120.0,
         ..Default::default()
     };
-    let r = qs.evaluate(
-        &Demand {
-            v_mps: v,
-            f_veh_n: f_veh + 120.0,
-        },
-        &QsState { temp_c: temp, soc },
-        &u,
-    );
-    assert!(r.feasible);
+    let r = qs
+        .evaluate(
+            &SampleDemand {
+                v_mps: v,
+                f_veh_n: f_veh + 120.0,
+            },
+            &QsState {
+                coolant_temp_c: temp,
+                soc,
+            },
+            &u,
+        )
+        .expect("feasible");
     assert!(
         (r.omega_s_rad_s - omega).abs() < 1e-6 * omega,
         "{} vs {omega}",
@@ -275,16 +279,16 @@ fn qs_model_reproduces_steady_states_off_grid() {
         ice[0]
     );
     assert!(
-        (r.dtemp_k_per_s - ice[1]).abs() < 0.02 * ice[1].abs().max(0.05),
+        (r.coolant_rate_k_s - ice[1]).abs() < 0.02 * ice[1].abs().max(0.05),
         "dT {} vs {}",
-        r.dtemp_k_per_s,
+        r.coolant_rate_k_s,
         ice[1]
     );
     let dsoc = ice[2] + p.expected_em1(omega, tau_em1, soc) + p.expected_em2(v, 120.0, soc);
     assert!(
-        (r.dsoc_per_s - dsoc).abs() < 0.01 * dsoc.abs(),
+        (r.soc_rate_per_s - dsoc).abs() < 0.01 * dsoc.abs(),
         "dsoc {} vs {dsoc}",
-        r.dsoc_per_s
+        r.soc_rate_per_s
     );
     // Series mode in neutral: EM2 drives, the engine charges through EM1.
     let u = QsControl {
@@ -294,25 +298,26 @@ fn qs_model_reproduces_steady_states_off_grid() {
         tau_ice_nm: 70.0,
         f_em2_n: 500.0,
     };
-    let r = qs.evaluate(
-        &Demand {
-            v_mps: 11.0,
-            f_veh_n: 500.0,
-        },
-        &QsState {
-            temp_c: 90.0,
-            soc: 0.5,
-        },
-        &u,
-    );
-    assert!(r.feasible);
+    let r = qs
+        .evaluate(
+            &SampleDemand {
+                v_mps: 11.0,
+                f_veh_n: 500.0,
+            },
+            &QsState {
+                coolant_temp_c: 90.0,
+                soc: 0.5,
+            },
+            &u,
+        )
+        .expect("feasible");
     let expect = p.expected_ice(250.0, 70.0, 90.0, 0.5)[2]
         + p.expected_em1(250.0, -70.0, 0.5)
         + p.expected_em2(11.0, 500.0, 0.5);
     assert!(
-        (r.dsoc_per_s - expect).abs() < 0.01 * expect.abs(),
+        (r.soc_rate_per_s - expect).abs() < 0.01 * expect.abs(),
         "{} vs {expect}",
-        r.dsoc_per_s
+        r.soc_rate_per_s
     );
     // Beyond the engine's torque: infeasible.
     let u = QsControl {
@@ -322,17 +327,17 @@ fn qs_model_reproduces_steady_states_off_grid() {
         ..Default::default()
     };
     assert!(
-        !qs.evaluate(
-            &Demand {
+        qs.evaluate(
+            &SampleDemand {
                 v_mps: 13.7,
                 f_veh_n: 2000.0
             },
             &QsState {
-                temp_c: 90.0,
+                coolant_temp_c: 90.0,
                 soc: 0.5
             },
             &u
         )
-        .feasible
+        .is_none()
     );
 }

@@ -7,7 +7,7 @@
 #![allow(dead_code)]
 
 use capsimo_dp::{
-    Axis, DiscreteAxis, DpError, FinalSet, Problem, State, StateSpace, TransitionSink,
+    ContinuousAxis, DiscreteAxis, DpError, FinalSet, Problem, State, StateSpace, TransitionSink,
 };
 
 const RATIO: [f64; 7] = [0.0, 14.0, 8.5, 5.8, 4.3, 3.4, 2.8];
@@ -51,8 +51,8 @@ impl Hev4d {
     pub fn new(nt: usize, nsoc: usize, ntau: usize, nf: usize, n: usize) -> Result<Self, DpError> {
         let space = StateSpace::new(
             vec![
-                Axis::new("T", 20.0, 100.0, nt)?,
-                Axis::new("soc", 0.3, 0.8, nsoc)?,
+                ContinuousAxis::new("T", 20.0, 100.0, nt)?,
+                ContinuousAxis::new("soc", 0.3, 0.8, nsoc)?,
             ],
             vec![DiscreteAxis::new("gear", 7)?, DiscreteAxis::new("on", 2)?],
         )?;

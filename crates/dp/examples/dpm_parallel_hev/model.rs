@@ -4,7 +4,7 @@
 //! the Japanese 10-15 cycle.
 #![allow(dead_code)]
 
-use capsimo_dp::{Axis, DpError, FinalSet, Problem, State, StateSpace, TransitionSink};
+use capsimo_dp::{ContinuousAxis, DpError, FinalSet, Problem, State, StateSpace, TransitionSink};
 
 /// The JN1015 cycle shipped with this crate (`examples/data/jn1015.csv`).
 pub const CYCLE_CSV: &str = include_str!("../data/jn1015.csv");
@@ -233,7 +233,7 @@ impl DpmHev {
                 reason: format!("needs at least 2 controls, got {nu}"),
             });
         }
-        let space = StateSpace::new(vec![Axis::new("soc", 0.4, 0.7, nx)?], vec![])?;
+        let space = StateSpace::new(vec![ContinuousAxis::new("soc", 0.4, 0.7, nx)?], vec![])?;
         Ok(Self {
             space,
             u: linspace(-1.0, 1.0, nu),

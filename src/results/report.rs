@@ -1,11 +1,11 @@
-//! Reports of a study: the paper's Table 1 as text, and the JSON summary that
+//! Reports of a study — run or read back: the paper's Table 1 as text, and the JSON summary that
 //! `capsimo run --json` prints and Python returns.
 
 use std::fmt::Write as _;
 
 use serde_json::{Value, json};
 
-use crate::pipeline::{CaseResult, StudyResults};
+use super::{CaseResult, StudyResults};
 
 /// One case of the JSON summary (NaN becomes null).
 pub fn case_json(c: &CaseResult) -> Value {

@@ -1,0 +1,443 @@
+//! Tests of the HEV problem on closed-form maps.
+
+use capsimo_dp::{ForwardMode, Point, Problem, Solver, State, TransitionSink};
+use capsimo_qsmodel::testing::{ANALYTIC_RATIOS as RATIOS, ANALYTIC_WHEEL_RADIUS_M as R_W, AnalyticMaps};
+use capsimo_qsmodel::{PowertrainMaps, QsState, STANDSTILL_MPS};
+
+use crate::{Criterion, Demand, DpSettings, HevProblem};
+use crate::problem::FlowStage;
+
+/// A short urban trip: accelerate, cruise, brake, stand.
+pub(crate) fn demand() -> Demand {
+    let mut v = Vec::new();
+    let mut f = Vec::new();
+    let mass = 1400.0;
+    let mut speed: f64 = 0.0;
+    for k in 0..60 {
+        let a = match k {
+            0..=2 => 0.0,
+            3..=14 => 1.0,
+            15..=39 => 0.0,
+            40..=51 => -1.0,
+            _ => 0.0,
+        };
+        let next = (speed + a).max(0.0);
+        let mean = 0.5 * (speed + next);
+        v.push(mean);
+        f.push(if mean > 0.0 {
+            mass * a + 150.0 + 0.4 * mean * mean
+        } else {
+            0.0
+        });
+        speed = next;
+    }
+    Demand {
+        v_mps: v,
+        f_n: f,
+        h_s: 1.0,
+    }
+}
+
+fn grids() -> DpSettings {
+    DpSettings {
+        soc_min: 0.4,
+        soc_max: 0.6,
+        soc_points: 41,
+        coolant_min_c: 20.0,
+        coolant_max_c: 100.0,
+        coolant_points: 5,
+        ice_torque_points: 9,
+        em2_force_points: 9,
+        series_speed_points: 4,
+        memory_limit_gib: 2.0,
+    }
+}
+
+fn criterion() -> Criterion {
+    Criterion {
+        final_soc_tolerance: 0.01,
+        ..Criterion::default()
+    }
+}
+
+struct Recorder(Vec<(u32, Vec<f64>, Vec<u32>, f64)>);
+impl TransitionSink for Recorder {
+    fn push(
+        &mut self,
+        control: u32,
+        next_continuous: &[f64],
+        next_discrete: &[u32],
+        cost: f64,
+    ) {
+        self.0.push((
+            control,
+            next_continuous.to_vec(),
+            next_discrete.to_vec(),
+            cost,
+        ));
+    }
+}
+
+#[test]
+fn decoded_flows_close_both_power_balances() {
+    for em2 in [false, true] {
+        let maps = AnalyticMaps { em2 };
+        let p = HevProblem::new(&maps, demand(), criterion(), grids()).unwrap();
+        let mut checked = 0;
+        for k in [1, 5, 20, 45, 55] {
+            let data = p.prepare_stage(2 * k + 1);
+            for gear in 0..=3_u32 {
+                for on in 0..2_u32 {
+                    let state_values = [60.0, 0.47];
+                    let disc = [gear, on];
+                    let state = State::new(&state_values, &disc);
+                    let mut rec = Recorder(Vec::new());
+                    p.transitions(2 * k + 1, &data, &state, &mut rec);
+                    for (id, next, nd, cost) in rec.0 {
+                        assert_eq!(nd, disc);
+                        let flow = p.decode(k, &state, id).unwrap();
+                        let d = p.demand();
+                        // eq. 3: τ_ICE + τ_EM1 = τ_s, F_EM2 + F_trn + F_brk = F_veh
+                        assert!((flow.tau_ice_nm + flow.tau_em1_nm - flow.tau_s_nm).abs() < 1e-9);
+                        let wheel = flow.f_em2_n + flow.f_trn_n + flow.f_brk_n;
+                        if d.v_mps[k] >= STANDSTILL_MPS {
+                            assert!(
+                                (wheel - d.f_n[k]).abs() < 1e-6,
+                                "k {k} gear {gear} on {on}: {wheel} vs {}",
+                                d.f_n[k]
+                            );
+                        }
+                        assert!(flow.f_brk_n <= 1e-12);
+                        if !em2 {
+                            assert_eq!(flow.f_em2_n, 0.0);
+                        }
+                        if on == 0 {
+                            assert_eq!(flow.fuel_kg_s, 0.0);
+                        }
+                        assert!((next[1] - (0.47 + flow.soc_rate_per_s)).abs() < 1e-12);
+                        assert!((cost - 1000.0 * flow.fuel_kg_s).abs() < 1e-12);
+                        checked += 1;
+                    }
+                }
+            }
+        }
+        assert!(checked > 100, "{checked}");
+    }
+}
+
+#[test]
+fn the_mild_car_cannot_drive_in_neutral_and_the_combined_car_can() {
+    let k = 20; // cruising
+    for (em2, expect) in [(false, 0), (true, 1)] {
+        let maps = AnalyticMaps { em2 };
+        let p = HevProblem::new(&maps, demand(), criterion(), grids()).unwrap();
+        let data = p.prepare_stage(2 * k + 1);
+        let mut rec = Recorder(Vec::new());
+        p.transitions(
+            2 * k + 1,
+            &data,
+            &State::new(&[60.0, 0.5], &[0, 0]),
+            &mut rec,
+        );
+        assert_eq!(rec.0.len(), expect);
+    }
+}
+
+#[test]
+fn switch_stage_limits_upshifts_to_two_gears_and_charges_switches() {
+    let maps = AnalyticMaps { em2: true };
+    let crit = Criterion {
+        c3_engine_switch: 2.0,
+        c4_gear_shift: 0.5,
+        ..criterion()
+    };
+    let p = HevProblem::new(&maps, demand(), crit, grids()).unwrap();
+    let mut rec = Recorder(Vec::new());
+    p.transitions(
+        0,
+        &FlowStage::default(),
+        &State::new(&[60.0, 0.5], &[0, 0]),
+        &mut rec,
+    );
+    let gears: std::collections::BTreeSet<u32> = rec.0.iter().map(|r| r.2[0]).collect();
+    assert_eq!(gears.into_iter().collect::<Vec<_>>(), [0, 1, 2]);
+    for (_, next, nd, cost) in &rec.0 {
+        assert_eq!(next, &vec![60.0, 0.5]);
+        let expected = 2.0 * f64::from(nd[1]) + 0.5 * f64::from(u8::from(nd[0] != 0));
+        assert_eq!(*cost, expected);
+    }
+}
+
+/// A rule-based controller on the same QS problem: engine on whenever
+/// moving, gear by speed, least fuel among options that keep soc near 0.5.
+fn rule_based_cost(p: &HevProblem<'_, AnalyticMaps>) -> Option<(f64, f64)> {
+    let mut x = [60.0, 0.5];
+    let (mut gear, mut on) = (0_u32, 0_u32);
+    let mut cost = 0.0;
+    let c = *p.criterion();
+    for k in 0..p.samples() {
+        let v = p.demand().v_mps[k];
+        let want_gear = if v < STANDSTILL_MPS {
+            0
+        } else if v < 4.0 {
+            1
+        } else if v < 9.0 {
+            2
+        } else {
+            3
+        };
+        let want_gear = want_gear.min(gear + 2);
+        let want_on = u32::from(v >= STANDSTILL_MPS);
+        cost += c.c3_engine_switch * f64::from(want_on.abs_diff(on))
+            + c.c4_gear_shift * f64::from(u8::from(want_gear != gear));
+        gear = want_gear;
+        on = want_on;
+        let data = p.prepare_stage(2 * k + 1);
+        let mut rec = Recorder(Vec::new());
+        p.transitions(2 * k + 1, &data, &State::new(&x, &[gear, on]), &mut rec);
+        // Charge-sustaining rule: prefer the option whose soc change pulls toward 0.5.
+        let best = rec.0.iter().min_by(|a, b| {
+            let score = |r: &(u32, Vec<f64>, Vec<u32>, f64)| r.3 + 1e4 * (r.1[1] - 0.5).powi(2);
+            score(a).total_cmp(&score(b))
+        })?;
+        cost += best.3;
+        x = [best.1[0], best.1[1]];
+    }
+    let ds = x[1] - 0.5;
+    Some((cost + c.c5_terminal_soc * ds * ds, x[1]))
+}
+
+#[test]
+fn dp_is_never_worse_than_a_rule_based_controller_on_the_same_qs_model() {
+    for em2 in [false, true] {
+        let maps = AnalyticMaps { em2 };
+        let p = HevProblem::new(&maps, demand(), criterion(), grids()).unwrap();
+        let solver = Solver::builder()
+            .forward(ForwardMode::Reoptimize)
+            .build()
+            .unwrap();
+        let (_, traj) = solver
+            .solve(&p, &Point::new(vec![60.0, 0.5], vec![0, 0]))
+            .unwrap();
+        assert!(
+            traj.final_violations.is_empty(),
+            "{:?}",
+            traj.final_violations
+        );
+        let (rule_cost, rule_soc) = rule_based_cost(&p).unwrap();
+        let dp_cost = traj.total_cost;
+        assert!(
+            dp_cost <= rule_cost + 1e-9,
+            "em2 {em2}: DP {dp_cost} vs rule {rule_cost} (soc {rule_soc})"
+        );
+    }
+}
+
+#[test]
+fn predicted_and_realised_costs_converge_as_the_soc_grid_is_refined() {
+    let maps = AnalyticMaps { em2: true };
+    let mut gaps = Vec::new();
+    // Grids 4x apart: the gap is not monotone between close grids (the
+    // optimum switches between engine-on and electric endings).
+    for soc_points in [41, 161, 641] {
+        let p = HevProblem::new(
+            &maps,
+            demand(),
+            criterion(),
+            DpSettings {
+                soc_points,
+                ..grids()
+            },
+        )
+        .unwrap();
+        let solver = Solver::builder()
+            .forward(ForwardMode::Reoptimize)
+            .build()
+            .unwrap();
+        let (_, traj) = solver
+            .solve(&p, &Point::new(vec![60.0, 0.5], vec![0, 0]))
+            .unwrap();
+        gaps.push((traj.predicted_cost - traj.total_cost).abs() / traj.total_cost);
+    }
+    eprintln!("relative gaps predicted vs realised: {gaps:?}");
+    assert!(
+        gaps[2] < gaps[0] && gaps[2] < gaps[1] && gaps[2] < 0.01,
+        "{gaps:?}"
+    );
+}
+
+#[test]
+fn every_running_in_gear_list_offers_the_engine_alone() {
+    // τ_EM1 = 0 exactly, not a grid torque next to it (EM1's losses jump
+    // at small torques: inverter gating).
+    let maps = AnalyticMaps { em2: true };
+    let p = HevProblem::new(&maps, demand(), criterion(), grids()).unwrap();
+    let mut checked = 0;
+    for k in (0..p.samples())
+        .filter(|&k| p.demand().f_n[k] > 0.0 && p.demand().v_mps[k] >= STANDSTILL_MPS)
+    {
+        let lists = p.options(k).lists;
+        for gear in 1..=p.gears() {
+            let running = &lists[usize::from(gear) * 2 + 1];
+            for o in running.iter().filter(|o| o.point.tau_s_nm > 0.0) {
+                let (_, tmax) = maps
+                    .ice_torque_bounds(o.point.omega_s_rad_s, p.settings().coolant_max_c)
+                    .unwrap();
+                if o.point.tau_s_nm < tmax {
+                    let alone = running
+                        .iter()
+                        .any(|a| a.point.f_em2_n == o.point.f_em2_n && a.point.tau_ice_nm == a.point.tau_s_nm);
+                    assert!(
+                        alone,
+                        "sample {k}, gear {gear}, F_EM2 {}: no engine-alone option",
+                        o.point.f_em2_n
+                    );
+                    checked += 1;
+                }
+            }
+        }
+    }
+    assert!(checked > 100, "{checked}");
+}
+
+#[test]
+fn below_the_engine_speed_a_stopped_engine_is_dragged_and_a_slipping_clutch_does_not_brake() {
+    let maps = AnalyticMaps { em2: false };
+    let p = HevProblem::new(&maps, demand(), criterion(), grids()).unwrap();
+    let (w_lo, _) = maps.ice_speed_range();
+    let (mut braking, mut driving) = (0, 0);
+    for k in (0..p.samples()).filter(|&k| p.demand().v_mps[k] >= STANDSTILL_MPS) {
+        let lists = p.options(k).lists;
+        let w_trn = p.demand().v_mps[k] * RATIOS[0] / R_W;
+        if w_trn >= w_lo {
+            continue;
+        }
+        let stopped = &lists[2];
+        let running = &lists[3];
+        assert!(
+            stopped.iter().all(|o| (o.point.omega_s_rad_s - w_trn).abs() < 1e-9),
+            "sample {k}: a stopped engine turns with the gearbox"
+        );
+        assert!(
+            running.iter().all(|o| o.point.omega_s_rad_s == w_lo),
+            "sample {k}: a running engine turns at its lowest speed"
+        );
+        if p.demand().f_n[k] < 0.0 {
+            // Braking: no option passes a negative torque through the slipping clutch.
+            assert!(
+                running.iter().all(|o| o.point.tau_s_nm == 0.0
+                    && o.point.f_trn_n == 0.0
+                    && o.point.f_brk_n <= p.demand().f_n[k] + 1e-9),
+                "sample {k}"
+            );
+            braking += 1;
+        } else {
+            assert!(
+                running.iter().all(|o| o.point.tau_s_nm > 0.0),
+                "sample {k}: launch through the slipping clutch"
+            );
+            driving += 1;
+        }
+    }
+    assert!(
+        braking > 0 && driving > 0,
+        "braking {braking}, driving {driving} samples below the engine speed"
+    );
+}
+
+#[test]
+fn stage_tables_agree_with_direct_map_evaluation() {
+    for em2 in [false, true] {
+        let maps = AnalyticMaps { em2 };
+        let solver = Solver::builder().build().unwrap();
+        let mut p = HevProblem::new(&maps, demand(), criterion(), grids()).unwrap();
+        let fast = solver.backward(&p).unwrap();
+        p.use_tables = false;
+        let direct = solver.backward(&p).unwrap();
+        for k in 0..p.stages() {
+            let (a, b) = (fast.cost_to_go(k).unwrap(), direct.cost_to_go(k).unwrap());
+            for (x, y) in a.iter().zip(b) {
+                assert!(
+                    x == y || (x - y).abs() <= 1e-9 * x.abs().max(1.0),
+                    "stage {k}: {x} vs {y}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn the_combined_car_needs_less_fuel_than_the_mild_one() {
+    let mut fuel = Vec::new();
+    for em2 in [false, true] {
+        let maps = AnalyticMaps { em2 };
+        let p = HevProblem::new(&maps, demand(), criterion(), grids()).unwrap();
+        let solver = Solver::builder()
+            .forward(ForwardMode::Reoptimize)
+            .build()
+            .unwrap();
+        let (_, traj) = solver
+            .solve(&p, &Point::new(vec![60.0, 0.5], vec![0, 0]))
+            .unwrap();
+        let mut grams = 0.0;
+        for k in 0..p.samples() {
+            let s = &traj.states[2 * k + 1];
+            grams += 1000.0
+                * p.decode(k, &s.as_state(), traj.controls[2 * k + 1])
+                    .unwrap()
+                    .fuel_kg_s;
+        }
+        fuel.push(grams);
+    }
+    assert!(
+        fuel[1] < fuel[0],
+        "combined {} g vs mild {} g",
+        fuel[1],
+        fuel[0]
+    );
+}
+
+#[test]
+fn every_dp_option_evaluates_identically_through_the_public_qs_api() {
+    // One implementation of eqs. 3–4: an option of the DP's list, decoded,
+    // and the same control given to `QsModel::evaluate` (through
+    // `HevProblem::evaluate`) agree to the last bit.
+    let mut checked = 0;
+    for em2 in [false, true] {
+        let maps = AnalyticMaps { em2 };
+        let p = HevProblem::new(&maps, demand(), criterion(), grids()).unwrap();
+        for k in 0..p.samples() {
+            let options = p.options(k);
+            for (slot, list) in options.lists.iter().enumerate() {
+                let (gear, on) = ((slot / 2) as u8, slot % 2 == 1);
+                for o in list {
+                    for (temp, soc) in [(35.0, 0.43), (88.0, 0.55)] {
+                        let state_values = [temp, soc];
+                        let disc = [u32::from(gear), u32::from(on)];
+                        let via_dp = p.decode(k, &State::new(&state_values, &disc), o.id);
+                        let control = p.option_control(gear, on, o);
+                        let via_qs = p.evaluate(k, temp, soc, &control);
+                        assert_eq!(
+                            via_dp, via_qs,
+                            "sample {k}, gear {gear}, on {on}, option {}",
+                            o.id
+                        );
+                        if let Some(r) = via_qs {
+                            let direct = p.qs().evaluate(
+                                &p.demand().sample(k).unwrap(),
+                                &QsState {
+                                    coolant_temp_c: temp,
+                                    soc,
+                                },
+                                &control,
+                            );
+                            assert_eq!(Some(r), direct);
+                            checked += 1;
+                        }
+                    }
+                }
+            }
+        }
+    }
+    assert!(checked > 1000, "{checked}");
+}

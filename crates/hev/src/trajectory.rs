@@ -1,0 +1,120 @@
+//! The optimal trajectory per sample, decoded from the DP's (switch, flow)
+//! stages into states, controls and flows.
+
+use capsimo_qsmodel::PowertrainMaps;
+
+use crate::error::HevError;
+use crate::problem::{HevProblem, SOC, TEMP};
+
+/// The powertrain over the cycle, per interval `k = 0..N` (states at the
+/// interval start; soc and coolant temperature also at the end, N + 1 values).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PowertrainTrajectory {
+    /// Interval start times, s.
+    pub t_s: Vec<f64>,
+    /// Vehicle speed, m/s.
+    pub v_mps: Vec<f64>,
+    /// Traction force demand, N.
+    pub f_veh_n: Vec<f64>,
+    /// State of charge at the interval start, 1 (N + 1 values: includes the end).
+    pub soc: Vec<f64>,
+    /// Coolant temperature at the interval start, °C (N + 1 values).
+    pub coolant_temp_c: Vec<f64>,
+    /// Gear used in the interval, 0 = neutral.
+    pub gear: Vec<u8>,
+    /// Engine on in the interval.
+    pub engine_on: Vec<bool>,
+    /// Engine torque, N·m.
+    pub tau_ice_nm: Vec<f64>,
+    /// EM1 torque, N·m.
+    pub tau_em1_nm: Vec<f64>,
+    /// Shaft torque, N·m.
+    pub tau_s_nm: Vec<f64>,
+    /// Shaft speed, rad/s.
+    pub omega_s_rad_s: Vec<f64>,
+    /// EM2 force, N.
+    pub f_em2_n: Vec<f64>,
+    /// Transmission output force, N.
+    pub f_trn_n: Vec<f64>,
+    /// Friction brake force, N (≤ 0).
+    pub f_brk_n: Vec<f64>,
+    /// Fuel mass flow, kg/s.
+    pub fuel_kg_s: Vec<f64>,
+}
+
+impl PowertrainTrajectory {
+    /// Engine starts (off → on transitions, the initial state counts as off).
+    pub fn engine_starts(&self) -> usize {
+        let mut previous = false;
+        let mut starts = 0;
+        for &on in &self.engine_on {
+            starts += usize::from(on && !previous);
+            previous = on;
+        }
+        starts
+    }
+
+    /// Gear changes between consecutive intervals (the initial gear is neutral).
+    pub fn gear_shifts(&self) -> usize {
+        let mut previous = 0;
+        let mut shifts = 0;
+        for &g in &self.gear {
+            shifts += usize::from(g != previous);
+            previous = g;
+        }
+        shifts
+    }
+
+    /// Fuel over the cycle, g, with step `h_s` (s).
+    pub fn fuel_g(&self, h_s: f64) -> f64 {
+        self.fuel_kg_s.iter().sum::<f64>() * h_s * 1000.0
+    }
+
+    /// Number of intervals N.
+    pub fn len(&self) -> usize {
+        self.gear.len()
+    }
+
+    /// Whether there is no interval.
+    pub fn is_empty(&self) -> bool {
+        self.gear.is_empty()
+    }
+}
+
+impl<M: PowertrainMaps> HevProblem<'_, M> {
+    /// The trajectory per sample of a DP trajectory of this problem.
+    pub fn trajectory(
+        &self,
+        dp: &capsimo_dp::Trajectory,
+    ) -> Result<PowertrainTrajectory, HevError> {
+        let n = self.samples();
+        let d = self.demand();
+        let mut out = PowertrainTrajectory::default();
+        for k in 0..n {
+            let state = &dp.states[2 * k + 1]; // after the switch stage: gear and on of interval k
+            let flow = self
+                .decode(k, &state.as_state(), dp.controls[2 * k + 1])
+                .ok_or(HevError::Undecodable { sample: k })?;
+            let x = &dp.states[2 * k].continuous;
+            out.t_s.push(k as f64 * d.h_s);
+            out.v_mps.push(d.v_mps[k]);
+            out.f_veh_n.push(d.f_n[k]);
+            out.coolant_temp_c.push(x[TEMP]);
+            out.soc.push(x[SOC]);
+            out.gear.push(state.discrete[0] as u8);
+            out.engine_on.push(state.discrete[1] == 1);
+            out.tau_ice_nm.push(flow.tau_ice_nm);
+            out.tau_em1_nm.push(flow.tau_em1_nm);
+            out.tau_s_nm.push(flow.tau_s_nm);
+            out.omega_s_rad_s.push(flow.omega_s_rad_s);
+            out.f_em2_n.push(flow.f_em2_n);
+            out.f_trn_n.push(flow.f_trn_n);
+            out.f_brk_n.push(flow.f_brk_n);
+            out.fuel_kg_s.push(flow.fuel_kg_s);
+        }
+        let last = &dp.states[2 * n].continuous;
+        out.coolant_temp_c.push(last[TEMP]);
+        out.soc.push(last[SOC]);
+        Ok(out)
+    }
+}

@@ -1,0 +1,236 @@
+//! What the quasi-static model needs of its maps (paper eq. 4), and the
+//! generated [`MapSet`] seen through it.
+//!
+//! [`PowertrainMaps`] is the interface of the four maps `f_ICE`, `f_EM1`,
+//! `f_trn`, `f_EM2` and the engine-off curves: lookups with their operating
+//! regions. The QS model ([`crate::QsModel`]) composes them; closed-form maps
+//! of tests implement it as well as the generated ones.
+
+use crate::grid::Axis;
+use crate::maps::MapSet;
+
+/// What the QS model needs of a powertrain's maps (paper eq. 4). Every
+/// function returns `None` outside the model's operating region.
+pub trait PowertrainMaps: Sync {
+    /// Whether the powertrain has an EM2 on the rear axle.
+    fn has_em2(&self) -> bool;
+    /// Number of forward gears G (gears are 0 = neutral, 1..=G).
+    fn gears(&self) -> u8;
+    /// `f_ICE`: at shaft speed ω (rad/s), engine torque τ (N·m) and coolant
+    /// temperature T (°C): fuel flow (kg/s), coolant rate (K/s), auxiliary soc
+    /// rate (1/s).
+    fn ice(&self, omega_rad_s: f64, torque_nm: f64, temp_c: f64) -> Option<IcePoint>;
+    /// Engine torque range at ω (rad/s) and T (°C), N·m: (drag torque when
+    /// motored with fuel cut — negative —, full-load torque).
+    fn ice_torque_bounds(&self, omega_rad_s: f64, temp_c: f64) -> Option<(f64, f64)>;
+    /// Engine speed range of the maps, rad/s (lowest running speed, highest).
+    fn ice_speed_range(&self) -> (f64, f64);
+    /// `f_EM1`: soc rate (1/s) of EM1 alone at ω (rad/s), EM1 torque τ (N·m)
+    /// and soc (1).
+    fn em1(&self, omega_rad_s: f64, torque_nm: f64, soc: f64) -> Option<f64>;
+    /// EM1 torque range at ω (rad/s) and soc (1), N·m (most regenerative,
+    /// most motoring).
+    fn em1_torque_bounds(&self, omega_rad_s: f64, soc: f64) -> Option<(f64, f64)>;
+    /// `f_trn`: shaft speed (rad/s) and torque (N·m) that give the force
+    /// `F_trn` (N) at the wheels at speed v (m/s) in gear γ ≥ 1.
+    fn trn(&self, gear: u8, v_mps: f64, force_n: f64) -> Option<(f64, f64)>;
+    /// Transmission output force range in gear γ at speed v (m/s), N.
+    fn trn_force_bounds(&self, gear: u8, v_mps: f64) -> Option<(f64, f64)>;
+    /// `f_EM2`: soc rate (1/s) of EM2 alone giving force F (N) at speed v
+    /// (m/s) and soc (1).
+    fn em2(&self, v_mps: f64, force_n: f64, soc: f64) -> Option<f64>;
+    /// EM2 force range at v (m/s) and soc (1), N (most regenerative, most
+    /// driving).
+    fn em2_force_bounds(&self, v_mps: f64, soc: f64) -> Option<(f64, f64)>;
+    /// Coolant rate with the engine stopped, K/s, at T (°C).
+    fn engine_off_coolant_rate(&self, temp_c: f64) -> f64;
+    /// Soc rate of the auxiliary load with the engine stopped, 1/s, at soc (1).
+    fn aux_soc_rate(&self, soc: f64) -> f64;
+}
+
+/// Outputs of `f_ICE` at one point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct IcePoint {
+    /// Fuel mass flow, kg/s.
+    pub fuel_kg_s: f64,
+    /// Coolant temperature rate, K/s.
+    pub coolant_rate_k_s: f64,
+    /// Soc rate of the auxiliary load, 1/s.
+    pub aux_soc_rate: f64,
+}
+
+/// Maps behind a reference are maps too (a [`crate::QsModel`] may own or borrow them).
+impl<T: PowertrainMaps + ?Sized> PowertrainMaps for &T {
+    fn has_em2(&self) -> bool {
+        (**self).has_em2()
+    }
+    fn gears(&self) -> u8 {
+        (**self).gears()
+    }
+    #[inline]
+    fn ice(&self, omega_rad_s: f64, torque_nm: f64, temp_c: f64) -> Option<IcePoint> {
+        (**self).ice(omega_rad_s, torque_nm, temp_c)
+    }
+    #[inline]
+    fn ice_torque_bounds(&self, omega_rad_s: f64, temp_c: f64) -> Option<(f64, f64)> {
+        (**self).ice_torque_bounds(omega_rad_s, temp_c)
+    }
+    #[inline]
+    fn ice_speed_range(&self) -> (f64, f64) {
+        (**self).ice_speed_range()
+    }
+    #[inline]
+    fn em1(&self, omega_rad_s: f64, torque_nm: f64, soc: f64) -> Option<f64> {
+        (**self).em1(omega_rad_s, torque_nm, soc)
+    }
+    #[inline]
+    fn em1_torque_bounds(&self, omega_rad_s: f64, soc: f64) -> Option<(f64, f64)> {
+        (**self).em1_torque_bounds(omega_rad_s, soc)
+    }
+    #[inline]
+    fn trn(&self, gear: u8, v_mps: f64, force_n: f64) -> Option<(f64, f64)> {
+        (**self).trn(gear, v_mps, force_n)
+    }
+    #[inline]
+    fn trn_force_bounds(&self, gear: u8, v_mps: f64) -> Option<(f64, f64)> {
+        (**self).trn_force_bounds(gear, v_mps)
+    }
+    #[inline]
+    fn em2(&self, v_mps: f64, force_n: f64, soc: f64) -> Option<f64> {
+        (**self).em2(v_mps, force_n, soc)
+    }
+    #[inline]
+    fn em2_force_bounds(&self, v_mps: f64, soc: f64) -> Option<(f64, f64)> {
+        (**self).em2_force_bounds(v_mps, soc)
+    }
+    #[inline]
+    fn engine_off_coolant_rate(&self, temp_c: f64) -> f64 {
+        (**self).engine_off_coolant_rate(temp_c)
+    }
+    #[inline]
+    fn aux_soc_rate(&self, soc: f64) -> f64 {
+        (**self).aux_soc_rate(soc)
+    }
+}
+
+/// The generated maps of a plant, seen through [`PowertrainMaps`].
+impl PowertrainMaps for MapSet {
+    fn has_em2(&self) -> bool {
+        self.em2.is_some()
+    }
+
+    fn gears(&self) -> u8 {
+        self.info.gears
+    }
+
+    // Temperatures and socs beyond a map's axis take the value at its end
+    // (above its hottest temperature the thermostat holds the engine there).
+    #[inline]
+    fn ice(&self, omega_rad_s: f64, torque_nm: f64, temp_c: f64) -> Option<IcePoint> {
+        let temp_c = clamp_to(&self.ice.map().axes()[1], temp_c);
+        self.ice
+            .eval(omega_rad_s, torque_nm, temp_c)
+            .map(|o| IcePoint {
+                fuel_kg_s: o.fuel_kg_s,
+                coolant_rate_k_s: o.dtemp_k_per_s,
+                aux_soc_rate: o.dsoc_aux_per_s,
+            })
+    }
+
+    #[inline]
+    fn ice_torque_bounds(&self, omega_rad_s: f64, temp_c: f64) -> Option<(f64, f64)> {
+        let temp_c = clamp_to(&self.ice.map().axes()[1], temp_c);
+        finite_pair(self.ice.torque_bounds(omega_rad_s, temp_c))
+    }
+
+    fn ice_speed_range(&self) -> (f64, f64) {
+        let axis = &self.ice.map().axes()[0];
+        (axis.start(), axis.stop())
+    }
+
+    // Below the map's lowest speed (an engine dragged at a low gearbox speed)
+    // the soc rate is extrapolated linearly in speed from the two lowest speed
+    // nodes: an electric machine's power τ·ω plus losses is close to linear in
+    // ω at fixed torque. Torque bounds there are those of the lowest speed
+    // (the constant-torque region).
+    #[inline]
+    fn em1(&self, omega_rad_s: f64, torque_nm: f64, soc: f64) -> Option<f64> {
+        let soc = clamp_to(&self.em1.map().axes()[1], soc);
+        let axis = &self.em1.map().axes()[0];
+        if omega_rad_s >= axis.start() || axis.len() < 2 {
+            return self.em1.eval(omega_rad_s, torque_nm, soc);
+        }
+        let (w0, w1) = (axis.start(), axis.start() + axis.step());
+        let (r0, r1) = (
+            self.em1.eval(w0, torque_nm, soc)?,
+            self.em1.eval(w1, torque_nm, soc)?,
+        );
+        Some(r0 + (omega_rad_s.max(0.0) - w0) / (w1 - w0) * (r1 - r0))
+    }
+
+    #[inline]
+    fn em1_torque_bounds(&self, omega_rad_s: f64, soc: f64) -> Option<(f64, f64)> {
+        let omega_rad_s = omega_rad_s.max(self.em1.map().axes()[0].start());
+        finite_pair(
+            self.em1
+                .torque_bounds(omega_rad_s, clamp_to(&self.em1.map().axes()[1], soc)),
+        )
+    }
+
+    #[inline]
+    fn trn(&self, gear: u8, v_mps: f64, force_n: f64) -> Option<(f64, f64)> {
+        // Below the map's lowest speed (launch) the torque is that of its
+        // lowest speed and the shaft speed scales with v (a locked gear).
+        let axis = &self.trn.map().axes()[1];
+        let at = clamp_to(axis, v_mps);
+        let scale = if v_mps < at && at > 0.0 {
+            v_mps.max(0.0) / at
+        } else {
+            1.0
+        };
+        self.trn
+            .eval(gear, at, force_n)
+            .map(|o| (o.omega_s_rad_s * scale, o.tau_s_nm))
+    }
+
+    #[inline]
+    fn trn_force_bounds(&self, gear: u8, v_mps: f64) -> Option<(f64, f64)> {
+        finite_pair(
+            self.trn
+                .force_bounds(gear, clamp_to(&self.trn.map().axes()[1], v_mps)),
+        )
+    }
+
+    #[inline]
+    fn em2(&self, v_mps: f64, force_n: f64, soc: f64) -> Option<f64> {
+        let em2 = self.em2.as_ref()?;
+        let axes = em2.map().axes();
+        em2.eval(clamp_to(&axes[0], v_mps), force_n, clamp_to(&axes[1], soc))
+    }
+
+    #[inline]
+    fn em2_force_bounds(&self, v_mps: f64, soc: f64) -> Option<(f64, f64)> {
+        let em2 = self.em2.as_ref()?;
+        let axes = em2.map().axes();
+        finite_pair(em2.force_bounds(clamp_to(&axes[0], v_mps), clamp_to(&axes[1], soc)))
+    }
+
+    fn engine_off_coolant_rate(&self, temp_c: f64) -> f64 {
+        self.engine_off
+            .dtemp_k_per_s(clamp_to(self.engine_off.cooling.axis(), temp_c))
+    }
+
+    fn aux_soc_rate(&self, soc: f64) -> f64 {
+        self.engine_off
+            .aux
+            .eval(clamp_to(self.engine_off.aux.axis(), soc))[0]
+    }
+}
+
+fn clamp_to(axis: &Axis, x: f64) -> f64 {
+    x.clamp(axis.start(), axis.stop())
+}
+
+fn finite_pair((lo, hi): (f64, f64)) -> Option<(f64, f64)> {
+    (lo.is_finite() && hi.is_finite() && lo <= hi).then_some((lo, hi))
+}

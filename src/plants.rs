@@ -1,0 +1,95 @@
+//! Where a study's plants come from: plant files (a reference plant or an
+//! FMU), or objects a binding supplies (Python plants).
+
+use std::path::{Path, PathBuf};
+
+use capsimo_plant::PlantFactory;
+use capsimo_plant::reference::ReferencePlantFactory;
+
+use crate::error::{Error, StudyError, StudyProblem};
+use crate::study::{Study, StudyPlant};
+
+/// A plant factory for a plant file: an FMU plant (`kind = "fmu"`,
+/// [`capsimo_fmu::FmuPlantFactory`]) or a reference plant (`kind =
+/// "combined"` or `"mild"`).
+pub fn plant_factory(path: &Path) -> Result<Box<dyn PlantFactory>, Error> {
+    let kind = std::fs::read_to_string(path)
+        .ok()
+        .and_then(|text| capsimo_fmu::peek_kind(&text));
+    if kind.as_deref() == Some("fmu") {
+        let factory = capsimo_fmu::FmuPlantFactory::from_file(path)
+            .map_err(capsimo_plant::PlantError::from)?;
+        return Ok(Box::new(factory));
+    }
+    Ok(Box::new(ReferencePlantFactory::from_file(path)?))
+}
+
+/// A plant of a study, ready to be simulated.
+pub struct PlantSource {
+    /// Creates instances (one per worker).
+    pub factory: Box<dyn PlantFactory>,
+    /// The file it came from (shown in reports), if any.
+    pub file: Option<PathBuf>,
+    /// Text identifying the plant's parameters for the map cache (`None`:
+    /// never cache its maps).
+    pub cache_key: Option<String>,
+}
+
+/// Turns the `[[plant]]` entries of a study into plants. The CLI uses
+/// [`FileResolver`]; Python adds plants written in Python.
+pub trait PlantResolver: Sync {
+    /// The plant for one entry.
+    fn resolve(&self, study: &Study, plant: &StudyPlant) -> Result<PlantSource, Error>;
+}
+
+/// Plants from their files (`file = ...` of each `[[plant]]`).
+pub struct FileResolver;
+
+impl PlantResolver for FileResolver {
+    fn resolve(&self, study: &Study, plant: &StudyPlant) -> Result<PlantSource, Error> {
+        let path = study.plant_path(plant).ok_or_else(|| {
+            StudyError::key(
+                &study.path,
+                format!("plant \"{}\"", plant.name),
+                "no `file` given (only Python can supply a plant object)",
+            )
+        })?;
+        let text = std::fs::read_to_string(&path)
+            .map_err(|e| {
+                StudyError::new(
+                    &path,
+                    StudyProblem::Unreadable {
+                        cause: e.to_string(),
+                    },
+                )
+            })?;
+        Ok(PlantSource {
+            factory: plant_factory(&path)?,
+            cache_key: Some(plant_file_key(&path, text)?),
+            file: Some(path),
+        })
+    }
+}
+
+/// The map-cache key of a plant file's `text`: the text itself, and for an
+/// FMU plant file the hash of the FMU it names (a rebuilt FMU must not reuse
+/// old maps).
+fn plant_file_key(path: &Path, mut text: String) -> Result<String, Error> {
+    if let Ok(table) = text.parse::<toml::Table>()
+        && let Some(fmu) = table.get("fmu").and_then(|v| v.as_str())
+    {
+        let fmu_path = path.parent().unwrap_or(Path::new(".")).join(fmu);
+        let bytes = std::fs::read(&fmu_path).map_err(|e| {
+            StudyError::key(
+                path,
+                format!("fmu = \"{fmu}\""),
+                format!("cannot read {}: {e}", fmu_path.display()),
+            )
+        })?;
+        text.push_str(&format!(
+            "\n# fmu content hash {:016x}",
+            crate::cache::fnv1a_bytes(&bytes)
+        ));
+    }
+    Ok(text)
+}

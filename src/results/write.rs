@@ -1,0 +1,133 @@
+//! Writing a results file (layout in the [module docs](super)).
+
+use std::path::Path;
+
+use capsimo_files::h5::{write_attr, write_series, write_str_attr};
+
+use super::{CaseResult, FORMAT, FORMAT_VERSION, PlantResults, StudyResults};
+use crate::error::Error;
+
+/// Checks, before a long run, that `path` can be written: its folder exists
+/// and is writable. Nothing is left behind.
+pub fn check_output(path: &Path) -> Result<(), Error> {
+    capsimo_files::check_writable(path).map_err(|e| Error::output(path, e.to_string()))
+}
+
+/// Writes the results to `path` atomically (see the [module docs](super) for
+/// the layout).
+pub fn write_hdf5(results: &StudyResults, path: &Path) -> Result<(), Error> {
+    check_output(path)?;
+    capsimo_files::write_atomically(path, |tmp| {
+        let file = hdf5::File::create(tmp)?;
+        write_all(&file, results)?;
+        file.close()
+    })
+    .map_err(|e| Error::output(path, e.to_string()))
+}
+
+fn write_all(file: &hdf5::File, r: &StudyResults) -> hdf5::Result<()> {
+    write_str_attr(file, "format", FORMAT)?;
+    write_attr(file, "format_version", u64::from(FORMAT_VERSION))?;
+    write_str_attr(file, "capsimo_version", &r.capsimo_version)?;
+    write_str_attr(file, "study_name", &r.study.file.name)?;
+    write_str_attr(file, "study_toml", &r.study.text)?;
+    write_attr(file, "wall_s", r.wall_s)?;
+    let cycle = file.create_group("cycle")?;
+    write_str_attr(&cycle, "name", r.cycle.name())?;
+    write_series(&cycle, "t", "s", r.cycle.time_s())?;
+    write_series(&cycle, "v_dem", "m/s", r.cycle.speed_mps())?;
+    write_series(&cycle, "grade", "1", r.cycle.grade())?;
+    let plants = file.create_group("plants")?;
+    for p in &r.plants {
+        write_plant(&plants.create_group(&p.name)?, p, r.cycle.time_s())?;
+    }
+    let cases = file.create_group("cases")?;
+    for c in &r.cases {
+        let pg = match cases.group(&c.plant) {
+            Ok(g) => g,
+            Err(_) => cases.create_group(&c.plant)?,
+        };
+        write_case(&pg.create_group(&c.case)?, c)?;
+    }
+    Ok(())
+}
+
+fn write_plant(g: &hdf5::Group, p: &PlantResults, t: &[f64]) -> hdf5::Result<()> {
+    write_str_attr(g, "file", &p.file.display().to_string())?;
+    write_attr(g, "gears", u64::from(p.info.gears))?;
+    write_attr(g, "has_em2", u64::from(p.info.has_em2))?;
+    write_attr(g, "split_commands", u64::from(p.info.split_commands))?;
+    write_attr(g, "mass_kg", p.info.mass_kg)?;
+    write_attr(g, "fuel_density", p.info.fuel_density_kg_per_m3)?;
+    write_attr(g, "fuel_lhv", p.info.fuel_lhv_j_per_kg)?;
+    write_attr(g, "own_controller_fuel_g", p.demand.own_controller_fuel_g)?;
+    write_attr(g, "demand_max_speed_error_kmh", p.demand.max_speed_error_kmh)?;
+    write_attr(g, "maps_wall_s", p.maps_wall_s)?;
+    write_attr(g, "maps_cached", u64::from(p.maps_cached))?;
+    write_str_attr(g, "maps_file", &p.maps_file.display().to_string())?;
+    let d = g.create_group("demand")?;
+    write_series(&d, "t", "s", t)?;
+    write_series(&d, "v_veh", "m/s", &p.demand.v_samples_mps)?;
+    write_series(&d, "f_veh", "N", &p.demand.f_samples_n)?;
+    write_series(&d, "v_interval", "m/s", &p.demand.demand.v_mps)?;
+    write_series(&d, "f_interval", "N", &p.demand.demand.f_n)?;
+    let maps = g.create_group("maps")?;
+    p.maps
+        .write_to_group(&maps, None)
+        .map_err(|e| hdf5::Error::from(e.to_string()))
+}
+
+fn write_case(g: &hdf5::Group, c: &CaseResult) -> hdf5::Result<()> {
+    for (name, value) in [
+        ("t0_c", c.t0_c),
+        ("fuel_g", c.fuel_g),
+        ("fuel_l_per_100km", c.fuel_l_per_100km),
+        ("normalized", c.normalized),
+        ("soc_final", c.soc_final),
+        ("cost", c.cost),
+        ("dp_wall_s", c.dp_wall_s),
+        ("dp_evaluations_per_s", c.dp_evaluations_per_s),
+        ("verify_fuel_g", c.verify.fuel_g),
+        ("verify_discrepancy_pct", c.verify.discrepancy_pct),
+        ("verify_soc_final", c.verify.soc_final),
+        ("verify_max_speed_error_kmh", c.verify.max_speed_error_kmh),
+        ("verify_fuel_soc_corrected_g", c.verify.fuel_soc_corrected_g),
+        (
+            "verify_corrected_discrepancy_pct",
+            c.verify.corrected_discrepancy_pct,
+        ),
+        ("soc_value_g", c.soc_value_g),
+    ] {
+        write_attr(g, name, value)?;
+    }
+    write_attr(g, "engine_starts", c.engine_starts as u64)?;
+    write_attr(g, "gear_shifts", c.gear_shifts as u64)?;
+    write_attr(g, "dp_memory_bytes", c.dp_memory_bytes)?;
+    write_attr(g, "verify_split_forced", u64::from(c.verify.split_forced))?;
+    let t = &c.trajectory;
+    write_series(g, "t", "s", &t.t_s)?;
+    write_series(g, "v_veh", "m/s", &t.v_mps)?;
+    write_series(g, "f_veh", "N", &t.f_veh_n)?;
+    write_series(g, "soc", "1", &t.soc)?;
+    write_series(g, "coolant_temp", "degC", &t.coolant_temp_c)?;
+    write_series(g, "gear", "1", &t.gear)?;
+    let on: Vec<u8> = t.engine_on.iter().map(|&b| u8::from(b)).collect();
+    write_series(g, "engine_on", "1", &on)?;
+    write_series(g, "tau_ice", "N*m", &t.tau_ice_nm)?;
+    write_series(g, "tau_em1", "N*m", &t.tau_em1_nm)?;
+    write_series(g, "tau_s", "N*m", &t.tau_s_nm)?;
+    write_series(g, "omega_s", "rad/s", &t.omega_s_rad_s)?;
+    write_series(g, "f_em2", "N", &t.f_em2_n)?;
+    write_series(g, "f_trn", "N", &t.f_trn_n)?;
+    write_series(g, "f_brk", "N", &t.f_brk_n)?;
+    write_series(g, "fuel_flow", "kg/s", &t.fuel_kg_s)?;
+    let trace = &c.verify.trace;
+    if !trace.soc.is_empty() {
+        let v = g.create_group("verify")?;
+        write_series(&v, "soc", "1", &trace.soc)?;
+        write_series(&v, "coolant_temp", "degC", &trace.coolant_temp_c)?;
+        write_series(&v, "fuel", "g", &trace.fuel_g)?;
+        write_series(&v, "v_veh", "m/s", &trace.v_veh_mps)?;
+    }
+    Ok(())
+}

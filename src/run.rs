@@ -1,0 +1,289 @@
+//! Running a study: plant → demand and maps → QS model → DP → verification
+//! → results (paper Fig. 1).
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use capsimo_hev::{Criterion, HevError, HevProblem, solver};
+use capsimo_plant::{Cycle, fuel_l_per_100km};
+use rayon::prelude::*;
+
+use crate::cache::MapCache;
+use crate::check::check_memory;
+use crate::demand::simulate_demand;
+use crate::error::{Error, InfeasibleHint};
+use crate::observer::{DpProgress, RunObserver};
+use crate::plants::{FileResolver, PlantResolver, PlantSource};
+use crate::results::{CaseResult, PlantResults, Replay, StudyResults};
+use crate::study::{Case, Study};
+use crate::verify::replay;
+
+/// Options of a run that are not part of the study.
+#[derive(Clone, Debug, Default)]
+pub struct RunOptions {
+    /// Folder of the map cache (`None`: `.capsimo-cache` beside the study file).
+    pub cache_dir: Option<PathBuf>,
+    /// Regenerate maps even when a cached set matches.
+    pub no_cache: bool,
+}
+
+/// Runs a whole study with plants from their files.
+pub fn run_study(
+    study: &Study,
+    options: &RunOptions,
+    observer: &dyn RunObserver,
+) -> Result<StudyResults, Error> {
+    run_study_with(study, options, observer, &FileResolver)
+}
+
+/// Runs a whole study, taking the plants from `resolver`.
+pub fn run_study_with(
+    study: &Study,
+    options: &RunOptions,
+    observer: &dyn RunObserver,
+    resolver: &dyn PlantResolver,
+) -> Result<StudyResults, Error> {
+    let start = Instant::now();
+    let f = &study.file;
+    let cycle = Cycle::load(&study.cycle_arg())?.resample(f.step_s)?;
+    // Refuse a DP that cannot fit before any simulation starts.
+    check_memory(study, cycle.len() - 1, 6, true)?;
+    let cache = MapCache {
+        dir: options
+            .cache_dir
+            .clone()
+            .unwrap_or_else(|| study.base_dir().join(".capsimo-cache")),
+        refresh: options.no_cache,
+    };
+    let mut plants = Vec::with_capacity(f.plants.len());
+    let mut sources = Vec::with_capacity(f.plants.len());
+    for plant in &f.plants {
+        let source = resolver.resolve(study, plant)?;
+        observer.stage("demand", &plant.name);
+        let (info, demand) = simulate_demand(
+            source.factory.as_ref(),
+            &cycle,
+            f.criterion.soc0,
+            f.max_speed_error_kmh,
+            &plant.name,
+        )?;
+        observer.stage("maps", &plant.name);
+        let maps = cache.maps(&plant.name, &source, &f.maps, observer.maps())?;
+        plants.push(PlantResults {
+            name: plant.name.clone(),
+            file: source.file.clone().unwrap_or_default(),
+            info,
+            demand,
+            maps: maps.maps,
+            maps_file: maps.file,
+            maps_cached: maps.cached,
+            maps_wall_s: maps.wall_s,
+        });
+        sources.push(source);
+    }
+    let mut cases = solve_cases(study, &plants, observer)?;
+    verify_cases(study, &cycle, &plants, &sources, &mut cases, observer)?;
+    let (bp, bc) = study.baseline()?;
+    let base = cases[bp * f.cases.len() + bc].fuel_g;
+    for c in &mut cases {
+        c.normalized = c.fuel_g / base;
+    }
+    Ok(StudyResults {
+        study: study.clone(),
+        cycle,
+        plants,
+        cases,
+        wall_s: start.elapsed().as_secs_f64(),
+        capsimo_version: env!("CARGO_PKG_VERSION").to_string(),
+    })
+}
+
+/// The DP of every (plant, case), several at once where memory allows (each
+/// also runs in parallel inside); results in study order, the first error
+/// in study order.
+fn solve_cases(
+    study: &Study,
+    plants: &[PlantResults],
+    observer: &dyn RunObserver,
+) -> Result<Vec<CaseResult>, Error> {
+    let f = &study.file;
+    let jobs: Vec<(usize, &Case)> = (0..plants.len())
+        .flat_map(|p| f.cases.iter().map(move |c| (p, c)))
+        .collect();
+    let gears = plants.iter().map(|p| p.info.gears).max().unwrap_or(1);
+    let has_em2 = plants.iter().any(|p| p.info.has_em2);
+    let samples = plants.first().map_or(0, |p| p.demand.demand.len());
+    let lanes = parallel_cases(study, samples, gears, has_em2, jobs.len())?;
+    // Lane `l` solves jobs l, l + lanes, … one after another.
+    let mut solved: Vec<(usize, Result<CaseResult, Error>)> = (0..lanes)
+        .into_par_iter()
+        .flat_map_iter(|lane| {
+            jobs.iter()
+                .enumerate()
+                .skip(lane)
+                .step_by(lanes)
+                .map(|(j, &(p, case))| {
+                    let plant = &plants[p];
+                    observer.stage("dp", &format!("{} / {}", plant.name, case.name));
+                    (j, solve_case(study, plant, case, observer))
+                })
+        })
+        .collect();
+    solved.sort_by_key(|(j, _)| *j);
+    solved.into_iter().map(|(_, r)| r).collect()
+}
+
+/// The replays of every case, one after another, since a plant factory may
+/// hand out a single instance at a time.
+fn verify_cases(
+    study: &Study,
+    cycle: &Cycle,
+    plants: &[PlantResults],
+    sources: &[PlantSource],
+    cases: &mut [CaseResult],
+    observer: &dyn RunObserver,
+) -> Result<(), Error> {
+    let f = &study.file;
+    for (j, result) in cases.iter_mut().enumerate() {
+        let (p, case) = (j / f.cases.len(), &f.cases[j % f.cases.len()]);
+        let (plant, source) = (&plants[p], &sources[p]);
+        observer.stage("verify", &format!("{} / {}", plant.name, case.name));
+        let soc0 = case.criterion(&f.criterion).soc0;
+        result.verify = replay(
+            source.factory.as_ref(),
+            cycle,
+            &result.trajectory,
+            &plant.info,
+            case.t0_c,
+            soc0,
+        )?;
+        result
+            .verify
+            .set_reference(result.fuel_g, result.soc_final, result.soc_value_g);
+    }
+    Ok(())
+}
+
+/// Solves the DP of one (plant, case) and decodes its trajectory.
+fn solve_case(
+    study: &Study,
+    plant: &PlantResults,
+    case: &Case,
+    observer: &dyn RunObserver,
+) -> Result<CaseResult, Error> {
+    let f = &study.file;
+    let criterion = case.criterion(&f.criterion);
+    let problem = HevProblem::new(&plant.maps, plant.demand.demand.clone(), criterion, f.dp)?;
+    let solver = solver(&f.dp)?;
+    let memory = solver.estimate_memory(&problem);
+    let start = Instant::now();
+    let mut progress = DpProgress {
+        observer,
+        plant: &plant.name,
+        case: &case.name,
+        every: 1,
+    };
+    let fail = |e: capsimo_dp::DpError| {
+        let hint = infeasible_hint(&e, study, &criterion, problem.demand().h_s);
+        Error::Case {
+            plant: plant.name.clone(),
+            case: case.name.clone(),
+            error: e,
+            hint,
+        }
+    };
+    let value = problem.backward(&solver, &mut progress).map_err(fail)?;
+    let optimum = problem.optimum(&value, case.t0_c).map_err(|e| match e {
+        HevError::Dp(e) => fail(e),
+        other => Error::Internal {
+            message: other.to_string(),
+        },
+    })?;
+    let dp_wall_s = start.elapsed().as_secs_f64();
+    observer.dp_done(&plant.name, &case.name, dp_wall_s);
+    let trajectory = optimum.trajectory;
+    let demand = problem.demand();
+    let fuel_g = trajectory.fuel_g(demand.h_s);
+    Ok(CaseResult {
+        plant: plant.name.clone(),
+        case: case.name.clone(),
+        t0_c: case.t0_c,
+        fuel_g,
+        fuel_l_per_100km: fuel_l_per_100km(
+            fuel_g / 1000.0,
+            plant.info.fuel_density_kg_per_m3,
+            demand.distance_m(),
+        ),
+        normalized: f64::NAN,
+        soc_final: *trajectory.soc.last().unwrap_or(&criterion.soc0),
+        engine_starts: trajectory.engine_starts(),
+        gear_shifts: trajectory.gear_shifts(),
+        cost: optimum.cost,
+        soc_value_g: optimum.soc_value_g,
+        verify: Replay::default(),
+        dp_wall_s,
+        dp_memory_bytes: memory.bytes,
+        dp_evaluations_per_s: value.stats().evaluations_per_second(),
+        trajectory,
+    })
+}
+
+/// Says what an infeasible DP means for the study: the sample and time of
+/// the stage, and which study keys set the constraint that failed.
+fn infeasible_hint(
+    error: &capsimo_dp::DpError,
+    study: &Study,
+    criterion: &Criterion,
+    h_s: f64,
+) -> Option<InfeasibleHint> {
+    use capsimo_dp::Infeasibility;
+    let capsimo_dp::DpError::Infeasible {
+        stage, constraint, ..
+    } = error
+    else {
+        return None;
+    };
+    let d = &study.file.dp;
+    let (stage, sample) = (*stage, stage / 2);
+    let t_s = sample as f64 * h_s;
+    Some(match constraint {
+        Infeasibility::FinalSet => InfeasibleHint::FinalWindow {
+            stage,
+            sample,
+            t_s,
+            tolerance: criterion.final_soc_tolerance,
+            soc_target: criterion.soc_target(),
+            soc_step: d.soc_step(),
+            soc_points: d.soc_points,
+        },
+        Infeasibility::NoAdmissibleControl => InfeasibleHint::NoControl {
+            stage,
+            sample,
+            t_s,
+            soc_min: d.soc_min,
+            soc_max: d.soc_max,
+            coolant_min_c: d.coolant_min_c,
+            coolant_max_c: d.coolant_max_c,
+        },
+        Infeasibility::Penalty => InfeasibleHint::Penalty { stage, sample, t_s },
+    })
+}
+
+/// How many cases' DPs run at once: as many as the memory limit holds
+/// (each holds its whole value function and policy), at most one per worker
+/// thread and per case.
+fn parallel_cases(
+    study: &Study,
+    samples: usize,
+    gears: u8,
+    has_em2: bool,
+    cases: usize,
+) -> Result<usize, Error> {
+    let per_case = check_memory(study, samples, gears, has_em2)?.memory.bytes;
+    let limit = study.file.dp.memory_limit_bytes();
+    let by_memory = usize::try_from(limit / per_case.max(1)).unwrap_or(usize::MAX);
+    Ok(by_memory
+        .min(rayon::current_num_threads())
+        .min(cases)
+        .max(1))
+}
