@@ -336,159 +336,18 @@ impl PlantParams {
     }
 
     /// Checks every range; the error names the key, its value and what was expected.
+    ///
+    /// Only the first failure is reported, so the sections are checked in the
+    /// order of the file.
     pub fn validate(&self) -> Result<(), String> {
         let mut c = Check::default();
-        let v = &self.vehicle;
-        c.range("vehicle.mass_kg", v.mass_kg, 300.0, 5000.0);
-        c.range("vehicle.drag_area_m2", v.drag_area_m2, 0.1, 3.0);
-        c.range(
-            "vehicle.rolling_coefficient",
-            v.rolling_coefficient,
-            0.0,
-            0.05,
-        );
-        c.range("vehicle.wheel_radius_m", v.wheel_radius_m, 0.15, 0.6);
-        c.range(
-            "vehicle.wheel_inertia_kg_m2",
-            v.wheel_inertia_kg_m2,
-            0.0,
-            5.0,
-        );
-        c.range(
-            "vehicle.air_density_kg_per_m3",
-            v.air_density_kg_per_m3,
-            0.5,
-            1.5,
-        );
-        c.range("vehicle.gravity_m_per_s2", v.gravity_m_per_s2, 9.7, 9.9);
-        c.range(
-            "vehicle.standstill_speed_m_per_s",
-            v.standstill_speed_m_per_s,
-            0.01,
-            1.0,
-        );
-        let d = &self.driveline;
-        if d.gear_ratios.is_empty() || d.gear_ratios.len() > 12 {
-            c.fail(
-                "driveline.gear_ratios",
-                &format!("{} ratios: expected 1..=12", d.gear_ratios.len()),
-            );
-        }
-        for (i, &r) in d.gear_ratios.iter().enumerate() {
-            c.range(&format!("driveline.gear_ratios[{i}]"), r, 0.5, 40.0);
-            if i > 0 && r >= d.gear_ratios[i - 1] {
-                c.fail(
-                    &format!("driveline.gear_ratios[{i}]"),
-                    &format!("{r}: expected below the ratio of the gear before"),
-                );
-            }
-        }
-        c.range("driveline.efficiency", d.efficiency, 0.5, 1.0);
-        c.positive("driveline.stiffness_nm_per_rad", d.stiffness_nm_per_rad);
-        c.positive("driveline.damping_nm_s_per_rad", d.damping_nm_s_per_rad);
-        c.positive("driveline.clutch_capacity_nm", d.clutch_capacity_nm);
-        c.range("driveline.shift_time_s", d.shift_time_s, 0.0, 2.0);
-        c.range("driveline.sync_timeout_s", d.sync_timeout_s, 0.05, 5.0);
-        c.range("driveline.lock_slip_rad_s", d.lock_slip_rad_s, 0.1, 50.0);
-        let e = &self.engine;
-        c.range("engine.displacement_l", e.displacement_l, 0.3, 8.0);
-        c.positive("engine.inertia_kg_m2", e.inertia_kg_m2);
-        c.range("engine.idle_speed_rad_s", e.idle_speed_rad_s, 40.0, 200.0);
-        c.range(
-            "engine.min_fuel_speed_rad_s",
-            e.min_fuel_speed_rad_s,
-            20.0,
-            e.idle_speed_rad_s,
-        );
-        c.range(
-            "engine.max_speed_rad_s",
-            e.max_speed_rad_s,
-            e.idle_speed_rad_s * 2.0,
-            1500.0,
-        );
-        c.table(
-            "engine.full_load_speed_rad_s",
-            &e.full_load_speed_rad_s,
-            "engine.full_load_torque_nm",
-            &e.full_load_torque_nm,
-            0.0,
-            2000.0,
-        );
-        c.table(
-            "engine.willans_speed_rad_s",
-            &e.willans_speed_rad_s,
-            "engine.willans_efficiency",
-            &e.willans_efficiency,
-            0.05,
-            0.6,
-        );
-        c.table(
-            "engine.willans_speed_rad_s",
-            &e.willans_speed_rad_s,
-            "engine.friction_torque_hot_nm",
-            &e.friction_torque_hot_nm,
-            0.0,
-            500.0,
-        );
-        c.range(
-            "engine.willans_efficiency_scale",
-            e.willans_efficiency_scale,
-            0.5,
-            1.2,
-        );
-        c.range(
-            "engine.friction_reference_temp_c",
-            e.friction_reference_temp_c,
-            40.0,
-            130.0,
-        );
-        c.positive("engine.oil_viscosity_b_k", e.oil_viscosity_b_k);
-        c.range("engine.oil_viscosity_c_k", e.oil_viscosity_c_k, 50.0, 400.0);
-        c.range(
-            "engine.friction_viscosity_exponent",
-            e.friction_viscosity_exponent,
-            0.0,
-            1.0,
-        );
-        c.range("engine.fuel_lhv_j_per_kg", e.fuel_lhv_j_per_kg, 1e7, 1.3e8);
-        c.range(
-            "engine.fuel_density_kg_per_m3",
-            e.fuel_density_kg_per_m3,
-            400.0,
-            1100.0,
-        );
-        let t = &self.thermal;
-        c.range("thermal.capacity_j_per_k", t.capacity_j_per_k, 5e3, 1e6);
-        c.range(
-            "thermal.coolant_heat_fraction",
-            t.coolant_heat_fraction,
-            0.0,
-            0.6,
-        );
-        c.range("thermal.ambient_temp_c", t.ambient_temp_c, -40.0, 50.0);
-        c.range(
-            "thermal.thermostat_open_c",
-            t.thermostat_open_c,
-            50.0,
-            120.0,
-        );
-        c.range(
-            "thermal.thermostat_full_c",
-            t.thermostat_full_c,
-            t.thermostat_open_c + 1.0,
-            130.0,
-        );
-        c.positive(
-            "thermal.radiator_conductance_w_per_k",
-            t.radiator_conductance_w_per_k,
-        );
-        c.positive(
-            "thermal.convection_conductance_w_per_k",
-            t.convection_conductance_w_per_k,
-        );
-        c.machine("em1", &self.em1);
+        self.vehicle.check(&mut c.section("vehicle"));
+        self.driveline.check(&mut c.section("driveline"));
+        self.engine.check(&mut c.section("engine"));
+        self.thermal.check(&mut c.section("thermal"));
+        self.em1.check(&mut c.section("em1"));
         match (self.kind, &self.em2) {
-            (PlantKind::Combined, Some(m)) => c.machine("em2", m),
+            (PlantKind::Combined, Some(m)) => m.check(&mut c.section("em2")),
             (PlantKind::Combined, None) => {
                 c.fail("em2", "missing: kind = \"combined\" needs an [em2] table")
             }
@@ -498,191 +357,329 @@ impl PlantParams {
             ),
             (PlantKind::Mild, None) => {}
         }
-        let b = &self.battery;
-        if b.cells_in_series == 0 || b.cells_in_series > 1000 {
+        self.battery.check(&mut c.section("battery"));
+        self.driver.check(&mut c.section("driver"));
+        self.controller
+            .check(&mut c.section("controller"), &self.engine, &self.battery);
+        self.solver.check(&mut c.section("solver"));
+        c.finish()
+    }
+}
+
+impl VehicleParams {
+    fn check(&self, c: &mut Section) {
+        c.range("mass_kg", self.mass_kg, 300.0, 5000.0);
+        c.range("drag_area_m2", self.drag_area_m2, 0.1, 3.0);
+        c.range("rolling_coefficient", self.rolling_coefficient, 0.0, 0.05);
+        c.range("wheel_radius_m", self.wheel_radius_m, 0.15, 0.6);
+        c.range("wheel_inertia_kg_m2", self.wheel_inertia_kg_m2, 0.0, 5.0);
+        c.range(
+            "air_density_kg_per_m3",
+            self.air_density_kg_per_m3,
+            0.5,
+            1.5,
+        );
+        c.range("gravity_m_per_s2", self.gravity_m_per_s2, 9.7, 9.9);
+        c.range(
+            "standstill_speed_m_per_s",
+            self.standstill_speed_m_per_s,
+            0.01,
+            1.0,
+        );
+    }
+}
+
+impl DrivelineParams {
+    fn check(&self, c: &mut Section) {
+        let ratios = &self.gear_ratios;
+        if ratios.is_empty() || ratios.len() > 12 {
             c.fail(
-                "battery.cells_in_series",
-                &format!("{}: expected 1..=1000", b.cells_in_series),
+                "gear_ratios",
+                &format!("{} ratios: expected 1..=12", ratios.len()),
             );
         }
-        c.range("battery.capacity_ah", b.capacity_ah, 0.1, 500.0);
-        c.table(
-            "battery.soc_breakpoints",
-            &b.soc_breakpoints,
-            "battery.cell_ocv_v",
-            &b.cell_ocv_v,
-            0.5,
-            5.0,
-        );
-        c.table(
-            "battery.soc_breakpoints",
-            &b.soc_breakpoints,
-            "battery.cell_resistance_discharge_ohm",
-            &b.cell_resistance_discharge_ohm,
-            1e-5,
-            1.0,
-        );
-        c.table(
-            "battery.soc_breakpoints",
-            &b.soc_breakpoints,
-            "battery.cell_resistance_charge_ohm",
-            &b.cell_resistance_charge_ohm,
-            1e-5,
-            1.0,
-        );
-        if b.soc_breakpoints.first().is_some_and(|&s| s > 0.0)
-            || b.soc_breakpoints.last().is_some_and(|&s| s < 1.0)
-        {
-            c.fail("battery.soc_breakpoints", "expected to span 0..=1");
+        for (i, &r) in ratios.iter().enumerate() {
+            c.range(&format!("gear_ratios[{i}]"), r, 0.5, 40.0);
+            if i > 0 && r >= ratios[i - 1] {
+                c.fail(
+                    &format!("gear_ratios[{i}]"),
+                    &format!("{r}: expected below the ratio of the gear before"),
+                );
+            }
         }
+        c.range("efficiency", self.efficiency, 0.5, 1.0);
+        c.positive("stiffness_nm_per_rad", self.stiffness_nm_per_rad);
+        c.positive("damping_nm_s_per_rad", self.damping_nm_s_per_rad);
+        c.positive("clutch_capacity_nm", self.clutch_capacity_nm);
+        c.range("shift_time_s", self.shift_time_s, 0.0, 2.0);
+        c.range("sync_timeout_s", self.sync_timeout_s, 0.05, 5.0);
+        c.range("lock_slip_rad_s", self.lock_slip_rad_s, 0.1, 50.0);
+    }
+}
+
+impl EngineParams {
+    fn check(&self, c: &mut Section) {
+        let idle = self.idle_speed_rad_s;
+        c.range("displacement_l", self.displacement_l, 0.3, 8.0);
+        c.positive("inertia_kg_m2", self.inertia_kg_m2);
+        c.range("idle_speed_rad_s", idle, 40.0, 200.0);
         c.range(
-            "battery.cell_polarization_resistance_ohm",
-            b.cell_polarization_resistance_ohm,
-            1e-6,
-            1.0,
+            "min_fuel_speed_rad_s",
+            self.min_fuel_speed_rad_s,
+            20.0,
+            idle,
         );
-        c.range(
-            "battery.polarization_time_constant_s",
-            b.polarization_time_constant_s,
-            0.1,
-            1000.0,
-        );
-        c.range(
-            "battery.coulombic_efficiency",
-            b.coulombic_efficiency,
-            0.8,
-            1.0,
-        );
-        c.positive("battery.max_discharge_current_a", b.max_discharge_current_a);
-        c.positive("battery.max_charge_current_a", b.max_charge_current_a);
-        c.range("battery.soc_min", b.soc_min, 0.0, 0.9);
-        c.range("battery.soc_max", b.soc_max, b.soc_min + 0.05, 1.0);
-        c.range("battery.aux_power_w", b.aux_power_w, 0.0, 1e4);
-        let dr = &self.driver;
-        c.range("driver.kp_per_s", dr.kp_per_s, 0.01, 20.0);
-        c.range("driver.ki_per_s2", dr.ki_per_s2, 0.0, 20.0);
-        c.range("driver.integrator_limit_n", dr.integrator_limit_n, 0.0, 1e5);
-        c.range(
-            "driver.feedforward_filter_s",
-            dr.feedforward_filter_s,
+        c.range("max_speed_rad_s", self.max_speed_rad_s, idle * 2.0, 1500.0);
+        c.table(
+            ("full_load_speed_rad_s", &self.full_load_speed_rad_s),
+            ("full_load_torque_nm", &self.full_load_torque_nm),
             0.0,
-            5.0,
+            2000.0,
         );
-        c.range("driver.hold_force_n", dr.hold_force_n, 0.0, 2e4);
-        let k = &self.controller;
-        c.range("controller.tick_s", k.tick_s, 0.001, 0.2);
-        c.range("controller.soc_target", k.soc_target, b.soc_min, b.soc_max);
-        c.range("controller.soc_low", k.soc_low, b.soc_min, k.soc_target);
-        c.range("controller.soc_hysteresis", k.soc_hysteresis, 0.0, 0.2);
-        c.range("controller.ev_max_power_w", k.ev_max_power_w, 0.0, 2e5);
-        c.range("controller.ev_max_speed_mps", k.ev_max_speed_mps, 0.0, 60.0);
-        c.range(
-            "controller.threshold_hysteresis",
-            k.threshold_hysteresis,
-            0.0,
-            0.9,
+        c.table(
+            ("willans_speed_rad_s", &self.willans_speed_rad_s),
+            ("willans_efficiency", &self.willans_efficiency),
+            0.05,
+            0.6,
         );
-        c.range("controller.engine_min_on_s", k.engine_min_on_s, 0.0, 60.0);
-        c.range("controller.engine_min_off_s", k.engine_min_off_s, 0.0, 60.0);
-        c.range(
-            "controller.series_max_speed_mps",
-            k.series_max_speed_mps,
-            0.0,
-            60.0,
-        );
-        c.range(
-            "controller.series_speed_rad_s",
-            k.series_speed_rad_s,
-            e.idle_speed_rad_s,
-            e.max_speed_rad_s,
-        );
-        c.range(
-            "controller.series_charge_power_w",
-            k.series_charge_power_w,
-            0.0,
-            1e5,
-        );
-        c.range(
-            "controller.lps_torque_per_soc_nm",
-            k.lps_torque_per_soc_nm,
-            0.0,
-            1e4,
-        );
-        c.range(
-            "controller.lps_max_torque_nm",
-            k.lps_max_torque_nm,
+        c.table(
+            ("willans_speed_rad_s", &self.willans_speed_rad_s),
+            ("friction_torque_hot_nm", &self.friction_torque_hot_nm),
             0.0,
             500.0,
         );
         c.range(
-            "controller.lps_min_load_fraction",
-            k.lps_min_load_fraction,
+            "willans_efficiency_scale",
+            self.willans_efficiency_scale,
+            0.5,
+            1.2,
+        );
+        c.range(
+            "friction_reference_temp_c",
+            self.friction_reference_temp_c,
+            40.0,
+            130.0,
+        );
+        c.positive("oil_viscosity_b_k", self.oil_viscosity_b_k);
+        c.range("oil_viscosity_c_k", self.oil_viscosity_c_k, 50.0, 400.0);
+        c.range(
+            "friction_viscosity_exponent",
+            self.friction_viscosity_exponent,
+            0.0,
+            1.0,
+        );
+        c.range("fuel_lhv_j_per_kg", self.fuel_lhv_j_per_kg, 1e7, 1.3e8);
+        c.range(
+            "fuel_density_kg_per_m3",
+            self.fuel_density_kg_per_m3,
+            400.0,
+            1100.0,
+        );
+    }
+}
+
+impl ThermalParams {
+    fn check(&self, c: &mut Section) {
+        let open = self.thermostat_open_c;
+        c.range("capacity_j_per_k", self.capacity_j_per_k, 5e3, 1e6);
+        c.range(
+            "coolant_heat_fraction",
+            self.coolant_heat_fraction,
+            0.0,
+            0.6,
+        );
+        c.range("ambient_temp_c", self.ambient_temp_c, -40.0, 50.0);
+        c.range("thermostat_open_c", open, 50.0, 120.0);
+        c.range(
+            "thermostat_full_c",
+            self.thermostat_full_c,
+            open + 1.0,
+            130.0,
+        );
+        c.positive(
+            "radiator_conductance_w_per_k",
+            self.radiator_conductance_w_per_k,
+        );
+        c.positive(
+            "convection_conductance_w_per_k",
+            self.convection_conductance_w_per_k,
+        );
+    }
+}
+
+impl MachineParams {
+    /// The same checks for EM1 and EM2 (the section names the machine).
+    fn check(&self, c: &mut Section) {
+        c.positive("inertia_kg_m2", self.inertia_kg_m2);
+        c.table(
+            ("max_torque_speed_rad_s", &self.max_torque_speed_rad_s),
+            ("max_torque_nm", &self.max_torque_nm),
+            0.0,
+            5000.0,
+        );
+        c.range("max_regen_torque_nm", self.max_regen_torque_nm, 0.0, 5000.0);
+        c.range(
+            "loss_copper_w_per_nm2",
+            self.loss_copper_w_per_nm2,
+            0.0,
+            100.0,
+        );
+        c.range(
+            "loss_iron_w_s_per_rad",
+            self.loss_iron_w_s_per_rad,
+            0.0,
+            100.0,
+        );
+        c.range(
+            "loss_windage_w_s3_per_rad3",
+            self.loss_windage_w_s3_per_rad3,
+            0.0,
+            1.0,
+        );
+        c.range("loss_constant_w", self.loss_constant_w, 0.0, 1e4);
+        c.range("gate_torque_nm", self.gate_torque_nm, 1e-3, 100.0);
+        c.range("reduction_ratio", self.reduction_ratio, 0.1, 30.0);
+    }
+}
+
+impl BatteryParams {
+    fn check(&self, c: &mut Section) {
+        let cells = self.cells_in_series;
+        if cells == 0 || cells > 1000 {
+            c.fail("cells_in_series", &format!("{cells}: expected 1..=1000"));
+        }
+        c.range("capacity_ah", self.capacity_ah, 0.1, 500.0);
+        let soc = ("soc_breakpoints", self.soc_breakpoints.as_slice());
+        c.table(soc, ("cell_ocv_v", &self.cell_ocv_v), 0.5, 5.0);
+        c.table(
+            soc,
+            (
+                "cell_resistance_discharge_ohm",
+                &self.cell_resistance_discharge_ohm,
+            ),
+            1e-5,
+            1.0,
+        );
+        c.table(
+            soc,
+            (
+                "cell_resistance_charge_ohm",
+                &self.cell_resistance_charge_ohm,
+            ),
+            1e-5,
+            1.0,
+        );
+        if self.soc_breakpoints.first().is_some_and(|&s| s > 0.0)
+            || self.soc_breakpoints.last().is_some_and(|&s| s < 1.0)
+        {
+            c.fail("soc_breakpoints", "expected to span 0..=1");
+        }
+        c.range(
+            "cell_polarization_resistance_ohm",
+            self.cell_polarization_resistance_ohm,
+            1e-6,
+            1.0,
+        );
+        c.range(
+            "polarization_time_constant_s",
+            self.polarization_time_constant_s,
+            0.1,
+            1000.0,
+        );
+        c.range("coulombic_efficiency", self.coulombic_efficiency, 0.8, 1.0);
+        c.positive("max_discharge_current_a", self.max_discharge_current_a);
+        c.positive("max_charge_current_a", self.max_charge_current_a);
+        c.range("soc_min", self.soc_min, 0.0, 0.9);
+        c.range("soc_max", self.soc_max, self.soc_min + 0.05, 1.0);
+        c.range("aux_power_w", self.aux_power_w, 0.0, 1e4);
+    }
+}
+
+impl DriverParams {
+    fn check(&self, c: &mut Section) {
+        c.range("kp_per_s", self.kp_per_s, 0.01, 20.0);
+        c.range("ki_per_s2", self.ki_per_s2, 0.0, 20.0);
+        c.range("integrator_limit_n", self.integrator_limit_n, 0.0, 1e5);
+        c.range("feedforward_filter_s", self.feedforward_filter_s, 0.0, 5.0);
+        c.range("hold_force_n", self.hold_force_n, 0.0, 2e4);
+    }
+}
+
+impl ControllerParams {
+    /// Several bounds come from the engine speeds and the battery's soc window.
+    fn check(&self, c: &mut Section, e: &EngineParams, b: &BatteryParams) {
+        c.range("tick_s", self.tick_s, 0.001, 0.2);
+        c.range("soc_target", self.soc_target, b.soc_min, b.soc_max);
+        c.range("soc_low", self.soc_low, b.soc_min, self.soc_target);
+        c.range("soc_hysteresis", self.soc_hysteresis, 0.0, 0.2);
+        c.range("ev_max_power_w", self.ev_max_power_w, 0.0, 2e5);
+        c.range("ev_max_speed_mps", self.ev_max_speed_mps, 0.0, 60.0);
+        c.range("threshold_hysteresis", self.threshold_hysteresis, 0.0, 0.9);
+        c.range("engine_min_on_s", self.engine_min_on_s, 0.0, 60.0);
+        c.range("engine_min_off_s", self.engine_min_off_s, 0.0, 60.0);
+        c.range("series_max_speed_mps", self.series_max_speed_mps, 0.0, 60.0);
+        let (idle, max) = (e.idle_speed_rad_s, e.max_speed_rad_s);
+        c.range("series_speed_rad_s", self.series_speed_rad_s, idle, max);
+        c.range(
+            "series_charge_power_w",
+            self.series_charge_power_w,
+            0.0,
+            1e5,
+        );
+        c.range(
+            "lps_torque_per_soc_nm",
+            self.lps_torque_per_soc_nm,
+            0.0,
+            1e4,
+        );
+        c.range("lps_max_torque_nm", self.lps_max_torque_nm, 0.0, 500.0);
+        c.range(
+            "lps_min_load_fraction",
+            self.lps_min_load_fraction,
             0.0,
             0.9,
         );
         c.range(
-            "controller.lps_floor_max_soc",
-            k.lps_floor_max_soc,
-            k.soc_target,
+            "lps_floor_max_soc",
+            self.lps_floor_max_soc,
+            self.soc_target,
             b.soc_max,
         );
+        c.range("regen_min_speed_mps", self.regen_min_speed_mps, 0.0, 10.0);
+        // A correction held for one tick overshoots once bandwidth · tick nears 1.
         c.range(
-            "controller.regen_min_speed_mps",
-            k.regen_min_speed_mps,
-            0.0,
-            10.0,
-        );
-        c.range(
-            "controller.speed_control_bandwidth_per_s",
-            k.speed_control_bandwidth_per_s,
+            "speed_control_bandwidth_per_s",
+            self.speed_control_bandwidth_per_s,
             0.1,
-            0.9 / k.tick_s.max(1e-3),
+            0.9 / self.tick_s.max(1e-3),
+        );
+        let low = self.shift_low_speed_rad_s;
+        c.range("shift_low_speed_rad_s", low, e.min_fuel_speed_rad_s, max);
+        let high = self.shift_high_speed_rad_s;
+        c.range("shift_high_speed_rad_s", high, low, max);
+        c.positive("shift_reference_power_w", self.shift_reference_power_w);
+        c.range(
+            "shift_max_speed_rad_s",
+            self.shift_max_speed_rad_s,
+            high,
+            max,
         );
         c.range(
-            "controller.shift_low_speed_rad_s",
-            k.shift_low_speed_rad_s,
-            e.min_fuel_speed_rad_s,
-            e.max_speed_rad_s,
-        );
-        c.range(
-            "controller.shift_high_speed_rad_s",
-            k.shift_high_speed_rad_s,
-            k.shift_low_speed_rad_s,
-            e.max_speed_rad_s,
-        );
-        c.positive(
-            "controller.shift_reference_power_w",
-            k.shift_reference_power_w,
-        );
-        c.range(
-            "controller.shift_max_speed_rad_s",
-            k.shift_max_speed_rad_s,
-            k.shift_high_speed_rad_s,
-            e.max_speed_rad_s,
-        );
-        c.range(
-            "controller.shift_hysteresis_rad_s",
-            k.shift_hysteresis_rad_s,
+            "shift_hysteresis_rad_s",
+            self.shift_hysteresis_rad_s,
             0.0,
             200.0,
         );
-        c.range(
-            "controller.shift_torque_reserve",
-            k.shift_torque_reserve,
-            0.1,
-            1.0,
-        );
-        c.range(
-            "controller.shift_min_dwell_s",
-            k.shift_min_dwell_s,
-            0.0,
-            20.0,
-        );
-        let s = &self.solver;
-        c.range("solver.rtol", s.rtol, 1e-10, 1e-2);
-        c.range("solver.atol_speed_mps", s.atol_speed_mps, 1e-10, 1.0);
-        c.range("solver.max_step_s", s.max_step_s, 1e-4, 10.0);
-        c.finish()
+        c.range("shift_torque_reserve", self.shift_torque_reserve, 0.1, 1.0);
+        c.range("shift_min_dwell_s", self.shift_min_dwell_s, 0.0, 20.0);
+    }
+}
+
+impl SolverParams {
+    fn check(&self, c: &mut Section) {
+        c.range("rtol", self.rtol, 1e-10, 1e-2);
+        c.range("atol_speed_mps", self.atol_speed_mps, 1e-10, 1.0);
+        c.range("max_step_s", self.max_step_s, 1e-4, 10.0);
     }
 }
 
@@ -693,25 +690,57 @@ struct Check {
 }
 
 impl Check {
+    /// Records `key = what` unless an earlier check failed.
     fn fail(&mut self, key: &str, what: &str) {
         if self.error.is_none() {
             self.error = Some(format!("{key} = {what}"));
         }
     }
 
+    /// The checks of one TOML table, whose keys are named `table.key`.
+    fn section<'a>(&'a mut self, table: &'a str) -> Section<'a> {
+        Section { check: self, table }
+    }
+
+    fn finish(self) -> Result<(), String> {
+        self.error.map_or(Ok(()), Err)
+    }
+}
+
+/// The checks of one TOML table; every key is prefixed with the table's name.
+struct Section<'a> {
+    check: &'a mut Check,
+    table: &'a str,
+}
+
+impl Section<'_> {
+    fn key(&self, key: &str) -> String {
+        format!("{}.{key}", self.table)
+    }
+
+    fn fail(&mut self, key: &str, what: &str) {
+        let key = self.key(key);
+        self.check.fail(&key, what);
+    }
+
+    /// A finite value within `lo..=hi`.
     fn range(&mut self, key: &str, value: f64, lo: f64, hi: f64) {
         if !(value.is_finite() && value >= lo && value <= hi) {
             self.fail(key, &format!("{value}: expected {lo}..={hi}"));
         }
     }
 
+    /// A finite value > 0.
     fn positive(&mut self, key: &str, value: f64) {
         if !(value.is_finite() && value > 0.0) {
             self.fail(key, &format!("{value}: expected > 0"));
         }
     }
 
-    fn table(&mut self, xkey: &str, xs: &[f64], ykey: &str, ys: &[f64], ylo: f64, yhi: f64) {
+    /// A lookup table: at least two finite, increasing breakpoints `x`, and
+    /// one value `y` per breakpoint within `ylo..=yhi`. Each is `(key, values)`.
+    fn table(&mut self, x: (&str, &[f64]), y: (&str, &[f64]), ylo: f64, yhi: f64) {
+        let ((xkey, xs), (ykey, ys)) = (x, y);
         if xs.len() < 2 {
             self.fail(
                 xkey,
@@ -720,14 +749,13 @@ impl Check {
             return;
         }
         if xs.len() != ys.len() {
-            self.fail(
-                ykey,
-                &format!(
-                    "{} values: expected {} (one per `{xkey}`)",
-                    ys.len(),
-                    xs.len()
-                ),
+            let what = format!(
+                "{} values: expected {} (one per `{}`)",
+                ys.len(),
+                xs.len(),
+                self.key(xkey)
             );
+            self.fail(ykey, &what);
             return;
         }
         for i in 0..xs.len() {
@@ -739,63 +767,5 @@ impl Check {
             }
             self.range(&format!("{ykey}[{i}]"), ys[i], ylo, yhi);
         }
-    }
-
-    fn machine(&mut self, name: &str, m: &MachineParams) {
-        self.positive(&format!("{name}.inertia_kg_m2"), m.inertia_kg_m2);
-        self.table(
-            &format!("{name}.max_torque_speed_rad_s"),
-            &m.max_torque_speed_rad_s,
-            &format!("{name}.max_torque_nm"),
-            &m.max_torque_nm,
-            0.0,
-            5000.0,
-        );
-        self.range(
-            &format!("{name}.max_regen_torque_nm"),
-            m.max_regen_torque_nm,
-            0.0,
-            5000.0,
-        );
-        self.range(
-            &format!("{name}.loss_copper_w_per_nm2"),
-            m.loss_copper_w_per_nm2,
-            0.0,
-            100.0,
-        );
-        self.range(
-            &format!("{name}.loss_iron_w_s_per_rad"),
-            m.loss_iron_w_s_per_rad,
-            0.0,
-            100.0,
-        );
-        self.range(
-            &format!("{name}.loss_windage_w_s3_per_rad3"),
-            m.loss_windage_w_s3_per_rad3,
-            0.0,
-            1.0,
-        );
-        self.range(
-            &format!("{name}.loss_constant_w"),
-            m.loss_constant_w,
-            0.0,
-            1e4,
-        );
-        self.range(
-            &format!("{name}.gate_torque_nm"),
-            m.gate_torque_nm,
-            1e-3,
-            100.0,
-        );
-        self.range(
-            &format!("{name}.reduction_ratio"),
-            m.reduction_ratio,
-            0.1,
-            30.0,
-        );
-    }
-
-    fn finish(self) -> Result<(), String> {
-        self.error.map_or(Ok(()), Err)
     }
 }
