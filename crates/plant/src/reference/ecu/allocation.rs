@@ -164,9 +164,7 @@ impl Ecu {
         }
     }
 
-    /// Engine torque in series mode, N·m: the power EM2 (at wheel force `f2`,
-    /// N) and the aux draw plus charging below target soc, at least the
-    /// efficient load while the battery takes charge.
+    /// Engine torque in series mode, N·m, with EM2 at wheel force `f2` (N).
     fn series_engine_torque_nm(t: &TickState, lim: &Limits, f2: f64) -> f64 {
         let c = &t.m.p.controller;
         let idle = t.m.p.engine.idle_speed_rad_s;
