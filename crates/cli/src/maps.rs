@@ -79,7 +79,7 @@ fn resolve(input: &Path) -> anyhow::Result<(PathBuf, MapGrids)> {
 
 pub fn run(args: &Args) -> anyhow::Result<()> {
     let (plant_path, grids) = resolve(&args.input)?;
-    let factory = capsimo::pipeline::plant_factory(&plant_path)?;
+    let factory = capsimo::plant_factory(&plant_path)?;
     let mode = match args.fixed_horizon {
         Some(horizon_s) => Mode::FixedHorizon { horizon_s },
         None => Mode::Adaptive,

@@ -6,7 +6,7 @@ use std::io::IsTerminal;
 use std::sync::Mutex;
 use std::time::Instant;
 
-use capsimo::pipeline::RunObserver;
+use capsimo::RunObserver;
 use capsimo_qsmodel::{GenerationObserver, MapKind};
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 

@@ -2,8 +2,8 @@
 
 use std::path::PathBuf;
 
-use capsimo::Study;
-use capsimo::pipeline::{RunOptions, run_study};
+use capsimo::results::report;
+use capsimo::{RunOptions, Study, run_study};
 
 /// Arguments of `capsimo run`.
 #[derive(clap::Args, Debug)]
@@ -65,7 +65,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         capsimo::results::write_hdf5(&results, path)?;
     }
     if let Some(dir) = &args.plots {
-        let files = capsimo::results::write_plots(&results, dir)?;
+        let files = capsimo_plots::write_study_plots(&results, dir)?;
         if !args.quiet {
             for f in files {
                 eprintln!("plot: {}", f.display());
@@ -75,11 +75,11 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     if args.json {
         println!(
             "{}",
-            serde_json::to_string_pretty(&capsimo::report::summary_json(&results))?
+            serde_json::to_string_pretty(&report::summary_json(&results))?
         );
     } else {
-        println!("{}", capsimo::report::details(&results));
-        println!("{}", capsimo::report::table1(&results));
+        println!("{}", report::details(&results));
+        println!("{}", report::table1(&results));
         println!("wall time {:.1} s", results.wall_s);
     }
     Ok(())
@@ -87,7 +87,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
 
 pub fn check(args: &CheckArgs) -> anyhow::Result<()> {
     let study = Study::load(&args.study)?;
-    let estimate = capsimo::pipeline::estimate(&study)?;
+    let estimate = capsimo::estimate_study(&study)?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&estimate)?);
     } else {

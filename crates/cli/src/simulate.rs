@@ -50,7 +50,7 @@ struct Summary {
 }
 
 pub fn run(args: &Args) -> anyhow::Result<()> {
-    let factory = capsimo::pipeline::plant_factory(&args.plant)?;
+    let factory = capsimo::plant_factory(&args.plant)?;
     let cycle = Cycle::load(&args.cycle)?;
     if let Some(out) = &args.out {
         trajectory::check_extension(out)?;

@@ -51,25 +51,14 @@ fn rows(run: &CycleRun) -> impl Iterator<Item = Vec<f64>> + '_ {
     })
 }
 
-use capsimo_qsmodel::io::temp_path;
-
-/// Writes the trajectory of `run` to `path` (.csv or .h5/.hdf5).
+/// Writes the trajectory of `run` to `path` (.csv or .h5/.hdf5), atomically.
 pub fn write(path: &Path, run: &CycleRun, plant: &str) -> anyhow::Result<()> {
     let format = format_of(path)?;
-    let tmp = temp_path(path);
-    let result = match format {
-        Format::Csv => write_csv(&tmp, run, plant),
-        Format::Hdf5 => write_hdf5(&tmp, run, plant),
-    };
-    if let Err(e) = result {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(e);
-    }
-    std::fs::rename(&tmp, path)
-        .with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))
-        .inspect_err(|_| {
-            let _ = std::fs::remove_file(&tmp);
-        })
+    capsimo_files::write_atomically(path, |tmp| match format {
+        Format::Csv => write_csv(tmp, run, plant),
+        Format::Hdf5 => write_hdf5(tmp, run, plant),
+    })
+    .with_context(|| format!("writing {}", path.display()))
 }
 
 fn write_csv(path: &Path, run: &CycleRun, plant: &str) -> anyhow::Result<()> {
@@ -96,41 +85,20 @@ fn write_csv(path: &Path, run: &CycleRun, plant: &str) -> anyhow::Result<()> {
 }
 
 fn write_hdf5(path: &Path, run: &CycleRun, plant: &str) -> anyhow::Result<()> {
-    use hdf5::types::VarLenUnicode;
+    use capsimo_files::h5::{write_attr, write_series, write_str_attr};
     let file = hdf5::File::create(path).with_context(|| format!("creating {}", path.display()))?;
-    let attr_str = |loc: &hdf5::Location, name: &str, value: &str| -> anyhow::Result<()> {
-        let v: VarLenUnicode = value
-            .parse()
-            .map_err(|e| anyhow::anyhow!("attribute {name}: {e:?}"))?;
-        loc.new_attr::<VarLenUnicode>()
-            .create(name)?
-            .write_scalar(&v)?;
-        Ok(())
-    };
-    attr_str(&file, "plant", plant)?;
-    attr_str(&file, "cycle", &run.cycle)?;
-    file.new_attr::<f64>()
-        .create("soc0")?
-        .write_scalar(&run.init.soc)?;
-    file.new_attr::<f64>()
-        .create("t0_degC")?
-        .write_scalar(&run.init.coolant_temp_c)?;
-    file.new_attr::<f64>()
-        .create("fuel_kg")?
-        .write_scalar(&run.fuel_kg)?;
-    file.new_attr::<f64>()
-        .create("distance_m")?
-        .write_scalar(&run.distance_m)?;
+    write_str_attr(&file, "plant", plant)?;
+    write_str_attr(&file, "cycle", &run.cycle)?;
+    write_attr(&file, "soc0", run.init.soc)?;
+    write_attr(&file, "t0_degC", run.init.coolant_temp_c)?;
+    write_attr(&file, "fuel_kg", run.fuel_kg)?;
+    write_attr(&file, "distance_m", run.distance_m)?;
     let group = file.create_group("demand")?;
     let data: Vec<Vec<f64>> = rows(run).collect();
     for (j, (name, unit)) in columns().iter().enumerate() {
         let column: Vec<f64> = data.iter().map(|r| r[j]).collect();
-        let ds = group
-            .new_dataset_builder()
-            .with_data(&column)
-            .create(*name)?;
-        attr_str(&ds, "units", unit)?;
+        write_series(&group, name, unit, &column)?;
     }
-    file.flush()?;
+    file.close()?;
     Ok(())
 }
