@@ -187,7 +187,9 @@ impl StudyError {
 #[non_exhaustive]
 pub enum InfeasibleHint {
     /// The charge-sustaining window cannot be met.
-    #[error("stage {stage} is sample {sample} (t = {t_s:.1} s): the charge-sustaining window |soc(N) - soc_final| <= criterion.final_soc_tolerance = {tolerance} around {soc_target} cannot be met on a soc grid of step {soc_step:.4} (dp.soc_points = {soc_points}); widen the tolerance or refine the grid")]
+    #[error(
+        "stage {stage} is sample {sample} (t = {t_s:.1} s): the charge-sustaining window |soc(N) - soc_final| <= criterion.final_soc_tolerance = {tolerance} around {soc_target} cannot be met on a soc grid of step {soc_step:.4} (dp.soc_points = {soc_points}); widen the tolerance or refine the grid"
+    )]
     FinalWindow {
         /// DP stage.
         stage: usize,
@@ -205,7 +207,9 @@ pub enum InfeasibleHint {
         soc_points: usize,
     },
     /// No control meets the demand.
-    #[error("stage {stage} is sample {sample} (t = {t_s:.1} s): no gear, engine state and torque split meets the demand there within the maps' operating regions and the DP grid (dp.soc_min = {soc_min}, dp.soc_max = {soc_max}, dp.coolant_min_c = {coolant_min_c}, dp.coolant_max_c = {coolant_max_c})")]
+    #[error(
+        "stage {stage} is sample {sample} (t = {t_s:.1} s): no gear, engine state and torque split meets the demand there within the maps' operating regions and the DP grid (dp.soc_min = {soc_min}, dp.soc_max = {soc_max}, dp.coolant_min_c = {coolant_min_c}, dp.coolant_max_c = {coolant_max_c})"
+    )]
     NoControl {
         /// DP stage.
         stage: usize,

@@ -54,15 +54,14 @@ impl PlantResolver for FileResolver {
                 "no `file` given (only Python can supply a plant object)",
             )
         })?;
-        let text = std::fs::read_to_string(&path)
-            .map_err(|e| {
-                StudyError::new(
-                    &path,
-                    StudyProblem::Unreadable {
-                        cause: e.to_string(),
-                    },
-                )
-            })?;
+        let text = std::fs::read_to_string(&path).map_err(|e| {
+            StudyError::new(
+                &path,
+                StudyProblem::Unreadable {
+                    cause: e.to_string(),
+                },
+            )
+        })?;
         Ok(PlantSource {
             factory: plant_factory(&path)?,
             cache_key: Some(plant_file_key(&path, text)?),

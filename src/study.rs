@@ -272,7 +272,12 @@ impl Study {
         };
         // A setting of a table, with the table named in the key.
         let in_table = |table: &str, e: capsimo_hev::InvalidSetting| {
-            StudyError::invalid(&self.path, format!("{table}.{}", e.key), e.value, e.expected)
+            StudyError::invalid(
+                &self.path,
+                format!("{table}.{}", e.key),
+                e.value,
+                e.expected,
+            )
         };
         if !(f.step_s.is_finite() && f.step_s > 0.0 && f.step_s <= 10.0) {
             return Err(err("step_s", f.step_s.to_string(), "a step in (0, 10] s"));

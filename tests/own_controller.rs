@@ -8,10 +8,10 @@
 //! the study's criterion. The DP then solves the same problem, ending at the
 //! soc the rule ended at, and must cost no more.
 
-use capsimo::Study;
-use capsimo::hev::{HevProblem, PowertrainMaps, SampleControls};
-use capsimo::pipeline::{QuietRun, RunOptions, run_study};
+use capsimo::hev::HevProblem;
 use capsimo::plant::{Cycle, InitialState, Plant, PlantInputs, ReferencePlant};
+use capsimo::qsmodel::{PowertrainMaps, QsControl as SampleControls};
+use capsimo::{QuietRun, RunOptions, Study, run_study};
 
 const T0_C: f64 = 90.0;
 
@@ -111,7 +111,11 @@ fn rule_cost<M: PowertrainMaps>(
             // EM2 near the end of its map's speed range (the map's bounds
             // interpolate to nothing there): the brakes or the front take it.
             SampleControls { f_em2_n: 0.0, ..*u },
-            SampleControls { f_em2_n: 0.0, engine_on: false, ..*u },
+            SampleControls {
+                f_em2_n: 0.0,
+                engine_on: false,
+                ..*u
+            },
         ];
         let (i, flow) = tries
             .iter()
@@ -125,9 +129,8 @@ fn rule_cost<M: PowertrainMaps>(
         substituted += usize::from(i > 0);
         gear = u.gear;
         on = tries[i].engine_on;
-        let out = (soc - c.soc_max).max(0.0) + (c.soc_min - soc).max(0.0);
-        cost += c.c1_fuel_per_kg * flow.fuel_kg_s * h + c.c2_soc_window * out * out * h;
-        soc += flow.soc_rate * h;
+        cost += c.c1_fuel_per_kg * flow.fuel_kg_s * h + c.soc_window_penalty(soc) * h;
+        soc += flow.soc_rate_per_s * h;
         temp = (temp + flow.coolant_rate_k_s * h).clamp(20.0, 100.0);
     }
     (cost, soc, substituted)

@@ -2,7 +2,7 @@
 //! run produced (the Python package reads results files through it).
 
 use capsimo::Study;
-use capsimo::pipeline::{QuietRun, RunOptions, run_study};
+use capsimo::{QuietRun, RunOptions, run_study};
 
 #[test]
 fn results_file_round_trip() {
@@ -30,10 +30,22 @@ fn results_file_round_trip() {
     capsimo::results::write_hdf5(&run, &path).unwrap();
     let back = capsimo::results::read_hdf5(&path).unwrap();
 
-    assert_eq!(back.study_name, "roundtrip");
-    assert_eq!(back.study_toml, study.text);
-    assert_eq!(back.cycle[0], run.cycle.time_s());
+    assert_eq!(back.study.file.name, "roundtrip");
+    assert_eq!(back.study.text, study.text);
+    assert_eq!(back.cycle, run.cycle);
     assert_eq!(back.plants.len(), 1);
+    assert_eq!(back.plants[0].info, run.plants[0].info);
+    assert_eq!(back.plants[0].demand, run.plants[0].demand);
+    // The file holds the same StudyResults: every report reads the same.
+    use capsimo::results::report;
+    assert_eq!(report::summary_json(&back), report::summary_json(&run));
+    assert_eq!(report::table1(&back), report::table1(&run));
+    assert_eq!(report::details(&back), report::details(&run));
+    // Loaded results write the same file again.
+    let again = dir.path().join("again.h5");
+    capsimo::results::write_hdf5(&back, &again).unwrap();
+    let twice = capsimo::results::read_hdf5(&again).unwrap();
+    assert_eq!(report::summary_json(&twice), report::summary_json(&run));
     // NaN marks values beyond the operating region: compare the printed form.
     let printed = |m: &capsimo::qsmodel::MapSet| format!("{m:?}");
     assert!(

@@ -9,8 +9,7 @@ use capsimo_plant::{Cycle, PlantInfo};
 use capsimo_qsmodel::MapSet;
 
 use super::{
-    CaseResult, DemandRun, FORMAT, FORMAT_VERSION, PlantResults, Replay, ReplayTrace,
-    StudyResults,
+    CaseResult, DemandRun, FORMAT, FORMAT_VERSION, PlantResults, Replay, ReplayTrace, StudyResults,
 };
 use crate::Error;
 use crate::study::Study;

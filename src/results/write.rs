@@ -61,7 +61,11 @@ fn write_plant(g: &hdf5::Group, p: &PlantResults, t: &[f64]) -> hdf5::Result<()>
     write_attr(g, "fuel_density", p.info.fuel_density_kg_per_m3)?;
     write_attr(g, "fuel_lhv", p.info.fuel_lhv_j_per_kg)?;
     write_attr(g, "own_controller_fuel_g", p.demand.own_controller_fuel_g)?;
-    write_attr(g, "demand_max_speed_error_kmh", p.demand.max_speed_error_kmh)?;
+    write_attr(
+        g,
+        "demand_max_speed_error_kmh",
+        p.demand.max_speed_error_kmh,
+    )?;
     write_attr(g, "maps_wall_s", p.maps_wall_s)?;
     write_attr(g, "maps_cached", u64::from(p.maps_cached))?;
     write_str_attr(g, "maps_file", &p.maps_file.display().to_string())?;

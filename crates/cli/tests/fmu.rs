@@ -57,7 +57,7 @@ fn export_fmu_writes_an_fmi2_archive_and_a_plant_file() {
         "{plant_file}"
     );
     // The FMU plant runs through the plant-file dispatch of the pipeline.
-    let factory = capsimo::pipeline::plant_factory(&dir.path().join("combined-fmu.toml")).unwrap();
+    let factory = capsimo::plant_factory(&dir.path().join("combined-fmu.toml")).unwrap();
     let info = factory.create().unwrap().info();
     assert_eq!(
         (info.name.as_str(), info.gears, info.has_em2),

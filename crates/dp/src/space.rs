@@ -123,7 +123,10 @@ pub struct StateSpace {
 
 impl StateSpace {
     /// A state space from its continuous and discrete dimensions.
-    pub fn new(continuous: Vec<ContinuousAxis>, discrete: Vec<DiscreteAxis>) -> Result<Self, DpError> {
+    pub fn new(
+        continuous: Vec<ContinuousAxis>,
+        discrete: Vec<DiscreteAxis>,
+    ) -> Result<Self, DpError> {
         if continuous.is_empty() && discrete.is_empty() {
             return Err(DpError::InvalidGrid {
                 dim: "<none>".into(),

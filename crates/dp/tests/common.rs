@@ -155,7 +155,11 @@ pub struct Lq {
 
 impl Lq {
     pub fn new(nx: usize, nu: usize, n: usize) -> Self {
-        let space = StateSpace::new(vec![ContinuousAxis::new("x", -2.0, 2.0, nx).unwrap()], vec![]).unwrap();
+        let space = StateSpace::new(
+            vec![ContinuousAxis::new("x", -2.0, 2.0, nx).unwrap()],
+            vec![],
+        )
+        .unwrap();
         let u = (0..nu)
             .map(|i| -3.0 + 6.0 * i as f64 / (nu - 1) as f64)
             .collect();
@@ -229,7 +233,8 @@ pub struct Scripted {
 impl Scripted {
     pub fn new(n: usize, f: Script) -> Self {
         Self {
-            space: StateSpace::new(vec![ContinuousAxis::new("x", 0.0, 1.0, 3).unwrap()], vec![]).unwrap(),
+            space: StateSpace::new(vec![ContinuousAxis::new("x", 0.0, 1.0, 3).unwrap()], vec![])
+                .unwrap(),
             n,
             f,
         }

@@ -16,7 +16,10 @@ pub fn write_str_attr(loc: &hdf5::Location, name: &str, value: &str) -> hdf5::Re
 
 /// Writes a scalar numeric attribute (f64, u64, u32, u8, …).
 pub fn write_attr<T: hdf5::H5Type>(loc: &hdf5::Location, name: &str, value: T) -> hdf5::Result<()> {
-    loc.new_attr::<T>().shape(()).create(name)?.write_scalar(&value)
+    loc.new_attr::<T>()
+        .shape(())
+        .create(name)?
+        .write_scalar(&value)
 }
 
 /// Reads a scalar string attribute.

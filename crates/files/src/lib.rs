@@ -68,7 +68,11 @@ pub fn temp_path(path: &Path) -> PathBuf {
         .map_or_else(|| "file".into(), |s| s.to_string_lossy().into_owned());
     let n = COUNTER.fetch_add(1, Ordering::Relaxed);
     let name = match path.extension() {
-        Some(ext) => format!(".{stem}.tmp-{}-{n}.{}", std::process::id(), ext.to_string_lossy()),
+        Some(ext) => format!(
+            ".{stem}.tmp-{}-{n}.{}",
+            std::process::id(),
+            ext.to_string_lossy()
+        ),
         None => format!(".{stem}.tmp-{}-{n}", std::process::id()),
     };
     path.with_file_name(name)
@@ -209,7 +213,10 @@ mod tests {
         assert_ne!(a, b);
         assert_eq!(a.parent(), Some(Path::new("out")));
         let name = a.file_name().unwrap().to_string_lossy().into_owned();
-        assert!(name.starts_with(".fig.tmp-") && name.ends_with(".png"), "{name}");
+        assert!(
+            name.starts_with(".fig.tmp-") && name.ends_with(".png"),
+            "{name}"
+        );
     }
 
     #[test]
@@ -217,7 +224,10 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         assert_eq!(check_writable(dir.path()), Err(NotWritable::IsFolder));
         let missing = dir.path().join("no/such/x.h5");
-        assert!(matches!(check_writable(&missing), Err(NotWritable::NoFolder { .. })));
+        assert!(matches!(
+            check_writable(&missing),
+            Err(NotWritable::NoFolder { .. })
+        ));
         check_writable(&dir.path().join("x.h5")).unwrap();
         assert!(entries(dir.path()).is_empty());
     }

@@ -121,9 +121,11 @@ fn em2_forces<M: PowertrainMaps>(
         .filter_map(|gear| m.trn_force_bounds(gear, v))
         .map(|b| b.1)
         .fold(f64::NEG_INFINITY, f64::max);
-    let lo = lo
-        .max(f_veh.min(0.0))
-        .max(if trn_max.is_finite() { f_veh - trn_max } else { lo });
+    let lo = lo.max(f_veh.min(0.0)).max(if trn_max.is_finite() {
+        f_veh - trn_max
+    } else {
+        lo
+    });
     let hi = hi.min(f_veh.max(0.0));
     let mut values = linspace(lo.min(hi), hi.max(lo), settings.em2_force_points);
     // EM2 idle exactly (its inverter gated off): the maps are sharp there.

@@ -140,7 +140,10 @@ impl<'m, M: PowertrainMaps> HevProblem<'m, M> {
     }
 
     pub(crate) fn options(&self, k: usize) -> StageOptions {
-        let d = self.demand.sample(k).expect("sample index within the cycle");
+        let d = self
+            .demand
+            .sample(k)
+            .expect("sample index within the cycle");
         stage_options(&self.qs, &self.settings, &d)
     }
 
@@ -158,8 +161,14 @@ impl<'m, M: PowertrainMaps> HevProblem<'m, M> {
         control: &QsControl,
     ) -> Option<QsResult> {
         let d = self.demand.sample(k)?;
-        self.qs
-            .evaluate(&d, &QsState { coolant_temp_c, soc }, control)
+        self.qs.evaluate(
+            &d,
+            &QsState {
+                coolant_temp_c,
+                soc,
+            },
+            control,
+        )
     }
 
     /// Decodes the flow-stage control `id` applied at (T, soc, γ, on) in
@@ -203,7 +212,10 @@ impl<'m, M: PowertrainMaps> HevProblem<'m, M> {
         };
         if point.engine_running() {
             // Running engine: τ_EM1 does not depend on T.
-            self.socs.iter().map(|&s| em1(point.tau_ice_nm, s)).collect()
+            self.socs
+                .iter()
+                .map(|&s| em1(point.tau_ice_nm, s))
+                .collect()
         } else if point.omega_s_rad_s > 0.0 {
             // Dragged engine: τ_EM1 = τ_s − drag(ω, T) depends on T and soc.
             let mut block = Vec::with_capacity(self.temps.len() * self.socs.len());

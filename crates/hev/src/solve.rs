@@ -113,7 +113,8 @@ pub fn estimate(
     let space = state_space(settings, gears)?;
     let states = space.num_states().unwrap_or(usize::MAX);
     let stages = 2 * samples;
-    let memory = solver(settings)?.estimate_memory_for(&space, stages, control_count(settings, gears));
+    let memory =
+        solver(settings)?.estimate_memory_for(&space, stages, control_count(settings, gears));
     // Options per flow-stage state: running engine in gear (EM2 values x torques),
     // stopped engine, series mode; the switch stage tries up to 18 (gear, on) pairs.
     let d = settings;

@@ -1,11 +1,13 @@
 //! Tests of the HEV problem on closed-form maps.
 
 use capsimo_dp::{ForwardMode, Point, Problem, Solver, State, TransitionSink};
-use capsimo_qsmodel::testing::{ANALYTIC_RATIOS as RATIOS, ANALYTIC_WHEEL_RADIUS_M as R_W, AnalyticMaps};
+use capsimo_qsmodel::testing::{
+    ANALYTIC_RATIOS as RATIOS, ANALYTIC_WHEEL_RADIUS_M as R_W, AnalyticMaps,
+};
 use capsimo_qsmodel::{PowertrainMaps, QsState, STANDSTILL_MPS};
 
-use crate::{Criterion, Demand, DpSettings, HevProblem};
 use crate::problem::FlowStage;
+use crate::{Criterion, Demand, DpSettings, HevProblem};
 
 /// A short urban trip: accelerate, cruise, brake, stand.
 pub(crate) fn demand() -> Demand {
@@ -62,13 +64,7 @@ fn criterion() -> Criterion {
 
 struct Recorder(Vec<(u32, Vec<f64>, Vec<u32>, f64)>);
 impl TransitionSink for Recorder {
-    fn push(
-        &mut self,
-        control: u32,
-        next_continuous: &[f64],
-        next_discrete: &[u32],
-        cost: f64,
-    ) {
+    fn push(&mut self, control: u32, next_continuous: &[f64], next_discrete: &[u32], cost: f64) {
         self.0.push((
             control,
             next_continuous.to_vec(),
@@ -284,9 +280,9 @@ fn every_running_in_gear_list_offers_the_engine_alone() {
                     .ice_torque_bounds(o.point.omega_s_rad_s, p.settings().coolant_max_c)
                     .unwrap();
                 if o.point.tau_s_nm < tmax {
-                    let alone = running
-                        .iter()
-                        .any(|a| a.point.f_em2_n == o.point.f_em2_n && a.point.tau_ice_nm == a.point.tau_s_nm);
+                    let alone = running.iter().any(|a| {
+                        a.point.f_em2_n == o.point.f_em2_n && a.point.tau_ice_nm == a.point.tau_s_nm
+                    });
                     assert!(
                         alone,
                         "sample {k}, gear {gear}, F_EM2 {}: no engine-alone option",
@@ -315,7 +311,9 @@ fn below_the_engine_speed_a_stopped_engine_is_dragged_and_a_slipping_clutch_does
         let stopped = &lists[2];
         let running = &lists[3];
         assert!(
-            stopped.iter().all(|o| (o.point.omega_s_rad_s - w_trn).abs() < 1e-9),
+            stopped
+                .iter()
+                .all(|o| (o.point.omega_s_rad_s - w_trn).abs() < 1e-9),
             "sample {k}: a stopped engine turns with the gearbox"
         );
         assert!(

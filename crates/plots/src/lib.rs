@@ -55,8 +55,8 @@ mod field;
 mod heatmaps;
 mod operating_points;
 mod panels;
-mod style;
 mod study;
+mod style;
 #[cfg(test)]
 mod testdata;
 mod trajectories;

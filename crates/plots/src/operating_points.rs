@@ -359,7 +359,10 @@ fn check_map(map: &IceEfficiency) -> Result<(), PlotError> {
         )));
     }
     if !map.coolant_temp_c.is_finite() {
-        return Err(bad(format!("coolant_temp_c = {} is not finite", map.coolant_temp_c)));
+        return Err(bad(format!(
+            "coolant_temp_c = {} is not finite",
+            map.coolant_temp_c
+        )));
     }
     Ok(())
 }

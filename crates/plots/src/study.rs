@@ -7,7 +7,6 @@ use capsimo::qsmodel::{Axis, Map3, MapSet};
 
 use crate::PlotError;
 
-
 /// Writes the study's plots into `dir` (created if missing); returns the files:
 /// `trajectories` (paper Fig. 3), `ice_operating_points_<plant>` (Fig. 4, for
 /// the last case of each plant — the paper shows cold start without switching
@@ -54,18 +53,14 @@ pub fn write_study_plots(results: &StudyResults, dir: &Path) -> Result<Vec<PathB
         }
         let stem = format!("ice_operating_points_{}", plant.name);
         files.extend(crate::plot_ice_operating_points(dir, &stem, &ice, &sets)?);
-        files.extend(
-            crate::plot_heatmaps(
-                dir,
-                &format!("maps_{}", plant.name),
-                &map_slices(&plant.maps),
-            )
-            ?,
-        );
+        files.extend(crate::plot_heatmaps(
+            dir,
+            &format!("maps_{}", plant.name),
+            &map_slices(&plant.maps),
+        )?);
     }
     Ok(files)
 }
-
 
 /// Index of the node of `axis` nearest to `x`.
 fn nearest(axis: &Axis, x: f64) -> usize {

@@ -9,9 +9,11 @@
 use pyo3::exceptions::PyException;
 use pyo3::prelude::*;
 
-use capsimo::Error;
 use capsimo::plant::{CycleError as RustCycleError, PlantError as RustPlantError};
 use capsimo::qsmodel::QsError;
+use capsimo::{Error, StudyError as RustStudyError, StudyProblem};
+
+use crate::pyplant::Raised;
 
 pyo3::create_exception!(
     capsimo,
@@ -92,7 +94,7 @@ fn plant_error(e: &RustPlantError, text: String) -> PyErr {
 pub fn to_py(error: &Error) -> PyErr {
     let text = message(error);
     match error {
-        Error::Study { .. } => StudyError::new_err(text),
+        Error::Study(_) => StudyError::new_err(text),
         Error::Plant(e) => plant_error(e, text),
         Error::CannotFollow { .. } => PlantError::new_err(text),
         Error::Cycle(_) => CycleError::new_err(text),
@@ -108,6 +110,47 @@ fn qs_to_py(e: &QsError, text: String) -> PyErr {
         QsError::Plant(p) | QsError::PlantAt { source: p, .. } => plant_error(p, text),
         _ => MapError::new_err(text),
     }
+}
+
+/// The Python exception of a study error in a study given as a dict: the
+/// place is named by its key path (`key `dp.soc_points`: …`), since the
+/// lines of the dict's TOML rendering mean nothing to its author.
+pub fn dict_study(error: &RustStudyError) -> PyErr {
+    let problem = match &error.problem {
+        StudyProblem::Toml(p) => {
+            let missing = p.message.starts_with("missing field");
+            let path = if missing {
+                p.table.clone()
+            } else {
+                p.key_path()
+            };
+            match path {
+                None => p.message.clone(),
+                Some(path) if missing => format!("in `{path}`: {}", p.message),
+                Some(path) => format!("key `{path}`: {}", p.message),
+            }
+        }
+        other => other.to_string(),
+    };
+    StudyError::new_err(format!("{}: {problem}", error.file.display()))
+}
+
+/// Chains the Python exception a Python plant raised (found through the
+/// plant error's `cause` handle) as the `__cause__` of `err`.
+pub fn chain_plant_cause(
+    py: Python<'_>,
+    err: PyErr,
+    plant: Option<&RustPlantError>,
+    raised: &Raised,
+) -> PyErr {
+    if let Some(RustPlantError::Backend {
+        cause: Some(id), ..
+    }) = plant
+        && let Some(cause) = raised.get(py, *id)
+    {
+        err.set_cause(py, Some(cause));
+    }
+    err
 }
 
 /// The Python exception of a map-generation error.

@@ -16,21 +16,25 @@ use std::time::Instant;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
 
-use capsimo::Study;
-use capsimo::pipeline::{RunObserver, RunOptions, run_study_with};
+use capsimo::plant::error::TomlProblem;
 use capsimo::plant::{Cycle, InitialState, PlantFactory, SimulateOptions, simulate_cycle};
-use capsimo::qsmodel::{
-    GenerationObserver, GeneratorOptions, MapGenerator, MapGrids, MapKind, MapSet, MapStats, Mode,
-};
+use capsimo::qsmodel::{GeneratorOptions, MapGenerator, MapGrids, MapSet, Mode, QsError};
+use capsimo::{RunOptions, Study, StudyError, StudyProblem, run_study_with};
 
 mod convert;
 mod errors;
+mod maps;
+mod progress;
 mod pyplant;
 mod results;
+mod simulation;
 
 use convert::{json_to_py, owned1, path_arg, require_file, to_toml};
+use maps::{Maps, MapsOwner};
+use progress::Progress;
 use pyplant::{PyPlantFactory, PyResolver, Raised};
-use results::{CaseResult, Inner, Maps, MapsOwner, PlantCalls, Simulation, StudyResult};
+use results::{PyCaseResult, StudyResult};
+use simulation::{PlantCalls, Simulation};
 
 /// Summaries of the shipped driving cycles, as a list of dicts with `name`,
 /// `samples`, `duration_s` (s), `distance_km` (km), `max_speed_kmh` (km/h)
@@ -87,81 +91,6 @@ fn load_cycle_arg(arg: &Bound<'_, PyAny>) -> PyResult<Cycle> {
     Cycle::load(&text).map_err(|e| errors::cycle(&e))
 }
 
-/// Stage lines on `sys.stderr` (like the CLI's) or calls to a function.
-struct Progress {
-    start: Instant,
-    target: Option<Py<PyAny>>,
-    to_stderr: bool,
-}
-
-impl Progress {
-    fn new(progress: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
-        let (target, to_stderr) = match progress {
-            None => (None, false),
-            Some(p) if p.is_callable() => (Some(p.clone().unbind()), false),
-            Some(p) => (None, p.is_truthy()?),
-        };
-        Ok(Progress {
-            start: Instant::now(),
-            target,
-            to_stderr,
-        })
-    }
-
-    fn emit(&self, stage: &str, what: &str) {
-        if self.target.is_none() && !self.to_stderr {
-            return;
-        }
-        Python::attach(|py| {
-            let result = match &self.target {
-                Some(f) => f.call1(py, (stage, what)).map(|_| ()),
-                None => py.import("sys").and_then(|sys| {
-                    let line = format!(
-                        "[{:>7.1} s] {stage:<6} {what}\n",
-                        self.start.elapsed().as_secs_f64()
-                    );
-                    sys.getattr("stderr")?
-                        .call_method1("write", (line,))
-                        .map(|_| ())
-                }),
-            };
-            if let Err(e) = result {
-                e.write_unraisable(py, None);
-            }
-        });
-    }
-}
-
-impl RunObserver for Progress {
-    fn stage(&self, stage: &str, what: &str) {
-        self.emit(stage, what);
-    }
-    fn maps(&self) -> &dyn GenerationObserver {
-        self
-    }
-}
-
-impl GenerationObserver for Progress {
-    fn map_started(&self, map: MapKind, lines: usize) {
-        self.emit("map", &format!("{}: {lines} sweep lines", map.name()));
-    }
-    fn map_done(&self, map: MapKind, stats: &MapStats) {
-        self.emit(
-            "map",
-            &format!(
-                "{} done: {} points ({} settled, {} infeasible, {} unsettled), {:.0} s simulated in {:.2} s",
-                map.name(),
-                stats.points,
-                stats.settled,
-                stats.infeasible,
-                stats.unsettled,
-                stats.simulated_s,
-                stats.wall_s
-            ),
-        );
-    }
-}
-
 /// A study from a path or a dict.
 fn study_arg(study: &Bound<'_, PyAny>, base_dir: Option<PathBuf>) -> PyResult<Study> {
     if let Ok(dict) = study.cast::<PyDict>() {
@@ -170,25 +99,25 @@ fn study_arg(study: &Bound<'_, PyAny>, base_dir: Option<PathBuf>) -> PyResult<St
             None => std::env::current_dir()?,
         };
         let source = base.join("<dict>");
-        let value = to_toml(dict.as_any(), "").map_err(|e| {
-            errors::to_py(&capsimo::Error::study(
+        // A dict that has no TOML rendering is a TOML-level problem of the key.
+        let toml_problem = |key: Option<String>, message: String| {
+            StudyError::new(
                 &source,
-                format!("key `{}`: {}", e.key, e.message),
-            ))
-        })?;
+                StudyProblem::Toml(TomlProblem {
+                    line: None,
+                    column: None,
+                    table: None,
+                    key,
+                    message,
+                }),
+            )
+        };
+        let value = to_toml(dict.as_any(), "")
+            .map_err(|e| errors::dict_study(&toml_problem(Some(e.key), e.message)))?;
         let text = toml::to_string(&value).map_err(|e| {
-            errors::to_py(&capsimo::Error::study(
-                &source,
-                format!("cannot render as TOML: {e}"),
-            ))
+            errors::dict_study(&toml_problem(None, format!("cannot render as TOML: {e}")))
         })?;
-        return Study::from_toml(&text, &source).map_err(|e| match e {
-            capsimo::Error::Study { path, message } => errors::to_py(&capsimo::Error::Study {
-                path,
-                message: name_key(&text, &message),
-            }),
-            other => errors::to_py(&other),
-        });
+        return Study::from_toml(&text, &source).map_err(|e| errors::dict_study(&e));
     }
     let path = path_arg(study).map_err(|_| {
         pyo3::exceptions::PyTypeError::new_err(format!(
@@ -197,57 +126,7 @@ fn study_arg(study: &Bound<'_, PyAny>, base_dir: Option<PathBuf>) -> PyResult<St
         ))
     })?;
     require_file(&path)?;
-    Study::load(&path).map_err(|e| errors::to_py(&e))
-}
-
-/// Rewrites `line L, column C: …` of a TOML error in the rendering of a study
-/// dict into `key `a.b`: …` (the line means nothing to the dict's author).
-fn name_key(text: &str, message: &str) -> String {
-    let Some(rest) = message.strip_prefix("line ") else {
-        return message.to_string();
-    };
-    let Some((line, rest)) = rest.split_once(", column ") else {
-        return message.to_string();
-    };
-    let Some((_, rest)) = rest.split_once(": ") else {
-        return message.to_string();
-    };
-    let Ok(line) = line.parse::<usize>() else {
-        return message.to_string();
-    };
-    let mut header = String::new();
-    let mut counts: HashMap<String, usize> = HashMap::new();
-    let mut key = String::new();
-    for (i, l) in text.lines().enumerate().take(line) {
-        let l = l.trim();
-        if let Some(name) = l.strip_prefix("[[").and_then(|s| s.strip_suffix("]]")) {
-            let n = counts.entry(name.to_string()).or_insert(0);
-            header = format!("{name}[{n}]");
-            *n += 1;
-            key.clear();
-        } else if let Some(name) = l.strip_prefix('[').and_then(|s| s.strip_suffix(']')) {
-            header = name.to_string();
-            key.clear();
-        } else if i + 1 == line
-            && let Some((k, _)) = l.split_once('=')
-        {
-            key = k.trim().trim_matches('"').to_string();
-        }
-    }
-    let path = match (
-        header.is_empty(),
-        key.is_empty() || rest.starts_with("missing field"),
-    ) {
-        (true, true) => return rest.to_string(),
-        (true, false) => key,
-        (false, true) => header,
-        (false, false) => format!("{header}.{key}"),
-    };
-    if rest.starts_with("missing field") {
-        format!("in `{path}`: {rest}")
-    } else {
-        format!("key `{path}`: {rest}")
-    }
+    Study::load(&path).map_err(|e| errors::to_py(&e.into()))
 }
 
 /// Python plants by study name.
@@ -267,20 +146,6 @@ fn plants_arg(
         }
     }
     Ok(out)
-}
-
-fn chain_cause(py: Python<'_>, err: PyErr, raised: &Raised) -> PyErr {
-    let text = err
-        .value(py)
-        .str()
-        .map(|s| s.to_string())
-        .unwrap_or_default();
-    if text.contains("Python plant: ")
-        && let Some(cause) = raised.cause_for(py, &text)
-    {
-        err.set_cause(py, Some(cause));
-    }
-    err
 }
 
 /// Runs a whole study: demand, maps (cached), DP per case, verification.
@@ -311,13 +176,17 @@ fn run(
     for name in factories.keys() {
         if !study.file.plants.iter().any(|p| &p.name == name) {
             let names: Vec<&str> = study.file.plants.iter().map(|p| p.name.as_str()).collect();
-            return Err(errors::to_py(&capsimo::Error::study(
-                &study.path,
-                format!(
-                    "plants: \"{name}\" is not a [[plant]] of the study (plants: {})",
-                    names.join(", ")
-                ),
-            )));
+            return Err(errors::to_py(
+                &StudyError::key(
+                    &study.path,
+                    "plants",
+                    format!(
+                        "\"{name}\" is not a [[plant]] of the study (plants: {})",
+                        names.join(", ")
+                    ),
+                )
+                .into(),
+            ));
         }
     }
     let calls_of: Vec<(String, String, Arc<pyplant::CallStats>)> = factories
@@ -337,7 +206,8 @@ fn run(
         }
         Ok::<_, capsimo::Error>(results)
     });
-    let results = outcome.map_err(|e| chain_cause(py, errors::to_py(&e), &raised))?;
+    let results = outcome
+        .map_err(|e| errors::chain_plant_cause(py, errors::to_py(&e), e.plant_error(), &raised))?;
     let mut calls: Vec<PlantCalls> = calls_of
         .into_iter()
         .map(|(plant, class_name, stats)| {
@@ -352,7 +222,7 @@ fn run(
         .collect();
     calls.sort_by(|a, b| a.plant.cmp(&b.plant));
     Ok(StudyResult {
-        inner: Arc::new(Inner::Run(results)),
+        inner: Arc::new(results),
         calls,
     })
 }
@@ -368,7 +238,7 @@ fn check<'py>(
 ) -> PyResult<Bound<'py, PyAny>> {
     let study = study_arg(study, base_dir)?;
     let estimate = py
-        .detach(|| capsimo::pipeline::estimate(&study))
+        .detach(|| capsimo::estimate_study(&study))
         .map_err(|e| errors::to_py(&e))?;
     json_to_py(py, &estimate)
 }
@@ -385,7 +255,7 @@ impl PlantArg {
             let path = path_arg(plant)?;
             require_file(&path)?;
             let factory = py
-                .detach(|| capsimo::pipeline::plant_factory(&path))
+                .detach(|| capsimo::plant_factory(&path))
                 .map_err(|e| errors::to_py(&e))?;
             return Ok(PlantArg::File(factory));
         }
@@ -453,7 +323,8 @@ fn simulate(
         simulate_cycle(p.as_mut(), &cycle, &init, &options).map(|r| (r, name))
     });
     let wall_s = start.elapsed().as_secs_f64();
-    let (run, name) = outcome.map_err(|e| chain_cause(py, errors::plant(&e), &raised))?;
+    let (run, name) =
+        outcome.map_err(|e| errors::chain_plant_cause(py, errors::plant(&e), Some(&e), &raised))?;
     let summary = PyDict::new(py);
     summary.set_item("plant", &name)?;
     summary.set_item("cycle", cycle.name())?;
@@ -517,7 +388,7 @@ fn generate_maps(
         None => MapGrids::default(),
         Some(d) => {
             let value = to_toml(d.as_any(), "").map_err(|e| {
-                errors::qs(&capsimo::qsmodel::QsError::Config {
+                errors::qs(&QsError::Config {
                     key: e.key,
                     message: e.message,
                 })
@@ -545,9 +416,15 @@ fn generate_maps(
         if let Some(path) = &output {
             maps.save(path, Some(&report))?;
         }
-        Ok::<_, capsimo::qsmodel::QsError>((maps, report))
+        Ok::<_, QsError>((maps, report))
     });
-    let (maps, report) = outcome.map_err(|e| chain_cause(py, errors::qs(&e), &raised))?;
+    let (maps, report) = outcome.map_err(|e| {
+        let plant = match &e {
+            QsError::Plant(p) | QsError::PlantAt { source: p, .. } => Some(p),
+            _ => None,
+        };
+        errors::chain_plant_cause(py, errors::qs(&e), plant, &raised)
+    })?;
     Ok(Maps {
         owner: MapsOwner::Own(maps, Some(report)),
     })
@@ -575,7 +452,7 @@ fn load_results(py: Python<'_>, path: PathBuf) -> PyResult<StudyResult> {
         .detach(|| capsimo::results::read_hdf5(&path))
         .map_err(|e| errors::to_py(&e))?;
     Ok(StudyResult {
-        inner: Arc::new(Inner::Loaded(loaded)),
+        inner: Arc::new(loaded),
         calls: Vec::new(),
     })
 }
@@ -593,7 +470,7 @@ fn protocol(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
 fn _capsimo(m: &Bound<'_, PyModule>) -> PyResult<()> {
     errors::register(m)?;
     m.add_class::<StudyResult>()?;
-    m.add_class::<CaseResult>()?;
+    m.add_class::<PyCaseResult>()?;
     m.add_class::<Maps>()?;
     m.add_class::<Simulation>()?;
     m.add_function(wrap_pyfunction!(cycles, m)?)?;

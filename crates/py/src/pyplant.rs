@@ -19,12 +19,12 @@ use pyo3::types::{PyDict, PyString};
 use pyo3::{IntoPyObjectExt, intern};
 
 use capsimo::Study;
-use capsimo::pipeline::{FileResolver, PlantResolver, PlantSource};
 use capsimo::plant::{
     InitialState, Observation, Plant, PlantError, PlantFactory, PlantInfo, PlantInputs,
     check_initial_state, check_inputs, check_observation,
 };
 use capsimo::study::StudyPlant;
+use capsimo::{FileResolver, PlantResolver, PlantSource};
 
 /// The methods a Python plant must have.
 pub const METHODS: [&str; 5] = ["info", "reset", "set_inputs", "advance", "observe"];
@@ -62,27 +62,26 @@ impl CallStats {
     }
 }
 
-/// The first Python exceptions raised by plants, with the message they
-/// produced, so that the final exception can chain them.
+/// The first Python exceptions raised by plants, so that the final exception
+/// can chain them: a plant error carries the index of its exception here as
+/// its [`PlantError::Backend`] `cause`.
 #[derive(Debug, Default)]
-pub struct Raised(Mutex<Vec<(String, PyErr)>>);
+pub struct Raised(Mutex<Vec<PyErr>>);
 
 impl Raised {
-    fn push(&self, message: &str, err: PyErr) {
-        if let Ok(mut v) = self.0.lock()
-            && v.len() < 16
-        {
-            v.push((message.to_string(), err));
-        }
+    /// Keeps `err` and returns its handle (`None` once 16 are kept).
+    fn push(&self, err: PyErr) -> Option<u64> {
+        let mut v = self.0.lock().ok()?;
+        (v.len() < 16).then(|| {
+            v.push(err);
+            (v.len() - 1) as u64
+        })
     }
 
-    /// The exception whose message appears in `text` (else the first one).
-    pub fn cause_for(&self, py: Python<'_>, text: &str) -> Option<PyErr> {
+    /// The exception with handle `id`.
+    pub fn get(&self, py: Python<'_>, id: u64) -> Option<PyErr> {
         let v = self.0.lock().ok()?;
-        v.iter()
-            .find(|(m, _)| text.contains(m.as_str()))
-            .or(v.first())
-            .map(|(_, e)| e.clone_ref(py))
+        v.get(usize::try_from(id).ok()?).map(|e| e.clone_ref(py))
     }
 }
 
@@ -251,10 +250,10 @@ impl PlantFactory for PyPlantFactory {
                 Err(e) => {
                     let message =
                         format!("{}() raised {}", self.class_name, exception_text(py, &e));
-                    self.raised.push(&message, e);
                     Err(PlantError::Backend {
                         backend: "Python".into(),
                         message,
+                        cause: self.raised.push(e),
                     })
                 }
             }
@@ -298,10 +297,10 @@ impl PyPlant {
                     self.t_s,
                     exception_text(py, &e)
                 );
-                self.raised.push(&message, e);
                 PlantError::Backend {
                     backend: "Python".into(),
                     message,
+                    cause: self.raised.push(e),
                 }
             })
         })
@@ -338,6 +337,7 @@ impl PyPlant {
                     self.class_name,
                     OBSERVATION_KEYS.join(", ")
                 ),
+                cause: None,
             });
         }
         let gear = values[5];

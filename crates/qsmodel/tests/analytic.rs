@@ -4,8 +4,8 @@ use std::sync::OnceLock;
 
 use capsimo_qsmodel::testing::{AnalyticFactory, AnalyticParams};
 use capsimo_qsmodel::{
-    GenerationReport, GeneratorOptions, Map3, MapGenerator, MapGrids, MapSet, Mode,
-    NoObserver, PointStatus, QsControl, QsModel, QsState, SampleDemand,
+    GenerationReport, GeneratorOptions, Map3, MapGenerator, MapGrids, MapSet, Mode, NoObserver,
+    PointStatus, QsControl, QsModel, QsState, SampleDemand,
 };
 
 fn generated() -> &'static (MapSet, GenerationReport) {
