@@ -1,0 +1,218 @@
+//! A worker: one plant instance and its detector, simulating one point at a
+//! time until equilibrium, infeasibility or the cap.
+
+use capsimo_plant::{InitialState, Observation, Plant, PlantInputs};
+
+use super::lines::{LineSpec, Load};
+use super::options::Mode;
+use super::report::PointStatus;
+use super::signals::{self, F_VEH, N_SIGNALS, Signals, TAU_S, V_VEH};
+use crate::config::MapGrids;
+use crate::detector::{EquilibriumDetector, Verdict};
+use crate::error::QsError;
+use crate::maps::MapKind;
+
+/// A simulated equilibrium (or failure).
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Point {
+    pub load: f64,
+    pub key: f64,
+    pub status: PointStatus,
+    /// Index of the first watched signal still moving at the cap.
+    pub signal: usize,
+    pub duration_s: f64,
+    pub signals: Signals,
+}
+
+impl Point {
+    /// The point of a line that is not run.
+    pub fn skipped() -> Self {
+        Point {
+            load: 0.0,
+            key: f64::NAN,
+            status: PointStatus::Infeasible,
+            signal: 0,
+            duration_s: 0.0,
+            signals: [f64::NAN; N_SIGNALS],
+        }
+    }
+}
+
+/// A worker: one plant instance and its detector.
+pub(super) struct Worker<'g> {
+    plant: Box<dyn Plant>,
+    pub grids: &'g MapGrids,
+    pub mode: Mode,
+    detector: EquilibriumDetector,
+    inputs: PlantInputs,
+    pub obs: Observation,
+    /// Simulated time of every point this worker ran, s.
+    pub simulated_s: f64,
+}
+
+/// The speed tests of one point (see
+/// [`FeasibilityConfig`](crate::config::FeasibilityConfig)).
+struct SpeedCheck {
+    /// Demanded speed, m/s.
+    v_dem: f64,
+    /// Speed error beyond which a growing error means infeasible, m/s.
+    tol: f64,
+    /// Largest speed error of a settled point, m/s.
+    settled_tol: f64,
+    /// Samples over which the growth of the speed error is judged (1 s).
+    lag: usize,
+}
+
+impl SpeedCheck {
+    fn new(grids: &MapGrids, spec: &LineSpec) -> Self {
+        let f = &grids.feasibility;
+        let v_dem = spec.hold.v_dem;
+        SpeedCheck {
+            v_dem,
+            tol: f.speed_tol_mps + f.speed_tol_rel * v_dem,
+            settled_tol: f.settled_speed_tol_mps,
+            lag: ((1.0 / grids.detector.dt_s).round() as usize).max(1),
+        }
+    }
+
+    /// Settled when the speed is within the settled tolerance, else infeasible.
+    fn settled_if_held(&self, err: f64) -> PointStatus {
+        if err <= self.settled_tol {
+            PointStatus::Settled
+        } else {
+            PointStatus::Infeasible
+        }
+    }
+}
+
+impl<'g> Worker<'g> {
+    pub fn new(plant: Box<dyn Plant>, grids: &'g MapGrids, mode: Mode, map: MapKind) -> Self {
+        let watched = signals::watched(map);
+        let scales: Vec<f64> = grids
+            .scales
+            .as_array()
+            .iter()
+            .zip(watched)
+            .map(|(&s, w)| if w { s } else { f64::INFINITY })
+            .collect();
+        let detector = EquilibriumDetector::new(grids.detector, &scales);
+        Worker {
+            plant,
+            grids,
+            mode,
+            detector,
+            inputs: PlantInputs::default(),
+            obs: Observation::default(),
+            simulated_s: 0.0,
+        }
+    }
+
+    /// Resets the plant for a line.
+    pub fn reset(&mut self, spec: &LineSpec) -> Result<(), QsError> {
+        let h = &spec.hold;
+        let init = InitialState {
+            soc: h.soc,
+            coolant_temp_c: h.temp_c,
+            v_veh_mps: h.v_dem,
+        };
+        self.plant.reset(&init).map_err(|source| QsError::PlantAt {
+            map: spec.map.name(),
+            point: spec.label.clone(),
+            source,
+        })?;
+        self.inputs = PlantInputs {
+            enables: spec.enables,
+            gear_hold: Some(h.gear),
+            v_dem_mps: h.v_dem,
+            ..PlantInputs::default()
+        };
+        self.obs = self.plant.observe();
+        Ok(())
+    }
+
+    /// Applies `load` and simulates until equilibrium, infeasibility or the cap
+    /// (or for `horizon` seconds in fixed-horizon mode).
+    pub fn run_point(
+        &mut self,
+        spec: &LineSpec,
+        load: f64,
+        horizon: Option<f64>,
+    ) -> Result<Point, QsError> {
+        match spec.load {
+            Load::Shaft => self.inputs.tau_load_nm = load,
+            Load::Wheel => self.inputs.f_load_n = load,
+        }
+        let check = SpeedCheck::new(self.grids, spec);
+        self.detector.restart(self.obs.t_s);
+        let (signals, status, signal) = loop {
+            let signals = self.step(spec, load)?;
+            let verdict = self.detector.push(self.obs.t_s, &signals);
+            if let Some((status, signal)) = self.outcome(verdict, horizon, &check) {
+                break (signals, status, signal);
+            }
+        };
+        let key = match spec.load {
+            Load::Shaft => signals[TAU_S] - spec.key_offset,
+            Load::Wheel => signals[F_VEH],
+        };
+        Ok(Point {
+            load,
+            key,
+            status,
+            signal,
+            duration_s: self.detector.elapsed_s(),
+            signals,
+        })
+    }
+
+    /// One time step at the held states; the watched signals after it.
+    fn step(&mut self, spec: &LineSpec, load: f64) -> Result<Signals, QsError> {
+        // Hold soc and temperature: cancel the natural rate, pull back to target.
+        let k = self.grids.hold.gain_per_s;
+        let nat_soc = self.obs.dsoc_dt_per_s - self.inputs.soc_ext_per_s;
+        let nat_t = self.obs.dcoolant_dt_k_per_s - self.inputs.coolant_ext_k_per_s;
+        self.inputs.soc_ext_per_s = -nat_soc - k * (self.obs.soc - spec.hold.soc);
+        self.inputs.coolant_ext_k_per_s = -nat_t - k * (self.obs.coolant_temp_c - spec.hold.temp_c);
+        let at = |source| QsError::PlantAt {
+            map: spec.map.name(),
+            point: spec.point_label(load),
+            source,
+        };
+        let dt = self.grids.detector.dt_s;
+        self.plant.set_inputs(&self.inputs).map_err(at)?;
+        self.plant.advance(dt).map_err(at)?;
+        self.simulated_s += dt;
+        self.obs = self.plant.observe();
+        Ok(signals::measure(&self.obs, &self.inputs))
+    }
+
+    /// The point's outcome and the signal still moving at the cap, once the
+    /// point is over; `None` while it goes on.
+    fn outcome(
+        &self,
+        verdict: Verdict,
+        horizon: Option<f64>,
+        check: &SpeedCheck,
+    ) -> Option<(PointStatus, usize)> {
+        let err = (self.obs.v_veh_mps - check.v_dem).abs();
+        if let Some(h) = horizon {
+            return (self.detector.elapsed_s() >= h - 1e-9)
+                .then(|| (check.settled_if_held(err), 0));
+        }
+        // Speed error beyond the tolerance and still growing: the plant cannot hold it.
+        let growing = self
+            .detector
+            .past(V_VEH, check.lag)
+            .is_some_and(|v| err > (v - check.v_dem).abs() + 1e-3 * check.tol);
+        if err > check.tol && growing {
+            return Some((PointStatus::Infeasible, 0));
+        }
+        match verdict {
+            Verdict::Settled => Some((check.settled_if_held(err), 0)),
+            // Still off the demanded speed at the cap: the plant cannot hold it.
+            Verdict::Capped(i) if err > check.settled_tol => Some((PointStatus::Infeasible, i)),
+            Verdict::Capped(i) => Some((PointStatus::Unsettled, i)),
+            Verdict::Moving(_) => None,
+        }
+    }
+}
