@@ -181,9 +181,49 @@ impl Solver {
             });
         }
         let final_set = problem.final_set();
-        final_set.validate(&space)?;
+        let (grid, total) = self.check_problem(problem, &space, &final_set)?;
         let boundary = self.settings.boundary;
-        if boundary == Boundary::Line
+        let mut tables = Tables::new(boundary, problem.control_count(), grid.n_states, n, total);
+        terminal_stage(problem, &grid, &space, &final_set, boundary, &mut tables)?;
+
+        observer.backward_started(n, grid.n_states);
+        let evaluations = self.stages(problem, &grid, &space, &final_set, &mut tables, observer)?;
+        let stats = SolveStats {
+            evaluations,
+            seconds: t0.elapsed().as_secs_f64(),
+        };
+        observer.backward_finished(stats.seconds);
+        let Tables {
+            values,
+            level,
+            lines,
+            policy,
+        } = tables;
+        Ok(ValueFunction {
+            settings: self.settings.clone(),
+            space,
+            grid,
+            final_set,
+            stages: n,
+            values,
+            level,
+            lines,
+            policy,
+            stats,
+        })
+    }
+
+    /// Checks the problem against the settings (final set, boundary mode,
+    /// memory limit) and builds its grid; also the number of stored values
+    /// of the whole recursion (`(N + 1) × states`).
+    fn check_problem<P: Problem>(
+        &self,
+        problem: &P,
+        space: &StateSpace,
+        final_set: &FinalSet,
+    ) -> Result<(Grid, usize), DpError> {
+        final_set.validate(space)?;
+        if self.settings.boundary == Boundary::Line
             && (space.continuous().len() != 1 || !space.discrete().is_empty())
         {
             return Err(DpError::InvalidSettings {
@@ -207,141 +247,44 @@ impl Solver {
             estimate_bytes: u64::MAX,
             limit_bytes: self.settings.memory_limit_bytes,
         };
-        let grid = Grid::new(&space, self.settings.out_of_grid).ok_or_else(overflow)?;
-        let s = grid.n_states;
-        let total = s.checked_mul(n + 1).ok_or_else(overflow)?;
+        let grid = Grid::new(space, self.settings.out_of_grid).ok_or_else(overflow)?;
+        let total = grid
+            .n_states
+            .checked_mul(problem.stages() + 1)
+            .ok_or_else(overflow)?;
+        Ok((grid, total))
+    }
+
+    /// Stages `N − 1` down to 0 of the backward recursion (the terminal
+    /// stage `N` filled in); the number of evaluations.
+    fn stages<P: Problem>(
+        &self,
+        problem: &P,
+        grid: &Grid,
+        space: &StateSpace,
+        final_set: &FinalSet,
+        t: &mut Tables,
+        observer: &mut dyn Observer,
+    ) -> Result<u64, DpError> {
+        let (n, s) = (problem.stages(), grid.n_states);
+        let boundary = self.settings.boundary;
         let cap = cap_of(boundary);
-
-        let mut values = vec![0.0; total];
-        let mut level = if boundary == Boundary::LevelSet {
-            vec![0.0; total]
-        } else {
-            Vec::new()
-        };
-        let mut policy = if problem.control_count() <= u32::from(u16::MAX) {
-            PolicyStore::U16(vec![u16::MAX; s * n])
-        } else {
-            PolicyStore::U32(vec![NO_CONTROL; s * n])
-        };
-        let mut lines = vec![
-            LineNodes {
-                lo: 0.0,
-                hi: 0.0,
-                v_lo: f64::INFINITY,
-                v_hi: f64::INFINITY
-            };
-            if boundary == Boundary::Line { n + 1 } else { 0 }
-        ];
-
-        // Terminal stage.
-        {
-            let mut sc = grid.scratch();
-            for i in 0..s {
-                grid.decode(i, &mut sc.idx, &mut sc.x, &mut sc.d);
-                let st = State::on_grid(&sc.x, &sc.d, &sc.idx, i);
-                let phi = problem.terminal_cost(&st);
-                if !phi.is_finite() {
-                    return Err(DpError::InvalidProblem {
-                        reason: format!(
-                            "terminal cost {phi} at grid point {i} is not finite (use final_set for hard constraints)"
-                        ),
-                    });
-                }
-                let lv = final_set.level(&space, &sc.x);
-                values[n * s + i] = match boundary {
-                    Boundary::Penalty { big } => (phi + if lv > 0.0 { big } else { 0.0 }).min(big),
-                    Boundary::LevelSet => {
-                        level[n * s + i] = lv;
-                        phi
-                    }
-                    Boundary::Line => {
-                        if lv <= 0.0 {
-                            phi
-                        } else {
-                            f64::INFINITY
-                        }
-                    }
-                };
-            }
-            if boundary == Boundary::Line {
-                let ax = &space.continuous()[0];
-                let (lo, hi) = final_set
-                    .windows()
-                    .iter()
-                    .fold((ax.min(), ax.max()), |(a, b), &(_, lo, hi)| {
-                        (a.max(lo), b.min(hi))
-                    });
-                let phi = |x: f64| problem.terminal_cost(&State::new(&[x], &[]));
-                lines[n] = LineNodes {
-                    lo,
-                    hi,
-                    v_lo: phi(lo),
-                    v_hi: phi(hi),
-                };
-            }
-        }
-
-        observer.backward_started(n, s);
-        let threads = if self.settings.parallel {
-            self.pool
-                .as_ref()
-                .map_or_else(rayon::current_num_threads, |p| p.current_num_threads())
-        } else {
-            1
-        };
-        let chunk = (s / (threads * 16)).clamp(16, 4096);
+        let chunk = self.chunk_size(s);
         let mut stage_pol = vec![NO_CONTROL; s];
         let mut evaluations = 0u64;
         for k in (0..n).rev() {
             let data = problem.prepare_stage(k);
-            let (head, next_v) = values.split_at_mut((k + 1) * s);
-            let cur_v = &mut head[k * s..];
-            let next_v = &next_v[..s];
-            let (cur_l, lookup) = match boundary {
-                Boundary::Penalty { .. } => (&mut [][..], Lookup::Penalty { v: next_v }),
-                Boundary::LevelSet => {
-                    let (lh, lt) = level.split_at_mut((k + 1) * s);
-                    (
-                        &mut lh[k * s..],
-                        Lookup::Level {
-                            v: next_v,
-                            l: &lt[..s],
-                        },
-                    )
-                }
-                Boundary::Line => (
-                    &mut [][..],
-                    Lookup::Line {
-                        v: next_v,
-                        nodes: lines[k + 1],
-                    },
-                ),
-            };
+            let (cur_v, cur_l, lookup) =
+                stage_views(boundary, &mut t.values, &mut t.level, &t.lines, k, s);
             let st = Stage {
                 problem,
-                grid: &grid,
+                grid,
                 k,
                 data: &data,
                 lookup,
                 cap,
             };
-            let run = |(ci, (v, l, p)): (usize, Chunk<'_>)| stage_chunk(&st, ci * chunk, v, l, p);
-            let chunks = split_chunks(cur_v, &mut *cur_l, &mut stage_pol, chunk);
-            let (ev, bad) = match (&self.pool, self.settings.parallel) {
-                (_, false) => chunks.into_iter().enumerate().map(run).fold((0, 0), add2),
-                (Some(pool), true) => pool.install(|| {
-                    chunks
-                        .into_par_iter()
-                        .enumerate()
-                        .map(run)
-                        .reduce(|| (0, 0), add2)
-                }),
-                (None, true) => chunks
-                    .into_par_iter()
-                    .enumerate()
-                    .map(run)
-                    .reduce(|| (0, 0), add2),
-            };
+            let (ev, bad) = self.stage_states(&st, cur_v, cur_l, &mut stage_pol, chunk);
             evaluations += ev;
             if bad > 0 {
                 return Err(DpError::InvalidProblem {
@@ -351,45 +294,55 @@ impl Solver {
                     ),
                 });
             }
-            policy.put(k * s, &stage_pol);
-            match boundary {
-                Boundary::LevelSet if !cur_l.iter().any(|&l| l <= 0.0) => {
-                    return Err(DpError::Infeasible {
-                        stage: k,
-                        constraint: Infeasibility::FinalSet,
-                        reason: unreachable_reason(&space, &final_set),
-                    });
-                }
-                Boundary::Line => {
-                    lines[k] = boundary_line(&st, &space, lines[k + 1]).ok_or_else(|| {
-                        DpError::Infeasible {
-                            stage: k,
-                            constraint: Infeasibility::FinalSet,
-                            reason: unreachable_reason(&space, &final_set),
-                        }
-                    })?;
-                }
-                _ => {}
-            }
+            t.policy.put(k * s, &stage_pol);
+            stage_boundary(&st, boundary, space, final_set, cur_l, &mut t.lines)?;
             observer.stage_done(k, n - k, n);
         }
-        let stats = SolveStats {
-            evaluations,
-            seconds: t0.elapsed().as_secs_f64(),
+        Ok(evaluations)
+    }
+
+    /// Grid points per chunk of a stage: about 16 chunks per thread, within
+    /// 16..=4096.
+    fn chunk_size(&self, states: usize) -> usize {
+        let threads = if self.settings.parallel {
+            self.pool
+                .as_ref()
+                .map_or_else(rayon::current_num_threads, |p| p.current_num_threads())
+        } else {
+            1
         };
-        observer.backward_finished(stats.seconds);
-        Ok(ValueFunction {
-            settings: self.settings.clone(),
-            space,
-            grid,
-            final_set,
-            stages: n,
-            values,
-            level,
-            lines,
-            policy,
-            stats,
-        })
+        (states / (threads * 16)).clamp(16, 4096)
+    }
+
+    /// The parallel state loop of one stage: the best transition of every
+    /// grid point into `v` (cost-to-go), `l` (level set, may be empty) and
+    /// `p` (control id), chunk by chunk on the pool; the counts of
+    /// evaluations and of malformed transitions.
+    fn stage_states<P: Problem>(
+        &self,
+        st: &Stage<'_, P>,
+        v: &mut [f64],
+        l: &mut [f64],
+        p: &mut [u32],
+        chunk: usize,
+    ) -> (u64, u64) {
+        let run = |(ci, (v, l, p)): (usize, Chunk<'_>)| stage_chunk(st, ci * chunk, v, l, p);
+        let chunks = split_chunks(v, l, p, chunk);
+        match (&self.pool, self.settings.parallel) {
+            (_, false) => chunks.into_iter().enumerate().map(run).fold((0, 0), add2),
+            (Some(pool), true) => pool.install(|| {
+                chunks
+                    .into_par_iter()
+                    .enumerate()
+                    .map(run)
+                    .reduce(|| (0, 0), add2)
+            }),
+            (None, true) => chunks
+                .into_par_iter()
+                .enumerate()
+                .map(run)
+                .reduce(|| (0, 0), add2),
+        }
     }
 
     /// Backward recursion followed by the forward pass from `initial`.
@@ -409,6 +362,175 @@ fn cap_of(boundary: Boundary) -> f64 {
     match boundary {
         Boundary::Penalty { big } => big,
         _ => f64::INFINITY,
+    }
+}
+
+/// The arrays the backward recursion fills, stage by stage.
+struct Tables {
+    /// Cost-to-go of every stage `0..=N` (flat, stage-major).
+    values: Vec<f64>,
+    /// Level set of every stage (level-set mode only).
+    level: Vec<f64>,
+    /// Boundary lines of every stage (line mode only).
+    lines: Vec<LineNodes>,
+    /// Optimal control id of every stage `0..N`.
+    policy: PolicyStore,
+}
+
+impl Tables {
+    /// The tables of `n` stages over `s` grid points (`total` values), the
+    /// policy in u16 when every control id fits.
+    fn new(boundary: Boundary, control_count: u32, s: usize, n: usize, total: usize) -> Self {
+        let level = if boundary == Boundary::LevelSet {
+            vec![0.0; total]
+        } else {
+            Vec::new()
+        };
+        let policy = if control_count <= u32::from(u16::MAX) {
+            PolicyStore::U16(vec![u16::MAX; s * n])
+        } else {
+            PolicyStore::U32(vec![NO_CONTROL; s * n])
+        };
+        let no_line = LineNodes {
+            lo: 0.0,
+            hi: 0.0,
+            v_lo: f64::INFINITY,
+            v_hi: f64::INFINITY,
+        };
+        let lines = vec![no_line; if boundary == Boundary::Line { n + 1 } else { 0 }];
+        Tables {
+            values: vec![0.0; total],
+            level,
+            lines,
+            policy,
+        }
+    }
+}
+
+/// Terminal stage `N`: `V_N = phi` on the grid (with the final set by the
+/// boundary mode: penalty, level set or infinite outside), and in line mode
+/// the boundary lines of the final window.
+fn terminal_stage<P: Problem>(
+    problem: &P,
+    grid: &Grid,
+    space: &StateSpace,
+    final_set: &FinalSet,
+    boundary: Boundary,
+    t: &mut Tables,
+) -> Result<(), DpError> {
+    let (n, s) = (problem.stages(), grid.n_states);
+    let mut sc = grid.scratch();
+    for i in 0..s {
+        grid.decode(i, &mut sc.idx, &mut sc.x, &mut sc.d);
+        let st = State::on_grid(&sc.x, &sc.d, &sc.idx, i);
+        let phi = problem.terminal_cost(&st);
+        if !phi.is_finite() {
+            return Err(DpError::InvalidProblem {
+                reason: format!(
+                    "terminal cost {phi} at grid point {i} is not finite (use final_set for hard constraints)"
+                ),
+            });
+        }
+        let lv = final_set.level(space, &sc.x);
+        t.values[n * s + i] = match boundary {
+            Boundary::Penalty { big } => (phi + if lv > 0.0 { big } else { 0.0 }).min(big),
+            Boundary::LevelSet => {
+                t.level[n * s + i] = lv;
+                phi
+            }
+            Boundary::Line => {
+                if lv <= 0.0 {
+                    phi
+                } else {
+                    f64::INFINITY
+                }
+            }
+        };
+    }
+    if boundary == Boundary::Line {
+        t.lines[n] = terminal_line(problem, space, final_set);
+    }
+    Ok(())
+}
+
+/// The boundary lines of stage `N`: the final window within the axis.
+fn terminal_line<P: Problem>(problem: &P, space: &StateSpace, final_set: &FinalSet) -> LineNodes {
+    let ax = &space.continuous()[0];
+    let (lo, hi) = final_set
+        .windows()
+        .iter()
+        .fold((ax.min(), ax.max()), |(a, b), &(_, lo, hi)| {
+            (a.max(lo), b.min(hi))
+        });
+    let phi = |x: f64| problem.terminal_cost(&State::new(&[x], &[]));
+    LineNodes {
+        lo,
+        hi,
+        v_lo: phi(lo),
+        v_hi: phi(hi),
+    }
+}
+
+/// The outputs of stage `k` (cost-to-go, level set: empty outside
+/// level-set mode) and the cost-to-go of stage `k + 1` as the stage reads it.
+fn stage_views<'a>(
+    boundary: Boundary,
+    values: &'a mut [f64],
+    level: &'a mut [f64],
+    lines: &[LineNodes],
+    k: usize,
+    s: usize,
+) -> (&'a mut [f64], &'a mut [f64], Lookup<'a>) {
+    let (head, next_v) = values.split_at_mut((k + 1) * s);
+    let cur_v = &mut head[k * s..];
+    let next_v = &next_v[..s];
+    let (cur_l, lookup) = match boundary {
+        Boundary::Penalty { .. } => (&mut [][..], Lookup::Penalty { v: next_v }),
+        Boundary::LevelSet => {
+            let (lh, lt) = level.split_at_mut((k + 1) * s);
+            (
+                &mut lh[k * s..],
+                Lookup::Level {
+                    v: next_v,
+                    l: &lt[..s],
+                },
+            )
+        }
+        Boundary::Line => (
+            &mut [][..],
+            Lookup::Line {
+                v: next_v,
+                nodes: lines[k + 1],
+            },
+        ),
+    };
+    (cur_v, cur_l, lookup)
+}
+
+/// The final set after stage `st.k`: in level-set mode some grid point must
+/// still reach it, in line mode the stage's boundary lines are found (and
+/// must enclose a band).
+fn stage_boundary<P: Problem>(
+    st: &Stage<'_, P>,
+    boundary: Boundary,
+    space: &StateSpace,
+    final_set: &FinalSet,
+    cur_l: &[f64],
+    lines: &mut [LineNodes],
+) -> Result<(), DpError> {
+    let k = st.k;
+    let unreachable = || DpError::Infeasible {
+        stage: k,
+        constraint: Infeasibility::FinalSet,
+        reason: unreachable_reason(space, final_set),
+    };
+    match boundary {
+        Boundary::LevelSet if !cur_l.iter().any(|&l| l <= 0.0) => Err(unreachable()),
+        Boundary::Line => {
+            lines[k] = boundary_line(st, space, lines[k + 1]).ok_or_else(unreachable)?;
+            Ok(())
+        }
+        _ => Ok(()),
     }
 }
 
