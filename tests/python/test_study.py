@@ -122,16 +122,16 @@ def test_load_results_reads_back_what_to_hdf5_wrote(table1, tmp_path):
         assert a.fuel_g == b.fuel_g and a.cost == b.cost and a.verify["soc_difference"] == b.verify["soc_difference"]
         for name in TRAJECTORY:
             np.testing.assert_array_equal(a.trajectory[name], b.trajectory[name])
-    s = back.summary
-    assert s["cases"][0]["verify"]["max_speed_error_kmh"] is None  # not stored in the file
-    assert s["cases"][0]["fuel_g"] == r.summary["cases"][0]["fuel_g"]
+    # The file holds the run's results: the summary reads the same, bar the
+    # Python-call accounting a file does not keep.
+    assert back.summary == r.summary
     np.testing.assert_array_equal(back.maps("combined").em1["dsoc_em1_dt"], r.maps("combined").em1["dsoc_em1_dt"])
     np.testing.assert_array_equal(back.demand("mild")["f_veh"], r.demand("mild")["f_veh"])
     copy = tmp_path / "copy.h5"
     back.to_hdf5(copy)
     assert capsimo.load_results(copy).cases[0].fuel_g == r.cases[0].fuel_g
-    with pytest.raises(capsimo.CapsimoError, match="needs the results of a run"):
-        back.table()
+    # Loaded results are the same type as a run's: the reports work on them.
+    assert back.table() == r.table() and back.details() == r.details()
 
 
 def test_load_results_rejects_other_files(tmp_path):

@@ -78,7 +78,7 @@ fn a_grid_too_large_is_refused_before_any_work() {
     });
     fails_with(
         &["check", s.to_str().unwrap()],
-        &["DP grid too large", "soc 2001", "dp.memory_limit_gib = 1"],
+        &["DP grid too large", "soc[2001]", "dp.memory_limit_gib = 1"],
     );
     let t0 = std::time::Instant::now();
     fails_with(

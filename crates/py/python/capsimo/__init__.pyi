@@ -234,9 +234,9 @@ class StudyResult:
     def to_hdf5(self, path: StrPath) -> None:
         """Writes the results file (layout of ``capsimo run -o``), atomically."""
     def table(self) -> str:
-        """The paper's Table 1 as text (results of a run only)."""
+        """The paper's Table 1 as text (of a run or of loaded results)."""
     def details(self) -> str:
-        """Per-case details as text (results of a run only)."""
+        """Per-case details as text (of a run or of loaded results)."""
 
 class Simulation:
     """A plant over a cycle with its own controller."""
