@@ -10,8 +10,10 @@
 
 use capsimo::hev::HevProblem;
 use capsimo::plant::{Cycle, InitialState, Plant, PlantInputs, ReferencePlant};
-use capsimo::qsmodel::{PowertrainMaps, QsControl as SampleControls};
-use capsimo::{QuietRun, RunOptions, Study, run_study};
+use capsimo::qsmodel::{NoObserver, PowertrainMaps, QsControl as SampleControls};
+use capsimo::{
+    FileResolver, MapCache, PlantResolver, QuietRun, RunOptions, Study, run_study, simulate_demand,
+};
 
 const T0_C: f64 = 90.0;
 
@@ -165,26 +167,50 @@ t0_c = {T0_C}
     )
 }
 
+/// The map cache shared by the test suite (keyed like the real cache).
+fn shared_cache() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("map-cache")
+}
+
 #[test]
 fn dp_is_never_worse_than_the_plants_own_controller_on_the_same_qs_model() {
     let dir = tempfile::tempdir().unwrap();
     let cache = RunOptions {
-        cache_dir: Some(dir.path().join("cache")),
+        cache_dir: Some(shared_cache()),
         no_cache: false,
     };
     for plant in ["compact-mild.toml", "compact-combined.toml"] {
         let path = dir.path().join("study.toml");
         std::fs::write(&path, study_text(plant, None)).unwrap();
         let study = Study::load(&path).unwrap();
-        let first = run_study(&study, &cache, &QuietRun).unwrap();
-        let maps = &first.plants[0].maps;
-        let demand = first.plants[0].demand.demand.clone();
+        // The QS problem the study's DP solves: the plant's demand and maps.
+        let entry = &study.file.plants[0];
+        let source = FileResolver.resolve(&study, entry).unwrap();
+        let cycle = Cycle::load(&study.cycle_arg())
+            .unwrap()
+            .resample(study.file.step_s)
+            .unwrap();
+        let (_, demand) = simulate_demand(
+            source.factory.as_ref(),
+            &cycle,
+            study.file.criterion.soc0,
+            study.file.max_speed_error_kmh,
+            &entry.name,
+        )
+        .unwrap();
+        let maps = MapCache {
+            dir: shared_cache(),
+            refresh: false,
+        }
+        .maps(&entry.name, &source, &study.file.maps, &NoObserver)
+        .unwrap()
+        .maps;
         let criterion = study.file.cases[0].criterion(&study.file.criterion);
-        let problem = HevProblem::new(maps, demand, criterion, study.file.dp).unwrap();
+        let problem = HevProblem::new(&maps, demand.demand, criterion, study.file.dp).unwrap();
         let plant_file = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("plants")
             .join(plant);
-        let controls = rule_controls(&plant_file, &first.cycle);
+        let controls = rule_controls(&plant_file, &cycle);
         let (rule, rule_soc, substituted) = rule_cost(&problem, &controls);
         assert!(
             substituted * 50 <= controls.len(),
@@ -196,6 +222,7 @@ fn dp_is_never_worse_than_the_plants_own_controller_on_the_same_qs_model() {
         std::fs::write(&path, study_text(plant, Some(end))).unwrap();
         let study = Study::load(&path).unwrap();
         let dp = run_study(&study, &cache, &QuietRun).unwrap();
+        assert!(dp.plants[0].maps_cached, "the same maps as the rule's");
         let case = &dp.cases[0];
         assert!(
             (case.soc_final - end).abs() <= 0.002 + 1e-9,

@@ -22,7 +22,8 @@ fn results_file_round_trip() {
     .unwrap();
     let study = Study::load(&study).unwrap();
     let options = RunOptions {
-        cache_dir: Some(dir.path().join("cache")),
+        // The map cache shared by the test suite (keyed like the real cache).
+        cache_dir: Some(std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("map-cache")),
         no_cache: false,
     };
     let run = run_study(&study, &options, &QuietRun).unwrap();

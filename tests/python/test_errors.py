@@ -107,6 +107,14 @@ def test_cannot_follow_is_a_plant_error():
         capsimo.run(s, plants={"mine": SimpleHybrid})
 
 
-def test_unwritable_output_is_an_output_error(tmp_path):
-    with pytest.raises(capsimo.OutputError):
-        capsimo.run(small_study(), plants={"mine": SimpleHybrid}, output=tmp_path / "no" / "dir" / "r.h5")
+def test_unwritable_output_is_an_output_error_before_the_run(tmp_path):
+    stages = []
+    with pytest.raises(capsimo.OutputError, match=r"the folder .*no/dir does not exist"):
+        capsimo.run(
+            small_study(),
+            plants={"mine": SimpleHybrid},
+            output=tmp_path / "no" / "dir" / "r.h5",
+            progress=lambda stage, what: stages.append(stage),
+        )
+    assert stages == [], "refused before any simulation"
+    assert list(tmp_path.iterdir()) == []

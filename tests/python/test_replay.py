@@ -1,4 +1,4 @@
-"""The dynamic replay per sample time: the CLI's results file (h5py) and
+"""The dynamic replay per sample time: the results file (h5py) and
 `CaseResult.replay`, the soc-corrected discrepancy and the value of charge."""
 
 import math
@@ -13,15 +13,15 @@ import capsimo
 REPLAY = {"soc": "1", "coolant_temp": "degC", "fuel": "g", "v_veh": "m/s"}
 
 
-def cli_cases(table1):
-    """(plant, case, its JSON summary) of the CLI run, in study order."""
-    return [(c["plant"], c["case"], c) for c in table1["cli"]["cases"]]
+def run_cases(table1):
+    """(plant, case, its summary) of the Table 1 run, in study order."""
+    return [(c["plant"], c["case"], c) for c in table1["py"].summary["cases"]]
 
 
-def test_cli_results_file_has_the_replay_trace(table1):
-    with h5py.File(table1["cli_h5"], "r") as f:
+def test_results_file_has_the_replay_trace(table1):
+    with h5py.File(table1["h5"], "r") as f:
         assert f["cycle/t"].shape == (1181,)
-        for plant, case, summary in cli_cases(table1):
+        for plant, case, summary in run_cases(table1):
             g = f[f"cases/{plant}/{case}"]
             a = g.attrs
             n = len(g["t"])
@@ -64,11 +64,11 @@ def test_cli_results_file_has_the_replay_trace(table1):
 
 
 def test_replay_getter_returns_the_file_arrays(table1):
-    loaded = capsimo.load_results(table1["cli_h5"])
+    loaded = capsimo.load_results(table1["h5"])
     run = table1["py"]
-    with h5py.File(table1["cli_h5"], "r") as f:
+    with h5py.File(table1["h5"], "r") as f:
         t_cycle = f["cycle/t"][()]
-        for plant, case, _ in cli_cases(table1):
+        for plant, case, _ in run_cases(table1):
             g = f[f"cases/{plant}/{case}"]
             for c in (loaded.case(plant, case), run.case(plant, case)):
                 r = c.replay
@@ -91,9 +91,9 @@ def test_replay_getter_returns_the_file_arrays(table1):
 
 def test_replay_is_empty_for_a_file_without_it(table1, tmp_path):
     old = tmp_path / "old.h5"
-    shutil.copyfile(table1["cli_h5"], old)
+    shutil.copyfile(table1["h5"], old)
     with h5py.File(old, "r+") as f:
-        for plant, case, _ in cli_cases(table1):
+        for plant, case, _ in run_cases(table1):
             g = f[f"cases/{plant}/{case}"]
             del g["verify"]
             for name in ("soc_value_g", "verify_fuel_soc_corrected_g", "verify_corrected_discrepancy_pct"):

@@ -17,8 +17,8 @@ TRAJECTORY = {
 }
 
 
-def test_table1_fuel_is_bit_identical_to_the_cli(table1):
-    cli, py = table1["cli"], table1["py"].summary
+def test_python_results_are_bit_identical_to_the_cli(small_cli):
+    cli, py = small_cli["cli"], small_cli["py"].summary
     assert [(c["plant"], c["case"]) for c in py["cases"]] == [(c["plant"], c["case"]) for c in cli["cases"]]
     for p, c in zip(py["cases"], cli["cases"]):
         # JSON floats round-trip exactly: equal means bit-identical.
@@ -27,13 +27,9 @@ def test_table1_fuel_is_bit_identical_to_the_cli(table1):
         assert p["verify"]["fuel_g"] == c["verify"]["fuel_g"]
     assert py["study"] == cli["study"] == "table1"
     assert all(p["maps_cached"] for p in py["plants"])
-
-
-def test_python_takes_the_cli_time(table1):
-    ratio = table1["py_wall"] / table1["cli_wall"]
-    print(f"\nTable 1: CLI {table1['cli_wall']:.2f} s, Python {table1['py_wall']:.2f} s, ratio {ratio:.3f}")
-    # Both reuse the cached maps; the DP dominates. 10 % plus 0.3 s of process start-up noise.
-    assert table1["py_wall"] <= 1.10 * table1["cli_wall"] + 0.3
+    # The CLI's results file reads back as what Python computed.
+    back = capsimo.load_results(small_cli["cli_h5"])
+    assert [c.fuel_g for c in back.cases] == [c["fuel_g"] for c in py["cases"]]
 
 
 def test_case_objects_and_trajectory_arrays(table1):

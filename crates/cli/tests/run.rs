@@ -12,6 +12,26 @@ fn capsimo(args: &[&str]) -> std::process::Output {
         .expect("run capsimo")
 }
 
+/// `capsimo run` with the map cache shared by the test suite (keyed like the
+/// real cache, so the reference plants' maps are generated once per machine).
+fn run_args<'a>(study: &'a Path, extra: &[&'a str]) -> Vec<String> {
+    let cache = Path::new(env!("CARGO_TARGET_TMPDIR")).join("map-cache");
+    let mut args = vec![
+        "run".to_string(),
+        study.display().to_string(),
+        "--cache-dir".to_string(),
+        cache.display().to_string(),
+    ];
+    args.extend(extra.iter().map(|s| s.to_string()));
+    args
+}
+
+fn fails_to_run(study: &Path, extra: &[&str], expected: &[&str]) {
+    let args = run_args(study, extra);
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    fails_with(&args, expected);
+}
+
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
@@ -65,7 +85,7 @@ fn unknown_keys_are_named_with_file_and_line() {
         &["check", s.to_str().unwrap()],
         &["study.toml", "unknown field `stepsize`", "line 15"],
     );
-    fails_with(&["run", s.to_str().unwrap()], &["unknown field `stepsize`"]);
+    fails_to_run(&s, &[], &["unknown field `stepsize`"]);
 }
 
 #[test]
@@ -81,10 +101,7 @@ fn a_grid_too_large_is_refused_before_any_work() {
         &["DP grid too large", "soc[2001]", "dp.memory_limit_gib = 1"],
     );
     let t0 = std::time::Instant::now();
-    fails_with(
-        &["run", s.to_str().unwrap(), "-o", out.to_str().unwrap()],
-        &["DP grid too large"],
-    );
+    fails_to_run(&s, &["-o", out.to_str().unwrap()], &["DP grid too large"]);
     assert!(t0.elapsed().as_secs() < 20, "refused only after simulating");
     assert!(!out.exists());
     assert_eq!(
@@ -101,14 +118,9 @@ fn a_cycle_the_plant_cannot_follow_names_the_time() {
     let s = study(dir.path(), |t| {
         t.replace("step_s = 1.0", "step_s = 1.0\nmax_speed_error_kmh = 0.01")
     });
-    fails_with(
-        &[
-            "run",
-            s.to_str().unwrap(),
-            "-o",
-            out.to_str().unwrap(),
-            "-q",
-        ],
+    fails_to_run(
+        &s,
+        &["-o", out.to_str().unwrap(), "-q"],
         &["cannot follow cycle nedc", "at t = ", "km/h"],
     );
     assert!(!out.exists());
@@ -121,6 +133,9 @@ fn map_cache_is_reused_and_a_damaged_entry_is_regenerated() {
     let s = study(dir.path(), |t| {
         t.replace("cycle = \"nedc\"", "cycle = \"jp_10_15\"")
             .replace("[[case]]\nname = \"hot\"\nt0_c = 100.0\n", "")
+            // A coarse DP: this test is about the cache, not the optimum.
+            .replace("soc_points = 61", "soc_points = 21")
+            .replace("coolant_points = 9", "coolant_points = 5")
     });
     let run = || {
         let out = capsimo(&[
@@ -167,26 +182,16 @@ fn an_unwritable_output_is_refused_before_the_run() {
     std::fs::write(&blocker, b"x").unwrap();
     let out = blocker.join("results.h5"); // a folder that cannot exist
     let t0 = std::time::Instant::now();
-    fails_with(
-        &[
-            "run",
-            s.to_str().unwrap(),
-            "-o",
-            out.to_str().unwrap(),
-            "-q",
-        ],
+    fails_to_run(
+        &s,
+        &["-o", out.to_str().unwrap(), "-q"],
         &["results.h5", "does not exist"],
     );
     assert!(t0.elapsed().as_secs() < 10, "refused only after the run");
     let missing = dir.path().join("new/sub/results.h5");
-    fails_with(
-        &[
-            "run",
-            s.to_str().unwrap(),
-            "-o",
-            missing.to_str().unwrap(),
-            "-q",
-        ],
+    fails_to_run(
+        &s,
+        &["-o", missing.to_str().unwrap(), "-q"],
         &["new/sub", "does not exist"],
     );
     assert!(!dir.path().join("new").exists());
@@ -205,14 +210,9 @@ fn an_infeasible_dp_names_the_constraint_the_sample_and_the_keys() {
         )
         .replace("soc_points = 61", "soc_points = 5")
     });
-    fails_with(
-        &[
-            "run",
-            s.to_str().unwrap(),
-            "-o",
-            out.to_str().unwrap(),
-            "-q",
-        ],
+    fails_to_run(
+        &s,
+        &["-o", out.to_str().unwrap(), "-q"],
         &[
             "case \"cold\"",
             "problem infeasible",

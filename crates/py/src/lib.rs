@@ -171,6 +171,10 @@ fn run(
     progress: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<StudyResult> {
     let study = study_arg(study, base_dir)?;
+    // Fail before the run, not after it, when the results cannot be written.
+    if let Some(path) = &output {
+        capsimo::results::check_output(path).map_err(|e| errors::to_py(&e))?;
+    }
     let raised = Arc::new(Raised::default());
     let factories = plants_arg(py, plants, &raised)?;
     for name in factories.keys() {
