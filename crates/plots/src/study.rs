@@ -68,11 +68,11 @@ fn nearest(axis: &Axis, x: f64) -> usize {
 }
 
 /// ICE brake efficiency `τ·ω / (ṁ_f·H_l)` on the map's (ω, τ) grid at the
-/// map temperature nearest `temp_c`, NaN where infeasible or not fuelled.
-fn ice_efficiency(maps: &MapSet, lhv_j_per_kg: f64, temp_c: f64) -> crate::IceEfficiency {
+/// map temperature nearest `coolant_temp_c`, NaN where infeasible or not fuelled.
+fn ice_efficiency(maps: &MapSet, lhv_j_per_kg: f64, coolant_temp_c: f64) -> crate::IceEfficiency {
     let m = maps.ice.map();
     let [wa, ta, qa] = m.axes();
-    let it = nearest(ta, temp_c);
+    let it = nearest(ta, coolant_temp_c);
     let omega = wa.nodes();
     let torque: Vec<f64> = qa.nodes().into_iter().filter(|&q| q >= 0.0).collect();
     let mut efficiency = Vec::with_capacity(omega.len() * torque.len());

@@ -82,12 +82,12 @@ impl IceMap {
     };
 
     /// The outputs at shaft speed `omega_rad_s` (rad/s), engine torque
-    /// `tau_nm` (N·m) and coolant temperature `temp_c` (°C); `None` outside
+    /// `tau_nm` (N·m) and coolant temperature `coolant_temp_c` (°C); `None` outside
     /// the operating region.
     #[inline]
-    pub fn eval(&self, omega_rad_s: f64, tau_nm: f64, temp_c: f64) -> Option<IceOut> {
+    pub fn eval(&self, omega_rad_s: f64, tau_nm: f64, coolant_temp_c: f64) -> Option<IceOut> {
         self.0
-            .eval(omega_rad_s, temp_c, tau_nm)
+            .eval(omega_rad_s, coolant_temp_c, tau_nm)
             .map(|[f, t, s]| IceOut {
                 fuel_kg_s: f.max(0.0),
                 dtemp_k_per_s: t,
@@ -95,11 +95,11 @@ impl IceMap {
             })
     }
 
-    /// Achievable engine torque `(min, max)` at `omega_rad_s` and `temp_c`, N·m;
+    /// Achievable engine torque `(min, max)` at `omega_rad_s` and `coolant_temp_c`, N·m;
     /// the minimum is the drag (motoring) torque. NaN outside the map.
     #[inline]
-    pub fn torque_bounds(&self, omega_rad_s: f64, temp_c: f64) -> (f64, f64) {
-        self.0.bounds(omega_rad_s, temp_c)
+    pub fn torque_bounds(&self, omega_rad_s: f64, coolant_temp_c: f64) -> (f64, f64) {
+        self.0.bounds(omega_rad_s, coolant_temp_c)
     }
 
     /// The underlying grid map.
@@ -233,16 +233,16 @@ pub struct EngineOff {
 }
 
 impl EngineOff {
-    /// Natural coolant rate with the engine off at `temp_c` (°C), K/s.
+    /// Natural coolant rate with the engine off at `coolant_temp_c` (°C), K/s.
     #[inline]
-    pub fn dtemp_k_per_s(&self, temp_c: f64) -> f64 {
-        self.cooling.eval(temp_c)[0]
+    pub fn dtemp_k_per_s(&self, coolant_temp_c: f64) -> f64 {
+        self.cooling.eval(coolant_temp_c)[0]
     }
 
     /// Auxiliary d soc/dt with the engine off, 1/s.
     #[inline]
-    pub fn dsoc_aux_per_s(&self, temp_c: f64) -> f64 {
-        self.cooling.eval(temp_c)[1]
+    pub fn dsoc_aux_per_s(&self, coolant_temp_c: f64) -> f64 {
+        self.cooling.eval(coolant_temp_c)[1]
     }
 }
 

@@ -19,10 +19,10 @@ pub trait PowertrainMaps: Sync {
     /// `f_ICE`: at shaft speed ω (rad/s), engine torque τ (N·m) and coolant
     /// temperature T (°C): fuel flow (kg/s), coolant rate (K/s), auxiliary soc
     /// rate (1/s).
-    fn ice(&self, omega_rad_s: f64, torque_nm: f64, temp_c: f64) -> Option<IcePoint>;
+    fn ice(&self, omega_rad_s: f64, torque_nm: f64, coolant_temp_c: f64) -> Option<IcePoint>;
     /// Engine torque range at ω (rad/s) and T (°C), N·m: (drag torque when
     /// motored with fuel cut — negative —, full-load torque).
-    fn ice_torque_bounds(&self, omega_rad_s: f64, temp_c: f64) -> Option<(f64, f64)>;
+    fn ice_torque_bounds(&self, omega_rad_s: f64, coolant_temp_c: f64) -> Option<(f64, f64)>;
     /// Engine speed range of the maps, rad/s (lowest running speed, highest).
     fn ice_speed_range(&self) -> (f64, f64);
     /// `f_EM1`: soc rate (1/s) of EM1 alone at ω (rad/s), EM1 torque τ (N·m)
@@ -43,7 +43,7 @@ pub trait PowertrainMaps: Sync {
     /// driving).
     fn em2_force_bounds(&self, v_mps: f64, soc: f64) -> Option<(f64, f64)>;
     /// Coolant rate with the engine stopped, K/s, at T (°C).
-    fn engine_off_coolant_rate(&self, temp_c: f64) -> f64;
+    fn engine_off_coolant_rate(&self, coolant_temp_c: f64) -> f64;
     /// Soc rate of the auxiliary load with the engine stopped, 1/s, at soc (1).
     fn aux_soc_rate(&self, soc: f64) -> f64;
 }
@@ -68,12 +68,12 @@ impl<T: PowertrainMaps + ?Sized> PowertrainMaps for &T {
         (**self).gears()
     }
     #[inline]
-    fn ice(&self, omega_rad_s: f64, torque_nm: f64, temp_c: f64) -> Option<IcePoint> {
-        (**self).ice(omega_rad_s, torque_nm, temp_c)
+    fn ice(&self, omega_rad_s: f64, torque_nm: f64, coolant_temp_c: f64) -> Option<IcePoint> {
+        (**self).ice(omega_rad_s, torque_nm, coolant_temp_c)
     }
     #[inline]
-    fn ice_torque_bounds(&self, omega_rad_s: f64, temp_c: f64) -> Option<(f64, f64)> {
-        (**self).ice_torque_bounds(omega_rad_s, temp_c)
+    fn ice_torque_bounds(&self, omega_rad_s: f64, coolant_temp_c: f64) -> Option<(f64, f64)> {
+        (**self).ice_torque_bounds(omega_rad_s, coolant_temp_c)
     }
     #[inline]
     fn ice_speed_range(&self) -> (f64, f64) {
@@ -104,8 +104,8 @@ impl<T: PowertrainMaps + ?Sized> PowertrainMaps for &T {
         (**self).em2_force_bounds(v_mps, soc)
     }
     #[inline]
-    fn engine_off_coolant_rate(&self, temp_c: f64) -> f64 {
-        (**self).engine_off_coolant_rate(temp_c)
+    fn engine_off_coolant_rate(&self, coolant_temp_c: f64) -> f64 {
+        (**self).engine_off_coolant_rate(coolant_temp_c)
     }
     #[inline]
     fn aux_soc_rate(&self, soc: f64) -> f64 {
@@ -126,10 +126,10 @@ impl PowertrainMaps for MapSet {
     // Temperatures and socs beyond a map's axis take the value at its end
     // (above its hottest temperature the thermostat holds the engine there).
     #[inline]
-    fn ice(&self, omega_rad_s: f64, torque_nm: f64, temp_c: f64) -> Option<IcePoint> {
-        let temp_c = clamp_to(&self.ice.map().axes()[1], temp_c);
+    fn ice(&self, omega_rad_s: f64, torque_nm: f64, coolant_temp_c: f64) -> Option<IcePoint> {
+        let coolant_temp_c = clamp_to(&self.ice.map().axes()[1], coolant_temp_c);
         self.ice
-            .eval(omega_rad_s, torque_nm, temp_c)
+            .eval(omega_rad_s, torque_nm, coolant_temp_c)
             .map(|o| IcePoint {
                 fuel_kg_s: o.fuel_kg_s,
                 coolant_rate_k_s: o.dtemp_k_per_s,
@@ -138,9 +138,9 @@ impl PowertrainMaps for MapSet {
     }
 
     #[inline]
-    fn ice_torque_bounds(&self, omega_rad_s: f64, temp_c: f64) -> Option<(f64, f64)> {
-        let temp_c = clamp_to(&self.ice.map().axes()[1], temp_c);
-        finite_pair(self.ice.torque_bounds(omega_rad_s, temp_c))
+    fn ice_torque_bounds(&self, omega_rad_s: f64, coolant_temp_c: f64) -> Option<(f64, f64)> {
+        let coolant_temp_c = clamp_to(&self.ice.map().axes()[1], coolant_temp_c);
+        finite_pair(self.ice.torque_bounds(omega_rad_s, coolant_temp_c))
     }
 
     fn ice_speed_range(&self) -> (f64, f64) {
@@ -215,9 +215,9 @@ impl PowertrainMaps for MapSet {
         finite_pair(em2.force_bounds(clamp_to(&axes[0], v_mps), clamp_to(&axes[1], soc)))
     }
 
-    fn engine_off_coolant_rate(&self, temp_c: f64) -> f64 {
+    fn engine_off_coolant_rate(&self, coolant_temp_c: f64) -> f64 {
         self.engine_off
-            .dtemp_k_per_s(clamp_to(self.engine_off.cooling.axis(), temp_c))
+            .dtemp_k_per_s(clamp_to(self.engine_off.cooling.axis(), coolant_temp_c))
     }
 
     fn aux_soc_rate(&self, soc: f64) -> f64 {

@@ -85,8 +85,8 @@ impl AnalyticParams {
         self.f0_n + self.f2_n_per_mps2 * v * v
     }
     /// ICE friction (positive), N·m; the drag torque is its negative.
-    pub fn fric_nm(&self, omega: f64, temp_c: f64) -> f64 {
-        8.0 + 0.02 * omega + 0.1 * (100.0 - temp_c)
+    pub fn fric_nm(&self, omega: f64, coolant_temp_c: f64) -> f64 {
+        8.0 + 0.02 * omega + 0.1 * (100.0 - coolant_temp_c)
     }
     /// Open-circuit voltage, V.
     pub fn ocv_v(&self, soc: f64) -> f64 {
@@ -118,28 +118,35 @@ impl AnalyticParams {
             tau * i / (self.wheel_radius_m * self.eta_trn)
         }
     }
-    fn fuel(&self, omega: f64, tau_ice: f64, temp_c: f64) -> f64 {
-        ((tau_ice + self.fric_nm(omega, temp_c)) * omega / (self.eta_ice * LHV_J_PER_KG)).max(0.0)
+    fn fuel(&self, omega: f64, tau_ice: f64, coolant_temp_c: f64) -> f64 {
+        ((tau_ice + self.fric_nm(omega, coolant_temp_c)) * omega / (self.eta_ice * LHV_J_PER_KG))
+            .max(0.0)
     }
-    fn dtemp_natural(&self, fuel: f64, temp_c: f64) -> f64 {
-        (0.3 * fuel * LHV_J_PER_KG - 40.0 * (temp_c - 20.0)) / self.heat_capacity_j_per_k
+    fn dtemp_natural(&self, fuel: f64, coolant_temp_c: f64) -> f64 {
+        (0.3 * fuel * LHV_J_PER_KG - 40.0 * (coolant_temp_c - 20.0)) / self.heat_capacity_j_per_k
     }
     fn dsoc(&self, power_w: f64, soc: f64) -> f64 {
         -power_w / (self.ocv_v(soc) * self.capacity_c)
     }
 
     /// Exact `f_ICE`: `[fuel kg/s, dT/dt K/s, d soc_aux/dt 1/s]` at the held soc.
-    pub fn expected_ice(&self, omega: f64, tau: f64, temp_c: f64, soc_hold: f64) -> [f64; 3] {
-        let fuel = self.fuel(omega, tau, temp_c);
+    pub fn expected_ice(
+        &self,
+        omega: f64,
+        tau: f64,
+        coolant_temp_c: f64,
+        soc_hold: f64,
+    ) -> [f64; 3] {
+        let fuel = self.fuel(omega, tau, coolant_temp_c);
         [
             fuel,
-            self.dtemp_natural(fuel, temp_c),
+            self.dtemp_natural(fuel, coolant_temp_c),
             self.dsoc(self.aux_w, soc_hold),
         ]
     }
     /// Exact ICE torque range `(drag, max)`, N·m.
-    pub fn expected_ice_bounds(&self, omega: f64, temp_c: f64) -> (f64, f64) {
-        (-self.fric_nm(omega, temp_c), self.ice_tau_max_nm)
+    pub fn expected_ice_bounds(&self, omega: f64, coolant_temp_c: f64) -> (f64, f64) {
+        (-self.fric_nm(omega, coolant_temp_c), self.ice_tau_max_nm)
     }
     /// Exact `f_EM1` (without the auxiliary drain), 1/s.
     pub fn expected_em1(&self, omega: f64, tau_em1: f64, soc: f64) -> f64 {
@@ -157,8 +164,11 @@ impl AnalyticParams {
         self.dsoc(self.em2_power_w(v, f), soc)
     }
     /// Exact engine-off curves: `[dT/dt K/s, d soc_aux/dt 1/s]`.
-    pub fn expected_engine_off(&self, temp_c: f64, soc: f64) -> [f64; 2] {
-        [self.dtemp_natural(0.0, temp_c), self.dsoc(self.aux_w, soc)]
+    pub fn expected_engine_off(&self, coolant_temp_c: f64, soc: f64) -> [f64; 2] {
+        [
+            self.dtemp_natural(0.0, coolant_temp_c),
+            self.dsoc(self.aux_w, soc),
+        ]
     }
 }
 

@@ -34,8 +34,8 @@ impl EngineParams {
     /// Friction factor relative to the hot engine, `(ν(T)/ν(T_ref))^n`, ≥ 1 below
     /// the reference temperature (Vogel viscosity law of the oil, coolant
     /// temperature as its proxy), 1.
-    pub fn friction_factor(&self, coolant_c: f64) -> f64 {
-        let t = coolant_c.min(self.friction_reference_temp_c);
+    pub fn friction_factor(&self, coolant_temp_c: f64) -> f64 {
+        let t = coolant_temp_c.min(self.friction_reference_temp_c);
         let ln_ratio = self.oil_viscosity_b_k
             * (1.0 / (t + self.oil_viscosity_c_k)
                 - 1.0 / (self.friction_reference_temp_c + self.oil_viscosity_c_k));
@@ -44,8 +44,8 @@ impl EngineParams {
 
     /// Friction torque magnitude at speed `omega` (rad/s) and coolant
     /// temperature (°C), N·m; fades to zero at standstill.
-    pub fn friction_nm(&self, omega: f64, coolant_c: f64) -> f64 {
-        self.friction_with_factor_nm(omega, self.friction_factor(coolant_c))
+    pub fn friction_nm(&self, omega: f64, coolant_temp_c: f64) -> f64 {
+        self.friction_with_factor_nm(omega, self.friction_factor(coolant_temp_c))
     }
 
     /// [`EngineParams::friction_nm`] for a known [`EngineParams::friction_factor`].
@@ -60,8 +60,8 @@ impl EngineParams {
     }
 
     /// Largest brake torque: hot full load less the extra friction of a cold engine, N·m.
-    pub fn max_brake_torque_nm(&self, omega: f64, coolant_c: f64) -> f64 {
-        self.max_brake_torque_with_factor_nm(omega, self.friction_factor(coolant_c))
+    pub fn max_brake_torque_nm(&self, omega: f64, coolant_temp_c: f64) -> f64 {
+        self.max_brake_torque_with_factor_nm(omega, self.friction_factor(coolant_temp_c))
     }
 
     /// [`EngineParams::max_brake_torque_nm`] for a known friction factor.
@@ -209,8 +209,8 @@ impl ThermalParams {
     /// opening and the fully-open temperature; the radiator flow scales with
     /// `pump` (0..1, the crank-driven pump's speed relative to idle), so a
     /// stopped engine cools by convection only.
-    pub fn conductance_w_per_k(&self, coolant_c: f64, pump: f64) -> f64 {
-        let x = ((coolant_c - self.thermostat_open_c)
+    pub fn conductance_w_per_k(&self, coolant_temp_c: f64, pump: f64) -> f64 {
+        let x = ((coolant_temp_c - self.thermostat_open_c)
             / (self.thermostat_full_c - self.thermostat_open_c))
             .clamp(0.0, 1.0);
         let opening = x * x * (3.0 - 2.0 * x);
