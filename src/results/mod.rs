@@ -206,6 +206,38 @@ pub struct ReplayTrace {
     pub v_veh_mps: Vec<f64>,
 }
 
+impl ReplayTrace {
+    /// Names and units of the series, as results files and Python name them.
+    pub const SERIES: [(&'static str, &'static str); 4] = [
+        ("soc", "1"),
+        ("coolant_temp", "degC"),
+        ("fuel", "g"),
+        ("v_veh", "m/s"),
+    ];
+
+    /// The series with their names and units (see [`Self::SERIES`]).
+    pub fn series(&self) -> [(&'static str, &'static str, &[f64]); 4] {
+        let [a, b, c, d] = Self::SERIES;
+        [
+            (a.0, a.1, &self.soc),
+            (b.0, b.1, &self.coolant_temp_c),
+            (c.0, c.1, &self.fuel_g),
+            (d.0, d.1, &self.v_veh_mps),
+        ]
+    }
+
+    /// The series by name, to fill (see [`Self::series`]).
+    pub fn series_mut(&mut self) -> [(&'static str, &mut Vec<f64>); 4] {
+        let n = Self::SERIES.map(|(name, _)| name);
+        [
+            (n[0], &mut self.soc),
+            (n[1], &mut self.coolant_temp_c),
+            (n[2], &mut self.fuel_g),
+            (n[3], &mut self.v_veh_mps),
+        ]
+    }
+}
+
 impl Replay {
     /// Fills the comparison with the QS prediction (fuel g, final soc).
     /// `soc_value_g` is the marginal value of charge, g per unit soc (NaN:

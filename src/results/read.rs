@@ -132,40 +132,29 @@ fn read_plant(g: &hdf5::Group, name: String, h_s: f64) -> hdf5::Result<PlantResu
 }
 
 fn read_trajectory(g: &hdf5::Group) -> hdf5::Result<PowertrainTrajectory> {
-    Ok(PowertrainTrajectory {
-        t_s: v(g, "t")?,
-        v_mps: v(g, "v_veh")?,
-        f_veh_n: v(g, "f_veh")?,
-        soc: v(g, "soc")?,
-        coolant_temp_c: v(g, "coolant_temp")?,
+    let mut t = PowertrainTrajectory {
         gear: read_series(g, "gear")?,
         engine_on: read_series::<u8>(g, "engine_on")?
             .into_iter()
             .map(|b| b != 0)
             .collect(),
-        tau_ice_nm: v(g, "tau_ice")?,
-        tau_em1_nm: v(g, "tau_em1")?,
-        tau_s_nm: v(g, "tau_s")?,
-        omega_s_rad_s: v(g, "omega_s")?,
-        f_em2_n: v(g, "f_em2")?,
-        f_trn_n: v(g, "f_trn")?,
-        f_brk_n: v(g, "f_brk")?,
-        fuel_kg_s: v(g, "fuel_flow")?,
-    })
+        ..PowertrainTrajectory::default()
+    };
+    for (name, series) in t.real_series_mut() {
+        *series = v(g, name)?;
+    }
+    Ok(t)
 }
 
 fn read_case(g: &hdf5::Group, plant: &str, case: String) -> hdf5::Result<CaseResult> {
     let soc_final: f64 = read_attr(g, "soc_final")?;
     let verify_soc_final: f64 = read_attr(g, "verify_soc_final")?;
-    let trace = match g.group("verify") {
-        Ok(t) => ReplayTrace {
-            soc: v(&t, "soc")?,
-            coolant_temp_c: v(&t, "coolant_temp")?,
-            fuel_g: v(&t, "fuel")?,
-            v_veh_mps: v(&t, "v_veh")?,
-        },
-        Err(_) => ReplayTrace::default(),
-    };
+    let mut trace = ReplayTrace::default();
+    if let Ok(t) = g.group("verify") {
+        for (name, series) in trace.series_mut() {
+            *series = v(&t, name)?;
+        }
+    }
     Ok(CaseResult {
         plant: plant.to_string(),
         t0_c: read_attr(g, "t0_c")?,

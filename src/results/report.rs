@@ -66,22 +66,15 @@ pub fn table1(results: &StudyResults) -> String {
     let f = &results.study.file;
     let (base_plant, _) = results.study.baseline().unwrap_or((0, 0));
     let cases = f.cases.len();
-    let width = f
-        .cases
-        .iter()
-        .map(|c| c.name.len())
-        .max()
-        .unwrap_or(0)
-        .max(10)
-        + 2;
-    let label = f
-        .plants
-        .iter()
-        .map(|p| p.name.len())
-        .max()
-        .unwrap_or(0)
-        .max("Improvement [%]".len() + 2)
-        + 2;
+    // Column widths: the longest name or the minimum, and two spaces.
+    let widest = |names: &mut dyn Iterator<Item = usize>, minimum: usize| {
+        names.max().unwrap_or(0).max(minimum) + 2
+    };
+    let width = widest(&mut f.cases.iter().map(|c| c.name.len()), 10);
+    let label = widest(
+        &mut f.plants.iter().map(|p| p.name.len()),
+        "Improvement [%]".len() + 2,
+    );
     let mut out = String::new();
     let _ = write!(out, "{:<label$}", "Normalized fuel");
     for c in &f.cases {

@@ -109,29 +109,18 @@ fn write_case(g: &hdf5::Group, c: &CaseResult) -> hdf5::Result<()> {
     write_attr(g, "dp_memory_bytes", c.dp_memory_bytes)?;
     write_attr(g, "verify_split_forced", u64::from(c.verify.split_forced))?;
     let t = &c.trajectory;
-    write_series(g, "t", "s", &t.t_s)?;
-    write_series(g, "v_veh", "m/s", &t.v_mps)?;
-    write_series(g, "f_veh", "N", &t.f_veh_n)?;
-    write_series(g, "soc", "1", &t.soc)?;
-    write_series(g, "coolant_temp", "degC", &t.coolant_temp_c)?;
+    for (name, units, data) in t.real_series() {
+        write_series(g, name, units, data)?;
+    }
     write_series(g, "gear", "1", &t.gear)?;
     let on: Vec<u8> = t.engine_on.iter().map(|&b| u8::from(b)).collect();
     write_series(g, "engine_on", "1", &on)?;
-    write_series(g, "tau_ice", "N*m", &t.tau_ice_nm)?;
-    write_series(g, "tau_em1", "N*m", &t.tau_em1_nm)?;
-    write_series(g, "tau_s", "N*m", &t.tau_s_nm)?;
-    write_series(g, "omega_s", "rad/s", &t.omega_s_rad_s)?;
-    write_series(g, "f_em2", "N", &t.f_em2_n)?;
-    write_series(g, "f_trn", "N", &t.f_trn_n)?;
-    write_series(g, "f_brk", "N", &t.f_brk_n)?;
-    write_series(g, "fuel_flow", "kg/s", &t.fuel_kg_s)?;
     let trace = &c.verify.trace;
     if !trace.soc.is_empty() {
         let v = g.create_group("verify")?;
-        write_series(&v, "soc", "1", &trace.soc)?;
-        write_series(&v, "coolant_temp", "degC", &trace.coolant_temp_c)?;
-        write_series(&v, "fuel", "g", &trace.fuel_g)?;
-        write_series(&v, "v_veh", "m/s", &trace.v_veh_mps)?;
+        for (name, units, data) in trace.series() {
+            write_series(&v, name, units, data)?;
+        }
     }
     Ok(())
 }

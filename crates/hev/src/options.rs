@@ -28,7 +28,7 @@ pub(crate) struct StageOptions {
 
 /// Builds the options of the flow stage of one sample with demand `d`.
 pub(crate) fn stage_options<M: PowertrainMaps>(
-    qs: &QsModel<M>,
+    qs: &QsModel<'_, M>,
     settings: &DpSettings,
     d: &SampleDemand,
 ) -> StageOptions {
@@ -104,7 +104,7 @@ pub(crate) fn stage_options<M: PowertrainMaps>(
 /// standstill; else the grid between what EM2 can do and what the wheels
 /// need, zero (EM2 idle), and last the neutral value.
 fn em2_forces<M: PowertrainMaps>(
-    qs: &QsModel<M>,
+    qs: &QsModel<'_, M>,
     settings: &DpSettings,
     d: &SampleDemand,
 ) -> Vec<f64> {
@@ -140,7 +140,7 @@ fn em2_forces<M: PowertrainMaps>(
 
 /// Series mode: the decoupled engine drives EM1 at a chosen speed and torque.
 fn series_points<M: PowertrainMaps>(
-    qs: &QsModel<M>,
+    qs: &QsModel<'_, M>,
     settings: &DpSettings,
     stopped: &OperatingPoint,
 ) -> Vec<OperatingPoint> {
@@ -167,7 +167,7 @@ fn series_points<M: PowertrainMaps>(
 
 /// A running engine in gear: the gridded engine torques and the engine alone.
 fn running_in_gear<M: PowertrainMaps>(
-    qs: &QsModel<M>,
+    qs: &QsModel<'_, M>,
     settings: &DpSettings,
     running: &OperatingPoint,
 ) -> Vec<OperatingPoint> {

@@ -47,7 +47,7 @@ pub struct FlowStage {
 /// *flow* stage `2k + 1` (the continuous controls with gear and engine state
 /// fixed) — see the [crate docs](crate).
 pub struct HevProblem<'m, M: PowertrainMaps> {
-    qs: QsModel<&'m M>,
+    qs: QsModel<'m, M>,
     demand: Demand,
     criterion: Criterion,
     settings: DpSettings,
@@ -125,7 +125,7 @@ impl<'m, M: PowertrainMaps> HevProblem<'m, M> {
     }
 
     /// The QS model the problem is built on.
-    pub fn qs(&self) -> &QsModel<&'m M> {
+    pub fn qs(&self) -> &QsModel<'m, M> {
         &self.qs
     }
 

@@ -9,6 +9,18 @@ use capsimo_qsmodel::{PowertrainMaps, QsState, STANDSTILL_MPS};
 use crate::problem::FlowStage;
 use crate::{Criterion, Demand, DpSettings, HevProblem};
 
+/// The DP optimum from 60 °C and soc 0.5, re-optimised in the forward pass.
+fn solve(p: &HevProblem<'_, AnalyticMaps>) -> capsimo_dp::Trajectory {
+    let solver = Solver::builder()
+        .forward(ForwardMode::Reoptimize)
+        .build()
+        .unwrap();
+    let (_, traj) = solver
+        .solve(p, &Point::new(vec![60.0, 0.5], vec![0, 0]))
+        .unwrap();
+    traj
+}
+
 /// A short urban trip: accelerate, cruise, brake, stand.
 pub(crate) fn demand() -> Demand {
     let mut v = Vec::new();
@@ -208,13 +220,7 @@ fn dp_is_never_worse_than_a_rule_based_controller_on_the_same_qs_model() {
     for em2 in [false, true] {
         let maps = AnalyticMaps { em2 };
         let p = HevProblem::new(&maps, demand(), criterion(), grids()).unwrap();
-        let solver = Solver::builder()
-            .forward(ForwardMode::Reoptimize)
-            .build()
-            .unwrap();
-        let (_, traj) = solver
-            .solve(&p, &Point::new(vec![60.0, 0.5], vec![0, 0]))
-            .unwrap();
+        let traj = solve(&p);
         assert!(
             traj.final_violations.is_empty(),
             "{:?}",
@@ -246,13 +252,7 @@ fn predicted_and_realised_costs_converge_as_the_soc_grid_is_refined() {
             },
         )
         .unwrap();
-        let solver = Solver::builder()
-            .forward(ForwardMode::Reoptimize)
-            .build()
-            .unwrap();
-        let (_, traj) = solver
-            .solve(&p, &Point::new(vec![60.0, 0.5], vec![0, 0]))
-            .unwrap();
+        let traj = solve(&p);
         gaps.push((traj.predicted_cost - traj.total_cost).abs() / traj.total_cost);
     }
     eprintln!("relative gaps predicted vs realised: {gaps:?}");
@@ -370,13 +370,7 @@ fn the_combined_car_needs_less_fuel_than_the_mild_one() {
     for em2 in [false, true] {
         let maps = AnalyticMaps { em2 };
         let p = HevProblem::new(&maps, demand(), criterion(), grids()).unwrap();
-        let solver = Solver::builder()
-            .forward(ForwardMode::Reoptimize)
-            .build()
-            .unwrap();
-        let (_, traj) = solver
-            .solve(&p, &Point::new(vec![60.0, 0.5], vec![0, 0]))
-            .unwrap();
+        let traj = solve(&p);
         let mut grams = 0.0;
         for k in 0..p.samples() {
             let s = &traj.states[2 * k + 1];

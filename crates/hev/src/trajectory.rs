@@ -70,6 +70,67 @@ impl PowertrainTrajectory {
         self.fuel_kg_s.iter().sum::<f64>() * h_s * 1000.0
     }
 
+    /// The real-valued series with the names results files and Python give
+    /// them and their units: `t` [s], `v_veh` [m/s], `f_veh` [N], `soc` [1]
+    /// (N + 1), `coolant_temp` [degC] (N + 1), `tau_ice`, `tau_em1`, `tau_s`
+    /// [N*m], `omega_s` [rad/s], `f_em2`, `f_trn`, `f_brk` [N], `fuel_flow`
+    /// [kg/s]. (`gear` and `engine_on` are the discrete ones.)
+    pub fn real_series(&self) -> [(&'static str, &'static str, &[f64]); 13] {
+        let [a, b, c, d, e, f, g, h, i, j, k, l, m] = Self::REAL_SERIES;
+        [
+            (a.0, a.1, &self.t_s),
+            (b.0, b.1, &self.v_mps),
+            (c.0, c.1, &self.f_veh_n),
+            (d.0, d.1, &self.soc),
+            (e.0, e.1, &self.coolant_temp_c),
+            (f.0, f.1, &self.tau_ice_nm),
+            (g.0, g.1, &self.tau_em1_nm),
+            (h.0, h.1, &self.tau_s_nm),
+            (i.0, i.1, &self.omega_s_rad_s),
+            (j.0, j.1, &self.f_em2_n),
+            (k.0, k.1, &self.f_trn_n),
+            (l.0, l.1, &self.f_brk_n),
+            (m.0, m.1, &self.fuel_kg_s),
+        ]
+    }
+
+    /// The real-valued series by name, to fill (see [`Self::real_series`]).
+    pub fn real_series_mut(&mut self) -> [(&'static str, &mut Vec<f64>); 13] {
+        let n = Self::REAL_SERIES.map(|(name, _)| name);
+        [
+            (n[0], &mut self.t_s),
+            (n[1], &mut self.v_mps),
+            (n[2], &mut self.f_veh_n),
+            (n[3], &mut self.soc),
+            (n[4], &mut self.coolant_temp_c),
+            (n[5], &mut self.tau_ice_nm),
+            (n[6], &mut self.tau_em1_nm),
+            (n[7], &mut self.tau_s_nm),
+            (n[8], &mut self.omega_s_rad_s),
+            (n[9], &mut self.f_em2_n),
+            (n[10], &mut self.f_trn_n),
+            (n[11], &mut self.f_brk_n),
+            (n[12], &mut self.fuel_kg_s),
+        ]
+    }
+
+    /// Names and units of [`Self::real_series`], in its order.
+    pub const REAL_SERIES: [(&'static str, &'static str); 13] = [
+        ("t", "s"),
+        ("v_veh", "m/s"),
+        ("f_veh", "N"),
+        ("soc", "1"),
+        ("coolant_temp", "degC"),
+        ("tau_ice", "N*m"),
+        ("tau_em1", "N*m"),
+        ("tau_s", "N*m"),
+        ("omega_s", "rad/s"),
+        ("f_em2", "N"),
+        ("f_trn", "N"),
+        ("f_brk", "N"),
+        ("fuel_flow", "kg/s"),
+    ];
+
     /// Number of intervals N.
     pub fn len(&self) -> usize {
         self.gear.len()

@@ -74,7 +74,9 @@ mod tests {
     use std::path::{Path, PathBuf};
 
     use super::*;
-    use crate::testdata::{case, heatmap, lcg, point_cloud, trajectory, willans};
+    use crate::testdata::{
+        case, heatmap, lcg, point_cloud, tiny_ice, tiny_points, trajectory, willans,
+    };
 
     /// Random small inputs built from awkward values never panic inside
     /// plotters (which `draw_guarded` would report as `Draw`).
@@ -216,25 +218,7 @@ mod tests {
             engine_on: &on,
         };
         plot_trajectories(out, "degenerate_trajectory", &[one]).unwrap();
-        let tiny = IceEfficiency {
-            omega_rad_s: vec![100.0],
-            torque_nm: vec![50.0],
-            efficiency: vec![0.3],
-            full_load: vec![],
-            coolant_temp_c: 87.5,
-        };
-        let pts = [
-            OperatingPoints {
-                label: "one",
-                omega_rad_s: &[100.0],
-                torque_nm: &[50.0],
-            },
-            OperatingPoints {
-                label: "none",
-                omega_rad_s: &[],
-                torque_nm: &[],
-            },
-        ];
+        let (tiny, pts) = (tiny_ice(), tiny_points());
         plot_ice_operating_points(out, "degenerate_ice", &tiny, &pts).unwrap();
         let single = Heatmap {
             x: vec![0.0],

@@ -446,7 +446,7 @@ fn triangle(r: i32) -> Vec<(i32, i32)> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::testdata::{check_outputs, expect_bad, point_cloud, willans};
+    use crate::testdata::{check_outputs, expect_bad, point_cloud, tiny_ice, tiny_points, willans};
 
     #[test]
     fn the_full_load_curve_interpolates_inside_its_range_only() {
@@ -510,25 +510,7 @@ mod tests {
         );
 
         // One grid node, constant efficiency, no full-load curve, one point, one empty set.
-        let tiny = IceEfficiency {
-            omega_rad_s: vec![100.0],
-            torque_nm: vec![50.0],
-            efficiency: vec![0.3],
-            full_load: vec![],
-            coolant_temp_c: 87.5,
-        };
-        let pts = [
-            OperatingPoints {
-                label: "one",
-                omega_rad_s: &[100.0],
-                torque_nm: &[50.0],
-            },
-            OperatingPoints {
-                label: "none",
-                omega_rad_s: &[],
-                torque_nm: &[],
-            },
-        ];
+        let (tiny, pts) = (tiny_ice(), tiny_points());
         let files = plot_ice_operating_points(dir.path(), "tiny", &tiny, &pts).unwrap();
         check_outputs(
             dir.path(),

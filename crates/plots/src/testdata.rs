@@ -5,7 +5,7 @@
 use std::fs;
 use std::path::{Path, PathBuf};
 
-use crate::{CaseTrajectory, Heatmap, IceEfficiency, PlotError};
+use crate::{CaseTrajectory, Heatmap, IceEfficiency, OperatingPoints, PlotError};
 
 // ---------------------------------------------------------------------------
 // Synthetic data
@@ -306,4 +306,31 @@ pub(crate) fn entries(dir: &Path) -> Vec<String> {
         .collect();
     names.sort();
     names
+}
+
+/// One grid node, constant efficiency, no full-load curve.
+pub(crate) fn tiny_ice() -> IceEfficiency {
+    IceEfficiency {
+        omega_rad_s: vec![100.0],
+        torque_nm: vec![50.0],
+        efficiency: vec![0.3],
+        full_load: vec![],
+        coolant_temp_c: 87.5,
+    }
+}
+
+/// One set of one point and one empty set.
+pub(crate) fn tiny_points() -> [OperatingPoints<'static>; 2] {
+    [
+        OperatingPoints {
+            label: "one",
+            omega_rad_s: &[100.0],
+            torque_nm: &[50.0],
+        },
+        OperatingPoints {
+            label: "none",
+            omega_rad_s: &[],
+            torque_nm: &[],
+        },
+    ]
 }

@@ -129,14 +129,17 @@ impl PyPlantFactory {
             )));
         }
         let class_name = type_name(class);
-        let probe = class.call0().map_err(|e| {
+        // A failed probe call: `capsimo.PlantError` naming the call, the
+        // Python exception as its cause.
+        let raised_in = |call: &str, e: PyErr| {
             let err = crate::errors::PlantError::new_err(format!(
-                "Python plant: {class_name}() raised {}",
+                "Python plant: {class_name}{call} raised {}",
                 exception_text(py, &e)
             ));
             err.set_cause(py, Some(e));
             err
-        })?;
+        };
+        let probe = class.call0().map_err(|e| raised_in("()", e))?;
         for method in METHODS {
             if !probe.getattr(method).is_ok_and(|m| m.is_callable()) {
                 return Err(pyo3::exceptions::PyTypeError::new_err(format!(
@@ -148,14 +151,7 @@ impl PyPlantFactory {
         let info = probe
             .call_method0("info")
             .and_then(|d| parse_info(&d, &class_name))
-            .map_err(|e| {
-                let err = crate::errors::PlantError::new_err(format!(
-                    "Python plant: {class_name}.info() raised {}",
-                    exception_text(py, &e)
-                ));
-                err.set_cause(py, Some(e));
-                err
-            })?;
+            .map_err(|e| raised_in(".info()", e))?;
         Ok(PyPlantFactory {
             class: class.clone().unbind(),
             class_name,

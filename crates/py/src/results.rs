@@ -300,29 +300,11 @@ impl PyCaseResult {
         let out = PyDict::new(slf.py());
         // SAFETY: the trajectory lives in the immutable Arc that `owner` holds.
         unsafe {
-            for (name, data) in [
-                ("t", &t.t_s),
-                ("v_veh", &t.v_mps),
-                ("f_veh", &t.f_veh_n),
-                ("soc", &t.soc),
-                ("coolant_temp", &t.coolant_temp_c),
-            ] {
+            for (name, _, data) in t.real_series() {
                 out.set_item(name, view1(owner, data)?)?;
             }
             out.set_item("gear", view1(owner, &t.gear)?)?;
             out.set_item("engine_on", view1(owner, &t.engine_on)?)?;
-            for (name, data) in [
-                ("tau_ice", &t.tau_ice_nm),
-                ("tau_em1", &t.tau_em1_nm),
-                ("tau_s", &t.tau_s_nm),
-                ("omega_s", &t.omega_s_rad_s),
-                ("f_em2", &t.f_em2_n),
-                ("f_trn", &t.f_trn_n),
-                ("f_brk", &t.f_brk_n),
-                ("fuel_flow", &t.fuel_kg_s),
-            ] {
-                out.set_item(name, view1(owner, data)?)?;
-            }
         }
         Ok(out)
     }
@@ -353,13 +335,8 @@ impl PyCaseResult {
         // SAFETY: the trace and the cycle live in the immutable Arc that
         // `owner` holds.
         unsafe {
-            for (name, data) in [
-                ("t", t),
-                ("soc", &trace.soc[..]),
-                ("coolant_temp", &trace.coolant_temp_c[..]),
-                ("fuel", &trace.fuel_g[..]),
-                ("v_veh", &trace.v_veh_mps[..]),
-            ] {
+            out.set_item("t", view1(owner, t)?)?;
+            for (name, _, data) in trace.series() {
                 out.set_item(name, view1(owner, data)?)?;
             }
         }

@@ -13,7 +13,7 @@ fn bench(c: &mut Criterion) {
         .and_then(|g| g.generate(&NoObserver))
         .expect("maps");
     let ice = maps.ice.clone();
-    let qs = QsModel::new(maps);
+    let qs = QsModel::new(&maps);
     c.bench_function("ice.eval", |b| {
         b.iter(|| ice.eval(black_box(233.0), black_box(61.0), black_box(71.0)))
     });

@@ -27,7 +27,7 @@
 //! let (maps, report) = generator.generate(&NoObserver)?;
 //! println!("f_ICE: {} points, {} s simulated", report.ice.points, report.ice.simulated_s);
 //! maps.save(std::path::Path::new("maps.h5"), Some(&report))?;
-//! let qs = QsModel::new(maps);
+//! let qs = QsModel::new(&maps);
 //! let r = qs.evaluate(
 //!     &SampleDemand { v_mps: 15.0, f_veh_n: 400.0 },
 //!     &QsState { coolant_temp_c: 90.0, soc: 0.5 },

@@ -59,60 +59,6 @@ pub struct IcePoint {
     pub aux_soc_rate: f64,
 }
 
-/// Maps behind a reference are maps too (a [`crate::QsModel`] may own or borrow them).
-impl<T: PowertrainMaps + ?Sized> PowertrainMaps for &T {
-    fn has_em2(&self) -> bool {
-        (**self).has_em2()
-    }
-    fn gears(&self) -> u8 {
-        (**self).gears()
-    }
-    #[inline]
-    fn ice(&self, omega_rad_s: f64, torque_nm: f64, coolant_temp_c: f64) -> Option<IcePoint> {
-        (**self).ice(omega_rad_s, torque_nm, coolant_temp_c)
-    }
-    #[inline]
-    fn ice_torque_bounds(&self, omega_rad_s: f64, coolant_temp_c: f64) -> Option<(f64, f64)> {
-        (**self).ice_torque_bounds(omega_rad_s, coolant_temp_c)
-    }
-    #[inline]
-    fn ice_speed_range(&self) -> (f64, f64) {
-        (**self).ice_speed_range()
-    }
-    #[inline]
-    fn em1(&self, omega_rad_s: f64, torque_nm: f64, soc: f64) -> Option<f64> {
-        (**self).em1(omega_rad_s, torque_nm, soc)
-    }
-    #[inline]
-    fn em1_torque_bounds(&self, omega_rad_s: f64, soc: f64) -> Option<(f64, f64)> {
-        (**self).em1_torque_bounds(omega_rad_s, soc)
-    }
-    #[inline]
-    fn trn(&self, gear: u8, v_mps: f64, force_n: f64) -> Option<(f64, f64)> {
-        (**self).trn(gear, v_mps, force_n)
-    }
-    #[inline]
-    fn trn_force_bounds(&self, gear: u8, v_mps: f64) -> Option<(f64, f64)> {
-        (**self).trn_force_bounds(gear, v_mps)
-    }
-    #[inline]
-    fn em2(&self, v_mps: f64, force_n: f64, soc: f64) -> Option<f64> {
-        (**self).em2(v_mps, force_n, soc)
-    }
-    #[inline]
-    fn em2_force_bounds(&self, v_mps: f64, soc: f64) -> Option<(f64, f64)> {
-        (**self).em2_force_bounds(v_mps, soc)
-    }
-    #[inline]
-    fn engine_off_coolant_rate(&self, coolant_temp_c: f64) -> f64 {
-        (**self).engine_off_coolant_rate(coolant_temp_c)
-    }
-    #[inline]
-    fn aux_soc_rate(&self, soc: f64) -> f64 {
-        (**self).aux_soc_rate(soc)
-    }
-}
-
 /// The generated maps of a plant, seen through [`PowertrainMaps`].
 impl PowertrainMaps for MapSet {
     fn has_em2(&self) -> bool {

@@ -177,22 +177,29 @@ pub struct QsResult {
     pub f_brk_n: f64,
 }
 
-/// The QS model: a powertrain's maps and the eq. 3–4 composition. `M` may be
-/// owned ([`crate::MapSet`]) or borrowed (`&MapSet`).
-#[derive(Clone, Debug, PartialEq)]
-pub struct QsModel<M> {
-    maps: M,
+/// The QS model: a powertrain's maps and the eq. 3–4 composition.
+#[derive(Debug, PartialEq)]
+pub struct QsModel<'m, M: ?Sized> {
+    maps: &'m M,
 }
 
-impl<M: PowertrainMaps> QsModel<M> {
+impl<M: ?Sized> Clone for QsModel<'_, M> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+
+impl<M: ?Sized> Copy for QsModel<'_, M> {}
+
+impl<'m, M: PowertrainMaps + ?Sized> QsModel<'m, M> {
     /// The model over a generated, loaded or closed-form map set.
-    pub fn new(maps: M) -> Self {
+    pub fn new(maps: &'m M) -> Self {
         QsModel { maps }
     }
 
     /// The maps.
-    pub fn maps(&self) -> &M {
-        &self.maps
+    pub fn maps(&self) -> &'m M {
+        self.maps
     }
 
     /// Evaluates one sample (see the [module docs](self)); `None` where the
@@ -214,7 +221,7 @@ impl<M: PowertrainMaps> QsModel<M> {
         demand: &SampleDemand,
         control: &QsControl,
     ) -> Option<OperatingPoint> {
-        let m = &self.maps;
+        let m = self.maps;
         let f_veh = demand.f_veh_n;
         let moving = !demand.standstill();
         let neutral = !moving || control.gear == 0;
@@ -273,7 +280,7 @@ impl<M: PowertrainMaps> QsModel<M> {
         demand: &SampleDemand,
         f_em2_n: f64,
     ) -> Option<(OperatingPoint, OperatingPoint)> {
-        let m = &self.maps;
+        let m = self.maps;
         let (trn_lo, trn_hi) = m.trn_force_bounds(gear, demand.v_mps)?;
         let (w_lo, w_hi) = m.ice_speed_range();
         let rest = demand.f_veh_n - f_em2_n;
@@ -316,7 +323,7 @@ impl<M: PowertrainMaps> QsModel<M> {
     /// The engine's part of an operating point at coolant temperature
     /// `coolant_temp_c` (°C); [`IcePart::INFEASIBLE`] outside `f_ICE`.
     pub fn ice_part(&self, point: &OperatingPoint, coolant_temp_c: f64) -> IcePart {
-        let m = &self.maps;
+        let m = self.maps;
         if point.engine_running() {
             return match m.ice(point.omega_s_rad_s, point.tau_ice_nm, coolant_temp_c) {
                 Some(p) => IcePart {
@@ -367,7 +374,7 @@ impl<M: PowertrainMaps> QsModel<M> {
                 f_brk_n: point.f_brk_n,
             });
         }
-        let m = &self.maps;
+        let m = self.maps;
         let want = point.tau_s_nm - tau_ice_nm;
         let (lo, hi) = m.em1_torque_bounds(point.omega_s_rad_s, soc)?;
         if want > hi {

@@ -238,7 +238,7 @@ fn the_mild_plant_has_no_em2_map() {
 fn qs_model_reproduces_steady_states_off_grid() {
     let (maps, _) = generated();
     let p = AnalyticParams::default();
-    let qs = QsModel::new(maps.clone());
+    let qs = QsModel::new(maps);
     // ICE-only driving in 3rd gear at an off-grid speed and torque.
     let (v, gear, temp, soc) = (13.7, 3u8, 63.0, 0.47);
     let f_veh = 850.0;
