@@ -36,6 +36,7 @@ mod cache;
 mod check;
 mod demand;
 pub mod error;
+mod fingerprint;
 mod observer;
 mod plants;
 pub mod results;

@@ -87,7 +87,7 @@ fn plant_file_key(path: &Path, mut text: String) -> Result<String, Error> {
         })?;
         text.push_str(&format!(
             "\n# fmu content hash {:016x}",
-            crate::cache::fnv1a_bytes(&bytes)
+            crate::fingerprint::fnv1a_bytes(&bytes)
         ));
     }
     Ok(text)

@@ -12,8 +12,7 @@ use pyo3::prelude::*;
 use capsimo::plant::{CycleError as RustCycleError, PlantError as RustPlantError};
 use capsimo::qsmodel::QsError;
 use capsimo::{Error, StudyError as RustStudyError, StudyProblem};
-
-use crate::pyplant::Raised;
+use std::sync::Mutex;
 
 pyo3::create_exception!(
     capsimo,
@@ -166,4 +165,27 @@ pub fn plant(error: &RustPlantError) -> PyErr {
 /// The Python exception of a cycle error.
 pub fn cycle(error: &RustCycleError) -> PyErr {
     CycleError::new_err(message(error))
+}
+
+/// The first Python exceptions raised by plants, so that the final exception
+/// can chain them: a plant error carries the index of its exception here as
+/// its [`PlantError::Backend`] `cause`.
+#[derive(Debug, Default)]
+pub struct Raised(Mutex<Vec<PyErr>>);
+
+impl Raised {
+    /// Keeps `err` and returns its handle (`None` once 16 are kept).
+    pub fn push(&self, err: PyErr) -> Option<u64> {
+        let mut v = self.0.lock().ok()?;
+        (v.len() < 16).then(|| {
+            v.push(err);
+            (v.len() - 1) as u64
+        })
+    }
+
+    /// The exception with handle `id`.
+    pub fn get(&self, py: Python<'_>, id: u64) -> Option<PyErr> {
+        let v = self.0.lock().ok()?;
+        v.get(usize::try_from(id).ok()?).map(|e| e.clone_ref(py))
+    }
 }

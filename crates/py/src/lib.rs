@@ -30,9 +30,10 @@ mod results;
 mod simulation;
 
 use convert::{json_to_py, owned1, path_arg, require_file, to_toml};
+use errors::Raised;
 use maps::{Maps, MapsOwner};
 use progress::Progress;
-use pyplant::{PyPlantFactory, PyResolver, Raised};
+use pyplant::{PyPlantFactory, PyResolver};
 use results::{PyCaseResult, StudyResult};
 use simulation::{PlantCalls, Simulation};
 

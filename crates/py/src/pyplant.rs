@@ -10,8 +10,8 @@
 //! `__cause__` of the `capsimo.PlantError` raised at the end.
 
 use std::collections::HashMap;
+use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use pyo3::prelude::*;
@@ -62,36 +62,13 @@ impl CallStats {
     }
 }
 
-/// The first Python exceptions raised by plants, so that the final exception
-/// can chain them: a plant error carries the index of its exception here as
-/// its [`PlantError::Backend`] `cause`.
-#[derive(Debug, Default)]
-pub struct Raised(Mutex<Vec<PyErr>>);
-
-impl Raised {
-    /// Keeps `err` and returns its handle (`None` once 16 are kept).
-    fn push(&self, err: PyErr) -> Option<u64> {
-        let mut v = self.0.lock().ok()?;
-        (v.len() < 16).then(|| {
-            v.push(err);
-            (v.len() - 1) as u64
-        })
-    }
-
-    /// The exception with handle `id`.
-    pub fn get(&self, py: Python<'_>, id: u64) -> Option<PyErr> {
-        let v = self.0.lock().ok()?;
-        v.get(usize::try_from(id).ok()?).map(|e| e.clone_ref(py))
-    }
-}
-
 /// Creates Python plant instances from a class.
 pub struct PyPlantFactory {
     class: Py<PyAny>,
     class_name: String,
     info: PlantInfo,
     stats: Arc<CallStats>,
-    raised: Arc<Raised>,
+    raised: Arc<crate::errors::Raised>,
 }
 
 fn type_name(obj: &Bound<'_, PyAny>) -> String {
@@ -121,7 +98,11 @@ fn exception_text(py: Python<'_>, err: &PyErr) -> String {
 
 impl PyPlantFactory {
     /// A factory for `class`: checks the methods and reads `info()` from a probe instance.
-    pub fn new(py: Python<'_>, class: &Bound<'_, PyAny>, raised: Arc<Raised>) -> PyResult<Self> {
+    pub fn new(
+        py: Python<'_>,
+        class: &Bound<'_, PyAny>,
+        raised: Arc<crate::errors::Raised>,
+    ) -> PyResult<Self> {
         if !class.is_callable() {
             return Err(pyo3::exceptions::PyTypeError::new_err(format!(
                 "a Python plant must be a class (or a zero-argument callable creating plants), got a {} object",
@@ -267,7 +248,7 @@ pub struct PyPlant {
     obs: Observation,
     ready: bool,
     stats: Arc<CallStats>,
-    raised: Arc<Raised>,
+    raised: Arc<crate::errors::Raised>,
 }
 
 impl PyPlant {
