@@ -71,10 +71,10 @@ impl PowertrainTrajectory {
     }
 
     /// The real-valued series with the names results files and Python give
-    /// them and their units: `t` [s], `v_veh` [m/s], `f_veh` [N], `soc` [1]
-    /// (N + 1), `coolant_temp` [degC] (N + 1), `tau_ice`, `tau_em1`, `tau_s`
-    /// [N*m], `omega_s` [rad/s], `f_em2`, `f_trn`, `f_brk` [N], `fuel_flow`
-    /// [kg/s]. (`gear` and `engine_on` are the discrete ones.)
+    /// them and their units: `t` (s), `v_veh` (m/s), `f_veh` (N), `soc` (1,
+    /// N + 1 values), `coolant_temp` (°C, N + 1 values), `tau_ice`,
+    /// `tau_em1`, `tau_s` (N·m), `omega_s` (rad/s), `f_em2`, `f_trn`, `f_brk`
+    /// (N), `fuel_flow` (kg/s). (`gear` and `engine_on` are the discrete ones.)
     pub fn real_series(&self) -> [(&'static str, &'static str, &[f64]); 13] {
         let [a, b, c, d, e, f, g, h, i, j, k, l, m] = Self::REAL_SERIES;
         [
