@@ -16,11 +16,11 @@
 //! The file is written to a temporary file in the target's directory and
 //! renamed over the target, so an error never leaves a partial file.
 
+use capsimo_files::h5::{
+    read_attr, read_str_attr as read_str, write_attr, write_series, write_str_attr as write_str,
+};
+use ndarray::{Array2, Array3};
 use std::path::{Path, PathBuf};
-use std::str::FromStr;
-
-use hdf5::types::VarLenUnicode;
-use ndarray::{Array1, Array2, Array3};
 
 use crate::error::QsError;
 use crate::generate::GenerationReport;
@@ -39,41 +39,17 @@ fn h5err(path: &Path) -> impl Fn(hdf5::Error) -> QsError + '_ {
     }
 }
 
-fn write_str(loc: &hdf5::Location, name: &str, value: &str) -> hdf5::Result<()> {
-    let v = VarLenUnicode::from_str(value).map_err(|e| hdf5::Error::from(e.to_string()))?;
-    loc.new_attr::<VarLenUnicode>()
-        .shape(())
-        .create(name)?
-        .write_scalar(&v)
-}
-
-fn read_str(loc: &hdf5::Location, name: &str) -> hdf5::Result<String> {
-    let v: VarLenUnicode = loc.attr(name)?.read_scalar()?;
-    Ok(v.as_str().to_string())
-}
-
-fn write_f64(loc: &hdf5::Location, name: &str, value: f64) -> hdf5::Result<()> {
-    loc.new_attr::<f64>()
-        .shape(())
-        .create(name)?
-        .write_scalar(&value)
-}
-
 fn write_axis(group: &hdf5::Group, (name, units): (&str, &str), axis: &Axis) -> hdf5::Result<()> {
-    let ds = group
-        .new_dataset_builder()
-        .with_data(&Array1::from(axis.nodes()))
-        .create(name)?;
-    write_str(&ds, "units", units)?;
-    write_f64(&ds, "start", axis.start())?;
-    write_f64(&ds, "step", axis.step())
+    let ds = write_series(group, name, units, &axis.nodes())?;
+    write_attr(&ds, "start", axis.start())?;
+    write_attr(&ds, "step", axis.step())
 }
 
 fn read_axis(group: &hdf5::Group, name: &str) -> hdf5::Result<Axis> {
     let ds = group.dataset(name)?;
     let n = ds.shape().first().copied().unwrap_or(0);
-    let start: f64 = ds.attr("start")?.read_scalar()?;
-    let step: f64 = ds.attr("step")?.read_scalar()?;
+    let start: f64 = read_attr(&ds, "start")?;
+    let step: f64 = read_attr(&ds, "step")?;
     Axis::new(start, step, n).map_err(|e| hdf5::Error::from(e.to_string()))
 }
 
@@ -172,11 +148,7 @@ fn write_table(
 ) -> hdf5::Result<()> {
     write_axis(g, axis, table_axis)?;
     for (name, units, data) in columns {
-        let ds = g
-            .new_dataset_builder()
-            .with_data(&Array1::from(data.clone()))
-            .create(*name)?;
-        write_str(&ds, "units", units)?;
+        write_series(g, name, units, data)?;
     }
     Ok(())
 }
@@ -187,30 +159,22 @@ fn write_all(
     report: Option<&GenerationReport>,
 ) -> hdf5::Result<()> {
     write_str(file, "format", FORMAT)?;
-    file.new_attr::<u32>()
-        .shape(())
-        .create("format_version")?
-        .write_scalar(&FORMAT_VERSION)?;
+    write_attr(file, "format_version", FORMAT_VERSION)?;
     write_str(file, "plant_name", &maps.info.plant_name)?;
-    file.new_attr::<u32>()
-        .shape(())
-        .create("gears")?
-        .write_scalar(&u32::from(maps.info.gears))?;
-    file.new_attr::<u8>()
-        .shape(())
-        .create("has_em2")?
-        .write_scalar(&u8::from(maps.em2.is_some()))?;
+    write_attr(file, "gears", u32::from(maps.info.gears))?;
+    write_attr(file, "has_em2", u8::from(maps.em2.is_some()))?;
     write_str(file, "mode", &maps.info.mode)?;
     write_str(file, "config_toml", &maps.info.config_toml)?;
     if let Some(r) = report {
         let json = serde_json::to_string(r).map_err(|e| hdf5::Error::from(e.to_string()))?;
         write_str(file, "report_json", &json)?;
     }
-    let ds = file
-        .new_dataset_builder()
-        .with_data(&Array1::from(maps.info.ratios_rad_per_m.clone()))
-        .create("ratios_rad_per_m")?;
-    write_str(&ds, "units", "rad/m")?;
+    write_series(
+        file,
+        "ratios_rad_per_m",
+        "rad/m",
+        &maps.info.ratios_rad_per_m,
+    )?;
     write_map(file, &IceMap::META, maps.ice.map())?;
     write_map(file, &Em1Map::META, maps.em1.map())?;
     write_map(file, &TrnMap::META, maps.trn.map())?;
@@ -247,12 +211,12 @@ fn write_all(
 
 fn read_all(file: &hdf5::Group) -> hdf5::Result<MapSet> {
     let format = read_str(file, "format")?;
-    let version: u32 = file.attr("format_version")?.read_scalar()?;
+    let version: u32 = read_attr(file, "format_version")?;
     if format != FORMAT || version != FORMAT_VERSION {
         return Err(format!("not a capsimo map file (format `{format}` version {version})").into());
     }
-    let gears: u32 = file.attr("gears")?.read_scalar()?;
-    let has_em2: u8 = file.attr("has_em2")?.read_scalar()?;
+    let gears: u32 = read_attr(file, "gears")?;
+    let has_em2: u8 = read_attr(file, "has_em2")?;
     let info = MapSetInfo {
         plant_name: read_str(file, "plant_name")?,
         gears: u8::try_from(gears).map_err(|e| hdf5::Error::from(e.to_string()))?,
@@ -289,39 +253,18 @@ fn read_all(file: &hdf5::Group) -> hdf5::Result<MapSet> {
     })
 }
 
-/// A temporary path next to `path` (same directory, so the rename that puts
-/// the finished file in place is atomic). Used by every capsimo writer.
-pub fn temp_path(path: &Path) -> PathBuf {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "maps.h5".into());
-    let nanos = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.subsec_nanos());
-    path.with_file_name(format!(".{name}.tmp-{}-{nanos}", std::process::id()))
-}
-
 impl MapSet {
     /// Saves the maps (and optionally the generation report, as JSON) to
     /// `path`, atomically.
     pub fn save(&self, path: &Path, report: Option<&GenerationReport>) -> Result<(), QsError> {
-        let tmp = temp_path(path);
-        let result = (|| {
-            let file = hdf5::File::create(&tmp)?;
+        capsimo_files::write_atomically(path, |tmp| {
+            let file = hdf5::File::create(tmp)?;
             write_all(&file, self, report)?;
             file.close()
-        })();
-        if let Err(e) = result {
-            let _ = std::fs::remove_file(&tmp);
-            return Err(h5err(path)(e));
-        }
-        std::fs::rename(&tmp, path).map_err(|e| {
-            let _ = std::fs::remove_file(&tmp);
-            QsError::Hdf5 {
-                path: path.to_path_buf(),
-                message: format!("cannot move the finished file into place: {e}"),
-            }
+        })
+        .map_err(|e| QsError::Hdf5 {
+            path: path.to_path_buf(),
+            message: e.to_string(),
         })
     }
 
