@@ -131,6 +131,48 @@ unsafe fn slices<'a, T>(
     Ok((unsafe { std::slice::from_raw_parts(vr, n) }, values))
 }
 
+/// Fills the C array `value` with `get` of each of the `n` value references
+/// in `vr`, stopping at the first error.
+unsafe fn get_each<T>(
+    vr: *const u32,
+    n: usize,
+    value: *mut T,
+    mut get: impl FnMut(u32) -> Result<T, String>,
+) -> Result<(), String> {
+    // SAFETY: the FMI API promises `n` writable elements behind `value`.
+    let (vrs, out) = unsafe { slices(vr, n, value.cast_const()) }?;
+    for (k, &r) in vrs.iter().enumerate() {
+        unsafe { *out.cast_mut().add(k) = get(r)? };
+    }
+    Ok(())
+}
+
+/// Calls `set` with each of the `n` value references in `vr` and its value
+/// from the C array `value`, stopping at the first error.
+unsafe fn set_each<T: Copy>(
+    vr: *const u32,
+    n: usize,
+    value: *const T,
+    mut set: impl FnMut(u32, T) -> Result<(), String>,
+) -> Result<(), String> {
+    // SAFETY: the FMI API promises `n` elements behind `value`.
+    let (vrs, values) = unsafe { slices(vr, n, value) }?;
+    for (k, &r) in vrs.iter().enumerate() {
+        set(r, unsafe { *values.add(k) })?;
+    }
+    Ok(())
+}
+
+/// The answer to getting or setting `n` String variables: the FMU has none,
+/// so only `n == 0` succeeds.
+fn no_strings(n: usize) -> Result<(), String> {
+    if n == 0 {
+        Ok(())
+    } else {
+        Err("this FMU has no String variables".into())
+    }
+}
+
 /// Decodes a `file://` URI (with `%xx` escapes) into a path.
 fn uri_to_path(uri: &str) -> Result<PathBuf, String> {
     let rest = uri
@@ -326,61 +368,51 @@ pub unsafe extern "C" fn fmi2Reset(c: *mut c_void) -> Status {
     }
 }
 
-/// `fmi2GetReal`.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2GetReal(
-    c: *mut c_void,
-    vr: *const u32,
-    n: usize,
-    value: *mut f64,
-) -> Status {
-    unsafe {
-        with(c, "fmi2GetReal", |i| {
-            let (vrs, out) = slices(vr, n, value.cast_const())?;
-            for (k, &r) in vrs.iter().enumerate() {
-                *out.cast_mut().add(k) = i.slave.get_real(r)?;
+/// Defines `fmi2Get<Type>` and `fmi2Set<Type>` for each variable type the FMU
+/// has: they move `n` values between the C array `value` and the slave, one
+/// value reference at a time, through the slave's getter and setter;
+/// `to_c` and `from_c` convert between the slave's type and the C type.
+macro_rules! get_set {
+    ($(
+        $get:ident, $set:ident: $c:ty =>
+            $slave_get:ident, $slave_set:ident, $to_c:expr, $from_c:expr;
+    )*) => {$(
+        #[doc = concat!("`", stringify!($get), "`.")]
+        #[unsafe(no_mangle)]
+        pub unsafe extern "C" fn $get(
+            c: *mut c_void,
+            vr: *const u32,
+            n: usize,
+            value: *mut $c,
+        ) -> Status {
+            unsafe {
+                with(c, stringify!($get), |i| {
+                    get_each(vr, n, value, |r| i.slave.$slave_get(r).map($to_c))
+                })
             }
-            Ok(())
-        })
-    }
+        }
+
+        #[doc = concat!("`", stringify!($set), "`.")]
+        #[unsafe(no_mangle)]
+        pub unsafe extern "C" fn $set(
+            c: *mut c_void,
+            vr: *const u32,
+            n: usize,
+            value: *const $c,
+        ) -> Status {
+            unsafe {
+                with(c, stringify!($set), |i| {
+                    set_each(vr, n, value, |r, v| i.slave.$slave_set(r, $from_c(v)))
+                })
+            }
+        }
+    )*};
 }
 
-/// `fmi2GetInteger`.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2GetInteger(
-    c: *mut c_void,
-    vr: *const u32,
-    n: usize,
-    value: *mut c_int,
-) -> Status {
-    unsafe {
-        with(c, "fmi2GetInteger", |i| {
-            let (vrs, out) = slices(vr, n, value.cast_const())?;
-            for (k, &r) in vrs.iter().enumerate() {
-                *out.cast_mut().add(k) = i.slave.get_integer(r)?;
-            }
-            Ok(())
-        })
-    }
-}
-
-/// `fmi2GetBoolean`.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2GetBoolean(
-    c: *mut c_void,
-    vr: *const u32,
-    n: usize,
-    value: *mut c_int,
-) -> Status {
-    unsafe {
-        with(c, "fmi2GetBoolean", |i| {
-            let (vrs, out) = slices(vr, n, value.cast_const())?;
-            for (k, &r) in vrs.iter().enumerate() {
-                *out.cast_mut().add(k) = c_int::from(i.slave.get_boolean(r)?);
-            }
-            Ok(())
-        })
-    }
+get_set! {
+    fmi2GetReal, fmi2SetReal: f64 => get_real, set_real, |x| x, |x| x;
+    fmi2GetInteger, fmi2SetInteger: c_int => get_integer, set_integer, |x| x, |x| x;
+    fmi2GetBoolean, fmi2SetBoolean: c_int => get_boolean, set_boolean, c_int::from, |x| x != 0;
 }
 
 /// `fmi2GetString`: the FMU has no String variables.
@@ -391,72 +423,7 @@ pub unsafe extern "C" fn fmi2GetString(
     n: usize,
     _value: *mut *const c_char,
 ) -> Status {
-    unsafe {
-        with(c, "fmi2GetString", |_| {
-            if n == 0 {
-                Ok(())
-            } else {
-                Err("this FMU has no String variables".into())
-            }
-        })
-    }
-}
-
-/// `fmi2SetReal`.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2SetReal(
-    c: *mut c_void,
-    vr: *const u32,
-    n: usize,
-    value: *const f64,
-) -> Status {
-    unsafe {
-        with(c, "fmi2SetReal", |i| {
-            let (vrs, values) = slices(vr, n, value)?;
-            for (k, &r) in vrs.iter().enumerate() {
-                i.slave.set_real(r, *values.add(k))?;
-            }
-            Ok(())
-        })
-    }
-}
-
-/// `fmi2SetInteger`.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2SetInteger(
-    c: *mut c_void,
-    vr: *const u32,
-    n: usize,
-    value: *const c_int,
-) -> Status {
-    unsafe {
-        with(c, "fmi2SetInteger", |i| {
-            let (vrs, values) = slices(vr, n, value)?;
-            for (k, &r) in vrs.iter().enumerate() {
-                i.slave.set_integer(r, *values.add(k))?;
-            }
-            Ok(())
-        })
-    }
-}
-
-/// `fmi2SetBoolean`.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2SetBoolean(
-    c: *mut c_void,
-    vr: *const u32,
-    n: usize,
-    value: *const c_int,
-) -> Status {
-    unsafe {
-        with(c, "fmi2SetBoolean", |i| {
-            let (vrs, values) = slices(vr, n, value)?;
-            for (k, &r) in vrs.iter().enumerate() {
-                i.slave.set_boolean(r, *values.add(k) != 0)?;
-            }
-            Ok(())
-        })
-    }
+    unsafe { with(c, "fmi2GetString", |_| no_strings(n)) }
 }
 
 /// `fmi2SetString`: the FMU has no String variables.
@@ -467,15 +434,7 @@ pub unsafe extern "C" fn fmi2SetString(
     n: usize,
     _value: *const *const c_char,
 ) -> Status {
-    unsafe {
-        with(c, "fmi2SetString", |_| {
-            if n == 0 {
-                Ok(())
-            } else {
-                Err("this FMU has no String variables".into())
-            }
-        })
-    }
+    unsafe { with(c, "fmi2SetString", |_| no_strings(n)) }
 }
 
 /// `fmi2DoStep`: integrates the plant from `t` over `h` seconds.
