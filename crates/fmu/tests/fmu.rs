@@ -50,6 +50,18 @@ fn rezip(src: &Path, dst: &Path, mut f: impl FnMut(&str, Vec<u8>) -> Option<(Str
     out.finish().unwrap();
 }
 
+/// Copies the FMU `src` to `dst` with its model description edited by `edit`.
+fn edit_model_description(src: &Path, dst: &Path, edit: impl Fn(String) -> String) {
+    rezip(src, dst, |n, b| {
+        let b = if n == "modelDescription.xml" {
+            edit(String::from_utf8(b).unwrap()).into_bytes()
+        } else {
+            b
+        };
+        Some((n.to_string(), b))
+    });
+}
+
 /// Input scenarios that touch every mapped input: (inputs, steps, dt).
 fn scenarios(has_em2: bool) -> Vec<(PlantInputs, usize, f64)> {
     let base = PlantInputs {
@@ -263,6 +275,13 @@ fn load_error(plant_file: &Path) -> FmuError {
     FmuPlantFactory::from_file(plant_file).expect_err("the FMU plant should not load")
 }
 
+/// Writes `text` as the plant file `<dir>/<name>.toml` and loads it, expecting an error.
+fn load_error_of(dir: &Path, name: &str, text: String) -> FmuError {
+    let file = dir.join(format!("{name}.toml"));
+    std::fs::write(&file, text).unwrap();
+    load_error(&file)
+}
+
 #[test]
 fn broken_fmus_are_named_errors() {
     let dir = tempfile::tempdir().unwrap();
@@ -306,17 +325,7 @@ fn broken_fmus_are_named_errors() {
 
     let edit_md = |name: &str, from: &str, to: &str| {
         let (file, fmu) = with_fmu(name);
-        rezip(&good, &fmu, |n, b| {
-            let b = if n == "modelDescription.xml" {
-                String::from_utf8(b)
-                    .unwrap()
-                    .replacen(from, to, 1)
-                    .into_bytes()
-            } else {
-                b
-            };
-            Some((n.to_string(), b))
-        });
+        edit_model_description(&good, &fmu, |md| md.replacen(from, to, 1));
         file
     };
     let e = load_error(&edit_md("fmi3", "fmiVersion=\"2.0\"", "fmiVersion=\"3.0\""));
@@ -360,7 +369,6 @@ fn broken_fmus_are_named_errors() {
     );
 
     // The plant file pins a GUID.
-    let pinned = d.join("pinned.toml");
     let wrong = text
         .lines()
         .map(|l| {
@@ -372,8 +380,7 @@ fn broken_fmus_are_named_errors() {
         })
         .collect::<Vec<_>>()
         .join("\n");
-    std::fs::write(&pinned, wrong).unwrap();
-    let e = load_error(&pinned);
+    let e = load_error_of(d, "pinned", wrong);
     assert!(
         matches!(e, FmuError::Guid { .. })
             && e.to_string()
@@ -382,13 +389,11 @@ fn broken_fmus_are_named_errors() {
     );
 
     // A mapped variable the FMU lacks.
-    let missing = d.join("missing.toml");
-    std::fs::write(
-        &missing,
+    let e = load_error_of(
+        d,
+        "missing",
         text.replace("soc = \"soc\"", "soc = \"SOC_battery\""),
-    )
-    .unwrap();
-    let e = load_error(&missing);
+    );
     assert!(
         matches!(&e, FmuError::Variable { key, .. } if key == "outputs.soc"),
         "{e}"
@@ -400,13 +405,11 @@ fn broken_fmus_are_named_errors() {
     );
 
     // An output mapped as an input.
-    let wrong_causality = d.join("causality.toml");
-    std::fs::write(
-        &wrong_causality,
+    let e = load_error_of(
+        d,
+        "causality",
         text.replace("v_dem = \"v_dem\"", "v_dem = \"v_veh\""),
-    )
-    .unwrap();
-    let e = load_error(&wrong_causality);
+    );
     assert!(
         e.to_string().contains(
             "`inputs.v_dem` maps to variable \"v_veh\": causality \"output\", expected input"
@@ -439,9 +442,7 @@ fn plant_file_mistakes_name_the_key_and_line() {
         ),
     ];
     for (k, (bad, expected)) in cases.into_iter().enumerate() {
-        let file = dir.path().join(format!("bad{k}.toml"));
-        std::fs::write(&file, bad).unwrap();
-        let e = load_error(&file);
+        let e = load_error_of(dir.path(), &format!("bad{k}"), bad);
         assert!(matches!(e, FmuError::PlantFile { .. }), "{e}");
         assert!(
             e.to_string().contains(&format!("bad{k}.toml")) && e.to_string().contains(expected),
@@ -528,19 +529,11 @@ fn an_fmu_instantiable_once_per_process_gets_one_worker_and_still_makes_maps() {
     let file = exported(dir.path(), "compact-mild");
     let good = dir.path().join("compact-mild.fmu");
     let once = dir.path().join("once.fmu");
-    rezip(&good, &once, |n, b| {
-        let b = if n == "modelDescription.xml" {
-            String::from_utf8(b)
-                .unwrap()
-                .replace(
-                    "canBeInstantiatedOnlyOncePerProcess=\"false\"",
-                    "canBeInstantiatedOnlyOncePerProcess=\"true\"",
-                )
-                .into_bytes()
-        } else {
-            b
-        };
-        Some((n.to_string(), b))
+    edit_model_description(&good, &once, |md| {
+        md.replace(
+            "canBeInstantiatedOnlyOncePerProcess=\"false\"",
+            "canBeInstantiatedOnlyOncePerProcess=\"true\"",
+        )
     });
     let text = std::fs::read_to_string(&file)
         .unwrap()
