@@ -1,23 +1,12 @@
 //! `capsimo cycles` and the CLI's general behaviour.
 
-use std::process::Command;
+mod common;
 
-fn capsimo(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_capsimo"))
-        .args(args)
-        .output()
-        .expect("run capsimo")
-}
+use common::{capsimo, ok, run};
 
 #[test]
 fn cycles_json_lists_every_shipped_cycle_with_statistics() {
-    let out = capsimo(&["cycles", "--json"]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let rows: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let rows: serde_json::Value = serde_json::from_str(&ok(&run(&["cycles", "--json"]))).unwrap();
     let rows = rows.as_array().unwrap();
     assert_eq!(rows.len(), 7);
     let nedc = rows.iter().find(|r| r["name"] == "nedc").unwrap();
@@ -43,9 +32,7 @@ fn cycles_json_lists_every_shipped_cycle_with_statistics() {
 
 #[test]
 fn cycles_table_is_readable() {
-    let out = capsimo(&["cycles"]);
-    assert!(out.status.success());
-    let text = String::from_utf8(out.stdout).unwrap();
+    let text = ok(&run(&["cycles"]));
     assert!(
         text.contains("nedc") && text.contains("distance km"),
         "{text}"
@@ -60,18 +47,14 @@ fn help_is_available_for_every_subcommand() {
         vec!["simulate", "--help"],
         vec!["maps", "--help"],
     ] {
-        let out = capsimo(&sub);
-        assert!(out.status.success(), "{sub:?}");
-        assert!(
-            String::from_utf8_lossy(&out.stdout).contains("Usage"),
-            "{sub:?}"
-        );
+        let out = ok(&run(&sub));
+        assert!(out.contains("Usage"), "{sub:?}");
     }
 }
 
 #[test]
 fn errors_go_to_stderr_with_a_non_zero_exit() {
-    let out = capsimo(&["no-such-command"]);
+    let out = run(&["no-such-command"]);
     assert!(!out.status.success());
     assert!(out.stdout.is_empty());
     assert!(!out.stderr.is_empty());
@@ -81,7 +64,7 @@ fn errors_go_to_stderr_with_a_non_zero_exit() {
 fn a_closed_stdout_pipe_ends_quietly() {
     // The reader goes away before capsimo writes: no panic message, and no
     // "failed printing to stdout" error exit.
-    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_capsimo"))
+    let mut child = capsimo()
         .args(["cycles", "--json"])
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())

@@ -2,38 +2,24 @@
 //! exported FMU (acceptance: maps and optimal fuel within 0.5 % of the
 //! built-in plant).
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
+use std::path::Path;
+use std::process::Output;
 
-fn capsimo(args: &[&str], dir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_capsimo"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .unwrap()
-}
+use common::{capsimo, entries, failed, ok, plant};
 
-fn ok(out: &Output) -> String {
-    assert!(
-        out.status.success(),
-        "stdout: {}\nstderr: {}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8_lossy(&out.stdout).into_owned()
+/// Runs `capsimo args` in the folder `dir`.
+fn run_in(args: &[&str], dir: &Path) -> Output {
+    capsimo().args(args).current_dir(dir).output().unwrap()
 }
 
 /// Exports plants/compact-combined.toml into `dir` as combined.fmu with a plant file combined-fmu.toml.
 fn export(dir: &Path) {
-    let plant = root().join("plants/compact-combined.toml");
-    let out = capsimo(
+    let out = run_in(
         &[
             "export-fmu",
-            plant.to_str().unwrap(),
+            &plant("compact-combined"),
             "-o",
             "combined.fmu",
             "--plant-file",
@@ -68,33 +54,27 @@ fn export_fmu_writes_an_fmi2_archive_and_a_plant_file() {
 #[test]
 fn export_errors_are_clear_and_nothing_is_left_behind() {
     let dir = tempfile::tempdir().unwrap();
-    let plant = root().join("plants/compact-combined.toml");
-    let out = Command::new(env!("CARGO_BIN_EXE_capsimo"))
-        .args(["export-fmu", plant.to_str().unwrap(), "-o", "x.fmu"])
+    let out = capsimo()
+        .args(["export-fmu", &plant("compact-combined"), "-o", "x.fmu"])
         .env("CAPSIMO_FMU_SLAVE", "/nonexistent/libcapsimo_fmu_slave.so")
         .current_dir(dir.path())
         .output()
         .unwrap();
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
+    let err = failed(&out);
     assert!(
         err.contains("CAPSIMO_FMU_SLAVE names a file that does not exist"),
         "{err}"
     );
-    let out = capsimo(
+    let out = run_in(
         &["export-fmu", "no-such-plant.toml", "-o", "x.fmu"],
         dir.path(),
     );
-    assert!(!out.status.success());
+    let err = failed(&out);
     assert!(
-        String::from_utf8_lossy(&out.stderr)
-            .contains("no-such-plant.toml: cannot read the plant file")
+        err.contains("no-such-plant.toml: cannot read the plant file"),
+        "{err}"
     );
-    assert_eq!(
-        std::fs::read_dir(dir.path()).unwrap().count(),
-        0,
-        "no partial FMU"
-    );
+    assert_eq!(entries(dir.path()), 0, "no partial FMU");
 }
 
 #[test]
@@ -104,7 +84,7 @@ fn a_broken_fmu_in_a_study_is_an_error_not_a_crash() {
     std::fs::write(dir.path().join("combined.fmu"), "not a zip").unwrap();
     let study = "name = \"s\"\ncycle = \"nedc\"\n[[plant]]\nname = \"fmu\"\nfile = \"combined-fmu.toml\"\n[[case]]\nname = \"hot\"\nt0_c = 90.0\n";
     std::fs::write(dir.path().join("study.toml"), study).unwrap();
-    let out = capsimo(&["run", "study.toml", "--quiet"], dir.path());
+    let out = run_in(&["run", "study.toml", "--quiet"], dir.path());
     assert_eq!(out.status.code(), Some(1), "an error exit, not a signal");
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("combined.fmu: not a zip archive"), "{err}");
@@ -133,7 +113,6 @@ fn flat<const N: usize>(m: &capsimo::qsmodel::grid::Map3<N>) -> Vec<f64> {
 fn a_study_on_the_exported_fmu_matches_the_built_in_plant_within_half_a_percent() {
     let dir = tempfile::tempdir().unwrap();
     export(dir.path());
-    let plant = root().join("plants/compact-combined.toml");
     let study = format!(
         r#"name = "fmu-vs-builtin"
 description = "The combined HEV on NEDC, hot start: built-in plant against the same plant exported as an FMU"
@@ -161,10 +140,10 @@ ice_torque_points = 9
 em2_force_points = 9
 series_speed_points = 4
 "#,
-        plant.display()
+        plant("compact-combined")
     );
     std::fs::write(dir.path().join("study.toml"), study).unwrap();
-    let out = capsimo(
+    let out = run_in(
         &[
             "run",
             "study.toml",

@@ -1,24 +1,20 @@
 //! `capsimo maps` end to end on the mild reference plant.
 
-use std::process::Command;
+mod common;
+
+use common::{capsimo, entries, failed, ok, plant};
 
 #[test]
 fn maps_json_lists_every_map_and_writes_a_loadable_file() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("maps.h5");
-    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
-    let output = Command::new(env!("CARGO_BIN_EXE_capsimo"))
-        .args(["maps", &format!("{root}/plants/compact-mild.toml"), "-o"])
+    let output = capsimo()
+        .args(["maps", &plant("compact-mild"), "-o"])
         .arg(&out)
         .args(["--json", "--quiet"])
         .output()
         .unwrap();
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&ok(&output)).unwrap();
     for map in ["ice", "em1", "trn"] {
         for key in [
             "points",
@@ -39,28 +35,29 @@ fn maps_json_lists_every_map_and_writes_a_loadable_file() {
     let maps = capsimo::qsmodel::MapSet::load(&out).unwrap();
     assert!(maps.em2.is_none());
     // Only the finished file is left in the directory.
-    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+    assert_eq!(entries(dir.path()), 1);
 }
 
 #[test]
 fn a_bad_maps_table_is_a_clear_error() {
     let dir = tempfile::tempdir().unwrap();
     let study = dir.path().join("study.toml");
-    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
     std::fs::write(
         &study,
-        format!("plant = \"{root}/plants/compact-mild.toml\"\n[maps.ice]\nomega_rpm = 3\n"),
+        format!(
+            "plant = \"{}\"\n[maps.ice]\nomega_rpm = 3\n",
+            plant("compact-mild")
+        ),
     )
     .unwrap();
-    let output = Command::new(env!("CARGO_BIN_EXE_capsimo"))
+    let output = capsimo()
         .args(["maps"])
         .arg(&study)
         .args(["-o"])
         .arg(dir.path().join("m.h5"))
         .output()
         .unwrap();
-    assert!(!output.status.success());
-    let err = String::from_utf8_lossy(&output.stderr);
+    let err = failed(&output);
     assert!(err.contains("omega_rpm"), "{err}");
     assert!(!dir.path().join("m.h5").exists());
 }

@@ -1,39 +1,25 @@
 //! `capsimo simulate`: the summary, the JSON keys, the trajectory files, errors.
 
-use std::process::Command;
+mod common;
 
-fn capsimo() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_capsimo"))
-}
+use std::process::Output;
 
-fn plant(kind: &str) -> String {
-    format!(
-        "{}/../../plants/compact-{kind}.toml",
-        env!("CARGO_MANIFEST_DIR")
-    )
+use common::{capsimo, entries, failed, ok, plant};
+
+/// `capsimo simulate` of the compact `kind` plant on `cycle`, with `extra` arguments.
+fn simulate(kind: &str, cycle: &str, extra: &[&str]) -> Output {
+    let plant = plant(&format!("compact-{kind}"));
+    capsimo()
+        .args(["simulate", "--plant", &plant, "--cycle", cycle])
+        .args(extra)
+        .output()
+        .unwrap()
 }
 
 #[test]
 fn json_summary_has_the_documented_keys() {
-    let out = capsimo()
-        .args([
-            "simulate",
-            "--plant",
-            &plant("combined"),
-            "--cycle",
-            "nedc",
-            "--t0",
-            "90",
-            "--json",
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let out = ok(&simulate("combined", "nedc", &["--t0", "90", "--json"]));
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     for key in [
         "fuel_g",
         "fuel_l_per_100km",
@@ -54,24 +40,7 @@ fn json_summary_has_the_documented_keys() {
 
 #[test]
 fn table_output_names_fuel_distance_soc_error_and_time() {
-    let out = capsimo()
-        .args([
-            "simulate",
-            "--plant",
-            &plant("mild"),
-            "--cycle",
-            "hwfet",
-            "--soc0",
-            "0.55",
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let text = String::from_utf8(out.stdout).unwrap();
+    let text = ok(&simulate("mild", "hwfet", &["--soc0", "0.55"]));
     for word in [
         "fuel",
         "L/100 km",
@@ -89,23 +58,11 @@ fn table_output_names_fuel_distance_soc_error_and_time() {
 fn csv_trajectory_has_units_and_one_row_per_sample() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("nedc.csv");
-    let out = capsimo()
-        .args([
-            "simulate",
-            "--plant",
-            &plant("combined"),
-            "--cycle",
-            "nedc",
-            "--out",
-        ])
-        .arg(&path)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    ok(&simulate(
+        "combined",
+        "nedc",
+        &["--out", path.to_str().unwrap()],
+    ));
     let text = std::fs::read_to_string(&path).unwrap();
     let mut lines = text.lines().filter(|l| !l.starts_with('#'));
     let header = lines.next().unwrap();
@@ -117,41 +74,21 @@ fn csv_trajectory_has_units_and_one_row_per_sample() {
     );
     assert_eq!(lines.count(), 1181);
     // Only the target is left in the folder (the temporary file was renamed).
-    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+    assert_eq!(entries(dir.path()), 1);
 }
 
 #[test]
 fn hdf5_trajectory_has_datasets_with_units() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("udds.h5");
-    let out = capsimo()
-        .args([
-            "simulate",
-            "--plant",
-            &plant("mild"),
-            "--cycle",
-            "udds",
-            "--out",
-        ])
-        .arg(&path)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    ok(&simulate(
+        "mild",
+        "udds",
+        &["--out", path.to_str().unwrap()],
+    ));
     let file = hdf5::File::open(&path).unwrap();
-    let v = file
-        .dataset("demand/v_veh")
-        .unwrap()
-        .read_raw::<f64>()
-        .unwrap();
-    let f = file
-        .dataset("demand/f_veh")
-        .unwrap()
-        .read_raw::<f64>()
-        .unwrap();
+    let read = |name: &str| file.dataset(name).unwrap().read_raw::<f64>().unwrap();
+    let (v, f) = (read("demand/v_veh"), read("demand/f_veh"));
     assert_eq!(v.len(), 1370);
     assert_eq!(f.len(), v.len());
     let units: hdf5::types::VarLenUnicode = file
@@ -162,30 +99,19 @@ fn hdf5_trajectory_has_datasets_with_units() {
         .read_scalar()
         .unwrap();
     assert_eq!(units.as_str(), "N");
-    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+    assert_eq!(entries(dir.path()), 1);
 }
 
 #[test]
 fn errors_name_the_cause_and_leave_no_file() {
     let dir = tempfile::tempdir().unwrap();
     // Unknown output extension: refused before simulating.
-    let out = capsimo()
-        .args([
-            "simulate",
-            "--plant",
-            &plant("mild"),
-            "--cycle",
-            "nedc",
-            "--out",
-        ])
-        .arg(dir.path().join("x.txt"))
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains(".csv"));
+    let x = dir.path().join("x.txt");
+    let err = failed(&simulate("mild", "nedc", &["--out", x.to_str().unwrap()]));
+    assert!(err.contains(".csv"), "{err}");
     // A bad parameter file names the key.
     let bad = dir.path().join("bad.toml");
-    let text = std::fs::read_to_string(plant("mild"))
+    let text = std::fs::read_to_string(plant("compact-mild"))
         .unwrap()
         .replace("mass_kg = 1495.0", "mass_kg = -3.0");
     std::fs::write(&bad, text).unwrap();
@@ -196,22 +122,10 @@ fn errors_name_the_cause_and_leave_no_file() {
         .arg(dir.path().join("y.csv"))
         .output()
         .unwrap();
-    assert!(!out.status.success());
-    assert!(
-        String::from_utf8_lossy(&out.stderr).contains("vehicle.mass_kg"),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let err = failed(&out);
+    assert!(err.contains("vehicle.mass_kg"), "{err}");
     // Unknown cycle.
-    let out = capsimo()
-        .args(["simulate", "--plant", &plant("mild"), "--cycle", "nope"])
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("nope"));
-    assert_eq!(
-        std::fs::read_dir(dir.path()).unwrap().count(),
-        1,
-        "only bad.toml"
-    );
+    let err = failed(&simulate("mild", "nope", &[]));
+    assert!(err.contains("nope"), "{err}");
+    assert_eq!(entries(dir.path()), 1, "only bad.toml");
 }
