@@ -281,10 +281,6 @@ pub fn export_fmu(plant_file: &Path, output: &Path, slave: &Path) -> Result<Expo
     })?;
     let guid = vars::guid(&text);
     let xml = model_description_xml(&params, &guid);
-    let dir = output
-        .parent()
-        .filter(|d| !d.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
     let io = |action: &'static str| {
         move |source| FmuError::Io {
             path: output.to_path_buf(),
@@ -292,12 +288,6 @@ pub fn export_fmu(plant_file: &Path, output: &Path, slave: &Path) -> Result<Expo
             source,
         }
     };
-    let tmp = tempfile::NamedTempFile::new_in(dir)
-        .map_err(io("cannot create a temporary file beside the output"))?;
-    let mut zip = zip::ZipWriter::new(tmp);
-    let options = zip::write::SimpleFileOptions::default()
-        .compression_method(zip::CompressionMethod::Deflated)
-        .unix_permissions(0o755);
     let (platform, suffix) = PLATFORM;
     let entries: [(String, &[u8]); 3] = [
         ("modelDescription.xml".into(), xml.as_bytes()),
@@ -311,15 +301,30 @@ pub fn export_fmu(plant_file: &Path, output: &Path, slave: &Path) -> Result<Expo
         path: output.to_path_buf(),
         message: format!("cannot write the archive: {e}"),
     };
-    for (name, bytes) in entries {
-        zip.start_file(name, options).map_err(zip_error)?;
-        zip.write_all(bytes).map_err(io("cannot write"))?;
-    }
-    let tmp = zip.finish().map_err(zip_error)?;
-    tmp.persist(output).map_err(|e| FmuError::Io {
-        path: output.to_path_buf(),
-        action: "cannot move the FMU into place",
-        source: e.error,
+    capsimo_files::write_atomically(output, |tmp| {
+        let file = std::fs::File::create(tmp)
+            .map_err(io("cannot create a temporary file beside the output"))?;
+        let mut zip = zip::ZipWriter::new(file);
+        let options = zip::write::SimpleFileOptions::default()
+            .compression_method(zip::CompressionMethod::Deflated)
+            .unix_permissions(0o755);
+        for (name, bytes) in entries {
+            zip.start_file(name, options).map_err(zip_error)?;
+            zip.write_all(bytes).map_err(io("cannot write"))?;
+        }
+        zip.finish().map_err(zip_error)?.sync_all().map_err(io("cannot write"))
+    })
+    .map_err(|e| match e {
+        capsimo_files::WriteError::Write(e) => e,
+        capsimo_files::WriteError::Persist { source, .. } => FmuError::Io {
+            path: output.to_path_buf(),
+            action: "cannot move the FMU into place",
+            source,
+        },
+        other => FmuError::Export {
+            path: output.to_path_buf(),
+            message: other.to_string(),
+        },
     })?;
     Ok(Exported {
         fmu: output.to_path_buf(),
