@@ -13,7 +13,7 @@ use capsimo_plant::error::TomlProblem;
 pub enum Error {
     /// The study (file or dict) is unreadable or invalid.
     #[error(transparent)]
-    Study(#[from] StudyError),
+    Study(Box<StudyError>),
     /// A plant, its parameters or a cycle failed.
     #[error(transparent)]
     Plant(#[from] capsimo_plant::PlantError),
@@ -27,18 +27,8 @@ pub enum Error {
     #[error(transparent)]
     Maps(#[from] capsimo_qsmodel::QsError),
     /// The DP of one (plant, case) failed.
-    #[error("plant \"{plant}\", case \"{case}\": {error}{}", hint.as_ref().map(|h| format!("; {h}")).unwrap_or_default())]
-    Case {
-        /// Plant name.
-        plant: String,
-        /// Case name.
-        case: String,
-        /// The solver's error.
-        error: capsimo_dp::DpError,
-        /// What it means for the study: the sample, the time and the keys
-        /// to change (for an infeasible DP).
-        hint: Option<InfeasibleHint>,
-    },
+    #[error(transparent)]
+    Case(Box<CaseError>),
     /// The plant cannot follow the cycle with its own controller.
     #[error(
         "plant \"{plant}\" cannot follow cycle {cycle}: at t = {t_s} s (sample {sample}) it drives {v_kmh:.1} km/h for a demanded {v_dem_kmh:.1} km/h, more than the {tolerance_kmh} km/h allowed (max_speed_error_kmh)"
@@ -74,6 +64,34 @@ pub enum Error {
         /// What went wrong.
         message: String,
     },
+}
+
+impl From<StudyError> for Error {
+    fn from(e: StudyError) -> Self {
+        Error::Study(Box::new(e))
+    }
+}
+
+impl From<CaseError> for Error {
+    fn from(e: CaseError) -> Self {
+        Error::Case(Box::new(e))
+    }
+}
+
+/// The DP of one (plant, case) failed: which, why, and what it means for the
+/// study.
+#[derive(Debug, thiserror::Error)]
+#[error("plant \"{plant}\", case \"{case}\": {error}{}", hint.as_ref().map(|h| format!("; {h}")).unwrap_or_default())]
+pub struct CaseError {
+    /// Plant name.
+    pub plant: String,
+    /// Case name.
+    pub case: String,
+    /// The solver's error.
+    pub error: capsimo_dp::DpError,
+    /// What it means for the study: the sample, the time and the keys to
+    /// change (for an infeasible DP).
+    pub hint: Option<InfeasibleHint>,
 }
 
 impl Error {
@@ -121,7 +139,7 @@ pub enum StudyProblem {
     /// The TOML does not parse or does not fit the schema (unknown or
     /// missing keys, wrong types): where, and the parser's message.
     #[error(transparent)]
-    Toml(TomlProblem),
+    Toml(Box<TomlProblem>),
     /// A value out of range: `key = value: expected …`.
     #[error("{key} = {value}: expected {expected}")]
     Invalid {

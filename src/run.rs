@@ -11,7 +11,7 @@ use rayon::prelude::*;
 use crate::cache::MapCache;
 use crate::check::check_memory;
 use crate::demand::simulate_demand;
-use crate::error::{Error, InfeasibleHint};
+use crate::error::{CaseError, Error, InfeasibleHint};
 use crate::observer::{DpProgress, RunObserver};
 use crate::plants::{FileResolver, PlantResolver, PlantSource};
 use crate::results::{CaseResult, PlantResults, Replay, StudyResults};
@@ -185,12 +185,12 @@ fn solve_case(
     };
     let fail = |e: capsimo_dp::DpError| {
         let hint = infeasible_hint(&e, study, &criterion, problem.demand().h_s);
-        Error::Case {
+        Error::from(CaseError {
             plant: plant.name.clone(),
             case: case.name.clone(),
             error: e,
             hint,
-        }
+        })
     };
     let value = problem.backward(&solver, &mut progress).map_err(fail)?;
     let optimum = problem.optimum(&value, case.t0_c).map_err(|e| match e {

@@ -159,7 +159,7 @@ impl Study {
         let file: StudyFile = toml::from_str(text).map_err(|e| {
             StudyError::new(
                 path,
-                StudyProblem::Toml(capsimo_plant::error::TomlProblem::new(text, &e)),
+                StudyProblem::Toml(Box::new(capsimo_plant::error::TomlProblem::new(text, &e))),
             )
         })?;
         let study = Study {

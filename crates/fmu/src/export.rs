@@ -312,7 +312,10 @@ pub fn export_fmu(plant_file: &Path, output: &Path, slave: &Path) -> Result<Expo
             zip.start_file(name, options).map_err(zip_error)?;
             zip.write_all(bytes).map_err(io("cannot write"))?;
         }
-        zip.finish().map_err(zip_error)?.sync_all().map_err(io("cannot write"))
+        zip.finish()
+            .map_err(zip_error)?
+            .sync_all()
+            .map_err(io("cannot write"))
     })
     .map_err(|e| match e {
         capsimo_files::WriteError::Write(e) => e,

@@ -104,13 +104,13 @@ fn study_arg(study: &Bound<'_, PyAny>, base_dir: Option<PathBuf>) -> PyResult<St
         let toml_problem = |key: Option<String>, message: String| {
             StudyError::new(
                 &source,
-                StudyProblem::Toml(TomlProblem {
+                StudyProblem::Toml(Box::new(TomlProblem {
                     line: None,
                     column: None,
                     table: None,
                     key,
                     message,
-                }),
+                })),
             )
         };
         let value = to_toml(dict.as_any(), "")
@@ -431,7 +431,7 @@ fn generate_maps(
         errors::chain_plant_cause(py, errors::qs(&e), plant, &raised)
     })?;
     Ok(Maps {
-        owner: MapsOwner::Own(maps, Some(report)),
+        owner: MapsOwner::Own(Box::new(maps), Some(Box::new(report))),
     })
 }
 
@@ -443,7 +443,7 @@ fn load_maps(py: Python<'_>, path: PathBuf) -> PyResult<Maps> {
         .detach(|| MapSet::load(&path))
         .map_err(|e| errors::qs(&e))?;
     Ok(Maps {
-        owner: MapsOwner::Own(maps, None),
+        owner: MapsOwner::Own(Box::new(maps), None),
     })
 }
 

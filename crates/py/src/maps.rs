@@ -19,7 +19,7 @@ pub enum MapsOwner {
     /// A plant of a study's results.
     Results(Arc<StudyResults>, usize),
     /// Generated or loaded on its own.
-    Own(MapSet, Option<GenerationReport>),
+    Own(Box<MapSet>, Option<Box<GenerationReport>>),
 }
 
 /// The quasi-static maps of one plant (paper Section 2.4). `maps["ice"]`
@@ -238,7 +238,7 @@ impl Maps {
     /// atomically; the report is included when there is one.
     fn save(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
         let report = match &self.owner {
-            MapsOwner::Own(_, r) => r.as_ref(),
+            MapsOwner::Own(_, r) => r.as_deref(),
             MapsOwner::Results(..) => None,
         };
         let set = self.set();
