@@ -10,7 +10,7 @@
 
 use capsimo::hev::HevProblem;
 use capsimo::plant::{Cycle, InitialState, Plant, PlantInputs, ReferencePlant};
-use capsimo::qsmodel::{NoObserver, PowertrainMaps, QsControl as SampleControls};
+use capsimo::qsmodel::{NoObserver, PowertrainMaps, QsControl};
 use capsimo::{
     FileResolver, MapCache, PlantResolver, QuietRun, RunOptions, Study, run_study, simulate_demand,
 };
@@ -18,7 +18,7 @@ use capsimo::{
 const T0_C: f64 = 90.0;
 
 /// The rule's choices per interval of `cycle` (1 s samples, 0.1 s sub-steps).
-fn rule_controls(plant_file: &std::path::Path, cycle: &Cycle) -> Vec<SampleControls> {
+fn rule_controls(plant_file: &std::path::Path, cycle: &Cycle) -> Vec<QsControl> {
     let mut p = ReferencePlant::from_file(plant_file).unwrap();
     p.reset(&InitialState {
         soc: 0.5,
@@ -54,7 +54,7 @@ fn rule_controls(plant_file: &std::path::Path, cycle: &Cycle) -> Vec<SampleContr
         }
         let gear = (0..16).max_by_key(|&g| gears[g]).unwrap() as u8;
         let engine_on = 2 * fuelled > subs;
-        out.push(SampleControls {
+        out.push(QsControl {
             // A clutch open for most of the interval (electric or series
             // driving) is neutral in the QS model; a shift's short opening is not.
             gear: if 2 * closed > subs { gear } else { 0 },
@@ -81,7 +81,7 @@ fn rule_controls(plant_file: &std::path::Path, cycle: &Cycle) -> Vec<SampleContr
 /// nearest one it accepts (counted).
 fn rule_cost<M: PowertrainMaps>(
     p: &HevProblem<'_, M>,
-    controls: &[SampleControls],
+    controls: &[QsControl],
 ) -> (f64, f64, usize) {
     let c = *p.criterion();
     let h = p.demand().h_s;
@@ -92,7 +92,7 @@ fn rule_cost<M: PowertrainMaps>(
         cost += (c.c3_engine_switch * f64::from(u8::from(u.engine_on != on))
             + c.c4_gear_shift * f64::from(u8::from(u.gear != gear)))
             * h;
-        let scaled = |f: f64| SampleControls {
+        let scaled = |f: f64| QsControl {
             tau_ice_nm: u.tau_ice_nm * f,
             ..*u
         };
@@ -106,14 +106,14 @@ fn rule_cost<M: PowertrainMaps>(
             scaled(1.1),
             scaled(0.8),
             scaled(1.2),
-            SampleControls {
+            QsControl {
                 engine_on: false,
                 ..*u
             },
             // EM2 near the end of its map's speed range (the map's bounds
             // interpolate to nothing there): the brakes or the front take it.
-            SampleControls { f_em2_n: 0.0, ..*u },
-            SampleControls {
+            QsControl { f_em2_n: 0.0, ..*u },
+            QsControl {
                 f_em2_n: 0.0,
                 engine_on: false,
                 ..*u
