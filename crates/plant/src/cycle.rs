@@ -79,42 +79,32 @@ struct ShippedCycle {
     csv: &'static str,
 }
 
+/// A [`ShippedCycle`] named `name` whose CSV is the repository's
+/// `cycles/<name>.csv`.
+macro_rules! shipped {
+    ($name:literal, $description:literal) => {
+        ShippedCycle {
+            name: $name,
+            description: $description,
+            csv: include_str!(concat!("../../../cycles/", $name, ".csv")),
+        }
+    };
+}
+
 const SHIPPED: &[ShippedCycle] = &[
-    ShippedCycle {
-        name: "nedc",
-        description: "New European Driving Cycle (4 x ECE-15 + EUDC), UN ECE R83/R101",
-        csv: include_str!("../../../cycles/nedc.csv"),
-    },
-    ShippedCycle {
-        name: "wltc_3b",
-        description: "WLTC class 3b (low, medium, high, extra high)",
-        csv: include_str!("../../../cycles/wltc_3b.csv"),
-    },
-    ShippedCycle {
-        name: "udds",
-        description: "EPA Urban Dynamometer Driving Schedule (FTP-72)",
-        csv: include_str!("../../../cycles/udds.csv"),
-    },
-    ShippedCycle {
-        name: "ftp75",
-        description: "EPA FTP-75: UDDS followed by the hot 505 s repeat (the 10 min soak is not driven)",
-        csv: include_str!("../../../cycles/ftp75.csv"),
-    },
-    ShippedCycle {
-        name: "hwfet",
-        description: "EPA Highway Fuel Economy Test",
-        csv: include_str!("../../../cycles/hwfet.csv"),
-    },
-    ShippedCycle {
-        name: "us06",
-        description: "EPA US06 supplemental FTP (aggressive)",
-        csv: include_str!("../../../cycles/us06.csv"),
-    },
-    ShippedCycle {
-        name: "jp_10_15",
-        description: "Japanese 10-15 mode",
-        csv: include_str!("../../../cycles/jp_10_15.csv"),
-    },
+    shipped!(
+        "nedc",
+        "New European Driving Cycle (4 x ECE-15 + EUDC), UN ECE R83/R101"
+    ),
+    shipped!("wltc_3b", "WLTC class 3b (low, medium, high, extra high)"),
+    shipped!("udds", "EPA Urban Dynamometer Driving Schedule (FTP-72)"),
+    shipped!(
+        "ftp75",
+        "EPA FTP-75: UDDS followed by the hot 505 s repeat (the 10 min soak is not driven)"
+    ),
+    shipped!("hwfet", "EPA Highway Fuel Economy Test"),
+    shipped!("us06", "EPA US06 supplemental FTP (aggressive)"),
+    shipped!("jp_10_15", "Japanese 10-15 mode"),
 ];
 
 /// Normalises a cycle name for lookup: lower case, no `-`, `_` or spaces.
@@ -123,6 +113,20 @@ fn normalise(name: &str) -> String {
         .filter(|c| !matches!(c, '-' | '_' | ' '))
         .flat_map(char::to_lowercase)
         .collect()
+}
+
+/// The shipped cycle of that name (normalised), if any.
+fn find_shipped(name: &str) -> Option<&'static ShippedCycle> {
+    let key = normalise(name);
+    SHIPPED.iter().find(|c| normalise(c.name) == key)
+}
+
+/// The error for a name that is no shipped cycle (nor a file).
+fn unknown(name: &str) -> CycleError {
+    CycleError::Unknown {
+        name: name.to_string(),
+        known: Cycle::shipped_names().collect::<Vec<_>>().join(", "),
+    }
 }
 
 impl Cycle {
@@ -162,18 +166,7 @@ impl Cycle {
                 (i > 0).then(|| t_s[i - 1]),
             )?;
         }
-        if t_s.len() < 2 {
-            return Err(CycleError::Invalid {
-                path,
-                reason: format!("{} sample(s): expected at least two", t_s.len()),
-            });
-        }
-        Ok(Cycle {
-            name: name.to_string(),
-            t_s,
-            v_mps,
-            grade,
-        })
+        Cycle::from_checked_samples(&path, name.to_string(), t_s, v_mps, grade)
     }
 
     /// The names of the shipped cycles.
@@ -183,24 +176,13 @@ impl Cycle {
 
     /// A one-line description of a shipped cycle.
     pub fn shipped_description(name: &str) -> Option<&'static str> {
-        let key = normalise(name);
-        SHIPPED
-            .iter()
-            .find(|c| normalise(c.name) == key)
-            .map(|c| c.description)
+        find_shipped(name).map(|c| c.description)
     }
 
     /// A shipped cycle by name (case, `-` and `_` do not matter: `WLTC-3b`,
     /// `wltc3b` and `wltc_3b` are the same).
     pub fn shipped(name: &str) -> Result<Cycle, CycleError> {
-        let key = normalise(name);
-        let shipped = SHIPPED
-            .iter()
-            .find(|c| normalise(c.name) == key)
-            .ok_or_else(|| CycleError::Unknown {
-                name: name.to_string(),
-                known: Self::shipped_names().collect::<Vec<_>>().join(", "),
-            })?;
+        let shipped = find_shipped(name).ok_or_else(|| unknown(name))?;
         let mut cycle = Cycle::from_csv_str(shipped.csv, Path::new(shipped.name))?;
         cycle.name = shipped.name.to_string();
         Ok(cycle)
@@ -215,10 +197,7 @@ impl Cycle {
         if path.exists() {
             return Self::from_csv_file(path);
         }
-        Err(CycleError::Unknown {
-            name: name_or_path.to_string(),
-            known: Self::shipped_names().collect::<Vec<_>>().join(", "),
-        })
+        Err(unknown(name_or_path))
     }
 
     /// Reads a CSV cycle file (see [`Cycle::from_csv_str`]).
@@ -287,6 +266,18 @@ impl Cycle {
             v_mps.push(numbers[1]);
             grade.push(numbers[2]);
         }
+        Cycle::from_checked_samples(path, path.display().to_string(), t_s, v_mps, grade)
+    }
+
+    /// A cycle from samples that passed [`check_sample`] one by one, if there
+    /// are at least two of them; `path` names the source in the error.
+    fn from_checked_samples(
+        path: &Path,
+        name: String,
+        t_s: Vec<f64>,
+        v_mps: Vec<f64>,
+        grade: Vec<f64>,
+    ) -> Result<Cycle, CycleError> {
         if t_s.len() < 2 {
             return Err(CycleError::Invalid {
                 path: path.to_path_buf(),
@@ -294,7 +285,7 @@ impl Cycle {
             });
         }
         Ok(Cycle {
-            name: path.display().to_string(),
+            name,
             t_s,
             v_mps,
             grade,

@@ -1,8 +1,8 @@
 //! Physics and contract tests of the reference plants (issue 3 acceptance).
 
 use capsimo_plant::{
-    Cycle, Enables, InitialState, Plant, PlantError, PlantInputs, ReferencePlant, SimulateOptions,
-    SplitCommand, simulate_cycle,
+    Cycle, CycleRun, Enables, InitialState, Plant, PlantError, PlantInputs, ReferencePlant,
+    SimulateOptions, SplitCommand, simulate_cycle,
 };
 
 fn path(kind: &str) -> String {
@@ -24,6 +24,17 @@ fn init(t0: f64, v: f64) -> InitialState {
     }
 }
 
+/// Drives `p` over a shipped cycle from standstill at coolant `t0` °C.
+fn drive(p: &mut ReferencePlant, cycle: &str, t0: f64) -> CycleRun {
+    simulate_cycle(
+        p,
+        &Cycle::shipped(cycle).unwrap(),
+        &init(t0, 0.0),
+        &SimulateOptions::default(),
+    )
+    .unwrap()
+}
+
 const CYCLES: [&str; 5] = ["nedc", "wltc_3b", "udds", "hwfet", "us06"];
 
 #[test]
@@ -32,13 +43,7 @@ fn both_plants_follow_every_cycle_within_2_kmh_hot_and_cold() {
         for cycle in CYCLES {
             for t0 in [30.0, 90.0] {
                 let mut p = plant(kind);
-                let run = simulate_cycle(
-                    &mut p,
-                    &Cycle::shipped(cycle).unwrap(),
-                    &init(t0, 0.0),
-                    &SimulateOptions::default(),
-                )
-                .unwrap();
+                let run = drive(&mut p, cycle, t0);
                 let err_kmh = run.max_speed_error_mps * 3.6;
                 assert!(
                     err_kmh < 2.0,
@@ -55,13 +60,7 @@ fn both_plants_follow_every_cycle_within_2_kmh_hot_and_cold() {
 
 fn nedc(kind: &str, t0: f64) -> (f64, ReferencePlant) {
     let mut p = plant(kind);
-    let run = simulate_cycle(
-        &mut p,
-        &Cycle::shipped("nedc").unwrap(),
-        &init(t0, 0.0),
-        &SimulateOptions::default(),
-    )
-    .unwrap();
+    let run = drive(&mut p, "nedc", t0);
     (run.fuel_l_per_100km(), p)
 }
 
@@ -103,14 +102,8 @@ fn energy_balance_closes_over_a_cycle() {
     for kind in ["combined", "mild"] {
         for cycle in ["nedc", "us06"] {
             let mut p = plant(kind);
-            let start = init(30.0, 0.0);
-            let run = simulate_cycle(
-                &mut p,
-                &Cycle::shipped(cycle).unwrap(),
-                &start,
-                &SimulateOptions::default(),
-            )
-            .unwrap();
+            let run = drive(&mut p, cycle, 30.0);
+            let soc0 = run.init.soc;
             let l = p.ledger();
             // Battery energy from the soc change and the OCV table, independent of the ledger.
             let b = &p.params().battery;
@@ -118,10 +111,10 @@ fn energy_balance_closes_over_a_cycle() {
             let n = 2000;
             let mut e_batt = 0.0;
             for i in 0..n {
-                let s = start.soc + (soc1 - start.soc) * (i as f64 + 0.5) / n as f64;
+                let s = soc0 + (soc1 - soc0) * (i as f64 + 0.5) / n as f64;
                 let ocv =
                     interp(&b.soc_breakpoints, &b.cell_ocv_v, s) * f64::from(b.cells_in_series);
-                e_batt -= ocv * b.capacity_ah * 3600.0 * (soc1 - start.soc) / n as f64;
+                e_batt -= ocv * b.capacity_ah * 3600.0 * (soc1 - soc0) / n as f64;
             }
             assert!(
                 (e_batt - l.battery_chemical_j).abs()
@@ -283,6 +276,16 @@ fn assert_settled(name: &str, obs: &[capsimo_plant::Observation], battery_a: f64
     );
 }
 
+/// Holds soc as the tool does: `steps` steps of 0.25 s, each cancelling the
+/// observed d soc/dt with the external rate.
+fn hold_soc(p: &mut ReferencePlant, inputs: &mut PlantInputs, steps: usize) {
+    for _ in 0..steps {
+        inputs.soc_ext_per_s -= p.observe().dsoc_dt_per_s;
+        p.set_inputs(inputs).unwrap();
+        p.advance(0.25).unwrap();
+    }
+}
+
 /// Which kept state a map point holds with its external rate.
 enum Held {
     Coolant,
@@ -374,11 +377,7 @@ fn f_em1_pattern_settles_drags_the_unfuelled_engine_and_holds_soc() {
             assert!((o.tau_s_nm - (i.ice_nm + i.em1_nm)).abs() < 0.05, "{name}");
             // Holding soc as the tool does (cancelling d soc/dt each step) keeps it constant.
             let soc_before = p.observe().soc;
-            for _ in 0..80 {
-                inputs.soc_ext_per_s -= p.observe().dsoc_dt_per_s;
-                p.set_inputs(&inputs).unwrap();
-                p.advance(0.25).unwrap();
-            }
+            hold_soc(&mut p, &mut inputs, 80);
             let soc = p.observe().soc;
             assert!(
                 (soc - soc_before).abs() < 1e-6,
@@ -402,11 +401,7 @@ fn holding_soc_with_the_external_rate_keeps_it_constant() {
     settle(&mut p, &inputs, 10.0, 1.0);
     // The tool cancels d soc/dt with the external rate, as the map generator does.
     let soc0 = p.observe().soc;
-    for _ in 0..400 {
-        inputs.soc_ext_per_s -= p.observe().dsoc_dt_per_s;
-        p.set_inputs(&inputs).unwrap();
-        p.advance(0.25).unwrap();
-    }
+    hold_soc(&mut p, &mut inputs, 400);
     assert!(
         inputs.soc_ext_per_s > 1e-5,
         "the external rate replaces a real discharge"

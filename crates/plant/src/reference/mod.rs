@@ -104,12 +104,7 @@ pub struct ReferencePlant {
 impl ReferencePlant {
     /// A plant from validated parameters.
     pub fn new(params: PlantParams) -> Result<ReferencePlant, PlantError> {
-        params
-            .validate()
-            .map_err(|message| PlantError::Parameters {
-                path: params.name.clone().into(),
-                message,
-            })?;
+        params.check(Path::new(&params.name))?;
         let s = &params.solver;
         let a = s.atol_speed_mps;
         let mut atol = [f64::INFINITY; N];
@@ -358,12 +353,7 @@ pub struct ReferencePlantFactory {
 impl ReferencePlantFactory {
     /// A factory for validated parameters.
     pub fn new(params: PlantParams) -> Result<ReferencePlantFactory, PlantError> {
-        params
-            .validate()
-            .map_err(|message| PlantError::Parameters {
-                path: params.name.clone().into(),
-                message,
-            })?;
+        params.check(Path::new(&params.name))?;
         Ok(ReferencePlantFactory { params })
     }
 

@@ -326,13 +326,16 @@ impl PlantParams {
     /// Parses and validates parameter text; `path` names it in errors.
     pub fn from_toml_str(text: &str, path: &Path) -> Result<PlantParams, PlantError> {
         let params: PlantParams = toml::from_str(text).map_err(|e| toml_error(path, text, &e))?;
-        params
-            .validate()
-            .map_err(|message| PlantError::Parameters {
-                path: path.to_path_buf(),
-                message,
-            })?;
+        params.check(path)?;
         Ok(params)
+    }
+
+    /// [`PlantParams::validate`] as a [`PlantError::Parameters`] naming `path`.
+    pub(crate) fn check(&self, path: &Path) -> Result<(), PlantError> {
+        self.validate().map_err(|message| PlantError::Parameters {
+            path: path.to_path_buf(),
+            message,
+        })
     }
 
     /// Checks every range; the error names the key, its value and what was expected.

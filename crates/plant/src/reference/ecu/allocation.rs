@@ -20,6 +20,20 @@ pub(super) struct Allocation {
     f2: f64,
 }
 
+/// EM2's wheel force while the clutch is open or slipping: the commanded
+/// force, else `default`, within the limits; 0 without EM2, N.
+fn em2_force(t: &TickState, lim: &Limits, default: f64) -> f64 {
+    if t.em2 {
+        t.inp
+            .split
+            .em2_force_n
+            .unwrap_or(default)
+            .clamp(lim.f2_min, lim.f2_max)
+    } else {
+        0.0
+    }
+}
+
 impl Ecu {
     /// Clutch locked: regenerative braking on EM2 first (combined), then the
     /// shaft torque split between engine and EM1 with load-point shifting.
@@ -84,13 +98,7 @@ impl Ecu {
         let split = t.inp.split;
         let w = t.w;
         self.em1_limits(m, lim, w, t.p_el_dis, t.p_el_chg, en.em1, 1.0);
-        let mut f2 = 0.0;
-        if t.em2 {
-            f2 = split
-                .em2_force_n
-                .unwrap_or(t.f_dem)
-                .clamp(lim.f2_min, lim.f2_max);
-        }
+        let mut f2 = em2_force(t, lim, t.f_dem);
         let (ice, em1) = match self.open_shaft_target(t, w_sync) {
             Some(target) => {
                 let ice_target =
@@ -201,13 +209,7 @@ impl Ecu {
         let (w, r, eta, dt) = (t.w, p.vehicle.wheel_radius_m, p.driveline.efficiency, t.dt);
         let idle = p.engine.idle_speed_rad_s;
         let ig = m.ratio(self.gear);
-        let mut f2 = 0.0;
-        if t.em2 {
-            f2 = split
-                .em2_force_n
-                .unwrap_or(0.0)
-                .clamp(lim.f2_min, lim.f2_max);
-        }
+        let f2 = em2_force(t, lim, 0.0);
         self.em1_limits(m, lim, w, t.p_el_dis, t.p_el_chg, en.em1, 1.0);
         let slip = w - w_sync;
         let tau_dem = (t.f_dem - f2).max(0.0) * r / (ig * eta);
