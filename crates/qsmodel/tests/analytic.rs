@@ -239,6 +239,17 @@ fn qs_model_reproduces_steady_states_off_grid() {
     let (maps, _) = generated();
     let p = AnalyticParams::default();
     let qs = QsModel::new(maps.clone());
+    // The QS model at the demand (v_mps, f_veh_n) in the state (coolant_temp_c, soc).
+    let evaluate = |v_mps, f_veh_n, coolant_temp_c, soc, u: &QsControl| {
+        qs.evaluate(
+            &SampleDemand { v_mps, f_veh_n },
+            &QsState {
+                coolant_temp_c,
+                soc,
+            },
+            u,
+        )
+    };
     // ICE-only driving in 3rd gear at an off-grid speed and torque.
     let (v, gear, temp, soc) = (13.7, 3u8, 63.0, 0.47);
     let f_veh = 850.0;
@@ -252,19 +263,7 @@ fn qs_model_reproduces_steady_states_off_grid() {
         f_em2_n: 120.0,
         ..Default::default()
     };
-    let r = qs
-        .evaluate(
-            &SampleDemand {
-                v_mps: v,
-                f_veh_n: f_veh + 120.0,
-            },
-            &QsState {
-                coolant_temp_c: temp,
-                soc,
-            },
-            &u,
-        )
-        .expect("feasible");
+    let r = evaluate(v, f_veh + 120.0, temp, soc, &u).expect("feasible");
     assert!(
         (r.omega_s_rad_s - omega).abs() < 1e-6 * omega,
         "{} vs {omega}",
@@ -298,19 +297,7 @@ fn qs_model_reproduces_steady_states_off_grid() {
         tau_ice_nm: 70.0,
         f_em2_n: 500.0,
     };
-    let r = qs
-        .evaluate(
-            &SampleDemand {
-                v_mps: 11.0,
-                f_veh_n: 500.0,
-            },
-            &QsState {
-                coolant_temp_c: 90.0,
-                soc: 0.5,
-            },
-            &u,
-        )
-        .expect("feasible");
+    let r = evaluate(11.0, 500.0, 90.0, 0.5, &u).expect("feasible");
     let expect = p.expected_ice(250.0, 70.0, 90.0, 0.5)[2]
         + p.expected_em1(250.0, -70.0, 0.5)
         + p.expected_em2(11.0, 500.0, 0.5);
@@ -326,18 +313,5 @@ fn qs_model_reproduces_steady_states_off_grid() {
         tau_ice_nm: 175.0,
         ..Default::default()
     };
-    assert!(
-        qs.evaluate(
-            &SampleDemand {
-                v_mps: 13.7,
-                f_veh_n: 2000.0
-            },
-            &QsState {
-                coolant_temp_c: 90.0,
-                soc: 0.5
-            },
-            &u
-        )
-        .is_none()
-    );
+    assert!(evaluate(13.7, 2000.0, 90.0, 0.5, &u).is_none());
 }

@@ -1,7 +1,9 @@
 //! HDF5 round trip of a generated map set.
 
 use capsimo_qsmodel::testing::AnalyticFactory;
-use capsimo_qsmodel::{GeneratorOptions, MapGenerator, MapGrids, MapSet, NoObserver};
+use capsimo_qsmodel::{
+    GenerationReport, GeneratorOptions, MapGenerator, MapGrids, MapSet, NoObserver,
+};
 
 fn small_grids() -> MapGrids {
     let mut g = MapGrids::default();
@@ -13,13 +15,17 @@ fn small_grids() -> MapGrids {
     g
 }
 
-#[test]
-fn round_trip_is_exact_and_atomic() {
-    let factory = AnalyticFactory::default();
-    let (maps, report) = MapGenerator::new(&factory, small_grids(), GeneratorOptions::default())
+/// The map set of `factory` on the small grids.
+fn generate(factory: &AnalyticFactory) -> (MapSet, GenerationReport) {
+    MapGenerator::new(factory, small_grids(), GeneratorOptions::default())
         .unwrap()
         .generate(&NoObserver)
-        .unwrap();
+        .unwrap()
+}
+
+#[test]
+fn round_trip_is_exact_and_atomic() {
+    let (maps, report) = generate(&AnalyticFactory::default());
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("maps.h5");
     maps.save(&path, Some(&report)).unwrap();
@@ -44,14 +50,10 @@ fn round_trip_is_exact_and_atomic() {
 
 #[test]
 fn the_mild_plant_round_trips_without_em2() {
-    let factory = AnalyticFactory {
+    let (maps, _) = generate(&AnalyticFactory {
         without_em2: true,
         ..Default::default()
-    };
-    let (maps, _) = MapGenerator::new(&factory, small_grids(), GeneratorOptions::default())
-        .unwrap()
-        .generate(&NoObserver)
-        .unwrap();
+    });
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("mild.h5");
     maps.save(&path, None).unwrap();

@@ -1,6 +1,8 @@
 //! The QS model against the reference plant: steady states of the dynamic
 //! plant at points off the map grid are reproduced by interpolation.
 
+use std::sync::OnceLock;
+
 use capsimo_plant::reference::ReferencePlantFactory;
 use capsimo_plant::{Enables, InitialState, Observation, Plant, PlantFactory, PlantInputs};
 use capsimo_qsmodel::{GeneratorOptions, MapGenerator, MapGrids, MapSet, NoObserver};
@@ -13,9 +15,15 @@ fn factory() -> ReferencePlantFactory {
     ReferencePlantFactory::from_file(path.as_ref()).unwrap()
 }
 
-fn maps(f: &ReferencePlantFactory) -> MapSet {
-    let generator = MapGenerator::new(f, MapGrids::default(), GeneratorOptions::default()).unwrap();
-    generator.generate(&NoObserver).unwrap().0
+/// The default map set of the plant, generated once for all tests.
+fn maps() -> &'static MapSet {
+    static MAPS: OnceLock<MapSet> = OnceLock::new();
+    MAPS.get_or_init(|| {
+        let f = factory();
+        let generator =
+            MapGenerator::new(&f, MapGrids::default(), GeneratorOptions::default()).unwrap();
+        generator.generate(&NoObserver).unwrap().0
+    })
 }
 
 /// Holds `inputs` for `seconds`, keeping the coolant at `temp_c` with the
@@ -42,7 +50,7 @@ fn settle(
 #[test]
 fn engine_and_transmission_steady_states_off_the_grid() {
     let f = factory();
-    let m = maps(&f);
+    let m = maps();
     let mut checked = 0;
     // (gear, shaft speed rad/s, load torque N·m, coolant °C): between grid nodes.
     for (gear, omega, tau_load, temp) in [
@@ -124,7 +132,7 @@ fn engine_and_transmission_steady_states_off_the_grid() {
 #[test]
 fn ice_drag_bound_is_the_plant_friction() {
     let f = factory();
-    let m = maps(&f);
+    let m = maps();
     let engine = &f.params().engine;
     let axes = m.ice.map().axes();
     let mut checked = 0;
@@ -159,7 +167,7 @@ fn ice_drag_bound_is_the_plant_friction() {
 #[test]
 fn em2_map_covers_speeds_above_its_electric_top_speed() {
     let f = factory();
-    let m = maps(&f);
+    let m = maps();
     let p = f.params();
     let (b, m2, r) = (
         &p.battery,
@@ -206,7 +214,7 @@ fn em2_map_covers_speeds_above_its_electric_top_speed() {
 #[test]
 fn em1_map_covers_the_highest_shaft_speeds() {
     let f = factory();
-    let m = maps(&f);
+    let m = maps();
     let e = &f.params().em1;
     let axes = m.em1.map().axes();
     let mut checked = 0;
