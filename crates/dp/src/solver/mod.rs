@@ -1,15 +1,23 @@
 //! The solver: memory check, backward recursion (parallel over the state
-//! grid), boundary lines, and the forward pass.
+//! grid) and boundary lines; the forward pass is in `forward`, the value
+//! function's storage and accessors in `value`.
+
+mod forward;
+mod value;
+
+pub use forward::Trajectory;
+use value::PolicyStore;
+pub use value::ValueFunction;
 
 use std::time::Instant;
 
 use rayon::prelude::*;
 
-use crate::engine::{BestSink, ExtremeSink, Grid, LineNodes, Lookup, ReplaySink};
+use crate::engine::{BestSink, ExtremeSink, Grid, LineNodes, Lookup};
 use crate::space::SNAP;
 use crate::{
-    Boundary, DpError, FinalSet, FinalViolation, ForwardMode, Infeasibility, NO_CONTROL,
-    NoObserver, Observer, Point, Problem, Settings, SolverBuilder, State, StateSpace,
+    Boundary, DpError, FinalSet, Infeasibility, NO_CONTROL, NoObserver, Observer, Point, Problem,
+    Settings, SolverBuilder, State, StateSpace,
 };
 
 /// The DP solver: settings plus (optionally) a dedicated thread pool.
@@ -39,36 +47,6 @@ pub struct MemoryEstimate {
     pub grid: String,
 }
 
-/// Compact storage of the optimal control id per (stage, grid point).
-#[derive(Debug, Clone)]
-enum PolicyStore {
-    U16(Vec<u16>),
-    U32(Vec<u32>),
-}
-
-impl PolicyStore {
-    fn get(&self, i: usize) -> u32 {
-        match self {
-            PolicyStore::U16(v) => match v[i] {
-                u16::MAX => NO_CONTROL,
-                c => u32::from(c),
-            },
-            PolicyStore::U32(v) => v[i],
-        }
-    }
-    fn put(&mut self, offset: usize, ids: &[u32]) {
-        match self {
-            // Ids are < control_count <= u16::MAX (checked), NO_CONTROL maps to u16::MAX.
-            PolicyStore::U16(v) => {
-                for (dst, &c) in v[offset..offset + ids.len()].iter_mut().zip(ids) {
-                    *dst = if c == NO_CONTROL { u16::MAX } else { c as u16 };
-                }
-            }
-            PolicyStore::U32(v) => v[offset..offset + ids.len()].copy_from_slice(ids),
-        }
-    }
-}
-
 /// Counters of a backward recursion.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct SolveStats {
@@ -83,49 +61,6 @@ impl SolveStats {
     pub fn evaluations_per_second(&self) -> f64 {
         self.evaluations as f64 / self.seconds.max(1e-12)
     }
-}
-
-/// Result of the backward recursion: the cost-to-go `V_k` on the grid at
-/// every stage `k = 0..=N`, the level set or boundary lines when used, and
-/// the optimal control id per (stage, grid point).
-#[derive(Debug, Clone)]
-pub struct ValueFunction {
-    settings: Settings,
-    space: StateSpace,
-    grid: Grid,
-    final_set: FinalSet,
-    stages: usize,
-    values: Vec<f64>,
-    level: Vec<f64>,
-    lines: Vec<LineNodes>,
-    policy: PolicyStore,
-    stats: SolveStats,
-}
-
-/// The optimal trajectory from one initial state.
-#[derive(Debug, Clone, PartialEq)]
-#[non_exhaustive]
-pub struct Trajectory {
-    /// States `x_0 ..= x_N` (`N + 1` entries).
-    pub states: Vec<Point>,
-    /// Control id applied at each stage (`N` entries).
-    pub controls: Vec<u32>,
-    /// Stage cost `g_k` of each stage as returned by the problem.
-    pub stage_costs: Vec<f64>,
-    /// Terminal cost `phi(x_N)`.
-    pub terminal_cost: f64,
-    /// Sum of the stage costs plus the terminal cost.
-    pub total_cost: f64,
-    /// Interpolated cost-to-go `V_0(x_0)` (what the backward pass predicted;
-    /// includes penalties in [`Boundary::Penalty`] mode).
-    pub predicted_cost: f64,
-    /// Final windows the trajectory misses (empty when all are met).
-    pub final_violations: Vec<FinalViolation>,
-    /// Stages at which no control was feasible by the level set and the
-    /// least-violating one was applied.
-    pub level_infeasible_stages: Vec<usize>,
-    /// Stages at which [`ForwardMode::Policy`] fell back to re-optimisation.
-    pub policy_fallbacks: usize,
 }
 
 impl Solver {
@@ -727,232 +662,4 @@ fn boundary_line<P: Problem>(
     };
     let ((lo, v_lo), (hi, v_hi)) = (snapped(lo), snapped(hi));
     Some(LineNodes { lo, hi, v_lo, v_hi })
-}
-
-impl ValueFunction {
-    /// Counters of the backward recursion.
-    pub fn stats(&self) -> SolveStats {
-        self.stats
-    }
-    /// Number of stages `N`.
-    pub fn stages(&self) -> usize {
-        self.stages
-    }
-    /// The state space solved over.
-    pub fn state_space(&self) -> &StateSpace {
-        &self.space
-    }
-    /// Cost-to-go `V_k` at every grid point of stage `k` (flat order of
-    /// [`StateSpace`]); `None` for `k > N`.
-    pub fn cost_to_go(&self, k: usize) -> Option<&[f64]> {
-        let s = self.grid.n_states;
-        self.values.get(k * s..(k + 1) * s)
-    }
-    /// Cost-to-go `V_k` at any state of the grid (interpolated like the
-    /// backward pass reads it); `None` outside the grid (unless the solver
-    /// clamps to it), for `k > N`, for a point of the wrong shape, or
-    /// where the state cannot reach the final set (level-set mode).
-    pub fn value_at(&self, k: usize, point: &Point) -> Option<f64> {
-        let g = &self.grid;
-        if k > self.stages || point.continuous.len() != g.dc || point.discrete.len() != g.dd {
-            return None;
-        }
-        let mut w = vec![0.0; g.dc];
-        let (level, value) = self
-            .lookup(k)
-            .eval(g, &point.continuous, &point.discrete, &mut w)?;
-        (level <= 0.0 && value.is_finite()).then_some(value)
-    }
-    /// Level set `L_k` at every grid point (level-set mode only).
-    pub fn level_set(&self, k: usize) -> Option<&[f64]> {
-        let s = self.grid.n_states;
-        self.level.get(k * s..(k + 1) * s)
-    }
-    /// Boundary lines `(lo_k, hi_k)` (line mode only).
-    pub fn boundary_lines(&self, k: usize) -> Option<(f64, f64)> {
-        self.lines.get(k).map(|l| (l.lo, l.hi))
-    }
-    /// Optimal control id at stage `k < N`, grid point `flat`
-    /// ([`NO_CONTROL`] where none is admissible).
-    pub fn policy(&self, k: usize, flat: usize) -> Option<u32> {
-        (k < self.stages && flat < self.grid.n_states)
-            .then(|| self.policy.get(k * self.grid.n_states + flat))
-    }
-
-    fn lookup(&self, k: usize) -> Lookup<'_> {
-        let s = self.grid.n_states;
-        let v = &self.values[k * s..(k + 1) * s];
-        match self.settings.boundary {
-            Boundary::Penalty { .. } => Lookup::Penalty { v },
-            Boundary::LevelSet => Lookup::Level {
-                v,
-                l: &self.level[k * s..(k + 1) * s],
-            },
-            Boundary::Line => Lookup::Line {
-                v,
-                nodes: self.lines[k],
-            },
-        }
-    }
-
-    /// Forward pass from `initial` with the solver's [`ForwardMode`]. The
-    /// problem must be the one (or an identical one) that was solved.
-    ///
-    /// Errors: [`DpError::InvalidProblem`] for an initial state of the wrong
-    /// shape or outside the grid, [`DpError::Infeasible`] when the final set
-    /// cannot be reached from `initial` or no control is admissible at some
-    /// stage.
-    pub fn forward<P: Problem>(&self, problem: &P, initial: &Point) -> Result<Trajectory, DpError> {
-        let g = &self.grid;
-        if problem.stages() != self.stages || problem.state_space() != &self.space {
-            return Err(DpError::InvalidProblem {
-                reason: "forward pass with a problem other than the one solved".into(),
-            });
-        }
-        if initial.continuous.len() != g.dc || initial.discrete.len() != g.dd {
-            return Err(DpError::InvalidProblem {
-                reason: format!(
-                    "initial state has {} continuous and {} discrete values, the state space {}",
-                    initial.continuous.len(),
-                    initial.discrete.len(),
-                    self.space.describe()
-                ),
-            });
-        }
-        let mut w = vec![0.0; g.dc];
-        let Some(base) = g.locate(&initial.continuous, &initial.discrete, &mut w) else {
-            return Err(DpError::InvalidProblem {
-                reason: format!(
-                    "initial state {initial:?} lies outside the grid of {}",
-                    self.space.describe()
-                ),
-            });
-        };
-        self.check_initial(base, &w, initial)?;
-
-        let n = self.stages;
-        let mut tr = Trajectory {
-            states: Vec::with_capacity(n + 1),
-            controls: Vec::with_capacity(n),
-            stage_costs: Vec::with_capacity(n),
-            terminal_cost: 0.0,
-            total_cost: 0.0,
-            predicted_cost: g.interp(base, &w, &self.values[..g.n_states]),
-            final_violations: Vec::new(),
-            level_infeasible_stages: Vec::new(),
-            policy_fallbacks: 0,
-        };
-        let mut cur = initial.clone();
-        for k in 0..n {
-            let data = problem.prepare_stage(k);
-            let state = cur.as_state();
-            let replay = match self.settings.forward {
-                ForwardMode::Policy => self.replay(problem, k, &data, &cur, &mut w),
-                ForwardMode::Reoptimize => None,
-            };
-            let (id, next, cost) = match replay {
-                Some(r) => r,
-                None => {
-                    tr.policy_fallbacks +=
-                        usize::from(self.settings.forward == ForwardMode::Policy);
-                    let st = Stage {
-                        problem,
-                        grid: g,
-                        k,
-                        data: &data,
-                        lookup: self.lookup(k + 1),
-                        cap: cap_of(self.settings.boundary),
-                    };
-                    let sink = st.best::<true>(&mut w, &state);
-                    if sink.id == NO_CONTROL {
-                        return Err(DpError::Infeasible {
-                            stage: k,
-                            constraint: Infeasibility::NoAdmissibleControl,
-                            reason: format!("no admissible control at state {cur:?}"),
-                        });
-                    }
-                    if !sink.feasible {
-                        tr.level_infeasible_stages.push(k);
-                    }
-                    (
-                        sink.id,
-                        Point::new(sink.next_x, sink.next_d),
-                        sink.stage_cost,
-                    )
-                }
-            };
-            tr.controls.push(id);
-            tr.stage_costs.push(cost);
-            tr.states.push(std::mem::replace(&mut cur, next));
-        }
-        tr.terminal_cost = problem.terminal_cost(&cur.as_state());
-        tr.final_violations = self.final_set.violations(&self.space, &cur.continuous);
-        tr.total_cost = tr.stage_costs.iter().sum::<f64>() + tr.terminal_cost;
-        tr.states.push(cur);
-        Ok(tr)
-    }
-
-    /// The stored policy of the nearest grid point, applied at `cur`; `None`
-    /// when it is not admissible there (or leads off the grid).
-    fn replay<P: Problem>(
-        &self,
-        problem: &P,
-        k: usize,
-        data: &P::StageData,
-        cur: &Point,
-        w: &mut [f64],
-    ) -> Option<(u32, Point, f64)> {
-        let g = &self.grid;
-        let id = self.policy(k, g.nearest(&cur.continuous, &cur.discrete, w)?)?;
-        if id == NO_CONTROL {
-            return None;
-        }
-        let mut sink = ReplaySink {
-            target: id,
-            found: None,
-        };
-        problem.transitions(k, data, &cur.as_state(), &mut sink);
-        let (x, d, c) = sink.found?;
-        self.lookup(k + 1).eval(g, &x, &d, w)?;
-        Some((id, Point::new(x, d), c))
-    }
-
-    fn check_initial(&self, base: usize, w: &[f64], x0: &Point) -> Result<(), DpError> {
-        let g = &self.grid;
-        let failed = match self.settings.boundary {
-            Boundary::Penalty { big } => {
-                let v = g.interp(base, w, &self.values[..g.n_states]);
-                (v >= big).then(|| (Infeasibility::Penalty, format!("every trajectory from the initial state {x0:?} meets the penalty {big} (a constraint or the final window is violated)")))
-            }
-            Boundary::LevelSet => {
-                let l = g.interp(base, w, &self.level[..g.n_states]);
-                (l.is_nan() || l > 0.0).then(|| {
-                    (
-                        Infeasibility::FinalSet,
-                        format!(
-                            "{} from the initial state {x0:?} (level set {l:.3} > 0)",
-                            unreachable_reason(&self.space, &self.final_set)
-                                .replace(" from any grid state", "")
-                        ),
-                    )
-                })
-            }
-            Boundary::Line => {
-                let nd = self.lines[0];
-                let x = x0.continuous[0];
-                let tol = SNAP * self.space.continuous()[0].step();
-                (!(x >= nd.lo - tol && x <= nd.hi + tol)).then(|| {
-                    (Infeasibility::FinalSet, format!("initial {} = {x} is outside the band [{}, {}] from which the final window can be reached", self.space.continuous()[0].name(), nd.lo, nd.hi))
-                })
-            }
-        };
-        match failed {
-            Some((constraint, reason)) => Err(DpError::Infeasible {
-                stage: 0,
-                constraint,
-                reason,
-            }),
-            None => Ok(()),
-        }
-    }
 }
