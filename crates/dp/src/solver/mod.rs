@@ -622,20 +622,20 @@ fn boundary_line<P: Problem>(
         }
         t_end
     };
-    let lo = if reaches_lo(ax.min()) {
-        ax.min()
-    } else if reaches_lo(ax.max()) {
-        boundary(ax.min(), ax.max(), &reaches_lo)
-    } else {
-        return None;
+    // The end of the band on the side of axis end `a`: `a` itself where
+    // `pred` holds, else the boundary towards the other end `b`; `None` when
+    // `pred` holds at neither end.
+    let band_end = |a: f64, b: f64, pred: &dyn Fn(f64) -> bool| {
+        if pred(a) {
+            Some(a)
+        } else if pred(b) {
+            Some(boundary(a, b, pred))
+        } else {
+            None
+        }
     };
-    let hi = if below_hi(ax.max()) {
-        ax.max()
-    } else if below_hi(ax.min()) {
-        boundary(ax.max(), ax.min(), &below_hi)
-    } else {
-        return None;
-    };
+    let lo = band_end(ax.min(), ax.max(), &reaches_lo)?;
+    let hi = band_end(ax.max(), ax.min(), &below_hi)?;
     if lo > hi {
         return None;
     }

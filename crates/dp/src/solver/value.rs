@@ -1,6 +1,8 @@
 //! The value function: cost-to-go, level set, boundary lines and the
 //! policy of every stage, and their accessors.
 
+use std::ops::Range;
+
 use super::SolveStats;
 use crate::engine::{Grid, LineNodes, Lookup};
 use crate::{Boundary, FinalSet, NO_CONTROL, Point, Settings, StateSpace};
@@ -68,8 +70,7 @@ impl ValueFunction {
     /// Cost-to-go `V_k` at every grid point of stage `k` (flat order of
     /// [`StateSpace`]); `None` for `k > N`.
     pub fn cost_to_go(&self, k: usize) -> Option<&[f64]> {
-        let s = self.grid.n_states;
-        self.values.get(k * s..(k + 1) * s)
+        self.values.get(self.stage_range(k))
     }
     /// Cost-to-go `V_k` at any state of the grid (interpolated like the
     /// backward pass reads it); `None` outside the grid (unless the solver
@@ -88,8 +89,7 @@ impl ValueFunction {
     }
     /// Level set `L_k` at every grid point (level-set mode only).
     pub fn level_set(&self, k: usize) -> Option<&[f64]> {
-        let s = self.grid.n_states;
-        self.level.get(k * s..(k + 1) * s)
+        self.level.get(self.stage_range(k))
     }
     /// Boundary lines `(lo_k, hi_k)` (line mode only).
     pub fn boundary_lines(&self, k: usize) -> Option<(f64, f64)> {
@@ -102,14 +102,20 @@ impl ValueFunction {
             .then(|| self.policy.get(k * self.grid.n_states + flat))
     }
 
-    pub(super) fn lookup(&self, k: usize) -> Lookup<'_> {
+    /// Where stage `k` lies in the stage-major tables (values, level set).
+    fn stage_range(&self, k: usize) -> Range<usize> {
         let s = self.grid.n_states;
-        let v = &self.values[k * s..(k + 1) * s];
+        k * s..(k + 1) * s
+    }
+
+    /// The cost-to-go of stage `k` as the passes read it.
+    pub(super) fn lookup(&self, k: usize) -> Lookup<'_> {
+        let v = &self.values[self.stage_range(k)];
         match self.settings.boundary {
             Boundary::Penalty { .. } => Lookup::Penalty { v },
             Boundary::LevelSet => Lookup::Level {
                 v,
-                l: &self.level[k * s..(k + 1) * s],
+                l: &self.level[self.stage_range(k)],
             },
             Boundary::Line => Lookup::Line {
                 v,
