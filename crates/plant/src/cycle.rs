@@ -462,30 +462,20 @@ mod tests {
 
     #[test]
     fn every_loader_error_names_the_line_and_reason() {
-        let (line, reason) = line_error("t,v\n0,0\n1,1\n1,2\n");
-        assert_eq!(line, 4);
-        assert!(reason.contains("strictly increasing"), "{reason}");
-        let (line, reason) = line_error("0,0\n2,1\n1,2\n");
-        assert_eq!(line, 3);
-        assert!(reason.contains("strictly increasing"), "{reason}");
-        let (line, reason) = line_error("0,0\n1,NaN\n");
-        assert_eq!(line, 2);
-        assert!(reason.contains("not finite"), "{reason}");
-        let (line, reason) = line_error("0,0\n1,inf\n");
-        assert_eq!(line, 2);
-        assert!(reason.contains("not finite"), "{reason}");
-        let (line, reason) = line_error("0,0\n1,-0.5\n");
-        assert_eq!(line, 2);
-        assert!(reason.contains("negative"), "{reason}");
-        let (line, reason) = line_error("0,0\n1,abc\n");
-        assert_eq!(line, 2);
-        assert!(reason.contains("speed `abc` is not a number"), "{reason}");
-        let (line, reason) = line_error("0,0\n1,1,0,7\n");
-        assert_eq!(line, 2);
-        assert!(reason.contains("4 columns"), "{reason}");
-        let (line, reason) = line_error("0,0,0\n1,1,1.5\n");
-        assert_eq!(line, 2);
-        assert!(reason.contains("grade"), "{reason}");
+        for (text, line, fragment) in [
+            ("t,v\n0,0\n1,1\n1,2\n", 4, "strictly increasing"),
+            ("0,0\n2,1\n1,2\n", 3, "strictly increasing"),
+            ("0,0\n1,NaN\n", 2, "not finite"),
+            ("0,0\n1,inf\n", 2, "not finite"),
+            ("0,0\n1,-0.5\n", 2, "negative"),
+            ("0,0\n1,abc\n", 2, "speed `abc` is not a number"),
+            ("0,0\n1,1,0,7\n", 2, "4 columns"),
+            ("0,0,0\n1,1,1.5\n", 2, "grade"),
+        ] {
+            let (at, reason) = line_error(text);
+            assert_eq!(at, line, "{text:?}");
+            assert!(reason.contains(fragment), "{reason}");
+        }
         // A non-numeric line after data is not a header.
         let (line, _) = line_error("0,0\nfoo,bar\n");
         assert_eq!(line, 2);
