@@ -132,7 +132,10 @@ pub enum FmuError {
 impl From<FmuError> for PlantError {
     fn from(e: FmuError) -> PlantError {
         match e {
-            FmuError::PlantFile { path, message } => PlantError::Parameters { path, message },
+            FmuError::PlantFile { path, message } => PlantError::Parameters {
+                path,
+                problem: capsimo_plant::error::ParameterProblem::Other { message },
+            },
             other => PlantError::Backend {
                 backend: "FMU".into(),
                 message: other.to_string(),

@@ -40,12 +40,12 @@ pub enum PlantError {
         expected: String,
     },
     /// A parameter file could not be read or is invalid.
-    #[error("{path}: {message}")]
+    #[error("{}: {problem}", path.display())]
     Parameters {
         /// File the parameters came from.
         path: PathBuf,
-        /// What is wrong, naming the key (and line where known).
-        message: String,
+        /// What is wrong, and where (the key, or the line and column).
+        problem: ParameterProblem,
     },
     /// A driving-cycle file or name is invalid.
     #[error(transparent)]
@@ -61,6 +61,39 @@ pub enum PlantError {
         /// exception), so that a binding can chain the original; `None` when
         /// there is none.
         cause: Option<u64>,
+    },
+}
+
+/// What is wrong with a plant parameter file.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ParameterProblem {
+    /// The file cannot be read.
+    #[error("cannot read parameter file: {cause}")]
+    Unreadable {
+        /// The operating system's message.
+        cause: String,
+    },
+    /// The TOML does not parse or does not fit the schema: where, and the
+    /// parser's message.
+    #[error(transparent)]
+    Toml(Box<TomlProblem>),
+    /// A value out of range: `key = value: expected …`.
+    #[error("{key} = {value}: expected {expected}")]
+    Invalid {
+        /// The key with its table, e.g. `engine.max_power_w` or `gear_ratios[2]`.
+        key: String,
+        /// The value as written (or a summary such as `3 breakpoints`).
+        value: String,
+        /// What was expected.
+        expected: String,
+    },
+    /// Something else about a file of another kind of plant (e.g. an FMU
+    /// plant file), as its loader says it.
+    #[error("{message}")]
+    Other {
+        /// What is wrong, naming the key where known.
+        message: String,
     },
 }
 

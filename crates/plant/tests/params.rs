@@ -13,9 +13,9 @@ fn text(kind: &str) -> String {
 
 fn error(text: &str) -> String {
     match PlantParams::from_toml_str(text, Path::new("concept.toml")) {
-        Err(PlantError::Parameters { path, message }) => {
+        Err(PlantError::Parameters { path, problem }) => {
             assert_eq!(path, Path::new("concept.toml"));
-            message
+            problem.to_string()
         }
         Err(e) => panic!("wrong error kind: {e}"),
         Ok(_) => panic!("accepted a bad file"),
@@ -133,4 +133,50 @@ fn a_new_concept_is_a_copied_file() {
         capsimo_plant::simulate_cycle(&mut plant, &cycle, &Default::default(), &Default::default())
             .unwrap();
     assert!(run.max_speed_error_mps < 2.0 / 3.6);
+}
+
+fn problem(text: &str) -> capsimo_plant::ParameterProblem {
+    match PlantParams::from_toml_str(text, Path::new("concept.toml")) {
+        Err(PlantError::Parameters { problem, .. }) => problem,
+        Err(e) => panic!("wrong error kind: {e}"),
+        Ok(_) => panic!("accepted a bad file"),
+    }
+}
+
+#[test]
+fn errors_carry_the_key_value_and_place_as_fields() {
+    use capsimo_plant::ParameterProblem;
+    let t = text("combined").replace("efficiency = 0.95", "efficiency = 1.5");
+    match problem(&t) {
+        ParameterProblem::Invalid {
+            key,
+            value,
+            expected,
+        } => {
+            assert_eq!(
+                (key.as_str(), value.as_str()),
+                ("driveline.efficiency", "1.5")
+            );
+            assert_eq!(expected, "0.5..=1");
+        }
+        other => panic!("{other:?}"),
+    }
+    let t = text("combined").replace("mass_kg = 1530.0", "mass_kg = 1530.0\nmas_kg = 1.0");
+    let line = t
+        .lines()
+        .position(|l| l.starts_with("mas_kg = 1.0"))
+        .unwrap()
+        + 1;
+    match problem(&t) {
+        ParameterProblem::Toml(p) => {
+            assert_eq!(p.line, Some(line));
+            assert_eq!(p.key_path().as_deref(), Some("vehicle.mas_kg"));
+            assert!(
+                p.message.contains("unknown field `mas_kg`"),
+                "{}",
+                p.message
+            );
+        }
+        other => panic!("{other:?}"),
+    }
 }

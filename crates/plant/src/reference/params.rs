@@ -11,7 +11,7 @@ use std::path::Path;
 
 use serde::Deserialize;
 
-use crate::error::PlantError;
+use crate::error::{ParameterProblem, PlantError, TomlProblem};
 
 /// Which powertrain a parameter file describes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
@@ -309,7 +309,7 @@ pub struct SolverParams {
 fn toml_error(path: &Path, text: &str, e: &toml::de::Error) -> PlantError {
     PlantError::Parameters {
         path: path.to_path_buf(),
-        message: crate::error::toml_error_message(text, e),
+        problem: ParameterProblem::Toml(Box::new(TomlProblem::new(text, e))),
     }
 }
 
@@ -318,7 +318,9 @@ impl PlantParams {
     pub fn load(path: &Path) -> Result<PlantParams, PlantError> {
         let text = std::fs::read_to_string(path).map_err(|e| PlantError::Parameters {
             path: path.to_path_buf(),
-            message: format!("cannot read parameter file: {e}"),
+            problem: ParameterProblem::Unreadable {
+                cause: e.to_string(),
+            },
         })?;
         Self::from_toml_str(&text, path)
     }
@@ -332,9 +334,9 @@ impl PlantParams {
 
     /// [`PlantParams::validate`] as a [`PlantError::Parameters`] naming `path`.
     pub(crate) fn check(&self, path: &Path) -> Result<(), PlantError> {
-        self.validate().map_err(|message| PlantError::Parameters {
+        self.validate().map_err(|problem| PlantError::Parameters {
             path: path.to_path_buf(),
-            message,
+            problem,
         })
     }
 
@@ -342,7 +344,7 @@ impl PlantParams {
     ///
     /// Only the first failure is reported, so the sections are checked in the
     /// order of the file.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), ParameterProblem> {
         let mut c = Check::default();
         self.vehicle.check(&mut c.section("vehicle"));
         self.driveline.check(&mut c.section("driveline"));
@@ -351,12 +353,15 @@ impl PlantParams {
         self.em1.check(&mut c.section("em1"));
         match (self.kind, &self.em2) {
             (PlantKind::Combined, Some(m)) => m.check(&mut c.section("em2")),
-            (PlantKind::Combined, None) => {
-                c.fail("em2", "missing: kind = \"combined\" needs an [em2] table")
-            }
+            (PlantKind::Combined, None) => c.fail(
+                "em2",
+                "missing",
+                "an [em2] table: kind = \"combined\" needs one",
+            ),
             (PlantKind::Mild, Some(_)) => c.fail(
                 "em2",
-                "present: kind = \"mild\" has no EM2 (remove [em2] or set kind = \"combined\")",
+                "present",
+                "no [em2] table: kind = \"mild\" has no EM2 (remove [em2] or set kind = \"combined\")",
             ),
             (PlantKind::Mild, None) => {}
         }
@@ -396,17 +401,15 @@ impl DrivelineParams {
     fn check(&self, c: &mut Section) {
         let ratios = &self.gear_ratios;
         if ratios.is_empty() || ratios.len() > 12 {
-            c.fail(
-                "gear_ratios",
-                &format!("{} ratios: expected 1..=12", ratios.len()),
-            );
+            c.fail("gear_ratios", format!("{} ratios", ratios.len()), "1..=12");
         }
         for (i, &r) in ratios.iter().enumerate() {
             c.range(&format!("gear_ratios[{i}]"), r, 0.5, 40.0);
             if i > 0 && r >= ratios[i - 1] {
                 c.fail(
                     &format!("gear_ratios[{i}]"),
-                    &format!("{r}: expected below the ratio of the gear before"),
+                    r,
+                    "below the ratio of the gear before",
                 );
             }
         }
@@ -549,7 +552,7 @@ impl BatteryParams {
     fn check(&self, c: &mut Section) {
         let cells = self.cells_in_series;
         if cells == 0 || cells > 1000 {
-            c.fail("cells_in_series", &format!("{cells}: expected 1..=1000"));
+            c.fail("cells_in_series", cells, "1..=1000");
         }
         c.range("capacity_ah", self.capacity_ah, 0.1, 500.0);
         let soc = ("soc_breakpoints", self.soc_breakpoints.as_slice());
@@ -575,7 +578,11 @@ impl BatteryParams {
         if self.soc_breakpoints.first().is_some_and(|&s| s > 0.0)
             || self.soc_breakpoints.last().is_some_and(|&s| s < 1.0)
         {
-            c.fail("soc_breakpoints", "expected to span 0..=1");
+            c.fail(
+                "soc_breakpoints",
+                format!("{:?}", self.soc_breakpoints),
+                "breakpoints spanning 0..=1",
+            );
         }
         c.range(
             "cell_polarization_resistance_ohm",
@@ -689,14 +696,18 @@ impl SolverParams {
 /// Collects the first validation failure.
 #[derive(Default)]
 struct Check {
-    error: Option<String>,
+    error: Option<ParameterProblem>,
 }
 
 impl Check {
-    /// Records `key = what` unless an earlier check failed.
-    fn fail(&mut self, key: &str, what: &str) {
+    /// Records `key = value: expected …` unless an earlier check failed.
+    fn fail(&mut self, key: &str, value: impl std::fmt::Display, expected: &str) {
         if self.error.is_none() {
-            self.error = Some(format!("{key} = {what}"));
+            self.error = Some(ParameterProblem::Invalid {
+                key: key.to_string(),
+                value: value.to_string(),
+                expected: expected.to_string(),
+            });
         }
     }
 
@@ -705,7 +716,7 @@ impl Check {
         Section { check: self, table }
     }
 
-    fn finish(self) -> Result<(), String> {
+    fn finish(self) -> Result<(), ParameterProblem> {
         self.error.map_or(Ok(()), Err)
     }
 }
@@ -721,22 +732,22 @@ impl Section<'_> {
         format!("{}.{key}", self.table)
     }
 
-    fn fail(&mut self, key: &str, what: &str) {
+    fn fail(&mut self, key: &str, value: impl std::fmt::Display, expected: &str) {
         let key = self.key(key);
-        self.check.fail(&key, what);
+        self.check.fail(&key, value, expected);
     }
 
     /// A finite value within `lo..=hi`.
     fn range(&mut self, key: &str, value: f64, lo: f64, hi: f64) {
         if !(value.is_finite() && value >= lo && value <= hi) {
-            self.fail(key, &format!("{value}: expected {lo}..={hi}"));
+            self.fail(key, value, &format!("{lo}..={hi}"));
         }
     }
 
     /// A finite value > 0.
     fn positive(&mut self, key: &str, value: f64) {
         if !(value.is_finite() && value > 0.0) {
-            self.fail(key, &format!("{value}: expected > 0"));
+            self.fail(key, value, "> 0");
         }
     }
 
@@ -745,28 +756,17 @@ impl Section<'_> {
     fn table(&mut self, x: (&str, &[f64]), y: (&str, &[f64]), ylo: f64, yhi: f64) {
         let ((xkey, xs), (ykey, ys)) = (x, y);
         if xs.len() < 2 {
-            self.fail(
-                xkey,
-                &format!("{} breakpoints: expected at least 2", xs.len()),
-            );
+            self.fail(xkey, format!("{} breakpoints", xs.len()), "at least 2");
             return;
         }
         if xs.len() != ys.len() {
-            let what = format!(
-                "{} values: expected {} (one per `{}`)",
-                ys.len(),
-                xs.len(),
-                self.key(xkey)
-            );
-            self.fail(ykey, &what);
+            let expected = format!("{} (one per `{}`)", xs.len(), self.key(xkey));
+            self.fail(ykey, format!("{} values", ys.len()), &expected);
             return;
         }
         for i in 0..xs.len() {
             if !xs[i].is_finite() || (i > 0 && xs[i] <= xs[i - 1]) {
-                self.fail(
-                    &format!("{xkey}[{i}]"),
-                    &format!("{}: expected finite and increasing", xs[i]),
-                );
+                self.fail(&format!("{xkey}[{i}]"), xs[i], "finite and increasing");
             }
             self.range(&format!("{ykey}[{i}]"), ys[i], ylo, yhi);
         }
