@@ -5,7 +5,7 @@
 
 use std::path::{Path, PathBuf};
 
-use capsimo_plant::error::TomlProblem;
+pub use capsimo_plant::error::FileProblem;
 
 /// Anything that can stop a study.
 #[derive(Debug, thiserror::Error)]
@@ -122,48 +122,13 @@ impl Error {
 pub struct StudyError {
     /// The study file (for a dict, `<base_dir>/<dict>`).
     pub file: PathBuf,
-    /// What is wrong.
-    pub problem: StudyProblem,
-}
-
-/// What is wrong with a study.
-#[derive(Debug, thiserror::Error)]
-#[non_exhaustive]
-pub enum StudyProblem {
-    /// The file cannot be read.
-    #[error("cannot read: {cause}")]
-    Unreadable {
-        /// The operating system's message.
-        cause: String,
-    },
-    /// The TOML does not parse or does not fit the schema (unknown or
-    /// missing keys, wrong types): where, and the parser's message.
-    #[error(transparent)]
-    Toml(Box<TomlProblem>),
-    /// A value out of range: `key = value: expected …`.
-    #[error("{key} = {value}: expected {expected}")]
-    Invalid {
-        /// The key with its table, e.g. `dp.soc_points` or `case "cold" t0_c`.
-        key: String,
-        /// The value as written.
-        value: String,
-        /// What was expected.
-        expected: String,
-    },
-    /// Something else about one key (a plant without a file, an unknown
-    /// Python plant, a file a key names that cannot be read, …).
-    #[error("{key}: {message}")]
-    Key {
-        /// The key (or entry) concerned, e.g. `plant "mild"` or `plants`.
-        key: String,
-        /// What is wrong.
-        message: String,
-    },
+    /// What is wrong, and where.
+    pub problem: FileProblem,
 }
 
 impl StudyError {
     /// The error of `file` with `problem`.
-    pub fn new(file: &Path, problem: StudyProblem) -> Self {
+    pub fn new(file: &Path, problem: FileProblem) -> Self {
         StudyError {
             file: file.to_path_buf(),
             problem,
@@ -179,7 +144,7 @@ impl StudyError {
     ) -> Self {
         StudyError::new(
             file,
-            StudyProblem::Invalid {
+            FileProblem::Invalid {
                 key: key.into(),
                 value: value.to_string(),
                 expected: expected.into(),
@@ -191,7 +156,7 @@ impl StudyError {
     pub fn key(file: &Path, key: impl Into<String>, message: impl Into<String>) -> Self {
         StudyError::new(
             file,
-            StudyProblem::Key {
+            FileProblem::Key {
                 key: key.into(),
                 message: message.into(),
             },

@@ -47,7 +47,7 @@ pub mod verify;
 pub use cache::{CachedMaps, MapCache};
 pub use check::{check_memory, estimate_study};
 pub use demand::simulate_demand;
-pub use error::{CaseError, Error, InfeasibleHint, StudyError, StudyProblem};
+pub use error::{CaseError, Error, FileProblem, InfeasibleHint, StudyError};
 pub use observer::{QuietRun, RunObserver};
 pub use plants::{FileResolver, PlantResolver, PlantSource, plant_factory};
 pub use results::{CaseResult, DemandRun, PlantResults, Replay, ReplayTrace, StudyResults};

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use capsimo_plant::PlantFactory;
 use capsimo_plant::reference::ReferencePlantFactory;
 
-use crate::error::{Error, StudyError, StudyProblem};
+use crate::error::{Error, FileProblem, StudyError};
 use crate::study::{Study, StudyPlant};
 
 /// A plant factory for a plant file: an FMU plant (`kind = "fmu"`,
@@ -57,7 +57,7 @@ impl PlantResolver for FileResolver {
         let text = std::fs::read_to_string(&path).map_err(|e| {
             StudyError::new(
                 &path,
-                StudyProblem::Unreadable {
+                FileProblem::Unreadable {
                     cause: e.to_string(),
                 },
             )

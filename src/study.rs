@@ -11,7 +11,7 @@ use serde::Deserialize;
 
 pub use capsimo_hev::{Criterion, DpSettings};
 
-use crate::error::{StudyError, StudyProblem};
+use crate::error::{FileProblem, StudyError};
 
 /// A whole study, as written in its TOML file.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
@@ -136,7 +136,7 @@ impl Study {
         let text = std::fs::read_to_string(path).map_err(|e| {
             StudyError::new(
                 path,
-                StudyProblem::Unreadable {
+                FileProblem::Unreadable {
                     cause: e.to_string(),
                 },
             )
@@ -159,7 +159,7 @@ impl Study {
         let file: StudyFile = toml::from_str(text).map_err(|e| {
             StudyError::new(
                 path,
-                StudyProblem::Toml(Box::new(capsimo_plant::error::TomlProblem::new(text, &e))),
+                FileProblem::Toml(Box::new(capsimo_plant::error::TomlProblem::new(text, &e))),
             )
         })?;
         let study = Study {

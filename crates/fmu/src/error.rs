@@ -134,7 +134,7 @@ impl From<FmuError> for PlantError {
         match e {
             FmuError::PlantFile { path, message } => PlantError::Parameters {
                 path,
-                problem: capsimo_plant::error::ParameterProblem::Other { message },
+                problem: capsimo_plant::error::FileProblem::Other { message },
             },
             other => PlantError::Backend {
                 backend: "FMU".into(),

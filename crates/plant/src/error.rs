@@ -45,7 +45,7 @@ pub enum PlantError {
         /// File the parameters came from.
         path: PathBuf,
         /// What is wrong, and where (the key, or the line and column).
-        problem: ParameterProblem,
+        problem: FileProblem,
     },
     /// A driving-cycle file or name is invalid.
     #[error(transparent)]
@@ -64,35 +64,47 @@ pub enum PlantError {
     },
 }
 
-/// What is wrong with a plant parameter file.
+/// What is wrong with an input file of capsimo's (a study, a plant
+/// parameter file, an FMU plant file), and where: the one vocabulary of file
+/// errors, so that every binding builds its messages from the same fields.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[non_exhaustive]
-pub enum ParameterProblem {
+pub enum FileProblem {
     /// The file cannot be read.
-    #[error("cannot read parameter file: {cause}")]
+    #[error("cannot read: {cause}")]
     Unreadable {
         /// The operating system's message.
         cause: String,
     },
-    /// The TOML does not parse or does not fit the schema: where, and the
-    /// parser's message.
+    /// The TOML does not parse or does not fit the schema (unknown or
+    /// missing keys, wrong types): where, and the parser's message.
     #[error(transparent)]
     Toml(Box<TomlProblem>),
     /// A value out of range: `key = value: expected …`.
     #[error("{key} = {value}: expected {expected}")]
     Invalid {
-        /// The key with its table, e.g. `engine.max_power_w` or `gear_ratios[2]`.
+        /// The key with its table, e.g. `engine.max_power_w`,
+        /// `gear_ratios[2]` or `case "cold" t0_c`.
         key: String,
         /// The value as written (or a summary such as `3 breakpoints`).
         value: String,
         /// What was expected.
         expected: String,
     },
-    /// Something else about a file of another kind of plant (e.g. an FMU
-    /// plant file), as its loader says it.
+    /// Something else about one key or entry (a plant without a file, a file
+    /// a key names that cannot be read, …).
+    #[error("{key}: {message}")]
+    Key {
+        /// The key (or entry) concerned, e.g. `plant "mild"`.
+        key: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// What another loader (e.g. of FMU plant files) says, naming the key
+    /// where known.
     #[error("{message}")]
     Other {
-        /// What is wrong, naming the key where known.
+        /// What is wrong.
         message: String,
     },
 }

@@ -42,6 +42,6 @@ pub use contract::{
     check_initial_state, check_inputs, check_observation,
 };
 pub use cycle::{Cycle, CycleError};
-pub use error::{ParameterProblem, PlantError};
+pub use error::{FileProblem, PlantError};
 pub use reference::{PlantKind, PlantParams, ReferencePlant, ReferencePlantFactory};
 pub use simulate::{CycleRun, SimulateOptions, drive_cycle, fuel_l_per_100km, simulate_cycle};

@@ -135,7 +135,7 @@ fn a_new_concept_is_a_copied_file() {
     assert!(run.max_speed_error_mps < 2.0 / 3.6);
 }
 
-fn problem(text: &str) -> capsimo_plant::ParameterProblem {
+fn problem(text: &str) -> capsimo_plant::FileProblem {
     match PlantParams::from_toml_str(text, Path::new("concept.toml")) {
         Err(PlantError::Parameters { problem, .. }) => problem,
         Err(e) => panic!("wrong error kind: {e}"),
@@ -145,10 +145,10 @@ fn problem(text: &str) -> capsimo_plant::ParameterProblem {
 
 #[test]
 fn errors_carry_the_key_value_and_place_as_fields() {
-    use capsimo_plant::ParameterProblem;
+    use capsimo_plant::FileProblem;
     let t = text("combined").replace("efficiency = 0.95", "efficiency = 1.5");
     match problem(&t) {
-        ParameterProblem::Invalid {
+        FileProblem::Invalid {
             key,
             value,
             expected,
@@ -168,7 +168,7 @@ fn errors_carry_the_key_value_and_place_as_fields() {
         .unwrap()
         + 1;
     match problem(&t) {
-        ParameterProblem::Toml(p) => {
+        FileProblem::Toml(p) => {
             assert_eq!(p.line, Some(line));
             assert_eq!(p.key_path().as_deref(), Some("vehicle.mas_kg"));
             assert!(

@@ -11,7 +11,7 @@ use pyo3::prelude::*;
 
 use capsimo::plant::{CycleError as RustCycleError, PlantError as RustPlantError};
 use capsimo::qsmodel::QsError;
-use capsimo::{Error, StudyError as RustStudyError, StudyProblem};
+use capsimo::{Error, FileProblem, StudyError as RustStudyError};
 use std::sync::Mutex;
 
 pyo3::create_exception!(
@@ -116,7 +116,7 @@ fn qs_to_py(e: &QsError, text: String) -> PyErr {
 /// lines of the dict's TOML rendering mean nothing to its author.
 pub fn dict_study(error: &RustStudyError) -> PyErr {
     let problem = match &error.problem {
-        StudyProblem::Toml(p) => {
+        FileProblem::Toml(p) => {
             let missing = p.message.starts_with("missing field");
             let path = if missing {
                 p.table.clone()

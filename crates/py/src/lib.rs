@@ -19,7 +19,7 @@ use pyo3::types::{PyDict, PyString};
 use capsimo::plant::error::TomlProblem;
 use capsimo::plant::{Cycle, InitialState, PlantFactory, SimulateOptions, simulate_cycle};
 use capsimo::qsmodel::{GeneratorOptions, MapGenerator, MapGrids, MapSet, Mode, QsError};
-use capsimo::{RunOptions, Study, StudyError, StudyProblem, run_study_with};
+use capsimo::{FileProblem, RunOptions, Study, StudyError, run_study_with};
 
 mod convert;
 mod errors;
@@ -104,7 +104,7 @@ fn study_arg(study: &Bound<'_, PyAny>, base_dir: Option<PathBuf>) -> PyResult<St
         let toml_problem = |key: Option<String>, message: String| {
             StudyError::new(
                 &source,
-                StudyProblem::Toml(Box::new(TomlProblem {
+                FileProblem::Toml(Box::new(TomlProblem {
                     line: None,
                     column: None,
                     table: None,

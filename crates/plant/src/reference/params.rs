@@ -11,7 +11,7 @@ use std::path::Path;
 
 use serde::Deserialize;
 
-use crate::error::{ParameterProblem, PlantError, TomlProblem};
+use crate::error::{FileProblem, PlantError, TomlProblem};
 
 /// Which powertrain a parameter file describes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
@@ -309,7 +309,7 @@ pub struct SolverParams {
 fn toml_error(path: &Path, text: &str, e: &toml::de::Error) -> PlantError {
     PlantError::Parameters {
         path: path.to_path_buf(),
-        problem: ParameterProblem::Toml(Box::new(TomlProblem::new(text, e))),
+        problem: FileProblem::Toml(Box::new(TomlProblem::new(text, e))),
     }
 }
 
@@ -318,7 +318,7 @@ impl PlantParams {
     pub fn load(path: &Path) -> Result<PlantParams, PlantError> {
         let text = std::fs::read_to_string(path).map_err(|e| PlantError::Parameters {
             path: path.to_path_buf(),
-            problem: ParameterProblem::Unreadable {
+            problem: FileProblem::Unreadable {
                 cause: e.to_string(),
             },
         })?;
@@ -344,7 +344,7 @@ impl PlantParams {
     ///
     /// Only the first failure is reported, so the sections are checked in the
     /// order of the file.
-    pub fn validate(&self) -> Result<(), ParameterProblem> {
+    pub fn validate(&self) -> Result<(), FileProblem> {
         let mut c = Check::default();
         self.vehicle.check(&mut c.section("vehicle"));
         self.driveline.check(&mut c.section("driveline"));
@@ -696,14 +696,14 @@ impl SolverParams {
 /// Collects the first validation failure.
 #[derive(Default)]
 struct Check {
-    error: Option<ParameterProblem>,
+    error: Option<FileProblem>,
 }
 
 impl Check {
     /// Records `key = value: expected …` unless an earlier check failed.
     fn fail(&mut self, key: &str, value: impl std::fmt::Display, expected: &str) {
         if self.error.is_none() {
-            self.error = Some(ParameterProblem::Invalid {
+            self.error = Some(FileProblem::Invalid {
                 key: key.to_string(),
                 value: value.to_string(),
                 expected: expected.to_string(),
@@ -716,7 +716,7 @@ impl Check {
         Section { check: self, table }
     }
 
-    fn finish(self) -> Result<(), ParameterProblem> {
+    fn finish(self) -> Result<(), FileProblem> {
         self.error.map_or(Ok(()), Err)
     }
 }
