@@ -20,6 +20,18 @@ pub(crate) struct Grid {
     pub n_states: usize,
     corners: Vec<usize>,
     clamp: bool,
+    /// Scalar copies of the first two continuous dims (the 2-D fast path).
+    plane: [Dim; 2],
+}
+
+/// One continuous dimension's indexing data, by value (no indirection).
+#[derive(Debug, Clone, Copy, Default)]
+struct Dim {
+    min: f64,
+    inv_step: f64,
+    last: f64,
+    n: usize,
+    stride: usize,
 }
 
 /// Per-worker scratch buffers (allocated once per chunk, not per state).
@@ -53,7 +65,18 @@ impl Grid {
                     .sum()
             })
             .collect();
+        let dim = |j: usize| {
+            c.get(j).map_or(Dim::default(), |a| Dim {
+                min: a.min(),
+                inv_step: 1.0 / a.step(),
+                last: (n[j] - 1) as f64,
+                n: n[j],
+                stride: cstride[j],
+            })
+        };
+        let plane = [dim(0), dim(1)];
         Some(Self {
+            plane,
             dc: n.len(),
             dd: dn.len(),
             min: c.iter().map(|a| a.min()).collect(),
@@ -98,7 +121,12 @@ impl Grid {
     #[inline(always)]
     pub fn position(&self, j: usize, x: f64) -> Option<f64> {
         let t = (x - self.min[j]) * self.inv_step[j];
-        let last = (self.n[j] - 1) as f64;
+        self.position_of(t, (self.n[j] - 1) as f64)
+    }
+
+    /// [`Grid::position`] from the position `t` in steps and the last node.
+    #[inline(always)]
+    fn position_of(&self, t: f64, last: f64) -> Option<f64> {
         if t >= 0.0 && t <= last {
             Some(t)
         } else if t < 0.0 && (t >= -SNAP || (self.clamp && t > f64::NEG_INFINITY)) {
@@ -134,6 +162,12 @@ impl Grid {
     #[inline(always)]
     fn cell(&self, j: usize, x: f64) -> Option<(usize, f64)> {
         let t = self.position(j, x)?;
+        Self::cell_of(t, self.n[j])
+    }
+
+    /// [`Grid::cell`] from a position `t` in steps on an axis of `n` nodes.
+    #[inline(always)]
+    fn cell_of(t: f64, n: usize) -> Option<(usize, f64)> {
         // t >= 0, so truncation is floor (and avoids a libm call).
         let mut i = t as usize;
         let mut f = t - i as f64;
@@ -143,11 +177,29 @@ impl Grid {
             i += 1;
             f = 0.0;
         }
-        if i + 1 >= self.n[j] {
-            i = self.n[j] - 2;
+        if i + 1 >= n {
+            i = n - 2;
             f = 1.0;
         }
         Some((i, f))
+    }
+
+    /// [`Grid::locate`] for exactly two continuous dims, with the scalar
+    /// copies of their data: the lower corner and the two upper weights.
+    #[inline(always)]
+    fn locate2(&self, x: &[f64], d: &[u32]) -> Option<(usize, f64, f64)> {
+        let mut base = 0usize;
+        for ((&dj, &n), &stride) in d.iter().zip(&self.dn).zip(&self.dstride) {
+            if dj as usize >= n {
+                return None;
+            }
+            base += dj as usize * stride;
+        }
+        base *= self.n_cont;
+        let [a, b] = &self.plane;
+        let (i0, f0) = Self::cell_of(self.position_of((x[0] - a.min) * a.inv_step, a.last)?, a.n)?;
+        let (i1, f1) = Self::cell_of(self.position_of((x[1] - b.min) * b.inv_step, b.last)?, b.n)?;
+        Some((base + i0 * a.stride + i1 * b.stride, f0, f1))
     }
 
     /// Multilinear interpolation of `a` at a located point. Corners of zero
@@ -251,6 +303,29 @@ impl Lookup<'_> {
                 }
                 Lookup::Penalty { v } | Lookup::Line { v, .. } => Some((-1.0, lerp(v))),
             };
+        }
+        if g.dc == 2 {
+            // Two continuous dims (the HEV's T and soc): the corner weights
+            // and sums of the general path below, written out (same
+            // products, same order of summation, zero weights skipped).
+            let (base, w0, w1) = g.locate2(x, d)?;
+            let (s0, s1) = (g.plane[0].stride, g.plane[1].stride);
+            let cw = [
+                (1.0 - w0) * (1.0 - w1),
+                w0 * (1.0 - w1),
+                (1.0 - w0) * w1,
+                w0 * w1,
+            ];
+            let offs = [0, s0, s1, s0 + s1];
+            let sum = |a: &[f64]| {
+                let mut acc = 0.0;
+                for c in 0..4 {
+                    let term = cw[c] * a[base + offs[c]];
+                    acc += if cw[c] != 0.0 { term } else { 0.0 };
+                }
+                acc
+            };
+            return self.combine(sum);
         }
         let base = g.locate(x, d, w)?;
         if g.dc <= 4 {

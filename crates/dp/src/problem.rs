@@ -67,6 +67,16 @@ pub trait Problem: Sync {
         Self::StageData::default()
     }
 
+    /// Called once per stage of the forward pass, which asks for the
+    /// transitions of one state per stage (usually off the grid). Default:
+    /// [`prepare_stage`](Self::prepare_stage). A problem whose stage data
+    /// are mostly tables for grid points can leave them out here, as long
+    /// as [`transitions`](Self::transitions) gives the same transitions
+    /// with either.
+    fn prepare_forward_stage(&self, stage: usize) -> Self::StageData {
+        self.prepare_stage(stage)
+    }
+
     /// Pushes every admissible transition from `state` at `stage` into `sink`.
     fn transitions<S: TransitionSink>(
         &self,

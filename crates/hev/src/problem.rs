@@ -23,19 +23,41 @@ pub(crate) const SOC: usize = 1;
 pub struct FlowStage {
     /// `options[gear * 2 + on]`.
     options: Vec<Vec<FlowOption>>,
-    /// ICE part per option and temperature grid index (`ice[slot * nT + i]`);
-    /// NaN fuel when infeasible. `slot` is the option's position across all lists.
-    ice: Vec<IcePart>,
-    /// EM1 soc rate blocks: per soc index for a running engine, per
-    /// (temperature, soc) index for a dragged one (its drag depends on T).
-    em: Vec<f64>,
-    /// Start of each option's block in `em` (`u32::MAX`: stopped engine).
-    em_index: Vec<u32>,
-    /// Offset of each options list in the flattened tables.
+    /// What an option does at a temperature grid index, for grid points:
+    /// list by list, temperature by temperature, option by option (the
+    /// options of one state are contiguous), from `offsets[slot] * nT`.
+    /// Empty in the forward pass.
+    rows: Vec<OptionRow>,
+    /// EM1 soc rates (1/s) per soc index, in rows that [`OptionRow::em1_row`]
+    /// points to (one per option for a running engine, one per option and
+    /// temperature for a dragged one: its drag depends on T).
+    em1: Vec<f64>,
+    /// Offset of each options list in the flattened options.
     offsets: Vec<usize>,
-    /// EM2 soc rate per (EM2 force index, soc index).
+    /// EM2 soc rate (1/s) per (EM2 force index, soc index).
     em2: Vec<f64>,
 }
+
+/// One option at one temperature grid index: the state-separable parts of
+/// its transition.
+#[derive(Clone, Copy, Debug)]
+struct OptionRow {
+    /// `c1 · fuel · h`: the fuel part of the stage cost; NaN when the
+    /// engine cannot do it at this temperature.
+    fuel_cost: f64,
+    /// Next coolant temperature, °C (clamped to the grid).
+    next_temp_c: f64,
+    /// Soc rate of the auxiliary load, 1/s.
+    aux_soc_rate: f64,
+    /// Start of the EM1 row in [`FlowStage::em1`]; [`DIRECT`] for an option
+    /// evaluated on the maps (a stopped engine: no EM1, aux from soc).
+    em1_row: u32,
+    /// Start of the EM2 row in [`FlowStage::em2`].
+    em2_row: u32,
+}
+
+/// [`OptionRow::em1_row`] of options evaluated directly.
+const DIRECT: u32 = u32::MAX;
 
 /// The HEV energy-management problem of the paper (eqs. 5–10) for one case:
 /// a QS model, the cycle's demand, the criterion and the DP settings.
@@ -205,27 +227,17 @@ impl<'m, M: PowertrainMaps> HevProblem<'m, M> {
 
     /// The EM1 soc rate table block of one option.
     fn em1_block(&self, point: &capsimo_qsmodel::OperatingPoint, ice: &[IcePart]) -> Vec<f64> {
-        let em1 = |tau_ice: f64, s: f64| {
-            self.qs
-                .em1_part(point, tau_ice, s)
-                .map_or(f64::NAN, |r| r.soc_rate)
-        };
         if point.engine_running() {
             // Running engine: τ_EM1 does not depend on T.
-            self.socs
-                .iter()
-                .map(|&s| em1(point.tau_ice_nm, s))
-                .collect()
+            self.qs.em1_soc_rates(point, point.tau_ice_nm, &self.socs)
         } else if point.omega_s_rad_s > 0.0 {
             // Dragged engine: τ_EM1 = τ_s − drag(ω, T) depends on T and soc.
             let mut block = Vec::with_capacity(self.temps.len() * self.socs.len());
             for row in ice {
-                for &s in &self.socs {
-                    block.push(if row.feasible() {
-                        em1(row.tau_ice_nm, s)
-                    } else {
-                        f64::NAN
-                    });
+                if row.feasible() {
+                    block.extend(self.qs.em1_soc_rates(point, row.tau_ice_nm, &self.socs));
+                } else {
+                    block.extend(self.socs.iter().map(|_| f64::NAN));
                 }
             }
             block
@@ -234,8 +246,17 @@ impl<'m, M: PowertrainMaps> HevProblem<'m, M> {
         }
     }
 
-    fn flow_stage(&self, k: usize) -> FlowStage {
+    /// The data of flow stage `k`: its options, and with `tables` the
+    /// per-option tables for grid points (the backward pass; the forward
+    /// pass evaluates its off-grid states directly).
+    fn flow_stage(&self, k: usize, tables: bool) -> FlowStage {
         let StageOptions { lists, em2_forces } = self.options(k);
+        if !tables {
+            return FlowStage {
+                options: lists,
+                ..FlowStage::default()
+            };
+        }
         let mut offsets = Vec::with_capacity(lists.len() + 1);
         let mut total = 0;
         for list in &lists {
@@ -257,20 +278,44 @@ impl<'m, M: PowertrainMaps> HevProblem<'m, M> {
                 (ice, em)
             })
             .collect();
-        let mut ice = Vec::with_capacity(total * self.temps.len());
-        let mut em = Vec::new();
-        let mut em_index = Vec::with_capacity(total);
-        for (rows, block) in parts {
-            ice.extend(rows);
-            em_index.push(if block.is_empty() {
-                u32::MAX
-            } else {
-                em.len() as u32
-            });
-            em.extend(block);
+        let (n_temps, n_socs) = (self.temps.len(), self.socs.len());
+        let h = self.demand.h_s;
+        let mut em1 = Vec::new();
+        let mut em1_start = Vec::with_capacity(total);
+        for (_, block) in &parts {
+            em1_start.push(em1.len());
+            em1.extend_from_slice(block);
+        }
+        let mut rows = Vec::with_capacity(total * n_temps);
+        for (slot, list) in lists.iter().enumerate() {
+            for (i, &temp) in self.temps.iter().enumerate() {
+                for (n, o) in list.iter().enumerate() {
+                    let flat = offsets[slot] + n;
+                    let (ice, block) = (&parts[flat].0[i], &parts[flat].1);
+                    let em1_row = if o.point.omega_s_rad_s <= 0.0 {
+                        DIRECT
+                    } else if o.point.engine_running() || block.is_empty() {
+                        em1_start[flat] as u32
+                    } else {
+                        (em1_start[flat] + i * n_socs) as u32
+                    };
+                    let usable = ice.fuel_kg_s.is_finite() && ice.coolant_rate_k_s.is_finite();
+                    rows.push(OptionRow {
+                        fuel_cost: if usable {
+                            self.criterion.c1_fuel_per_kg * ice.fuel_kg_s * h
+                        } else {
+                            f64::NAN
+                        },
+                        next_temp_c: self.next_temp_c(temp, ice.coolant_rate_k_s),
+                        aux_soc_rate: ice.aux_soc_rate,
+                        em1_row,
+                        em2_row: (usize::from(o.em2_index) * n_socs) as u32,
+                    });
+                }
+            }
         }
         let v = self.demand.v_mps[k];
-        let mut em2 = Vec::with_capacity(em2_forces.len() * self.socs.len());
+        let mut em2 = Vec::with_capacity(em2_forces.len() * n_socs);
         for &f in &em2_forces {
             for &s in &self.socs {
                 em2.push(self.qs.em2_soc_rate(v, f, s).unwrap_or(f64::NAN));
@@ -278,12 +323,19 @@ impl<'m, M: PowertrainMaps> HevProblem<'m, M> {
         }
         FlowStage {
             options: lists,
-            ice,
-            em,
-            em_index,
+            rows,
+            em1,
             offsets,
             em2,
         }
+    }
+
+    /// The next coolant temperature (°C) from `temp_c` at `rate_k_s` (K/s).
+    /// The coolant grid spans the temperatures that matter; beyond its ends
+    /// the thermostat (top) or the ambient (bottom) holds T, so clamp.
+    fn next_temp_c(&self, temp_c: f64, rate_k_s: f64) -> f64 {
+        (temp_c + rate_k_s * self.demand.h_s)
+            .clamp(self.settings.coolant_min_c, self.settings.coolant_max_c)
     }
 
     /// Switch stage: choose the gear (at most 6 down, 2 up) and engine state
@@ -318,56 +370,66 @@ impl<'m, M: PowertrainMaps> HevProblem<'m, M> {
         let list = &data.options[slot];
         let (temp, soc) = (x[TEMP], x[SOC]);
         let h = self.demand.h_s;
-        let c = &self.criterion;
-        let penalty = c.soc_window_penalty(soc) * h;
-        let grid = if self.use_tables {
-            state.grid_index()
-        } else {
-            None
+        let penalty = self.criterion.soc_window_penalty(soc) * h;
+        match state.grid_index() {
+            Some(idx) if self.use_tables && !data.rows.is_empty() => {
+                // A grid point: the stage's tables.
+                let (i, j) = (idx[TEMP], idx[SOC]);
+                let start = data.offsets[slot] * self.temps.len() + i * list.len();
+                let rows = &data.rows[start..start + list.len()];
+                for (o, row) in list.iter().zip(rows) {
+                    if row.em1_row == DIRECT {
+                        self.direct_transition(k, o, temp, soc, penalty, d, sink);
+                        continue;
+                    }
+                    let soc_rate = row.aux_soc_rate
+                        + data.em1[row.em1_row as usize + j]
+                        + data.em2[row.em2_row as usize + j];
+                    if !(row.fuel_cost.is_finite() && soc_rate.is_finite()) {
+                        continue;
+                    }
+                    let next = [row.next_temp_c, soc + soc_rate * h];
+                    sink.push(o.id, &next, d, row.fuel_cost + penalty);
+                }
+            }
+            _ => {
+                for o in list {
+                    self.direct_transition(k, o, temp, soc, penalty, d, sink);
+                }
+            }
+        }
+    }
+
+    /// The transition of option `o` from (`temp` °C, `soc`) evaluated on the
+    /// maps (off the grid, or an option without tables).
+    #[allow(clippy::too_many_arguments)]
+    fn direct_transition<S: TransitionSink>(
+        &self,
+        k: usize,
+        o: &FlowOption,
+        temp: f64,
+        soc: f64,
+        penalty: f64,
+        d: &[u32],
+        sink: &mut S,
+    ) {
+        let Some(sample) = self.demand.sample(k) else {
+            return;
         };
-        let sample = self.demand.sample(k);
         let qs_state = QsState {
             coolant_temp_c: temp,
             soc,
         };
-        let mut next = [0.0; 2];
-        for (n, o) in list.iter().enumerate() {
-            let (fuel, coolant, soc_rate) = match grid {
-                Some(idx) if o.point.omega_s_rad_s > 0.0 => {
-                    let (i, j) = (idx[TEMP], idx[SOC]);
-                    let flat = data.offsets[slot] + n;
-                    let ice = data.ice[flat * self.temps.len() + i];
-                    let start = data.em_index[flat] as usize;
-                    let em1 = if o.point.engine_running() {
-                        data.em[start + j]
-                    } else {
-                        data.em[start + i * self.socs.len() + j]
-                    };
-                    let em2 = data.em2[usize::from(o.em2_index) * self.socs.len() + j];
-                    (
-                        ice.fuel_kg_s,
-                        ice.coolant_rate_k_s,
-                        ice.aux_soc_rate + em1 + em2,
-                    )
-                }
-                _ => match sample
-                    .as_ref()
-                    .and_then(|sd| self.qs.result(sd, &o.point, &qs_state))
-                {
-                    Some(f) => (f.fuel_kg_s, f.coolant_rate_k_s, f.soc_rate_per_s),
-                    None => continue,
-                },
-            };
-            if !(fuel.is_finite() && soc_rate.is_finite() && coolant.is_finite()) {
-                continue;
-            }
-            // The coolant grid spans the temperatures that matter; beyond its ends
-            // the thermostat (top) or the ambient (bottom) holds T, so clamp.
-            next[TEMP] = (temp + coolant * h)
-                .clamp(self.settings.coolant_min_c, self.settings.coolant_max_c);
-            next[SOC] = soc + soc_rate * h;
-            sink.push(o.id, &next, d, c.c1_fuel_per_kg * fuel * h + penalty);
+        let Some(f) = self.qs.result(&sample, &o.point, &qs_state) else {
+            return;
+        };
+        let (fuel, coolant, soc_rate) = (f.fuel_kg_s, f.coolant_rate_k_s, f.soc_rate_per_s);
+        if !(fuel.is_finite() && soc_rate.is_finite() && coolant.is_finite()) {
+            return;
         }
+        let h = self.demand.h_s;
+        let next = [self.next_temp_c(temp, coolant), soc + soc_rate * h];
+        sink.push(o.id, &next, d, self.criterion.c1_fuel_per_kg * fuel * h + penalty);
     }
 }
 
@@ -386,7 +448,14 @@ impl<M: PowertrainMaps> Problem for HevProblem<'_, M> {
         if stage % 2 == 0 {
             return FlowStage::default();
         }
-        self.flow_stage(stage / 2)
+        self.flow_stage(stage / 2, true)
+    }
+
+    fn prepare_forward_stage(&self, stage: usize) -> FlowStage {
+        if stage % 2 == 0 {
+            return FlowStage::default();
+        }
+        self.flow_stage(stage / 2, false)
     }
 
     fn transitions<S: TransitionSink>(

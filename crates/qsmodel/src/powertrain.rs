@@ -31,6 +31,15 @@ pub trait PowertrainMaps: Sync {
     /// EM1 torque range at ω (rad/s) and soc (1), N·m (most regenerative,
     /// most motoring).
     fn em1_torque_bounds(&self, omega_rad_s: f64, soc: f64) -> Option<(f64, f64)>;
+    /// The socs (1, ascending) between which [`em1`](Self::em1) and
+    /// [`em1_torque_bounds`](Self::em1_torque_bounds) are linear in soc at
+    /// fixed speed and torque (the nodes of a gridded map's soc axis), so
+    /// that a row of socs can be interpolated from these nodes exactly (up
+    /// to rounding). `None` (the default): no such structure, evaluate every
+    /// soc.
+    fn em1_soc_nodes(&self) -> Option<Vec<f64>> {
+        None
+    }
     /// `f_trn`: shaft speed (rad/s) and torque (N·m) that give the force
     /// `F_trn` (N) at the wheels at speed v (m/s) in gear γ ≥ 1.
     fn trn(&self, gear: u8, v_mps: f64, force_n: f64) -> Option<(f64, f64)>;
@@ -112,6 +121,14 @@ impl PowertrainMaps for MapSet {
             self.em1.eval(w1, torque_nm, soc)?,
         );
         Some(r0 + (omega_rad_s.max(0.0) - w0) / (w1 - w0) * (r1 - r0))
+    }
+
+    // Trilinear in (ω, soc, τ): at fixed ω and τ linear in soc between the
+    // soc nodes (also below the lowest speed, a linear blend of two speeds),
+    // constant beyond them (clamped).
+    fn em1_soc_nodes(&self) -> Option<Vec<f64>> {
+        let axis = &self.em1.map().axes()[1];
+        Some((0..axis.len()).map(|i| axis.node(i)).collect())
     }
 
     #[inline]

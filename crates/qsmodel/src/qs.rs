@@ -401,6 +401,52 @@ impl<'m, M: PowertrainMaps + ?Sized> QsModel<'m, M> {
             })
     }
 
+    /// EM1's soc rate (1/s; NaN where infeasible) of an operating point with
+    /// engine torque `tau_ice_nm` (N·m) at each of `socs` (1): the same as
+    /// [`QsModel::em1_part`] soc by soc, but where the maps are piecewise
+    /// linear in soc ([`PowertrainMaps::em1_soc_nodes`]) it evaluates the
+    /// nodes only and interpolates between two nodes that are both feasible
+    /// with EM1 at the requested torque — then every soc between them is too,
+    /// since the torque bounds are linear there. Other socs are evaluated
+    /// directly. Equal to the soc-by-soc evaluation up to rounding.
+    pub fn em1_soc_rates(&self, point: &OperatingPoint, tau_ice_nm: f64, socs: &[f64]) -> Vec<f64> {
+        let direct = |s: f64| {
+            self.em1_part(point, tau_ice_nm, s)
+                .map_or(f64::NAN, |r| r.soc_rate)
+        };
+        let nodes = match self.maps.em1_soc_nodes() {
+            Some(nodes) if nodes.len() >= 2 && point.shaft_turning() => nodes,
+            _ => return socs.iter().map(|&s| direct(s)).collect(),
+        };
+        // Node rates where EM1 delivers the requested torque itself (not
+        // the dragged-braking branch, whose torque depends on soc).
+        let want = point.tau_s_nm - tau_ice_nm;
+        let at_nodes: Vec<Option<f64>> = nodes
+            .iter()
+            .map(|&s| {
+                self.em1_part(point, tau_ice_nm, s)
+                    .filter(|r| r.tau_em1_nm == want)
+                    .map(|r| r.soc_rate)
+            })
+            .collect();
+        let last = nodes.len() - 1;
+        socs.iter()
+            .map(|&s| {
+                if !(s >= nodes[0] && s <= nodes[last]) {
+                    return direct(s);
+                }
+                let i = nodes[..last].partition_point(|&n| n <= s).saturating_sub(1);
+                match (at_nodes[i], at_nodes[i + 1]) {
+                    (Some(a), Some(b)) => {
+                        let f = (s - nodes[i]) / (nodes[i + 1] - nodes[i]);
+                        (1.0 - f) * a + f * b
+                    }
+                    _ => direct(s),
+                }
+            })
+            .collect()
+    }
+
     /// EM2's soc rate (1/s) giving `f_em2_n` (N) at `v_mps` (m/s) and `soc`:
     /// 0 for a zero force or without EM2.
     pub fn em2_soc_rate(&self, v_mps: f64, f_em2_n: f64, soc: f64) -> Option<f64> {

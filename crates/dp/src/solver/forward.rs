@@ -84,7 +84,7 @@ impl ValueFunction {
         };
         let mut cur = initial.clone();
         for k in 0..n {
-            let data = problem.prepare_stage(k);
+            let data = problem.prepare_forward_stage(k);
             let state = cur.as_state();
             let replay = match self.settings.forward {
                 ForwardMode::Policy => self.replay(problem, k, &data, &cur, &mut w),
