@@ -2,6 +2,7 @@
 //! → results (paper Fig. 1).
 
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use capsimo_hev::{Criterion, HevError, HevProblem, solver};
@@ -100,37 +101,73 @@ pub fn run_study_with(
 
 /// The DP of every (plant, case), several at once where memory allows (each
 /// also runs in parallel inside); results in study order, the first error
-/// in study order.
+/// in study order. Cases of a plant whose criteria need the same backward
+/// pass (they differ only in the initial state) share one value function.
 fn solve_cases(
     study: &Study,
     plants: &[PlantResults],
     observer: &dyn RunObserver,
 ) -> Result<Vec<CaseResult>, Error> {
     let f = &study.file;
-    let jobs: Vec<(usize, &Case)> = (0..plants.len())
-        .flat_map(|p| f.cases.iter().map(move |c| (p, c)))
-        .collect();
+    let groups = backward_groups(study, plants.len());
     let gears = plants.iter().map(|p| p.info.gears).max().unwrap_or(1);
     let has_em2 = plants.iter().any(|p| p.info.has_em2);
     let samples = plants.first().map_or(0, |p| p.demand.demand.len());
-    let lanes = parallel_cases(study, samples, gears, has_em2, jobs.len())?;
-    // Lane `l` solves jobs l, l + lanes, … one after another.
+    let lanes = parallel_cases(study, samples, gears, has_em2, groups.len())?;
+    // Each lane takes the next group as it gets free (groups differ in cost).
+    let next = AtomicUsize::new(0);
     let mut solved: Vec<(usize, Result<CaseResult, Error>)> = (0..lanes)
         .into_par_iter()
-        .flat_map_iter(|lane| {
-            jobs.iter()
-                .enumerate()
-                .skip(lane)
-                .step_by(lanes)
-                .map(|(j, &(p, case))| {
-                    let plant = &plants[p];
-                    observer.stage("dp", &format!("{} / {}", plant.name, case.name));
-                    (j, solve_case(study, plant, case, observer))
-                })
+        .flat_map_iter(|_| {
+            let mut done = Vec::new();
+            loop {
+                let g = next.fetch_add(1, Ordering::Relaxed);
+                let Some(group) = groups.get(g) else {
+                    break done;
+                };
+                let plant = &plants[group.plant];
+                let cases: Vec<&Case> = group.cases.iter().map(|&c| &f.cases[c]).collect();
+                let results = solve_group(study, plant, &cases, observer);
+                let jobs = group.cases.iter().map(|&c| group.plant * f.cases.len() + c);
+                done.extend(jobs.zip(results));
+            }
         })
         .collect();
     solved.sort_by_key(|(j, _)| *j);
     solved.into_iter().map(|(_, r)| r).collect()
+}
+
+/// The cases of one plant that one backward pass serves (indices into the
+/// study's cases, in study order).
+struct BackwardGroup {
+    plant: usize,
+    cases: Vec<usize>,
+}
+
+/// Groups every plant's cases by the backward pass they need
+/// ([`Criterion::same_backward`]), in study order.
+fn backward_groups(study: &Study, plants: usize) -> Vec<BackwardGroup> {
+    let f = &study.file;
+    let mut groups = Vec::new();
+    for plant in 0..plants {
+        let first = groups.len();
+        for (c, case) in f.cases.iter().enumerate() {
+            let criterion = case.criterion(&f.criterion);
+            let shared = groups[first..].iter_mut().find(|g: &&mut BackwardGroup| {
+                f.cases[g.cases[0]]
+                    .criterion(&f.criterion)
+                    .same_backward(&criterion)
+            });
+            match shared {
+                Some(g) => g.cases.push(c),
+                None => groups.push(BackwardGroup {
+                    plant,
+                    cases: vec![c],
+                }),
+            }
+        }
+    }
+    groups
 }
 
 /// The replays of every case, one after another, since a plant factory may
@@ -164,27 +201,22 @@ fn verify_cases(
     Ok(())
 }
 
-/// Solves the DP of one (plant, case) and decodes its trajectory.
-fn solve_case(
+/// Solves the DP of one plant's cases that share a backward pass: one
+/// backward pass, then one forward pass per case; a result per case. The
+/// first case's DP wall includes the backward pass, the others' only their
+/// forward pass (and name the first in `dp_backward_from`).
+fn solve_group(
     study: &Study,
     plant: &PlantResults,
-    case: &Case,
+    cases: &[&Case],
     observer: &dyn RunObserver,
-) -> Result<CaseResult, Error> {
+) -> Vec<Result<CaseResult, Error>> {
     let f = &study.file;
-    let criterion = case.criterion(&f.criterion);
-    let problem = HevProblem::new(&plant.maps, plant.demand.demand.clone(), criterion, f.dp)?;
-    let solver = solver(&f.dp)?;
-    let memory = solver.estimate_memory(&problem);
-    let start = Instant::now();
-    let mut progress = DpProgress {
-        observer,
-        plant: &plant.name,
-        case: &case.name,
-        every: 1,
-    };
-    let fail = |e: capsimo_dp::DpError| {
-        let hint = infeasible_hint(&e, study, &criterion, problem.demand().h_s);
+    let first = cases[0];
+    observer.stage("dp", &format!("{} / {}", plant.name, first.name));
+    let criterion = first.criterion(&f.criterion);
+    let fail = |case: &Case, e: capsimo_dp::DpError| {
+        let hint = infeasible_hint(&e, study, &criterion, plant.demand.demand.h_s);
         Error::from(CaseError {
             plant: plant.name.clone(),
             case: case.name.clone(),
@@ -192,19 +224,68 @@ fn solve_case(
             hint,
         })
     };
-    let value = problem.backward(&solver, &mut progress).map_err(fail)?;
-    let optimum = problem.optimum(&value, case.t0_c).map_err(|e| match e {
-        HevError::Dp(e) => fail(e),
-        other => Error::Internal {
-            message: other.to_string(),
-        },
-    })?;
-    let dp_wall_s = start.elapsed().as_secs_f64();
-    observer.dp_done(&plant.name, &case.name, dp_wall_s);
+    let made = HevProblem::new(&plant.maps, plant.demand.demand.clone(), criterion, f.dp)
+        .and_then(|p| Ok((p, solver(&f.dp)?)));
+    let problem = match made {
+        Ok(p) => p,
+        Err(e) => return cases.iter().map(|_| Err(Error::from(e.clone()))).collect(),
+    };
+    let (problem, solver) = problem;
+    let start = Instant::now();
+    let mut progress = DpProgress {
+        observer,
+        plant: &plant.name,
+        case: &first.name,
+        every: 1,
+    };
+    let value = match problem.backward(&solver, &mut progress) {
+        Ok(v) => v,
+        Err(e) => {
+            return cases.iter().map(|case| Err(fail(case, e.clone()))).collect();
+        }
+    };
+    let mut clock = start;
+    cases
+        .iter()
+        .enumerate()
+        .map(|(n, case)| {
+            if n > 0 {
+                observer.stage("dp", &format!("{} / {}", plant.name, case.name));
+                clock = Instant::now();
+            }
+            let soc0 = case.criterion(&f.criterion).soc0;
+            let optimum = problem
+                .optimum_from(&value, case.t0_c, soc0)
+                .map_err(|e| match e {
+                    HevError::Dp(e) => fail(case, e),
+                    other => Error::Internal {
+                        message: other.to_string(),
+                    },
+                })?;
+            let dp_wall_s = clock.elapsed().as_secs_f64();
+            observer.dp_done(&plant.name, &case.name, dp_wall_s);
+            let backward_from = (n > 0).then(|| first.name.clone());
+            Ok(case_result(&problem, &solver, &value, plant, case, optimum, dp_wall_s, backward_from))
+        })
+        .collect()
+}
+
+/// The result of one case from its optimum.
+#[allow(clippy::too_many_arguments)]
+fn case_result<M: capsimo_qsmodel::PowertrainMaps>(
+    problem: &HevProblem<'_, M>,
+    solver: &capsimo_dp::Solver,
+    value: &capsimo_dp::ValueFunction,
+    plant: &PlantResults,
+    case: &Case,
+    optimum: capsimo_hev::Optimum,
+    dp_wall_s: f64,
+    dp_backward_from: Option<String>,
+) -> CaseResult {
     let trajectory = optimum.trajectory;
     let demand = problem.demand();
     let fuel_g = trajectory.fuel_g(demand.h_s);
-    Ok(CaseResult {
+    CaseResult {
         plant: plant.name.clone(),
         case: case.name.clone(),
         t0_c: case.t0_c,
@@ -215,17 +296,18 @@ fn solve_case(
             demand.distance_m(),
         ),
         normalized: f64::NAN,
-        soc_final: *trajectory.soc.last().unwrap_or(&criterion.soc0),
+        soc_final: *trajectory.soc.last().unwrap_or(&problem.criterion().soc0),
         engine_starts: trajectory.engine_starts(),
         gear_shifts: trajectory.gear_shifts(),
         cost: optimum.cost,
         soc_value_g: optimum.soc_value_g,
         verify: Replay::default(),
         dp_wall_s,
-        dp_memory_bytes: memory.bytes,
+        dp_backward_from,
+        dp_memory_bytes: solver.estimate_memory(problem).bytes,
         dp_evaluations_per_s: value.stats().evaluations_per_second(),
         trajectory,
-    })
+    }
 }
 
 /// Says what an infeasible DP means for the study: the sample and time of

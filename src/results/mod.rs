@@ -21,7 +21,8 @@
 //! /cases/<plant>/<case>      attrs t0_c [degC], fuel_g [g], fuel_l_per_100km [L/100km],
 //!                                  normalized [1], soc_final [1], engine_starts, gear_shifts,
 //!                                  cost, dp_wall_s [s], dp_memory_bytes [B],
-//!                                  dp_evaluations_per_s [1/s],
+//!                                  dp_evaluations_per_s [1/s], dp_backward_from (the
+//!                                  case whose value function was reused; absent if none),
 //!                                  verify_fuel_g [g], verify_discrepancy_pct [%],
 //!                                  verify_soc_final [1], verify_split_forced,
 //!                                  verify_max_speed_error_kmh [km/h],
@@ -155,8 +156,14 @@ pub struct CaseResult {
     pub soc_value_g: f64,
     /// Replay of the optimal control in the dynamic plant.
     pub verify: Replay,
-    /// DP wall time, s.
+    /// DP wall time, s: the backward and forward pass, or only the forward
+    /// pass when the value function came from another case
+    /// ([`CaseResult::dp_backward_from`]).
     pub dp_wall_s: f64,
+    /// The case of the same plant whose backward pass (value function) this
+    /// case reused, its criterion needing the same one; `None` when it ran
+    /// its own.
+    pub dp_backward_from: Option<String>,
     /// DP memory estimate, bytes.
     pub dp_memory_bytes: u64,
     /// State-control evaluations per second of the backward pass, 1/s.

@@ -178,6 +178,7 @@ fn read_case(g: &hdf5::Group, plant: &str, case: String) -> hdf5::Result<CaseRes
             trace,
         },
         dp_wall_s: read_attr(g, "dp_wall_s")?,
+        dp_backward_from: read_str_attr(g, "dp_backward_from").ok(),
         dp_memory_bytes: read_attr(g, "dp_memory_bytes")?,
         dp_evaluations_per_s: f_or_nan(g, "dp_evaluations_per_s"),
         trajectory: read_trajectory(g)?,

@@ -32,6 +32,7 @@ pub fn case_json(c: &CaseResult) -> Value {
             "split_forced": c.verify.split_forced,
         },
         "dp_wall_s": c.dp_wall_s,
+        "dp_backward_from": c.dp_backward_from,
         "dp_memory_bytes": c.dp_memory_bytes,
         "dp_evaluations_per_s": c.dp_evaluations_per_s,
     })

@@ -108,6 +108,9 @@ fn write_case(g: &hdf5::Group, c: &CaseResult) -> hdf5::Result<()> {
     write_attr(g, "gear_shifts", c.gear_shifts as u64)?;
     write_attr(g, "dp_memory_bytes", c.dp_memory_bytes)?;
     write_attr(g, "verify_split_forced", u64::from(c.verify.split_forced))?;
+    if let Some(from) = &c.dp_backward_from {
+        write_str_attr(g, "dp_backward_from", from)?;
+    }
     let t = &c.trajectory;
     for (name, units, data) in t.real_series() {
         write_series(g, name, units, data)?;

@@ -305,27 +305,7 @@ impl Lookup<'_> {
             };
         }
         if g.dc == 2 {
-            // Two continuous dims (the HEV's T and soc): the corner weights
-            // and sums of the general path below, written out (same
-            // products, same order of summation, zero weights skipped).
-            let (base, w0, w1) = g.locate2(x, d)?;
-            let (s0, s1) = (g.plane[0].stride, g.plane[1].stride);
-            let cw = [
-                (1.0 - w0) * (1.0 - w1),
-                w0 * (1.0 - w1),
-                (1.0 - w0) * w1,
-                w0 * w1,
-            ];
-            let offs = [0, s0, s1, s0 + s1];
-            let sum = |a: &[f64]| {
-                let mut acc = 0.0;
-                for c in 0..4 {
-                    let term = cw[c] * a[base + offs[c]];
-                    acc += if cw[c] != 0.0 { term } else { 0.0 };
-                }
-                acc
-            };
-            return self.combine(sum);
+            return self.eval2(g, x, d);
         }
         let base = g.locate(x, d, w)?;
         if g.dc <= 4 {
@@ -346,6 +326,31 @@ impl Lookup<'_> {
         self.combine(|a: &[f64]| g.interp(base, w, a))
     }
 
+    /// [`Lookup::eval`] for two continuous dims (the HEV's T and soc): the
+    /// corner weights and sums of the general path, written out (the same
+    /// products in the same order of summation, zero weights skipped).
+    #[inline(always)]
+    fn eval2(&self, g: &Grid, x: &[f64], d: &[u32]) -> Option<(f64, f64)> {
+        let (base, w0, w1) = g.locate2(x, d)?;
+        let (s0, s1) = (g.plane[0].stride, g.plane[1].stride);
+        let cw = [
+            (1.0 - w0) * (1.0 - w1),
+            w0 * (1.0 - w1),
+            (1.0 - w0) * w1,
+            w0 * w1,
+        ];
+        let offs = [0, s0, s1, s0 + s1];
+        match *self {
+            Lookup::Level { v, l } => {
+                let lv = bilinear(l, base, &offs, &cw);
+                lv.is_finite().then(|| (lv, bilinear(v, base, &offs, &cw)))
+            }
+            Lookup::Penalty { v } | Lookup::Line { v, .. } => {
+                Some((-1.0, bilinear(v, base, &offs, &cw)))
+            }
+        }
+    }
+
     /// `(level, value)` from an interpolation of the stored arrays. An
     /// infinite level (a corner with no admissible control at all) makes the
     /// transition infeasible.
@@ -359,6 +364,19 @@ impl Lookup<'_> {
             Lookup::Penalty { v } | Lookup::Line { v, .. } => Some((-1.0, interp(v))),
         }
     }
+}
+
+/// `Σ cw[c] · a[base + offs[c]]` over the four corners of a cell, in corner
+/// order, without the corners of zero weight (an infinite value there must
+/// not leak).
+#[inline(always)]
+fn bilinear(a: &[f64], base: usize, offs: &[usize; 4], cw: &[f64; 4]) -> f64 {
+    let mut acc = 0.0;
+    for c in 0..4 {
+        let term = cw[c] * a[base + offs[c]];
+        acc += if cw[c] != 0.0 { term } else { 0.0 };
+    }
+    acc
 }
 
 /// Interpolation between grid points inside the band and the two lines.

@@ -44,6 +44,20 @@ impl Criterion {
         self.soc_final.unwrap_or(self.soc0)
     }
 
+    /// Whether a backward pass under `self` also serves `other`: every
+    /// term equal, and the same final target (the initial soc itself only
+    /// enters the forward pass). Cases that differ only in the initial
+    /// coolant temperature, or in soc0 with an explicit `soc_final`, share
+    /// one value function.
+    pub fn same_backward(&self, other: &Criterion) -> bool {
+        let target = |c: &Criterion| Criterion {
+            soc0: 0.0,
+            soc_final: Some(c.soc_target()),
+            ..*c
+        };
+        target(self) == target(other)
+    }
+
     /// The soc-window term of ψ, `c2·(max(soc − soc_max, 0) + max(soc_min − soc, 0))²`,
     /// per second.
     #[inline]

@@ -55,27 +55,39 @@ impl<M: PowertrainMaps> HevProblem<'_, M> {
         value: &ValueFunction,
         coolant_temp0_c: f64,
     ) -> Result<Optimum, HevError> {
-        let soc0 = self.criterion().soc0;
+        self.optimum_from(value, coolant_temp0_c, self.criterion().soc0)
+    }
+
+    /// The optimum from coolant temperature `coolant_temp0_c` (°C) and
+    /// `soc0` (1), neutral and engine off, on the value function of
+    /// [`HevProblem::backward`] — of this problem or of one whose criterion
+    /// has the [same backward pass](crate::Criterion::same_backward).
+    pub fn optimum_from(
+        &self,
+        value: &ValueFunction,
+        coolant_temp0_c: f64,
+        soc0: f64,
+    ) -> Result<Optimum, HevError> {
         let initial = Point::new(vec![coolant_temp0_c, soc0], vec![0, 0]);
         let dp = value.forward(self, &initial)?;
         Ok(Optimum {
             trajectory: self.trajectory(&dp)?,
             cost: dp.total_cost,
-            soc_value_g: self.soc_value_g(value, coolant_temp0_c),
+            soc_value_g: self.soc_value_g(value, coolant_temp0_c, soc0),
         })
     }
 
     /// The marginal value of charge at the initial state (see
     /// [`Optimum::soc_value_g`]): a central difference of the cost-to-go
     /// over one soc grid step, g of fuel per unit soc.
-    fn soc_value_g(&self, value: &ValueFunction, coolant_temp0_c: f64) -> f64 {
+    fn soc_value_g(&self, value: &ValueFunction, coolant_temp0_c: f64, soc0: f64) -> f64 {
         let c = self.criterion();
         if c.c1_fuel_per_kg <= 0.0 {
             return f64::NAN;
         }
         let step = self.settings().soc_step();
         let at = |soc: f64| value.value_at(0, &Point::new(vec![coolant_temp0_c, soc], vec![0, 0]));
-        match (at(c.soc0 - step), at(c.soc0 + step)) {
+        match (at(soc0 - step), at(soc0 + step)) {
             (Some(lo), Some(hi)) => (lo - hi) / (2.0 * step) / c.c1_fuel_per_kg * 1000.0,
             _ => f64::NAN,
         }

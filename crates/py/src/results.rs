@@ -260,10 +260,17 @@ impl PyCaseResult {
     fn cost(&self) -> f64 {
         self.get().cost
     }
-    /// DP wall time, s.
+    /// DP wall time, s: backward and forward pass, or only the forward pass
+    /// when the value function came from another case (`dp_backward_from`).
     #[getter]
     fn dp_wall_s(&self) -> f64 {
         self.get().dp_wall_s
+    }
+    /// The case of the same plant whose backward pass this case reused (its
+    /// criterion needs the same value function), or None.
+    #[getter]
+    fn dp_backward_from(&self) -> Option<String> {
+        self.get().dp_backward_from.clone()
     }
     /// Marginal value of charge from the DP, g of fuel per unit soc (NaN
     /// when unknown, e.g. for a results file without it).
