@@ -206,15 +206,21 @@ impl Grid {
     /// weight are never read, so an infinite value there does not leak.
     #[inline(always)]
     pub fn interp(&self, base: usize, w: &[f64], a: &[f64]) -> f64 {
+        self.interp_by(base, w, |i| a[i])
+    }
+
+    /// [`Grid::interp`] of the values `get(i)` of the grid points `i`.
+    #[inline(always)]
+    pub fn interp_by(&self, base: usize, w: &[f64], get: impl Fn(usize) -> f64) -> f64 {
         if self.dc == 1 {
             // The common case, unrolled.
             let f = w[0];
             return if f == 0.0 {
-                a[base]
+                get(base)
             } else if f == 1.0 {
-                a[base + 1]
+                get(base + 1)
             } else {
-                (1.0 - f) * a[base] + f * a[base + 1]
+                (1.0 - f) * get(base) + f * get(base + 1)
             };
         }
         let mut acc = 0.0;
@@ -224,7 +230,7 @@ impl Grid {
                 wt *= if c >> j & 1 == 1 { wj } else { 1.0 - wj };
             }
             if wt != 0.0 {
-                acc += wt * a[base + off];
+                acc += wt * get(base + off);
             }
         }
         acc
@@ -273,9 +279,24 @@ pub(crate) struct LineNodes {
 /// The cost-to-go of stage `k+1` as seen from stage `k`.
 #[derive(Debug, Clone, Copy)]
 pub(crate) enum Lookup<'a> {
-    Penalty { v: &'a [f64] },
-    Level { v: &'a [f64], l: &'a [f64] },
-    Line { v: &'a [f64], nodes: LineNodes },
+    Penalty {
+        v: &'a [f64],
+    },
+    /// Cost-to-go and level set side by side (`[value, level]` per grid
+    /// point): a lookup needs both, and then reads one cache line, not two.
+    Level {
+        vl: &'a [[f64; 2]],
+    },
+    Line {
+        v: &'a [f64],
+        nodes: LineNodes,
+    },
+}
+
+/// The `[value, level]` pairs of one stage (see [`Lookup::Level`]).
+pub(crate) fn level_pairs(v: &[f64], l: &[f64], out: &mut Vec<[f64; 2]>) {
+    out.clear();
+    out.extend(v.iter().zip(l).map(|(&v, &l)| [v, l]));
 }
 
 impl Lookup<'_> {
@@ -289,94 +310,127 @@ impl Lookup<'_> {
                 return line_eval(g, x[0], v, nodes).map(|val| (-1.0, val));
             }
             let (i, f) = g.cell(0, x[0])?;
-            let lerp = |a: &[f64]| {
-                if f == 0.0 {
-                    a[i]
-                } else {
-                    (1.0 - f) * a[i] + f * a[i + 1]
-                }
-            };
-            return match *self {
-                Lookup::Level { v, l } => {
-                    let lv = lerp(l);
-                    lv.is_finite().then(|| (lv, lerp(v)))
-                }
-                Lookup::Penalty { v } | Lookup::Line { v, .. } => Some((-1.0, lerp(v))),
-            };
+            return self.combine(&Lerp { i, f });
         }
         if g.dc == 2 {
-            return self.eval2(g, x, d);
+            // Two continuous dims (the HEV's T and soc): the corner weights
+            // and sums of the general path below, written out (the same
+            // products in the same order of summation).
+            let (base, w0, w1) = g.locate2(x, d)?;
+            let (s0, s1) = (g.plane[0].stride, g.plane[1].stride);
+            let cw = [
+                (1.0 - w0) * (1.0 - w1),
+                w0 * (1.0 - w1),
+                (1.0 - w0) * w1,
+                w0 * w1,
+            ];
+            let offs = [0, s0, s1, s0 + s1];
+            return self.combine(&Plane { base, cw, offs });
         }
         let base = g.locate(x, d, w)?;
         if g.dc <= 4 {
             // Corner weights once, shared by the level set and the value.
             let mut cw = [0.0f64; 16];
             let nc = g.corner_weights(w, &mut cw);
-            let sum = |a: &[f64]| {
-                let mut acc = 0.0;
-                for (&wt, &off) in cw[..nc].iter().zip(&g.corners) {
-                    if wt != 0.0 {
-                        acc += wt * a[base + off];
-                    }
-                }
-                acc
-            };
-            return self.combine(sum);
+            return self.combine(&Corners {
+                base,
+                cw: &cw[..nc],
+                offs: &g.corners,
+            });
         }
-        self.combine(|a: &[f64]| g.interp(base, w, a))
-    }
-
-    /// [`Lookup::eval`] for two continuous dims (the HEV's T and soc): the
-    /// corner weights and sums of the general path, written out (the same
-    /// products in the same order of summation, zero weights skipped).
-    #[inline(always)]
-    fn eval2(&self, g: &Grid, x: &[f64], d: &[u32]) -> Option<(f64, f64)> {
-        let (base, w0, w1) = g.locate2(x, d)?;
-        let (s0, s1) = (g.plane[0].stride, g.plane[1].stride);
-        let cw = [
-            (1.0 - w0) * (1.0 - w1),
-            w0 * (1.0 - w1),
-            (1.0 - w0) * w1,
-            w0 * w1,
-        ];
-        let offs = [0, s0, s1, s0 + s1];
-        match *self {
-            Lookup::Level { v, l } => {
-                let lv = bilinear(l, base, &offs, &cw);
-                lv.is_finite().then(|| (lv, bilinear(v, base, &offs, &cw)))
-            }
-            Lookup::Penalty { v } | Lookup::Line { v, .. } => {
-                Some((-1.0, bilinear(v, base, &offs, &cw)))
-            }
-        }
+        self.combine(&Multi { g, base, w })
     }
 
     /// `(level, value)` from an interpolation of the stored arrays. An
     /// infinite level (a corner with no admissible control at all) makes the
     /// transition infeasible.
     #[inline(always)]
-    fn combine(&self, interp: impl Fn(&[f64]) -> f64) -> Option<(f64, f64)> {
+    fn combine<I: Interp>(&self, interp: &I) -> Option<(f64, f64)> {
         match *self {
-            Lookup::Level { v, l } => {
-                let lv = interp(l);
-                lv.is_finite().then(|| (lv, interp(v)))
+            Lookup::Level { vl } => {
+                let lv = interp.at(|i| vl[i][1]);
+                lv.is_finite().then(|| (lv, interp.at(|i| vl[i][0])))
             }
-            Lookup::Penalty { v } | Lookup::Line { v, .. } => Some((-1.0, interp(v))),
+            Lookup::Penalty { v } | Lookup::Line { v, .. } => Some((-1.0, interp.at(|i| v[i]))),
         }
     }
 }
 
-/// `Σ cw[c] · a[base + offs[c]]` over the four corners of a cell, in corner
-/// order, without the corners of zero weight (an infinite value there must
-/// not leak).
-#[inline(always)]
-fn bilinear(a: &[f64], base: usize, offs: &[usize; 4], cw: &[f64; 4]) -> f64 {
-    let mut acc = 0.0;
-    for c in 0..4 {
-        let term = cw[c] * a[base + offs[c]];
-        acc += if cw[c] != 0.0 { term } else { 0.0 };
+/// An interpolation at a located point, of the values `get(i)` of grid points `i`.
+trait Interp {
+    fn at(&self, get: impl Fn(usize) -> f64) -> f64;
+}
+
+/// Linear, one dim: lower node `i`, weight `f` of the upper.
+struct Lerp {
+    i: usize,
+    f: f64,
+}
+
+impl Interp for Lerp {
+    #[inline(always)]
+    fn at(&self, get: impl Fn(usize) -> f64) -> f64 {
+        let (i, f) = (self.i, self.f);
+        if f == 0.0 {
+            get(i)
+        } else {
+            (1.0 - f) * get(i) + f * get(i + 1)
+        }
     }
-    acc
+}
+
+/// Bilinear: four corners from `base`; corners of zero weight are left
+/// out (an infinite value there must not leak), without a branch.
+struct Plane {
+    base: usize,
+    cw: [f64; 4],
+    offs: [usize; 4],
+}
+
+impl Interp for Plane {
+    #[inline(always)]
+    fn at(&self, get: impl Fn(usize) -> f64) -> f64 {
+        let mut acc = 0.0;
+        for c in 0..4 {
+            let term = self.cw[c] * get(self.base + self.offs[c]);
+            acc += if self.cw[c] != 0.0 { term } else { 0.0 };
+        }
+        acc
+    }
+}
+
+/// Multilinear with precomputed corner weights (up to 4 dims).
+struct Corners<'a> {
+    base: usize,
+    cw: &'a [f64],
+    offs: &'a [usize],
+}
+
+impl Interp for Corners<'_> {
+    #[inline(always)]
+    fn at(&self, get: impl Fn(usize) -> f64) -> f64 {
+        let mut acc = 0.0;
+        for (&wt, &off) in self.cw.iter().zip(self.offs) {
+            if wt != 0.0 {
+                acc += wt * get(self.base + off);
+            }
+        }
+        acc
+    }
+}
+
+/// Multilinear in any number of dims ([`Grid::interp_by`]).
+struct Multi<'a> {
+    g: &'a Grid,
+    base: usize,
+    w: &'a [f64],
+}
+
+impl Interp for Multi<'_> {
+    #[inline(always)]
+    fn at(&self, get: impl Fn(usize) -> f64) -> f64 {
+        self.g.interp_by(self.base, self.w, get)
+    }
 }
 
 /// Interpolation between grid points inside the band and the two lines.
@@ -463,7 +517,8 @@ impl<'a, const RECORD: bool> BestSink<'a, RECORD> {
 }
 
 impl<const RECORD: bool> TransitionSink for BestSink<'_, RECORD> {
-    #[inline]
+    // Inlined into the problem's loop, the sink's fields stay in registers.
+    #[inline(always)]
     fn push(&mut self, control: u32, nx: &[f64], nd: &[u32], cost: f64) {
         self.evals += 1;
         if nx.len() != self.g.dc || nd.len() != self.g.dd || control == NO_CONTROL {

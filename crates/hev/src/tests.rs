@@ -433,3 +433,95 @@ fn every_dp_option_evaluates_identically_through_the_public_qs_api() {
     }
     assert!(checked > 1000, "{checked}");
 }
+
+/// One backward pass serves cases that differ only in the initial state:
+/// the optimum of each initial coolant temperature (and, with an explicit
+/// final soc, each initial soc) from a shared value function is exactly that
+/// of a separate solve.
+#[test]
+fn a_shared_backward_pass_gives_exactly_the_optima_of_separate_solves() {
+    let maps = AnalyticMaps { em2: true };
+    let solver = crate::solver(&grids()).unwrap();
+    let target = Criterion {
+        soc_final: Some(0.5),
+        ..criterion()
+    };
+    let cases = [(30.0, 0.5), (90.0, 0.5), (30.0, 0.48), (60.0, 0.53)];
+    let shared_problem = HevProblem::new(&maps, demand(), target, grids()).unwrap();
+    let shared = shared_problem
+        .backward(&solver, &mut capsimo_dp::NoObserver)
+        .unwrap();
+    for (t0, soc0) in cases {
+        let own = Criterion { soc0, ..target };
+        assert!(own.same_backward(&target));
+        let p = HevProblem::new(&maps, demand(), own, grids()).unwrap();
+        let value = p.backward(&solver, &mut capsimo_dp::NoObserver).unwrap();
+        let separate = p.optimum(&value, t0).unwrap();
+        let from_shared = shared_problem.optimum_from(&shared, t0, soc0).unwrap();
+        assert_eq!(from_shared, separate, "t0 {t0} °C, soc0 {soc0}");
+    }
+    // Charge sustaining: the target is soc0 itself, so soc0 changes the pass.
+    let other_soc0 = Criterion {
+        soc0: 0.52,
+        ..criterion()
+    };
+    assert!(!criterion().same_backward(&other_soc0));
+    assert!(criterion().same_backward(&criterion()));
+    let other_weight = Criterion {
+        c3_engine_switch: 0.0,
+        ..criterion()
+    };
+    assert!(!criterion().same_backward(&other_weight));
+}
+
+/// The forward pass reads no grid tables (`prepare_forward_stage`): its
+/// trajectory equals that of a forward pass given the backward pass's full
+/// stage data.
+#[test]
+fn the_forward_pass_without_grid_tables_equals_one_with_them() {
+    struct WithTables<'a>(&'a HevProblem<'a, AnalyticMaps>);
+    impl Problem for WithTables<'_> {
+        type StageData = FlowStage;
+        fn state_space(&self) -> &capsimo_dp::StateSpace {
+            self.0.state_space()
+        }
+        fn stages(&self) -> usize {
+            self.0.stages()
+        }
+        fn prepare_stage(&self, stage: usize) -> FlowStage {
+            self.0.prepare_stage(stage)
+        }
+        fn prepare_forward_stage(&self, stage: usize) -> FlowStage {
+            self.0.prepare_stage(stage)
+        }
+        fn transitions<S: TransitionSink>(
+            &self,
+            stage: usize,
+            data: &FlowStage,
+            state: &State<'_>,
+            sink: &mut S,
+        ) {
+            self.0.transitions(stage, data, state, sink);
+        }
+        fn terminal_cost(&self, state: &State<'_>) -> f64 {
+            self.0.terminal_cost(state)
+        }
+        fn final_set(&self) -> capsimo_dp::FinalSet {
+            self.0.final_set()
+        }
+        fn control_count(&self) -> u32 {
+            self.0.control_count()
+        }
+    }
+    for em2 in [false, true] {
+        let maps = AnalyticMaps { em2 };
+        let p = HevProblem::new(&maps, demand(), criterion(), grids()).unwrap();
+        let solver = crate::solver(&grids()).unwrap();
+        let value = solver.backward(&p).unwrap();
+        // From a grid point (the first stage then has grid tables to read).
+        let x0 = Point::new(vec![60.0, 0.5], vec![0, 0]);
+        let light = value.forward(&p, &x0).unwrap();
+        let full = value.forward(&WithTables(&p), &x0).unwrap();
+        assert_eq!(light, full, "em2 {em2}");
+    }
+}

@@ -234,3 +234,54 @@ fn em1_map_covers_the_highest_shaft_speeds() {
     // 480, 520, 560 and 600 rad/s at every soc.
     assert_eq!(checked, 12);
 }
+
+/// EM1's soc rates along a row of socs from the map's soc nodes
+/// (`QsModel::em1_soc_rates`, what the DP's stage tables use) equal the
+/// soc-by-soc evaluation (`QsModel::em1_part`) up to rounding, with the same
+/// infeasible socs — for running and dragged engines, motoring and braking
+/// (the dragged-braking branch, whose torque depends on soc), and socs
+/// beyond the map's soc axis.
+#[test]
+fn em1_soc_rows_from_the_map_nodes_equal_the_soc_by_soc_lookup() {
+    use capsimo_qsmodel::{OperatingPoint, QsModel};
+    let maps = maps();
+    let qs = QsModel::new(maps);
+    let socs: Vec<f64> = (0..=100).map(|i| 0.25 + 0.005 * f64::from(i)).collect();
+    let (mut compared, mut feasible) = (0, 0);
+    for omega in [20.0, 80.0, 150.0, 260.0, 410.0, 590.0] {
+        for tau_s in [-180.0, -90.0, -30.0, -2.0, 0.0, 15.0, 60.0, 140.0, 230.0] {
+            for (tau_ice_point, tau_ice) in [
+                (50.0, 50.0),
+                (0.0, 0.0),
+                (120.0, 120.0),
+                (f64::NAN, -25.0), // dragged at its drag torque
+            ] {
+                let point = OperatingPoint {
+                    omega_s_rad_s: omega,
+                    tau_s_nm: tau_s,
+                    tau_ice_nm: tau_ice_point,
+                    f_em2_n: 0.0,
+                    f_trn_n: 10.0 * tau_s,
+                    f_brk_n: 0.0,
+                };
+                let row = qs.em1_soc_rates(&point, tau_ice, &socs);
+                for (&s, &r) in socs.iter().zip(&row) {
+                    let direct = qs
+                        .em1_part(&point, tau_ice, s)
+                        .map_or(f64::NAN, |p| p.soc_rate);
+                    compared += 1;
+                    if direct.is_nan() {
+                        assert!(r.is_nan(), "ω {omega}, τ_s {tau_s}, τ_ICE {tau_ice}, soc {s}: {r} but infeasible");
+                        continue;
+                    }
+                    feasible += 1;
+                    assert!(
+                        (r - direct).abs() <= 1e-12 * direct.abs().max(1e-6),
+                        "ω {omega}, τ_s {tau_s}, τ_ICE {tau_ice}, soc {s}: row {r}, direct {direct}"
+                    );
+                }
+            }
+        }
+    }
+    assert!(feasible > compared / 3, "{feasible} of {compared} feasible: too few to test");
+}

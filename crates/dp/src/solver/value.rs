@@ -4,7 +4,7 @@
 use std::ops::Range;
 
 use super::SolveStats;
-use crate::engine::{Grid, LineNodes, Lookup};
+use crate::engine::{Grid, LineNodes, Lookup, level_pairs};
 use crate::{Boundary, FinalSet, NO_CONTROL, Point, Settings, StateSpace};
 
 /// Compact storage of the optimal control id per (stage, grid point).
@@ -82,8 +82,9 @@ impl ValueFunction {
             return None;
         }
         let mut w = vec![0.0; g.dc];
+        let mut pairs = Vec::new();
         let (level, value) = self
-            .lookup(k)
+            .lookup(k, &mut pairs)
             .eval(g, &point.continuous, &point.discrete, &mut w)?;
         (level <= 0.0 && value.is_finite()).then_some(value)
     }
@@ -109,14 +110,16 @@ impl ValueFunction {
     }
 
     /// The cost-to-go of stage `k` as the passes read it.
-    pub(super) fn lookup(&self, k: usize) -> Lookup<'_> {
+    /// The cost-to-go of stage `k` as a lookup (in level-set mode through
+    /// `pairs`, filled here).
+    pub(super) fn lookup<'a>(&'a self, k: usize, pairs: &'a mut Vec<[f64; 2]>) -> Lookup<'a> {
         let v = &self.values[self.stage_range(k)];
         match self.settings.boundary {
             Boundary::Penalty { .. } => Lookup::Penalty { v },
-            Boundary::LevelSet => Lookup::Level {
-                v,
-                l: &self.level[self.stage_range(k)],
-            },
+            Boundary::LevelSet => {
+                level_pairs(v, &self.level[self.stage_range(k)], pairs);
+                Lookup::Level { vl: pairs }
+            }
             Boundary::Line => Lookup::Line {
                 v,
                 nodes: self.lines[k],
