@@ -32,6 +32,21 @@ def test_python_results_are_bit_identical_to_the_cli(small_cli):
     assert [c.fuel_g for c in back.cases] == [c["fuel_g"] for c in py["cases"]]
 
 
+def test_cases_differing_only_in_the_start_share_one_backward_pass(small_cli):
+    """Cold and hot differ only in t0_c: hot reuses cold's value function
+    (JSON, Python, HDF5 say so); cold-free has other weights: its own pass."""
+    cli = {(c["plant"], c["case"]): c for c in small_cli["cli"]["cases"]}
+    py = {(c.plant, c.case): c for c in small_cli["py"].cases}
+    with h5py.File(small_cli["cli_h5"], "r") as f:
+        for plant in ("mild", "combined"):
+            for case, shared in (("cold", None), ("hot", "cold"), ("cold-free", None)):
+                assert cli[(plant, case)]["dp_backward_from"] == shared, (plant, case)
+                assert py[(plant, case)].dp_backward_from == shared, (plant, case)
+                stored = f[f"cases/{plant}/{case}"].attrs.get("dp_backward_from")
+                stored = stored.decode() if isinstance(stored, bytes) else stored
+                assert stored == shared, (plant, case)
+
+
 def test_case_objects_and_trajectory_arrays(table1):
     r = table1["py"]
     assert r.plants == ["mild", "combined"]

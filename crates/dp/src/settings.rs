@@ -71,6 +71,7 @@ pub struct Settings {
     pub(crate) memory_limit_bytes: u64,
     pub(crate) forward: ForwardMode,
     pub(crate) out_of_grid: OutOfGrid,
+    pub(crate) store_policy: bool,
 }
 
 impl Settings {
@@ -98,11 +99,16 @@ impl Settings {
     pub fn out_of_grid(&self) -> OutOfGrid {
         self.out_of_grid
     }
+    /// Whether the backward pass keeps the optimal control of every stage
+    /// and grid point.
+    pub fn store_policy(&self) -> bool {
+        self.store_policy
+    }
 }
 
 /// Builder for a [`Solver`](crate::Solver). Defaults: parallel on rayon's
 /// global pool, [`Boundary::LevelSet`], 4 GiB memory limit,
-/// [`ForwardMode::Reoptimize`], [`OutOfGrid::Infeasible`].
+/// [`ForwardMode::Reoptimize`], [`OutOfGrid::Infeasible`], policy stored.
 #[derive(Debug, Clone)]
 pub struct SolverBuilder {
     s: Settings,
@@ -118,6 +124,7 @@ impl Default for SolverBuilder {
                 memory_limit_bytes: 4 << 30,
                 forward: ForwardMode::Reoptimize,
                 out_of_grid: OutOfGrid::Infeasible,
+                store_policy: true,
             },
         }
     }
@@ -155,6 +162,14 @@ impl SolverBuilder {
         self.s.out_of_grid = o;
         self
     }
+    /// Keep the optimal control id of every stage and grid point
+    /// ([`ValueFunction::policy`](crate::ValueFunction::policy); default
+    /// `true`). The re-optimising forward pass does not need it; leaving it
+    /// out saves 2–4 bytes per state and stage.
+    pub fn store_policy(mut self, on: bool) -> Self {
+        self.s.store_policy = on;
+        self
+    }
     /// Checks the settings and builds the solver (and its thread pool).
     pub fn build(self) -> Result<crate::Solver, DpError> {
         let s = self.s;
@@ -168,6 +183,12 @@ impl SolverBuilder {
             return Err(DpError::InvalidSettings {
                 setting: "memory_limit_bytes",
                 reason: "must be positive".into(),
+            });
+        }
+        if s.forward == ForwardMode::Policy && !s.store_policy {
+            return Err(DpError::InvalidSettings {
+                setting: "store_policy",
+                reason: "the stored-policy forward pass needs the policy stored".into(),
             });
         }
         if let Boundary::Penalty { big } = s.boundary {

@@ -76,3 +76,35 @@ fn synthetic_4d_has_about_5000_controls_per_state() {
         "{per_state} controls per state"
     );
 }
+
+/// Without a stored policy the solve is the same, the memory estimate is
+/// smaller by the policy's bytes, `policy()` says it has none, and the
+/// stored-policy forward pass is refused.
+#[test]
+fn leaving_the_policy_out_changes_nothing_but_memory() {
+    let p = common::Lq::new(201, 11, 50);
+    let with = Solver::builder().build().unwrap();
+    let without = Solver::builder().store_policy(false).build().unwrap();
+    let (a, b) = (with.backward(&p).unwrap(), without.backward(&p).unwrap());
+    for k in 0..=p.stages() {
+        assert_eq!(a.cost_to_go(k), b.cost_to_go(k), "stage {k}");
+    }
+    let x0 = Point::new(vec![0.3], vec![]);
+    assert_eq!(a.forward(&p, &x0).unwrap(), b.forward(&p, &x0).unwrap());
+    assert!(a.policy(0, 0).is_some());
+    assert_eq!(b.policy(0, 0), None);
+    let (ea, eb) = (with.estimate_memory(&p).bytes, without.estimate_memory(&p).bytes);
+    // The estimate counts 51 stage tables; Lq declares no control-id bound,
+    // so its policy would be u32.
+    assert_eq!(ea - eb, 201 * 51 * 4, "u32 policy of 201 states");
+    assert!(matches!(
+        Solver::builder()
+            .forward(ForwardMode::Policy)
+            .store_policy(false)
+            .build(),
+        Err(DpError::InvalidSettings {
+            setting: "store_policy",
+            ..
+        })
+    ));
+}

@@ -12,12 +12,13 @@ use crate::settings::DpSettings;
 use crate::trajectory::PowertrainTrajectory;
 
 /// The solver for the HEV problem: level-set boundary handling (the
-/// feasibility edge of the soc grid), forward re-optimisation off the grid,
-/// and the settings' memory limit.
+/// feasibility edge of the soc grid), forward re-optimisation off the grid
+/// (so no stored policy), and the settings' memory limit.
 pub fn solver(settings: &DpSettings) -> Result<Solver, capsimo_dp::DpError> {
     Solver::builder()
         .boundary(Boundary::LevelSet)
         .forward(ForwardMode::Reoptimize)
+        .store_policy(false)
         .memory_limit_bytes(settings.memory_limit_bytes())
         .build()
 }

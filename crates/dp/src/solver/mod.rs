@@ -97,9 +97,14 @@ impl Solver {
     ) -> MemoryEstimate {
         let n = stages as u64;
         let s = space.num_states().map_or(u64::MAX, |s| s as u64);
+        let policy = match (self.settings.store_policy, control_count <= u32::from(u16::MAX)) {
+            (false, _) => 0,
+            (true, true) => 2,
+            (true, false) => 4,
+        };
         let per_state = 8 // values
             + if self.settings.boundary == Boundary::LevelSet { 8 } else { 0 }
-            + if control_count <= u32::from(u16::MAX) { 2 } else { 4 };
+            + policy;
         let bytes = s
             .saturating_mul(n.saturating_add(1))
             .saturating_mul(per_state)
@@ -134,7 +139,8 @@ impl Solver {
         let final_set = problem.final_set();
         let (grid, total) = self.check_problem(problem, &space, &final_set)?;
         let boundary = self.settings.boundary;
-        let mut tables = Tables::new(boundary, problem.control_count(), grid.n_states, n, total);
+        let policy_ids = self.settings.store_policy.then(|| problem.control_count());
+        let mut tables = Tables::new(boundary, policy_ids, grid.n_states, n, total);
         terminal_stage(problem, &grid, &space, &final_set, boundary, &mut tables)?;
 
         observer.backward_started(n, grid.n_states);
@@ -331,17 +337,18 @@ struct Tables {
 
 impl Tables {
     /// The tables of `n` stages over `s` grid points (`total` values), the
-    /// policy in u16 when every control id fits.
-    fn new(boundary: Boundary, control_count: u32, s: usize, n: usize, total: usize) -> Self {
+    /// policy (when stored: `Some` control-id bound) in u16 when every
+    /// control id fits.
+    fn new(boundary: Boundary, control_count: Option<u32>, s: usize, n: usize, total: usize) -> Self {
         let level = if boundary == Boundary::LevelSet {
             vec![0.0; total]
         } else {
             Vec::new()
         };
-        let policy = if control_count <= u32::from(u16::MAX) {
-            PolicyStore::U16(vec![u16::MAX; s * n])
-        } else {
-            PolicyStore::U32(vec![NO_CONTROL; s * n])
+        let policy = match control_count {
+            None => PolicyStore::None,
+            Some(c) if c <= u32::from(u16::MAX) => PolicyStore::U16(vec![u16::MAX; s * n]),
+            Some(_) => PolicyStore::U32(vec![NO_CONTROL; s * n]),
         };
         let no_line = LineNodes {
             lo: 0.0,

@@ -12,6 +12,8 @@ use crate::{Boundary, FinalSet, NO_CONTROL, Point, Settings, StateSpace};
 pub(super) enum PolicyStore {
     U16(Vec<u16>),
     U32(Vec<u32>),
+    /// Not kept ([`SolverBuilder::store_policy`](crate::SolverBuilder::store_policy)).
+    None,
 }
 
 impl PolicyStore {
@@ -22,6 +24,7 @@ impl PolicyStore {
                 c => u32::from(c),
             },
             PolicyStore::U32(v) => v[i],
+            PolicyStore::None => NO_CONTROL,
         }
     }
     pub(super) fn put(&mut self, offset: usize, ids: &[u32]) {
@@ -33,6 +36,7 @@ impl PolicyStore {
                 }
             }
             PolicyStore::U32(v) => v[offset..offset + ids.len()].copy_from_slice(ids),
+            PolicyStore::None => {}
         }
     }
 }
@@ -97,9 +101,11 @@ impl ValueFunction {
         self.lines.get(k).map(|l| (l.lo, l.hi))
     }
     /// Optimal control id at stage `k < N`, grid point `flat`
-    /// ([`NO_CONTROL`] where none is admissible).
+    /// ([`NO_CONTROL`] where none is admissible); `None` when the policy was
+    /// not stored ([`SolverBuilder::store_policy`](crate::SolverBuilder::store_policy)).
     pub fn policy(&self, k: usize, flat: usize) -> Option<u32> {
-        (k < self.stages && flat < self.grid.n_states)
+        let stored = !matches!(self.policy, PolicyStore::None);
+        (stored && k < self.stages && flat < self.grid.n_states)
             .then(|| self.policy.get(k * self.grid.n_states + flat))
     }
 
