@@ -12,6 +12,8 @@ pub(crate) struct Grid {
     n: Vec<usize>,
     min: Vec<f64>,
     inv_step: Vec<f64>,
+    /// Position of the last node per continuous dim (`n − 1`, as f64).
+    last: Vec<f64>,
     values: Vec<Vec<f64>>,
     cstride: Vec<usize>,
     dn: Vec<usize>,
@@ -81,6 +83,7 @@ impl Grid {
             dd: dn.len(),
             min: c.iter().map(|a| a.min()).collect(),
             inv_step: c.iter().map(|a| 1.0 / a.step()).collect(),
+            last: n.iter().map(|&n| (n - 1) as f64).collect(),
             values: c.iter().map(|a| a.values()).collect(),
             n,
             cstride,
@@ -121,7 +124,7 @@ impl Grid {
     #[inline(always)]
     pub fn position(&self, j: usize, x: f64) -> Option<f64> {
         let t = (x - self.min[j]) * self.inv_step[j];
-        self.position_of(t, (self.n[j] - 1) as f64)
+        self.position_of(t, self.last[j])
     }
 
     /// [`Grid::position`] from the position `t` in steps and the last node.
@@ -168,9 +171,16 @@ impl Grid {
     /// [`Grid::cell`] from a position `t` in steps on an axis of `n` nodes.
     #[inline(always)]
     fn cell_of(t: f64, n: usize) -> Option<(usize, f64)> {
-        // t >= 0, so truncation is floor (and avoids a libm call).
-        let mut i = t as usize;
-        let mut f = t - i as f64;
+        // t >= 0, so truncation is floor (and avoids a libm call); through
+        // i32 where the axis allows: one instruction each way, where u64 <->
+        // f64 takes several on x86-64 (this was a fifth of a 1-D solve).
+        let (mut i, mut f) = if n <= i32::MAX as usize {
+            let i = t as i32;
+            (i as usize, t - f64::from(i))
+        } else {
+            let i = t as usize;
+            (i, t - i as f64)
+        };
         if f < SNAP {
             f = 0.0;
         } else if f > 1.0 - SNAP {
@@ -531,14 +541,19 @@ impl<const RECORD: bool> TransitionSink for BestSink<'_, RECORD> {
         let Some((lv, ctg)) = self.lookup.eval(self.g, nx, nd, self.w) else {
             return;
         };
-        let total = (cost + ctg).min(self.cap);
+        // Comparisons, not f64::min: the same here (`lv` is never NaN, a NaN
+        // total takes the cap as min would), without min's NaN handling.
+        let sum = cost + ctg;
+        let total = if sum < self.cap { sum } else { self.cap };
         let feasible = lv <= 0.0;
         let better = if feasible {
             !self.feasible || total < self.total
         } else {
             !self.feasible && (lv < self.level || (lv == self.level && total < self.total))
         };
-        self.min_level = self.min_level.min(lv);
+        if lv < self.min_level {
+            self.min_level = lv;
+        }
         if better {
             self.total = total;
             self.level = lv;
