@@ -145,6 +145,19 @@ impl Grid {
     /// weights of the upper corners in `w`; `None` when outside the grid.
     #[inline(always)]
     pub fn locate(&self, x: &[f64], d: &[u32], w: &mut [f64]) -> Option<usize> {
+        let mut base = self.discrete_base(d)?;
+        for j in 0..self.dc {
+            let (i, f) = self.cell(j, x[j])?;
+            w[j] = f;
+            base += i * self.cstride[j];
+        }
+        Some(base)
+    }
+
+    /// Flat index of the first grid point with discrete indices `d`;
+    /// `None` when `d` is outside the discrete axes.
+    #[inline(always)]
+    fn discrete_base(&self, d: &[u32]) -> Option<usize> {
         let mut base = 0usize;
         for ((&dj, &n), &stride) in d.iter().zip(&self.dn).zip(&self.dstride) {
             if dj as usize >= n {
@@ -152,13 +165,7 @@ impl Grid {
             }
             base += dj as usize * stride;
         }
-        base *= self.n_cont;
-        for j in 0..self.dc {
-            let (i, f) = self.cell(j, x[j])?;
-            w[j] = f;
-            base += i * self.cstride[j];
-        }
-        Some(base)
+        Some(base * self.n_cont)
     }
 
     /// Lower node index and weight of the upper node along dim `j`.
@@ -198,14 +205,7 @@ impl Grid {
     /// copies of their data: the lower corner and the two upper weights.
     #[inline(always)]
     fn locate2(&self, x: &[f64], d: &[u32]) -> Option<(usize, f64, f64)> {
-        let mut base = 0usize;
-        for ((&dj, &n), &stride) in d.iter().zip(&self.dn).zip(&self.dstride) {
-            if dj as usize >= n {
-                return None;
-            }
-            base += dj as usize * stride;
-        }
-        base *= self.n_cont;
+        let base = self.discrete_base(d)?;
         let [a, b] = &self.plane;
         let (i0, f0) = Self::cell_of(self.position_of((x[0] - a.min) * a.inv_step, a.last)?, a.n)?;
         let (i1, f1) = Self::cell_of(self.position_of((x[1] - b.min) * b.inv_step, b.last)?, b.n)?;
