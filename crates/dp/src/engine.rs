@@ -292,21 +292,14 @@ pub(crate) enum Lookup<'a> {
     Penalty {
         v: &'a [f64],
     },
-    /// Cost-to-go and level set side by side (`[value, level]` per grid
-    /// point): a lookup needs both, and then reads one cache line, not two.
     Level {
-        vl: &'a [[f64; 2]],
+        v: &'a [f64],
+        l: &'a [f64],
     },
     Line {
         v: &'a [f64],
         nodes: LineNodes,
     },
-}
-
-/// The `[value, level]` pairs of one stage (see [`Lookup::Level`]).
-pub(crate) fn level_pairs(v: &[f64], l: &[f64], out: &mut Vec<[f64; 2]>) {
-    out.clear();
-    out.extend(v.iter().zip(l).map(|(&v, &l)| [v, l]));
 }
 
 impl Lookup<'_> {
@@ -357,9 +350,9 @@ impl Lookup<'_> {
     #[inline(always)]
     fn combine<I: Interp>(&self, interp: &I) -> Option<(f64, f64)> {
         match *self {
-            Lookup::Level { vl } => {
-                let lv = interp.at(|i| vl[i][1]);
-                lv.is_finite().then(|| (lv, interp.at(|i| vl[i][0])))
+            Lookup::Level { v, l } => {
+                let lv = interp.at(|i| l[i]);
+                lv.is_finite().then(|| (lv, interp.at(|i| v[i])))
             }
             Lookup::Penalty { v } | Lookup::Line { v, .. } => Some((-1.0, interp.at(|i| v[i]))),
         }

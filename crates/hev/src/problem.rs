@@ -5,7 +5,9 @@
 use capsimo_dp::{
     ContinuousAxis, DiscreteAxis, FinalSet, Problem, State, StateSpace, TransitionSink,
 };
-use capsimo_qsmodel::{IcePart, PowertrainMaps, QsControl, QsModel, QsResult, QsState};
+use capsimo_qsmodel::{
+    IcePart, PowertrainMaps, QsControl, QsModel, QsResult, QsState, SampleDemand,
+};
 use rayon::prelude::*;
 
 use crate::criterion::Criterion;
@@ -291,10 +293,10 @@ impl<'m, M: PowertrainMaps> HevProblem<'m, M> {
             for (i, &temp) in self.temps.iter().enumerate() {
                 for (n, o) in list.iter().enumerate() {
                     let flat = offsets[slot] + n;
-                    let (ice, block) = (&parts[flat].0[i], &parts[flat].1);
+                    let ice = &parts[flat].0[i];
                     let em1_row = if o.point.omega_s_rad_s <= 0.0 {
                         DIRECT
-                    } else if o.point.engine_running() || block.is_empty() {
+                    } else if o.point.engine_running() {
                         em1_start[flat] as u32
                     } else {
                         (em1_start[flat] + i * n_socs) as u32
@@ -368,9 +370,19 @@ impl<'m, M: PowertrainMaps> HevProblem<'m, M> {
         let d = state.discrete();
         let slot = (d[0] * 2 + d[1]) as usize;
         let list = &data.options[slot];
-        let (temp, soc) = (x[TEMP], x[SOC]);
+        let Some(sample) = self.demand.sample(k) else {
+            return;
+        };
         let h = self.demand.h_s;
-        let penalty = self.criterion.soc_window_penalty(soc) * h;
+        let from = FlowFrom {
+            sample,
+            state: QsState {
+                coolant_temp_c: x[TEMP],
+                soc: x[SOC],
+            },
+            penalty: self.criterion.soc_window_penalty(x[SOC]) * h,
+            discrete: d,
+        };
         match state.grid_index() {
             Some(idx) if self.use_tables && !data.rows.is_empty() => {
                 // A grid point: the stage's tables.
@@ -379,7 +391,7 @@ impl<'m, M: PowertrainMaps> HevProblem<'m, M> {
                 let rows = &data.rows[start..start + list.len()];
                 for (o, row) in list.iter().zip(rows) {
                     if row.em1_row == DIRECT {
-                        self.direct_transition(k, o, temp, soc, penalty, d, sink);
+                        self.direct_transition(&from, o, sink);
                         continue;
                     }
                     let soc_rate = row.aux_soc_rate
@@ -388,39 +400,22 @@ impl<'m, M: PowertrainMaps> HevProblem<'m, M> {
                     if !(row.fuel_cost.is_finite() && soc_rate.is_finite()) {
                         continue;
                     }
-                    let next = [row.next_temp_c, soc + soc_rate * h];
-                    sink.push(o.id, &next, d, row.fuel_cost + penalty);
+                    let next = [row.next_temp_c, from.state.soc + soc_rate * h];
+                    sink.push(o.id, &next, d, row.fuel_cost + from.penalty);
                 }
             }
             _ => {
                 for o in list {
-                    self.direct_transition(k, o, temp, soc, penalty, d, sink);
+                    self.direct_transition(&from, o, sink);
                 }
             }
         }
     }
 
-    /// The transition of option `o` from (`temp` °C, `soc`) evaluated on the
-    /// maps (off the grid, or an option without tables).
-    #[allow(clippy::too_many_arguments)]
-    fn direct_transition<S: TransitionSink>(
-        &self,
-        k: usize,
-        o: &FlowOption,
-        temp: f64,
-        soc: f64,
-        penalty: f64,
-        d: &[u32],
-        sink: &mut S,
-    ) {
-        let Some(sample) = self.demand.sample(k) else {
-            return;
-        };
-        let qs_state = QsState {
-            coolant_temp_c: temp,
-            soc,
-        };
-        let Some(f) = self.qs.result(&sample, &o.point, &qs_state) else {
+    /// The transition of option `o` from `from`, evaluated on the maps (off
+    /// the grid, or an option without tables).
+    fn direct_transition<S: TransitionSink>(&self, from: &FlowFrom<'_>, o: &FlowOption, sink: &mut S) {
+        let Some(f) = self.qs.result(&from.sample, &o.point, &from.state) else {
             return;
         };
         let (fuel, coolant, soc_rate) = (f.fuel_kg_s, f.coolant_rate_k_s, f.soc_rate_per_s);
@@ -428,9 +423,23 @@ impl<'m, M: PowertrainMaps> HevProblem<'m, M> {
             return;
         }
         let h = self.demand.h_s;
-        let next = [self.next_temp_c(temp, coolant), soc + soc_rate * h];
-        sink.push(o.id, &next, d, self.criterion.c1_fuel_per_kg * fuel * h + penalty);
+        let next = [
+            self.next_temp_c(from.state.coolant_temp_c, coolant),
+            from.state.soc + soc_rate * h,
+        ];
+        let cost = self.criterion.c1_fuel_per_kg * fuel * h + from.penalty;
+        sink.push(o.id, &next, from.discrete, cost);
     }
+}
+
+/// The state a flow stage's transitions start from: the sample's demand,
+/// the continuous states, the soc-window part of the stage cost and the
+/// (unchanged) discrete state.
+struct FlowFrom<'a> {
+    sample: SampleDemand,
+    state: QsState,
+    penalty: f64,
+    discrete: &'a [u32],
 }
 
 impl<M: PowertrainMaps> Problem for HevProblem<'_, M> {

@@ -83,7 +83,6 @@ impl ValueFunction {
             policy_fallbacks: 0,
         };
         let mut cur = initial.clone();
-        let mut pairs = Vec::new();
         for k in 0..n {
             let data = problem.prepare_forward_stage(k);
             let state = cur.as_state();
@@ -101,7 +100,7 @@ impl ValueFunction {
                         grid: g,
                         k,
                         data: &data,
-                        lookup: self.lookup(k + 1, &mut pairs),
+                        lookup: self.lookup(k + 1),
                         cap: cap_of(self.settings.boundary),
                     };
                     let sink = st.best::<true>(&mut w, &state);
@@ -154,7 +153,7 @@ impl ValueFunction {
         };
         problem.transitions(k, data, &cur.as_state(), &mut sink);
         let (x, d, c) = sink.found?;
-        self.lookup(k + 1, &mut Vec::new()).eval(g, &x, &d, w)?;
+        self.lookup(k + 1).eval(g, &x, &d, w)?;
         Some((id, Point::new(x, d), c))
     }
 

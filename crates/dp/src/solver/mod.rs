@@ -13,7 +13,7 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
-use crate::engine::{BestSink, ExtremeSink, Grid, LineNodes, Lookup, level_pairs};
+use crate::engine::{BestSink, ExtremeSink, Grid, LineNodes, Lookup};
 use crate::space::SNAP;
 use crate::{
     Boundary, DpError, FinalSet, Infeasibility, NO_CONTROL, NoObserver, Observer, Point, Problem,
@@ -228,12 +228,11 @@ impl Solver {
         let cap = cap_of(boundary);
         let chunk = self.chunk_size(s);
         let mut stage_pol = vec![NO_CONTROL; s];
-        let mut pairs = Vec::new();
         let mut evaluations = 0u64;
         for k in (0..n).rev() {
             let data = problem.prepare_stage(k);
             let (cur_v, cur_l, lookup) =
-                stage_views(boundary, &mut t.values, &mut t.level, &t.lines, &mut pairs, k, s);
+                stage_views(boundary, &mut t.values, &mut t.level, &t.lines, k, s);
             let st = Stage {
                 problem,
                 grid,
@@ -432,13 +431,11 @@ fn terminal_line<P: Problem>(problem: &P, space: &StateSpace, final_set: &FinalS
 
 /// The outputs of stage `k` (cost-to-go, level set: empty outside
 /// level-set mode) and the cost-to-go of stage `k + 1` as the stage reads it.
-/// In level-set mode stage `k + 1` is read from `pairs`, filled here.
 fn stage_views<'a>(
     boundary: Boundary,
     values: &'a mut [f64],
     level: &'a mut [f64],
     lines: &[LineNodes],
-    pairs: &'a mut Vec<[f64; 2]>,
     k: usize,
     s: usize,
 ) -> (&'a mut [f64], &'a mut [f64], Lookup<'a>) {
@@ -449,8 +446,13 @@ fn stage_views<'a>(
         Boundary::Penalty { .. } => (&mut [][..], Lookup::Penalty { v: next_v }),
         Boundary::LevelSet => {
             let (lh, lt) = level.split_at_mut((k + 1) * s);
-            level_pairs(next_v, &lt[..s], pairs);
-            (&mut lh[k * s..], Lookup::Level { vl: pairs })
+            (
+                &mut lh[k * s..],
+                Lookup::Level {
+                    v: next_v,
+                    l: &lt[..s],
+                },
+            )
         }
         Boundary::Line => (
             &mut [][..],

@@ -4,7 +4,7 @@
 use std::ops::Range;
 
 use super::SolveStats;
-use crate::engine::{Grid, LineNodes, Lookup, level_pairs};
+use crate::engine::{Grid, LineNodes, Lookup};
 use crate::{Boundary, FinalSet, NO_CONTROL, Point, Settings, StateSpace};
 
 /// Compact storage of the optimal control id per (stage, grid point).
@@ -86,9 +86,8 @@ impl ValueFunction {
             return None;
         }
         let mut w = vec![0.0; g.dc];
-        let mut pairs = Vec::new();
         let (level, value) = self
-            .lookup(k, &mut pairs)
+            .lookup(k)
             .eval(g, &point.continuous, &point.discrete, &mut w)?;
         (level <= 0.0 && value.is_finite()).then_some(value)
     }
@@ -116,16 +115,15 @@ impl ValueFunction {
     }
 
     /// The cost-to-go of stage `k` as the passes read it.
-    /// The cost-to-go of stage `k` as a lookup (in level-set mode through
-    /// `pairs`, filled here).
-    pub(super) fn lookup<'a>(&'a self, k: usize, pairs: &'a mut Vec<[f64; 2]>) -> Lookup<'a> {
+    /// The cost-to-go of stage `k` as a lookup.
+    pub(super) fn lookup(&self, k: usize) -> Lookup<'_> {
         let v = &self.values[self.stage_range(k)];
         match self.settings.boundary {
             Boundary::Penalty { .. } => Lookup::Penalty { v },
-            Boundary::LevelSet => {
-                level_pairs(v, &self.level[self.stage_range(k)], pairs);
-                Lookup::Level { vl: pairs }
-            }
+            Boundary::LevelSet => Lookup::Level {
+                v,
+                l: &self.level[self.stage_range(k)],
+            },
             Boundary::Line => Lookup::Line {
                 v,
                 nodes: self.lines[k],
