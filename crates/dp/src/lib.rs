@@ -82,7 +82,7 @@ mod solver;
 mod space;
 
 pub use error::{DpError, Infeasibility};
-pub use problem::{NO_CONTROL, Problem, TransitionSink};
+pub use problem::{NO_CONTROL, PointByPoint, PointSink, Problem, Row, RowSink, TransitionSink};
 pub use settings::{
     Boundary, ForwardMode, NoObserver, Observer, OutOfGrid, Settings, SolverBuilder,
 };

@@ -29,6 +29,111 @@ pub trait TransitionSink {
     fn push(&mut self, control: u32, next_continuous: &[f64], next_discrete: &[u32], cost: f64);
 }
 
+/// Receives the transitions a [`Problem`] enumerates from a whole [`Row`] of
+/// grid points at once ([`Problem::row_transitions`]).
+///
+/// The solver implements this. A row push hands over one control's
+/// transitions from every point of the row: the solver locates the shared
+/// part of the next states once and evaluates the cost-to-go point by point
+/// in one tight loop, without a call per transition.
+pub trait RowSink {
+    /// Reports control `control` from every point `j` of the row.
+    ///
+    /// * `next_head` — next values of every continuous dimension but the
+    ///   last, the same for all points of the row.
+    /// * `next_discrete` — next discrete indices, the same for all points.
+    /// * `next_last[j]` — next value of the last continuous dimension from
+    ///   point `j`; one per point.
+    /// * `cost[j]` — the stage cost from point `j`; a non-finite cost means
+    ///   the control is not admissible there (nothing is pushed for `j`).
+    fn push_row(
+        &mut self,
+        control: u32,
+        next_head: &[f64],
+        next_discrete: &[u32],
+        next_last: &[f64],
+        cost: &[f64],
+    );
+
+    /// Reports one transition from point `point` of the row, as
+    /// [`TransitionSink::push`] does for one state.
+    fn push_one(
+        &mut self,
+        point: usize,
+        control: u32,
+        next_continuous: &[f64],
+        next_discrete: &[u32],
+        cost: f64,
+    );
+
+    /// A [`TransitionSink`] for point `point` of the row, for code written
+    /// state by state.
+    fn point(&mut self, point: usize) -> PointSink<'_, Self>
+    where
+        Self: Sized,
+    {
+        PointSink { rows: self, point }
+    }
+}
+
+/// One point of a [`RowSink`] as a [`TransitionSink`] ([`RowSink::point`]).
+pub struct PointSink<'s, R: RowSink> {
+    rows: &'s mut R,
+    point: usize,
+}
+
+impl<R: RowSink> TransitionSink for PointSink<'_, R> {
+    #[inline(always)]
+    fn push(&mut self, control: u32, next_continuous: &[f64], next_discrete: &[u32], cost: f64) {
+        self.rows
+            .push_one(self.point, control, next_continuous, next_discrete, cost);
+    }
+}
+
+/// A run of grid points of the backward pass that differ only in their
+/// index along the last continuous dimension (consecutive flat indices):
+/// what [`Problem::row_transitions`] enumerates from.
+#[derive(Debug, Clone, Copy)]
+pub struct Row<'a> {
+    pub(crate) head: &'a [f64],
+    pub(crate) head_index: &'a [usize],
+    pub(crate) discrete: &'a [u32],
+    pub(crate) last: &'a [f64],
+    pub(crate) last_first: usize,
+}
+
+impl<'a> Row<'a> {
+    /// Values of every continuous dimension but the last (shared).
+    pub fn head(&self) -> &'a [f64] {
+        self.head
+    }
+    /// Grid indices of every continuous dimension but the last (shared).
+    pub fn head_index(&self) -> &'a [usize] {
+        self.head_index
+    }
+    /// Discrete indices (shared).
+    pub fn discrete(&self) -> &'a [u32] {
+        self.discrete
+    }
+    /// Values of the last continuous dimension, point by point.
+    pub fn last_values(&self) -> &'a [f64] {
+        self.last
+    }
+    /// Grid index along the last continuous dimension of point 0 (point `j`
+    /// has index `first_last_index() + j`).
+    pub fn first_last_index(&self) -> usize {
+        self.last_first
+    }
+    /// Number of points.
+    pub fn len(&self) -> usize {
+        self.last.len()
+    }
+    /// Whether the row has no points (never, when the solver asks).
+    pub fn is_empty(&self) -> bool {
+        self.last.is_empty()
+    }
+}
+
 /// A discrete-time optimal-control problem
 ///
 /// ```text
@@ -86,6 +191,27 @@ pub trait Problem: Sync {
         sink: &mut S,
     );
 
+    /// Optional fast path of the backward pass: pushes the transitions of
+    /// every point of `row` into `sink` and returns `true`, or returns
+    /// `false` without pushing anything to be asked point by point through
+    /// [`transitions`](Self::transitions) (the default).
+    ///
+    /// For each point `j` it must push exactly what `transitions` pushes
+    /// from that grid point, in the same order (ties go to the first
+    /// pushed), so the result is the same either way. Worth it when the
+    /// transitions of a row share work — e.g. every next state but the last
+    /// dimension is the same for a control, or tables run along it.
+    fn row_transitions<S: RowSink>(
+        &self,
+        stage: usize,
+        data: &Self::StageData,
+        row: &Row<'_>,
+        sink: &mut S,
+    ) -> bool {
+        let _ = (stage, data, row, sink);
+        false
+    }
+
     /// Terminal cost `phi(x_N)`; must be finite. Default 0.
     fn terminal_cost(&self, state: &State<'_>) -> f64 {
         let _ = state;
@@ -102,5 +228,44 @@ pub trait Problem: Sync {
     /// Default `u32::MAX` (policy stored as `u32`).
     fn control_count(&self) -> u32 {
         u32::MAX
+    }
+}
+
+/// A problem solved point by point: everything of `P` except its
+/// [`Problem::row_transitions`] fast path. Solving both and comparing the
+/// results checks a row implementation (they must be identical, bit for bit).
+pub struct PointByPoint<'a, P: Problem>(pub &'a P);
+
+impl<P: Problem> Problem for PointByPoint<'_, P> {
+    type StageData = P::StageData;
+    fn state_space(&self) -> &StateSpace {
+        self.0.state_space()
+    }
+    fn stages(&self) -> usize {
+        self.0.stages()
+    }
+    fn prepare_stage(&self, stage: usize) -> Self::StageData {
+        self.0.prepare_stage(stage)
+    }
+    fn prepare_forward_stage(&self, stage: usize) -> Self::StageData {
+        self.0.prepare_forward_stage(stage)
+    }
+    fn transitions<S: TransitionSink>(
+        &self,
+        stage: usize,
+        data: &Self::StageData,
+        state: &State<'_>,
+        sink: &mut S,
+    ) {
+        self.0.transitions(stage, data, state, sink);
+    }
+    fn terminal_cost(&self, state: &State<'_>) -> f64 {
+        self.0.terminal_cost(state)
+    }
+    fn final_set(&self) -> FinalSet {
+        self.0.final_set()
+    }
+    fn control_count(&self) -> u32 {
+        self.0.control_count()
     }
 }

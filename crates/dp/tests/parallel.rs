@@ -93,7 +93,10 @@ fn leaving_the_policy_out_changes_nothing_but_memory() {
     assert_eq!(a.forward(&p, &x0).unwrap(), b.forward(&p, &x0).unwrap());
     assert!(a.policy(0, 0).is_some());
     assert_eq!(b.policy(0, 0), None);
-    let (ea, eb) = (with.estimate_memory(&p).bytes, without.estimate_memory(&p).bytes);
+    let (ea, eb) = (
+        with.estimate_memory(&p).bytes,
+        without.estimate_memory(&p).bytes,
+    );
     // The estimate counts 51 stage tables; Lq declares no control-id bound,
     // so its policy would be u32.
     assert_eq!(ea - eb, 201 * 51 * 4, "u32 policy of 201 states");

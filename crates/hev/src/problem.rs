@@ -3,7 +3,8 @@
 //! backward pass cheap.
 
 use capsimo_dp::{
-    ContinuousAxis, DiscreteAxis, FinalSet, Problem, State, StateSpace, TransitionSink,
+    ContinuousAxis, DiscreteAxis, FinalSet, Problem, Row, RowSink, State, StateSpace,
+    TransitionSink,
 };
 use capsimo_qsmodel::{
     IcePart, PowertrainMaps, QsControl, QsModel, QsResult, QsState, SampleDemand,
@@ -414,7 +415,12 @@ impl<'m, M: PowertrainMaps> HevProblem<'m, M> {
 
     /// The transition of option `o` from `from`, evaluated on the maps (off
     /// the grid, or an option without tables).
-    fn direct_transition<S: TransitionSink>(&self, from: &FlowFrom<'_>, o: &FlowOption, sink: &mut S) {
+    fn direct_transition<S: TransitionSink>(
+        &self,
+        from: &FlowFrom<'_>,
+        o: &FlowOption,
+        sink: &mut S,
+    ) {
         let Some(f) = self.qs.result(&from.sample, &o.point, &from.state) else {
             return;
         };
@@ -429,6 +435,94 @@ impl<'m, M: PowertrainMaps> HevProblem<'m, M> {
         ];
         let cost = self.criterion.c1_fuel_per_kg * fuel * h + from.penalty;
         sink.push(o.id, &next, from.discrete, cost);
+    }
+}
+
+impl<M: PowertrainMaps> HevProblem<'_, M> {
+    /// [`HevProblem::switch_transitions`] for a row of socs: the next state
+    /// is the point itself, the cost depends only on the shared gear and
+    /// engine state.
+    fn switch_rows<S: RowSink>(&self, row: &Row<'_>, sink: &mut S) {
+        let (gear, on) = (row.discrete()[0], row.discrete()[1]);
+        let c = &self.criterion;
+        let h = self.demand.h_s;
+        let lo = gear.saturating_sub(6);
+        let hi = (gear + 2).min(u32::from(self.gears));
+        let mut cost = vec![0.0; row.len()];
+        for next_gear in lo..=hi {
+            for next_on in 0..2_u32 {
+                cost.fill(
+                    (c.c3_engine_switch * f64::from(next_on.abs_diff(on))
+                        + c.c4_gear_shift * f64::from(u8::from(next_gear != gear)))
+                        * h,
+                );
+                sink.push_row(
+                    next_gear * 2 + next_on,
+                    row.head(),
+                    &[next_gear, next_on],
+                    row.last_values(),
+                    &cost,
+                );
+            }
+        }
+    }
+
+    /// [`HevProblem::flow_transitions`] for a row of socs at one coolant
+    /// temperature grid index, from the stage's tables: option by option,
+    /// the next socs and costs of every point in one loop (the same
+    /// arithmetic as the point-by-point path).
+    fn flow_rows<S: RowSink>(&self, k: usize, data: &FlowStage, row: &Row<'_>, sink: &mut S) {
+        let d = row.discrete();
+        let slot = (d[0] * 2 + d[1]) as usize;
+        let list = &data.options[slot];
+        let Some(sample) = self.demand.sample(k) else {
+            return;
+        };
+        let h = self.demand.h_s;
+        let (i, temp_c) = (row.head_index()[TEMP], row.head()[TEMP]);
+        let (socs, j0, n) = (row.last_values(), row.first_last_index(), row.len());
+        let penalty: Vec<f64> = socs
+            .iter()
+            .map(|&soc| self.criterion.soc_window_penalty(soc) * h)
+            .collect();
+        let start = data.offsets[slot] * self.temps.len() + i * list.len();
+        let rows = &data.rows[start..start + list.len()];
+        let (mut next, mut cost) = (vec![0.0; n], vec![0.0; n]);
+        for (o, r) in list.iter().zip(rows) {
+            if r.em1_row == DIRECT {
+                for (jj, (&soc, &penalty)) in socs.iter().zip(&penalty).enumerate() {
+                    let from = FlowFrom {
+                        sample,
+                        state: QsState {
+                            coolant_temp_c: temp_c,
+                            soc,
+                        },
+                        penalty,
+                        discrete: d,
+                    };
+                    self.direct_transition(&from, o, &mut sink.point(jj));
+                }
+                continue;
+            }
+            if !r.fuel_cost.is_finite() {
+                continue;
+            }
+            let em1 = &data.em1[r.em1_row as usize + j0..][..n];
+            let em2 = &data.em2[r.em2_row as usize + j0..][..n];
+            let points = socs.iter().zip(&penalty).zip(em1.iter().zip(em2));
+            for (((&soc, &penalty), (&e1, &e2)), (nx, c)) in
+                points.zip(next.iter_mut().zip(&mut cost))
+            {
+                let soc_rate = r.aux_soc_rate + e1 + e2;
+                *nx = soc + soc_rate * h;
+                *c = if soc_rate.is_finite() {
+                    r.fuel_cost + penalty
+                } else {
+                    f64::NAN
+                };
+            }
+            sink.push_row(o.id, &[r.next_temp_c], d, &next, &cost);
+        }
     }
 }
 
@@ -478,6 +572,24 @@ impl<M: PowertrainMaps> Problem for HevProblem<'_, M> {
             self.switch_transitions(state, sink);
         } else {
             self.flow_transitions(stage / 2, data, state, sink);
+        }
+    }
+
+    fn row_transitions<S: RowSink>(
+        &self,
+        stage: usize,
+        data: &FlowStage,
+        row: &Row<'_>,
+        sink: &mut S,
+    ) -> bool {
+        if stage % 2 == 0 {
+            self.switch_rows(row, sink);
+            true
+        } else if self.use_tables && !data.rows.is_empty() {
+            self.flow_rows(stage / 2, data, row, sink);
+            true
+        } else {
+            false
         }
     }
 

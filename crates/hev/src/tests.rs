@@ -525,3 +525,32 @@ fn the_forward_pass_without_grid_tables_equals_one_with_them() {
         assert_eq!(light, full, "em2 {em2}");
     }
 }
+
+#[test]
+fn the_row_path_gives_exactly_the_point_by_point_solution() {
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    for em2 in [false, true] {
+        let maps = AnalyticMaps { em2 };
+        let p = HevProblem::new(&maps, demand(), criterion(), grids()).unwrap();
+        let solver = crate::solver(&grids()).unwrap();
+        let by_rows = solver.backward(&p).unwrap();
+        let by_points = solver.backward(&capsimo_dp::PointByPoint(&p)).unwrap();
+        for k in 0..=p.stages() {
+            assert_eq!(
+                bits(by_rows.cost_to_go(k).unwrap()),
+                bits(by_points.cost_to_go(k).unwrap()),
+                "em2 {em2}, stage {k}"
+            );
+            assert_eq!(
+                bits(by_rows.level_set(k).unwrap()),
+                bits(by_points.level_set(k).unwrap()),
+                "em2 {em2}, stage {k}"
+            );
+        }
+        assert_eq!(by_rows.stats().evaluations, by_points.stats().evaluations);
+        assert_eq!(
+            p.optimum(&by_rows, 30.0).unwrap(),
+            p.optimum(&by_points, 30.0).unwrap()
+        );
+    }
+}

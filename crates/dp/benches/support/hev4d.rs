@@ -7,7 +7,8 @@
 #![allow(dead_code)]
 
 use capsimo_dp::{
-    ContinuousAxis, DiscreteAxis, DpError, FinalSet, Problem, State, StateSpace, TransitionSink,
+    ContinuousAxis, DiscreteAxis, DpError, FinalSet, Problem, Row, RowSink, State, StateSpace,
+    TransitionSink,
 };
 
 const RATIO: [f64; 7] = [0.0, 14.0, 8.5, 5.8, 4.3, 3.4, 2.8];
@@ -161,6 +162,50 @@ impl Problem for Hev4d {
                 }
             }
         }
+    }
+    /// The same transitions for a row of socs: the next temperature and the
+    /// fuel depend on T only, so each candidate is one row push (the engine
+    /// at 100 °C gives next temperatures on the grid's top node).
+    fn row_transitions<S: RowSink>(
+        &self,
+        _k: usize,
+        t: &Table,
+        row: &Row<'_>,
+        sink: &mut S,
+    ) -> bool {
+        let temp = row.head()[0];
+        let (gear, on) = (row.discrete()[0] as i32, row.discrete()[1]);
+        let friction = 1.0 + 0.6 * ((90.0 - temp) / 70.0).max(0.0);
+        let socs = row.last_values();
+        let wear: Vec<f64> = socs
+            .iter()
+            .map(|&soc| ((soc - 0.6).max(0.0) + (0.4 - soc).max(0.0)).powi(2))
+            .collect();
+        let (mut next, mut cost) = (vec![0.0; socs.len()], vec![0.0; socs.len()]);
+        for on2 in 0..2u32 {
+            for g2 in (gear - 6).max(0)..=(gear + 2).min(6) {
+                let grp = (on2 * 7 + g2 as u32) as usize;
+                let switch = 2e-4 * f64::from(on2 != on) + 1e-4 * f64::from(g2 != gear);
+                for c in &t.cands[t.group[grp]..t.group[grp + 1]] {
+                    let fuel = c.fuel_w * friction
+                        + if c.on == 1 {
+                            8.0 * c.omega * (friction - 1.0)
+                        } else {
+                            0.0
+                        };
+                    let heat = if c.on == 1 { 2e-4 * fuel } else { 0.0 };
+                    let temp2 = (temp + H * (heat - 0.01 * (temp - 20.0))).min(100.0);
+                    for (((n, co), &soc), &wear) in
+                        next.iter_mut().zip(&mut cost).zip(socs).zip(&wear)
+                    {
+                        *n = soc - c.e_bat / E_BAT;
+                        *co = (fuel / 42.5e6 + 0.1 * wear) * H + switch;
+                    }
+                    sink.push_row(c.id, &[temp2], &[c.gear, c.on], &next, &cost);
+                }
+            }
+        }
+        true
     }
     fn final_set(&self) -> FinalSet {
         FinalSet::unconstrained().with_window(1, 0.5, 0.6)

@@ -4,7 +4,9 @@
 //! the Japanese 10-15 cycle.
 #![allow(dead_code)]
 
-use capsimo_dp::{ContinuousAxis, DpError, FinalSet, Problem, State, StateSpace, TransitionSink};
+use capsimo_dp::{
+    ContinuousAxis, DpError, FinalSet, Problem, Row, RowSink, State, StateSpace, TransitionSink,
+};
 
 /// The JN1015 cycle shipped with this crate (`examples/data/jn1015.csv`).
 pub const CYCLE_CSV: &str = include_str!("../data/jn1015.csv");
@@ -282,6 +284,31 @@ impl Problem for DpmHev {
                 sink.push(j, &[next], &[], s.fuel_kg);
             }
         }
+    }
+    /// The same transitions, control by control over a row of socs: the
+    /// battery terms once per soc, then one branch-free loop per control
+    /// (the same arithmetic as [`Battery::next`]).
+    fn row_transitions<S: RowSink>(
+        &self,
+        _k: usize,
+        t: &StageTable,
+        row: &Row<'_>,
+        sink: &mut S,
+    ) -> bool {
+        let bats: Vec<Battery> = row.last_values().iter().map(|&s| Battery::at(s)).collect();
+        let (mut next, mut cost) = (vec![0.0; bats.len()], vec![0.0; bats.len()]);
+        for &(j, s) in &t.ok {
+            let (b, imax) = if s.p_m > 0.0 { (0, 100.0) } else { (1, 125.0) };
+            for ((bat, n), c) in bats.iter().zip(&mut next).zip(&mut cost) {
+                let disc = bat.v2 - bat.r4[b] * s.p_m;
+                let ib = bat.scale[b] * (bat.v - disc.max(0.0).sqrt());
+                let ok = disc >= 0.0 && ib.abs() <= imax;
+                *n = bat.soc - ib * (1.0 / (6.0 * 3600.0));
+                *c = if ok { s.fuel_kg } else { f64::NAN };
+            }
+            sink.push_row(j, &[], &[], &next, &cost);
+        }
+        true
     }
     fn final_set(&self) -> FinalSet {
         FinalSet::unconstrained().with_window(0, 0.55, 0.56)

@@ -104,18 +104,18 @@ impl ValueFunction {
                         cap: cap_of(self.settings.boundary),
                     };
                     let sink = st.best::<true>(&mut w, &state);
-                    if sink.id == NO_CONTROL {
+                    if sink.best.id == NO_CONTROL {
                         return Err(DpError::Infeasible {
                             stage: k,
                             constraint: Infeasibility::NoAdmissibleControl,
                             reason: format!("no admissible control at state {cur:?}"),
                         });
                     }
-                    if !sink.feasible {
+                    if !sink.best.feasible {
                         tr.level_infeasible_stages.push(k);
                     }
                     (
-                        sink.id,
+                        sink.best.id,
                         Point::new(sink.next_x, sink.next_d),
                         sink.stage_cost,
                     )
@@ -153,7 +153,7 @@ impl ValueFunction {
         };
         problem.transitions(k, data, &cur.as_state(), &mut sink);
         let (x, d, c) = sink.found?;
-        self.lookup(k + 1).eval(g, &x, &d, w)?;
+        self.lookup(k + 1).eval(g, &x, &d, w, false)?;
         Some((id, Point::new(x, d), c))
     }
 

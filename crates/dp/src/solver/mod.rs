@@ -13,11 +13,11 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
-use crate::engine::{BestSink, ExtremeSink, Grid, LineNodes, Lookup};
+use crate::engine::{BestSink, ExtremeSink, Grid, LineNodes, Lookup, RowBest};
 use crate::space::SNAP;
 use crate::{
     Boundary, DpError, FinalSet, Infeasibility, NO_CONTROL, NoObserver, Observer, Point, Problem,
-    Settings, SolverBuilder, State, StateSpace,
+    Row, Settings, SolverBuilder, State, StateSpace,
 };
 
 /// The DP solver: settings plus (optionally) a dedicated thread pool.
@@ -50,7 +50,8 @@ pub struct MemoryEstimate {
 /// Counters of a backward recursion.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct SolveStats {
-    /// State-control evaluations (transitions pushed by the problem).
+    /// State-control evaluations (transitions with a finite stage cost pushed
+    /// by the problem; each one is an interpolation of the cost-to-go).
     pub evaluations: u64,
     /// Wall-clock time of the backward recursion, seconds.
     pub seconds: f64,
@@ -97,7 +98,10 @@ impl Solver {
     ) -> MemoryEstimate {
         let n = stages as u64;
         let s = space.num_states().map_or(u64::MAX, |s| s as u64);
-        let policy = match (self.settings.store_policy, control_count <= u32::from(u16::MAX)) {
+        let policy = match (
+            self.settings.store_policy,
+            control_count <= u32::from(u16::MAX),
+        ) {
             (false, _) => 0,
             (true, true) => 2,
             (true, false) => 4,
@@ -226,7 +230,7 @@ impl Solver {
         let (n, s) = (problem.stages(), grid.n_states);
         let boundary = self.settings.boundary;
         let cap = cap_of(boundary);
-        let chunk = self.chunk_size(s);
+        let chunk = self.chunk_size(s, grid.last_dim_len());
         let mut stage_pol = vec![NO_CONTROL; s];
         let mut evaluations = 0u64;
         for k in (0..n).rev() {
@@ -259,8 +263,9 @@ impl Solver {
     }
 
     /// Grid points per chunk of a stage: about 16 chunks per thread, within
-    /// 16..=4096.
-    fn chunk_size(&self, states: usize) -> usize {
+    /// 16..=4096, and whole rows ([`Problem::row_transitions`]) of `row`
+    /// points where a row fits.
+    fn chunk_size(&self, states: usize, row: Option<usize>) -> usize {
         let threads = if self.settings.parallel {
             self.pool
                 .as_ref()
@@ -268,7 +273,11 @@ impl Solver {
         } else {
             1
         };
-        (states / (threads * 16)).clamp(16, 4096)
+        let size = (states / (threads * 16)).clamp(16, 4096);
+        match row {
+            Some(row) if row > 0 && row <= size => size - size % row,
+            _ => size,
+        }
     }
 
     /// The parallel state loop of one stage: the best transition of every
@@ -338,7 +347,13 @@ impl Tables {
     /// The tables of `n` stages over `s` grid points (`total` values), the
     /// policy (when stored: `Some` control-id bound) in u16 when every
     /// control id fits.
-    fn new(boundary: Boundary, control_count: Option<u32>, s: usize, n: usize, total: usize) -> Self {
+    fn new(
+        boundary: Boundary,
+        control_count: Option<u32>,
+        s: usize,
+        n: usize,
+        total: usize,
+    ) -> Self {
         let level = if boundary == Boundary::LevelSet {
             vec![0.0; total]
         } else {
@@ -545,7 +560,9 @@ fn split_chunks<'a>(
 
 /// One chunk of one stage of the backward recursion: every grid point's
 /// minimum is computed independently, so the result does not depend on how
-/// the stage is split between threads.
+/// the stage is split between threads. Runs of points along the last
+/// continuous dim are offered to the problem as rows
+/// ([`Problem::row_transitions`]); point by point otherwise.
 fn stage_chunk<P: Problem>(
     st: &Stage<'_, P>,
     start: usize,
@@ -555,28 +572,55 @@ fn stage_chunk<P: Problem>(
 ) -> (u64, u64) {
     let grid = st.grid;
     let mut sc = grid.scratch();
+    let mut w_row = sc.w.clone();
     let mut sink = BestSink::<false>::new(grid, st.lookup, &mut sc.w, st.cap);
-    for (off, (vo, po)) in v.iter_mut().zip(p.iter_mut()).enumerate() {
+    let mut rows = RowBest::new(grid, st.lookup, &mut w_row, st.cap);
+    let run_len = grid.last_dim_len();
+    let mut off = 0;
+    while off < v.len() {
         let i = start + off;
+        // The run of points from `i` that share every index but the last
+        // continuous one (1 without continuous dims).
+        let n = run_len.map_or(1, |len| (len - i % len).min(v.len() - off));
         grid.decode(i, &mut sc.idx, &mut sc.x, &mut sc.d);
-        sink.reset();
-        st.problem.transitions(
-            st.k,
-            st.data,
-            &State::on_grid(&sc.x, &sc.d, &sc.idx, i),
-            &mut sink,
-        );
-        *vo = if sink.id == NO_CONTROL {
-            st.cap
-        } else {
-            sink.total
+        let dc = grid.dc;
+        let row_done = dc > 0 && {
+            let last_first = sc.idx[dc - 1];
+            let row = Row {
+                head: &sc.x[..dc - 1],
+                head_index: &sc.idx[..dc - 1],
+                discrete: &sc.d,
+                last: &grid.last_values()[last_first..last_first + n],
+                last_first,
+            };
+            rows.reset(n);
+            st.problem.row_transitions(st.k, st.data, &row, &mut rows)
         };
-        *po = sink.id;
-        if let Some(lo) = l.get_mut(off) {
-            *lo = sink.min_level;
+        for j in 0..n {
+            let best = if row_done {
+                rows.best[j]
+            } else {
+                if j > 0 {
+                    grid.decode(i + j, &mut sc.idx, &mut sc.x, &mut sc.d);
+                }
+                sink.reset();
+                st.problem.transitions(
+                    st.k,
+                    st.data,
+                    &State::on_grid(&sc.x, &sc.d, &sc.idx, i + j),
+                    &mut sink,
+                );
+                sink.best
+            };
+            v[off + j] = best.value(st.cap);
+            p[off + j] = best.id;
+            if let Some(lo) = l.get_mut(off + j) {
+                *lo = best.min_level;
+            }
         }
+        off += n;
     }
-    (sink.evals, sink.bad)
+    (sink.evals + rows.evals, sink.bad + rows.bad)
 }
 
 fn unreachable_reason(space: &StateSpace, fs: &FinalSet) -> String {
@@ -647,7 +691,7 @@ fn boundary_line<P: Problem>(
         return None;
     }
     let mut w = [0.0];
-    let mut cost_at = |x: f64| st.best::<false>(&mut w, &State::new(&[x], &[])).total;
+    let mut cost_at = |x: f64| st.best::<false>(&mut w, &State::new(&[x], &[])).best.total;
     // A line within snapping distance of a grid node is put on the node (so
     // grid-aligned problems stay exact), unless the node is infeasible.
     let mut snapped = |x: f64| {

@@ -86,9 +86,9 @@ impl ValueFunction {
             return None;
         }
         let mut w = vec![0.0; g.dc];
-        let (level, value) = self
-            .lookup(k)
-            .eval(g, &point.continuous, &point.discrete, &mut w)?;
+        let (level, value) =
+            self.lookup(k)
+                .eval(g, &point.continuous, &point.discrete, &mut w, false)?;
         (level <= 0.0 && value.is_finite()).then_some(value)
     }
     /// Level set `L_k` at every grid point (level-set mode only).

@@ -1,6 +1,10 @@
 //! The hot path: grid indexing, cost-to-go lookup and the sinks that keep the
 //! best transition. Nothing here allocates after construction.
 
+mod rows;
+
+pub(crate) use rows::RowBest;
+
 use crate::space::SNAP;
 use crate::{NO_CONTROL, OutOfGrid, StateSpace, TransitionSink};
 
@@ -105,6 +109,17 @@ impl Grid {
         }
     }
 
+    /// Number of nodes of the last continuous dim (the length of a row of
+    /// consecutive grid points), `None` without continuous dims.
+    pub fn last_dim_len(&self) -> Option<usize> {
+        self.n.last().copied()
+    }
+
+    /// Node values of the last continuous dim (empty without continuous dims).
+    pub fn last_values(&self) -> &[f64] {
+        self.values.last().map_or(&[], Vec::as_slice)
+    }
+
     /// Grid indices and values of flat point `s`.
     pub fn decode(&self, s: usize, idx: &mut [usize], x: &mut [f64], d: &mut [u32]) {
         let (mut disc, mut cont) = (s / self.n_cont, s % self.n_cont);
@@ -182,7 +197,10 @@ impl Grid {
         // i32 where the axis allows: one instruction each way, where u64 <->
         // f64 takes several on x86-64 (this was a fifth of a 1-D solve).
         let (mut i, mut f) = if n <= i32::MAX as usize {
-            let i = t as i32;
+            // SAFETY: every caller passes a position from `position_of`, in
+            // [0, n − 1] (never NaN), so it fits an i32; unchecked, the
+            // conversion needs no saturation (max, min, NaN select).
+            let i: i32 = unsafe { t.to_int_unchecked() };
             (i as usize, t - f64::from(i))
         } else {
             let i = t as usize;
@@ -289,31 +307,30 @@ pub(crate) struct LineNodes {
 /// The cost-to-go of stage `k+1` as seen from stage `k`.
 #[derive(Debug, Clone, Copy)]
 pub(crate) enum Lookup<'a> {
-    Penalty {
-        v: &'a [f64],
-    },
-    Level {
-        v: &'a [f64],
-        l: &'a [f64],
-    },
-    Line {
-        v: &'a [f64],
-        nodes: LineNodes,
-    },
+    Penalty { v: &'a [f64] },
+    Level { v: &'a [f64], l: &'a [f64] },
+    Line { v: &'a [f64], nodes: LineNodes },
 }
 
 impl Lookup<'_> {
     /// `(level, cost-to-go)` at a next state, `None` if infeasible. `level`
     /// is `<= 0` for feasible transitions (always `-1` outside level-set mode).
     #[inline(always)]
-    pub fn eval(&self, g: &Grid, x: &[f64], d: &[u32], w: &mut [f64]) -> Option<(f64, f64)> {
+    pub fn eval(
+        &self,
+        g: &Grid,
+        x: &[f64],
+        d: &[u32],
+        w: &mut [f64],
+        feasible_found: bool,
+    ) -> Option<(f64, f64)> {
         if g.dc == 1 && g.dd == 0 {
             // One continuous state, no discrete: the common small case.
             if let Lookup::Line { v, nodes } = *self {
                 return line_eval(g, x[0], v, nodes).map(|val| (-1.0, val));
             }
             let (i, f) = g.cell(0, x[0])?;
-            return self.combine(&Lerp { i, f });
+            return self.combine(&Lerp { i, f }, feasible_found);
         }
         if g.dc == 2 {
             // Two continuous dims (the HEV's T and soc): the corner weights
@@ -328,31 +345,43 @@ impl Lookup<'_> {
                 w0 * w1,
             ];
             let offs = [0, s0, s1, s0 + s1];
-            return self.combine(&Plane { base, cw, offs });
+            return self.combine(&Plane { base, cw, offs }, feasible_found);
         }
         let base = g.locate(x, d, w)?;
         if g.dc <= 4 {
             // Corner weights once, shared by the level set and the value.
             let mut cw = [0.0f64; 16];
             let nc = g.corner_weights(w, &mut cw);
-            return self.combine(&Corners {
-                base,
-                cw: &cw[..nc],
-                offs: &g.corners,
-            });
+            return self.combine(
+                &Corners {
+                    base,
+                    cw: &cw[..nc],
+                    offs: &g.corners,
+                },
+                feasible_found,
+            );
         }
-        self.combine(&Multi { g, base, w })
+        self.combine(&Multi { g, base, w }, feasible_found)
     }
 
     /// `(level, value)` from an interpolation of the stored arrays. An
     /// infinite level (a corner with no admissible control at all) makes the
     /// transition infeasible.
     #[inline(always)]
-    fn combine<I: Interp>(&self, interp: &I) -> Option<(f64, f64)> {
+    fn combine<I: Interp>(&self, interp: &I, feasible_found: bool) -> Option<(f64, f64)> {
         match *self {
             Lookup::Level { v, l } => {
                 let lv = interp.at(|i| l[i]);
-                lv.is_finite().then(|| (lv, interp.at(|i| v[i])))
+                if !lv.is_finite() {
+                    return None;
+                }
+                // Once a feasible transition is found, an infeasible one can
+                // never be better: its level counts (the level set is the
+                // least level), its cost-to-go does not.
+                if feasible_found && lv > 0.0 {
+                    return Some((lv, f64::INFINITY));
+                }
+                Some((lv, interp.at(|i| v[i])))
             }
             Lookup::Penalty { v } | Lookup::Line { v, .. } => Some((-1.0, interp.at(|i| v[i]))),
         }
@@ -395,6 +424,25 @@ impl Interp for Plane {
     fn at(&self, get: impl Fn(usize) -> f64) -> f64 {
         let mut acc = 0.0;
         for c in 0..4 {
+            let term = self.cw[c] * get(self.base + self.offs[c]);
+            acc += if self.cw[c] != 0.0 { term } else { 0.0 };
+        }
+        acc
+    }
+}
+
+/// Two corners of a [`Plane`] (the other two weigh 0), summed as it does.
+struct Edge {
+    base: usize,
+    cw: [f64; 2],
+    offs: [usize; 2],
+}
+
+impl Interp for Edge {
+    #[inline(always)]
+    fn at(&self, get: impl Fn(usize) -> f64) -> f64 {
+        let mut acc = 0.0;
+        for c in 0..2 {
             let term = self.cw[c] * get(self.base + self.offs[c]);
             acc += if self.cw[c] != 0.0 { term } else { 0.0 };
         }
@@ -469,19 +517,77 @@ fn line_eval(g: &Grid, x: f64, v: &[f64], nd: LineNodes) -> Option<f64> {
     val.is_finite().then_some(val)
 }
 
-/// Keeps the best transition pushed: feasible ones (level `<= 0`) first, by
-/// total cost; otherwise the least-violating one. Ties keep the first pushed.
-/// With `RECORD` it also copies the best next state (forward pass).
+/// The best transition found so far from one state: feasible ones (level
+/// `<= 0`) first, by total cost; otherwise the least-violating one. Ties
+/// keep the first considered. The one home of this rule (both sinks use it).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Best {
+    /// Stage cost plus cost-to-go of the best transition (capped).
+    pub total: f64,
+    /// Level of the best transition.
+    pub level: f64,
+    pub feasible: bool,
+    /// Control id of the best transition, [`NO_CONTROL`] when none.
+    pub id: u32,
+    /// Least level of all transitions considered (the level set's value).
+    pub min_level: f64,
+}
+
+impl Best {
+    /// Nothing considered yet.
+    pub const NONE: Best = Best {
+        total: f64::INFINITY,
+        level: f64::INFINITY,
+        feasible: false,
+        id: NO_CONTROL,
+        min_level: f64::INFINITY,
+    };
+
+    /// Considers a transition of level `lv` and stage cost plus cost-to-go
+    /// `sum`, totals capped at `cap`; whether it is the new best.
+    #[inline(always)]
+    pub fn consider(&mut self, control: u32, lv: f64, sum: f64, cap: f64) -> bool {
+        // Comparisons, not f64::min: the same here (`lv` is never NaN, a NaN
+        // total takes the cap as min would), without min's NaN handling.
+        let total = if sum < cap { sum } else { cap };
+        let feasible = lv <= 0.0;
+        let better = if feasible {
+            !self.feasible || total < self.total
+        } else {
+            !self.feasible && (lv < self.level || (lv == self.level && total < self.total))
+        };
+        if lv < self.min_level {
+            self.min_level = lv;
+        }
+        if better {
+            self.total = total;
+            self.level = lv;
+            self.feasible = feasible;
+            self.id = control;
+        }
+        better
+    }
+
+    /// The cost-to-go this state gets: the best total, or `cap` when no
+    /// transition was admissible.
+    #[inline(always)]
+    pub fn value(&self, cap: f64) -> f64 {
+        if self.id == NO_CONTROL {
+            cap
+        } else {
+            self.total
+        }
+    }
+}
+
+/// Keeps the [`Best`] transition pushed from one state. With `RECORD` it
+/// also copies the best next state (forward pass).
 pub(crate) struct BestSink<'a, const RECORD: bool> {
     g: &'a Grid,
     lookup: Lookup<'a>,
     w: &'a mut [f64],
     cap: f64,
-    pub total: f64,
-    pub level: f64,
-    pub feasible: bool,
-    pub id: u32,
-    pub min_level: f64,
+    pub best: Best,
     pub stage_cost: f64,
     pub next_x: Vec<f64>,
     pub next_d: Vec<u32>,
@@ -498,11 +604,7 @@ impl<'a, const RECORD: bool> BestSink<'a, RECORD> {
             lookup,
             w,
             cap,
-            total: f64::INFINITY,
-            level: f64::INFINITY,
-            feasible: false,
-            id: NO_CONTROL,
-            min_level: f64::INFINITY,
+            best: Best::NONE,
             stage_cost: f64::NAN,
             next_x: vec![0.0; nx],
             next_d: vec![0; nd],
@@ -511,11 +613,7 @@ impl<'a, const RECORD: bool> BestSink<'a, RECORD> {
         }
     }
     pub fn reset(&mut self) {
-        self.total = f64::INFINITY;
-        self.level = f64::INFINITY;
-        self.feasible = false;
-        self.id = NO_CONTROL;
-        self.min_level = f64::INFINITY;
+        self.best = Best::NONE;
     }
 }
 
@@ -523,40 +621,21 @@ impl<const RECORD: bool> TransitionSink for BestSink<'_, RECORD> {
     // Inlined into the problem's loop, the sink's fields stay in registers.
     #[inline(always)]
     fn push(&mut self, control: u32, nx: &[f64], nd: &[u32], cost: f64) {
-        self.evals += 1;
         if nx.len() != self.g.dc || nd.len() != self.g.dd || control == NO_CONTROL {
             self.bad += 1;
             return;
         }
         if !cost.is_finite() {
-            return;
+            return; // not admissible: not an evaluation
         }
-        let Some((lv, ctg)) = self.lookup.eval(self.g, nx, nd, self.w) else {
+        self.evals += 1;
+        let Some((lv, ctg)) = self.lookup.eval(self.g, nx, nd, self.w, self.best.feasible) else {
             return;
         };
-        // Comparisons, not f64::min: the same here (`lv` is never NaN, a NaN
-        // total takes the cap as min would), without min's NaN handling.
-        let sum = cost + ctg;
-        let total = if sum < self.cap { sum } else { self.cap };
-        let feasible = lv <= 0.0;
-        let better = if feasible {
-            !self.feasible || total < self.total
-        } else {
-            !self.feasible && (lv < self.level || (lv == self.level && total < self.total))
-        };
-        if lv < self.min_level {
-            self.min_level = lv;
-        }
-        if better {
-            self.total = total;
-            self.level = lv;
-            self.feasible = feasible;
-            self.id = control;
-            if RECORD {
-                self.stage_cost = cost;
-                self.next_x.copy_from_slice(nx);
-                self.next_d.copy_from_slice(nd);
-            }
+        if self.best.consider(control, lv, cost + ctg, self.cap) && RECORD {
+            self.stage_cost = cost;
+            self.next_x.copy_from_slice(nx);
+            self.next_d.copy_from_slice(nd);
         }
     }
 }

@@ -1,0 +1,279 @@
+//! The row fast path of the backward pass: a run of grid points that differ
+//! only along the last continuous dimension ([`crate::Row`]). A row push
+//! locates the shared part of one control's next states once, then
+//! evaluates the cost-to-go point by point in one tight loop. Every value
+//! is computed by the same arithmetic, in the same order, as
+//! [`Lookup::eval`] of a single push, so both paths give identical results.
+
+use super::{Best, Corners, Dim, Edge, Grid, Lerp, Lookup, Multi, Plane, line_eval};
+use crate::{NO_CONTROL, RowSink};
+
+/// The shared part of a row push's next states, located once.
+#[derive(Debug, Clone, Copy)]
+enum Head {
+    /// One continuous dim and no discrete one: nothing is shared.
+    Single,
+    /// Two continuous dims: the flat index of the lower corner of the first
+    /// dim's cell (discrete part included) and that dim's upper weight.
+    Plane { base: usize, w0: f64 },
+    /// Two continuous dims, the first exactly on a node: the flat index of
+    /// that node (discrete part included).
+    Node { base: usize },
+    /// Any other shape: the flat index of the lower corner of every dim but
+    /// the last; their weights are in the sink's scratch `w`.
+    General { base: usize },
+}
+
+impl Grid {
+    /// Locates the head (every continuous dim but the last) and the
+    /// discrete part of next states; `None` when outside the grid.
+    #[inline(always)]
+    fn locate_head(&self, head: &[f64], d: &[u32], w: &mut [f64]) -> Option<Head> {
+        if self.dc == 1 && self.dd == 0 {
+            return Some(Head::Single);
+        }
+        let mut base = self.discrete_base(d)?;
+        if self.dc == 2 {
+            let a = &self.plane[0];
+            let (i0, f0) = Self::cell_of(
+                self.position_of((head[0] - a.min) * a.inv_step, a.last)?,
+                a.n,
+            )?;
+            let base = base + i0 * a.stride;
+            // On a node of the first dim, two of the four corners weigh 0.
+            return Some(if f0 == 0.0 {
+                Head::Node { base }
+            } else if f0 == 1.0 {
+                Head::Node {
+                    base: base + a.stride,
+                }
+            } else {
+                Head::Plane { base, w0: f0 }
+            });
+        }
+        for j in 0..self.dc - 1 {
+            let (i, f) = self.cell(j, head[j])?;
+            w[j] = f;
+            base += i * self.cstride[j];
+        }
+        Some(Head::General { base })
+    }
+}
+
+impl Lookup<'_> {
+    /// [`Lookup::eval`] at `last` for [`Head::Single`].
+    #[inline(always)]
+    fn eval_single(&self, g: &Grid, a: Dim, last: f64, feasible_found: bool) -> Option<(f64, f64)> {
+        if let Lookup::Line { v, nodes } = *self {
+            return line_eval(g, last, v, nodes).map(|val| (-1.0, val));
+        }
+        // Grid::cell(0, last) from the dim's copy (held in registers).
+        let (i, f) = Grid::cell_of(g.position_of((last - a.min) * a.inv_step, a.last)?, a.n)?;
+        self.combine(&Lerp { i, f }, feasible_found)
+    }
+
+    /// [`Lookup::eval`] at `(head, last)` for [`Head::Plane`].
+    #[inline(always)]
+    fn eval_plane(
+        &self,
+        g: &Grid,
+        b: Dim,
+        s0: usize,
+        base: usize,
+        w0: f64,
+        last: f64,
+        feasible_found: bool,
+    ) -> Option<(f64, f64)> {
+        let (i1, w1) = Grid::cell_of(g.position_of((last - b.min) * b.inv_step, b.last)?, b.n)?;
+        let s1 = b.stride;
+        let cw = [
+            (1.0 - w0) * (1.0 - w1),
+            w0 * (1.0 - w1),
+            (1.0 - w0) * w1,
+            w0 * w1,
+        ];
+        let offs = [0, s0, s1, s0 + s1];
+        self.combine(
+            &Plane {
+                base: base + i1 * s1,
+                cw,
+                offs,
+            },
+            feasible_found,
+        )
+    }
+
+    /// [`Lookup::eval`] at `(head, last)` for [`Head::Node`]: the bilinear
+    /// sum of [`Lookup::eval`] without its two zero-weight corners (adding
+    /// their `+0.0` terms changes no sum: it is never `-0.0`).
+    #[inline(always)]
+    fn eval_node(
+        &self,
+        g: &Grid,
+        b: Dim,
+        base: usize,
+        last: f64,
+        feasible_found: bool,
+    ) -> Option<(f64, f64)> {
+        let (i1, w1) = Grid::cell_of(g.position_of((last - b.min) * b.inv_step, b.last)?, b.n)?;
+        self.combine(
+            &Edge {
+                base: base + i1 * b.stride,
+                cw: [1.0 - w1, w1],
+                offs: [0, b.stride],
+            },
+            feasible_found,
+        )
+    }
+
+    /// [`Lookup::eval`] at `(head, last)` for [`Head::General`], the head's
+    /// weights in `w`.
+    #[inline(always)]
+    fn eval_general(
+        &self,
+        g: &Grid,
+        base: usize,
+        last: f64,
+        w: &mut [f64],
+        feasible_found: bool,
+    ) -> Option<(f64, f64)> {
+        let j = g.dc - 1;
+        let (i, f) = g.cell(j, last)?;
+        w[j] = f;
+        let base = base + i * g.cstride[j];
+        if g.dc <= 4 {
+            let mut cw = [0.0f64; 16];
+            let nc = g.corner_weights(w, &mut cw);
+            return self.combine(
+                &Corners {
+                    base,
+                    cw: &cw[..nc],
+                    offs: &g.corners,
+                },
+                feasible_found,
+            );
+        }
+        self.combine(&Multi { g, base, w }, feasible_found)
+    }
+}
+
+/// Keeps the [`Best`] transition of every point of a row.
+pub(crate) struct RowBest<'a> {
+    g: &'a Grid,
+    lookup: Lookup<'a>,
+    w: &'a mut [f64],
+    cap: f64,
+    /// The best transition per point of the current row.
+    pub best: Vec<Best>,
+    pub evals: u64,
+    pub bad: u64,
+}
+
+impl<'a> RowBest<'a> {
+    /// `cap`: stage totals are capped at it (the penalty), `INFINITY` otherwise.
+    pub fn new(g: &'a Grid, lookup: Lookup<'a>, w: &'a mut [f64], cap: f64) -> Self {
+        Self {
+            g,
+            lookup,
+            w,
+            cap,
+            best: Vec::new(),
+            evals: 0,
+            bad: 0,
+        }
+    }
+
+    /// Starts a row of `n` points.
+    pub fn reset(&mut self, n: usize) {
+        self.best.clear();
+        self.best.resize(n, Best::NONE);
+    }
+
+    /// The row loop: one control's transitions from every point, the
+    /// cost-to-go at the last dim's next value `x` given by `eval(x, w)`.
+    #[inline(always)]
+    fn consider_all(
+        &mut self,
+        control: u32,
+        last: &[f64],
+        cost: &[f64],
+        eval: impl Fn(f64, &mut [f64], bool) -> Option<(f64, f64)>,
+    ) {
+        let cap = self.cap;
+        let mut evals = 0;
+        for ((b, &x), &c) in self.best.iter_mut().zip(last).zip(cost) {
+            if !c.is_finite() {
+                continue;
+            }
+            evals += 1;
+            if let Some((lv, ctg)) = eval(x, self.w, b.feasible) {
+                b.consider(control, lv, c + ctg, cap);
+            }
+        }
+        self.evals += evals;
+    }
+}
+
+impl RowSink for RowBest<'_> {
+    #[inline(always)]
+    fn push_row(&mut self, control: u32, head: &[f64], nd: &[u32], last: &[f64], cost: &[f64]) {
+        let n = self.best.len();
+        if head.len() + 1 != self.g.dc
+            || nd.len() != self.g.dd
+            || control == NO_CONTROL
+            || last.len() != n
+            || cost.len() != n
+        {
+            self.bad += n as u64;
+            return;
+        }
+        let Some(h) = self.g.locate_head(head, nd, self.w) else {
+            self.evals += cost.iter().filter(|c| c.is_finite()).count() as u64;
+            return;
+        };
+        // One monomorphic loop per head shape: the dispatch is per row push.
+        let (g, lookup) = (self.g, self.lookup);
+        match h {
+            Head::Single => {
+                let a = g.plane[0];
+                self.consider_all(control, last, cost, |x, _, ff| {
+                    lookup.eval_single(g, a, x, ff)
+                })
+            }
+            Head::Plane { base, w0 } => {
+                let (b, s0) = (g.plane[1], g.plane[0].stride);
+                self.consider_all(control, last, cost, |x, _, ff| {
+                    lookup.eval_plane(g, b, s0, base, w0, x, ff)
+                })
+            }
+            Head::Node { base } => {
+                let b = g.plane[1];
+                self.consider_all(control, last, cost, |x, _, ff| {
+                    lookup.eval_node(g, b, base, x, ff)
+                })
+            }
+            Head::General { base } => self.consider_all(control, last, cost, |x, w, ff| {
+                lookup.eval_general(g, base, x, w, ff)
+            }),
+        }
+    }
+
+    #[inline(always)]
+    fn push_one(&mut self, point: usize, control: u32, nx: &[f64], nd: &[u32], cost: f64) {
+        if nx.len() != self.g.dc || nd.len() != self.g.dd || control == NO_CONTROL {
+            self.bad += 1;
+            return;
+        }
+        let Some(b) = self.best.get_mut(point) else {
+            self.bad += 1;
+            return;
+        };
+        if !cost.is_finite() {
+            return; // not admissible: not an evaluation
+        }
+        self.evals += 1;
+        if let Some((lv, ctg)) = self.lookup.eval(self.g, nx, nd, self.w, b.feasible) {
+            b.consider(control, lv, cost + ctg, self.cap);
+        }
+    }
+}
