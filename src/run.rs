@@ -241,7 +241,10 @@ fn solve_group(
     let value = match problem.backward(&solver, &mut progress) {
         Ok(v) => v,
         Err(e) => {
-            return cases.iter().map(|case| Err(fail(case, e.clone()))).collect();
+            return cases
+                .iter()
+                .map(|case| Err(fail(case, e.clone())))
+                .collect();
         }
     };
     let mut clock = start;
@@ -265,7 +268,16 @@ fn solve_group(
             let dp_wall_s = clock.elapsed().as_secs_f64();
             observer.dp_done(&plant.name, &case.name, dp_wall_s);
             let backward_from = (n > 0).then(|| first.name.clone());
-            Ok(case_result(&problem, &solver, &value, plant, case, optimum, dp_wall_s, backward_from))
+            Ok(case_result(
+                &problem,
+                &solver,
+                &value,
+                plant,
+                case,
+                optimum,
+                dp_wall_s,
+                backward_from,
+            ))
         })
         .collect()
 }

@@ -216,17 +216,21 @@ impl<const N: usize> Map3<N> {
     #[inline]
     pub fn bounds(&self, x: f64, y: f64) -> (f64, f64) {
         match self.corners(x, y) {
-            Some((lines, w)) => {
-                let mut lo = 0.0;
-                let mut hi = 0.0;
-                for c in 0..4 {
-                    lo += w[c] * self.lower[lines[c]];
-                    hi += w[c] * self.upper[lines[c]];
-                }
-                (lo, hi)
-            }
+            Some((lines, w)) => self.bounds_at(&lines, &w),
             None => (f64::NAN, f64::NAN),
         }
+    }
+
+    /// [`Map3::bounds`] at located corners.
+    #[inline]
+    fn bounds_at(&self, lines: &[usize; 4], w: &[f64; 4]) -> (f64, f64) {
+        let mut lo = 0.0;
+        let mut hi = 0.0;
+        for c in 0..4 {
+            lo += w[c] * self.lower[lines[c]];
+            hi += w[c] * self.upper[lines[c]];
+        }
+        (lo, hi)
     }
 
     /// Trilinear interpolation of the outputs at `(x, y, z)`, without the
@@ -235,6 +239,12 @@ impl<const N: usize> Map3<N> {
     #[inline]
     pub fn interpolate(&self, x: f64, y: f64, z: f64) -> Option<[f64; N]> {
         let (lines, w) = self.corners(x, y)?;
+        self.interpolate_at(&lines, &w, z)
+    }
+
+    /// [`Map3::interpolate`] at located corners.
+    #[inline]
+    fn interpolate_at(&self, lines: &[usize; 4], w: &[f64; 4], z: f64) -> Option<[f64; N]> {
         let (iz, fz, inz) = self.axes[2].locate(z);
         if !inz {
             return None;
@@ -260,11 +270,13 @@ impl<const N: usize> Map3<N> {
     /// finite; `None` otherwise.
     #[inline]
     pub fn eval(&self, x: f64, y: f64, z: f64) -> Option<[f64; N]> {
-        let (lo, hi) = self.bounds(x, y);
+        // Located once for the bounds and the outputs.
+        let (lines, w) = self.corners(x, y)?;
+        let (lo, hi) = self.bounds_at(&lines, &w);
         if !(z >= lo - 1e-9 * (1.0 + lo.abs()) && z <= hi + 1e-9 * (1.0 + hi.abs())) {
             return None;
         }
-        let out = self.interpolate(x, y, z)?;
+        let out = self.interpolate_at(&lines, &w, z)?;
         if out.iter().all(|v| v.is_finite()) {
             Some(out)
         } else {

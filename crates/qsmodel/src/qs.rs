@@ -430,6 +430,9 @@ impl<'m, M: PowertrainMaps + ?Sized> QsModel<'m, M> {
             })
             .collect();
         let last = nodes.len() - 1;
+        // Per cell between nodes infeasible at both ends: whether the torque
+        // bounds exclude `want` throughout (decided once, when first needed).
+        let mut excluded: Vec<Option<bool>> = vec![None; last];
         socs.iter()
             .map(|&s| {
                 if !(s >= nodes[0] && s <= nodes[last]) {
@@ -441,10 +444,41 @@ impl<'m, M: PowertrainMaps + ?Sized> QsModel<'m, M> {
                         let f = (s - nodes[i]) / (nodes[i + 1] - nodes[i]);
                         (1.0 - f) * a + f * b
                     }
+                    (None, None)
+                        if *excluded[i].get_or_insert_with(|| {
+                            self.em1_cell_excludes(point, want, nodes[i], nodes[i + 1])
+                        }) =>
+                    {
+                        f64::NAN
+                    }
                     _ => direct(s),
                 }
             })
             .collect()
+    }
+
+    /// Whether EM1's torque bounds exclude the torque `want` (N·m) at every
+    /// soc in `[soc_a, soc_b]` between two soc nodes of its map, so that
+    /// [`QsModel::em1_part`] is `None` there. Between nodes the bounds are
+    /// linear in soc, so they stay between their values at the nodes; the
+    /// margin (far above the rounding of the interpolation, far below any
+    /// torque that matters) keeps the answer exact. `false` when unsure.
+    fn em1_cell_excludes(&self, point: &OperatingPoint, want: f64, soc_a: f64, soc_b: f64) -> bool {
+        let m = self.maps;
+        let (Some((lo_a, hi_a)), Some((lo_b, hi_b))) = (
+            m.em1_torque_bounds(point.omega_s_rad_s, soc_a),
+            m.em1_torque_bounds(point.omega_s_rad_s, soc_b),
+        ) else {
+            return false;
+        };
+        let margin = |x: f64| 1e-12 * (1.0 + x.abs());
+        let hi = hi_a.max(hi_b);
+        let lo = lo_a.min(lo_b);
+        // Above the upper bound: always infeasible. Below the lower bound:
+        // infeasible unless a dragged engine brakes (EM1 then takes its
+        // limit and the brakes the rest).
+        let below_counts = point.engine_running() || point.tau_s_nm >= 0.0;
+        want > hi + margin(hi) || (below_counts && want < lo - margin(lo))
     }
 
     /// EM2's soc rate (1/s) giving `f_em2_n` (N) at `v_mps` (m/s) and `soc`:

@@ -271,7 +271,10 @@ fn em1_soc_rows_from_the_map_nodes_equal_the_soc_by_soc_lookup() {
                         .map_or(f64::NAN, |p| p.soc_rate);
                     compared += 1;
                     if direct.is_nan() {
-                        assert!(r.is_nan(), "ω {omega}, τ_s {tau_s}, τ_ICE {tau_ice}, soc {s}: {r} but infeasible");
+                        assert!(
+                            r.is_nan(),
+                            "ω {omega}, τ_s {tau_s}, τ_ICE {tau_ice}, soc {s}: {r} but infeasible"
+                        );
                         continue;
                     }
                     feasible += 1;
@@ -283,5 +286,8 @@ fn em1_soc_rows_from_the_map_nodes_equal_the_soc_by_soc_lookup() {
             }
         }
     }
-    assert!(feasible > compared / 3, "{feasible} of {compared} feasible: too few to test");
+    assert!(
+        feasible > compared / 3,
+        "{feasible} of {compared} feasible: too few to test"
+    );
 }

@@ -72,15 +72,14 @@ impl Lookup<'_> {
         self.combine(&Lerp { i, f }, feasible_found)
     }
 
-    /// [`Lookup::eval`] at `(head, last)` for [`Head::Plane`].
+    /// [`Lookup::eval`] at `(head, last)` for [`Head::Plane`]: the second
+    /// dim and the first one's stride, the head's corner and weight.
     #[inline(always)]
     fn eval_plane(
         &self,
         g: &Grid,
-        b: Dim,
-        s0: usize,
-        base: usize,
-        w0: f64,
+        (b, s0): (Dim, usize),
+        (base, w0): (usize, f64),
         last: f64,
         feasible_found: bool,
     ) -> Option<(f64, f64)> {
@@ -243,7 +242,7 @@ impl RowSink for RowBest<'_> {
             Head::Plane { base, w0 } => {
                 let (b, s0) = (g.plane[1], g.plane[0].stride);
                 self.consider_all(control, last, cost, |x, _, ff| {
-                    lookup.eval_plane(g, b, s0, base, w0, x, ff)
+                    lookup.eval_plane(g, (b, s0), (base, w0), x, ff)
                 })
             }
             Head::Node { base } => {
