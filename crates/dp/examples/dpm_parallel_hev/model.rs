@@ -286,8 +286,8 @@ impl Problem for DpmHev {
         }
     }
     /// The same transitions, control by control over a row of socs: the
-    /// battery terms once per soc, then one branch-free loop per control
-    /// (the same arithmetic as [`Battery::next`]).
+    /// battery terms once per soc (as arrays), then one branch-free loop per
+    /// control (the same arithmetic as [`Battery::next`]).
     fn row_transitions<S: RowSink>(
         &self,
         _k: usize,
@@ -295,16 +295,23 @@ impl Problem for DpmHev {
         row: &Row<'_>,
         sink: &mut S,
     ) -> bool {
-        let bats: Vec<Battery> = row.last_values().iter().map(|&s| Battery::at(s)).collect();
-        let (mut next, mut cost) = (vec![0.0; bats.len()], vec![0.0; bats.len()]);
+        let socs = row.last_values();
+        let n = socs.len();
+        let bats: Vec<Battery> = socs.iter().map(|&s| Battery::at(s)).collect();
+        let (v2, v): (Vec<f64>, Vec<f64>) = bats.iter().map(|b| (b.v2, b.v)).unzip();
+        // [discharging, charging]
+        let r4: [Vec<f64>; 2] = [0, 1].map(|i| bats.iter().map(|b| b.r4[i]).collect());
+        let scale: [Vec<f64>; 2] = [0, 1].map(|i| bats.iter().map(|b| b.scale[i]).collect());
+        let (mut next, mut cost) = (vec![0.0; n], vec![0.0; n]);
         for &(j, s) in &t.ok {
             let (b, imax) = if s.p_m > 0.0 { (0, 100.0) } else { (1, 125.0) };
-            for ((bat, n), c) in bats.iter().zip(&mut next).zip(&mut cost) {
-                let disc = bat.v2 - bat.r4[b] * s.p_m;
-                let ib = bat.scale[b] * (bat.v - disc.max(0.0).sqrt());
+            let (r4, scale) = (&r4[b][..n], &scale[b][..n]);
+            for i in 0..n {
+                let disc = v2[i] - r4[i] * s.p_m;
+                let ib = scale[i] * (v[i] - disc.max(0.0).sqrt());
                 let ok = disc >= 0.0 && ib.abs() <= imax;
-                *n = bat.soc - ib * (1.0 / (6.0 * 3600.0));
-                *c = if ok { s.fuel_kg } else { f64::NAN };
+                next[i] = socs[i] - ib * (1.0 / (6.0 * 3600.0));
+                cost[i] = if ok { s.fuel_kg } else { f64::NAN };
             }
             sink.push_row(j, &[], &[], &next, &cost);
         }

@@ -61,6 +61,11 @@ impl Grid {
         for j in (0..dn.len().saturating_sub(1)).rev() {
             dstride[j] = dstride[j + 1] * dn[j + 1];
         }
+        // Positions go through i32 (`cell_of`); such an axis could not be
+        // stored anyway.
+        if n.iter().any(|&n| n > i32::MAX as usize) {
+            return None;
+        }
         let n_cont = n.iter().try_fold(1usize, |a, &b| a.checked_mul(b))?;
         let n_states = space.num_states()?;
         let corners = (0..1usize << n.len())
@@ -194,18 +199,14 @@ impl Grid {
     #[inline(always)]
     fn cell_of(t: f64, n: usize) -> Option<(usize, f64)> {
         // t >= 0, so truncation is floor (and avoids a libm call); through
-        // i32 where the axis allows: one instruction each way, where u64 <->
-        // f64 takes several on x86-64 (this was a fifth of a 1-D solve).
-        let (mut i, mut f) = if n <= i32::MAX as usize {
-            // SAFETY: every caller passes a position from `position_of`, in
-            // [0, n − 1] (never NaN), so it fits an i32; unchecked, the
-            // conversion needs no saturation (max, min, NaN select).
-            let i: i32 = unsafe { t.to_int_unchecked() };
-            (i as usize, t - f64::from(i))
-        } else {
-            let i = t as usize;
-            (i, t - i as f64)
-        };
+        // i32: one instruction each way, where u64 <-> f64 takes several on
+        // x86-64 (this was a fifth of a 1-D solve).
+        // SAFETY: every caller passes a position from `position_of`, in
+        // [0, n − 1] (never NaN), and `Grid::new` refuses axes of more than
+        // i32::MAX nodes, so it fits an i32; unchecked, the conversion needs
+        // no saturation (max, min, NaN select).
+        let i: i32 = unsafe { t.to_int_unchecked() };
+        let (mut i, mut f) = (i as usize, t - f64::from(i));
         if f < SNAP {
             f = 0.0;
         } else if f > 1.0 - SNAP {
@@ -364,27 +365,89 @@ impl Lookup<'_> {
         self.combine(&Multi { g, base, w }, feasible_found)
     }
 
-    /// `(level, value)` from an interpolation of the stored arrays. An
-    /// infinite level (a corner with no admissible control at all) makes the
-    /// transition infeasible.
+    /// `(level, value)` from an interpolation of the stored arrays
+    /// ([`Read::combine`] of the mode's kind).
     #[inline(always)]
     fn combine<I: Interp>(&self, interp: &I, feasible_found: bool) -> Option<(f64, f64)> {
         match *self {
-            Lookup::Level { v, l } => {
-                let lv = interp.at(|i| l[i]);
-                if !lv.is_finite() {
-                    return None;
-                }
-                // Once a feasible transition is found, an infeasible one can
-                // never be better: its level counts (the level set is the
-                // least level), its cost-to-go does not.
-                if feasible_found && lv > 0.0 {
-                    return Some((lv, f64::INFINITY));
-                }
-                Some((lv, interp.at(|i| v[i])))
+            Lookup::Level { v, l } => ReadLevel { v, l }.combine(interp, feasible_found),
+            Lookup::Penalty { v } | Lookup::Line { v, .. } => {
+                ReadValue { v }.combine(interp, feasible_found)
             }
-            Lookup::Penalty { v } | Lookup::Line { v, .. } => Some((-1.0, interp.at(|i| v[i]))),
         }
+    }
+}
+
+/// How a stage's cost-to-go is read, as a type: [`Lookup`]'s modes, for
+/// code monomorphised on the mode (the row path).
+trait Read: Copy {
+    /// `(level, value)` from an interpolation of the stored arrays.
+    fn combine<I: Interp>(&self, interp: &I, feasible_found: bool) -> Option<(f64, f64)>;
+
+    /// `(level, value)` at `x` on a grid of one continuous dim `a` and no
+    /// discrete one ([`Lookup::eval`]'s first case).
+    #[inline(always)]
+    fn single(&self, g: &Grid, a: Dim, x: f64, feasible_found: bool) -> Option<(f64, f64)> {
+        let (i, f) = Grid::cell_of(g.position_of((x - a.min) * a.inv_step, a.last)?, a.n)?;
+        self.combine(&Lerp { i, f }, feasible_found)
+    }
+}
+
+/// Level-set mode: the level set decides feasibility.
+#[derive(Clone, Copy)]
+struct ReadLevel<'a> {
+    v: &'a [f64],
+    l: &'a [f64],
+}
+
+impl Read for ReadLevel<'_> {
+    /// An infinite level (a corner with no admissible control at all) makes
+    /// the transition infeasible.
+    #[inline(always)]
+    fn combine<I: Interp>(&self, interp: &I, feasible_found: bool) -> Option<(f64, f64)> {
+        let lv = interp.at(|i| self.l[i]);
+        if !lv.is_finite() {
+            return None;
+        }
+        // Once a feasible transition is found, an infeasible one can never
+        // be better: its level counts (the level set is the least level),
+        // its cost-to-go does not.
+        if feasible_found && lv > 0.0 {
+            return Some((lv, f64::INFINITY));
+        }
+        Some((lv, interp.at(|i| self.v[i])))
+    }
+}
+
+/// Penalty mode: the cost-to-go alone (level −1).
+#[derive(Clone, Copy)]
+struct ReadValue<'a> {
+    v: &'a [f64],
+}
+
+impl Read for ReadValue<'_> {
+    #[inline(always)]
+    fn combine<I: Interp>(&self, interp: &I, _feasible_found: bool) -> Option<(f64, f64)> {
+        Some((-1.0, interp.at(|i| self.v[i])))
+    }
+}
+
+/// Boundary-line mode: the cost-to-go, and on a grid of one dim the band
+/// between the boundary lines.
+#[derive(Clone, Copy)]
+struct ReadLine<'a> {
+    v: &'a [f64],
+    nodes: LineNodes,
+}
+
+impl Read for ReadLine<'_> {
+    #[inline(always)]
+    fn combine<I: Interp>(&self, interp: &I, feasible_found: bool) -> Option<(f64, f64)> {
+        ReadValue { v: self.v }.combine(interp, feasible_found)
+    }
+    #[inline(always)]
+    fn single(&self, g: &Grid, _a: Dim, x: f64, _feasible_found: bool) -> Option<(f64, f64)> {
+        line_eval(g, x, self.v, self.nodes).map(|val| (-1.0, val))
     }
 }
 

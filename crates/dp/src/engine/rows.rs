@@ -5,7 +5,9 @@
 //! is computed by the same arithmetic, in the same order, as
 //! [`Lookup::eval`] of a single push, so both paths give identical results.
 
-use super::{Best, Corners, Dim, Edge, Grid, Lerp, Lookup, Multi, Plane, line_eval};
+use super::{
+    Best, Corners, Dim, Edge, Grid, Lookup, Multi, Plane, Read, ReadLevel, ReadLine, ReadValue,
+};
 use crate::{NO_CONTROL, RowSink};
 
 /// The shared part of a row push's next states, located once.
@@ -60,100 +62,87 @@ impl Grid {
     }
 }
 
-impl Lookup<'_> {
-    /// [`Lookup::eval`] at `last` for [`Head::Single`].
-    #[inline(always)]
-    fn eval_single(&self, g: &Grid, a: Dim, last: f64, feasible_found: bool) -> Option<(f64, f64)> {
-        if let Lookup::Line { v, nodes } = *self {
-            return line_eval(g, last, v, nodes).map(|val| (-1.0, val));
-        }
-        // Grid::cell(0, last) from the dim's copy (held in registers).
-        let (i, f) = Grid::cell_of(g.position_of((last - a.min) * a.inv_step, a.last)?, a.n)?;
-        self.combine(&Lerp { i, f }, feasible_found)
-    }
+/// [`Lookup::eval`] in mode `r` at `(head, last)` for [`Head::Plane`]: the second
+/// dim and the first one's stride, the head's corner and weight.
+#[inline(always)]
+fn eval_plane<R: Read>(
+    r: R,
+    g: &Grid,
+    (b, s0): (Dim, usize),
+    (base, w0): (usize, f64),
+    last: f64,
+    feasible_found: bool,
+) -> Option<(f64, f64)> {
+    let (i1, w1) = Grid::cell_of(g.position_of((last - b.min) * b.inv_step, b.last)?, b.n)?;
+    let s1 = b.stride;
+    let cw = [
+        (1.0 - w0) * (1.0 - w1),
+        w0 * (1.0 - w1),
+        (1.0 - w0) * w1,
+        w0 * w1,
+    ];
+    let offs = [0, s0, s1, s0 + s1];
+    r.combine(
+        &Plane {
+            base: base + i1 * s1,
+            cw,
+            offs,
+        },
+        feasible_found,
+    )
+}
 
-    /// [`Lookup::eval`] at `(head, last)` for [`Head::Plane`]: the second
-    /// dim and the first one's stride, the head's corner and weight.
-    #[inline(always)]
-    fn eval_plane(
-        &self,
-        g: &Grid,
-        (b, s0): (Dim, usize),
-        (base, w0): (usize, f64),
-        last: f64,
-        feasible_found: bool,
-    ) -> Option<(f64, f64)> {
-        let (i1, w1) = Grid::cell_of(g.position_of((last - b.min) * b.inv_step, b.last)?, b.n)?;
-        let s1 = b.stride;
-        let cw = [
-            (1.0 - w0) * (1.0 - w1),
-            w0 * (1.0 - w1),
-            (1.0 - w0) * w1,
-            w0 * w1,
-        ];
-        let offs = [0, s0, s1, s0 + s1];
-        self.combine(
-            &Plane {
-                base: base + i1 * s1,
-                cw,
-                offs,
+/// [`Lookup::eval`] in mode `r` at `(head, last)` for [`Head::Node`]: the bilinear
+/// sum of [`Lookup::eval`] without its two zero-weight corners (adding
+/// their `+0.0` terms changes no sum: it is never `-0.0`).
+#[inline(always)]
+fn eval_node<R: Read>(
+    r: R,
+    g: &Grid,
+    b: Dim,
+    base: usize,
+    last: f64,
+    feasible_found: bool,
+) -> Option<(f64, f64)> {
+    let (i1, w1) = Grid::cell_of(g.position_of((last - b.min) * b.inv_step, b.last)?, b.n)?;
+    r.combine(
+        &Edge {
+            base: base + i1 * b.stride,
+            cw: [1.0 - w1, w1],
+            offs: [0, b.stride],
+        },
+        feasible_found,
+    )
+}
+
+/// [`Lookup::eval`] in mode `r` at `(head, last)` for [`Head::General`], the head's
+/// weights in `w`.
+#[inline(always)]
+fn eval_general<R: Read>(
+    r: R,
+    g: &Grid,
+    base: usize,
+    last: f64,
+    w: &mut [f64],
+    feasible_found: bool,
+) -> Option<(f64, f64)> {
+    let j = g.dc - 1;
+    let (i, f) = g.cell(j, last)?;
+    w[j] = f;
+    let base = base + i * g.cstride[j];
+    if g.dc <= 4 {
+        let mut cw = [0.0f64; 16];
+        let nc = g.corner_weights(w, &mut cw);
+        return r.combine(
+            &Corners {
+                base,
+                cw: &cw[..nc],
+                offs: &g.corners,
             },
             feasible_found,
-        )
+        );
     }
-
-    /// [`Lookup::eval`] at `(head, last)` for [`Head::Node`]: the bilinear
-    /// sum of [`Lookup::eval`] without its two zero-weight corners (adding
-    /// their `+0.0` terms changes no sum: it is never `-0.0`).
-    #[inline(always)]
-    fn eval_node(
-        &self,
-        g: &Grid,
-        b: Dim,
-        base: usize,
-        last: f64,
-        feasible_found: bool,
-    ) -> Option<(f64, f64)> {
-        let (i1, w1) = Grid::cell_of(g.position_of((last - b.min) * b.inv_step, b.last)?, b.n)?;
-        self.combine(
-            &Edge {
-                base: base + i1 * b.stride,
-                cw: [1.0 - w1, w1],
-                offs: [0, b.stride],
-            },
-            feasible_found,
-        )
-    }
-
-    /// [`Lookup::eval`] at `(head, last)` for [`Head::General`], the head's
-    /// weights in `w`.
-    #[inline(always)]
-    fn eval_general(
-        &self,
-        g: &Grid,
-        base: usize,
-        last: f64,
-        w: &mut [f64],
-        feasible_found: bool,
-    ) -> Option<(f64, f64)> {
-        let j = g.dc - 1;
-        let (i, f) = g.cell(j, last)?;
-        w[j] = f;
-        let base = base + i * g.cstride[j];
-        if g.dc <= 4 {
-            let mut cw = [0.0f64; 16];
-            let nc = g.corner_weights(w, &mut cw);
-            return self.combine(
-                &Corners {
-                    base,
-                    cw: &cw[..nc],
-                    offs: &g.corners,
-                },
-                feasible_found,
-            );
-        }
-        self.combine(&Multi { g, base, w }, feasible_found)
-    }
+    r.combine(&Multi { g, base, w }, feasible_found)
 }
 
 /// Keeps the [`Best`] transition of every point of a row.
@@ -186,6 +175,33 @@ impl<'a> RowBest<'a> {
     pub fn reset(&mut self, n: usize) {
         self.best.clear();
         self.best.resize(n, Best::NONE);
+    }
+
+    /// [`RowSink::push_row`] in mode `r` with the head located.
+    #[inline(always)]
+    fn push_read<R: Read>(&mut self, r: R, control: u32, h: Head, last: &[f64], cost: &[f64]) {
+        let g = self.g;
+        match h {
+            Head::Single => {
+                let a = g.plane[0];
+                self.consider_all(control, last, cost, |x, _, ff| r.single(g, a, x, ff))
+            }
+            Head::Plane { base, w0 } => {
+                let (b, s0) = (g.plane[1], g.plane[0].stride);
+                self.consider_all(control, last, cost, |x, _, ff| {
+                    eval_plane(r, g, (b, s0), (base, w0), x, ff)
+                })
+            }
+            Head::Node { base } => {
+                let b = g.plane[1];
+                self.consider_all(control, last, cost, |x, _, ff| {
+                    eval_node(r, g, b, base, x, ff)
+                })
+            }
+            Head::General { base } => self.consider_all(control, last, cost, |x, w, ff| {
+                eval_general(r, g, base, x, w, ff)
+            }),
+        }
     }
 
     /// The row loop: one control's transitions from every point, the
@@ -230,30 +246,14 @@ impl RowSink for RowBest<'_> {
             self.evals += cost.iter().filter(|c| c.is_finite()).count() as u64;
             return;
         };
-        // One monomorphic loop per head shape: the dispatch is per row push.
-        let (g, lookup) = (self.g, self.lookup);
-        match h {
-            Head::Single => {
-                let a = g.plane[0];
-                self.consider_all(control, last, cost, |x, _, ff| {
-                    lookup.eval_single(g, a, x, ff)
-                })
+        // One monomorphic loop per mode and head shape: the dispatch is per
+        // row push.
+        match self.lookup {
+            Lookup::Level { v, l } => self.push_read(ReadLevel { v, l }, control, h, last, cost),
+            Lookup::Penalty { v } => self.push_read(ReadValue { v }, control, h, last, cost),
+            Lookup::Line { v, nodes } => {
+                self.push_read(ReadLine { v, nodes }, control, h, last, cost)
             }
-            Head::Plane { base, w0 } => {
-                let (b, s0) = (g.plane[1], g.plane[0].stride);
-                self.consider_all(control, last, cost, |x, _, ff| {
-                    lookup.eval_plane(g, (b, s0), (base, w0), x, ff)
-                })
-            }
-            Head::Node { base } => {
-                let b = g.plane[1];
-                self.consider_all(control, last, cost, |x, _, ff| {
-                    lookup.eval_node(g, b, base, x, ff)
-                })
-            }
-            Head::General { base } => self.consider_all(control, last, cost, |x, w, ff| {
-                lookup.eval_general(g, base, x, w, ff)
-            }),
         }
     }
 
