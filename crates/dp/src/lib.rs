@@ -20,6 +20,10 @@
 //!   state during the backward pass. Optional: [`Problem::terminal_cost`] and
 //!   hard final-state windows ([`FinalSet`], e.g. a charge-sustaining soc
 //!   window).
+//! * Optionally, [`Problem::row_transitions`] enumerates a [`Row`] of grid
+//!   points that differ only in the last continuous dim at once (one
+//!   control for every point: [`RowSink::push_row`]), for problems whose
+//!   transitions share work along it; [`PointByPoint`] solves without it.
 //! * A [`Solver`] is built by [`Solver::builder`] (parallelism, thread count,
 //!   [`Boundary`] method, memory limit, [`ForwardMode`], [`OutOfGrid`] rule);
 //!   [`Solver::backward`] runs the recursion in parallel over the grid
