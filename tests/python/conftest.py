@@ -48,7 +48,7 @@ def small_cli(tmp_path_factory):
     folder = tmp_path_factory.mktemp("small")
     text = (ROOT / "studies" / "table1.toml").read_text()
     text = text.replace('cycle = "nedc"', 'cycle = "jp_10_15"').replace("../plants/", f"{ROOT / 'plants'}/")
-    for key, coarse in [("soc_points = 61", 21), ("coolant_points = 9", 5), ("ice_torque_points = 15", 7),
+    for key, coarse in [("soc_points = 121", 21), ("coolant_points = 9", 5), ("ice_torque_points = 15", 7),
                         ("em2_force_points = 15", 7)]:
         assert key in text, key
         text = text.replace(key, f"{key.split(' = ')[0]} = {coarse}")

@@ -93,7 +93,7 @@ fn a_grid_too_large_is_refused_before_any_work() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("results.h5");
     let s = study(dir.path(), |t| {
-        t.replace("soc_points = 61", "soc_points = 2001")
+        t.replace("soc_points = 121", "soc_points = 2001")
             .replace("memory_limit_gib = 8.0", "memory_limit_gib = 1.0")
     });
     fails_with(

@@ -121,7 +121,7 @@ impl Default for DpSettings {
         DpSettings {
             soc_min: 0.3,
             soc_max: 0.7,
-            soc_points: 81,
+            soc_points: 121,
             coolant_min_c: 20.0,
             coolant_max_c: 110.0,
             coolant_points: 10,
