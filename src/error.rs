@@ -3,6 +3,7 @@
 //! Messages are rendered from the fields; bindings build their exceptions
 //! from them too.
 
+use capsimo_hev::FinalSoc;
 use std::path::{Path, PathBuf};
 
 pub use capsimo_plant::error::FileProblem;
@@ -169,9 +170,11 @@ impl StudyError {
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum InfeasibleHint {
-    /// The charge-sustaining window cannot be met.
+    /// The final-soc constraint cannot be met.
     #[error(
-        "stage {stage} is sample {sample} (t = {t_s:.1} s): the charge-sustaining window |soc(N) - soc_final| <= criterion.final_soc_tolerance = {tolerance} around {soc_target} cannot be met on a soc grid of step {soc_step:.4} (dp.soc_points = {soc_points}); widen the tolerance or refine the grid"
+        "stage {stage} is sample {sample} (t = {t_s:.1} s): {} cannot be met on a soc grid of step {soc_step:.4} (dp.soc_points = {soc_points}); {}",
+        final_soc_constraint(*mode, *lo, *hi, *tolerance),
+        match mode { FinalSoc::Sustaining => "widen the tolerance or refine the grid", _ => "widen the window or refine the grid" }
     )]
     FinalWindow {
         /// DP stage.
@@ -180,10 +183,14 @@ pub enum InfeasibleHint {
         sample: usize,
         /// Its time, s.
         t_s: f64,
+        /// `criterion.final_soc`.
+        mode: FinalSoc,
+        /// Lowest admissible final soc, 1.
+        lo: f64,
+        /// Highest admissible final soc, 1 (infinite under a floor).
+        hi: f64,
         /// `criterion.final_soc_tolerance`, 1.
         tolerance: f64,
-        /// The target final soc, 1.
-        soc_target: f64,
         /// Step of the soc grid, 1.
         soc_step: f64,
         /// `dp.soc_points`.
@@ -219,4 +226,18 @@ pub enum InfeasibleHint {
         /// Its time, s.
         t_s: f64,
     },
+}
+
+/// The final-soc constraint in words, with the keys that set it.
+fn final_soc_constraint(mode: FinalSoc, lo: f64, hi: f64, tolerance: f64) -> String {
+    match mode {
+        FinalSoc::Sustaining => format!(
+            "the charge-sustaining window |soc(N) - soc_final| <= criterion.final_soc_tolerance = {tolerance} around {}",
+            0.5 * (lo + hi)
+        ),
+        FinalSoc::Window => format!(
+            "the final-soc window criterion.final_soc_min = {lo} <= soc(N) <= criterion.final_soc_max = {hi}"
+        ),
+        FinalSoc::Free => format!("the final-soc floor soc(N) >= criterion.final_soc_floor = {lo}"),
+    }
 }

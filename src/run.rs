@@ -341,15 +341,20 @@ fn infeasible_hint(
     let (stage, sample) = (*stage, stage / 2);
     let t_s = sample as f64 * h_s;
     Some(match constraint {
-        Infeasibility::FinalSet => InfeasibleHint::FinalWindow {
-            stage,
-            sample,
-            t_s,
-            tolerance: criterion.final_soc_tolerance,
-            soc_target: criterion.soc_target(),
-            soc_step: d.soc_step(),
-            soc_points: d.soc_points,
-        },
+        Infeasibility::FinalSet => {
+            let (lo, hi) = criterion.final_window();
+            InfeasibleHint::FinalWindow {
+                stage,
+                sample,
+                t_s,
+                mode: criterion.final_soc,
+                lo,
+                hi,
+                tolerance: criterion.final_soc_tolerance,
+                soc_step: d.soc_step(),
+                soc_points: d.soc_points,
+            }
+        }
         Infeasibility::NoAdmissibleControl => InfeasibleHint::NoControl {
             stage,
             sample,

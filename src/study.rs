@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
-pub use capsimo_hev::{Criterion, DpSettings};
+pub use capsimo_hev::{Criterion, DpSettings, FinalSoc};
 
 use crate::error::{FileProblem, StudyError};
 
@@ -101,6 +101,18 @@ pub struct Case {
     /// Override of the target final soc, fraction.
     #[serde(default)]
     pub soc_final: Option<f64>,
+    /// Override of the final-soc constraint (`sustaining`, `window`, `free`).
+    #[serde(default)]
+    pub final_soc: Option<FinalSoc>,
+    /// Override of the window's lowest final soc, fraction.
+    #[serde(default)]
+    pub final_soc_min: Option<f64>,
+    /// Override of the window's highest final soc, fraction.
+    #[serde(default)]
+    pub final_soc_max: Option<f64>,
+    /// Override of the final-soc floor, fraction.
+    #[serde(default)]
+    pub final_soc_floor: Option<f64>,
 }
 
 impl Case {
@@ -114,6 +126,10 @@ impl Case {
             c5_terminal_soc: self.c5_terminal_soc.unwrap_or(base.c5_terminal_soc),
             soc0: self.soc0.unwrap_or(base.soc0),
             soc_final: self.soc_final.or(base.soc_final),
+            final_soc: self.final_soc.unwrap_or(base.final_soc),
+            final_soc_min: self.final_soc_min.or(base.final_soc_min),
+            final_soc_max: self.final_soc_max.or(base.final_soc_max),
+            final_soc_floor: self.final_soc_floor.or(base.final_soc_floor),
             ..*base
         }
     }
@@ -490,6 +506,84 @@ c4_gear_shift = 0.0
             let m = message(&text);
             assert!(m.contains(expected), "expected `{expected}` in: {m}");
         }
+    }
+
+    #[test]
+    fn bad_final_soc_constraints_name_key_value_and_expectation() {
+        let with = |keys: &str| {
+            GOOD.replace(
+                "c3_engine_switch = 1.0",
+                &format!("c3_engine_switch = 1.0\n{keys}"),
+            )
+        };
+        let cases = [
+            (
+                with("final_soc = \"fre\""),
+                vec![
+                    "criterion.final_soc: unknown variant `fre`",
+                    "`sustaining`, `window`, `free`",
+                    "line 16",
+                ],
+            ),
+            (
+                with("final_soc = \"free\""),
+                vec![
+                    "criterion.final_soc_floor = (missing)",
+                    "with final_soc = \"free\"",
+                ],
+            ),
+            (
+                with("final_soc = \"free\"\nfinal_soc_floor = 0.2"),
+                vec![
+                    "criterion.final_soc_floor = 0.2",
+                    "inside the DP grid 0.3..0.7",
+                ],
+            ),
+            (
+                with("final_soc = \"free\"\nfinal_soc_floor = 1.5"),
+                vec!["criterion.final_soc_floor = 1.5", "a soc in (0, 1)"],
+            ),
+            (
+                with("final_soc = \"window\"\nfinal_soc_min = 0.45"),
+                vec!["criterion.final_soc_max = (missing)"],
+            ),
+            (
+                with("final_soc = \"window\"\nfinal_soc_min = 0.5\nfinal_soc_max = 0.45"),
+                vec![
+                    "criterion.final_soc_min, final_soc_max = 0.5, 0.45",
+                    "final_soc_min < final_soc_max",
+                ],
+            ),
+            (
+                with("soc_hard_min = 0.55"),
+                vec!["criterion.soc0 = 0.5", "within the hard bounds 0.55..inf"],
+            ),
+            (
+                with("soc_hard_max = -0.1"),
+                vec!["criterion.soc_hard_max = -0.1", "a soc in [0, 1]"],
+            ),
+        ];
+        for (text, expected) in cases {
+            let m = message(&text);
+            for e in expected {
+                assert!(m.contains(e), "expected `{e}` in: {m}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_case_overrides_the_final_soc_constraint() {
+        let text = GOOD.replace(
+            "t0_c = 30.0\n\n",
+            "t0_c = 30.0\nfinal_soc = \"free\"\nfinal_soc_floor = 0.35\n\n",
+        );
+        let s = load(&text).unwrap();
+        let cold = s.file.cases[0].criterion(&s.file.criterion);
+        assert_eq!(cold.final_soc, FinalSoc::Free);
+        assert_eq!(cold.final_window(), (0.35, f64::INFINITY));
+        assert_eq!(cold.terminal_cost(0.35), 0.0);
+        let other = s.file.cases[1].criterion(&s.file.criterion);
+        assert_eq!(other.final_soc, FinalSoc::Sustaining);
     }
 
     #[test]

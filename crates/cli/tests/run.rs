@@ -46,6 +46,24 @@ fn study(dir: &Path, edit: impl Fn(String) -> String) -> PathBuf {
     path
 }
 
+/// `text` with the value of every `key = …` line set to `value` (the
+/// comment after it dropped); panics if no line has the key.
+fn set_key(text: &str, key: &str, value: &str) -> String {
+    let mut found = false;
+    let lines: Vec<String> = text
+        .lines()
+        .map(|line| match line.split_once('=') {
+            Some((k, _)) if k.trim() == key => {
+                found = true;
+                format!("{key} = {value}")
+            }
+            _ => line.to_string(),
+        })
+        .collect();
+    assert!(found, "no `{key} = …` line");
+    lines.join("\n") + "\n"
+}
+
 fn fails_with(args: &[&str], expected: &[&str]) {
     let out = capsimo(args);
     assert!(!out.status.success(), "{args:?} succeeded");
@@ -71,7 +89,7 @@ fn check_validates_and_estimates() {
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["cases"], 3);
     assert_eq!(v["dp_stages"], 2 * 1180);
-    assert_eq!(v["dp_states"], 9 * 61 * 7 * 2);
+    assert_eq!(v["dp_states"], 9 * 121 * 7 * 2);
     assert!(v["dp_memory_bytes"].as_f64().unwrap() > 1e8);
 }
 
@@ -93,7 +111,7 @@ fn a_grid_too_large_is_refused_before_any_work() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("results.h5");
     let s = study(dir.path(), |t| {
-        t.replace("soc_points = 121", "soc_points = 2001")
+        set_key(&t, "soc_points", "2001")
             .replace("memory_limit_gib = 8.0", "memory_limit_gib = 1.0")
     });
     fails_with(
@@ -131,11 +149,11 @@ fn map_cache_is_reused_and_a_damaged_entry_is_regenerated() {
     let dir = tempfile::tempdir().unwrap();
     let cache = dir.path().join("cache");
     let s = study(dir.path(), |t| {
-        t.replace("cycle = \"nedc\"", "cycle = \"jp_10_15\"")
-            .replace("[[case]]\nname = \"hot\"\nt0_c = 100.0\n", "")
-            // A coarse DP: this test is about the cache, not the optimum.
-            .replace("soc_points = 61", "soc_points = 21")
-            .replace("coolant_points = 9", "coolant_points = 5")
+        let t = t
+            .replace("cycle = \"nedc\"", "cycle = \"jp_10_15\"")
+            .replace("[[case]]\nname = \"hot\"\nt0_c = 100.0\n", "");
+        // A coarse DP: this test is about the cache, not the optimum.
+        set_key(&set_key(&t, "soc_points", "21"), "coolant_points", "5")
     });
     let run = || {
         let out = capsimo(&[
@@ -204,11 +222,11 @@ fn an_infeasible_dp_names_the_constraint_the_sample_and_the_keys() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("results.h5");
     let s = study(dir.path(), |t| {
-        t.replace(
+        let t = t.replace(
             "final_soc_tolerance = 0.005",
             "final_soc_tolerance = 0.00001",
-        )
-        .replace("soc_points = 61", "soc_points = 5")
+        );
+        set_key(&t, "soc_points", "5")
     });
     fails_to_run(
         &s,

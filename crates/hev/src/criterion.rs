@@ -1,14 +1,42 @@
-//! The optimisation criterion of the paper's eq. (6) and the
-//! charge-sustaining constraint (7).
+//! The optimisation criterion of the paper's eq. (6) and its constraints:
+//! the final soc (charge sustaining as in eq. 7, a window, or free above a
+//! floor) and optional hard soc bounds at every step.
 
 use serde::Deserialize;
 
 use crate::error::InvalidSetting;
 
+/// How the final soc is constrained.
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum FinalSoc {
+    /// Charge sustaining (eq. 7): `|soc(N) − soc_final| ≤ final_soc_tolerance`,
+    /// with the terminal term `c5·(soc(N) − soc_final)²`.
+    #[default]
+    Sustaining,
+    /// `final_soc_min ≤ soc(N) ≤ final_soc_max`, no terminal term.
+    Window,
+    /// Charge depleting: `soc(N) ≥ final_soc_floor`, no terminal term.
+    Free,
+}
+
+impl FinalSoc {
+    /// The name as written in a study file.
+    pub fn name(self) -> &'static str {
+        match self {
+            FinalSoc::Sustaining => "sustaining",
+            FinalSoc::Window => "window",
+            FinalSoc::Free => "free",
+        }
+    }
+}
+
 /// The criterion of eq. (6) and the charge-sustaining constraint (7):
 /// `ψ = c1·ṁ_f + c2·(max(soc − soc_max, 0) + max(soc_min − soc, 0))² +
 /// c3·|Δon| + c4·min(|Δγ|, 1)`, `J = Σ ψ·h + c5·(soc(N) − soc_final)²`,
-/// `|soc(N) − soc_final| ≤ final_soc_tolerance`.
+/// `|soc(N) − soc_final| ≤ final_soc_tolerance` — or, by [`FinalSoc`], a
+/// final-soc window or a floor instead of (7) and the terminal term; and
+/// optionally hard soc bounds that no step may leave.
 ///
 /// Deserialises from the `[criterion]` table of a study file (every key
 /// defaulted, unknown keys refused).
@@ -36,6 +64,18 @@ pub struct Criterion {
     /// Target final soc, 1 (default: `soc0`, charge sustaining). Set it to
     /// compare with a controller that ends elsewhere.
     pub soc_final: Option<f64>,
+    /// The final-soc constraint: `sustaining` (default), `window` or `free`.
+    pub final_soc: FinalSoc,
+    /// `window`: lowest final soc, 1.
+    pub final_soc_min: Option<f64>,
+    /// `window`: highest final soc, 1.
+    pub final_soc_max: Option<f64>,
+    /// `free`: lowest final soc, 1 (charge depleting down to it).
+    pub final_soc_floor: Option<f64>,
+    /// Hard lower soc bound at every step, 1 (none by default: the DP grid).
+    pub soc_hard_min: Option<f64>,
+    /// Hard upper soc bound at every step, 1 (none by default: the DP grid).
+    pub soc_hard_max: Option<f64>,
 }
 
 impl Criterion {
@@ -66,10 +106,39 @@ impl Criterion {
         self.c2_soc_window * out * out
     }
 
-    /// The terminal term `c5·(soc(N) − soc_final)²`.
+    /// The terminal term `c5·(soc(N) − soc_final)²` (charge sustaining; 0
+    /// under a final-soc window or floor).
     pub fn terminal_cost(&self, soc_end: f64) -> f64 {
+        if self.final_soc != FinalSoc::Sustaining {
+            return 0.0;
+        }
         let ds = soc_end - self.soc_target();
         self.c5_terminal_soc * ds * ds
+    }
+
+    /// The final-soc window `[lo, hi]`, 1, that the DP must meet (after
+    /// [`Criterion::validate`]; a floor's window is open upwards).
+    pub fn final_window(&self) -> (f64, f64) {
+        match self.final_soc {
+            FinalSoc::Sustaining => (
+                self.soc_target() - self.final_soc_tolerance,
+                self.soc_target() + self.final_soc_tolerance,
+            ),
+            FinalSoc::Window => (
+                self.final_soc_min.unwrap_or(f64::NAN),
+                self.final_soc_max.unwrap_or(f64::NAN),
+            ),
+            FinalSoc::Free => (self.final_soc_floor.unwrap_or(f64::NAN), f64::INFINITY),
+        }
+    }
+
+    /// The hard soc bounds `[lo, hi]`, 1, every step must stay within
+    /// (`−∞, ∞` where not set).
+    pub fn hard_soc_bounds(&self) -> (f64, f64) {
+        (
+            self.soc_hard_min.unwrap_or(f64::NEG_INFINITY),
+            self.soc_hard_max.unwrap_or(f64::INFINITY),
+        )
     }
 
     /// Checks weights and soc values; the error names the key (without its
@@ -115,6 +184,69 @@ impl Criterion {
                 "a tolerance > 0",
             ));
         }
+        self.validate_constraints()
+    }
+
+    /// The final-soc mode's keys and the hard bounds.
+    fn validate_constraints(&self) -> Result<(), InvalidSetting> {
+        let fraction = |key: &str, v: Option<f64>, need: bool| -> Result<(), InvalidSetting> {
+            match v {
+                None if need => Err(InvalidSetting::new(
+                    key,
+                    "(missing)",
+                    format!(
+                        "a soc in (0, 1) with final_soc = \"{}\"",
+                        self.final_soc.name()
+                    ),
+                )),
+                Some(x) if !(x > 0.0 && x < 1.0) => {
+                    Err(InvalidSetting::new(key, x, "a soc in (0, 1)"))
+                }
+                _ => Ok(()),
+            }
+        };
+        let window = self.final_soc == FinalSoc::Window;
+        fraction("final_soc_min", self.final_soc_min, window)?;
+        fraction("final_soc_max", self.final_soc_max, window)?;
+        fraction(
+            "final_soc_floor",
+            self.final_soc_floor,
+            self.final_soc == FinalSoc::Free,
+        )?;
+        if let (true, Some(lo), Some(hi)) = (window, self.final_soc_min, self.final_soc_max)
+            && lo >= hi
+        {
+            return Err(InvalidSetting::new(
+                "final_soc_min, final_soc_max",
+                format!("{lo}, {hi}"),
+                "final_soc_min < final_soc_max",
+            ));
+        }
+        for (key, v) in [
+            ("soc_hard_min", self.soc_hard_min),
+            ("soc_hard_max", self.soc_hard_max),
+        ] {
+            if let Some(x) = v
+                && !(0.0..=1.0).contains(&x)
+            {
+                return Err(InvalidSetting::new(key, x, "a soc in [0, 1]"));
+            }
+        }
+        let (lo, hi) = self.hard_soc_bounds();
+        if lo >= hi {
+            return Err(InvalidSetting::new(
+                "soc_hard_min, soc_hard_max",
+                format!("{lo}, {hi}"),
+                "soc_hard_min < soc_hard_max",
+            ));
+        }
+        if !(self.soc0 >= lo && self.soc0 <= hi) {
+            return Err(InvalidSetting::new(
+                "soc0",
+                self.soc0,
+                format!("a soc within the hard bounds {lo}..{hi}"),
+            ));
+        }
         Ok(())
     }
 }
@@ -132,6 +264,12 @@ impl Default for Criterion {
             soc0: 0.5,
             final_soc_tolerance: 0.005,
             soc_final: None,
+            final_soc: FinalSoc::Sustaining,
+            final_soc_min: None,
+            final_soc_max: None,
+            final_soc_floor: None,
+            soc_hard_min: None,
+            soc_hard_max: None,
         }
     }
 }

@@ -80,6 +80,8 @@ pub struct HevProblem<'m, M: PowertrainMaps> {
     temps: Vec<f64>,
     socs: Vec<f64>,
     gears: u8,
+    /// The criterion's hard soc bounds, 1 ([`Criterion::hard_soc_bounds`]).
+    hard_soc: (f64, f64),
     /// Read the per-stage tables at grid points (the fast path); `false`
     /// evaluates the maps directly everywhere (to check the tables).
     pub(crate) use_tables: bool,
@@ -130,6 +132,7 @@ impl<'m, M: PowertrainMaps> HevProblem<'m, M> {
             temps,
             socs,
             gears,
+            hard_soc: criterion.hard_soc_bounds(),
             use_tables: true,
         })
     }
@@ -398,10 +401,13 @@ impl<'m, M: PowertrainMaps> HevProblem<'m, M> {
                     let soc_rate = row.aux_soc_rate
                         + data.em1[row.em1_row as usize + j]
                         + data.em2[row.em2_row as usize + j];
-                    if !(row.fuel_cost.is_finite() && soc_rate.is_finite()) {
+                    let next = [row.next_temp_c, from.state.soc + soc_rate * h];
+                    if !(row.fuel_cost.is_finite()
+                        && soc_rate.is_finite()
+                        && self.within_hard_bounds(next[SOC]))
+                    {
                         continue;
                     }
-                    let next = [row.next_temp_c, from.state.soc + soc_rate * h];
                     sink.push(o.id, &next, d, row.fuel_cost + from.penalty);
                 }
             }
@@ -433,8 +439,18 @@ impl<'m, M: PowertrainMaps> HevProblem<'m, M> {
             self.next_temp_c(from.state.coolant_temp_c, coolant),
             from.state.soc + soc_rate * h,
         ];
+        if !self.within_hard_bounds(next[SOC]) {
+            return;
+        }
         let cost = self.criterion.c1_fuel_per_kg * fuel * h + from.penalty;
         sink.push(o.id, &next, from.discrete, cost);
+    }
+
+    /// Whether a next soc keeps the criterion's hard soc bounds.
+    #[inline]
+    fn within_hard_bounds(&self, soc: f64) -> bool {
+        let (lo, hi) = self.hard_soc;
+        soc >= lo && soc <= hi
     }
 }
 
@@ -515,7 +531,7 @@ impl<M: PowertrainMaps> HevProblem<'_, M> {
             {
                 let soc_rate = r.aux_soc_rate + e1 + e2;
                 *nx = soc + soc_rate * h;
-                *c = if soc_rate.is_finite() {
+                *c = if soc_rate.is_finite() && self.within_hard_bounds(*nx) {
                     r.fuel_cost + penalty
                 } else {
                     f64::NAN
@@ -602,11 +618,7 @@ impl<M: PowertrainMaps> Problem for HevProblem<'_, M> {
     }
 
     fn final_set(&self) -> FinalSet {
-        let c = &self.criterion;
-        FinalSet::unconstrained().with_window(
-            SOC,
-            c.soc_target() - c.final_soc_tolerance,
-            c.soc_target() + c.final_soc_tolerance,
-        )
+        let (lo, hi) = self.criterion.final_window();
+        FinalSet::unconstrained().with_window(SOC, lo, hi)
     }
 }

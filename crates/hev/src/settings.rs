@@ -95,12 +95,17 @@ impl DpSettings {
         Ok(())
     }
 
-    /// Checks that the initial and the target final soc of `criterion` lie
-    /// inside the soc grid; the error names `soc0` or `soc_final`.
+    /// Checks that the initial soc, the target final soc and the final-soc
+    /// window's edges or floor of `criterion` lie inside the soc grid; the
+    /// error names the key (`soc0`, `soc_final`, `final_soc_min`,
+    /// `final_soc_max`, `final_soc_floor`).
     pub fn check_socs_on_grid(&self, criterion: &Criterion) -> Result<(), InvalidSetting> {
         for (key, value) in [
             ("soc0", Some(criterion.soc0)),
             ("soc_final", criterion.soc_final),
+            ("final_soc_min", criterion.final_soc_min),
+            ("final_soc_max", criterion.final_soc_max),
+            ("final_soc_floor", criterion.final_soc_floor),
         ] {
             if let Some(v) = value
                 && !(v >= self.soc_min && v <= self.soc_max)

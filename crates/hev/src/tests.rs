@@ -554,3 +554,72 @@ fn the_row_path_gives_exactly_the_point_by_point_solution() {
         );
     }
 }
+
+#[test]
+fn a_free_final_soc_or_a_window_relaxes_charge_sustaining_and_hard_bounds_hold() {
+    use crate::FinalSoc;
+    let maps = AnalyticMaps { em2: true };
+    let fuel_g = |t: &capsimo_dp::Trajectory| {
+        t.stage_costs.iter().sum::<f64>() // c1 = 1000/kg: grams plus the penalty terms
+    };
+    let run = |c: Criterion| {
+        let p = HevProblem::new(&maps, demand(), c, grids()).unwrap();
+        solve(&p)
+    };
+    let soc_end = |t: &capsimo_dp::Trajectory| t.states.last().unwrap().continuous[1];
+    let sustaining = run(criterion());
+    let floor = 0.44;
+    let free = run(Criterion {
+        final_soc: FinalSoc::Free,
+        final_soc_floor: Some(floor),
+        ..criterion()
+    });
+    // A superset of final states and no terminal term: never more costly.
+    assert!(
+        free.total_cost <= sustaining.total_cost + 1e-9,
+        "{} > {}",
+        free.total_cost,
+        sustaining.total_cost
+    );
+    assert!(free.final_violations.is_empty());
+    assert!(soc_end(&free) >= floor - 1e-9);
+    assert!(
+        soc_end(&free) < soc_end(&sustaining),
+        "free {} sustaining {}",
+        soc_end(&free),
+        soc_end(&sustaining)
+    );
+    assert!(fuel_g(&free) < fuel_g(&sustaining));
+    let window = run(Criterion {
+        final_soc: FinalSoc::Window,
+        final_soc_min: Some(0.47),
+        final_soc_max: Some(0.48),
+        ..criterion()
+    });
+    assert!(window.final_violations.is_empty());
+    assert!(
+        (0.47 - 1e-9..=0.48 + 1e-9).contains(&soc_end(&window)),
+        "{}",
+        soc_end(&window)
+    );
+    // Hard bounds: no step of the optimum leaves them.
+    // (The unbounded optimum dips to 0.46 here.)
+    let (lo, hi) = (0.475, 0.59);
+    let bounded = run(Criterion {
+        soc_hard_min: Some(lo),
+        soc_hard_max: Some(hi),
+        ..criterion()
+    });
+    for s in &bounded.states {
+        assert!(
+            (lo - 1e-9..=hi + 1e-9).contains(&s.continuous[1]),
+            "soc {} outside",
+            s.continuous[1]
+        );
+    }
+    let unbounded_range = sustaining.states.iter().map(|s| s.continuous[1]);
+    assert!(
+        unbounded_range.clone().any(|s| s < lo || s > hi),
+        "the bounds must bind for this test"
+    );
+}

@@ -140,12 +140,16 @@ pub struct TomlProblem {
 
 impl std::fmt::Display for TomlProblem {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match (self.line, self.column) {
-            (Some(line), Some(column)) => {
-                write!(f, "line {line}, column {column}: {}", self.message)
-            }
-            _ => f.write_str(&self.message),
+        if let (Some(line), Some(column)) = (self.line, self.column) {
+            write!(f, "line {line}, column {column}: ")?;
         }
+        // The key the parser's message is about, where the span names one.
+        match (&self.table, &self.key) {
+            (Some(table), Some(key)) => write!(f, "{table}.{key}: ")?,
+            (None, Some(key)) => write!(f, "{key}: ")?,
+            _ => {}
+        }
+        f.write_str(&self.message)
     }
 }
 
