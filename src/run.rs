@@ -15,7 +15,7 @@ use crate::demand::simulate_demand;
 use crate::error::{CaseError, Error, InfeasibleHint};
 use crate::observer::{DpProgress, RunObserver};
 use crate::plants::{FileResolver, PlantResolver, PlantSource};
-use crate::results::{CaseResult, PlantResults, Replay, StudyResults};
+use crate::results::{CaseResult, MetricBasis, Metrics, PlantResults, Replay, StudyResults};
 use crate::study::{Case, Study};
 use crate::verify::replay;
 
@@ -185,7 +185,8 @@ fn verify_cases(
         let (p, case) = (j / f.cases.len(), &f.cases[j % f.cases.len()]);
         let (plant, source) = (&plants[p], &sources[p]);
         observer.stage("verify", &format!("{} / {}", plant.name, case.name));
-        let soc0 = case.criterion(&f.criterion).soc0;
+        let criterion = case.criterion(&f.criterion);
+        let soc0 = criterion.soc0;
         result.verify = replay(
             source.factory.as_ref(),
             cycle,
@@ -197,6 +198,12 @@ fn verify_cases(
         result
             .verify
             .set_reference(result.fuel_g, result.soc_final, result.soc_value_g);
+        let basis = MetricBasis {
+            plant: &plant.info,
+            criterion: &criterion,
+            distance_m: plant.demand.demand.distance_m(),
+        };
+        result.verify.metrics = Metrics::of(basis, result.verify.fuel_g, &result.verify.trace.soc);
     }
     Ok(())
 }
@@ -313,6 +320,15 @@ fn case_result<M: capsimo_qsmodel::PowertrainMaps>(
         gear_shifts: trajectory.gear_shifts(),
         cost: optimum.cost,
         soc_value_g: optimum.soc_value_g,
+        metrics: Metrics::of(
+            MetricBasis {
+                plant: &plant.info,
+                criterion: problem.criterion(),
+                distance_m: demand.distance_m(),
+            },
+            fuel_g,
+            &trajectory.soc,
+        ),
         verify: Replay::default(),
         dp_wall_s,
         dp_backward_from,

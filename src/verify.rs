@@ -15,7 +15,7 @@ use capsimo_plant::{
 };
 
 use crate::error::Error;
-use crate::results::{Replay, ReplayTrace};
+use crate::results::{Metrics, Replay, ReplayTrace};
 
 /// Sub-step of the replay, s (the reference is updated at this rate).
 const SUBSTEP_S: f64 = 0.1;
@@ -88,6 +88,7 @@ pub fn replay(
         corrected_discrepancy_pct: f64::NAN,
         max_speed_error_kmh: run.max_speed_error_mps * 3.6,
         split_forced: info.split_commands,
+        metrics: Metrics::default(),
         trace,
     })
 }

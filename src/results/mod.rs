@@ -46,10 +46,12 @@ use capsimo_qsmodel::MapSet;
 
 use crate::study::Study;
 
+mod metrics;
 mod read;
 pub mod report;
 mod write;
 
+pub use metrics::{MetricBasis, Metrics};
 pub use read::read_hdf5;
 pub use write::{check_output, write_hdf5};
 
@@ -154,6 +156,8 @@ pub struct CaseResult {
     /// [`capsimo_hev::Optimum::soc_value_g`]). It prices the replay's soc
     /// difference in fuel.
     pub soc_value_g: f64,
+    /// Every metric of the optimum, whatever the criterion optimised.
+    pub metrics: Metrics,
     /// Replay of the optimal control in the dynamic plant.
     pub verify: Replay,
     /// DP wall time, s: the backward and forward pass, or only the forward
@@ -194,6 +198,8 @@ pub struct Replay {
     /// Whether the torque split was forced (the plant takes split commands);
     /// otherwise only enables and gears were.
     pub split_forced: bool,
+    /// The replay's metrics, measured as the optimum's are.
+    pub metrics: Metrics,
     /// The dynamic plant at every sample time, N + 1 values like the optimal
     /// trajectory's soc (empty when not recorded).
     pub trace: ReplayTrace,

@@ -9,7 +9,8 @@ use capsimo_plant::{Cycle, PlantInfo};
 use capsimo_qsmodel::MapSet;
 
 use super::{
-    CaseResult, DemandRun, FORMAT, FORMAT_VERSION, PlantResults, Replay, ReplayTrace, StudyResults,
+    CaseResult, DemandRun, FORMAT, FORMAT_VERSION, Metrics, PlantResults, Replay, ReplayTrace,
+    StudyResults,
 };
 use crate::Error;
 use crate::study::Study;
@@ -111,6 +112,16 @@ fn read_plant(g: &hdf5::Group, name: String, h_s: f64) -> hdf5::Result<PlantResu
             mass_kg: read_attr(g, "mass_kg")?,
             fuel_lhv_j_per_kg: f_or_nan(g, "fuel_lhv"),
             fuel_density_kg_per_m3: read_attr(g, "fuel_density")?,
+            battery: match (
+                read_attr::<f64>(g, "battery_capacity_ah"),
+                read_attr::<f64>(g, "battery_nominal_voltage_v"),
+            ) {
+                (Ok(capacity_ah), Ok(nominal_voltage_v)) => Some(capsimo_plant::BatteryFacts {
+                    capacity_ah,
+                    nominal_voltage_v,
+                }),
+                _ => None,
+            },
         },
         demand: DemandRun {
             demand: Demand {
@@ -166,6 +177,7 @@ fn read_case(g: &hdf5::Group, plant: &str, case: String) -> hdf5::Result<CaseRes
         gear_shifts: read_attr::<u64>(g, "gear_shifts")? as usize,
         cost: read_attr(g, "cost")?,
         soc_value_g: f_or_nan(g, "soc_value_g"),
+        metrics: Metrics::from_entries(|k| read_attr(g, &format!("metric_{k}")).ok()),
         verify: Replay {
             fuel_g: read_attr(g, "verify_fuel_g")?,
             soc_final: verify_soc_final,
@@ -175,6 +187,7 @@ fn read_case(g: &hdf5::Group, plant: &str, case: String) -> hdf5::Result<CaseRes
             corrected_discrepancy_pct: f_or_nan(g, "verify_corrected_discrepancy_pct"),
             max_speed_error_kmh: f_or_nan(g, "verify_max_speed_error_kmh"),
             split_forced: flag(g, "verify_split_forced")?,
+            metrics: Metrics::from_entries(|k| read_attr(g, &format!("verify_metric_{k}")).ok()),
             trace,
         },
         dp_wall_s: read_attr(g, "dp_wall_s")?,

@@ -21,6 +21,7 @@ pub fn case_json(c: &CaseResult) -> Value {
         "gear_shifts": c.gear_shifts,
         "cost": c.cost,
         "soc_value_g": c.soc_value_g,
+        "metrics": c.metrics.json(),
         "verify": {
             "fuel_g": c.verify.fuel_g,
             "discrepancy_pct": c.verify.discrepancy_pct,
@@ -30,6 +31,7 @@ pub fn case_json(c: &CaseResult) -> Value {
             "corrected_discrepancy_pct": c.verify.corrected_discrepancy_pct,
             "max_speed_error_kmh": c.verify.max_speed_error_kmh,
             "split_forced": c.verify.split_forced,
+            "metrics": c.verify.metrics.json(),
         },
         "dp_wall_s": c.dp_wall_s,
         "dp_backward_from": c.dp_backward_from,
@@ -144,6 +146,42 @@ pub fn details(results: &StudyResults) -> String {
             c.verify.soc_difference,
             c.verify.corrected_discrepancy_pct,
             c.dp_wall_s
+        );
+    }
+    out
+}
+
+/// Every metric per case (optimum and replay); `-` where the plant lacks
+/// what a metric needs.
+pub fn metrics_table(results: &StudyResults) -> String {
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "{:<12} {:<11} {:>9} {:>9} {:>13} {:>16} {:>12} {:>13}",
+        "plant",
+        "case",
+        "CO2 g/km",
+        "replay",
+        "throughput Ah",
+        "electricity kWh",
+        "energy cost",
+        "replay cost"
+    );
+    let opt =
+        |v: Option<f64>, digits: usize| v.map_or("-".to_string(), |v| format!("{v:.digits$}"));
+    for c in &results.cases {
+        let (m, r) = (&c.metrics, &c.verify.metrics);
+        let _ = writeln!(
+            out,
+            "{:<12} {:<11} {:>9.1} {:>9.1} {:>13} {:>16} {:>12} {:>13}",
+            c.plant,
+            c.case,
+            m.co2_g_per_km,
+            r.co2_g_per_km,
+            opt(m.battery_throughput_ah, 2),
+            opt(m.electricity_kwh, 4),
+            opt(m.energy_cost, 3),
+            opt(r.energy_cost, 3)
         );
     }
     out

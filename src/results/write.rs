@@ -60,6 +60,10 @@ fn write_plant(g: &hdf5::Group, p: &PlantResults, t: &[f64]) -> hdf5::Result<()>
     write_attr(g, "mass_kg", p.info.mass_kg)?;
     write_attr(g, "fuel_density", p.info.fuel_density_kg_per_m3)?;
     write_attr(g, "fuel_lhv", p.info.fuel_lhv_j_per_kg)?;
+    if let Some(b) = p.info.battery {
+        write_attr(g, "battery_capacity_ah", b.capacity_ah)?;
+        write_attr(g, "battery_nominal_voltage_v", b.nominal_voltage_v)?;
+    }
     write_attr(g, "own_controller_fuel_g", p.demand.own_controller_fuel_g)?;
     write_attr(
         g,
@@ -103,6 +107,18 @@ fn write_case(g: &hdf5::Group, c: &CaseResult) -> hdf5::Result<()> {
         ("soc_value_g", c.soc_value_g),
     ] {
         write_attr(g, name, value)?;
+    }
+    // Every metric, of the optimum and of its replay; absent where the plant
+    // lacks what it needs.
+    for (prefix, metrics) in [
+        ("metric_", &c.metrics),
+        ("verify_metric_", &c.verify.metrics),
+    ] {
+        for (name, value) in metrics.entries() {
+            if let Some(v) = value {
+                write_attr(g, &format!("{prefix}{name}"), v)?;
+            }
+        }
     }
     write_attr(g, "engine_starts", c.engine_starts as u64)?;
     write_attr(g, "gear_shifts", c.gear_shifts as u64)?;

@@ -80,6 +80,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     } else {
         println!("{}", report::details(&results));
         println!("{}", report::table1(&results));
+        println!("{}", report::metrics_table(&results));
         println!("wall time {:.1} s", results.wall_s);
     }
     Ok(())

@@ -201,6 +201,8 @@ has_em2 = {has_em2}
 mass_kg = {mass:?}
 fuel_lhv_j_per_kg = {lhv:?}
 fuel_density_kg_per_m3 = {rho:?}
+battery_capacity_ah = {cap:?}
+battery_nominal_voltage_v = {volt:?}
 
 [inputs]
 ice_enable = "u_ice"
@@ -245,6 +247,8 @@ omega_s = "omega_s"
         mass = params.vehicle.mass_kg,
         lhv = e.fuel_lhv_j_per_kg,
         rho = e.fuel_density_kg_per_m3,
+        cap = params.battery.capacity_ah,
+        volt = params.battery.ocv_v(0.5),
     )
 }
 

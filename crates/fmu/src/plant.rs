@@ -373,6 +373,7 @@ impl FmuPlantFactory {
             mass_kg: i.mass_kg,
             fuel_lhv_j_per_kg: i.fuel_lhv_j_per_kg,
             fuel_density_kg_per_m3: i.fuel_density_kg_per_m3,
+            battery: i.battery(),
         };
         let shared = Arc::new(Shared {
             fmu,

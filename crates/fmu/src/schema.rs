@@ -102,6 +102,13 @@ pub struct InfoSection {
     /// Fuel density, kg/m³ (default 745, gasoline).
     #[serde(default = "density")]
     pub fuel_density_kg_per_m3: f64,
+    /// Traction battery capacity, A·h (optional; with the voltage it
+    /// enables the battery metrics).
+    #[serde(default)]
+    pub battery_capacity_ah: Option<f64>,
+    /// Traction battery nominal voltage, V (optional).
+    #[serde(default)]
+    pub battery_nominal_voltage_v: Option<f64>,
 }
 
 fn lhv() -> f64 {
@@ -264,6 +271,26 @@ impl FmuPlantFile {
                 "info.fuel_lhv_j_per_kg and info.fuel_density_kg_per_m3 must be > 0".into(),
             );
         }
+        for (key, v, unit) in [
+            ("battery_capacity_ah", i.battery_capacity_ah, "A*h"),
+            (
+                "battery_nominal_voltage_v",
+                i.battery_nominal_voltage_v,
+                "V",
+            ),
+        ] {
+            if let Some(v) = v
+                && !(v.is_finite() && v > 0.0)
+            {
+                return bad(format!("info.{key} = {v}: expected a value > 0 {unit}"));
+            }
+        }
+        if i.battery_capacity_ah.is_some() != i.battery_nominal_voltage_v.is_some() {
+            return bad(
+                "info.battery_capacity_ah and info.battery_nominal_voltage_v: expected both or neither"
+                    .into(),
+            );
+        }
         if file.inputs.engine_on.is_some() && file.inputs.engine_on_set.is_none() {
             return bad(
                 "inputs.engine_on needs inputs.engine_on_set (a Boolean has no 'none' value)"
@@ -335,4 +362,14 @@ impl FmuPlantFile {
 pub fn peek_kind(text: &str) -> Option<String> {
     let table: toml::Table = toml::from_str(text).ok()?;
     table.get("kind")?.as_str().map(str::to_string)
+}
+
+impl InfoSection {
+    /// The battery facts, when both keys are given.
+    pub fn battery(&self) -> Option<capsimo_plant::BatteryFacts> {
+        Some(capsimo_plant::BatteryFacts {
+            capacity_ah: self.battery_capacity_ah?,
+            nominal_voltage_v: self.battery_nominal_voltage_v?,
+        })
+    }
 }

@@ -76,6 +76,20 @@ pub struct Criterion {
     pub soc_hard_min: Option<f64>,
     /// Hard upper soc bound at every step, 1 (none by default: the DP grid).
     pub soc_hard_max: Option<f64>,
+    /// Tank-to-wheel CO2 per fuel mass, kg/kg (default 3.17: gasoline of
+    /// 86.5 % carbon by mass, × 44.01/12.011).
+    pub co2_per_kg_fuel: f64,
+    /// CO2 intensity of the electricity for the net battery energy, g/kWh
+    /// (default 250, about the EU-27 grid average of 2023 (EEA); modelling
+    /// choice).
+    pub electricity_co2_g_per_kwh: f64,
+    /// Fuel price per litre, in money units (default 1.80; modelling choice).
+    pub fuel_price_per_l: f64,
+    /// Electricity price per kWh at the plug, in money units (default 0.30;
+    /// modelling choice).
+    pub electricity_price_per_kwh: f64,
+    /// Charger efficiency, plug to battery, 1 (default 0.90; modelling choice).
+    pub charger_efficiency: f64,
 }
 
 impl Criterion {
@@ -232,6 +246,39 @@ impl Criterion {
                 return Err(InvalidSetting::new(key, x, "a soc in [0, 1]"));
             }
         }
+        for (key, v, what) in [
+            (
+                "co2_per_kg_fuel",
+                self.co2_per_kg_fuel,
+                "a CO2 mass per fuel mass >= 0 kg/kg",
+            ),
+            (
+                "electricity_co2_g_per_kwh",
+                self.electricity_co2_g_per_kwh,
+                "an intensity >= 0 g/kWh",
+            ),
+            (
+                "fuel_price_per_l",
+                self.fuel_price_per_l,
+                "a price >= 0 per L",
+            ),
+            (
+                "electricity_price_per_kwh",
+                self.electricity_price_per_kwh,
+                "a price >= 0 per kWh",
+            ),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(InvalidSetting::new(key, v, what));
+            }
+        }
+        if !(self.charger_efficiency > 0.0 && self.charger_efficiency <= 1.0) {
+            return Err(InvalidSetting::new(
+                "charger_efficiency",
+                self.charger_efficiency,
+                "an efficiency in (0, 1]",
+            ));
+        }
         let (lo, hi) = self.hard_soc_bounds();
         if lo >= hi {
             return Err(InvalidSetting::new(
@@ -270,6 +317,11 @@ impl Default for Criterion {
             final_soc_floor: None,
             soc_hard_min: None,
             soc_hard_max: None,
+            co2_per_kg_fuel: 3.17,
+            electricity_co2_g_per_kwh: 250.0,
+            fuel_price_per_l: 1.80,
+            electricity_price_per_kwh: 0.30,
+            charger_efficiency: 0.90,
         }
     }
 }

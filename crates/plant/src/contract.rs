@@ -247,6 +247,32 @@ pub struct PlantInfo {
     pub fuel_lhv_j_per_kg: f64,
     /// Fuel density, kg/m³ (to report L/100 km).
     pub fuel_density_kg_per_m3: f64,
+    /// The traction battery's capacity and nominal voltage, if the plant
+    /// tells them (charge throughput, A·h, and net electricity, kWh, are
+    /// reported only then).
+    pub battery: Option<BatteryFacts>,
+}
+
+/// Static facts about a plant's traction battery.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BatteryFacts {
+    /// Charge capacity, A·h (soc 0 → 1).
+    pub capacity_ah: f64,
+    /// Nominal (open-circuit) voltage, V: with the capacity, the energy of
+    /// one unit of soc is `capacity_ah · 3600 · nominal_voltage_v` J.
+    pub nominal_voltage_v: f64,
+}
+
+impl BatteryFacts {
+    /// Energy of a soc change `dsoc` (1), kWh.
+    pub fn energy_kwh(&self, dsoc: f64) -> f64 {
+        dsoc * self.capacity_ah * self.nominal_voltage_v / 1000.0
+    }
+
+    /// Charge of a soc change `dsoc` (1), A·h.
+    pub fn charge_ah(&self, dsoc: f64) -> f64 {
+        dsoc * self.capacity_ah
+    }
 }
 
 /// A dynamic vehicle model behind the black-box contract.
@@ -424,6 +450,7 @@ mod tests {
             mass_kg: 1000.0,
             fuel_lhv_j_per_kg: 42.5e6,
             fuel_density_kg_per_m3: 745.0,
+            battery: None,
         }
     }
 

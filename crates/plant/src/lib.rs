@@ -38,8 +38,8 @@ pub mod reference;
 pub mod simulate;
 
 pub use contract::{
-    Enables, InitialState, Observation, Plant, PlantFactory, PlantInfo, PlantInputs, SplitCommand,
-    check_initial_state, check_inputs, check_observation,
+    BatteryFacts, Enables, InitialState, Observation, Plant, PlantFactory, PlantInfo, PlantInputs,
+    SplitCommand, check_initial_state, check_inputs, check_observation,
 };
 pub use cycle::{Cycle, CycleError};
 pub use error::{FileProblem, PlantError};

@@ -202,6 +202,21 @@ fn parse_info(d: &Bound<'_, PyAny>, class_name: &str) -> PyResult<PlantInfo> {
         mass_kg: num("mass_kg", None)?,
         fuel_lhv_j_per_kg: num("fuel_lhv_j_per_kg", Some(42.6e6))?,
         fuel_density_kg_per_m3: num("fuel_density_kg_per_m3", Some(745.0))?,
+        battery: match (
+            get("battery_capacity_ah")?,
+            get("battery_nominal_voltage_v")?,
+        ) {
+            (None, None) => None,
+            (Some(_), Some(_)) => Some(capsimo_plant::BatteryFacts {
+                capacity_ah: num("battery_capacity_ah", None)?,
+                nominal_voltage_v: num("battery_nominal_voltage_v", None)?,
+            }),
+            _ => {
+                return Err(pyo3::exceptions::PyValueError::new_err(
+                    "info(): 'battery_capacity_ah' and 'battery_nominal_voltage_v' go together: give both or neither",
+                ));
+            }
+        },
     })
 }
 

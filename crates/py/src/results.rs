@@ -283,10 +283,22 @@ impl PyCaseResult {
     /// `soc_difference` [1] (replay - QS), `fuel_soc_corrected_g` [g]
     /// (`fuel_g - soc_value_g * soc_difference`),
     /// `corrected_discrepancy_pct` [%], `max_speed_error_kmh` [km/h],
-    /// `split_forced` (bool). NaN figures are None.
+    /// `split_forced` (bool), `metrics` (as [`metrics`], measured in the
+    /// replay). NaN figures are None.
     #[getter]
     fn verify<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         json_to_py(py, &report::case_json(self.get())["verify"])
+    }
+    /// Every metric of the optimum, whatever the criterion optimised: dict
+    /// with `fuel_g` [g], `fuel_l_per_100km` [L/100 km], `co2_g` [g],
+    /// `co2_g_per_km` [g/km], `battery_throughput_ah` [A·h],
+    /// `electricity_kwh` [kWh, net drawn from the battery] and
+    /// `energy_cost` [money units]; a key is absent where the plant lacks
+    /// what it needs (its battery facts). The replay's are in
+    /// `verify["metrics"]`.
+    #[getter]
+    fn metrics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        json_to_py(py, &report::case_json(self.get())["metrics"])
     }
     /// This case's entry of the study summary (a dict).
     #[getter]

@@ -361,6 +361,10 @@ impl Plant for AnalyticPlant {
             mass_kg: self.p.mass_kg,
             fuel_lhv_j_per_kg: LHV_J_PER_KG,
             fuel_density_kg_per_m3: 745.0,
+            battery: Some(capsimo_plant::BatteryFacts {
+                capacity_ah: 6.5,
+                nominal_voltage_v: 200.0,
+            }),
         }
     }
 

@@ -46,6 +46,7 @@ use std::path::Path;
 pub use dynamics::Ledger;
 pub use params::{PlantKind, PlantParams};
 
+use crate::contract::BatteryFacts;
 use crate::contract::{
     InitialState, Observation, Plant, PlantFactory, PlantInfo, PlantInputs, check_initial_state,
     check_inputs,
@@ -127,6 +128,12 @@ impl ReferencePlant {
             mass_kg: p.vehicle.mass_kg,
             fuel_lhv_j_per_kg: p.engine.fuel_lhv_j_per_kg,
             fuel_density_kg_per_m3: p.engine.fuel_density_kg_per_m3,
+            // Series cells: the pack's charge is one cell's; its nominal
+            // voltage the open-circuit voltage at half charge.
+            battery: Some(BatteryFacts {
+                capacity_ah: p.battery.capacity_ah,
+                nominal_voltage_v: p.battery.ocv_v(0.5),
+            }),
         };
         Ok(ReferencePlant {
             model,

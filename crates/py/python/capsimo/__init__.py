@@ -33,7 +33,9 @@ plant, through nothing but this contract:
     Static facts: ``gears`` (forward gears, int), ``has_em2`` (bool),
     ``mass_kg``; optional ``name`` (default: the class name),
     ``split_commands`` (default False), ``fuel_lhv_j_per_kg`` (default
-    42.6e6), ``fuel_density_kg_per_m3`` (default 745).
+    42.6e6), ``fuel_density_kg_per_m3`` (default 745), and together
+    ``battery_capacity_ah`` [A·h] and ``battery_nominal_voltage_v`` [V]
+    (the battery metrics need them).
 ``reset(soc, coolant_temp_c, v_veh_mps)``
     Restart at time 0 with these kept states; inputs return to their
     defaults with ``v_dem_mps = v_veh_mps``.
