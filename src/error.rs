@@ -50,6 +50,20 @@ pub enum Error {
         /// Allowed error, km/h.
         tolerance_kmh: f64,
     },
+    /// A criterion term needs an output or fact the plant does not give.
+    #[error(
+        "plant \"{plant}\" does not tell {output}, which criterion.{key} of case \"{case}\" needs: give the plant {output} or set {key} = 0"
+    )]
+    MissingPlantOutput {
+        /// Plant name.
+        plant: String,
+        /// Case name.
+        case: String,
+        /// The criterion key that needs it.
+        key: &'static str,
+        /// What the plant lacks, as the plant file or info would name it.
+        output: &'static str,
+    },
     /// Writing (or reading back) an output file failed; nothing partial is
     /// left behind.
     #[error("{}: {message}", path.display())]

@@ -6,7 +6,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use capsimo_hev::{Criterion, HevError, HevProblem, solver};
-use capsimo_plant::{Cycle, fuel_l_per_100km};
+use capsimo_plant::{Cycle, PlantInfo, fuel_l_per_100km};
 use rayon::prelude::*;
 
 use crate::cache::MapCache;
@@ -68,6 +68,7 @@ pub fn run_study_with(
             f.max_speed_error_kmh,
             &plant.name,
         )?;
+        check_plant_outputs(study, &plant.name, &info)?;
         observer.stage("maps", &plant.name);
         let maps = cache.maps(&plant.name, &source, &f.maps, observer.maps())?;
         plants.push(PlantResults {
@@ -208,6 +209,23 @@ fn verify_cases(
     Ok(())
 }
 
+/// Refuses, before any map is made, a case whose criterion needs what the
+/// plant does not tell (its battery, for electricity and wear terms).
+fn check_plant_outputs(study: &Study, plant: &str, info: &PlantInfo) -> Result<(), Error> {
+    let f = &study.file;
+    for case in &f.cases {
+        if let (Some(key), None) = (case.criterion(&f.criterion).needs_battery(), info.battery) {
+            return Err(Error::MissingPlantOutput {
+                plant: plant.to_string(),
+                case: case.name.clone(),
+                key,
+                output: "its battery (battery_capacity_ah, battery_nominal_voltage_v)",
+            });
+        }
+    }
+    Ok(())
+}
+
 /// Solves the DP of one plant's cases that share a backward pass: one
 /// backward pass, then one forward pass per case; a result per case. The
 /// first case's DP wall includes the backward pass, the others' only their
@@ -232,6 +250,7 @@ fn solve_group(
         })
     };
     let made = HevProblem::new(&plant.maps, plant.demand.demand.clone(), criterion, f.dp)
+        .map(|p| p.with_plant_facts(plant.info.fuel_density_kg_per_m3, plant.info.battery))
         .and_then(|p| Ok((p, solver(&f.dp)?)));
     let problem = match made {
         Ok(p) => p,

@@ -118,3 +118,16 @@ def test_unwritable_output_is_an_output_error_before_the_run(tmp_path):
         )
     assert stages == [], "refused before any simulation"
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_criterion_term_the_plant_cannot_feed_names_plant_case_and_key():
+    # The example Python plant tells no battery facts; wear needs them. The
+    # run refuses before any map is made.
+    s = small_study()
+    s["criterion"]["c_wear_per_ah"] = 1.0
+    with pytest.raises(capsimo.PlantError, match=r'plant "mine" does not tell its battery .*criterion.c_wear_per_ah of case "hot"'):
+        capsimo.run(s, plants={"mine": SimpleHybrid})
+    s = small_study()
+    s["criterion"]["fuel_price_per_l"] = -1.0
+    with pytest.raises(capsimo.StudyError, match=r"criterion.fuel_price_per_l = -1: expected a price >= 0 per L"):
+        capsimo.run(s, plants={"mine": SimpleHybrid})

@@ -90,6 +90,25 @@ pub struct Criterion {
     pub electricity_price_per_kwh: f64,
     /// Charger efficiency, plug to battery, 1 (default 0.90; modelling choice).
     pub charger_efficiency: f64,
+    /// Weight of CO2 (tank-to-wheel plus electricity), 1/g (default 0).
+    pub c_co2_per_g: f64,
+    /// Weight of the energy cost, per money unit (default 0).
+    pub c_energy_cost: f64,
+    /// Weight of the battery's charge throughput, 1/(A·h) (default 0).
+    pub c_wear_per_ah: f64,
+}
+
+/// The criterion's terms that are linear in the flows, per unit of each:
+/// what the DP's stage cost adds up (see [`Criterion::stage_weights`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StageWeights {
+    /// Per kilogram of fuel: c1, plus CO2 and fuel cost, 1/kg.
+    pub per_kg_fuel: f64,
+    /// Per unit of soc drawn from the battery (negative when charged):
+    /// electricity CO2 and cost, 1.
+    pub per_soc_drawn: f64,
+    /// Per unit of soc moved either way (charge throughput), 1.
+    pub per_soc_moved: f64,
 }
 
 impl Criterion {
@@ -130,6 +149,48 @@ impl Criterion {
         self.c5_terminal_soc * ds * ds
     }
 
+    /// Whether a term needs the plant's battery facts (capacity and
+    /// nominal voltage): CO2 or energy cost of electricity, or wear.
+    pub fn needs_battery(&self) -> Option<&'static str> {
+        if self.c_wear_per_ah > 0.0 {
+            Some("c_wear_per_ah")
+        } else if self.c_energy_cost > 0.0 {
+            Some("c_energy_cost")
+        } else if self.c_co2_per_g > 0.0 && self.electricity_co2_g_per_kwh > 0.0 {
+            Some("c_co2_per_g")
+        } else {
+            None
+        }
+    }
+
+    /// The weights of the flow-linear terms for a plant with fuel density
+    /// `fuel_density_kg_per_m3` and battery `battery` (`None`: the terms
+    /// that need it must be 0, see [`Criterion::needs_battery`]).
+    pub fn stage_weights(
+        &self,
+        fuel_density_kg_per_m3: f64,
+        battery: Option<capsimo_plant::BatteryFacts>,
+    ) -> StageWeights {
+        let mut per_kg_fuel = self.c1_fuel_per_kg;
+        // Added only when weighted, so that eq. (6) alone stays bit for bit.
+        if self.c_co2_per_g > 0.0 {
+            per_kg_fuel += self.c_co2_per_g * self.co2_per_kg_fuel * 1000.0;
+        }
+        if self.c_energy_cost > 0.0 {
+            per_kg_fuel +=
+                self.c_energy_cost * self.fuel_price_per_l * 1000.0 / fuel_density_kg_per_m3;
+        }
+        let (kwh_per_soc, ah_per_soc) =
+            battery.map_or((0.0, 0.0), |b| (b.energy_kwh(1.0), b.charge_ah(1.0)));
+        StageWeights {
+            per_kg_fuel,
+            per_soc_drawn: (self.c_co2_per_g * self.electricity_co2_g_per_kwh
+                + self.c_energy_cost * self.electricity_price_per_kwh / self.charger_efficiency)
+                * kwh_per_soc,
+            per_soc_moved: self.c_wear_per_ah * ah_per_soc,
+        }
+    }
+
     /// The final-soc window `[lo, hi]`, 1, that the DP must meet (after
     /// [`Criterion::validate`]; a floor's window is open upwards).
     pub fn final_window(&self) -> (f64, f64) {
@@ -164,6 +225,9 @@ impl Criterion {
             ("c3_engine_switch", self.c3_engine_switch),
             ("c4_gear_shift", self.c4_gear_shift),
             ("c5_terminal_soc", self.c5_terminal_soc),
+            ("c_co2_per_g", self.c_co2_per_g),
+            ("c_energy_cost", self.c_energy_cost),
+            ("c_wear_per_ah", self.c_wear_per_ah),
         ];
         for (key, value) in weights {
             if !(value.is_finite() && value >= 0.0) {
@@ -322,6 +386,9 @@ impl Default for Criterion {
             fuel_price_per_l: 1.80,
             electricity_price_per_kwh: 0.30,
             charger_efficiency: 0.90,
+            c_co2_per_g: 0.0,
+            c_energy_cost: 0.0,
+            c_wear_per_ah: 0.0,
         }
     }
 }

@@ -61,7 +61,7 @@ mod trajectory;
 #[cfg(test)]
 mod tests;
 
-pub use criterion::{Criterion, FinalSoc};
+pub use criterion::{Criterion, FinalSoc, StageWeights};
 pub use demand::Demand;
 pub use error::{HevError, InvalidSetting};
 pub use problem::{FlowStage, HevProblem, state_space};

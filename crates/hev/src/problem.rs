@@ -11,7 +11,10 @@ use capsimo_qsmodel::{
 };
 use rayon::prelude::*;
 
-use crate::criterion::Criterion;
+use crate::criterion::{Criterion, StageWeights};
+
+/// Fuel density assumed without plant facts, kg/m³ (gasoline).
+const DEFAULT_FUEL_DENSITY_KG_PER_M3: f64 = 745.0;
 use crate::demand::Demand;
 use crate::options::{FlowOption, StageOptions, control_count, stage_options};
 use crate::settings::DpSettings;
@@ -82,6 +85,10 @@ pub struct HevProblem<'m, M: PowertrainMaps> {
     gears: u8,
     /// The criterion's hard soc bounds, 1 ([`Criterion::hard_soc_bounds`]).
     hard_soc: (f64, f64),
+    /// The criterion's flow-linear weights for this plant.
+    weights: StageWeights,
+    /// Whether any weight is on the soc change (electricity, wear).
+    soc_terms: bool,
     /// Read the per-stage tables at grid points (the fast path); `false`
     /// evaluates the maps directly everywhere (to check the tables).
     pub(crate) use_tables: bool,
@@ -133,8 +140,32 @@ impl<'m, M: PowertrainMaps> HevProblem<'m, M> {
             socs,
             gears,
             hard_soc: criterion.hard_soc_bounds(),
+            weights: criterion.stage_weights(DEFAULT_FUEL_DENSITY_KG_PER_M3, None),
+            soc_terms: false,
             use_tables: true,
         })
+    }
+
+    /// The problem for a plant of fuel density `fuel_density_kg_per_m3`
+    /// (kg/m³) and battery `battery`: the criterion's fuel-cost, CO2,
+    /// energy-cost and wear terms are weighed with them. (Without it, a
+    /// fuel density of 745 kg/m³ and no battery are assumed.)
+    pub fn with_plant_facts(
+        mut self,
+        fuel_density_kg_per_m3: f64,
+        battery: Option<capsimo_plant::BatteryFacts>,
+    ) -> Self {
+        self.weights = self
+            .criterion
+            .stage_weights(fuel_density_kg_per_m3, battery);
+        self.soc_terms = self.weights.per_soc_drawn != 0.0 || self.weights.per_soc_moved != 0.0;
+        self
+    }
+
+    /// The soc-change terms of the stage cost for a change `dsoc` (1).
+    #[inline]
+    fn soc_cost(&self, dsoc: f64) -> f64 {
+        -self.weights.per_soc_drawn * dsoc + self.weights.per_soc_moved * dsoc.abs()
     }
 
     /// The demand the problem was built with.
@@ -308,7 +339,7 @@ impl<'m, M: PowertrainMaps> HevProblem<'m, M> {
                     let usable = ice.fuel_kg_s.is_finite() && ice.coolant_rate_k_s.is_finite();
                     rows.push(OptionRow {
                         fuel_cost: if usable {
-                            self.criterion.c1_fuel_per_kg * ice.fuel_kg_s * h
+                            self.weights.per_kg_fuel * ice.fuel_kg_s * h
                         } else {
                             f64::NAN
                         },
@@ -408,7 +439,11 @@ impl<'m, M: PowertrainMaps> HevProblem<'m, M> {
                     {
                         continue;
                     }
-                    sink.push(o.id, &next, d, row.fuel_cost + from.penalty);
+                    let mut cost = row.fuel_cost + from.penalty;
+                    if self.soc_terms {
+                        cost += self.soc_cost(soc_rate * h);
+                    }
+                    sink.push(o.id, &next, d, cost);
                 }
             }
             _ => {
@@ -442,7 +477,10 @@ impl<'m, M: PowertrainMaps> HevProblem<'m, M> {
         if !self.within_hard_bounds(next[SOC]) {
             return;
         }
-        let cost = self.criterion.c1_fuel_per_kg * fuel * h + from.penalty;
+        let mut cost = self.weights.per_kg_fuel * fuel * h + from.penalty;
+        if self.soc_terms {
+            cost += self.soc_cost(soc_rate * h);
+        }
         sink.push(o.id, &next, from.discrete, cost);
     }
 
@@ -536,6 +574,9 @@ impl<M: PowertrainMaps> HevProblem<'_, M> {
                 } else {
                     f64::NAN
                 };
+                if self.soc_terms {
+                    *c += self.soc_cost(soc_rate * h);
+                }
             }
             sink.push_row(o.id, &[r.next_temp_c], d, &next, &cost);
         }

@@ -623,3 +623,55 @@ fn a_free_final_soc_or_a_window_relaxes_charge_sustaining_and_hard_bounds_hold()
         "the bounds must bind for this test"
     );
 }
+
+#[test]
+fn weighing_battery_wear_lowers_the_charge_throughput() {
+    let maps = AnalyticMaps { em2: true };
+    let battery = Some(capsimo_plant::BatteryFacts {
+        capacity_ah: 6.5,
+        nominal_voltage_v: 200.0,
+    });
+    let throughput = |c: Criterion| {
+        let p = HevProblem::new(&maps, demand(), c, grids())
+            .unwrap()
+            .with_plant_facts(745.0, battery);
+        let t = solve(&p);
+        let socs: Vec<f64> = t.states.iter().map(|s| s.continuous[1]).collect();
+        socs.windows(2).map(|w| (w[1] - w[0]).abs()).sum::<f64>() * 6.5
+    };
+    let fuel_only = throughput(criterion());
+    let worn = throughput(Criterion {
+        c_wear_per_ah: 200.0,
+        ..criterion()
+    });
+    assert!(
+        worn < 0.8 * fuel_only,
+        "wear-weighted {worn} A·h, fuel only {fuel_only} A·h"
+    );
+}
+
+#[test]
+fn stage_weights_collect_the_flow_linear_terms() {
+    let b = capsimo_plant::BatteryFacts {
+        capacity_ah: 10.0,
+        nominal_voltage_v: 300.0,
+    };
+    // Eq. (6) alone: the fuel weight is c1 itself, bit for bit, and nothing on soc.
+    let w = criterion().stage_weights(745.0, Some(b));
+    assert_eq!(w.per_kg_fuel, criterion().c1_fuel_per_kg);
+    assert_eq!((w.per_soc_drawn, w.per_soc_moved), (0.0, 0.0));
+    assert_eq!(criterion().needs_battery(), None);
+    let c = Criterion {
+        c_co2_per_g: 0.5,
+        c_energy_cost: 2.0,
+        c_wear_per_ah: 3.0,
+        ..criterion()
+    };
+    let w = c.stage_weights(750.0, Some(b));
+    let per_kg = 1000.0 + 0.5 * 3.17 * 1000.0 + 2.0 * 1.80 * 1000.0 / 750.0;
+    assert!((w.per_kg_fuel - per_kg).abs() < 1e-9);
+    // One unit of soc is 3 kWh and 10 A·h here.
+    assert!((w.per_soc_drawn - (0.5 * 250.0 + 2.0 * 0.30 / 0.90) * 3.0).abs() < 1e-9);
+    assert!((w.per_soc_moved - 30.0).abs() < 1e-12);
+    assert_eq!(c.needs_battery(), Some("c_wear_per_ah"));
+}

@@ -95,7 +95,7 @@ pub fn to_py(error: &Error) -> PyErr {
     match error {
         Error::Study(_) => StudyError::new_err(text),
         Error::Plant(e) => plant_error(e, text),
-        Error::CannotFollow { .. } => PlantError::new_err(text),
+        Error::CannotFollow { .. } | Error::MissingPlantOutput { .. } => PlantError::new_err(text),
         Error::Cycle(_) => CycleError::new_err(text),
         Error::Maps(e) => qs_to_py(e, text),
         Error::Dp(_) | Error::Case(_) => DpError::new_err(text),
