@@ -29,6 +29,28 @@ struct Cand {
     omega: f64,
 }
 
+impl Cand {
+    /// Fuel power (W) and next coolant temperature (°C) from `temp` (°C)
+    /// with the cold-engine friction factor `friction`.
+    #[inline]
+    fn flows(&self, temp: f64, friction: f64) -> (f64, f64) {
+        let fuel = self.fuel_w * friction
+            + if self.on == 1 {
+                8.0 * self.omega * (friction - 1.0)
+            } else {
+                0.0
+            };
+        let heat = if self.on == 1 { 2e-4 * fuel } else { 0.0 };
+        (fuel, (temp + H * (heat - 0.01 * (temp - 20.0))).min(100.0))
+    }
+
+    /// The cold-engine friction factor at `temp` (°C).
+    #[inline]
+    fn friction(temp: f64) -> f64 {
+        1.0 + 0.6 * ((90.0 - temp) / 70.0).max(0.0)
+    }
+}
+
 /// Per-stage table: candidates grouped by (on', gear').
 #[derive(Debug, Default)]
 pub struct Table {
@@ -140,7 +162,7 @@ impl Problem for Hev4d {
     fn transitions<S: TransitionSink>(&self, _k: usize, t: &Table, x: &State<'_>, sink: &mut S) {
         let (temp, soc) = (x.continuous()[0], x.continuous()[1]);
         let (gear, on) = (x.discrete()[0] as i32, x.discrete()[1]);
-        let friction = 1.0 + 0.6 * ((90.0 - temp) / 70.0).max(0.0); // cold engine
+        let friction = Cand::friction(temp); // cold engine
         let wear = ((soc - 0.6).max(0.0) + (0.4 - soc).max(0.0)).powi(2);
         for on2 in 0..2u32 {
             // u_on in {-1, 0, 1} keeps on' in {0, 1}: both reachable
@@ -148,15 +170,8 @@ impl Problem for Hev4d {
                 let grp = (on2 * 7 + g2 as u32) as usize;
                 let switch = 2e-4 * f64::from(on2 != on) + 1e-4 * f64::from(g2 != gear);
                 for c in &t.cands[t.group[grp]..t.group[grp + 1]] {
-                    let fuel = c.fuel_w * friction
-                        + if c.on == 1 {
-                            8.0 * c.omega * (friction - 1.0)
-                        } else {
-                            0.0
-                        };
+                    let (fuel, temp2) = c.flows(temp, friction);
                     let soc2 = soc - c.e_bat / E_BAT;
-                    let heat = if c.on == 1 { 2e-4 * fuel } else { 0.0 };
-                    let temp2 = (temp + H * (heat - 0.01 * (temp - 20.0))).min(100.0);
                     let cost = (fuel / 42.5e6 + 0.1 * wear) * H + switch;
                     sink.push(c.id, &[temp2, soc2], &[c.gear, c.on], cost);
                 }
@@ -175,7 +190,7 @@ impl Problem for Hev4d {
     ) -> bool {
         let temp = row.head()[0];
         let (gear, on) = (row.discrete()[0] as i32, row.discrete()[1]);
-        let friction = 1.0 + 0.6 * ((90.0 - temp) / 70.0).max(0.0);
+        let friction = Cand::friction(temp);
         let socs = row.last_values();
         let wear: Vec<f64> = socs
             .iter()
@@ -187,14 +202,7 @@ impl Problem for Hev4d {
                 let grp = (on2 * 7 + g2 as u32) as usize;
                 let switch = 2e-4 * f64::from(on2 != on) + 1e-4 * f64::from(g2 != gear);
                 for c in &t.cands[t.group[grp]..t.group[grp + 1]] {
-                    let fuel = c.fuel_w * friction
-                        + if c.on == 1 {
-                            8.0 * c.omega * (friction - 1.0)
-                        } else {
-                            0.0
-                        };
-                    let heat = if c.on == 1 { 2e-4 * fuel } else { 0.0 };
-                    let temp2 = (temp + H * (heat - 0.01 * (temp - 20.0))).min(100.0);
+                    let (fuel, temp2) = c.flows(temp, friction);
                     for (((n, co), &soc), &wear) in
                         next.iter_mut().zip(&mut cost).zip(socs).zip(&wear)
                     {

@@ -189,16 +189,17 @@ impl Battery {
     /// root or current beyond 100 A discharge / 125 A charge).
     #[inline]
     pub fn next(&self, p_m: f64) -> Option<f64> {
-        let (b, imax) = if p_m > 0.0 { (0, 100.0) } else { (1, 125.0) };
-        let disc = self.v2 - self.r4[b] * p_m;
-        if disc < 0.0 {
-            return None;
-        }
-        let ib = self.scale[b] * (self.v - disc.sqrt());
-        if ib.abs() > imax {
-            return None;
-        }
-        Some(self.soc - ib * (1.0 / (6.0 * 3600.0)))
+        let (b, imax) = branch(p_m);
+        let (ok, next) = step(
+            self.v2,
+            self.v,
+            self.r4[b],
+            self.scale[b],
+            self.soc,
+            p_m,
+            imax,
+        );
+        ok.then_some(next)
     }
 }
 
@@ -209,6 +210,26 @@ pub fn linspace(a: f64, b: f64, n: usize) -> Vec<f64> {
         .collect();
     v.push(b);
     v
+}
+
+/// The battery branch of motor power `p_m` (W): index 0 discharging
+/// (current limit 100 A), 1 charging (125 A).
+#[inline]
+fn branch(p_m: f64) -> (usize, f64) {
+    if p_m > 0.0 { (0, 100.0) } else { (1, 125.0) }
+}
+
+/// One battery step, branch-free: whether it is feasible (a real root,
+/// the current within `imax`) and the next soc, from the terms of
+/// [`Battery`] for the branch of `p_m`.
+#[inline(always)]
+fn step(v2: f64, v: f64, r4: f64, scale: f64, soc: f64, p_m: f64, imax: f64) -> (bool, f64) {
+    let disc = v2 - r4 * p_m;
+    let ib = scale * (v - disc.max(0.0).sqrt());
+    (
+        disc >= 0.0 && ib.abs() <= imax,
+        soc - ib * (1.0 / (6.0 * 3600.0)),
+    )
 }
 
 /// The benchmark as a [`Problem`]: state soc on `linspace(0.4, 0.7, nx)`,
@@ -304,13 +325,11 @@ impl Problem for DpmHev {
         let scale: [Vec<f64>; 2] = [0, 1].map(|i| bats.iter().map(|b| b.scale[i]).collect());
         let (mut next, mut cost) = (vec![0.0; n], vec![0.0; n]);
         for &(j, s) in &t.ok {
-            let (b, imax) = if s.p_m > 0.0 { (0, 100.0) } else { (1, 125.0) };
+            let (b, imax) = branch(s.p_m);
             let (r4, scale) = (&r4[b][..n], &scale[b][..n]);
             for i in 0..n {
-                let disc = v2[i] - r4[i] * s.p_m;
-                let ib = scale[i] * (v[i] - disc.max(0.0).sqrt());
-                let ok = disc >= 0.0 && ib.abs() <= imax;
-                next[i] = socs[i] - ib * (1.0 / (6.0 * 3600.0));
+                let (ok, x) = step(v2[i], v[i], r4[i], scale[i], socs[i], s.p_m, imax);
+                next[i] = x;
                 cost[i] = if ok { s.fuel_kg } else { f64::NAN };
             }
             sink.push_row(j, &[], &[], &next, &cost);

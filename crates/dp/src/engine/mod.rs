@@ -338,35 +338,16 @@ impl Lookup<'_> {
             // and sums of the general path below, written out (the same
             // products in the same order of summation).
             let (base, w0, w1) = g.locate2(x, d)?;
-            let (s0, s1) = (g.plane[0].stride, g.plane[1].stride);
-            let cw = [
-                (1.0 - w0) * (1.0 - w1),
-                w0 * (1.0 - w1),
-                (1.0 - w0) * w1,
-                w0 * w1,
-            ];
-            let offs = [0, s0, s1, s0 + s1];
-            return self.combine(&Plane { base, cw, offs }, feasible_found);
+            let plane = Plane::new(base, (w0, w1), (g.plane[0].stride, g.plane[1].stride));
+            return self.combine(&plane, feasible_found);
         }
         let base = g.locate(x, d, w)?;
-        if g.dc <= 4 {
-            // Corner weights once, shared by the level set and the value.
-            let mut cw = [0.0f64; 16];
-            let nc = g.corner_weights(w, &mut cw);
-            return self.combine(
-                &Corners {
-                    base,
-                    cw: &cw[..nc],
-                    offs: &g.corners,
-                },
-                feasible_found,
-            );
-        }
-        self.combine(&Multi { g, base, w }, feasible_found)
+        multilinear(self, g, base, w, feasible_found)
     }
+}
 
-    /// `(level, value)` from an interpolation of the stored arrays
-    /// ([`Read::combine`] of the mode's kind).
+impl Read for Lookup<'_> {
+    /// [`Read::combine`] of the mode's kind.
     #[inline(always)]
     fn combine<I: Interp>(&self, interp: &I, feasible_found: bool) -> Option<(f64, f64)> {
         match *self {
@@ -376,6 +357,32 @@ impl Lookup<'_> {
             }
         }
     }
+}
+
+/// Multilinear interpolation in mode `r` at a located point: lower corner
+/// `base`, upper weights `w` of every continuous dim.
+#[inline(always)]
+fn multilinear<R: Read>(
+    r: &R,
+    g: &Grid,
+    base: usize,
+    w: &[f64],
+    feasible_found: bool,
+) -> Option<(f64, f64)> {
+    if g.dc <= 4 {
+        // Corner weights once, shared by the level set and the value.
+        let mut cw = [0.0f64; 16];
+        let nc = g.corner_weights(w, &mut cw);
+        return r.combine(
+            &Corners {
+                base,
+                cw: &cw[..nc],
+                offs: &g.corners,
+            },
+            feasible_found,
+        );
+    }
+    r.combine(&Multi { g, base, w }, feasible_found)
 }
 
 /// How a stage's cost-to-go is read, as a type: [`Lookup`]'s modes, for
@@ -480,6 +487,24 @@ struct Plane {
     base: usize,
     cw: [f64; 4],
     offs: [usize; 4],
+}
+
+impl Plane {
+    /// The corners of the cell from `base` with upper weights `(w0, w1)`
+    /// along dims of strides `(s0, s1)`.
+    #[inline(always)]
+    fn new(base: usize, (w0, w1): (f64, f64), (s0, s1): (usize, usize)) -> Self {
+        Plane {
+            base,
+            cw: [
+                (1.0 - w0) * (1.0 - w1),
+                w0 * (1.0 - w1),
+                (1.0 - w0) * w1,
+                w0 * w1,
+            ],
+            offs: [0, s0, s1, s0 + s1],
+        }
+    }
 }
 
 impl Interp for Plane {

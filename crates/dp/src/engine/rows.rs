@@ -6,7 +6,7 @@
 //! [`Lookup::eval`] of a single push, so both paths give identical results.
 
 use super::{
-    Best, Corners, Dim, Edge, Grid, Lookup, Multi, Plane, Read, ReadLevel, ReadLine, ReadValue,
+    Best, Dim, Edge, Grid, Lookup, Plane, Read, ReadLevel, ReadLine, ReadValue, multilinear,
 };
 use crate::{NO_CONTROL, RowSink};
 
@@ -74,22 +74,8 @@ fn eval_plane<R: Read>(
     feasible_found: bool,
 ) -> Option<(f64, f64)> {
     let (i1, w1) = Grid::cell_of(g.position_of((last - b.min) * b.inv_step, b.last)?, b.n)?;
-    let s1 = b.stride;
-    let cw = [
-        (1.0 - w0) * (1.0 - w1),
-        w0 * (1.0 - w1),
-        (1.0 - w0) * w1,
-        w0 * w1,
-    ];
-    let offs = [0, s0, s1, s0 + s1];
-    r.combine(
-        &Plane {
-            base: base + i1 * s1,
-            cw,
-            offs,
-        },
-        feasible_found,
-    )
+    let plane = Plane::new(base + i1 * b.stride, (w0, w1), (s0, b.stride));
+    r.combine(&plane, feasible_found)
 }
 
 /// [`Lookup::eval`] in mode `r` at `(head, last)` for [`Head::Node`]: the bilinear
@@ -129,20 +115,7 @@ fn eval_general<R: Read>(
     let j = g.dc - 1;
     let (i, f) = g.cell(j, last)?;
     w[j] = f;
-    let base = base + i * g.cstride[j];
-    if g.dc <= 4 {
-        let mut cw = [0.0f64; 16];
-        let nc = g.corner_weights(w, &mut cw);
-        return r.combine(
-            &Corners {
-                base,
-                cw: &cw[..nc],
-                offs: &g.corners,
-            },
-            feasible_found,
-        );
-    }
-    r.combine(&Multi { g, base, w }, feasible_found)
+    multilinear(&r, g, base + i * g.cstride[j], w, feasible_found)
 }
 
 /// Keeps the [`Best`] transition of every point of a row.
