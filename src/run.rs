@@ -64,11 +64,11 @@ pub fn run_study_with(
         let (info, demand) = simulate_demand(
             source.factory.as_ref(),
             &cycle,
-            f.criterion.soc0,
+            plant.criterion.apply(&f.criterion).soc0,
             f.max_speed_error_kmh,
             &plant.name,
         )?;
-        check_plant_outputs(study, &plant.name, &info)?;
+        check_plant_outputs(study, plants.len(), &info)?;
         observer.stage("maps", &plant.name);
         let maps = cache.maps(&plant.name, &source, &f.maps, observer.maps())?;
         plants.push(PlantResults {
@@ -126,9 +126,7 @@ fn solve_cases(
                 let Some(group) = groups.get(g) else {
                     break done;
                 };
-                let plant = &plants[group.plant];
-                let cases: Vec<&Case> = group.cases.iter().map(|&c| &f.cases[c]).collect();
-                let results = solve_group(study, plant, &cases, observer);
+                let results = solve_group(study, &plants[group.plant], group, observer);
                 let jobs = group.cases.iter().map(|&c| group.plant * f.cases.len() + c);
                 done.extend(jobs.zip(results));
             }
@@ -152,12 +150,10 @@ fn backward_groups(study: &Study, plants: usize) -> Vec<BackwardGroup> {
     let mut groups = Vec::new();
     for plant in 0..plants {
         let first = groups.len();
-        for (c, case) in f.cases.iter().enumerate() {
-            let criterion = case.criterion(&f.criterion);
+        for c in 0..f.cases.len() {
+            let criterion = f.criterion_of(plant, c);
             let shared = groups[first..].iter_mut().find(|g: &&mut BackwardGroup| {
-                f.cases[g.cases[0]]
-                    .criterion(&f.criterion)
-                    .same_backward(&criterion)
+                f.criterion_of(plant, g.cases[0]).same_backward(&criterion)
             });
             match shared {
                 Some(g) => g.cases.push(c),
@@ -186,7 +182,7 @@ fn verify_cases(
         let (p, case) = (j / f.cases.len(), &f.cases[j % f.cases.len()]);
         let (plant, source) = (&plants[p], &sources[p]);
         observer.stage("verify", &format!("{} / {}", plant.name, case.name));
-        let criterion = case.criterion(&f.criterion);
+        let criterion = f.criterion_of(p, j % f.cases.len());
         let soc0 = criterion.soc0;
         result.verify = replay(
             source.factory.as_ref(),
@@ -211,12 +207,12 @@ fn verify_cases(
 
 /// Refuses, before any map is made, a case whose criterion needs what the
 /// plant does not tell (its battery, for electricity and wear terms).
-fn check_plant_outputs(study: &Study, plant: &str, info: &PlantInfo) -> Result<(), Error> {
+fn check_plant_outputs(study: &Study, p: usize, info: &PlantInfo) -> Result<(), Error> {
     let f = &study.file;
-    for case in &f.cases {
-        if let (Some(key), None) = (case.criterion(&f.criterion).needs_battery(), info.battery) {
+    for (c, case) in f.cases.iter().enumerate() {
+        if let (Some(key), None) = (f.criterion_of(p, c).needs_battery(), info.battery) {
             return Err(Error::MissingPlantOutput {
-                plant: plant.to_string(),
+                plant: f.plants[p].name.clone(),
                 case: case.name.clone(),
                 key,
                 output: "its battery (battery_capacity_ah, battery_nominal_voltage_v)",
@@ -233,13 +229,14 @@ fn check_plant_outputs(study: &Study, plant: &str, info: &PlantInfo) -> Result<(
 fn solve_group(
     study: &Study,
     plant: &PlantResults,
-    cases: &[&Case],
+    group: &BackwardGroup,
     observer: &dyn RunObserver,
 ) -> Vec<Result<CaseResult, Error>> {
     let f = &study.file;
+    let cases: Vec<&Case> = group.cases.iter().map(|&c| &f.cases[c]).collect();
     let first = cases[0];
     observer.stage("dp", &format!("{} / {}", plant.name, first.name));
-    let criterion = first.criterion(&f.criterion);
+    let criterion = f.criterion_of(group.plant, group.cases[0]);
     let fail = |case: &Case, e: capsimo_dp::DpError| {
         let hint = infeasible_hint(&e, study, &criterion, plant.demand.demand.h_s);
         Error::from(CaseError {
@@ -282,7 +279,7 @@ fn solve_group(
                 observer.stage("dp", &format!("{} / {}", plant.name, case.name));
                 clock = Instant::now();
             }
-            let soc0 = case.criterion(&f.criterion).soc0;
+            let soc0 = f.criterion_of(group.plant, group.cases[n]).soc0;
             let optimum = problem
                 .optimum_from(&value, case.t0_c, soc0)
                 .map_err(|e| match e {

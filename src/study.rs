@@ -70,6 +70,60 @@ pub struct StudyPlant {
     /// Python (an object, not a file) may leave it out.
     #[serde(default)]
     pub file: Option<PathBuf>,
+    /// This plant's own initial soc and soc constraints (e.g. a plug-in
+    /// variant that starts full and may deplete), between the study's
+    /// `[criterion]` and a case's overrides.
+    #[serde(default)]
+    pub criterion: PlantCriterion,
+}
+
+/// The criterion keys one plant may set for itself (`[[plant]]`'s
+/// `criterion = { … }`): its initial soc and its soc constraints. Units as
+/// in [`Criterion`].
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PlantCriterion {
+    /// Initial soc, 1.
+    pub soc0: Option<f64>,
+    /// Target final soc of the charge-sustaining window, 1.
+    pub soc_final: Option<f64>,
+    /// The final-soc constraint.
+    pub final_soc: Option<FinalSoc>,
+    /// Lowest final soc of a window, 1.
+    pub final_soc_min: Option<f64>,
+    /// Highest final soc of a window, 1.
+    pub final_soc_max: Option<f64>,
+    /// Final-soc floor, 1.
+    pub final_soc_floor: Option<f64>,
+    /// Hard lower soc bound, 1.
+    pub soc_hard_min: Option<f64>,
+    /// Hard upper soc bound, 1.
+    pub soc_hard_max: Option<f64>,
+}
+
+impl PlantCriterion {
+    /// `base` with this plant's keys applied.
+    pub fn apply(&self, base: &Criterion) -> Criterion {
+        Criterion {
+            soc0: self.soc0.unwrap_or(base.soc0),
+            soc_final: self.soc_final.or(base.soc_final),
+            final_soc: self.final_soc.unwrap_or(base.final_soc),
+            final_soc_min: self.final_soc_min.or(base.final_soc_min),
+            final_soc_max: self.final_soc_max.or(base.final_soc_max),
+            final_soc_floor: self.final_soc_floor.or(base.final_soc_floor),
+            soc_hard_min: self.soc_hard_min.or(base.soc_hard_min),
+            soc_hard_max: self.soc_hard_max.or(base.soc_hard_max),
+            ..*base
+        }
+    }
+}
+
+impl StudyFile {
+    /// The criterion of case `case` on plant `plant` (indices): the study's
+    /// `[criterion]`, then the plant's keys, then the case's overrides.
+    pub fn criterion_of(&self, plant: usize, case: usize) -> Criterion {
+        self.cases[case].criterion(&self.plants[plant].criterion.apply(&self.criterion))
+    }
 }
 
 /// One case: initial conditions and overrides of the criterion.
@@ -319,7 +373,7 @@ impl Study {
         f.criterion
             .validate()
             .map_err(|e| in_table("criterion", e))?;
-        for case in &f.cases {
+        for (c, case) in f.cases.iter().enumerate() {
             let table = format!("case \"{}\"", case.name);
             if !(case.t0_c.is_finite() && (-40.0..=130.0).contains(&case.t0_c)) {
                 return Err(err(
@@ -328,9 +382,16 @@ impl Study {
                     "a coolant temperature in -40..=130 degC",
                 ));
             }
-            case.criterion(&f.criterion)
-                .validate()
-                .map_err(|e| in_table(&table, e))?;
+            for (p, plant) in f.plants.iter().enumerate() {
+                let table = if plant.criterion == PlantCriterion::default() {
+                    table.clone()
+                } else {
+                    format!("plant \"{}\" {table}", plant.name)
+                };
+                f.criterion_of(p, c)
+                    .validate()
+                    .map_err(|e| in_table(&table, e))?;
+            }
             let d = &f.dp;
             if case.t0_c < d.coolant_min_c || case.t0_c > d.coolant_max_c {
                 return Err(err(
@@ -346,9 +407,16 @@ impl Study {
         f.dp.validate().map_err(|e| in_table("dp", e))?;
         f.dp.check_socs_on_grid(&f.criterion)
             .map_err(|e| in_table("criterion", e))?;
-        for case in &f.cases {
-            f.dp.check_socs_on_grid(&case.criterion(&f.criterion))
-                .map_err(|e| in_table(&format!("case \"{}\"", case.name), e))?;
+        for (p, plant) in f.plants.iter().enumerate() {
+            for (c, case) in f.cases.iter().enumerate() {
+                let table = if plant.criterion == PlantCriterion::default() {
+                    format!("case \"{}\"", case.name)
+                } else {
+                    format!("plant \"{}\" case \"{}\"", plant.name, case.name)
+                };
+                f.dp.check_socs_on_grid(&f.criterion_of(p, c))
+                    .map_err(|e| in_table(&table, e))?;
+            }
         }
         self.baseline()?;
         Ok(())
@@ -584,6 +652,32 @@ c4_gear_shift = 0.0
         assert_eq!(cold.terminal_cost(0.35), 0.0);
         let other = s.file.cases[1].criterion(&s.file.criterion);
         assert_eq!(other.final_soc, FinalSoc::Sustaining);
+    }
+
+    #[test]
+    fn a_plant_sets_its_own_initial_soc_and_constraint_between_study_and_case() {
+        let text = GOOD.replace(
+            "name = \"b\"\nfile = \"a.toml\"",
+            "name = \"b\"\nfile = \"a.toml\"\ncriterion = { soc0 = 0.6, final_soc = \"free\", final_soc_floor = 0.35 }",
+        );
+        let s = load(&text).unwrap();
+        let (a, b) = (s.file.criterion_of(0, 0), s.file.criterion_of(1, 0));
+        assert_eq!((a.soc0, a.final_soc), (0.5, FinalSoc::Sustaining));
+        assert_eq!(
+            (b.soc0, b.final_soc, b.final_soc_floor),
+            (0.6, FinalSoc::Free, Some(0.35))
+        );
+        // The case's overrides still apply on top.
+        assert_eq!(s.file.criterion_of(1, 1).c3_engine_switch, 0.0);
+        // Errors name the plant and the key.
+        let m = message(&text.replace("final_soc_floor = 0.35", "final_soc_floor = 0.1"));
+        assert!(
+            m.contains("plant \"b\" case \"cold\".final_soc_floor = 0.1"),
+            "{m}"
+        );
+        assert!(m.contains("inside the DP grid"), "{m}");
+        let m = message(&text.replace("soc0 = 0.6,", "soc_0 = 0.6,"));
+        assert!(m.contains("unknown field `soc_0`"), "{m}");
     }
 
     #[test]
