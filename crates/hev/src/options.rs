@@ -82,6 +82,25 @@ pub(crate) fn stage_options<M: PowertrainMaps>(
             }
         }
     }
+    // Braking on the friction brakes alone, in neutral: the way to slow
+    // down when the battery must not take more charge (every other braking
+    // option of a combined car regenerates).
+    let idle_em2 = em2_forces.iter().position(|&f| f == 0.0);
+    if let (false, true, Some(zero)) = (
+        standstill,
+        m.has_em2() && f_veh < 0.0 && f_em2 != 0.0,
+        idle_em2,
+    ) {
+        let friction = OperatingPoint {
+            omega_s_rad_s: 0.0,
+            tau_s_nm: 0.0,
+            tau_ice_nm: f64::NAN,
+            f_em2_n: 0.0,
+            f_trn_n: 0.0,
+            f_brk_n: f_veh,
+        };
+        push(&mut lists[0], zero, friction);
+    }
     if !standstill {
         let with_em2 = if m.has_em2() { neutral_em2_index } else { 1 };
         for gear in 1..=gears {

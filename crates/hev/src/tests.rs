@@ -675,3 +675,41 @@ fn stage_weights_collect_the_flow_linear_terms() {
     assert!((w.per_soc_moved - 30.0).abs() < 1e-12);
     assert_eq!(c.needs_battery(), Some("c_wear_per_ah"));
 }
+
+#[test]
+fn a_combined_car_can_brake_without_charging_the_battery() {
+    // A full battery must still be able to slow down: every braking sample
+    // offers friction braking alone (neutral, EM2 idle), and its transition
+    // changes the soc by the auxiliary load only.
+    let maps = AnalyticMaps { em2: true };
+    let p = HevProblem::new(&maps, demand(), criterion(), grids()).unwrap();
+    let mut braking = 0;
+    for k in (0..p.samples())
+        .filter(|&k| p.demand().f_n[k] < 0.0 && p.demand().v_mps[k] >= STANDSTILL_MPS)
+    {
+        let options = p.options(k);
+        let neutral_off = &options.lists[0];
+        let friction = neutral_off
+            .iter()
+            .find(|o| o.point.f_em2_n == 0.0 && o.point.f_brk_n == p.demand().f_n[k]);
+        let friction = friction.unwrap_or_else(|| panic!("sample {k}: no friction-only option"));
+        let r = p
+            .qs()
+            .result(
+                &p.demand().sample(k).unwrap(),
+                &friction.point,
+                &QsState {
+                    coolant_temp_c: 60.0,
+                    soc: 0.55,
+                },
+            )
+            .expect("friction braking is feasible");
+        assert!(
+            r.soc_rate_per_s <= 0.0,
+            "sample {k}: soc rate {} charges",
+            r.soc_rate_per_s
+        );
+        braking += 1;
+    }
+    assert!(braking >= 5, "{braking} braking samples");
+}
