@@ -178,13 +178,17 @@ impl Case {
             c3_engine_switch: self.c3_engine_switch.unwrap_or(base.c3_engine_switch),
             c4_gear_shift: self.c4_gear_shift.unwrap_or(base.c4_gear_shift),
             c5_terminal_soc: self.c5_terminal_soc.unwrap_or(base.c5_terminal_soc),
-            soc0: self.soc0.unwrap_or(base.soc0),
-            soc_final: self.soc_final.or(base.soc_final),
-            final_soc: self.final_soc.unwrap_or(base.final_soc),
-            final_soc_min: self.final_soc_min.or(base.final_soc_min),
-            final_soc_max: self.final_soc_max.or(base.final_soc_max),
-            final_soc_floor: self.final_soc_floor.or(base.final_soc_floor),
-            ..*base
+            // The soc keys a case shares with a plant, applied the plant's way.
+            ..PlantCriterion {
+                soc0: self.soc0,
+                soc_final: self.soc_final,
+                final_soc: self.final_soc,
+                final_soc_min: self.final_soc_min,
+                final_soc_max: self.final_soc_max,
+                final_soc_floor: self.final_soc_floor,
+                ..PlantCriterion::default()
+            }
+            .apply(base)
         }
     }
 }
@@ -625,6 +629,24 @@ c4_gear_shift = 0.0
             (
                 with("soc_hard_min = 0.55"),
                 vec!["criterion.soc0 = 0.5", "within the hard bounds 0.55..inf"],
+            ),
+            (
+                with("charger_efficiency = 1.2"),
+                vec![
+                    "criterion.charger_efficiency = 1.2",
+                    "an efficiency in (0, 1]",
+                ],
+            ),
+            (
+                with("co2_per_kg_fuel = -3"),
+                vec![
+                    "criterion.co2_per_kg_fuel = -3",
+                    "a CO2 mass per fuel mass >= 0 kg/kg",
+                ],
+            ),
+            (
+                with("c_wear_per_ah = -1"),
+                vec!["criterion.c_wear_per_ah = -1", "a finite weight >= 0"],
             ),
             (
                 with("soc_hard_max = -0.1"),

@@ -131,3 +131,12 @@ def test_a_criterion_term_the_plant_cannot_feed_names_plant_case_and_key():
     s["criterion"]["fuel_price_per_l"] = -1.0
     with pytest.raises(capsimo.StudyError, match=r"criterion.fuel_price_per_l = -1: expected a price >= 0 per L"):
         capsimo.run(s, plants={"mine": SimpleHybrid})
+
+
+def test_a_python_plants_battery_facts_come_in_pairs():
+    class HalfBattery(SimpleHybrid):
+        def info(self):
+            return {**super().info(), "battery_capacity_ah": 6.5}
+
+    with pytest.raises(capsimo.PlantError, match=r"HalfBattery.info\(\).*'battery_capacity_ah' and 'battery_nominal_voltage_v' go together"):
+        capsimo.run(small_study(), plants={"mine": HalfBattery})

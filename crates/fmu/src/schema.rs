@@ -373,3 +373,41 @@ impl InfoSection {
         })
     }
 }
+
+#[cfg(test)]
+mod battery_tests {
+    use super::*;
+
+    /// The shipped example plant file with `extra` added to its `[info]`.
+    fn with_info(extra: &str) -> Result<FmuPlantFile, FmuError> {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../plants/example-fmu.toml");
+        let text = std::fs::read_to_string(&path).unwrap();
+        let text = text.replacen("[info]", &format!("[info]\n{extra}"), 1);
+        FmuPlantFile::from_toml_str(&text, &path)
+    }
+
+    #[test]
+    fn battery_facts_are_optional_come_in_pairs_and_must_be_positive() {
+        assert_eq!(with_info("").unwrap().info.battery(), None);
+        let both =
+            with_info("battery_capacity_ah = 6.5\nbattery_nominal_voltage_v = 200.0").unwrap();
+        assert_eq!(
+            both.info.battery(),
+            Some(capsimo_plant::BatteryFacts {
+                capacity_ah: 6.5,
+                nominal_voltage_v: 200.0
+            })
+        );
+        let one = with_info("battery_capacity_ah = 6.5")
+            .unwrap_err()
+            .to_string();
+        assert!(one.contains("expected both or neither"), "{one}");
+        let negative = with_info("battery_capacity_ah = -1.0\nbattery_nominal_voltage_v = 200.0")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            negative.contains("info.battery_capacity_ah = -1: expected a value > 0 A*h"),
+            "{negative}"
+        );
+    }
+}

@@ -481,20 +481,26 @@ impl Interp for Lerp {
     }
 }
 
-/// Bilinear: four corners from `base`; corners of zero weight are left
-/// out (an infinite value there must not leak), without a branch.
-struct Plane {
+/// `N` corners from `base`; corners of zero weight are left out (an
+/// infinite value there must not leak), without a branch.
+struct Fixed<const N: usize> {
     base: usize,
-    cw: [f64; 4],
-    offs: [usize; 4],
+    cw: [f64; N],
+    offs: [usize; N],
 }
+
+/// Bilinear: the four corners of a cell in two dims.
+type Plane = Fixed<4>;
+
+/// Two corners of a [`Plane`] (the other two weigh 0), summed as it does.
+type Edge = Fixed<2>;
 
 impl Plane {
     /// The corners of the cell from `base` with upper weights `(w0, w1)`
     /// along dims of strides `(s0, s1)`.
     #[inline(always)]
     fn new(base: usize, (w0, w1): (f64, f64), (s0, s1): (usize, usize)) -> Self {
-        Plane {
+        Fixed {
             base,
             cw: [
                 (1.0 - w0) * (1.0 - w1),
@@ -507,30 +513,11 @@ impl Plane {
     }
 }
 
-impl Interp for Plane {
+impl<const N: usize> Interp for Fixed<N> {
     #[inline(always)]
     fn at(&self, get: impl Fn(usize) -> f64) -> f64 {
         let mut acc = 0.0;
-        for c in 0..4 {
-            let term = self.cw[c] * get(self.base + self.offs[c]);
-            acc += if self.cw[c] != 0.0 { term } else { 0.0 };
-        }
-        acc
-    }
-}
-
-/// Two corners of a [`Plane`] (the other two weigh 0), summed as it does.
-struct Edge {
-    base: usize,
-    cw: [f64; 2],
-    offs: [usize; 2],
-}
-
-impl Interp for Edge {
-    #[inline(always)]
-    fn at(&self, get: impl Fn(usize) -> f64) -> f64 {
-        let mut acc = 0.0;
-        for c in 0..2 {
+        for c in 0..N {
             let term = self.cw[c] * get(self.base + self.offs[c]);
             acc += if self.cw[c] != 0.0 { term } else { 0.0 };
         }
