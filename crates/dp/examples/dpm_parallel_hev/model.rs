@@ -273,6 +273,46 @@ impl DpmHev {
     }
     /// Initial soc.
     pub const SOC0: f64 = 0.55;
+
+    /// [`Problem::row_transitions`] compiled for AVX2.
+    ///
+    /// # Safety
+    /// The CPU must have AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn rows_avx2<S: RowSink>(
+        &self,
+        k: usize,
+        t: &StageTable,
+        row: &Row<'_>,
+        sink: &mut S,
+    ) -> bool {
+        self.rows(k, t, row, sink)
+    }
+
+    /// [`Problem::row_transitions`]'s code, inlined into both versions.
+    #[inline(always)]
+    fn rows<S: RowSink>(&self, _k: usize, t: &StageTable, row: &Row<'_>, sink: &mut S) -> bool {
+        let socs = row.last_values();
+        let n = socs.len();
+        let bats: Vec<Battery> = socs.iter().map(|&s| Battery::at(s)).collect();
+        let (v2, v): (Vec<f64>, Vec<f64>) = bats.iter().map(|b| (b.v2, b.v)).unzip();
+        // [discharging, charging]
+        let r4: [Vec<f64>; 2] = [0, 1].map(|i| bats.iter().map(|b| b.r4[i]).collect());
+        let scale: [Vec<f64>; 2] = [0, 1].map(|i| bats.iter().map(|b| b.scale[i]).collect());
+        let (mut next, mut cost) = (vec![0.0; n], vec![0.0; n]);
+        for &(j, s) in &t.ok {
+            let (b, imax) = branch(s.p_m);
+            let (r4, scale) = (&r4[b][..n], &scale[b][..n]);
+            for i in 0..n {
+                let (ok, x) = step(v2[i], v[i], r4[i], scale[i], socs[i], s.p_m, imax);
+                next[i] = x;
+                cost[i] = if ok { s.fuel_kg } else { f64::NAN };
+            }
+            sink.push_row(j, &[], &[], &next, &cost);
+        }
+        true
+    }
 }
 
 impl Problem for DpmHev {
@@ -308,33 +348,22 @@ impl Problem for DpmHev {
     }
     /// The same transitions, control by control over a row of socs: the
     /// battery terms once per soc (as arrays), then one branch-free loop per
-    /// control (the same arithmetic as [`Battery::next`]).
+    /// control (the same arithmetic as [`Battery::next`]). On AVX2 CPUs the
+    /// same code compiled for AVX2 ([`DpmHev::rows_avx2`]): four socs per
+    /// step instead of two, and the solver's AVX2 row loop inlined.
     fn row_transitions<S: RowSink>(
         &self,
-        _k: usize,
+        k: usize,
         t: &StageTable,
         row: &Row<'_>,
         sink: &mut S,
     ) -> bool {
-        let socs = row.last_values();
-        let n = socs.len();
-        let bats: Vec<Battery> = socs.iter().map(|&s| Battery::at(s)).collect();
-        let (v2, v): (Vec<f64>, Vec<f64>) = bats.iter().map(|b| (b.v2, b.v)).unzip();
-        // [discharging, charging]
-        let r4: [Vec<f64>; 2] = [0, 1].map(|i| bats.iter().map(|b| b.r4[i]).collect());
-        let scale: [Vec<f64>; 2] = [0, 1].map(|i| bats.iter().map(|b| b.scale[i]).collect());
-        let (mut next, mut cost) = (vec![0.0; n], vec![0.0; n]);
-        for &(j, s) in &t.ok {
-            let (b, imax) = branch(s.p_m);
-            let (r4, scale) = (&r4[b][..n], &scale[b][..n]);
-            for i in 0..n {
-                let (ok, x) = step(v2[i], v[i], r4[i], scale[i], socs[i], s.p_m, imax);
-                next[i] = x;
-                cost[i] = if ok { s.fuel_kg } else { f64::NAN };
-            }
-            sink.push_row(j, &[], &[], &next, &cost);
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2.
+            return unsafe { self.rows_avx2(k, t, row, sink) };
         }
-        true
+        self.rows(k, t, row, sink)
     }
     fn final_set(&self) -> FinalSet {
         FinalSet::unconstrained().with_window(0, 0.55, 0.56)

@@ -2,6 +2,7 @@
 //! best transition. Nothing here allocates after construction.
 
 mod rows;
+mod simd;
 
 pub(crate) use rows::RowBest;
 

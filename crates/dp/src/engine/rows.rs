@@ -118,6 +118,131 @@ fn eval_general<R: Read>(
     multilinear(&r, g, base + i * g.cstride[j], w, feasible_found)
 }
 
+/// The [`Best`] transitions of a row's points, as structure of arrays (the
+/// SIMD row loop reads and blends four points' fields at once). A point's
+/// `feasible` is not stored: it is `level <= 0`, as [`Best::consider`] sets
+/// it (and [`Best::NONE`]'s infinite level is infeasible). The arrays are
+/// padded to a multiple of 4 points with [`Best::NONE`] (whole SIMD steps).
+#[derive(Debug, Default)]
+pub(crate) struct Bests {
+    n: usize,
+    pub total: Vec<f64>,
+    pub level: Vec<f64>,
+    pub min_level: Vec<f64>,
+    pub id: Vec<u32>,
+}
+
+impl Bests {
+    /// `n` points with nothing considered yet.
+    pub fn reset(&mut self, n: usize) {
+        self.n = n;
+        let (b, padded) = (Best::NONE, n.next_multiple_of(4));
+        for (a, x) in [
+            (&mut self.total, b.total),
+            (&mut self.level, b.level),
+            (&mut self.min_level, b.min_level),
+        ] {
+            a.clear();
+            a.resize(padded, x);
+        }
+        self.id.clear();
+        self.id.resize(padded, b.id);
+    }
+
+    /// Number of points.
+    pub fn len(&self) -> usize {
+        self.n
+    }
+
+    /// Point `j`'s best transition.
+    #[inline(always)]
+    pub fn get(&self, j: usize) -> Best {
+        let level = self.level[j];
+        Best {
+            total: self.total[j],
+            level,
+            feasible: level <= 0.0,
+            id: self.id[j],
+            min_level: self.min_level[j],
+        }
+    }
+
+    /// Whether point `j`'s best transition is feasible.
+    #[inline(always)]
+    pub fn feasible(&self, j: usize) -> bool {
+        self.level[j] <= 0.0
+    }
+
+    /// [`Best::consider`] for point `j`.
+    #[inline(always)]
+    pub fn consider(&mut self, j: usize, control: u32, lv: f64, sum: f64, cap: f64) {
+        let mut f = self.fields();
+        f.consider(j, control, lv, sum, cap);
+    }
+
+    /// The arrays of the `len()` points, as slices of that length (loops
+    /// over them need no bounds checks).
+    #[inline(always)]
+    fn fields(&mut self) -> Fields<'_> {
+        let n = self.n;
+        Fields {
+            total: &mut self.total[..n],
+            level: &mut self.level[..n],
+            min_level: &mut self.min_level[..n],
+            id: &mut self.id[..n],
+        }
+    }
+}
+
+/// [`Bests`]'s arrays of one row, of one length.
+struct Fields<'a> {
+    total: &'a mut [f64],
+    level: &'a mut [f64],
+    min_level: &'a mut [f64],
+    id: &'a mut [u32],
+}
+
+impl Fields<'_> {
+    /// [`Best::consider`] for point `j`.
+    #[inline(always)]
+    fn consider(&mut self, j: usize, control: u32, lv: f64, sum: f64, cap: f64) {
+        let level = self.level[j];
+        let mut b = Best {
+            total: self.total[j],
+            level,
+            feasible: level <= 0.0,
+            id: self.id[j],
+            min_level: self.min_level[j],
+        };
+        if b.consider(control, lv, sum, cap) {
+            self.total[j] = b.total;
+            self.level[j] = b.level;
+            self.id[j] = b.id;
+        }
+        self.min_level[j] = b.min_level;
+    }
+}
+
+/// One point of the 1-D level-set row loop: the transition to `x` of stage
+/// cost `c` (finite), as [`Lookup::eval`] and [`BestSink`](super::BestSink)
+/// treat it: the reference of the SIMD loop (its tests), and its
+/// replacement off x86-64.
+#[cfg(any(test, not(target_arch = "x86_64")))]
+#[inline(always)]
+pub(super) fn single_level_point(
+    r: ReadLevel<'_>,
+    g: &Grid,
+    a: Dim,
+    best: &mut Bests,
+    (j, control): (usize, u32),
+    (x, c): (f64, f64),
+    cap: f64,
+) {
+    if let Some((lv, ctg)) = r.single(g, a, x, best.feasible(j)) {
+        best.consider(j, control, lv, c + ctg, cap);
+    }
+}
+
 /// Keeps the [`Best`] transition of every point of a row.
 pub(crate) struct RowBest<'a> {
     g: &'a Grid,
@@ -125,9 +250,11 @@ pub(crate) struct RowBest<'a> {
     w: &'a mut [f64],
     cap: f64,
     /// The best transition per point of the current row.
-    pub best: Vec<Best>,
+    pub best: Bests,
     pub evals: u64,
     pub bad: u64,
+    /// Whether the CPU runs the AVX2 row loop ([`simd`](super::simd)).
+    avx2: bool,
 }
 
 impl<'a> RowBest<'a> {
@@ -138,16 +265,16 @@ impl<'a> RowBest<'a> {
             lookup,
             w,
             cap,
-            best: Vec::new(),
+            best: Bests::default(),
             evals: 0,
             bad: 0,
+            avx2: super::simd::avx2(),
         }
     }
 
     /// Starts a row of `n` points.
     pub fn reset(&mut self, n: usize) {
-        self.best.clear();
-        self.best.resize(n, Best::NONE);
+        self.best.reset(n);
     }
 
     /// [`RowSink::push_row`] in mode `r` with the head located.
@@ -189,13 +316,17 @@ impl<'a> RowBest<'a> {
     ) {
         let cap = self.cap;
         let mut evals = 0;
-        for ((b, &x), &c) in self.best.iter_mut().zip(last).zip(cost) {
+        let mut f = self.best.fields();
+        let n = f.level.len();
+        let (last, cost) = (&last[..n], &cost[..n]);
+        for j in 0..n {
+            let c = cost[j];
             if !c.is_finite() {
                 continue;
             }
             evals += 1;
-            if let Some((lv, ctg)) = eval(x, self.w, b.feasible) {
-                b.consider(control, lv, c + ctg, cap);
+            if let Some((lv, ctg)) = eval(last[j], self.w, f.level[j] <= 0.0) {
+                f.consider(j, control, lv, c + ctg, cap);
             }
         }
         self.evals += evals;
@@ -222,6 +353,14 @@ impl RowSink for RowBest<'_> {
         // One monomorphic loop per mode and head shape: the dispatch is per
         // row push.
         match self.lookup {
+            Lookup::Level { v, l } if self.avx2 && matches!(h, Head::Single) => {
+                let r = ReadLevel { v, l };
+                let (g, cap) = (self.g, self.cap);
+                // SAFETY: `avx2` is set only when the CPU has AVX2.
+                self.evals += unsafe {
+                    super::simd::single_level(r, g, &mut self.best, control, (last, cost), cap)
+                };
+            }
             Lookup::Level { v, l } => self.push_read(ReadLevel { v, l }, control, h, last, cost),
             Lookup::Penalty { v } => self.push_read(ReadValue { v }, control, h, last, cost),
             Lookup::Line { v, nodes } => {
@@ -236,16 +375,17 @@ impl RowSink for RowBest<'_> {
             self.bad += 1;
             return;
         }
-        let Some(b) = self.best.get_mut(point) else {
+        if point >= self.best.len() {
             self.bad += 1;
             return;
-        };
+        }
         if !cost.is_finite() {
             return; // not admissible: not an evaluation
         }
         self.evals += 1;
-        if let Some((lv, ctg)) = self.lookup.eval(self.g, nx, nd, self.w, b.feasible) {
-            b.consider(control, lv, cost + ctg, self.cap);
+        let ff = self.best.feasible(point);
+        if let Some((lv, ctg)) = self.lookup.eval(self.g, nx, nd, self.w, ff) {
+            self.best.consider(point, control, lv, cost + ctg, self.cap);
         }
     }
 }

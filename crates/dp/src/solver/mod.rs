@@ -263,8 +263,8 @@ impl Solver {
     }
 
     /// Grid points per chunk of a stage: about 16 chunks per thread, within
-    /// 16..=4096, and whole rows ([`Problem::row_transitions`]) of `row`
-    /// points where a row fits.
+    /// 64..=4096 (fewer points are not worth a task), and whole rows
+    /// ([`Problem::row_transitions`]) of `row` points where a row fits.
     fn chunk_size(&self, states: usize, row: Option<usize>) -> usize {
         let threads = if self.settings.parallel {
             self.pool
@@ -273,10 +273,12 @@ impl Solver {
         } else {
             1
         };
-        let size = (states / (threads * 16)).clamp(16, 4096);
+        let size = (states / (threads * 16)).clamp(64, 4096);
         match row {
             Some(row) if row > 0 && row <= size => size - size % row,
-            _ => size,
+            // Rows split between chunks: whole SIMD steps of the row loop
+            // (`engine::simd`) but in each row's last chunk.
+            _ => size.next_multiple_of(8),
         }
     }
 
@@ -598,7 +600,7 @@ fn stage_chunk<P: Problem>(
         };
         for j in 0..n {
             let best = if row_done {
-                rows.best[j]
+                rows.best.get(j)
             } else {
                 if j > 0 {
                     grid.decode(i + j, &mut sc.idx, &mut sc.x, &mut sc.d);

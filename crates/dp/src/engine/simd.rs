@@ -1,0 +1,499 @@
+//! The AVX2 row loop of the commonest case: one continuous dim, no discrete
+//! one, level-set mode ([`Head::Single`](super::rows) with [`ReadLevel`]).
+//! Four points per step, branch free: [`Grid::position_of`] (snap bands and
+//! clamping included), [`Grid::cell_of`]'s snap rules, the two lerps of
+//! [`Lerp::at`](super::Lerp), the masks of [`ReadLevel::combine`] and
+//! [`Best::consider`](super::Best::consider)'s rule, all as compares and
+//! blends. Every lane computes the same operations in the same order as the
+//! scalar code (separate multiplies and adds: no FMA), so the results are
+//! bit for bit those of [`single_level_point`], the scalar reference (the
+//! tests below hold them to it).
+
+use super::rows::Bests;
+#[cfg(not(target_arch = "x86_64"))]
+use super::rows::single_level_point;
+use super::{Grid, ReadLevel};
+
+#[cfg(target_arch = "x86_64")]
+use std::arch::x86_64::*;
+
+/// Whether this CPU runs [`single_level`] (checked once per [`RowBest`](super::RowBest)).
+pub(super) fn avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// The loop's constants, broadcast once per row push.
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy)]
+struct Consts {
+    zero: __m256d,
+    one: __m256d,
+    inf: __m256d,
+    neg_inf: __m256d,
+    /// All bits but the sign.
+    abs: __m256d,
+    min: __m256d,
+    inv_step: __m256d,
+    last: __m256d,
+    snap: __m256d,
+    neg_snap: __m256d,
+    /// `1 − SNAP`.
+    snap_hi: __m256d,
+    /// `last + SNAP`.
+    last_snap: __m256d,
+    /// All ones when clamping.
+    clamp: __m256d,
+    cap: __m256d,
+    /// The last cell's lower node, `n − 2`.
+    top: __m128i,
+    iota: __m128i,
+    /// The lane numbers 0..4, as 64-bit integers.
+    lane: __m256i,
+    nan: __m256d,
+    control: __m128i,
+}
+
+/// One control's transitions from every point of a row in 1-D level-set
+/// mode: `last` the next states, `cost` the stage costs (non-finite: not
+/// admissible), totals capped at `cap`; returns the number of evaluations
+/// (admissible transitions). `last` and `cost` have `best.len()` values.
+///
+/// # Safety
+/// The CPU must have AVX2 ([`avx2`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+pub(super) unsafe fn single_level(
+    r: ReadLevel<'_>,
+    g: &Grid,
+    best: &mut Bests,
+    control: u32,
+    (last, cost): (&[f64], &[f64]),
+    cap: f64,
+) -> u64 {
+    let a = g.plane[0];
+    let n = best.len();
+    // The bounds of the unchecked loads and stores: the row's arrays,
+    // `best` padded to whole steps, and nodes i and i + 1 of the stage's
+    // arrays for lower nodes i <= a.n − 2 (`Grid::new` gives a.n >= 2 and
+    // the solver arrays of a.n values; checked all the same).
+    let padded = n.next_multiple_of(4);
+    assert!(last.len() == n && cost.len() == n);
+    assert!(
+        [
+            best.total.len(),
+            best.level.len(),
+            best.min_level.len(),
+            best.id.len()
+        ]
+        .iter()
+        .all(|&len| len >= padded)
+    );
+    assert!(a.n >= 2 && r.l.len() >= a.n && r.v.len() >= a.n);
+    let snap = crate::space::SNAP;
+    let k = Consts {
+        zero: _mm256_setzero_pd(),
+        one: _mm256_set1_pd(1.0),
+        inf: _mm256_set1_pd(f64::INFINITY),
+        neg_inf: _mm256_set1_pd(f64::NEG_INFINITY),
+        abs: _mm256_castsi256_pd(_mm256_set1_epi64x(i64::MAX)),
+        min: _mm256_set1_pd(a.min),
+        inv_step: _mm256_set1_pd(a.inv_step),
+        last: _mm256_set1_pd(a.last),
+        snap: _mm256_set1_pd(snap),
+        neg_snap: _mm256_set1_pd(-snap),
+        snap_hi: _mm256_set1_pd(1.0 - snap),
+        last_snap: _mm256_set1_pd(a.last + snap),
+        clamp: _mm256_castsi256_pd(_mm256_set1_epi64x(-i64::from(g.clamp))),
+        cap: _mm256_set1_pd(cap),
+        top: _mm_set1_epi32((a.n - 2) as i32),
+        iota: _mm_setr_epi32(0, 1, 2, 3),
+        lane: _mm256_setr_epi64x(0, 1, 2, 3),
+        nan: _mm256_set1_pd(f64::NAN),
+        control: _mm_set1_epi32(control as i32),
+    };
+    // Per lane: the number of admissible points.
+    let mut evals = _mm256_setzero_si256();
+    for j in (0..n).step_by(4) {
+        let (x, c) = if j + 4 <= n {
+            // SAFETY: j + 4 <= n = last.len() = cost.len().
+            unsafe {
+                (
+                    _mm256_loadu_pd(last.as_ptr().add(j)),
+                    _mm256_loadu_pd(cost.as_ptr().add(j)),
+                )
+            }
+        } else {
+            // The tail: the lanes past the row's end read nothing and get
+            // a NaN cost (inadmissible), into the padding of `best`.
+            let lanes = _mm256_cmpgt_epi64(_mm256_set1_epi64x((n - j) as i64), k.lane);
+            // SAFETY: the loads read only lanes j.. < n (the mask).
+            unsafe {
+                let x = _mm256_maskload_pd(last.as_ptr().add(j), lanes);
+                let c = _mm256_maskload_pd(cost.as_ptr().add(j), lanes);
+                (x, _mm256_blendv_pd(k.nan, c, _mm256_castsi256_pd(lanes)))
+            }
+        };
+        // SAFETY: `best` holds n rounded up to 4 points; the node bounds
+        // are asserted above. (One call site: it is inlined.)
+        unsafe { step4(&k, r, best, j, (x, c), &mut evals) };
+    }
+    let mut lanes = [0u64; 4];
+    // SAFETY: 32 bytes into a [u64; 4].
+    unsafe { _mm256_storeu_si256(lanes.as_mut_ptr().cast(), evals) };
+    lanes.iter().sum()
+}
+
+/// Points `j..j + 4` of [`single_level`]: next states `x`, stage costs `c`;
+/// adds each lane's admissible point to `evals`.
+///
+/// # Safety
+/// AVX2; `best` holds at least `j + 4` points; `r`'s arrays hold at least
+/// the `n >= 2` nodes of `k.top`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn step4(
+    k: &Consts,
+    r: ReadLevel<'_>,
+    best: &mut Bests,
+    j: usize,
+    (x, c): (__m256d, __m256d),
+    evals: &mut __m256i,
+) {
+    let lt = |a, b| _mm256_cmp_pd::<_CMP_LT_OQ>(a, b);
+    let le = |a, b| _mm256_cmp_pd::<_CMP_LE_OQ>(a, b);
+    let (and, or, andnot) = (_mm256_and_pd, _mm256_or_pd, _mm256_andnot_pd);
+    // |c| < inf: finite (false for NaN), i.e. admissible.
+    let cfin = lt(and(c, k.abs), k.inf);
+    let t = _mm256_mul_pd(_mm256_sub_pd(x, k.min), k.inv_step);
+    // `Grid::position_of`: t itself in [0, last]; 0 or last in the snap
+    // bands (or, clamping, anywhere beyond but ±inf); NaN never. Mostly
+    // every admissible point is inside: the rest only then.
+    let inside = and(le(k.zero, t), le(t, k.last));
+    let (t, act) = if _mm256_testc_pd(inside, cfin) != 0 {
+        (t, and(cfin, inside))
+    } else {
+        let below = and(
+            lt(t, k.zero),
+            or(le(k.neg_snap, t), and(k.clamp, lt(k.neg_inf, t))),
+        );
+        let above = and(
+            lt(k.last, t),
+            or(le(t, k.last_snap), and(k.clamp, lt(t, k.inf))),
+        );
+        let t = _mm256_blendv_pd(_mm256_blendv_pd(t, k.last, above), k.zero, below);
+        (t, and(cfin, or(inside, or(below, above))))
+    };
+    // − (−1) per admissible lane.
+    *evals = _mm256_sub_epi64(*evals, _mm256_castpd_si256(cfin));
+    if _mm256_testz_pd(act, act) != 0 {
+        return;
+    }
+    // `Grid::cell_of` on the position (0 in the other lanes, so their nodes
+    // are in range too).
+    let t = and(act, t);
+    let mut i = _mm256_cvttpd_epi32(t);
+    let f = _mm256_sub_pd(t, _mm256_cvtepi32_pd(i));
+    let lo = lt(f, k.snap);
+    let hi = andnot(lo, lt(k.snap_hi, f));
+    let f = _mm256_blendv_pd(f, k.zero, or(lo, hi));
+    i = _mm_sub_epi32(i, narrow(hi)); // + 1 where hi (−1 in the mask)
+    let end = _mm_cmpgt_epi32(i, k.top); // i + 1 >= n
+    i = _mm_blendv_epi8(i, k.top, end);
+    let f = _mm256_blendv_pd(f, k.one, _mm256_castsi256_pd(_mm256_cvtepi32_epi64(end)));
+    // SAFETY: every lane's i is in [0, n − 2] (the caller's contract).
+    let (la, lb, va, vb) = unsafe { nodes(r.l, r.v, i, k.iota) };
+    // `Lerp::at`: the lower node alone on a node (an infinite upper one
+    // must not leak), else (1 − f)·a + f·b.
+    let on_node = _mm256_cmp_pd::<_CMP_EQ_OQ>(f, k.zero);
+    let g1 = _mm256_sub_pd(k.one, f);
+    let lerp = |a, b| {
+        _mm256_blendv_pd(
+            _mm256_add_pd(_mm256_mul_pd(g1, a), _mm256_mul_pd(f, b)),
+            a,
+            on_node,
+        )
+    };
+    let lv = lerp(la, lb);
+    // `ReadLevel::combine`: an infinite (or NaN) level is skipped.
+    let ok = and(act, lt(and(lv, k.abs), k.inf));
+    // SAFETY: j + 4 <= the length of every array of `best`.
+    let (old_total, old_level, old_min, old_id) = unsafe {
+        (
+            _mm256_loadu_pd(best.total.as_ptr().add(j)),
+            _mm256_loadu_pd(best.level.as_ptr().add(j)),
+            _mm256_loadu_pd(best.min_level.as_ptr().add(j)),
+            _mm_loadu_si128(best.id.as_ptr().add(j).cast()),
+        )
+    };
+    // `ReadLevel::combine` gives an infeasible transition past a feasible
+    // one an infinite cost-to-go; such a transition never wins below, so
+    // the lerp is used as it is.
+    let ctg = lerp(va, vb);
+    // `Best::consider`: by the key (max(level, 0), total), the first
+    // smaller. The same rule: feasible ones (key 0) before infeasible
+    // ones, those by level; each by total (never NaN).
+    let sum = _mm256_add_pd(c, ctg);
+    let total = _mm256_blendv_pd(k.cap, sum, lt(sum, k.cap));
+    let (key, old_key) = (_mm256_max_pd(lv, k.zero), _mm256_max_pd(old_level, k.zero));
+    let less = lt(total, old_total);
+    let better = and(
+        ok,
+        or(
+            lt(key, old_key),
+            and(_mm256_cmp_pd::<_CMP_EQ_OQ>(key, old_key), less),
+        ),
+    );
+    let new_min = and(ok, lt(lv, old_min));
+    let id = _mm_blendv_epi8(old_id, k.control, narrow(better));
+    // SAFETY: as the loads above.
+    unsafe {
+        let p = |a: &mut Vec<f64>| a.as_mut_ptr().add(j);
+        _mm256_storeu_pd(
+            p(&mut best.total),
+            _mm256_blendv_pd(old_total, total, better),
+        );
+        _mm256_storeu_pd(p(&mut best.level), _mm256_blendv_pd(old_level, lv, better));
+        _mm256_storeu_pd(
+            p(&mut best.min_level),
+            _mm256_blendv_pd(old_min, lv, new_min),
+        );
+        _mm_storeu_si128(best.id.as_mut_ptr().add(j).cast(), id);
+    }
+}
+
+/// A 4 × 64-bit lane mask as 4 × 32 bits (each lane's low half).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+fn narrow(m: __m256d) -> __m128i {
+    let (lo, hi) = (_mm256_castpd256_pd128(m), _mm256_extractf128_pd::<1>(m));
+    _mm_castps_si128(_mm_shuffle_ps::<0b10_00_10_00>(
+        _mm_castpd_ps(lo),
+        _mm_castpd_ps(hi),
+    ))
+}
+
+/// `(l[i], l[i + 1], v[i], v[i + 1])` lane by lane. Consecutive points
+/// mostly fall in consecutive cells (the next state moves by about one
+/// node per point), then each is two plain loads; otherwise one 16-byte
+/// load per lane and array, transposed.
+///
+/// # Safety
+/// Every lane of `i` must be in `[0, min(l.len(), v.len()) − 2]`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn nodes(
+    l: &[f64],
+    v: &[f64],
+    i: __m128i,
+    iota: __m128i,
+) -> (__m256d, __m256d, __m256d, __m256d) {
+    let i0 = _mm_cvtsi128_si32(i) as usize;
+    let run = _mm_add_epi32(_mm_shuffle_epi32::<0>(i), iota);
+    if _mm_movemask_epi8(_mm_cmpeq_epi32(i, run)) == 0xffff {
+        // SAFETY: i0 + 3 is lane 3's node, so i0 + 4 < len.
+        return unsafe {
+            let at = |a: &[f64], o: usize| _mm256_loadu_pd(a.as_ptr().add(i0 + o));
+            (at(l, 0), at(l, 1), at(v, 0), at(v, 1))
+        };
+    }
+    let ix = [
+        i0,
+        _mm_extract_epi32::<1>(i) as usize,
+        _mm_extract_epi32::<2>(i) as usize,
+        _mm_extract_epi32::<3>(i) as usize,
+    ];
+    // SAFETY: ix[k] + 1 < len for both arrays (the caller's contract).
+    let pair = |a: &[f64], k: usize| unsafe { _mm_loadu_pd(a.as_ptr().add(ix[k])) };
+    let split = |a: &[f64]| {
+        let (p0, p1, p2, p3) = (pair(a, 0), pair(a, 1), pair(a, 2), pair(a, 3));
+        (
+            _mm256_set_m128d(_mm_unpacklo_pd(p2, p3), _mm_unpacklo_pd(p0, p1)),
+            _mm256_set_m128d(_mm_unpackhi_pd(p2, p3), _mm_unpackhi_pd(p0, p1)),
+        )
+    };
+    let ((la, lb), (va, vb)) = (split(l), split(v));
+    (la, lb, va, vb)
+}
+
+/// The scalar loop where AVX2 is not an x86-64 feature.
+///
+/// # Safety
+/// None needed; `unsafe` for the x86-64 signature.
+#[cfg(not(target_arch = "x86_64"))]
+pub(super) unsafe fn single_level(
+    r: ReadLevel<'_>,
+    g: &Grid,
+    best: &mut Bests,
+    control: u32,
+    (last, cost): (&[f64], &[f64]),
+    cap: f64,
+) -> u64 {
+    let a = g.plane[0];
+    let mut evals = 0;
+    for (k, (&x, &c)) in last.iter().zip(cost).enumerate() {
+        if c.is_finite() {
+            evals += 1;
+            single_level_point(r, g, a, best, (k, control), (x, c), cap);
+        }
+    }
+    evals
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::rows::{Bests, single_level_point};
+    use super::super::{Grid, ReadLevel};
+    use crate::space::SNAP;
+    use crate::{ContinuousAxis, OutOfGrid, StateSpace};
+
+    /// xorshift64*: reproducible numbers without a dependency.
+    struct Rng(u64);
+    impl Rng {
+        fn next(&mut self) -> u64 {
+            self.0 ^= self.0 >> 12;
+            self.0 ^= self.0 << 25;
+            self.0 ^= self.0 >> 27;
+            self.0.wrapping_mul(0x2545_f491_4f6c_dd1d)
+        }
+        /// Uniform in [0, 1).
+        fn unit(&mut self) -> f64 {
+            (self.next() >> 11) as f64 / (1u64 << 53) as f64
+        }
+        fn below(&mut self, n: u64) -> u64 {
+            self.next() % n
+        }
+    }
+
+    /// A stored value: mostly finite (negative, zero, positive), sometimes
+    /// infinite (and NaN for cost-to-go values).
+    fn stored(rng: &mut Rng, nan: bool) -> f64 {
+        match rng.below(10) {
+            0 => f64::INFINITY,
+            1 if nan => f64::NAN,
+            2 => 0.0,
+            3 => -0.0,
+            _ => rng.unit() * 4.0 - 2.0,
+        }
+    }
+
+    /// A next state on an axis `[min, max]` of `n` nodes: inside, on and
+    /// next to nodes (within and beyond the snap distance), at and beyond
+    /// the ends, infinite or NaN.
+    fn next_state(rng: &mut Rng, min: f64, max: f64, n: usize) -> f64 {
+        let step = (max - min) / (n - 1) as f64;
+        let node = min + rng.below(n as u64) as f64 * step;
+        let tiny = step * SNAP * [0.25, 0.999, 1.001, 3.0][rng.below(4) as usize];
+        match rng.below(12) {
+            0 => node,
+            1 => node + tiny,
+            2 => node - tiny,
+            3 => min - tiny,
+            4 => max + tiny,
+            5 => min - rng.unit() * (max - min),
+            6 => max + rng.unit() * (max - min),
+            7 => [f64::INFINITY, f64::NEG_INFINITY, f64::NAN][rng.below(3) as usize],
+            _ => min + rng.unit() * (max - min),
+        }
+    }
+
+    fn cost(rng: &mut Rng) -> f64 {
+        match rng.below(12) {
+            0 => f64::NAN,
+            1 => f64::INFINITY,
+            2 => f64::NEG_INFINITY,
+            3 => 0.0,
+            _ => rng.unit() * 3.0,
+        }
+    }
+
+    /// Every field of every point, bit for bit (`feasible` follows `level`).
+    fn assert_same(a: &Bests, b: &Bests, what: &str) {
+        for j in 0..a.len() {
+            let (x, y) = (a.get(j), b.get(j));
+            let bits = |b: crate::engine::Best| {
+                (
+                    b.total.to_bits(),
+                    b.level.to_bits(),
+                    b.min_level.to_bits(),
+                    b.id,
+                    b.feasible,
+                )
+            };
+            assert_eq!(bits(x), bits(y), "{what}, point {j}: {x:?} vs {y:?}");
+        }
+    }
+
+    /// The AVX2 loop against the scalar reference on random rows: the same
+    /// [`Best`](crate::engine::Best) of every point after every control,
+    /// and the same evaluation count.
+    #[test]
+    fn simd_row_loop_matches_scalar() {
+        if !super::avx2() {
+            eprintln!("no AVX2: the SIMD row loop is not run here");
+            return;
+        }
+        let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+        let (mut updates, mut feasible, mut rows) = (0u64, 0u64, 0u64);
+        for case in 0..400 {
+            let n = [2, 3, 5, 8, 33][case % 5];
+            let (min, max) = (-0.5 + rng.unit(), 1.0 + rng.unit());
+            let out = [OutOfGrid::Infeasible, OutOfGrid::Clamp][case / 5 % 2];
+            let space =
+                StateSpace::new(vec![ContinuousAxis::new("x", min, max, n).unwrap()], vec![])
+                    .unwrap();
+            let g = Grid::new(&space, out).unwrap();
+            let l: Vec<f64> = (0..n).map(|_| stored(&mut rng, false)).collect();
+            let v: Vec<f64> = (0..n).map(|_| stored(&mut rng, true)).collect();
+            let r = ReadLevel { v: &v, l: &l };
+            let cap = [f64::INFINITY, 1.5][case / 10 % 2];
+            // Row lengths around multiples of 4 (the SIMD steps and tail).
+            let len = 1 + rng.below(13) as usize;
+            let (mut a, mut b) = (Bests::default(), Bests::default());
+            a.reset(len);
+            b.reset(len);
+            for control in 0..6 {
+                let x: Vec<f64> = (0..len)
+                    .map(|_| next_state(&mut rng, min, max, n))
+                    .collect();
+                let c: Vec<f64> = (0..len).map(|_| cost(&mut rng)).collect();
+                let mut evals = 0;
+                for j in 0..len {
+                    if c[j].is_finite() {
+                        evals += 1;
+                        single_level_point(
+                            r,
+                            &g,
+                            g.plane[0],
+                            &mut a,
+                            (j, control),
+                            (x[j], c[j]),
+                            cap,
+                        );
+                    }
+                }
+                // SAFETY: AVX2 is checked above.
+                let simd = unsafe { super::single_level(r, &g, &mut b, control, (&x, &c), cap) };
+                assert_eq!(evals, simd, "case {case}, control {control}: evaluations");
+                assert_same(&a, &b, &format!("case {case}, control {control}"));
+                updates += (0..len).filter(|&j| a.id[j] == control).count() as u64;
+            }
+            feasible += (0..len).filter(|&j| a.feasible(j)).count() as u64;
+            rows += 1;
+        }
+        // The rows exercised both outcomes of the rule.
+        assert!(
+            updates > 500 && feasible > 100 && rows == 400,
+            "{updates} {feasible}"
+        );
+    }
+}
