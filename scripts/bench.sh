@@ -12,8 +12,9 @@
 # working tree's, then runs `capsimo run STUDY --json` with REV and with the
 # working tree alternately (BENCH_RUNS times each, default 2, at least 2).
 # Both read one map cache (target/bench/map-cache), warmed by one untimed run
-# of the working tree first, so the times are those of an engineer's loop
-# with the maps cached. Prints per case the DP wall (s) of each run, the study
+# of each first, so the times are those of an engineer's loop with the maps
+# cached. REV runs the working tree's study file copied into REV's tree, so
+# that its plant files are REV's own. Prints per case the DP wall (s) of each run, the study
 # wall (s) and the peak RSS (MB) of each run, their ratios (REV / working
 # tree; > 1 means the working tree is faster), and whether every case's fuel
 # (within 0.05 %), engine starts and gear shifts agree.
@@ -51,22 +52,30 @@ CARGO_TARGET_DIR=$ROOT/target cargo build --release -q -p capsimo-cli
 BASE_BIN=$TREE/target/release/capsimo
 WORK_BIN=$ROOT/target/release/capsimo
 
+# REV runs the working tree's study file, copied into REV's tree so that its
+# relative paths (plant files) resolve to REV's own files, which REV can read
+# (a plant file may have gained keys since).
+BASE_STUDY=$TREE/studies/bench-$(basename "$STUDY")
+mkdir -p "$TREE/studies"
+cp "$STUDY" "$BASE_STUDY"
+
 # One timed run: JSON to $OUT/<label>-<i>.json, "peak_kb wall_s" to .time.
 run_once() {
-    local bin=$1 out=$2
+    local bin=$1 study=$2 out=$3
     /usr/bin/time -f '%M %e' -o "$out.time" \
-        "$bin" run "$STUDY" --json --quiet --cache-dir "$CACHE" >"$out.json"
+        "$bin" run "$study" --json --quiet --cache-dir "$CACHE" >"$out.json"
 }
 
-say "warming the map cache (untimed)"
+say "warming the map caches of both (untimed)"
+"$BASE_BIN" run "$BASE_STUDY" --json --quiet --cache-dir "$CACHE" >/dev/null
 "$WORK_BIN" run "$STUDY" --json --quiet --cache-dir "$CACHE" >/dev/null
 lscpu | sed -n 's/^Model name: *//p' | sed 's/^/[bench] CPU: /' >&2
 say "cpus: $(nproc); study: $STUDY"
 for i in $(seq 1 "$RUNS"); do
     say "run $i/$RUNS: $SHORT"
-    run_once "$BASE_BIN" "$OUT/base-$i"
+    run_once "$BASE_BIN" "$BASE_STUDY" "$OUT/base-$i"
     say "run $i/$RUNS: working tree"
-    run_once "$WORK_BIN" "$OUT/work-$i"
+    run_once "$WORK_BIN" "$STUDY" "$OUT/work-$i"
 done
 
 python3 - "$OUT" "$RUNS" "$SHORT" <<'PY'

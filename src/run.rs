@@ -200,27 +200,51 @@ fn verify_cases(
             criterion: &criterion,
             distance_m: plant.demand.demand.distance_m(),
         };
-        result.verify.metrics = Metrics::of(basis, result.verify.fuel_g, &result.verify.trace.soc);
+        result.verify.metrics = Metrics::of(
+            basis,
+            result.verify.fuel_g,
+            result.verify.engine_out_g,
+            &result.verify.trace.soc,
+        );
     }
     Ok(())
 }
 
 /// Refuses, before any map is made, a case whose criterion needs what the
-/// plant does not tell (its battery, for electricity and wear terms).
+/// plant does not tell (its battery, for electricity and wear terms; an
+/// engine-out flow, for an emission term).
 fn check_plant_outputs(study: &Study, p: usize, info: &PlantInfo) -> Result<(), Error> {
     let f = &study.file;
     for (c, case) in f.cases.iter().enumerate() {
-        if let (Some(key), None) = (f.criterion_of(p, c).needs_battery(), info.battery) {
-            return Err(Error::MissingPlantOutput {
-                plant: f.plants[p].name.clone(),
-                case: case.name.clone(),
+        let missing = |key, output| Error::MissingPlantOutput {
+            plant: f.plants[p].name.clone(),
+            case: case.name.clone(),
+            key,
+            output,
+        };
+        let criterion = f.criterion_of(p, c);
+        if let (Some(key), None) = (criterion.needs_battery(), info.battery) {
+            return Err(missing(
                 key,
-                output: "its battery (battery_capacity_ah, battery_nominal_voltage_v)",
-            });
+                "its battery (battery_capacity_ah, battery_nominal_voltage_v)",
+            ));
+        }
+        for (key, species) in criterion.needs_emissions() {
+            if !info.emissions.contains(&species) {
+                return Err(missing(key, ENGINE_OUT_OUTPUTS[species.index()]));
+            }
         }
     }
     Ok(())
 }
+
+/// What a plant lacks when it does not report a species, as its plant file
+/// or `info()` would name it.
+const ENGINE_OUT_OUTPUTS: [&str; 3] = [
+    "the engine-out NOx flow (output `nox_flow`; [engine.emissions] of a reference plant)",
+    "the engine-out HC flow (output `hc_flow`; [engine.emissions] of a reference plant)",
+    "the engine-out CO flow (output `co_flow`; [engine.emissions] of a reference plant)",
+];
 
 /// Solves the DP of one plant's cases that share a backward pass: one
 /// backward pass, then one forward pass per case; a result per case. The
@@ -343,6 +367,7 @@ fn case_result<M: capsimo_qsmodel::PowertrainMaps>(
                 distance_m: demand.distance_m(),
             },
             fuel_g,
+            trajectory.engine_out_g(demand.h_s),
             &trajectory.soc,
         ),
         verify: Replay::default(),

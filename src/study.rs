@@ -167,6 +167,27 @@ pub struct Case {
     /// Override of the final-soc floor, fraction.
     #[serde(default)]
     pub final_soc_floor: Option<f64>,
+    /// Override of the CO2 weight, 1/g.
+    #[serde(default)]
+    pub c_co2_per_g: Option<f64>,
+    /// Override of the energy-cost weight, per money unit.
+    #[serde(default)]
+    pub c_energy_cost: Option<f64>,
+    /// Override of the wear weight, 1/(A·h).
+    #[serde(default)]
+    pub c_wear_per_ah: Option<f64>,
+    /// Override of the wear term's soc stress, 1.
+    #[serde(default)]
+    pub wear_soc_stress: Option<f64>,
+    /// Override of the engine-out NOx weight, 1/g.
+    #[serde(default)]
+    pub c_nox_per_g: Option<f64>,
+    /// Override of the engine-out HC weight, 1/g.
+    #[serde(default)]
+    pub c_hc_per_g: Option<f64>,
+    /// Override of the engine-out CO weight, 1/g.
+    #[serde(default)]
+    pub c_co_per_g: Option<f64>,
 }
 
 impl Case {
@@ -178,6 +199,13 @@ impl Case {
             c3_engine_switch: self.c3_engine_switch.unwrap_or(base.c3_engine_switch),
             c4_gear_shift: self.c4_gear_shift.unwrap_or(base.c4_gear_shift),
             c5_terminal_soc: self.c5_terminal_soc.unwrap_or(base.c5_terminal_soc),
+            c_co2_per_g: self.c_co2_per_g.unwrap_or(base.c_co2_per_g),
+            c_energy_cost: self.c_energy_cost.unwrap_or(base.c_energy_cost),
+            c_wear_per_ah: self.c_wear_per_ah.unwrap_or(base.c_wear_per_ah),
+            wear_soc_stress: self.wear_soc_stress.unwrap_or(base.wear_soc_stress),
+            c_nox_per_g: self.c_nox_per_g.unwrap_or(base.c_nox_per_g),
+            c_hc_per_g: self.c_hc_per_g.unwrap_or(base.c_hc_per_g),
+            c_co_per_g: self.c_co_per_g.unwrap_or(base.c_co_per_g),
             // The soc keys a case shares with a plant, applied the plant's way.
             ..PlantCriterion {
                 soc0: self.soc0,
@@ -651,6 +679,18 @@ c4_gear_shift = 0.0
             (
                 with("soc_hard_max = -0.1"),
                 vec!["criterion.soc_hard_max = -0.1", "a soc in [0, 1]"],
+            ),
+            (
+                with("c_nox_per_g = -1"),
+                vec!["criterion.c_nox_per_g = -1", "a finite weight >= 0"],
+            ),
+            (
+                with("wear_soc_stress = -2"),
+                vec!["criterion.wear_soc_stress = -2", "a finite weight >= 0"],
+            ),
+            (
+                GOOD.replace("t0_c = 30.0\n\n", "t0_c = 30.0\nc_co_per_g = -0.5\n\n"),
+                vec!["case \"cold\".c_co_per_g = -0.5", "a finite weight >= 0"],
             ),
         ];
         for (text, expected) in cases {

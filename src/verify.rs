@@ -81,6 +81,7 @@ pub fn replay(
     };
     Ok(Replay {
         fuel_g: run.fuel_kg * 1000.0,
+        engine_out_g: run.engine_out_kg.map(|m| m * 1000.0),
         soc_final: run.soc_final(),
         discrepancy_pct: 0.0,
         soc_difference: 0.0,

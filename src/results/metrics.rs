@@ -1,9 +1,10 @@
 //! Every metric of a case, whatever its criterion optimised: fuel, CO2,
-//! battery charge throughput, net electricity and energy cost — for the QS
+//! engine-out NOx, HC and CO, battery charge throughput, net electricity and
+//! energy cost — for the QS
 //! optimum and, measured the same way, for its replay in the dynamic plant.
 
 use capsimo_hev::Criterion;
-use capsimo_plant::{BatteryFacts, PlantInfo, fuel_l_per_100km};
+use capsimo_plant::{BatteryFacts, PlantInfo, Species, fuel_l_per_100km};
 use serde_json::{Map, Value, json};
 
 /// The metrics of one trajectory (QS optimum or dynamic replay).
@@ -19,6 +20,11 @@ pub struct Metrics {
     pub co2_g: f64,
     /// CO2 per distance, g/km.
     pub co2_g_per_km: f64,
+    /// Engine-out NOx, HC and CO (`Species::ALL` order), g; `None` for a
+    /// species the plant does not report.
+    pub engine_out_g: [Option<f64>; 3],
+    /// The same per distance, g/km.
+    pub engine_out_g_per_km: [Option<f64>; 3],
     /// Charge throughput `∫|I| dt`, A·h, from the soc changes between
     /// samples; `None` when the plant tells no battery facts.
     pub battery_throughput_ah: Option<f64>,
@@ -43,9 +49,11 @@ pub struct MetricBasis<'a> {
 }
 
 impl Metrics {
-    /// The metrics of a trajectory with `fuel_g` (g) and the soc at every
-    /// sample time `soc` (1, first to last).
-    pub fn of(basis: MetricBasis<'_>, fuel_g: f64, soc: &[f64]) -> Self {
+    /// The metrics of a trajectory with `fuel_g` (g), engine-out NOx, HC and
+    /// CO `engine_out_g` (g, `Species::ALL` order; read only for the species
+    /// the plant reports) and the soc at every sample time `soc` (1, first
+    /// to last).
+    pub fn of(basis: MetricBasis<'_>, fuel_g: f64, engine_out_g: [f64; 3], soc: &[f64]) -> Self {
         let c = basis.criterion;
         let km = basis.distance_m / 1000.0;
         let litres = fuel_g / 1000.0 / basis.plant.fuel_density_kg_per_m3 * 1000.0;
@@ -58,6 +66,13 @@ impl Metrics {
         let throughput: f64 = soc.windows(2).map(|w| (w[1] - w[0]).abs()).sum();
         let co2_g = fuel_g * c.co2_per_kg_fuel
             + electricity_kwh.map_or(0.0, |e| e * c.electricity_co2_g_per_kwh);
+        let engine_out_g = Species::ALL.map(|s| {
+            basis
+                .plant
+                .emissions
+                .contains(&s)
+                .then(|| engine_out_g[s.index()])
+        });
         Metrics {
             fuel_g,
             fuel_l_per_100km: fuel_l_per_100km(
@@ -67,6 +82,8 @@ impl Metrics {
             ),
             co2_g,
             co2_g_per_km: co2_g / km,
+            engine_out_g,
+            engine_out_g_per_km: engine_out_g.map(|g| g.map(|g| g / km)),
             battery_throughput_ah: battery.map(|b| b.charge_ah(throughput)),
             electricity_kwh,
             energy_cost: electricity_kwh.map(|e| {
@@ -76,7 +93,8 @@ impl Metrics {
     }
 
     /// The JSON object of `--json` (`metrics`): the keys `fuel_g`,
-    /// `fuel_l_per_100km`, `co2_g`, `co2_g_per_km`, `battery_throughput_ah`,
+    /// `fuel_l_per_100km`, `co2_g`, `co2_g_per_km`, `nox_g`, `nox_g_per_km`,
+    /// `hc_g`, `hc_g_per_km`, `co_g`, `co_g_per_km`, `battery_throughput_ah`,
     /// `electricity_kwh`, `energy_cost`; a key is absent where the plant
     /// lacks what it needs.
     pub fn json(&self) -> Value {
@@ -91,12 +109,19 @@ impl Metrics {
 
     /// `(name, value)` of every metric, `None` where not available; the
     /// names are those of JSON, HDF5 attributes (with a prefix) and Python.
-    pub fn entries(&self) -> [(&'static str, Option<f64>); 7] {
+    pub fn entries(&self) -> [(&'static str, Option<f64>); 13] {
+        let ([nox, hc, co], [nox_km, hc_km, co_km]) = (self.engine_out_g, self.engine_out_g_per_km);
         [
             ("fuel_g", Some(self.fuel_g)),
             ("fuel_l_per_100km", Some(self.fuel_l_per_100km)),
             ("co2_g", Some(self.co2_g)),
             ("co2_g_per_km", Some(self.co2_g_per_km)),
+            ("nox_g", nox),
+            ("nox_g_per_km", nox_km),
+            ("hc_g", hc),
+            ("hc_g_per_km", hc_km),
+            ("co_g", co),
+            ("co_g_per_km", co_km),
             ("battery_throughput_ah", self.battery_throughput_ah),
             ("electricity_kwh", self.electricity_kwh),
             ("energy_cost", self.energy_cost),
@@ -113,6 +138,8 @@ impl Metrics {
             fuel_l_per_100km: nan("fuel_l_per_100km"),
             co2_g: nan("co2_g"),
             co2_g_per_km: nan("co2_g_per_km"),
+            engine_out_g: [get("nox_g"), get("hc_g"), get("co_g")],
+            engine_out_g_per_km: [get("nox_g_per_km"), get("hc_g_per_km"), get("co_g_per_km")],
             battery_throughput_ah: get("battery_throughput_ah"),
             electricity_kwh: get("electricity_kwh"),
             energy_cost: get("energy_cost"),
@@ -134,6 +161,7 @@ mod tests {
             fuel_lhv_j_per_kg: 42.6e6,
             fuel_density_kg_per_m3: 745.0,
             battery,
+            emissions: vec![Species::Nox],
         }
     }
 
@@ -151,7 +179,7 @@ mod tests {
             distance_m: 10_000.0,
         };
         // Down 0.1, up 0.05, down 0.05: throughput 0.2, net 0.1 discharged.
-        let m = Metrics::of(basis, 745.0, &[0.6, 0.5, 0.55, 0.5]);
+        let m = Metrics::of(basis, 745.0, [2.0, 3.0, 4.0], &[0.6, 0.5, 0.55, 0.5]);
         assert!((m.fuel_l_per_100km - 10.0).abs() < 1e-12, "1 L over 10 km");
         assert!((m.battery_throughput_ah.unwrap() - 2.0).abs() < 1e-12);
         let e = m.electricity_kwh.unwrap();
@@ -159,8 +187,14 @@ mod tests {
         assert!((m.co2_g - (745.0 * 3.17 + 0.2 * 250.0)).abs() < 1e-9);
         assert!((m.co2_g_per_km - m.co2_g / 10.0).abs() < 1e-12);
         assert!((m.energy_cost.unwrap() - (1.80 + 0.2 / 0.9 * 0.30)).abs() < 1e-12);
+        assert_eq!(
+            m.engine_out_g,
+            [Some(2.0), None, None],
+            "only reported species"
+        );
+        assert_eq!(m.engine_out_g_per_km[0], Some(0.2));
         // Ending fuller is credited.
-        let up = Metrics::of(basis, 745.0, &[0.5, 0.6]);
+        let up = Metrics::of(basis, 745.0, [0.0; 3], &[0.5, 0.6]);
         assert!(up.electricity_kwh.unwrap() < 0.0 && up.co2_g < 745.0 * 3.17);
         // Round trip through the names.
         let back =
@@ -179,6 +213,7 @@ mod tests {
                 distance_m: 5000.0,
             },
             300.0,
+            [1.0, 1.0, 1.0],
             &[0.5, 0.4],
         );
         let j = m.json();
@@ -186,5 +221,11 @@ mod tests {
             assert!(j.get(key).is_none(), "{key} present: {j}");
         }
         assert_eq!(j["co2_g"], json!(300.0 * 3.17));
+        // The plant reports NOx only: HC and CO are absent, not 0.
+        assert_eq!(j["nox_g"], json!(1.0));
+        assert_eq!(j["nox_g_per_km"], json!(0.2));
+        for key in ["hc_g", "hc_g_per_km", "co_g", "co_g_per_km"] {
+            assert!(j.get(key).is_none(), "{key} present: {j}");
+        }
     }
 }

@@ -181,6 +181,9 @@ pub struct CaseResult {
 pub struct Replay {
     /// Fuel of the dynamic plant, g.
     pub fuel_g: f64,
+    /// Engine-out NOx, HC and CO of the dynamic plant (`Species::ALL`
+    /// order), g; 0 for a species it does not report.
+    pub engine_out_g: [f64; 3],
     /// Final soc of the dynamic plant, 1.
     pub soc_final: f64,
     /// (dynamic − QS) / QS fuel, %.

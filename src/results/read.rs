@@ -122,6 +122,7 @@ fn read_plant(g: &hdf5::Group, name: String, h_s: f64) -> hdf5::Result<PlantResu
                 }),
                 _ => None,
             },
+            emissions: maps.info.emissions.clone(),
         },
         demand: DemandRun {
             demand: Demand {
@@ -160,6 +161,8 @@ fn read_trajectory(g: &hdf5::Group) -> hdf5::Result<PowertrainTrajectory> {
 fn read_case(g: &hdf5::Group, plant: &str, case: String) -> hdf5::Result<CaseResult> {
     let soc_final: f64 = read_attr(g, "soc_final")?;
     let verify_soc_final: f64 = read_attr(g, "verify_soc_final")?;
+    let verify_metrics =
+        Metrics::from_entries(|k| read_attr(g, &format!("verify_metric_{k}")).ok());
     let mut trace = ReplayTrace::default();
     if let Ok(t) = g.group("verify") {
         for (name, series) in trace.series_mut() {
@@ -180,6 +183,7 @@ fn read_case(g: &hdf5::Group, plant: &str, case: String) -> hdf5::Result<CaseRes
         metrics: Metrics::from_entries(|k| read_attr(g, &format!("metric_{k}")).ok()),
         verify: Replay {
             fuel_g: read_attr(g, "verify_fuel_g")?,
+            engine_out_g: verify_metrics.engine_out_g.map(|m| m.unwrap_or(0.0)),
             soc_final: verify_soc_final,
             discrepancy_pct: read_attr(g, "verify_discrepancy_pct")?,
             soc_difference: verify_soc_final - soc_final,
@@ -187,7 +191,7 @@ fn read_case(g: &hdf5::Group, plant: &str, case: String) -> hdf5::Result<CaseRes
             corrected_discrepancy_pct: f_or_nan(g, "verify_corrected_discrepancy_pct"),
             max_speed_error_kmh: f_or_nan(g, "verify_max_speed_error_kmh"),
             split_forced: flag(g, "verify_split_forced")?,
-            metrics: Metrics::from_entries(|k| read_attr(g, &format!("verify_metric_{k}")).ok()),
+            metrics: verify_metrics,
             trace,
         },
         dp_wall_s: read_attr(g, "dp_wall_s")?,

@@ -157,11 +157,14 @@ pub fn metrics_table(results: &StudyResults) -> String {
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "{:<12} {:<11} {:>9} {:>9} {:>13} {:>16} {:>12} {:>13}",
+        "{:<12} {:<11} {:>9} {:>9} {:>10} {:>9} {:>9} {:>13} {:>16} {:>12} {:>13}",
         "plant",
         "case",
         "CO2 g/km",
         "replay",
+        "NOx g/km",
+        "HC g/km",
+        "CO g/km",
         "throughput Ah",
         "electricity kWh",
         "energy cost",
@@ -171,13 +174,17 @@ pub fn metrics_table(results: &StudyResults) -> String {
         |v: Option<f64>, digits: usize| v.map_or("-".to_string(), |v| format!("{v:.digits$}"));
     for c in &results.cases {
         let (m, r) = (&c.metrics, &c.verify.metrics);
+        let [nox, hc, co] = m.engine_out_g_per_km;
         let _ = writeln!(
             out,
-            "{:<12} {:<11} {:>9.1} {:>9.1} {:>13} {:>16} {:>12} {:>13}",
+            "{:<12} {:<11} {:>9.1} {:>9.1} {:>10} {:>9} {:>9} {:>13} {:>16} {:>12} {:>13}",
             c.plant,
             c.case,
             m.co2_g_per_km,
             r.co2_g_per_km,
+            opt(nox, 4),
+            opt(hc, 4),
+            opt(co, 3),
             opt(m.battery_throughput_ah, 2),
             opt(m.electricity_kwh, 4),
             opt(m.energy_cost, 3),

@@ -8,7 +8,8 @@ import h5py
 import numpy as np
 
 KEYS = ["fuel_g", "fuel_l_per_100km", "co2_g", "co2_g_per_km", "battery_throughput_ah",
-        "electricity_kwh", "energy_cost"]
+        "electricity_kwh", "energy_cost", "nox_g", "nox_g_per_km", "hc_g", "hc_g_per_km",
+        "co_g", "co_g_per_km"]
 
 
 def test_every_case_reports_every_metric_and_they_follow_from_the_trajectory(table1):
@@ -43,8 +44,19 @@ def test_every_case_reports_every_metric_and_they_follow_from_the_trajectory(tab
             km.setdefault(c.plant, km_case)
             assert math.isclose(km_case, km[c.plant], rel_tol=1e-9), (c.plant, c.case)
             assert math.isclose(m["fuel_l_per_100km"], c.fuel_l_per_100km, rel_tol=1e-9)
-            # The replay is measured the same way and agrees with the optimum.
             rm = c.verify["metrics"]
+            # Engine-out emissions: the trajectory's flows (kg/s) over 1 s steps.
+            for species in ("nox", "hc", "co"):
+                flow = g[f"{species}_flow"]
+                assert flow.attrs["units"] == "kg/s"
+                grams = flow[()].sum() * 1.0 * 1000.0
+                assert math.isclose(m[f"{species}_g"], grams, rel_tol=1e-9), species
+                assert math.isclose(m[f"{species}_g_per_km"], grams / km[c.plant], rel_tol=1e-9)
+                assert m[f"{species}_g"] > 0.0
+            # HC is 8.3 g per kg of fuel hot, up to twice that cold.
+            assert 8.3e-3 <= m["hc_g"] / m["fuel_g"] <= 2 * 8.3e-3 + 1e-12
+            assert abs(rm["nox_g"] / m["nox_g"] - 1.0) < 0.15, (c.plant, c.case, rm["nox_g"], m["nox_g"])
+            # The replay is measured the same way and agrees with the optimum.
             assert math.isclose(rm["fuel_g"], c.verify["fuel_g"], rel_tol=1e-12)
             assert abs(rm["co2_g_per_km"] / m["co2_g_per_km"] - 1.0) < 0.05
         assert all(10.9 < d < 11.1 for d in km.values()), km  # NEDC: 11.0 km

@@ -165,3 +165,56 @@ def test_python_plant_overhead_per_call():
         f"{stats['share_of_wall'] * 100:.0f} % of the simulation's wall time in Python"
     )
     assert stats["share_of_wall"] > 0.5
+
+
+class Sooty(SimpleHybrid):
+    """Reports engine-out NOx as 15 g per kg of fuel (and no HC or CO)."""
+
+    def info(self):
+        return {**super().info(), "emissions": ["nox"]}
+
+    def observe(self):
+        obs = dict(super().observe())
+        obs["nox_flow_kg_s"] = 15e-3 * obs["fuel_flow_kg_s"]
+        return obs
+
+
+def test_a_python_plants_engine_out_flow_reaches_the_map_and_the_metrics():
+    g = small_study()["maps"]
+    m = capsimo.generate_maps(Sooty, grids=g, threads=2)
+    ice = m.ice
+    ok = ice["feasible"]
+    np.testing.assert_allclose(ice["nox_flow"][ok], 15e-3 * ice["fuel_flow"][ok], rtol=1e-9, atol=1e-15)
+    assert not ice["hc_flow"].any() and not ice["co_flow"].any()
+    assert m.info["emissions"] == ["nox"]
+    study = small_study()
+    study["case"] = [{"name": "hot", "t0_c": 90.0}, {"name": "weighted", "t0_c": 90.0, "c_nox_per_g": 50.0}]
+    r = capsimo.run(study, plants={"mine": Sooty})
+    for case in r.cases:
+        metrics = case.metrics
+        assert metrics["nox_g"] > 0.0 and "hc_g" not in metrics and "co_g" not in metrics
+        # The QS optimum's NOx is 15 g/kg of its fuel, as the plant's is.
+        assert abs(metrics["nox_g"] / metrics["fuel_g"] - 15e-3) < 1e-3 * 15e-3
+        assert abs(case.verify["metrics"]["nox_g"] / case.verify["metrics"]["fuel_g"] - 15e-3) < 1e-3 * 15e-3
+
+
+def test_emission_declarations_and_weights_the_plant_cannot_meet_are_named():
+    class Unknown(SimpleHybrid):
+        def info(self):
+            return {**super().info(), "emissions": ["nox", "pm"]}
+
+    with pytest.raises(capsimo.PlantError, match=r"info\(\)\['emissions'\] holds \"pm\": expected a list of 'nox', 'hc', 'co'"):
+        capsimo.simulate(Unknown, "jp_10_15")
+
+    class Silent(Sooty):
+        def observe(self):
+            obs = dict(super().observe())
+            del obs["nox_flow_kg_s"]
+            return obs
+
+    with pytest.raises(capsimo.PlantError, match=r"Silent.observe\(\) at t = 0.000 s returned no `nox_flow_kg_s`"):
+        capsimo.simulate(Silent, "jp_10_15")
+    study = small_study()
+    study["criterion"]["c_hc_per_g"] = 1.0
+    with pytest.raises(capsimo.PlantError, match=r"c_hc_per_g.*engine-out HC flow"):
+        capsimo.run(study, plants={"mine": Sooty})

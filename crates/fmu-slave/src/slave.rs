@@ -153,6 +153,9 @@ impl Slave {
             o.f_veh_n,
             o.tau_s_nm,
             o.omega_s_rad_s,
+            o.engine_out_kg_s[0],
+            o.engine_out_kg_s[1],
+            o.engine_out_kg_s[2],
         ];
         vr.checked_sub(vars::FIRST_OUTPUT)
             .and_then(|i| values.get(i as usize).copied())

@@ -109,7 +109,7 @@ pub const ENGINE_ON_SET: u32 = 7;
 pub const ENGINE_ON_CMD: u32 = 8;
 
 /// Names of the Real outputs from [`FIRST_OUTPUT`] on.
-pub const OUTPUT_REALS: [&str; 9] = [
+pub const OUTPUT_REALS: [&str; 12] = [
     "soc",
     "dsoc_dt",
     "T",
@@ -119,10 +119,13 @@ pub const OUTPUT_REALS: [&str; 9] = [
     "F_veh",
     "tau_s",
     "omega_s",
+    "nox_flow",
+    "hc_flow",
+    "co_flow",
 ];
 
 /// Every variable, in `modelDescription.xml` order.
-pub const VARIABLES: [Var; 32] = [
+pub const VARIABLES: [Var; 35] = [
     var(
         "u_ice",
         Boolean,
@@ -394,6 +397,33 @@ pub const VARIABLES: [Var; 32] = [
         "rad/s",
         0.0,
         "speed of the shaft EM1-transmission",
+    ),
+    var(
+        "nox_flow",
+        Real,
+        FIRST_OUTPUT + 9,
+        Output,
+        "kg/s",
+        0.0,
+        "engine-out NOx mass flow (0 when the plant file has no [engine.emissions])",
+    ),
+    var(
+        "hc_flow",
+        Real,
+        FIRST_OUTPUT + 10,
+        Output,
+        "kg/s",
+        0.0,
+        "engine-out HC mass flow (0 when the plant file has no [engine.emissions])",
+    ),
+    var(
+        "co_flow",
+        Real,
+        FIRST_OUTPUT + 11,
+        Output,
+        "kg/s",
+        0.0,
+        "engine-out CO mass flow (0 when the plant file has no [engine.emissions])",
     ),
 ];
 

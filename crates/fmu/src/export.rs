@@ -240,7 +240,7 @@ v_veh = "v_veh"
 f_veh = "F_veh"
 tau_s = "tau_s"
 omega_s = "omega_s"
-"#,
+{emissions}"#,
         name = params.name,
         gears = params.driveline.gear_ratios.len(),
         has_em2 = params.em2.is_some(),
@@ -249,6 +249,13 @@ omega_s = "omega_s"
         rho = e.fuel_density_kg_per_m3,
         cap = params.battery.capacity_ah,
         volt = params.battery.ocv_v(0.5),
+        // The engine-out flows are mapped only when the plant reports them
+        // (the FMU's outputs are then nonzero).
+        emissions = if e.emissions.is_some() {
+            "nox_flow = \"nox_flow\"\nhc_flow = \"hc_flow\"\nco_flow = \"co_flow\"\n"
+        } else {
+            ""
+        },
     )
 }
 

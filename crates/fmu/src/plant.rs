@@ -21,7 +21,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 
 use capsimo_plant::{
-    InitialState, Observation, Plant, PlantError, PlantFactory, PlantInfo, PlantInputs,
+    InitialState, Observation, Plant, PlantError, PlantFactory, PlantInfo, PlantInputs, Species,
     check_initial_state, check_inputs, check_observation,
 };
 
@@ -121,8 +121,11 @@ struct Mapping {
     /// ice_torque, em2_force, shaft_speed, engine_on.
     split: [Command; 4],
     initial: [Bound; 3],
-    /// In [`Observation::FIELDS`] order without `t`.
-    outputs: [Bound; 10],
+    /// In [`Observation::FIELDS`] order without `t`, then the mapped
+    /// engine-out flows (see `engine_out`).
+    outputs: Vec<Bound>,
+    /// For each [`Species`], its index in `outputs` when the FMU reports it.
+    engine_out: [Option<usize>; 3],
     /// The outputs grouped for one `fmi2GetReal` and one `fmi2GetInteger`:
     /// (value references, indices into `outputs`).
     reads: (ReadGroup, ReadGroup),
@@ -264,7 +267,7 @@ impl Mapping {
                 )?,
                 r("initial.v_veh", &file.initial.v_veh, START, REAL)?,
             ],
-            outputs: [
+            outputs: vec![
                 r("outputs.soc", &o.soc, OUTPUT, REAL)?,
                 r("outputs.dsoc_dt", &o.dsoc_dt, OUTPUT, REAL)?,
                 r("outputs.coolant_temp", &o.coolant_temp, OUTPUT, REAL)?,
@@ -276,9 +279,18 @@ impl Mapping {
                 r("outputs.tau_s", &o.tau_s, OUTPUT, REAL)?,
                 r("outputs.omega_s", &o.omega_s, OUTPUT, REAL)?,
             ],
+            engine_out: [None; 3],
             parameters,
             reads: Default::default(),
         };
+        let optional = [&o.nox_flow, &o.hc_flow, &o.co_flow];
+        for (k, m) in optional.into_iter().enumerate() {
+            if let Some(m) = m {
+                let key = format!("outputs.{}", capsimo_plant::ENGINE_OUT_FIELDS[k]);
+                map.outputs.push(r(&key, m, OUTPUT, REAL)?);
+                map.engine_out[k] = Some(map.outputs.len() - 1);
+            }
+        }
         for (k, b) in map.outputs.iter().enumerate() {
             let group = if b.ty == VarType::Integer {
                 &mut map.reads.1
@@ -374,6 +386,10 @@ impl FmuPlantFactory {
             fuel_lhv_j_per_kg: i.fuel_lhv_j_per_kg,
             fuel_density_kg_per_m3: i.fuel_density_kg_per_m3,
             battery: i.battery(),
+            emissions: Species::ALL
+                .into_iter()
+                .filter(|s| map.engine_out[s.index()].is_some())
+                .collect(),
         };
         let shared = Arc::new(Shared {
             fmu,
@@ -474,7 +490,7 @@ impl Live {
     fn read(&mut self, shared: &Shared, name: &str) -> Result<(), PlantError> {
         let t_s = self.t_s;
         let inst = self.instance(shared, name)?;
-        let mut values = [0.0; 10];
+        let mut values = vec![0.0; shared.map.outputs.len()];
         let (real, int) = &shared.map.reads;
         let mut buf = vec![0.0; real.0.len()];
         inst.get_real(&real.0, &mut buf)?;
@@ -500,7 +516,10 @@ impl Live {
                 expected: "a gear 0..=255".into(),
             });
         }
-        let [soc, dsoc, temp, dtemp, _, fuel, v, f, tau, omega] = values;
+        let engine_out_kg_s = shared.map.engine_out.map(|k| k.map_or(0.0, |k| values[k]));
+        let [soc, dsoc, temp, dtemp, _, fuel, v, f, tau, omega] = values[..10] else {
+            unreachable!("the ten outputs of the contract are always mapped")
+        };
         let obs = Observation {
             t_s,
             soc,
@@ -513,6 +532,7 @@ impl Live {
             f_veh_n: f,
             tau_s_nm: tau,
             omega_s_rad_s: omega,
+            engine_out_kg_s,
         };
         check_observation(&obs, &shared.info)?;
         self.obs = obs;

@@ -198,6 +198,16 @@ pub struct OutputMap {
     pub tau_s: VarMap,
     /// Shaft speed, rad/s.
     pub omega_s: VarMap,
+    /// Engine-out NOx flow, kg/s (optional output: mapped, it is reported
+    /// and a NOx criterion term may be used).
+    #[serde(default)]
+    pub nox_flow: Option<VarMap>,
+    /// Engine-out HC flow, kg/s (optional output).
+    #[serde(default)]
+    pub hc_flow: Option<VarMap>,
+    /// Engine-out CO flow, kg/s (optional output).
+    #[serde(default)]
+    pub co_flow: Option<VarMap>,
 }
 
 /// A value of `[parameters]`.

@@ -158,8 +158,13 @@ fn max_deviation(a: &mut dyn Plant, b: &mut dyn Plant) -> f64 {
     b.reset(&init).unwrap();
     let mut worst: f64 = 0.0;
     let mut compare = |a: &dyn Plant, b: &dyn Plant| {
-        for (x, y) in a.observe().values().into_iter().zip(b.observe().values()) {
+        let (oa, ob) = (a.observe(), b.observe());
+        for (x, y) in oa.values().into_iter().zip(ob.values()) {
             worst = worst.max((x - y).abs() / (1.0 + y.abs()));
+        }
+        // The optional engine-out flows (kg/s) too, relative to 1 g/s.
+        for (x, y) in oa.engine_out_kg_s.into_iter().zip(ob.engine_out_kg_s) {
+            worst = worst.max((x - y).abs() / (1e-3 + y.abs()));
         }
     };
     compare(a, b);
@@ -192,6 +197,9 @@ fn the_exported_fmu_behaves_exactly_like_the_built_in_plant() {
         assert!(
             info.split_commands && info.gears == 6 && info.has_em2 == (name == "compact-combined")
         );
+        // The optional engine-out outputs are mapped: the FMU reports them as the plant does.
+        assert_eq!(info.emissions, b.info().emissions);
+        assert_eq!(info.emissions.len(), 3);
         let worst = max_deviation(a.as_mut(), b.as_mut());
         println!("{name}: max relative deviation FMU vs built-in {worst:e}");
         assert!(worst <= 1e-12, "{name}: {worst}");

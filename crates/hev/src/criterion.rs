@@ -96,6 +96,16 @@ pub struct Criterion {
     pub c_energy_cost: f64,
     /// Weight of the battery's charge throughput, 1/(A·h) (default 0).
     pub c_wear_per_ah: f64,
+    /// Soc stress of the wear term, 1 (default 0): charge moved at soc
+    /// weighs `1 + wear_soc_stress·(2·soc − 1)²` times (up to `1 +
+    /// wear_soc_stress` at an empty or full battery, 1 at half charge).
+    pub wear_soc_stress: f64,
+    /// Weight of engine-out NOx, 1/g (default 0).
+    pub c_nox_per_g: f64,
+    /// Weight of engine-out HC, 1/g (default 0).
+    pub c_hc_per_g: f64,
+    /// Weight of engine-out CO, 1/g (default 0).
+    pub c_co_per_g: f64,
 }
 
 /// The criterion's terms that are linear in the flows, per unit of each:
@@ -109,6 +119,44 @@ pub struct StageWeights {
     pub per_soc_drawn: f64,
     /// Per unit of soc moved either way (charge throughput), 1.
     pub per_soc_moved: f64,
+    /// [`Criterion::wear_soc_stress`], 1.
+    pub soc_stress: f64,
+    /// Per kilogram of engine-out NOx, HC and CO (`Species::ALL` order), 1/kg.
+    pub per_kg_engine_out: [f64; 3],
+}
+
+impl StageWeights {
+    /// The flow-linear part of the stage cost per second: fuel and the
+    /// weighted engine-out flows (kg/s), 1/s. An unweighted species adds
+    /// nothing (eq. 6 alone stays bit for bit).
+    #[inline]
+    pub fn flow_cost_per_s(&self, fuel_kg_s: f64, engine_out_kg_s: &[f64; 3]) -> f64 {
+        let mut cost = self.per_kg_fuel * fuel_kg_s;
+        for (&w, &m) in self.per_kg_engine_out.iter().zip(engine_out_kg_s) {
+            if w > 0.0 {
+                cost += w * m;
+            }
+        }
+        cost
+    }
+
+    /// The soc-change part of the stage cost of a step from `soc` by
+    /// `dsoc` (1): electricity drawn, and the charge moved weighted by its
+    /// soc stress at the step's middle, 1.
+    #[inline]
+    pub fn soc_cost(&self, soc: f64, dsoc: f64) -> f64 {
+        let mut moved = self.per_soc_moved * dsoc.abs();
+        if self.soc_stress > 0.0 {
+            let x = 2.0 * (soc + 0.5 * dsoc) - 1.0;
+            moved *= 1.0 + self.soc_stress * x * x;
+        }
+        -self.per_soc_drawn * dsoc + moved
+    }
+
+    /// Whether any soc-change term is weighted.
+    pub fn has_soc_terms(&self) -> bool {
+        self.per_soc_drawn != 0.0 || self.per_soc_moved != 0.0
+    }
 }
 
 impl Criterion {
@@ -188,7 +236,25 @@ impl Criterion {
                 + self.c_energy_cost * self.electricity_price_per_kwh / self.charger_efficiency)
                 * kwh_per_soc,
             per_soc_moved: self.c_wear_per_ah * ah_per_soc,
+            soc_stress: self.wear_soc_stress,
+            per_kg_engine_out: self.engine_out_weights().map(|w| w * 1000.0),
         }
+    }
+
+    /// The weights of engine-out NOx, HC and CO (`Species::ALL` order), 1/g.
+    pub fn engine_out_weights(&self) -> [f64; 3] {
+        [self.c_nox_per_g, self.c_hc_per_g, self.c_co_per_g]
+    }
+
+    /// The engine-out species the criterion weighs, with their keys: the
+    /// plant must report each.
+    pub fn needs_emissions(&self) -> impl Iterator<Item = (&'static str, capsimo_plant::Species)> {
+        ["c_nox_per_g", "c_hc_per_g", "c_co_per_g"]
+            .into_iter()
+            .zip(capsimo_plant::Species::ALL)
+            .zip(self.engine_out_weights())
+            .filter(|&(_, w)| w > 0.0)
+            .map(|(ks, _)| ks)
     }
 
     /// The final-soc window `[lo, hi]`, 1, that the DP must meet (after
@@ -228,6 +294,10 @@ impl Criterion {
             ("c_co2_per_g", self.c_co2_per_g),
             ("c_energy_cost", self.c_energy_cost),
             ("c_wear_per_ah", self.c_wear_per_ah),
+            ("wear_soc_stress", self.wear_soc_stress),
+            ("c_nox_per_g", self.c_nox_per_g),
+            ("c_hc_per_g", self.c_hc_per_g),
+            ("c_co_per_g", self.c_co_per_g),
         ];
         for (key, value) in weights {
             if !(value.is_finite() && value >= 0.0) {
@@ -389,6 +459,10 @@ impl Default for Criterion {
             c_co2_per_g: 0.0,
             c_energy_cost: 0.0,
             c_wear_per_ah: 0.0,
+            wear_soc_stress: 0.0,
+            c_nox_per_g: 0.0,
+            c_hc_per_g: 0.0,
+            c_co_per_g: 0.0,
         }
     }
 }

@@ -48,7 +48,8 @@ pub struct FlowStage {
 /// its transition.
 #[derive(Clone, Copy, Debug)]
 struct OptionRow {
-    /// `c1 · fuel · h`: the fuel part of the stage cost; NaN when the
+    /// The flow part of the stage cost (fuel and weighted engine-out
+    /// flows, [`StageWeights::flow_cost_per_s`]) times h; NaN when the
     /// engine cannot do it at this temperature.
     fuel_cost: f64,
     /// Next coolant temperature, °C (clamped to the grid).
@@ -158,14 +159,8 @@ impl<'m, M: PowertrainMaps> HevProblem<'m, M> {
         self.weights = self
             .criterion
             .stage_weights(fuel_density_kg_per_m3, battery);
-        self.soc_terms = self.weights.per_soc_drawn != 0.0 || self.weights.per_soc_moved != 0.0;
+        self.soc_terms = self.weights.has_soc_terms();
         self
-    }
-
-    /// The soc-change terms of the stage cost for a change `dsoc` (1).
-    #[inline]
-    fn soc_cost(&self, dsoc: f64) -> f64 {
-        -self.weights.per_soc_drawn * dsoc + self.weights.per_soc_moved * dsoc.abs()
     }
 
     /// The demand the problem was built with.
@@ -339,7 +334,9 @@ impl<'m, M: PowertrainMaps> HevProblem<'m, M> {
                     let usable = ice.fuel_kg_s.is_finite() && ice.coolant_rate_k_s.is_finite();
                     rows.push(OptionRow {
                         fuel_cost: if usable {
-                            self.weights.per_kg_fuel * ice.fuel_kg_s * h
+                            self.weights
+                                .flow_cost_per_s(ice.fuel_kg_s, &ice.engine_out_kg_s)
+                                * h
                         } else {
                             f64::NAN
                         },
@@ -441,7 +438,7 @@ impl<'m, M: PowertrainMaps> HevProblem<'m, M> {
                     }
                     let mut cost = row.fuel_cost + from.penalty;
                     if self.soc_terms {
-                        cost += self.soc_cost(soc_rate * h);
+                        cost += self.weights.soc_cost(from.state.soc, soc_rate * h);
                     }
                     sink.push(o.id, &next, d, cost);
                 }
@@ -477,9 +474,9 @@ impl<'m, M: PowertrainMaps> HevProblem<'m, M> {
         if !self.within_hard_bounds(next[SOC]) {
             return;
         }
-        let mut cost = self.weights.per_kg_fuel * fuel * h + from.penalty;
+        let mut cost = self.weights.flow_cost_per_s(fuel, &f.engine_out_kg_s) * h + from.penalty;
         if self.soc_terms {
-            cost += self.soc_cost(soc_rate * h);
+            cost += self.weights.soc_cost(from.state.soc, soc_rate * h);
         }
         sink.push(o.id, &next, from.discrete, cost);
     }
@@ -575,7 +572,7 @@ impl<M: PowertrainMaps> HevProblem<'_, M> {
                     f64::NAN
                 };
                 if self.soc_terms {
-                    *c += self.soc_cost(soc_rate * h);
+                    *c += self.weights.soc_cost(soc, soc_rate * h);
                 }
             }
             sink.push_row(o.id, &[r.next_temp_c], d, &next, &cost);

@@ -650,6 +650,108 @@ fn weighing_battery_wear_lowers_the_charge_throughput() {
     );
 }
 
+/// The optimum under `c`: its NOx (g, summed from the decoded trajectory's
+/// flows) and its cost without the NOx term (fuel, soc and switching terms).
+fn nox_and_rest(maps: &AnalyticMaps, c: Criterion) -> (f64, f64) {
+    let fine = DpSettings {
+        soc_points: 121,
+        ice_torque_points: 13,
+        em2_force_points: 13,
+        ..grids()
+    };
+    let p = HevProblem::new(maps, demand(), c, fine).unwrap();
+    let dp = solve(&p);
+    let nox_g = p.trajectory(&dp).unwrap().engine_out_g(p.demand().h_s)[0];
+    (nox_g, dp.total_cost - c.c_nox_per_g * nox_g)
+}
+
+#[test]
+fn weighing_nox_trades_the_other_terms_for_nox_monotonically() {
+    // The analytic engine's NOx per fuel rises with load: the fuel optimum
+    // loads it, a NOx weight unloads it. For an exact optimiser of
+    // J = R + w·NOx, w1 < w2 implies NOx(w2) <= NOx(w1) and R(w2) >= R(w1)
+    // (add the two optimality inequalities); the DP meets it within its
+    // grid's suboptimality, 0.1 % on this grid (on the coarser grid of the
+    // other tests R falls by 0.3 % from w = 0 to 20). Fuel alone may fall
+    // too: R also holds the terminal-soc term, and a short trip's final soc
+    // moves its fuel.
+    let maps = AnalyticMaps { em2: true };
+    let mut points: Vec<(f64, f64, f64)> = Vec::new();
+    for w in [0.0, 20.0, 100.0, 500.0] {
+        let (nox, rest) = nox_and_rest(
+            &maps,
+            Criterion {
+                c_nox_per_g: w,
+                ..criterion()
+            },
+        );
+        if let Some(&(_, n0, r0)) = points.last() {
+            assert!(
+                nox <= n0 * 1.001,
+                "NOx rose: {points:?}, then ({w}, {nox}, {rest})"
+            );
+            assert!(
+                rest >= r0 * 0.999,
+                "the rest fell: {points:?}, then ({w}, {nox}, {rest})"
+            );
+        }
+        points.push((w, nox, rest));
+    }
+    let (first, last) = (points[0], points[points.len() - 1]);
+    assert!(last.1 < 0.8 * first.1, "NOx not cut by 20 %: {points:?}");
+}
+
+#[test]
+fn the_wear_terms_soc_stress_weighs_charge_moved_far_from_half() {
+    let b = capsimo_plant::BatteryFacts {
+        capacity_ah: 10.0,
+        nominal_voltage_v: 300.0,
+    };
+    let plain = Criterion {
+        c_wear_per_ah: 1.0,
+        ..criterion()
+    }
+    .stage_weights(745.0, Some(b));
+    let stressed = Criterion {
+        c_wear_per_ah: 1.0,
+        wear_soc_stress: 3.0,
+        ..criterion()
+    }
+    .stage_weights(745.0, Some(b));
+    // 0.01 of soc is 0.1 A·h; at half charge the stress is 1.
+    assert!((plain.soc_cost(0.3, 0.01) - 0.1).abs() < 1e-12);
+    assert_eq!(stressed.soc_cost(0.495, 0.01), plain.soc_cost(0.495, 0.01));
+    // Around soc 0.9 (middle of the step): 1 + 3·0.8² = 2.92 times.
+    assert!((stressed.soc_cost(0.895, 0.01) - 0.1 * 2.92).abs() < 1e-12);
+    assert!((stressed.soc_cost(0.105, -0.01) - 0.1 * 2.92).abs() < 1e-12);
+    // Unweighted, the flow cost is c1 times the fuel bit for bit.
+    let w = criterion().stage_weights(745.0, None);
+    assert_eq!(
+        w.flow_cost_per_s(2e-4, &[1e-6, 2e-6, 3e-6]),
+        criterion().c1_fuel_per_kg * 2e-4
+    );
+    let nox = Criterion {
+        c_nox_per_g: 50.0,
+        ..criterion()
+    }
+    .stage_weights(745.0, None);
+    assert!((nox.flow_cost_per_s(2e-4, &[1e-6, 2e-6, 3e-6]) - (0.2 + 50.0 * 1e-3)).abs() < 1e-12);
+    let keys: Vec<_> = Criterion {
+        c_nox_per_g: 1.0,
+        c_co_per_g: 2.0,
+        ..criterion()
+    }
+    .needs_emissions()
+    .collect();
+    assert_eq!(
+        keys,
+        [
+            ("c_nox_per_g", capsimo_plant::Species::Nox),
+            ("c_co_per_g", capsimo_plant::Species::Co)
+        ]
+    );
+}
+
 #[test]
 fn stage_weights_collect_the_flow_linear_terms() {
     let b = capsimo_plant::BatteryFacts {

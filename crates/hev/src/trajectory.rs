@@ -40,6 +40,12 @@ pub struct PowertrainTrajectory {
     pub f_brk_n: Vec<f64>,
     /// Fuel mass flow, kg/s.
     pub fuel_kg_s: Vec<f64>,
+    /// Engine-out NOx flow, kg/s (0 where the plant reports none).
+    pub nox_kg_s: Vec<f64>,
+    /// Engine-out HC flow, kg/s (0 where the plant reports none).
+    pub hc_kg_s: Vec<f64>,
+    /// Engine-out CO flow, kg/s (0 where the plant reports none).
+    pub co_kg_s: Vec<f64>,
 }
 
 impl PowertrainTrajectory {
@@ -70,13 +76,21 @@ impl PowertrainTrajectory {
         self.fuel_kg_s.iter().sum::<f64>() * h_s * 1000.0
     }
 
+    /// Engine-out NOx, HC and CO over the cycle (`Species::ALL` order), g,
+    /// with step `h_s` (s).
+    pub fn engine_out_g(&self, h_s: f64) -> [f64; 3] {
+        [&self.nox_kg_s, &self.hc_kg_s, &self.co_kg_s]
+            .map(|flows| flows.iter().sum::<f64>() * h_s * 1000.0)
+    }
+
     /// The real-valued series with the names results files and Python give
     /// them and their units: `t` (s), `v_veh` (m/s), `f_veh` (N), `soc` (1,
     /// N + 1 values), `coolant_temp` (°C, N + 1 values), `tau_ice`,
     /// `tau_em1`, `tau_s` (N·m), `omega_s` (rad/s), `f_em2`, `f_trn`, `f_brk`
-    /// (N), `fuel_flow` (kg/s). (`gear` and `engine_on` are the discrete ones.)
-    pub fn real_series(&self) -> [(&'static str, &'static str, &[f64]); 13] {
-        let [a, b, c, d, e, f, g, h, i, j, k, l, m] = Self::REAL_SERIES;
+    /// (N), `fuel_flow`, `nox_flow`, `hc_flow`, `co_flow` (kg/s). (`gear` and
+    /// `engine_on` are the discrete ones.)
+    pub fn real_series(&self) -> [(&'static str, &'static str, &[f64]); 16] {
+        let [a, b, c, d, e, f, g, h, i, j, k, l, m, nox, hc, co] = Self::REAL_SERIES;
         [
             (a.0, a.1, &self.t_s),
             (b.0, b.1, &self.v_mps),
@@ -91,11 +105,14 @@ impl PowertrainTrajectory {
             (k.0, k.1, &self.f_trn_n),
             (l.0, l.1, &self.f_brk_n),
             (m.0, m.1, &self.fuel_kg_s),
+            (nox.0, nox.1, &self.nox_kg_s),
+            (hc.0, hc.1, &self.hc_kg_s),
+            (co.0, co.1, &self.co_kg_s),
         ]
     }
 
     /// The real-valued series by name, to fill (see [`Self::real_series`]).
-    pub fn real_series_mut(&mut self) -> [(&'static str, &mut Vec<f64>); 13] {
+    pub fn real_series_mut(&mut self) -> [(&'static str, &mut Vec<f64>); 16] {
         let n = Self::REAL_SERIES.map(|(name, _)| name);
         [
             (n[0], &mut self.t_s),
@@ -111,11 +128,14 @@ impl PowertrainTrajectory {
             (n[10], &mut self.f_trn_n),
             (n[11], &mut self.f_brk_n),
             (n[12], &mut self.fuel_kg_s),
+            (n[13], &mut self.nox_kg_s),
+            (n[14], &mut self.hc_kg_s),
+            (n[15], &mut self.co_kg_s),
         ]
     }
 
     /// Names and units of [`Self::real_series`], in its order.
-    pub const REAL_SERIES: [(&'static str, &'static str); 13] = [
+    pub const REAL_SERIES: [(&'static str, &'static str); 16] = [
         ("t", "s"),
         ("v_veh", "m/s"),
         ("f_veh", "N"),
@@ -129,6 +149,9 @@ impl PowertrainTrajectory {
         ("f_trn", "N"),
         ("f_brk", "N"),
         ("fuel_flow", "kg/s"),
+        ("nox_flow", "kg/s"),
+        ("hc_flow", "kg/s"),
+        ("co_flow", "kg/s"),
     ];
 
     /// Number of intervals N.
@@ -172,6 +195,10 @@ impl<M: PowertrainMaps> HevProblem<'_, M> {
             out.f_trn_n.push(flow.f_trn_n);
             out.f_brk_n.push(flow.f_brk_n);
             out.fuel_kg_s.push(flow.fuel_kg_s);
+            let [nox, hc, co] = flow.engine_out_kg_s;
+            out.nox_kg_s.push(nox);
+            out.hc_kg_s.push(hc);
+            out.co_kg_s.push(co);
         }
         let last = &dp.states[2 * n].continuous;
         out.coolant_temp_c.push(last[TEMP]);

@@ -194,6 +194,55 @@ pub struct Observation {
     pub tau_s_nm: f64,
     /// Speed of the shaft between EM1 and the transmission, rad/s.
     pub omega_s_rad_s: f64,
+    /// Engine-out mass flows of the [`Species`] in [`Species::ALL`] order
+    /// (NOx, HC, CO), kg/s: optional outputs, meaningful only for the
+    /// species [`PlantInfo::emissions`] lists (0 for the others).
+    pub engine_out_kg_s: [f64; 3],
+}
+
+/// An engine-out pollutant a plant may report (an optional output of the
+/// contract).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Species {
+    /// Nitrogen oxides (as NO2 mass).
+    Nox,
+    /// Unburned hydrocarbons.
+    Hc,
+    /// Carbon monoxide.
+    Co,
+}
+
+impl Species {
+    /// Every species, in the order of [`Observation::engine_out_kg_s`].
+    pub const ALL: [Species; 3] = [Species::Nox, Species::Hc, Species::Co];
+
+    /// Lower-case key used in file keys and metric names (`nox`, `hc`, `co`).
+    pub fn key(self) -> &'static str {
+        match self {
+            Species::Nox => "nox",
+            Species::Hc => "hc",
+            Species::Co => "co",
+        }
+    }
+
+    /// Chemical label (`NOx`, `HC`, `CO`).
+    pub fn label(self) -> &'static str {
+        match self {
+            Species::Nox => "NOx",
+            Species::Hc => "HC",
+            Species::Co => "CO",
+        }
+    }
+
+    /// Index in [`Species::ALL`] and [`Observation::engine_out_kg_s`].
+    pub fn index(self) -> usize {
+        self as usize
+    }
+
+    /// The species with key `key` (`nox`, `hc`, `co`).
+    pub fn from_key(key: &str) -> Option<Species> {
+        Species::ALL.into_iter().find(|s| s.key() == key)
+    }
 }
 
 impl Observation {
@@ -251,6 +300,9 @@ pub struct PlantInfo {
     /// tells them (charge throughput, A·h, and net electricity, kWh, are
     /// reported only then).
     pub battery: Option<BatteryFacts>,
+    /// The engine-out emission flows the plant reports in
+    /// [`Observation::engine_out_kg_s`] (empty: none), in [`Species::ALL`] order.
+    pub emissions: Vec<Species>,
 }
 
 /// Static facts about a plant's traction battery.
@@ -413,6 +465,9 @@ pub fn check_initial_state(init: &InitialState) -> Result<(), PlantError> {
     Ok(())
 }
 
+/// Names of the optional engine-out flows, kg/s, in [`Species::ALL`] order.
+pub const ENGINE_OUT_FIELDS: [&str; 3] = ["nox_flow", "hc_flow", "co_flow"];
+
 /// Checks that an observation honours the contract (finite values, gear in
 /// range). Used by drivers of untrusted plants (FMUs, Python).
 pub fn check_observation(obs: &Observation, info: &PlantInfo) -> Result<(), PlantError> {
@@ -423,6 +478,17 @@ pub fn check_observation(obs: &Observation, info: &PlantInfo) -> Result<(), Plan
                 field: name,
                 value,
                 expected: "a finite number".into(),
+            });
+        }
+    }
+    for s in &info.emissions {
+        let value = obs.engine_out_kg_s[s.index()];
+        if !(value.is_finite() && value >= 0.0) {
+            return Err(PlantError::BadObservation {
+                t_s: obs.t_s,
+                field: ENGINE_OUT_FIELDS[s.index()],
+                value,
+                expected: "a finite flow >= 0 kg/s".into(),
             });
         }
     }
@@ -451,6 +517,7 @@ mod tests {
             fuel_lhv_j_per_kg: 42.5e6,
             fuel_density_kg_per_m3: 745.0,
             battery: None,
+            emissions: vec![],
         }
     }
 
@@ -664,6 +731,43 @@ mod tests {
             "{err}"
         );
         assert!(err.to_string().contains("t = 1.000 s"), "{err}");
+    }
+
+    #[test]
+    fn reported_emission_flows_must_be_finite_and_not_negative() {
+        let reporting = PlantInfo {
+            emissions: vec![Species::Nox, Species::Co],
+            ..info()
+        };
+        let good = Observation {
+            t_s: 2.0,
+            engine_out_kg_s: [1e-6, f64::NAN, 0.0],
+            ..Default::default()
+        };
+        // HC is not reported: its slot is not read.
+        assert!(check_observation(&good, &reporting).is_ok());
+        for (flows, field) in [
+            ([-1e-6, 0.0, 0.0], "nox_flow"),
+            ([0.0, 0.0, f64::INFINITY], "co_flow"),
+        ] {
+            let err = check_observation(
+                &Observation {
+                    engine_out_kg_s: flows,
+                    ..good
+                },
+                &reporting,
+            )
+            .unwrap_err();
+            assert!(
+                matches!(err, PlantError::BadObservation { field: f, .. } if f == field),
+                "{err}"
+            );
+        }
+        for s in Species::ALL {
+            assert_eq!(Species::from_key(s.key()), Some(s));
+            assert_eq!(ENGINE_OUT_FIELDS[s.index()], format!("{}_flow", s.key()));
+        }
+        assert_eq!(Species::from_key("pm"), None);
     }
 
     /// A point mass driven by a first-order speed controller: the smallest

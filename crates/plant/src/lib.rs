@@ -38,8 +38,9 @@ pub mod reference;
 pub mod simulate;
 
 pub use contract::{
-    BatteryFacts, Enables, InitialState, Observation, Plant, PlantFactory, PlantInfo, PlantInputs,
-    SplitCommand, check_initial_state, check_inputs, check_observation,
+    BatteryFacts, ENGINE_OUT_FIELDS, Enables, InitialState, Observation, Plant, PlantFactory,
+    PlantInfo, PlantInputs, Species, SplitCommand, check_initial_state, check_inputs,
+    check_observation,
 };
 pub use cycle::{Cycle, CycleError};
 pub use error::{FileProblem, PlantError};

@@ -57,6 +57,10 @@ pub struct CycleRun {
     pub fuel_kg_at_samples: Vec<f64>,
     /// Fuel burnt, kg.
     pub fuel_kg: f64,
+    /// Engine-out NOx, HC and CO emitted (`Species::ALL` order, trapezoidal
+    /// over the sub-steps like the fuel), kg; 0 for a species the plant does
+    /// not report.
+    pub engine_out_kg: [f64; 3],
     /// Distance driven, m.
     pub distance_m: f64,
     /// Largest |v_veh − v_dem| over the samples, m/s.
@@ -151,6 +155,7 @@ pub fn drive_cycle(
     v_dem.push(v[0]);
     fuel_at.push(0.0);
     let (mut fuel, mut distance) = (0.0, 0.0);
+    let mut engine_out = [0.0; 3];
     let (mut max_err, mut max_err_t) = ((last.v_veh_mps - v[0]).abs(), t[0]);
     for k in 1..n {
         let mut inputs = inputs_for(k - 1);
@@ -171,6 +176,12 @@ pub fn drive_cycle(
             let obs = plant.observe();
             check_observation(&obs, &info)?;
             fuel += 0.5 * h * (last.fuel_flow_kg_s + obs.fuel_flow_kg_s);
+            for (m, (a, b)) in engine_out
+                .iter_mut()
+                .zip(last.engine_out_kg_s.iter().zip(obs.engine_out_kg_s))
+            {
+                *m += 0.5 * h * (a + b);
+            }
             distance += 0.5 * h * (last.v_veh_mps + obs.v_veh_mps);
             last = obs;
         }
@@ -189,6 +200,7 @@ pub fn drive_cycle(
         v_dem_mps: v_dem,
         fuel_kg_at_samples: fuel_at,
         fuel_kg: fuel,
+        engine_out_kg: engine_out,
         distance_m: distance,
         max_speed_error_mps: max_err,
         max_speed_error_t_s: max_err_t,

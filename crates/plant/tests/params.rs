@@ -180,3 +180,34 @@ fn errors_carry_the_key_value_and_place_as_fields() {
         other => panic!("{other:?}"),
     }
 }
+
+#[test]
+fn bad_emission_tables_are_named_with_their_nested_key() {
+    let t = text("combined");
+    for (from, to, key) in [
+        (
+            "hc_g_per_kg_fuel = 8.3",
+            "hc_g_per_kg_fuel = -1.0",
+            "engine.emissions.hc_g_per_kg_fuel = -1",
+        ),
+        (
+            "    [0.0, 4.1, 9.8, 13.1, 15.9, 17.9, 19.3, 19.6],\n",
+            "",
+            "engine.emissions.nox_g_per_kg_fuel = 10 rows",
+        ),
+        (
+            "    [0.0, 0.7, 9.8, 14.2, 17.7, 19.8, 21.4, 18.4],",
+            "    [0.0, 0.7, 9.8, 14.2, 17.7, 19.8, 21.4],",
+            "engine.emissions.nox_g_per_kg_fuel[1] = 7 values",
+        ),
+        (
+            "hot_temp_c = 85.0",
+            "hot_temp_c = 10.0",
+            "engine.emissions.hot_temp_c = 10",
+        ),
+    ] {
+        assert!(t.contains(from), "{from}");
+        let e = error(&t.replacen(from, to, 1));
+        assert!(e.contains(key), "expected `{key}` in: {e}");
+    }
+}

@@ -820,3 +820,94 @@ fn a_commanded_engine_torque_at_launch_slips_the_clutch_with_the_engine_fuelled(
         );
     }
 }
+
+/// The engine-out flows follow the plant file's `[engine.emissions]` at
+/// every sample of a cold NEDC: zero without fuel, HC and CO their index
+/// times the fuel flow times the cold factor (linear from 20 °C to 85 °C),
+/// NOx within the table's range.
+#[test]
+fn engine_out_flows_follow_the_emission_indices_and_the_cold_factor() {
+    let mut p = plant("combined");
+    let info = p.info();
+    assert_eq!(info.emissions, capsimo_plant::Species::ALL.to_vec());
+    let run = drive(&mut p, "nedc", 30.0);
+    let factor = |t: f64, cold: f64| 1.0 + (cold - 1.0) * ((85.0 - t) / 65.0).clamp(0.0, 1.0);
+    let (mut fuelled, mut nox_g) = (0, 0.0);
+    for o in &run.samples {
+        let [nox, hc, co] = o.engine_out_kg_s;
+        let fuel = o.fuel_flow_kg_s;
+        if fuel <= 0.0 {
+            assert_eq!(
+                o.engine_out_kg_s, [0.0; 3],
+                "t = {} s: no fuel, no emissions",
+                o.t_s
+            );
+            continue;
+        }
+        fuelled += 1;
+        let t = o.coolant_temp_c;
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * b.abs();
+        assert!(
+            close(hc, 8.3e-3 * factor(t, 2.0) * fuel),
+            "HC at t = {} s",
+            o.t_s
+        );
+        assert!(
+            close(co, 84.5e-3 * factor(t, 2.5) * fuel),
+            "CO at t = {} s",
+            o.t_s
+        );
+        let index = nox / fuel / factor(t, 0.8) * 1e3;
+        assert!(
+            (0.0..=28.1 + 1e-9).contains(&index),
+            "NOx index {index} g/kg at t = {} s",
+            o.t_s
+        );
+        nox_g += nox;
+    }
+    assert!(fuelled > 100 && nox_g > 0.0, "{fuelled} fuelled samples");
+    assert!(run.engine_out_kg[0] > 0.0 && run.engine_out_kg[1] > 0.0);
+    // Without the table the plant reports none.
+    let text = std::fs::read_to_string(path("combined")).unwrap();
+    let start = text.find("[engine.emissions]").unwrap();
+    let end = text[start..].find("[thermal]").unwrap() + start;
+    let without = format!("{}{}", &text[..start], &text[end..]);
+    let q = capsimo_plant::PlantParams::from_toml_str(&without, "c".as_ref()).unwrap();
+    let q = ReferencePlant::new(q).unwrap();
+    assert!(q.info().emissions.is_empty());
+}
+
+/// Standing in gear with the engine commanded to charge and nothing
+/// demanded, the clutch stays open: the engine's torque goes to EM1 (the
+/// battery charges), none to the wheels held by the brakes.
+#[test]
+fn a_car_held_in_gear_does_not_creep_against_its_brakes() {
+    let mut p = plant("combined");
+    p.reset(&init(60.0, 0.0)).unwrap();
+    let inputs = PlantInputs {
+        gear_hold: Some(1),
+        split: SplitCommand {
+            engine_on: Some(true),
+            ice_torque_nm: Some(34.0),
+            ..Default::default()
+        },
+        v_dem_mps: 0.0,
+        ..PlantInputs::default()
+    };
+    p.set_inputs(&inputs).unwrap();
+    for _ in 0..50 {
+        p.advance(0.1).unwrap();
+    }
+    let o = p.observe();
+    assert!(
+        o.v_veh_mps.abs() < 0.01,
+        "the car moved: {} m/s",
+        o.v_veh_mps
+    );
+    assert!(
+        o.tau_s_nm.abs() < 0.5,
+        "the clutch transmits {} N·m",
+        o.tau_s_nm
+    );
+    assert!(o.fuel_flow_kg_s > 0.0 && o.dsoc_dt_per_s > 0.0, "{o:?}");
+}

@@ -16,6 +16,9 @@
 //!   histogram) of each run's points.
 //! - [`plot_heatmaps`] — a grid of generic 2-D map slices ([`Heatmap`]) with
 //!   colour bars, infeasible (NaN) cells in grey.
+//! - [`plot_tradeoff`] — trade-off curves between two metrics as a weight of
+//!   the criterion rises (e.g. fuel against engine-out NOx), one labelled
+//!   marker per point; data as [`Tradeoff`].
 //! - [`write_study_plots`] — the figures of a study's results (Fig. 3 for
 //!   every case, Fig. 4 and map slices per plant), as `capsimo run --plots`
 //!   writes them.
@@ -59,6 +62,7 @@ mod study;
 mod style;
 #[cfg(test)]
 mod testdata;
+mod tradeoff;
 mod trajectories;
 mod write;
 
@@ -66,6 +70,7 @@ pub use error::PlotError;
 pub use heatmaps::{Heatmap, plot_heatmaps};
 pub use operating_points::{IceEfficiency, OperatingPoints, plot_ice_operating_points};
 pub use study::write_study_plots;
+pub use tradeoff::{Tradeoff, TradeoffCurve, TradeoffPoint, plot_tradeoff};
 pub use trajectories::{CaseTrajectory, plot_trajectories};
 
 /// Tests across all figures.

@@ -10,7 +10,11 @@ use crate::PlotError;
 /// Writes the study's plots into `dir` (created if missing); returns the files:
 /// `trajectories` (paper Fig. 3), `ice_operating_points_<plant>` (Fig. 4, for
 /// the last case of each plant — the paper shows cold start without switching
-/// penalties), and `maps_<plant>` (slices of the generated maps).
+/// penalties), `maps_<plant>` (slices of the generated maps), and, when the
+/// study weighs NOx, `fuel_nox`: fuel \[L/100 km\] against engine-out NOx
+/// \[g/km\] with one curve per plant whose cases use at least two distinct
+/// NOx weights `c_nox_per_g` \[1/g\] (and that reports NOx), one point per
+/// case labelled by its weight, in order of rising weight.
 pub fn write_study_plots(results: &StudyResults, dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
     let mut files = Vec::new();
     let cases: Vec<crate::CaseTrajectory<'_>> = results
@@ -59,7 +63,71 @@ pub fn write_study_plots(results: &StudyResults, dir: &Path) -> Result<Vec<PathB
             &map_slices(&plant.maps),
         )?);
     }
+    files.extend(plot_fuel_nox(results, dir)?);
     Ok(files)
+}
+
+/// A plant's fuel–NOx curve: its name and (label, NOx \[g/km\], fuel
+/// \[L/100 km\]) per case, in order of rising NOx weight.
+type FuelNoxCurve = (String, Vec<(String, f64, f64)>);
+
+/// Draws `fuel_nox` (see [`write_study_plots`]); no file when no plant
+/// varies its NOx weight.
+fn plot_fuel_nox(results: &StudyResults, dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
+    let curves: Vec<FuelNoxCurve> = results
+        .plants
+        .iter()
+        .filter_map(|plant| fuel_nox_curve(results, &plant.name))
+        .collect();
+    if curves.is_empty() {
+        return Ok(vec![]);
+    }
+    let t = crate::Tradeoff {
+        title: "Fuel against engine-out NOx as the NOx weight rises",
+        x_label: "engine-out NOx [g/km]",
+        y_label: "fuel [L/100 km]",
+        curves: curves
+            .iter()
+            .map(|(name, points)| crate::TradeoffCurve {
+                name,
+                points: points
+                    .iter()
+                    .map(|(label, x, y)| crate::TradeoffPoint {
+                        label,
+                        x: *x,
+                        y: *y,
+                    })
+                    .collect(),
+            })
+            .collect(),
+    };
+    crate::plot_tradeoff(dir, "fuel_nox", &t)
+}
+
+/// The fuel–NOx curve of plant `name`, or `None` when its cases use fewer
+/// than two distinct NOx weights (nothing traded off) or a case lacks NOx.
+fn fuel_nox_curve(results: &StudyResults, name: &str) -> Option<FuelNoxCurve> {
+    let file = &results.study.file;
+    // Weights come from the study file, by index; results name plant and case.
+    let p = file.plants.iter().position(|sp| sp.name == name)?;
+    let mut points = Vec::new();
+    for case in results.cases.iter().filter(|c| c.plant == name) {
+        let c = file.cases.iter().position(|fc| fc.name == case.case)?;
+        let weight = file.criterion_of(p, c).c_nox_per_g;
+        let nox = case.metrics.engine_out_g_per_km[0]?;
+        points.push((weight, nox, case.metrics.fuel_l_per_100km));
+    }
+    points.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut weights: Vec<f64> = points.iter().map(|p| p.0).collect();
+    weights.dedup();
+    if weights.len() < 2 {
+        return None;
+    }
+    let points = points
+        .into_iter()
+        .map(|(w, nox, fuel)| (format!("c_nox {w}"), nox, fuel))
+        .collect();
+    Some((name.to_string(), points))
 }
 
 /// Index of the node of `axis` nearest to `x`.

@@ -202,7 +202,8 @@ impl Maps {
     }
 
     /// Provenance: `plant_name`, `gears`, `has_em2`, `mode`, `config_toml`,
-    /// `ratios_rad_per_m` (list, rad/m per gear).
+    /// `ratios_rad_per_m` (list, rad/m per gear), `emissions` (list of the
+    /// engine-out flows the plant reports: `nox`, `hc`, `co`).
     #[getter]
     fn info<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let set = self.set();
@@ -216,6 +217,8 @@ impl Maps {
             "ratios_rad_per_m",
             PyList::new(py, &set.info.ratios_rad_per_m)?,
         )?;
+        let emissions: Vec<&str> = set.info.emissions.iter().map(|s| s.key()).collect();
+        d.set_item("emissions", PyList::new(py, emissions)?)?;
         Ok(d)
     }
 

@@ -20,7 +20,7 @@ use pyo3::{IntoPyObjectExt, intern};
 
 use capsimo::Study;
 use capsimo::plant::{
-    InitialState, Observation, Plant, PlantError, PlantFactory, PlantInfo, PlantInputs,
+    InitialState, Observation, Plant, PlantError, PlantFactory, PlantInfo, PlantInputs, Species,
     check_initial_state, check_inputs, check_observation,
 };
 use capsimo::study::StudyPlant;
@@ -217,7 +217,36 @@ fn parse_info(d: &Bound<'_, PyAny>, class_name: &str) -> PyResult<PlantInfo> {
                 ));
             }
         },
+        emissions: match get("emissions")? {
+            None => vec![],
+            Some(list) => emissions_of(&list.extract::<Vec<String>>()?)?,
+        },
     })
+}
+
+/// The species of `info()['emissions']` (keys `nox`, `hc`, `co`), in
+/// `Species::ALL` order.
+fn emissions_of(keys: &[String]) -> PyResult<Vec<Species>> {
+    for k in keys {
+        if Species::from_key(k).is_none() {
+            return Err(pyo3::exceptions::PyValueError::new_err(format!(
+                "info()['emissions'] holds {k:?}: expected a list of 'nox', 'hc', 'co'"
+            )));
+        }
+    }
+    Ok(Species::ALL
+        .into_iter()
+        .filter(|s| keys.iter().any(|k| k == s.key()))
+        .collect())
+}
+
+/// The `observe()` key of a species' engine-out flow, kg/s.
+fn engine_out_key(s: Species) -> &'static str {
+    match s {
+        Species::Nox => "nox_flow_kg_s",
+        Species::Hc => "hc_flow_kg_s",
+        Species::Co => "co_flow_kg_s",
+    }
 }
 
 impl PlantFactory for PyPlantFactory {
@@ -302,8 +331,19 @@ impl PyPlant {
     fn refresh(&mut self) -> Result<(), PlantError> {
         let t = self.t_s;
         let mut missing: Option<&'static str> = None;
+        let emissions = self.info.emissions.clone();
+        let mut engine_out_kg_s = [0.0; 3];
         let values = self.call(&|| "observe()".to_string(), |py, obj| {
             let d = obj.call_method0(intern!(py, "observe"))?;
+            for &s in &emissions {
+                match d.get_item(PyString::intern(py, engine_out_key(s))) {
+                    Ok(v) => engine_out_kg_s[s.index()] = v.extract::<f64>()?,
+                    Err(e) if e.is_instance_of::<pyo3::exceptions::PyKeyError>(py) => {
+                        missing = Some(engine_out_key(s));
+                    }
+                    Err(e) => return Err(e),
+                }
+            }
             let mut out = [f64::NAN; 11];
             for (slot, key) in out.iter_mut().zip(OBSERVATION_KEYS) {
                 match d.get_item(PyString::intern(py, key)) {
@@ -357,6 +397,7 @@ impl PyPlant {
             f_veh_n: values[8],
             tau_s_nm: values[9],
             omega_s_rad_s: values[10],
+            engine_out_kg_s,
         };
         check_observation(&obs, &self.info)?;
         self.obs = obs;

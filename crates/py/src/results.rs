@@ -291,10 +291,12 @@ impl PyCaseResult {
     }
     /// Every metric of the optimum, whatever the criterion optimised: dict
     /// with `fuel_g` [g], `fuel_l_per_100km` [L/100 km], `co2_g` [g],
-    /// `co2_g_per_km` [g/km], `battery_throughput_ah` [A·h],
-    /// `electricity_kwh` [kWh, net drawn from the battery] and
-    /// `energy_cost` [money units]; a key is absent where the plant lacks
-    /// what it needs (its battery facts). The replay's are in
+    /// `co2_g_per_km` [g/km], engine-out `nox_g`, `hc_g`, `co_g` [g] and
+    /// `nox_g_per_km`, `hc_g_per_km`, `co_g_per_km` [g/km],
+    /// `battery_throughput_ah` [A·h], `electricity_kwh` [kWh, net drawn from
+    /// the battery] and `energy_cost` [money units]; a key is absent where
+    /// the plant lacks what it needs (its battery facts, an engine-out
+    /// flow). The replay's are in
     /// `verify["metrics"]`.
     #[getter]
     fn metrics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {

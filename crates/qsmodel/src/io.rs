@@ -2,8 +2,10 @@
 //!
 //! Layout (row-major; every dataset has a `units` attribute):
 //! ```text
-//! /                      attrs format = "capsimo-maps", format_version = 2, plant_name,
-//!                              gears, has_em2, mode, config_toml, [report_json]
+//! /                      attrs format = "capsimo-maps", format_version = 3, plant_name,
+//!                              gears, has_em2, mode, config_toml, [report_json],
+//!                              emissions ("nox,hc,co": the engine-out flows the
+//!                              plant reports; the ice map's other flows are 0)
 //! /ratios_rad_per_m      [gears]        measured ω_s / v_veh per gear
 //! /<map> (ice, em1, trn, em2)  attrs title (f_ICE…), axes = "x,y,z", outputs = "a,b"
 //!   <x>, <y>, <z>        1-D axes, attrs units, start, step
@@ -22,6 +24,8 @@ use capsimo_files::h5::{
 use ndarray::{Array2, Array3};
 use std::path::{Path, PathBuf};
 
+use capsimo_plant::Species;
+
 use crate::error::QsError;
 use crate::generate::GenerationReport;
 use crate::grid::{Axis, Map3, Table1};
@@ -30,7 +34,7 @@ use crate::maps::{Em1Map, Em2Map, EngineOff, IceMap, MapMeta, MapSet, MapSetInfo
 /// Value of the root `format` attribute.
 pub const FORMAT: &str = "capsimo-maps";
 /// Value of the root `format_version` attribute.
-pub const FORMAT_VERSION: u32 = 2;
+pub const FORMAT_VERSION: u32 = 3;
 
 fn h5err(path: &Path) -> impl Fn(hdf5::Error) -> QsError + '_ {
     move |e| QsError::Hdf5 {
@@ -165,6 +169,8 @@ fn write_all(
     write_attr(file, "has_em2", u8::from(maps.em2.is_some()))?;
     write_str(file, "mode", &maps.info.mode)?;
     write_str(file, "config_toml", &maps.info.config_toml)?;
+    let emissions: Vec<&str> = maps.info.emissions.iter().map(|s| s.key()).collect();
+    write_str(file, "emissions", &emissions.join(","))?;
     if let Some(r) = report {
         let json = serde_json::to_string(r).map_err(|e| hdf5::Error::from(e.to_string()))?;
         write_str(file, "report_json", &json)?;
@@ -209,6 +215,20 @@ fn write_all(
     )
 }
 
+/// The `emissions` attribute: species keys separated by commas.
+fn read_emissions(list: &str) -> hdf5::Result<Vec<Species>> {
+    list.split(',')
+        .filter(|k| !k.is_empty())
+        .map(|k| {
+            Species::from_key(k).ok_or_else(|| {
+                hdf5::Error::from(format!(
+                    "attribute `emissions`: unknown species `{k}` (expected nox, hc or co)"
+                ))
+            })
+        })
+        .collect()
+}
+
 fn read_all(file: &hdf5::Group) -> hdf5::Result<MapSet> {
     let format = read_str(file, "format")?;
     let version: u32 = read_attr(file, "format_version")?;
@@ -223,6 +243,7 @@ fn read_all(file: &hdf5::Group) -> hdf5::Result<MapSet> {
         config_toml: read_str(file, "config_toml")?,
         mode: read_str(file, "mode")?,
         ratios_rad_per_m: file.dataset("ratios_rad_per_m")?.read_raw()?,
+        emissions: read_emissions(&read_str(file, "emissions")?)?,
     };
     let g = file.group("engine_off")?;
     let temp = read_axis(&g, "temp")?;

@@ -61,7 +61,7 @@ pub mod testing;
 /// bounds found and lines started). Caches of generated maps key on it, so
 /// maps made by an older generator are regenerated even when the file format
 /// is unchanged.
-pub const GENERATOR_REVISION: u32 = 3;
+pub const GENERATOR_REVISION: u32 = 4;
 
 pub use config::{GridSpec, MapGrids};
 pub use detector::{DetectorConfig, EquilibriumDetector, Verdict};

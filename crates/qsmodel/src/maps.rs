@@ -62,11 +62,15 @@ pub struct IceOut {
     pub dtemp_k_per_s: f64,
     /// d soc/dt of the auxiliary load, 1/s.
     pub dsoc_aux_per_s: f64,
+    /// Engine-out NOx, HC and CO flows (`Species::ALL` order), kg/s; 0 for
+    /// the species the plant does not report ([`MapSetInfo::emissions`]).
+    pub engine_out_kg_s: [f64; 3],
 }
 
-/// `f_ICE(ω_s, τ_ICE, T) → [ṁ_f, Ṫ, soċ_aux]`, axes `[ω_s, T, τ_s]`.
+/// `f_ICE(ω_s, τ_ICE, T) → [fuel flow, dT/dt, dsoc_aux/dt, NOx, HC, CO flows]`,
+/// axes `[ω_s, T, τ_s]`.
 #[derive(Clone, Debug, PartialEq)]
-pub struct IceMap(pub Map3<3>);
+pub struct IceMap(pub Map3<6>);
 
 impl IceMap {
     /// Names and units.
@@ -78,6 +82,9 @@ impl IceMap {
             ("fuel_flow", "kg/s"),
             ("dtemp_dt", "K/s"),
             ("dsoc_aux_dt", "1/s"),
+            ("nox_flow", "kg/s"),
+            ("hc_flow", "kg/s"),
+            ("co_flow", "kg/s"),
         ],
     };
 
@@ -88,10 +95,11 @@ impl IceMap {
     pub fn eval(&self, omega_rad_s: f64, tau_nm: f64, coolant_temp_c: f64) -> Option<IceOut> {
         self.0
             .eval(omega_rad_s, coolant_temp_c, tau_nm)
-            .map(|[f, t, s]| IceOut {
+            .map(|[f, t, s, nox, hc, co]| IceOut {
                 fuel_kg_s: f.max(0.0),
                 dtemp_k_per_s: t,
                 dsoc_aux_per_s: s,
+                engine_out_kg_s: [nox.max(0.0), hc.max(0.0), co.max(0.0)],
             })
     }
 
@@ -103,7 +111,7 @@ impl IceMap {
     }
 
     /// The underlying grid map.
-    pub fn map(&self) -> &Map3<3> {
+    pub fn map(&self) -> &Map3<6> {
         &self.0
     }
 }
@@ -259,6 +267,8 @@ pub struct MapSetInfo {
     pub mode: String,
     /// Measured overall ratio `ω_s / v_veh` per gear 1..=gears, rad/m (NaN if unknown).
     pub ratios_rad_per_m: Vec<f64>,
+    /// The engine-out flows the plant reports (recorded in `f_ICE`).
+    pub emissions: Vec<capsimo_plant::Species>,
 }
 
 /// The complete quasi-static model data of one plant.

@@ -66,6 +66,8 @@ pub struct IcePoint {
     pub coolant_rate_k_s: f64,
     /// Soc rate of the auxiliary load, 1/s.
     pub aux_soc_rate: f64,
+    /// Engine-out NOx, HC and CO flows (`Species::ALL` order), kg/s.
+    pub engine_out_kg_s: [f64; 3],
 }
 
 /// The generated maps of a plant, seen through [`PowertrainMaps`].
@@ -89,6 +91,7 @@ impl PowertrainMaps for MapSet {
                 fuel_kg_s: o.fuel_kg_s,
                 coolant_rate_k_s: o.dtemp_k_per_s,
                 aux_soc_rate: o.dsoc_aux_per_s,
+                engine_out_kg_s: o.engine_out_kg_s,
             })
     }
 

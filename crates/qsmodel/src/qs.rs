@@ -123,6 +123,9 @@ pub struct IcePart {
     pub aux_soc_rate: f64,
     /// Engine torque, N·m (the drag torque when dragged, 0 when stopped).
     pub tau_ice_nm: f64,
+    /// Engine-out NOx, HC and CO flows (`Species::ALL` order), kg/s (0
+    /// unfuelled).
+    pub engine_out_kg_s: [f64; 3],
 }
 
 impl IcePart {
@@ -132,6 +135,7 @@ impl IcePart {
         coolant_rate_k_s: f64::NAN,
         aux_soc_rate: f64::NAN,
         tau_ice_nm: f64::NAN,
+        engine_out_kg_s: [f64::NAN; 3],
     };
 
     /// Whether the engine can run this point.
@@ -157,6 +161,8 @@ pub struct Em1Part {
 pub struct QsResult {
     /// Fuel mass flow, kg/s.
     pub fuel_kg_s: f64,
+    /// Engine-out NOx, HC and CO flows (`Species::ALL` order), kg/s.
+    pub engine_out_kg_s: [f64; 3],
     /// Coolant temperature rate, K/s.
     pub coolant_rate_k_s: f64,
     /// Total soc rate `soċ_aux + soċ_EM1 + soċ_EM2`, 1/s.
@@ -331,6 +337,7 @@ impl<'m, M: PowertrainMaps + ?Sized> QsModel<'m, M> {
                     coolant_rate_k_s: p.coolant_rate_k_s,
                     aux_soc_rate: p.aux_soc_rate,
                     tau_ice_nm: point.tau_ice_nm,
+                    engine_out_kg_s: p.engine_out_kg_s,
                 },
                 None => IcePart::INFEASIBLE,
             };
@@ -342,6 +349,7 @@ impl<'m, M: PowertrainMaps + ?Sized> QsModel<'m, M> {
                 coolant_rate_k_s: m.engine_off_coolant_rate(coolant_temp_c),
                 aux_soc_rate: f64::NAN,
                 tau_ice_nm: 0.0,
+                engine_out_kg_s: [0.0; 3],
             };
         }
         // Engine dragged unfuelled at its drag torque. Below the maps' lowest
@@ -355,6 +363,7 @@ impl<'m, M: PowertrainMaps + ?Sized> QsModel<'m, M> {
                     coolant_rate_k_s: p.coolant_rate_k_s,
                     aux_soc_rate: p.aux_soc_rate,
                     tau_ice_nm: drag,
+                    engine_out_kg_s: [0.0; 3],
                 },
                 None => IcePart::INFEASIBLE,
             },
@@ -510,6 +519,7 @@ impl<'m, M: PowertrainMaps + ?Sized> QsModel<'m, M> {
         let em2 = self.em2_soc_rate(demand.v_mps, point.f_em2_n, state.soc)?;
         Some(QsResult {
             fuel_kg_s: ice.fuel_kg_s,
+            engine_out_kg_s: ice.engine_out_kg_s,
             coolant_rate_k_s: ice.coolant_rate_k_s,
             soc_rate_per_s: aux + em1.soc_rate + em2,
             omega_s_rad_s: point.omega_s_rad_s,

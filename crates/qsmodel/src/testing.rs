@@ -78,6 +78,9 @@ impl Default for AnalyticParams {
 
 /// Fuel lower heating value, J/kg.
 pub const LHV_J_PER_KG: f64 = 43.0e6;
+/// The analytic engine's NOx index, g per kg fuel: its only engine-out
+/// output (HC and CO are not reported), NOx flow = index × fuel flow.
+pub const NOX_G_PER_KG_FUEL: f64 = 12.0;
 
 impl AnalyticParams {
     /// Road load at `v`, N.
@@ -129,19 +132,23 @@ impl AnalyticParams {
         -power_w / (self.ocv_v(soc) * self.capacity_c)
     }
 
-    /// Exact `f_ICE`: `[fuel kg/s, dT/dt K/s, d soc_aux/dt 1/s]` at the held soc.
+    /// Exact `f_ICE`: `[fuel kg/s, dT/dt K/s, d soc_aux/dt 1/s, NOx, HC, CO kg/s]`
+    /// at the held soc (HC and CO: not reported, 0).
     pub fn expected_ice(
         &self,
         omega: f64,
         tau: f64,
         coolant_temp_c: f64,
         soc_hold: f64,
-    ) -> [f64; 3] {
+    ) -> [f64; 6] {
         let fuel = self.fuel(omega, tau, coolant_temp_c);
         [
             fuel,
             self.dtemp_natural(fuel, coolant_temp_c),
             self.dsoc(self.aux_w, soc_hold),
+            NOX_G_PER_KG_FUEL * 1e-3 * fuel,
+            0.0,
+            0.0,
         ]
     }
     /// Exact ICE torque range `(drag, max)`, N·m.
@@ -343,6 +350,7 @@ impl AnalyticPlant {
             f_veh_n: s.f_veh,
             tau_s_nm: s.tau_s,
             omega_s_rad_s: s.omega,
+            engine_out_kg_s: [NOX_G_PER_KG_FUEL * 1e-3 * s.fuel, 0.0, 0.0],
         };
     }
 }
@@ -365,6 +373,7 @@ impl Plant for AnalyticPlant {
                 capacity_ah: 6.5,
                 nominal_voltage_v: 200.0,
             }),
+            emissions: vec![capsimo_plant::Species::Nox],
         }
     }
 

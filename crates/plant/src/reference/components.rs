@@ -4,7 +4,9 @@
 //! coolant (thermostat, radiator) and road load. Pure functions of the
 //! parameters and the operating point, shared by the dynamics and the ECU.
 
-use super::params::{BatteryParams, EngineParams, MachineParams, ThermalParams, VehicleParams};
+use super::params::{
+    BatteryParams, EmissionParams, EngineParams, MachineParams, ThermalParams, VehicleParams,
+};
 
 /// Linear interpolation in a table with increasing `xs`, clamped at the ends.
 #[inline]
@@ -90,6 +92,47 @@ impl EngineParams {
     /// within `[-friction, max]`), W: `(τ + τ_f)·ω / e(ω)`.
     pub fn fuel_power_w(&self, tau: f64, friction: f64, omega: f64) -> f64 {
         ((tau + friction) * omega).max(0.0) / self.willans_e(omega)
+    }
+}
+
+impl EmissionParams {
+    /// Engine-out flows of NOx, HC and CO (kg/s, in `Species::ALL` order)
+    /// of an engine at `omega` (rad/s) delivering brake torque `tau` (N·m)
+    /// on a fuel flow `fuel_kg_s` (kg/s) at `coolant_temp_c` (°C).
+    pub fn engine_out_kg_s(
+        &self,
+        omega: f64,
+        tau: f64,
+        fuel_kg_s: f64,
+        coolant_temp_c: f64,
+    ) -> [f64; 3] {
+        // 1 at (and below) the cold temperature, 0 from the hot one on.
+        let cold = ((self.hot_temp_c - coolant_temp_c) / (self.hot_temp_c - self.cold_temp_c))
+            .clamp(0.0, 1.0);
+        let factor = |f: f64| 1.0 + (f - 1.0) * cold;
+        let indices = [
+            self.nox_index(omega, tau) * factor(self.nox_cold_factor),
+            self.hc_g_per_kg_fuel * factor(self.hc_cold_factor),
+            self.co_g_per_kg_fuel * factor(self.co_cold_factor),
+        ];
+        indices.map(|g_per_kg| g_per_kg * 1e-3 * fuel_kg_s.max(0.0))
+    }
+
+    /// NOx index of the hot engine, bilinear in speed and torque, clamped at
+    /// the table's edges, g per kg fuel.
+    fn nox_index(&self, omega: f64, tau: f64) -> f64 {
+        let (xs, rows) = (&self.speed_rad_s, &self.nox_g_per_kg_fuel);
+        let at = |i: usize| interp(&self.torque_nm, &rows[i], tau);
+        let n = xs.len();
+        if omega <= xs[0] {
+            return at(0);
+        }
+        if omega >= xs[n - 1] {
+            return at(n - 1);
+        }
+        let i = xs.iter().position(|&x| x >= omega).unwrap_or(n - 1).max(1);
+        let w = (omega - xs[i - 1]) / (xs[i] - xs[i - 1]);
+        at(i - 1) + w * (at(i) - at(i - 1))
     }
 }
 

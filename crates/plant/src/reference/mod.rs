@@ -44,9 +44,9 @@ pub mod params;
 use std::path::Path;
 
 pub use dynamics::Ledger;
-pub use params::{PlantKind, PlantParams};
+pub use params::{EmissionParams, PlantKind, PlantParams};
 
-use crate::contract::BatteryFacts;
+use crate::contract::{BatteryFacts, Species};
 use crate::contract::{
     InitialState, Observation, Plant, PlantFactory, PlantInfo, PlantInputs, check_initial_state,
     check_inputs,
@@ -134,6 +134,11 @@ impl ReferencePlant {
                 capacity_ah: p.battery.capacity_ah,
                 nominal_voltage_v: p.battery.ocv_v(0.5),
             }),
+            emissions: if p.engine.emissions.is_some() {
+                Species::ALL.to_vec()
+            } else {
+                vec![]
+            },
         };
         Ok(ReferencePlant {
             model,
@@ -334,6 +339,15 @@ impl Plant for ReferencePlant {
             f_veh_n: o.f_veh_n,
             tau_s_nm: o.tau_s_nm,
             omega_s_rad_s: self.x[W],
+            engine_out_kg_s: self
+                .model
+                .p
+                .engine
+                .emissions
+                .as_ref()
+                .map_or([0.0; 3], |e| {
+                    e.engine_out_kg_s(self.x[W], o.ice_nm, o.fuel_kg_s, self.x[TEMP])
+                }),
         }
     }
 }

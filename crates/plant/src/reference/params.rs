@@ -136,6 +136,78 @@ pub struct EngineParams {
     pub fuel_lhv_j_per_kg: f64,
     /// Fuel density, kg/m³.
     pub fuel_density_kg_per_m3: f64,
+    /// Engine-out emissions (optional `[engine.emissions]` table): with it
+    /// the plant reports NOx, HC and CO flows, without it none.
+    #[serde(default)]
+    pub emissions: Option<EmissionParams>,
+}
+
+/// Engine-out emissions as emission indices (pollutant mass per fuel mass)
+/// of the hot engine, times a cold factor that falls linearly with coolant
+/// temperature from `cold_temp_c` to 1 at `hot_temp_c` (ADVISOR's form of the
+/// cold correction: cold and hot maps interpolated in coolant temperature).
+/// Flows are the index times the fuel flow, so an unfuelled engine emits
+/// nothing.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EmissionParams {
+    /// Speed breakpoints of the NOx table, rad/s.
+    pub speed_rad_s: Vec<f64>,
+    /// Brake-torque breakpoints of the NOx table, N·m.
+    pub torque_nm: Vec<f64>,
+    /// NOx index, one row per speed breakpoint, one value per torque
+    /// breakpoint, g per kg fuel (bilinear, clamped at the table's edges).
+    pub nox_g_per_kg_fuel: Vec<Vec<f64>>,
+    /// HC index of the hot engine, g per kg fuel.
+    pub hc_g_per_kg_fuel: f64,
+    /// CO index of the hot engine, g per kg fuel.
+    pub co_g_per_kg_fuel: f64,
+    /// Coolant temperature at which the cold factors hold, °C.
+    pub cold_temp_c: f64,
+    /// Coolant temperature from which the hot indices hold, °C.
+    pub hot_temp_c: f64,
+    /// NOx factor at `cold_temp_c`, 1.
+    pub nox_cold_factor: f64,
+    /// HC factor at `cold_temp_c`, 1.
+    pub hc_cold_factor: f64,
+    /// CO factor at `cold_temp_c`, 1.
+    pub co_cold_factor: f64,
+}
+
+impl EmissionParams {
+    fn check(&self, c: &mut Section) {
+        let n = self.speed_rad_s.len();
+        if self.nox_g_per_kg_fuel.len() != n {
+            c.fail(
+                "nox_g_per_kg_fuel",
+                format!("{} rows", self.nox_g_per_kg_fuel.len()),
+                &format!("{n} (one per `{}`)", c.key("speed_rad_s")),
+            );
+            return;
+        }
+        if !c.axis("speed_rad_s", &self.speed_rad_s) {
+            return;
+        }
+        for (i, row) in self.nox_g_per_kg_fuel.iter().enumerate() {
+            c.table(
+                ("torque_nm", &self.torque_nm),
+                (&format!("nox_g_per_kg_fuel[{i}]"), row),
+                0.0,
+                200.0,
+            );
+        }
+        c.range("hc_g_per_kg_fuel", self.hc_g_per_kg_fuel, 0.0, 500.0);
+        c.range("co_g_per_kg_fuel", self.co_g_per_kg_fuel, 0.0, 3000.0);
+        c.range("cold_temp_c", self.cold_temp_c, -40.0, 60.0);
+        c.range("hot_temp_c", self.hot_temp_c, self.cold_temp_c + 1.0, 130.0);
+        for (key, f) in [
+            ("nox_cold_factor", self.nox_cold_factor),
+            ("hc_cold_factor", self.hc_cold_factor),
+            ("co_cold_factor", self.co_cold_factor),
+        ] {
+            c.range(key, f, 0.0, 20.0);
+        }
+    }
 }
 
 /// Lumped coolant thermal model.
@@ -481,6 +553,9 @@ impl EngineParams {
             400.0,
             1100.0,
         );
+        if let Some(e) = &self.emissions {
+            e.check(&mut c.sub("emissions"));
+        }
     }
 }
 
@@ -713,7 +788,10 @@ impl Check {
 
     /// The checks of one TOML table, whose keys are named `table.key`.
     fn section<'a>(&'a mut self, table: &'a str) -> Section<'a> {
-        Section { check: self, table }
+        Section {
+            check: self,
+            table: table.into(),
+        }
     }
 
     fn finish(self) -> Result<(), FileProblem> {
@@ -724,12 +802,20 @@ impl Check {
 /// The checks of one TOML table; every key is prefixed with the table's name.
 struct Section<'a> {
     check: &'a mut Check,
-    table: &'a str,
+    table: std::borrow::Cow<'a, str>,
 }
 
 impl Section<'_> {
     fn key(&self, key: &str) -> String {
         format!("{}.{key}", self.table)
+    }
+
+    /// The checks of a table nested in this one (`engine.emissions`).
+    fn sub(&mut self, table: &str) -> Section<'_> {
+        Section {
+            table: format!("{}.{table}", self.table).into(),
+            check: &mut *self.check,
+        }
     }
 
     fn fail(&mut self, key: &str, value: impl std::fmt::Display, expected: &str) {
@@ -755,8 +841,7 @@ impl Section<'_> {
     /// one value `y` per breakpoint within `ylo..=yhi`. Each is `(key, values)`.
     fn table(&mut self, x: (&str, &[f64]), y: (&str, &[f64]), ylo: f64, yhi: f64) {
         let ((xkey, xs), (ykey, ys)) = (x, y);
-        if xs.len() < 2 {
-            self.fail(xkey, format!("{} breakpoints", xs.len()), "at least 2");
+        if !self.axis(xkey, xs) {
             return;
         }
         if xs.len() != ys.len() {
@@ -764,11 +849,23 @@ impl Section<'_> {
             self.fail(ykey, format!("{} values", ys.len()), &expected);
             return;
         }
+        for (i, &y) in ys.iter().enumerate() {
+            self.range(&format!("{ykey}[{i}]"), y, ylo, yhi);
+        }
+    }
+
+    /// Breakpoints: at least two, finite and increasing; whether they are.
+    fn axis(&mut self, key: &str, xs: &[f64]) -> bool {
+        if xs.len() < 2 {
+            self.fail(key, format!("{} breakpoints", xs.len()), "at least 2");
+            return false;
+        }
         for i in 0..xs.len() {
             if !xs[i].is_finite() || (i > 0 && xs[i] <= xs[i - 1]) {
-                self.fail(&format!("{xkey}[{i}]"), xs[i], "finite and increasing");
+                self.fail(&format!("{key}[{i}]"), xs[i], "finite and increasing");
+                return false;
             }
-            self.range(&format!("{ykey}[{i}]"), ys[i], ylo, yhi);
         }
+        true
     }
 }

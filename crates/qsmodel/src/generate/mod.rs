@@ -78,7 +78,9 @@ use crate::grid::{Axis, Table1};
 use crate::maps::{Em1Map, Em2Map, EngineOff, IceMap, MapKind, MapSet, MapSetInfo, TrnMap};
 use driver::Run;
 use lines::LineSpec;
-use signals::{DSOC_NATURAL, DTEMP_NATURAL, FUEL_FLOW, N_SIGNALS, OMEGA_S, Signals, TAU_S, V_VEH};
+use signals::{
+    DSOC_NATURAL, DTEMP_NATURAL, ENGINE_OUT, FUEL_FLOW, N_SIGNALS, OMEGA_S, Signals, TAU_S, V_VEH,
+};
 use sweep::LineResult;
 
 /// Builds the maps of a plant from nothing but the [`Plant`](capsimo_plant::Plant) contract.
@@ -172,6 +174,7 @@ impl<'a> MapGenerator<'a> {
             config_toml: self.grids.to_toml_string()?,
             mode: self.options.mode.describe(),
             ratios_rad_per_m: ratios,
+            emissions: self.info.emissions.clone(),
         };
         let maps = MapSet {
             ice,
@@ -238,7 +241,10 @@ impl<'a> MapGenerator<'a> {
             g.tau_s_nm.axis("ice.tau_s_nm")?,
         ];
         let lines = self.ice_lines(&axes, ratios);
-        let out = |_: &LineSpec, s: &Signals| [s[FUEL_FLOW], s[DTEMP_NATURAL], s[DSOC_NATURAL]];
+        let out = |_: &LineSpec, s: &Signals| {
+            let [nox, hc, co] = ENGINE_OUT.map(|i| s[i]);
+            [s[FUEL_FLOW], s[DTEMP_NATURAL], s[DSOC_NATURAL], nox, hc, co]
+        };
         let (m, _) = self.sweep_map(run, MapKind::Ice, axes, &lines, out)?;
         Ok(IceMap(m))
     }

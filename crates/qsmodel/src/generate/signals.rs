@@ -5,8 +5,8 @@ use capsimo_plant::{Observation, PlantInputs};
 
 use crate::maps::MapKind;
 
-/// Number of watched signals.
-pub(super) const N_SIGNALS: usize = 7;
+/// Number of signals (the watched ones and the recorded engine-out flows).
+pub(super) const N_SIGNALS: usize = 10;
 
 /// The watched signals of one sample, indexed by the constants below (the
 /// order of [`SIGNALS`]).
@@ -26,6 +26,10 @@ pub(super) const FUEL_FLOW: usize = 4;
 pub(super) const DSOC_NATURAL: usize = 5;
 /// Natural coolant `d T/dt` (without the hold controller's external rate), K/s.
 pub(super) const DTEMP_NATURAL: usize = 6;
+/// Engine-out NOx, HC and CO flows (`Species::ALL` order), kg/s: recorded
+/// for `f_ICE`, never watched (they follow the fuel flow and the coolant
+/// temperature, which are).
+pub(super) const ENGINE_OUT: [usize; 3] = [7, 8, 9];
 
 /// Names of the watched signals, in the order of [`SignalScales::as_array`](crate::config::SignalScales::as_array).
 pub const SIGNALS: [&str; N_SIGNALS] = {
@@ -37,6 +41,9 @@ pub const SIGNALS: [&str; N_SIGNALS] = {
     names[FUEL_FLOW] = "fuel_flow";
     names[DSOC_NATURAL] = "dsoc_dt_natural";
     names[DTEMP_NATURAL] = "dtemp_dt_natural";
+    names[ENGINE_OUT[0]] = capsimo_plant::ENGINE_OUT_FIELDS[0];
+    names[ENGINE_OUT[1]] = capsimo_plant::ENGINE_OUT_FIELDS[1];
+    names[ENGINE_OUT[2]] = capsimo_plant::ENGINE_OUT_FIELDS[2];
     names
 };
 
@@ -51,6 +58,9 @@ pub(super) fn measure(o: &Observation, inputs: &PlantInputs) -> Signals {
     s[FUEL_FLOW] = o.fuel_flow_kg_s;
     s[DSOC_NATURAL] = o.dsoc_dt_per_s - inputs.soc_ext_per_s;
     s[DTEMP_NATURAL] = o.dcoolant_dt_k_per_s - inputs.coolant_ext_k_per_s;
+    for (k, &i) in ENGINE_OUT.iter().enumerate() {
+        s[i] = o.engine_out_kg_s[k];
+    }
     s
 }
 
@@ -96,6 +106,9 @@ mod tests {
                 "fuel_flow",
                 "dsoc_dt_natural",
                 "dtemp_dt_natural",
+                "nox_flow",
+                "hc_flow",
+                "co_flow",
             ]
         );
         let expected = [
@@ -109,7 +122,8 @@ mod tests {
             ),
         ];
         for (map, w) in expected {
-            assert_eq!(watched(map), w, "{map:?}");
+            assert_eq!(watched(map)[..7], w, "{map:?}");
+            assert_eq!(watched(map)[7..], [false; 3], "{map:?}: engine-out flows");
         }
     }
 }

@@ -92,6 +92,7 @@ impl<'g> Worker<'g> {
             .scales
             .as_array()
             .iter()
+            .chain(std::iter::repeat(&f64::INFINITY))
             .zip(watched)
             .map(|(&s, w)| if w { s } else { f64::INFINITY })
             .collect();

@@ -46,6 +46,13 @@ impl PowertrainMaps for AnalyticMaps {
             fuel_kg_s: fuel,
             coolant_rate_k_s: 0.3 * fuel_power / 1.0e5 - (temp - 20.0) * 1e-4,
             aux_soc_rate: -400.0 / E_BATT_J,
+            // NOx per fuel rises with load (as in real engines, so that
+            // weighing NOx trades fuel for NOx); HC and CO per fuel constant.
+            engine_out_kg_s: [
+                (5.0 + 20.0 * (tau / 140.0).clamp(0.0, 1.0)) * 1e-3 * fuel,
+                8.0e-3 * fuel,
+                80.0e-3 * fuel,
+            ],
         })
     }
     fn ice_torque_bounds(&self, omega: f64, temp: f64) -> Option<(f64, f64)> {

@@ -214,7 +214,14 @@ impl Ecu {
         let slip = w - w_sync;
         let tau_dem = (t.f_dem - f2).max(0.0) * r / (ig * eta);
         let cap = p.driveline.clutch_capacity_nm;
-        let clutch_nm = if slip >= 0.0 {
+        // Held at standstill with nothing demanded (the driver brakes, v_dem
+        // 0) the clutch stays open: an AMT does not creep against the brakes
+        // (a running engine would burn its output in the clutch). Launching,
+        // it transmits at least 10 N·m so the slip closes from above.
+        let held = tau_dem <= 0.0 && t.inp.v_dem_mps <= 0.0;
+        let clutch_nm = if slip >= 0.0 && held {
+            0.0
+        } else if slip >= 0.0 {
             tau_dem.clamp(10.0, cap)
         } else {
             -(m.j_shaft * (-slip) / (4.0 * dt)).clamp(5.0, 0.3 * cap)
