@@ -13,7 +13,7 @@ from conftest import ROOT
 TRAJECTORY = {
     "t": "s", "v_veh": "m/s", "f_veh": "N", "soc": "1", "coolant_temp": "degC", "gear": "1", "engine_on": "1",
     "tau_ice": "N*m", "tau_em1": "N*m", "tau_s": "N*m", "omega_s": "rad/s", "f_em2": "N", "f_trn": "N",
-    "f_brk": "N", "fuel_flow": "kg/s",
+    "f_brk": "N", "fuel_flow": "kg/s", "nox_flow": "kg/s", "hc_flow": "kg/s", "co_flow": "kg/s",
 }
 
 

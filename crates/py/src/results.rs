@@ -313,7 +313,7 @@ impl PyCaseResult {
     /// `v_veh` [m/s], `f_veh` [N], `soc` [1] (N+1), `coolant_temp` [degC]
     /// (N+1), `gear` (uint8, 0 = neutral), `engine_on` (bool), `tau_ice`,
     /// `tau_em1`, `tau_s` [N*m], `omega_s` [rad/s], `f_em2`, `f_trn`,
-    /// `f_brk` [N], `fuel_flow` [kg/s].
+    /// `f_brk` [N], `fuel_flow`, `nox_flow`, `hc_flow`, `co_flow` [kg/s].
     #[getter]
     fn trajectory<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyDict>> {
         let t = &slf.get().get().trajectory;

@@ -77,6 +77,10 @@ class Observation(TypedDict, total=False):
     f_veh_n: float
     tau_s_nm: float
     omega_s_rad_s: float
+    # Engine-out flows, kg/s: required for the species ``info()["emissions"]`` lists.
+    nox_flow_kg_s: float
+    hc_flow_kg_s: float
+    co_flow_kg_s: float
 
 class PlantInfoDict(TypedDict, total=False):
     """What ``info`` returns: ``gears``, ``has_em2`` and ``mass_kg`` are required."""
@@ -88,6 +92,10 @@ class PlantInfoDict(TypedDict, total=False):
     mass_kg: float
     fuel_lhv_j_per_kg: float
     fuel_density_kg_per_m3: float
+    battery_capacity_ah: float
+    battery_nominal_voltage_v: float
+    # The engine-out flows observe() reports: a list of "nox", "hc", "co".
+    emissions: list[str]
 
 @runtime_checkable
 class PlantProtocol(Protocol):
@@ -166,7 +174,7 @@ class CaseResult:
     def trajectory(self) -> dict[str, npt.NDArray[Any]]:
         """Read-only numpy views: t, v_veh, f_veh, soc (N+1), coolant_temp (N+1),
         gear (uint8), engine_on (bool), tau_ice, tau_em1, tau_s, omega_s,
-        f_em2, f_trn, f_brk, fuel_flow."""
+        f_em2, f_trn, f_brk, fuel_flow, nox_flow, hc_flow, co_flow (kg/s)."""
     @property
     def replay(self) -> dict[str, npt.NDArray[np.float64]]:
         """The replay in the dynamic plant per sample time (N+1 values, like
@@ -185,7 +193,7 @@ class Maps:
     def __getitem__(self, name: Literal["ice", "em1", "trn", "em2", "engine_off"]) -> dict[str, Any]: ...
     @property
     def ice(self) -> dict[str, Any]:
-        """f_ICE(omega_s, temp, tau_s) -> fuel_flow, dtemp_dt, dsoc_aux_dt."""
+        """f_ICE(omega_s, temp, tau_s) -> fuel_flow, dtemp_dt, dsoc_aux_dt, nox_flow, hc_flow, co_flow."""
     @property
     def em1(self) -> dict[str, Any]:
         """f_EM1(omega_s, soc, tau_em1) -> dsoc_em1_dt."""
