@@ -490,7 +490,8 @@ impl Live {
     fn read(&mut self, shared: &Shared, name: &str) -> Result<(), PlantError> {
         let t_s = self.t_s;
         let inst = self.instance(shared, name)?;
-        let mut values = vec![0.0; shared.map.outputs.len()];
+        // The ten outputs of the contract, then up to three engine-out flows.
+        let mut values = [0.0; 13];
         let (real, int) = &shared.map.reads;
         let mut buf = vec![0.0; real.0.len()];
         inst.get_real(&real.0, &mut buf)?;
@@ -517,9 +518,7 @@ impl Live {
             });
         }
         let engine_out_kg_s = shared.map.engine_out.map(|k| k.map_or(0.0, |k| values[k]));
-        let [soc, dsoc, temp, dtemp, _, fuel, v, f, tau, omega] = values[..10] else {
-            unreachable!("the ten outputs of the contract are always mapped")
-        };
+        let [soc, dsoc, temp, dtemp, _, fuel, v, f, tau, omega, ..] = values;
         let obs = Observation {
             t_s,
             soc,

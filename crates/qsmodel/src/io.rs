@@ -312,3 +312,22 @@ impl MapSet {
         read_all(&file).map_err(h5err(path))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_emissions_attribute_lists_known_species_only() {
+        assert_eq!(read_emissions("").unwrap(), vec![]);
+        assert_eq!(
+            read_emissions("nox,co").unwrap(),
+            vec![Species::Nox, Species::Co]
+        );
+        let e = read_emissions("nox,pm").unwrap_err().to_string();
+        assert!(
+            e.contains("unknown species `pm`") && e.contains("nox, hc or co"),
+            "{e}"
+        );
+    }
+}
