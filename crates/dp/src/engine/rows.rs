@@ -8,6 +8,8 @@
 use super::{
     Best, Dim, Edge, Grid, Lookup, Plane, Read, ReadLevel, ReadLine, ReadValue, multilinear,
 };
+#[cfg(target_arch = "x86_64")]
+use super::simd::Shape;
 use crate::{NO_CONTROL, RowSink};
 
 /// The shared part of a row push's next states, located once.
@@ -225,9 +227,8 @@ impl Fields<'_> {
 
 /// One point of the 1-D level-set row loop: the transition to `x` of stage
 /// cost `c` (finite), as [`Lookup::eval`] and [`BestSink`](super::BestSink)
-/// treat it: the reference of the SIMD loop (its tests), and its
-/// replacement off x86-64.
-#[cfg(any(test, not(target_arch = "x86_64")))]
+/// treat it: a reference of the SIMD loop (its tests).
+#[cfg(test)]
 #[inline(always)]
 pub(super) fn single_level_point(
     r: ReadLevel<'_>,
@@ -272,9 +273,48 @@ impl<'a> RowBest<'a> {
         }
     }
 
+    /// The same sink without the AVX2 row loop (its tests' reference).
+    #[cfg(test)]
+    pub fn scalar_only(mut self) -> Self {
+        self.avx2 = false;
+        self
+    }
+
+    /// Which head a row push from first-dim value `head` and discrete state
+    /// `d` has, on a grid of two continuous dims: 0 outside the grid, 1 on
+    /// a node ([`Head::Node`]), 2 between nodes (its tests' coverage).
+    #[cfg(test)]
+    pub fn shape_of(&mut self, head: f64, d: &[u32]) -> usize {
+        match self.g.locate_head(&[head], d, self.w) {
+            None => 0,
+            Some(Head::Node { .. }) => 1,
+            Some(_) => 2,
+        }
+    }
+
     /// Starts a row of `n` points.
     pub fn reset(&mut self, n: usize) {
         self.best.reset(n);
+    }
+
+    /// The shape of the AVX2 row loop for head `h`, `None` where it does
+    /// not run (no AVX2, or more than two continuous dims).
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn simd_shape(&self, h: Head) -> Option<Shape> {
+        if !self.avx2 {
+            return None;
+        }
+        Some(match h {
+            Head::Single => Shape::Single,
+            Head::Node { base } => Shape::Edge { base },
+            Head::Plane { base, w0 } => Shape::Plane {
+                base,
+                s0: self.g.plane[0].stride,
+                w0,
+            },
+            Head::General { .. } => return None,
+        })
     }
 
     /// [`RowSink::push_row`] in mode `r` with the head located.
@@ -352,15 +392,16 @@ impl RowSink for RowBest<'_> {
         };
         // One monomorphic loop per mode and head shape: the dispatch is per
         // row push.
+        #[cfg(target_arch = "x86_64")]
+        if let (Lookup::Level { v, l }, Some(shape)) = (self.lookup, self.simd_shape(h)) {
+            let (r, g, cap) = (ReadLevel { v, l }, self.g, self.cap);
+            // SAFETY: `simd_shape` is `Some` only when the CPU has AVX2.
+            self.evals += unsafe {
+                super::simd::row_level(r, g, shape, &mut self.best, control, (last, cost), cap)
+            };
+            return;
+        }
         match self.lookup {
-            Lookup::Level { v, l } if self.avx2 && matches!(h, Head::Single) => {
-                let r = ReadLevel { v, l };
-                let (g, cap) = (self.g, self.cap);
-                // SAFETY: `avx2` is set only when the CPU has AVX2.
-                self.evals += unsafe {
-                    super::simd::single_level(r, g, &mut self.best, control, (last, cost), cap)
-                };
-            }
             Lookup::Level { v, l } => self.push_read(ReadLevel { v, l }, control, h, last, cost),
             Lookup::Penalty { v } => self.push_read(ReadValue { v }, control, h, last, cost),
             Lookup::Line { v, nodes } => {

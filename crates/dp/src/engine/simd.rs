@@ -1,23 +1,24 @@
-//! The AVX2 row loop of the commonest case: one continuous dim, no discrete
-//! one, level-set mode ([`Head::Single`](super::rows) with [`ReadLevel`]).
-//! Four points per step, branch free: [`Grid::position_of`] (snap bands and
-//! clamping included), [`Grid::cell_of`]'s snap rules, the two lerps of
-//! [`Lerp::at`](super::Lerp), the masks of [`ReadLevel::combine`] and
+//! The AVX2 row loop of level-set mode ([`ReadLevel`]) for the commonest
+//! shapes: one continuous dim and no discrete one ([`Shape::Single`]), and
+//! two continuous dims, any discrete ones, the first dim's next value shared
+//! by the row ([`Shape::Edge`], [`Shape::Plane`]). Four points per step,
+//! branch free: [`Grid::position_of`] (snap bands and clamping included),
+//! [`Grid::cell_of`]'s snap rules, the interpolations of
+//! [`Lerp::at`](super::Lerp) and [`Fixed::at`](super::Fixed), the masks of
+//! [`ReadLevel::combine`] and
 //! [`Best::consider`](super::Best::consider)'s rule, all as compares and
 //! blends. Every lane computes the same operations in the same order as the
 //! scalar code (separate multiplies and adds: no FMA), so the results are
-//! bit for bit those of [`single_level_point`], the scalar reference (the
-//! tests below hold them to it).
+//! bit for bit those of the scalar row loop (the tests below hold them to
+//! it).
 
 use super::rows::Bests;
-#[cfg(not(target_arch = "x86_64"))]
-use super::rows::single_level_point;
 use super::{Grid, ReadLevel};
 
 #[cfg(target_arch = "x86_64")]
 use std::arch::x86_64::*;
 
-/// Whether this CPU runs [`single_level`] (checked once per [`RowBest`](super::RowBest)).
+/// Whether this CPU runs [`row_level`] (checked once per [`RowBest`](super::RowBest)).
 pub(super) fn avx2() -> bool {
     #[cfg(target_arch = "x86_64")]
     {
@@ -27,6 +28,42 @@ pub(super) fn avx2() -> bool {
     {
         false
     }
+}
+
+/// The interpolation a row push's lookups share, from the located head
+/// ([`Head`](super::rows) in level-set mode).
+#[derive(Debug, Clone, Copy)]
+pub(super) enum Shape {
+    /// One continuous dim, no discrete one: [`Lerp`](super::Lerp) along it.
+    Single,
+    /// Two continuous dims, the first on a node: [`Edge`](super::Edge)
+    /// along the second from flat index `base`.
+    Edge { base: usize },
+    /// Two continuous dims: [`Plane`](super::Plane) from lower corner
+    /// `base`, the first dim's stride `s0` and upper weight `w0`.
+    Plane { base: usize, s0: usize, w0: f64 },
+}
+
+/// [`step4`]'s interpolations, by [`Shape`] (a const parameter: one
+/// monomorphic loop each).
+const SINGLE: u8 = 0;
+const EDGE: u8 = 1;
+const PLANE: u8 = 2;
+
+/// The stored arrays of a row's lookups, from the head's flat index on, of
+/// the last dim's `n` nodes each: levels and values at the lower (`l0`,
+/// `v0`) and, for [`Shape::Plane`], the upper node of the first dim (`l1`,
+/// `v1`; the lower ones again otherwise), and that dim's weights.
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy)]
+struct Src<'a> {
+    l0: &'a [f64],
+    v0: &'a [f64],
+    l1: &'a [f64],
+    v1: &'a [f64],
+    /// The upper weight `w0` and `1 − w0` of [`Shape::Plane`].
+    w0: __m256d,
+    g0: __m256d,
 }
 
 /// The loop's constants, broadcast once per row push.
@@ -60,29 +97,35 @@ struct Consts {
     control: __m128i,
 }
 
-/// One control's transitions from every point of a row in 1-D level-set
-/// mode: `last` the next states, `cost` the stage costs (non-finite: not
-/// admissible), totals capped at `cap`; returns the number of evaluations
-/// (admissible transitions). `last` and `cost` have `best.len()` values.
+/// One control's transitions from every point of a row in level-set mode,
+/// the lookups of shape `shape`: `last` the next values of the last
+/// continuous dim, `cost` the stage costs (non-finite: not admissible),
+/// totals capped at `cap`; returns the number of evaluations (admissible
+/// transitions). `last` and `cost` have `best.len()` values.
 ///
 /// # Safety
 /// The CPU must have AVX2 ([`avx2`]).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-pub(super) unsafe fn single_level(
+pub(super) unsafe fn row_level(
     r: ReadLevel<'_>,
     g: &Grid,
+    shape: Shape,
     best: &mut Bests,
     control: u32,
     (last, cost): (&[f64], &[f64]),
     cap: f64,
 ) -> u64 {
-    let a = g.plane[0];
+    let a = match shape {
+        Shape::Single => g.plane[0],
+        Shape::Edge { .. } | Shape::Plane { .. } => g.plane[1],
+    };
     let n = best.len();
     // The bounds of the unchecked loads and stores: the row's arrays,
-    // `best` padded to whole steps, and nodes i and i + 1 of the stage's
-    // arrays for lower nodes i <= a.n − 2 (`Grid::new` gives a.n >= 2 and
-    // the solver arrays of a.n values; checked all the same).
+    // `best` padded to whole steps, and nodes i and i + 1 of the stored
+    // arrays' slices for lower nodes i <= a.n − 2 (`Grid::new` gives
+    // a.n >= 2; the slices below are of a.n values, the last dim's nodes
+    // consecutive: stride 1).
     let padded = n.next_multiple_of(4);
     assert!(last.len() == n && cost.len() == n);
     assert!(
@@ -95,7 +138,21 @@ pub(super) unsafe fn single_level(
         .iter()
         .all(|&len| len >= padded)
     );
-    assert!(a.n >= 2 && r.l.len() >= a.n && r.v.len() >= a.n);
+    assert!(a.n >= 2 && a.stride == 1);
+    let at = |base: usize| (&r.l[base..][..a.n], &r.v[base..][..a.n]);
+    let (lower, upper, w0) = match shape {
+        Shape::Single => (at(0), at(0), 0.0),
+        Shape::Edge { base } => (at(base), at(base), 0.0),
+        Shape::Plane { base, s0, w0 } => (at(base), at(base + s0), w0),
+    };
+    let src = Src {
+        l0: lower.0,
+        v0: lower.1,
+        l1: upper.0,
+        v1: upper.1,
+        w0: _mm256_set1_pd(w0),
+        g0: _mm256_set1_pd(1.0 - w0),
+    };
     let snap = crate::space::SNAP;
     let k = Consts {
         zero: _mm256_setzero_pd(),
@@ -118,6 +175,31 @@ pub(super) unsafe fn single_level(
         nan: _mm256_set1_pd(f64::NAN),
         control: _mm_set1_epi32(control as i32),
     };
+    // SAFETY: AVX2 (this function's contract); the bounds are asserted above.
+    unsafe {
+        match shape {
+            Shape::Single => row_loop::<SINGLE>(&k, src, best, (last, cost)),
+            Shape::Edge { .. } => row_loop::<EDGE>(&k, src, best, (last, cost)),
+            Shape::Plane { .. } => row_loop::<PLANE>(&k, src, best, (last, cost)),
+        }
+    }
+}
+
+/// [`row_level`]'s loop over the row in steps of 4 points, with the
+/// interpolation `S` (one of [`SINGLE`], [`EDGE`], [`PLANE`]).
+///
+/// # Safety
+/// AVX2; as [`step4`], for every step.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn row_loop<const S: u8>(
+    k: &Consts,
+    src: Src<'_>,
+    best: &mut Bests,
+    (last, cost): (&[f64], &[f64]),
+) -> u64 {
+    let n = best.len();
     // Per lane: the number of admissible points.
     let mut evals = _mm256_setzero_si256();
     for j in (0..n).step_by(4) {
@@ -141,8 +223,8 @@ pub(super) unsafe fn single_level(
             }
         };
         // SAFETY: `best` holds n rounded up to 4 points; the node bounds
-        // are asserted above. (One call site: it is inlined.)
-        unsafe { step4(&k, r, best, j, (x, c), &mut evals) };
+        // are the caller's. (One call site: it is inlined.)
+        unsafe { step4::<S>(k, src, best, j, (x, c), &mut evals) };
     }
     let mut lanes = [0u64; 4];
     // SAFETY: 32 bytes into a [u64; 4].
@@ -150,18 +232,18 @@ pub(super) unsafe fn single_level(
     lanes.iter().sum()
 }
 
-/// Points `j..j + 4` of [`single_level`]: next states `x`, stage costs `c`;
+/// Points `j..j + 4` of [`row_level`]: next values `x`, stage costs `c`;
 /// adds each lane's admissible point to `evals`.
 ///
 /// # Safety
-/// AVX2; `best` holds at least `j + 4` points; `r`'s arrays hold at least
+/// AVX2; `best` holds at least `j + 4` points; `src`'s arrays hold at least
 /// the `n >= 2` nodes of `k.top`.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 #[inline]
-unsafe fn step4(
+unsafe fn step4<const S: u8>(
     k: &Consts,
-    r: ReadLevel<'_>,
+    src: Src<'_>,
     best: &mut Bests,
     j: usize,
     (x, c): (__m256d, __m256d),
@@ -209,19 +291,7 @@ unsafe fn step4(
     i = _mm_blendv_epi8(i, k.top, end);
     let f = _mm256_blendv_pd(f, k.one, _mm256_castsi256_pd(_mm256_cvtepi32_epi64(end)));
     // SAFETY: every lane's i is in [0, n − 2] (the caller's contract).
-    let (la, lb, va, vb) = unsafe { nodes(r.l, r.v, i, k.iota) };
-    // `Lerp::at`: the lower node alone on a node (an infinite upper one
-    // must not leak), else (1 − f)·a + f·b.
-    let on_node = _mm256_cmp_pd::<_CMP_EQ_OQ>(f, k.zero);
-    let g1 = _mm256_sub_pd(k.one, f);
-    let lerp = |a, b| {
-        _mm256_blendv_pd(
-            _mm256_add_pd(_mm256_mul_pd(g1, a), _mm256_mul_pd(f, b)),
-            a,
-            on_node,
-        )
-    };
-    let lv = lerp(la, lb);
+    let (lv, ctg) = unsafe { interpolate::<S>(k, src, i, f) };
     // `ReadLevel::combine`: an infinite (or NaN) level is skipped.
     let ok = and(act, lt(and(lv, k.abs), k.inf));
     // SAFETY: j + 4 <= the length of every array of `best`.
@@ -235,8 +305,7 @@ unsafe fn step4(
     };
     // `ReadLevel::combine` gives an infeasible transition past a feasible
     // one an infinite cost-to-go; such a transition never wins below, so
-    // the lerp is used as it is.
-    let ctg = lerp(va, vb);
+    // the interpolated value is used as it is.
     // `Best::consider`: by the key (max(level, 0), total), the first
     // smaller. The same rule: feasible ones (key 0) before infeasible
     // ones, those by level; each by total (never NaN).
@@ -267,6 +336,61 @@ unsafe fn step4(
         );
         _mm_storeu_si128(best.id.as_mut_ptr().add(j).cast(), id);
     }
+}
+
+/// `(level, value)` of lanes at lower nodes `i` of the last dim, upper
+/// weights `f`, interpolated as [`Lerp::at`](super::Lerp) (`SINGLE`) or
+/// [`Fixed::at`](super::Fixed) of an [`Edge`](super::Edge) or a
+/// [`Plane`](super::Plane) does it.
+///
+/// # Safety
+/// AVX2; every lane of `i` in `[0, n − 2]` for `src`'s arrays of `n` values.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn interpolate<const S: u8>(
+    k: &Consts,
+    src: Src<'_>,
+    i: __m128i,
+    f: __m256d,
+) -> (__m256d, __m256d) {
+    let (mul, add) = (_mm256_mul_pd, _mm256_add_pd);
+    // SAFETY: the caller's contract.
+    let (la, lb, va, vb) = unsafe { nodes(src.l0, src.v0, i, k.iota) };
+    let g1 = _mm256_sub_pd(k.one, f);
+    if S == SINGLE {
+        // `Lerp::at`: the lower node alone on a node (an infinite upper one
+        // must not leak), else (1 − f)·a + f·b.
+        let on_node = _mm256_cmp_pd::<_CMP_EQ_OQ>(f, k.zero);
+        let lerp = |a, b| _mm256_blendv_pd(add(mul(g1, a), mul(f, b)), a, on_node);
+        return (lerp(la, lb), lerp(va, vb));
+    }
+    // `Fixed::at`: from 0, each corner's weight times its value in order,
+    // +0 for a corner of weight 0 (an infinite value must not leak).
+    let term = |w: __m256d, x| {
+        _mm256_and_pd(mul(w, x), _mm256_cmp_pd::<_CMP_NEQ_UQ>(w, k.zero))
+    };
+    if S == EDGE {
+        // Corners (lower, upper) of the last dim, weights (1 − f, f).
+        let sum = |a, b| add(add(k.zero, term(g1, a)), term(f, b));
+        return (sum(la, lb), sum(va, vb));
+    }
+    // SAFETY: the caller's contract.
+    let (la1, lb1, va1, vb1) = unsafe { nodes(src.l1, src.v1, i, k.iota) };
+    // `Plane::new`'s corners in order: offsets 0, s0, 1, s0 + 1.
+    let cw = [
+        mul(src.g0, g1),
+        mul(src.w0, g1),
+        mul(src.g0, f),
+        mul(src.w0, f),
+    ];
+    let sum = |x: [__m256d; 4]| {
+        let acc = add(k.zero, term(cw[0], x[0]));
+        let acc = add(acc, term(cw[1], x[1]));
+        let acc = add(acc, term(cw[2], x[2]));
+        add(acc, term(cw[3], x[3]))
+    };
+    (sum([la, la1, lb, lb1]), sum([va, va1, vb, vb1]))
 }
 
 /// A 4 × 64-bit lane mask as 4 × 32 bits (each lane's low half).
@@ -325,36 +449,13 @@ unsafe fn nodes(
     (la, lb, va, vb)
 }
 
-/// The scalar loop where AVX2 is not an x86-64 feature.
-///
-/// # Safety
-/// None needed; `unsafe` for the x86-64 signature.
-#[cfg(not(target_arch = "x86_64"))]
-pub(super) unsafe fn single_level(
-    r: ReadLevel<'_>,
-    g: &Grid,
-    best: &mut Bests,
-    control: u32,
-    (last, cost): (&[f64], &[f64]),
-    cap: f64,
-) -> u64 {
-    let a = g.plane[0];
-    let mut evals = 0;
-    for (k, (&x, &c)) in last.iter().zip(cost).enumerate() {
-        if c.is_finite() {
-            evals += 1;
-            single_level_point(r, g, a, best, (k, control), (x, c), cap);
-        }
-    }
-    evals
-}
-
 #[cfg(test)]
 mod tests {
     use super::super::rows::{Bests, single_level_point};
-    use super::super::{Grid, ReadLevel};
+    use super::super::{Grid, Lookup, ReadLevel, RowBest};
+    use super::Shape;
     use crate::space::SNAP;
-    use crate::{ContinuousAxis, OutOfGrid, StateSpace};
+    use crate::{ContinuousAxis, DiscreteAxis, OutOfGrid, RowSink, StateSpace};
 
     /// xorshift64*: reproducible numbers without a dependency.
     struct Rng(u64);
@@ -482,7 +583,9 @@ mod tests {
                     }
                 }
                 // SAFETY: AVX2 is checked above.
-                let simd = unsafe { super::single_level(r, &g, &mut b, control, (&x, &c), cap) };
+                let simd = unsafe {
+                    super::row_level(r, &g, Shape::Single, &mut b, control, (&x, &c), cap)
+                };
                 assert_eq!(evals, simd, "case {case}, control {control}: evaluations");
                 assert_same(&a, &b, &format!("case {case}, control {control}"));
                 updates += (0..len).filter(|&j| a.id[j] == control).count() as u64;
@@ -494,6 +597,78 @@ mod tests {
         assert!(
             updates > 500 && feasible > 100 && rows == 400,
             "{updates} {feasible}"
+        );
+    }
+
+    /// The AVX2 loop of two continuous dims (heads on a node of the first
+    /// and between nodes, with a discrete dim) against the scalar row loop
+    /// of the same sink: every point's best after every control, bit for
+    /// bit, and the same evaluation count.
+    #[test]
+    fn simd_plane_rows_match_scalar() {
+        if !super::avx2() {
+            eprintln!("no AVX2: the SIMD row loop is not run here");
+            return;
+        }
+        let mut rng = Rng(0x2545_f491_4f6c_dd1d);
+        let (mut updates, mut feasible, mut heads) = (0u64, 0u64, [0u64; 3]);
+        for case in 0..300 {
+            let (m, n) = ([2, 3, 9][case % 3], [2, 3, 5, 8, 33][case / 3 % 5]);
+            let (min0, max0) = (20.0 + rng.unit(), 100.0 + rng.unit());
+            let (min1, max1) = (-0.5 + rng.unit(), 1.0 + rng.unit());
+            let out = [OutOfGrid::Infeasible, OutOfGrid::Clamp][case / 15 % 2];
+            let space = StateSpace::new(
+                vec![
+                    ContinuousAxis::new("t", min0, max0, m).unwrap(),
+                    ContinuousAxis::new("x", min1, max1, n).unwrap(),
+                ],
+                vec![DiscreteAxis::new("d", 2).unwrap()],
+            )
+            .unwrap();
+            let g = Grid::new(&space, out).unwrap();
+            let states = 2 * m * n;
+            let l: Vec<f64> = (0..states).map(|_| stored(&mut rng, false)).collect();
+            let v: Vec<f64> = (0..states).map(|_| stored(&mut rng, true)).collect();
+            let lookup = Lookup::Level { v: &v, l: &l };
+            let cap = [f64::INFINITY, 1.5][case / 30 % 2];
+            let (mut wa, mut wb) = ([0.0; 2], [0.0; 2]);
+            let mut scalar = RowBest::new(&g, lookup, &mut wa, cap).scalar_only();
+            let mut simd = RowBest::new(&g, lookup, &mut wb, cap);
+            // The last dim's row: its n nodes, as the solver's rows.
+            scalar.reset(n);
+            simd.reset(n);
+            for control in 0..6 {
+                // The first dim's next value: on a node, near one (snapped
+                // or not), between nodes, or beyond the ends.
+                let head = next_state(&mut rng, min0, max0, m);
+                let d = [rng.below(2) as u32];
+                let x: Vec<f64> = (0..n)
+                    .map(|_| next_state(&mut rng, min1, max1, n))
+                    .collect();
+                let c: Vec<f64> = (0..n).map(|_| cost(&mut rng)).collect();
+                let before = (scalar.evals, simd.evals);
+                scalar.push_row(control, &[head], &d, &x, &c);
+                simd.push_row(control, &[head], &d, &x, &c);
+                assert_eq!(
+                    scalar.evals - before.0,
+                    simd.evals - before.1,
+                    "case {case}, control {control}: evaluations"
+                );
+                assert_same(
+                    &scalar.best,
+                    &simd.best,
+                    &format!("case {case}, control {control}, head {head}"),
+                );
+                let shape = simd.shape_of(head, &d);
+                heads[shape] += 1;
+                updates += (0..n).filter(|&j| scalar.best.id[j] == control).count() as u64;
+            }
+            feasible += (0..n).filter(|&j| scalar.best.feasible(j)).count() as u64;
+        }
+        // Both outcomes of the rule, and every head shape, were exercised.
+        assert!(
+            updates > 400 && feasible > 100 && heads.iter().all(|&h| h > 100),
+            "{updates} {feasible} {heads:?}"
         );
     }
 }
