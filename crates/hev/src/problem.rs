@@ -560,23 +560,59 @@ impl<M: PowertrainMaps> HevProblem<'_, M> {
             }
             let em1 = &data.em1[r.em1_row as usize + j0..][..n];
             let em2 = &data.em2[r.em2_row as usize + j0..][..n];
-            let points = socs.iter().zip(&penalty).zip(em1.iter().zip(em2));
-            for (((&soc, &penalty), (&e1, &e2)), (nx, c)) in
-                points.zip(next.iter_mut().zip(&mut cost))
-            {
-                let soc_rate = r.aux_soc_rate + e1 + e2;
-                *nx = soc + soc_rate * h;
-                *c = if soc_rate.is_finite() && self.within_hard_bounds(*nx) {
-                    r.fuel_cost + penalty
-                } else {
-                    f64::NAN
-                };
-                if self.soc_terms {
-                    *c += self.weights.soc_cost(soc, soc_rate * h);
+            let from = RowFrom {
+                socs,
+                penalty: &penalty,
+                em1,
+                em2,
+            };
+            next_socs_and_costs(&from, (r.aux_soc_rate, r.fuel_cost, h), self.hard_soc, (&mut next, &mut cost));
+            if self.soc_terms {
+                for j in 0..n {
+                    let soc_rate = r.aux_soc_rate + em1[j] + em2[j];
+                    cost[j] += self.weights.soc_cost(socs[j], soc_rate * h);
                 }
             }
             sink.push_row(o.id, &[r.next_temp_c], d, &next, &cost);
         }
+    }
+}
+
+/// A row's points for [`next_socs_and_costs`]: socs (1), soc-window
+/// penalties and the EM1 and EM2 soc rates (1/s) of one option.
+struct RowFrom<'a> {
+    socs: &'a [f64],
+    penalty: &'a [f64],
+    em1: &'a [f64],
+    em2: &'a [f64],
+}
+
+/// One option's next socs and stage costs over a row: the soc rate is the
+/// auxiliaries' `aux` plus EM1's and EM2's (1/s), over the step `h` (s);
+/// the cost `fuel` (the option's flow cost) plus the point's penalty, NaN
+/// where the rate is not finite or the next soc leaves the hard bounds
+/// `(lo, hi)`. On slices of one length (no bounds checks in the loop).
+#[inline]
+fn next_socs_and_costs(
+    from: &RowFrom<'_>,
+    (aux, fuel, h): (f64, f64, f64),
+    (lo, hi): (f64, f64),
+    (next, cost): (&mut [f64], &mut [f64]),
+) {
+    let n = next.len().min(cost.len());
+    let (next, cost) = (&mut next[..n], &mut cost[..n]);
+    let (socs, penalty) = (&from.socs[..n], &from.penalty[..n]);
+    let (em1, em2) = (&from.em1[..n], &from.em2[..n]);
+    for j in 0..n {
+        let soc_rate = aux + em1[j] + em2[j];
+        let x = socs[j] + soc_rate * h;
+        next[j] = x;
+        let admissible = soc_rate.is_finite() & (x >= lo) & (x <= hi);
+        cost[j] = if admissible {
+            fuel + penalty[j]
+        } else {
+            f64::NAN
+        };
     }
 }
 
