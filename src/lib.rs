@@ -42,6 +42,7 @@ mod plants;
 pub mod results;
 mod run;
 pub mod study;
+pub mod sweep;
 pub mod verify;
 
 pub use cache::{CachedMaps, MapCache};

@@ -70,13 +70,16 @@ impl PlantResolver for FileResolver {
     }
 }
 
-/// The map-cache key of a plant file's `text`: the text itself, and for an
-/// FMU plant file the hash of the FMU it names (a rebuilt FMU must not reuse
-/// old maps).
-fn plant_file_key(path: &Path, mut text: String) -> Result<String, Error> {
-    if let Ok(table) = text.parse::<toml::Table>()
-        && let Some(fmu) = table.get("fmu").and_then(|v| v.as_str())
-    {
+/// The map-cache key of a plant file's `text`: its TOML content (values,
+/// not layout: comments and formatting do not count, so a sweep's emitted
+/// copy of an unchanged plant shares its maps), and for an FMU plant file
+/// the hash of the FMU it names (a rebuilt FMU must not reuse old maps).
+fn plant_file_key(path: &Path, text: String) -> Result<String, Error> {
+    let Ok(table) = text.parse::<toml::Table>() else {
+        return Ok(text);
+    };
+    let mut text = table.to_string();
+    if let Some(fmu) = table.get("fmu").and_then(|v| v.as_str()) {
         let fmu_path = path.parent().unwrap_or(Path::new(".")).join(fmu);
         let bytes = std::fs::read(&fmu_path).map_err(|e| {
             StudyError::key(

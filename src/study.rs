@@ -50,6 +50,10 @@ pub struct StudyFile {
     /// Cases: initial conditions and criterion overrides.
     #[serde(rename = "case")]
     pub cases: Vec<Case>,
+    /// A design-space sweep (`capsimo sweep`; [`crate::sweep`]): read
+    /// there, ignored by `capsimo run`, which runs the study as written.
+    #[serde(default)]
+    pub sweep: Option<toml::Table>,
 }
 
 fn default_step() -> f64 {

@@ -14,6 +14,7 @@ mod maps;
 mod progress;
 mod run;
 mod simulate;
+mod sweep;
 mod trajectory;
 
 /// capsimo: how much fuel can a hybrid powertrain concept save?
@@ -40,6 +41,8 @@ enum Command {
     Maps(maps::Args),
     /// Run a study: demand, maps, DP per case, verification, Table 1.
     Run(run::RunArgs),
+    /// Run every variant of a study's [sweep] (resumable; exit code 3 when some failed).
+    Sweep(sweep::Args),
     /// Validate a study file and estimate the DP's memory and time.
     Check(run::CheckArgs),
     /// Export a reference plant (plants/*.toml) as an FMI 2.0 co-simulation FMU
@@ -58,15 +61,16 @@ fn main() -> ExitCode {
     }
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Cycles(args) => cycles::run(&args),
-        Command::Simulate(args) => simulate::run(&args),
-        Command::Maps(args) => maps::run(&args),
-        Command::Run(args) => run::run(&args),
-        Command::Check(args) => run::check(&args),
-        Command::ExportFmu(args) => export_fmu::run(&args),
+        Command::Cycles(args) => cycles::run(&args).map(|()| ExitCode::SUCCESS),
+        Command::Simulate(args) => simulate::run(&args).map(|()| ExitCode::SUCCESS),
+        Command::Maps(args) => maps::run(&args).map(|()| ExitCode::SUCCESS),
+        Command::Run(args) => run::run(&args).map(|()| ExitCode::SUCCESS),
+        Command::Sweep(args) => sweep::run(&args),
+        Command::Check(args) => run::check(&args).map(|()| ExitCode::SUCCESS),
+        Command::ExportFmu(args) => export_fmu::run(&args).map(|()| ExitCode::SUCCESS),
     };
     match result {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(code) => code,
         Err(error) => {
             eprintln!("error: {error}");
             for cause in error.chain().skip(1) {

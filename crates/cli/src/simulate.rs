@@ -31,6 +31,11 @@ pub struct Args {
     /// to a .csv or .h5/.hdf5 file, written atomically.
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Largest speed error |v − v_dem| accepted, km/h: a plant that cannot
+    /// follow the cycle closer is reported and the exit code is non-zero
+    /// (the default is a study's `max_speed_error_kmh`).
+    #[arg(long, value_name = "KMH", default_value_t = 3.0, allow_negative_numbers = true)]
+    allow_speed_error: f64,
 }
 
 /// The `--json` summary.
@@ -50,6 +55,12 @@ struct Summary {
 }
 
 pub fn run(args: &Args) -> anyhow::Result<()> {
+    if !(args.allow_speed_error.is_finite() && args.allow_speed_error >= 0.0) {
+        anyhow::bail!(
+            "--allow-speed-error {}: expected a speed error in km/h, a finite number >= 0",
+            args.allow_speed_error
+        );
+    }
     let factory = capsimo::plant_factory(&args.plant)?;
     let cycle = Cycle::load(&args.cycle)?;
     if let Some(out) = &args.out {
@@ -90,8 +101,25 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     };
     if args.json {
         println!("{}", serde_json::to_string(&summary)?);
-        return Ok(());
+    } else {
+        print_table(&summary);
     }
+    if summary.max_speed_error_kmh > args.allow_speed_error {
+        anyhow::bail!(
+            "plant `{}` cannot follow cycle `{}`: |v - v_dem| reaches {:.1} km/h at t = {:.1} s, more than the {} km/h allowed (--allow-speed-error KMH){}",
+            summary.plant,
+            summary.cycle,
+            summary.max_speed_error_kmh,
+            summary.max_speed_error_t_s,
+            args.allow_speed_error,
+            args.out.as_ref().map(|o| format!("; the trajectory is in {}", o.display())).unwrap_or_default()
+        );
+    }
+    Ok(())
+}
+
+/// The summary as a table.
+fn print_table(summary: &Summary) {
     println!("plant               {}", summary.plant);
     println!("cycle               {}", summary.cycle);
     println!(
@@ -109,5 +137,4 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         summary.max_speed_error_kmh, summary.max_speed_error_t_s
     );
     println!("wall time           {:.3} s", summary.wall_s);
-    Ok(())
 }

@@ -129,3 +129,32 @@ fn errors_name_the_cause_and_leave_no_file() {
     assert!(err.contains("nope"), "{err}");
     assert_eq!(entries(dir.path()), 1, "only bad.toml");
 }
+
+#[test]
+fn a_cycle_the_plant_cannot_follow_is_an_error_unless_allowed() {
+    let dir = tempfile::tempdir().unwrap();
+    // 0 to 60 m/s (216 km/h) in 6 s: no car of ours follows that.
+    let cycle = dir.path().join("rocket.csv");
+    let mut text = String::from("time_seconds,speed_meters_per_second,grade\n");
+    for t in 0..=30 {
+        let v = (f64::from(t) * 10.0).min(60.0);
+        text.push_str(&format!("{t}.0,{v},0.0\n"));
+    }
+    std::fs::write(&cycle, text).unwrap();
+    let cycle = cycle.to_str().unwrap();
+    let out = simulate("mild", cycle, &["--json"]);
+    let err = failed(&out);
+    assert!(
+        err.contains("cannot follow") && err.contains("km/h") && err.contains("--allow-speed-error"),
+        "{err}"
+    );
+    // The summary is still printed (it shows how far off the plant is).
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let worst = v["max_speed_error_kmh"].as_f64().unwrap();
+    assert!(worst > 100.0, "{worst}");
+    // Allowed, it is a plain run.
+    let allowed = format!("{}", worst.ceil() + 1.0);
+    ok(&simulate("mild", cycle, &["--json", "--allow-speed-error", &allowed]));
+    let err = failed(&simulate("mild", "nedc", &["--allow-speed-error", "-1"]));
+    assert!(err.contains("--allow-speed-error"), "{err}");
+}

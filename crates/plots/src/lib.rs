@@ -59,6 +59,7 @@ mod heatmaps;
 mod operating_points;
 mod panels;
 mod study;
+mod sweep;
 mod style;
 #[cfg(test)]
 mod testdata;
@@ -70,6 +71,7 @@ pub use error::PlotError;
 pub use heatmaps::{Heatmap, plot_heatmaps};
 pub use operating_points::{IceEfficiency, OperatingPoints, plot_ice_operating_points};
 pub use study::write_study_plots;
+pub use sweep::write_sweep_plots;
 pub use tradeoff::{Tradeoff, TradeoffCurve, TradeoffPoint, plot_tradeoff};
 pub use trajectories::{CaseTrajectory, plot_trajectories};
 

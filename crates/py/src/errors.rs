@@ -93,7 +93,7 @@ fn plant_error(e: &RustPlantError, text: String) -> PyErr {
 pub fn to_py(error: &Error) -> PyErr {
     let text = message(error);
     match error {
-        Error::Study(_) => StudyError::new_err(text),
+        Error::Study(_) | Error::SweepValue { .. } => StudyError::new_err(text),
         Error::Plant(e) => plant_error(e, text),
         Error::CannotFollow { .. } | Error::MissingPlantOutput { .. } => PlantError::new_err(text),
         Error::Cycle(_) => CycleError::new_err(text),

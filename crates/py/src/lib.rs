@@ -28,6 +28,7 @@ mod progress;
 mod pyplant;
 mod results;
 mod simulation;
+mod sweep;
 
 use convert::{json_to_py, owned1, path_arg, require_file, to_toml};
 use errors::Raised;
@@ -486,6 +487,10 @@ fn _capsimo(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(generate_maps, m)?)?;
     m.add_function(wrap_pyfunction!(load_maps, m)?)?;
     m.add_function(wrap_pyfunction!(load_results, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::sweep_plan, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::sweep_variant, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::sweep_run, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::sweep_table, m)?)?;
     m.add("PROTOCOL", protocol(m.py())?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

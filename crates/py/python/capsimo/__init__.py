@@ -19,6 +19,10 @@ Functions
     A results file (``capsimo run -o``, ``StudyResult.to_hdf5``) read back.
 ``cycles()`` / ``load_cycle(name_or_path, h=None)``
     The shipped driving cycles.
+``sweep(study, out, *, executor=None, jobs=1, fresh=False)``
+    Every variant of a study's ``[sweep]`` (resumable), here or on an
+    executor such as a Dask cluster; returns the table of ``out/sweep.csv``
+    (a pandas DataFrame when pandas is installed, else a dict of arrays).
 
 Plants written in Python
 ------------------------
@@ -102,6 +106,7 @@ from capsimo._capsimo import (
     run,
     simulate,
 )
+from capsimo._sweep import sweep
 
 
 @runtime_checkable
@@ -152,4 +157,5 @@ __all__ = [
     "load_results",
     "run",
     "simulate",
+    "sweep",
 ]

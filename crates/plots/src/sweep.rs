@@ -1,0 +1,122 @@
+//! The figures of a sweep (`capsimo sweep`): each metric against each varied
+//! parameter, and fuel against the component mass the variants add.
+
+use std::path::{Path, PathBuf};
+
+use capsimo::sweep::{Sweep, Values, table};
+
+use crate::{PlotError, Tradeoff, TradeoffCurve, TradeoffPoint, plot_tradeoff};
+
+/// The metrics plotted: (column, axis label with unit).
+const METRICS: [(&str, &str); 5] = [
+    ("fuel_l_per_100km", "fuel [L/100 km]"),
+    ("normalized", "normalised fuel [1]"),
+    ("nox_g_per_km", "engine-out NOx [g/km]"),
+    ("battery_throughput_ah", "battery throughput [A h]"),
+    ("engine_starts", "engine starts [1]"),
+];
+
+/// Writes the sweep's plots into `dir` (created if missing) and returns the
+/// files: `<metric>_vs_<key>` for every metric the variants report (finite in
+/// some row) and every numeric varied key — one curve per plant, case and
+/// combination of the other keys' values, points in the key's order — and
+/// `fuel_vs_added_mass` (fuel \[L/100 km\] against the mass the scalings and
+/// battery size add \[kg\], one curve per plant and case, points by mass).
+/// Failed variants (no cases) are left out.
+pub fn write_sweep_plots(sweep: &Sweep, records: &[serde_json::Value], dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
+    let cols = table(sweep, records);
+    let col = |name: &str| cols.iter().find(|c| c.name == name);
+    let numbers = |name: &str| match col(name).map(|c| &c.values) {
+        Some(Values::Number(v)) => Some(v.clone()),
+        _ => None,
+    };
+    let texts = |name: &str| match col(name).map(|c| &c.values) {
+        Some(Values::Text(v)) => v.clone(),
+        Some(Values::Number(v)) => v.iter().map(|x| format!("{x}")).collect(),
+        None => vec![],
+    };
+    let (plants, cases) = (texts("plant"), texts("case"));
+    let keys: Vec<&str> = sweep.spec.axes.iter().map(|a| a.key.as_str()).collect();
+    let mut files = Vec::new();
+    for (metric, label) in METRICS {
+        let Some(y) = numbers(metric) else { continue };
+        if !y.iter().any(|v| v.is_finite()) {
+            continue;
+        }
+        for key in &keys {
+            let Some(x) = numbers(key) else { continue };
+            // A curve per plant, case and values of the other keys.
+            let others: Vec<String> = (0..y.len())
+                .map(|i| {
+                    let rest: Vec<String> = keys.iter().filter(|k| *k != key).map(|k| format!("{} {}", short(k), texts(k)[i])).collect();
+                    format!("{}/{}{}{}", plants[i], cases[i], if rest.is_empty() { "" } else { ", " }, rest.join(", "))
+                })
+                .collect();
+            let curves = curves(&others, &x, &y, |i| format!("{}", x[i]));
+            if curves.is_empty() {
+                continue;
+            }
+            let title = format!("{}: {label} against {key}", sweep.study.file.name);
+            let t = Tradeoff { title: &title, x_label: key, y_label: label, curves: borrow(&curves) };
+            files.extend(plot_tradeoff(dir, &format!("{metric}_vs_{}", file_part(key)), &t)?);
+        }
+    }
+    if let (Some(mass), Some(fuel)) = (numbers("added_mass_kg"), numbers("fuel_l_per_100km")) {
+        let names: Vec<String> = (0..fuel.len()).map(|i| format!("{}/{}", plants[i], cases[i])).collect();
+        let labels: Vec<String> = (0..fuel.len())
+            .map(|i| keys.iter().map(|k| format!("{} {}", short(k), texts(k)[i])).collect::<Vec<_>>().join(", "))
+            .collect();
+        let mut curves = curves(&names, &mass, &fuel, |i| labels[i].clone());
+        for c in &mut curves {
+            c.1.sort_by(|a, b| a.1.total_cmp(&b.1));
+        }
+        if !curves.is_empty() {
+            let title = format!("{}: fuel against added component mass", sweep.study.file.name);
+            let t = Tradeoff { title: &title, x_label: "added component mass [kg]", y_label: "fuel [L/100 km]", curves: borrow(&curves) };
+            files.extend(plot_tradeoff(dir, "fuel_vs_added_mass", &t)?);
+        }
+    }
+    Ok(files)
+}
+
+/// An owned curve: name and (label, x, y) points.
+type OwnedCurve = (String, Vec<(String, f64, f64)>);
+
+/// Rows grouped into curves by `name[i]`, in first-seen order; rows whose x
+/// or y is not finite are left out.
+fn curves(name: &[String], x: &[f64], y: &[f64], label: impl Fn(usize) -> String) -> Vec<OwnedCurve> {
+    let mut out: Vec<OwnedCurve> = Vec::new();
+    for i in 0..y.len() {
+        if !(x[i].is_finite() && y[i].is_finite()) {
+            continue;
+        }
+        let p = (label(i), x[i], y[i]);
+        match out.iter_mut().find(|c| c.0 == name[i]) {
+            Some(c) => c.1.push(p),
+            None => out.push((name[i].clone(), vec![p])),
+        }
+    }
+    out
+}
+
+/// [`TradeoffCurve`]s borrowing from owned curves.
+fn borrow(curves: &[OwnedCurve]) -> Vec<TradeoffCurve<'_>> {
+    curves
+        .iter()
+        .map(|(name, pts)| TradeoffCurve {
+            name,
+            points: pts.iter().map(|(label, x, y)| TradeoffPoint { label, x: *x, y: *y }).collect(),
+        })
+        .collect()
+}
+
+/// The last part of a dotted key (for labels).
+fn short(key: &str) -> &str {
+    key.rsplit('.').next().unwrap_or(key)
+}
+
+/// A key as part of a file name.
+fn file_part(key: &str) -> String {
+    key.chars().map(|c| if c.is_ascii_alphanumeric() || c == '_' { c } else { '-' }).collect()
+}
+

@@ -1,0 +1,215 @@
+//! Running a sweep: every variant not yet finished, `jobs` at a time; each
+//! finished variant written at once (atomically) as
+//! `DIR/variants/ID/result.json`, so that a killed sweep loses only the
+//! variants in flight and a re-run skips what is done. A variant that
+//! fails (infeasible DP, plant error, even a panic) is recorded with its
+//! error and the others go on.
+
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
+
+use serde_json::{Value, json};
+
+use super::Sweep;
+use super::variant::{Variant, variant_dir, write_text};
+
+use crate::error::Error;
+use crate::results::report::case_json;
+use crate::run::{RunOptions, run_study};
+use crate::{QuietRun, RunObserver};
+
+/// How a sweep runs.
+#[derive(Clone, Debug, Default)]
+pub struct SweepOptions {
+    /// Variants run at once (0 or 1: one after the other).
+    pub jobs: usize,
+    /// Redo every variant, finished or not.
+    pub fresh: bool,
+    /// Map cache folder (`None`: `.capsimo-cache` beside the study file).
+    pub cache_dir: Option<PathBuf>,
+    /// Also write each variant's full results (`results.h5`).
+    pub write_h5: bool,
+}
+
+/// Reports a sweep's progress (the CLI prints it; the default is quiet).
+pub trait SweepObserver: Sync {
+    /// Variant `v` finished (`error`: why it failed), `done` of `total`.
+    fn variant_done(&self, v: &Variant, error: Option<&str>, done: usize, total: usize) {
+        let _ = (v, error, done, total);
+    }
+}
+
+/// A quiet sweep.
+pub struct QuietSweep;
+impl SweepObserver for QuietSweep {}
+
+/// What a sweep did.
+#[derive(Clone, Debug)]
+pub struct SweepOutcome {
+    /// Every variant's record (`result.json`), in sweep order.
+    pub records: Vec<Value>,
+    /// Variants skipped because a previous run finished them.
+    pub skipped: usize,
+    /// Variants that failed (this run or before).
+    pub failed: usize,
+    /// Wall time of this run, s.
+    pub wall_s: f64,
+}
+
+/// The record file of a variant.
+pub fn record_path(out_dir: &Path, id: &str) -> PathBuf {
+    variant_dir(out_dir, id).join("result.json")
+}
+
+/// The finished record of variant `id`, if any (a damaged file counts as
+/// not finished: it is redone).
+pub fn read_record(out_dir: &Path, id: &str) -> Option<Value> {
+    let text = std::fs::read_to_string(record_path(out_dir, id)).ok()?;
+    let v: Value = serde_json::from_str(&text).ok()?;
+    (v.get("id").and_then(Value::as_str) == Some(id)).then_some(v)
+}
+
+/// Runs the variant in folder `dir` (as [`super::Variant::write`] left
+/// it: `variant.json`, `study.toml`, `plants/`) and writes its record
+/// `result.json`; returns it. Errors of the variant itself (a plant error,
+/// an infeasible DP, a panic) are in the record; `Err` only when the folder
+/// cannot be read or the record not written. Needs nothing but the folder:
+/// this is what a cluster's worker runs.
+pub fn run_variant(dir: &Path, options: &SweepOptions, observer: &dyn RunObserver) -> Result<Value, Error> {
+    let start = Instant::now();
+    let meta_path = dir.join("variant.json");
+    let meta: Value = std::fs::read_to_string(&meta_path)
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok())
+        .ok_or_else(|| Error::output(&meta_path, "not a sweep variant's folder (no readable variant.json)"))?;
+    let cache_dir = options
+        .cache_dir
+        .clone()
+        .or_else(|| meta["cache_dir"].as_str().map(PathBuf::from));
+    let run = || -> Result<Vec<Value>, Error> {
+        let study = crate::study::Study::load(&super::Variant::study_path(dir))?;
+        let results = run_study(&study, &RunOptions { cache_dir, no_cache: false }, observer)?;
+        if options.write_h5 {
+            crate::results::write_hdf5(&results, &dir.join("results.h5"))?;
+        }
+        Ok(results.cases.iter().map(case_json).collect())
+    };
+    // A panic in a plant or the DP fails this variant, not the sweep.
+    let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(run)).unwrap_or_else(|p| {
+        let what = p
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| p.downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "a panic".into());
+        Err(Error::Internal { message: format!("panicked: {what}") })
+    });
+    let (cases, error) = match outcome {
+        Ok(cases) => (cases, None),
+        Err(e) => (vec![], Some(e.to_string())),
+    };
+    let record = json!({
+        "id": meta["id"],
+        "index": meta["index"],
+        "parameters": meta["parameters"],
+        "added_mass_kg": meta["added_mass_kg"],
+        "cases": cases,
+        "error": error,
+        "wall_s": start.elapsed().as_secs_f64(),
+    });
+    let text = serde_json::to_string_pretty(&record).map_err(|e| Error::Internal { message: e.to_string() })?;
+    write_text(&dir.join("result.json"), &text)?;
+    Ok(record)
+}
+
+/// A variant's parameters as a JSON object (sweep key → value).
+pub fn parameters_json(v: &Variant) -> Value {
+    let mut m = serde_json::Map::new();
+    for (k, x) in &v.parameters {
+        m.insert(k.clone(), toml_to_json(x));
+    }
+    Value::Object(m)
+}
+
+/// A TOML value as JSON.
+fn toml_to_json(v: &toml::Value) -> Value {
+    match v {
+        toml::Value::String(s) => json!(s),
+        toml::Value::Integer(i) => json!(i),
+        toml::Value::Float(f) => json!(f),
+        toml::Value::Boolean(b) => json!(b),
+        toml::Value::Array(a) => Value::Array(a.iter().map(toml_to_json).collect()),
+        other => json!(other.to_string()),
+    }
+}
+
+/// Runs every unfinished variant of `sweep` (all with `fresh`), `jobs` at
+/// a time, then writes the sweep's table files. The first variant of each
+/// distinct set of plant files runs before the others that share its maps
+/// (they then find them cached instead of generating them twice at once).
+pub fn run_sweep(sweep: &Sweep, options: &SweepOptions, observer: &dyn SweepObserver) -> Result<SweepOutcome, Error> {
+    let start = Instant::now();
+    let total = sweep.variants.len();
+    let todo: Vec<&Variant> = sweep
+        .variants
+        .iter()
+        .filter(|v| options.fresh || read_record(&sweep.out_dir, &v.id).is_none())
+        .collect();
+    let skipped = total - todo.len();
+    let (mut leaders, mut followers) = (Vec::new(), Vec::new());
+    for v in &todo {
+        if leaders.iter().any(|l: &&Variant| l.plant_files == v.plant_files) {
+            followers.push(*v);
+        } else {
+            leaders.push(*v);
+        }
+    }
+    let done = AtomicUsize::new(skipped);
+    for batch in [leaders, followers] {
+        run_pool(sweep, &batch, options, observer, (&done, total))?;
+    }
+    let records = sweep.records()?;
+    let failed = records.iter().filter(|r| !r["error"].is_null()).count();
+    super::table::write_tables(sweep, &records)?;
+    Ok(SweepOutcome { records, skipped, failed, wall_s: start.elapsed().as_secs_f64() })
+}
+
+/// Runs `batch`, `options.jobs` variants at a time; `done` counts finished
+/// variants of `total`. The first error writing a record stops the pool.
+fn run_pool(
+    sweep: &Sweep,
+    batch: &[&Variant],
+    options: &SweepOptions,
+    observer: &dyn SweepObserver,
+    (done, total): (&AtomicUsize, usize),
+) -> Result<(), Error> {
+    let next = AtomicUsize::new(0);
+    let failure: Mutex<Option<Error>> = Mutex::new(None);
+    let jobs = options.jobs.clamp(1, batch.len().max(1));
+    std::thread::scope(|s| {
+        for _ in 0..jobs {
+            s.spawn(|| {
+                while let Some(v) = batch.get(next.fetch_add(1, Ordering::Relaxed)) {
+                    if failure.lock().map_or(true, |f| f.is_some()) {
+                        return;
+                    }
+                    match run_variant(&variant_dir(&sweep.out_dir, &v.id), options, &QuietRun) {
+                        Ok(record) => {
+                            let n = done.fetch_add(1, Ordering::Relaxed) + 1;
+                            observer.variant_done(v, record["error"].as_str(), n, total);
+                        }
+                        Err(e) => {
+                            *failure.lock().unwrap_or_else(|p| p.into_inner()) = Some(e);
+                            return;
+                        }
+                    }
+                }
+            });
+        }
+    });
+    match failure.into_inner().unwrap_or_else(|p| p.into_inner()) {
+        Some(e) => Err(e),
+        None => Ok(()),
+    }
+}
