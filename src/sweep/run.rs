@@ -73,7 +73,9 @@ pub fn read_record(out_dir: &Path, id: &str) -> Option<Value> {
 
 /// Runs the variant in folder `dir` (as [`super::Variant::write`] left
 /// it: `variant.json`, `study.toml`, `plants/`) and writes its record
-/// `result.json`; returns it. Errors of the variant itself (a plant error,
+/// `result.json` (`id`, `index`, `parameters`, `added_mass_kg`, `cases` as
+/// in `capsimo run --json`, `plants` (maps file, whether cached, their
+/// generation wall), `error`, `wall_s`); returns it. Errors of the variant itself (a plant error,
 /// an infeasible DP, a panic) are in the record; `Err` only when the folder
 /// cannot be read or the record not written. Needs nothing but the folder:
 /// this is what a cluster's worker runs.
@@ -88,13 +90,14 @@ pub fn run_variant(dir: &Path, options: &SweepOptions, observer: &dyn RunObserve
         .cache_dir
         .clone()
         .or_else(|| meta["cache_dir"].as_str().map(PathBuf::from));
-    let run = || -> Result<Vec<Value>, Error> {
+    let run = || -> Result<(Vec<Value>, Value), Error> {
         let study = crate::study::Study::load(&super::Variant::study_path(dir))?;
         let results = run_study(&study, &RunOptions { cache_dir, no_cache: false }, observer)?;
         if options.write_h5 {
             crate::results::write_hdf5(&results, &dir.join("results.h5"))?;
         }
-        Ok(results.cases.iter().map(case_json).collect())
+        let summary = crate::results::report::summary_json(&results);
+        Ok((results.cases.iter().map(case_json).collect(), summary["plants"].clone()))
     };
     // A panic in a plant or the DP fails this variant, not the sweep.
     let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(run)).unwrap_or_else(|p| {
@@ -105,9 +108,9 @@ pub fn run_variant(dir: &Path, options: &SweepOptions, observer: &dyn RunObserve
             .unwrap_or_else(|| "a panic".into());
         Err(Error::Internal { message: format!("panicked: {what}") })
     });
-    let (cases, error) = match outcome {
-        Ok(cases) => (cases, None),
-        Err(e) => (vec![], Some(e.to_string())),
+    let (cases, plants, error) = match outcome {
+        Ok((cases, plants)) => (cases, plants, None),
+        Err(e) => (vec![], Value::Array(vec![]), Some(e.to_string())),
     };
     let record = json!({
         "id": meta["id"],
@@ -115,6 +118,7 @@ pub fn run_variant(dir: &Path, options: &SweepOptions, observer: &dyn RunObserve
         "parameters": meta["parameters"],
         "added_mass_kg": meta["added_mass_kg"],
         "cases": cases,
+        "plants": plants,
         "error": error,
         "wall_s": start.elapsed().as_secs_f64(),
     });
