@@ -65,8 +65,10 @@ impl Sweep {
             StudyError::key(&study.path, "sweep", "the study has no [sweep] table: give the keys that vary and their values (README, Sweeps)")
         })?;
         std::fs::create_dir_all(out_dir).map_err(|e| Error::output(out_dir, format!("cannot create the output folder: {e}")))?;
-        let variants = variant::variants(&study, &spec, out_dir)?;
-        Ok(Sweep { study, spec, variants, out_dir: out_dir.to_path_buf() })
+        // Absolute: the variants' study files name their plant files by it.
+        let out_dir = std::fs::canonicalize(out_dir).map_err(|e| Error::output(out_dir, format!("cannot resolve the output folder: {e}")))?;
+        let variants = variant::variants(&study, &spec, &out_dir)?;
+        Ok(Sweep { study, spec, variants, out_dir })
     }
 
     /// The variant of id `id`.

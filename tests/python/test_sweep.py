@@ -57,8 +57,8 @@ def write_study(folder: Path, sweep: str = WEIGHTS) -> Path:
     return path
 
 
-def cli(*args, check=True):
-    out = subprocess.run([capsimo_bin(), *map(str, args)], capture_output=True, text=True)
+def cli(*args, check=True, cwd=None):
+    out = subprocess.run([capsimo_bin(), *map(str, args)], capture_output=True, text=True, cwd=cwd)
     if check and out.returncode != 0:
         pytest.fail(f"capsimo {' '.join(map(str, args))} failed ({out.returncode}): {out.stderr.strip()}")
     return out
@@ -189,3 +189,14 @@ def test_bad_sweep_keys_raise_a_study_error_naming_the_key(tmp_path):
         capsimo.sweep(study, tmp_path / "out")
     res = cli("sweep", study, "-o", tmp_path / "out", check=False)
     assert res.returncode == 1 and 'sweep."combined.battery.capacity"' in res.stderr
+
+
+def test_emitted_variants_in_a_relative_folder_are_studies_of_their_own(tmp_path):
+    study = write_study(tmp_path, '"combined.em2.power_scale" = [0.5, 1.5]\n')
+    res = cli("sweep", study, "--emit", "emitted", cwd=tmp_path)
+    folders = [Path(line.split("\t")[0]) for line in res.stdout.splitlines()]
+    assert len(folders) == 2 and all(f.is_absolute() and f.is_dir() for f in folders), res.stdout
+    for f in folders:
+        # `capsimo check` validates the study and finds its plant file.
+        cli("check", f / "study.toml", cwd="/")
+        assert (f / "plants" / "combined.toml").is_file()

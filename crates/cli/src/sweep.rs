@@ -61,7 +61,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         let sweep = Sweep::load(&args.study, dir)?;
         for v in &sweep.variants {
             let values: Vec<String> = v.parameters.iter().map(|(k, x)| format!("{k} = {x}")).collect();
-            println!("{}\t{}", capsimo::sweep::variant_dir(dir, &v.id).display(), values.join(", "));
+            println!("{}\t{}", capsimo::sweep::variant_dir(&sweep.out_dir, &v.id).display(), values.join(", "));
         }
         return Ok(ExitCode::SUCCESS);
     }
