@@ -25,7 +25,9 @@ fn study(dir: &Path, sweep: &str) -> PathBuf {
 fn error(sweep: &str) -> String {
     let dir = tempfile::tempdir().unwrap();
     let path = study(dir.path(), sweep);
-    let e = Sweep::load(&path, &dir.path().join("out")).unwrap_err().to_string();
+    let e = Sweep::load(&path, &dir.path().join("out"))
+        .unwrap_err()
+        .to_string();
     // A refused sweep leaves no variant behind.
     let variants = dir.path().join("out").join("variants");
     let left = std::fs::read_dir(&variants).map(|d| d.count()).unwrap_or(0);
@@ -36,24 +38,55 @@ fn error(sweep: &str) -> String {
 #[test]
 fn bad_sweep_keys_and_values_name_the_key() {
     let e = error("[sweep]\n\"combined.batery.capacity_ah\" = [5.0]\n");
-    assert!(e.contains("sweep.\"combined.batery.capacity_ah\"") && e.contains("no section [batery]") && e.contains("battery"), "{e}");
+    assert!(
+        e.contains("sweep.\"combined.batery.capacity_ah\"")
+            && e.contains("no section [batery]")
+            && e.contains("battery"),
+        "{e}"
+    );
     let e = error("[sweep]\n\"combined.battery.capacity\" = [5.0]\n");
-    assert!(e.contains("sweep.\"combined.battery.capacity\"") && e.contains("no key capacity") && e.contains("capacity_ah"), "{e}");
+    assert!(
+        e.contains("sweep.\"combined.battery.capacity\"")
+            && e.contains("no key capacity")
+            && e.contains("capacity_ah"),
+        "{e}"
+    );
     let e = error("[sweep]\n\"combined.battery.cells_in_series\" = [\"many\"]\n");
-    assert!(e.contains("sweep.\"combined.battery.cells_in_series\"") && e.contains("\"many\"") && e.contains("the kind"), "{e}");
+    assert!(
+        e.contains("sweep.\"combined.battery.cells_in_series\"")
+            && e.contains("\"many\"")
+            && e.contains("the kind"),
+        "{e}"
+    );
     // The plant file's own message, behind the sweep key and the value.
     let e = error("[sweep]\n\"combined.battery.capacity_ah\" = [7.0, -7.0]\n");
-    assert!(e.contains("sweep.\"combined.battery.capacity_ah\" = -7.0") && e.contains("battery.capacity_ah"), "{e}");
+    assert!(
+        e.contains("sweep.\"combined.battery.capacity_ah\" = -7.0")
+            && e.contains("battery.capacity_ah"),
+        "{e}"
+    );
     // The study's own message for a criterion value.
     let e = error("[sweep]\n\"criterion.c1_fuel_per_kg\" = [-1.0]\n");
-    assert!(e.contains("sweep.\"criterion.c1_fuel_per_kg\" = -1.0") && e.contains("c1_fuel_per_kg"), "{e}");
+    assert!(
+        e.contains("sweep.\"criterion.c1_fuel_per_kg\" = -1.0") && e.contains("c1_fuel_per_kg"),
+        "{e}"
+    );
     // A scaling of a component the plant does not have, and a bad factor.
     let e = error("[sweep]\n\"mild.em2.power_scale\" = [1.5]\n");
-    assert!(e.contains("sweep.\"mild.em2.power_scale\"") && e.contains("em2.max_torque_speed_rad_s"), "{e}");
+    assert!(
+        e.contains("sweep.\"mild.em2.power_scale\"") && e.contains("em2.max_torque_speed_rad_s"),
+        "{e}"
+    );
     let e = error("[sweep]\n\"combined.em1.power_scale\" = [0.0]\n");
-    assert!(e.contains("sweep.\"combined.em1.power_scale\"") && e.contains("a number > 0"), "{e}");
+    assert!(
+        e.contains("sweep.\"combined.em1.power_scale\"") && e.contains("a number > 0"),
+        "{e}"
+    );
     let e = error("[sweep]\ncycle = [\"nedc\", 3]\n");
-    assert!(e.contains("sweep.\"cycle\"") && e.contains("a string"), "{e}");
+    assert!(
+        e.contains("sweep.\"cycle\"") && e.contains("a string"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -66,15 +99,29 @@ fn variants_are_plant_files_of_their_own_with_the_mass_following() {
     let out = dir.path().join("out");
     let sweep = Sweep::load(&path, &out).unwrap();
     assert_eq!(sweep.variants.len(), 8);
-    assert!(sweep.spec.axes.iter().any(|a| matches!(&a.target, Target::Plant(0, path) if path == &["em2", "power_scale"])));
+    assert!(
+        sweep.spec.axes.iter().any(
+            |a| matches!(&a.target, Target::Plant(0, path) if path == &["em2", "power_scale"])
+        )
+    );
     let mut ids: Vec<&str> = sweep.variants.iter().map(|v| v.id.as_str()).collect();
     ids.sort();
     ids.dedup();
     assert_eq!(ids.len(), 8, "every variant has its own id");
     // Loading again gives the same ids (the resume key).
     let again = Sweep::load(&path, &out).unwrap();
-    assert!(sweep.variants.iter().zip(&again.variants).all(|(a, b)| a.id == b.id));
-    let original: toml::Table = std::fs::read_to_string(root().join("plants/compact-combined.toml")).unwrap().parse().unwrap();
+    assert!(
+        sweep
+            .variants
+            .iter()
+            .zip(&again.variants)
+            .all(|(a, b)| a.id == b.id)
+    );
+    let original: toml::Table =
+        std::fs::read_to_string(root().join("plants/compact-combined.toml"))
+            .unwrap()
+            .parse()
+            .unwrap();
     let mass0 = original["vehicle"]["mass_kg"].as_float().unwrap();
     let regen0 = original["em2"]["max_regen_torque_nm"].as_float().unwrap();
     for v in &sweep.variants {
@@ -83,22 +130,38 @@ fn variants_are_plant_files_of_their_own_with_the_mass_following() {
         // An ordinary plant file: it loads and runs alone.
         capsimo::plant_factory(&plant_file).unwrap();
         capsimo::Study::load(&folder.join("study.toml")).unwrap();
-        let p: toml::Table = std::fs::read_to_string(&plant_file).unwrap().parse().unwrap();
+        let p: toml::Table = std::fs::read_to_string(&plant_file)
+            .unwrap()
+            .parse()
+            .unwrap();
         let value = |key: &str| {
             let (_, x) = v.parameters.iter().find(|(k, _)| k == key).unwrap();
             x.as_integer().map(|i| i as f64).or(x.as_float()).unwrap()
         };
-        let (scale, ah) = (value("combined.em2.power_scale"), value("combined.battery.capacity_ah"));
-        assert_eq!(p["em2"]["max_regen_torque_nm"].as_float().unwrap(), regen0 * scale);
+        let (scale, ah) = (
+            value("combined.em2.power_scale"),
+            value("combined.battery.capacity_ah"),
+        );
+        assert_eq!(
+            p["em2"]["max_regen_torque_nm"].as_float().unwrap(),
+            regen0 * scale
+        );
         assert_eq!(p["battery"]["capacity_ah"].as_float().unwrap(), ah);
         let mass = p["vehicle"]["mass_kg"].as_float().unwrap();
         assert!((mass - mass0 - v.added_mass_kg).abs() < 1e-9);
         // EM2 at half or one and a half its 60 kg, the battery at half or the same.
         let expected = (scale - 1.0) * capsimo::sweep::scale::EM2_KG_PER_KW * 48.95
             + (ah - 7.0) * 75.0 * capsimo::sweep::scale::BATTERY_KG_PER_CELL_AH;
-        assert!((v.added_mass_kg - expected).abs() < 1e-6, "{} vs {expected}", v.added_mass_kg);
+        assert!(
+            (v.added_mass_kg - expected).abs() < 1e-6,
+            "{} vs {expected}",
+            v.added_mass_kg
+        );
         // The unchanged mild plant is the original file.
         let s = capsimo::Study::load(&folder.join("study.toml")).unwrap();
-        assert_eq!(s.plant_path(&s.file.plants[1]).unwrap(), root().join("plants").join("compact-mild.toml"));
+        assert_eq!(
+            s.plant_path(&s.file.plants[1]).unwrap(),
+            root().join("plants").join("compact-mild.toml")
+        );
     }
 }

@@ -19,17 +19,20 @@
 //! # Ok(()) }
 //! ```
 
+mod run;
 pub mod scale;
 mod spec;
 mod table;
 mod variant;
-mod run;
 
 use std::path::{Path, PathBuf};
 
 use serde_json::Value;
 
-pub use run::{QuietSweep, SweepObserver, SweepOptions, SweepOutcome, parameters_json, read_record, record_path, run_sweep, run_variant};
+pub use run::{
+    QuietSweep, SweepObserver, SweepOptions, SweepOutcome, parameters_json, read_record,
+    record_path, run_sweep, run_variant,
+};
 pub use spec::{Axis, SweepMode, SweepSpec, Target};
 pub use table::{Column, Values, csv, rows, table};
 pub use variant::{Variant, variant_dir};
@@ -64,11 +67,19 @@ impl Sweep {
         let spec = SweepSpec::of(&study)?.ok_or_else(|| {
             StudyError::key(&study.path, "sweep", "the study has no [sweep] table: give the keys that vary and their values (README, Sweeps)")
         })?;
-        std::fs::create_dir_all(out_dir).map_err(|e| Error::output(out_dir, format!("cannot create the output folder: {e}")))?;
+        std::fs::create_dir_all(out_dir)
+            .map_err(|e| Error::output(out_dir, format!("cannot create the output folder: {e}")))?;
         // Absolute: the variants' study files name their plant files by it.
-        let out_dir = std::fs::canonicalize(out_dir).map_err(|e| Error::output(out_dir, format!("cannot resolve the output folder: {e}")))?;
+        let out_dir = std::fs::canonicalize(out_dir).map_err(|e| {
+            Error::output(out_dir, format!("cannot resolve the output folder: {e}"))
+        })?;
         let variants = variant::variants(&study, &spec, &out_dir)?;
-        Ok(Sweep { study, spec, variants, out_dir })
+        Ok(Sweep {
+            study,
+            spec,
+            variants,
+            out_dir,
+        })
     }
 
     /// The variant of id `id`.
@@ -82,7 +93,12 @@ impl Sweep {
         self.variants
             .iter()
             .map(|v| {
-                read_record(&self.out_dir, &v.id).ok_or_else(|| Error::output(&record_path(&self.out_dir, &v.id), "variant not finished (no complete result.json)"))
+                read_record(&self.out_dir, &v.id).ok_or_else(|| {
+                    Error::output(
+                        &record_path(&self.out_dir, &v.id),
+                        "variant not finished (no complete result.json)",
+                    )
+                })
             })
             .collect()
     }

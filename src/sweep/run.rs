@@ -79,25 +79,44 @@ pub fn read_record(out_dir: &Path, id: &str) -> Option<Value> {
 /// an infeasible DP, a panic) are in the record; `Err` only when the folder
 /// cannot be read or the record not written. Needs nothing but the folder:
 /// this is what a cluster's worker runs.
-pub fn run_variant(dir: &Path, options: &SweepOptions, observer: &dyn RunObserver) -> Result<Value, Error> {
+pub fn run_variant(
+    dir: &Path,
+    options: &SweepOptions,
+    observer: &dyn RunObserver,
+) -> Result<Value, Error> {
     let start = Instant::now();
     let meta_path = dir.join("variant.json");
     let meta: Value = std::fs::read_to_string(&meta_path)
         .ok()
         .and_then(|t| serde_json::from_str(&t).ok())
-        .ok_or_else(|| Error::output(&meta_path, "not a sweep variant's folder (no readable variant.json)"))?;
+        .ok_or_else(|| {
+            Error::output(
+                &meta_path,
+                "not a sweep variant's folder (no readable variant.json)",
+            )
+        })?;
     let cache_dir = options
         .cache_dir
         .clone()
         .or_else(|| meta["cache_dir"].as_str().map(PathBuf::from));
     let run = || -> Result<(Vec<Value>, Value), Error> {
         let study = crate::study::Study::load(&super::Variant::study_path(dir))?;
-        let results = run_study(&study, &RunOptions { cache_dir, no_cache: false }, observer)?;
+        let results = run_study(
+            &study,
+            &RunOptions {
+                cache_dir,
+                no_cache: false,
+            },
+            observer,
+        )?;
         if options.write_h5 {
             crate::results::write_hdf5(&results, &dir.join("results.h5"))?;
         }
         let summary = crate::results::report::summary_json(&results);
-        Ok((results.cases.iter().map(case_json).collect(), summary["plants"].clone()))
+        Ok((
+            results.cases.iter().map(case_json).collect(),
+            summary["plants"].clone(),
+        ))
     };
     // A panic in a plant or the DP fails this variant, not the sweep.
     let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(run)).unwrap_or_else(|p| {
@@ -106,7 +125,9 @@ pub fn run_variant(dir: &Path, options: &SweepOptions, observer: &dyn RunObserve
             .map(|s| s.to_string())
             .or_else(|| p.downcast_ref::<String>().cloned())
             .unwrap_or_else(|| "a panic".into());
-        Err(Error::Internal { message: format!("panicked: {what}") })
+        Err(Error::Internal {
+            message: format!("panicked: {what}"),
+        })
     });
     let (cases, plants, error) = match outcome {
         Ok((cases, plants)) => (cases, plants, None),
@@ -122,7 +143,9 @@ pub fn run_variant(dir: &Path, options: &SweepOptions, observer: &dyn RunObserve
         "error": error,
         "wall_s": start.elapsed().as_secs_f64(),
     });
-    let text = serde_json::to_string_pretty(&record).map_err(|e| Error::Internal { message: e.to_string() })?;
+    let text = serde_json::to_string_pretty(&record).map_err(|e| Error::Internal {
+        message: e.to_string(),
+    })?;
     write_text(&dir.join("result.json"), &text)?;
     Ok(record)
 }
@@ -150,9 +173,13 @@ fn toml_to_json(v: &toml::Value) -> Value {
 
 /// Runs every unfinished variant of `sweep` (all with `fresh`), `jobs` at
 /// a time, then writes the sweep's table files. The first variant of each
-/// distinct set of plant files runs before the others that share its maps
-/// (they then find them cached instead of generating them twice at once).
-pub fn run_sweep(sweep: &Sweep, options: &SweepOptions, observer: &dyn SweepObserver) -> Result<SweepOutcome, Error> {
+/// distinct set of plant files is queued before the others that share its
+/// maps (which then mostly find them cached).
+pub fn run_sweep(
+    sweep: &Sweep,
+    options: &SweepOptions,
+    observer: &dyn SweepObserver,
+) -> Result<SweepOutcome, Error> {
     let start = Instant::now();
     let total = sweep.variants.len();
     let todo: Vec<&Variant> = sweep
@@ -163,20 +190,31 @@ pub fn run_sweep(sweep: &Sweep, options: &SweepOptions, observer: &dyn SweepObse
     let skipped = total - todo.len();
     let (mut leaders, mut followers) = (Vec::new(), Vec::new());
     for v in &todo {
-        if leaders.iter().any(|l: &&Variant| l.plant_files == v.plant_files) {
+        if leaders
+            .iter()
+            .any(|l: &&Variant| l.plant_files == v.plant_files)
+        {
             followers.push(*v);
         } else {
             leaders.push(*v);
         }
     }
+    // One queue, not two phases: waiting for each group's first variant
+    // would idle the other jobs for a whole variant, where generating one
+    // plant's maps twice at once costs only the maps (seconds; the cache
+    // keeps one complete entry).
+    leaders.extend(followers);
     let done = AtomicUsize::new(skipped);
-    for batch in [leaders, followers] {
-        run_pool(sweep, &batch, options, observer, (&done, total))?;
-    }
+    run_pool(sweep, &leaders, options, observer, (&done, total))?;
     let records = sweep.records()?;
     let failed = records.iter().filter(|r| !r["error"].is_null()).count();
     super::table::write_tables(sweep, &records)?;
-    Ok(SweepOutcome { records, skipped, failed, wall_s: start.elapsed().as_secs_f64() })
+    Ok(SweepOutcome {
+        records,
+        skipped,
+        failed,
+        wall_s: start.elapsed().as_secs_f64(),
+    })
 }
 
 /// Runs `batch`, `options.jobs` variants at a time; `done` counts finished

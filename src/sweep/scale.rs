@@ -87,7 +87,11 @@ pub(crate) fn as_f64(v: &Value) -> Option<f64> {
 /// The numbers at `section.key` (a list) of `plant`.
 fn numbers(plant: &Table, section: &str, key: &str) -> Result<Vec<f64>, ScaleProblem> {
     let missing = || ScaleProblem::Missing(format!("{section}.{key}"));
-    let list = plant.get(section).and_then(|s| s.get(key)).and_then(Value::as_array).ok_or_else(missing)?;
+    let list = plant
+        .get(section)
+        .and_then(|s| s.get(key))
+        .and_then(Value::as_array)
+        .ok_or_else(missing)?;
     list.iter().map(|v| as_f64(v).ok_or_else(missing)).collect()
 }
 
@@ -109,7 +113,11 @@ fn scale_at(plant: &mut Table, path: &[&str], s: f64, required: bool) -> Result<
     };
     let scaled = |x: &Value| as_f64(x).map(|x| Value::Float(x * s));
     *v = match &*v {
-        Value::Array(list) => Value::Array(list.iter().map(|x| scaled(x).ok_or_else(missing)).collect::<Result<_, _>>()?),
+        Value::Array(list) => Value::Array(
+            list.iter()
+                .map(|x| scaled(x).ok_or_else(missing))
+                .collect::<Result<_, _>>()?,
+        ),
         other => scaled(other).ok_or_else(missing)?,
     };
     Ok(())
@@ -117,7 +125,12 @@ fn scale_at(plant: &mut Table, path: &[&str], s: f64, required: bool) -> Result<
 
 /// Peak power of a torque curve over its speeds, kW.
 fn peak_kw(speeds: &[f64], torques: &[f64]) -> f64 {
-    speeds.iter().zip(torques).map(|(w, t)| w * t).fold(0.0, f64::max) / 1000.0
+    speeds
+        .iter()
+        .zip(torques)
+        .map(|(w, t)| w * t)
+        .fold(0.0, f64::max)
+        / 1000.0
 }
 
 /// Applies component scaling `section.power_scale = s` to `plant`; returns
@@ -132,7 +145,12 @@ pub fn apply(plant: &mut Table, section: &str, s: f64) -> Result<f64, ScaleProbl
                 &numbers(plant, "engine", "full_load_speed_rad_s")?,
                 &numbers(plant, "engine", "full_load_torque_nm")?,
             );
-            for key in ["full_load_torque_nm", "friction_torque_hot_nm", "displacement_l", "inertia_kg_m2"] {
+            for key in [
+                "full_load_torque_nm",
+                "friction_torque_hot_nm",
+                "displacement_l",
+                "inertia_kg_m2",
+            ] {
                 scale_at(plant, &["engine", key], s, true)?;
             }
             scale_at(plant, &["engine", "emissions", "torque_nm"], s, false)?;
@@ -148,13 +166,23 @@ pub fn apply(plant: &mut Table, section: &str, s: f64) -> Result<f64, ScaleProbl
                 scale_at(plant, &[section, key], s, true)?;
             }
             scale_at(plant, &[section, "loss_copper_w_per_nm2"], 1.0 / s, true)?;
-            for key in ["loss_iron_w_s_per_rad", "loss_windage_w_s3_per_rad3", "loss_constant_w"] {
+            for key in [
+                "loss_iron_w_s_per_rad",
+                "loss_windage_w_s3_per_rad3",
+                "loss_constant_w",
+            ] {
                 scale_at(plant, &[section, key], s, true)?;
             }
-            let per_kw = if section == "em1" { EM1_KG_PER_KW } else { EM2_KG_PER_KW };
+            let per_kw = if section == "em1" {
+                EM1_KG_PER_KW
+            } else {
+                EM2_KG_PER_KW
+            };
             Ok((s - 1.0) * per_kw * kw)
         }
-        other => Err(ScaleProblem::Missing(format!("{other}.power_scale (no such scaling)"))),
+        other => Err(ScaleProblem::Missing(format!(
+            "{other}.power_scale (no such scaling)"
+        ))),
     }
 }
 
@@ -175,7 +203,10 @@ pub fn follow_battery(plant: &mut Table, before: (f64, f64)) -> Result<f64, Scal
 
 /// The battery's size (cells, A·h) of `plant`, `None` without a battery.
 pub fn battery_size(plant: &Table) -> Option<(f64, f64)> {
-    Some((number(plant, "battery", "cells_in_series").ok()?, number(plant, "battery", "capacity_ah").ok()?))
+    Some((
+        number(plant, "battery", "cells_in_series").ok()?,
+        number(plant, "battery", "capacity_ah").ok()?,
+    ))
 }
 
 /// Adds `kg` to the vehicle mass of `plant`.
@@ -192,7 +223,11 @@ mod tests {
     use super::*;
 
     fn plant() -> Table {
-        let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/plants/compact-combined.toml")).unwrap();
+        let text = std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/plants/compact-combined.toml"
+        ))
+        .unwrap();
         text.parse().unwrap()
     }
 
@@ -202,7 +237,10 @@ mod tests {
         let before = p.clone();
         let kg = apply(&mut p, "em2", 1.5).unwrap();
         let get = |t: &Table, k: &str| number(t, "em2", k).unwrap();
-        assert_eq!(get(&p, "max_regen_torque_nm"), 1.5 * get(&before, "max_regen_torque_nm"));
+        assert_eq!(
+            get(&p, "max_regen_torque_nm"),
+            1.5 * get(&before, "max_regen_torque_nm")
+        );
         // Loss at (ω, 1.5 τ) of the scaled machine = 1.5 × loss at (ω, τ).
         let loss = |t: &Table, w: f64, tau: f64| {
             get(t, "loss_copper_w_per_nm2") * tau * tau
@@ -224,18 +262,34 @@ mod tests {
         let mut p = plant();
         let before = p.clone();
         let kg = apply(&mut p, "engine", 0.75).unwrap();
-        assert!(kg < 0.0 && kg > -80.0, "a quarter of ~95 kW at 2.6 kg/kW: {kg}");
+        assert!(
+            kg < 0.0 && kg > -80.0,
+            "a quarter of ~95 kW at 2.6 kg/kW: {kg}"
+        );
         let torque = |t: &Table| numbers(t, "engine", "full_load_torque_nm").unwrap();
         assert_eq!(torque(&p)[4], 0.75 * torque(&before)[4]);
         let size = battery_size(&p).unwrap();
         p["battery"]["capacity_ah"] = Value::Float(14.0);
         let kg = follow_battery(&mut p, size).unwrap();
-        assert!((kg - 75.0 * 7.0 * BATTERY_KG_PER_CELL_AH).abs() < 1e-9, "{kg}");
-        assert_eq!(number(&p, "battery", "max_charge_current_a").unwrap(), 250.0);
+        assert!(
+            (kg - 75.0 * 7.0 * BATTERY_KG_PER_CELL_AH).abs() < 1e-9,
+            "{kg}"
+        );
+        assert_eq!(
+            number(&p, "battery", "max_charge_current_a").unwrap(),
+            250.0
+        );
         add_mass(&mut p, 10.0).unwrap();
         assert_eq!(number(&p, "vehicle", "mass_kg").unwrap(), 1540.0);
-        assert!(matches!(apply(&mut p, "em2", 0.0), Err(ScaleProblem::Factor(_))));
-        let mut mild: Table = "kind = \"mild\"\n[vehicle]\nmass_kg = 1.0\n".parse().unwrap();
-        assert!(matches!(apply(&mut mild, "em2", 2.0), Err(ScaleProblem::Missing(k)) if k == "em2.max_torque_speed_rad_s"));
+        assert!(matches!(
+            apply(&mut p, "em2", 0.0),
+            Err(ScaleProblem::Factor(_))
+        ));
+        let mut mild: Table = "kind = \"mild\"\n[vehicle]\nmass_kg = 1.0\n"
+            .parse()
+            .unwrap();
+        assert!(
+            matches!(apply(&mut mild, "em2", 2.0), Err(ScaleProblem::Missing(k)) if k == "em2.max_torque_speed_rad_s")
+        );
     }
 }

@@ -79,7 +79,12 @@ impl SweepSpec {
         };
         let file = &study.path;
         let Some(sweep) = sweep.as_table() else {
-            return Err(StudyError::invalid(file, "sweep", sweep, "a table of keys and value lists"));
+            return Err(StudyError::invalid(
+                file,
+                "sweep",
+                sweep,
+                "a table of keys and value lists",
+            ));
         };
         let mut mode = SweepMode::Grid;
         let mut flat = Vec::new();
@@ -107,7 +112,12 @@ impl SweepSpec {
             let values = match value {
                 toml::Value::Array(values) if !values.is_empty() => values,
                 toml::Value::Array(_) => {
-                    return Err(StudyError::invalid(file, sweep_key(&key), "[]", "a non-empty list of values"));
+                    return Err(StudyError::invalid(
+                        file,
+                        sweep_key(&key),
+                        "[]",
+                        "a non-empty list of values",
+                    ));
                 }
                 other => {
                     return Err(StudyError::invalid(
@@ -118,10 +128,18 @@ impl SweepSpec {
                     ));
                 }
             };
-            axes.push(Axis { key, target, values });
+            axes.push(Axis {
+                key,
+                target,
+                values,
+            });
         }
         if axes.is_empty() {
-            return Err(StudyError::key(file, "sweep", "no key varies: give at least one key and its list of values"));
+            return Err(StudyError::key(
+                file,
+                "sweep",
+                "no key varies: give at least one key and its list of values",
+            ));
         }
         if mode == SweepMode::Zip
             && let Some(a) = axes.iter().find(|a| a.values.len() != axes[0].values.len())
@@ -199,7 +217,9 @@ fn target_of(study: &Study, key: &str) -> Result<Target, StudyError> {
         )
     };
     match parts.as_slice() {
-        [table, k] if STUDY_TABLES.contains(table) => Ok(Target::Study(table.to_string(), k.to_string())),
+        [table, k] if STUDY_TABLES.contains(table) => {
+            Ok(Target::Study(table.to_string(), k.to_string()))
+        }
         [plant, path @ ..] if path.len() >= 2 => {
             let Some(index) = plants.iter().position(|p| p == plant) else {
                 return Err(StudyError::key(
@@ -208,9 +228,16 @@ fn target_of(study: &Study, key: &str) -> Result<Target, StudyError> {
                     format!("no plant \"{plant}\" in the study: expected {}", expected()),
                 ));
             };
-            Ok(Target::Plant(index, path.iter().map(|s| s.to_string()).collect()))
+            Ok(Target::Plant(
+                index,
+                path.iter().map(|s| s.to_string()).collect(),
+            ))
         }
-        _ => Err(StudyError::key(file, sweep_key(key), format!("unknown sweep key: expected {}", expected()))),
+        _ => Err(StudyError::key(
+            file,
+            sweep_key(key),
+            format!("unknown sweep key: expected {}", expected()),
+        )),
     }
 }
 
@@ -245,23 +272,45 @@ mod tests {
             .unwrap()
             .unwrap();
         assert_eq!(s.combinations(), vec![vec![0, 0], vec![1, 1]]);
-        assert_eq!(s.axes[0].target, Target::Plant(0, vec!["battery".into(), "capacity_ah".into()]));
-        assert_eq!(s.axes[1].target, Target::Study("criterion".into(), "c3_engine_switch".into()));
+        assert_eq!(
+            s.axes[0].target,
+            Target::Plant(0, vec!["battery".into(), "capacity_ah".into()])
+        );
+        assert_eq!(
+            s.axes[1].target,
+            Target::Study("criterion".into(), "c3_engine_switch".into())
+        );
         assert_eq!(SweepSpec::of(&study("")).unwrap(), None);
     }
 
     #[test]
     fn bad_keys_and_lists_are_named() {
         let e = error("[sweep]\n\"hybrid.battery.capacity_ah\" = [5.0]\n");
-        assert!(e.contains("sweep.\"hybrid.battery.capacity_ah\"") && e.contains("no plant \"hybrid\"") && e.contains("combined"), "{e}");
+        assert!(
+            e.contains("sweep.\"hybrid.battery.capacity_ah\"")
+                && e.contains("no plant \"hybrid\"")
+                && e.contains("combined"),
+            "{e}"
+        );
         let e = error("[sweep]\n\"combined.battery\" = [5.0]\n");
-        assert!(e.contains("sweep.\"combined.battery\"") && e.contains("unknown sweep key"), "{e}");
+        assert!(
+            e.contains("sweep.\"combined.battery\"") && e.contains("unknown sweep key"),
+            "{e}"
+        );
         let e = error("[sweep]\n\"combined.battery.capacity_ah\" = []\n");
-        assert!(e.contains("sweep.\"combined.battery.capacity_ah\"") && e.contains("non-empty"), "{e}");
+        assert!(
+            e.contains("sweep.\"combined.battery.capacity_ah\"") && e.contains("non-empty"),
+            "{e}"
+        );
         let e = error("[sweep]\n\"combined.battery.capacity_ah\" = 5.0\n");
         assert!(e.contains("a list of values"), "{e}");
-        let e = error("[sweep]\nmode = \"zip\"\n\"combined.battery.capacity_ah\" = [5.0, 6.0]\ncycle = [\"nedc\"]\n");
-        assert!(e.contains("sweep.\"cycle\"") && e.contains("1 values") && e.contains("as many values"), "{e}");
+        let e = error(
+            "[sweep]\nmode = \"zip\"\n\"combined.battery.capacity_ah\" = [5.0, 6.0]\ncycle = [\"nedc\"]\n",
+        );
+        assert!(
+            e.contains("sweep.\"cycle\"") && e.contains("1 values") && e.contains("as many values"),
+            "{e}"
+        );
         let e = error("[sweep]\nmode = \"all\"\ncycle = [\"nedc\"]\n");
         assert!(e.contains("sweep.mode") && e.contains("\"grid\""), "{e}");
         let e = error("[sweep]\nmode = \"grid\"\n");

@@ -44,16 +44,28 @@ const CASE_FIELDS: [(&str, &[&str], &str); 21] = [
     ("nox_g_per_km", &["metrics", "nox_g_per_km"], "g/km"),
     ("hc_g_per_km", &["metrics", "hc_g_per_km"], "g/km"),
     ("co_g_per_km", &["metrics", "co_g_per_km"], "g/km"),
-    ("battery_throughput_ah", &["metrics", "battery_throughput_ah"], "A*h"),
+    (
+        "battery_throughput_ah",
+        &["metrics", "battery_throughput_ah"],
+        "A*h",
+    ),
     ("electricity_kwh", &["metrics", "electricity_kwh"], "kW*h"),
     ("energy_cost", &["metrics", "energy_cost"], "money"),
     ("engine_starts", &["engine_starts"], "1"),
     ("gear_shifts", &["gear_shifts"], "1"),
     ("cost", &["cost"], "1"),
     ("replay_fuel_g", &["verify", "fuel_g"], "g"),
-    ("replay_discrepancy_pct", &["verify", "discrepancy_pct"], "%"),
+    (
+        "replay_discrepancy_pct",
+        &["verify", "discrepancy_pct"],
+        "%",
+    ),
     ("replay_soc_final", &["verify", "soc_final"], "1"),
-    ("replay_max_speed_error_kmh", &["verify", "max_speed_error_kmh"], "km/h"),
+    (
+        "replay_max_speed_error_kmh",
+        &["verify", "max_speed_error_kmh"],
+        "km/h",
+    ),
     ("dp_wall_s", &["dp_wall_s"], "s"),
     ("dp_evaluations_per_s", &["dp_evaluations_per_s"], "1/s"),
     ("t0_c", &["t0_c"], "degC"),
@@ -70,13 +82,27 @@ pub fn table(sweep: &Sweep, records: &[Value]) -> Vec<Column> {
             _ => rows.push((r, None)),
         }
     }
-    let text = |f: &dyn Fn(&Value, Option<&Value>) -> String| Values::Text(rows.iter().map(|(r, c)| f(r, *c)).collect());
+    let text = |f: &dyn Fn(&Value, Option<&Value>) -> String| {
+        Values::Text(rows.iter().map(|(r, c)| f(r, *c)).collect())
+    };
     let number = |f: &dyn Fn(&Value, Option<&Value>) -> Option<f64>| {
-        Values::Number(rows.iter().map(|(r, c)| f(r, *c).unwrap_or(f64::NAN)).collect())
+        Values::Number(
+            rows.iter()
+                .map(|(r, c)| f(r, *c).unwrap_or(f64::NAN))
+                .collect(),
+        )
     };
     let mut cols = vec![
-        Column { name: "variant".into(), unit: "", values: text(&|r, _| r["id"].as_str().unwrap_or_default().into()) },
-        Column { name: "index".into(), unit: "1", values: number(&|r, _| r["index"].as_f64()) },
+        Column {
+            name: "variant".into(),
+            unit: "",
+            values: text(&|r, _| r["id"].as_str().unwrap_or_default().into()),
+        },
+        Column {
+            name: "index".into(),
+            unit: "1",
+            values: number(&|r, _| r["index"].as_f64()),
+        },
     ];
     for a in &sweep.spec.axes {
         let key = a.key.as_str();
@@ -88,11 +114,27 @@ pub fn table(sweep: &Sweep, records: &[Value]) -> Vec<Column> {
                 other => other.to_string(),
             })
         };
-        cols.push(Column { name: a.key.clone(), unit: if matches!(values, Values::Number(_)) { "as in the plant or study file" } else { "" }, values });
+        cols.push(Column {
+            name: a.key.clone(),
+            unit: if matches!(values, Values::Number(_)) {
+                "as in the plant or study file"
+            } else {
+                ""
+            },
+            values,
+        });
     }
-    cols.push(Column { name: "added_mass_kg".into(), unit: "kg", values: number(&|r, _| r["added_mass_kg"].as_f64()) });
+    cols.push(Column {
+        name: "added_mass_kg".into(),
+        unit: "kg",
+        values: number(&|r, _| r["added_mass_kg"].as_f64()),
+    });
     for (name, field) in [("plant", "plant"), ("case", "case")] {
-        cols.push(Column { name: name.into(), unit: "", values: text(&|_, c| c.and_then(|c| c[field].as_str()).unwrap_or_default().into()) });
+        cols.push(Column {
+            name: name.into(),
+            unit: "",
+            values: text(&|_, c| c.and_then(|c| c[field].as_str()).unwrap_or_default().into()),
+        });
     }
     for (name, path, unit) in CASE_FIELDS {
         let get = move |_: &Value, c: Option<&Value>| {
@@ -102,9 +144,17 @@ pub fn table(sweep: &Sweep, records: &[Value]) -> Vec<Column> {
             }
             v.as_f64()
         };
-        cols.push(Column { name: name.into(), unit, values: number(&get) });
+        cols.push(Column {
+            name: name.into(),
+            unit,
+            values: number(&get),
+        });
     }
-    cols.push(Column { name: "error".into(), unit: "", values: text(&|r, _| r["error"].as_str().unwrap_or_default().into()) });
+    cols.push(Column {
+        name: "error".into(),
+        unit: "",
+        values: text(&|r, _| r["error"].as_str().unwrap_or_default().into()),
+    });
     cols
 }
 
@@ -126,7 +176,11 @@ pub fn csv(cols: &[Column]) -> String {
             s.to_string()
         }
     };
-    let mut out = cols.iter().map(|c| quote(&c.name)).collect::<Vec<_>>().join(",");
+    let mut out = cols
+        .iter()
+        .map(|c| quote(&c.name))
+        .collect::<Vec<_>>()
+        .join(",");
     out.push('\n');
     for i in 0..rows(cols) {
         let cells: Vec<String> = cols
@@ -169,7 +223,10 @@ fn write_h5(path: &Path, sweep: &Sweep, cols: &[Column], records: &[Value]) -> h
             Values::Text(v) => {
                 let v: Vec<hdf5::types::VarLenUnicode> = v
                     .iter()
-                    .map(|s| s.parse::<hdf5::types::VarLenUnicode>().map_err(|e| hdf5::Error::from(e.to_string())))
+                    .map(|s| {
+                        s.parse::<hdf5::types::VarLenUnicode>()
+                            .map_err(|e| hdf5::Error::from(e.to_string()))
+                    })
                     .collect::<hdf5::Result<_>>()?;
                 h5::write_series(&table, &c.name, "", &v)?;
             }
@@ -194,8 +251,16 @@ mod tests {
     #[test]
     fn csv_quotes_text_where_needed_and_writes_numbers_in_full() {
         let cols = vec![
-            Column { name: "variant".into(), unit: "", values: Values::Text(vec!["a".into(), "b".into()]) },
-            Column { name: "fuel_g".into(), unit: "g", values: Values::Number(vec![0.1 + 0.2, f64::NAN]) },
+            Column {
+                name: "variant".into(),
+                unit: "",
+                values: Values::Text(vec!["a".into(), "b".into()]),
+            },
+            Column {
+                name: "fuel_g".into(),
+                unit: "g",
+                values: Values::Number(vec![0.1 + 0.2, f64::NAN]),
+            },
             Column {
                 name: "error".into(),
                 unit: "",
@@ -204,6 +269,9 @@ mod tests {
         ];
         assert_eq!(rows(&cols), 2);
         let text = csv(&cols);
-        assert_eq!(text, "variant,fuel_g,error\na,0.30000000000000004,\nb,,\"plant \"\"x\"\", case y:\nbad\"\n");
+        assert_eq!(
+            text,
+            "variant,fuel_g,error\na,0.30000000000000004,\nb,,\"plant \"\"x\"\", case y:\nbad\"\n"
+        );
     }
 }

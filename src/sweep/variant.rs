@@ -48,12 +48,15 @@ impl Variant {
     /// them: the folder alone can then be run ([`super::run_variant`]).
     pub fn write(&self, dir: &Path, cache_dir: &Path) -> Result<Study, Error> {
         let plants = dir.join("plants");
-        std::fs::create_dir_all(&plants).map_err(|e| Error::output(&plants, format!("cannot create the folder: {e}")))?;
+        std::fs::create_dir_all(&plants)
+            .map_err(|e| Error::output(&plants, format!("cannot create the folder: {e}")))?;
         for (name, text) in &self.plant_files {
             write_text(&plants.join(format!("{name}.toml")), text)?;
         }
         let path = Self::study_path(dir);
-        let text = self.study_text.replace(PLANTS_DIR, &plants.display().to_string());
+        let text = self
+            .study_text
+            .replace(PLANTS_DIR, &plants.display().to_string());
         write_text(&path, &text)?;
         let meta = serde_json::json!({
             "id": self.id,
@@ -119,7 +122,8 @@ pub fn variants(study: &Study, spec: &SweepSpec, out_dir: &Path) -> Result<Vec<V
 
 impl Base {
     fn read(study: &Study) -> Result<Base, Error> {
-        let bad = |e: toml::de::Error| StudyError::key(&study.path, "sweep", e.message().to_string());
+        let bad =
+            |e: toml::de::Error| StudyError::key(&study.path, "sweep", e.message().to_string());
         let mut table: Table = study.text.parse().map_err(bad)?;
         table.remove("sweep");
         let plants = study
@@ -131,13 +135,23 @@ impl Base {
                     return Ok(None);
                 };
                 let text = std::fs::read_to_string(&path).map_err(|e| {
-                    StudyError::new(&path, crate::error::FileProblem::Unreadable { cause: e.to_string() })
+                    StudyError::new(
+                        &path,
+                        crate::error::FileProblem::Unreadable {
+                            cause: e.to_string(),
+                        },
+                    )
                 })?;
-                let t: Table = text.parse().map_err(|e: toml::de::Error| StudyError::key(&path, "plant file", e.message().to_string()))?;
+                let t: Table = text.parse().map_err(|e: toml::de::Error| {
+                    StudyError::key(&path, "plant file", e.message().to_string())
+                })?;
                 Ok(Some(t))
             })
             .collect::<Result<_, Error>>()?;
-        Ok(Base { study: table, plants })
+        Ok(Base {
+            study: table,
+            plants,
+        })
     }
 }
 
@@ -168,24 +182,43 @@ fn build(
         match &axis.target {
             Target::Cycle => {
                 let Some(name) = value.as_str() else {
-                    return Err(StudyError::invalid(&study.path, sweep_key(key), value, "a cycle name or CSV path (a string)").into());
+                    return Err(StudyError::invalid(
+                        &study.path,
+                        sweep_key(key),
+                        value,
+                        "a cycle name or CSV path (a string)",
+                    )
+                    .into());
                 };
                 table.insert("cycle".into(), Value::String(resolve_cycle(study, name)));
             }
             Target::Study(section, k) => {
-                let t = table.entry(section.clone()).or_insert_with(|| Value::Table(Table::new()));
+                let t = table
+                    .entry(section.clone())
+                    .or_insert_with(|| Value::Table(Table::new()));
                 if let Some(t) = t.as_table_mut() {
                     t.insert(k.clone(), value.clone());
                 }
             }
             Target::Plant(p, path) => {
                 let Some(original) = &base.plants[*p] else {
-                    return Err(StudyError::key(&study.path, sweep_key(key), "the plant has no file (a Python plant object cannot be swept)").into());
+                    return Err(StudyError::key(
+                        &study.path,
+                        sweep_key(key),
+                        "the plant has no file (a Python plant object cannot be swept)",
+                    )
+                    .into());
                 };
                 let plant = plants[*p].get_or_insert_with(|| original.clone());
                 if path.len() == 2 && SCALINGS.contains(&(path[0].as_str(), path[1].as_str())) {
                     let Some(s) = scale::as_f64(value) else {
-                        return Err(StudyError::invalid(&study.path, sweep_key(key), value, "a scale factor, a number > 0").into());
+                        return Err(StudyError::invalid(
+                            &study.path,
+                            sweep_key(key),
+                            value,
+                            "a scale factor, a number > 0",
+                        )
+                        .into());
                     };
                     scalings[*p].push((key.clone(), path[0].clone(), s));
                 } else {
@@ -200,24 +233,31 @@ fn build(
         let Some(plant) = plant else { continue };
         let original = base.plants[p].as_ref().expect("a changed plant has a file");
         let mut kg = 0.0;
-        if let (Some(before), Some(_)) = (scale::battery_size(original), scale::battery_size(plant)) {
-            kg += scale::follow_battery(plant, before).map_err(|e| scale_error(study, &study.file.plants[p].name, e))?;
+        if let (Some(before), Some(_)) = (scale::battery_size(original), scale::battery_size(plant))
+        {
+            kg += scale::follow_battery(plant, before)
+                .map_err(|e| scale_error(study, &study.file.plants[p].name, e))?;
         }
         for (key, section, s) in &scalings[p] {
             kg += scale::apply(plant, section, *s).map_err(|e| scale_error(study, key, e))?;
         }
         if kg != 0.0 {
-            scale::add_mass(plant, kg).map_err(|e| scale_error(study, &study.file.plants[p].name, e))?;
+            scale::add_mass(plant, kg)
+                .map_err(|e| scale_error(study, &study.file.plants[p].name, e))?;
         }
         added_mass_kg += kg;
         let entry = &study.file.plants[p];
         let original_path = study.plant_path(entry).expect("a changed plant has a file");
         absolute_fmu(plant, &original_path);
-        let text = toml::to_string(plant).map_err(|e| Error::Internal { message: format!("plant {}: {e}", entry.name) })?;
+        let text = toml::to_string(plant).map_err(|e| Error::Internal {
+            message: format!("plant {}: {e}", entry.name),
+        })?;
         plant_files.push((entry.name.clone(), text));
     }
     set_plant_paths(study, &mut table, &plant_files);
-    let study_text = toml::to_string(&table).map_err(|e| Error::Internal { message: e.to_string() })?;
+    let study_text = toml::to_string(&table).map_err(|e| Error::Internal {
+        message: e.to_string(),
+    })?;
     let mut parts: Vec<&str> = vec![env!("CARGO_PKG_VERSION"), &study_text];
     for (name, text) in &plant_files {
         parts.push(name);
@@ -225,22 +265,38 @@ fn build(
     }
     // Unchanged plants are named by path in the study text; their content
     // counts too (an edited plant file is another variant).
-    let unchanged: Vec<String> = base.plants.iter().zip(&plants).filter(|(_, changed)| changed.is_none()).filter_map(|(b, _)| b.as_ref().map(|t| t.to_string())).collect();
+    let unchanged: Vec<String> = base
+        .plants
+        .iter()
+        .zip(&plants)
+        .filter(|(_, changed)| changed.is_none())
+        .filter_map(|(b, _)| b.as_ref().map(|t| t.to_string()))
+        .collect();
     parts.extend(unchanged.iter().map(String::as_str));
     let id = format!("{:016x}", fnv1a(&parts));
-    let variant = Variant { index, id, parameters, added_mass_kg, study_text, plant_files };
+    let variant = Variant {
+        index,
+        id,
+        parameters,
+        added_mass_kg,
+        study_text,
+        plant_files,
+    };
     // The plant files' and the study's own rules on the variant's values.
     let dir = variant_dir(out_dir, &variant.id);
     let fresh = !dir.exists();
-    let checked = variant.write(&dir, &study.base_dir().join(".capsimo-cache")).and_then(|_| {
-        for (p, entry) in study.file.plants.iter().enumerate() {
-            if variant.plant_files.iter().any(|(n, _)| n == &entry.name) {
-                let path = dir.join("plants").join(format!("{}.toml", entry.name));
-                crate::plants::plant_factory(&path).map_err(|e| plant_refused(study, &variant.parameters, p, e))?;
+    let checked = variant
+        .write(&dir, &study.base_dir().join(".capsimo-cache"))
+        .and_then(|_| {
+            for (p, entry) in study.file.plants.iter().enumerate() {
+                if variant.plant_files.iter().any(|(n, _)| n == &entry.name) {
+                    let path = dir.join("plants").join(format!("{}.toml", entry.name));
+                    crate::plants::plant_factory(&path)
+                        .map_err(|e| plant_refused(study, &variant.parameters, p, e))?;
+                }
             }
-        }
-        Ok(())
-    });
+            Ok(())
+        });
     if let Err(e) = checked {
         // Nothing of a refused variant stays.
         if fresh {
@@ -249,7 +305,12 @@ fn build(
         return Err(match (e, variant.parameters.as_slice()) {
             (e @ Error::SweepValue { .. }, _) => e,
             (e, [(k, v)]) => refused(study, k, v, e),
-            (e, _) => refused(study, &variant_keys(&variant), &Value::String(variant_values(&variant)), e),
+            (e, _) => refused(
+                study,
+                &variant_keys(&variant),
+                &Value::String(variant_values(&variant)),
+                e,
+            ),
         });
     }
     Ok((variant, fresh))
@@ -257,12 +318,20 @@ fn build(
 
 /// All keys of a variant, for messages.
 fn variant_keys(v: &Variant) -> String {
-    v.parameters.iter().map(|(k, _)| k.as_str()).collect::<Vec<_>>().join(", ")
+    v.parameters
+        .iter()
+        .map(|(k, _)| k.as_str())
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// All values of a variant, for messages.
 fn variant_values(v: &Variant) -> String {
-    v.parameters.iter().map(|(_, x)| x.to_string()).collect::<Vec<_>>().join(", ")
+    v.parameters
+        .iter()
+        .map(|(_, x)| x.to_string())
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// A scaling's problem as an error naming `key`.
@@ -281,7 +350,13 @@ fn resolve_cycle(study: &Study, name: &str) -> String {
 
 /// Sets `path` of `plant` to `value`: the key must exist, and the value be
 /// of its kind (a number for a number, a list for a list, …).
-fn set_plant_key(study: &Study, key: &str, plant: &mut Table, path: &[String], value: &Value) -> Result<(), Error> {
+fn set_plant_key(
+    study: &Study,
+    key: &str,
+    plant: &mut Table,
+    path: &[String],
+    value: &Value,
+) -> Result<(), Error> {
     let file = &study.path;
     let mut t = plant;
     for (depth, section) in path[..path.len() - 1].iter().enumerate() {
@@ -290,21 +365,51 @@ fn set_plant_key(study: &Study, key: &str, plant: &mut Table, path: &[String], v
             Some(next) => next,
             None => {
                 let what = path[..=depth].join(".");
-                return Err(StudyError::key(file, sweep_key(key), format!("the plant file has no section [{what}]; it has {known}")).into());
+                return Err(StudyError::key(
+                    file,
+                    sweep_key(key),
+                    format!("the plant file has no section [{what}]; it has {known}"),
+                )
+                .into());
             }
         };
     }
     let last = &path[path.len() - 1];
     let known = keys_of(t);
     let Some(old) = t.get(last) else {
-        let scalings = if path.len() == 2 { format!(" (or a scaling: {})", SCALINGS.iter().map(|(s, k)| format!("{s}.{k}")).collect::<Vec<_>>().join(", ")) } else { String::new() };
-        return Err(StudyError::key(file, sweep_key(key), format!("the plant file's [{}] has no key {last}; it has {known}{scalings}", path[..path.len() - 1].join("."))).into());
+        let scalings = if path.len() == 2 {
+            format!(
+                " (or a scaling: {})",
+                SCALINGS
+                    .iter()
+                    .map(|(s, k)| format!("{s}.{k}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )
+        } else {
+            String::new()
+        };
+        return Err(StudyError::key(
+            file,
+            sweep_key(key),
+            format!(
+                "the plant file's [{}] has no key {last}; it has {known}{scalings}",
+                path[..path.len() - 1].join(".")
+            ),
+        )
+        .into());
     };
     let new = match (old, value) {
         (Value::Float(_), Value::Integer(i)) => Value::Float(*i as f64),
         (a, b) if std::mem::discriminant(a) == std::mem::discriminant(b) => b.clone(),
         (a, b) => {
-            return Err(StudyError::invalid(file, sweep_key(key), b, format!("a value of the kind the plant file has there ({a})")).into());
+            return Err(StudyError::invalid(
+                file,
+                sweep_key(key),
+                b,
+                format!("a value of the kind the plant file has there ({a})"),
+            )
+            .into());
         }
     };
     t.insert(last.clone(), new);
@@ -332,21 +437,36 @@ fn absolute_fmu(plant: &mut Table, original: &Path) {
 /// that plant.
 fn plant_refused(study: &Study, parameters: &[(String, Value)], p: usize, e: Error) -> Error {
     let name = &study.file.plants[p].name;
-    let mine: Vec<&(String, Value)> = parameters.iter().filter(|(k, _)| k.split('.').next() == Some(name)).collect();
+    let mine: Vec<&(String, Value)> = parameters
+        .iter()
+        .filter(|(k, _)| k.split('.').next() == Some(name))
+        .collect();
     if let [(k, v)] = mine.as_slice() {
         return refused(study, k, v, e);
     }
-    let key = mine.iter().map(|(k, _)| k.as_str()).collect::<Vec<_>>().join(", ");
-    let value = mine.iter().map(|(_, v)| v.to_string()).collect::<Vec<_>>().join(", ");
+    let key = mine
+        .iter()
+        .map(|(k, _)| k.as_str())
+        .collect::<Vec<_>>()
+        .join(", ");
+    let value = mine
+        .iter()
+        .map(|(_, v)| v.to_string())
+        .collect::<Vec<_>>()
+        .join(", ");
     refused(study, &key, &Value::String(value), e)
 }
 
 /// The study table's plant files: a changed plant's in the variant's own
 /// folder, the others absolute.
 fn set_plant_paths(study: &Study, table: &mut Table, changed: &[(String, String)]) {
-    let Some(Value::Array(list)) = table.get_mut("plant") else { return };
+    let Some(Value::Array(list)) = table.get_mut("plant") else {
+        return;
+    };
     for (entry, plant) in list.iter_mut().zip(&study.file.plants) {
-        let Some(t) = entry.as_table_mut() else { continue };
+        let Some(t) = entry.as_table_mut() else {
+            continue;
+        };
         let path = if changed.iter().any(|(n, _)| n == &plant.name) {
             format!("{PLANTS_DIR}/{}.toml", plant.name)
         } else if let Some(p) = study.plant_path(plant) {

@@ -34,7 +34,12 @@ pub struct Args {
     /// Largest speed error |v − v_dem| accepted, km/h: a plant that cannot
     /// follow the cycle closer is reported and the exit code is non-zero
     /// (the default is a study's `max_speed_error_kmh`).
-    #[arg(long, value_name = "KMH", default_value_t = 3.0, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "KMH",
+        default_value_t = 3.0,
+        allow_negative_numbers = true
+    )]
     allow_speed_error: f64,
 }
 
@@ -112,7 +117,10 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             summary.max_speed_error_kmh,
             summary.max_speed_error_t_s,
             args.allow_speed_error,
-            args.out.as_ref().map(|o| format!("; the trajectory is in {}", o.display())).unwrap_or_default()
+            args.out
+                .as_ref()
+                .map(|o| format!("; the trajectory is in {}", o.display()))
+                .unwrap_or_default()
         );
     }
     Ok(())

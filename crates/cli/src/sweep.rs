@@ -48,10 +48,22 @@ impl SweepObserver for Progress {
         if self.quiet {
             return;
         }
-        let values: Vec<String> = v.parameters.iter().map(|(k, x)| format!("{k} = {x}")).collect();
+        let values: Vec<String> = v
+            .parameters
+            .iter()
+            .map(|(k, x)| format!("{k} = {x}"))
+            .collect();
         match error {
-            None => eprintln!("[{done}/{total}] variant {} done: {}", v.id, values.join(", ")),
-            Some(e) => eprintln!("[{done}/{total}] variant {} FAILED ({}): {e}", v.id, values.join(", ")),
+            None => eprintln!(
+                "[{done}/{total}] variant {} done: {}",
+                v.id,
+                values.join(", ")
+            ),
+            Some(e) => eprintln!(
+                "[{done}/{total}] variant {} FAILED ({}): {e}",
+                v.id,
+                values.join(", ")
+            ),
         }
     }
 }
@@ -60,12 +72,23 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     if let Some(dir) = &args.emit {
         let sweep = Sweep::load(&args.study, dir)?;
         for v in &sweep.variants {
-            let values: Vec<String> = v.parameters.iter().map(|(k, x)| format!("{k} = {x}")).collect();
-            println!("{}\t{}", capsimo::sweep::variant_dir(&sweep.out_dir, &v.id).display(), values.join(", "));
+            let values: Vec<String> = v
+                .parameters
+                .iter()
+                .map(|(k, x)| format!("{k} = {x}"))
+                .collect();
+            println!(
+                "{}\t{}",
+                capsimo::sweep::variant_dir(&sweep.out_dir, &v.id).display(),
+                values.join(", ")
+            );
         }
         return Ok(ExitCode::SUCCESS);
     }
-    let out = args.output.as_ref().expect("clap requires --output without --emit");
+    let out = args
+        .output
+        .as_ref()
+        .expect("clap requires --output without --emit");
     let sweep = Sweep::load(&args.study, out)?;
     let options = SweepOptions {
         jobs: args.jobs,

@@ -145,7 +145,9 @@ fn a_cycle_the_plant_cannot_follow_is_an_error_unless_allowed() {
     let out = simulate("mild", cycle, &["--json"]);
     let err = failed(&out);
     assert!(
-        err.contains("cannot follow") && err.contains("km/h") && err.contains("--allow-speed-error"),
+        err.contains("cannot follow")
+            && err.contains("km/h")
+            && err.contains("--allow-speed-error"),
         "{err}"
     );
     // The summary is still printed (it shows how far off the plant is).
@@ -154,7 +156,11 @@ fn a_cycle_the_plant_cannot_follow_is_an_error_unless_allowed() {
     assert!(worst > 100.0, "{worst}");
     // Allowed, it is a plain run.
     let allowed = format!("{}", worst.ceil() + 1.0);
-    ok(&simulate("mild", cycle, &["--json", "--allow-speed-error", &allowed]));
+    ok(&simulate(
+        "mild",
+        cycle,
+        &["--json", "--allow-speed-error", &allowed],
+    ));
     let err = failed(&simulate("mild", "nedc", &["--allow-speed-error", "-1"]));
     assert!(err.contains("--allow-speed-error"), "{err}");
 }

@@ -566,7 +566,12 @@ impl<M: PowertrainMaps> HevProblem<'_, M> {
                 em1,
                 em2,
             };
-            next_socs_and_costs(&from, (r.aux_soc_rate, r.fuel_cost, h), self.hard_soc, (&mut next, &mut cost));
+            next_socs_and_costs(
+                &from,
+                (r.aux_soc_rate, r.fuel_cost, h),
+                self.hard_soc,
+                (&mut next, &mut cost),
+            );
             if self.soc_terms {
                 for j in 0..n {
                     let soc_rate = r.aux_soc_rate + em1[j] + em2[j];

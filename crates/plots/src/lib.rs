@@ -59,8 +59,8 @@ mod heatmaps;
 mod operating_points;
 mod panels;
 mod study;
-mod sweep;
 mod style;
+mod sweep;
 #[cfg(test)]
 mod testdata;
 mod tradeoff;

@@ -23,7 +23,11 @@ const METRICS: [(&str, &str); 5] = [
 /// `fuel_vs_added_mass` (fuel \[L/100 km\] against the mass the scalings and
 /// battery size add \[kg\], one curve per plant and case, points by mass).
 /// Failed variants (no cases) are left out.
-pub fn write_sweep_plots(sweep: &Sweep, records: &[serde_json::Value], dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
+pub fn write_sweep_plots(
+    sweep: &Sweep,
+    records: &[serde_json::Value],
+    dir: &Path,
+) -> Result<Vec<PathBuf>, PlotError> {
     let cols = table(sweep, records);
     let col = |name: &str| cols.iter().find(|c| c.name == name);
     let numbers = |name: &str| match col(name).map(|c| &c.values) {
@@ -48,8 +52,18 @@ pub fn write_sweep_plots(sweep: &Sweep, records: &[serde_json::Value], dir: &Pat
             // A curve per plant, case and values of the other keys.
             let others: Vec<String> = (0..y.len())
                 .map(|i| {
-                    let rest: Vec<String> = keys.iter().filter(|k| *k != key).map(|k| format!("{} {}", short(k), texts(k)[i])).collect();
-                    format!("{}/{}{}{}", plants[i], cases[i], if rest.is_empty() { "" } else { ", " }, rest.join(", "))
+                    let rest: Vec<String> = keys
+                        .iter()
+                        .filter(|k| *k != key)
+                        .map(|k| format!("{} {}", short(k), texts(k)[i]))
+                        .collect();
+                    format!(
+                        "{}/{}{}{}",
+                        plants[i],
+                        cases[i],
+                        if rest.is_empty() { "" } else { ", " },
+                        rest.join(", ")
+                    )
                 })
                 .collect();
             let curves = curves(&others, &x, &y, |i| format!("{}", x[i]));
@@ -57,22 +71,47 @@ pub fn write_sweep_plots(sweep: &Sweep, records: &[serde_json::Value], dir: &Pat
                 continue;
             }
             let title = format!("{}: {label} against {key}", sweep.study.file.name);
-            let t = Tradeoff { title: &title, x_label: key, y_label: label, curves: borrow(&curves) };
-            files.extend(plot_tradeoff(dir, &format!("{metric}_vs_{}", file_part(key)), &t)?);
+            let x_label = key_label(key);
+            let t = Tradeoff {
+                title: &title,
+                x_label: &x_label,
+                y_label: label,
+                curves: borrow(&curves),
+            };
+            files.extend(plot_tradeoff(
+                dir,
+                &format!("{metric}_vs_{}", file_part(key)),
+                &t,
+            )?);
         }
     }
     if let (Some(mass), Some(fuel)) = (numbers("added_mass_kg"), numbers("fuel_l_per_100km")) {
-        let names: Vec<String> = (0..fuel.len()).map(|i| format!("{}/{}", plants[i], cases[i])).collect();
+        let names: Vec<String> = (0..fuel.len())
+            .map(|i| format!("{}/{}", plants[i], cases[i]))
+            .collect();
         let labels: Vec<String> = (0..fuel.len())
-            .map(|i| keys.iter().map(|k| format!("{} {}", short(k), texts(k)[i])).collect::<Vec<_>>().join(", "))
+            .map(|i| {
+                keys.iter()
+                    .map(|k| format!("{} {}", short(k), texts(k)[i]))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            })
             .collect();
         let mut curves = curves(&names, &mass, &fuel, |i| labels[i].clone());
         for c in &mut curves {
             c.1.sort_by(|a, b| a.1.total_cmp(&b.1));
         }
         if !curves.is_empty() {
-            let title = format!("{}: fuel against added component mass", sweep.study.file.name);
-            let t = Tradeoff { title: &title, x_label: "added component mass [kg]", y_label: "fuel [L/100 km]", curves: borrow(&curves) };
+            let title = format!(
+                "{}: fuel against added component mass",
+                sweep.study.file.name
+            );
+            let t = Tradeoff {
+                title: &title,
+                x_label: "added component mass [kg]",
+                y_label: "fuel [L/100 km]",
+                curves: borrow(&curves),
+            };
             files.extend(plot_tradeoff(dir, "fuel_vs_added_mass", &t)?);
         }
     }
@@ -84,7 +123,12 @@ type OwnedCurve = (String, Vec<(String, f64, f64)>);
 
 /// Rows grouped into curves by `name[i]`, in first-seen order; rows whose x
 /// or y is not finite are left out.
-fn curves(name: &[String], x: &[f64], y: &[f64], label: impl Fn(usize) -> String) -> Vec<OwnedCurve> {
+fn curves(
+    name: &[String],
+    x: &[f64],
+    y: &[f64],
+    label: impl Fn(usize) -> String,
+) -> Vec<OwnedCurve> {
     let mut out: Vec<OwnedCurve> = Vec::new();
     for i in 0..y.len() {
         if !(x[i].is_finite() && y[i].is_finite()) {
@@ -105,9 +149,56 @@ fn borrow(curves: &[OwnedCurve]) -> Vec<TradeoffCurve<'_>> {
         .iter()
         .map(|(name, pts)| TradeoffCurve {
             name,
-            points: pts.iter().map(|(label, x, y)| TradeoffPoint { label, x: *x, y: *y }).collect(),
+            points: pts
+                .iter()
+                .map(|(label, x, y)| TradeoffPoint {
+                    label,
+                    x: *x,
+                    y: *y,
+                })
+                .collect(),
         })
         .collect()
+}
+
+/// An axis label for a varied key: the key and its unit, read from the
+/// key's name as the plant and study files name them (`capacity_ah`,
+/// `power_scale`, `c1_fuel_per_kg`, …).
+fn key_label(key: &str) -> String {
+    const UNITS: [(&str, &str); 14] = [
+        ("_scale", "1"),
+        ("_per_kg", "1/kg"),
+        ("_per_g", "1/g"),
+        ("_ah", "A h"),
+        ("_kg", "kg"),
+        ("_nm", "N m"),
+        ("_w", "W"),
+        ("_v", "V"),
+        ("_a", "A"),
+        ("_c", "degC"),
+        ("_rad_s", "rad/s"),
+        ("_s", "s"),
+        ("_m", "m"),
+        ("_l", "L"),
+    ];
+    let weight = key
+        .rsplit('.')
+        .next()
+        .is_some_and(|k| k.starts_with('c') && k[1..].starts_with(|c: char| c.is_ascii_digit()));
+    let unit = if key == "cycle" {
+        None
+    } else {
+        UNITS
+            .iter()
+            .find(|(suffix, _)| key.ends_with(suffix))
+            .map(|(_, u)| *u)
+            .or(weight.then_some("criterion weight"))
+    };
+    match unit {
+        Some(u) => format!("{key} [{u}]"),
+        None if key == "cycle" => key.to_string(),
+        None => format!("{key} [unit of the file's key]"),
+    }
 }
 
 /// The last part of a dotted key (for labels).
@@ -117,6 +208,46 @@ fn short(key: &str) -> &str {
 
 /// A key as part of a file name.
 fn file_part(key: &str) -> String {
-    key.chars().map(|c| if c.is_ascii_alphanumeric() || c == '_' { c } else { '-' }).collect()
+    key.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '_' {
+                c
+            } else {
+                '-'
+            }
+        })
+        .collect()
 }
 
+#[cfg(test)]
+mod tests {
+    use super::key_label;
+
+    #[test]
+    fn varied_keys_are_labelled_with_their_units() {
+        assert_eq!(
+            key_label("combined.em2.power_scale"),
+            "combined.em2.power_scale [1]"
+        );
+        assert_eq!(
+            key_label("combined.battery.capacity_ah"),
+            "combined.battery.capacity_ah [A h]"
+        );
+        assert_eq!(
+            key_label("combined.engine.idle_speed_rad_s"),
+            "combined.engine.idle_speed_rad_s [rad/s]"
+        );
+        assert_eq!(
+            key_label("criterion.c1_fuel_per_kg"),
+            "criterion.c1_fuel_per_kg [1/kg]"
+        );
+        assert_eq!(
+            key_label("criterion.c3_engine_switch"),
+            "criterion.c3_engine_switch [criterion weight]"
+        );
+        assert_eq!(
+            key_label("combined.battery.cells_in_series"),
+            "combined.battery.cells_in_series [unit of the file's key]"
+        );
+    }
+}

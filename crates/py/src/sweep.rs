@@ -2,21 +2,25 @@
 //! finished), one variant's run (what an executor's task calls), a local run
 //! of all, and the table. `capsimo.sweep` (Python) puts them together.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use capsimo::sweep::{QuietSweep, Sweep, SweepOptions, Values, read_record, run_sweep, run_variant, table, variant_dir};
+use capsimo::sweep::{
+    QuietSweep, Sweep, SweepOptions, Values, read_record, run_sweep, run_variant, table,
+    variant_dir,
+};
 
 use crate::convert::{json_to_py, path_arg, require_file};
 use crate::errors;
 
 /// The sweep of study file `study` with output folder `out`.
-fn load(py: Python<'_>, study: &Bound<'_, PyAny>, out: &PathBuf) -> PyResult<Sweep> {
+fn load(py: Python<'_>, study: &Bound<'_, PyAny>, out: &Path) -> PyResult<Sweep> {
     let path = path_arg(study)?;
     require_file(&path)?;
-    py.detach(|| Sweep::load(&path, out)).map_err(|e| errors::to_py(&e))
+    py.detach(|| Sweep::load(&path, out))
+        .map_err(|e| errors::to_py(&e))
 }
 
 /// The sweep's variants, each folder written: a list of dicts `id`,
@@ -24,14 +28,22 @@ fn load(py: Python<'_>, study: &Bound<'_, PyAny>, out: &PathBuf) -> PyResult<Swe
 /// `folder` and `done` (a previous run finished it; never with `fresh`).
 #[pyfunction]
 #[pyo3(signature = (study, out, *, fresh=false))]
-pub fn sweep_plan<'py>(py: Python<'py>, study: &Bound<'py, PyAny>, out: PathBuf, fresh: bool) -> PyResult<Vec<Bound<'py, PyDict>>> {
+pub fn sweep_plan<'py>(
+    py: Python<'py>,
+    study: &Bound<'py, PyAny>,
+    out: PathBuf,
+    fresh: bool,
+) -> PyResult<Vec<Bound<'py, PyDict>>> {
     let sweep = load(py, study, &out)?;
     let mut rows = Vec::new();
     for v in &sweep.variants {
         let d = PyDict::new(py);
         d.set_item("id", &v.id)?;
         d.set_item("index", v.index)?;
-        d.set_item("parameters", json_to_py(py, &capsimo::sweep::parameters_json(v))?)?;
+        d.set_item(
+            "parameters",
+            json_to_py(py, &capsimo::sweep::parameters_json(v))?,
+        )?;
         d.set_item("added_mass_kg", v.added_mass_kg)?;
         d.set_item("folder", variant_dir(&out, &v.id))?;
         d.set_item("done", !fresh && read_record(&out, &v.id).is_some())?;
@@ -45,8 +57,17 @@ pub fn sweep_plan<'py>(py: Python<'py>, study: &Bound<'py, PyAny>, out: PathBuf,
 /// message in `error`). The GIL is released meanwhile.
 #[pyfunction]
 #[pyo3(signature = (folder, *, cache_dir=None))]
-pub fn sweep_variant<'py>(py: Python<'py>, folder: PathBuf, cache_dir: Option<PathBuf>) -> PyResult<Bound<'py, PyAny>> {
-    let options = SweepOptions { jobs: 1, fresh: true, cache_dir, write_h5: true };
+pub fn sweep_variant<'py>(
+    py: Python<'py>,
+    folder: PathBuf,
+    cache_dir: Option<PathBuf>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let options = SweepOptions {
+        jobs: 1,
+        fresh: true,
+        cache_dir,
+        write_h5: true,
+    };
     let record = py
         .detach(|| run_variant(&folder, &options, &capsimo::QuietRun))
         .map_err(|e| errors::to_py(&e))?;
@@ -57,9 +78,21 @@ pub fn sweep_variant<'py>(py: Python<'py>, folder: PathBuf, cache_dir: Option<Pa
 /// sweep` does), and writes the tables; returns `(skipped, failed, wall_s)`.
 #[pyfunction]
 #[pyo3(signature = (study, out, *, jobs=1, fresh=false, cache_dir=None))]
-pub fn sweep_run(py: Python<'_>, study: &Bound<'_, PyAny>, out: PathBuf, jobs: usize, fresh: bool, cache_dir: Option<PathBuf>) -> PyResult<(usize, usize, f64)> {
+pub fn sweep_run(
+    py: Python<'_>,
+    study: &Bound<'_, PyAny>,
+    out: PathBuf,
+    jobs: usize,
+    fresh: bool,
+    cache_dir: Option<PathBuf>,
+) -> PyResult<(usize, usize, f64)> {
     let sweep = load(py, study, &out)?;
-    let options = SweepOptions { jobs, fresh, cache_dir, write_h5: true };
+    let options = SweepOptions {
+        jobs,
+        fresh,
+        cache_dir,
+        write_h5: true,
+    };
     let outcome = py
         .detach(|| run_sweep(&sweep, &options, &QuietSweep))
         .map_err(|e| errors::to_py(&e))?;
@@ -69,9 +102,15 @@ pub fn sweep_run(py: Python<'_>, study: &Bound<'_, PyAny>, out: PathBuf, jobs: u
 /// Writes `sweep.csv` and `sweep.h5` from the finished variants and returns
 /// the table as a dict of columns (lists; the columns of `sweep.csv`).
 #[pyfunction]
-pub fn sweep_table<'py>(py: Python<'py>, study: &Bound<'py, PyAny>, out: PathBuf) -> PyResult<Bound<'py, PyDict>> {
+pub fn sweep_table<'py>(
+    py: Python<'py>,
+    study: &Bound<'py, PyAny>,
+    out: PathBuf,
+) -> PyResult<Bound<'py, PyDict>> {
     let sweep = load(py, study, &out)?;
-    let records = py.detach(|| sweep.write_tables()).map_err(|e| errors::to_py(&e))?;
+    let records = py
+        .detach(|| sweep.write_tables())
+        .map_err(|e| errors::to_py(&e))?;
     let d = PyDict::new(py);
     for c in table(&sweep, &records) {
         match c.values {

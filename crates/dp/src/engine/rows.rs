@@ -5,11 +5,11 @@
 //! is computed by the same arithmetic, in the same order, as
 //! [`Lookup::eval`] of a single push, so both paths give identical results.
 
+#[cfg(target_arch = "x86_64")]
+use super::simd::Shape;
 use super::{
     Best, Dim, Edge, Grid, Lookup, Plane, Read, ReadLevel, ReadLine, ReadValue, multilinear,
 };
-#[cfg(target_arch = "x86_64")]
-use super::simd::Shape;
 use crate::{NO_CONTROL, RowSink};
 
 /// The shared part of a row push's next states, located once.

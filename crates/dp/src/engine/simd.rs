@@ -367,9 +367,7 @@ unsafe fn interpolate<const S: u8>(
     }
     // `Fixed::at`: from 0, each corner's weight times its value in order,
     // +0 for a corner of weight 0 (an infinite value must not leak).
-    let term = |w: __m256d, x| {
-        _mm256_and_pd(mul(w, x), _mm256_cmp_pd::<_CMP_NEQ_UQ>(w, k.zero))
-    };
+    let term = |w: __m256d, x| _mm256_and_pd(mul(w, x), _mm256_cmp_pd::<_CMP_NEQ_UQ>(w, k.zero));
     if S == EDGE {
         // Corners (lower, upper) of the last dim, weights (1 − f, f).
         let sum = |a, b| add(add(k.zero, term(g1, a)), term(f, b));
