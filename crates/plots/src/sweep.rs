@@ -21,7 +21,8 @@ const METRICS: [(&str, &str); 5] = [
 /// some row) and every numeric varied key — one curve per plant, case and
 /// combination of the other keys' values, points in the key's order — and
 /// `fuel_vs_added_mass` (fuel \[L/100 km\] against the mass the scalings and
-/// battery size add \[kg\], one curve per plant and case, points by mass).
+/// battery size add \[kg\], one curve per plant, case and values of all
+/// keys but the last, points by mass, labelled by the last key's value).
 /// Failed variants (no cases) are left out.
 pub fn write_sweep_plots(
     sweep: &Sweep,
@@ -86,16 +87,19 @@ pub fn write_sweep_plots(
         }
     }
     if let (Some(mass), Some(fuel)) = (numbers("added_mass_kg"), numbers("fuel_l_per_100km")) {
+        // A line joins variants that differ in the last key only (e.g. a
+        // component's scale at one battery size): joining every variant by
+        // mass would draw a zigzag through unrelated designs.
+        let (last, rest) = keys.split_last().map_or((None, &[][..]), |(l, r)| (Some(*l), r));
         let names: Vec<String> = (0..fuel.len())
-            .map(|i| format!("{}/{}", plants[i], cases[i]))
+            .map(|i| {
+                let others: Vec<String> = rest.iter().map(|k| format!("{} {}", short(k), texts(k)[i])).collect();
+                let sep = if others.is_empty() { "" } else { ", " };
+                format!("{}/{}{sep}{}", plants[i], cases[i], others.join(", "))
+            })
             .collect();
         let labels: Vec<String> = (0..fuel.len())
-            .map(|i| {
-                keys.iter()
-                    .map(|k| format!("{} {}", short(k), texts(k)[i]))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            })
+            .map(|i| last.map(|k| format!("{} {}", short(k), texts(k)[i])).unwrap_or_default())
             .collect();
         let mut curves = curves(&names, &mass, &fuel, |i| labels[i].clone());
         for c in &mut curves {
