@@ -302,36 +302,29 @@ fn build(
         if fresh {
             let _ = std::fs::remove_dir_all(&dir);
         }
-        return Err(match (e, variant.parameters.as_slice()) {
-            (e @ Error::SweepValue { .. }, _) => e,
-            (e, [(k, v)]) => refused(study, k, v, e),
-            (e, _) => refused(
-                study,
-                &variant_keys(&variant),
-                &Value::String(variant_values(&variant)),
-                e,
-            ),
+        return Err(match e {
+            e @ Error::SweepValue { .. } => e,
+            e => refused_all(study, &variant.parameters.iter().collect::<Vec<_>>(), e),
         });
     }
     Ok((variant, fresh))
 }
 
-/// All keys of a variant, for messages.
-fn variant_keys(v: &Variant) -> String {
-    v.parameters
-        .iter()
-        .map(|(k, _)| k.as_str())
-        .collect::<Vec<_>>()
-        .join(", ")
-}
-
-/// All values of a variant, for messages.
-fn variant_values(v: &Variant) -> String {
-    v.parameters
-        .iter()
-        .map(|(_, x)| x.to_string())
-        .collect::<Vec<_>>()
-        .join(", ")
+/// [`refused`] for the sweep values `parameters` together: the one key
+/// and value, or all keys and all values, comma-separated.
+fn refused_all(study: &Study, parameters: &[&(String, Value)], e: Error) -> Error {
+    if let [(k, v)] = parameters {
+        return refused(study, k, v, e);
+    }
+    let join = |f: &dyn Fn(&(String, Value)) -> String| {
+        parameters
+            .iter()
+            .map(|p| f(p))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let (keys, values) = (join(&|(k, _)| k.clone()), join(&|(_, v)| v.to_string()));
+    refused(study, &keys, &Value::String(values), e)
 }
 
 /// A scaling's problem as an error naming `key`.
@@ -441,20 +434,7 @@ fn plant_refused(study: &Study, parameters: &[(String, Value)], p: usize, e: Err
         .iter()
         .filter(|(k, _)| k.split('.').next() == Some(name))
         .collect();
-    if let [(k, v)] = mine.as_slice() {
-        return refused(study, k, v, e);
-    }
-    let key = mine
-        .iter()
-        .map(|(k, _)| k.as_str())
-        .collect::<Vec<_>>()
-        .join(", ");
-    let value = mine
-        .iter()
-        .map(|(_, v)| v.to_string())
-        .collect::<Vec<_>>()
-        .join(", ");
-    refused(study, &key, &Value::String(value), e)
+    refused_all(study, &mine, e)
 }
 
 /// The study table's plant files: a changed plant's in the variant's own

@@ -90,16 +90,24 @@ pub fn write_sweep_plots(
         // A line joins variants that differ in the last key only (e.g. a
         // component's scale at one battery size): joining every variant by
         // mass would draw a zigzag through unrelated designs.
-        let (last, rest) = keys.split_last().map_or((None, &[][..]), |(l, r)| (Some(*l), r));
+        let (last, rest) = keys
+            .split_last()
+            .map_or((None, &[][..]), |(l, r)| (Some(*l), r));
         let names: Vec<String> = (0..fuel.len())
             .map(|i| {
-                let others: Vec<String> = rest.iter().map(|k| format!("{} {}", short(k), texts(k)[i])).collect();
+                let others: Vec<String> = rest
+                    .iter()
+                    .map(|k| format!("{} {}", short(k), texts(k)[i]))
+                    .collect();
                 let sep = if others.is_empty() { "" } else { ", " };
                 format!("{}/{}{sep}{}", plants[i], cases[i], others.join(", "))
             })
             .collect();
         let labels: Vec<String> = (0..fuel.len())
-            .map(|i| last.map(|k| format!("{} {}", short(k), texts(k)[i])).unwrap_or_default())
+            .map(|i| {
+                last.map(|k| format!("{} {}", short(k), texts(k)[i]))
+                    .unwrap_or_default()
+            })
             .collect();
         let mut curves = curves(&names, &mass, &fuel, |i| labels[i].clone());
         for c in &mut curves {
