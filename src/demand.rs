@@ -30,7 +30,13 @@ pub fn simulate_demand(
         coolant_temp_c: DEMAND_COOLANT_TEMP_C,
         v_veh_mps: 0.0,
     };
-    let run = simulate_cycle(plant.as_mut(), cycle, &init, &SimulateOptions::default())?;
+    let run = simulate_cycle(plant.as_mut(), cycle, &init, &SimulateOptions::default()).map_err(
+        |source| Error::PlantFailed {
+            plant: name.to_string(),
+            stage: "demand",
+            source,
+        },
+    )?;
     let max_err_kmh = run.max_speed_error_mps * 3.6;
     if max_err_kmh > tolerance_kmh {
         let k = cycle

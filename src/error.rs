@@ -87,6 +87,27 @@ pub enum Error {
         /// What failed.
         message: String,
     },
+    /// The run was stopped on request ([`capsimo_plant::StopFlag`], e.g.
+    /// Ctrl-C) before it finished; nothing of the work in flight was written.
+    #[error(
+        "interrupted: stopped on request before the {stage} finished; nothing of it was written"
+    )]
+    Interrupted {
+        /// What was stopped (`run`, `sweep`, `maps`).
+        stage: &'static str,
+    },
+    /// A plant failed while the study simulated it over the cycle (the
+    /// demand, or the replay of a case's optimal trajectory).
+    #[error("plant \"{plant}\" ({stage} over the cycle): {source}")]
+    PlantFailed {
+        /// The study's name of the plant.
+        plant: String,
+        /// `demand` or `verify`.
+        stage: &'static str,
+        /// What the plant (or its guard) said.
+        #[source]
+        source: capsimo_plant::PlantError,
+    },
     /// An internal inconsistency (a bug): please report it.
     #[error("internal error: {message}")]
     Internal {
@@ -137,7 +158,7 @@ impl Error {
     pub fn plant_error(&self) -> Option<&capsimo_plant::PlantError> {
         use capsimo_qsmodel::QsError;
         match self {
-            Error::Plant(p) => Some(p),
+            Error::Plant(p) | Error::PlantFailed { source: p, .. } => Some(p),
             Error::Maps(QsError::Plant(p) | QsError::PlantAt { source: p, .. }) => Some(p),
             _ => None,
         }

@@ -50,7 +50,7 @@ pub use check::{check_memory, estimate_study};
 pub use demand::simulate_demand;
 pub use error::{CaseError, Error, FileProblem, InfeasibleHint, StudyError};
 pub use observer::{QuietRun, RunObserver};
-pub use plants::{FileResolver, PlantResolver, PlantSource, plant_factory};
+pub use plants::{FileResolver, PlantResolver, PlantSource, guarded_plant_factory, plant_factory};
 pub use results::{CaseResult, DemandRun, PlantResults, Replay, ReplayTrace, StudyResults};
 pub use run::{RunOptions, run_study, run_study_with};
 pub use study::Study;

@@ -30,6 +30,8 @@ pub(crate) struct DpProgress<'a> {
     pub plant: &'a str,
     pub case: &'a str,
     pub every: usize,
+    /// Ends the backward pass after the current stage once raised.
+    pub stop: &'a capsimo_plant::StopFlag,
 }
 
 impl capsimo_dp::Observer for DpProgress<'_> {
@@ -42,5 +44,8 @@ impl capsimo_dp::Observer for DpProgress<'_> {
             self.observer
                 .dp_progress(self.plant, self.case, done, total);
         }
+    }
+    fn should_stop(&mut self) -> bool {
+        self.stop.is_raised()
     }
 }

@@ -3,25 +3,43 @@
 
 use std::path::{Path, PathBuf};
 
-use capsimo_plant::PlantFactory;
+use capsimo_plant::faulty::FaultyPlantFactory;
 use capsimo_plant::reference::ReferencePlantFactory;
+use capsimo_plant::{GuardedFactory, PlantFactory, StopFlag};
 
 use crate::error::{Error, FileProblem, StudyError};
 use crate::study::{Study, StudyPlant};
 
 /// A plant factory for a plant file: an FMU plant (`kind = "fmu"`,
-/// [`capsimo_fmu::FmuPlantFactory`]) or a reference plant (`kind =
-/// "combined"` or `"mild"`).
+/// [`capsimo_fmu::FmuPlantFactory`]), a fault-injecting test plant (`kind =
+/// "faulty"`, [`capsimo_plant::faulty`]) or a reference plant (`kind =
+/// "combined"` or `"mild"`). Unguarded: see [`guarded_plant_factory`].
 pub fn plant_factory(path: &Path) -> Result<Box<dyn PlantFactory>, Error> {
     let kind = std::fs::read_to_string(path)
         .ok()
         .and_then(|text| capsimo_fmu::peek_kind(&text));
-    if kind.as_deref() == Some("fmu") {
-        let factory = capsimo_fmu::FmuPlantFactory::from_file(path)
-            .map_err(capsimo_plant::PlantError::from)?;
-        return Ok(Box::new(factory));
+    match kind.as_deref() {
+        Some("fmu") => {
+            let factory = capsimo_fmu::FmuPlantFactory::from_file(path)
+                .map_err(capsimo_plant::PlantError::from)?;
+            Ok(Box::new(factory))
+        }
+        Some("faulty") => Ok(Box::new(FaultyPlantFactory::from_file(
+            path,
+            plant_factory,
+        )?)),
+        _ => Ok(Box::new(ReferencePlantFactory::from_file(path)?)),
     }
-    Ok(Box::new(ReferencePlantFactory::from_file(path)?))
+}
+
+/// [`plant_factory`] behind the contract's guard ([`GuardedFactory`]): a
+/// panic in the plant becomes an error, observations are checked, and the
+/// plants stop at their next call once `stop` is raised.
+pub fn guarded_plant_factory(path: &Path, stop: &StopFlag) -> Result<Box<dyn PlantFactory>, Error> {
+    Ok(Box::new(GuardedFactory::new(
+        plant_factory(path)?,
+        stop.clone(),
+    )))
 }
 
 /// A plant of a study, ready to be simulated.

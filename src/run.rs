@@ -6,7 +6,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use capsimo_hev::{Criterion, HevError, HevProblem, solver};
-use capsimo_plant::{Cycle, PlantInfo, fuel_l_per_100km};
+use capsimo_plant::{Cycle, GuardedFactory, PlantInfo, StopFlag, fuel_l_per_100km};
 use rayon::prelude::*;
 
 use crate::cache::MapCache;
@@ -26,6 +26,10 @@ pub struct RunOptions {
     pub cache_dir: Option<PathBuf>,
     /// Regenerate maps even when a cached set matches.
     pub no_cache: bool,
+    /// Raised to stop the run (e.g. on Ctrl-C): plants stop at their next
+    /// call, the DP after its current stage, and the run returns an error
+    /// having written nothing (the map cache keeps only complete entries).
+    pub stop: StopFlag,
 }
 
 /// Runs a whole study with plants from their files.
@@ -39,6 +43,21 @@ pub fn run_study(
 
 /// Runs a whole study, taking the plants from `resolver`.
 pub fn run_study_with(
+    study: &Study,
+    options: &RunOptions,
+    observer: &dyn RunObserver,
+    resolver: &dyn PlantResolver,
+) -> Result<StudyResults, Error> {
+    let result = run_guarded(study, options, observer, resolver);
+    // Whatever a stopped plant or DP said, the cause is the stop.
+    match result {
+        Err(_) if options.stop.is_raised() => Err(Error::Interrupted { stage: "run" }),
+        other => other,
+    }
+}
+
+/// [`run_study_with`] with every plant behind the contract's guard.
+fn run_guarded(
     study: &Study,
     options: &RunOptions,
     observer: &dyn RunObserver,
@@ -60,6 +79,10 @@ pub fn run_study_with(
     let mut sources = Vec::with_capacity(f.plants.len());
     for plant in &f.plants {
         let source = resolver.resolve(study, plant)?;
+        let source = PlantSource {
+            factory: Box::new(GuardedFactory::new(source.factory, options.stop.clone())),
+            ..source
+        };
         observer.stage("demand", &plant.name);
         let (info, demand) = simulate_demand(
             source.factory.as_ref(),
@@ -83,7 +106,7 @@ pub fn run_study_with(
         });
         sources.push(source);
     }
-    let mut cases = solve_cases(study, &plants, observer)?;
+    let mut cases = solve_cases(study, &plants, observer, &options.stop)?;
     verify_cases(study, &cycle, &plants, &sources, &mut cases, observer)?;
     let (bp, bc) = study.baseline()?;
     let base = cases[bp * f.cases.len() + bc].fuel_g;
@@ -108,6 +131,7 @@ fn solve_cases(
     study: &Study,
     plants: &[PlantResults],
     observer: &dyn RunObserver,
+    stop: &StopFlag,
 ) -> Result<Vec<CaseResult>, Error> {
     let f = &study.file;
     let groups = backward_groups(study, plants.len());
@@ -126,7 +150,7 @@ fn solve_cases(
                 let Some(group) = groups.get(g) else {
                     break done;
                 };
-                let results = solve_group(study, &plants[group.plant], group, observer);
+                let results = solve_group(study, &plants[group.plant], group, observer, stop);
                 let jobs = group.cases.iter().map(|&c| group.plant * f.cases.len() + c);
                 done.extend(jobs.zip(results));
             }
@@ -191,7 +215,15 @@ fn verify_cases(
             &plant.info,
             case.t0_c,
             soc0,
-        )?;
+        )
+        .map_err(|e| match e {
+            Error::Plant(source) => Error::PlantFailed {
+                plant: plant.name.clone(),
+                stage: "verify",
+                source,
+            },
+            other => other,
+        })?;
         result
             .verify
             .set_reference(result.fuel_g, result.soc_final, result.soc_value_g);
@@ -255,6 +287,7 @@ fn solve_group(
     plant: &PlantResults,
     group: &BackwardGroup,
     observer: &dyn RunObserver,
+    stop: &StopFlag,
 ) -> Vec<Result<CaseResult, Error>> {
     let f = &study.file;
     let cases: Vec<&Case> = group.cases.iter().map(|&c| &f.cases[c]).collect();
@@ -284,6 +317,7 @@ fn solve_group(
         plant: &plant.name,
         case: &first.name,
         every: 1,
+        stop,
     };
     let value = match problem.backward(&solver, &mut progress) {
         Ok(v) => v,

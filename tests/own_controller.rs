@@ -178,6 +178,7 @@ fn dp_is_never_worse_than_the_plants_own_controller_on_the_same_qs_model() {
     let cache = RunOptions {
         cache_dir: Some(shared_cache()),
         no_cache: false,
+        ..Default::default()
     };
     for plant in ["compact-mild.toml", "compact-combined.toml"] {
         let path = dir.path().join("study.toml");

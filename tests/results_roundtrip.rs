@@ -25,6 +25,7 @@ fn results_file_round_trip() {
         // The map cache shared by the test suite (keyed like the real cache).
         cache_dir: Some(std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("map-cache")),
         no_cache: false,
+        ..Default::default()
     };
     let run = run_study(&study, &options, &QuietRun).unwrap();
     let path = dir.path().join("results.h5");

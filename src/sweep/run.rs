@@ -31,6 +31,10 @@ pub struct SweepOptions {
     pub cache_dir: Option<PathBuf>,
     /// Also write each variant's full results (`results.h5`).
     pub write_h5: bool,
+    /// Raised to stop (e.g. on Ctrl-C): the variants in flight stop and
+    /// record nothing, no new one starts, and the sweep returns
+    /// [`Error::Interrupted`] without writing its tables.
+    pub stop: capsimo_plant::StopFlag,
 }
 
 /// Reports a sweep's progress (the CLI prints it; the default is quiet).
@@ -106,6 +110,7 @@ pub fn run_variant(
             &RunOptions {
                 cache_dir,
                 no_cache: false,
+                stop: options.stop.clone(),
             },
             observer,
         )?;
@@ -129,6 +134,10 @@ pub fn run_variant(
             message: format!("panicked: {what}"),
         })
     });
+    // A stopped variant is not finished: no record, so a re-run redoes it.
+    if options.stop.is_raised() && outcome.is_err() {
+        return Err(Error::Interrupted { stage: "sweep" });
+    }
     let (cases, plants, error) = match outcome {
         Ok((cases, plants)) => (cases, plants, None),
         Err(e) => (vec![], Value::Array(vec![]), Some(e.to_string())),
@@ -234,6 +243,11 @@ fn run_pool(
             s.spawn(|| {
                 while let Some(v) = batch.get(next.fetch_add(1, Ordering::Relaxed)) {
                     if failure.lock().map_or(true, |f| f.is_some()) {
+                        return;
+                    }
+                    if options.stop.is_raised() {
+                        let mut f = failure.lock().unwrap_or_else(|p| p.into_inner());
+                        f.get_or_insert(Error::Interrupted { stage: "sweep" });
                         return;
                     }
                     match run_variant(&variant_dir(&sweep.out_dir, &v.id), options, &QuietRun) {

@@ -10,6 +10,7 @@ use clap::{Parser, Subcommand};
 
 mod cycles;
 mod export_fmu;
+mod interrupt;
 mod maps;
 mod progress;
 mod run;
@@ -59,7 +60,16 @@ fn main() -> ExitCode {
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
+    // A panic inside a plant becomes an error naming the plant and the
+    // call (capsimo_plant::guard): no second report from the panic hook.
+    let report_panic = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        if !capsimo_plant::guard::in_guarded_call() {
+            report_panic(info);
+        }
+    }));
     let cli = Cli::parse();
+    let interrupts = interrupt::interrupts();
     let result = match cli.command {
         Command::Cycles(args) => cycles::run(&args).map(|()| ExitCode::SUCCESS),
         Command::Simulate(args) => simulate::run(&args).map(|()| ExitCode::SUCCESS),
@@ -71,6 +81,13 @@ fn main() -> ExitCode {
     };
     match result {
         Ok(code) => code,
+        Err(_) if interrupts.exit_code().is_some() => {
+            eprintln!(
+                "capsimo: interrupted by {}: stopped; nothing partial was written",
+                interrupts.signal_name()
+            );
+            interrupts.exit_code().unwrap_or(ExitCode::FAILURE)
+        }
         Err(error) => {
             eprintln!("error: {error}");
             for cause in error.chain().skip(1) {

@@ -79,7 +79,7 @@ fn resolve(input: &Path) -> anyhow::Result<(PathBuf, MapGrids)> {
 
 pub fn run(args: &Args) -> anyhow::Result<()> {
     let (plant_path, grids) = resolve(&args.input)?;
-    let factory = capsimo::plant_factory(&plant_path)?;
+    let factory = capsimo::guarded_plant_factory(&plant_path, &crate::interrupt::stop())?;
     let mode = match args.fixed_horizon {
         Some(horizon_s) => Mode::FixedHorizon { horizon_s },
         None => Mode::Adaptive,
@@ -123,8 +123,15 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
 fn print_table(plant: &str, output: &Path, report: &GenerationReport, has_em2: bool) {
     println!("maps of {plant} -> {}", output.display());
     println!(
-        "{:<11}{:>8}{:>9}{:>11}{:>10}{:>13}{:>9}",
-        "map", "points", "settled", "infeasible", "unsettled", "simulated s", "wall s"
+        "{:<11}{:>8}{:>9}{:>11}{:>12}{:>18}{:>13}{:>9}",
+        "map",
+        "points",
+        "settled",
+        "infeasible",
+        "edge probes",
+        "unsettled inside",
+        "simulated s",
+        "wall s"
     );
     for kind in MapKind::ALL {
         if kind == MapKind::Em2 && !has_em2 {
@@ -133,11 +140,12 @@ fn print_table(plant: &str, output: &Path, report: &GenerationReport, has_em2: b
         }
         let s = report.stats(kind);
         println!(
-            "{:<11}{:>8}{:>9}{:>11}{:>10}{:>13.0}{:>9.2}",
+            "{:<11}{:>8}{:>9}{:>11}{:>12}{:>18}{:>13.0}{:>9.2}",
             kind.name(),
             s.points,
             s.settled,
             s.infeasible,
+            s.edge_probes,
             s.unsettled,
             s.simulated_s,
             s.wall_s
@@ -149,7 +157,7 @@ fn print_table(plant: &str, output: &Path, report: &GenerationReport, has_em2: b
     );
     for u in &report.unsettled {
         println!(
-            "unsettled: {} at {} (`{}` kept moving)",
+            "unsettled inside the operating region: {} at {} (`{}` kept moving)",
             u.map, u.point, u.signal
         );
     }

@@ -56,6 +56,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     let options = RunOptions {
         cache_dir: args.cache_dir.clone(),
         no_cache: args.no_cache,
+        stop: crate::interrupt::stop(),
     };
     let progress = crate::progress::RunProgress::new(args.quiet);
     let results = run_study(&study, &options, &progress);

@@ -66,7 +66,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             args.allow_speed_error
         );
     }
-    let factory = capsimo::plant_factory(&args.plant)?;
+    let factory = capsimo::guarded_plant_factory(&args.plant, &crate::interrupt::stop())?;
     let cycle = Cycle::load(&args.cycle)?;
     if let Some(out) = &args.out {
         trajectory::check_extension(out)?;

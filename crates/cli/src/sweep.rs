@@ -95,6 +95,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         fresh: args.fresh,
         cache_dir: args.cache_dir.clone(),
         write_h5: true,
+        stop: crate::interrupt::stop(),
     };
     let outcome = run_sweep(&sweep, &options, &Progress { quiet: args.quiet })?;
     // The table is written: a figure that cannot be drawn is a warning.

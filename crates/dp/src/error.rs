@@ -63,6 +63,15 @@ pub enum DpError {
     /// The rayon thread pool could not be built.
     #[error("cannot build the thread pool: {0}")]
     ThreadPool(String),
+    /// The observer asked to stop ([`crate::Observer::should_stop`]) after
+    /// the backward pass finished `done` of `total` stages.
+    #[error("stopped after {done} of {total} stages of the backward pass")]
+    Stopped {
+        /// Stages finished.
+        done: usize,
+        /// Stages in all.
+        total: usize,
+    },
 }
 
 /// The kind of constraint behind [`DpError::Infeasible`].

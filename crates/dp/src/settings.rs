@@ -228,6 +228,11 @@ pub trait Observer {
     fn backward_finished(&mut self, seconds: f64) {
         let _ = seconds;
     }
+    /// Asked after every stage: `true` ends the solve with
+    /// [`DpError::Stopped`](crate::DpError::Stopped) (e.g. on Ctrl-C).
+    fn should_stop(&mut self) -> bool {
+        false
+    }
 }
 
 /// An [`Observer`] that ignores everything.

@@ -79,7 +79,9 @@ pub fn temp_path(path: &Path) -> PathBuf {
 }
 
 /// Writes `path` atomically: `write` fills the temporary path it is given
-/// (see [`temp_path`]); when it succeeds the file is renamed over `path`,
+/// (see [`temp_path`]); when it succeeds the file is flushed to disk
+/// (fsync), renamed over `path` and the folder flushed too, so that after a
+/// power loss `path` holds the old or the new content, never a torn one;
 /// when it fails or panics the temporary file is removed and `path` is
 /// untouched.
 pub fn write_atomically<E>(
@@ -89,7 +91,7 @@ pub fn write_atomically<E>(
     let tmp = temp_path(path);
     let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| write(&tmp)));
     let result = match outcome {
-        Ok(Ok(())) => std::fs::rename(&tmp, path).map_err(|source| WriteError::Persist {
+        Ok(Ok(())) => persist(&tmp, path).map_err(|source| WriteError::Persist {
             path: path.to_path_buf(),
             source,
         }),
@@ -102,6 +104,23 @@ pub fn write_atomically<E>(
         let _ = std::fs::remove_file(&tmp);
     }
     result
+}
+
+/// Flushes `tmp` to disk, renames it to `path` and flushes the folder (the
+/// rename itself is durable only then).
+fn persist(tmp: &Path, path: &Path) -> std::io::Result<()> {
+    std::fs::File::open(tmp)?.sync_all()?;
+    std::fs::rename(tmp, path)?;
+    let folder = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    // A folder opens read-only on Unix; elsewhere syncing it is not possible.
+    #[cfg(unix)]
+    std::fs::File::open(folder)?.sync_all()?;
+    #[cfg(not(unix))]
+    let _ = folder;
+    Ok(())
 }
 
 /// The text of a panic payload (`&str` or `String`; otherwise "unknown panic").

@@ -50,6 +50,24 @@ pub enum PlantError {
     /// A driving-cycle file or name is invalid.
     #[error(transparent)]
     Cycle(#[from] crate::cycle::CycleError),
+    /// The plant panicked inside a call (caught by [`crate::guard`]; the
+    /// plant instance is failed for good).
+    #[error("the plant panicked in `{call}` at t = {t_s:.3} s: {message}")]
+    Panicked {
+        /// The contract call (`create`, `reset`, `set_inputs`, `advance`, `observe`).
+        call: &'static str,
+        /// Simulation time of the last good observation, s.
+        t_s: f64,
+        /// The panic's message.
+        message: String,
+    },
+    /// A stop was asked for ([`crate::guard::StopFlag`], e.g. Ctrl-C): the
+    /// simulation ended at the next plant call.
+    #[error("interrupted at t = {t_s:.3} s")]
+    Interrupted {
+        /// Simulation time when the stop was seen, s.
+        t_s: f64,
+    },
     /// An external plant backend (FMU, Python) failed.
     #[error("{backend} plant: {message}")]
     Backend {

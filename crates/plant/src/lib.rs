@@ -33,6 +33,8 @@
 pub mod contract;
 pub mod cycle;
 pub mod error;
+pub mod faulty;
+pub mod guard;
 pub mod ode;
 pub mod reference;
 pub mod simulate;
@@ -44,5 +46,6 @@ pub use contract::{
 };
 pub use cycle::{Cycle, CycleError};
 pub use error::{FileProblem, PlantError};
+pub use guard::{GuardedFactory, StopFlag};
 pub use reference::{PlantKind, PlantParams, ReferencePlant, ReferencePlantFactory};
 pub use simulate::{CycleRun, SimulateOptions, drive_cycle, fuel_l_per_100km, simulate_cycle};

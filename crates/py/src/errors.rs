@@ -94,7 +94,7 @@ pub fn to_py(error: &Error) -> PyErr {
     let text = message(error);
     match error {
         Error::Study(_) | Error::SweepValue { .. } => StudyError::new_err(text),
-        Error::Plant(e) => plant_error(e, text),
+        Error::Plant(e) | Error::PlantFailed { source: e, .. } => plant_error(e, text),
         Error::CannotFollow { .. } | Error::MissingPlantOutput { .. } => PlantError::new_err(text),
         Error::Cycle(_) => CycleError::new_err(text),
         Error::Maps(e) => qs_to_py(e, text),

@@ -17,12 +17,15 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
 
 use capsimo::plant::error::TomlProblem;
-use capsimo::plant::{Cycle, InitialState, PlantFactory, SimulateOptions, simulate_cycle};
+use capsimo::plant::{
+    Cycle, GuardedFactory, InitialState, PlantFactory, SimulateOptions, StopFlag, simulate_cycle,
+};
 use capsimo::qsmodel::{GeneratorOptions, MapGenerator, MapGrids, MapSet, Mode, QsError};
 use capsimo::{FileProblem, RunOptions, Study, StudyError, run_study_with};
 
 mod convert;
 mod errors;
+mod interrupt;
 mod maps;
 mod progress;
 mod pyplant;
@@ -203,15 +206,16 @@ fn run(
     let options = RunOptions {
         cache_dir,
         no_cache,
+        stop: StopFlag::new(),
     };
     let observer = Progress::new(progress)?;
-    let outcome = py.detach(|| {
+    let outcome = interrupt::detach_interruptible(py, &options.stop, || {
         let results = run_study_with(&study, &options, &observer, &resolver)?;
         if let Some(path) = &output {
             capsimo::results::write_hdf5(&results, path)?;
         }
         Ok::<_, capsimo::Error>(results)
-    });
+    })?;
     let results = outcome
         .map_err(|e| errors::chain_plant_cause(py, errors::to_py(&e), e.plant_error(), &raised))?;
     let mut calls: Vec<PlantCalls> = calls_of
@@ -249,40 +253,58 @@ fn check<'py>(
     json_to_py(py, &estimate)
 }
 
-/// A plant argument: a plant file (str / os.PathLike) or a Python plant class.
-enum PlantArg {
-    File(Box<dyn PlantFactory>),
-    Python(Arc<PyPlantFactory>),
+/// A plant argument: a plant file (str / os.PathLike) or a Python plant
+/// class, behind the contract's guard with its own stop flag.
+struct PlantArg {
+    guarded: GuardedFactory,
+    python: Option<Arc<PyPlantFactory>>,
+    /// Raised on `KeyboardInterrupt` (see [`interrupt`]).
+    stop: StopFlag,
+}
+
+/// A shared Python plant factory as a boxed one.
+struct SharedPyFactory(Arc<PyPlantFactory>);
+
+impl PlantFactory for SharedPyFactory {
+    fn create(&self) -> Result<Box<dyn capsimo_plant::Plant>, capsimo_plant::PlantError> {
+        self.0.create()
+    }
+    fn max_instances(&self) -> Option<usize> {
+        self.0.max_instances()
+    }
 }
 
 impl PlantArg {
     fn new(py: Python<'_>, plant: &Bound<'_, PyAny>, raised: &Arc<Raised>) -> PyResult<Self> {
+        let stop = StopFlag::new();
         if plant.is_instance_of::<PyString>() || plant.hasattr("__fspath__")? {
             let path = path_arg(plant)?;
             require_file(&path)?;
             let factory = py
                 .detach(|| capsimo::plant_factory(&path))
                 .map_err(|e| errors::to_py(&e))?;
-            return Ok(PlantArg::File(factory));
+            return Ok(PlantArg {
+                guarded: GuardedFactory::new(factory, stop.clone()),
+                python: None,
+                stop,
+            });
         }
-        Ok(PlantArg::Python(Arc::new(PyPlantFactory::new(
-            py,
-            plant,
-            raised.clone(),
-        )?)))
+        let python = Arc::new(PyPlantFactory::new(py, plant, raised.clone())?);
+        Ok(PlantArg {
+            guarded: GuardedFactory::new(Box::new(SharedPyFactory(python.clone())), stop.clone()),
+            python: Some(python),
+            stop,
+        })
     }
 
     fn factory(&self) -> &dyn PlantFactory {
-        match self {
-            PlantArg::File(f) => f.as_ref(),
-            PlantArg::Python(f) => f.as_ref(),
-        }
+        &self.guarded
     }
 
     fn calls(&self, plant: &str) -> Vec<PlantCalls> {
-        match self {
-            PlantArg::File(..) => Vec::new(),
-            PlantArg::Python(f) => {
+        match &self.python {
+            None => Vec::new(),
+            Some(f) => {
                 let (calls, python_s) = f.stats().get();
                 vec![PlantCalls {
                     plant: plant.to_string(),
@@ -323,11 +345,11 @@ fn simulate(
         ..Default::default()
     };
     let start = Instant::now();
-    let outcome = py.detach(|| {
+    let outcome = interrupt::detach_interruptible(py, &arg.stop, || {
         let mut p = arg.factory().create()?;
         let name = p.info().name;
         simulate_cycle(p.as_mut(), &cycle, &init, &options).map(|r| (r, name))
-    });
+    })?;
     let wall_s = start.elapsed().as_secs_f64();
     let (run, name) =
         outcome.map_err(|e| errors::chain_plant_cause(py, errors::plant(&e), Some(&e), &raised))?;
@@ -416,14 +438,14 @@ fn generate_maps(
         fail_on_unsettled: strict,
     };
     let observer = Progress::new(progress)?;
-    let outcome = py.detach(|| {
+    let outcome = interrupt::detach_interruptible(py, &arg.stop, || {
         let generator = MapGenerator::new(arg.factory(), grids, options)?;
         let (maps, report) = generator.generate(&observer)?;
         if let Some(path) = &output {
             maps.save(path, Some(&report))?;
         }
         Ok::<_, QsError>((maps, report))
-    });
+    })?;
     let (maps, report) = outcome.map_err(|e| {
         let plant = match &e {
             QsError::Plant(p) | QsError::PlantAt { source: p, .. } => Some(p),

@@ -67,10 +67,12 @@ pub fn sweep_variant<'py>(
         fresh: true,
         cache_dir,
         write_h5: true,
+        stop: capsimo_plant::StopFlag::new(),
     };
-    let record = py
-        .detach(|| run_variant(&folder, &options, &capsimo::QuietRun))
-        .map_err(|e| errors::to_py(&e))?;
+    let record = crate::interrupt::detach_interruptible(py, &options.stop, || {
+        run_variant(&folder, &options, &capsimo::QuietRun)
+    })?
+    .map_err(|e| errors::to_py(&e))?;
     json_to_py(py, &record)
 }
 
@@ -92,10 +94,12 @@ pub fn sweep_run(
         fresh,
         cache_dir,
         write_h5: true,
+        stop: capsimo_plant::StopFlag::new(),
     };
-    let outcome = py
-        .detach(|| run_sweep(&sweep, &options, &QuietSweep))
-        .map_err(|e| errors::to_py(&e))?;
+    let outcome = crate::interrupt::detach_interruptible(py, &options.stop, || {
+        run_sweep(&sweep, &options, &QuietSweep)
+    })?
+    .map_err(|e| errors::to_py(&e))?;
     Ok((outcome.skipped, outcome.failed, outcome.wall_s))
 }
 

@@ -33,9 +33,34 @@ pub enum QsError {
         /// The time cap, s.
         cap_s: f64,
     },
+    /// Most points of a map did not settle (the plant oscillates or drifts
+    /// at constant inputs): see [`crate::generate::MAX_UNSETTLED_SHARE`].
+    #[error(
+        "map {map} of plant \"{plant}\": {unsettled} of {points} points did not settle within {cap_s} s ({inside} of them inside the operating region; at most half of the points, and a tenth inside, may fail); the first: {point} (`{signal}` kept moving)"
+    )]
+    NotSettling {
+        /// The plant's name.
+        plant: String,
+        /// Map name.
+        map: &'static str,
+        /// Unsettled points (edge probes included).
+        unsettled: usize,
+        /// Unsettled points inside the operating region.
+        inside: usize,
+        /// Simulated points of the map.
+        points: usize,
+        /// The time cap per point, s.
+        cap_s: f64,
+        /// The first unsettled point (inside the region if any is), with its grid coordinates and load.
+        point: String,
+        /// The first watched signal still moving there.
+        signal: &'static str,
+    },
     /// The plant failed while simulating a grid point.
-    #[error("map {map}: the plant failed at {point}")]
+    #[error("map {map}: plant \"{plant}\" failed at {point}")]
     PlantAt {
+        /// The plant's name ([`capsimo_plant::PlantInfo::name`]).
+        plant: String,
         /// Map name.
         map: &'static str,
         /// The grid point.

@@ -258,6 +258,12 @@ impl Solver {
             t.policy.put(k * s, &stage_pol);
             stage_boundary(&st, boundary, space, final_set, cur_l, &mut t.lines)?;
             observer.stage_done(k, n - k, n);
+            if observer.should_stop() {
+                return Err(DpError::Stopped {
+                    done: n - k,
+                    total: n,
+                });
+            }
         }
         Ok(evaluations)
     }

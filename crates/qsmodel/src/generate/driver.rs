@@ -75,6 +75,7 @@ impl MapGenerator<'_> {
         let stats = run.report.stats_mut(map);
         book_stats(stats, lines, &results);
         stats.wall_s = start.elapsed().as_secs_f64();
+        self.check_settling(map, lines, &results, stats)?;
         run.observer.map_done(map, stats);
         Ok(results)
     }
@@ -126,7 +127,7 @@ impl MapGenerator<'_> {
         for r in results {
             let spec = &lines[r.spec_index];
             for p in &r.points {
-                if p.status == PointStatus::Unsettled {
+                if p.status == PointStatus::Unsettled && !p.edge_probe {
                     let point = format!("{}, load = {:.4}", spec.label, p.load);
                     if self.options.fail_on_unsettled {
                         return Err(QsError::Unsettled {
@@ -157,6 +158,61 @@ impl MapGenerator<'_> {
     }
 }
 
+/// Largest share of a map's simulated points that may fail to settle (edge
+/// probes included): the reference plants stay near 11 % (all of them edge
+/// probes); a plant beyond it does not reach equilibria (it oscillates or
+/// drifts), and a map built from the few points that settled would mislead.
+pub const MAX_UNSETTLED_SHARE: f64 = 0.5;
+
+/// Largest share of a map's simulated points inside the operating region
+/// that may fail to settle (the reference plants: none).
+pub const MAX_UNSETTLED_INSIDE_SHARE: f64 = 0.1;
+
+impl MapGenerator<'_> {
+    /// Refuses a map whose points mostly did not settle (see
+    /// [`MAX_UNSETTLED_SHARE`], [`MAX_UNSETTLED_INSIDE_SHARE`]).
+    fn check_settling(
+        &self,
+        map: MapKind,
+        lines: &[LineSpec],
+        results: &[LineResult],
+        stats: &MapStats,
+    ) -> Result<(), QsError> {
+        let points = stats.points.max(1) as f64;
+        let unsettled = stats.unsettled + stats.edge_probes;
+        if (unsettled as f64) <= MAX_UNSETTLED_SHARE * points
+            && (stats.unsettled as f64) <= MAX_UNSETTLED_INSIDE_SHARE * points
+        {
+            return Ok(());
+        }
+        // The first unsettled point, inside the region if any is.
+        let all = results
+            .iter()
+            .flat_map(|r| r.points.iter().map(move |p| (r, p)));
+        let first = all
+            .clone()
+            .find(|(_, p)| p.status == PointStatus::Unsettled && !p.edge_probe)
+            .or_else(|| {
+                all.clone()
+                    .find(|(_, p)| p.status == PointStatus::Unsettled)
+            });
+        let (point, signal) = first.map_or((String::new(), ""), |(r, p)| {
+            let spec = &lines[r.spec_index];
+            (spec.point_label(p.load), SIGNALS[p.signal])
+        });
+        Err(QsError::NotSettling {
+            plant: self.plant_info().name.clone(),
+            map: map.name(),
+            unsettled,
+            inside: stats.unsettled,
+            points: stats.points,
+            cap_s: self.grids.detector.max_time_s,
+            point,
+            signal,
+        })
+    }
+}
+
 /// Books the line, point and simulated-time counts of a map.
 fn book_stats(stats: &mut MapStats, lines: &[LineSpec], results: &[LineResult]) {
     stats.lines = lines.len();
@@ -167,6 +223,7 @@ fn book_stats(stats: &mut MapStats, lines: &[LineSpec], results: &[LineResult]) 
             match p.status {
                 PointStatus::Settled => stats.settled += 1,
                 PointStatus::Infeasible => stats.infeasible += 1,
+                PointStatus::Unsettled if p.edge_probe => stats.edge_probes += 1,
                 PointStatus::Unsettled => stats.unsettled += 1,
             }
         }

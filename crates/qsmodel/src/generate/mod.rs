@@ -65,6 +65,7 @@ use std::time::Instant;
 
 use capsimo_plant::{PlantFactory, PlantInfo};
 
+pub use driver::{MAX_UNSETTLED_INSIDE_SHARE, MAX_UNSETTLED_SHARE};
 pub use options::{GeneratorOptions, Mode};
 pub use report::{
     GenerationObserver, GenerationReport, MapStats, NoObserver, PointRecord, PointStatus,

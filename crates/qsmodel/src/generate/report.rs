@@ -32,8 +32,14 @@ pub struct MapStats {
     pub settled: usize,
     /// Points the plant could not hold.
     pub infeasible: usize,
-    /// Points still moving at the time cap (not used in the map).
+    /// Points inside the operating region still moving at the time cap
+    /// (not used in the map; listed in [`GenerationReport::unsettled`]):
+    /// near zero for a well-behaved plant.
     pub unsettled: usize,
+    /// Points beyond a line's last equilibrium, probing for the operating
+    /// region's edge, still moving at the cap: unsettled by design (a
+    /// limit such as the engine's drag or full load lies there).
+    pub edge_probes: usize,
     /// Simulated time, s.
     pub simulated_s: f64,
     /// Wall time, s.
@@ -101,7 +107,8 @@ pub struct GenerationReport {
     pub em2: MapStats,
     /// Engine-off curves.
     pub engine_off: MapStats,
-    /// Points that never settled.
+    /// Points inside the operating region that never settled (edge probes
+    /// are only counted, in [`MapStats::edge_probes`]).
     pub unsettled: Vec<UnsettledPoint>,
     /// Every simulated point.
     #[serde(skip)]

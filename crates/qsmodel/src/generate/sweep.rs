@@ -162,9 +162,13 @@ impl Worker<'_> {
             resp_slope: None,
             first_unsettled: None,
         };
+        // Unsettled points passed over since the last equilibrium: inside
+        // the region if a later point settles, edge probes if none does.
+        let mut passed = Vec::new();
         for node in nodes {
             let load = sw.prev.load + (node - sw.prev.key) / sw.slope;
             let p = self.run_checked(spec, &sw.prev, load, sw.resp_slope, points)?;
+            let index = points.len() - 1;
             let moved = (p.key - sw.prev.key).abs();
             let asked = (node - sw.prev.key).abs();
             match p.status {
@@ -172,6 +176,7 @@ impl Worker<'_> {
                 // its key still follows the load.
                 PointStatus::Unsettled if !(moved < sat * asked) => {
                     sw.first_unsettled.get_or_insert(load);
+                    passed.push(index);
                     continue;
                 }
                 // An infeasible point ends the sweep, and so does an unsettled one
@@ -179,17 +184,22 @@ impl Worker<'_> {
                 // drag torque) lies between the last equilibrium and the first
                 // point that did not settle.
                 PointStatus::Unsettled | PointStatus::Infeasible => {
+                    passed.push(index);
+                    mark_edge_probes(points, &passed);
                     let failed = sw.first_unsettled.take().unwrap_or(load);
                     return self.refine_bound(spec, sw.prev, failed, sw.resp_slope, points);
                 }
                 PointStatus::Settled => {
                     if moved < sat * asked {
+                        mark_edge_probes(points, &passed);
                         break; // the key saturated: brakes or a limit took over
                     }
+                    passed.clear();
                     sw.advance(spec, p);
                 }
             }
         }
+        mark_edge_probes(points, &passed);
         // The nodes ran out beyond an unsettled point: the bound lies between.
         match sw.first_unsettled {
             Some(failed) => self.refine_bound(spec, sw.prev, failed, sw.resp_slope, points),
@@ -210,6 +220,9 @@ impl Worker<'_> {
         for _ in 0..self.grids.feasibility.bound_refinements {
             let mid = 0.5 * (lg + lf);
             let p = self.run_checked(spec, &good, mid, resp_slope, points)?;
+            // Bisection points lie between the last equilibrium and a failure.
+            let last = points.len() - 1;
+            mark_edge_probes(points, &[last]);
             if p.status == PointStatus::Settled {
                 lg = mid;
             } else {
@@ -238,6 +251,15 @@ impl Worker<'_> {
         }
         points.push(p);
         Ok(p)
+    }
+}
+
+/// Marks the unsettled points among `indices` as edge probes.
+fn mark_edge_probes(points: &mut [Point], indices: &[usize]) {
+    for &i in indices {
+        if points[i].status == PointStatus::Unsettled {
+            points[i].edge_probe = true;
+        }
     }
 }
 

@@ -22,6 +22,10 @@ pub(super) struct Point {
     pub signal: usize,
     pub duration_s: f64,
     pub signals: Signals,
+    /// An unsettled point beyond the line's last equilibrium, probing for
+    /// the operating region's edge (unsettled by design), as opposed to
+    /// one inside the region that failed to settle.
+    pub edge_probe: bool,
 }
 
 impl Point {
@@ -34,6 +38,7 @@ impl Point {
             signal: 0,
             duration_s: 0.0,
             signals: [f64::NAN; N_SIGNALS],
+            edge_probe: false,
         }
     }
 }
@@ -41,6 +46,8 @@ impl Point {
 /// A worker: one plant instance and its detector.
 pub(super) struct Worker<'g> {
     plant: Box<dyn Plant>,
+    /// The plant's name, for errors.
+    plant_name: String,
     pub grids: &'g MapGrids,
     pub mode: Mode,
     detector: EquilibriumDetector,
@@ -98,6 +105,7 @@ impl<'g> Worker<'g> {
             .collect();
         let detector = EquilibriumDetector::new(grids.detector, &scales);
         Worker {
+            plant_name: plant.info().name,
             plant,
             grids,
             mode,
@@ -117,6 +125,7 @@ impl<'g> Worker<'g> {
             v_veh_mps: h.v_dem,
         };
         self.plant.reset(&init).map_err(|source| QsError::PlantAt {
+            plant: self.plant_name.clone(),
             map: spec.map.name(),
             point: spec.label.clone(),
             source,
@@ -163,6 +172,7 @@ impl<'g> Worker<'g> {
             signal,
             duration_s: self.detector.elapsed_s(),
             signals,
+            edge_probe: false,
         })
     }
 
@@ -174,7 +184,9 @@ impl<'g> Worker<'g> {
         let nat_t = self.obs.dcoolant_dt_k_per_s - self.inputs.coolant_ext_k_per_s;
         self.inputs.soc_ext_per_s = -nat_soc - k * (self.obs.soc - spec.hold.soc);
         self.inputs.coolant_ext_k_per_s = -nat_t - k * (self.obs.coolant_temp_c - spec.hold.temp_c);
+        let plant = &self.plant_name;
         let at = |source| QsError::PlantAt {
+            plant: plant.clone(),
             map: spec.map.name(),
             point: spec.point_label(load),
             source,

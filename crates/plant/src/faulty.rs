@@ -1,0 +1,214 @@
+//! A fault-injecting plant, for testing what the tool does when a model
+//! misbehaves: it wraps a healthy plant and, from a given simulation time on,
+//! panics, reports NaN or infinite observations, never settles, fails with
+//! an error, or runs slowly. A plant file selects it:
+//!
+//! ```toml
+//! kind = "faulty"
+//! wraps = "compact-combined.toml"   # the healthy plant file it wraps, relative to this file
+//!
+//! [fault]
+//! kind = "panic"                    # panic | nan | infinite | never-settles | error | slow | none
+//! after_s = 30.0                    # simulation time since reset from which the fault acts, s
+//! slow_s_per_call = 0.05            # "slow" only: wall time added to each advance call, s
+//! ```
+//!
+//! "never-settles" adds an oscillation (amplitude 2e-3 1/s, period 4 s) to the
+//! reported `dsoc_dt`, a signal every map watches, so no point reaches an
+//! equilibrium; cycle simulations are unaffected by it.
+
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+
+use crate::contract::{InitialState, Observation, Plant, PlantFactory, PlantInfo, PlantInputs};
+use crate::error::{FileProblem, PlantError};
+
+/// What the plant does wrong (from `after_s` on).
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Fault {
+    /// Nothing: the wrapped plant as it is.
+    None,
+    /// `advance` panics.
+    Panic,
+    /// The fuel flow reads NaN.
+    Nan,
+    /// The fuel flow reads +infinity.
+    Infinite,
+    /// `dsoc_dt` oscillates forever (2e-3 1/s, 4 s period).
+    NeverSettles,
+    /// `advance` returns [`PlantError::StepFailed`].
+    Error,
+    /// Every `advance` call takes `slow_s_per_call` more wall time.
+    Slow,
+}
+
+/// The `kind = "faulty"` plant file.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FaultyFile {
+    #[allow(dead_code)]
+    kind: String,
+    wraps: PathBuf,
+    fault: FaultSection,
+}
+
+/// Its `[fault]` table.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FaultSection {
+    kind: Fault,
+    #[serde(default)]
+    after_s: f64,
+    #[serde(default = "default_slow_s")]
+    slow_s_per_call: f64,
+}
+
+fn default_slow_s() -> f64 {
+    0.05
+}
+
+/// Creates [`FaultyPlant`]s around the plants of another factory.
+pub struct FaultyPlantFactory {
+    inner: Box<dyn PlantFactory>,
+    fault: Fault,
+    after_s: f64,
+    slow_s_per_call: f64,
+}
+
+impl FaultyPlantFactory {
+    /// Plants of `inner` that show `fault` from `after_s` (s since reset) on.
+    pub fn wrap(inner: Box<dyn PlantFactory>, fault: Fault, after_s: f64) -> Self {
+        FaultyPlantFactory {
+            inner,
+            fault,
+            after_s,
+            slow_s_per_call: 0.05,
+        }
+    }
+
+    /// Reads a `kind = "faulty"` plant file; `load` makes the factory of the
+    /// healthy plant file it names (so that this crate need not know every
+    /// kind of plant).
+    pub fn from_file<E: From<PlantError>>(
+        path: &Path,
+        load: impl FnOnce(&Path) -> Result<Box<dyn PlantFactory>, E>,
+    ) -> Result<Self, E> {
+        let problem = |problem| PlantError::Parameters {
+            path: path.to_path_buf(),
+            problem,
+        };
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            problem(FileProblem::Unreadable {
+                cause: e.to_string(),
+            })
+        })?;
+        let file: FaultyFile = toml::from_str(&text).map_err(|e| {
+            problem(FileProblem::Toml(Box::new(crate::error::TomlProblem::new(
+                &text, &e,
+            ))))
+        })?;
+        let invalid = |key: &str, value: f64, expected: &str| {
+            problem(FileProblem::Invalid {
+                key: key.into(),
+                value: value.to_string(),
+                expected: expected.into(),
+            })
+        };
+        let fault = file.fault;
+        if !(fault.after_s.is_finite() && fault.after_s >= 0.0) {
+            return Err(invalid("fault.after_s", fault.after_s, "a time >= 0 s").into());
+        }
+        if !(0.0..=60.0).contains(&fault.slow_s_per_call) {
+            return Err(invalid("fault.slow_s_per_call", fault.slow_s_per_call, "0..=60 s").into());
+        }
+        let base = path.parent().unwrap_or(Path::new("."));
+        let inner = load(&base.join(&file.wraps))?;
+        Ok(FaultyPlantFactory {
+            inner,
+            fault: fault.kind,
+            after_s: fault.after_s,
+            slow_s_per_call: fault.slow_s_per_call,
+        })
+    }
+}
+
+impl PlantFactory for FaultyPlantFactory {
+    fn create(&self) -> Result<Box<dyn Plant>, PlantError> {
+        Ok(Box::new(FaultyPlant {
+            inner: self.inner.create()?,
+            fault: self.fault,
+            after_s: self.after_s,
+            slow_s_per_call: self.slow_s_per_call,
+        }))
+    }
+
+    fn max_instances(&self) -> Option<usize> {
+        self.inner.max_instances()
+    }
+}
+
+/// A plant that misbehaves as its factory was told.
+pub struct FaultyPlant {
+    inner: Box<dyn Plant>,
+    fault: Fault,
+    after_s: f64,
+    slow_s_per_call: f64,
+}
+
+impl FaultyPlant {
+    fn acting(&self) -> bool {
+        self.inner.observe().t_s >= self.after_s
+    }
+}
+
+impl Plant for FaultyPlant {
+    fn info(&self) -> PlantInfo {
+        self.inner.info()
+    }
+
+    fn reset(&mut self, init: &InitialState) -> Result<(), PlantError> {
+        self.inner.reset(init)
+    }
+
+    fn set_inputs(&mut self, inputs: &PlantInputs) -> Result<(), PlantError> {
+        self.inner.set_inputs(inputs)
+    }
+
+    fn advance(&mut self, dt_s: f64) -> Result<(), PlantError> {
+        self.inner.advance(dt_s)?;
+        if !self.acting() {
+            return Ok(());
+        }
+        let t_s = self.inner.observe().t_s;
+        match self.fault {
+            Fault::Panic => panic!("injected fault: panic at t = {t_s:.3} s"),
+            Fault::Error => Err(PlantError::StepFailed {
+                t_s,
+                reason: "injected fault".into(),
+            }),
+            Fault::Slow => {
+                std::thread::sleep(std::time::Duration::from_secs_f64(self.slow_s_per_call));
+                Ok(())
+            }
+            _ => Ok(()),
+        }
+    }
+
+    fn observe(&self) -> Observation {
+        let mut obs = self.inner.observe();
+        if self.acting() {
+            match self.fault {
+                Fault::Nan => obs.fuel_flow_kg_s = f64::NAN,
+                Fault::Infinite => obs.fuel_flow_kg_s = f64::INFINITY,
+                Fault::NeverSettles => {
+                    let phase = std::f64::consts::TAU * obs.t_s / 4.0;
+                    obs.dsoc_dt_per_s += 2e-3 * phase.sin();
+                }
+                _ => {}
+            }
+        }
+        obs
+    }
+}
