@@ -108,8 +108,51 @@ pub enum FmuError {
         status: &'static str,
         /// `" at t = … s"` for steps.
         at: String,
+        /// Simulation time of a failed step, s.
+        t_s: Option<f64>,
         /// The FMU's log messages (`": …"`), if it logged any.
         messages: String,
+    },
+    /// The FMU host process (`isolation = "process"`) ended during a call:
+    /// the FMU crashed, aborted or exited.
+    #[error("FMU {path}: the FMU host process {how} during {function}{at}", at = at(*.t_s))]
+    HostDied {
+        /// The FMU.
+        path: PathBuf,
+        /// The fmi2 function that was running, as the host reported it (when
+        /// it could not, the request's step or first function).
+        function: &'static str,
+        /// Simulation time of the call, s (the start of the step; `None`
+        /// before the experiment is set up).
+        t_s: Option<f64>,
+        /// How the process ended.
+        how: HostExit,
+    },
+    /// A call into an isolated FMU took longer than `call_timeout_s`; its
+    /// host process was killed.
+    #[error(
+        "FMU {path}: {function}{at} did not return within call_timeout_s = {timeout_s} s; the FMU host process was killed",
+        at = at(*.t_s)
+    )]
+    HostTimeout {
+        /// The FMU.
+        path: PathBuf,
+        /// The fmi2 function that was running (as for [`FmuError::HostDied`]).
+        function: &'static str,
+        /// Simulation time of the call, s.
+        t_s: Option<f64>,
+        /// The plant file's `call_timeout_s`, s.
+        timeout_s: f64,
+    },
+    /// The FMU host process could not be found, started or understood.
+    #[error("FMU {path}: FMU host {program}: {message}")]
+    Host {
+        /// The FMU.
+        path: PathBuf,
+        /// The host command (program and arguments).
+        program: String,
+        /// What went wrong.
+        message: String,
     },
     /// The plant file is invalid (its key and line named).
     #[error("{path}: {message}")]
@@ -127,6 +170,42 @@ pub enum FmuError {
         /// What failed.
         message: String,
     },
+}
+
+/// How an FMU host process ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum HostExit {
+    /// Killed by a signal (`name` like `"SIGSEGV"`, or `"signal N"`).
+    Signal {
+        /// The signal number.
+        number: i32,
+        /// Its name.
+        name: &'static str,
+    },
+    /// Exited with this status code.
+    Exited {
+        /// The exit status.
+        code: i32,
+    },
+    /// Ended in a way the platform does not tell.
+    Unknown,
+}
+
+impl std::fmt::Display for HostExit {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            HostExit::Signal { number, name } => {
+                write!(f, "was killed by {name} (signal {number})")
+            }
+            HostExit::Exited { code } => write!(f, "exited with status {code}"),
+            HostExit::Unknown => f.write_str("ended"),
+        }
+    }
+}
+
+/// `" at t = … s"`, or nothing without a time.
+fn at(t_s: Option<f64>) -> String {
+    t_s.map(|t| format!(" at t = {t:.3} s")).unwrap_or_default()
 }
 
 impl From<FmuError> for PlantError {

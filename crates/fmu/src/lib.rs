@@ -30,6 +30,7 @@
 
 pub mod error;
 pub mod export;
+pub mod host;
 pub mod loader;
 pub mod md;
 pub mod plant;

@@ -124,6 +124,25 @@ struct Api {
     do_step: unsafe extern "C" fn(Component, f64, f64, c_int) -> Status,
 }
 
+/// An FMU unpacked into a temporary folder, its model description read; no
+/// code of the FMU has run (the folder is removed on drop).
+pub struct Unpacked {
+    path: PathBuf,
+    md: ModelDescription,
+    /// The platform binary, relative to `dir` (`binaries/linux64/<id>.so`).
+    binary: String,
+    dir: tempfile::TempDir,
+}
+
+impl std::fmt::Debug for Unpacked {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Unpacked")
+            .field("path", &self.path)
+            .field("dir", &self.dir.path())
+            .finish_non_exhaustive()
+    }
+}
+
 /// An unpacked FMU with its library loaded.
 pub struct Fmu {
     path: PathBuf,
@@ -133,7 +152,8 @@ pub struct Fmu {
     api: Api,
     // Field order matters: the library is unloaded before the folder goes.
     _lib: libloading::Library,
-    _dir: tempfile::TempDir,
+    /// `None` when the folder belongs to another process (an FMU host).
+    _dir: Option<tempfile::TempDir>,
 }
 
 impl std::fmt::Debug for Fmu {
@@ -190,6 +210,109 @@ pub fn preload(fmu: &Path, libraries: &[PathBuf]) -> Result<(), FmuError> {
 impl Fmu {
     /// Unpacks and loads the FMU at `path`.
     pub fn open(path: &Path) -> Result<Arc<Fmu>, FmuError> {
+        Fmu::load(Unpacked::open(path)?)
+    }
+
+    /// Loads the library of an unpacked FMU (its initialisers run here).
+    pub fn load(unpacked: Unpacked) -> Result<Arc<Fmu>, FmuError> {
+        let Unpacked {
+            path,
+            md,
+            binary,
+            dir,
+        } = unpacked;
+        let (dir_path, dir) = (dir.path().to_path_buf(), Some(dir));
+        Fmu::load_parts(path, md, &dir_path, &binary, dir)
+    }
+
+    /// Loads `binary` (relative to `dir`) of an FMU unpacked by another
+    /// process, which keeps the folder; `path` names the FMU in messages.
+    pub fn load_unpacked(
+        path: &Path,
+        md: ModelDescription,
+        dir: &Path,
+        binary: &str,
+    ) -> Result<Arc<Fmu>, FmuError> {
+        Fmu::load_parts(path.to_path_buf(), md, dir, binary, None)
+    }
+
+    fn load_parts(
+        path: PathBuf,
+        md: ModelDescription,
+        dir_path: &Path,
+        binary: &str,
+        dir: Option<tempfile::TempDir>,
+    ) -> Result<Arc<Fmu>, FmuError> {
+        let p = || path.clone();
+        let library = dir_path.join(binary);
+        let load_error = |message: String| FmuError::Load {
+            path: p(),
+            library: binary.to_string(),
+            message,
+        };
+        // SAFETY: loading the FMU's library runs its initialisers; that is what an FMU is for.
+        let lib =
+            unsafe { libloading::Library::new(&library) }.map_err(|e| load_error(e.to_string()))?;
+        macro_rules! sym {
+            ($name:literal) => {
+                // SAFETY: the fmi2 function types of the FMI 2.0 standard; the
+                // pointers live as long as `lib`, which the Fmu keeps.
+                *unsafe { lib.get(concat!($name, "\0").as_bytes()) }.map_err(|e| {
+                    FmuError::Load {
+                        path: p(),
+                        library: format!("{binary} symbol {}", $name),
+                        message: e.to_string(),
+                    }
+                })?
+            };
+        }
+        let api = Api {
+            instantiate: sym!("fmi2Instantiate"),
+            free_instance: sym!("fmi2FreeInstance"),
+            setup_experiment: sym!("fmi2SetupExperiment"),
+            enter_initialization_mode: sym!("fmi2EnterInitializationMode"),
+            exit_initialization_mode: sym!("fmi2ExitInitializationMode"),
+            reset: sym!("fmi2Reset"),
+            get_real: sym!("fmi2GetReal"),
+            get_integer: sym!("fmi2GetInteger"),
+            get_boolean: sym!("fmi2GetBoolean"),
+            set_real: sym!("fmi2SetReal"),
+            set_integer: sym!("fmi2SetInteger"),
+            set_boolean: sym!("fmi2SetBoolean"),
+            do_step: sym!("fmi2DoStep"),
+        };
+        let cstring = |s: String, what: &str| {
+            CString::new(s).map_err(|_| FmuError::ModelDescription {
+                path: p(),
+                message: format!("{what} contains a NUL byte"),
+            })
+        };
+        Ok(Arc::new(Fmu {
+            resource_uri: cstring(file_uri(&dir_path.join("resources")), "the unpack folder")?,
+            guid: cstring(md.guid.clone(), "guid")?,
+            path,
+            md,
+            api,
+            _lib: lib,
+            _dir: dir,
+        }))
+    }
+
+    /// The FMU file.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Its model description.
+    pub fn model_description(&self) -> &ModelDescription {
+        &self.md
+    }
+}
+
+impl Unpacked {
+    /// Unpacks the FMU at `path` into a new temporary folder and reads its
+    /// model description (no code of the FMU runs).
+    pub fn open(path: &Path) -> Result<Unpacked, FmuError> {
         let p = || path.to_path_buf();
         let file = std::fs::File::open(path).map_err(|source| FmuError::Io {
             path: p(),
@@ -244,58 +367,12 @@ impl Fmu {
             path: p(),
             message: format!("cannot unpack: {e}"),
         })?;
-        let library = dir.path().join(&binary);
-        let load_error = |message: String| FmuError::Load {
+        Ok(Unpacked {
             path: p(),
-            library: binary.clone(),
-            message,
-        };
-        // SAFETY: loading the FMU's library runs its initialisers; that is what an FMU is for.
-        let lib =
-            unsafe { libloading::Library::new(&library) }.map_err(|e| load_error(e.to_string()))?;
-        macro_rules! sym {
-            ($name:literal) => {
-                // SAFETY: the fmi2 function types of the FMI 2.0 standard; the
-                // pointers live as long as `lib`, which the Fmu keeps.
-                *unsafe { lib.get(concat!($name, "\0").as_bytes()) }.map_err(|e| {
-                    FmuError::Load {
-                        path: p(),
-                        library: format!("{binary} symbol {}", $name),
-                        message: e.to_string(),
-                    }
-                })?
-            };
-        }
-        let api = Api {
-            instantiate: sym!("fmi2Instantiate"),
-            free_instance: sym!("fmi2FreeInstance"),
-            setup_experiment: sym!("fmi2SetupExperiment"),
-            enter_initialization_mode: sym!("fmi2EnterInitializationMode"),
-            exit_initialization_mode: sym!("fmi2ExitInitializationMode"),
-            reset: sym!("fmi2Reset"),
-            get_real: sym!("fmi2GetReal"),
-            get_integer: sym!("fmi2GetInteger"),
-            get_boolean: sym!("fmi2GetBoolean"),
-            set_real: sym!("fmi2SetReal"),
-            set_integer: sym!("fmi2SetInteger"),
-            set_boolean: sym!("fmi2SetBoolean"),
-            do_step: sym!("fmi2DoStep"),
-        };
-        let cstring = |s: String, what: &str| {
-            CString::new(s).map_err(|_| FmuError::ModelDescription {
-                path: p(),
-                message: format!("{what} contains a NUL byte"),
-            })
-        };
-        Ok(Arc::new(Fmu {
-            path: p(),
-            resource_uri: cstring(file_uri(&dir.path().join("resources")), "the unpack folder")?,
-            guid: cstring(md.guid.clone(), "guid")?,
             md,
-            api,
-            _lib: lib,
-            _dir: dir,
-        }))
+            binary,
+            dir,
+        })
     }
 
     /// The FMU file.
@@ -306,6 +383,16 @@ impl Fmu {
     /// Its model description.
     pub fn model_description(&self) -> &ModelDescription {
         &self.md
+    }
+
+    /// The folder it is unpacked in.
+    pub fn dir(&self) -> &Path {
+        self.dir.path()
+    }
+
+    /// The platform binary, relative to [`Unpacked::dir`].
+    pub fn binary(&self) -> &str {
+        &self.binary
     }
 }
 
@@ -369,6 +456,7 @@ impl Instance {
             function,
             status,
             at: t_s.map(|t| format!(" at t = {t:.3} s")).unwrap_or_default(),
+            t_s,
             messages: if messages.is_empty() {
                 String::new()
             } else {
@@ -389,14 +477,17 @@ impl Instance {
         }
     }
 
-    /// Whether the last error was fatal (the instance must be freed).
+    /// Whether the last error was fatal (the instance must be freed): an
+    /// `fmi2Fatal` status, or an FMU host that died, hung or cannot be used.
     pub fn is_fatal(err: &FmuError) -> bool {
         matches!(
             err,
             FmuError::Call {
                 status: "fmi2Fatal",
                 ..
-            }
+            } | FmuError::HostDied { .. }
+                | FmuError::HostTimeout { .. }
+                | FmuError::Host { .. }
         )
     }
 

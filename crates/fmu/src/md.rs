@@ -41,6 +41,8 @@ pub struct ModelDescription {
     pub model_name: String,
     /// `guid`.
     pub guid: String,
+    /// `generationTool`, if given (capsimo's own FMUs say `capsimo <version>`).
+    pub generation_tool: Option<String>,
     /// `modelIdentifier` of `<CoSimulation>` (the binary's file stem).
     pub model_identifier: String,
     /// `canBeInstantiatedOnlyOncePerProcess`.
@@ -131,11 +133,19 @@ impl ModelDescription {
             fmi_version,
             model_name,
             guid,
+            generation_tool: root.attribute("generationTool").map(str::to_string),
             model_identifier,
             only_once_per_process: flag("canBeInstantiatedOnlyOncePerProcess"),
             variable_step: flag("canHandleVariableCommunicationStepSize"),
             variables,
         })
+    }
+
+    /// Whether capsimo exported this FMU (`generationTool="capsimo …"`).
+    pub fn is_capsimo_export(&self) -> bool {
+        self.generation_tool
+            .as_deref()
+            .is_some_and(|t| t == "capsimo" || t.starts_with("capsimo "))
     }
 
     /// The variable called `name`.

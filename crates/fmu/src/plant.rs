@@ -26,9 +26,10 @@ use capsimo_plant::{
 };
 
 use crate::error::FmuError;
-use crate::loader::{Fmu, Instance, preload};
-use crate::md::VarType;
-use crate::schema::{FmuPlantFile, ParamValue, VarMap};
+use crate::host::protocol::Op;
+use crate::loader::{Fmu, Instance, Unpacked, preload};
+use crate::md::{ModelDescription, VarType};
+use crate::schema::{DEFAULT_CALL_TIMEOUT_S, FmuPlantFile, Isolation, ParamValue, VarMap};
 
 /// A mapped variable: contract value = `scale` × FMU value + `offset`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -91,17 +92,17 @@ impl Writes {
         }
     }
 
-    fn flush(self, inst: &mut Instance) -> Result<(), FmuError> {
+    /// The set calls that write these values.
+    fn ops<'a>(&'a self, ops: &mut Vec<Op<'a>>) {
         if !self.real.0.is_empty() {
-            inst.set_real(&self.real.0, &self.real.1)?;
+            ops.push(Op::SetReal(&self.real.0, &self.real.1));
         }
         if !self.int.0.is_empty() {
-            inst.set_integer(&self.int.0, &self.int.1)?;
+            ops.push(Op::SetInteger(&self.int.0, &self.int.1));
         }
         if !self.bool.0.is_empty() {
-            inst.set_boolean(&self.bool.0, &self.bool.1)?;
+            ops.push(Op::SetBoolean(&self.bool.0, &self.bool.1));
         }
-        Ok(())
     }
 }
 
@@ -132,15 +133,90 @@ struct Mapping {
     parameters: Vec<(Bound, f64)>,
 }
 
+/// Where the instances of a factory run.
+enum Backend {
+    /// In this process, sharing one loaded library.
+    Local(Arc<Fmu>),
+    /// Each in its own FMU host process ([`crate::host`]).
+    #[cfg(unix)]
+    Process {
+        unpacked: Unpacked,
+        preload: Vec<PathBuf>,
+        /// `call_timeout_s`, s.
+        timeout_s: f64,
+    },
+}
+
+impl Backend {
+    fn path(&self) -> &Path {
+        match self {
+            Backend::Local(fmu) => fmu.path(),
+            #[cfg(unix)]
+            Backend::Process { unpacked, .. } => unpacked.path(),
+        }
+    }
+
+    fn model_description(&self) -> &ModelDescription {
+        match self {
+            Backend::Local(fmu) => fmu.model_description(),
+            #[cfg(unix)]
+            Backend::Process { unpacked, .. } => unpacked.model_description(),
+        }
+    }
+
+    /// A new instance (`fmi2Instantiate`; in a new host process when isolated).
+    fn instantiate(&self, name: &str) -> Result<Slave, FmuError> {
+        match self {
+            Backend::Local(fmu) => Instance::new(fmu, name).map(Slave::Local),
+            #[cfg(unix)]
+            Backend::Process {
+                unpacked,
+                preload,
+                timeout_s,
+            } => crate::host::Client::spawn(unpacked, preload, name, *timeout_s)
+                .map(Slave::Remote),
+        }
+    }
+}
+
+/// An instance in this process or in an FMU host.
+enum Slave {
+    Local(Instance),
+    #[cfg(unix)]
+    Remote(crate::host::Client),
+}
+
+impl Slave {
+    /// Runs `ops` in order up to the first error (one round trip to a host).
+    fn call(
+        &mut self,
+        ops: &[Op],
+        reals: &mut Vec<f64>,
+        ints: &mut Vec<i32>,
+    ) -> Result<(), FmuError> {
+        match self {
+            Slave::Local(inst) => ops
+                .iter()
+                .try_for_each(|op| op.run(inst, reals, ints, |_| {})),
+            #[cfg(unix)]
+            Slave::Remote(client) => client.call(ops, reals, ints),
+        }
+    }
+
+    fn is_remote(&self) -> bool {
+        !matches!(self, Slave::Local(_))
+    }
+}
+
 struct Shared {
-    fmu: Arc<Fmu>,
+    backend: Backend,
     map: Mapping,
     info: PlantInfo,
     max_step_s: Option<f64>,
     instances: AtomicUsize,
     /// Initialised instances of dropped plants, reused by `create` (the map
     /// generator creates a plant per sweep line; instantiating is costly).
-    pool: Mutex<Vec<(String, Instance)>>,
+    pool: Mutex<Vec<(String, Slave)>>,
 }
 
 /// Creates [`FmuPlant`]s of one FMU (one loaded library, one instance per plant).
@@ -153,13 +229,13 @@ impl std::fmt::Debug for FmuPlantFactory {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("FmuPlantFactory")
             .field("file", &self.file)
-            .field("fmu", &self.shared.fmu)
+            .field("fmu", &self.shared.backend.path())
             .finish_non_exhaustive()
     }
 }
 
 fn resolve(
-    fmu: &Fmu,
+    (path, md): (&Path, &ModelDescription),
     key: &str,
     m: &VarMap,
     causalities: &[&str],
@@ -167,13 +243,12 @@ fn resolve(
 ) -> Result<Bound, FmuError> {
     let (name, scale, offset) = m.parts();
     let problem = |problem: String| FmuError::Variable {
-        path: fmu.path().to_path_buf(),
+        path: path.to_path_buf(),
         key: key.to_string(),
         variable: name.to_string(),
         problem,
     };
-    let v = fmu
-        .model_description()
+    let v = md
         .variable(name)
         .ok_or_else(|| problem("no such variable in modelDescription.xml".into()))?;
     if !causalities.contains(&v.causality.as_str()) {
@@ -202,7 +277,7 @@ const FLAG: &[VarType] = &[VarType::Boolean, VarType::Integer, VarType::Real];
 const WHOLE: &[VarType] = &[VarType::Integer, VarType::Real];
 
 impl Mapping {
-    fn resolve(fmu: &Fmu, file: &FmuPlantFile) -> Result<Mapping, FmuError> {
+    fn resolve(fmu: (&Path, &ModelDescription), file: &FmuPlantFile) -> Result<Mapping, FmuError> {
         let i = &file.inputs;
         let o = &file.outputs;
         let r = |key: &str, m: &VarMap, c: &[&str], t: &[VarType]| resolve(fmu, key, m, c, t);
@@ -351,17 +426,30 @@ impl Mapping {
     }
 }
 
+/// The isolation a plant file asks for, or its default: a host process for
+/// FMUs capsimo did not export (on Unix), in-process for capsimo's own.
+fn isolation_of(file: &FmuPlantFile, md: &ModelDescription) -> Isolation {
+    file.isolation.unwrap_or({
+        if md.is_capsimo_export() || cfg!(not(unix)) {
+            Isolation::None
+        } else {
+            Isolation::Process
+        }
+    })
+}
+
 impl FmuPlantFactory {
     /// Loads an FMU plant file (`kind = "fmu"`), its FMU, and checks that one
-    /// instance can be created.
+    /// instance can be created. With `isolation = "process"` (the default
+    /// for FMUs capsimo did not export) the FMU is only unpacked here and
+    /// each instance runs in an FMU host process ([`crate::host`]).
     pub fn from_file(path: &Path) -> Result<FmuPlantFactory, FmuError> {
         let file = FmuPlantFile::load(path)?;
         let dir = path.parent().unwrap_or(Path::new("."));
         let fmu_path = dir.join(&file.fmu);
         let libs: Vec<PathBuf> = file.preload.iter().map(|p| dir.join(p)).collect();
-        preload(&fmu_path, &libs)?;
-        let fmu = Fmu::open(&fmu_path)?;
-        let md = fmu.model_description();
+        let unpacked = Unpacked::open(&fmu_path)?;
+        let md = unpacked.model_description();
         if let Some(expected) = &file.guid
             && *expected != md.guid
         {
@@ -371,7 +459,26 @@ impl FmuPlantFactory {
                 found: md.guid.clone(),
             });
         }
-        let map = Mapping::resolve(&fmu, &file)?;
+        let map = Mapping::resolve((&fmu_path, md), &file)?;
+        let backend = match isolation_of(&file, md) {
+            Isolation::None => {
+                preload(&fmu_path, &libs)?;
+                Backend::Local(Fmu::load(unpacked)?)
+            }
+            #[cfg(unix)]
+            Isolation::Process => Backend::Process {
+                unpacked,
+                preload: libs,
+                timeout_s: file.call_timeout_s.unwrap_or(DEFAULT_CALL_TIMEOUT_S),
+            },
+            #[cfg(not(unix))]
+            Isolation::Process => {
+                return Err(FmuError::PlantFile {
+                    path: path.to_path_buf(),
+                    message: "isolation = \"process\": FMU host processes need a Unix system; expected isolation = \"none\"".into(),
+                });
+            }
+        };
         let name = file.name.clone().unwrap_or_else(|| {
             path.file_stem()
                 .map_or_else(|| "fmu".into(), |s| s.to_string_lossy().into_owned())
@@ -392,7 +499,7 @@ impl FmuPlantFactory {
                 .collect(),
         };
         let shared = Arc::new(Shared {
-            fmu,
+            backend,
             map,
             info,
             max_step_s: file.max_step_s,
@@ -413,27 +520,28 @@ impl FmuPlantFactory {
     /// else a new one.
     pub fn create_fmu(&self) -> Result<FmuPlant, FmuError> {
         let pooled = self.shared.pool.lock().ok().and_then(|mut pool| pool.pop());
-        let (name, inst, initialised) = match pooled {
-            Some((name, inst)) => (name, inst, true),
+        let (name, slave, initialised) = match pooled {
+            Some((name, slave)) => (name, slave, true),
             None => {
                 let n = self.shared.instances.fetch_add(1, Ordering::Relaxed);
                 let name = format!("{}-{n}", self.shared.info.name);
-                let inst = Instance::new(&self.shared.fmu, &name)?;
-                (name, inst, false)
+                let slave = self.shared.backend.instantiate(&name)?;
+                (name, slave, false)
             }
         };
         let live = Live {
-            inst: Some(inst),
+            slave: Some(slave),
             obs: Observation::default(),
             t_s: 0.0,
             stale: false,
             error: None,
+            written: None,
+            desired: None,
         };
         Ok(FmuPlant {
             shared: Arc::clone(&self.shared),
             name,
             live: RefCell::new(live),
-            written: None,
             initialised,
             ready: false,
         })
@@ -444,9 +552,42 @@ impl FmuPlantFactory {
         &self.shared.info
     }
 
-    /// The loaded FMU.
-    pub fn fmu(&self) -> &Fmu {
-        &self.shared.fmu
+    /// The FMU file.
+    pub fn fmu_path(&self) -> &Path {
+        self.shared.backend.path()
+    }
+
+    /// Its model description.
+    pub fn model_description(&self) -> &ModelDescription {
+        self.shared.backend.model_description()
+    }
+
+    /// The loaded FMU, when it runs in this process (`isolation = "none"`).
+    pub fn fmu(&self) -> Option<&Fmu> {
+        match &self.shared.backend {
+            Backend::Local(fmu) => Some(fmu),
+            #[cfg(unix)]
+            Backend::Process { .. } => None,
+        }
+    }
+
+    /// Where the instances run.
+    pub fn isolation(&self) -> Isolation {
+        match &self.shared.backend {
+            Backend::Local(_) => Isolation::None,
+            #[cfg(unix)]
+            Backend::Process { .. } => Isolation::Process,
+        }
+    }
+
+    /// The folder the FMU is unpacked in, when its instances run in host
+    /// processes (removed when the factory and its plants are dropped).
+    pub fn unpacked_dir(&self) -> Option<&Path> {
+        match &self.shared.backend {
+            Backend::Local(_) => None,
+            #[cfg(unix)]
+            Backend::Process { unpacked, .. } => Some(unpacked.dir()),
+        }
     }
 }
 
@@ -455,19 +596,19 @@ impl PlantFactory for FmuPlantFactory {
         Ok(Box::new(self.create_fmu()?))
     }
 
+    /// One instance at a time for an in-process FMU that says
+    /// `canBeInstantiatedOnlyOncePerProcess`; no limit when each instance
+    /// has a process of its own.
     fn max_instances(&self) -> Option<usize> {
-        self.shared
-            .fmu
-            .model_description()
-            .only_once_per_process
-            .then_some(1)
+        let once = self.model_description().only_once_per_process;
+        (once && self.isolation() == Isolation::None).then_some(1)
     }
 }
 
 /// The instance and what was last read from it; in a [`RefCell`] so that
 /// [`Plant::observe`] (`&self`) can read outputs lazily after `set_inputs`.
 struct Live {
-    inst: Option<Instance>,
+    slave: Option<Slave>,
     obs: Observation,
     /// Simulation time since reset, s.
     t_s: f64,
@@ -475,34 +616,95 @@ struct Live {
     stale: bool,
     /// A failed lazy read, returned by the next `set_inputs`/`advance`.
     error: Option<PlantError>,
+    /// The input values last written (only changed ones are written again).
+    written: Option<Writes>,
+    /// The inputs of the last `set_inputs`, written with the next call into
+    /// the FMU (a step or a read) so that a step is one round trip.
+    desired: Option<Writes>,
+}
+
+/// Whether `e` is the failure of a read (the writes and steps before it went through).
+fn is_read_error(e: &FmuError) -> bool {
+    matches!(
+        e,
+        FmuError::Call {
+            function: "fmi2GetReal" | "fmi2GetInteger",
+            ..
+        }
+    )
 }
 
 impl Live {
-    fn instance(&mut self, shared: &Shared, name: &str) -> Result<&mut Instance, FmuError> {
-        let inst = match self.inst.take() {
-            Some(inst) => inst,
-            None => Instance::new(&shared.fmu, name)?,
+    fn slave(&mut self, shared: &Shared, name: &str) -> Result<&mut Slave, FmuError> {
+        let slave = match self.slave.take() {
+            Some(slave) => slave,
+            None => shared.backend.instantiate(name)?,
         };
-        Ok(self.inst.insert(inst))
+        Ok(self.slave.insert(slave))
     }
 
-    /// Reads the mapped outputs (one `fmi2GetReal`, one `fmi2GetInteger`) into `obs`.
-    fn read(&mut self, shared: &Shared, name: &str) -> Result<(), PlantError> {
+    /// In one call into the FMU: writes the inputs set since the last write,
+    /// takes `steps` (start s, step s, count), and with `read` reads the
+    /// outputs into `obs`. A failed write or step is the outer error; a
+    /// failed or contract-breaking read is the inner one (`obs` unchanged).
+    fn exchange(
+        &mut self,
+        shared: &Shared,
+        name: &str,
+        steps: Option<(f64, f64, u32)>,
+        read: bool,
+    ) -> Result<Option<PlantError>, FmuError> {
+        let pending = self.desired.as_ref().map(|d| match &self.written {
+            Some(w) => d.changed_since(w),
+            None => d.clone(),
+        });
+        let (real, int) = &shared.map.reads;
+        let mut ops = Vec::with_capacity(6);
+        if let Some(w) = &pending {
+            w.ops(&mut ops);
+        }
+        if let Some((t, h, n)) = steps {
+            ops.push(Op::DoSteps { t, h, n });
+        }
+        if read {
+            ops.push(Op::GetReal(&real.0));
+            if !int.0.is_empty() {
+                ops.push(Op::GetInteger(&int.0));
+            }
+        }
+        if ops.is_empty() {
+            return Ok(None);
+        }
+        let (mut reals, mut ints) = (Vec::new(), Vec::new());
+        let result = self.slave(shared, name)?.call(&ops, &mut reals, &mut ints);
+        let read_error = match result {
+            Ok(()) => None,
+            Err(e) if read && is_read_error(&e) => Some(PlantError::from(e)),
+            Err(e) => return Err(e),
+        };
+        if let Some(d) = self.desired.take() {
+            self.written = Some(d);
+        }
+        if !read {
+            return Ok(None);
+        }
+        self.stale = false;
+        if read_error.is_some() {
+            return Ok(read_error);
+        }
+        Ok(self.convert(shared, &reals, &ints).err())
+    }
+
+    /// Turns the values read (`GetReal`, then `GetInteger`) into `obs`.
+    fn convert(&mut self, shared: &Shared, reals: &[f64], ints: &[i32]) -> Result<(), PlantError> {
         let t_s = self.t_s;
-        let inst = self.instance(shared, name)?;
         // The ten outputs of the contract, then up to three engine-out flows.
         let mut values = [0.0; 13];
         let (real, int) = &shared.map.reads;
-        let mut buf = vec![0.0; real.0.len()];
-        inst.get_real(&real.0, &mut buf)?;
-        for (&k, v) in real.1.iter().zip(&buf) {
+        for (&k, v) in real.1.iter().zip(reals) {
             values[k] = *v;
         }
-        let mut ibuf = vec![0; int.0.len()];
-        if !int.0.is_empty() {
-            inst.get_integer(&int.0, &mut ibuf)?;
-        }
-        for (&k, v) in int.1.iter().zip(&ibuf) {
+        for (&k, v) in int.1.iter().zip(ints) {
             values[k] = f64::from(*v);
         }
         for (v, b) in values.iter_mut().zip(&shared.map.outputs) {
@@ -535,7 +737,6 @@ impl Live {
         };
         check_observation(&obs, &shared.info)?;
         self.obs = obs;
-        self.stale = false;
         Ok(())
     }
 }
@@ -545,20 +746,27 @@ pub struct FmuPlant {
     shared: Arc<Shared>,
     name: String,
     live: RefCell<Live>,
-    /// The input values last written (only changed ones are written again).
-    written: Option<Writes>,
     /// Initialised at least once (the next reset calls `fmi2Reset`).
     initialised: bool,
     ready: bool,
 }
 
 impl FmuPlant {
-    /// After an error: not ready; a fatal error also drops the dead instance,
-    /// so that the next reset makes a new one.
+    /// The process id of the FMU host running this instance, if it runs in one.
+    pub fn host_pid(&self) -> Option<u32> {
+        match self.live.borrow().slave.as_ref()? {
+            Slave::Local(_) => None,
+            #[cfg(unix)]
+            Slave::Remote(client) => Some(client.pid()),
+        }
+    }
+
+    /// After an error: not ready; a fatal error also drops the dead instance
+    /// (and reaps its host), so that the next reset makes a new one.
     fn failed(&mut self, e: &FmuError) {
         self.ready = false;
         if Instance::is_fatal(e) {
-            self.live.get_mut().inst = None;
+            self.live.get_mut().slave = None;
             self.initialised = false;
         }
     }
@@ -567,12 +775,8 @@ impl FmuPlant {
         let shared = Arc::clone(&self.shared);
         let map = &shared.map;
         let live = self.live.get_mut();
-        if live.inst.is_none() {
+        if live.slave.is_none() {
             self.initialised = false;
-        }
-        let inst = live.instance(&shared, &self.name)?;
-        if self.initialised {
-            inst.reset()?;
         }
         let mut w = Writes::default();
         for (b, v) in &map.parameters {
@@ -585,7 +789,6 @@ impl FmuPlant {
         {
             w.put(b, v);
         }
-        w.flush(inst)?;
         let mut inputs = Writes::default();
         map.write_inputs(
             &PlantInputs {
@@ -594,22 +797,19 @@ impl FmuPlant {
             },
             &mut inputs,
         );
-        inputs.clone().flush(inst)?;
-        self.written = Some(inputs);
-        inst.setup_experiment(0.0)?;
-        inst.enter_initialization_mode()?;
-        inst.exit_initialization_mode()?;
+        let mut ops = Vec::with_capacity(12);
+        if self.initialised {
+            ops.push(Op::Reset);
+        }
+        w.ops(&mut ops);
+        inputs.ops(&mut ops);
+        ops.extend([Op::SetupExperiment(0.0), Op::EnterInit, Op::ExitInit]);
+        live.slave(&shared, &self.name)?
+            .call(&ops, &mut Vec::new(), &mut Vec::new())?;
+        live.written = Some(inputs);
+        live.desired = None;
         self.initialised = true;
         Ok(())
-    }
-
-    /// Reads the outputs now, marking the plant failed on an error.
-    fn read_now(&mut self) -> Result<(), PlantError> {
-        let result = self.live.get_mut().read(&self.shared, &self.name);
-        if result.is_err() {
-            self.ready = false;
-        }
-        result
     }
 
     /// Fails with a lazy read's error, if one happened.
@@ -626,15 +826,16 @@ impl FmuPlant {
 
 impl Drop for FmuPlant {
     /// A healthy instance goes back to the factory's pool (a fatal error has
-    /// already dropped a broken one; the next user resets it with `fmi2Reset`).
+    /// already dropped a broken one; the next user resets it with
+    /// `fmi2Reset`). The pool's hosts shut down with the factory.
     fn drop(&mut self) {
         if !self.initialised {
             return;
         }
-        if let Some(inst) = self.live.get_mut().inst.take()
+        if let Some(slave) = self.live.get_mut().slave.take()
             && let Ok(mut pool) = self.shared.pool.lock()
         {
-            pool.push((std::mem::take(&mut self.name), inst));
+            pool.push((std::mem::take(&mut self.name), slave));
         }
     }
 }
@@ -652,8 +853,17 @@ impl Plant for FmuPlant {
             self.failed(&e);
             return Err(e.into());
         }
-        self.live.get_mut().t_s = 0.0;
-        self.read_now()?;
+        let shared = Arc::clone(&self.shared);
+        let live = self.live.get_mut();
+        live.t_s = 0.0;
+        match live.exchange(&shared, &self.name, None, true) {
+            Ok(None) => {}
+            Ok(Some(e)) => return Err(e),
+            Err(e) => {
+                self.failed(&e);
+                return Err(e.into());
+            }
+        }
         self.ready = true;
         Ok(())
     }
@@ -671,22 +881,10 @@ impl Plant for FmuPlant {
                 "0: the FMU plant file maps no slope input",
             ));
         }
-        let shared = Arc::clone(&self.shared);
         let mut w = Writes::default();
-        shared.map.write_inputs(inputs, &mut w);
-        let changed = match &self.written {
-            Some(previous) => w.changed_since(previous),
-            None => w.clone(),
-        };
+        self.shared.map.write_inputs(inputs, &mut w);
         let live = self.live.get_mut();
-        let written = live
-            .instance(&shared, &self.name)
-            .and_then(|inst| changed.flush(inst));
-        if let Err(e) = written {
-            self.failed(&e);
-            return Err(e.into());
-        }
-        self.written = Some(w);
+        live.desired = Some(w);
         live.stale = true;
         Ok(())
     }
@@ -709,35 +907,49 @@ impl Plant for FmuPlant {
             .map_or(1.0, |h| (dt_s / h).ceil().max(1.0));
         let h = dt_s / steps;
         let shared = Arc::clone(&self.shared);
-        let t0 = self.live.get_mut().t_s;
-        for k in 0..steps as u64 {
-            let t = t0 + k as f64 * h;
-            let stepped = self
-                .live
-                .get_mut()
-                .instance(&shared, &self.name)
-                .and_then(|inst| inst.do_step(t, h));
-            if let Err(e) = stepped {
-                self.failed(&e);
-                return Err(PlantError::StepFailed {
-                    t_s: t,
-                    reason: e.to_string(),
-                });
-            }
-        }
-        // Outputs are read when observed: a step costs one fmi2DoStep.
         let live = self.live.get_mut();
+        let t0 = live.t_s;
+        // In-process outputs are read when observed (a step costs one
+        // fmi2DoStep); a host reads them in the same round trip.
+        let read = live.slave.as_ref().is_some_and(Slave::is_remote);
+        let steps = (t0, h, steps.min(f64::from(u32::MAX)) as u32);
         live.t_s = t0 + dt_s;
         live.stale = true;
-        Ok(())
+        match live.exchange(&shared, &self.name, Some(steps), read) {
+            Ok(read_error) => {
+                // Reported by the next set_inputs/advance, as a lazy read's.
+                live.error = read_error;
+                Ok(())
+            }
+            Err(e) => {
+                let t_s = match &e {
+                    FmuError::Call { t_s: Some(t), .. }
+                    | FmuError::HostDied { t_s: Some(t), .. }
+                    | FmuError::HostTimeout { t_s: Some(t), .. } => *t,
+                    _ => t0,
+                };
+                self.live.get_mut().t_s = t0;
+                self.failed(&e);
+                Err(PlantError::StepFailed {
+                    t_s,
+                    reason: e.to_string(),
+                })
+            }
+        }
     }
 
     fn observe(&self) -> Observation {
         let mut live = self.live.borrow_mut();
         if live.stale && live.error.is_none() {
-            if let Err(e) = live.read(&self.shared, &self.name) {
-                // Reported by the next set_inputs/advance; the last good observation stands.
-                live.error = Some(e);
+            // Errors are reported by the next set_inputs/advance; the last good observation stands.
+            match live.exchange(&self.shared, &self.name, None, true) {
+                Ok(read_error) => live.error = read_error,
+                Err(e) => {
+                    if Instance::is_fatal(&e) {
+                        live.slave = None;
+                    }
+                    live.error = Some(e.into());
+                }
             }
         }
         live.obs

@@ -73,6 +73,12 @@ pub struct FmuPlantFile {
     /// Longest `fmi2DoStep`, s: longer `advance` calls are split (for FMUs
     /// with fixed internal steps). Default: one doStep per advance.
     pub max_step_s: Option<f64>,
+    /// Where the FMU's code runs (default: [`Isolation::Process`] for FMUs
+    /// capsimo did not export, [`Isolation::None`] for capsimo's own).
+    pub isolation: Option<Isolation>,
+    /// Longest time one call into an isolated FMU may take, s (default
+    /// [`DEFAULT_CALL_TIMEOUT_S`]); a longer one kills its host process.
+    pub call_timeout_s: Option<f64>,
     /// Facts about the plant that an FMU does not tell.
     pub info: InfoSection,
     /// Contract inputs → FMU inputs.
@@ -84,6 +90,20 @@ pub struct FmuPlantFile {
     /// Other FMU parameters to set before each initialisation.
     #[serde(default)]
     pub parameters: BTreeMap<String, ParamValue>,
+}
+
+/// Default of `call_timeout_s`, s.
+pub const DEFAULT_CALL_TIMEOUT_S: f64 = 60.0;
+
+/// `isolation`: where the FMU's code runs.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum Isolation {
+    /// In a child process per instance (an FMU host): a crash, abort or
+    /// endless call of the FMU becomes an error instead of ending capsimo.
+    Process,
+    /// In capsimo's own process (fastest; a crash of the FMU ends capsimo).
+    None,
 }
 
 /// `[info]`: what [`capsimo_plant::PlantInfo`] needs.
@@ -268,6 +288,13 @@ impl FmuPlantFile {
             && !(h.is_finite() && h > 0.0)
         {
             return bad(format!("max_step_s = {h}: expected a step > 0 s"));
+        }
+        if let Some(t) = file.call_timeout_s
+            && !(t.is_finite() && t > 0.0)
+        {
+            return bad(format!(
+                "call_timeout_s = {t}: expected a finite timeout > 0 s"
+            ));
         }
         let i = &file.info;
         if !(i.mass_kg.is_finite() && i.mass_kg > 0.0) {
