@@ -240,3 +240,40 @@ def test_a_broken_pythonfmu_plant_file_is_a_clear_error(toy_fmu):
     out = run("run", "broken-study.toml", "--quiet", cwd=toy_fmu, check=False)
     assert out.returncode == 1
     assert "ToyHev.fmu" in out.stderr and '`outputs.omega_s` maps to variable "engine_speed": no such variable' in out.stderr
+
+
+FAULTY = ROOT / "crates" / "fmu" / "tests" / "faulty"
+
+
+def faulty_plant(d: Path, fault: int, fault_time_s: float) -> Path:
+    """The fmu crate's faulty C FMU, compiled with cc and zipped into `d`, with
+    a plant file for `fault` (1 = segfault in fmi2DoStep) from `fault_time_s` s."""
+    import zipfile
+
+    cc = os.environ.get("CC", "cc")
+    if shutil.which(cc) is None:
+        pytest.skip(f"no C compiler ({cc})")
+    so = d / "faulty.so"
+    subprocess.run([cc, "-shared", "-fPIC", "-O1", "-o", str(so), str(FAULTY / "faulty_fmu.c")], check=True)
+    with zipfile.ZipFile(d / "faulty.fmu", "w") as z:
+        z.write(FAULTY / "modelDescription.xml", "modelDescription.xml")
+        z.write(so, "binaries/linux64/faulty.so")
+    text = (FAULTY / "faulty.toml").read_text() + f"\n[parameters]\nfault = {fault}\nfault_time = {fault_time_s!r}\n"
+    (d / "faulty.toml").write_text(text)
+    return d / "faulty.toml"
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the faulty FMU is built for linux64")
+def test_a_segfaulting_fmu_is_a_python_exception_and_the_interpreter_lives_on(tmp_path):
+    import capsimo
+
+    plant = faulty_plant(tmp_path, fault=1, fault_time_s=30.0)
+    with pytest.raises(capsimo.PlantError) as caught:
+        capsimo.simulate(str(plant), "nedc")
+    message = str(caught.value)
+    for part in ["faulty.fmu", "SIGSEGV", "fmi2DoStep", "t = 30.0"]:
+        assert part in message, message
+    # Still here: the same interpreter simulates the healthy FMU to the end.
+    healthy = faulty_plant(tmp_path, fault=0, fault_time_s=30.0)
+    sim = capsimo.simulate(str(healthy), "nedc")
+    assert sim is not None

@@ -48,6 +48,21 @@ enum Command {
     /// Export a reference plant (plants/*.toml) as an FMI 2.0 co-simulation FMU
     /// for this platform, e.g. `capsimo export-fmu plants/compact-combined.toml -o combined.fmu`.
     ExportFmu(export_fmu::Args),
+    /// Internal: serve one isolated FMU instance on stdin/stdout (started by
+    /// capsimo itself for `isolation = "process"` FMU plants).
+    #[command(hide = true)]
+    FmuHost,
+}
+
+/// The FMU host: the fmu crate's serve loop on stdin/stdout.
+fn fmu_host() -> anyhow::Result<ExitCode> {
+    #[cfg(unix)]
+    {
+        capsimo::fmu::host::serve_stdio()?;
+        Ok(ExitCode::SUCCESS)
+    }
+    #[cfg(not(unix))]
+    anyhow::bail!("FMU host processes need a Unix system")
 }
 
 fn main() -> ExitCode {
@@ -68,6 +83,7 @@ fn main() -> ExitCode {
         Command::Sweep(args) => sweep::run(&args),
         Command::Check(args) => run::check(&args).map(|()| ExitCode::SUCCESS),
         Command::ExportFmu(args) => export_fmu::run(&args).map(|()| ExitCode::SUCCESS),
+        Command::FmuHost => fmu_host(),
     };
     match result {
         Ok(code) => code,

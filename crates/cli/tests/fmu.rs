@@ -196,3 +196,47 @@ series_speed_points = 4
         assert!(d <= 0.005, "maps differ by {d}");
     }
 }
+
+/// The faulty test FMU of the fmu crate (`crates/fmu/tests/faulty`),
+/// compiled with `cc` and zipped into `dir` with a plant file for `fault`
+/// (1 segfault, 2 abort, …) at `fault_time` s; returns the plant file name.
+fn faulty_plant(dir: &Path, fault: i32, fault_time_s: f64) -> &'static str {
+    let src = common::root().join("crates/fmu/tests/faulty");
+    let cc = std::env::var("CC").unwrap_or_else(|_| "cc".into());
+    let so = dir.join("faulty.so");
+    let out = std::process::Command::new(&cc)
+        .args(["-shared", "-fPIC", "-O1", "-o"])
+        .arg(&so)
+        .arg(src.join("faulty_fmu.c"))
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let mut zip = zip::ZipWriter::new(std::fs::File::create(dir.join("faulty.fmu")).unwrap());
+    for (name, file) in [
+        ("modelDescription.xml", src.join("modelDescription.xml")),
+        ("binaries/linux64/faulty.so", so),
+    ] {
+        zip.start_file(name, zip::write::SimpleFileOptions::default())
+            .unwrap();
+        std::io::Write::write_all(&mut zip, &std::fs::read(file).unwrap()).unwrap();
+    }
+    zip.finish().unwrap();
+    let text = std::fs::read_to_string(src.join("faulty.toml")).unwrap()
+        + &format!("\n[parameters]\nfault = {fault}\nfault_time = {fault_time_s:?}\n");
+    std::fs::write(dir.join("faulty.toml"), text).unwrap();
+    "faulty.toml"
+}
+
+#[test]
+#[cfg(target_os = "linux")]
+fn a_segfaulting_fmu_is_an_error_exit_of_capsimo_naming_the_signal() {
+    let dir = tempfile::tempdir().unwrap();
+    let plant = faulty_plant(dir.path(), 1, 30.0);
+    let out = run_in(&["simulate", "--plant", plant, "--cycle", "nedc"], dir.path());
+    // The host (`capsimo fmu-host`) died; capsimo itself exits with an error.
+    assert_eq!(out.status.code(), Some(1), "an error exit, not a signal");
+    let err = String::from_utf8_lossy(&out.stderr);
+    for part in ["faulty.fmu", "SIGSEGV", "fmi2DoStep", "t = 30.0"] {
+        assert!(err.contains(part), "{part} missing in: {err}");
+    }
+}

@@ -471,6 +471,33 @@ fn protocol(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
     Ok(d)
 }
 
+/// Sets the command that starts FMU hosts for isolated FMU plants
+/// (`capsimo/__init__.py` sets `[sys.executable, "-m", "capsimo._fmu_host"]`).
+#[pyfunction]
+fn _set_fmu_host_command(program: std::path::PathBuf, args: Vec<String>) {
+    capsimo::fmu::host::set_host_command(program, args);
+}
+
+/// Serves one isolated FMU instance on stdin/stdout until the parent shuts
+/// it down (`python -m capsimo._fmu_host`); returns the exit status.
+#[pyfunction]
+fn _fmu_host_serve(py: Python<'_>) -> i32 {
+    #[cfg(unix)]
+    let result = py.detach(capsimo::fmu::host::serve_stdio);
+    #[cfg(not(unix))]
+    let result: Result<(), String> = {
+        let _ = py;
+        Err("FMU host processes need a Unix system".to_string())
+    };
+    match result {
+        Ok(()) => 0,
+        Err(e) => {
+            eprintln!("capsimo FMU host: {e}");
+            1
+        }
+    }
+}
+
 /// The native module `capsimo._capsimo`.
 #[pymodule]
 fn _capsimo(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -491,6 +518,8 @@ fn _capsimo(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sweep::sweep_variant, m)?)?;
     m.add_function(wrap_pyfunction!(sweep::sweep_run, m)?)?;
     m.add_function(wrap_pyfunction!(sweep::sweep_table, m)?)?;
+    m.add_function(wrap_pyfunction!(_set_fmu_host_command, m)?)?;
+    m.add_function(wrap_pyfunction!(_fmu_host_serve, m)?)?;
     m.add("PROTOCOL", protocol(m.py())?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

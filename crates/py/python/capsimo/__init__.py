@@ -108,6 +108,16 @@ from capsimo._capsimo import (
 )
 from capsimo._sweep import sweep
 
+import sys as _sys
+
+from capsimo._capsimo import _set_fmu_host_command
+
+# FMU plants with isolation = "process" (the default for FMUs capsimo did not
+# export) run each instance in a child process: here this interpreter running
+# capsimo._fmu_host, so that no capsimo executable is needed.
+if _sys.executable:
+    _set_fmu_host_command(_sys.executable, ["-m", "capsimo._fmu_host"])
+
 
 @runtime_checkable
 class PlantProtocol(Protocol):
