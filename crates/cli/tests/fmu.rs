@@ -210,7 +210,11 @@ fn faulty_plant(dir: &Path, fault: i32, fault_time_s: f64) -> &'static str {
         .arg(src.join("faulty_fmu.c"))
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let mut zip = zip::ZipWriter::new(std::fs::File::create(dir.join("faulty.fmu")).unwrap());
     for (name, file) in [
         ("modelDescription.xml", src.join("modelDescription.xml")),
@@ -232,7 +236,10 @@ fn faulty_plant(dir: &Path, fault: i32, fault_time_s: f64) -> &'static str {
 fn a_segfaulting_fmu_is_an_error_exit_of_capsimo_naming_the_signal() {
     let dir = tempfile::tempdir().unwrap();
     let plant = faulty_plant(dir.path(), 1, 30.0);
-    let out = run_in(&["simulate", "--plant", plant, "--cycle", "nedc"], dir.path());
+    let out = run_in(
+        &["simulate", "--plant", plant, "--cycle", "nedc"],
+        dir.path(),
+    );
     // The host (`capsimo fmu-host`) died; capsimo itself exits with an error.
     assert_eq!(out.status.code(), Some(1), "an error exit, not a signal");
     let err = String::from_utf8_lossy(&out.stderr);

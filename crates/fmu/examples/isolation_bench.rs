@@ -47,7 +47,10 @@ fn median(mut v: Vec<f64>) -> f64 {
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);
-    let file = PathBuf::from(args.next().ok_or("usage: isolation_bench PLANT.toml [steps] [rounds]")?);
+    let file = PathBuf::from(
+        args.next()
+            .ok_or("usage: isolation_bench PLANT.toml [steps] [rounds]")?,
+    );
     let steps: usize = args.next().map_or(Ok(20_000), |s| s.parse())?;
     let rounds: usize = args.next().map_or(Ok(5), |s| s.parse())?;
     let text = std::fs::read_to_string(&file)?;

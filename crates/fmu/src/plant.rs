@@ -140,7 +140,7 @@ enum Backend {
     /// Each in its own FMU host process ([`crate::host`]).
     #[cfg(unix)]
     Process {
-        unpacked: Unpacked,
+        unpacked: Box<Unpacked>,
         preload: Vec<PathBuf>,
         /// `call_timeout_s`, s.
         timeout_s: f64,
@@ -173,8 +173,7 @@ impl Backend {
                 unpacked,
                 preload,
                 timeout_s,
-            } => crate::host::Client::spawn(unpacked, preload, name, *timeout_s)
-                .map(Slave::Remote),
+            } => crate::host::Client::spawn(unpacked, preload, name, *timeout_s).map(Slave::Remote),
         }
     }
 }
@@ -467,7 +466,7 @@ impl FmuPlantFactory {
             }
             #[cfg(unix)]
             Isolation::Process => Backend::Process {
-                unpacked,
+                unpacked: Box::new(unpacked),
                 preload: libs,
                 timeout_s: file.call_timeout_s.unwrap_or(DEFAULT_CALL_TIMEOUT_S),
             },

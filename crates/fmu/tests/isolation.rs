@@ -101,10 +101,7 @@ fn drive(plant: &mut dyn Plant, dt: f64, t_end: f64) -> (Vec<[f64; 4]>, Option<P
     };
     let mut t = 0.0;
     while t < t_end - 1e-9 {
-        if let Err(e) = plant
-            .set_inputs(&inputs)
-            .and_then(|()| plant.advance(dt))
-        {
+        if let Err(e) = plant.set_inputs(&inputs).and_then(|()| plant.advance(dt)) {
             return (seen, Some(e));
         }
         t += dt;
@@ -155,7 +152,11 @@ fn client_fault(fault: i32, timeout_s: f64) -> FmuError {
 fn a_healthy_foreign_fmu_runs_in_a_host_by_default_and_exactly_as_in_process() {
     let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
     let isolated = factory(a.path(), "", NONE, 1e300);
-    assert_eq!(isolated.isolation(), Isolation::Process, "foreign FMU default");
+    assert_eq!(
+        isolated.isolation(),
+        Isolation::Process,
+        "foreign FMU default"
+    );
     let in_process = factory(b.path(), "isolation = \"none\"", NONE, 1e300);
     assert_eq!(in_process.isolation(), Isolation::None);
     let mut p = isolated.create_fmu().unwrap();
@@ -193,7 +194,11 @@ fn capsimo_exported_fmus_run_in_process_by_default_and_also_in_a_host() {
     .unwrap();
     let own = FmuPlantFactory::from_file(&own).unwrap();
     let hosted = FmuPlantFactory::from_file(&hosted).unwrap();
-    assert_eq!(own.isolation(), Isolation::None, "capsimo's own FMU default");
+    assert_eq!(
+        own.isolation(),
+        Isolation::None,
+        "capsimo's own FMU default"
+    );
     assert_eq!(hosted.isolation(), Isolation::Process);
     let (seen_own, e1) = drive(&mut *own.create().unwrap(), 0.5, 8.0);
     let (seen_hosted, e2) = drive(&mut *hosted.create().unwrap(), 0.5, 8.0);
@@ -288,7 +293,10 @@ fn an_unexpected_exit_is_a_named_error() {
         ),
         "{typed:?}"
     );
-    assert!(typed.to_string().contains("exited with status 3"), "{typed}");
+    assert!(
+        typed.to_string().contains("exited with status 3"),
+        "{typed}"
+    );
 }
 
 #[test]
@@ -314,7 +322,12 @@ fn an_endless_do_step_times_out_and_the_host_is_killed_and_reaped() {
     let (seen, err) = drive(&mut plant, 0.5, 10.0);
     assert_eq!(seen.len(), 2);
     let reason = err.map(|e| e.to_string()).unwrap_or_default();
-    for part in ["call_timeout_s = 1 s", "fmi2DoStep", "killed", "t = 1.000 s"] {
+    for part in [
+        "call_timeout_s = 1 s",
+        "fmi2DoStep",
+        "killed",
+        "t = 1.000 s",
+    ] {
         assert!(reason.contains(part), "{part} missing in: {reason}");
     }
     assert!(

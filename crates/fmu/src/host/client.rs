@@ -10,7 +10,7 @@ use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
 use super::protocol::{
-    self, BATCH, CRASH, Decoder, Encoder, F_INSTANTIATE, OpenRequest, Op, REPLY_ERR, REPLY_OK,
+    self, BATCH, CRASH, Decoder, Encoder, F_INSTANTIATE, Op, OpenRequest, REPLY_ERR, REPLY_OK,
     SHUTDOWN,
 };
 use super::{host_command, signal_name};
@@ -84,7 +84,9 @@ impl Client {
             move |e: std::io::Error| host_error(program, format!("{what}: {e}"))
         };
         let (ours, theirs) = UnixStream::pair().map_err(io("cannot create a socket pair"))?;
-        let theirs_out = theirs.try_clone().map_err(io("cannot create a socket pair"))?;
+        let theirs_out = theirs
+            .try_clone()
+            .map_err(io("cannot create a socket pair"))?;
         let child = Command::new(&command.program)
             .args(&command.args)
             .stdin(Stdio::from(OwnedFd::from(theirs)))

@@ -98,7 +98,12 @@ pub fn host_command() -> Result<HostCommand, String> {
         .map(|p| std::env::split_paths(&p).collect())
         .unwrap_or_default();
     let on_path = path_dirs.iter().map(|d| d.join(&name));
-    if let Some(found) = looked.clone().into_iter().chain(on_path).find(|p| p.is_file()) {
+    if let Some(found) = looked
+        .clone()
+        .into_iter()
+        .chain(on_path)
+        .find(|p| p.is_file())
+    {
         return Ok(command(found));
     }
     let this = exe.map_or_else(|| "unknown".into(), |e| e.display().to_string());

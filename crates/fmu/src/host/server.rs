@@ -7,8 +7,8 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicI32, AtomicU8, AtomicU64, Ordering};
 
 use super::protocol::{
-    self, BATCH, Decoder, Encoder, F_FREE, F_INSTANTIATE, F_LOAD, OPEN, Op, OpenRequest,
-    REPLY_OK, SHUTDOWN,
+    self, BATCH, Decoder, Encoder, F_FREE, F_INSTANTIATE, F_LOAD, OPEN, Op, OpenRequest, REPLY_OK,
+    SHUTDOWN,
 };
 use crate::error::FmuError;
 use crate::loader::{Fmu, Instance, preload};
