@@ -25,7 +25,11 @@ def test_map_file_layout_read_by_h5py(tmp_path):
     assert "em2" not in summary["maps"], "the mild plant has no EM2"
     for name in ("ice", "em1", "trn"):
         s = summary["maps"][name]
-        assert s["points"] == s["settled"] + s["infeasible"] + s["unsettled"]
+        assert s["points"] == s["settled"] + s["infeasible"] + s["unsettled"] + s["edge_probes"]
+        # Points beyond a line's edge do not settle by design; inside the
+        # operating region every point of the reference plant settles.
+        assert s["unsettled"] == 0, (name, s, summary["unsettled"])
+    assert summary["maps"]["ice"]["edge_probes"] > 0, "the ICE map probes beyond the drag torque"
     with h5py.File(out, "r") as f:
         assert f.attrs["format"] == "capsimo-maps"
         assert int(f.attrs["has_em2"]) == 0

@@ -21,6 +21,7 @@ fn maps_json_lists_every_map_and_writes_a_loadable_file() {
             "settled",
             "infeasible",
             "unsettled",
+            "edge_probes",
             "simulated_s",
         ] {
             assert!(v["maps"][map][key].is_number(), "{map}.{key} in {v}");

@@ -192,3 +192,26 @@ fn observer_sees_every_stage() {
     assert_eq!(c.0, vec![6, 5, 4, 3, 2, 1, 0]);
     assert!(c.1);
 }
+
+#[test]
+fn an_observer_asking_to_stop_ends_the_backward_pass_after_that_stage() {
+    struct StopAfter(usize, usize);
+    impl Observer for StopAfter {
+        fn stage_done(&mut self, _stage: usize, done: usize, _total: usize) {
+            self.1 = done;
+        }
+        fn should_stop(&mut self) -> bool {
+            self.1 >= self.0
+        }
+    }
+    let p = Lq::new(11, 5, 7);
+    let mut o = StopAfter(3, 0);
+    let err = solver(Boundary::LevelSet)
+        .backward_observed(&p, &mut o)
+        .unwrap_err();
+    assert!(
+        matches!(err, DpError::Stopped { done: 3, total: 7 }),
+        "{err}"
+    );
+    assert_eq!(o.1, 3, "no stage after the stop");
+}
