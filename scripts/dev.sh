@@ -83,9 +83,12 @@ run_tests() {
     local cargo_log py_log status=0
     cargo_log=$(mktemp)
     py_log=$(mktemp)
-    say "cargo test (workspace default members)"
+    say "cargo test --release (workspace default members)"
     set +e
-    cargo test --workspace --no-fail-fast 2>&1 | tee "$cargo_log" | grep -E '^(test result|     Running|error|failures:|---- |thread .* panicked)'
+    # The release profile, so that the tests, the CLI and the Python module
+    # share one build of every crate (a second, test-profile build of the
+    # whole tree was a third of the suite's wall time on a 2-core machine).
+    cargo test --release --workspace --no-fail-fast 2>&1 | tee "$cargo_log" | grep -E '^(test result|     Running|error|failures:|---- |thread .* panicked)'
     [ "${PIPESTATUS[0]}" -eq 0 ] || status=1
     set -e
     build_cli
