@@ -4,6 +4,15 @@
 #   bash scripts/dev.sh run     # the main job (builds what is needed first)
 #   bash scripts/dev.sh test    # every test: Rust (cargo test) and Python (pytest)
 #   bash scripts/dev.sh setup   # only install what is missing
+#   bash scripts/dev.sh fuzz [SECONDS [TARGET...]]  # each fuzz target in turn, SECONDS each (600)
+#
+# `fuzz` needs cargo-fuzz and a nightly toolchain (cargo +nightly fuzz); it
+# seeds fuzz/corpus/<target> from the repo's files and fuzz/seeds, runs one
+# target at a time on one core under `nice -n 10`, and prints per target the
+# execs/s, total execs and the crashes / hangs / out-of-memory inputs found
+# (saved in fuzz/artifacts/<target>/). CAPSIMO_FUZZ_PREBUILT=1 fuzzes the
+# binaries already in fuzz/target as they are (no rebuild);
+# CAPSIMO_FUZZ_NO_HDF5_SEEDS=1 skips writing the HDF5 seeds (a cargo test).
 #
 # Installs what is missing by itself: Debian packages (libhdf5-dev, pkg-config,
 # python3-venv) with apt-get (as root, or through sudo), and a project-local
@@ -108,12 +117,77 @@ run_tests() {
     return $status
 }
 
+FUZZ_TARGETS=(study_file plant_file cycle_csv map_file results_file model_description fmu_zip)
+# -s none: no sanitizer (the parsers are safe Rust; libhdf5 is not instrumented
+# anyway); -a: debug assertions (integer overflow is a finding).
+FUZZ_FLAGS=(-s none -O -a)
+
+seed_corpus() {
+    local c=fuzz/corpus
+    mkdir -p "${FUZZ_TARGETS[@]/#/$c/}"
+    cp studies/*.toml "$c/study_file/"
+    cp plants/*.toml "$c/plant_file/"
+    cp cycles/*.csv "$c/cycle_csv/"
+    local t
+    for t in "${FUZZ_TARGETS[@]}"; do
+        [ -d "fuzz/seeds/$t" ] && cp -r "fuzz/seeds/$t/." "$c/$t/"
+    done
+    if [ -z "${CAPSIMO_FUZZ_NO_HDF5_SEEDS:-}" ] && { [ ! -e "$c/map_file/maps.h5" ] || [ ! -e "$c/results_file/results.h5" ]; }; then
+        say "writing the HDF5 seeds (a small map file, a one-case results file)"
+        CAPSIMO_FUZZ_SEEDS=$ROOT/$c PYO3_PYTHON=python3 \
+            cargo test -q --test fuzz_regressions hdf5_seed_files_load >/dev/null
+    fi
+}
+
+fuzz_all() {
+    local seconds=${1:-600}
+    shift || true
+    local targets=("$@")
+    ((${#targets[@]})) || targets=("${FUZZ_TARGETS[@]}")
+    if ! cargo +nightly fuzz --version >/dev/null 2>&1; then
+        say "error: cargo-fuzz on a nightly toolchain is needed (rustup toolchain install nightly; cargo install cargo-fuzz)"
+        exit 1
+    fi
+    seed_corpus
+    [ -n "${CAPSIMO_FUZZ_PREBUILT:-}" ] || say "building the fuzz targets (fuzz/target, nightly)"
+    [ -n "${CAPSIMO_FUZZ_PREBUILT:-}" ] || (cd fuzz && unset CARGO_TARGET_DIR && nice -n 10 cargo +nightly fuzz build "${FUZZ_FLAGS[@]}" 2>&1 | grep -E '^(error|warning: unused)' ; exit "${PIPESTATUS[0]}")
+    local t log found bin
+    bin=fuzz/target/$(rustc +nightly -vV | sed -n 's/^host: //p')/release
+    for t in "${targets[@]}"; do
+        say "fuzzing $t for ${seconds}s"
+        log=fuzz/artifacts/$t.log
+        mkdir -p "fuzz/artifacts/$t"
+        found=$(find "fuzz/artifacts/$t" -type f | wc -l)
+        # -fork=1: one worker process that is restarted after a crash, so one
+        # run collects every crash, hang (-timeout=10 s) and out-of-memory input
+        # (-rss_limit_mb / -malloc_limit_mb) instead of stopping at the first.
+        # The binary built above is run directly, so that editing the sources
+        # meanwhile does not rebuild (or change) what is being fuzzed.
+        nice -n 10 "$bin/$t" "fuzz/corpus/$t" -artifact_prefix="fuzz/artifacts/$t/" \
+            -max_total_time="$seconds" -fork=1 -ignore_crashes=1 -ignore_timeouts=1 -ignore_ooms=1 \
+            -timeout=10 -rss_limit_mb=2048 -malloc_limit_mb=1024 > "$log" 2>&1 || true
+        # The last status line of fork mode: "#N: cov: … exec/s: E oom/timeout/crash: O/T/C time: Ss …".
+        awk -v t="$t" -v before="$found" '
+            /^#[0-9]+: cov:/ { line = $0 }
+            END {
+                n = line; sub(/^#/, "", n); sub(/:.*/, "", n)
+                e = line; sub(/.*exec\/s: /, "", e); sub(/ .*/, "", e)
+                o = line; sub(/.*oom\/timeout\/crash: /, "", o); sub(/ .*/, "", o)
+                s = line; sub(/.* time: /, "", s); sub(/ .*/, "", s)
+                split(o, c, "/")
+                printf "%-18s %8s execs/s %12s execs in %s  crashes %s, hangs %s, out-of-memory %s\n", t, e, n, s, c[3] + 0, c[2] + 0, c[1] + 0
+            }' "$log"
+        echo "    artifacts: $(( $(find "fuzz/artifacts/$t" -type f | wc -l) - found )) new in fuzz/artifacts/$t/ (log: $log)"
+    done
+}
+
 case "${1:-}" in
     setup) setup ;;
     run) setup; build_cli; main_job ;;
     test) setup; run_tests ;;
+    fuzz) shift; fuzz_all "$@" ;;
     *)
-        echo "usage: bash scripts/dev.sh run|test|setup" >&2
+        echo "usage: bash scripts/dev.sh run|test|setup|fuzz [SECONDS [TARGET...]]" >&2
         exit 2
         ;;
 esac

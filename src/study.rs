@@ -13,6 +13,13 @@ pub use capsimo_hev::{Criterion, DpSettings, FinalSoc};
 
 use crate::error::{FileProblem, StudyError};
 
+/// Most `[[case]]` tables a study may have: each case is a DP run of seconds
+/// to minutes, so more is a mistake (a sweep is the tool for many designs).
+/// Checked when the study is parsed, before anything runs.
+pub const MAX_CASES: usize = 1_000;
+/// Most `[[plant]]` tables a study may have (each needs its own maps).
+pub const MAX_PLANTS: usize = 100;
+
 /// A whole study, as written in its TOML file.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -393,6 +400,20 @@ impl Study {
         }
         if f.cases.is_empty() {
             return Err(err("case", "[]".into(), "at least one [[case]] table"));
+        }
+        if f.cases.len() > MAX_CASES {
+            return Err(err(
+                "case",
+                format!("{} [[case]] tables", f.cases.len()),
+                &format!("at most {MAX_CASES} cases (the limit on cases per study)"),
+            ));
+        }
+        if f.plants.len() > MAX_PLANTS {
+            return Err(err(
+                "plant",
+                format!("{} [[plant]] tables", f.plants.len()),
+                &format!("at most {MAX_PLANTS} plants (the limit on plants per study)"),
+            ));
         }
         self.unique_names(f.plants.iter().map(|p| p.name.as_str()), "plant.name")?;
         self.unique_names(f.cases.iter().map(|c| c.name.as_str()), "case.name")?;

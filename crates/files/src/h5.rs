@@ -48,9 +48,32 @@ pub fn write_series<T: hdf5::H5Type + Clone>(
     Ok(ds)
 }
 
-/// Reads a 1-D dataset.
+/// Most values one dataset may hold for capsimo to read it: 2^24 = 16 777 216
+/// (128 MiB of `f64`). Checked on the dimensions the file claims, before
+/// anything is allocated.
+pub const MAX_DATASET_VALUES: usize = 1 << 24;
+
+/// The number of values of `ds` (the product of its dimensions), or an error
+/// naming the dataset and [`MAX_DATASET_VALUES`] if that is over the limit.
+pub fn checked_len(ds: &hdf5::Dataset) -> hdf5::Result<usize> {
+    let shape = ds.shape();
+    match shape.iter().try_fold(1_usize, |n, &d| n.checked_mul(d)) {
+        Some(n) if n <= MAX_DATASET_VALUES => Ok(n),
+        n => Err(format!(
+            "dataset `{}` claims dimensions {shape:?} ({} values), over the limit of {MAX_DATASET_VALUES} values per dataset",
+            ds.name(),
+            n.map_or_else(|| "more than 2^64".to_string(), |n| n.to_string())
+        )
+        .into()),
+    }
+}
+
+/// Reads a 1-D dataset (any dataset, flattened), refusing one over
+/// [`MAX_DATASET_VALUES`] values before reading it.
 pub fn read_series<T: hdf5::H5Type>(group: &hdf5::Group, name: &str) -> hdf5::Result<Vec<T>> {
-    group.dataset(name)?.read_raw()
+    let ds = group.dataset(name)?;
+    checked_len(&ds)?;
+    ds.read_raw()
 }
 
 #[cfg(test)]

@@ -127,6 +127,20 @@ pub enum FmuError {
         /// What failed.
         message: String,
     },
+    /// The archive (or its `modelDescription.xml`) exceeds a size limit of
+    /// [`crate::unzip`], checked on the bytes actually decompressed.
+    #[error("FMU {path}: refused: {}over the limit of {value} {limit}", entry_goes(entry))]
+    ArchiveLimit {
+        /// The FMU.
+        path: PathBuf,
+        /// Which limit, as its unit: `"entries"`, `"bytes per entry"`,
+        /// `"bytes in total"`, `"bytes of modelDescription.xml"`, `"variables"`.
+        limit: &'static str,
+        /// The limit's value (in that unit).
+        value: u64,
+        /// The entry where it was exceeded (empty for the entry count).
+        entry: String,
+    },
 }
 
 impl From<FmuError> for PlantError {
@@ -142,5 +156,13 @@ impl From<FmuError> for PlantError {
                 cause: None,
             },
         }
+    }
+}
+
+fn entry_goes(entry: &str) -> String {
+    if entry.is_empty() {
+        String::new()
+    } else {
+        format!("`{entry}` goes ")
     }
 }

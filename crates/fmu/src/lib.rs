@@ -34,6 +34,7 @@ pub mod loader;
 pub mod md;
 pub mod plant;
 pub mod schema;
+pub mod unzip;
 
 pub use error::FmuError;
 pub use plant::{FmuPlant, FmuPlantFactory};

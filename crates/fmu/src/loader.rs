@@ -191,47 +191,6 @@ impl Fmu {
     /// Unpacks and loads the FMU at `path`.
     pub fn open(path: &Path) -> Result<Arc<Fmu>, FmuError> {
         let p = || path.to_path_buf();
-        let file = std::fs::File::open(path).map_err(|source| FmuError::Io {
-            path: p(),
-            action: "cannot open the FMU",
-            source,
-        })?;
-        let mut archive = zip::ZipArchive::new(file).map_err(|e| FmuError::NotZip {
-            path: p(),
-            message: e.to_string(),
-        })?;
-        let xml = {
-            let mut entry = archive
-                .by_name("modelDescription.xml")
-                .map_err(|_| FmuError::NoModelDescription { path: p() })?;
-            let mut text = String::new();
-            std::io::Read::read_to_string(&mut entry, &mut text).map_err(|e| {
-                FmuError::ModelDescription {
-                    path: p(),
-                    message: format!("cannot read: {e}"),
-                }
-            })?;
-            text
-        };
-        let md = ModelDescription::parse(&xml, path)?;
-        let (platform, suffix) = PLATFORM;
-        let binary = format!("binaries/{platform}/{}{suffix}", md.model_identifier);
-        if archive.index_for_name(&binary).is_none() {
-            let others: Vec<&str> = archive
-                .file_names()
-                .filter(|n| n.starts_with("binaries/") && !n.ends_with('/'))
-                .collect();
-            let available = if others.is_empty() {
-                ", it has no binaries".to_string()
-            } else {
-                format!(", it has: {}", others.join(", "))
-            };
-            return Err(FmuError::NoBinary {
-                path: p(),
-                expected: binary,
-                available,
-            });
-        }
         let dir = tempfile::Builder::new()
             .prefix("capsimo-fmu-")
             .tempdir()
@@ -240,10 +199,7 @@ impl Fmu {
                 action: "cannot create a folder to unpack into",
                 source,
             })?;
-        archive.extract(dir.path()).map_err(|e| FmuError::NotZip {
-            path: p(),
-            message: format!("cannot unpack: {e}"),
-        })?;
+        let crate::unzip::Unpacked { md, binary } = crate::unzip::unpack(path, dir.path())?;
         let library = dir.path().join(&binary);
         let load_error = |message: String| FmuError::Load {
             path: p(),

@@ -51,15 +51,43 @@ pub struct ModelDescription {
     pub variables: Vec<ScalarVariable>,
 }
 
+/// Most `<ScalarVariable>`s a model description may declare (counted before
+/// the XML is parsed).
+pub const MAX_VARIABLES: usize = 100_000;
+/// Most XML nodes (elements, attributes' parents, text) of a model description;
+/// bounds the parsed document's memory (about 100 bytes a node).
+pub const MAX_XML_NODES: u32 = 1_000_000;
+
 impl ModelDescription {
-    /// Parses the XML text of the FMU at `path` (for messages).
+    /// Parses the XML text of the FMU at `path` (for messages). Text over
+    /// [`crate::unzip::MAX_MODEL_DESCRIPTION_BYTES`], over [`MAX_VARIABLES`]
+    /// variables or over [`MAX_XML_NODES`] nodes is refused.
     pub fn parse(xml: &str, path: &Path) -> Result<ModelDescription, FmuError> {
         let bad = |message: String| FmuError::ModelDescription {
             path: path.to_path_buf(),
             message,
         };
-        let doc =
-            roxmltree::Document::parse(xml).map_err(|e| bad(format!("not valid XML: {e}")))?;
+        let over = |limit: &'static str, value: u64| FmuError::ArchiveLimit {
+            path: path.to_path_buf(),
+            limit,
+            value,
+            entry: "modelDescription.xml".to_string(),
+        };
+        let max_bytes = crate::unzip::MAX_MODEL_DESCRIPTION_BYTES;
+        if xml.len() as u64 > max_bytes {
+            return Err(over("bytes of modelDescription.xml", max_bytes));
+        }
+        if xml.matches("<ScalarVariable").count() > MAX_VARIABLES {
+            return Err(over("variables", MAX_VARIABLES as u64));
+        }
+        let options = roxmltree::ParsingOptions {
+            allow_dtd: false,
+            nodes_limit: MAX_XML_NODES,
+        };
+        let doc = roxmltree::Document::parse_with_options(xml, options).map_err(|e| match e {
+            roxmltree::Error::NodesLimitReached => over("XML nodes", u64::from(MAX_XML_NODES)),
+            e => bad(format!("not valid XML: {e}")),
+        })?;
         let root = doc.root_element();
         if root.tag_name().name() != "fmiModelDescription" {
             return Err(bad(format!(

@@ -61,7 +61,26 @@ pub enum CycleError {
         /// The step, s.
         h_s: f64,
     },
+    /// The cycle is larger than capsimo reads ([`MAX_CYCLE_FILE_BYTES`],
+    /// [`MAX_CYCLE_SAMPLES`]); refused before it is read in full.
+    #[error("{path}: refused: {found}, over the limit of {limit} {unit} for a driving cycle")]
+    TooLarge {
+        /// The file (or shipped cycle name).
+        path: PathBuf,
+        /// What was found, e.g. `"1073741824 bytes"`.
+        found: String,
+        /// The limit, in `unit`.
+        limit: u64,
+        /// `"bytes"` (file size) or `"samples"` (data lines).
+        unit: &'static str,
+    },
 }
+
+/// Largest cycle file capsimo reads, bytes (64 MiB; a 1 Hz cycle of a
+/// thousand hours is about 60 MB). Checked before the file is read.
+pub const MAX_CYCLE_FILE_BYTES: u64 = 64 << 20;
+/// Most samples (data lines) a cycle may have (one million: 278 h at 1 Hz).
+pub const MAX_CYCLE_SAMPLES: usize = 1_000_000;
 
 /// A driving cycle sampled at strictly increasing times.
 #[derive(Clone, Debug, PartialEq)]
@@ -201,11 +220,33 @@ impl Cycle {
     }
 
     /// Reads a CSV cycle file (see [`Cycle::from_csv_str`]).
+    /// Files over [`MAX_CYCLE_FILE_BYTES`] are refused before they are read.
     pub fn from_csv_file(path: &Path) -> Result<Cycle, CycleError> {
-        let text = std::fs::read_to_string(path).map_err(|source| CycleError::Io {
+        let io = |source| CycleError::Io {
             path: path.to_path_buf(),
             source,
-        })?;
+        };
+        let too_large = |found: String| CycleError::TooLarge {
+            path: path.to_path_buf(),
+            found,
+            limit: MAX_CYCLE_FILE_BYTES,
+            unit: "bytes",
+        };
+        let file = std::fs::File::open(path).map_err(io)?;
+        let size = file.metadata().map_err(io)?.len();
+        if size > MAX_CYCLE_FILE_BYTES {
+            return Err(too_large(format!("{size} bytes")));
+        }
+        // The size can change after the check (or be unknown, for a pipe): read at most one byte more.
+        let mut text = String::new();
+        std::io::Read::read_to_string(
+            &mut std::io::Read::take(file, MAX_CYCLE_FILE_BYTES + 1),
+            &mut text,
+        )
+        .map_err(io)?;
+        if text.len() as u64 > MAX_CYCLE_FILE_BYTES {
+            return Err(too_large(format!("more than {MAX_CYCLE_FILE_BYTES} bytes")));
+        }
         let mut cycle = Self::from_csv_str(&text, path)?;
         cycle.name = path.file_stem().map_or_else(
             || path.display().to_string(),
@@ -217,8 +258,8 @@ impl Cycle {
     /// Parses CSV text: columns time (s), speed (m/s) and optionally grade
     /// (rise/run). The first line may be a header; empty lines and lines
     /// starting with `#` are skipped. Rules: finite numbers, strictly
-    /// increasing time, speed ≥ 0, |grade| < 1, at least two samples. `path`
-    /// names the source in errors.
+    /// increasing time, speed ≥ 0, |grade| < 1, at least two samples, at most
+    /// [`MAX_CYCLE_SAMPLES`]. `path` names the source in errors.
     pub fn from_csv_str(text: &str, path: &Path) -> Result<Cycle, CycleError> {
         let (mut t_s, mut v_mps, mut grade) = (Vec::new(), Vec::new(), Vec::new());
         let mut seen_data = false;
@@ -236,6 +277,14 @@ impl Cycle {
                 continue;
             }
             seen_data = true;
+            if t_s.len() == MAX_CYCLE_SAMPLES {
+                return Err(CycleError::TooLarge {
+                    path: path.to_path_buf(),
+                    found: format!("more than {MAX_CYCLE_SAMPLES} samples (line {line})"),
+                    limit: MAX_CYCLE_SAMPLES as u64,
+                    unit: "samples",
+                });
+            }
             let bad = |reason: String| CycleError::Line {
                 path: path.to_path_buf(),
                 line,
@@ -368,13 +417,28 @@ impl Cycle {
 
     /// The cycle resampled at constant step `h_s` s from its first time, by
     /// linear interpolation: samples at `t0 + k·h` for every such time not after
-    /// the last sample (within 1e-9 s).
+    /// the last sample (within 1e-9 s). At most [`MAX_CYCLE_SAMPLES`] samples
+    /// (more is [`CycleError::TooLarge`]).
     pub fn resample(&self, h_s: f64) -> Result<Cycle, CycleError> {
         if !(h_s.is_finite() && h_s > 0.0 && h_s <= self.duration_s()) {
             return Err(CycleError::BadStep { h_s });
         }
         let t0 = self.t_s[0];
-        let steps = ((self.duration_s() + 1e-9) / h_s).floor() as usize;
+        let steps = ((self.duration_s() + 1e-9) / h_s).floor();
+        // A short file can span an absurd time (`0,0` then `1e12,0`): bound the
+        // resampled length before allocating it.
+        if steps >= MAX_CYCLE_SAMPLES as f64 {
+            return Err(CycleError::TooLarge {
+                path: PathBuf::from(&self.name),
+                found: format!(
+                    "{} s resampled at h = {h_s} s would be {steps:.0} samples",
+                    self.duration_s()
+                ),
+                limit: MAX_CYCLE_SAMPLES as u64,
+                unit: "samples",
+            });
+        }
+        let steps = steps as usize;
         let mut out = Cycle {
             name: self.name.clone(),
             t_s: Vec::with_capacity(steps + 1),

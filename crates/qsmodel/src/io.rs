@@ -19,7 +19,8 @@
 //! renamed over the target, so an error never leaves a partial file.
 
 use capsimo_files::h5::{
-    read_attr, read_str_attr as read_str, write_attr, write_series, write_str_attr as write_str,
+    MAX_DATASET_VALUES, read_attr, read_series, read_str_attr as read_str, write_attr, write_series,
+    write_str_attr as write_str,
 };
 use ndarray::{Array2, Array3};
 use std::path::{Path, PathBuf};
@@ -116,10 +117,24 @@ fn read_map<const N: usize>(file: &hdf5::Group, meta: &MapMeta) -> hdf5::Result<
         read_axis(&g, meta.axes[1].0)?,
         read_axis(&g, meta.axes[2].0)?,
     ];
-    let nodes = axes[0].len() * axes[1].len() * axes[2].len();
+    // The axes' lengths are the claimed dimensions of their datasets (nothing
+    // read yet): bound their product before allocating the nodes.
+    let nodes = axes
+        .iter()
+        .try_fold(1_usize, |n, a| n.checked_mul(a.len()))
+        .filter(|&n| n <= MAX_DATASET_VALUES)
+        .ok_or_else(|| {
+            hdf5::Error::from(format!(
+                "{}: axes of {} x {} x {} nodes, over the limit of {MAX_DATASET_VALUES} values per dataset",
+                meta.name,
+                axes[0].len(),
+                axes[1].len(),
+                axes[2].len()
+            ))
+        })?;
     let mut values = vec![[0.0; N]; nodes];
     for (o, (name, _)) in meta.outputs.iter().enumerate() {
-        let data: Vec<f64> = g.dataset(name)?.read_raw()?;
+        let data: Vec<f64> = read_series(&g, name)?;
         if data.len() != nodes {
             return Err(format!(
                 "{}/{name} has {} values for {nodes} nodes",
@@ -132,15 +147,13 @@ fn read_map<const N: usize>(file: &hdf5::Group, meta: &MapMeta) -> hdf5::Result<
             v[o] = d;
         }
     }
-    let feasible: Vec<bool> = g
-        .dataset("feasible")?
-        .read_raw::<u8>()?
+    let feasible: Vec<bool> = read_series::<u8>(&g, "feasible")?
         .into_iter()
         .map(|b| b != 0)
         .collect();
     let zname = meta.axes[2].0;
-    let lower: Vec<f64> = g.dataset(&format!("{zname}_min"))?.read_raw()?;
-    let upper: Vec<f64> = g.dataset(&format!("{zname}_max"))?.read_raw()?;
+    let lower: Vec<f64> = read_series(&g, &format!("{zname}_min"))?;
+    let upper: Vec<f64> = read_series(&g, &format!("{zname}_max"))?;
     Map3::new(axes, values, feasible, lower, upper).map_err(|e| hdf5::Error::from(e.to_string()))
 }
 
@@ -242,15 +255,15 @@ fn read_all(file: &hdf5::Group) -> hdf5::Result<MapSet> {
         gears: u8::try_from(gears).map_err(|e| hdf5::Error::from(e.to_string()))?,
         config_toml: read_str(file, "config_toml")?,
         mode: read_str(file, "mode")?,
-        ratios_rad_per_m: file.dataset("ratios_rad_per_m")?.read_raw()?,
+        ratios_rad_per_m: read_series(file, "ratios_rad_per_m")?,
         emissions: read_emissions(&read_str(file, "emissions")?)?,
     };
     let g = file.group("engine_off")?;
     let temp = read_axis(&g, "temp")?;
-    let dt: Vec<f64> = g.dataset("dtemp_dt")?.read_raw()?;
-    let aux_t: Vec<f64> = g.dataset("dsoc_aux_dt")?.read_raw()?;
+    let dt: Vec<f64> = read_series(&g, "dtemp_dt")?;
+    let aux_t: Vec<f64> = read_series(&g, "dsoc_aux_dt")?;
     let soc = read_axis(&g, "soc")?;
-    let aux_s: Vec<f64> = g.dataset("dsoc_aux_dt_vs_soc")?.read_raw()?;
+    let aux_s: Vec<f64> = read_series(&g, "dsoc_aux_dt_vs_soc")?;
     let to_h5 = |e: QsError| hdf5::Error::from(e.to_string());
     let engine_off = EngineOff {
         cooling: Table1::new(
