@@ -29,7 +29,11 @@ fn every_regression_input_passes_its_target() {
             replayed += 1;
         }
     }
-    assert!(failed.is_empty(), "{} of {replayed} inputs panicked: {failed:?}", failed.len());
+    assert!(
+        failed.is_empty(),
+        "{} of {replayed} inputs panicked: {failed:?}",
+        failed.len()
+    );
 }
 
 #[test]

@@ -20,20 +20,31 @@ fn study_text(plants: usize, cases: usize) -> String {
 #[test]
 fn ten_thousand_cases_are_refused_when_parsed() {
     let start = std::time::Instant::now();
-    let err = Study::parse(&study_text(1, 10_000), Path::new("big.toml")).unwrap_err().to_string();
+    let err = Study::parse(&study_text(1, 10_000), Path::new("big.toml"))
+        .unwrap_err()
+        .to_string();
     assert!(
-        err.contains("big.toml") && err.contains("10000 [[case]] tables")
-            && err.contains(&format!("at most {MAX_CASES} cases (the limit on cases per study)")),
+        err.contains("big.toml")
+            && err.contains("10000 [[case]] tables")
+            && err.contains(&format!(
+                "at most {MAX_CASES} cases (the limit on cases per study)"
+            )),
         "{err}"
     );
-    assert!(start.elapsed().as_secs_f64() < 10.0, "took {:?}", start.elapsed());
+    assert!(
+        start.elapsed().as_secs_f64() < 10.0,
+        "took {:?}",
+        start.elapsed()
+    );
     // At the limit the study is valid.
     Study::parse(&study_text(1, MAX_CASES), Path::new("big.toml")).unwrap();
 }
 
 #[test]
 fn more_plants_than_the_limit_are_refused_when_parsed() {
-    let err = Study::parse(&study_text(MAX_PLANTS + 1, 1), Path::new("wide.toml")).unwrap_err().to_string();
+    let err = Study::parse(&study_text(MAX_PLANTS + 1, 1), Path::new("wide.toml"))
+        .unwrap_err()
+        .to_string();
     assert!(
         err.contains(&format!("{} [[plant]] tables", MAX_PLANTS + 1))
             && err.contains(&format!("at most {MAX_PLANTS} plants")),

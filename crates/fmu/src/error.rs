@@ -129,7 +129,10 @@ pub enum FmuError {
     },
     /// The archive (or its `modelDescription.xml`) exceeds a size limit of
     /// [`crate::unzip`], checked on the bytes actually decompressed.
-    #[error("FMU {path}: refused: {}over the limit of {value} {limit}", entry_goes(entry))]
+    #[error(
+        "FMU {path}: refused: {}over the limit of {value} {limit}",
+        entry_goes(entry)
+    )]
     ArchiveLimit {
         /// The FMU.
         path: PathBuf,

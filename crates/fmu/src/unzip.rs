@@ -108,7 +108,13 @@ pub fn unpack_with(path: &Path, into: &Path, limits: &Limits) -> Result<Unpacked
             .by_name("modelDescription.xml")
             .map_err(|_| FmuError::NoModelDescription { path: p() })?;
         let name = "modelDescription.xml";
-        let bytes = read_bounded(&mut entry, MAX_MODEL_DESCRIPTION_BYTES, path, "bytes of modelDescription.xml", name)?;
+        let bytes = read_bounded(
+            &mut entry,
+            MAX_MODEL_DESCRIPTION_BYTES,
+            path,
+            "bytes of modelDescription.xml",
+            name,
+        )?;
         String::from_utf8(bytes).map_err(|e| FmuError::ModelDescription {
             path: p(),
             message: format!("not UTF-8 text: {e}"),
@@ -168,7 +174,8 @@ fn extract(
         };
         let target = into.join(relative);
         if entry.is_dir() {
-            std::fs::create_dir_all(&target).map_err(io("cannot create a folder to unpack into"))?;
+            std::fs::create_dir_all(&target)
+                .map_err(io("cannot create a folder to unpack into"))?;
             continue;
         }
         if let Some(parent) = target.parent() {

@@ -26,7 +26,8 @@ fn binary() -> String {
 /// Writes an FMU with `MD`, a dummy binary and `extra` (name, bytes) entries.
 fn write_fmu(path: &Path, md: &[u8], extra: &[(String, Vec<u8>)]) {
     let mut zip = zip::ZipWriter::new(std::fs::File::create(path).unwrap());
-    let deflated = SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
+    let deflated =
+        SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
     zip.start_file("modelDescription.xml", deflated).unwrap();
     zip.write_all(md).unwrap();
     zip.start_file(binary(), deflated).unwrap();
@@ -84,7 +85,9 @@ fn a_zip_bomb_entry_is_refused_by_its_declared_size() {
     std::fs::create_dir(&into).unwrap();
     let err = unpack(&fmu, &into).unwrap_err().to_string();
     assert!(
-        err.contains(&format!("`resources/bomb.bin` goes over the limit of {MAX_ENTRY_BYTES} bytes per entry")),
+        err.contains(&format!(
+            "`resources/bomb.bin` goes over the limit of {MAX_ENTRY_BYTES} bytes per entry"
+        )),
         "{err}"
     );
     assert!(!into.join("resources/bomb.bin").exists());
@@ -94,18 +97,27 @@ fn a_zip_bomb_entry_is_refused_by_its_declared_size() {
 fn an_entry_that_lies_about_its_size_is_stopped_at_the_limit() {
     let dir = tempfile::tempdir().unwrap();
     let fmu = dir.path().join("liar.fmu");
-    write_fmu(&fmu, MD.as_bytes(), &[("resources/big.bin".into(), vec![7; 1 << 20])]);
+    write_fmu(
+        &fmu,
+        MD.as_bytes(),
+        &[("resources/big.bin".into(), vec![7; 1 << 20])],
+    );
     lie_about_size(&fmu, "resources/big.bin");
     let into = dir.path().join("out");
     std::fs::create_dir(&into).unwrap();
-    let limits = Limits { entry_bytes: 64 << 10, ..Limits::DEFAULT };
+    let limits = Limits {
+        entry_bytes: 64 << 10,
+        ..Limits::DEFAULT
+    };
     let err = unpack_with(&fmu, &into, &limits).unwrap_err().to_string();
     assert!(
         err.contains("`resources/big.bin` goes over the limit of 65536 bytes per entry"),
         "{err}"
     );
     // At most the limit (+1 byte) was written.
-    let written = std::fs::metadata(into.join("resources/big.bin")).unwrap().len();
+    let written = std::fs::metadata(into.join("resources/big.bin"))
+        .unwrap()
+        .len();
     assert!(written <= 65537, "{written} bytes written");
 }
 
@@ -113,12 +125,17 @@ fn an_entry_that_lies_about_its_size_is_stopped_at_the_limit() {
 fn the_total_of_all_entries_is_limited() {
     let dir = tempfile::tempdir().unwrap();
     let fmu = dir.path().join("many.fmu");
-    let parts: Vec<(String, Vec<u8>)> =
-        (0..3).map(|i| (format!("resources/part{i}.bin"), vec![1; 40 << 10])).collect();
+    let parts: Vec<(String, Vec<u8>)> = (0..3)
+        .map(|i| (format!("resources/part{i}.bin"), vec![1; 40 << 10]))
+        .collect();
     write_fmu(&fmu, MD.as_bytes(), &parts);
     let into = dir.path().join("out");
     std::fs::create_dir(&into).unwrap();
-    let limits = Limits { entry_bytes: 64 << 10, total_bytes: 100 << 10, ..Limits::DEFAULT };
+    let limits = Limits {
+        entry_bytes: 64 << 10,
+        total_bytes: 100 << 10,
+        ..Limits::DEFAULT
+    };
     let err = unpack_with(&fmu, &into, &limits).unwrap_err().to_string();
     assert!(
         err.contains("`resources/part2.bin` goes over the limit of 102400 bytes in total"),
@@ -128,20 +145,29 @@ fn the_total_of_all_entries_is_limited() {
     let ok = dir.path().join("ok");
     std::fs::create_dir(&ok).unwrap();
     assert_eq!(unpack(&fmu, &ok).unwrap().binary, binary());
-    assert_eq!(std::fs::metadata(ok.join("resources/part2.bin")).unwrap().len(), 40 << 10);
+    assert_eq!(
+        std::fs::metadata(ok.join("resources/part2.bin"))
+            .unwrap()
+            .len(),
+        40 << 10
+    );
 }
 
 #[test]
 fn too_many_entries_are_refused_before_unpacking() {
     let dir = tempfile::tempdir().unwrap();
     let fmu = dir.path().join("entries.fmu");
-    let parts: Vec<(String, Vec<u8>)> =
-        (0..MAX_ENTRIES).map(|i| (format!("resources/{i}"), Vec::new())).collect();
+    let parts: Vec<(String, Vec<u8>)> = (0..MAX_ENTRIES)
+        .map(|i| (format!("resources/{i}"), Vec::new()))
+        .collect();
     write_fmu(&fmu, MD.as_bytes(), &parts);
     let into = dir.path().join("out");
     std::fs::create_dir(&into).unwrap();
     let err = unpack(&fmu, &into).unwrap_err().to_string();
-    assert!(err.contains(&format!("over the limit of {MAX_ENTRIES} entries")), "{err}");
+    assert!(
+        err.contains(&format!("over the limit of {MAX_ENTRIES} entries")),
+        "{err}"
+    );
     assert_eq!(std::fs::read_dir(&into).unwrap().count(), 0);
 }
 
@@ -149,11 +175,18 @@ fn too_many_entries_are_refused_before_unpacking() {
 fn entries_outside_the_folder_are_refused() {
     let dir = tempfile::tempdir().unwrap();
     let fmu = dir.path().join("escape.fmu");
-    write_fmu(&fmu, MD.as_bytes(), &[("../escaped.txt".into(), b"x".to_vec())]);
+    write_fmu(
+        &fmu,
+        MD.as_bytes(),
+        &[("../escaped.txt".into(), b"x".to_vec())],
+    );
     let into = dir.path().join("out");
     std::fs::create_dir(&into).unwrap();
     let err = unpack(&fmu, &into).unwrap_err().to_string();
-    assert!(err.contains("`../escaped.txt` would be unpacked outside"), "{err}");
+    assert!(
+        err.contains("`../escaped.txt` would be unpacked outside"),
+        "{err}"
+    );
     assert!(!dir.path().join("escaped.txt").exists());
 }
 
@@ -163,7 +196,9 @@ fn md_with_variables(n: usize) -> String {
         r#"<fmiModelDescription fmiVersion="2.0" modelName="m" guid="{1}"><CoSimulation modelIdentifier="m"/><ModelVariables>"#,
     );
     for i in 0..n {
-        xml.push_str(&format!(r#"<ScalarVariable name="v{i}" valueReference="{i}"><Real/></ScalarVariable>"#));
+        xml.push_str(&format!(
+            r#"<ScalarVariable name="v{i}" valueReference="{i}"><Real/></ScalarVariable>"#
+        ));
     }
     xml + "</ModelVariables></fmiModelDescription>"
 }
@@ -172,9 +207,13 @@ fn md_with_variables(n: usize) -> String {
 fn a_million_variables_are_refused_by_size() {
     let xml = md_with_variables(1_000_000);
     assert!(xml.len() as u64 > MAX_MODEL_DESCRIPTION_BYTES);
-    let err = ModelDescription::parse(&xml, Path::new("big.fmu")).unwrap_err().to_string();
+    let err = ModelDescription::parse(&xml, Path::new("big.fmu"))
+        .unwrap_err()
+        .to_string();
     assert!(
-        err.contains(&format!("over the limit of {MAX_MODEL_DESCRIPTION_BYTES} bytes of modelDescription.xml")),
+        err.contains(&format!(
+            "over the limit of {MAX_MODEL_DESCRIPTION_BYTES} bytes of modelDescription.xml"
+        )),
         "{err}"
     );
     // In an archive it is refused while being read (at most the limit + 1 byte in memory).
@@ -191,9 +230,15 @@ fn a_million_variables_are_refused_by_size() {
 fn more_variables_than_the_limit_are_refused_before_parsing() {
     let xml = md_with_variables(MAX_VARIABLES + 1);
     assert!((xml.len() as u64) < MAX_MODEL_DESCRIPTION_BYTES);
-    let err = ModelDescription::parse(&xml, Path::new("many.fmu")).unwrap_err().to_string();
-    assert!(err.contains(&format!("over the limit of {MAX_VARIABLES} variables")), "{err}");
+    let err = ModelDescription::parse(&xml, Path::new("many.fmu"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains(&format!("over the limit of {MAX_VARIABLES} variables")),
+        "{err}"
+    );
     // At the limit it parses.
-    let md = ModelDescription::parse(&md_with_variables(MAX_VARIABLES), Path::new("ok.fmu")).unwrap();
+    let md =
+        ModelDescription::parse(&md_with_variables(MAX_VARIABLES), Path::new("ok.fmu")).unwrap();
     assert_eq!(md.variables.len(), MAX_VARIABLES);
 }

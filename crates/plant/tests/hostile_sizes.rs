@@ -2,8 +2,8 @@
 
 use std::path::Path;
 
-use capsimo_plant::cycle::{MAX_CYCLE_FILE_BYTES, MAX_CYCLE_SAMPLES};
 use capsimo_plant::Cycle;
+use capsimo_plant::cycle::{MAX_CYCLE_FILE_BYTES, MAX_CYCLE_SAMPLES};
 
 #[test]
 fn a_gigabyte_cycle_file_is_refused_before_it_is_read() {
@@ -16,10 +16,16 @@ fn a_gigabyte_cycle_file_is_refused_before_it_is_read() {
     let start = std::time::Instant::now();
     let err = Cycle::from_csv_file(&path).unwrap_err().to_string();
     assert!(
-        err.contains(&format!("1073741824 bytes, over the limit of {MAX_CYCLE_FILE_BYTES} bytes for a driving cycle")),
+        err.contains(&format!(
+            "1073741824 bytes, over the limit of {MAX_CYCLE_FILE_BYTES} bytes for a driving cycle"
+        )),
         "{err}"
     );
-    assert!(start.elapsed().as_secs_f64() < 1.0, "took {:?}", start.elapsed());
+    assert!(
+        start.elapsed().as_secs_f64() < 1.0,
+        "took {:?}",
+        start.elapsed()
+    );
 }
 
 #[test]
@@ -34,7 +40,10 @@ fn a_cycle_at_the_size_limit_is_read() {
     text.push('x');
     std::fs::write(&path, &text).unwrap();
     let err = Cycle::from_csv_file(&path).unwrap_err().to_string();
-    assert!(err.contains("67108865 bytes, over the limit of 67108864 bytes"), "{err}");
+    assert!(
+        err.contains("67108865 bytes, over the limit of 67108864 bytes"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -43,7 +52,9 @@ fn more_samples_than_the_limit_are_refused_at_the_first_one_over() {
     for i in 0..=MAX_CYCLE_SAMPLES {
         text.push_str(&format!("{i},1\n"));
     }
-    let err = Cycle::from_csv_str(&text, Path::new("long.csv")).unwrap_err().to_string();
+    let err = Cycle::from_csv_str(&text, Path::new("long.csv"))
+        .unwrap_err()
+        .to_string();
     assert!(
         err.contains(&format!(
             "more than {MAX_CYCLE_SAMPLES} samples (line {}), over the limit of {MAX_CYCLE_SAMPLES} samples",
@@ -53,7 +64,12 @@ fn more_samples_than_the_limit_are_refused_at_the_first_one_over() {
     );
     // One sample fewer is a (long) cycle.
     let last = text.trim_end().rfind('\n').unwrap();
-    assert_eq!(Cycle::from_csv_str(&text[..last], Path::new("long.csv")).unwrap().len(), MAX_CYCLE_SAMPLES);
+    assert_eq!(
+        Cycle::from_csv_str(&text[..last], Path::new("long.csv"))
+            .unwrap()
+            .len(),
+        MAX_CYCLE_SAMPLES
+    );
 }
 
 #[test]

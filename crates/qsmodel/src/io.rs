@@ -19,8 +19,8 @@
 //! renamed over the target, so an error never leaves a partial file.
 
 use capsimo_files::h5::{
-    MAX_DATASET_VALUES, read_attr, read_series, read_str_attr as read_str, write_attr, write_series,
-    write_str_attr as write_str,
+    MAX_DATASET_VALUES, read_attr, read_series, read_str_attr as read_str, write_attr,
+    write_series, write_str_attr as write_str,
 };
 use ndarray::{Array2, Array3};
 use std::path::{Path, PathBuf};

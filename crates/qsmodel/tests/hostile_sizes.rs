@@ -25,17 +25,39 @@ fn map_file(dir: &std::path::Path) -> std::path::PathBuf {
 
 /// Replaces dataset `name` of `group` by an unwritten (chunked, so nothing
 /// is stored) f64 dataset of `shape`, copying its attributes `attrs`.
-fn replace_with_huge(path: &std::path::Path, group: &str, name: &str, shape: &[usize], attrs: &[&str]) {
+fn replace_with_huge(
+    path: &std::path::Path,
+    group: &str,
+    name: &str,
+    shape: &[usize],
+    attrs: &[&str],
+) {
     let file = hdf5::File::open_rw(path).unwrap();
-    let g = if group.is_empty() { file.as_group().unwrap() } else { file.group(group).unwrap() };
+    let g = if group.is_empty() {
+        file.as_group().unwrap()
+    } else {
+        file.group(group).unwrap()
+    };
     let old = g.dataset(name).unwrap();
-    let values: Vec<f64> = attrs.iter().map(|a| old.attr(a).unwrap().read_scalar().unwrap()).collect();
+    let values: Vec<f64> = attrs
+        .iter()
+        .map(|a| old.attr(a).unwrap().read_scalar().unwrap())
+        .collect();
     drop(old);
     g.unlink(name).unwrap();
     let chunk: Vec<usize> = shape.iter().map(|_| 1).collect();
-    let ds = g.new_dataset::<f64>().chunk(chunk).shape(shape).create(name).unwrap();
+    let ds = g
+        .new_dataset::<f64>()
+        .chunk(chunk)
+        .shape(shape)
+        .create(name)
+        .unwrap();
     for (a, v) in attrs.iter().zip(values) {
-        ds.new_attr::<f64>().create(*a).unwrap().write_scalar(&v).unwrap();
+        ds.new_attr::<f64>()
+            .create(*a)
+            .unwrap()
+            .write_scalar(&v)
+            .unwrap();
     }
 }
 
@@ -64,11 +86,27 @@ fn map_axes_whose_grid_is_too_large_are_refused_before_allocating_it() {
     // Each axis alone is allowed; their product (the map's nodes) is not.
     let file = hdf5::File::open(&path).unwrap();
     let ice = file.group("ice").unwrap();
-    let axis = ice.datasets().unwrap().into_iter().find(|d| d.attr("step").is_ok()).unwrap();
+    let axis = ice
+        .datasets()
+        .unwrap()
+        .into_iter()
+        .find(|d| d.attr("step").is_ok())
+        .unwrap();
     let name = axis.name().rsplit('/').next().unwrap().to_string();
     drop((axis, ice, file));
-    replace_with_huge(&path, "ice", &name, &[MAX_DATASET_VALUES], &["start", "step"]);
+    replace_with_huge(
+        &path,
+        "ice",
+        &name,
+        &[MAX_DATASET_VALUES],
+        &["start", "step"],
+    );
     let err = MapSet::load(&path).unwrap_err().to_string();
-    assert!(err.contains(&format!("over the limit of {MAX_DATASET_VALUES} values per dataset")), "{err}");
+    assert!(
+        err.contains(&format!(
+            "over the limit of {MAX_DATASET_VALUES} values per dataset"
+        )),
+        "{err}"
+    );
     assert!(err.contains("ice: axes of"), "{err}");
 }
