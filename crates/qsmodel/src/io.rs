@@ -19,7 +19,7 @@
 //! renamed over the target, so an error never leaves a partial file.
 
 use capsimo_files::h5::{
-    MAX_DATASET_VALUES, read_attr, read_series, read_str_attr as read_str, write_attr,
+    read_attr, read_series, read_str_attr as read_str, write_attr,
     write_series, write_str_attr as write_str,
 };
 use ndarray::{Array2, Array3};
@@ -36,6 +36,11 @@ use crate::maps::{Em1Map, Em2Map, EngineOff, IceMap, MapMeta, MapSet, MapSetInfo
 pub const FORMAT: &str = "capsimo-maps";
 /// Value of the root `format_version` attribute.
 pub const FORMAT_VERSION: u32 = 3;
+/// Most nodes (product of its three axes' lengths) a map read from a file may
+/// have: 2^20 = 1 048 576 (the reference maps have about 2 000; a node holds up
+/// to 7 values, so at most ~60 MB a map). Checked on the axes' claimed
+/// lengths, before the nodes are allocated.
+pub const MAX_MAP_NODES: usize = 1 << 20;
 
 fn h5err(path: &Path) -> impl Fn(hdf5::Error) -> QsError + '_ {
     move |e| QsError::Hdf5 {
@@ -122,10 +127,10 @@ fn read_map<const N: usize>(file: &hdf5::Group, meta: &MapMeta) -> hdf5::Result<
     let nodes = axes
         .iter()
         .try_fold(1_usize, |n, a| n.checked_mul(a.len()))
-        .filter(|&n| n <= MAX_DATASET_VALUES)
+        .filter(|&n| n <= MAX_MAP_NODES)
         .ok_or_else(|| {
             hdf5::Error::from(format!(
-                "{}: axes of {} x {} x {} nodes, over the limit of {MAX_DATASET_VALUES} values per dataset",
+                "{}: axes of {} x {} x {} nodes, over the limit of {MAX_MAP_NODES} nodes per map",
                 meta.name,
                 axes[0].len(),
                 axes[1].len(),

@@ -2,6 +2,7 @@
 //! shape, before anything is allocated or read.
 
 use capsimo_files::h5::MAX_DATASET_VALUES;
+use capsimo_qsmodel::io::MAX_MAP_NODES;
 use capsimo_qsmodel::testing::AnalyticFactory;
 use capsimo_qsmodel::{GeneratorOptions, MapGenerator, MapGrids, MapSet, NoObserver};
 
@@ -98,14 +99,12 @@ fn map_axes_whose_grid_is_too_large_are_refused_before_allocating_it() {
         &path,
         "ice",
         &name,
-        &[MAX_DATASET_VALUES],
+        &[MAX_MAP_NODES],
         &["start", "step"],
     );
     let err = MapSet::load(&path).unwrap_err().to_string();
     assert!(
-        err.contains(&format!(
-            "over the limit of {MAX_DATASET_VALUES} values per dataset"
-        )),
+        err.contains(&format!("over the limit of {MAX_MAP_NODES} nodes per map")),
         "{err}"
     );
     assert!(err.contains("ice: axes of"), "{err}");
