@@ -139,6 +139,26 @@ seed_corpus() {
     fi
 }
 
+# fuzz_watchdog PID LIMIT_S: kills the fuzzer's workers that sleep for 60 s
+# (a deadlocked crash handler), and the fuzzer's process group after LIMIT_S.
+fuzz_watchdog() {
+    local pid=$1 limit=$2 start=$SECONDS w ticks
+    declare -A idle last
+    while kill -0 "$pid" 2>/dev/null; do
+        sleep 10
+        if ((SECONDS - start > limit)); then
+            kill -TERM -- "-$pid" 2>/dev/null; sleep 5; kill -KILL -- "-$pid" 2>/dev/null
+            return
+        fi
+        for w in $(pgrep -g "$pid" -x "$(basename "$(readlink "/proc/$pid/exe")")" | grep -vx "$pid"); do
+            ticks=$(awk '{print $14 + $15}' "/proc/$w/stat" 2>/dev/null) || continue
+            if [ "${last[$w]:-}" = "$ticks" ]; then idle[$w]=$(( ${idle[$w]:-0} + 10 )); else idle[$w]=0; fi
+            last[$w]=$ticks
+            ((${idle[$w]} < 60)) || kill -KILL "$w" 2>/dev/null
+        done
+    done
+}
+
 fuzz_all() {
     local seconds=${1:-600}
     shift || true
@@ -151,7 +171,7 @@ fuzz_all() {
     seed_corpus
     [ -n "${CAPSIMO_FUZZ_PREBUILT:-}" ] || say "building the fuzz targets (fuzz/target, nightly)"
     [ -n "${CAPSIMO_FUZZ_PREBUILT:-}" ] || (cd fuzz && unset CARGO_TARGET_DIR && nice -n 10 cargo +nightly fuzz build "${FUZZ_FLAGS[@]}" 2>&1 | grep -E '^(error|warning: unused)' ; exit "${PIPESTATUS[0]}")
-    local t log found bin
+    local t log found bin max_len
     bin=fuzz/target/$(rustc +nightly -vV | sed -n 's/^host: //p')/release
     for t in "${targets[@]}"; do
         say "fuzzing $t for ${seconds}s"
@@ -163,9 +183,23 @@ fuzz_all() {
         # (-rss_limit_mb / -malloc_limit_mb) instead of stopping at the first.
         # The binary built above is run directly, so that editing the sources
         # meanwhile does not rebuild (or change) what is being fuzzed.
-        nice -n 10 "$bin/$t" "fuzz/corpus/$t" -artifact_prefix="fuzz/artifacts/$t/" \
-            -max_total_time="$seconds" -fork=1 -ignore_crashes=1 -ignore_timeouts=1 -ignore_ooms=1 \
-            -timeout=10 -rss_limit_mb=2048 -malloc_limit_mb=1024 > "$log" 2>&1 || true
+        # In its own process group, with a watchdog: without a sanitizer,
+        # libFuzzer's crash handler can deadlock in malloc after libhdf5
+        # corrupted the heap, and the fork-mode parent then waits for ever.
+        # A worker stuck for 60 s without using CPU is killed (the parent goes
+        # on), and the whole group at SECONDS + 300.
+        # libFuzzer caps inputs at 1 MiB unless told: allow the largest seed
+        # (a results file is about 1.3 MB).
+        max_len=$(find "fuzz/corpus/$t" -type f -printf '%s\n' | sort -n | tail -n 1)
+        max_len=$(( ${max_len:-0} > 4096 ? max_len : 4096 ))
+        setsid nice -n 10 "$bin/$t" "fuzz/corpus/$t" -artifact_prefix="fuzz/artifacts/$t/" \
+            -max_len="$max_len" -max_total_time="$seconds" -fork=1 -ignore_crashes=1 -ignore_timeouts=1 -ignore_ooms=1 \
+            -timeout=10 -rss_limit_mb=2048 -malloc_limit_mb=1024 > "$log" 2>&1 &
+        local pid=$! dog
+        fuzz_watchdog "$pid" "$((seconds + 300))" &
+        dog=$!
+        wait "$pid" || true
+        kill "$dog" 2>/dev/null || true
         # The last status line of fork mode: "#N: cov: … exec/s: E oom/timeout/crash: O/T/C time: Ss …".
         awk -v t="$t" -v before="$found" '
             /^#[0-9]+: cov:/ { line = $0 }
@@ -173,9 +207,10 @@ fuzz_all() {
                 n = line; sub(/^#/, "", n); sub(/:.*/, "", n)
                 e = line; sub(/.*exec\/s: /, "", e); sub(/ .*/, "", e)
                 o = line; sub(/.*oom\/timeout\/crash: /, "", o); sub(/ .*/, "", o)
-                s = line; sub(/.* time: /, "", s); sub(/ .*/, "", s)
+                s = line; sub(/.* time: /, "", s); sub(/ .*/, "", s); sub(/s$/, "", s)
                 split(o, c, "/")
-                printf "%-18s %8s execs/s %12s execs in %s  crashes %s, hangs %s, out-of-memory %s\n", t, e, n, s, c[3] + 0, c[2] + 0, c[1] + 0
+                # execs/s over the whole run (fork mode prints the rate of its last job).
+                printf "%-18s %8d execs/s %12s execs in %ss  crashes %s, hangs %s, out-of-memory %s\n", t, (s + 0 > 0 ? n / s : e), n, s, c[3] + 0, c[2] + 0, c[1] + 0
             }' "$log"
         echo "    artifacts: $(( $(find "fuzz/artifacts/$t" -type f | wc -l) - found )) new in fuzz/artifacts/$t/ (log: $log)"
     done

@@ -22,10 +22,18 @@ pub fn write_attr<T: hdf5::H5Type>(loc: &hdf5::Location, name: &str, value: T) -
         .write_scalar(&value)
 }
 
-/// Reads a scalar string attribute.
+/// Reads a scalar string attribute. Its bytes are checked to be UTF-8
+/// (hdf5-metno's `VarLenUnicode::as_str` does not check; a corrupted file
+/// would give an invalid `str`).
 pub fn read_str_attr(loc: &hdf5::Location, name: &str) -> hdf5::Result<String> {
     let v: VarLenUnicode = loc.attr(name)?.read_scalar()?;
-    Ok(v.as_str().to_string())
+    String::from_utf8(v.as_bytes().to_vec()).map_err(|e| {
+        format!(
+            "attribute `{name}` of `{}` is not UTF-8 text: {e}",
+            loc.name()
+        )
+        .into()
+    })
 }
 
 /// Reads a scalar numeric attribute.
@@ -79,6 +87,26 @@ pub fn read_series<T: hdf5::H5Type>(group: &hdf5::Group, name: &str) -> hdf5::Re
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_string_attribute_that_is_not_utf8_is_an_error() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("t.h5");
+        let file = hdf5::File::create(&path).unwrap();
+        write_str_attr(&file, "text", "marker-\u{e9}-end").unwrap();
+        file.close().unwrap();
+        // Corrupt the stored string: "é" (C3 A9) becomes C3 41, not UTF-8.
+        let mut bytes = std::fs::read(&path).unwrap();
+        let at = bytes
+            .windows(8)
+            .position(|w| w == b"marker-\xc3")
+            .unwrap();
+        bytes[at + 8] = 0x41;
+        std::fs::write(&path, bytes).unwrap();
+        let file = hdf5::File::open(&path).unwrap();
+        let err = read_str_attr(&file, "text").unwrap_err().to_string();
+        assert!(err.contains("attribute `text` of `/` is not UTF-8 text"), "{err}");
+    }
 
     #[test]
     fn attributes_and_series_round_trip_with_units() {
