@@ -125,13 +125,8 @@ pub fn run_variant(
     };
     // A panic in a plant or the DP fails this variant, not the sweep.
     let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(run)).unwrap_or_else(|p| {
-        let what = p
-            .downcast_ref::<&str>()
-            .map(|s| s.to_string())
-            .or_else(|| p.downcast_ref::<String>().cloned())
-            .unwrap_or_else(|| "a panic".into());
         Err(Error::Internal {
-            message: format!("panicked: {what}"),
+            message: format!("panicked: {}", capsimo_files::panic_message(p.as_ref())),
         })
     });
     // A stopped variant is not finished: no record, so a re-run redoes it.

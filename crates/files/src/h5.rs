@@ -97,15 +97,15 @@ mod tests {
         file.close().unwrap();
         // Corrupt the stored string: "é" (C3 A9) becomes C3 41, not UTF-8.
         let mut bytes = std::fs::read(&path).unwrap();
-        let at = bytes
-            .windows(8)
-            .position(|w| w == b"marker-\xc3")
-            .unwrap();
+        let at = bytes.windows(8).position(|w| w == b"marker-\xc3").unwrap();
         bytes[at + 8] = 0x41;
         std::fs::write(&path, bytes).unwrap();
         let file = hdf5::File::open(&path).unwrap();
         let err = read_str_attr(&file, "text").unwrap_err().to_string();
-        assert!(err.contains("attribute `text` of `/` is not UTF-8 text"), "{err}");
+        assert!(
+            err.contains("attribute `text` of `/` is not UTF-8 text"),
+            "{err}"
+        );
     }
 
     #[test]

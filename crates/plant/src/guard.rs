@@ -50,15 +50,6 @@ impl StopFlag {
     }
 }
 
-/// The text of a panic payload (`&str` or `String`; otherwise "unknown panic").
-fn panic_text(payload: &(dyn std::any::Any + Send)) -> String {
-    payload
-        .downcast_ref::<&str>()
-        .map(|s| (*s).to_string())
-        .or_else(|| payload.downcast_ref::<String>().cloned())
-        .unwrap_or_else(|| "unknown panic".into())
-}
-
 /// Creates [`GuardedPlant`]s around the plants of another factory.
 pub struct GuardedFactory {
     inner: Box<dyn PlantFactory>,
@@ -83,7 +74,7 @@ impl PlantFactory for GuardedFactory {
                 return Err(PlantError::Panicked {
                     call: "create",
                     t_s: 0.0,
-                    message: panic_text(payload.as_ref()),
+                    message: capsimo_files::panic_message(payload.as_ref()),
                 });
             }
         };
@@ -127,7 +118,7 @@ fn guarded<T>(
         Err(PlantError::Panicked {
             call,
             t_s,
-            message: panic_text(payload.as_ref()),
+            message: capsimo_files::panic_message(payload.as_ref()),
         })
     })
 }
@@ -139,8 +130,8 @@ pub struct GuardedPlant {
     /// The last checked observation.
     obs: Observation,
     stop: StopFlag,
-    /// The panic that failed the plant for good, if one did.
-    failed: Option<PlantError>,
+    /// The message of the panic that failed the plant for good, if one did.
+    failed: Option<String>,
 }
 
 impl GuardedPlant {
@@ -152,7 +143,7 @@ impl GuardedPlant {
         f: impl FnOnce(&mut dyn Plant) -> Result<(), PlantError>,
     ) -> Result<(), PlantError> {
         let t_s = self.obs.t_s;
-        if let Some(PlantError::Panicked { message, .. }) = &self.failed {
+        if let Some(message) = &self.failed {
             return Err(PlantError::Panicked {
                 call: name,
                 t_s,
@@ -164,8 +155,8 @@ impl GuardedPlant {
         }
         let inner = self.inner.as_mut();
         let result = guarded(name, t_s, || f(inner));
-        if let Err(e @ PlantError::Panicked { .. }) = &result {
-            self.failed = Some(clone_panic(e));
+        if let Err(PlantError::Panicked { message, .. }) = &result {
+            self.failed = Some(message.clone());
         }
         result
     }
@@ -175,32 +166,13 @@ impl GuardedPlant {
         let t_s = self.obs.t_s;
         let inner = &self.inner;
         let obs = guarded(call, t_s, || Ok(inner.observe()));
-        let obs = match obs {
-            Ok(obs) => obs,
-            Err(e) => {
-                self.failed = Some(clone_panic(&e));
-                return Err(e);
-            }
-        };
+        if let Err(PlantError::Panicked { message, .. }) = &obs {
+            self.failed = Some(message.clone());
+        }
+        let obs = obs?;
         check_observation(&obs, &self.info)?;
         self.obs = obs;
         Ok(())
-    }
-}
-
-/// A copy of a [`PlantError::Panicked`] (kept to refuse later calls).
-fn clone_panic(e: &PlantError) -> PlantError {
-    match e {
-        PlantError::Panicked { call, t_s, message } => PlantError::Panicked {
-            call,
-            t_s: *t_s,
-            message: message.clone(),
-        },
-        other => PlantError::Panicked {
-            call: "observe",
-            t_s: 0.0,
-            message: other.to_string(),
-        },
     }
 }
 
