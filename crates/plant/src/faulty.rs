@@ -212,3 +212,57 @@ impl Plant for FaultyPlant {
         obs
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn load(text: &str) -> Result<FaultyPlantFactory, PlantError> {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("faulty.toml");
+        std::fs::write(&path, text).unwrap();
+        FaultyPlantFactory::from_file(
+            &path,
+            |p: &Path| -> Result<Box<dyn PlantFactory>, PlantError> {
+                Ok(Box::new(crate::ReferencePlantFactory::from_file(p)?))
+            },
+        )
+    }
+
+    #[test]
+    fn bad_fault_files_name_the_key() {
+        let healthy =
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../plants/compact-combined.toml");
+        let file = |fault: &str| {
+            format!(
+                "kind = \"faulty\"\nwraps = \"{}\"\n[fault]\n{fault}\n",
+                healthy.display()
+            )
+        };
+        for (fault, says) in [
+            (
+                "kind = \"panic\"\nafter_s = -1.0",
+                "fault.after_s = -1: expected a time >= 0 s",
+            ),
+            (
+                "kind = \"slow\"\nslow_s_per_call = 100.0",
+                "fault.slow_s_per_call = 100: expected 0..=60 s",
+            ),
+            ("kind = \"melt\"", "unknown variant `melt`"),
+            (
+                "kind = \"nan\"\nafterwards = 1.0",
+                "unknown field `afterwards`",
+            ),
+        ] {
+            let err = load(&file(fault)).err().expect(fault).to_string();
+            assert!(
+                err.contains(says) && err.contains("faulty.toml"),
+                "{fault}: {err}"
+            );
+        }
+        let missing =
+            load("kind = \"faulty\"\nwraps = \"nowhere.toml\"\n[fault]\nkind = \"nan\"\n");
+        assert!(missing.err().unwrap().to_string().contains("nowhere.toml"));
+        assert!(load(&file("kind = \"none\"")).is_ok());
+    }
+}
