@@ -10,7 +10,7 @@ use std::time::Instant;
 use capsimo_qsmodel::{GenerationObserver, GeneratorOptions, MapGenerator, MapGrids, MapSet};
 
 use crate::error::Error;
-use crate::fingerprint::fnv1a;
+use capsimo_files::fingerprint::fnv1a;
 use crate::plants::PlantSource;
 
 /// Maps of one plant and where they came from.

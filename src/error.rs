@@ -64,20 +64,6 @@ pub enum Error {
         /// What the plant lacks, as the plant file or info would name it.
         output: &'static str,
     },
-    /// A sweep value that the study or a plant file refuses: the sweep key,
-    /// the value, and the file's own error.
-    #[error("{}: {key} = {value}: {cause}", study.display())]
-    SweepValue {
-        /// The study file.
-        study: PathBuf,
-        /// The sweep key (`sweep."PLANT.section.key"`); several,
-        /// comma-separated, when the variant's combination is refused.
-        key: String,
-        /// The value (values).
-        value: String,
-        /// Why the study or the plant file refuses it (part of the message).
-        cause: Box<Error>,
-    },
     /// Writing (or reading back) an output file failed; nothing partial is
     /// left behind.
     #[error("{}: {message}", path.display())]

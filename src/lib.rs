@@ -36,13 +36,11 @@ mod cache;
 mod check;
 mod demand;
 pub mod error;
-mod fingerprint;
 mod observer;
 mod plants;
 pub mod results;
 mod run;
 pub mod study;
-pub mod sweep;
 pub mod verify;
 
 pub use cache::{CachedMaps, MapCache};

@@ -108,7 +108,7 @@ fn plant_file_key(path: &Path, text: String) -> Result<String, Error> {
         })?;
         text.push_str(&format!(
             "\n# fmu content hash {:016x}",
-            crate::fingerprint::fnv1a_bytes(&bytes)
+            capsimo_files::fingerprint::fnv1a_bytes(&bytes)
         ));
     }
     Ok(text)

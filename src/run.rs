@@ -75,9 +75,11 @@ fn run_guarded(
             .unwrap_or_else(|| study.base_dir().join(".capsimo-cache")),
         refresh: options.no_cache,
     };
+    // The layers of every case's criterion, applied once.
+    let criteria = f.criteria();
     let mut plants = Vec::with_capacity(f.plants.len());
     let mut sources = Vec::with_capacity(f.plants.len());
-    for plant in &f.plants {
+    for (p, plant) in f.plants.iter().enumerate() {
         let source = resolver.resolve(study, plant)?;
         let source = PlantSource {
             factory: Box::new(GuardedFactory::new(source.factory, options.stop.clone())),
@@ -87,11 +89,11 @@ fn run_guarded(
         let (info, demand) = simulate_demand(
             source.factory.as_ref(),
             &cycle,
-            plant.criterion.apply(&f.criterion).soc0,
+            f.plant_criterion(p).soc0,
             f.max_speed_error_kmh,
             &plant.name,
         )?;
-        check_plant_outputs(study, plants.len(), &info)?;
+        check_plant_outputs(study, &criteria, p, &info)?;
         observer.stage("maps", &plant.name);
         let maps = cache.maps(&plant.name, &source, &f.maps, observer.maps())?;
         plants.push(PlantResults {
@@ -106,8 +108,8 @@ fn run_guarded(
         });
         sources.push(source);
     }
-    let mut cases = solve_cases(study, &plants, observer, &options.stop)?;
-    verify_cases(study, &cycle, &plants, &sources, &mut cases, observer)?;
+    let mut cases = solve_cases(study, &criteria, &plants, observer, &options.stop)?;
+    verify_cases(study, &criteria, &cycle, &plants, &sources, &mut cases, observer)?;
     let (bp, bc) = study.baseline()?;
     let base = cases[bp * f.cases.len() + bc].fuel_g;
     for c in &mut cases {
@@ -129,12 +131,13 @@ fn run_guarded(
 /// pass (they differ only in the initial state) share one value function.
 fn solve_cases(
     study: &Study,
+    criteria: &[Criterion],
     plants: &[PlantResults],
     observer: &dyn RunObserver,
     stop: &StopFlag,
 ) -> Result<Vec<CaseResult>, Error> {
     let f = &study.file;
-    let groups = backward_groups(study, plants.len());
+    let groups = backward_groups(criteria, f.cases.len(), plants.len());
     let gears = plants.iter().map(|p| p.info.gears).max().unwrap_or(1);
     let has_em2 = plants.iter().any(|p| p.info.has_em2);
     let samples = plants.first().map_or(0, |p| p.demand.demand.len());
@@ -150,7 +153,8 @@ fn solve_cases(
                 let Some(group) = groups.get(g) else {
                     break done;
                 };
-                let results = solve_group(study, &plants[group.plant], group, observer, stop);
+                let results =
+                    solve_group(study, criteria, &plants[group.plant], group, observer, stop);
                 let jobs = group.cases.iter().map(|&c| group.plant * f.cases.len() + c);
                 done.extend(jobs.zip(results));
             }
@@ -169,16 +173,15 @@ struct BackwardGroup {
 
 /// Groups every plant's cases by the backward pass they need
 /// ([`Criterion::same_backward`]), in study order.
-fn backward_groups(study: &Study, plants: usize) -> Vec<BackwardGroup> {
-    let f = &study.file;
+fn backward_groups(criteria: &[Criterion], cases: usize, plants: usize) -> Vec<BackwardGroup> {
     let mut groups = Vec::new();
     for plant in 0..plants {
         let first = groups.len();
-        for c in 0..f.cases.len() {
-            let criterion = f.criterion_of(plant, c);
-            let shared = groups[first..].iter_mut().find(|g: &&mut BackwardGroup| {
-                f.criterion_of(plant, g.cases[0]).same_backward(&criterion)
-            });
+        let of = |c: usize| &criteria[plant * cases + c];
+        for c in 0..cases {
+            let shared = groups[first..]
+                .iter_mut()
+                .find(|g: &&mut BackwardGroup| of(g.cases[0]).same_backward(of(c)));
             match shared {
                 Some(g) => g.cases.push(c),
                 None => groups.push(BackwardGroup {
@@ -195,6 +198,7 @@ fn backward_groups(study: &Study, plants: usize) -> Vec<BackwardGroup> {
 /// hand out a single instance at a time.
 fn verify_cases(
     study: &Study,
+    criteria: &[Criterion],
     cycle: &Cycle,
     plants: &[PlantResults],
     sources: &[PlantSource],
@@ -206,7 +210,7 @@ fn verify_cases(
         let (p, case) = (j / f.cases.len(), &f.cases[j % f.cases.len()]);
         let (plant, source) = (&plants[p], &sources[p]);
         observer.stage("verify", &format!("{} / {}", plant.name, case.name));
-        let criterion = f.criterion_of(p, j % f.cases.len());
+        let criterion = &criteria[j];
         let soc0 = criterion.soc0;
         result.verify = replay(
             source.factory.as_ref(),
@@ -229,7 +233,7 @@ fn verify_cases(
             .set_reference(result.fuel_g, result.soc_final, result.soc_value_g);
         let basis = MetricBasis {
             plant: &plant.info,
-            criterion: &criterion,
+            criterion,
             distance_m: plant.demand.demand.distance_m(),
         };
         result.verify.metrics = Metrics::of(
@@ -245,7 +249,12 @@ fn verify_cases(
 /// Refuses, before any map is made, a case whose criterion needs what the
 /// plant does not tell (its battery, for electricity and wear terms; an
 /// engine-out flow, for an emission term).
-fn check_plant_outputs(study: &Study, p: usize, info: &PlantInfo) -> Result<(), Error> {
+fn check_plant_outputs(
+    study: &Study,
+    criteria: &[Criterion],
+    p: usize,
+    info: &PlantInfo,
+) -> Result<(), Error> {
     let f = &study.file;
     for (c, case) in f.cases.iter().enumerate() {
         let missing = |key, output| Error::MissingPlantOutput {
@@ -254,7 +263,7 @@ fn check_plant_outputs(study: &Study, p: usize, info: &PlantInfo) -> Result<(), 
             key,
             output,
         };
-        let criterion = f.criterion_of(p, c);
+        let criterion = &criteria[p * f.cases.len() + c];
         if let (Some(key), None) = (criterion.needs_battery(), info.battery) {
             return Err(missing(
                 key,
@@ -284,6 +293,7 @@ const ENGINE_OUT_OUTPUTS: [&str; 3] = [
 /// forward pass (and name the first in `dp_backward_from`).
 fn solve_group(
     study: &Study,
+    criteria: &[Criterion],
     plant: &PlantResults,
     group: &BackwardGroup,
     observer: &dyn RunObserver,
@@ -293,7 +303,8 @@ fn solve_group(
     let cases: Vec<&Case> = group.cases.iter().map(|&c| &f.cases[c]).collect();
     let first = cases[0];
     observer.stage("dp", &format!("{} / {}", plant.name, first.name));
-    let criterion = f.criterion_of(group.plant, group.cases[0]);
+    let of = |n: usize| criteria[group.plant * f.cases.len() + group.cases[n]];
+    let criterion = of(0);
     let fail = |case: &Case, e: capsimo_dp::DpError| {
         let hint = infeasible_hint(&e, study, &criterion, plant.demand.demand.h_s);
         Error::from(CaseError {
@@ -337,7 +348,7 @@ fn solve_group(
                 observer.stage("dp", &format!("{} / {}", plant.name, case.name));
                 clock = Instant::now();
             }
-            let soc0 = f.criterion_of(group.plant, group.cases[n]).soc0;
+            let soc0 = of(n).soc0;
             let optimum = problem
                 .optimum_from(&value, case.t0_c, soc0)
                 .map_err(|e| match e {

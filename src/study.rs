@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
-pub use capsimo_hev::{Criterion, DpSettings, FinalSoc};
+pub use capsimo_hev::{Criterion, CriterionLayer, DpSettings, FinalSoc};
 
 use crate::error::{FileProblem, StudyError};
 
@@ -41,9 +41,10 @@ pub struct StudyFile {
     /// The concepts to compare.
     #[serde(rename = "plant")]
     pub plants: Vec<StudyPlant>,
-    /// The optimisation criterion of eq. (6) (defaults of the paper's study).
+    /// The study's layer of the optimisation criterion of eq. (6), over
+    /// [`Criterion::default`] (the paper's study).
     #[serde(default)]
-    pub criterion: Criterion,
+    pub criterion: CriterionLayer,
     /// DP grids and memory limit.
     #[serde(default)]
     pub dp: DpSettings,
@@ -81,63 +82,53 @@ pub struct StudyPlant {
     /// Python (an object, not a file) may leave it out.
     #[serde(default)]
     pub file: Option<PathBuf>,
-    /// This plant's own initial soc and soc constraints (e.g. a plug-in
-    /// variant that starts full and may deplete), between the study's
-    /// `[criterion]` and a case's overrides.
+    /// This plant's own criterion keys (e.g. a plug-in variant that starts
+    /// full and may deplete), between the study's `[criterion]` and a case's.
     #[serde(default)]
-    pub criterion: PlantCriterion,
-}
-
-/// The criterion keys one plant may set for itself (`[[plant]]`'s
-/// `criterion = { … }`): its initial soc and its soc constraints. Units as
-/// in [`Criterion`].
-#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct PlantCriterion {
-    /// Initial soc, 1.
-    pub soc0: Option<f64>,
-    /// Target final soc of the charge-sustaining window, 1.
-    pub soc_final: Option<f64>,
-    /// The final-soc constraint.
-    pub final_soc: Option<FinalSoc>,
-    /// Lowest final soc of a window, 1.
-    pub final_soc_min: Option<f64>,
-    /// Highest final soc of a window, 1.
-    pub final_soc_max: Option<f64>,
-    /// Final-soc floor, 1.
-    pub final_soc_floor: Option<f64>,
-    /// Hard lower soc bound, 1.
-    pub soc_hard_min: Option<f64>,
-    /// Hard upper soc bound, 1.
-    pub soc_hard_max: Option<f64>,
-}
-
-impl PlantCriterion {
-    /// `base` with this plant's keys applied.
-    pub fn apply(&self, base: &Criterion) -> Criterion {
-        Criterion {
-            soc0: self.soc0.unwrap_or(base.soc0),
-            soc_final: self.soc_final.or(base.soc_final),
-            final_soc: self.final_soc.unwrap_or(base.final_soc),
-            final_soc_min: self.final_soc_min.or(base.final_soc_min),
-            final_soc_max: self.final_soc_max.or(base.final_soc_max),
-            final_soc_floor: self.final_soc_floor.or(base.final_soc_floor),
-            soc_hard_min: self.soc_hard_min.or(base.soc_hard_min),
-            soc_hard_max: self.soc_hard_max.or(base.soc_hard_max),
-            ..*base
-        }
-    }
+    pub criterion: CriterionLayer,
 }
 
 impl StudyFile {
-    /// The criterion of case `case` on plant `plant` (indices): the study's
-    /// `[criterion]`, then the plant's keys, then the case's overrides.
+    /// The criterion of case `case` on plant `plant` (indices): the
+    /// defaults, then the study's `[criterion]`, then the plant's keys, then
+    /// the case's: the one place where the layers meet.
     pub fn criterion_of(&self, plant: usize, case: usize) -> Criterion {
-        self.cases[case].criterion(&self.plants[plant].criterion.apply(&self.criterion))
+        self.criterion_layers(Some(plant), Some(case))
+    }
+
+    /// The layers up to the study's (`None`, `None`), a plant's or a case's.
+    fn criterion_layers(&self, plant: Option<usize>, case: Option<usize>) -> Criterion {
+        let mut c = Criterion::default().with(&self.criterion);
+        if let Some(p) = plant {
+            c = c.with(&self.plants[p].criterion);
+        }
+        if let Some(k) = case {
+            c = c.with(&self.cases[k].criterion);
+        }
+        c
+    }
+
+    /// The study's criterion alone: the defaults and `[criterion]`.
+    pub fn study_criterion(&self) -> Criterion {
+        self.criterion_layers(None, None)
+    }
+
+    /// Plant `plant`'s criterion before any case's keys (its demand run
+    /// starts at this `soc0`).
+    pub fn plant_criterion(&self, plant: usize) -> Criterion {
+        self.criterion_layers(Some(plant), None)
+    }
+
+    /// The criterion of every (plant, case), plant-major: index
+    /// `plant * cases + case`, as the results' cases.
+    pub fn criteria(&self) -> Vec<Criterion> {
+        (0..self.plants.len())
+            .flat_map(|p| (0..self.cases.len()).map(move |c| self.criterion_of(p, c)))
+            .collect()
     }
 }
 
-/// One case: initial conditions and overrides of the criterion.
+/// One case: initial conditions and the case's layer of the criterion.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Case {
@@ -145,91 +136,10 @@ pub struct Case {
     pub name: String,
     /// Initial coolant temperature, °C.
     pub t0_c: f64,
-    /// Override of c1, 1/kg.
-    #[serde(default)]
-    pub c1_fuel_per_kg: Option<f64>,
-    /// Override of c2.
-    #[serde(default)]
-    pub c2_soc_window: Option<f64>,
-    /// Override of c3.
-    #[serde(default)]
-    pub c3_engine_switch: Option<f64>,
-    /// Override of c4.
-    #[serde(default)]
-    pub c4_gear_shift: Option<f64>,
-    /// Override of c5.
-    #[serde(default)]
-    pub c5_terminal_soc: Option<f64>,
-    /// Override of the initial soc, fraction.
-    #[serde(default)]
-    pub soc0: Option<f64>,
-    /// Override of the target final soc, fraction.
-    #[serde(default)]
-    pub soc_final: Option<f64>,
-    /// Override of the final-soc constraint (`sustaining`, `window`, `free`).
-    #[serde(default)]
-    pub final_soc: Option<FinalSoc>,
-    /// Override of the window's lowest final soc, fraction.
-    #[serde(default)]
-    pub final_soc_min: Option<f64>,
-    /// Override of the window's highest final soc, fraction.
-    #[serde(default)]
-    pub final_soc_max: Option<f64>,
-    /// Override of the final-soc floor, fraction.
-    #[serde(default)]
-    pub final_soc_floor: Option<f64>,
-    /// Override of the CO2 weight, 1/g.
-    #[serde(default)]
-    pub c_co2_per_g: Option<f64>,
-    /// Override of the energy-cost weight, per money unit.
-    #[serde(default)]
-    pub c_energy_cost: Option<f64>,
-    /// Override of the wear weight, 1/(A·h).
-    #[serde(default)]
-    pub c_wear_per_ah: Option<f64>,
-    /// Override of the wear term's soc stress, 1.
-    #[serde(default)]
-    pub wear_soc_stress: Option<f64>,
-    /// Override of the engine-out NOx weight, 1/g.
-    #[serde(default)]
-    pub c_nox_per_g: Option<f64>,
-    /// Override of the engine-out HC weight, 1/g.
-    #[serde(default)]
-    pub c_hc_per_g: Option<f64>,
-    /// Override of the engine-out CO weight, 1/g.
-    #[serde(default)]
-    pub c_co_per_g: Option<f64>,
-}
-
-impl Case {
-    /// The study's criterion with this case's overrides applied.
-    pub fn criterion(&self, base: &Criterion) -> Criterion {
-        Criterion {
-            c1_fuel_per_kg: self.c1_fuel_per_kg.unwrap_or(base.c1_fuel_per_kg),
-            c2_soc_window: self.c2_soc_window.unwrap_or(base.c2_soc_window),
-            c3_engine_switch: self.c3_engine_switch.unwrap_or(base.c3_engine_switch),
-            c4_gear_shift: self.c4_gear_shift.unwrap_or(base.c4_gear_shift),
-            c5_terminal_soc: self.c5_terminal_soc.unwrap_or(base.c5_terminal_soc),
-            c_co2_per_g: self.c_co2_per_g.unwrap_or(base.c_co2_per_g),
-            c_energy_cost: self.c_energy_cost.unwrap_or(base.c_energy_cost),
-            c_wear_per_ah: self.c_wear_per_ah.unwrap_or(base.c_wear_per_ah),
-            wear_soc_stress: self.wear_soc_stress.unwrap_or(base.wear_soc_stress),
-            c_nox_per_g: self.c_nox_per_g.unwrap_or(base.c_nox_per_g),
-            c_hc_per_g: self.c_hc_per_g.unwrap_or(base.c_hc_per_g),
-            c_co_per_g: self.c_co_per_g.unwrap_or(base.c_co_per_g),
-            // The soc keys a case shares with a plant, applied the plant's way.
-            ..PlantCriterion {
-                soc0: self.soc0,
-                soc_final: self.soc_final,
-                final_soc: self.final_soc,
-                final_soc_min: self.final_soc_min,
-                final_soc_max: self.final_soc_max,
-                final_soc_floor: self.final_soc_floor,
-                ..PlantCriterion::default()
-            }
-            .apply(base)
-        }
-    }
+    /// The case's criterion keys (any key of `[criterion]`, e.g.
+    /// `c3_engine_switch = 0.0`), applied last.
+    #[serde(flatten)]
+    pub criterion: CriterionLayer,
 }
 
 /// A loaded, validated study: the file's content plus where it came from.
@@ -383,15 +293,6 @@ impl Study {
         let err = |key: &str, value: String, expected: &str| {
             StudyError::invalid(&self.path, key, value, expected)
         };
-        // A setting of a table, with the table named in the key.
-        let in_table = |table: &str, e: capsimo_hev::InvalidSetting| {
-            StudyError::invalid(
-                &self.path,
-                format!("{table}.{}", e.key),
-                e.value,
-                e.expected,
-            )
-        };
         if !(f.step_s.is_finite() && f.step_s > 0.0 && f.step_s <= 10.0) {
             return Err(err("step_s", f.step_s.to_string(), "a step in (0, 10] s"));
         }
@@ -427,55 +328,81 @@ impl Study {
         f.maps
             .validate()
             .map_err(|e| StudyError::key(&self.path, "[maps]", e.to_string()))?;
-        f.criterion
+        let criteria = f.criteria();
+        self.validate_cases(&criteria)?;
+        self.validate_dp(&criteria)?;
+        self.baseline()?;
+        Ok(())
+    }
+
+    /// A setting of a table, with the table named in the key.
+    fn in_table(&self, table: &str, e: capsimo_hev::InvalidSetting) -> StudyError {
+        StudyError::invalid(
+            &self.path,
+            format!("{table}.{}", e.key),
+            e.value,
+            e.expected,
+        )
+    }
+
+    /// How errors name a case's criterion: `case "NAME"`, with the plant
+    /// in front where the plant sets keys of its own.
+    fn case_table(&self, plant: usize, case: usize) -> String {
+        let (plant, case) = (&self.file.plants[plant], &self.file.cases[case]);
+        if plant.criterion == CriterionLayer::default() {
+            format!("case \"{}\"", case.name)
+        } else {
+            format!("plant \"{}\" case \"{}\"", plant.name, case.name)
+        }
+    }
+
+    /// The study's criterion, every case's initial temperature and every
+    /// (plant, case)'s criterion (`criteria`, plant-major).
+    fn validate_cases(&self, criteria: &[Criterion]) -> Result<(), StudyError> {
+        let f = &self.file;
+        f.study_criterion()
             .validate()
-            .map_err(|e| in_table("criterion", e))?;
+            .map_err(|e| self.in_table("criterion", e))?;
         for (c, case) in f.cases.iter().enumerate() {
             let table = format!("case \"{}\"", case.name);
-            if !(case.t0_c.is_finite() && (-40.0..=130.0).contains(&case.t0_c)) {
-                return Err(err(
-                    &format!("{table} t0_c"),
+            let bad_t0 = |expected: String| {
+                StudyError::invalid(
+                    &self.path,
+                    format!("{table} t0_c"),
                     case.t0_c.to_string(),
-                    "a coolant temperature in -40..=130 degC",
-                ));
+                    expected,
+                )
+            };
+            if !(case.t0_c.is_finite() && (-40.0..=130.0).contains(&case.t0_c)) {
+                return Err(bad_t0("a coolant temperature in -40..=130 degC".into()));
             }
-            for (p, plant) in f.plants.iter().enumerate() {
-                let table = if plant.criterion == PlantCriterion::default() {
-                    table.clone()
-                } else {
-                    format!("plant \"{}\" {table}", plant.name)
-                };
-                f.criterion_of(p, c)
+            for p in 0..f.plants.len() {
+                criteria[p * f.cases.len() + c]
                     .validate()
-                    .map_err(|e| in_table(&table, e))?;
+                    .map_err(|e| self.in_table(&self.case_table(p, c), e))?;
             }
             let d = &f.dp;
             if case.t0_c < d.coolant_min_c || case.t0_c > d.coolant_max_c {
-                return Err(err(
-                    &format!("{table} t0_c"),
-                    case.t0_c.to_string(),
-                    &format!(
-                        "a temperature inside the DP grid dp.coolant_min_c..dp.coolant_max_c = {}..{} degC",
-                        d.coolant_min_c, d.coolant_max_c
-                    ),
-                ));
+                return Err(bad_t0(format!(
+                    "a temperature inside the DP grid dp.coolant_min_c..dp.coolant_max_c = {}..{} degC",
+                    d.coolant_min_c, d.coolant_max_c
+                )));
             }
         }
-        f.dp.validate().map_err(|e| in_table("dp", e))?;
-        f.dp.check_socs_on_grid(&f.criterion)
-            .map_err(|e| in_table("criterion", e))?;
-        for (p, plant) in f.plants.iter().enumerate() {
-            for (c, case) in f.cases.iter().enumerate() {
-                let table = if plant.criterion == PlantCriterion::default() {
-                    format!("case \"{}\"", case.name)
-                } else {
-                    format!("plant \"{}\" case \"{}\"", plant.name, case.name)
-                };
-                f.dp.check_socs_on_grid(&f.criterion_of(p, c))
-                    .map_err(|e| in_table(&table, e))?;
-            }
+        Ok(())
+    }
+
+    /// The DP settings, and every soc a criterion names on the DP's grid.
+    fn validate_dp(&self, criteria: &[Criterion]) -> Result<(), StudyError> {
+        let f = &self.file;
+        f.dp.validate().map_err(|e| self.in_table("dp", e))?;
+        f.dp.check_socs_on_grid(&f.study_criterion())
+            .map_err(|e| self.in_table("criterion", e))?;
+        for (j, criterion) in criteria.iter().enumerate() {
+            let (p, c) = (j / f.cases.len(), j % f.cases.len());
+            f.dp.check_socs_on_grid(criterion)
+                .map_err(|e| self.in_table(&self.case_table(p, c), e))?;
         }
-        self.baseline()?;
         Ok(())
     }
 
@@ -560,11 +487,11 @@ c4_gear_shift = 0.0
         let s = load(GOOD).unwrap();
         assert_eq!(s.file.step_s, 1.0);
         assert_eq!(s.baseline().unwrap(), (1, 0));
-        let free = s.file.cases[1].criterion(&s.file.criterion);
+        let free = s.file.criterion_of(0, 1);
         assert_eq!(free.c3_engine_switch, 0.0);
         assert_eq!(free.c4_gear_shift, 0.0);
         assert_eq!(free.c1_fuel_per_kg, 1000.0);
-        let cold = s.file.cases[0].criterion(&s.file.criterion);
+        let cold = s.file.criterion_of(0, 0);
         assert_eq!(cold.c3_engine_switch, 1.0);
         assert!(s.plant_path(&s.file.plants[0]).unwrap().ends_with("a.toml"));
         assert_eq!(s.cycle_arg(), "nedc");
@@ -733,11 +660,11 @@ c4_gear_shift = 0.0
             "t0_c = 30.0\nfinal_soc = \"free\"\nfinal_soc_floor = 0.35\n\n",
         );
         let s = load(&text).unwrap();
-        let cold = s.file.cases[0].criterion(&s.file.criterion);
+        let cold = s.file.criterion_of(0, 0);
         assert_eq!(cold.final_soc, FinalSoc::Free);
         assert_eq!(cold.final_window(), (0.35, f64::INFINITY));
         assert_eq!(cold.terminal_cost(0.35), 0.0);
-        let other = s.file.cases[1].criterion(&s.file.criterion);
+        let other = s.file.criterion_of(0, 1);
         assert_eq!(other.final_soc, FinalSoc::Sustaining);
     }
 

@@ -194,7 +194,7 @@ fn dp_is_never_worse_than_the_plants_own_controller_on_the_same_qs_model() {
         let (_, demand) = simulate_demand(
             source.factory.as_ref(),
             &cycle,
-            study.file.criterion.soc0,
+            study.file.plant_criterion(0).soc0,
             study.file.max_speed_error_kmh,
             &entry.name,
         )
@@ -206,7 +206,7 @@ fn dp_is_never_worse_than_the_plants_own_controller_on_the_same_qs_model() {
         .maps(&entry.name, &source, &study.file.maps, &NoObserver)
         .unwrap()
         .maps;
-        let criterion = study.file.cases[0].criterion(&study.file.criterion);
+        let criterion = study.file.criterion_of(0, 0);
         let problem = HevProblem::new(&maps, demand.demand, criterion, study.file.dp).unwrap();
         let plant_file = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("plants")

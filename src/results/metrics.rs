@@ -4,8 +4,9 @@
 //! optimum and, measured the same way, for its replay in the dynamic plant.
 
 use capsimo_hev::Criterion;
-use capsimo_plant::{BatteryFacts, PlantInfo, Species, fuel_l_per_100km};
-use serde_json::{Map, Value, json};
+use capsimo_plant::{BatteryFacts, PlantInfo, Species, fuel_l_per_100km, fuel_litres};
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
+use serde_json::Value;
 
 /// The metrics of one trajectory (QS optimum or dynamic replay).
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -56,7 +57,7 @@ impl Metrics {
     pub fn of(basis: MetricBasis<'_>, fuel_g: f64, engine_out_g: [f64; 3], soc: &[f64]) -> Self {
         let c = basis.criterion;
         let km = basis.distance_m / 1000.0;
-        let litres = fuel_g / 1000.0 / basis.plant.fuel_density_kg_per_m3 * 1000.0;
+        let litres = fuel_litres(fuel_g / 1000.0, basis.plant.fuel_density_kg_per_m3);
         let battery: Option<BatteryFacts> = basis.plant.battery;
         let net_dsoc = match (soc.first(), soc.last()) {
             (Some(a), Some(b)) => a - b,
@@ -64,8 +65,7 @@ impl Metrics {
         };
         let electricity_kwh = battery.map(|b| b.energy_kwh(net_dsoc));
         let throughput: f64 = soc.windows(2).map(|w| (w[1] - w[0]).abs()).sum();
-        let co2_g = fuel_g * c.co2_per_kg_fuel
-            + electricity_kwh.map_or(0.0, |e| e * c.electricity_co2_g_per_kwh);
+        let co2_g = c.co2_g(fuel_g, electricity_kwh.unwrap_or(0.0));
         let engine_out_g = Species::ALL.map(|s| {
             basis
                 .plant
@@ -86,9 +86,7 @@ impl Metrics {
             engine_out_g_per_km: engine_out_g.map(|g| g.map(|g| g / km)),
             battery_throughput_ah: battery.map(|b| b.charge_ah(throughput)),
             electricity_kwh,
-            energy_cost: electricity_kwh.map(|e| {
-                litres * c.fuel_price_per_l + e / c.charger_efficiency * c.electricity_price_per_kwh
-            }),
+            energy_cost: electricity_kwh.map(|e| c.energy_cost(litres, e)),
         }
     }
 
@@ -96,15 +94,9 @@ impl Metrics {
     /// `fuel_l_per_100km`, `co2_g`, `co2_g_per_km`, `nox_g`, `nox_g_per_km`,
     /// `hc_g`, `hc_g_per_km`, `co_g`, `co_g_per_km`, `battery_throughput_ah`,
     /// `electricity_kwh`, `energy_cost`; a key is absent where the plant
-    /// lacks what it needs.
+    /// lacks what it needs (the serde form of [`Metrics`]).
     pub fn json(&self) -> Value {
-        let mut m = Map::new();
-        for (key, value) in self.entries() {
-            if let Some(v) = value {
-                m.insert(key.into(), json!(v));
-            }
-        }
-        Value::Object(m)
+        serde_json::to_value(self).unwrap_or(Value::Null)
     }
 
     /// `(name, value)` of every metric, `None` where not available; the
@@ -147,9 +139,34 @@ impl Metrics {
     }
 }
 
+/// Written as a map of [`Metrics::entries`] (absent where `None`).
+impl Serialize for Metrics {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let entries = self.entries();
+        let mut map = s.serialize_map(Some(entries.iter().filter(|e| e.1.is_some()).count()))?;
+        for (key, value) in entries {
+            if let Some(v) = value {
+                map.serialize_entry(key, &v)?;
+            }
+        }
+        map.end()
+    }
+}
+
+/// Read from a map of [`Metrics::entries`]' names (`null` reads as NaN or
+/// absent, as [`Metrics::from_entries`] does).
+impl<'de> Deserialize<'de> for Metrics {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let map = std::collections::BTreeMap::<String, Option<f64>>::deserialize(d)?;
+        Ok(Metrics::from_entries(|k| map.get(k).copied().flatten()))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use serde_json::json;
 
     fn plant(battery: Option<BatteryFacts>) -> PlantInfo {
         PlantInfo {

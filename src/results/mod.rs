@@ -49,10 +49,12 @@ use crate::study::Study;
 mod metrics;
 mod read;
 pub mod report;
+mod summary;
 mod write;
 
 pub use metrics::{MetricBasis, Metrics};
 pub use read::read_hdf5;
+pub use summary::{CaseSummary, PlantSummary, ReplaySummary, StudySummary};
 pub use write::{check_output, write_hdf5};
 
 /// Value of the root `format` attribute.

@@ -3,64 +3,22 @@
 
 use std::fmt::Write as _;
 
-use serde_json::{Value, json};
+use serde_json::Value;
 
+use super::summary::{CaseSummary, StudySummary};
 use super::{CaseResult, StudyResults};
 
-/// One case of the JSON summary (NaN becomes null).
+/// One case of the JSON summary ([`CaseSummary`]; NaN becomes null).
 pub fn case_json(c: &CaseResult) -> Value {
-    json!({
-        "plant": c.plant,
-        "case": c.case,
-        "t0_c": c.t0_c,
-        "fuel_g": c.fuel_g,
-        "fuel_l_per_100km": c.fuel_l_per_100km,
-        "normalized": c.normalized,
-        "soc_final": c.soc_final,
-        "engine_starts": c.engine_starts,
-        "gear_shifts": c.gear_shifts,
-        "cost": c.cost,
-        "soc_value_g": c.soc_value_g,
-        "metrics": c.metrics.json(),
-        "verify": {
-            "fuel_g": c.verify.fuel_g,
-            "discrepancy_pct": c.verify.discrepancy_pct,
-            "soc_final": c.verify.soc_final,
-            "soc_difference": c.verify.soc_difference,
-            "fuel_soc_corrected_g": c.verify.fuel_soc_corrected_g,
-            "corrected_discrepancy_pct": c.verify.corrected_discrepancy_pct,
-            "max_speed_error_kmh": c.verify.max_speed_error_kmh,
-            "split_forced": c.verify.split_forced,
-            "metrics": c.verify.metrics.json(),
-        },
-        "dp_wall_s": c.dp_wall_s,
-        "dp_backward_from": c.dp_backward_from,
-        "dp_memory_bytes": c.dp_memory_bytes,
-        "dp_evaluations_per_s": c.dp_evaluations_per_s,
-    })
+    serde_json::to_value(CaseSummary::of(c)).unwrap_or(Value::Null)
 }
 
-/// The JSON summary: `{ "cases": [ {plant, case, fuel_g, fuel_l_per_100km,
-/// normalized, soc_final, engine_starts, gear_shifts, verify: {fuel_g,
-/// discrepancy_pct, soc_final, …}, dp_wall_s, …} ], "wall_s": .. }`.
+/// The JSON summary ([`StudySummary`]): `{ "cases": [ {plant, case, fuel_g,
+/// fuel_l_per_100km, normalized, soc_final, engine_starts, gear_shifts,
+/// verify: {fuel_g, discrepancy_pct, soc_final, …}, dp_wall_s, …} ],
+/// "plants": [..], "study", "cycle", "wall_s" }`.
 pub fn summary_json(results: &StudyResults) -> Value {
-    let cases: Vec<Value> = results.cases.iter().map(case_json).collect();
-    let plants: Vec<Value> = results
-        .plants
-        .iter()
-        .map(|p| {
-            json!({
-                "plant": p.name,
-                "file": p.file.display().to_string(),
-                "own_controller_fuel_g": p.demand.own_controller_fuel_g,
-                "demand_max_speed_error_kmh": p.demand.max_speed_error_kmh,
-                "maps_file": p.maps_file.display().to_string(),
-                "maps_cached": p.maps_cached,
-                "maps_wall_s": p.maps_wall_s,
-            })
-        })
-        .collect();
-    json!({ "study": results.study.file.name, "cycle": results.cycle.name(), "cases": cases, "plants": plants, "wall_s": results.wall_s })
+    serde_json::to_value(StudySummary::of(results)).unwrap_or(Value::Null)
 }
 
 /// The paper's Table 1: normalised fuel per plant (rows) and case (columns),

@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use capsimo::sweep::{Sweep, SweepObserver, SweepOptions, Variant, run_sweep};
+use capsimo_sweep::{Sweep, SweepObserver, SweepOptions, Variant, run_sweep};
 
 /// Exit code of a sweep that finished with some variants failed.
 pub const SOME_FAILED: u8 = 3;
@@ -79,7 +79,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
                 .collect();
             println!(
                 "{}\t{}",
-                capsimo::sweep::variant_dir(&sweep.out_dir, &v.id).display(),
+                sweep.dir_of(v).display(),
                 values.join(", ")
             );
         }
@@ -105,9 +105,8 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             vec![]
         });
     if args.json {
-        let variants: Vec<serde_json::Value> = outcome.records.clone();
         let summary = serde_json::json!({
-            "variants": variants,
+            "variants": outcome.records,
             "skipped": outcome.skipped,
             "failed": outcome.failed,
             "wall_s": outcome.wall_s,

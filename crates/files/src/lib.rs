@@ -1,6 +1,6 @@
 //! # capsimo-files — how capsimo writes files
 //!
-//! One home for two things every writer of capsimo needs:
+//! One home for the things every writer of capsimo needs:
 //!
 //! - [`write_atomically`]: a file appears complete or not at all. The content
 //!   goes to a hidden temporary file beside the target (same folder, so the
@@ -9,6 +9,7 @@
 //! - [`h5`] (feature `hdf5`): scalar attributes and 1-D datasets with a
 //!   `units` attribute, written and read the same way by every HDF5 file of
 //!   capsimo (maps, results, demand trajectories).
+//! - [`fingerprint`]: stable content hashes (FNV-1a) for cache keys and ids.
 //!
 //! ```
 //! let dir = tempfile::tempdir().unwrap();
@@ -20,6 +21,7 @@
 
 use std::path::{Path, PathBuf};
 
+pub mod fingerprint;
 #[cfg(feature = "hdf5")]
 pub mod h5;
 

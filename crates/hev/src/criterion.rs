@@ -31,81 +31,143 @@ impl FinalSoc {
     }
 }
 
-/// The criterion of eq. (6) and the charge-sustaining constraint (7):
-/// `ψ = c1·ṁ_f + c2·(max(soc − soc_max, 0) + max(soc_min − soc, 0))² +
-/// c3·|Δon| + c4·min(|Δγ|, 1)`, `J = Σ ψ·h + c5·(soc(N) − soc_final)²`,
-/// `|soc(N) − soc_final| ≤ final_soc_tolerance` — or, by [`FinalSoc`], a
-/// final-soc window or a floor instead of (7) and the terminal term; and
-/// optionally hard soc bounds that no step may leave.
-///
-/// Deserialises from the `[criterion]` table of a study file (every key
-/// defaulted, unknown keys refused).
-#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields, default)]
-pub struct Criterion {
-    /// c1: cost per kilogram of fuel, 1/kg (1000 makes the cost "grams").
-    pub c1_fuel_per_kg: f64,
-    /// c2: weight of the squared soc excursion outside the window, 1/s.
-    pub c2_soc_window: f64,
-    /// c3: cost of one engine start or stop per second of step, 1/s (applied as c3·h).
-    pub c3_engine_switch: f64,
-    /// c4: cost of one gear change per second of step, 1/s (applied as c4·h).
-    pub c4_gear_shift: f64,
-    /// c5: weight of the squared terminal soc deviation `(soc(N) − soc_final)²`.
-    pub c5_terminal_soc: f64,
-    /// Lower edge of the soc window, 1.
-    pub soc_min: f64,
-    /// Upper edge of the soc window, 1.
-    pub soc_max: f64,
-    /// Initial soc, 1 (the paper: 0.5).
-    pub soc0: f64,
-    /// Hard charge-sustaining tolerance: |soc(N) − soc_final| must not exceed it, 1.
-    pub final_soc_tolerance: f64,
-    /// Target final soc, 1 (default: `soc0`, charge sustaining). Set it to
-    /// compare with a controller that ends elsewhere.
-    pub soc_final: Option<f64>,
-    /// The final-soc constraint: `sustaining` (default), `window` or `free`.
-    pub final_soc: FinalSoc,
-    /// `window`: lowest final soc, 1.
-    pub final_soc_min: Option<f64>,
-    /// `window`: highest final soc, 1.
-    pub final_soc_max: Option<f64>,
-    /// `free`: lowest final soc, 1 (charge depleting down to it).
-    pub final_soc_floor: Option<f64>,
-    /// Hard lower soc bound at every step, 1 (none by default: the DP grid).
-    pub soc_hard_min: Option<f64>,
-    /// Hard upper soc bound at every step, 1 (none by default: the DP grid).
-    pub soc_hard_max: Option<f64>,
-    /// Tank-to-wheel CO2 per fuel mass, kg/kg (default 3.17: gasoline of
-    /// 86.5 % carbon by mass, × 44.01/12.011).
-    pub co2_per_kg_fuel: f64,
-    /// CO2 intensity of the electricity for the net battery energy, g/kWh
-    /// (default 250, about the EU-27 grid average of 2023 (EEA); modelling
-    /// choice).
-    pub electricity_co2_g_per_kwh: f64,
-    /// Fuel price per litre, in money units (default 1.80; modelling choice).
-    pub fuel_price_per_l: f64,
-    /// Electricity price per kWh at the plug, in money units (default 0.30;
-    /// modelling choice).
-    pub electricity_price_per_kwh: f64,
-    /// Charger efficiency, plug to battery, 1 (default 0.90; modelling choice).
-    pub charger_efficiency: f64,
-    /// Weight of CO2 (tank-to-wheel plus electricity), 1/g (default 0).
-    pub c_co2_per_g: f64,
-    /// Weight of the energy cost, per money unit (default 0).
-    pub c_energy_cost: f64,
-    /// Weight of the battery's charge throughput, 1/(A·h) (default 0).
-    pub c_wear_per_ah: f64,
-    /// Soc stress of the wear term, 1 (default 0): charge moved at soc
-    /// weighs `1 + wear_soc_stress·(2·soc − 1)²` times (up to `1 +
-    /// wear_soc_stress` at an empty or full battery, 1 at half charge).
-    pub wear_soc_stress: f64,
-    /// Weight of engine-out NOx, 1/g (default 0).
-    pub c_nox_per_g: f64,
-    /// Weight of engine-out HC, 1/g (default 0).
-    pub c_hc_per_g: f64,
-    /// Weight of engine-out CO, 1/g (default 0).
-    pub c_co_per_g: f64,
+/// Declares the criterion once: the full [`Criterion`] (every term with its
+/// default) and its partial twin [`CriterionLayer`] (every field optional:
+/// what a study's `[criterion]`, a plant's `criterion = {…}` and a case's
+/// keys set), and [`Criterion::with`], which applies a layer. A new term is
+/// one line here, its stage cost in [`Criterion::stage_weights`] (or the
+/// DP's stage cost) and, if a metric reports it, one formula below.
+macro_rules! criterion_terms {
+    (
+        values { $( $(#[doc = $doc:literal])+ $field:ident : $ty:ty = $default:expr, )+ }
+        optional { $( $(#[doc = $odoc:literal])+ $ofield:ident : $oty:ty, )+ }
+    ) => {
+        /// The criterion of eq. (6) and the charge-sustaining constraint (7):
+        /// `ψ = c1·ṁ_f + c2·(max(soc − soc_max, 0) + max(soc_min − soc, 0))² +
+        /// c3·|Δon| + c4·min(|Δγ|, 1)`, `J = Σ ψ·h + c5·(soc(N) − soc_final)²`,
+        /// `|soc(N) − soc_final| ≤ final_soc_tolerance` — or, by [`FinalSoc`], a
+        /// final-soc window or a floor instead of (7) and the terminal term;
+        /// optionally hard soc bounds that no step may leave; and the weighted
+        /// extra terms (CO2, energy cost, battery wear, engine-out emissions).
+        ///
+        /// Built from [`Criterion::default`] and [`CriterionLayer`]s (study,
+        /// plant, case) by [`Criterion::with`].
+        #[derive(Clone, Copy, Debug, PartialEq)]
+        pub struct Criterion {
+            $( $(#[doc = $doc])+ pub $field: $ty, )+
+            $( $(#[doc = $odoc])+ pub $ofield: Option<$oty>, )+
+        }
+
+        impl Default for Criterion {
+            fn default() -> Self {
+                Criterion {
+                    $( $field: $default, )+
+                    $( $ofield: None, )+
+                }
+            }
+        }
+
+        /// One layer of criterion keys, every one optional: a study's
+        /// `[criterion]` table, a plant's `criterion = { … }` and a case's
+        /// keys. Units and meaning as in [`Criterion`]; unknown keys are
+        /// refused.
+        #[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq)]
+        #[serde(deny_unknown_fields)]
+        pub struct CriterionLayer {
+            $( $(#[doc = $doc])+ #[serde(default)] pub $field: Option<$ty>, )+
+            $( $(#[doc = $odoc])+ #[serde(default)] pub $ofield: Option<$oty>, )+
+        }
+
+        impl Criterion {
+            /// `self` with every key that `layer` sets replaced by its value.
+            #[must_use]
+            pub fn with(mut self, layer: &CriterionLayer) -> Criterion {
+                $( if let Some(v) = layer.$field { self.$field = v; } )+
+                $( if layer.$ofield.is_some() { self.$ofield = layer.$ofield; } )+
+                self
+            }
+        }
+
+        impl CriterionLayer {
+            /// The keys this layer sets, in declaration order.
+            pub fn keys(&self) -> Vec<&'static str> {
+                let mut keys = Vec::new();
+                $( if self.$field.is_some() { keys.push(stringify!($field)); } )+
+                $( if self.$ofield.is_some() { keys.push(stringify!($ofield)); } )+
+                keys
+            }
+        }
+    };
+}
+
+criterion_terms! {
+    values {
+        /// c1: cost per kilogram of fuel, 1/kg (1000 makes the cost "grams").
+        c1_fuel_per_kg: f64 = 1000.0,
+        /// c2: weight of the squared soc excursion outside the window, 1/s.
+        c2_soc_window: f64 = 1.0e4,
+        /// c3: cost of one engine start or stop per second of step, 1/s (applied as c3·h).
+        c3_engine_switch: f64 = 0.5,
+        /// c4: cost of one gear change per second of step, 1/s (applied as c4·h).
+        c4_gear_shift: f64 = 0.1,
+        /// c5: weight of the squared terminal soc deviation `(soc(N) − soc_final)²`, 1.
+        c5_terminal_soc: f64 = 1.0e5,
+        /// Lower edge of the soc window, 1.
+        soc_min: f64 = 0.4,
+        /// Upper edge of the soc window, 1.
+        soc_max: f64 = 0.6,
+        /// Initial soc, 1 (the paper: 0.5).
+        soc0: f64 = 0.5,
+        /// Hard charge-sustaining tolerance: |soc(N) − soc_final| must not exceed it, 1.
+        final_soc_tolerance: f64 = 0.005,
+        /// The final-soc constraint: `sustaining` (default), `window` or `free`.
+        final_soc: FinalSoc = FinalSoc::Sustaining,
+        /// Tank-to-wheel CO2 per fuel mass, kg/kg (default 3.17: gasoline of
+        /// 86.5 % carbon by mass, × 44.01/12.011).
+        co2_per_kg_fuel: f64 = 3.17,
+        /// CO2 intensity of the electricity for the net battery energy, g/kWh
+        /// (default 250, about the EU-27 grid average of 2023 (EEA); modelling
+        /// choice).
+        electricity_co2_g_per_kwh: f64 = 250.0,
+        /// Fuel price per litre, money units per L (default 1.80; modelling choice).
+        fuel_price_per_l: f64 = 1.80,
+        /// Electricity price per kWh at the plug, money units per kWh (default
+        /// 0.30; modelling choice).
+        electricity_price_per_kwh: f64 = 0.30,
+        /// Charger efficiency, plug to battery, 1 (default 0.90; modelling choice).
+        charger_efficiency: f64 = 0.90,
+        /// Weight of CO2 (tank-to-wheel plus electricity), 1/g (default 0).
+        c_co2_per_g: f64 = 0.0,
+        /// Weight of the energy cost, per money unit (default 0).
+        c_energy_cost: f64 = 0.0,
+        /// Weight of the battery's charge throughput, 1/(A·h) (default 0).
+        c_wear_per_ah: f64 = 0.0,
+        /// Soc stress of the wear term, 1 (default 0): charge moved at soc
+        /// weighs `1 + wear_soc_stress·(2·soc − 1)²` times (up to `1 +
+        /// wear_soc_stress` at an empty or full battery, 1 at half charge).
+        wear_soc_stress: f64 = 0.0,
+        /// Weight of engine-out NOx, 1/g (default 0).
+        c_nox_per_g: f64 = 0.0,
+        /// Weight of engine-out HC, 1/g (default 0).
+        c_hc_per_g: f64 = 0.0,
+        /// Weight of engine-out CO, 1/g (default 0).
+        c_co_per_g: f64 = 0.0,
+    }
+    optional {
+        /// Target final soc, 1 (default: `soc0`, charge sustaining). Set it to
+        /// compare with a controller that ends elsewhere.
+        soc_final: f64,
+        /// `window`: lowest final soc, 1.
+        final_soc_min: f64,
+        /// `window`: highest final soc, 1.
+        final_soc_max: f64,
+        /// `free`: lowest final soc, 1 (charge depleting down to it).
+        final_soc_floor: f64,
+        /// Hard lower soc bound at every step, 1 (none by default: the DP grid).
+        soc_hard_min: f64,
+        /// Hard upper soc bound at every step, 1 (none by default: the DP grid).
+        soc_hard_max: f64,
+    }
 }
 
 /// The criterion's terms that are linear in the flows, per unit of each:
@@ -220,25 +282,45 @@ impl Criterion {
         battery: Option<capsimo_plant::BatteryFacts>,
     ) -> StageWeights {
         let mut per_kg_fuel = self.c1_fuel_per_kg;
-        // Added only when weighted, so that eq. (6) alone stays bit for bit.
+        // Added only when weighted, so that eq. (6) alone stays bit for bit;
+        // per kg of fuel: the metrics' formulas of one gram, times 1000.
         if self.c_co2_per_g > 0.0 {
-            per_kg_fuel += self.c_co2_per_g * self.co2_per_kg_fuel * 1000.0;
+            per_kg_fuel += self.c_co2_per_g * self.co2_g(1.0, 0.0) * 1000.0;
         }
         if self.c_energy_cost > 0.0 {
-            per_kg_fuel +=
-                self.c_energy_cost * self.fuel_price_per_l * 1000.0 / fuel_density_kg_per_m3;
+            per_kg_fuel += self.c_energy_cost * self.energy_cost(1.0, 0.0) * 1000.0
+                / fuel_density_kg_per_m3;
         }
         let (kwh_per_soc, ah_per_soc) =
             battery.map_or((0.0, 0.0), |b| (b.energy_kwh(1.0), b.charge_ah(1.0)));
         StageWeights {
             per_kg_fuel,
-            per_soc_drawn: (self.c_co2_per_g * self.electricity_co2_g_per_kwh
-                + self.c_energy_cost * self.electricity_price_per_kwh / self.charger_efficiency)
+            per_soc_drawn: (self.c_co2_per_g * self.co2_g(0.0, 1.0)
+                + self.c_energy_cost * self.energy_cost(0.0, 1.0))
                 * kwh_per_soc,
             per_soc_moved: self.c_wear_per_ah * ah_per_soc,
             soc_stress: self.wear_soc_stress,
             per_kg_engine_out: self.engine_out_weights().map(|w| w * 1000.0),
         }
+    }
+
+    /// CO2 of a trajectory, g: tank-to-wheel from `fuel_g` (g) plus the
+    /// electricity intensity times `electricity_kwh`, the net energy drawn
+    /// from the battery (kWh; negative when it ended fuller, a credit). The
+    /// one formula of the results' metric and the DP's CO2 term.
+    #[inline]
+    pub fn co2_g(&self, fuel_g: f64, electricity_kwh: f64) -> f64 {
+        fuel_g * self.co2_per_kg_fuel + electricity_kwh * self.electricity_co2_g_per_kwh
+    }
+
+    /// Energy cost, money units: `fuel_l` litres of fuel at the fuel price
+    /// plus the net electricity drawn, `electricity_kwh` (kWh), replaced at
+    /// the plug through the charger at the electricity price. The one
+    /// formula of the results' metric and the DP's energy-cost term.
+    #[inline]
+    pub fn energy_cost(&self, fuel_l: f64, electricity_kwh: f64) -> f64 {
+        fuel_l * self.fuel_price_per_l
+            + electricity_kwh / self.charger_efficiency * self.electricity_price_per_kwh
     }
 
     /// The weights of engine-out NOx, HC and CO (`Species::ALL` order), 1/g.
@@ -429,40 +511,5 @@ impl Criterion {
             ));
         }
         Ok(())
-    }
-}
-
-impl Default for Criterion {
-    fn default() -> Self {
-        Criterion {
-            c1_fuel_per_kg: 1000.0,
-            c2_soc_window: 1.0e4,
-            c3_engine_switch: 0.5,
-            c4_gear_shift: 0.1,
-            c5_terminal_soc: 1.0e5,
-            soc_min: 0.4,
-            soc_max: 0.6,
-            soc0: 0.5,
-            final_soc_tolerance: 0.005,
-            soc_final: None,
-            final_soc: FinalSoc::Sustaining,
-            final_soc_min: None,
-            final_soc_max: None,
-            final_soc_floor: None,
-            soc_hard_min: None,
-            soc_hard_max: None,
-            co2_per_kg_fuel: 3.17,
-            electricity_co2_g_per_kwh: 250.0,
-            fuel_price_per_l: 1.80,
-            electricity_price_per_kwh: 0.30,
-            charger_efficiency: 0.90,
-            c_co2_per_g: 0.0,
-            c_energy_cost: 0.0,
-            c_wear_per_ah: 0.0,
-            wear_soc_stress: 0.0,
-            c_nox_per_g: 0.0,
-            c_hc_per_g: 0.0,
-            c_co_per_g: 0.0,
-        }
     }
 }

@@ -4,8 +4,9 @@
 //! [`capsimo_dp::Problem`]: which gear, engine state and torque split over a
 //! driving cycle use the least fuel (criterion eq. 6) while sustaining charge
 //! (eq. 7)? The crate knows maps and demands, not files: the study file's
-//! `[criterion]` and `[dp]` tables deserialise into its plain
-//! [`Criterion`] and [`DpSettings`].
+//! `[criterion]` tables (study, plant, case) deserialise into
+//! [`CriterionLayer`]s that [`Criterion::with`] applies in order, and `[dp]`
+//! into [`DpSettings`].
 //!
 //! ## A tour
 //! - [`Demand`]: what the wheels need per sample interval, built from the
@@ -61,7 +62,7 @@ mod trajectory;
 #[cfg(test)]
 mod tests;
 
-pub use criterion::{Criterion, FinalSoc, StageWeights};
+pub use criterion::{Criterion, CriterionLayer, FinalSoc, StageWeights};
 pub use demand::Demand;
 pub use error::{HevError, InvalidSetting};
 pub use problem::{FlowStage, HevProblem, state_space};

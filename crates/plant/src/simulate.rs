@@ -92,7 +92,13 @@ pub fn fuel_l_per_100km(fuel_kg: f64, density_kg_per_m3: f64, distance_m: f64) -
     if distance_m <= 0.0 {
         return 0.0;
     }
-    fuel_kg / density_kg_per_m3 * 1000.0 / (distance_m / 1e5)
+    fuel_litres(fuel_kg, density_kg_per_m3) / (distance_m / 1e5)
+}
+
+/// The volume of `fuel_kg` kg of fuel of density `density_kg_per_m3`
+/// (kg/m³), L.
+pub fn fuel_litres(fuel_kg: f64, density_kg_per_m3: f64) -> f64 {
+    fuel_kg / density_kg_per_m3 * 1000.0
 }
 
 /// Simulates `plant` over `cycle` from `init` with its own controller.

@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use capsimo::sweep::{Sweep, Values, table};
+use capsimo_sweep::{Sweep, Values, VariantRecord, columns};
 
 use crate::{PlotError, Tradeoff, TradeoffCurve, TradeoffPoint, plot_tradeoff};
 
@@ -26,10 +26,10 @@ const METRICS: [(&str, &str); 5] = [
 /// Failed variants (no cases) are left out.
 pub fn write_sweep_plots(
     sweep: &Sweep,
-    records: &[serde_json::Value],
+    records: &[VariantRecord],
     dir: &Path,
 ) -> Result<Vec<PathBuf>, PlotError> {
-    let cols = table(sweep, records);
+    let cols = columns(sweep, records);
     let col = |name: &str| cols.iter().find(|c| c.name == name);
     let numbers = |name: &str| match col(name).map(|c| &c.values) {
         Some(Values::Number(v)) => Some(v.clone()),

@@ -93,7 +93,7 @@ fn plant_error(e: &RustPlantError, text: String) -> PyErr {
 pub fn to_py(error: &Error) -> PyErr {
     let text = message(error);
     match error {
-        Error::Study(_) | Error::SweepValue { .. } => StudyError::new_err(text),
+        Error::Study(_) => StudyError::new_err(text),
         Error::Plant(e) | Error::PlantFailed { source: e, .. } => plant_error(e, text),
         Error::CannotFollow { .. } | Error::MissingPlantOutput { .. } => PlantError::new_err(text),
         Error::Cycle(_) => CycleError::new_err(text),
@@ -101,6 +101,15 @@ pub fn to_py(error: &Error) -> PyErr {
         Error::Dp(_) | Error::Case(_) => DpError::new_err(text),
         Error::Output { .. } => OutputError::new_err(text),
         _ => CapsimoError::new_err(text),
+    }
+}
+
+/// The Python exception of a sweep's error: a refused sweep value is a
+/// `StudyError`, the pipeline's own errors map as [`to_py`] maps them.
+pub fn sweep_to_py(error: &capsimo_sweep::SweepError) -> PyErr {
+    match error {
+        capsimo_sweep::SweepError::Run(e) => to_py(e),
+        other => StudyError::new_err(message(other)),
     }
 }
 

@@ -7,9 +7,9 @@ use std::path::{Path, PathBuf};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use capsimo::sweep::{
-    QuietSweep, Sweep, SweepOptions, Values, read_record, run_sweep, run_variant, table,
-    variant_dir,
+use capsimo_sweep::{
+    QuietSweep, Sweep, SweepOptions, Values, columns, run_sweep, run_variant, variant_dir,
+    write_tables,
 };
 
 use crate::convert::{json_to_py, path_arg, require_file};
@@ -20,7 +20,7 @@ fn load(py: Python<'_>, study: &Bound<'_, PyAny>, out: &Path) -> PyResult<Sweep>
     let path = path_arg(study)?;
     require_file(&path)?;
     py.detach(|| Sweep::load(&path, out))
-        .map_err(|e| errors::to_py(&e))
+        .map_err(|e| errors::sweep_to_py(&e))
 }
 
 /// The sweep's variants, each folder written: a list of dicts `id`,
@@ -42,11 +42,11 @@ pub fn sweep_plan<'py>(
         d.set_item("index", v.index)?;
         d.set_item(
             "parameters",
-            json_to_py(py, &capsimo::sweep::parameters_json(v))?,
+            json_to_py(py, &to_json(&v.parameter_values())?)?,
         )?;
         d.set_item("added_mass_kg", v.added_mass_kg)?;
         d.set_item("folder", variant_dir(&out, &v.id))?;
-        d.set_item("done", !fresh && read_record(&out, &v.id).is_some())?;
+        d.set_item("done", !fresh && sweep.record_of(v).is_some())?;
         rows.push(d);
     }
     Ok(rows)
@@ -72,8 +72,14 @@ pub fn sweep_variant<'py>(
     let record = crate::interrupt::detach_interruptible(py, &options.stop, || {
         run_variant(&folder, &options, &capsimo::QuietRun)
     })?
-    .map_err(|e| errors::to_py(&e))?;
-    json_to_py(py, &record)
+    .map_err(|e| errors::sweep_to_py(&e))?;
+    json_to_py(py, &to_json(&record)?)
+}
+
+/// A typed record as JSON (for [`json_to_py`]).
+fn to_json<T: serde::Serialize>(value: &T) -> PyResult<serde_json::Value> {
+    serde_json::to_value(value)
+        .map_err(|e| errors::CapsimoError::new_err(format!("cannot encode a sweep record: {e}")))
 }
 
 /// Runs every unfinished variant here, `jobs` at a time (what `capsimo
@@ -99,7 +105,7 @@ pub fn sweep_run(
     let outcome = crate::interrupt::detach_interruptible(py, &options.stop, || {
         run_sweep(&sweep, &options, &QuietSweep)
     })?
-    .map_err(|e| errors::to_py(&e))?;
+    .map_err(|e| errors::sweep_to_py(&e))?;
     Ok((outcome.skipped, outcome.failed, outcome.wall_s))
 }
 
@@ -113,10 +119,10 @@ pub fn sweep_table<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let sweep = load(py, study, &out)?;
     let records = py
-        .detach(|| sweep.write_tables())
-        .map_err(|e| errors::to_py(&e))?;
+        .detach(|| write_tables(&sweep))
+        .map_err(|e| errors::sweep_to_py(&e))?;
     let d = PyDict::new(py);
-    for c in table(&sweep, &records) {
+    for c in columns(&sweep, &records) {
         match c.values {
             Values::Number(v) => d.set_item(&c.name, v)?,
             Values::Text(v) => d.set_item(&c.name, v)?,

@@ -40,6 +40,7 @@ mod components;
 mod dynamics;
 mod ecu;
 pub mod params;
+pub mod sizing;
 
 use std::path::Path;
 

@@ -9,12 +9,12 @@
 
 use std::path::Path;
 
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 use crate::error::{FileProblem, PlantError, TomlProblem};
 
 /// Which powertrain a parameter file describes.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum PlantKind {
     /// Combined (series-parallel) HEV: ICE + EM1 on the front, EM2 on the rear axle.
@@ -24,7 +24,7 @@ pub enum PlantKind {
 }
 
 /// A whole parameter file.
-#[derive(Clone, Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct PlantParams {
     /// `"combined"` or `"mild"`.
@@ -42,6 +42,7 @@ pub struct PlantParams {
     /// Starter-generator on the engine shaft.
     pub em1: MachineParams,
     /// Rear-axle machine (combined plant only).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub em2: Option<MachineParams>,
     /// Traction battery and auxiliary load.
     pub battery: BatteryParams,
@@ -54,7 +55,7 @@ pub struct PlantParams {
 }
 
 /// Vehicle body and road load.
-#[derive(Clone, Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct VehicleParams {
     /// Test mass, kg.
@@ -77,7 +78,7 @@ pub struct VehicleParams {
 }
 
 /// Clutch, 6-speed automated transmission and half shafts.
-#[derive(Clone, Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct DrivelineParams {
     /// Overall ratios (gearbox × final drive) of gears 1.., 1.
@@ -99,7 +100,7 @@ pub struct DrivelineParams {
 }
 
 /// Gasoline engine: full-load curve, Willans fuel model, friction.
-#[derive(Clone, Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct EngineParams {
     /// Displacement, L.
@@ -138,7 +139,7 @@ pub struct EngineParams {
     pub fuel_density_kg_per_m3: f64,
     /// Engine-out emissions (optional `[engine.emissions]` table): with it
     /// the plant reports NOx, HC and CO flows, without it none.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub emissions: Option<EmissionParams>,
 }
 
@@ -148,7 +149,7 @@ pub struct EngineParams {
 /// cold correction: cold and hot maps interpolated in coolant temperature).
 /// Flows are the index times the fuel flow, so an unfuelled engine emits
 /// nothing.
-#[derive(Clone, Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct EmissionParams {
     /// Speed breakpoints of the NOx table, rad/s.
@@ -211,7 +212,7 @@ impl EmissionParams {
 }
 
 /// Lumped coolant thermal model.
-#[derive(Clone, Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct ThermalParams {
     /// Thermal capacity of engine and coolant, J/K.
@@ -231,7 +232,7 @@ pub struct ThermalParams {
 }
 
 /// An electric machine with its inverter.
-#[derive(Clone, Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct MachineParams {
     /// Rotor inertia, kg·m².
@@ -258,7 +259,7 @@ pub struct MachineParams {
 }
 
 /// Battery pack (equivalent circuit with one RC branch) and auxiliary load.
-#[derive(Clone, Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct BatteryParams {
     /// Cells in series, 1.
@@ -292,7 +293,7 @@ pub struct BatteryParams {
 }
 
 /// Driver model: PI speed controller with feedforward.
-#[derive(Clone, Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct DriverParams {
     /// Proportional gain per unit of equivalent mass, 1/s.
@@ -308,7 +309,7 @@ pub struct DriverParams {
 }
 
 /// Rule-based energy management and transmission control (the ECU).
-#[derive(Clone, Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct ControllerParams {
     /// ECU sampling period, s.
@@ -366,7 +367,7 @@ pub struct ControllerParams {
 }
 
 /// Settings of the adaptive Dormand–Prince integrator.
-#[derive(Clone, Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct SolverParams {
     /// Relative tolerance, 1.

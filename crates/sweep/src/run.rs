@@ -10,15 +10,13 @@ use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
-use serde_json::{Value, json};
+use capsimo::results::{CaseSummary, PlantSummary, write_hdf5};
+use capsimo::{Error, QuietRun, RunObserver, RunOptions, Study, run_study};
 
-use super::Sweep;
-use super::variant::{Variant, variant_dir, write_text};
-
-use crate::error::Error;
-use crate::results::report::case_json;
-use crate::run::{RunOptions, run_study};
-use crate::{QuietRun, RunObserver};
+use crate::error::SweepError;
+use crate::plan::Sweep;
+use crate::record::{RECORD_VERSION, VariantMeta, VariantRecord, this_process};
+use crate::variant::{Variant, variant_dir};
 
 /// How a sweep runs.
 #[derive(Clone, Debug, Default)]
@@ -33,7 +31,7 @@ pub struct SweepOptions {
     pub write_h5: bool,
     /// Raised to stop (e.g. on Ctrl-C): the variants in flight stop and
     /// record nothing, no new one starts, and the sweep returns
-    /// [`Error::Interrupted`] without writing its tables.
+    /// [`capsimo::Error::Interrupted`] without writing its tables.
     pub stop: capsimo_plant::StopFlag,
 }
 
@@ -53,7 +51,7 @@ impl SweepObserver for QuietSweep {}
 #[derive(Clone, Debug)]
 pub struct SweepOutcome {
     /// Every variant's record (`result.json`), in sweep order.
-    pub records: Vec<Value>,
+    pub records: Vec<VariantRecord>,
     /// Variants skipped because a previous run finished them.
     pub skipped: usize,
     /// Variants that failed (this run or before).
@@ -62,24 +60,11 @@ pub struct SweepOutcome {
     pub wall_s: f64,
 }
 
-/// The record file of a variant.
-pub fn record_path(out_dir: &Path, id: &str) -> PathBuf {
-    variant_dir(out_dir, id).join("result.json")
-}
-
-/// The finished record of variant `id`, if any (a damaged file counts as
-/// not finished: it is redone).
-pub fn read_record(out_dir: &Path, id: &str) -> Option<Value> {
-    let text = std::fs::read_to_string(record_path(out_dir, id)).ok()?;
-    let v: Value = serde_json::from_str(&text).ok()?;
-    (v.get("id").and_then(Value::as_str) == Some(id)).then_some(v)
-}
-
-/// Runs the variant in folder `dir` (as [`super::Variant::write`] left
-/// it: `variant.json`, `study.toml`, `plants/`) and writes its record
-/// `result.json` (`id`, `index`, `parameters`, `added_mass_kg`, `cases` as
-/// in `capsimo run --json`, `plants` (maps file, whether cached, their
-/// generation wall), `error`, `wall_s`); returns it. Errors of the variant itself (a plant error,
+/// Runs the variant in folder `dir` (as [`Variant::write`] left it:
+/// `variant.json`, `study.toml`, `plants/`) and writes its record
+/// `result.json` ([`VariantRecord`]: the cases as `capsimo run --json` gives
+/// them, the plants' map facts, the error, the wall time and where it ran);
+/// returns it. Errors of the variant itself (a plant error,
 /// an infeasible DP, a panic) are in the record; `Err` only when the folder
 /// cannot be read or the record not written. Needs nothing but the folder:
 /// this is what a cluster's worker runs.
@@ -87,24 +72,15 @@ pub fn run_variant(
     dir: &Path,
     options: &SweepOptions,
     observer: &dyn RunObserver,
-) -> Result<Value, Error> {
+) -> Result<VariantRecord, SweepError> {
     let start = Instant::now();
-    let meta_path = dir.join("variant.json");
-    let meta: Value = std::fs::read_to_string(&meta_path)
-        .ok()
-        .and_then(|t| serde_json::from_str(&t).ok())
-        .ok_or_else(|| {
-            Error::output(
-                &meta_path,
-                "not a sweep variant's folder (no readable variant.json)",
-            )
-        })?;
+    let meta = VariantMeta::read(dir)?;
     let cache_dir = options
         .cache_dir
         .clone()
-        .or_else(|| meta["cache_dir"].as_str().map(PathBuf::from));
-    let run = || -> Result<(Vec<Value>, Value), Error> {
-        let study = crate::study::Study::load(&super::Variant::study_path(dir))?;
+        .or_else(|| Some(meta.cache_dir.clone()));
+    let run = || -> Result<(Vec<CaseSummary>, Vec<PlantSummary>), Error> {
+        let study = Study::load(&Variant::study_path(dir))?;
         let results = run_study(
             &study,
             &RunOptions {
@@ -115,12 +91,11 @@ pub fn run_variant(
             observer,
         )?;
         if options.write_h5 {
-            crate::results::write_hdf5(&results, &dir.join("results.h5"))?;
+            write_hdf5(&results, &dir.join("results.h5"))?;
         }
-        let summary = crate::results::report::summary_json(&results);
         Ok((
-            results.cases.iter().map(case_json).collect(),
-            summary["plants"].clone(),
+            results.cases.iter().map(CaseSummary::of).collect(),
+            results.plants.iter().map(PlantSummary::of).collect(),
         ))
     };
     // A panic in a plant or the DP fails this variant, not the sweep.
@@ -131,48 +106,26 @@ pub fn run_variant(
     });
     // A stopped variant is not finished: no record, so a re-run redoes it.
     if options.stop.is_raised() && outcome.is_err() {
-        return Err(Error::Interrupted { stage: "sweep" });
+        return Err(Error::Interrupted { stage: "sweep" }.into());
     }
     let (cases, plants, error) = match outcome {
         Ok((cases, plants)) => (cases, plants, None),
-        Err(e) => (vec![], Value::Array(vec![]), Some(e.to_string())),
+        Err(e) => (vec![], vec![], Some(e.to_string())),
     };
-    let record = json!({
-        "id": meta["id"],
-        "index": meta["index"],
-        "parameters": meta["parameters"],
-        "added_mass_kg": meta["added_mass_kg"],
-        "cases": cases,
-        "plants": plants,
-        "error": error,
-        "wall_s": start.elapsed().as_secs_f64(),
-    });
-    let text = serde_json::to_string_pretty(&record).map_err(|e| Error::Internal {
-        message: e.to_string(),
-    })?;
-    write_text(&dir.join("result.json"), &text)?;
+    let record = VariantRecord {
+        version: RECORD_VERSION,
+        id: meta.id,
+        index: meta.index,
+        parameters: meta.parameters,
+        added_mass_kg: meta.added_mass_kg,
+        cases,
+        plants,
+        error,
+        wall_s: start.elapsed().as_secs_f64(),
+        ran_on: this_process(),
+    };
+    record.write(dir)?;
     Ok(record)
-}
-
-/// A variant's parameters as a JSON object (sweep key → value).
-pub fn parameters_json(v: &Variant) -> Value {
-    let mut m = serde_json::Map::new();
-    for (k, x) in &v.parameters {
-        m.insert(k.clone(), toml_to_json(x));
-    }
-    Value::Object(m)
-}
-
-/// A TOML value as JSON.
-fn toml_to_json(v: &toml::Value) -> Value {
-    match v {
-        toml::Value::String(s) => json!(s),
-        toml::Value::Integer(i) => json!(i),
-        toml::Value::Float(f) => json!(f),
-        toml::Value::Boolean(b) => json!(b),
-        toml::Value::Array(a) => Value::Array(a.iter().map(toml_to_json).collect()),
-        other => json!(other.to_string()),
-    }
 }
 
 /// Runs every unfinished variant of `sweep` (all with `fresh`), `jobs` at
@@ -183,13 +136,13 @@ pub fn run_sweep(
     sweep: &Sweep,
     options: &SweepOptions,
     observer: &dyn SweepObserver,
-) -> Result<SweepOutcome, Error> {
+) -> Result<SweepOutcome, SweepError> {
     let start = Instant::now();
     let total = sweep.variants.len();
     let todo: Vec<&Variant> = sweep
         .variants
         .iter()
-        .filter(|v| options.fresh || read_record(&sweep.out_dir, &v.id).is_none())
+        .filter(|v| options.fresh || sweep.record_of(v).is_none())
         .collect();
     let skipped = total - todo.len();
     let (mut leaders, mut followers) = (Vec::new(), Vec::new());
@@ -211,8 +164,8 @@ pub fn run_sweep(
     let done = AtomicUsize::new(skipped);
     run_pool(sweep, &leaders, options, observer, (&done, total))?;
     let records = sweep.records()?;
-    let failed = records.iter().filter(|r| !r["error"].is_null()).count();
-    super::table::write_tables(sweep, &records)?;
+    let failed = records.iter().filter(|r| r.error.is_some()).count();
+    crate::table::write_tables_of(sweep, &records)?;
     Ok(SweepOutcome {
         records,
         skipped,
@@ -229,9 +182,9 @@ fn run_pool(
     options: &SweepOptions,
     observer: &dyn SweepObserver,
     (done, total): (&AtomicUsize, usize),
-) -> Result<(), Error> {
+) -> Result<(), SweepError> {
     let next = AtomicUsize::new(0);
-    let failure: Mutex<Option<Error>> = Mutex::new(None);
+    let failure: Mutex<Option<SweepError>> = Mutex::new(None);
     let jobs = options.jobs.clamp(1, batch.len().max(1));
     std::thread::scope(|s| {
         for _ in 0..jobs {
@@ -242,13 +195,13 @@ fn run_pool(
                     }
                     if options.stop.is_raised() {
                         let mut f = failure.lock().unwrap_or_else(|p| p.into_inner());
-                        f.get_or_insert(Error::Interrupted { stage: "sweep" });
+                        f.get_or_insert(Error::Interrupted { stage: "sweep" }.into());
                         return;
                     }
                     match run_variant(&variant_dir(&sweep.out_dir, &v.id), options, &QuietRun) {
                         Ok(record) => {
                             let n = done.fetch_add(1, Ordering::Relaxed) + 1;
-                            observer.variant_done(v, record["error"].as_str(), n, total);
+                            observer.variant_done(v, record.error.as_deref(), n, total);
                         }
                         Err(e) => {
                             *failure.lock().unwrap_or_else(|p| p.into_inner()) = Some(e);

@@ -7,17 +7,22 @@
 //! - `criterion.KEY`, `dp.KEY`, `maps.KEY`: a key of the study's own tables;
 //! - `PLANT.SECTION.KEY` (`PLANT` a `[[plant]]` name): a key of that plant's
 //!   file (nested sections too, e.g. `combined.engine.emissions.hc_cold_factor`),
-//!   or one of the component scalings of [`super::scale`]
-//!   (`PLANT.engine.power_scale`, `PLANT.em1.power_scale`,
-//!   `PLANT.em2.power_scale`).
+//!   or one of the component scalings of
+//!   [`capsimo_plant::reference::sizing`] (`PLANT.engine.power_scale`,
+//!   `PLANT.em1.power_scale`, `PLANT.em2.power_scale`).
 //!
 //! Keys may be quoted (`"combined.battery.cells_in_series" = [50, 75]`) or
 //! written as nested tables; both mean the same.
 
 use std::path::Path;
 
-use crate::error::StudyError;
-use crate::study::Study;
+use capsimo::{Study, StudyError};
+
+/// Most variants a `[sweep]` may make: each is a study run of seconds to
+/// minutes, so more is a mistake (and a grid's product of list lengths
+/// grows fast). Checked on the product of the lists' lengths before any
+/// variant is built.
+pub const MAX_VARIANTS: usize = 100_000;
 
 /// How the value lists of a sweep combine.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -155,7 +160,38 @@ impl SweepSpec {
                 ),
             ));
         }
-        Ok(Some(SweepSpec { mode, axes }))
+        let spec = SweepSpec { mode, axes };
+        let count = spec.variant_count();
+        if count > MAX_VARIANTS {
+            return Err(StudyError::invalid(
+                file,
+                "sweep",
+                format!(
+                    "{} variants ({})",
+                    if count == usize::MAX { "more than 2^64".to_string() } else { count.to_string() },
+                    spec.axes
+                        .iter()
+                        .map(|a| a.values.len().to_string())
+                        .collect::<Vec<_>>()
+                        .join(if mode == SweepMode::Grid { " x " } else { ", zipped: " })
+                ),
+                format!("at most {MAX_VARIANTS} variants (the limit on variants per sweep)"),
+            ));
+        }
+        Ok(Some(spec))
+    }
+
+    /// How many variants the sweep makes (saturating at `usize::MAX`),
+    /// from the lists' lengths alone.
+    pub fn variant_count(&self) -> usize {
+        match self.mode {
+            SweepMode::Zip => self.axes.first().map_or(0, |a| a.values.len()),
+            SweepMode::Grid => self
+                .axes
+                .iter()
+                .try_fold(1usize, |n, a| n.checked_mul(a.values.len()))
+                .unwrap_or(usize::MAX),
+        }
     }
 
     /// The variants: per variant, the index of each axis's value.
@@ -315,5 +351,29 @@ mod tests {
         assert!(e.contains("sweep.mode") && e.contains("\"grid\""), "{e}");
         let e = error("[sweep]\nmode = \"grid\"\n");
         assert!(e.contains("no key varies"), "{e}");
+    }
+
+    #[test]
+    fn a_sweep_of_more_variants_than_the_limit_is_refused_from_its_list_lengths() {
+        // Five keys of 100 values: 10^10 variants, refused before any is built.
+        let list = format!(
+            "[{}]",
+            (0..100).map(|i| format!("{}.0", i + 1)).collect::<Vec<_>>().join(", ")
+        );
+        let keys = ["c1_fuel_per_kg", "c2_soc_window", "c3_engine_switch", "c4_gear_shift", "c5_terminal_soc"];
+        let sweep: String = keys.iter().map(|k| format!("criterion.{k} = {list}\n")).collect();
+        let start = std::time::Instant::now();
+        let e = error(&format!("[sweep]\n{sweep}"));
+        assert!(
+            e.contains("sweep = 10000000000 variants (100 x 100 x 100 x 100 x 100)")
+                && e.contains(&format!("at most {MAX_VARIANTS} variants")),
+            "{e}"
+        );
+        assert!(start.elapsed().as_secs_f64() < 1.0, "checked before expanding");
+        // Just at the limit is fine, one more is not.
+        let s = study(&format!("[sweep]\ncriterion.c1_fuel_per_kg = {list}\ncriterion.c2_soc_window = {list}\ncriterion.c3_engine_switch = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0]\n"));
+        assert_eq!(SweepSpec::of(&s).unwrap().unwrap().variant_count(), MAX_VARIANTS);
+        let e = error(&format!("[sweep]\ncriterion.c1_fuel_per_kg = {list}\ncriterion.c2_soc_window = {list}\ncriterion.c3_engine_switch = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0, 11.0]\n"));
+        assert!(e.contains("110000 variants"), "{e}");
     }
 }

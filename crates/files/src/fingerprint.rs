@@ -11,13 +11,13 @@ fn fnv1a_update(h: u64, bytes: impl IntoIterator<Item = u8>) -> u64 {
 }
 
 /// 64-bit FNV-1a over bytes (a stable content hash, not security).
-pub(crate) fn fnv1a_bytes(bytes: &[u8]) -> u64 {
+pub fn fnv1a_bytes(bytes: &[u8]) -> u64 {
     fnv1a_update(FNV_OFFSET, bytes.iter().copied())
 }
 
 /// 64-bit FNV-1a over several strings, each closed by a 0xff byte (a stable
 /// cache key, not security).
-pub(crate) fn fnv1a(parts: &[&str]) -> u64 {
+pub fn fnv1a(parts: &[&str]) -> u64 {
     parts.iter().fold(FNV_OFFSET, |h, part| {
         fnv1a_update(h, part.bytes().chain(std::iter::once(0xff)))
     })

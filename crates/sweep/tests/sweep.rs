@@ -3,10 +3,10 @@
 
 use std::path::{Path, PathBuf};
 
-use capsimo::sweep::{Sweep, Target};
+use capsimo_sweep::{Sweep, Target};
 
 fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
 /// A study of the combined (and mild) reference plant with `sweep` appended,
@@ -74,7 +74,7 @@ fn bad_sweep_keys_and_values_name_the_key() {
     // A scaling of a component the plant does not have, and a bad factor.
     let e = error("[sweep]\n\"mild.em2.power_scale\" = [1.5]\n");
     assert!(
-        e.contains("sweep.\"mild.em2.power_scale\"") && e.contains("em2.max_torque_speed_rad_s"),
+        e.contains("sweep.\"mild.em2.power_scale\"") && e.contains("the plant has no em2"),
         "{e}"
     );
     let e = error("[sweep]\n\"combined.em1.power_scale\" = [0.0]\n");
@@ -125,7 +125,7 @@ fn variants_are_plant_files_of_their_own_with_the_mass_following() {
     let mass0 = original["vehicle"]["mass_kg"].as_float().unwrap();
     let regen0 = original["em2"]["max_regen_torque_nm"].as_float().unwrap();
     for v in &sweep.variants {
-        let folder = capsimo::sweep::variant_dir(&out, &v.id);
+        let folder = capsimo_sweep::variant_dir(&out, &v.id);
         let plant_file = folder.join("plants/combined.toml");
         // An ordinary plant file: it loads and runs alone.
         capsimo::plant_factory(&plant_file).unwrap();
@@ -149,9 +149,11 @@ fn variants_are_plant_files_of_their_own_with_the_mass_following() {
         assert_eq!(p["battery"]["capacity_ah"].as_float().unwrap(), ah);
         let mass = p["vehicle"]["mass_kg"].as_float().unwrap();
         assert!((mass - mass0 - v.added_mass_kg).abs() < 1e-9);
-        // EM2 at half or one and a half its 60 kg, the battery at half or the same.
-        let expected = (scale - 1.0) * capsimo::sweep::scale::EM2_KG_PER_KW * 48.95
-            + (ah - 7.0) * 75.0 * capsimo::sweep::scale::BATTERY_KG_PER_CELL_AH;
+        // EM2 at half or one and a half its 60 kg (MC_PM49: 60 kg for 49 kW;
+        // the reference EM2 peaks at 48.95 kW), the battery at half or the
+        // same (ESS_LI7: 0.37824 kg per cell of 7.035 A·h; 75 cells).
+        let expected = (scale - 1.0) * (60.0 / 49.0) * 48.95
+            + (ah - 7.0) * 75.0 * (0.37824 / 7.035);
         assert!(
             (v.added_mass_kg - expected).abs() < 1e-6,
             "{} vs {expected}",

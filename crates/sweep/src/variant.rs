@@ -7,11 +7,14 @@ use std::path::{Path, PathBuf};
 
 use toml::{Table, Value};
 
-use super::scale::{self, SCALINGS};
-use super::spec::{SweepSpec, Target, sweep_key};
-use crate::error::{Error, StudyError};
-use crate::fingerprint::fnv1a;
-use crate::study::Study;
+use capsimo::{Error, FileProblem, Study, StudyError};
+use capsimo_files::fingerprint::fnv1a;
+use capsimo_plant::reference::PlantParams;
+use capsimo_plant::reference::sizing::{Component, POWER_SCALE_KEY, SizingError};
+
+use crate::error::SweepError;
+use crate::record::{Parameters, ParameterValue, RECORD_VERSION, VariantMeta, write_text};
+use crate::spec::{SweepSpec, Target, sweep_key};
 
 /// A concrete variant: which values it takes, its files and its study.
 #[derive(Clone, Debug)]
@@ -45,11 +48,11 @@ impl Variant {
     /// Writes the variant's study and plant files and `variant.json` (id,
     /// index, parameters, added mass, the sweep's map cache) into `dir`
     /// (atomically, each) and returns its study, parsed and checked against
-    /// them: the folder alone can then be run ([`super::run_variant`]).
-    pub fn write(&self, dir: &Path, cache_dir: &Path) -> Result<Study, Error> {
+    /// them: the folder alone can then be run ([`crate::run_variant`]).
+    pub fn write(&self, dir: &Path, cache_dir: &Path) -> Result<Study, SweepError> {
         let plants = dir.join("plants");
         std::fs::create_dir_all(&plants)
-            .map_err(|e| Error::output(&plants, format!("cannot create the folder: {e}")))?;
+            .map_err(|e| SweepError::output(&plants, format!("cannot create the folder: {e}")))?;
         for (name, text) in &self.plant_files {
             write_text(&plants.join(format!("{name}.toml")), text)?;
         }
@@ -58,22 +61,25 @@ impl Variant {
             .study_text
             .replace(PLANTS_DIR, &plants.display().to_string());
         write_text(&path, &text)?;
-        let meta = serde_json::json!({
-            "id": self.id,
-            "index": self.index,
-            "parameters": super::run::parameters_json(self),
-            "added_mass_kg": self.added_mass_kg,
-            "cache_dir": cache_dir.display().to_string(),
-        });
-        write_text(&dir.join("variant.json"), &meta.to_string())?;
+        VariantMeta {
+            version: RECORD_VERSION,
+            id: self.id.clone(),
+            index: self.index,
+            parameters: self.parameter_values(),
+            added_mass_kg: self.added_mass_kg,
+            cache_dir: cache_dir.to_path_buf(),
+        }
+        .write(dir)?;
         Ok(Study::from_toml(&text, &path)?)
     }
-}
 
-/// A file written atomically.
-pub(crate) fn write_text(path: &Path, text: &str) -> Result<(), Error> {
-    capsimo_files::write_atomically(path, |tmp| std::fs::write(tmp, text))
-        .map_err(|e| Error::output(path, e.to_string()))
+    /// The varied keys and their values, as the records hold them.
+    pub fn parameter_values(&self) -> Parameters {
+        self.parameters
+            .iter()
+            .map(|(k, v)| (k.clone(), ParameterValue::of_toml(v)))
+            .collect()
+    }
 }
 
 /// Stands for the variant's own plant folder in its study text until it
@@ -89,7 +95,11 @@ struct Base {
 /// Every variant of `spec` on `study`, each checked: a value the study
 /// or a plant file rejects is an error naming the sweep key and the value,
 /// with the file's own message (its plant file is loaded as written).
-pub fn variants(study: &Study, spec: &SweepSpec, out_dir: &Path) -> Result<Vec<Variant>, Error> {
+pub fn variants(
+    study: &Study,
+    spec: &SweepSpec,
+    out_dir: &Path,
+) -> Result<Vec<Variant>, SweepError> {
     let base = Base::read(study)?;
     let mut out: Vec<Variant> = Vec::new();
     // Folders this call creates: removed again when a later variant is
@@ -121,7 +131,7 @@ pub fn variants(study: &Study, spec: &SweepSpec, out_dir: &Path) -> Result<Vec<V
 }
 
 impl Base {
-    fn read(study: &Study) -> Result<Base, Error> {
+    fn read(study: &Study) -> Result<Base, SweepError> {
         let bad =
             |e: toml::de::Error| StudyError::key(&study.path, "sweep", e.message().to_string());
         let mut table: Table = study.text.parse().map_err(bad)?;
@@ -137,7 +147,7 @@ impl Base {
                 let text = std::fs::read_to_string(&path).map_err(|e| {
                     StudyError::new(
                         &path,
-                        crate::error::FileProblem::Unreadable {
+                        FileProblem::Unreadable {
                             cause: e.to_string(),
                         },
                     )
@@ -147,7 +157,7 @@ impl Base {
                 })?;
                 Ok(Some(t))
             })
-            .collect::<Result<_, Error>>()?;
+            .collect::<Result<_, SweepError>>()?;
         Ok(Base {
             study: table,
             plants,
@@ -156,13 +166,22 @@ impl Base {
 }
 
 /// A sweep key's value refused, with the reason.
-fn refused(study: &Study, key: &str, value: &Value, source: Error) -> Error {
-    Error::SweepValue {
+fn refused(study: &Study, key: &str, value: &Value, source: SweepError) -> SweepError {
+    SweepError::Value {
         study: study.path.clone(),
         key: sweep_key(key),
         value: value.to_string(),
         cause: Box::new(source),
     }
+}
+
+/// What the sweep's axes do to one variant before its files are written:
+/// the study table, the changed plant tables, and per plant the component
+/// scalings asked for (sweep key, component, factor).
+struct Edits {
+    study: Table,
+    plants: Vec<Option<Table>>,
+    scalings: Vec<Vec<(String, Component, f64)>>,
 }
 
 /// Variant `index` with `parameters`, its folder written; whether this
@@ -174,11 +193,65 @@ fn build(
     index: usize,
     parameters: Vec<(String, Value)>,
     out_dir: &Path,
-) -> Result<(Variant, bool), Error> {
-    let mut table = base.study.clone();
-    let mut plants: Vec<Option<Table>> = vec![None; base.plants.len()];
-    let mut scalings: Vec<Vec<(String, String, f64)>> = vec![vec![]; base.plants.len()];
-    for (axis, (key, value)) in spec.axes.iter().zip(&parameters) {
+) -> Result<(Variant, bool), SweepError> {
+    let mut edits = apply_axes(study, spec, base, &parameters)?;
+    let mut added_mass_kg = 0.0;
+    let mut plant_files = Vec::new();
+    for (p, plant) in edits.plants.iter_mut().enumerate() {
+        let Some(plant) = plant else { continue };
+        let entry = &study.file.plants[p];
+        added_mass_kg += resize_plant(study, base, p, plant, &edits.scalings[p])?;
+        let original_path = study.plant_path(entry).ok_or_else(|| Error::Internal {
+            message: format!("plant {}: a changed plant has no file", entry.name),
+        })?;
+        absolute_fmu(plant, &original_path);
+        let text = toml::to_string(plant).map_err(|e| Error::Internal {
+            message: format!("plant {}: {e}", entry.name),
+        })?;
+        plant_files.push((entry.name.clone(), text));
+    }
+    set_plant_paths(study, &mut edits.study, &plant_files);
+    let study_text = toml::to_string(&edits.study).map_err(|e| Error::Internal {
+        message: e.to_string(),
+    })?;
+    let id = variant_id(base, &edits.plants, &study_text, &plant_files);
+    let variant = Variant {
+        index,
+        id,
+        parameters,
+        added_mass_kg,
+        study_text,
+        plant_files,
+    };
+    let dir = variant_dir(out_dir, &variant.id);
+    let fresh = !dir.exists();
+    if let Err(e) = check_variant(study, &variant, &dir) {
+        // Nothing of a refused variant stays.
+        if fresh {
+            let _ = std::fs::remove_dir_all(&dir);
+        }
+        return Err(match e {
+            e @ SweepError::Value { .. } => e,
+            e => refused_all(study, &variant.parameters.iter().collect::<Vec<_>>(), e),
+        });
+    }
+    Ok((variant, fresh))
+}
+
+/// Applies every axis's value to the study table or a copy of the plant
+/// file it varies; component scalings are collected, not yet applied.
+fn apply_axes(
+    study: &Study,
+    spec: &SweepSpec,
+    base: &Base,
+    parameters: &[(String, Value)],
+) -> Result<Edits, SweepError> {
+    let mut edits = Edits {
+        study: base.study.clone(),
+        plants: vec![None; base.plants.len()],
+        scalings: vec![vec![]; base.plants.len()],
+    };
+    for (axis, (key, value)) in spec.axes.iter().zip(parameters) {
         match &axis.target {
             Target::Cycle => {
                 let Some(name) = value.as_str() else {
@@ -190,10 +263,13 @@ fn build(
                     )
                     .into());
                 };
-                table.insert("cycle".into(), Value::String(resolve_cycle(study, name)));
+                edits
+                    .study
+                    .insert("cycle".into(), Value::String(resolve_cycle(study, name)));
             }
             Target::Study(section, k) => {
-                let t = table
+                let t = edits
+                    .study
                     .entry(section.clone())
                     .or_insert_with(|| Value::Table(Table::new()));
                 if let Some(t) = t.as_table_mut() {
@@ -209,110 +285,119 @@ fn build(
                     )
                     .into());
                 };
-                let plant = plants[*p].get_or_insert_with(|| original.clone());
-                if path.len() == 2 && SCALINGS.contains(&(path[0].as_str(), path[1].as_str())) {
-                    let Some(s) = scale::as_f64(value) else {
-                        return Err(StudyError::invalid(
-                            &study.path,
-                            sweep_key(key),
-                            value,
-                            "a scale factor, a number > 0",
-                        )
-                        .into());
-                    };
-                    scalings[*p].push((key.clone(), path[0].clone(), s));
-                } else {
-                    set_plant_key(study, key, plant, path, value)?;
+                let plant = edits.plants[*p].get_or_insert_with(|| original.clone());
+                match scaling_of(path) {
+                    Some(component) => {
+                        let Some(s) = ParameterValue::of_toml(value).as_f64() else {
+                            return Err(StudyError::invalid(
+                                &study.path,
+                                sweep_key(key),
+                                value,
+                                "a scale factor, a number > 0",
+                            )
+                            .into());
+                        };
+                        edits.scalings[*p].push((key.clone(), component, s));
+                    }
+                    None => set_plant_key(study, key, plant, path, value)?,
                 }
             }
         }
     }
-    let mut added_mass_kg = 0.0;
-    let mut plant_files = Vec::new();
-    for (p, plant) in plants.iter_mut().enumerate() {
-        let Some(plant) = plant else { continue };
-        let original = base.plants[p].as_ref().expect("a changed plant has a file");
-        let mut kg = 0.0;
-        if let (Some(before), Some(_)) = (scale::battery_size(original), scale::battery_size(plant))
-        {
-            kg += scale::follow_battery(plant, before)
-                .map_err(|e| scale_error(study, &study.file.plants[p].name, e))?;
-        }
-        for (key, section, s) in &scalings[p] {
-            kg += scale::apply(plant, section, *s).map_err(|e| scale_error(study, key, e))?;
-        }
-        if kg != 0.0 {
-            scale::add_mass(plant, kg)
-                .map_err(|e| scale_error(study, &study.file.plants[p].name, e))?;
-        }
-        added_mass_kg += kg;
-        let entry = &study.file.plants[p];
-        let original_path = study.plant_path(entry).expect("a changed plant has a file");
-        absolute_fmu(plant, &original_path);
-        let text = toml::to_string(plant).map_err(|e| Error::Internal {
-            message: format!("plant {}: {e}", entry.name),
-        })?;
-        plant_files.push((entry.name.clone(), text));
+    Ok(edits)
+}
+
+/// The component a plant key's path scales (`engine.power_scale`), if any.
+fn scaling_of(path: &[String]) -> Option<Component> {
+    match path {
+        [section, key] if key == POWER_SCALE_KEY => Component::of_section(section),
+        _ => None,
     }
-    set_plant_paths(study, &mut table, &plant_files);
-    let study_text = toml::to_string(&table).map_err(|e| Error::Internal {
-        message: e.to_string(),
+}
+
+/// Makes changed plant `p` physical: a reference plant's battery follows
+/// its new size, the component `scalings` apply, and the vehicle mass
+/// follows them all (the plant's table is rewritten from its typed
+/// parameters). Another plant file (an FMU) keeps its edited table and
+/// refuses scalings. Returns the mass added, kg.
+fn resize_plant(
+    study: &Study,
+    base: &Base,
+    p: usize,
+    plant: &mut Table,
+    scalings: &[(String, Component, f64)],
+) -> Result<f64, SweepError> {
+    let name = &study.file.plants[p].name;
+    let original = base.plants[p].as_ref().map(PlantParams::from_table);
+    let edited = PlantParams::from_table(plant);
+    let (Some(Ok(original)), Ok(mut params)) = (original, edited.clone()) else {
+        // A plant file that is no reference plant (an FMU) keeps its keys
+        // as set; only a scaling needs the typed parameters.
+        let Some((key, ..)) = scalings.first() else {
+            return Ok(0.0);
+        };
+        let cause = edited.err().unwrap_or(SizingError::NotReference {
+            cause: "the study's own plant file is not one".into(),
+        });
+        return Err(sizing_error(study, key, cause));
+    };
+    let mut kg = params.follow_battery(original.battery_size());
+    for (key, component, s) in scalings {
+        kg += params
+            .scale_power(*component, *s)
+            .map_err(|e| sizing_error(study, key, e))?;
+    }
+    if kg != 0.0 {
+        params.add_mass(kg);
+    }
+    *plant = params.to_table().map_err(|e| Error::Internal {
+        message: format!("plant {name}: {e}"),
     })?;
-    let mut parts: Vec<&str> = vec![env!("CARGO_PKG_VERSION"), &study_text];
-    for (name, text) in &plant_files {
+    Ok(kg)
+}
+
+/// The variant's id: a hash of capsimo's version, the study text and every
+/// plant file's text (unchanged plants by their content too: an edited
+/// plant file is another variant).
+fn variant_id(
+    base: &Base,
+    changed: &[Option<Table>],
+    study_text: &str,
+    plant_files: &[(String, String)],
+) -> String {
+    let mut parts: Vec<&str> = vec![env!("CARGO_PKG_VERSION"), study_text];
+    for (name, text) in plant_files {
         parts.push(name);
         parts.push(text);
     }
-    // Unchanged plants are named by path in the study text; their content
-    // counts too (an edited plant file is another variant).
     let unchanged: Vec<String> = base
         .plants
         .iter()
-        .zip(&plants)
+        .zip(changed)
         .filter(|(_, changed)| changed.is_none())
         .filter_map(|(b, _)| b.as_ref().map(|t| t.to_string()))
         .collect();
     parts.extend(unchanged.iter().map(String::as_str));
-    let id = format!("{:016x}", fnv1a(&parts));
-    let variant = Variant {
-        index,
-        id,
-        parameters,
-        added_mass_kg,
-        study_text,
-        plant_files,
-    };
-    // The plant files' and the study's own rules on the variant's values.
-    let dir = variant_dir(out_dir, &variant.id);
-    let fresh = !dir.exists();
-    let checked = variant
-        .write(&dir, &study.base_dir().join(".capsimo-cache"))
-        .and_then(|_| {
-            for (p, entry) in study.file.plants.iter().enumerate() {
-                if variant.plant_files.iter().any(|(n, _)| n == &entry.name) {
-                    let path = dir.join("plants").join(format!("{}.toml", entry.name));
-                    crate::plants::plant_factory(&path)
-                        .map_err(|e| plant_refused(study, &variant.parameters, p, e))?;
-                }
-            }
-            Ok(())
-        });
-    if let Err(e) = checked {
-        // Nothing of a refused variant stays.
-        if fresh {
-            let _ = std::fs::remove_dir_all(&dir);
+    format!("{:016x}", fnv1a(&parts))
+}
+
+/// Writes the variant's folder and checks it by the study's and the plant
+/// files' own rules.
+fn check_variant(study: &Study, variant: &Variant, dir: &Path) -> Result<(), SweepError> {
+    variant.write(dir, &study.base_dir().join(".capsimo-cache"))?;
+    for (p, entry) in study.file.plants.iter().enumerate() {
+        if variant.plant_files.iter().any(|(n, _)| n == &entry.name) {
+            let path = dir.join("plants").join(format!("{}.toml", entry.name));
+            capsimo::plant_factory(&path)
+                .map_err(|e| plant_refused(study, &variant.parameters, p, e.into()))?;
         }
-        return Err(match e {
-            e @ Error::SweepValue { .. } => e,
-            e => refused_all(study, &variant.parameters.iter().collect::<Vec<_>>(), e),
-        });
     }
-    Ok((variant, fresh))
+    Ok(())
 }
 
 /// [`refused`] for the sweep values `parameters` together: the one key
 /// and value, or all keys and all values, comma-separated.
-fn refused_all(study: &Study, parameters: &[&(String, Value)], e: Error) -> Error {
+fn refused_all(study: &Study, parameters: &[&(String, Value)], e: SweepError) -> SweepError {
     if let [(k, v)] = parameters {
         return refused(study, k, v, e);
     }
@@ -327,8 +412,8 @@ fn refused_all(study: &Study, parameters: &[&(String, Value)], e: Error) -> Erro
     refused(study, &keys, &Value::String(values), e)
 }
 
-/// A scaling's problem as an error naming `key`.
-fn scale_error(study: &Study, key: &str, e: scale::ScaleProblem) -> Error {
+/// A sizing's problem as an error naming `key`.
+fn sizing_error(study: &Study, key: &str, e: SizingError) -> SweepError {
     StudyError::key(&study.path, sweep_key(key), e.to_string()).into()
 }
 
@@ -349,7 +434,7 @@ fn set_plant_key(
     plant: &mut Table,
     path: &[String],
     value: &Value,
-) -> Result<(), Error> {
+) -> Result<(), SweepError> {
     let file = &study.path;
     let mut t = plant;
     for (depth, section) in path[..path.len() - 1].iter().enumerate() {
@@ -373,9 +458,9 @@ fn set_plant_key(
         let scalings = if path.len() == 2 {
             format!(
                 " (or a scaling: {})",
-                SCALINGS
+                Component::ALL
                     .iter()
-                    .map(|(s, k)| format!("{s}.{k}"))
+                    .map(|c| format!("{}.{POWER_SCALE_KEY}", c.section()))
                     .collect::<Vec<_>>()
                     .join(", ")
             )
@@ -428,7 +513,12 @@ fn absolute_fmu(plant: &mut Table, original: &Path) {
 
 /// Plant `p`'s file refused: the error named by the variant's keys of
 /// that plant.
-fn plant_refused(study: &Study, parameters: &[(String, Value)], p: usize, e: Error) -> Error {
+fn plant_refused(
+    study: &Study,
+    parameters: &[(String, Value)],
+    p: usize,
+    e: SweepError,
+) -> SweepError {
     let name = &study.file.plants[p].name;
     let mine: Vec<&(String, Value)> = parameters
         .iter()
