@@ -19,6 +19,11 @@ use crate::results::{CaseResult, MetricBasis, Metrics, PlantResults, Replay, Stu
 use crate::study::{Case, Study};
 use crate::verify::replay;
 
+/// Forward gears of the largest powertrain the DP handles, 1.
+const LARGEST_GEARBOX: u8 = 6;
+/// Whether the largest powertrain the DP handles has an EM2.
+const WITH_EM2: bool = true;
+
 /// Options of a run that are not part of the study.
 #[derive(Clone, Debug, Default)]
 pub struct RunOptions {
@@ -66,8 +71,9 @@ fn run_guarded(
     let start = Instant::now();
     let f = &study.file;
     let cycle = Cycle::load(&study.cycle_arg())?.resample(f.step_s)?;
-    // Refuse a DP that cannot fit before any simulation starts.
-    check_memory(study, cycle.len() - 1, 6, true)?;
+    // Refuse a DP that cannot fit before any simulation starts, sized for
+    // the largest powertrain the DP handles (the plants are not known yet).
+    check_memory(study, cycle.len() - 1, LARGEST_GEARBOX, WITH_EM2)?;
     let cache = MapCache {
         dir: options
             .cache_dir
@@ -359,33 +365,39 @@ fn solve_group(
                 })?;
             let dp_wall_s = clock.elapsed().as_secs_f64();
             observer.dp_done(&plant.name, &case.name, dp_wall_s);
-            let backward_from = (n > 0).then(|| first.name.clone());
-            Ok(case_result(
-                &problem,
-                &solver,
-                &value,
-                plant,
-                case,
+            let solved = Solved {
                 optimum,
                 dp_wall_s,
-                backward_from,
-            ))
+                dp_backward_from: (n > 0).then(|| first.name.clone()),
+            };
+            Ok(case_result(&problem, &solver, &value, plant, case, solved))
         })
         .collect()
 }
 
+/// One case's optimum as the DP left it.
+struct Solved {
+    optimum: capsimo_hev::Optimum,
+    /// The case's DP wall time, s.
+    dp_wall_s: f64,
+    /// The case whose backward pass it reused, if any.
+    dp_backward_from: Option<String>,
+}
+
 /// The result of one case from its optimum.
-#[allow(clippy::too_many_arguments)]
 fn case_result<M: capsimo_qsmodel::PowertrainMaps>(
     problem: &HevProblem<'_, M>,
     solver: &capsimo_dp::Solver,
     value: &capsimo_dp::ValueFunction,
     plant: &PlantResults,
     case: &Case,
-    optimum: capsimo_hev::Optimum,
-    dp_wall_s: f64,
-    dp_backward_from: Option<String>,
+    solved: Solved,
 ) -> CaseResult {
+    let Solved {
+        optimum,
+        dp_wall_s,
+        dp_backward_from,
+    } = solved;
     let trajectory = optimum.trajectory;
     let demand = problem.demand();
     let fuel_g = trajectory.fuel_g(demand.h_s);

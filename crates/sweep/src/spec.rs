@@ -95,18 +95,7 @@ impl SweepSpec {
         let mut flat = Vec::new();
         for (key, value) in sweep {
             if key == "mode" {
-                mode = match value.as_str() {
-                    Some("grid") => SweepMode::Grid,
-                    Some("zip") => SweepMode::Zip,
-                    _ => {
-                        return Err(StudyError::invalid(
-                            file,
-                            "sweep.mode",
-                            value,
-                            "\"grid\" (every combination) or \"zip\" (the lists taken together)",
-                        ));
-                    }
-                };
+                mode = parse_mode(file, value)?;
                 continue;
             }
             flatten(key, value, &mut flat);
@@ -161,24 +150,31 @@ impl SweepSpec {
             ));
         }
         let spec = SweepSpec { mode, axes };
-        let count = spec.variant_count();
-        if count > MAX_VARIANTS {
-            return Err(StudyError::invalid(
-                file,
-                "sweep",
-                format!(
-                    "{} variants ({})",
-                    if count == usize::MAX { "more than 2^64".to_string() } else { count.to_string() },
-                    spec.axes
-                        .iter()
-                        .map(|a| a.values.len().to_string())
-                        .collect::<Vec<_>>()
-                        .join(if mode == SweepMode::Grid { " x " } else { ", zipped: " })
-                ),
-                format!("at most {MAX_VARIANTS} variants (the limit on variants per sweep)"),
-            ));
-        }
+        spec.check_size(file)?;
         Ok(Some(spec))
+    }
+
+    /// Refuses more than [`MAX_VARIANTS`] variants, from the lists' lengths.
+    fn check_size(&self, file: &Path) -> Result<(), StudyError> {
+        let count = self.variant_count();
+        if count <= MAX_VARIANTS {
+            return Ok(());
+        }
+        let lengths: Vec<String> = self.axes.iter().map(|a| a.values.len().to_string()).collect();
+        let shape = match self.mode {
+            SweepMode::Grid => lengths.join(" x "),
+            SweepMode::Zip => format!("zipped lists of {}", lengths[0]),
+        };
+        let count = match count {
+            usize::MAX => "more than 2^64".to_string(),
+            n => n.to_string(),
+        };
+        Err(StudyError::invalid(
+            file,
+            "sweep",
+            format!("{count} variants ({shape})"),
+            format!("at most {MAX_VARIANTS} variants (the limit on variants per sweep)"),
+        ))
     }
 
     /// How many variants the sweep makes (saturating at `usize::MAX`),
@@ -217,6 +213,20 @@ impl SweepSpec {
                 out
             }
         }
+    }
+}
+
+/// The `mode` of a `[sweep]`.
+fn parse_mode(file: &Path, value: &toml::Value) -> Result<SweepMode, StudyError> {
+    match value.as_str() {
+        Some("grid") => Ok(SweepMode::Grid),
+        Some("zip") => Ok(SweepMode::Zip),
+        _ => Err(StudyError::invalid(
+            file,
+            "sweep.mode",
+            value,
+            "\"grid\" (every combination) or \"zip\" (the lists taken together)",
+        )),
     }
 }
 
