@@ -12,6 +12,12 @@ KEYS = ["fuel_g", "fuel_l_per_100km", "co2_g", "co2_g_per_km", "battery_throughp
         "co_g", "co_g_per_km"]
 
 
+def test_the_metrics_constant_names_every_metric_once():
+    import capsimo
+
+    assert sorted(capsimo.METRICS) == sorted(KEYS) and len(capsimo.METRICS) == len(KEYS)
+
+
 def test_every_case_reports_every_metric_and_they_follow_from_the_trajectory(table1):
     r = table1["py"]
     summary = {(c["plant"], c["case"]): c for c in r.summary["cases"]}

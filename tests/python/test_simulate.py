@@ -24,6 +24,7 @@ def test_simulate_matches_the_cli():
     assert len(t["t"]) == 1181 and np.all(np.diff(t["t"]) > 0)
     assert set(t) == {"t", "v_dem", "soc", "dsoc_dt", "coolant_temp", "dcoolant_dt", "gear", "fuel_flow", "v_veh",
                       "f_veh", "tau_s", "omega_s"}
+    assert list(t) == list(capsimo.SERIES["simulation"]) and t["gear"].dtype == np.uint8
     assert s.python_plants == {}
     assert "Simulation" in repr(s)
 
@@ -34,6 +35,12 @@ def test_cycles_and_protocol_constants():
     assert t.dtype == np.float64 and len(t) == len(v) == len(g) == 661
     assert capsimo.PROTOCOL["methods"] == ["info", "reset", "set_inputs", "advance", "observe"]
     assert "soc" in capsimo.PROTOCOL["observation_keys"]
+    assert capsimo.PROTOCOL["engine_out_keys"] == ["nox_flow_kg_s", "hc_flow_kg_s", "co_flow_kg_s"]
+    assert capsimo.SERIES["simulation"] == {
+        "t": "s", "v_dem": "m/s", "soc": "1", "dsoc_dt": "1/s", "coolant_temp": "degC", "dcoolant_dt": "K/s",
+        "gear": "1", "fuel_flow": "kg/s", "v_veh": "m/s", "f_veh": "N", "tau_s": "N*m", "omega_s": "rad/s",
+    }
+    assert capsimo.SERIES["replay"] == {"t": "s", "soc": "1", "coolant_temp": "degC", "fuel": "g", "v_veh": "m/s"}
     from python_plant import SimpleHybrid
 
     assert isinstance(SimpleHybrid(), capsimo.PlantProtocol)

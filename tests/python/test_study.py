@@ -17,6 +17,10 @@ TRAJECTORY = {
 }
 
 
+def test_the_trajectory_series_constant_names_every_series_with_its_unit():
+    assert capsimo.SERIES["trajectory"] == TRAJECTORY
+
+
 def test_python_results_are_bit_identical_to_the_cli(small_cli):
     cli, py = small_cli["cli"], small_cli["py"].summary
     assert [(c["plant"], c["case"]) for c in py["cases"]] == [(c["plant"], c["case"]) for c in cli["cases"]]
@@ -56,7 +60,7 @@ def test_case_objects_and_trajectory_arrays(table1):
     assert c.fuel_g == r.summary["cases"][3]["fuel_g"]
     assert c.summary["fuel_g"] == c.fuel_g and set(c.verify) >= {"fuel_g", "discrepancy_pct", "split_forced"}
     t = c.trajectory
-    assert set(t) == set(TRAJECTORY)
+    assert set(t) == set(TRAJECTORY) and list(t) == list(capsimo.SERIES["trajectory"])
     n = len(t["t"])
     assert n == 1180
     assert len(t["soc"]) == len(t["coolant_temp"]) == n + 1

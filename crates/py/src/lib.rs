@@ -18,7 +18,8 @@ use pyo3::types::{PyDict, PyString};
 
 use capsimo::plant::error::TomlProblem;
 use capsimo::plant::{
-    Cycle, GuardedFactory, InitialState, PlantFactory, SimulateOptions, StopFlag, simulate_cycle,
+    Cycle, CycleRun, GuardedFactory, InitialState, Observation, PlantFactory, SimulateOptions,
+    Species, StopFlag, simulate_cycle,
 };
 use capsimo::qsmodel::{GeneratorOptions, MapGenerator, MapGrids, MapSet, Mode, QsError};
 use capsimo::{FileProblem, RunOptions, Study, StudyError, run_study_with};
@@ -27,6 +28,7 @@ mod convert;
 mod errors;
 mod interrupt;
 mod maps;
+mod names;
 mod progress;
 mod pyplant;
 mod results;
@@ -366,30 +368,38 @@ fn simulate(
     summary.set_item("soc0", soc0)?;
     summary.set_item("wall_s", wall_s)?;
     let trajectory = PyDict::new(py);
-    let col = |f: fn(&capsimo::plant::Observation) -> f64| {
-        run.samples.iter().map(f).collect::<Vec<f64>>()
-    };
-    trajectory.set_item("t", owned1(py, col(|o| o.t_s)))?;
-    trajectory.set_item("v_dem", owned1(py, run.v_dem_mps.clone()))?;
-    trajectory.set_item("soc", owned1(py, col(|o| o.soc)))?;
-    trajectory.set_item("dsoc_dt", owned1(py, col(|o| o.dsoc_dt_per_s)))?;
-    trajectory.set_item("coolant_temp", owned1(py, col(|o| o.coolant_temp_c)))?;
-    trajectory.set_item("dcoolant_dt", owned1(py, col(|o| o.dcoolant_dt_k_per_s)))?;
-    trajectory.set_item(
-        "gear",
-        owned1(py, run.samples.iter().map(|o| o.gear).collect::<Vec<u8>>()),
-    )?;
-    trajectory.set_item("fuel_flow", owned1(py, col(|o| o.fuel_flow_kg_s)))?;
-    trajectory.set_item("v_veh", owned1(py, col(|o| o.v_veh_mps)))?;
-    trajectory.set_item("f_veh", owned1(py, col(|o| o.f_veh_n)))?;
-    trajectory.set_item("tau_s", owned1(py, col(|o| o.tau_s_nm)))?;
-    trajectory.set_item("omega_s", owned1(py, col(|o| o.omega_s_rad_s)))?;
+    for (name, _) in names::simulation() {
+        trajectory.set_item(name, simulation_column(py, &run, name)?)?;
+    }
     Ok(Simulation {
         summary: summary.unbind(),
         trajectory: trajectory.unbind(),
         calls: arg.calls(&name),
         wall_s,
     })
+}
+
+/// One column of `Simulation.trajectory` by its name in
+/// [`names::simulation`]: the demanded speed (m/s), the gear (uint8) or an
+/// observation field (its unit in [`Observation::FIELDS`]).
+fn simulation_column<'py>(
+    py: Python<'py>,
+    run: &CycleRun,
+    name: &str,
+) -> PyResult<Bound<'py, PyAny>> {
+    if name == names::V_DEM.0 {
+        return Ok(owned1(py, run.v_dem_mps.clone()));
+    }
+    if name == names::GEAR {
+        let gears: Vec<u8> = run.samples.iter().map(|o| o.gear).collect();
+        return Ok(owned1(py, gears));
+    }
+    let k = Observation::FIELDS
+        .iter()
+        .position(|(field, _)| *field == name)
+        .ok_or_else(|| errors::CapsimoError::new_err(format!("no observation field `{name}`")))?;
+    let values: Vec<f64> = run.samples.iter().map(|o| o.values()[k]).collect();
+    Ok(owned1(py, values))
 }
 
 /// Generates the quasi-static maps of a plant (what `capsimo maps` does).
@@ -490,6 +500,10 @@ fn protocol(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("methods", pyplant::METHODS.to_vec())?;
     d.set_item("observation_keys", pyplant::OBSERVATION_KEYS.to_vec())?;
+    d.set_item(
+        "engine_out_keys",
+        Species::ALL.map(pyplant::engine_out_key).to_vec(),
+    )?;
     Ok(d)
 }
 
@@ -543,6 +557,8 @@ fn _capsimo(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(_set_fmu_host_command, m)?)?;
     m.add_function(wrap_pyfunction!(_fmu_host_serve, m)?)?;
     m.add("PROTOCOL", protocol(m.py())?)?;
+    m.add("SERIES", names::series_dict(m.py())?)?;
+    m.add("METRICS", names::metrics())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -9,7 +9,9 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
 use capsimo::StudyResults;
-use capsimo::qsmodel::{Em1Map, Em2Map, GenerationReport, IceMap, Map3, MapMeta, MapSet, TrnMap};
+use capsimo::qsmodel::{
+    Em1Map, Em2Map, GenerationReport, IceMap, Map3, MapKind, MapMeta, MapSet, TrnMap,
+};
 
 use crate::convert::{json_to_py, owned1, readonly};
 use crate::errors;
@@ -40,6 +42,51 @@ impl Maps {
             MapsOwner::Own(m, _) => m,
         }
     }
+}
+
+impl Maps {
+    /// One map as a dict (see the class docs and `__getitem__`).
+    fn map_of<'py>(slf: &Bound<'py, Self>, kind: MapKind) -> PyResult<Bound<'py, PyDict>> {
+        let set = slf.get().set();
+        let owner = slf.as_any();
+        match kind {
+            MapKind::Ice => map_dict(owner, &IceMap::META, set.ice.map()),
+            MapKind::Em1 => map_dict(owner, &Em1Map::META, set.em1.map()),
+            MapKind::Trn => map_dict(owner, &TrnMap::META, set.trn.map()),
+            MapKind::Em2 => match &set.em2 {
+                Some(m) => map_dict(owner, &Em2Map::META, m.map()),
+                None => Err(pyo3::exceptions::PyKeyError::new_err(
+                    "em2: this plant has no EM2",
+                )),
+            },
+            MapKind::EngineOff => engine_off_dict(owner, set),
+        }
+    }
+}
+
+/// The engine-off curves as a dict (the names of the HDF5 map layout).
+fn engine_off_dict<'py>(owner: &Bound<'py, PyAny>, set: &MapSet) -> PyResult<Bound<'py, PyDict>> {
+    let py = owner.py();
+    let out = PyDict::new(py);
+    let c = &set.engine_off.cooling;
+    let a = &set.engine_off.aux;
+    out.set_item("temp", readonly(owned1(py, c.axis().nodes()))?)?;
+    out.set_item("dtemp_dt", column(owner, c.values(), 0)?)?;
+    out.set_item("dsoc_aux_dt", column(owner, c.values(), 1)?)?;
+    out.set_item("soc", readonly(owned1(py, a.axis().nodes()))?)?;
+    out.set_item("dsoc_aux_dt_vs_soc", column(owner, a.values(), 0)?)?;
+    let units = PyDict::new(py);
+    for (k, u) in [
+        ("temp", "degC"),
+        ("dtemp_dt", "K/s"),
+        ("dsoc_aux_dt", "1/s"),
+        ("soc", "1"),
+        ("dsoc_aux_dt_vs_soc", "1/s"),
+    ] {
+        units.set_item(k, u)?;
+    }
+    out.set_item("units", units)?;
+    Ok(out)
 }
 
 fn shape_err(e: ndarray::ShapeError) -> PyErr {
@@ -110,15 +157,23 @@ fn column<'py, const N: usize, T: Element>(
     readonly(unsafe { PyArray1::borrow_from_array(&view, owner.clone()) }.into_any())
 }
 
-const NAMES: [&str; 5] = ["ice", "em1", "trn", "em2", "engine_off"];
+/// The maps in the order Python lists them (their names are [`MapKind::name`]).
+const KINDS: [MapKind; 5] = [
+    MapKind::Ice,
+    MapKind::Em1,
+    MapKind::Trn,
+    MapKind::Em2,
+    MapKind::EngineOff,
+];
 
 #[pymethods]
 impl Maps {
     /// Names of the maps present (`em2` only for a plant with EM2).
     fn names(&self) -> Vec<&'static str> {
-        NAMES
+        KINDS
             .into_iter()
-            .filter(|n| *n != "em2" || self.set().em2.is_some())
+            .filter(|k| *k != MapKind::Em2 || self.set().em2.is_some())
+            .map(MapKind::name)
             .collect()
     }
 
@@ -130,62 +185,30 @@ impl Maps {
     /// [degC], `dtemp_dt` [K/s], `dsoc_aux_dt` [1/s], `soc` [1],
     /// `dsoc_aux_dt_vs_soc` [1/s].
     fn __getitem__<'py>(slf: &Bound<'py, Self>, name: &str) -> PyResult<Bound<'py, PyDict>> {
-        let set = slf.get().set();
-        let owner = slf.as_any();
-        match name {
-            "ice" => map_dict(owner, &IceMap::META, set.ice.map()),
-            "em1" => map_dict(owner, &Em1Map::META, set.em1.map()),
-            "trn" => map_dict(owner, &TrnMap::META, set.trn.map()),
-            "em2" => match &set.em2 {
-                Some(m) => map_dict(owner, &Em2Map::META, m.map()),
-                None => Err(pyo3::exceptions::PyKeyError::new_err(
-                    "em2: this plant has no EM2",
-                )),
-            },
-            "engine_off" => {
-                let py = slf.py();
-                let out = PyDict::new(py);
-                let c = &set.engine_off.cooling;
-                let a = &set.engine_off.aux;
-                out.set_item("temp", readonly(owned1(py, c.axis().nodes()))?)?;
-                out.set_item("dtemp_dt", column(owner, c.values(), 0)?)?;
-                out.set_item("dsoc_aux_dt", column(owner, c.values(), 1)?)?;
-                out.set_item("soc", readonly(owned1(py, a.axis().nodes()))?)?;
-                out.set_item("dsoc_aux_dt_vs_soc", column(owner, a.values(), 0)?)?;
-                let units = PyDict::new(py);
-                for (k, u) in [
-                    ("temp", "degC"),
-                    ("dtemp_dt", "K/s"),
-                    ("dsoc_aux_dt", "1/s"),
-                    ("soc", "1"),
-                    ("dsoc_aux_dt_vs_soc", "1/s"),
-                ] {
-                    units.set_item(k, u)?;
-                }
-                out.set_item("units", units)?;
-                Ok(out)
-            }
-            _ => Err(pyo3::exceptions::PyKeyError::new_err(format!(
+        let Some(kind) = KINDS.into_iter().find(|k| k.name() == name) else {
+            let names: Vec<&str> = KINDS.map(MapKind::name).to_vec();
+            return Err(pyo3::exceptions::PyKeyError::new_err(format!(
                 "no map `{name}` (maps: {})",
-                NAMES.join(", ")
-            ))),
-        }
+                names.join(", ")
+            )));
+        };
+        Self::map_of(slf, kind)
     }
 
     /// `f_ICE(omega_s, temp, tau_s) -> fuel_flow, dtemp_dt, dsoc_aux_dt`.
     #[getter]
     fn ice<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyDict>> {
-        Self::__getitem__(slf, "ice")
+        Self::map_of(slf, MapKind::Ice)
     }
     /// `f_EM1(omega_s, soc, tau_em1) -> dsoc_em1_dt`.
     #[getter]
     fn em1<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyDict>> {
-        Self::__getitem__(slf, "em1")
+        Self::map_of(slf, MapKind::Em1)
     }
     /// `f_trn(gear, v_veh, f_trn) -> omega_s, tau_s`.
     #[getter]
     fn trn<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyDict>> {
-        Self::__getitem__(slf, "trn")
+        Self::map_of(slf, MapKind::Trn)
     }
     /// `f_EM2(v_veh, soc, f_em2) -> dsoc_em2_dt`, or None without EM2.
     #[getter]
@@ -193,12 +216,12 @@ impl Maps {
         if slf.get().set().em2.is_none() {
             return Ok(None);
         }
-        Self::__getitem__(slf, "em2").map(Some)
+        Self::map_of(slf, MapKind::Em2).map(Some)
     }
     /// The engine-off curves.
     #[getter]
     fn engine_off<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyDict>> {
-        Self::__getitem__(slf, "engine_off")
+        Self::map_of(slf, MapKind::EngineOff)
     }
 
     /// Provenance: `plant_name`, `gears`, `has_em2`, `mode`, `config_toml`,

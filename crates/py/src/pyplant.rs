@@ -241,7 +241,7 @@ fn emissions_of(keys: &[String]) -> PyResult<Vec<Species>> {
 }
 
 /// The `observe()` key of a species' engine-out flow, kg/s.
-fn engine_out_key(s: Species) -> &'static str {
+pub fn engine_out_key(s: Species) -> &'static str {
     match s {
         Species::Nox => "nox_flow_kg_s",
         Species::Hc => "hc_flow_kg_s",

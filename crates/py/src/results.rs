@@ -14,6 +14,7 @@ use capsimo::{CaseResult, StudyResults};
 use crate::convert::{json_to_py, view1};
 use crate::errors;
 use crate::maps::{Maps, MapsOwner};
+use crate::names;
 use crate::simulation::{PlantCalls, calls_dict};
 
 /// The results of a study: per-case figures and trajectories, per-plant
@@ -290,14 +291,11 @@ impl PyCaseResult {
         json_to_py(py, &report::case_json(self.get())["verify"])
     }
     /// Every metric of the optimum, whatever the criterion optimised: dict
-    /// with `fuel_g` [g], `fuel_l_per_100km` [L/100 km], `co2_g` [g],
-    /// `co2_g_per_km` [g/km], engine-out `nox_g`, `hc_g`, `co_g` [g] and
-    /// `nox_g_per_km`, `hc_g_per_km`, `co_g_per_km` [g/km],
-    /// `battery_throughput_ah` [A·h], `electricity_kwh` [kWh, net drawn from
-    /// the battery] and `energy_cost` [money units]; a key is absent where
-    /// the plant lacks what it needs (its battery facts, an engine-out
-    /// flow). The replay's are in
-    /// `verify["metrics"]`.
+    /// with the names of `capsimo.METRICS` (fuel g and L/100 km, CO2 g and
+    /// g/km, engine-out NOx, HC, CO g and g/km, battery throughput A·h, net
+    /// electricity kWh drawn from the battery, energy cost in money units);
+    /// a key is absent where the plant lacks what it needs (its battery
+    /// facts, an engine-out flow). The replay's are in `verify["metrics"]`.
     #[getter]
     fn metrics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         json_to_py(py, &report::case_json(self.get())["metrics"])
@@ -309,11 +307,9 @@ impl PyCaseResult {
     }
 
     /// The optimal trajectory: dict of read-only numpy arrays (views, no
-    /// copy), one value per interval of the cycle unless noted: `t` [s],
-    /// `v_veh` [m/s], `f_veh` [N], `soc` [1] (N+1), `coolant_temp` [degC]
-    /// (N+1), `gear` (uint8, 0 = neutral), `engine_on` (bool), `tau_ice`,
-    /// `tau_em1`, `tau_s` [N*m], `omega_s` [rad/s], `f_em2`, `f_trn`,
-    /// `f_brk` [N], `fuel_flow`, `nox_flow`, `hc_flow`, `co_flow` [kg/s].
+    /// copy), one value per interval of the cycle (`soc` and `coolant_temp`:
+    /// N+1), with the names and units of `capsimo.SERIES["trajectory"]`;
+    /// `gear` is uint8 (0 = neutral), `engine_on` bool.
     #[getter]
     fn trajectory<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyDict>> {
         let t = &slf.get().get().trajectory;
@@ -324,19 +320,20 @@ impl PyCaseResult {
             for (name, _, data) in t.real_series() {
                 out.set_item(name, view1(owner, data)?)?;
             }
-            out.set_item("gear", view1(owner, &t.gear)?)?;
-            out.set_item("engine_on", view1(owner, &t.engine_on)?)?;
+            let [(gear, _), (engine_on, _)] = names::TRAJECTORY_DISCRETE;
+            out.set_item(gear, view1(owner, &t.gear)?)?;
+            out.set_item(engine_on, view1(owner, &t.engine_on)?)?;
         }
         Ok(out)
     }
 
     /// The replay of the optimal control in the dynamic plant, sample by
     /// sample: dict of read-only numpy arrays (views, no copy), one value
-    /// per sample time (N+1, like the trajectory's `soc`): `t` [s] (the
-    /// cycle's sample times: the trajectory's `t` and the final time),
-    /// `soc` [1], `coolant_temp` [degC], `fuel` [g] (cumulative since the
-    /// start; `fuel[-1]` is `verify["fuel_g"]`), `v_veh` [m/s]. All arrays
-    /// are empty when the replay was not recorded (older results files).
+    /// per sample time (N+1, like the trajectory's `soc`), with the names
+    /// and units of `capsimo.SERIES["replay"]`: `t` is the cycle's sample
+    /// times (the trajectory's `t` and the final time), `fuel` is cumulative
+    /// since the start (`fuel[-1]` is `verify["fuel_g"]`). All arrays are
+    /// empty when the replay was not recorded (older results files).
     #[getter]
     fn replay<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyDict>> {
         let this = slf.get();
@@ -356,7 +353,7 @@ impl PyCaseResult {
         // SAFETY: the trace and the cycle live in the immutable Arc that
         // `owner` holds.
         unsafe {
-            out.set_item("t", view1(owner, t)?)?;
+            out.set_item(names::TIME.0, view1(owner, t)?)?;
             for (name, _, data) in trace.series() {
                 out.set_item(name, view1(owner, data)?)?;
             }

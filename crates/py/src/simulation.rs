@@ -56,10 +56,9 @@ pub struct Simulation {
     /// `max_speed_error_kmh`, `max_speed_error_t_s`, `t0_c`, `soc0`, `wall_s`.
     #[pyo3(get)]
     pub summary: Py<PyDict>,
-    /// One value per cycle sample (numpy arrays): `t` [s], `v_dem` [m/s] and
-    /// the observations `soc`, `dsoc_dt` [1/s], `coolant_temp` [degC],
-    /// `dcoolant_dt` [K/s], `gear`, `fuel_flow` [kg/s], `v_veh` [m/s],
-    /// `f_veh` [N], `tau_s` [N*m], `omega_s` [rad/s].
+    /// One value per cycle sample (numpy arrays) with the names and units of
+    /// `capsimo.SERIES["simulation"]`: `t` [s], the demanded speed `v_dem`
+    /// [m/s] and the contract's observation fields (`gear` as uint8).
     #[pyo3(get)]
     pub trajectory: Py<PyDict>,
     /// Calls into a Python plant (empty for a plant file).
