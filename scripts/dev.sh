@@ -16,13 +16,13 @@
 #
 # Installs what is missing by itself: Debian packages (libhdf5-dev, pkg-config,
 # python3-venv) with apt-get (as root, or through sudo), and a project-local
-# Python venv in .venv with maturin, numpy, h5py and pytest. Needs a Rust
+# Python venv in .venv with maturin, numpy, h5py, pytest and mypy (stubtest). Needs a Rust
 # toolchain (cargo >= 1.85, e.g. from rustup) on PATH.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 ROOT=$PWD
 VENV=$ROOT/.venv
-PY_PACKAGES=(maturin==1.* patchelf numpy h5py pytest fmpy pythonfmu "dask[distributed]" pandas)
+PY_PACKAGES=(maturin==1.* patchelf numpy h5py pytest mypy fmpy pythonfmu "dask[distributed]" pandas)
 # Builds use the project's own target/ (ignore a caller's CARGO_TARGET_DIR so
 # the binaries are where the tests look for them).
 export CARGO_TARGET_DIR=$ROOT/target
@@ -57,7 +57,7 @@ install_venv() {
         say "creating the Python venv in .venv"
         python3 -m venv "$VENV"
     fi
-    if ! "$VENV/bin/python" -c 'import numpy, h5py, pytest, fmpy, pythonfmu, distributed, pandas' >/dev/null 2>&1 || [ ! -x "$VENV/bin/maturin" ] || [ ! -x "$VENV/bin/patchelf" ]; then
+    if ! "$VENV/bin/python" -c 'import numpy, h5py, pytest, mypy.stubtest, fmpy, pythonfmu, distributed, pandas' >/dev/null 2>&1 || [ ! -x "$VENV/bin/maturin" ] || [ ! -x "$VENV/bin/patchelf" ]; then
         say "installing ${PY_PACKAGES[*]} into .venv"
         "$VENV/bin/python" -m pip install -q --upgrade pip >/dev/null
         "$VENV/bin/python" -m pip install -q "${PY_PACKAGES[@]}"

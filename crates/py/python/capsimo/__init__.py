@@ -81,10 +81,10 @@ Every error is a ``CapsimoError``: ``StudyError``, ``PlantError``,
 messages of the CLI. A missing input file raises ``FileNotFoundError``.
 """
 
-from typing import Any, Protocol, runtime_checkable
-
 from capsimo._capsimo import (
+    METRICS,
     PROTOCOL,
+    SERIES,
     CapsimoError,
     CaseResult,
     CycleError,
@@ -107,6 +107,20 @@ from capsimo._capsimo import (
     simulate,
 )
 from capsimo._sweep import sweep
+from capsimo._types import (
+    F64,
+    CycleSummary,
+    Enables,
+    Observation,
+    PlantArg,
+    PlantCalls,
+    PlantInfoDict,
+    PlantInputs,
+    PlantProtocol,
+    Progress,
+    Split,
+    StrPath,
+)
 
 import sys as _sys
 
@@ -118,44 +132,31 @@ from capsimo._capsimo import _set_fmu_host_command
 if _sys.executable:
     _set_fmu_host_command(_sys.executable, ["-m", "capsimo._fmu_host"])
 
-
-@runtime_checkable
-class PlantProtocol(Protocol):
-    """The methods of a plant written in Python (see the module docs)."""
-
-    def info(self) -> dict[str, Any]:
-        """Static facts: gears, has_em2, mass_kg [, name, split_commands, fuel_lhv_j_per_kg, fuel_density_kg_per_m3]."""
-        ...
-
-    def reset(self, soc: float, coolant_temp_c: float, v_veh_mps: float) -> None:
-        """Restart at time 0 with these kept states."""
-        ...
-
-    def set_inputs(self, inputs: dict[str, Any]) -> None:
-        """Inputs held over the following advance calls."""
-        ...
-
-    def advance(self, dt_s: float) -> None:
-        """Integrate the hidden dynamics for dt_s seconds."""
-        ...
-
-    def observe(self) -> dict[str, float]:
-        """The observation (keys of PROTOCOL['observation_keys'])."""
-        ...
-
-
 __all__ = [
+    "F64",
+    "METRICS",
     "PROTOCOL",
+    "SERIES",
     "CapsimoError",
     "CaseResult",
     "CycleError",
+    "CycleSummary",
     "DpError",
+    "Enables",
     "MapError",
     "Maps",
+    "Observation",
     "OutputError",
+    "PlantArg",
+    "PlantCalls",
     "PlantError",
+    "PlantInfoDict",
+    "PlantInputs",
     "PlantProtocol",
+    "Progress",
     "Simulation",
+    "Split",
+    "StrPath",
     "StudyError",
     "StudyResult",
     "__version__",

@@ -57,7 +57,7 @@ def sweep(
             f.result()
     columns = _capsimo.sweep_table(study, out)
     try:
-        import pandas
+        import pandas  # type: ignore[import-untyped]  # (no pandas-stubs in the venv)
     except ImportError:
         import numpy
 

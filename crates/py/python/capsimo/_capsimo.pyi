@@ -1,19 +1,63 @@
-"""Type stubs of the capsimo package (see the module docstring of capsimo)."""
+"""Type stub of the native module ``capsimo._capsimo`` (the pyo3 crate
+crates/py): every class, function and constant it defines, re-exported by
+``capsimo``. Kept by hand; tests/python/test_stubs.py runs mypy's stubtest
+against the built module, so a signature, default, property or name that
+disagrees with the Rust side fails the suite."""
 
-import os
-from typing import Any, Callable, Literal, Protocol, TypedDict, runtime_checkable
+from typing import Any, Callable, Literal, final
 
 import numpy as np
 import numpy.typing as npt
 
+from capsimo._types import F64, CycleSummary, PlantArg, PlantCalls, PlantProtocol, Progress, StrPath
+
+# pyo3 keeps the module's __all__: every function, class, exception and constant added.
+__all__ = [
+    "CapsimoError",
+    "StudyError",
+    "PlantError",
+    "CycleError",
+    "MapError",
+    "DpError",
+    "OutputError",
+    "StudyResult",
+    "CaseResult",
+    "Maps",
+    "Simulation",
+    "cycles",
+    "load_cycle",
+    "run",
+    "check",
+    "simulate",
+    "generate_maps",
+    "load_maps",
+    "load_results",
+    "sweep_plan",
+    "sweep_variant",
+    "sweep_run",
+    "sweep_table",
+    "_set_fmu_host_command",
+    "_fmu_host_serve",
+    "PROTOCOL",
+    "SERIES",
+    "METRICS",
+    "__version__",
+]
+
 __version__: str
 
-StrPath = str | os.PathLike[str]
-Progress = bool | Callable[[str, str], object] | None
-F64 = npt.NDArray[np.float64]
-
 PROTOCOL: dict[str, list[str]]
-"""``methods`` of a Python plant and the ``observation_keys`` of observe()."""
+"""``methods`` of a Python plant, the ``observation_keys`` of observe() and
+its ``engine_out_keys`` (kg/s, for the species ``info()["emissions"]`` lists)."""
+
+SERIES: dict[str, dict[str, str]]
+"""Name -> unit of every array of ``CaseResult.trajectory`` (``"trajectory"``),
+``CaseResult.replay`` (``"replay"``) and ``Simulation.trajectory``
+(``"simulation"``), in the order of those dicts; from the Rust lists."""
+
+METRICS: list[str]
+"""The names of ``CaseResult.metrics`` (and ``verify["metrics"]``), from the
+Rust list; a case lacks those its plant cannot support."""
 
 class CapsimoError(Exception):
     """Base class of every capsimo error."""
@@ -38,96 +82,8 @@ class DpError(CapsimoError):
 class OutputError(CapsimoError):
     """Writing (or reading back) a results file failed."""
 
-class Enables(TypedDict):
-    ice: bool
-    em1: bool
-    em2: bool
-    brake: bool
-
-class Split(TypedDict):
-    ice_torque_nm: float | None
-    em2_force_n: float | None
-    shaft_speed_rad_s: float | None
-    engine_on: bool | None
-
-class PlantInputs(TypedDict):
-    """What ``set_inputs`` receives (held over the following ``advance`` calls)."""
-
-    enables: Enables
-    f_load_n: float
-    tau_load_nm: float
-    soc_ext_per_s: float
-    coolant_ext_k_per_s: float
-    gear_hold: int | None
-    v_dem_mps: float
-    slope_rad: float
-    split: Split
-
-class Observation(TypedDict, total=False):
-    """What ``observe`` returns (``t_s`` optional)."""
-
-    t_s: float
-    soc: float
-    dsoc_dt_per_s: float
-    coolant_temp_c: float
-    dcoolant_dt_k_per_s: float
-    gear: int
-    fuel_flow_kg_s: float
-    v_veh_mps: float
-    f_veh_n: float
-    tau_s_nm: float
-    omega_s_rad_s: float
-    # Engine-out flows, kg/s: required for the species ``info()["emissions"]`` lists.
-    nox_flow_kg_s: float
-    hc_flow_kg_s: float
-    co_flow_kg_s: float
-
-class PlantInfoDict(TypedDict, total=False):
-    """What ``info`` returns: ``gears``, ``has_em2`` and ``mass_kg`` are required."""
-
-    name: str
-    gears: int
-    has_em2: bool
-    split_commands: bool
-    mass_kg: float
-    fuel_lhv_j_per_kg: float
-    fuel_density_kg_per_m3: float
-    battery_capacity_ah: float
-    battery_nominal_voltage_v: float
-    # The engine-out flows observe() reports: a list of "nox", "hc", "co".
-    emissions: list[str]
-
-@runtime_checkable
-class PlantProtocol(Protocol):
-    """A plant written in Python; capsimo calls the class with no arguments to
-    create one instance per worker and drives it through these methods only."""
-
-    def info(self) -> PlantInfoDict:
-        """Static facts (gears, has_em2, mass_kg, ...)."""
-    def reset(self, soc: float, coolant_temp_c: float, v_veh_mps: float) -> None:
-        """Restart at time 0 with these kept states; inputs return to their defaults."""
-    def set_inputs(self, inputs: PlantInputs) -> None:
-        """Inputs held over the following advance calls."""
-    def advance(self, dt_s: float) -> None:
-        """Integrate the hidden dynamics and run the plant's controller for dt_s seconds."""
-    def observe(self) -> Observation:
-        """The current observation."""
-
-PlantArg = StrPath | Callable[[], PlantProtocol]
-
-class CycleSummary(TypedDict):
-    name: str
-    samples: int
-    duration_s: float
-    distance_km: float
-    max_speed_kmh: float
-    description: str
-
-# Calls into one Python plant: ``python_s`` is summed over worker threads.
-PlantCalls = TypedDict(
-    "PlantCalls", {"class": str, "calls": int, "python_s": float, "calls_per_s": float, "share_of_wall": float}
-)
-
+# A pyo3 class without `subclass`: final.
+@final
 class CaseResult:
     """One (plant, case) of a study."""
 
@@ -156,7 +112,11 @@ class CaseResult:
     def cost(self) -> float:
         """Total DP cost (eq. 6 plus the terminal cost)."""
     @property
-    def dp_wall_s(self) -> float: ...
+    def dp_wall_s(self) -> float:
+        """DP wall time, s (only the forward pass when dp_backward_from is set)."""
+    @property
+    def dp_backward_from(self) -> str | None:
+        """The case of the same plant whose backward pass this case reused, or None."""
     @property
     def soc_value_g(self) -> float:
         """Marginal value of charge from the DP, g of fuel per unit soc (NaN
@@ -166,31 +126,39 @@ class CaseResult:
         """The replay in the dynamic plant: fuel_g [g], discrepancy_pct [%],
         soc_final [1], soc_difference [1] (replay - QS), fuel_soc_corrected_g
         [g] (fuel_g - soc_value_g * soc_difference), corrected_discrepancy_pct
-        [%], max_speed_error_kmh [km/h], split_forced; NaN figures are None."""
+        [%], max_speed_error_kmh [km/h], split_forced, metrics (as ``metrics``,
+        of the replay); NaN figures are None."""
+    @property
+    def metrics(self) -> dict[str, float]:
+        """Every metric of the optimum (names in ``capsimo.METRICS``: g, g/km,
+        L/100 km, A*h, kWh, money units as the names say); a metric is absent
+        where the plant lacks what it needs (battery facts, an engine-out flow)."""
     @property
     def summary(self) -> dict[str, Any]:
         """This case's entry of StudyResult.summary."""
     @property
     def trajectory(self) -> dict[str, npt.NDArray[Any]]:
-        """Read-only numpy views: t, v_veh, f_veh, soc (N+1), coolant_temp (N+1),
-        gear (uint8), engine_on (bool), tau_ice, tau_em1, tau_s, omega_s,
-        f_em2, f_trn, f_brk, fuel_flow, nox_flow, hc_flow, co_flow (kg/s)."""
+        """Read-only numpy views, one value per interval (soc and coolant_temp
+        N+1): the names and units of ``capsimo.SERIES["trajectory"]``, gear
+        uint8, engine_on bool."""
     @property
     def replay(self) -> dict[str, npt.NDArray[np.float64]]:
         """The replay in the dynamic plant per sample time (N+1 values, like
-        trajectory["soc"]), read-only numpy views: t [s] (trajectory["t"] and
-        the final time), soc [1], coolant_temp [degC], fuel [g] (cumulative;
-        fuel[-1] == verify["fuel_g"]), v_veh [m/s]. Empty arrays when the
-        replay was not recorded."""
+        trajectory["soc"]), read-only numpy views with the names and units of
+        ``capsimo.SERIES["replay"]``: t is trajectory["t"] and the final time,
+        fuel is cumulative (fuel[-1] == verify["fuel_g"]). Empty arrays when
+        the replay was not recorded."""
 
+# A pyo3 class without `subclass`: final.
+@final
 class Maps:
     """The QS maps of one plant; ``maps["ice"]`` is a dict of axes, outputs
     (nx, ny, nz), ``feasible`` and the load-axis bounds."""
 
     def names(self) -> list[str]:
         """The maps present (em2 only with an EM2)."""
-    def __contains__(self, name: str) -> bool: ...
-    def __getitem__(self, name: Literal["ice", "em1", "trn", "em2", "engine_off"]) -> dict[str, Any]: ...
+    def __contains__(self, name: str, /) -> bool: ...
+    def __getitem__(self, name: Literal["ice", "em1", "trn", "em2", "engine_off"], /) -> dict[str, Any]: ...
     @property
     def ice(self) -> dict[str, Any]:
         """f_ICE(omega_s, temp, tau_s) -> fuel_flow, dtemp_dt, dsoc_aux_dt, nox_flow, hc_flow, co_flow."""
@@ -208,13 +176,16 @@ class Maps:
         """temp, dtemp_dt, dsoc_aux_dt, soc, dsoc_aux_dt_vs_soc."""
     @property
     def info(self) -> dict[str, Any]:
-        """plant_name, gears, has_em2, mode, config_toml, ratios_rad_per_m."""
+        """plant_name, gears, has_em2, mode, config_toml, ratios_rad_per_m,
+        emissions."""
     @property
     def report(self) -> dict[str, Any] | None:
         """The generation report (generate_maps only)."""
     def save(self, path: StrPath) -> None:
         """Saves to an HDF5 map file, atomically."""
 
+# A pyo3 class without `subclass`: final.
+@final
 class StudyResult:
     """The results of a study (capsimo.run or capsimo.load_results)."""
 
@@ -246,6 +217,8 @@ class StudyResult:
     def details(self) -> str:
         """Per-case details as text (of a run or of loaded results)."""
 
+# A pyo3 class without `subclass`: final.
+@final
 class Simulation:
     """A plant over a cycle with its own controller."""
 
@@ -254,7 +227,8 @@ class Simulation:
         """What ``capsimo simulate --json`` prints."""
     @property
     def trajectory(self) -> dict[str, npt.NDArray[Any]]:
-        """t, v_dem and the observations per cycle sample."""
+        """One numpy array per cycle sample with the names and units of
+        ``capsimo.SERIES["simulation"]`` (t, v_dem, the observations; gear uint8)."""
     @property
     def python_plants(self) -> dict[str, PlantCalls]: ...
 
@@ -305,3 +279,24 @@ def cycles() -> list[CycleSummary]:
 
 def load_cycle(name_or_path: StrPath, h: float | None = None) -> tuple[F64, F64, F64]:
     """A cycle, optionally resampled at step ``h`` s: ``(time_s, speed_mps, grade)``."""
+
+# The sweep's steps, put together by ``capsimo.sweep`` (capsimo/_sweep.py).
+def sweep_plan(study: StrPath, out: StrPath, *, fresh: bool = False) -> list[dict[str, Any]]:
+    """Every variant (id, index, parameters, added_mass_kg [kg], folder, done), each folder written."""
+
+def sweep_variant(folder: StrPath, *, cache_dir: StrPath | None = None) -> dict[str, Any]:
+    """Runs one variant folder and writes its result.json; returns the record."""
+
+def sweep_run(
+    study: StrPath, out: StrPath, *, jobs: int = 1, fresh: bool = False, cache_dir: StrPath | None = None
+) -> tuple[int, int, float]:
+    """Every unfinished variant here, jobs at a time: (skipped, failed, wall_s [s])."""
+
+def sweep_table(study: StrPath, out: StrPath) -> dict[str, list[Any]]:
+    """Writes sweep.csv and sweep.h5; returns the table's columns."""
+
+def _set_fmu_host_command(program: StrPath, args: list[str]) -> None:
+    """The command that starts FMU hosts for isolated FMU plants."""
+
+def _fmu_host_serve() -> int:
+    """Serves one isolated FMU instance on stdin/stdout; the exit status."""
