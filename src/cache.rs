@@ -10,8 +10,8 @@ use std::time::Instant;
 use capsimo_qsmodel::{GenerationObserver, GeneratorOptions, MapGenerator, MapGrids, MapSet};
 
 use crate::error::Error;
-use capsimo_files::fingerprint::fnv1a;
 use crate::plants::PlantSource;
+use capsimo_files::fingerprint::fnv1a;
 
 /// Maps of one plant and where they came from.
 pub struct CachedMaps {

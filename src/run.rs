@@ -115,7 +115,9 @@ fn run_guarded(
         sources.push(source);
     }
     let mut cases = solve_cases(study, &criteria, &plants, observer, &options.stop)?;
-    verify_cases(study, &criteria, &cycle, &plants, &sources, &mut cases, observer)?;
+    verify_cases(
+        study, &criteria, &cycle, &plants, &sources, &mut cases, observer,
+    )?;
     let (bp, bc) = study.baseline()?;
     let base = cases[bp * f.cases.len() + bc].fuel_g;
     for c in &mut cases {

@@ -129,8 +129,9 @@ impl StudyFile {
 }
 
 /// One case: initial conditions and the case's layer of the criterion.
-#[derive(Clone, Debug, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
+/// Deserialises from a `[[case]]` table: `name`, `t0_c` and any key of
+/// `[criterion]` beside them; unknown keys are refused with their place.
+#[derive(Clone, Debug, PartialEq)]
 pub struct Case {
     /// Name used in tables and results (e.g. `"cold"`).
     pub name: String,
@@ -138,8 +139,60 @@ pub struct Case {
     pub t0_c: f64,
     /// The case's criterion keys (any key of `[criterion]`, e.g.
     /// `c3_engine_switch = 0.0`), applied last.
-    #[serde(flatten)]
     pub criterion: CriterionLayer,
+}
+
+/// The keys of a `[[case]]` table: its own, then the criterion's.
+static CASE_KEYS: std::sync::LazyLock<Vec<&'static str>> = std::sync::LazyLock::new(|| {
+    ["name", "t0_c"]
+        .into_iter()
+        .chain(CriterionLayer::KEYS.iter().copied())
+        .collect()
+});
+
+/// A key of a `[[case]]` table, refused while it is read when unknown (so
+/// that the error points at the key).
+struct CaseKey(&'static str);
+
+impl<'de> Deserialize<'de> for CaseKey {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<CaseKey, D::Error> {
+        let key = std::borrow::Cow::<'de, str>::deserialize(d)?;
+        match CASE_KEYS.iter().find(|k| **k == key) {
+            Some(k) => Ok(CaseKey(k)),
+            None => Err(serde::de::Error::unknown_field(&key, &CASE_KEYS)),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for Case {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Case, D::Error> {
+        use serde::de::{Error as _, MapAccess, Visitor};
+        struct CaseVisitor;
+        impl<'de> Visitor<'de> for CaseVisitor {
+            type Value = Case;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("a [[case]] table: name, t0_c and criterion keys")
+            }
+            fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Case, A::Error> {
+                let (mut name, mut t0_c) = (None, None);
+                let mut criterion = CriterionLayer::default();
+                while let Some(CaseKey(key)) = map.next_key::<CaseKey>()? {
+                    match key {
+                        "name" => name = Some(map.next_value()?),
+                        "t0_c" => t0_c = Some(map.next_value()?),
+                        k if criterion.read_key(k, &mut map)? => {}
+                        k => return Err(A::Error::unknown_field(k, &CASE_KEYS)),
+                    }
+                }
+                Ok(Case {
+                    name: name.ok_or_else(|| A::Error::missing_field("name"))?,
+                    t0_c: t0_c.ok_or_else(|| A::Error::missing_field("t0_c"))?,
+                    criterion,
+                })
+            }
+        }
+        d.deserialize_struct("Case", &CASE_KEYS, CaseVisitor)
+    }
 }
 
 /// A loaded, validated study: the file's content plus where it came from.
@@ -509,6 +562,19 @@ c4_gear_shift = 0.0
             "t0_c = 30.0\ncolour = 1\n\n[[case]]",
         ));
         assert!(m.contains("unknown field `colour`"), "{m}");
+        assert!(
+            m.contains("line 20") && m.contains("case[0].colour"),
+            "a case's unknown key keeps its place: {m}"
+        );
+        // A case's criterion key of the wrong kind is named where it is.
+        let m = message(&GOOD.replace(
+            "t0_c = 30.0\n\n[[case]]",
+            "t0_c = 30.0\nfinal_soc = \"fre\"\n\n[[case]]",
+        ));
+        assert!(
+            m.contains("unknown variant `fre`") && m.contains("line 20"),
+            "{m}"
+        );
     }
 
     #[test]

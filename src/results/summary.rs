@@ -244,7 +244,10 @@ mod tests {
                 normalized: 0.0,
                 ..back
             },
-            CaseSummary { normalized: 0.0, ..s }
+            CaseSummary {
+                normalized: 0.0,
+                ..s
+            }
         );
     }
 }

@@ -77,11 +77,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
                 .iter()
                 .map(|(k, x)| format!("{k} = {x}"))
                 .collect();
-            println!(
-                "{}\t{}",
-                sweep.dir_of(v).display(),
-                values.join(", ")
-            );
+            println!("{}\t{}", sweep.dir_of(v).display(), values.join(", "));
         }
         return Ok(ExitCode::SUCCESS);
     }

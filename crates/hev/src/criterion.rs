@@ -89,6 +89,27 @@ macro_rules! criterion_terms {
         }
 
         impl CriterionLayer {
+            /// Every key a layer may set, in declaration order.
+            pub const KEYS: &'static [&'static str] =
+                &[$( stringify!($field), )+ $( stringify!($ofield), )+];
+
+            /// Reads the value of criterion key `key` from `map` into this
+            /// layer, for a table that holds criterion keys beside its own
+            /// (a study's `[[case]]`); `false` when `key` is no criterion
+            /// key. Errors keep the deserialiser's place (key path, line).
+            pub fn read_key<'de, A: serde::de::MapAccess<'de>>(
+                &mut self,
+                key: &str,
+                map: &mut A,
+            ) -> Result<bool, A::Error> {
+                match key {
+                    $( stringify!($field) => self.$field = Some(map.next_value()?), )+
+                    $( stringify!($ofield) => self.$ofield = Some(map.next_value()?), )+
+                    _ => return Ok(false),
+                }
+                Ok(true)
+            }
+
             /// The keys this layer sets, in declaration order.
             pub fn keys(&self) -> Vec<&'static str> {
                 let mut keys = Vec::new();
@@ -288,8 +309,8 @@ impl Criterion {
             per_kg_fuel += self.c_co2_per_g * self.co2_g(1.0, 0.0) * 1000.0;
         }
         if self.c_energy_cost > 0.0 {
-            per_kg_fuel += self.c_energy_cost * self.energy_cost(1.0, 0.0) * 1000.0
-                / fuel_density_kg_per_m3;
+            per_kg_fuel +=
+                self.c_energy_cost * self.energy_cost(1.0, 0.0) * 1000.0 / fuel_density_kg_per_m3;
         }
         let (kwh_per_soc, ah_per_soc) =
             battery.map_or((0.0, 0.0), |b| (b.energy_kwh(1.0), b.charge_ah(1.0)));

@@ -48,4 +48,6 @@ pub use cycle::{Cycle, CycleError};
 pub use error::{FileProblem, PlantError};
 pub use guard::{GuardedFactory, StopFlag};
 pub use reference::{PlantKind, PlantParams, ReferencePlant, ReferencePlantFactory};
-pub use simulate::{CycleRun, SimulateOptions, drive_cycle, fuel_l_per_100km, fuel_litres, simulate_cycle};
+pub use simulate::{
+    CycleRun, SimulateOptions, drive_cycle, fuel_l_per_100km, fuel_litres, simulate_cycle,
+};

@@ -160,7 +160,11 @@ impl SweepSpec {
         if count <= MAX_VARIANTS {
             return Ok(());
         }
-        let lengths: Vec<String> = self.axes.iter().map(|a| a.values.len().to_string()).collect();
+        let lengths: Vec<String> = self
+            .axes
+            .iter()
+            .map(|a| a.values.len().to_string())
+            .collect();
         let shape = match self.mode {
             SweepMode::Grid => lengths.join(" x "),
             SweepMode::Zip => format!("zipped lists of {}", lengths[0]),
@@ -368,10 +372,22 @@ mod tests {
         // Five keys of 100 values: 10^10 variants, refused before any is built.
         let list = format!(
             "[{}]",
-            (0..100).map(|i| format!("{}.0", i + 1)).collect::<Vec<_>>().join(", ")
+            (0..100)
+                .map(|i| format!("{}.0", i + 1))
+                .collect::<Vec<_>>()
+                .join(", ")
         );
-        let keys = ["c1_fuel_per_kg", "c2_soc_window", "c3_engine_switch", "c4_gear_shift", "c5_terminal_soc"];
-        let sweep: String = keys.iter().map(|k| format!("criterion.{k} = {list}\n")).collect();
+        let keys = [
+            "c1_fuel_per_kg",
+            "c2_soc_window",
+            "c3_engine_switch",
+            "c4_gear_shift",
+            "c5_terminal_soc",
+        ];
+        let sweep: String = keys
+            .iter()
+            .map(|k| format!("criterion.{k} = {list}\n"))
+            .collect();
         let start = std::time::Instant::now();
         let e = error(&format!("[sweep]\n{sweep}"));
         assert!(
@@ -379,11 +395,21 @@ mod tests {
                 && e.contains(&format!("at most {MAX_VARIANTS} variants")),
             "{e}"
         );
-        assert!(start.elapsed().as_secs_f64() < 1.0, "checked before expanding");
+        assert!(
+            start.elapsed().as_secs_f64() < 1.0,
+            "checked before expanding"
+        );
         // Just at the limit is fine, one more is not.
-        let s = study(&format!("[sweep]\ncriterion.c1_fuel_per_kg = {list}\ncriterion.c2_soc_window = {list}\ncriterion.c3_engine_switch = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0]\n"));
-        assert_eq!(SweepSpec::of(&s).unwrap().unwrap().variant_count(), MAX_VARIANTS);
-        let e = error(&format!("[sweep]\ncriterion.c1_fuel_per_kg = {list}\ncriterion.c2_soc_window = {list}\ncriterion.c3_engine_switch = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0, 11.0]\n"));
+        let s = study(&format!(
+            "[sweep]\ncriterion.c1_fuel_per_kg = {list}\ncriterion.c2_soc_window = {list}\ncriterion.c3_engine_switch = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0]\n"
+        ));
+        assert_eq!(
+            SweepSpec::of(&s).unwrap().unwrap().variant_count(),
+            MAX_VARIANTS
+        );
+        let e = error(&format!(
+            "[sweep]\ncriterion.c1_fuel_per_kg = {list}\ncriterion.c2_soc_window = {list}\ncriterion.c3_engine_switch = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0, 11.0]\n"
+        ));
         assert!(e.contains("110000 variants"), "{e}");
     }
 }

@@ -99,13 +99,17 @@ const CASE_FIELDS: [(&str, &str, CaseField); 21] = [
     ("gear_shifts", "1", |c| Some(c.gear_shifts as f64)),
     ("cost", "1", |c| Some(c.cost)),
     ("replay_fuel_g", "g", |c| Some(c.verify.fuel_g)),
-    ("replay_discrepancy_pct", "%", |c| Some(c.verify.discrepancy_pct)),
+    ("replay_discrepancy_pct", "%", |c| {
+        Some(c.verify.discrepancy_pct)
+    }),
     ("replay_soc_final", "1", |c| Some(c.verify.soc_final)),
     ("replay_max_speed_error_kmh", "km/h", |c| {
         Some(c.verify.max_speed_error_kmh)
     }),
     ("dp_wall_s", "s", |c| Some(c.dp_wall_s)),
-    ("dp_evaluations_per_s", "1/s", |c| Some(c.dp_evaluations_per_s)),
+    ("dp_evaluations_per_s", "1/s", |c| {
+        Some(c.dp_evaluations_per_s)
+    }),
     ("t0_c", "degC", |c| Some(c.t0_c)),
 ];
 
@@ -162,7 +166,11 @@ pub fn columns(sweep: &Sweep, records: &[VariantRecord]) -> Vec<Column> {
         text(&|r| r.case.as_ref().map(|c| c.case.clone()).unwrap_or_default()),
     ));
     for (name, unit, field) in CASE_FIELDS {
-        cols.push(column(name, unit, number(&|r| r.case.as_ref().and_then(field))));
+        cols.push(column(
+            name,
+            unit,
+            number(&|r| r.case.as_ref().and_then(field)),
+        ));
     }
     cols.push(column("error", "", text(&|r| r.error.clone())));
     cols

@@ -13,7 +13,7 @@ use capsimo_plant::reference::PlantParams;
 use capsimo_plant::reference::sizing::{Component, POWER_SCALE_KEY, SizingError};
 
 use crate::error::SweepError;
-use crate::record::{Parameters, ParameterValue, RECORD_VERSION, VariantMeta, write_text};
+use crate::record::{ParameterValue, Parameters, RECORD_VERSION, VariantMeta, write_text};
 use crate::spec::{SweepSpec, Target, sweep_key};
 
 /// A concrete variant: which values it takes, its files and its study.

@@ -152,8 +152,8 @@ fn variants_are_plant_files_of_their_own_with_the_mass_following() {
         // EM2 at half or one and a half its 60 kg (MC_PM49: 60 kg for 49 kW;
         // the reference EM2 peaks at 48.95 kW), the battery at half or the
         // same (ESS_LI7: 0.37824 kg per cell of 7.035 A·h; 75 cells).
-        let expected = (scale - 1.0) * (60.0 / 49.0) * 48.95
-            + (ah - 7.0) * 75.0 * (0.37824 / 7.035);
+        let expected =
+            (scale - 1.0) * (60.0 / 49.0) * 48.95 + (ah - 7.0) * 75.0 * (0.37824 / 7.035);
         assert!(
             (v.added_mass_kg - expected).abs() < 1e-6,
             "{} vs {expected}",

@@ -260,8 +260,7 @@ mod tests {
     }
 
     #[test]
-    fn an_em_scaled_by_s_has_s_times_the_torque_and_the_same_efficiency_at_s_times_the_torque()
-    {
+    fn an_em_scaled_by_s_has_s_times_the_torque_and_the_same_efficiency_at_s_times_the_torque() {
         let mut p = plant("compact-combined.toml");
         let before = p.clone();
         let kg = p.scale_power(Component::Em2, 1.5).unwrap();
@@ -280,7 +279,10 @@ mod tests {
         // MC_PM49: 49 kW at 1.225 kg/kW (60 kg); the reference EM2 peaks at
         // 55 N·m × 890 rad/s = 48.95 kW, so half again adds 0.5 × 60/49 ×
         // 48.95 = 29.969… kg.
-        assert_eq!(before.peak_power_kw(Component::Em2), Some(55.0 * 890.0 / 1000.0));
+        assert_eq!(
+            before.peak_power_kw(Component::Em2),
+            Some(55.0 * 890.0 / 1000.0)
+        );
         assert!((kg - 0.5 * (60.0 / 49.0) * 48.95).abs() < 1e-9, "{kg}");
     }
 
@@ -296,7 +298,10 @@ mod tests {
             p.engine.full_load_torque_nm[4],
             0.75 * before.engine.full_load_torque_nm[4]
         );
-        assert_eq!(p.thermal.capacity_j_per_k, 0.75 * before.thermal.capacity_j_per_k);
+        assert_eq!(
+            p.thermal.capacity_j_per_k,
+            0.75 * before.thermal.capacity_j_per_k
+        );
         let size = p.battery_size();
         p.battery.capacity_ah = 14.0;
         let kg = p.follow_battery(size);
