@@ -171,6 +171,18 @@ impl StudyError {
         }
     }
 
+    /// The text of `file`, or the error that it cannot be read.
+    pub fn read_text(file: &Path) -> Result<String, StudyError> {
+        std::fs::read_to_string(file).map_err(|e| {
+            StudyError::new(
+                file,
+                FileProblem::Unreadable {
+                    cause: e.to_string(),
+                },
+            )
+        })
+    }
+
     /// A value out of range in `file`.
     pub fn invalid(
         file: &Path,

@@ -7,7 +7,7 @@ use capsimo_plant::faulty::FaultyPlantFactory;
 use capsimo_plant::reference::ReferencePlantFactory;
 use capsimo_plant::{GuardedFactory, PlantFactory, StopFlag};
 
-use crate::error::{Error, FileProblem, StudyError};
+use crate::error::{Error, StudyError};
 use crate::study::{Study, StudyPlant};
 
 /// A plant factory for a plant file: an FMU plant (`kind = "fmu"`,
@@ -72,14 +72,7 @@ impl PlantResolver for FileResolver {
                 "no `file` given (only Python can supply a plant object)",
             )
         })?;
-        let text = std::fs::read_to_string(&path).map_err(|e| {
-            StudyError::new(
-                &path,
-                FileProblem::Unreadable {
-                    cause: e.to_string(),
-                },
-            )
-        })?;
+        let text = StudyError::read_text(&path)?;
         Ok(PlantSource {
             factory: plant_factory(&path)?,
             cache_key: Some(plant_file_key(&path, text)?),

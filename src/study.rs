@@ -209,14 +209,7 @@ pub struct Study {
 impl Study {
     /// Reads, parses and validates a study file (its plant files must exist).
     pub fn load(path: &Path) -> Result<Study, StudyError> {
-        let text = std::fs::read_to_string(path).map_err(|e| {
-            StudyError::new(
-                path,
-                FileProblem::Unreadable {
-                    cause: e.to_string(),
-                },
-            )
-        })?;
+        let text = StudyError::read_text(path)?;
         Self::from_toml(&text, path)
     }
 

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use toml::{Table, Value};
 
-use capsimo::{Error, FileProblem, Study, StudyError};
+use capsimo::{Error, Study, StudyError};
 use capsimo_files::fingerprint::fnv1a;
 use capsimo_plant::reference::PlantParams;
 use capsimo_plant::reference::sizing::{Component, POWER_SCALE_KEY, SizingError};
@@ -144,14 +144,7 @@ impl Base {
                 let Some(path) = study.plant_path(p) else {
                     return Ok(None);
                 };
-                let text = std::fs::read_to_string(&path).map_err(|e| {
-                    StudyError::new(
-                        &path,
-                        FileProblem::Unreadable {
-                            cause: e.to_string(),
-                        },
-                    )
-                })?;
+                let text = StudyError::read_text(&path)?;
                 let t: Table = text.parse().map_err(|e: toml::de::Error| {
                     StudyError::key(&path, "plant file", e.message().to_string())
                 })?;
