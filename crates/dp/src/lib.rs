@@ -76,7 +76,6 @@
 //! assert!(traj.final_violations.is_empty());
 //! # Ok(()) }
 //! ```
-#![warn(missing_docs)]
 
 mod engine;
 mod error;

@@ -16,7 +16,6 @@
 //! capsimo_files::write_atomically(&path, |tmp| std::fs::write(tmp, "t [s],v [m/s]\n0,0\n")).unwrap();
 //! assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1); // no temporary left
 //! ```
-#![warn(missing_docs)]
 
 use std::path::{Path, PathBuf};
 

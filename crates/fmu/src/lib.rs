@@ -26,7 +26,6 @@
 //! println!("{} m/s", plant.observe().v_veh_mps);
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
-#![warn(missing_docs)]
 
 pub mod error;
 pub mod export;

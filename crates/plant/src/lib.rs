@@ -28,7 +28,6 @@
 //!
 //! All quantities are SI (m/s, N, N·m, rad/s, kg, s, W); coolant temperature
 //! is in °C and says so in its name.
-#![warn(missing_docs)]
 
 pub mod contract;
 pub mod cycle;

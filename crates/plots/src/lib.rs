@@ -50,7 +50,6 @@
 //! assert_eq!(files, [out.join("fuel_power.png"), out.join("fuel_power.svg")]);
 //! # Ok::<(), capsimo_plots::PlotError>(())
 //! ```
-#![warn(missing_docs)]
 
 mod axes;
 mod error;

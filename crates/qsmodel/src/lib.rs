@@ -40,10 +40,6 @@
 //! # Ok(()) }
 //! ```
 //! All quantities are SI (m/s, N, N·m, rad/s, kg, s); coolant temperature in °C.
-#![warn(missing_docs)]
-// `!(x <= hi)` is deliberate throughout: it also rejects NaN (an unknown bound).
-#![allow(clippy::neg_cmp_op_on_partial_ord)]
-#![allow(clippy::needless_range_loop)]
 
 pub mod config;
 pub mod detector;
