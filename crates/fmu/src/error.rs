@@ -230,7 +230,7 @@ impl From<FmuError> for PlantError {
         match e {
             FmuError::PlantFile { path, message } => PlantError::Parameters {
                 path,
-                problem: capsimo_plant::error::FileProblem::Other { message },
+                problem: Box::new(capsimo_plant::error::FileProblem::Other { message }),
             },
             other => PlantError::Backend {
                 backend: "FMU".into(),

@@ -44,8 +44,9 @@ pub enum PlantError {
     Parameters {
         /// File the parameters came from.
         path: PathBuf,
-        /// What is wrong, and where (the key, or the line and column).
-        problem: FileProblem,
+        /// What is wrong, and where (the key, or the line and column); boxed
+        /// to keep `PlantError` (inside every plant call's `Result`) small.
+        problem: Box<FileProblem>,
     },
     /// A driving-cycle file or name is invalid.
     #[error(transparent)]

@@ -97,7 +97,7 @@ impl FaultyPlantFactory {
     ) -> Result<Self, E> {
         let problem = |problem| PlantError::Parameters {
             path: path.to_path_buf(),
-            problem,
+            problem: Box::new(problem),
         };
         let text = std::fs::read_to_string(path).map_err(|e| {
             problem(FileProblem::Unreadable {

@@ -137,7 +137,7 @@ fn a_new_concept_is_a_copied_file() {
 
 fn problem(text: &str) -> capsimo_plant::FileProblem {
     match PlantParams::from_toml_str(text, Path::new("concept.toml")) {
-        Err(PlantError::Parameters { problem, .. }) => problem,
+        Err(PlantError::Parameters { problem, .. }) => *problem,
         Err(e) => panic!("wrong error kind: {e}"),
         Ok(_) => panic!("accepted a bad file"),
     }

@@ -448,7 +448,7 @@ fn generate_maps(
     })?;
     let (maps, report) = outcome.map_err(|e| {
         let plant = match &e {
-            QsError::Plant(p) | QsError::PlantAt { source: p, .. } => Some(p),
+            QsError::Plant(p) | QsError::PlantAt { source: p, .. } => Some(&**p),
             _ => None,
         };
         errors::chain_plant_cause(py, errors::qs(&e), plant, &raised)

@@ -65,13 +65,15 @@ pub enum QsError {
         map: &'static str,
         /// The grid point.
         point: String,
-        /// The plant's error.
+        /// The plant's error (boxed, as in [`QsError::Plant`]).
         #[source]
-        source: PlantError,
+        source: Box<PlantError>,
     },
-    /// The plant failed outside any grid point (creating an instance).
+    /// The plant failed outside any grid point (creating an instance). The
+    /// plant's errors are boxed to keep `QsError` (inside every map call's
+    /// `Result`) small.
     #[error(transparent)]
-    Plant(#[from] PlantError),
+    Plant(Box<PlantError>),
     /// Reading or writing an HDF5 map file failed.
     #[error("{path}: {message}")]
     Hdf5 {
@@ -89,4 +91,10 @@ pub enum QsError {
     /// The worker thread pool could not be built.
     #[error("thread pool: {0}")]
     ThreadPool(String),
+}
+
+impl From<PlantError> for QsError {
+    fn from(e: PlantError) -> QsError {
+        QsError::Plant(Box::new(e))
+    }
 }

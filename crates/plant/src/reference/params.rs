@@ -381,7 +381,7 @@ pub struct SolverParams {
 fn toml_error(path: &Path, text: &str, e: &toml::de::Error) -> PlantError {
     PlantError::Parameters {
         path: path.to_path_buf(),
-        problem: FileProblem::Toml(Box::new(TomlProblem::new(text, e))),
+        problem: Box::new(FileProblem::Toml(Box::new(TomlProblem::new(text, e)))),
     }
 }
 
@@ -390,9 +390,9 @@ impl PlantParams {
     pub fn load(path: &Path) -> Result<PlantParams, PlantError> {
         let text = std::fs::read_to_string(path).map_err(|e| PlantError::Parameters {
             path: path.to_path_buf(),
-            problem: FileProblem::Unreadable {
+            problem: Box::new(FileProblem::Unreadable {
                 cause: e.to_string(),
-            },
+            }),
         })?;
         Self::from_toml_str(&text, path)
     }
@@ -408,7 +408,7 @@ impl PlantParams {
     pub(crate) fn check(&self, path: &Path) -> Result<(), PlantError> {
         self.validate().map_err(|problem| PlantError::Parameters {
             path: path.to_path_buf(),
-            problem,
+            problem: Box::new(problem),
         })
     }
 

@@ -128,7 +128,7 @@ impl<'g> Worker<'g> {
             plant: self.plant_name.clone(),
             map: spec.map.name(),
             point: spec.label.clone(),
-            source,
+            source: Box::new(source),
         })?;
         self.inputs = PlantInputs {
             enables: spec.enables,
@@ -189,7 +189,7 @@ impl<'g> Worker<'g> {
             plant: plant.clone(),
             map: spec.map.name(),
             point: spec.point_label(load),
-            source,
+            source: Box::new(source),
         };
         let dt = self.grids.detector.dt_s;
         self.plant.set_inputs(&self.inputs).map_err(at)?;
