@@ -1,6 +1,16 @@
 //! The fmi2 C API. Every entry point catches panics (a panic becomes
 //! `fmi2Fatal` with a logged message) and checks its pointers; nothing
 //! unwinds across the FFI boundary.
+//!
+//! # Safety
+//!
+//! Every `unsafe extern "C"` function here has the FMI 2.0 standard's
+//! contract: an instance pointer is null or one that `fmi2Instantiate`
+//! returned and `fmi2FreeInstance` has not freed, used from one thread at a
+//! time; an array argument holds the `n` elements it is declared with;
+//! strings are NUL-terminated.
+// The FMI 2.0 function names (fmi2DoStep, ...) are fixed by the standard, and
+// the entry points' safety contract is the standard's, stated once above.
 #![allow(non_snake_case, clippy::missing_safety_doc)]
 
 use std::ffi::{CStr, CString, c_char, c_int, c_void};
@@ -142,6 +152,7 @@ unsafe fn get_each<T>(
     // SAFETY: the FMI API promises `n` writable elements behind `value`.
     let (vrs, out) = unsafe { slices(vr, n, value.cast_const()) }?;
     for (k, &r) in vrs.iter().enumerate() {
+        // SAFETY: k < n, and `value` has n writable elements (the caller's contract).
         unsafe { *out.cast_mut().add(k) = get(r)? };
     }
     Ok(())
@@ -158,6 +169,7 @@ unsafe fn set_each<T: Copy>(
     // SAFETY: the FMI API promises `n` elements behind `value`.
     let (vrs, values) = unsafe { slices(vr, n, value) }?;
     for (k, &r) in vrs.iter().enumerate() {
+        // SAFETY: k < n, and `value` has n elements (the caller's contract).
         set(r, unsafe { *values.add(k) })?;
     }
     Ok(())
@@ -243,6 +255,7 @@ pub unsafe extern "C" fn fmi2Instantiate(
             Some(f) => (f.logger, f.component_environment),
             None => (None, std::ptr::null_mut()),
         };
+        // SAFETY: the host passes a NUL-terminated string or null.
         let name = unsafe { string(instance_name) };
         let fail = |message: String| {
             let cname = CString::new(name.clone()).unwrap_or_default();
@@ -259,6 +272,7 @@ pub unsafe extern "C" fn fmi2Instantiate(
         if fmu_type != CO_SIMULATION {
             return fail("this FMU supports co-simulation only (fmi2CoSimulation)".into());
         }
+        // SAFETY: the host passes NUL-terminated strings or null.
         let (guid, resources) = unsafe { (string(guid), string(resource_location)) };
         match load_plant(&guid, &resources) {
             Ok(plant) => Box::into_raw(Box::new(Instance {
@@ -280,8 +294,8 @@ pub unsafe extern "C" fn fmi2Instantiate(
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2FreeInstance(c: *mut c_void) {
     if !c.is_null() {
-        // SAFETY: `c` is the Box leaked by fmi2Instantiate, freed once.
         let _ = catch_unwind(AssertUnwindSafe(|| {
+            // SAFETY: `c` is the Box leaked by fmi2Instantiate, freed once.
             drop(unsafe { Box::from_raw(c.cast::<Instance>()) })
         }));
     }
@@ -307,6 +321,7 @@ pub unsafe extern "C" fn fmi2SetDebugLogging(
     _n: usize,
     _categories: *const *const c_char,
 ) -> Status {
+    // SAFETY: `c` is null (refused by `with`) or from fmi2Instantiate (the FMI contract).
     unsafe {
         with(c, "fmi2SetDebugLogging", |i| {
             i.logging_on = logging_on != 0;
@@ -325,6 +340,7 @@ pub unsafe extern "C" fn fmi2SetupExperiment(
     _stop_defined: c_int,
     _stop: f64,
 ) -> Status {
+    // SAFETY: `c` is null (refused by `with`) or from fmi2Instantiate (the FMI contract).
     unsafe {
         with(c, "fmi2SetupExperiment", |i| {
             i.start_s = start;
@@ -336,12 +352,14 @@ pub unsafe extern "C" fn fmi2SetupExperiment(
 /// `fmi2EnterInitializationMode`.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2EnterInitializationMode(c: *mut c_void) -> Status {
+    // SAFETY: `c` is null (refused by `with`) or from fmi2Instantiate (the FMI contract).
     unsafe { with(c, "fmi2EnterInitializationMode", |_| Ok(())) }
 }
 
 /// `fmi2ExitInitializationMode`: resets the plant to the parameters `soc0`, `T0`, `v0`.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2ExitInitializationMode(c: *mut c_void) -> Status {
+    // SAFETY: `c` is null (refused by `with`) or from fmi2Instantiate (the FMI contract).
     unsafe {
         with(c, "fmi2ExitInitializationMode", |i| {
             let start = i.start_s;
@@ -353,12 +371,14 @@ pub unsafe extern "C" fn fmi2ExitInitializationMode(c: *mut c_void) -> Status {
 /// `fmi2Terminate`.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2Terminate(c: *mut c_void) -> Status {
+    // SAFETY: `c` is null (refused by `with`) or from fmi2Instantiate (the FMI contract).
     unsafe { with(c, "fmi2Terminate", |_| Ok(())) }
 }
 
 /// `fmi2Reset`: back to the start values; initialise again before stepping.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2Reset(c: *mut c_void) -> Status {
+    // SAFETY: `c` is null (refused by `with`) or from fmi2Instantiate (the FMI contract).
     unsafe {
         with(c, "fmi2Reset", |i| {
             i.slave.start_values();
@@ -385,6 +405,8 @@ macro_rules! get_set {
             n: usize,
             value: *mut $c,
         ) -> Status {
+            // SAFETY: `c` as for every entry point; `vr` and `value` hold `n`
+            // elements (the FMI contract), checked for null by `slices`.
             unsafe {
                 with(c, stringify!($get), |i| {
                     get_each(vr, n, value, |r| i.slave.$slave_get(r).map($to_c))
@@ -400,6 +422,8 @@ macro_rules! get_set {
             n: usize,
             value: *const $c,
         ) -> Status {
+            // SAFETY: `c` as for every entry point; `vr` and `value` hold `n`
+            // elements (the FMI contract), checked for null by `slices`.
             unsafe {
                 with(c, stringify!($set), |i| {
                     set_each(vr, n, value, |r, v| i.slave.$slave_set(r, $from_c(v)))
@@ -423,6 +447,7 @@ pub unsafe extern "C" fn fmi2GetString(
     n: usize,
     _value: *mut *const c_char,
 ) -> Status {
+    // SAFETY: `c` is null (refused by `with`) or from fmi2Instantiate (the FMI contract).
     unsafe { with(c, "fmi2GetString", |_| no_strings(n)) }
 }
 
@@ -434,12 +459,14 @@ pub unsafe extern "C" fn fmi2SetString(
     n: usize,
     _value: *const *const c_char,
 ) -> Status {
+    // SAFETY: `c` is null (refused by `with`) or from fmi2Instantiate (the FMI contract).
     unsafe { with(c, "fmi2SetString", |_| no_strings(n)) }
 }
 
 /// `fmi2DoStep`: integrates the plant from `t` over `h` seconds.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2DoStep(c: *mut c_void, t: f64, h: f64, _no_prior: c_int) -> Status {
+    // SAFETY: `c` is null (refused by `with`) or from fmi2Instantiate (the FMI contract).
     unsafe { with(c, "fmi2DoStep", |i| i.slave.do_step(t, h)) }
 }
 
@@ -450,6 +477,8 @@ macro_rules! unsupported {
         #[unsafe(no_mangle)]
         pub unsafe extern "C" fn $name(c: *mut c_void, $($arg: $ty),*) -> Status {
             $(let _ = $arg;)*
+            // SAFETY: `c` is null (refused by `with`) or an instance of
+            // fmi2Instantiate (the FMI contract).
             unsafe { with(c, stringify!($name), |_| Err("not supported by this FMU".into())) }
         }
     )*};
@@ -493,6 +522,8 @@ mod tests {
 
     #[test]
     fn null_instances_and_bad_types_are_errors_not_crashes() {
+        // SAFETY: a null instance is refused before any use; the strings are
+        // NUL-terminated and a null callback table is allowed.
         unsafe {
             assert_eq!(fmi2DoStep(std::ptr::null_mut(), 0.0, 1.0, 0), ERROR);
             let c = fmi2Instantiate(

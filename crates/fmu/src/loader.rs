@@ -79,6 +79,7 @@ unsafe extern "C" fn host_logger(
             if p.is_null() {
                 String::new()
             } else {
+                // SAFETY: `p` is not null, and FMI strings are NUL-terminated.
                 unsafe { CStr::from_ptr(p) }
                     .to_string_lossy()
                     .replace("%%", "%")

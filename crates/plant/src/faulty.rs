@@ -48,8 +48,9 @@ pub enum Fault {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct FaultyFile {
-    #[allow(dead_code)]
-    kind: String,
+    /// `"faulty"`: the caller picked this loader by it, so it is not read again.
+    #[serde(rename = "kind")]
+    _kind: String,
     wraps: PathBuf,
     fault: FaultSection,
 }

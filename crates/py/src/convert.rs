@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use numpy::{Element, PyArray1, PyArrayMethods};
+use numpy::{Element, PyArray1};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 
@@ -150,15 +150,6 @@ pub fn readonly(array: Bound<'_, PyAny>) -> PyResult<Bound<'_, PyAny>> {
 /// A numpy array that takes over `data` (no copy).
 pub fn owned1<'py, T: Element>(py: Python<'py>, data: Vec<T>) -> Bound<'py, PyAny> {
     PyArray1::from_vec(py, data).into_any()
-}
-
-/// Copies a numpy-convertible 1-D sequence of floats.
-#[allow(dead_code)]
-pub fn to_vec_f64(value: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
-    if let Ok(a) = value.cast::<PyArray1<f64>>() {
-        return Ok(a.readonly().as_slice()?.to_vec());
-    }
-    value.extract()
 }
 
 /// A path argument (str or os.PathLike).

@@ -496,7 +496,7 @@ fn protocol(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
 /// Sets the command that starts FMU hosts for isolated FMU plants
 /// (`capsimo/__init__.py` sets `[sys.executable, "-m", "capsimo._fmu_host"]`).
 #[pyfunction]
-fn _set_fmu_host_command(program: std::path::PathBuf, args: Vec<String>) {
+fn _set_fmu_host_command(program: PathBuf, args: Vec<String>) {
     capsimo::fmu::host::set_host_command(program, args);
 }
 

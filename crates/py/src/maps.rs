@@ -75,24 +75,18 @@ fn map_dict<'py, const N: usize>(
             ArrayView3::from_shape((nx, ny, nz).strides((ny * nz * N, nz * N, N)), &flat[o..])
                 .map_err(shape_err)?;
         // SAFETY: the map lives in the immutable storage `owner` keeps alive.
-        out.set_item(
-            *name,
-            readonly(unsafe { PyArray3::borrow_from_array(&view, owner.clone()) }.into_any())?,
-        )?;
+        let array = unsafe { PyArray3::borrow_from_array(&view, owner.clone()) };
+        out.set_item(*name, readonly(array.into_any())?)?;
     }
     let feasible = ArrayView3::from_shape((nx, ny, nz), map.feasible()).map_err(shape_err)?;
     // SAFETY: as above.
-    out.set_item(
-        "feasible",
-        readonly(unsafe { PyArray3::borrow_from_array(&feasible, owner.clone()) }.into_any())?,
-    )?;
+    let array = unsafe { PyArray3::borrow_from_array(&feasible, owner.clone()) };
+    out.set_item("feasible", readonly(array.into_any())?)?;
     for (suffix, data) in [("min", map.lower()), ("max", map.upper())] {
         let view = ArrayView2::from_shape((nx, ny), data).map_err(shape_err)?;
         // SAFETY: as above.
-        out.set_item(
-            format!("{zname}_{suffix}"),
-            readonly(unsafe { PyArray2::borrow_from_array(&view, owner.clone()) }.into_any())?,
-        )?;
+        let array = unsafe { PyArray2::borrow_from_array(&view, owner.clone()) };
+        out.set_item(format!("{zname}_{suffix}"), readonly(array.into_any())?)?;
     }
     Ok(out)
 }

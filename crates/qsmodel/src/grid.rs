@@ -319,11 +319,7 @@ impl<const N: usize> Table1<N> {
     pub fn eval(&self, x: f64) -> [f64; N] {
         let (i, f, _) = self.axis.locate(x);
         let j = (i + 1).min(self.axis.n - 1);
-        let mut out = [0.0; N];
-        for o in 0..N {
-            out[o] = (1.0 - f) * self.values[i][o] + f * self.values[j][o];
-        }
-        out
+        std::array::from_fn(|o| (1.0 - f) * self.values[i][o] + f * self.values[j][o])
     }
 }
 

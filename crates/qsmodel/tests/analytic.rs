@@ -168,10 +168,10 @@ fn detection_stops_soon_after_the_true_settling_time() {
             continue;
         }
         let mut t_true: f64 = 0.0;
-        for i in 0..7 {
-            let dy = (b.signals[i] - a.signals[i]).abs();
-            let band =
-                (d.range_tol * scales[i] / 2.0).min(p.tau_load_s * d.deriv_tol_per_s * scales[i]);
+        // The first seven signals: those with a scale.
+        for ((&sb, &sa), &scale) in b.signals.iter().zip(&a.signals).zip(&scales) {
+            let dy = (sb - sa).abs();
+            let band = (d.range_tol * scale / 2.0).min(p.tau_load_s * d.deriv_tol_per_s * scale);
             if dy > band {
                 t_true = t_true.max(p.tau_load_s * (dy / band).ln());
             }

@@ -1,4 +1,5 @@
 //! Helpers shared by the CLI's integration tests (each test file uses some).
+// Each test file uses only some of these helpers.
 #![allow(dead_code)]
 
 use std::path::{Path, PathBuf};

@@ -4,6 +4,7 @@
 //! gridded ICE torque and EM2 force. The physics is made up but has the
 //! structure of the real problem: per-stage tables indexed by control
 //! (prepare_stage), state-dependent pruning, off-grid next states.
+// Shared by the bench and the tests (`#[path]`); each uses only part of it.
 #![allow(dead_code)]
 
 use capsimo_dp::{

@@ -2,6 +2,8 @@
 //! written in `benchmarks/dpm-parallel-hev/PROBLEM.md`: one state (battery
 //! soc), one control (torque split u in [-1, 1]), 661 one-second stages of
 //! the Japanese 10-15 cycle.
+// Shared by the example, the bench and the tests (`#[path]`); each uses
+// only part of it.
 #![allow(dead_code)]
 
 use capsimo_dp::{

@@ -36,10 +36,11 @@ pub(super) fn assemble<const N: usize>(
         lower[li] = xs[0];
         upper[li] = xs[xs.len() - 1];
         let tol = 1e-6 * step;
-        for o in 0..N {
-            let ys: Vec<f64> = pts.iter().map(|p| p.1[o]).collect();
-            for (k, &zk) in z.iter().enumerate() {
-                values[li * nz + k][o] = interp_extrapolate_spanned(&xs, &ys, zk, step.abs());
+        // Each output's values along the line.
+        let ys: [Vec<f64>; N] = std::array::from_fn(|o| pts.iter().map(|p| p.1[o]).collect());
+        for (v, &zk) in values[li * nz..(li + 1) * nz].iter_mut().zip(z.iter()) {
+            for (v, ys) in v.iter_mut().zip(&ys) {
+                *v = interp_extrapolate_spanned(&xs, ys, zk, step.abs());
             }
         }
         for (k, &zk) in z.iter().enumerate() {

@@ -1,4 +1,5 @@
 //! Small problems shared by the tests.
+// Each test file uses only some of these helpers.
 #![allow(dead_code)]
 
 use capsimo_dp::*;
