@@ -142,19 +142,16 @@ impl<const N: usize> Dopri5<N> {
         self.stats = OdeStats::default();
     }
 
-    /// One explicit step of size `h` from `(t, y)`, given `k1 = f(t, y)`.
-    /// Writes the 5th-order solution to `y_new`, `f(t+h, y_new)` to `k7` and
-    /// returns the scaled error norm (RMS over controlled components).
-    #[allow(clippy::too_many_arguments)]
+    /// One explicit step of size `h` from `(t, y)`, given `k1 = f(t, y)`
+    /// (the state and its derivative, `from`). Writes the 5th-order solution
+    /// `y_new` and `k7 = f(t+h, y_new)` to `to` and returns the scaled error
+    /// norm (RMS over controlled components).
     fn step<F: FnMut(f64, &[f64; N], &mut [f64; N])>(
         &mut self,
         f: &mut F,
-        t: f64,
-        y: &[f64; N],
-        k1: &[f64; N],
-        h: f64,
-        y_new: &mut [f64; N],
-        k7: &mut [f64; N],
+        (t, h): (f64, f64),
+        (y, k1): (&[f64; N], &[f64; N]),
+        (y_new, k7): (&mut [f64; N], &mut [f64; N]),
     ) -> f64 {
         let mut k2 = [0.0; N];
         let mut k3 = [0.0; N];
@@ -241,7 +238,7 @@ impl<const N: usize> Dopri5<N> {
             // Stretch a step by up to 10 % to land on t1 rather than leave a sliver.
             let last = h >= remaining * 0.999_999 || h * 1.1 >= remaining;
             let h_try = if last { remaining } else { h };
-            let err = self.step(&mut f, t, y, &k1, h_try, &mut y_new, &mut k7);
+            let err = self.step(&mut f, (t, h_try), (y, &k1), (&mut y_new, &mut k7));
             steps += 1;
             if steps > self.max_steps {
                 return Err(OdeError::TooManySteps {
@@ -319,7 +316,7 @@ impl<const N: usize> Dopri5<N> {
         f(t0, y, &mut k1);
         for j in 0..n.max(1) {
             let t = t0 + j as f64 * h;
-            self.step(&mut f, t, y, &k1, h, &mut y_new, &mut k7);
+            self.step(&mut f, (t, h), (y, &k1), (&mut y_new, &mut k7));
             *y = y_new;
             k1 = k7;
         }

@@ -164,6 +164,7 @@ fn plants_arg(
 /// `(stage, what)`.
 #[pyfunction]
 #[pyo3(signature = (study, *, plants=None, base_dir=None, output=None, cache_dir=None, no_cache=false, progress=None))]
+// One parameter per Python keyword argument (a struct would change the Python API).
 #[allow(clippy::too_many_arguments)]
 fn run(
     py: Python<'_>,
@@ -401,6 +402,7 @@ fn simulate(
 /// first point that never settles; `output` saves the maps to HDF5.
 #[pyfunction]
 #[pyo3(signature = (plant, *, grids=None, threads=None, fixed_horizon_s=None, strict=false, output=None, progress=None))]
+// One parameter per Python keyword argument (a struct would change the Python API).
 #[allow(clippy::too_many_arguments)]
 fn generate_maps(
     py: Python<'_>,

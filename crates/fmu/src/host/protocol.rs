@@ -334,7 +334,6 @@ pub struct Encoder {
     pub buf: Vec<u8>,
 }
 
-#[allow(missing_docs)]
 impl Encoder {
     /// Starts a new frame (keeps the allocation).
     pub fn begin(&mut self) {
@@ -347,15 +346,19 @@ impl Encoder {
         self.buf[..4].copy_from_slice(&n.to_le_bytes());
         &self.buf
     }
+    /// One byte.
     pub fn u8(&mut self, v: u8) {
         self.buf.push(v);
     }
+    /// A little-endian `u32`.
     pub fn u32(&mut self, v: u32) {
         self.buf.extend_from_slice(&v.to_le_bytes());
     }
+    /// A little-endian `i32`.
     pub fn i32(&mut self, v: i32) {
         self.buf.extend_from_slice(&v.to_le_bytes());
     }
+    /// A little-endian `f64`.
     pub fn f64(&mut self, v: f64) {
         self.buf.extend_from_slice(&v.to_le_bytes());
     }
@@ -364,6 +367,7 @@ impl Encoder {
         self.u32(v.len() as u32);
         v.iter().for_each(|&x| self.u32(x));
     }
+    /// A string: its byte count, then its UTF-8 bytes.
     pub fn str(&mut self, s: &str) {
         self.u32(s.len() as u32);
         self.buf.extend_from_slice(s.as_bytes());
@@ -386,8 +390,8 @@ pub struct Decoder<'a> {
     pos: usize,
 }
 
-#[allow(missing_docs)]
 impl<'a> Decoder<'a> {
+    /// A decoder at the start of `data`.
     pub fn new(data: &'a [u8]) -> Decoder<'a> {
         Decoder { data, pos: 0 }
     }
@@ -403,18 +407,23 @@ impl<'a> Decoder<'a> {
         a.copy_from_slice(self.take(N)?);
         Ok(a)
     }
+    /// Whether every byte has been read.
     pub fn done(&self) -> bool {
         self.pos == self.data.len()
     }
+    /// One byte.
     pub fn u8(&mut self) -> Result<u8, String> {
         Ok(self.take(1)?[0])
     }
+    /// A little-endian `u32`.
     pub fn u32(&mut self) -> Result<u32, String> {
         self.array().map(u32::from_le_bytes)
     }
+    /// A little-endian `i32`.
     pub fn i32(&mut self) -> Result<i32, String> {
         self.array().map(i32::from_le_bytes)
     }
+    /// A little-endian `f64`.
     pub fn f64(&mut self) -> Result<f64, String> {
         self.array().map(f64::from_le_bytes)
     }
@@ -426,13 +435,16 @@ impl<'a> Decoder<'a> {
         }
         Ok(n)
     }
+    /// A byte count, then that many bytes.
     pub fn bytes(&mut self) -> Result<&'a [u8], String> {
         let n = self.count(1)?;
         self.take(n)
     }
+    /// A string as [`Encoder::str`] writes it (invalid UTF-8 replaced).
     pub fn str(&mut self) -> Result<String, String> {
         Ok(String::from_utf8_lossy(self.bytes()?).into_owned())
     }
+    /// A path as [`Encoder::path`] writes it.
     pub fn path(&mut self) -> Result<PathBuf, String> {
         let b = self.bytes()?;
         #[cfg(unix)]

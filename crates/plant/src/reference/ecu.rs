@@ -269,15 +269,7 @@ impl Ecu {
             friction: 0.0,
             t_ice_max: 0.0,
         };
-        Self::em2_limits(
-            m,
-            &mut lim,
-            t.ww,
-            t.p_el_dis,
-            t.p_el_chg,
-            t.em2,
-            t.regen_fade,
-        );
+        Self::em2_limits(&t, &mut lim, t.p_el_dis, t.p_el_chg);
 
         let gear_target = match inp.gear_hold {
             Some(g) => g,

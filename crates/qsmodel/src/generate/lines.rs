@@ -187,7 +187,12 @@ impl MapGenerator<'_> {
     pub(super) fn ice_lines(&self, axes: &[Axis; 3], ratios: &[f64]) -> Vec<LineSpec> {
         let soc = self.grids.hold.soc;
         lines_over(&axes[0], &axes[1], |index, w, t| {
-            self.shaft_line(MapKind::Ice, index, w, t, soc, ratios, axes[2].nodes())
+            let at = ShaftPoint {
+                omega: w,
+                temp_c: t,
+                soc,
+            };
+            self.shaft_line(MapKind::Ice, index, at, ratios, axes[2].nodes())
         })
     }
 
@@ -202,7 +207,12 @@ impl MapGenerator<'_> {
         let temp_c = self.grids.hold.temp_c;
         lines_over(&axes[0], &axes[1], |index, w, s| {
             let drag = drag(w);
-            let l = self.shaft_line(MapKind::Em1, index, w, temp_c, s, ratios, axes[2].nodes());
+            let at = ShaftPoint {
+                omega: w,
+                temp_c,
+                soc: s,
+            };
+            let l = self.shaft_line(MapKind::Em1, index, at, ratios, axes[2].nodes());
             LineSpec {
                 key_offset: drag,
                 runnable: l.runnable && drag.is_finite(),
@@ -236,20 +246,18 @@ impl MapGenerator<'_> {
         })
     }
 
-    /// A line of `f_ICE` or `f_EM1` at shaft speed `omega`: the gear whose
+    /// A line of `f_ICE` or `f_EM1` at shaft speed `at.omega`: the gear whose
     /// vehicle speed is closest to the preferred one (not runnable when no
     /// gear realises the speed within the allowed range).
-    #[allow(clippy::too_many_arguments)]
     fn shaft_line(
         &self,
         map: MapKind,
         index: usize,
-        omega: f64,
-        temp_c: f64,
-        soc: f64,
+        at: ShaftPoint,
         ratios: &[f64],
         nodes: Vec<f64>,
     ) -> LineSpec {
+        let ShaftPoint { omega, temp_c, soc } = at;
         let s = &self.grids.shaft_speed;
         let choice = ratios
             .iter()
@@ -281,4 +289,15 @@ impl MapGenerator<'_> {
             ..LineSpec::new(map, index, label, enables, hold, Load::Shaft, nodes)
         }
     }
+}
+
+/// Where a line of `f_ICE` or `f_EM1` is held.
+#[derive(Clone, Copy, Debug)]
+struct ShaftPoint {
+    /// Shaft speed, rad/s.
+    omega: f64,
+    /// Coolant temperature, °C.
+    temp_c: f64,
+    /// State of charge, 1.
+    soc: f64,
 }

@@ -59,8 +59,7 @@ impl Ecu {
         }
         let p_left_dis = (t.p_el_dis - (f2 * v).max(0.0) / 0.9).max(0.0);
         let p_left_chg = (t.p_el_chg + (f2 * v).min(0.0) * 0.9).max(0.0);
-        let en = t.inp.enables;
-        self.em1_limits(m, lim, t.w, p_left_dis, p_left_chg, en.em1, t.regen_fade);
+        Self::em1_limits(t, lim, p_left_dis, p_left_chg, t.regen_fade);
         let f_front_dem = t.f_dem - f2;
         let tau_dem = if f_front_dem >= 0.0 {
             f_front_dem * r / (ig * eta)
@@ -97,7 +96,7 @@ impl Ecu {
         let en = t.inp.enables;
         let split = t.inp.split;
         let w = t.w;
-        self.em1_limits(m, lim, w, t.p_el_dis, t.p_el_chg, en.em1, 1.0);
+        Self::em1_limits(t, lim, t.p_el_dis, t.p_el_chg, 1.0);
         let mut f2 = em2_force(t, lim, t.f_dem);
         let (ice, em1) = match self.open_shaft_target(t, w_sync) {
             Some(target) => {
@@ -109,7 +108,7 @@ impl Ecu {
                         } else {
                             0.0
                         });
-                self.speed_control(m, lim, target, w, 0.0, ice_target, fuel, en.em1, t.dt)
+                self.speed_control(t, lim, target, 0.0, ice_target, fuel)
             }
             None => {
                 self.speed_integ_nm = 0.0;
@@ -123,15 +122,7 @@ impl Ecu {
             } else {
                 0.0
             };
-            Self::em2_limits(
-                m,
-                lim,
-                t.ww,
-                t.p_el_dis - p1,
-                t.p_el_chg + p1,
-                t.em2,
-                t.regen_fade,
-            );
+            Self::em2_limits(t, lim, t.p_el_dis - p1, t.p_el_chg + p1);
             f2 = f2.clamp(lim.f2_min, lim.f2_max);
         }
         Allocation {
@@ -204,13 +195,12 @@ impl Ecu {
     ) -> Allocation {
         let m = t.m;
         let p = &m.p;
-        let en = t.inp.enables;
         let split = t.inp.split;
         let (w, r, eta, dt) = (t.w, p.vehicle.wheel_radius_m, p.driveline.efficiency, t.dt);
         let idle = p.engine.idle_speed_rad_s;
         let ig = m.ratio(self.gear);
         let f2 = em2_force(t, lim, 0.0);
-        self.em1_limits(m, lim, w, t.p_el_dis, t.p_el_chg, en.em1, 1.0);
+        Self::em1_limits(t, lim, t.p_el_dis, t.p_el_chg, 1.0);
         let slip = w - w_sync;
         let tau_dem = (t.f_dem - f2).max(0.0) * r / (ig * eta);
         let cap = p.driveline.clutch_capacity_nm;
@@ -236,7 +226,7 @@ impl Ecu {
             // The engine feeds the clutch torque forward (or gives the commanded
             // torque of a split command), EM1 corrects the speed.
             let ice_target = split.ice_torque_nm.unwrap_or(clutch_nm);
-            self.speed_control(m, lim, target, w, clutch_nm, ice_target, fuel, en.em1, dt)
+            self.speed_control(t, lim, target, clutch_nm, ice_target, fuel)
         } else {
             (-lim.friction, 0.0)
         };
@@ -289,20 +279,15 @@ impl Ecu {
         )
     }
 
-    /// EM2 wheel-force limits from its curve and the electrical budget.
-    pub(super) fn em2_limits(
-        m: &Model,
-        lim: &mut Limits,
-        ww: f64,
-        p_dis: f64,
-        p_chg: f64,
-        enabled: bool,
-        regen_fade: f64,
-    ) {
+    /// EM2 wheel-force limits (at the wheel speed, when EM2 is enabled) from
+    /// its curve and the electrical budget: `p_dis` W to draw, `p_chg` W to
+    /// feed, the regenerative force faded as the tick says.
+    pub(super) fn em2_limits(t: &TickState, lim: &mut Limits, p_dis: f64, p_chg: f64) {
+        let (m, regen_fade) = (t.m, t.regen_fade);
         lim.f2_min = 0.0;
         lim.f2_max = 0.0;
-        if let (Some(m2), true) = (&m.p.em2, enabled) {
-            let w2 = ww * m2.reduction_ratio;
+        if let (Some(m2), true) = (&m.p.em2, t.em2) {
+            let w2 = t.ww * m2.reduction_ratio;
             let t_max = m2
                 .max_torque_nm(w2)
                 .min(m2.torque_for_power_nm(p_dis.max(0.0), w2))
@@ -322,19 +307,12 @@ impl Ecu {
         tau * w + m.p.em1.loss_w(tau, w)
     }
 
-    /// EM1 torque limits from its curve and the electrical budget.
-    #[allow(clippy::too_many_arguments)]
-    fn em1_limits(
-        &self,
-        m: &Model,
-        lim: &mut Limits,
-        w: f64,
-        p_dis: f64,
-        p_chg: f64,
-        enabled: bool,
-        regen_fade: f64,
-    ) {
-        if !enabled {
+    /// EM1 torque limits (at the shaft speed, when EM1 is enabled) from its
+    /// curve and the electrical budget: `p_dis` W to draw, `p_chg` W to feed,
+    /// the regenerative torque times `regen_fade` (1).
+    fn em1_limits(t: &TickState, lim: &mut Limits, p_dis: f64, p_chg: f64, regen_fade: f64) {
+        let (m, w) = (t.m, t.w);
+        if !t.inp.enables.em1 {
             lim.t1_min = 0.0;
             lim.t1_max = 0.0;
             return;
@@ -387,20 +365,19 @@ impl Ecu {
     }
 
     /// Shaft speed control (synchronisation, idle, series): PI on the shaft
-    /// speed with feedforward of the clutch torque. Returns (engine, EM1).
-    #[allow(clippy::too_many_arguments)]
+    /// speed towards `target` (rad/s) with feedforward of the clutch torque
+    /// `tau_clutch` (N·m), the engine at `ice_target` (N·m) when fuelled.
+    /// Returns (engine, EM1), N·m.
     fn speed_control(
         &mut self,
-        m: &Model,
+        t: &TickState,
         lim: &Limits,
         target: f64,
-        w: f64,
         tau_clutch: f64,
         ice_target: f64,
         fuel: bool,
-        em1: bool,
-        dt: f64,
     ) -> (f64, f64) {
+        let (m, w, dt, em1) = (t.m, t.w, t.dt, t.inp.enables.em1);
         let k = m.p.controller.speed_control_bandwidth_per_s;
         let err = target - w;
         let ki = 0.25 * k * k * m.j_shaft;
