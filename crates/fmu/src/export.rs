@@ -14,7 +14,7 @@ use capsimo_fmu_slave::vars::{self, Causality, Kind, MODEL_IDENTIFIER, VARIABLES
 use capsimo_plant::PlantParams;
 
 use crate::error::FmuError;
-use crate::loader::PLATFORM;
+use crate::unzip::PLATFORM;
 
 /// Environment variable naming the slave library explicitly.
 pub const SLAVE_ENV: &str = "CAPSIMO_FMU_SLAVE";

@@ -16,17 +16,6 @@ use crate::md::ModelDescription;
 type Status = c_int;
 type Component = *mut c_void;
 
-/// The FMI platform folder and library suffix of this build.
-pub const PLATFORM: (&str, &str) = if cfg!(target_os = "windows") {
-    ("win64", ".dll")
-} else if cfg!(target_os = "macos") {
-    ("darwin64", ".dylib")
-} else if cfg!(target_pointer_width = "32") {
-    ("linux32", ".so")
-} else {
-    ("linux64", ".so")
-};
-
 fn status_name(s: Status) -> &'static str {
     match s {
         0 => "fmi2OK",

@@ -60,36 +60,83 @@ pub const MAX_VARIABLES: usize = 100_000;
 /// bounds the parsed document's memory (about 100 bytes a node).
 pub const MAX_XML_NODES: u32 = 1_000_000;
 
+/// Most bytes `modelDescription.xml` may have (16 MiB).
+pub const MAX_MODEL_DESCRIPTION_BYTES: u64 = 16 << 20;
+
+/// The XML document of the model description of the FMU at `path` (for
+/// messages), refused over [`MAX_MODEL_DESCRIPTION_BYTES`], over
+/// [`MAX_VARIABLES`] variables or over [`MAX_XML_NODES`] nodes.
+fn bounded_document<'x>(xml: &'x str, path: &Path) -> Result<roxmltree::Document<'x>, FmuError> {
+    let over = |limit: &'static str, value: u64| FmuError::ArchiveLimit {
+        path: path.to_path_buf(),
+        limit,
+        value,
+        entry: "modelDescription.xml".to_string(),
+    };
+    let max_bytes = MAX_MODEL_DESCRIPTION_BYTES;
+    if xml.len() as u64 > max_bytes {
+        return Err(over("bytes of modelDescription.xml", max_bytes));
+    }
+    if xml.matches("<ScalarVariable").count() > MAX_VARIABLES {
+        return Err(over("variables", MAX_VARIABLES as u64));
+    }
+    let options = roxmltree::ParsingOptions {
+        allow_dtd: false,
+        nodes_limit: MAX_XML_NODES,
+    };
+    roxmltree::Document::parse_with_options(xml, options).map_err(|e| match e {
+        roxmltree::Error::NodesLimitReached => over("XML nodes", u64::from(MAX_XML_NODES)),
+        e => FmuError::ModelDescription {
+            path: path.to_path_buf(),
+            message: format!("not valid XML: {e}"),
+        },
+    })
+}
+
+/// One `<ScalarVariable>` element; `bad` makes the error of a malformed one.
+fn scalar_variable(
+    sv: roxmltree::Node<'_, '_>,
+    bad: impl Fn(String) -> FmuError,
+) -> Result<ScalarVariable, FmuError> {
+    let name = sv
+        .attribute("name")
+        .ok_or_else(|| bad("a <ScalarVariable> has no `name`".into()))?
+        .to_string();
+    let vr = sv
+        .attribute("valueReference")
+        .and_then(|v| v.parse().ok())
+        .ok_or_else(|| bad(format!("variable \"{name}\" has no valid `valueReference`")))?;
+    let typed = sv.children().find(|n| n.is_element());
+    let ty = match typed.map(|n| n.tag_name().name()) {
+        Some("Real") => VarType::Real,
+        Some("Integer" | "Enumeration") => VarType::Integer,
+        Some("Boolean") => VarType::Boolean,
+        Some("String") => VarType::String,
+        other => {
+            return Err(bad(format!(
+                "variable \"{name}\" has no type element (found {other:?})"
+            )));
+        }
+    };
+    Ok(ScalarVariable {
+        name,
+        vr,
+        ty,
+        causality: sv.attribute("causality").unwrap_or("local").to_string(),
+        unit: typed.and_then(|n| n.attribute("unit")).map(str::to_string),
+    })
+}
+
 impl ModelDescription {
     /// Parses the XML text of the FMU at `path` (for messages). Text over
-    /// [`crate::unzip::MAX_MODEL_DESCRIPTION_BYTES`], over [`MAX_VARIABLES`]
-    /// variables or over [`MAX_XML_NODES`] nodes is refused.
+    /// [`MAX_MODEL_DESCRIPTION_BYTES`], over [`MAX_VARIABLES`] variables or
+    /// over [`MAX_XML_NODES`] nodes is refused.
     pub fn parse(xml: &str, path: &Path) -> Result<ModelDescription, FmuError> {
         let bad = |message: String| FmuError::ModelDescription {
             path: path.to_path_buf(),
             message,
         };
-        let over = |limit: &'static str, value: u64| FmuError::ArchiveLimit {
-            path: path.to_path_buf(),
-            limit,
-            value,
-            entry: "modelDescription.xml".to_string(),
-        };
-        let max_bytes = crate::unzip::MAX_MODEL_DESCRIPTION_BYTES;
-        if xml.len() as u64 > max_bytes {
-            return Err(over("bytes of modelDescription.xml", max_bytes));
-        }
-        if xml.matches("<ScalarVariable").count() > MAX_VARIABLES {
-            return Err(over("variables", MAX_VARIABLES as u64));
-        }
-        let options = roxmltree::ParsingOptions {
-            allow_dtd: false,
-            nodes_limit: MAX_XML_NODES,
-        };
-        let doc = roxmltree::Document::parse_with_options(xml, options).map_err(|e| match e {
-            roxmltree::Error::NodesLimitReached => over("XML nodes", u64::from(MAX_XML_NODES)),
-            e => bad(format!("not valid XML: {e}")),
-        })?;
+        let doc = bounded_document(xml, path)?;
         let root = doc.root_element();
         if root.tag_name().name() != "fmiModelDescription" {
             return Err(bad(format!(
@@ -122,41 +169,13 @@ impl ModelDescription {
             .attribute("modelIdentifier")
             .ok_or_else(|| bad("<CoSimulation> has no `modelIdentifier`".into()))?
             .to_string();
-        let mut variables = Vec::new();
         let list = root.children().find(|n| n.has_tag_name("ModelVariables"));
-        for sv in list
+        let variables = list
             .iter()
             .flat_map(|l| l.children())
             .filter(|n| n.has_tag_name("ScalarVariable"))
-        {
-            let name = sv
-                .attribute("name")
-                .ok_or_else(|| bad("a <ScalarVariable> has no `name`".into()))?
-                .to_string();
-            let vr = sv
-                .attribute("valueReference")
-                .and_then(|v| v.parse().ok())
-                .ok_or_else(|| bad(format!("variable \"{name}\" has no valid `valueReference`")))?;
-            let typed = sv.children().find(|n| n.is_element());
-            let ty = match typed.map(|n| n.tag_name().name()) {
-                Some("Real") => VarType::Real,
-                Some("Integer" | "Enumeration") => VarType::Integer,
-                Some("Boolean") => VarType::Boolean,
-                Some("String") => VarType::String,
-                other => {
-                    return Err(bad(format!(
-                        "variable \"{name}\" has no type element (found {other:?})"
-                    )));
-                }
-            };
-            variables.push(ScalarVariable {
-                name,
-                vr,
-                ty,
-                causality: sv.attribute("causality").unwrap_or("local").to_string(),
-                unit: typed.and_then(|n| n.attribute("unit")).map(str::to_string),
-            });
-        }
+            .map(|sv| scalar_variable(sv, bad))
+            .collect::<Result<Vec<_>, _>>()?;
         Ok(ModelDescription {
             fmi_version,
             model_name,

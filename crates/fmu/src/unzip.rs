@@ -14,8 +14,19 @@ pub const MAX_ENTRIES: usize = 10_000;
 pub const MAX_ENTRY_BYTES: u64 = 512 << 20;
 /// Most bytes all entries together may decompress to (1 GiB).
 pub const MAX_TOTAL_BYTES: u64 = 1 << 30;
-/// Most bytes `modelDescription.xml` may have (16 MiB).
-pub const MAX_MODEL_DESCRIPTION_BYTES: u64 = 16 << 20;
+use crate::md::MAX_MODEL_DESCRIPTION_BYTES;
+
+/// The FMI platform folder (`binaries/<folder>/` in an archive) and library
+/// suffix of this build.
+pub const PLATFORM: (&str, &str) = if cfg!(target_os = "windows") {
+    ("win64", ".dll")
+} else if cfg!(target_os = "macos") {
+    ("darwin64", ".dylib")
+} else if cfg!(target_pointer_width = "32") {
+    ("linux32", ".so")
+} else {
+    ("linux64", ".so")
+};
 
 /// The limits [`unpack_with`] enforces; [`Limits::DEFAULT`] holds the
 /// constants above (tests use smaller ones).
@@ -121,7 +132,7 @@ pub fn unpack_with(path: &Path, into: &Path, limits: &Limits) -> Result<Unpacked
         })?
     };
     let md = ModelDescription::parse(&xml, path)?;
-    let (platform, suffix) = crate::loader::PLATFORM;
+    let (platform, suffix) = PLATFORM;
     let binary = format!("binaries/{platform}/{}{suffix}", md.model_identifier);
     if archive.index_for_name(&binary).is_none() {
         let others: Vec<&str> = archive

@@ -375,7 +375,13 @@ fn broken_fmus_are_named_errors() {
         e.to_string().contains("tampered.fmu") && e.to_string().contains("GUID mismatch"),
         "{e}"
     );
+    plant_file_mismatches_are_named_errors(d, &text);
+}
 
+/// The plant file `text` of a good FMU in `d`, changed to disagree with the
+/// FMU: a pinned GUID, a mapped variable the FMU lacks, an output mapped as
+/// an input.
+fn plant_file_mismatches_are_named_errors(d: &Path, text: &str) {
     // The plant file pins a GUID.
     let wrong = text
         .lines()

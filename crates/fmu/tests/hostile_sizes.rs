@@ -4,10 +4,8 @@
 use std::io::Write;
 use std::path::Path;
 
-use capsimo_fmu::md::{MAX_VARIABLES, ModelDescription};
-use capsimo_fmu::unzip::{
-    Limits, MAX_ENTRIES, MAX_ENTRY_BYTES, MAX_MODEL_DESCRIPTION_BYTES, unpack, unpack_with,
-};
+use capsimo_fmu::md::{MAX_MODEL_DESCRIPTION_BYTES, MAX_VARIABLES, ModelDescription};
+use capsimo_fmu::unzip::{Limits, MAX_ENTRIES, MAX_ENTRY_BYTES, unpack, unpack_with};
 use zip::write::SimpleFileOptions;
 
 const MD: &str = r#"<?xml version="1.0"?>
@@ -19,7 +17,7 @@ const MD: &str = r#"<?xml version="1.0"?>
 </fmiModelDescription>"#;
 
 fn binary() -> String {
-    let (platform, suffix) = capsimo_fmu::loader::PLATFORM;
+    let (platform, suffix) = capsimo_fmu::unzip::PLATFORM;
     format!("binaries/{platform}/m{suffix}")
 }
 

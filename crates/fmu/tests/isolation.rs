@@ -49,7 +49,7 @@ fn faulty_fmu() -> &'static Path {
         );
         let fmu = dir.path().join("faulty.fmu");
         let mut zip = zip::ZipWriter::new(std::fs::File::create(&fmu).unwrap());
-        let (platform, suffix) = capsimo_fmu::loader::PLATFORM;
+        let (platform, suffix) = capsimo_fmu::unzip::PLATFORM;
         let entries = [
             (
                 "modelDescription.xml".to_string(),

@@ -623,6 +623,12 @@ mod tests {
         for (inputs, field) in cases {
             assert_eq!(rejected_field(&inputs, &info), field);
         }
+    }
+
+    #[test]
+    fn held_gears_and_supported_split_commands_pass_when_finite() {
+        let info = info();
+        let base = PlantInputs::default();
         // Gear 6 and neutral are fine on a 6-speed.
         assert!(
             check_inputs(

@@ -219,33 +219,19 @@ impl Model {
         0.5 * self.c1 * x[URC] * x[URC]
     }
 
-    /// Evaluates the right-hand side: derivatives into `dx`, outputs returned.
-    pub(crate) fn rhs(
-        &self,
-        x: &[f64; N],
-        cmd: &Command,
-        inp: &PlantInputs,
-        dx: &mut [f64; N],
-    ) -> Outputs {
+    /// The engine at shaft speed `w` (rad/s) and coolant temperature `temp`
+    /// (°C): Willans fuel model, viscosity-dependent friction.
+    #[inline(always)]
+    fn engine(&self, w: f64, temp: f64, cmd: &Command, inp: &PlantInputs) -> Engine {
         let p = &self.p;
-        let en = inp.enables;
-        let r = p.vehicle.wheel_radius_m;
-        let v = x[V];
-        let w = x[W];
-        let soc = x[SOC];
-        let temp = x[TEMP];
-        let urc = x[URC];
-        let ww = v / r;
-
-        // Engine: Willans fuel model, viscosity-dependent friction.
         let friction_factor = p.engine.friction_factor(temp);
         let friction = p.engine.friction_with_factor_nm(w, friction_factor);
         let friction_signed = friction * w.signum();
         let fuelled = cmd.fuel
-            && en.ice
+            && inp.enables.ice
             && w > p.engine.min_fuel_speed_rad_s * 0.5
             && w < p.engine.max_speed_rad_s;
-        let (tau_ice, p_fuel) = if fuelled {
+        let (tau, p_fuel) = if fuelled {
             let tau = cmd.ice_nm.clamp(
                 -friction,
                 p.engine.max_brake_torque_with_factor_nm(w, friction_factor),
@@ -254,8 +240,20 @@ impl Model {
         } else {
             (-friction_signed, 0.0)
         };
+        Engine {
+            friction,
+            tau,
+            p_fuel,
+        }
+    }
 
-        // EM1 on the shaft.
+    /// EM1 on the shaft (speed `w`, rad/s) and EM2 on the rear axle (wheel
+    /// speed `ww`, rad/s).
+    #[inline(always)]
+    fn machines(&self, w: f64, ww: f64, cmd: &Command, inp: &PlantInputs) -> Machines {
+        let p = &self.p;
+        let en = inp.enables;
+        let r = p.vehicle.wheel_radius_m;
         let tau1 = if en.em1 {
             cmd.em1_nm
                 .clamp(-p.em1.max_regen_nm(w), p.em1.max_torque_nm(w))
@@ -264,8 +262,6 @@ impl Model {
         };
         let loss1 = if en.em1 { p.em1.loss_w(tau1, w) } else { 0.0 };
         let p1 = tau1 * w + loss1;
-
-        // EM2 on the rear axle.
         let (tau2, loss2, f_em2, p2) = match &p.em2 {
             Some(m) if en.em2 => {
                 let w2 = ww * m.reduction_ratio;
@@ -275,10 +271,23 @@ impl Model {
             }
             _ => (0.0, 0.0, 0.0, 0.0),
         };
+        Machines {
+            tau1,
+            loss1,
+            p1,
+            tau2,
+            loss2,
+            f_em2,
+            p2,
+        }
+    }
 
-        // Battery: R0 + one RC branch, coulombic efficiency when charging.
-        let b: &BatteryParams = &p.battery;
-        let p_batt = p1 + p2 + b.aux_power_w;
+    /// The battery at state of charge `soc` (1) and polarisation voltage
+    /// `urc` (V) delivering `p_batt` (W): R0 + one RC branch, coulombic
+    /// efficiency when charging.
+    #[inline(always)]
+    fn battery(&self, soc: f64, urc: f64, p_batt: f64, inp: &PlantInputs) -> Battery {
+        let b: &BatteryParams = &self.p.battery;
         let ocv = b.ocv_v(soc);
         let r0 = b.resistance_ohm(soc, p_batt);
         let i = BatteryParams::current_a(ocv - urc, r0, p_batt);
@@ -289,9 +298,22 @@ impl Model {
         };
         let dsoc = -i_eff / b.capacity_c() + inp.soc_ext_per_s;
         let durc = i / self.c1 - urc / (self.r1 * self.c1);
+        Battery {
+            ocv,
+            r0,
+            i,
+            i_eff,
+            dsoc,
+            durc,
+        }
+    }
 
-        // Driveline: clutch, gearbox (efficiency as a torque loss), half shafts.
-        let d = &p.driveline;
+    /// Driveline: clutch, gearbox (efficiency as a torque loss), half shafts,
+    /// at shaft speed `w` and wheel speed `ww` (rad/s).
+    #[inline(always)]
+    fn driveline(&self, x: &[f64; N], w: f64, ww: f64, cmd: &Command) -> Driveline {
+        let d = &self.p.driveline;
+        let r = self.p.vehicle.wheel_radius_m;
         let ig = self.ratio(cmd.gear);
         let eta_loss = 1.0 - d.efficiency;
         let (tau_in, f_front, dphi, p_drv) = match cmd.clutch {
@@ -322,6 +344,62 @@ impl Model {
             }
             _ => (0.0, 0.0, 0.0, 0.0),
         };
+        Driveline {
+            tau_in,
+            f_front,
+            dphi,
+            p_drv,
+        }
+    }
+
+    /// Evaluates the right-hand side: derivatives into `dx`, outputs returned.
+    pub(crate) fn rhs(
+        &self,
+        x: &[f64; N],
+        cmd: &Command,
+        inp: &PlantInputs,
+        dx: &mut [f64; N],
+    ) -> Outputs {
+        let p = &self.p;
+        let en = inp.enables;
+        let r = p.vehicle.wheel_radius_m;
+        let v = x[V];
+        let w = x[W];
+        let soc = x[SOC];
+        let temp = x[TEMP];
+        let urc = x[URC];
+        let ww = v / r;
+
+        let Engine {
+            friction,
+            tau: tau_ice,
+            p_fuel,
+        } = self.engine(w, temp, cmd, inp);
+        let Machines {
+            tau1,
+            loss1,
+            p1,
+            tau2,
+            loss2,
+            f_em2,
+            p2,
+        } = self.machines(w, ww, cmd, inp);
+        let b: &BatteryParams = &p.battery;
+        let p_batt = p1 + p2 + b.aux_power_w;
+        let Battery {
+            ocv,
+            r0,
+            i,
+            i_eff,
+            dsoc,
+            durc,
+        } = self.battery(soc, urc, p_batt, inp);
+        let Driveline {
+            tau_in,
+            f_front,
+            dphi,
+            p_drv,
+        } = self.driveline(x, w, ww, cmd);
         let dw = (tau_ice + tau1 - inp.tau_load_nm - tau_in) / self.j_shaft;
 
         // Friction brakes and road load.
@@ -386,4 +464,60 @@ impl Model {
             dtemp,
         }
     }
+}
+
+/// The engine's part of the right-hand side.
+struct Engine {
+    /// Friction torque (magnitude), N·m.
+    friction: f64,
+    /// Brake torque, N·m.
+    tau: f64,
+    /// Fuel power, W.
+    p_fuel: f64,
+}
+
+/// The electric machines' part of the right-hand side.
+struct Machines {
+    /// EM1 torque, N·m.
+    tau1: f64,
+    /// EM1 loss, W.
+    loss1: f64,
+    /// EM1 electrical power, W.
+    p1: f64,
+    /// EM2 torque at the machine, N·m.
+    tau2: f64,
+    /// EM2 loss, W.
+    loss2: f64,
+    /// EM2 wheel force, N.
+    f_em2: f64,
+    /// EM2 electrical power, W.
+    p2: f64,
+}
+
+/// The battery's part of the right-hand side.
+struct Battery {
+    /// Open-circuit voltage, V.
+    ocv: f64,
+    /// Series resistance, Ω.
+    r0: f64,
+    /// Current (positive discharging), A.
+    i: f64,
+    /// Current that changes the charge (coulombic efficiency when charging), A.
+    i_eff: f64,
+    /// Rate of the state of charge, 1/s.
+    dsoc: f64,
+    /// Rate of the polarisation voltage, V/s.
+    durc: f64,
+}
+
+/// The driveline's part of the right-hand side.
+struct Driveline {
+    /// Torque the clutch takes from the shaft, N·m.
+    tau_in: f64,
+    /// Front wheel force, N.
+    f_front: f64,
+    /// Rate of the half-shaft twist, rad/s.
+    dphi: f64,
+    /// Driveline loss, W.
+    p_drv: f64,
 }
