@@ -1,8 +1,11 @@
 //! The hot path: grid indexing, cost-to-go lookup and the sinks that keep the
 //! best transition. Nothing here allocates after construction.
 
+mod bests;
 mod rows;
 mod simd;
+#[cfg(all(test, target_arch = "x86_64"))]
+mod simd_tests;
 
 pub(crate) use rows::RowBest;
 
