@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use capsimo::sweep::{Sweep, Values, table};
+use capsimo::sweep::{Column, Sweep, Values, table};
 
 use crate::{PlotError, Tradeoff, TradeoffCurve, TradeoffPoint, plot_tradeoff};
 
@@ -29,39 +29,87 @@ pub fn write_sweep_plots(
     records: &[serde_json::Value],
     dir: &Path,
 ) -> Result<Vec<PathBuf>, PlotError> {
-    let cols = table(sweep, records);
-    let col = |name: &str| cols.iter().find(|c| c.name == name);
-    let numbers = |name: &str| match col(name).map(|c| &c.values) {
-        Some(Values::Number(v)) => Some(v.clone()),
-        _ => None,
+    let cols = Columns(table(sweep, records));
+    let figures = Figures {
+        plants: cols.texts("plant"),
+        cases: cols.texts("case"),
+        cols,
+        keys: sweep.spec.axes.iter().map(|a| a.key.as_str()).collect(),
+        study: &sweep.study.file.name,
+        dir,
     };
-    let texts = |name: &str| match col(name).map(|c| &c.values) {
-        Some(Values::Text(v)) => v.clone(),
-        Some(Values::Number(v)) => v.iter().map(|x| format!("{x}")).collect(),
-        None => vec![],
-    };
-    let (plants, cases) = (texts("plant"), texts("case"));
-    let keys: Vec<&str> = sweep.spec.axes.iter().map(|a| a.key.as_str()).collect();
     let mut files = Vec::new();
     for (metric, label) in METRICS {
-        let Some(y) = numbers(metric) else { continue };
-        if !y.iter().any(|v| v.is_finite()) {
-            continue;
+        files.extend(figures.metric_plots(metric, label)?);
+    }
+    files.extend(figures.mass_plot()?);
+    Ok(files)
+}
+
+/// The sweep table's columns, by name.
+struct Columns(Vec<Column>);
+
+impl Columns {
+    /// The numbers of column `name`, if it is a column of numbers.
+    fn numbers(&self, name: &str) -> Option<Vec<f64>> {
+        match self.0.iter().find(|c| c.name == name).map(|c| &c.values) {
+            Some(Values::Number(v)) => Some(v.clone()),
+            _ => None,
         }
-        for key in &keys {
-            let Some(x) = numbers(key) else { continue };
+    }
+
+    /// The values of column `name` as text (none if there is no such column).
+    fn texts(&self, name: &str) -> Vec<String> {
+        match self.0.iter().find(|c| c.name == name).map(|c| &c.values) {
+            Some(Values::Text(v)) => v.clone(),
+            Some(Values::Number(v)) => v.iter().map(|x| format!("{x}")).collect(),
+            None => vec![],
+        }
+    }
+}
+
+/// What the figures of one sweep share.
+struct Figures<'a> {
+    cols: Columns,
+    /// Each row's plant and case.
+    plants: Vec<String>,
+    cases: Vec<String>,
+    /// The varied keys, in the sweep's order.
+    keys: Vec<&'a str>,
+    /// The study's name (for titles).
+    study: &'a str,
+    /// Where the figures go.
+    dir: &'a Path,
+}
+
+impl Figures<'_> {
+    /// `<metric>_vs_<key>` for every numeric varied key, when the variants
+    /// report `metric` (finite in some row); `label` is its axis label.
+    fn metric_plots(&self, metric: &str, label: &str) -> Result<Vec<PathBuf>, PlotError> {
+        let mut files = Vec::new();
+        let Some(y) = self.cols.numbers(metric) else {
+            return Ok(files);
+        };
+        if !y.iter().any(|v| v.is_finite()) {
+            return Ok(files);
+        }
+        for key in &self.keys {
+            let Some(x) = self.cols.numbers(key) else {
+                continue;
+            };
             // A curve per plant, case and values of the other keys.
             let others: Vec<String> = (0..y.len())
                 .map(|i| {
-                    let rest: Vec<String> = keys
+                    let rest: Vec<String> = self
+                        .keys
                         .iter()
                         .filter(|k| *k != key)
-                        .map(|k| format!("{} {}", short(k), texts(k)[i]))
+                        .map(|k| format!("{} {}", short(k), self.cols.texts(k)[i]))
                         .collect();
                     format!(
                         "{}/{}{}{}",
-                        plants[i],
-                        cases[i],
+                        self.plants[i],
+                        self.cases[i],
                         if rest.is_empty() { "" } else { ", " },
                         rest.join(", ")
                     )
@@ -71,7 +119,7 @@ pub fn write_sweep_plots(
             if curves.is_empty() {
                 continue;
             }
-            let title = format!("{}: {label} against {key}", sweep.study.file.name);
+            let title = format!("{}: {label} against {key}", self.study);
             let x_label = key_label(key);
             let t = Tradeoff {
                 title: &title,
@@ -79,33 +127,41 @@ pub fn write_sweep_plots(
                 y_label: label,
                 curves: borrow(&curves),
             };
-            files.extend(plot_tradeoff(
-                dir,
-                &format!("{metric}_vs_{}", file_part(key)),
-                &t,
-            )?);
+            let name = format!("{metric}_vs_{}", file_part(key));
+            files.extend(plot_tradeoff(self.dir, &name, &t)?);
         }
+        Ok(files)
     }
-    if let (Some(mass), Some(fuel)) = (numbers("added_mass_kg"), numbers("fuel_l_per_100km")) {
+
+    /// `fuel_vs_added_mass`, when the table has both columns.
+    fn mass_plot(&self) -> Result<Vec<PathBuf>, PlotError> {
+        let (Some(mass), Some(fuel)) = (
+            self.cols.numbers("added_mass_kg"),
+            self.cols.numbers("fuel_l_per_100km"),
+        ) else {
+            return Ok(Vec::new());
+        };
         // A line joins variants that differ in the last key only (e.g. a
         // component's scale at one battery size): joining every variant by
         // mass would draw a zigzag through unrelated designs.
-        let (last, rest) = keys
+        let (last, rest) = self
+            .keys
             .split_last()
             .map_or((None, &[][..]), |(l, r)| (Some(*l), r));
         let names: Vec<String> = (0..fuel.len())
             .map(|i| {
                 let others: Vec<String> = rest
                     .iter()
-                    .map(|k| format!("{} {}", short(k), texts(k)[i]))
+                    .map(|k| format!("{} {}", short(k), self.cols.texts(k)[i]))
                     .collect();
                 let sep = if others.is_empty() { "" } else { ", " };
-                format!("{}/{}{sep}{}", plants[i], cases[i], others.join(", "))
+                let (plant, case) = (&self.plants[i], &self.cases[i]);
+                format!("{plant}/{case}{sep}{}", others.join(", "))
             })
             .collect();
         let labels: Vec<String> = (0..fuel.len())
             .map(|i| {
-                last.map(|k| format!("{} {}", short(k), texts(k)[i]))
+                last.map(|k| format!("{} {}", short(k), self.cols.texts(k)[i]))
                     .unwrap_or_default()
             })
             .collect();
@@ -113,21 +169,18 @@ pub fn write_sweep_plots(
         for c in &mut curves {
             c.1.sort_by(|a, b| a.1.total_cmp(&b.1));
         }
-        if !curves.is_empty() {
-            let title = format!(
-                "{}: fuel against added component mass",
-                sweep.study.file.name
-            );
-            let t = Tradeoff {
-                title: &title,
-                x_label: "added component mass [kg]",
-                y_label: "fuel [L/100 km]",
-                curves: borrow(&curves),
-            };
-            files.extend(plot_tradeoff(dir, "fuel_vs_added_mass", &t)?);
+        if curves.is_empty() {
+            return Ok(Vec::new());
         }
+        let title = format!("{}: fuel against added component mass", self.study);
+        let t = Tradeoff {
+            title: &title,
+            x_label: "added component mass [kg]",
+            y_label: "fuel [L/100 km]",
+            curves: borrow(&curves),
+        };
+        plot_tradeoff(self.dir, "fuel_vs_added_mass", &t)
     }
-    Ok(files)
 }
 
 /// An owned curve: name and (label, x, y) points.
