@@ -370,37 +370,13 @@ impl Model {
         let urc = x[URC];
         let ww = v / r;
 
-        let Engine {
-            friction,
-            tau: tau_ice,
-            p_fuel,
-        } = self.engine(w, temp, cmd, inp);
-        let Machines {
-            tau1,
-            loss1,
-            p1,
-            tau2,
-            loss2,
-            f_em2,
-            p2,
-        } = self.machines(w, ww, cmd, inp);
+        let e = self.engine(w, temp, cmd, inp);
+        let m = self.machines(w, ww, cmd, inp);
         let b: &BatteryParams = &p.battery;
-        let p_batt = p1 + p2 + b.aux_power_w;
-        let Battery {
-            ocv,
-            r0,
-            i,
-            i_eff,
-            dsoc,
-            durc,
-        } = self.battery(soc, urc, p_batt, inp);
-        let Driveline {
-            tau_in,
-            f_front,
-            dphi,
-            p_drv,
-        } = self.driveline(x, w, ww, cmd);
-        let dw = (tau_ice + tau1 - inp.tau_load_nm - tau_in) / self.j_shaft;
+        let p_batt = m.p1 + m.p2 + b.aux_power_w;
+        let bt = self.battery(soc, urc, p_batt, inp);
+        let d = self.driveline(x, w, ww, cmd);
+        let dw = (e.tau + m.tau1 - inp.tau_load_nm - d.tau_in) / self.j_shaft;
 
         // Friction brakes and road load.
         let f_brake = if en.brake {
@@ -411,36 +387,25 @@ impl Model {
         let f_roll = p.vehicle.rolling_n(v, inp.slope_rad);
         let f_aero = p.vehicle.aero_n(v);
         let f_grade = p.vehicle.grade_n(inp.slope_rad);
-        let f_veh = f_front + f_em2 + f_brake;
+        let f_veh = d.f_front + m.f_em2 + f_brake;
         let dv = (f_veh - f_roll - f_aero - f_grade - inp.f_load_n) / self.m_eq;
-
-        // Coolant: share of fuel power (friction heat when motored), radiator
-        // through the thermostat with the crank-driven pump, convection, external rate.
-        let t = &p.thermal;
-        let q_in = if p_fuel > 0.0 {
-            t.coolant_heat_fraction * p_fuel
-        } else {
-            friction * w.abs()
-        };
-        let pump = w.abs() / p.engine.idle_speed_rad_s;
-        let dtemp = (q_in - t.conductance_w_per_k(temp, pump) * (temp - t.ambient_temp_c))
-            / t.capacity_j_per_k
-            + inp.coolant_ext_k_per_s;
+        let dtemp = self.coolant_rate(temp, w, &e, inp);
 
         dx[V] = dv;
         dx[W] = dw;
-        dx[PHI] = dphi;
-        dx[SOC] = dsoc;
+        dx[PHI] = d.dphi;
+        dx[SOC] = bt.dsoc;
         dx[TEMP] = dtemp;
-        dx[URC] = durc;
+        dx[URC] = bt.durc;
+        let (ocv, i, i_eff) = (bt.ocv, bt.i, bt.i_eff);
         let l = &mut dx[LEDGER..];
-        l[0] = p_fuel;
+        l[0] = e.p_fuel;
         l[1] = ocv * i_eff;
-        l[2] = p_fuel - tau_ice * w;
-        l[3] = loss1 + loss2;
-        l[4] = r0 * i * i + urc * urc / self.r1 + ocv * (i_eff - i);
+        l[2] = e.p_fuel - e.tau * w;
+        l[3] = m.loss1 + m.loss2;
+        l[4] = bt.r0 * i * i + urc * urc / self.r1 + ocv * (i_eff - i);
         l[5] = b.aux_power_w;
-        l[6] = p_drv;
+        l[6] = d.p_drv;
         l[7] = -f_brake * v;
         l[8] = (f_roll + f_aero) * v;
         l[9] = f_grade * v;
@@ -448,21 +413,39 @@ impl Model {
         l[11] = ocv * b.capacity_c() * inp.soc_ext_per_s;
 
         Outputs {
-            fuel_kg_s: p_fuel / p.engine.fuel_lhv_j_per_kg,
+            fuel_kg_s: e.p_fuel / p.engine.fuel_lhv_j_per_kg,
             f_veh_n: f_veh,
-            f_front_n: f_front,
-            f_em2_n: f_em2,
+            f_front_n: d.f_front,
+            f_em2_n: m.f_em2,
             f_brake_n: f_brake,
-            tau_s_nm: tau_in + inp.tau_load_nm,
-            ice_nm: tau_ice,
-            em1_nm: tau1,
-            em2_nm: tau2,
-            friction_nm: friction,
+            tau_s_nm: d.tau_in + inp.tau_load_nm,
+            ice_nm: e.tau,
+            em1_nm: m.tau1,
+            em2_nm: m.tau2,
+            friction_nm: e.friction,
             p_batt_w: p_batt,
             i_batt_a: i,
-            dsoc,
+            dsoc: bt.dsoc,
             dtemp,
         }
+    }
+
+    /// The coolant temperature's rate at `temp` (°C) and shaft speed `w`
+    /// (rad/s), K/s: a share of the fuel power (friction heat when motored),
+    /// the radiator through the thermostat with the crank-driven pump,
+    /// convection, and the external rate.
+    #[inline(always)]
+    fn coolant_rate(&self, temp: f64, w: f64, e: &Engine, inp: &PlantInputs) -> f64 {
+        let p = &self.p;
+        let t = &p.thermal;
+        let q_in = if e.p_fuel > 0.0 {
+            t.coolant_heat_fraction * e.p_fuel
+        } else {
+            e.friction * w.abs()
+        };
+        let pump = w.abs() / p.engine.idle_speed_rad_s;
+        (q_in - t.conductance_w_per_k(temp, pump) * (temp - t.ambient_temp_c)) / t.capacity_j_per_k
+            + inp.coolant_ext_k_per_s
     }
 }
 
