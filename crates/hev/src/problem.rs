@@ -23,6 +23,15 @@ use crate::settings::DpSettings;
 pub(crate) const TEMP: usize = 0;
 pub(crate) const SOC: usize = 1;
 
+/// Which pass of the DP a flow stage is prepared for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Pass {
+    /// The backward recursion: at grid points, from tables.
+    Backward,
+    /// The forward simulation: at off-grid states, evaluated directly.
+    Forward,
+}
+
 /// Per flow-stage data: the options per (gear, on) and the state-separable
 /// tables the backward pass reads at grid points.
 #[derive(Default)]
@@ -278,12 +287,12 @@ impl<'m, M: PowertrainMaps> HevProblem<'m, M> {
         }
     }
 
-    /// The data of flow stage `k`: its options, and with `tables` the
-    /// per-option tables for grid points (the backward pass; the forward
-    /// pass evaluates its off-grid states directly).
-    fn flow_stage(&self, k: usize, tables: bool) -> FlowStage {
+    /// The data of flow stage `k` for `pass`: its options, and for the
+    /// backward pass the per-option tables for grid points (the forward pass
+    /// evaluates its off-grid states directly).
+    fn flow_stage(&self, k: usize, pass: Pass) -> FlowStage {
         let StageOptions { lists, em2_forces } = self.options(k);
-        if !tables {
+        if pass == Pass::Forward {
             return FlowStage {
                 options: lists,
                 ..FlowStage::default()
@@ -646,14 +655,14 @@ impl<M: PowertrainMaps> Problem for HevProblem<'_, M> {
         if stage % 2 == 0 {
             return FlowStage::default();
         }
-        self.flow_stage(stage / 2, true)
+        self.flow_stage(stage / 2, Pass::Backward)
     }
 
     fn prepare_forward_stage(&self, stage: usize) -> FlowStage {
         if stage % 2 == 0 {
             return FlowStage::default();
         }
-        self.flow_stage(stage / 2, false)
+        self.flow_stage(stage / 2, Pass::Forward)
     }
 
     fn transitions<S: TransitionSink>(

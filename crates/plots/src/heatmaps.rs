@@ -8,7 +8,7 @@ use plotters::prelude::*;
 use crate::axes::{DrawResult, Frame, axis_range, build_chart, cell_edges, finite_bounds, ticks};
 use crate::error::{PlotError, bad, check_grid};
 use crate::field::draw_cells;
-use crate::panels::{draw_colorbar, split_colorbar};
+use crate::panels::{Swatch, draw_colorbar, split_colorbar};
 use crate::style::{DESC_PX, FONT, INFEASIBLE, LABEL_PX, WIDTH, panel_font, viridis};
 use crate::write::{Figure, write_figure};
 
@@ -106,7 +106,11 @@ impl<'m> HeatmapFigure<'m> {
                 1.0
             },
         );
-        let has_nan = m.values.iter().any(|v| v.is_nan());
+        let swatch = if m.values.iter().any(|v| v.is_nan()) {
+            Swatch::Infeasible
+        } else {
+            Swatch::None
+        };
         let (main, bar) = split_colorbar(&area, 128);
         let frame = Frame {
             x_labels: 54,
@@ -136,7 +140,7 @@ impl<'m> HeatmapFigure<'m> {
             [(x.start, y.start), (x.end, y.end)],
             BLACK.stroke_width(1),
         )))?;
-        draw_colorbar(&bar, frame, vr, &m.value_label, &color, has_nan)
+        draw_colorbar(&bar, frame, vr, &m.value_label, &color, swatch)
     }
 }
 

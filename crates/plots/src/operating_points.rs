@@ -14,7 +14,7 @@ use crate::axes::{
 };
 use crate::error::{PlotError, bad, check_finite, check_grid};
 use crate::field::{contour_segments, draw_field, label_position};
-use crate::panels::{draw_colorbar, split_colorbar};
+use crate::panels::{Swatch, draw_colorbar, split_colorbar};
 use crate::style::{DESC_PX, FONT, LABEL_PX, WIDTH, title_font, viridis};
 use crate::write::{Figure, write_figure};
 
@@ -94,6 +94,15 @@ const SET_COLORS: [RGBColor; 6] = [
 /// An iso-line's label and where it goes (ω \[rad/s\], τ \[N·m\]).
 type IsoLabel = (String, (f64, f64));
 
+/// Whether the full-load curve gets a legend entry.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Legend {
+    /// In the legend (the main panel).
+    Entry,
+    /// Not in any legend (the occurrence panels).
+    None,
+}
+
 /// A validated field with its point sets and axes.
 struct IceFigure<'m, 'p, 'a> {
     map: &'m IceEfficiency,
@@ -153,7 +162,7 @@ impl<'m, 'p, 'a> IceFigure<'m, 'p, 'a> {
         &self,
         chart: &mut Chart<'_, DB>,
         width: u32,
-        legend: bool,
+        legend: Legend,
     ) -> DrawResult<DB> {
         if self.map.full_load.is_empty() {
             return Ok(());
@@ -161,7 +170,7 @@ impl<'m, 'p, 'a> IceFigure<'m, 'p, 'a> {
         let clip = clipper(&self.omega, &self.torque);
         let curve = self.map.full_load.iter().copied().map(clip);
         let s = chart.draw_series(LineSeries::new(curve, BLACK.stroke_width(width)))?;
-        if legend {
+        if legend == Legend::Entry {
             s.label("full load").legend(|(x, y)| {
                 PathElement::new([(x - 12, y), (x + 12, y)], BLACK.stroke_width(3))
             });
@@ -207,7 +216,7 @@ impl<'m, 'p, 'a> IceFigure<'m, 'p, 'a> {
         )?;
         // The iso-lines' labels are drawn last, on top of the markers.
         let labels = self.draw_iso_lines(&mut chart, &eta_pct)?;
-        self.draw_full_load(&mut chart, 3, true)?;
+        self.draw_full_load(&mut chart, 3, Legend::Entry)?;
         self.draw_point_sets(&mut chart)?;
         draw_iso_labels(&main, &mut chart, labels)?;
         chart
@@ -219,7 +228,7 @@ impl<'m, 'p, 'a> IceFigure<'m, 'p, 'a> {
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
             .draw()?;
-        draw_colorbar(&bar, frame, self.eta.clone(), "η [%]", &color, false)
+        draw_colorbar(&bar, frame, self.eta.clone(), "η [%]", &color, Swatch::None)
     }
 
     /// Iso-efficiency lines of `eta_pct` \[%\] at nice levels; returns each

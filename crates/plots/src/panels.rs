@@ -19,16 +19,25 @@ pub(crate) fn split_colorbar<DB: DrawingBackend>(
     area.split_horizontally(w.saturating_sub(bar_px) as i32)
 }
 
+/// Whether a colour bar has the grey "n/a" box of infeasible cells.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Swatch {
+    /// With the box (the field has infeasible cells).
+    Infeasible,
+    /// Without.
+    None,
+}
+
 /// Draws a vertical colour bar for `range` (drawn with `color`) in `area`,
 /// aligned with a neighbouring chart that uses the same `frame.top` and
-/// `frame.x_labels`. With `infeasible_swatch`, adds a grey "n/a" box beneath.
+/// `frame.x_labels`. With [`Swatch::Infeasible`], adds a grey "n/a" box beneath.
 pub(crate) fn draw_colorbar<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     frame: Frame,
     range: Range<f64>,
     label: &str,
     color: &dyn Fn(f64) -> RGBColor,
-    infeasible_swatch: bool,
+    swatch: Swatch,
 ) -> DrawResult<DB> {
     let mut chart = ChartBuilder::on(area)
         .margin_top(frame.top)
@@ -60,7 +69,7 @@ pub(crate) fn draw_colorbar<DB: DrawingBackend>(
         [(0.0, range.start), (1.0, range.end)],
         BLACK.stroke_width(1),
     )))?;
-    if infeasible_swatch {
+    if swatch == Swatch::Infeasible {
         draw_infeasible_swatch(area, &chart)?;
     }
     Ok(())

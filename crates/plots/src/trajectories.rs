@@ -66,6 +66,16 @@ pub fn plot_trajectories(
 const SOC_WINDOW: (f64, f64) = (0.4, 0.6);
 /// Height of the time-label area under the last strip \[px\].
 const STRIP_X_LABELS: u32 = 48;
+
+/// Where a strip is in its column: the bottom one carries the time axis'
+/// labels.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Place {
+    /// Above another strip: no time labels.
+    Above,
+    /// The bottom strip: with the time labels.
+    Bottom,
+}
 /// Height of one strip \[px\].
 const STRIP_PX: u32 = 118;
 /// Height of a cell's title \[px\].
@@ -161,10 +171,13 @@ impl<'c, 'a> TrajectoryFigure<'c, 'a> {
         y_desc: &str,
         y_fmt: &dyn Fn(&f64) -> String,
         y_labels: usize,
-        last: bool,
+        place: Place,
     ) -> Result<Chart<'b, DB>, DrawingAreaErrorKind<DB::ErrorType>> {
         let frame = Frame {
-            x_labels: if last { STRIP_X_LABELS } else { 0 },
+            x_labels: match place {
+                Place::Bottom => STRIP_X_LABELS,
+                Place::Above => 0,
+            },
             y_labels: 76,
             top: 5,
             right: 18,
@@ -184,7 +197,7 @@ impl<'c, 'a> TrajectoryFigure<'c, 'a> {
                 .light_line_style(RGBColor(242, 242, 242))
                 .bold_line_style(RGBColor(215, 215, 215))
                 .y_desc(y_desc);
-            if last {
+            if place == Place::Bottom {
                 mesh.x_desc("t [s]");
             }
             mesh.draw()?;
@@ -199,7 +212,14 @@ impl<'c, 'a> TrajectoryFigure<'c, 'a> {
         c: &CaseTrajectory<'_>,
     ) -> DrawResult<DB> {
         let y_fmt = ticks(&self.v_kmh, 5);
-        let mut chart = self.strip(area, self.v_kmh.clone(), "v [km/h]", &y_fmt, 5, false)?;
+        let mut chart = self.strip(
+            area,
+            self.v_kmh.clone(),
+            "v [km/h]",
+            &y_fmt,
+            5,
+            Place::Above,
+        )?;
         let pts: Vec<_> = c
             .t_s
             .iter()
@@ -216,7 +236,7 @@ impl<'c, 'a> TrajectoryFigure<'c, 'a> {
         c: &CaseTrajectory<'_>,
     ) -> DrawResult<DB> {
         let y_fmt = ticks(&self.soc, 5);
-        let mut chart = self.strip(area, self.soc.clone(), "soc [-]", &y_fmt, 5, false)?;
+        let mut chart = self.strip(area, self.soc.clone(), "soc [-]", &y_fmt, 5, Place::Above)?;
         for bound in [SOC_WINDOW.0, SOC_WINDOW.1] {
             chart.draw_series(DashedLineSeries::new(
                 [(self.t.start, bound), (self.t.end, bound)],
@@ -236,7 +256,14 @@ impl<'c, 'a> TrajectoryFigure<'c, 'a> {
         c: &CaseTrajectory<'_>,
     ) -> DrawResult<DB> {
         let y_fmt = ticks(&self.coolant, 5);
-        let mut chart = self.strip(area, self.coolant.clone(), "T [°C]", &y_fmt, 5, false)?;
+        let mut chart = self.strip(
+            area,
+            self.coolant.clone(),
+            "T [°C]",
+            &y_fmt,
+            5,
+            Place::Above,
+        )?;
         let pts: Vec<_> = c
             .t_s
             .iter()
@@ -258,7 +285,7 @@ impl<'c, 'a> TrajectoryFigure<'c, 'a> {
             "gear [-]",
             &integer_label,
             4,
-            false,
+            Place::Above,
         )?;
         let pts = steps(c, &|i| f64::from(c.gear[i]));
         plot_series(&mut chart, pts, RGBColor(20, 130, 60), c.t_s.len() == 1)
@@ -270,7 +297,7 @@ impl<'c, 'a> TrajectoryFigure<'c, 'a> {
         area: &DrawingArea<DB, Shift>,
         c: &CaseTrajectory<'_>,
     ) -> DrawResult<DB> {
-        let mut chart = self.strip(area, -0.2..1.2, "on [-]", &integer_label, 2, true)?;
+        let mut chart = self.strip(area, -0.2..1.2, "on [-]", &integer_label, 2, Place::Bottom)?;
         let purple = RGBColor(120, 40, 150);
         let clip = clipper(&self.t, &(0.0..1.0));
         let n = c.t_s.len();

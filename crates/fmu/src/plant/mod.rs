@@ -260,6 +260,15 @@ struct Live {
     desired: Option<Writes>,
 }
 
+/// Whether an exchange with the FMU reads the outputs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Outputs {
+    /// In the same call (one round trip to a host).
+    Read,
+    /// Not now: when observed.
+    Later,
+}
+
 /// Whether `e` is the failure of a read (the writes and steps before it went through).
 fn is_read_error(e: &FmuError) -> bool {
     matches!(
@@ -281,16 +290,17 @@ impl Live {
     }
 
     /// In one call into the FMU: writes the inputs set since the last write,
-    /// takes `steps` (start s, step s, count), and with `read` reads the
-    /// outputs into `obs`. A failed write or step is the outer error; a
+    /// takes `steps` (start s, step s, count), and with [`Outputs::Read`]
+    /// reads the outputs into `obs`. A failed write or step is the outer error; a
     /// failed or contract-breaking read is the inner one (`obs` unchanged).
     fn exchange(
         &mut self,
         shared: &Shared,
         name: &str,
         steps: Option<(f64, f64, u32)>,
-        read: bool,
+        outputs: Outputs,
     ) -> Result<Option<PlantError>, FmuError> {
+        let read = outputs == Outputs::Read;
         let pending = self.desired.as_ref().map(|d| match &self.written {
             Some(w) => d.changed_since(w),
             None => d.clone(),
@@ -493,7 +503,7 @@ impl Plant for FmuPlant {
         let shared = Arc::clone(&self.shared);
         let live = self.live.get_mut();
         live.t_s = 0.0;
-        match live.exchange(&shared, &self.name, None, true) {
+        match live.exchange(&shared, &self.name, None, Outputs::Read) {
             Ok(None) => {}
             Ok(Some(e)) => return Err(e),
             Err(e) => {
@@ -548,11 +558,15 @@ impl Plant for FmuPlant {
         let t0 = live.t_s;
         // In-process outputs are read when observed (a step costs one
         // fmi2DoStep); a host reads them in the same round trip.
-        let read = live.slave.as_ref().is_some_and(Slave::is_remote);
+        let outputs = if live.slave.as_ref().is_some_and(Slave::is_remote) {
+            Outputs::Read
+        } else {
+            Outputs::Later
+        };
         let steps = (t0, h, steps.min(f64::from(u32::MAX)) as u32);
         live.t_s = t0 + dt_s;
         live.stale = true;
-        match live.exchange(&shared, &self.name, Some(steps), read) {
+        match live.exchange(&shared, &self.name, Some(steps), outputs) {
             Ok(read_error) => {
                 // Reported by the next set_inputs/advance, as a lazy read's.
                 live.error = read_error;
@@ -579,7 +593,7 @@ impl Plant for FmuPlant {
         let mut live = self.live.borrow_mut();
         if live.stale && live.error.is_none() {
             // Errors are reported by the next set_inputs/advance; the last good observation stands.
-            match live.exchange(&self.shared, &self.name, None, true) {
+            match live.exchange(&self.shared, &self.name, None, Outputs::Read) {
                 Ok(read_error) => live.error = read_error,
                 Err(e) => {
                     if Instance::is_fatal(&e) {

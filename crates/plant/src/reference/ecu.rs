@@ -38,6 +38,7 @@ mod shift;
 
 use super::dynamics::{Clutch, Command, Model, N, PHI, SOC, TEMP, URC, V, W};
 use crate::contract::PlantInputs;
+use shift::When;
 
 /// Clutch phase as the ECU sees it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -201,7 +202,7 @@ impl Ecu {
         let f_road = p.vehicle.road_load_n(v, inp.slope_rad);
         self.gear = match inp.gear_hold {
             Some(g) => g,
-            None => self.schedule(m, v, f_road, x[TEMP], inp, true),
+            None => self.schedule(m, v, f_road, x[TEMP], inp, When::Reset),
         };
         let em2 = Self::em2_usable(m, inp);
         let c = &p.controller;
@@ -273,7 +274,7 @@ impl Ecu {
 
         let gear_target = match inp.gear_hold {
             Some(g) => g,
-            None => self.schedule(m, t.v, f_dem, t.temp, inp, false),
+            None => self.schedule(m, t.v, f_dem, t.temp, inp, When::Driving),
         };
         let front_possible = gear_target > 0 && (inp.enables.ice || inp.enables.em1);
         let demand = self.assess_demand(&t, lim.f2_max, front_possible);

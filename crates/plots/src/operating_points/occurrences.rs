@@ -4,10 +4,10 @@
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use super::{IceFigure, OperatingPoints};
+use super::{IceFigure, Legend, OperatingPoints};
 use crate::axes::{DrawResult, Frame, axis_range, build_chart};
 use crate::field::draw_cells;
-use crate::panels::{draw_colorbar, draw_no_data, split_colorbar};
+use crate::panels::{Swatch, draw_colorbar, draw_no_data, split_colorbar};
 use crate::style::{DESC_PX, FONT, LABEL_PX, count_ramp, panel_font};
 
 /// Histogram bins along ω and τ.
@@ -46,7 +46,7 @@ impl IceFigure<'_, '_, '_> {
             .draw()?;
         let color = count_ramp(max.max(1.0));
         draw_cells(&mut chart, &xe, &ye, &counts, &color, None)?;
-        self.draw_full_load(&mut chart, 2, false)?;
+        self.draw_full_load(&mut chart, 2, Legend::None)?;
         if p.omega_rad_s.is_empty() {
             let plot = chart.plotting_area().strip_coord_spec();
             draw_no_data(&plot, "engine never on")?;
@@ -57,7 +57,7 @@ impl IceFigure<'_, '_, '_> {
             axis_range(Some((0.0, max.max(1.0))), 0.0, 1.0),
             "occurrences [-]",
             &color,
-            false,
+            Swatch::None,
         )
     }
 

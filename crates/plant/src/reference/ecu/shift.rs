@@ -5,8 +5,18 @@ use super::{Ecu, Phase, TickState};
 use crate::contract::PlantInputs;
 use crate::reference::dynamics::Model;
 
+/// When the shift schedule is asked.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum When {
+    /// At a reset: the gear for the speed, without hysteresis or dwell.
+    Reset,
+    /// While driving: from the current gear, with hysteresis and dwell.
+    Driving,
+}
+
 impl Ecu {
-    /// The shift schedule: the gear to be in, with hysteresis and dwell.
+    /// The shift schedule: the gear to be in, with hysteresis and dwell
+    /// while driving.
     pub(super) fn schedule(
         &self,
         m: &Model,
@@ -14,8 +24,9 @@ impl Ecu {
         f_dem: f64,
         temp: f64,
         inp: &PlantInputs,
-        initial: bool,
+        when: When,
     ) -> u8 {
+        let initial = when == When::Reset;
         let p = &m.p;
         let c = &p.controller;
         let en = inp.enables;
