@@ -6,6 +6,7 @@
 //!
 //! A target passes when the entry point returns (`Ok` or a typed error); a
 //! panic, abort, hang or runaway allocation is a finding.
+// Each fuzz binary uses one of these targets.
 #![allow(dead_code)]
 
 use std::io::Write;
@@ -16,8 +17,11 @@ use capsimo::fmu::schema::FmuPlantFile;
 use capsimo::plant::{Cycle, PlantParams};
 use capsimo::qsmodel::MapSet;
 
-/// Every target, by the name of its fuzz binary and regression folder.
-pub const TARGETS: &[(&str, fn(&[u8]))] = &[
+/// A target: the name of its fuzz binary and regression folder, and its body.
+pub type Target = (&'static str, fn(&[u8]));
+
+/// Every target.
+pub const TARGETS: &[Target] = &[
     ("study_file", study_file),
     ("plant_file", plant_file),
     ("cycle_csv", cycle_csv),

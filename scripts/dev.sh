@@ -2,7 +2,8 @@
 # capsimo's one-command set-up for a fresh Debian/Ubuntu machine.
 #
 #   bash scripts/dev.sh run     # the main job (builds what is needed first)
-#   bash scripts/dev.sh test    # every test: Rust (cargo test) and Python (pytest)
+#   bash scripts/dev.sh test    # the house rules (cargo fmt --check, clippy -D warnings),
+#                               # then every test: Rust (cargo test) and Python (pytest)
 #   bash scripts/dev.sh setup   # only install what is missing
 #   bash scripts/dev.sh fuzz [SECONDS [TARGET...]]  # each fuzz target in turn, SECONDS each (600)
 #
@@ -88,8 +89,32 @@ main_job() {
     "$capsimo" run studies/table1.toml -o out/table1.h5 --plots out/plots
 }
 
+# check_rules: the house rules (formatting, and clippy with warnings as
+# errors, Cargo.toml's [workspace.lints]); prints what fails and returns 1,
+# but leaves the tests to run. Clippy checks the release profile, so that it
+# shares build scripts and proc macros with `cargo test --release`.
+check_rules() {
+    local log ok=0
+    log=$(mktemp)
+    say "cargo fmt --all --check"
+    if ! cargo fmt --all --check >"$log" 2>&1; then
+        head -n 60 "$log"
+        say "FAILED: formatting (cargo fmt --all --check); run \`cargo fmt --all\` to fix"
+        ok=1
+    fi
+    say "cargo clippy --release --workspace --all-targets -- -D warnings"
+    if ! cargo clippy --release --workspace --all-targets -q --message-format=short -- -D warnings >"$log" 2>&1; then
+        grep -E '^[^ ]+:[0-9]+:[0-9]+: (warning|error)|^error' "$log" | head -n 60 || true
+        say "FAILED: clippy -D warnings (the lints are in Cargo.toml's [workspace.lints])"
+        ok=1
+    fi
+    rm -f "$log"
+    return $ok
+}
+
 run_tests() {
-    local cargo_log py_log status=0
+    local cargo_log py_log status=0 rules=0
+    check_rules || rules=1
     cargo_log=$(mktemp)
     py_log=$(mktemp)
     say "cargo test --release (workspace default members)"
@@ -117,6 +142,10 @@ run_tests() {
     rm -f "$cargo_log" "$py_log" "$cargo_log.sum" "$py_log.sum"
     echo "cargo test: $cargo_passed passed, $cargo_failed failed; pytest: $py_passed passed, $py_failed failed"
     echo "capsimo: $((cargo_passed + py_passed)) passed, $((cargo_failed + py_failed)) failed"
+    if ((rules)); then
+        echo "capsimo: the house rules FAILED (cargo fmt --check or clippy -D warnings, above)"
+        status=1
+    fi
     return $status
 }
 
