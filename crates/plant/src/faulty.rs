@@ -48,8 +48,9 @@ pub enum Fault {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct FaultyFile {
-    #[allow(dead_code)]
-    kind: String,
+    /// `"faulty"`: the caller picked this loader by it, so it is not read again.
+    #[serde(rename = "kind")]
+    _kind: String,
     wraps: PathBuf,
     fault: FaultSection,
 }
@@ -97,7 +98,7 @@ impl FaultyPlantFactory {
     ) -> Result<Self, E> {
         let problem = |problem| PlantError::Parameters {
             path: path.to_path_buf(),
-            problem,
+            problem: Box::new(problem),
         };
         let text = std::fs::read_to_string(path).map_err(|e| {
             problem(FileProblem::Unreadable {

@@ -166,6 +166,7 @@ fn plants_arg(
 /// `(stage, what)`.
 #[pyfunction]
 #[pyo3(signature = (study, *, plants=None, base_dir=None, output=None, cache_dir=None, no_cache=false, progress=None))]
+// One parameter per Python keyword argument (a struct would change the Python API).
 #[allow(clippy::too_many_arguments)]
 fn run(
     py: Python<'_>,
@@ -411,6 +412,7 @@ fn simulation_column<'py>(
 /// first point that never settles; `output` saves the maps to HDF5.
 #[pyfunction]
 #[pyo3(signature = (plant, *, grids=None, threads=None, fixed_horizon_s=None, strict=false, output=None, progress=None))]
+// One parameter per Python keyword argument (a struct would change the Python API).
 #[allow(clippy::too_many_arguments)]
 fn generate_maps(
     py: Python<'_>,
@@ -458,7 +460,7 @@ fn generate_maps(
     })?;
     let (maps, report) = outcome.map_err(|e| {
         let plant = match &e {
-            QsError::Plant(p) | QsError::PlantAt { source: p, .. } => Some(p),
+            QsError::Plant(p) | QsError::PlantAt { source: p, .. } => Some(&**p),
             _ => None,
         };
         errors::chain_plant_cause(py, errors::qs(&e), plant, &raised)
@@ -510,7 +512,7 @@ fn protocol(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
 /// Sets the command that starts FMU hosts for isolated FMU plants
 /// (`capsimo/__init__.py` sets `[sys.executable, "-m", "capsimo._fmu_host"]`).
 #[pyfunction]
-fn _set_fmu_host_command(program: std::path::PathBuf, args: Vec<String>) {
+fn _set_fmu_host_command(program: PathBuf, args: Vec<String>) {
     capsimo::fmu::host::set_host_command(program, args);
 }
 

@@ -15,6 +15,9 @@
 //! Instances of dropped plants go back to a pool in the factory and are reused
 //! (after `fmi2Reset`): the map generator creates a plant per sweep line.
 
+mod backend;
+mod mapping;
+
 use std::cell::RefCell;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -25,187 +28,14 @@ use capsimo_plant::{
     check_initial_state, check_inputs, check_observation,
 };
 
+use backend::{Backend, Slave};
+use mapping::{Mapping, Writes};
+
 use crate::error::FmuError;
 use crate::host::protocol::Op;
 use crate::loader::{Fmu, Instance, Unpacked, preload};
-use crate::md::{ModelDescription, VarType};
-use crate::schema::{DEFAULT_CALL_TIMEOUT_S, FmuPlantFile, Isolation, ParamValue, VarMap};
-
-/// A mapped variable: contract value = `scale` × FMU value + `offset`.
-#[derive(Clone, Copy, Debug, PartialEq)]
-struct Bound {
-    ty: VarType,
-    vr: u32,
-    scale: f64,
-    offset: f64,
-}
-
-/// Values to write, grouped by type.
-#[derive(Clone, Default)]
-struct Writes {
-    real: (Vec<u32>, Vec<f64>),
-    int: (Vec<u32>, Vec<i32>),
-    bool: (Vec<u32>, Vec<bool>),
-}
-
-impl Writes {
-    /// Queues a contract value for `b`.
-    fn put(&mut self, b: &Bound, value: f64) {
-        match b.ty {
-            VarType::Real => {
-                self.real.0.push(b.vr);
-                self.real.1.push((value - b.offset) / b.scale);
-            }
-            VarType::Integer => {
-                self.int.0.push(b.vr);
-                self.int.1.push(value.round() as i32);
-            }
-            VarType::Boolean | VarType::String => {
-                self.bool.0.push(b.vr);
-                self.bool.1.push(value != 0.0);
-            }
-        }
-    }
-
-    /// The entries whose value differs from `previous` (same mapping, same order).
-    fn changed_since(&self, previous: &Writes) -> Writes {
-        fn diff<T: Copy + PartialEq>(
-            now: &(Vec<u32>, Vec<T>),
-            before: &(Vec<u32>, Vec<T>),
-            same: impl Fn(T, T) -> bool,
-        ) -> (Vec<u32>, Vec<T>) {
-            let mut out = (Vec::new(), Vec::new());
-            for (k, (&vr, &v)) in now.0.iter().zip(&now.1).enumerate() {
-                if before.0.get(k) != Some(&vr) || !before.1.get(k).is_some_and(|&b| same(b, v)) {
-                    out.0.push(vr);
-                    out.1.push(v);
-                }
-            }
-            out
-        }
-        Writes {
-            real: diff(&self.real, &previous.real, |a: f64, b: f64| {
-                a.to_bits() == b.to_bits()
-            }),
-            int: diff(&self.int, &previous.int, |a, b| a == b),
-            bool: diff(&self.bool, &previous.bool, |a, b| a == b),
-        }
-    }
-
-    /// The set calls that write these values.
-    fn ops<'a>(&'a self, ops: &mut Vec<Op<'a>>) {
-        if !self.real.0.is_empty() {
-            ops.push(Op::SetReal(&self.real.0, &self.real.1));
-        }
-        if !self.int.0.is_empty() {
-            ops.push(Op::SetInteger(&self.int.0, &self.int.1));
-        }
-        if !self.bool.0.is_empty() {
-            ops.push(Op::SetBoolean(&self.bool.0, &self.bool.1));
-        }
-    }
-}
-
-/// Outputs read in one call: (value references, indices into `Mapping::outputs`).
-type ReadGroup = (Vec<u32>, Vec<usize>);
-
-/// A split command: value and optional "set" flag.
-type Command = (Option<Bound>, Option<Bound>);
-
-/// The plant file's mapping, resolved against the model description.
-struct Mapping {
-    enables: [Option<Bound>; 4],
-    /// f_load, tau_load, soc_ext, coolant_ext, v_dem.
-    reals: [Bound; 5],
-    slope: Option<Bound>,
-    gear_hold: Bound,
-    /// ice_torque, em2_force, shaft_speed, engine_on.
-    split: [Command; 4],
-    initial: [Bound; 3],
-    /// In [`Observation::FIELDS`] order without `t`, then the mapped
-    /// engine-out flows (see `engine_out`).
-    outputs: Vec<Bound>,
-    /// For each [`Species`], its index in `outputs` when the FMU reports it.
-    engine_out: [Option<usize>; 3],
-    /// The outputs grouped for one `fmi2GetReal` and one `fmi2GetInteger`:
-    /// (value references, indices into `outputs`).
-    reads: (ReadGroup, ReadGroup),
-    parameters: Vec<(Bound, f64)>,
-}
-
-/// Where the instances of a factory run.
-enum Backend {
-    /// In this process, sharing one loaded library.
-    Local(Arc<Fmu>),
-    /// Each in its own FMU host process ([`crate::host`]).
-    #[cfg(unix)]
-    Process {
-        unpacked: Box<Unpacked>,
-        preload: Vec<PathBuf>,
-        /// `call_timeout_s`, s.
-        timeout_s: f64,
-    },
-}
-
-impl Backend {
-    fn path(&self) -> &Path {
-        match self {
-            Backend::Local(fmu) => fmu.path(),
-            #[cfg(unix)]
-            Backend::Process { unpacked, .. } => unpacked.path(),
-        }
-    }
-
-    fn model_description(&self) -> &ModelDescription {
-        match self {
-            Backend::Local(fmu) => fmu.model_description(),
-            #[cfg(unix)]
-            Backend::Process { unpacked, .. } => unpacked.model_description(),
-        }
-    }
-
-    /// A new instance (`fmi2Instantiate`; in a new host process when isolated).
-    fn instantiate(&self, name: &str) -> Result<Slave, FmuError> {
-        match self {
-            Backend::Local(fmu) => Instance::new(fmu, name).map(Slave::Local),
-            #[cfg(unix)]
-            Backend::Process {
-                unpacked,
-                preload,
-                timeout_s,
-            } => crate::host::Client::spawn(unpacked, preload, name, *timeout_s).map(Slave::Remote),
-        }
-    }
-}
-
-/// An instance in this process or in an FMU host.
-enum Slave {
-    Local(Instance),
-    #[cfg(unix)]
-    Remote(crate::host::Client),
-}
-
-impl Slave {
-    /// Runs `ops` in order up to the first error (one round trip to a host).
-    fn call(
-        &mut self,
-        ops: &[Op],
-        reals: &mut Vec<f64>,
-        ints: &mut Vec<i32>,
-    ) -> Result<(), FmuError> {
-        match self {
-            Slave::Local(inst) => ops
-                .iter()
-                .try_for_each(|op| op.run(inst, reals, ints, |_| {})),
-            #[cfg(unix)]
-            Slave::Remote(client) => client.call(ops, reals, ints),
-        }
-    }
-
-    fn is_remote(&self) -> bool {
-        !matches!(self, Slave::Local(_))
-    }
-}
+use crate::md::ModelDescription;
+use crate::schema::{DEFAULT_CALL_TIMEOUT_S, FmuPlantFile, Isolation};
 
 struct Shared {
     backend: Backend,
@@ -230,198 +60,6 @@ impl std::fmt::Debug for FmuPlantFactory {
             .field("file", &self.file)
             .field("fmu", &self.shared.backend.path())
             .finish_non_exhaustive()
-    }
-}
-
-fn resolve(
-    (path, md): (&Path, &ModelDescription),
-    key: &str,
-    m: &VarMap,
-    causalities: &[&str],
-    types: &[VarType],
-) -> Result<Bound, FmuError> {
-    let (name, scale, offset) = m.parts();
-    let problem = |problem: String| FmuError::Variable {
-        path: path.to_path_buf(),
-        key: key.to_string(),
-        variable: name.to_string(),
-        problem,
-    };
-    let v = md
-        .variable(name)
-        .ok_or_else(|| problem("no such variable in modelDescription.xml".into()))?;
-    if !causalities.contains(&v.causality.as_str()) {
-        return Err(problem(format!(
-            "causality \"{}\", expected {}",
-            v.causality,
-            causalities.join(" or ")
-        )));
-    }
-    if !types.contains(&v.ty) {
-        return Err(problem(format!("type {:?}, expected {types:?}", v.ty)));
-    }
-    Ok(Bound {
-        ty: v.ty,
-        vr: v.vr,
-        scale,
-        offset,
-    })
-}
-
-const INPUT: &[&str] = &["input"];
-const START: &[&str] = &["parameter", "input"];
-const OUTPUT: &[&str] = &["output", "local"];
-const REAL: &[VarType] = &[VarType::Real];
-const FLAG: &[VarType] = &[VarType::Boolean, VarType::Integer, VarType::Real];
-const WHOLE: &[VarType] = &[VarType::Integer, VarType::Real];
-
-impl Mapping {
-    fn resolve(fmu: (&Path, &ModelDescription), file: &FmuPlantFile) -> Result<Mapping, FmuError> {
-        let i = &file.inputs;
-        let o = &file.outputs;
-        let r = |key: &str, m: &VarMap, c: &[&str], t: &[VarType]| resolve(fmu, key, m, c, t);
-        let opt = |key: &str, m: &Option<VarMap>, t: &[VarType]| {
-            m.as_ref().map(|m| r(key, m, INPUT, t)).transpose()
-        };
-        let mut parameters = Vec::new();
-        for (name, value) in &file.parameters {
-            let types = match value {
-                ParamValue::Float(_) => REAL,
-                _ => FLAG,
-            };
-            let b = r(
-                &format!("parameters.{name}"),
-                &VarMap::Name(name.clone()),
-                START,
-                types,
-            )?;
-            parameters.push((b, value.as_f64()));
-        }
-        let mut map = Mapping {
-            enables: [
-                Some(r("inputs.ice_enable", &i.ice_enable, INPUT, FLAG)?),
-                Some(r("inputs.em1_enable", &i.em1_enable, INPUT, FLAG)?),
-                opt("inputs.em2_enable", &i.em2_enable, FLAG)?,
-                Some(r("inputs.brake_enable", &i.brake_enable, INPUT, FLAG)?),
-            ],
-            reals: [
-                r("inputs.f_load", &i.f_load, INPUT, REAL)?,
-                r("inputs.tau_load", &i.tau_load, INPUT, REAL)?,
-                r("inputs.soc_ext", &i.soc_ext, INPUT, REAL)?,
-                r("inputs.coolant_ext", &i.coolant_ext, INPUT, REAL)?,
-                r("inputs.v_dem", &i.v_dem, INPUT, REAL)?,
-            ],
-            slope: opt("inputs.slope", &i.slope, REAL)?,
-            gear_hold: r("inputs.gear_hold", &i.gear_hold, INPUT, WHOLE)?,
-            split: [
-                (
-                    opt("inputs.ice_torque", &i.ice_torque, REAL)?,
-                    opt("inputs.ice_torque_set", &i.ice_torque_set, FLAG)?,
-                ),
-                (
-                    opt("inputs.em2_force", &i.em2_force, REAL)?,
-                    opt("inputs.em2_force_set", &i.em2_force_set, FLAG)?,
-                ),
-                (
-                    opt("inputs.shaft_speed", &i.shaft_speed, REAL)?,
-                    opt("inputs.shaft_speed_set", &i.shaft_speed_set, FLAG)?,
-                ),
-                (
-                    opt("inputs.engine_on", &i.engine_on, FLAG)?,
-                    opt("inputs.engine_on_set", &i.engine_on_set, FLAG)?,
-                ),
-            ],
-            initial: [
-                r("initial.soc", &file.initial.soc, START, REAL)?,
-                r(
-                    "initial.coolant_temp",
-                    &file.initial.coolant_temp,
-                    START,
-                    REAL,
-                )?,
-                r("initial.v_veh", &file.initial.v_veh, START, REAL)?,
-            ],
-            outputs: vec![
-                r("outputs.soc", &o.soc, OUTPUT, REAL)?,
-                r("outputs.dsoc_dt", &o.dsoc_dt, OUTPUT, REAL)?,
-                r("outputs.coolant_temp", &o.coolant_temp, OUTPUT, REAL)?,
-                r("outputs.dcoolant_dt", &o.dcoolant_dt, OUTPUT, REAL)?,
-                r("outputs.gear", &o.gear, OUTPUT, WHOLE)?,
-                r("outputs.fuel_flow", &o.fuel_flow, OUTPUT, REAL)?,
-                r("outputs.v_veh", &o.v_veh, OUTPUT, REAL)?,
-                r("outputs.f_veh", &o.f_veh, OUTPUT, REAL)?,
-                r("outputs.tau_s", &o.tau_s, OUTPUT, REAL)?,
-                r("outputs.omega_s", &o.omega_s, OUTPUT, REAL)?,
-            ],
-            engine_out: [None; 3],
-            parameters,
-            reads: Default::default(),
-        };
-        let optional = [&o.nox_flow, &o.hc_flow, &o.co_flow];
-        for (k, m) in optional.into_iter().enumerate() {
-            if let Some(m) = m {
-                let key = format!("outputs.{}", capsimo_plant::ENGINE_OUT_FIELDS[k]);
-                map.outputs.push(r(&key, m, OUTPUT, REAL)?);
-                map.engine_out[k] = Some(map.outputs.len() - 1);
-            }
-        }
-        for (k, b) in map.outputs.iter().enumerate() {
-            let group = if b.ty == VarType::Integer {
-                &mut map.reads.1
-            } else {
-                &mut map.reads.0
-            };
-            group.0.push(b.vr);
-            group.1.push(k);
-        }
-        Ok(map)
-    }
-
-    /// Whether every split command the contract has is mapped.
-    fn split_commands(&self, has_em2: bool) -> bool {
-        let [ice, em2, shaft, on] = &self.split;
-        ice.0.is_some() && shaft.0.is_some() && on.0.is_some() && (em2.0.is_some() || !has_em2)
-    }
-
-    fn write_inputs(&self, inputs: &PlantInputs, w: &mut Writes) {
-        let e = inputs.enables;
-        for (b, on) in self.enables.iter().zip([e.ice, e.em1, e.em2, e.brake]) {
-            if let Some(b) = b {
-                w.put(b, f64::from(u8::from(on)));
-            }
-        }
-        let values = [
-            inputs.f_load_n,
-            inputs.tau_load_nm,
-            inputs.soc_ext_per_s,
-            inputs.coolant_ext_k_per_s,
-            inputs.v_dem_mps,
-        ];
-        for (b, v) in self.reals.iter().zip(values) {
-            w.put(b, v);
-        }
-        if let Some(b) = &self.slope {
-            w.put(b, inputs.slope_rad);
-        }
-        w.put(&self.gear_hold, inputs.gear_hold.map_or(-1.0, f64::from));
-        let s = inputs.split;
-        let commands = [
-            s.ice_torque_nm,
-            s.em2_force_n,
-            s.shaft_speed_rad_s,
-            s.engine_on.map(|on| f64::from(u8::from(on))),
-        ];
-        for ((value, flag), command) in self.split.iter().zip(commands) {
-            if let Some(value) = value {
-                match flag {
-                    Some(flag) => {
-                        w.put(flag, f64::from(u8::from(command.is_some())));
-                        w.put(value, command.unwrap_or(0.0));
-                    }
-                    None => w.put(value, command.unwrap_or(f64::NAN)),
-                }
-            }
-        }
     }
 }
 
@@ -622,6 +260,15 @@ struct Live {
     desired: Option<Writes>,
 }
 
+/// Whether an exchange with the FMU reads the outputs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Outputs {
+    /// In the same call (one round trip to a host).
+    Read,
+    /// Not now: when observed.
+    Later,
+}
+
 /// Whether `e` is the failure of a read (the writes and steps before it went through).
 fn is_read_error(e: &FmuError) -> bool {
     matches!(
@@ -643,16 +290,17 @@ impl Live {
     }
 
     /// In one call into the FMU: writes the inputs set since the last write,
-    /// takes `steps` (start s, step s, count), and with `read` reads the
-    /// outputs into `obs`. A failed write or step is the outer error; a
+    /// takes `steps` (start s, step s, count), and with [`Outputs::Read`]
+    /// reads the outputs into `obs`. A failed write or step is the outer error; a
     /// failed or contract-breaking read is the inner one (`obs` unchanged).
     fn exchange(
         &mut self,
         shared: &Shared,
         name: &str,
         steps: Option<(f64, f64, u32)>,
-        read: bool,
+        outputs: Outputs,
     ) -> Result<Option<PlantError>, FmuError> {
+        let read = outputs == Outputs::Read;
         let pending = self.desired.as_ref().map(|d| match &self.written {
             Some(w) => d.changed_since(w),
             None => d.clone(),
@@ -855,7 +503,7 @@ impl Plant for FmuPlant {
         let shared = Arc::clone(&self.shared);
         let live = self.live.get_mut();
         live.t_s = 0.0;
-        match live.exchange(&shared, &self.name, None, true) {
+        match live.exchange(&shared, &self.name, None, Outputs::Read) {
             Ok(None) => {}
             Ok(Some(e)) => return Err(e),
             Err(e) => {
@@ -910,11 +558,15 @@ impl Plant for FmuPlant {
         let t0 = live.t_s;
         // In-process outputs are read when observed (a step costs one
         // fmi2DoStep); a host reads them in the same round trip.
-        let read = live.slave.as_ref().is_some_and(Slave::is_remote);
+        let outputs = if live.slave.as_ref().is_some_and(Slave::is_remote) {
+            Outputs::Read
+        } else {
+            Outputs::Later
+        };
         let steps = (t0, h, steps.min(f64::from(u32::MAX)) as u32);
         live.t_s = t0 + dt_s;
         live.stale = true;
-        match live.exchange(&shared, &self.name, Some(steps), read) {
+        match live.exchange(&shared, &self.name, Some(steps), outputs) {
             Ok(read_error) => {
                 // Reported by the next set_inputs/advance, as a lazy read's.
                 live.error = read_error;
@@ -941,7 +593,7 @@ impl Plant for FmuPlant {
         let mut live = self.live.borrow_mut();
         if live.stale && live.error.is_none() {
             // Errors are reported by the next set_inputs/advance; the last good observation stands.
-            match live.exchange(&self.shared, &self.name, None, true) {
+            match live.exchange(&self.shared, &self.name, None, Outputs::Read) {
                 Ok(read_error) => live.error = read_error,
                 Err(e) => {
                     if Instance::is_fatal(&e) {
