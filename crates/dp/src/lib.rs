@@ -76,6 +76,7 @@
 //! assert!(traj.final_violations.is_empty());
 //! # Ok(()) }
 //! ```
+#![doc = include_str!("../README.md")]
 #![warn(missing_docs)]
 
 mod engine;

@@ -16,6 +16,7 @@
 //! capsimo_files::write_atomically(&path, |tmp| std::fs::write(tmp, "t [s],v [m/s]\n0,0\n")).unwrap();
 //! assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1); // no temporary left
 //! ```
+#![doc = include_str!("../README.md")]
 #![warn(missing_docs)]
 
 use std::path::{Path, PathBuf};

@@ -16,6 +16,7 @@
 //! Initialisation: set the parameters `soc0` (1), `T0` (°C) and `v0` (m/s),
 //! then `fmi2EnterInitializationMode` / `fmi2ExitInitializationMode` reset
 //! the plant; inputs set afterwards are held over each `fmi2DoStep`.
+#![doc = include_str!("../README.md")]
 #![warn(missing_docs)]
 
 pub mod ffi;

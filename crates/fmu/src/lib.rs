@@ -26,6 +26,7 @@
 //! println!("{} m/s", plant.observe().v_veh_mps);
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
+#![doc = include_str!("../README.md")]
 #![warn(missing_docs)]
 
 pub mod error;

@@ -45,6 +45,7 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 //! All quantities are SI (m/s, N, N·m, rad/s, kg, s); coolant temperature in °C.
+#![doc = include_str!("../README.md")]
 #![warn(missing_docs)]
 // `!(x <= hi)` is deliberate: it also rejects NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]

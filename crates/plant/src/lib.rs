@@ -28,6 +28,7 @@
 //!
 //! All quantities are SI (m/s, N, N·m, rad/s, kg, s, W); coolant temperature
 //! is in °C and says so in its name.
+#![doc = include_str!("../README.md")]
 #![warn(missing_docs)]
 
 pub mod contract;

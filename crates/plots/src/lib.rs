@@ -50,6 +50,7 @@
 //! assert_eq!(files, [out.join("fuel_power.png"), out.join("fuel_power.svg")]);
 //! # Ok::<(), capsimo_plots::PlotError>(())
 //! ```
+#![doc = include_str!("../README.md")]
 #![warn(missing_docs)]
 
 mod axes;

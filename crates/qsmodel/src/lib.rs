@@ -40,6 +40,7 @@
 //! # Ok(()) }
 //! ```
 //! All quantities are SI (m/s, N, N·m, rad/s, kg, s); coolant temperature in °C.
+#![doc = include_str!("../README.md")]
 #![warn(missing_docs)]
 // `!(x <= hi)` is deliberate throughout: it also rejects NaN (an unknown bound).
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
