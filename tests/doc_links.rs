@@ -330,7 +330,9 @@ fn percent_decode(s: &str) -> String {
     let mut out = Vec::with_capacity(bytes.len());
     let mut i = 0;
     while i < bytes.len() {
-        let hex = bytes.get(i + 1..i + 3).and_then(|h| std::str::from_utf8(h).ok());
+        let hex = bytes
+            .get(i + 1..i + 3)
+            .and_then(|h| std::str::from_utf8(h).ok());
         if bytes[i] == b'%' {
             if let Some(b) = hex.and_then(|h| u8::from_str_radix(h, 16).ok()) {
                 out.push(b);
@@ -357,7 +359,13 @@ fn check_file(root: &Path, file: &Path, text: &str) -> Vec<Broken> {
     };
     let mut out: Vec<Broken> = undefined
         .into_iter()
-        .map(|l| broken(l.line, &l.target, "reference without a definition in this file".into()))
+        .map(|l| {
+            broken(
+                l.line,
+                &l.target,
+                "reference without a definition in this file".into(),
+            )
+        })
         .collect();
     let dir = file.parent().unwrap_or(root);
     for Link { line, target } in found {
@@ -430,7 +438,11 @@ fn display_from(root: &Path, path: &Path) -> String {
         }
     }
     let clean: PathBuf = parts.iter().collect();
-    clean.strip_prefix(root).unwrap_or(&clean).display().to_string()
+    clean
+        .strip_prefix(root)
+        .unwrap_or(&clean)
+        .display()
+        .to_string()
 }
 
 /// The documentation files of the repository at `root`.
@@ -438,7 +450,9 @@ fn doc_files(root: &Path) -> Vec<PathBuf> {
     let mut files = vec![root.join("README.md")];
     let mut stack = vec![root.join("docs")];
     while let Some(dir) = stack.pop() {
-        let Ok(entries) = std::fs::read_dir(&dir) else { continue };
+        let Ok(entries) = std::fs::read_dir(&dir) else {
+            continue;
+        };
         for e in entries.flatten() {
             let p = e.path();
             if p.is_dir() {
@@ -557,6 +571,13 @@ fn a_broken_link_is_reported_with_file_line_and_target() {
         "{broken:#?}"
     );
     let message = broken[0].to_string();
-    assert_eq!(message, "README.md:9: `docs/gone.md`: docs/gone.md does not exist");
-    assert!(broken[1].why.contains("no heading with the anchor #the-maps-file"));
+    assert_eq!(
+        message,
+        "README.md:9: `docs/gone.md`: docs/gone.md does not exist"
+    );
+    assert!(
+        broken[1]
+            .why
+            .contains("no heading with the anchor #the-maps-file")
+    );
 }
