@@ -46,6 +46,7 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 //! All quantities are SI (m/s, N, N·m, rad/s, kg, s); coolant temperature in °C.
+#![doc = include_str!("../README.md")]
 
 mod criterion;
 mod demand;

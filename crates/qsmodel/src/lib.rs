@@ -40,6 +40,7 @@
 //! # Ok(()) }
 //! ```
 //! All quantities are SI (m/s, N, N·m, rad/s, kg, s); coolant temperature in °C.
+#![doc = include_str!("../README.md")]
 
 pub mod config;
 pub mod detector;
