@@ -103,13 +103,28 @@ fn assert_same(a: &Bests, b: &Bests, what: &str) {
     }
 }
 
+/// Whether this machine can run the AVX2 row loop. Without AVX2 the
+/// equality tests fail (a green run would claim a check that did not
+/// happen), unless `CAPSIMO_ALLOW_NO_AVX2=1` says that skipping is meant;
+/// then the skip is printed.
+fn simd_checkable() -> bool {
+    if avx2() {
+        return true;
+    }
+    assert!(
+        std::env::var_os("CAPSIMO_ALLOW_NO_AVX2").is_some_and(|v| v == "1"),
+        "this CPU has no AVX2, so the SIMD row loop cannot be checked against the scalar one here; set CAPSIMO_ALLOW_NO_AVX2=1 to skip this test on such a machine"
+    );
+    eprintln!("SKIPPED: no AVX2 (CAPSIMO_ALLOW_NO_AVX2=1): the SIMD row loop is not run here");
+    false
+}
+
 /// The AVX2 loop against the scalar reference on random rows: the same
 /// [`Best`](crate::engine::Best) of every point after every control,
 /// and the same evaluation count.
 #[test]
 fn simd_row_loop_matches_scalar() {
-    if !avx2() {
-        eprintln!("no AVX2: the SIMD row loop is not run here");
+    if !simd_checkable() {
         return;
     }
     let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
@@ -164,8 +179,7 @@ fn simd_row_loop_matches_scalar() {
 /// bit, and the same evaluation count.
 #[test]
 fn simd_plane_rows_match_scalar() {
-    if !avx2() {
-        eprintln!("no AVX2: the SIMD row loop is not run here");
+    if !simd_checkable() {
         return;
     }
     let mut rng = Rng(0x2545_f491_4f6c_dd1d);
