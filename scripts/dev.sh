@@ -71,13 +71,31 @@ setup() {
 
 build_cli() {
     say "building the capsimo CLI and its FMU slave library (release)"
-    # The slave library (libcapsimo_fmu_slave.so, beside capsimo) goes into exported FMUs.
-    cargo build --release -q -p capsimo-cli -p capsimo-fmu-slave
+    # --workspace, as in run_tests' `cargo test --workspace`: cargo resolves
+    # features over the packages a command names, so `-p capsimo-cli` would
+    # build most crates a second time with other features. --bins builds
+    # capsimo, capsimo-fmu-host and what they link, among it the slave library
+    # that goes into exported FMUs (target/release/deps/libcapsimo_fmu_slave.so,
+    # where capsimo looks first). After run_tests' cargo test it is all built.
+    cargo build --release -q --workspace --bins
 }
 
 build_python() {
     say "building the Python package into .venv (maturin develop --release)"
-    (cd crates/py && VIRTUAL_ENV=$VENV PATH="$VENV/bin:$PATH" "$VENV/bin/maturin" develop --release -q)
+    local log
+    log=$(mktemp)
+    if ! (cd crates/py && VIRTUAL_ENV=$VENV PATH="$VENV/bin:$PATH" "$VENV/bin/maturin" develop --release > "$log" 2>&1); then
+        grep -vE '^ +(Compiling|Fresh|Downloaded|Downloading) ' "$log" | tail -n 40 >&2
+        rm -f "$log"
+        return 1
+    fi
+    # maturin builds capsimo-py alone; the crates below it must be those the
+    # workspace build made (same features, profile and target dir), else they
+    # are all compiled again (see the comments in crates/py/Cargo.toml).
+    local again
+    again=$(sed -nE 's/^ +Compiling (capsimo[a-z-]*) .*/\1/p' "$log" | grep -vx capsimo-py | tr '\n' ' ' || true)
+    [ -z "$again" ] || say "warning: maturin compiled again: ${again}(its feature set differs from cargo build --workspace's)"
+    rm -f "$log"
 }
 
 main_job() {
@@ -92,11 +110,11 @@ run_tests() {
     local cargo_log py_log status=0
     cargo_log=$(mktemp)
     py_log=$(mktemp)
-    say "cargo test --release (workspace default members)"
+    say "cargo test --release --workspace"
     set +e
-    # The release profile, so that the tests, the CLI and the Python module
-    # share one build of every crate (a second, test-profile build of the
-    # whole tree was a third of the suite's wall time on a 2-core machine).
+    # The release profile and the whole workspace, so that the tests, the CLI
+    # (build_cli: nothing left to compile) and the Python module (maturin:
+    # only capsimo-py and pyo3) share one build of every crate.
     cargo test --release --workspace --no-fail-fast 2>&1 | tee "$cargo_log" | grep -E '^(test result|     Running|error|failures:|---- |thread .* panicked)'
     [ "${PIPESTATUS[0]}" -eq 0 ] || status=1
     set -e

@@ -54,7 +54,6 @@ pub mod io;
 pub mod maps;
 pub mod powertrain;
 pub mod qs;
-#[cfg(feature = "testing")]
 pub mod testing;
 
 /// Revision of the map generator's semantics (how points are simulated,

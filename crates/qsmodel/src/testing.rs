@@ -1,5 +1,10 @@
 //! An analytic test plant whose steady states are closed-form for every
-//! enable pattern (feature `testing`).
+//! enable pattern, for tests and examples.
+//!
+//! Always compiled (it is small): a cargo feature that only tests enable
+//! would give test builds and normal builds of every crate above this one
+//! different feature sets, so the CLI and the Python module could not reuse
+//! the crates `cargo test --release` built.
 //!
 //! A car on a flat road with road load `F_road = f0 + f2·v²`, a transmission
 //! `ω_s = v·i_γ/r` with efficiency `η`, an ICE with constant maximum torque and
