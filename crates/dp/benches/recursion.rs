@@ -2,7 +2,7 @@
 //! evaluations per second ("elements/s" = transitions pushed by the problem).
 //!
 //! ```text
-//! cargo bench -p capsimo-dp --bench recursion -- --warm-up-time 1 --measurement-time 3
+//! cargo bench -p capsimo-dp --features bench --bench recursion -- --warm-up-time 1 --measurement-time 3
 //! ```
 
 use capsimo_dp::{Boundary, Problem, Solver};
