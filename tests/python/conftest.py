@@ -1,5 +1,5 @@
 """Shared fixtures: the CLI binary, the example plant module, the shared map
-cache, the one Table 1 run of the suite and a small study through CLI and Python."""
+cache and the one Table 1 run of the suite, through the CLI and through Python."""
 
 import json
 import os
@@ -25,42 +25,52 @@ def capsimo_bin() -> str:
 SHARED_CACHE = Path(os.environ.get("CAPSIMO_TEST_CACHE", ROOT / "target" / "tmp" / "map-cache"))
 
 
+# Table 1's DP grid made coarser for the suite (the shipped study has 121 soc
+# x 9 coolant states and 15 ICE-torque / EM2-force points): about a fifth of
+# the work, and nothing the tests below check depends on the finer grid.
+COARSE_TABLE1 = {"soc_points = 121": 61, "coolant_points = 9": 5, "ice_torque_points = 15": 9,
+                 "em2_force_points = 15": 9}
+
+
 @pytest.fixture(scope="session")
-def table1(tmp_path_factory):
-    """The paper's Table 1 study, run once for the whole suite through Python
-    (`capsimo.run(..., output=h5)`); `h5` is its results file."""
+def table1_runs(tmp_path_factory):
+    """The paper's Table 1 study (NEDC, the mild and the combined plant, the
+    cold, hot and cold-free cases) on a coarser DP grid, run once for the
+    whole suite: through the CLI (`capsimo run --json -o`), then through
+    Python (`capsimo.run(..., output=h5)`) with the maps the CLI cached.
+    `cli` (the JSON), `cli_h5`, `py` (the StudyResult), `h5`."""
     import capsimo
 
     if os.environ.get("CAPSIMO_SKIP_TABLE1"):
-        pytest.skip("CAPSIMO_SKIP_TABLE1 is set (the full Table 1 study)")
-    h5 = tmp_path_factory.mktemp("table1") / "table1.h5"
-    result = capsimo.run(ROOT / "studies" / "table1.toml", output=h5, cache_dir=SHARED_CACHE)
-    return {"py": result, "h5": h5}
-
-
-@pytest.fixture(scope="session")
-def small_cli(tmp_path_factory):
-    """Table 1's study on JP 10-15 with a coarse DP grid, through the CLI
-    (`capsimo run --json -o`) and through Python: `cli` (the JSON), `cli_h5`,
-    `py` (the StudyResult)."""
-    import capsimo
-
-    folder = tmp_path_factory.mktemp("small")
-    text = (ROOT / "studies" / "table1.toml").read_text()
-    text = text.replace('cycle = "nedc"', 'cycle = "jp_10_15"').replace("../plants/", f"{ROOT / 'plants'}/")
-    for key, coarse in [("soc_points = 121", 21), ("coolant_points = 9", 5), ("ice_torque_points = 15", 7),
-                        ("em2_force_points = 15", 7)]:
+        pytest.skip("CAPSIMO_SKIP_TABLE1 is set (the Table 1 study)")
+    folder = tmp_path_factory.mktemp("table1")
+    text = (ROOT / "studies" / "table1.toml").read_text().replace("../plants/", f"{ROOT / 'plants'}/")
+    for key, coarse in COARSE_TABLE1.items():
         assert key in text, key
         text = text.replace(key, f"{key.split(' = ')[0]} = {coarse}")
-    assert 'cycle = "jp_10_15"' in text
-    study = folder / "small.toml"
+    study = folder / "table1.toml"
     study.write_text(text)
-    h5 = folder / "cli.h5"
+    cli_h5 = folder / "cli.h5"
     out = subprocess.run(
-        [capsimo_bin(), "run", str(study), "--json", "--quiet", "-o", str(h5), "--cache-dir", str(SHARED_CACHE)],
+        [capsimo_bin(), "run", str(study), "--json", "--quiet", "-o", str(cli_h5), "--cache-dir", str(SHARED_CACHE)],
         capture_output=True,
         text=True,
     )
     if out.returncode != 0:
         pytest.fail(f"capsimo run failed: {out.stderr.strip()}")
-    return {"cli": json.loads(out.stdout), "cli_h5": h5, "py": capsimo.run(study, cache_dir=SHARED_CACHE)}
+    h5 = folder / "py.h5"
+    result = capsimo.run(study, output=h5, cache_dir=SHARED_CACHE)
+    return {"cli": json.loads(out.stdout), "cli_h5": cli_h5, "py": result, "h5": h5}
+
+
+@pytest.fixture(scope="session")
+def table1(table1_runs):
+    """The Table 1 run through Python: `py` (the StudyResult) and `h5`, its results file."""
+    return table1_runs
+
+
+@pytest.fixture(scope="session")
+def small_cli(table1_runs):
+    """The same Table 1 run through the CLI and through Python: `cli` (the
+    JSON), `cli_h5`, `py` (the StudyResult)."""
+    return table1_runs

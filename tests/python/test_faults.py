@@ -37,7 +37,18 @@ def test_a_faulty_plant_is_a_python_exception_and_the_interpreter_lives_on(tmp_p
     assert run is not None
 
 
-def test_keyboard_interrupt_reaches_the_caller_of_a_long_map_generation(tmp_path):
+@pytest.fixture
+def sigint_raises():
+    """Python's own SIGINT handler for the test: an interpreter started in the
+    background by a shell without job control (`cmd &` in a script) inherits
+    SIGINT as ignored and installs none, and the signal below would then be
+    lost and the slow map generation run for hours."""
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, before)
+
+
+def test_keyboard_interrupt_reaches_the_caller_of_a_long_map_generation(tmp_path, sigint_raises):
     plant = faulty(tmp_path, "slow", 0.0)
     out = tmp_path / "maps.h5"
     # SIGINT to this process after 1 s, as Ctrl-C would send it.

@@ -11,7 +11,7 @@ from conftest import ROOT, SHARED_CACHE
 def test_weighing_nox_cuts_nox_and_costs_fuel(tmp_path):
     study = tomllib.loads((ROOT / "studies" / "fuel-nox.toml").read_text())
     study["plant"][0]["file"] = str(ROOT / "plants" / "compact-combined.toml")
-    study["dp"].update(soc_points=81, coolant_points=5, ice_torque_points=11, em2_force_points=11)
+    study["dp"].update(soc_points=61, coolant_points=5, ice_torque_points=9, em2_force_points=9)
     weights = {"nox-0": 0.0, "nox-30": 30.0, "nox-300": 300.0}
     study["case"] = [c for c in study["case"] if c["name"] in weights]
     r = capsimo.run(study, output=tmp_path / "r.h5", cache_dir=SHARED_CACHE)

@@ -42,6 +42,10 @@ def test_simulate_and_generate_maps_take_a_python_class(tmp_path):
     assert len(s.trajectory["t"]) == 661 and s.trajectory["gear"].dtype == np.uint8
     assert s.python_plants["simple-hybrid-mild"]["calls"] > 1000
     g = small_study()["maps"]
+    # The engine map is what is checked below: the example's ICE grid, and
+    # coarser EM1 and transmission grids (the Python plant's map runs dominate).
+    g["em1"] = {**g["em1"], "omega_s_rad_s": {"start": 80.0, "stop": 600.0, "n": 3}, "tau_em1_nm": {"start": -80.0, "stop": 80.0, "n": 5}}
+    g["trn"] = {"v_veh_mps": {"start": 1.0, "stop": 25.0, "n": 3}, "f_trn_n": {"start": -3000.0, "stop": 4000.0, "n": 6}}
     path = tmp_path / "maps.h5"
     m = capsimo.generate_maps(SimpleHybrid, grids=g, output=path, threads=2)
     assert m.report["ice"]["points"] > 0 and m.report["unsettled"] == []
@@ -180,16 +184,17 @@ class Sooty(SimpleHybrid):
 
 
 def test_a_python_plants_engine_out_flow_reaches_the_map_and_the_metrics():
-    g = small_study()["maps"]
-    m = capsimo.generate_maps(Sooty, grids=g, threads=2)
+    study = small_study()
+    study["case"] = [{"name": "hot", "t0_c": 90.0}, {"name": "weighted", "t0_c": 90.0, "c_nox_per_g": 50.0}]
+    r = capsimo.run(study, plants={"mine": Sooty})
+    # The maps the study generated (a Python plant's maps are generated
+    # for each run, so a separate generate_maps would make them twice).
+    m = r.maps("mine")
     ice = m.ice
     ok = ice["feasible"]
     np.testing.assert_allclose(ice["nox_flow"][ok], 15e-3 * ice["fuel_flow"][ok], rtol=1e-9, atol=1e-15)
     assert not ice["hc_flow"].any() and not ice["co_flow"].any()
     assert m.info["emissions"] == ["nox"]
-    study = small_study()
-    study["case"] = [{"name": "hot", "t0_c": 90.0}, {"name": "weighted", "t0_c": 90.0, "c_nox_per_g": 50.0}]
-    r = capsimo.run(study, plants={"mine": Sooty})
     for case in r.cases:
         metrics = case.metrics
         assert metrics["nox_g"] > 0.0 and "hc_g" not in metrics and "co_g" not in metrics

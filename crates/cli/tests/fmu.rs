@@ -134,10 +134,10 @@ t0_c = 90.0
 
 # A coarser DP than the default keeps the test short; both plants get the same.
 [dp]
-soc_points = 81
+soc_points = 41
 coolant_points = 4
-ice_torque_points = 9
-em2_force_points = 9
+ice_torque_points = 7
+em2_force_points = 7
 series_speed_points = 4
 "#,
         plant("compact-combined")

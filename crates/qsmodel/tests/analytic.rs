@@ -188,9 +188,33 @@ fn detection_stops_soon_after_the_true_settling_time() {
     assert!(checked > 100, "{checked}");
 }
 
+/// The default grids with fewer lines: a third of the speeds (ICE, EM1,
+/// transmission, EM2) and the two ends of the held temperature and soc. Each
+/// line keeps its points (the map's last axis), so the warm starts and the
+/// settling detection along it are those of the default grids.
+fn fewer_lines() -> MapGrids {
+    let mut g = MapGrids::default();
+    g.ice.omega_s_rad_s.n = 5;
+    g.ice.temp_c.n = 2;
+    g.em1.omega_s_rad_s.n = 5;
+    g.em1.soc.n = 2;
+    g.trn.v_veh_mps.n = 4;
+    g.em2.v_veh_mps.n = 4;
+    g.em2.soc.n = 2;
+    g
+}
+
 #[test]
 fn warm_start_and_detection_need_five_times_fewer_simulated_seconds() {
-    let (_, adaptive) = generated();
+    // On a quarter of the default grids' lines: the fixed-horizon run
+    // simulates every point for the whole horizon (on the default grids
+    // 13× the adaptive run's simulated time, 14× here, same 145 s horizon),
+    // so the comparison is made on fewer lines.
+    let factory = AnalyticFactory::default();
+    let (_, adaptive) = MapGenerator::new(&factory, fewer_lines(), GeneratorOptions::default())
+        .unwrap()
+        .generate(&NoObserver)
+        .unwrap();
     // The longest time any adaptive point needed (from a reset or a jump) sets a fair fixed horizon.
     let longest = adaptive
         .points
@@ -198,12 +222,11 @@ fn warm_start_and_detection_need_five_times_fewer_simulated_seconds() {
         .map(|p| p.duration_s)
         .fold(0.0, f64::max);
     let horizon_s = (1.2 * longest).ceil();
-    let factory = AnalyticFactory::default();
     let options = GeneratorOptions {
         mode: Mode::FixedHorizon { horizon_s },
         ..Default::default()
     };
-    let (_, fixed) = MapGenerator::new(&factory, MapGrids::default(), options)
+    let (_, fixed) = MapGenerator::new(&factory, fewer_lines(), options)
         .unwrap()
         .generate(&NoObserver)
         .unwrap();
