@@ -1,8 +1,7 @@
 //! Every error path gets a clear error, never a panic.
 
-mod common;
+use crate::common::*;
 use capsimo_dp::*;
-use common::*;
 
 #[test]
 fn memory_limit_names_grid_and_estimate() {

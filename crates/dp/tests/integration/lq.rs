@@ -1,9 +1,8 @@
 //! A scalar linear-quadratic problem against its Riccati solution: the DP
 //! cost matches within grid error and converges as the grid is refined.
 
-mod common;
+use crate::common::*;
 use capsimo_dp::*;
-use common::*;
 
 #[test]
 fn lq_matches_riccati_and_converges() {

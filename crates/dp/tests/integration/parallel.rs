@@ -1,11 +1,6 @@
 //! Parallel and single-threaded runs give bit-identical results.
 
-mod common;
-#[path = "../benches/support/hev4d.rs"]
-mod hev4d;
-#[path = "../examples/dpm_parallel_hev/model.rs"]
-mod model;
-
+use crate::{common, hev4d, model};
 use capsimo_dp::*;
 
 fn bits(v: &[f64]) -> Vec<u64> {

@@ -5,11 +5,7 @@
 //! of the first; three dims; one dim with a discrete one) and every
 //! boundary method.
 
-#[path = "../benches/support/hev4d.rs"]
-mod hev4d;
-#[path = "../examples/dpm_parallel_hev/model.rs"]
-mod model;
-
+use crate::{hev4d, model};
 use capsimo_dp::*;
 
 fn bits(v: &[f64]) -> Vec<u64> {

@@ -2,9 +2,7 @@
 //! boundary treatments bring the coarse grid close to the fine-grid optimum,
 //! and the big-penalty method shows its interpolation error.
 
-#[path = "../examples/dpm_parallel_hev/model.rs"]
-mod model;
-
+use crate::model;
 use capsimo_dp::*;
 
 /// Fuel of the 801 x 201 grid (README table), g.

@@ -1,9 +1,8 @@
 //! On tiny grid-aligned problems the solver must equal exhaustive search over
 //! all control sequences exactly, for every boundary method it supports.
 
-mod common;
+use crate::common::*;
 use capsimo_dp::*;
-use common::*;
 use proptest::prelude::*;
 
 fn check(p: &Lattice, x0: Point, boundaries: &[Boundary]) {
