@@ -154,7 +154,11 @@ fn map_cache_is_reused_and_a_damaged_entry_is_regenerated() {
             .replace("[[case]]\nname = \"hot\"\nt0_c = 100.0\n", "");
         // A coarse DP: this test is about the cache, not the optimum.
         let t = set_key(&set_key(&t, "soc_points", "21"), "coolant_points", "5");
-        set_key(&set_key(&t, "ice_torque_points", "7"), "em2_force_points", "7")
+        set_key(
+            &set_key(&t, "ice_torque_points", "7"),
+            "em2_force_points",
+            "7",
+        )
     });
     let run = || {
         let out = capsimo(&[
