@@ -215,8 +215,8 @@ soc = { start = 0.4, stop = 0.6, n = 2 }
 tau_em1_nm = { start = -80.0, stop = 80.0, n = 9 }
 
 [maps.trn]
-v_veh_mps = { start = 2.0, stop = 34.0, n = 9 }
-f_trn_n = { start = -3000.0, stop = 4000.0, n = 15 }
+v_veh_mps = { start = 2.0, stop = 34.0, n = 5 }
+f_trn_n = { start = -3000.0, stop = 4000.0, n = 8 }
 """
 
 

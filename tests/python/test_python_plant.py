@@ -11,6 +11,14 @@ import capsimo
 from python_plant import SimpleHybrid, small_study
 
 
+def coarse_em1_and_trn(maps: dict) -> dict:
+    """The example's map grids with coarser EM1 and transmission grids (the
+    Python plant's map runs dominate these tests)."""
+    g = lambda start, stop, n: {"start": start, "stop": stop, "n": n}  # noqa: E731
+    return {**maps, "em1": {**maps["em1"], "omega_s_rad_s": g(80.0, 600.0, 3), "tau_em1_nm": g(-80.0, 80.0, 5)},
+            "trn": {"v_veh_mps": g(1.0, 25.0, 3), "f_trn_n": g(-3000.0, 4000.0, 6)}}
+
+
 def test_the_example_plant_goes_through_a_whole_study(tmp_path):
     out = tmp_path / "mine.h5"
     stages = []
@@ -41,11 +49,8 @@ def test_simulate_and_generate_maps_take_a_python_class(tmp_path):
     assert s.summary["plant"] == "simple-hybrid-mild" and s.summary["max_speed_error_kmh"] < 3.0
     assert len(s.trajectory["t"]) == 661 and s.trajectory["gear"].dtype == np.uint8
     assert s.python_plants["simple-hybrid-mild"]["calls"] > 1000
-    g = small_study()["maps"]
-    # The engine map is what is checked below: the example's ICE grid, and
-    # coarser EM1 and transmission grids (the Python plant's map runs dominate).
-    g["em1"] = {**g["em1"], "omega_s_rad_s": {"start": 80.0, "stop": 600.0, "n": 3}, "tau_em1_nm": {"start": -80.0, "stop": 80.0, "n": 5}}
-    g["trn"] = {"v_veh_mps": {"start": 1.0, "stop": 25.0, "n": 3}, "f_trn_n": {"start": -3000.0, "stop": 4000.0, "n": 6}}
+    # The engine map is what is checked below: the example's ICE grid.
+    g = coarse_em1_and_trn(small_study()["maps"])
     path = tmp_path / "maps.h5"
     m = capsimo.generate_maps(SimpleHybrid, grids=g, output=path, threads=2)
     assert m.report["ice"]["points"] > 0 and m.report["unsettled"] == []
@@ -185,6 +190,7 @@ class Sooty(SimpleHybrid):
 
 def test_a_python_plants_engine_out_flow_reaches_the_map_and_the_metrics():
     study = small_study()
+    study["maps"] = coarse_em1_and_trn(study["maps"])
     study["case"] = [{"name": "hot", "t0_c": 90.0}, {"name": "weighted", "t0_c": 90.0, "c_nox_per_g": 50.0}]
     r = capsimo.run(study, plants={"mine": Sooty})
     # The maps the study generated (a Python plant's maps are generated

@@ -144,6 +144,28 @@ fn a_cycle_the_plant_cannot_follow_names_the_time() {
     assert!(!out.exists());
 }
 
+/// Map grids with about a quarter of the default points (same ranges).
+const COARSE_MAPS: &str = r#"
+[maps.ice]
+omega_s_rad_s = { start = 80.0, stop = 600.0, n = 7 }
+temp_c = { start = 20.0, stop = 100.0, n = 3 }
+tau_s_nm = { start = -80.0, stop = 180.0, n = 14 }
+
+[maps.em1]
+omega_s_rad_s = { start = 80.0, stop = 600.0, n = 7 }
+soc = { start = 0.3, stop = 0.7, n = 2 }
+tau_em1_nm = { start = -100.0, stop = 100.0, n = 11 }
+
+[maps.trn]
+v_veh_mps = { start = 1.0, stop = 45.0, n = 6 }
+f_trn_n = { start = -4000.0, stop = 6000.0, n = 13 }
+
+[maps.em2]
+v_veh_mps = { start = 1.0, stop = 45.0, n = 6 }
+soc = { start = 0.3, stop = 0.7, n = 2 }
+f_em2_n = { start = -3000.0, stop = 3000.0, n = 13 }
+"#;
+
 #[test]
 fn map_cache_is_reused_and_a_damaged_entry_is_regenerated() {
     let dir = tempfile::tempdir().unwrap();
@@ -152,9 +174,10 @@ fn map_cache_is_reused_and_a_damaged_entry_is_regenerated() {
         let t = t
             .replace("cycle = \"nedc\"", "cycle = \"jp_10_15\"")
             .replace("[[case]]\nname = \"hot\"\nt0_c = 100.0\n", "");
-        // A coarse DP: this test is about the cache, not the optimum.
+        // A coarse DP on coarse maps (their own cache entries): this test is
+        // about the cache, not the optimum.
         let t = set_key(&set_key(&t, "soc_points", "21"), "coolant_points", "5");
-        set_key(&set_key(&t, "ice_torque_points", "7"), "em2_force_points", "7")
+        set_key(&set_key(&t, "ice_torque_points", "7"), "em2_force_points", "7") + COARSE_MAPS
     });
     let run = || {
         let out = capsimo(&[
