@@ -48,7 +48,8 @@ fi
 say "building $SHORT (release)"
 (cd "$TREE" && CARGO_TARGET_DIR=$TREE/target cargo build --release -q -p capsimo-cli)
 say "building the working tree (release)"
-CARGO_TARGET_DIR=$ROOT/target cargo build --release -q -p capsimo-cli
+# The selection of dev.sh's build_cli (and so its features): the suite's build is reused.
+CARGO_TARGET_DIR=$ROOT/target cargo build --release -q --workspace --bins
 BASE_BIN=$TREE/target/release/capsimo
 WORK_BIN=$ROOT/target/release/capsimo
 
