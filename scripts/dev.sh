@@ -115,7 +115,7 @@ run_tests() {
     # The release profile and the whole workspace, so that the tests, the CLI
     # (build_cli: nothing left to compile) and the Python module (maturin:
     # only capsimo-py and pyo3) share one build of every crate.
-    cargo test --release --workspace --no-fail-fast 2>&1 | tee "$cargo_log" | grep -E '^(test result|     Running|error|failures:|---- |thread .* panicked)'
+    cargo test --release --workspace --no-fail-fast 2>&1 | tee "$cargo_log" | grep --line-buffered -E '^(test result|     Running|error|failures:|---- |thread .* panicked)'
     [ "${PIPESTATUS[0]}" -eq 0 ] || status=1
     set -e
     build_cli
