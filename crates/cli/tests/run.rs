@@ -177,7 +177,12 @@ fn map_cache_is_reused_and_a_damaged_entry_is_regenerated() {
         // A coarse DP on coarse maps (their own cache entries): this test is
         // about the cache, not the optimum.
         let t = set_key(&set_key(&t, "soc_points", "21"), "coolant_points", "5");
-        set_key(&set_key(&t, "ice_torque_points", "7"), "em2_force_points", "7") + COARSE_MAPS
+        let t = set_key(
+            &set_key(&t, "ice_torque_points", "7"),
+            "em2_force_points",
+            "7",
+        );
+        t + COARSE_MAPS
     });
     let run = || {
         let out = capsimo(&[
