@@ -169,9 +169,16 @@ def test_the_same_sweep_on_a_dask_cluster_gives_the_same_fuel_bit_for_bit(local,
         n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
     ) as cluster, distributed.Client(cluster) as client:
         table = capsimo.sweep(study, tmp_path / "out", executor=client, cache_dir=SHARED_CACHE)
-        # The tasks ran in the worker processes, not here.
+        # The tasks ran in the worker processes, not here: every record
+        # names the process that ran it (HOST:PID), a worker's.
         workers = client.run(os.getpid)
         assert len(workers) == 2 and os.getpid() not in workers.values()
+        records = [
+            json.loads(p.read_text()) for p in sorted((tmp_path / "out" / "variants").glob("*/result.json"))
+        ]
+        assert len(records) == len(set(table["variant"]))
+        ran_on = {int(r["ran_on"].rsplit(":", 1)[1]) for r in records}
+        assert ran_on <= set(workers.values()), (ran_on, workers)
     assert isinstance(table, pd.DataFrame)
     local_table = pd.read_csv(local["out"] / "sweep.csv")
     assert list(table.columns) == list(local_table.columns)
