@@ -122,8 +122,8 @@ pub fn meta_path_in(dir: &Path) -> PathBuf {
     dir.join("variant.json")
 }
 
-/// Reads a JSON record of type `T`; `None` when missing, damaged or of
-/// another version.
+/// Reads a JSON record of type `T`; `None` when missing or not of that
+/// type (the callers check the version).
 fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Option<T> {
     let text = std::fs::read_to_string(path).ok()?;
     serde_json::from_str(&text).ok()

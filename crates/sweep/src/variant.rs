@@ -322,17 +322,19 @@ fn resize_plant(
 ) -> Result<f64, SweepError> {
     let name = &study.file.plants[p].name;
     let original = base.plants[p].as_ref().map(PlantParams::from_table);
-    let edited = PlantParams::from_table(plant);
-    let (Some(Ok(original)), Ok(mut params)) = (original, edited.clone()) else {
+    let (original, mut params) = match (original, PlantParams::from_table(plant)) {
+        (Some(Ok(original)), Ok(params)) => (original, params),
         // A plant file that is no reference plant (an FMU) keeps its keys
         // as set; only a scaling needs the typed parameters.
-        let Some((key, ..)) = scalings.first() else {
-            return Ok(0.0);
-        };
-        let cause = edited.err().unwrap_or(SizingError::NotReference {
-            cause: "the study's own plant file is not one".into(),
-        });
-        return Err(sizing_error(study, key, cause));
+        (_, edited) => {
+            let Some((key, ..)) = scalings.first() else {
+                return Ok(0.0);
+            };
+            let cause = edited.err().unwrap_or(SizingError::NotReference {
+                cause: "the study's own plant file is not one".into(),
+            });
+            return Err(sizing_error(study, key, cause));
+        }
     };
     let mut kg = params.follow_battery(original.battery_size());
     for (key, component, s) in scalings {
