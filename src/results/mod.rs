@@ -52,8 +52,9 @@ pub mod report;
 mod summary;
 mod write;
 
+pub use capsimo_files::h5::Verify;
 pub use metrics::{MetricBasis, Metrics};
-pub use read::read_hdf5;
+pub use read::{read_hdf5, read_hdf5_with};
 pub use summary::{CaseSummary, PlantSummary, ReplaySummary, StudySummary};
 pub use write::{check_output, write_hdf5};
 

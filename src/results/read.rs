@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use capsimo_files::h5::{read_attr, read_series, read_str_attr};
+use capsimo_files::h5::{OpenError, Verify, open_checked, read_attr, read_series, read_str_attr};
 use capsimo_hev::{Demand, PowertrainTrajectory};
 use capsimo_plant::{Cycle, PlantInfo};
 use capsimo_qsmodel::MapSet;
@@ -41,24 +41,38 @@ fn ordered(members: Vec<String>, order: &[String]) -> Vec<String> {
 
 /// Reads a results file. Fields a results file does not store (a Python
 /// plant's file, facts of older files) are empty, NaN or false.
+///
+/// The file's checksum is checked first: a damaged file, or one without a
+/// checksum, is refused before libhdf5 opens it ([`Error::Damaged`]). See
+/// [`read_hdf5_with`] to skip the check.
 pub fn read_hdf5(path: &Path) -> Result<StudyResults, Error> {
-    read(path).map_err(|e| Error::output(path, e))
+    read_hdf5_with(path, Verify::Checksum)
 }
 
-fn read(path: &Path) -> Result<StudyResults, String> {
-    let file = hdf5::File::open(path).map_err(|e| e.to_string())?;
-    let format: String = read_str_attr(&file, "format").unwrap_or_default();
-    let version: u64 = read_attr(&file, "format_version").unwrap_or(0);
+/// [`read_hdf5`], with the checksum check skipped when `verify` is
+/// [`Verify::Skip`] (a file edited on purpose, e.g. with h5py).
+pub fn read_hdf5_with(path: &Path, verify: Verify) -> Result<StudyResults, Error> {
+    let file = open_checked(path, verify).map_err(|e| match e {
+        OpenError::Checksum(source) => Error::Damaged(Box::new(source)),
+        other => Error::output(path, other.to_string()),
+    })?;
+    read(&file).map_err(|e| Error::output(path, e))
+}
+
+fn read(file: &hdf5::File) -> Result<StudyResults, String> {
+    let path = Path::new(file.filename().as_str()).to_path_buf();
+    let format: String = read_str_attr(file, "format").unwrap_or_default();
+    let version: u64 = read_attr(file, "format_version").unwrap_or(0);
     if format != FORMAT || version != u64::from(FORMAT_VERSION) {
         return Err(format!(
             "not a capsimo results file (format `{format}` version {version}; expected `{FORMAT}` version {FORMAT_VERSION})"
         ));
     }
-    let study_toml = read_str_attr(&file, "study_toml").map_err(|e| e.to_string())?;
+    let study_toml = read_str_attr(file, "study_toml").map_err(|e| e.to_string())?;
     // The study as it was run; its plant files need not exist here.
-    let study = Study::parse(&study_toml, path)
+    let study = Study::parse(&study_toml, &path)
         .map_err(|e| format!("the stored study is invalid: {}", e.problem))?;
-    read_contents(&file, study).map_err(|e| e.to_string())
+    read_contents(file, study).map_err(|e| e.to_string())
 }
 
 fn read_contents(file: &hdf5::File, study: Study) -> hdf5::Result<StudyResults> {

@@ -17,12 +17,8 @@ pub fn check_output(path: &Path) -> Result<(), Error> {
 /// the layout).
 pub fn write_hdf5(results: &StudyResults, path: &Path) -> Result<(), Error> {
     check_output(path)?;
-    capsimo_files::write_atomically(path, |tmp| {
-        let file = hdf5::File::create(tmp)?;
-        write_all(&file, results)?;
-        file.close()
-    })
-    .map_err(|e| Error::output(path, e.to_string()))
+    capsimo_files::h5::create_checked(path, |file| write_all(file, results))
+        .map_err(|e| Error::output(path, e.to_string()))
 }
 
 fn write_all(file: &hdf5::File, r: &StudyResults) -> hdf5::Result<()> {

@@ -98,7 +98,10 @@ def test_replay_is_empty_for_a_file_without_it(table1, tmp_path):
             del g["verify"]
             for name in ("soc_value_g", "verify_fuel_soc_corrected_g", "verify_corrected_discrepancy_pct"):
                 del g.attrs[name]
-    c = capsimo.load_results(old).case("combined", "cold")
+    # Edited on purpose: the checksum no longer matches, so it is read unchecked.
+    with pytest.raises(capsimo.OutputError, match="damaged or was changed after capsimo wrote it"):
+        capsimo.load_results(old)
+    c = capsimo.load_results(old, verify=False).case("combined", "cold")
     r = c.replay
     assert set(r) == {"t", *REPLAY}
     assert all(a.shape == (0,) and a.dtype == np.float64 for a in r.values())

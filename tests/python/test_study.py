@@ -155,8 +155,10 @@ def test_load_results_rejects_other_files(tmp_path):
     other = tmp_path / "other.h5"
     with h5py.File(other, "w") as f:
         f.attrs["format"] = "something-else"
-    with pytest.raises(capsimo.OutputError, match="not a capsimo results file"):
+    with pytest.raises(capsimo.OutputError, match="carries no capsimo checksum"):
         capsimo.load_results(other)
+    with pytest.raises(capsimo.OutputError, match="not a capsimo results file"):
+        capsimo.load_results(other, verify=False)
 
 
 def test_check_estimates_the_dp():

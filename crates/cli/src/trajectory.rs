@@ -85,20 +85,23 @@ fn write_csv(path: &Path, run: &CycleRun, plant: &str) -> anyhow::Result<()> {
 }
 
 fn write_hdf5(path: &Path, run: &CycleRun, plant: &str) -> anyhow::Result<()> {
+    capsimo_files::h5::write_checked_at(path, |file| write_demand(file, run, plant))
+        .with_context(|| format!("creating {}", path.display()))
+}
+
+fn write_demand(file: &hdf5::File, run: &CycleRun, plant: &str) -> hdf5::Result<()> {
     use capsimo_files::h5::{write_attr, write_series, write_str_attr};
-    let file = hdf5::File::create(path).with_context(|| format!("creating {}", path.display()))?;
-    write_str_attr(&file, "plant", plant)?;
-    write_str_attr(&file, "cycle", &run.cycle)?;
-    write_attr(&file, "soc0", run.init.soc)?;
-    write_attr(&file, "t0_degC", run.init.coolant_temp_c)?;
-    write_attr(&file, "fuel_kg", run.fuel_kg)?;
-    write_attr(&file, "distance_m", run.distance_m)?;
+    write_str_attr(file, "plant", plant)?;
+    write_str_attr(file, "cycle", &run.cycle)?;
+    write_attr(file, "soc0", run.init.soc)?;
+    write_attr(file, "t0_degC", run.init.coolant_temp_c)?;
+    write_attr(file, "fuel_kg", run.fuel_kg)?;
+    write_attr(file, "distance_m", run.distance_m)?;
     let group = file.create_group("demand")?;
     let data: Vec<Vec<f64>> = rows(run).collect();
     for (j, (name, unit)) in columns().iter().enumerate() {
         let column: Vec<f64> = data.iter().map(|r| r[j]).collect();
         write_series(&group, name, unit, &column)?;
     }
-    file.close()?;
     Ok(())
 }

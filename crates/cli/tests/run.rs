@@ -195,7 +195,8 @@ fn map_cache_is_reused_and_a_damaged_entry_is_regenerated() {
         ]);
         assert!(
             out.status.success(),
-            "{}",
+            "{}: {}",
+            out.status,
             String::from_utf8_lossy(&out.stderr)
         );
         serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap()
@@ -206,19 +207,90 @@ fn map_cache_is_reused_and_a_damaged_entry_is_regenerated() {
     let second = run();
     assert_eq!(second["plants"][0]["maps_cached"], true);
     assert_eq!(
-        first["cases"][0]["fuel_g"], second["cases"][0]["fuel_g"],
-        "cached maps give the same optimum"
+        optima(&first),
+        optima(&second),
+        "cached maps give the same optima"
     );
-    // Damage every cache entry (as a file from another version or a crash would).
-    for entry in std::fs::read_dir(&cache).unwrap() {
-        std::fs::write(entry.unwrap().path(), b"not an HDF5 file").unwrap();
+    let entries: Vec<PathBuf> = std::fs::read_dir(&cache)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert_eq!(entries.len(), 2, "{entries:?}");
+    let intact: Vec<Vec<u8>> = entries.iter().map(|e| std::fs::read(e).unwrap()).collect();
+    // Each way a cache file gets damaged: 4 KiB of random bytes in its middle
+    // (a bad sector; unchecked, this once made the combined car's CO 1.6e230
+    // g), cut short (a killed copy), replaced by another file, or replaced by
+    // the inputs that crash libhdf5 itself (fuzz/known-crashes/). Each is
+    // regenerated without being opened, and gives the same optima.
+    let crashes = root().join("fuzz/known-crashes/libhdf5/map_file");
+    let mut damages: Vec<(String, Damage)> = vec![
+        (
+            "4 KiB of random bytes in the middle".into(),
+            Box::new(|b: &[u8]| {
+                let mut b = b.to_vec();
+                let mid = b.len() / 2;
+                let mut x: u64 = 0x9E37_79B9_7F4A_7C15;
+                for byte in &mut b[mid..mid + 4096] {
+                    x ^= x << 13;
+                    x ^= x >> 7;
+                    x ^= x << 17;
+                    *byte = x as u8;
+                }
+                b
+            }),
+        ),
+        (
+            "cut to half".into(),
+            Box::new(|b: &[u8]| b[..b.len() / 2].to_vec()),
+        ),
+        (
+            "not HDF5".into(),
+            Box::new(|_: &[u8]| b"not an HDF5 file".to_vec()),
+        ),
+    ];
+    for crash in std::fs::read_dir(&crashes).unwrap() {
+        let crash = crash.unwrap().path();
+        let bytes = std::fs::read(&crash).unwrap();
+        damages.push((
+            crash.display().to_string(),
+            Box::new(move |_: &[u8]| bytes.clone()),
+        ));
     }
-    let third = run();
-    assert_eq!(third["plants"][0]["maps_cached"], false);
-    assert_eq!(first["cases"][0]["fuel_g"], third["cases"][0]["fuel_g"]);
+    assert!(damages.len() >= 6, "the known crash inputs are replayed");
+    // Two damages a run, one in each plant's entry.
+    for pair in damages.chunks(2) {
+        let mut names = Vec::new();
+        for ((entry, bytes), (damage, make)) in entries.iter().zip(&intact).zip(pair) {
+            std::fs::write(entry, make(bytes)).unwrap();
+            names.push(damage.as_str());
+        }
+        let again = run();
+        for p in 0..names.len() {
+            assert_eq!(again["plants"][p]["maps_cached"], false, "{names:?}");
+        }
+        assert_eq!(optima(&first), optima(&again), "{names:?}");
+        for entry in &entries {
+            capsimo_files::checksum::verify(entry)
+                .unwrap_or_else(|e| panic!("{names:?}: the entry was not regenerated: {e}"));
+        }
+    }
     // Combined less fuel than mild in both cases; the paper's qualitative findings.
     let fuel = |i: usize| first["cases"][i]["fuel_g"].as_f64().unwrap();
     assert!(fuel(2) < fuel(0) && fuel(3) < fuel(1), "{first}");
+}
+
+/// Makes a damaged copy of a file's bytes.
+type Damage = Box<dyn Fn(&[u8]) -> Vec<u8>>;
+
+/// The cases of a `--json` report without their wall times: the optima and
+/// every metric (fuel, emissions, soc, shifts), to compare runs exactly.
+fn optima(report: &serde_json::Value) -> Vec<serde_json::Value> {
+    let mut cases = report["cases"].as_array().unwrap().clone();
+    for c in &mut cases {
+        let c = c.as_object_mut().unwrap();
+        c.retain(|k, _| !k.contains("wall_s") && !k.ends_with("_per_s"));
+    }
+    cases
 }
 
 #[test]

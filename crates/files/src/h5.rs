@@ -1,9 +1,80 @@
 //! HDF5 helpers shared by every capsimo file: scalar attributes and 1-D
 //! datasets carrying a `units` attribute (readable by h5py and MATLAB).
 
+use std::path::{Path, PathBuf};
 use std::str::FromStr;
 
 use hdf5::types::VarLenUnicode;
+
+use crate::WriteError;
+use crate::checksum::{self, ChecksumError, USER_BLOCK_BYTES};
+
+/// Whether a file's checksum is checked before libhdf5 opens it.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Verify {
+    /// Check it (the default): a damaged file, or one without a checksum, is
+    /// refused unopened.
+    #[default]
+    Checksum,
+    /// Open it unchecked: for a file edited on purpose (e.g. with h5py).
+    /// libhdf5 then reads whatever bytes it holds.
+    Skip,
+}
+
+/// Why [`open_checked`] did not give an open file.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum OpenError {
+    /// The checksum was missing or wrong; libhdf5 never saw the file.
+    #[error(transparent)]
+    Checksum(#[from] ChecksumError),
+    /// libhdf5 could not open it.
+    #[error("{}: {message}", path.display())]
+    Hdf5 {
+        /// The file.
+        path: PathBuf,
+        /// libhdf5's message.
+        message: String,
+    },
+}
+
+/// Writes an HDF5 file atomically (see [`crate::write_atomically`]) with its
+/// checksum ([`write_checked_at`] on the temporary file). Every HDF5 file of
+/// capsimo is written through here or through [`write_checked_at`].
+pub fn create_checked(
+    path: &Path,
+    write: impl FnOnce(&hdf5::File) -> hdf5::Result<()>,
+) -> Result<(), WriteError<hdf5::Error>> {
+    crate::write_atomically(path, |tmp| write_checked_at(tmp, write))
+}
+
+/// Creates the HDF5 file `path` with a [`USER_BLOCK_BYTES`] user block, lets
+/// `write` fill it, closes it and stamps the SHA-256 of its bytes into the
+/// user block ([`checksum::stamp`]). Not atomic by itself: for a writer that
+/// already fills the temporary file of a [`crate::write_atomically`].
+pub fn write_checked_at(
+    path: &Path,
+    write: impl FnOnce(&hdf5::File) -> hdf5::Result<()>,
+) -> hdf5::Result<()> {
+    let file = hdf5::File::with_options()
+        .with_fcpl(|p| p.userblock(USER_BLOCK_BYTES))
+        .create(path)?;
+    write(&file)?;
+    file.close()?;
+    checksum::stamp(path).map_err(|e| hdf5::Error::from(e.to_string()))
+}
+
+/// Opens an HDF5 file for reading, after checking its checksum
+/// ([`checksum::verify`]) unless `verify` is [`Verify::Skip`].
+pub fn open_checked(path: &Path, verify: Verify) -> Result<hdf5::File, OpenError> {
+    if verify == Verify::Checksum {
+        checksum::verify(path)?;
+    }
+    hdf5::File::open(path).map_err(|e| OpenError::Hdf5 {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })
+}
 
 /// Writes a scalar string attribute.
 pub fn write_str_attr(loc: &hdf5::Location, name: &str, value: &str) -> hdf5::Result<()> {
@@ -87,6 +158,48 @@ pub fn read_series<T: hdf5::H5Type>(group: &hdf5::Group, name: &str) -> hdf5::Re
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_checked_file_opens_and_a_damaged_one_is_refused_unopened() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("c.h5");
+        create_checked(&path, |file| {
+            write_series(file, "v", "m/s", &[1.0, 2.0, 3.0]).map(|_| ())
+        })
+        .unwrap();
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+        let file = open_checked(&path, Verify::Checksum).unwrap();
+        assert_eq!(file.userblock(), USER_BLOCK_BYTES);
+        assert_eq!(read_series::<f64>(&file, "v").unwrap(), [1.0, 2.0, 3.0]);
+        file.close().unwrap();
+        // Flip one byte of the stored values (1.0 = 00 00 00 00 00 00 F0 3F).
+        let mut bytes = std::fs::read(&path).unwrap();
+        let one = 1.0_f64.to_le_bytes();
+        let at = bytes.windows(8).position(|w| w == one).unwrap();
+        bytes[at + 6] ^= 0x01;
+        std::fs::write(&path, &bytes).unwrap();
+        let err = open_checked(&path, Verify::Checksum).unwrap_err();
+        assert!(
+            matches!(err, OpenError::Checksum(ChecksumError::Mismatch { .. })),
+            "{err}"
+        );
+        // Skipping the check opens it, and libhdf5 reads the changed value.
+        let file = open_checked(&path, Verify::Skip).unwrap();
+        assert_ne!(read_series::<f64>(&file, "v").unwrap()[0], 1.0);
+    }
+
+    #[test]
+    fn a_file_without_a_checksum_is_refused_unless_the_check_is_skipped() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("plain.h5");
+        hdf5::File::create(&path).unwrap().close().unwrap();
+        let err = open_checked(&path, Verify::Checksum).unwrap_err();
+        assert!(
+            matches!(err, OpenError::Checksum(ChecksumError::Missing { .. })),
+            "{err}"
+        );
+        open_checked(&path, Verify::Skip).unwrap();
+    }
 
     #[test]
     fn a_string_attribute_that_is_not_utf8_is_an_error() {

@@ -9,6 +9,9 @@
 //! - [`h5`] (feature `hdf5`): scalar attributes and 1-D datasets with a
 //!   `units` attribute, written and read the same way by every HDF5 file of
 //!   capsimo (maps, results, demand trajectories).
+//! - [`checksum`]: the SHA-256 every capsimo HDF5 file carries in its user
+//!   block, checked before libhdf5 opens the file ([`h5::create_checked`],
+//!   [`h5::open_checked`]).
 //! - [`fingerprint`]: stable content hashes (FNV-1a) for cache keys and ids.
 //!
 //! ```
@@ -21,6 +24,7 @@
 
 use std::path::{Path, PathBuf};
 
+pub mod checksum;
 pub mod fingerprint;
 #[cfg(feature = "hdf5")]
 pub mod h5;

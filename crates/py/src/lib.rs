@@ -470,13 +470,30 @@ fn generate_maps(
     })
 }
 
-/// Loads a map file written by `capsimo maps` or `Maps.save`.
+/// The checksum check of `verify` (true: check; false: skip).
+fn verify_of(verify: bool) -> capsimo::results::Verify {
+    if verify {
+        capsimo::results::Verify::Checksum
+    } else {
+        capsimo::results::Verify::Skip
+    }
+}
+
+/// Loads a map file written by `capsimo maps` or `Maps.save`. Its checksum
+/// is checked before the file is opened unless `verify` is false (a file
+/// edited on purpose); its values are checked either way.
 #[pyfunction]
-fn load_maps(py: Python<'_>, path: PathBuf) -> PyResult<Maps> {
+#[pyo3(signature = (path, verify = true))]
+fn load_maps(py: Python<'_>, path: PathBuf, verify: bool) -> PyResult<Maps> {
     require_file(&path)?;
     let maps = py
-        .detach(|| MapSet::load(&path))
-        .map_err(|e| errors::qs(&e))?;
+        .detach(|| MapSet::load_with(&path, verify_of(verify)))
+        .map_err(|e| match e {
+            QsError::Checksum(c) => errors::MapError::new_err(format!(
+                "{c}. If the file was edited on purpose, read it unchecked: load_maps(path, verify=False)"
+            )),
+            e => errors::qs(&e),
+        })?;
     Ok(Maps {
         owner: MapsOwner::Own(Box::new(maps), None),
     })
@@ -484,12 +501,15 @@ fn load_maps(py: Python<'_>, path: PathBuf) -> PyResult<Maps> {
 
 /// Reads a results file written by `capsimo run -o` or
 /// `StudyResult.to_hdf5` back into a `StudyResult` (figures, trajectories,
-/// demand, maps). Values a results file does not store are NaN / None.
+/// demand, maps). Values a results file does not store are NaN / None. Its
+/// checksum is checked before the file is opened unless `verify` is false
+/// (a file edited on purpose).
 #[pyfunction]
-fn load_results(py: Python<'_>, path: PathBuf) -> PyResult<StudyResult> {
+#[pyo3(signature = (path, verify = true))]
+fn load_results(py: Python<'_>, path: PathBuf, verify: bool) -> PyResult<StudyResult> {
     require_file(&path)?;
     let loaded = py
-        .detach(|| capsimo::results::read_hdf5(&path))
+        .detach(|| capsimo::results::read_hdf5_with(&path, verify_of(verify)))
         .map_err(|e| errors::to_py(&e))?;
     Ok(StudyResult {
         inner: Arc::new(loaded),

@@ -74,6 +74,10 @@ pub enum QsError {
     /// `Result`) small.
     #[error(transparent)]
     Plant(Box<PlantError>),
+    /// A map file's checksum is missing or does not match its bytes; the
+    /// file was not opened.
+    #[error(transparent)]
+    Checksum(#[from] capsimo_files::checksum::ChecksumError),
     /// Reading or writing an HDF5 map file failed.
     #[error("{path}: {message}")]
     Hdf5 {

@@ -19,8 +19,8 @@
 //! renamed over the target, so an error never leaves a partial file.
 
 use capsimo_files::h5::{
-    read_attr, read_series, read_str_attr as read_str, write_attr, write_series,
-    write_str_attr as write_str,
+    OpenError, Verify, open_checked, read_attr, read_series, read_str_attr as read_str, write_attr,
+    write_series, write_str_attr as write_str,
 };
 use ndarray::{Array2, Array3};
 use std::path::{Path, PathBuf};
@@ -159,7 +159,53 @@ fn read_map<const N: usize>(file: &hdf5::Group, meta: &MapMeta) -> hdf5::Result<
     let zname = meta.axes[2].0;
     let lower: Vec<f64> = read_series(&g, &format!("{zname}_min"))?;
     let upper: Vec<f64> = read_series(&g, &format!("{zname}_max"))?;
-    Map3::new(axes, values, feasible, lower, upper).map_err(|e| hdf5::Error::from(e.to_string()))
+    let map = Map3::new(axes, values, feasible, lower, upper)
+        .map_err(|e| hdf5::Error::from(e.to_string()))?;
+    check_values(meta, &map).map_err(hdf5::Error::from)?;
+    Ok(map)
+}
+
+/// Largest mass flow a map may hold, kg/s: 10 kg/s, ten times a large ship
+/// engine's fuel flow. A value beyond it is damage, not physics.
+pub const MAX_FLOW_KG_S: f64 = 10.0;
+
+/// The second line of defence for a map file whose bytes are not checked
+/// (no checksum, or [`Verify::Skip`]): at every node the map marks feasible,
+/// each output is finite, and each mass flow (an output in kg/s: fuel and
+/// engine-out emissions) lies in 0..=[`MAX_FLOW_KG_S`]. The message names the
+/// map, output, node and value.
+pub fn check_values<const N: usize>(meta: &MapMeta, map: &Map3<N>) -> Result<(), String> {
+    let axes = map.axes();
+    let (ny, nz) = (axes[1].len(), axes[2].len());
+    for (node, (v, &feasible)) in map.values().iter().zip(map.feasible()).enumerate() {
+        if !feasible {
+            continue;
+        }
+        for (&value, (name, units)) in v.iter().zip(meta.outputs) {
+            let flow = *units == "kg/s";
+            let ok = value.is_finite() && (!flow || (0.0..=MAX_FLOW_KG_S).contains(&value));
+            if !ok {
+                let at = [node / (ny * nz), (node / nz) % ny, node % nz];
+                let coords: Vec<String> = (0..3)
+                    .map(|i| {
+                        let (axis, unit) = meta.axes[i];
+                        format!("{axis} = {} {unit}", axes[i].nodes()[at[i]])
+                    })
+                    .collect();
+                let expected = if flow {
+                    format!("a mass flow in 0..={MAX_FLOW_KG_S} kg/s")
+                } else {
+                    "a finite value".to_string()
+                };
+                return Err(format!(
+                    "{}/{name} at feasible node {at:?} ({}) is {value:e} {units}: expected {expected}; the file is damaged",
+                    meta.name,
+                    coords.join(", ")
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 fn write_table(
@@ -269,6 +315,18 @@ fn read_all(file: &hdf5::Group) -> hdf5::Result<MapSet> {
     let aux_t: Vec<f64> = read_series(&g, "dsoc_aux_dt")?;
     let soc = read_axis(&g, "soc")?;
     let aux_s: Vec<f64> = read_series(&g, "dsoc_aux_dt_vs_soc")?;
+    for (name, values) in [
+        ("dtemp_dt", &dt),
+        ("dsoc_aux_dt", &aux_t),
+        ("dsoc_aux_dt_vs_soc", &aux_s),
+    ] {
+        if let Some((i, v)) = values.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            return Err(format!(
+                "engine_off/{name}[{i}] is {v}: expected a finite value; the file is damaged"
+            )
+            .into());
+        }
+    }
     let to_h5 = |e: QsError| hdf5::Error::from(e.to_string());
     let engine_off = EngineOff {
         cooling: Table1::new(
@@ -294,16 +352,13 @@ fn read_all(file: &hdf5::Group) -> hdf5::Result<MapSet> {
 
 impl MapSet {
     /// Saves the maps (and optionally the generation report, as JSON) to
-    /// `path`, atomically.
+    /// `path`, atomically, with the file's checksum.
     pub fn save(&self, path: &Path, report: Option<&GenerationReport>) -> Result<(), QsError> {
-        capsimo_files::write_atomically(path, |tmp| {
-            let file = hdf5::File::create(tmp)?;
-            write_all(&file, self, report)?;
-            file.close()
-        })
-        .map_err(|e| QsError::Hdf5 {
-            path: path.to_path_buf(),
-            message: e.to_string(),
+        capsimo_files::h5::create_checked(path, |file| write_all(file, self, report)).map_err(|e| {
+            QsError::Hdf5 {
+                path: path.to_path_buf(),
+                message: e.to_string(),
+            }
         })
     }
 
@@ -324,9 +379,24 @@ impl MapSet {
         read_all(group).map_err(h5err(&path))
     }
 
-    /// Loads maps saved by [`MapSet::save`].
+    /// Loads maps saved by [`MapSet::save`], after checking the file's
+    /// checksum (a damaged file, or one without a checksum, is refused before
+    /// libhdf5 opens it).
     pub fn load(path: &Path) -> Result<MapSet, QsError> {
-        let file = hdf5::File::open(path).map_err(h5err(path))?;
+        MapSet::load_with(path, Verify::Checksum)
+    }
+
+    /// [`MapSet::load`], with the checksum check skipped when `verify` is
+    /// [`Verify::Skip`] (a file edited on purpose). The values are checked
+    /// either way ([`check_values`]).
+    pub fn load_with(path: &Path, verify: Verify) -> Result<MapSet, QsError> {
+        let file = open_checked(path, verify).map_err(|e| match e {
+            OpenError::Checksum(e) => QsError::Checksum(e),
+            other => QsError::Hdf5 {
+                path: path.to_path_buf(),
+                message: other.to_string(),
+            },
+        })?;
         read_all(&file).map_err(h5err(path))
     }
 }

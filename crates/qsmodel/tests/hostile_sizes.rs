@@ -1,7 +1,10 @@
 //! Map files whose datasets claim absurd dimensions: refused on the claimed
-//! shape, before anything is allocated or read.
+//! shape, before anything is allocated or read. The files are edited here
+//! (so their checksum no longer matches and [`MapSet::load`] refuses them
+//! unopened); the size limits are the defence for files read unchecked
+//! ([`Verify::Skip`]), and these tests read them so.
 
-use capsimo_files::h5::MAX_DATASET_VALUES;
+use capsimo_files::h5::{MAX_DATASET_VALUES, Verify};
 use capsimo_qsmodel::io::MAX_MAP_NODES;
 use capsimo_qsmodel::testing::AnalyticFactory;
 use capsimo_qsmodel::{GeneratorOptions, MapGenerator, MapGrids, MapSet, NoObserver};
@@ -71,6 +74,10 @@ fn a_dataset_claiming_a_trillion_values_is_refused_unread() {
     replace_with_huge(&path, "", "ratios_rad_per_m", &[1 << 40], &[]);
     assert!(std::fs::metadata(&path).unwrap().len() < 1 << 20);
     let err = MapSet::load(&path).unwrap_err().to_string();
+    assert!(err.contains("damaged or was changed"), "{err}");
+    let err = MapSet::load_with(&path, Verify::Skip)
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("maps.h5"), "{err}");
     assert!(
         err.contains(&format!(
@@ -96,7 +103,9 @@ fn map_axes_whose_grid_is_too_large_are_refused_before_allocating_it() {
     let name = axis.name().rsplit('/').next().unwrap().to_string();
     drop((axis, ice, file));
     replace_with_huge(&path, "ice", &name, &[MAX_MAP_NODES], &["start", "step"]);
-    let err = MapSet::load(&path).unwrap_err().to_string();
+    let err = MapSet::load_with(&path, Verify::Skip)
+        .unwrap_err()
+        .to_string();
     assert!(
         err.contains(&format!("over the limit of {MAX_MAP_NODES} nodes per map")),
         "{err}"

@@ -3,8 +3,6 @@
 //! (the same columns as datasets with units, and each variant's full
 //! results linked in as `variants/ID` when they were written).
 
-use std::path::Path;
-
 use capsimo::results::CaseSummary;
 use serde::Serialize;
 
@@ -228,7 +226,7 @@ pub(crate) fn write_tables_of(sweep: &Sweep, records: &[VariantRecord]) -> Resul
     let cols = columns(sweep, records);
     write_text(&sweep.out_dir.join("sweep.csv"), &csv(&cols))?;
     let path = sweep.out_dir.join("sweep.h5");
-    capsimo_files::write_atomically(&path, |tmp| write_h5(tmp, sweep, &cols, records))
+    capsimo_files::h5::create_checked(&path, |file| write_h5(file, sweep, &cols, records))
         .map_err(|e| SweepError::output(&path, e.to_string()))
 }
 
@@ -236,15 +234,14 @@ pub(crate) fn write_tables_of(sweep: &Sweep, records: &[VariantRecord]) -> Resul
 /// (numbers with their `units`, text as strings), the study text as an
 /// attribute, and `variants/ID` external links to the variants' results.
 fn write_h5(
-    path: &Path,
+    file: &hdf5::File,
     sweep: &Sweep,
     cols: &[Column],
     records: &[VariantRecord],
 ) -> hdf5::Result<()> {
     use capsimo_files::h5;
-    let file = hdf5::File::create(path)?;
-    h5::write_str_attr(&file, "study_toml", &sweep.study.text)?;
-    h5::write_attr(&file, "variant_count", records.len() as u64)?;
+    h5::write_str_attr(file, "study_toml", &sweep.study.text)?;
+    h5::write_attr(file, "variant_count", records.len() as u64)?;
     let table = file.create_group("table")?;
     for c in cols {
         match &c.values {

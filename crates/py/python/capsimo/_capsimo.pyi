@@ -268,11 +268,15 @@ def generate_maps(
 ) -> Maps:
     """The QS maps of a plant; ``grids`` is a study's ``[maps]`` table as a dict."""
 
-def load_maps(path: StrPath) -> Maps:
-    """A map file of ``capsimo maps`` or ``Maps.save``."""
+def load_maps(path: StrPath, verify: bool = True) -> Maps:
+    """A map file of ``capsimo maps`` or ``Maps.save``. Its SHA-256 checksum
+    is checked before libhdf5 opens it unless ``verify`` is false (a file
+    edited on purpose); its values are checked either way (``MapError``)."""
 
-def load_results(path: StrPath) -> StudyResult:
-    """A results file of ``capsimo run -o`` or ``StudyResult.to_hdf5``."""
+def load_results(path: StrPath, verify: bool = True) -> StudyResult:
+    """A results file of ``capsimo run -o`` or ``StudyResult.to_hdf5``. Its
+    SHA-256 checksum is checked before libhdf5 opens it unless ``verify`` is
+    false (a file edited on purpose); a damaged file raises ``OutputError``."""
 
 def cycles() -> list[CycleSummary]:
     """Summaries of the shipped driving cycles."""
