@@ -2,6 +2,7 @@
 SIGKILL, a failing variant among good ones, and the same sweep on a real
 Dask LocalCluster through `capsimo.sweep(..., executor=client)`."""
 
+import concurrent.futures
 import json
 import os
 import signal
@@ -105,13 +106,90 @@ def test_the_cli_writes_every_variant_to_csv_hdf5_and_json(local):
     assert not list(out.rglob(".*tmp*")), "no temporary files left"
 
 
-def test_a_rerun_skips_finished_variants_and_fresh_redoes_them(local):
+def records_of(out: Path) -> dict:
+    """Each variant's record file: {path: (mtime_ns, record)}."""
+    return {p: (p.stat().st_mtime_ns, json.loads(p.read_text())) for p in sorted(out.glob("variants/*/result.json"))}
+
+
+def outcomes(records) -> list:
+    """What a variant's run found, per record in order: its error and each case's
+    numbers (everything but the wall times, the DP's speed and where it ran)."""
+    return [
+        (r["id"], r["error"], [{k: v for k, v in c.items() if k not in TIMES} for c in r["cases"]]) for r in records
+    ]
+
+
+TIMES = {"dp_wall_s", "dp_evaluations_per_s"}
+
+
+def test_a_rerun_skips_finished_variants(local):
+    before = records_of(local["out"])
     res = cli("sweep", local["study"], "-o", local["out"], "--json", "--quiet", "--cache-dir", SHARED_CACHE)
     j = json.loads(res.stdout)
     assert j["skipped"] == 6
     assert [c["fuel_g"] for v in j["variants"] for c in v["cases"]] == [
         c["fuel_g"] for v in local["json"]["variants"] for c in v["cases"]
     ]
+    # Not one record was written again.
+    assert records_of(local["out"]) == before
+
+
+def test_a_fresh_rerun_of_the_cli_redoes_every_variant_with_the_same_results(local):
+    before = records_of(local["out"])
+    assert len(before) == 6
+    proc = subprocess.Popen(
+        [capsimo_bin(), "sweep", local["study"], "-o", local["out"], "--fresh", "--json", "--jobs", "2", "--quiet",
+         "--cache-dir", SHARED_CACHE],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    stdout, stderr = proc.communicate()
+    assert proc.returncode == 0, stderr
+    j = json.loads(stdout)
+    assert j["skipped"] == 0 and j["failed"] == 0
+    # Every record is new: written again, by this run's process.
+    after = records_of(local["out"])
+    assert after.keys() == before.keys()
+    for p, (mtime, record) in after.items():
+        assert mtime > before[p][0], f"{p} was not written again"
+        assert record["ran_on"].rsplit(":", 1)[1] == str(proc.pid), (p, record["ran_on"])
+    assert [v["ran_on"] for v in j["variants"]] == [r["ran_on"] for _, r in after.values()]
+    # The same optima as the first run (a rerun is deterministic).
+    assert outcomes(j["variants"]) == outcomes(local["json"]["variants"])
+
+
+def test_fresh_in_python_redoes_every_variant_here_and_hands_every_one_to_an_executor(local):
+    class Recorder:
+        """An executor that records the variant folders handed to it and runs nothing."""
+
+        def __init__(self):
+            self.folders = []
+
+        def submit(self, fn, folder, cache):
+            self.folders.append(Path(folder))
+            done = concurrent.futures.Future()
+            done.set_result(None)
+            return done
+
+    study, out = local["study"], local["out"]
+    folders = {p.parent for p in records_of(out)}
+    assert len(folders) == 6
+    recorder = Recorder()
+    capsimo.sweep(study, out, executor=recorder, cache_dir=SHARED_CACHE)
+    assert recorder.folders == [], "every variant is finished"
+    capsimo.sweep(study, out, executor=recorder, fresh=True, cache_dir=SHARED_CACHE)
+    assert set(recorder.folders) == folders and len(recorder.folders) == 6
+    # Run here: every record written again, by this process.
+    before = records_of(out)
+    table = capsimo.sweep(study, out, jobs=2, fresh=True, cache_dir=SHARED_CACHE)
+    after = records_of(out)
+    assert after.keys() == before.keys()
+    for p, (mtime, record) in after.items():
+        assert mtime > before[p][0], f"{p} was not written again"
+        assert record["ran_on"].rsplit(":", 1)[1] == str(os.getpid()), (p, record["ran_on"])
+    assert outcomes([r for _, r in after.values()]) == outcomes([r for _, r in before.values()])
+    assert table["fuel_g"].tolist() == [c["fuel_g"] for v in local["json"]["variants"] for c in v["cases"]]
 
 
 def test_a_killed_sweep_resumes_without_recomputing_and_ends_equal(local, tmp_path):
