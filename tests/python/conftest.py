@@ -3,8 +3,11 @@ cache and the one Table 1 run of the suite, through the CLI and through Python."
 
 import json
 import os
+import signal
 import subprocess
 import sys
+import threading
+import time
 from pathlib import Path
 
 import pytest
@@ -13,6 +16,57 @@ ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = ROOT / "crates" / "py" / "examples"
 if str(EXAMPLES) not in sys.path:
     sys.path.insert(0, str(EXAMPLES))
+
+
+def assert_same_simulation(a, b):
+    """Two `capsimo.simulate` results bit for bit: every summary entry but the
+    wall time, and every series of the trajectory."""
+    def timeless(summary):
+        return {k: v for k, v in summary.items() if k != "wall_s"}
+
+    assert timeless(a.summary) == timeless(b.summary)
+    assert list(a.trajectory) == list(b.trajectory)
+    for key, series in a.trajectory.items():
+        other = b.trajectory[key]
+        assert series.dtype == other.dtype and series.tobytes() == other.tobytes(), key
+
+
+class CtrlC:
+    """Ctrl-C for a test: `press()` sends SIGINT to this process as Ctrl-C
+    would (from any thread, e.g. a progress callback's), `after(s)` presses
+    in `s` seconds; `since()`: seconds since the press."""
+
+    def __init__(self):
+        self.sent = None
+        self.timers = []
+
+    def press(self):
+        self.sent = time.monotonic()
+        os.kill(os.getpid(), signal.SIGINT)
+
+    def after(self, seconds: float):
+        timer = threading.Timer(seconds, self.press)
+        self.timers.append(timer)
+        timer.start()
+
+    def since(self) -> float:
+        assert self.sent is not None, "Ctrl-C was never pressed"
+        return time.monotonic() - self.sent
+
+
+@pytest.fixture
+def ctrl_c():
+    """A `CtrlC`, with Python's own SIGINT handler installed for the test: an
+    interpreter started in the background by a shell without job control
+    (`cmd &` in a script) inherits SIGINT as ignored and installs none, and
+    the signal would then be lost and the long call it should stop run for
+    hours."""
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
+    keys = CtrlC()
+    yield keys
+    for timer in keys.timers:
+        timer.cancel()
+    signal.signal(signal.SIGINT, before)
 
 
 def capsimo_bin() -> str:

@@ -121,16 +121,20 @@ def test_unwritable_output_is_an_output_error_before_the_run(tmp_path):
 
 
 def test_a_criterion_term_the_plant_cannot_feed_names_plant_case_and_key():
-    # The example Python plant tells no battery facts; wear needs them. The
-    # run refuses before any map is made.
+    # The example Python plant tells no battery facts; wear needs them.
+    # The run refuses after the demand run (which gives the plant's info) and
+    # before any map is made: the progress stages show it.
     s = small_study()
     s["criterion"]["c_wear_per_ah"] = 1.0
+    stages = []
     with pytest.raises(capsimo.PlantError, match=r'plant "mine" does not tell its battery .*criterion.c_wear_per_ah of case "hot"'):
-        capsimo.run(s, plants={"mine": SimpleHybrid})
+        capsimo.run(s, plants={"mine": SimpleHybrid}, progress=lambda stage, what: stages.append((stage, what)))
+    assert stages == [("demand", "mine")]
     s = small_study()
     s["criterion"]["fuel_price_per_l"] = -1.0
     with pytest.raises(capsimo.StudyError, match=r"criterion.fuel_price_per_l = -1: expected a price >= 0 per L"):
-        capsimo.run(s, plants={"mine": SimpleHybrid})
+        capsimo.run(s, plants={"mine": SimpleHybrid}, progress=lambda stage, what: stages.append((stage, what)))
+    assert stages == [("demand", "mine")], "refused before any simulation"
 
 
 def test_a_python_plants_battery_facts_come_in_pairs():

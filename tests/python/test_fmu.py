@@ -20,6 +20,8 @@ from pathlib import Path
 
 import pytest
 
+from conftest import assert_same_simulation
+
 fmpy = pytest.importorskip("fmpy")
 from fmpy.fmi2 import FMU2Slave  # noqa: E402
 from fmpy.model_description import read_model_description  # noqa: E402
@@ -267,13 +269,18 @@ def faulty_plant(d: Path, fault: int, fault_time_s: float) -> Path:
 def test_a_segfaulting_fmu_is_a_python_exception_and_the_interpreter_lives_on(tmp_path):
     import capsimo
 
-    plant = faulty_plant(tmp_path, fault=1, fault_time_s=30.0)
+    (tmp_path / "healthy").mkdir()
+    (tmp_path / "faulty").mkdir()
+    healthy = faulty_plant(tmp_path / "healthy", fault=0, fault_time_s=30.0)
+    before = capsimo.simulate(str(healthy), "nedc")
+    plant = faulty_plant(tmp_path / "faulty", fault=1, fault_time_s=30.0)
     with pytest.raises(capsimo.PlantError) as caught:
         capsimo.simulate(str(plant), "nedc")
     message = str(caught.value)
     for part in ["faulty.fmu", "SIGSEGV", "fmi2DoStep", "t = 30.0"]:
         assert part in message, message
-    # Still here: the same interpreter simulates the healthy FMU to the end.
-    healthy = faulty_plant(tmp_path, fault=0, fault_time_s=30.0)
-    sim = capsimo.simulate(str(healthy), "nedc")
-    assert sim is not None
+    # Still here: the same interpreter simulates the healthy FMU to the end
+    # (1180 s), as it did before the crash, bit for bit.
+    after = capsimo.simulate(str(healthy), "nedc")
+    assert len(after.trajectory["t"]) == 1181 and after.trajectory["t"][-1] > 1179.99
+    assert_same_simulation(after, before)
