@@ -15,7 +15,9 @@ use crate::demand::simulate_demand;
 use crate::error::{CaseError, Error, InfeasibleHint};
 use crate::observer::{DpProgress, RunObserver};
 use crate::plants::{FileResolver, PlantResolver, PlantSource};
-use crate::results::{CaseResult, MetricBasis, Metrics, PlantResults, Replay, StudyResults};
+use crate::results::{
+    CaseResult, Failure, MetricBasis, Metrics, PlantResults, Replay, StudyResults,
+};
 use crate::study::{Case, Study};
 use crate::verify::replay;
 
@@ -35,6 +37,11 @@ pub struct RunOptions {
     /// call, the DP after its current stage, and the run returns an error
     /// having written nothing (the map cache keeps only complete entries).
     pub stop: StopFlag,
+    /// Stop at the first plant or case that fails, with its error. By
+    /// default a failed plant or case is recorded in
+    /// [`StudyResults::failures`] and the others go on; the run is an error
+    /// only when nothing succeeded.
+    pub strict: bool,
 }
 
 /// Runs a whole study with plants from their files.
@@ -83,72 +90,195 @@ fn run_guarded(
     };
     // The layers of every case's criterion, applied once.
     let criteria = f.criteria();
+    let mut failures = Failures::new(options, f.cases.len());
     let mut plants = Vec::with_capacity(f.plants.len());
     let mut sources = Vec::with_capacity(f.plants.len());
-    for (p, plant) in f.plants.iter().enumerate() {
-        let source = resolver.resolve(study, plant)?;
-        let source = PlantSource {
-            factory: Box::new(GuardedFactory::new(source.factory, options.stop.clone())),
-            ..source
+    for p in 0..f.plants.len() {
+        let prepared = prepare_plant(
+            study, p, &criteria, &cycle, &cache, options, observer, resolver,
+        );
+        match prepared {
+            Ok((plant, source)) => {
+                plants.push(Some(plant));
+                sources.push(Some(source));
+            }
+            Err((stage, e)) => {
+                failures.record(p, None, stage, e)?;
+                plants.push(None);
+                sources.push(None);
+            }
+        }
+    }
+    let mut cases = Vec::new();
+    for (j, solved) in solve_cases(study, &criteria, &plants, observer, &options.stop)? {
+        let (p, c) = (j / f.cases.len(), j % f.cases.len());
+        let (Some(plant), Some(source)) = (&plants[p], &sources[p]) else {
+            continue;
         };
-        observer.stage("demand", &plant.name);
-        let (info, demand) = simulate_demand(
-            source.factory.as_ref(),
-            &cycle,
-            f.plant_criterion(p).soc0,
-            f.max_speed_error_kmh,
-            &plant.name,
-        )?;
-        check_plant_outputs(study, &criteria, p, &info)?;
-        observer.stage("maps", &plant.name);
-        let maps = cache.maps(&plant.name, &source, &f.maps, observer.maps())?;
-        plants.push(PlantResults {
-            name: plant.name.clone(),
-            file: source.file.clone().unwrap_or_default(),
-            info,
-            demand,
-            maps: maps.maps,
-            maps_file: maps.file,
-            maps_cached: maps.cached,
-            maps_wall_s: maps.wall_s,
+        let verified = solved.map_err(|e| ("dp", e)).and_then(|mut result| {
+            verify_case(&criteria[j], &cycle, plant, source, &mut result, observer)
+                .map(|()| result)
+                .map_err(|e| ("verify", e))
         });
-        sources.push(source);
+        match verified {
+            Ok(result) => cases.push(result),
+            Err((stage, e)) => failures.record(p, Some(c), stage, e)?,
+        }
     }
-    let mut cases = solve_cases(study, &criteria, &plants, observer, &options.stop)?;
-    verify_cases(
-        study, &criteria, &cycle, &plants, &sources, &mut cases, observer,
-    )?;
-    let (bp, bc) = study.baseline()?;
-    let base = cases[bp * f.cases.len() + bc].fuel_g;
-    for c in &mut cases {
-        c.normalized = c.fuel_g / base;
-    }
+    let failures = failures.into_list(study, cases.is_empty())?;
+    normalise(study, &mut cases)?;
     Ok(StudyResults {
         study: study.clone(),
         cycle,
-        plants,
+        plants: plants.into_iter().flatten().collect(),
         cases,
+        failures,
         wall_s: start.elapsed().as_secs_f64(),
         capsimo_version: env!("CARGO_PKG_VERSION").to_string(),
     })
 }
 
-/// The DP of every (plant, case), several at once where memory allows (each
-/// also runs in parallel inside); results in study order, the first error
-/// in study order. Cases of a plant whose criteria need the same backward
-/// pass (they differ only in the initial state) share one value function.
+/// One plant's demand run and maps (the stage that failed, if one did):
+/// everything its cases' DPs need.
+#[allow(clippy::too_many_arguments)] // the run's parts, each used once
+fn prepare_plant(
+    study: &Study,
+    p: usize,
+    criteria: &[Criterion],
+    cycle: &Cycle,
+    cache: &MapCache,
+    options: &RunOptions,
+    observer: &dyn RunObserver,
+    resolver: &dyn PlantResolver,
+) -> Result<(PlantResults, PlantSource), (&'static str, Error)> {
+    let f = &study.file;
+    let plant = &f.plants[p];
+    let source = resolver.resolve(study, plant).map_err(|e| ("plant", e))?;
+    let source = PlantSource {
+        factory: Box::new(GuardedFactory::new(source.factory, options.stop.clone())),
+        ..source
+    };
+    observer.stage("demand", &plant.name);
+    let (info, demand) = simulate_demand(
+        source.factory.as_ref(),
+        cycle,
+        f.plant_criterion(p).soc0,
+        f.max_speed_error_kmh,
+        &plant.name,
+    )
+    .map_err(|e| ("demand", e))?;
+    check_plant_outputs(study, criteria, p, &info).map_err(|e| ("criterion", e))?;
+    observer.stage("maps", &plant.name);
+    let maps = cache
+        .maps(&plant.name, &source, &f.maps, observer.maps())
+        .map_err(|e| ("maps", e))?;
+    let results = PlantResults {
+        name: plant.name.clone(),
+        file: source.file.clone().unwrap_or_default(),
+        info,
+        demand,
+        maps: maps.maps,
+        maps_file: maps.file,
+        maps_cached: maps.cached,
+        maps_wall_s: maps.wall_s,
+    };
+    Ok((results, source))
+}
+
+/// Fuel relative to the baseline case; NaN for every case when the
+/// baseline failed (the report says so, [`StudyResults::baseline_failed`]).
+fn normalise(study: &Study, cases: &mut [CaseResult]) -> Result<(), Error> {
+    let f = &study.file;
+    let (bp, bc) = study.baseline()?;
+    let (plant, case) = (&f.plants[bp].name, &f.cases[bc].name);
+    let base = cases
+        .iter()
+        .find(|c| &c.plant == plant && &c.case == case)
+        .map_or(f64::NAN, |c| c.fuel_g);
+    for c in cases {
+        c.normalized = c.fuel_g / base;
+    }
+    Ok(())
+}
+
+/// The plants and cases that failed while the rest went on, in study order.
+struct Failures {
+    /// Stop at the first failure instead ([`RunOptions::strict`]), or the
+    /// run was stopped.
+    strict: bool,
+    stop: StopFlag,
+    cases: usize,
+    /// (order key, the error, the plant and case indices, the stage).
+    failed: Vec<(usize, Error, usize, Option<usize>, &'static str)>,
+}
+
+impl Failures {
+    fn new(options: &RunOptions, cases: usize) -> Failures {
+        Failures {
+            strict: options.strict,
+            stop: options.stop.clone(),
+            cases,
+            failed: Vec::new(),
+        }
+    }
+
+    /// Records that plant `p` (case `c`, or all its cases) failed in `stage`;
+    /// the error itself when the run is strict or was stopped.
+    fn record(
+        &mut self,
+        p: usize,
+        c: Option<usize>,
+        stage: &'static str,
+        error: Error,
+    ) -> Result<(), Error> {
+        if self.strict || self.stop.is_raised() {
+            return Err(error);
+        }
+        let key = p * (self.cases + 1) + c.map_or(0, |c| c + 1);
+        self.failed.push((key, error, p, c, stage));
+        Ok(())
+    }
+
+    /// The failures in study order; the first one's error when nothing
+    /// succeeded (`none_succeeded`).
+    fn into_list(mut self, study: &Study, none_succeeded: bool) -> Result<Vec<Failure>, Error> {
+        self.failed.sort_by_key(|f| f.0);
+        if none_succeeded && !self.failed.is_empty() {
+            return Err(self.failed.swap_remove(0).1);
+        }
+        let f = &study.file;
+        Ok(self
+            .failed
+            .into_iter()
+            .map(|(_, error, p, c, stage)| Failure {
+                plant: f.plants[p].name.clone(),
+                case: c.map(|c| f.cases[c].name.clone()),
+                stage: stage.to_string(),
+                message: error.to_string(),
+            })
+            .collect())
+    }
+}
+
+/// The DP of every (plant, case) of the plants that are ready, several at
+/// once where memory allows (each also runs in parallel inside); a result
+/// per job (`plant * cases + case`), in study order. Cases of a plant whose
+/// criteria need the same backward pass (they differ only in the initial
+/// state) share one value function.
 fn solve_cases(
     study: &Study,
     criteria: &[Criterion],
-    plants: &[PlantResults],
+    plants: &[Option<PlantResults>],
     observer: &dyn RunObserver,
     stop: &StopFlag,
-) -> Result<Vec<CaseResult>, Error> {
+) -> Result<Vec<(usize, Result<CaseResult, Error>)>, Error> {
     let f = &study.file;
-    let groups = backward_groups(criteria, f.cases.len(), plants.len());
-    let gears = plants.iter().map(|p| p.info.gears).max().unwrap_or(1);
-    let has_em2 = plants.iter().any(|p| p.info.has_em2);
-    let samples = plants.first().map_or(0, |p| p.demand.demand.len());
+    let ready: Vec<bool> = plants.iter().map(Option::is_some).collect();
+    let groups = backward_groups(criteria, f.cases.len(), &ready);
+    let alive = || plants.iter().flatten();
+    let gears = alive().map(|p| p.info.gears).max().unwrap_or(1);
+    let has_em2 = alive().any(|p| p.info.has_em2);
+    let samples = alive().next().map_or(0, |p| p.demand.demand.len());
     let lanes = parallel_cases(study, samples, gears, has_em2, groups.len())?;
     // Each lane takes the next group as it gets free (groups differ in cost).
     let next = AtomicUsize::new(0);
@@ -161,15 +291,17 @@ fn solve_cases(
                 let Some(group) = groups.get(g) else {
                     break done;
                 };
-                let results =
-                    solve_group(study, criteria, &plants[group.plant], group, observer, stop);
+                let Some(plant) = &plants[group.plant] else {
+                    continue;
+                };
+                let results = solve_group(study, criteria, plant, group, observer, stop);
                 let jobs = group.cases.iter().map(|&c| group.plant * f.cases.len() + c);
                 done.extend(jobs.zip(results));
             }
         })
         .collect();
     solved.sort_by_key(|(j, _)| *j);
-    solved.into_iter().map(|(_, r)| r).collect()
+    Ok(solved)
 }
 
 /// The cases of one plant that one backward pass serves (indices into the
@@ -179,11 +311,11 @@ struct BackwardGroup {
     cases: Vec<usize>,
 }
 
-/// Groups every plant's cases by the backward pass they need
-/// ([`Criterion::same_backward`]), in study order.
-fn backward_groups(criteria: &[Criterion], cases: usize, plants: usize) -> Vec<BackwardGroup> {
+/// Groups the cases of every plant that is `ready` by the backward pass
+/// they need ([`Criterion::same_backward`]), in study order.
+fn backward_groups(criteria: &[Criterion], cases: usize, ready: &[bool]) -> Vec<BackwardGroup> {
     let mut groups = Vec::new();
-    for plant in 0..plants {
+    for plant in (0..ready.len()).filter(|&p| ready[p]) {
         let first = groups.len();
         let of = |c: usize| &criteria[plant * cases + c];
         for c in 0..cases {
@@ -202,55 +334,48 @@ fn backward_groups(criteria: &[Criterion], cases: usize, plants: usize) -> Vec<B
     groups
 }
 
-/// The replays of every case, one after another, since a plant factory may
+/// The replay of one case's optimal control in the dynamic plant, and its
+/// metrics. Cases are replayed one after another, since a plant factory may
 /// hand out a single instance at a time.
-fn verify_cases(
-    study: &Study,
-    criteria: &[Criterion],
+fn verify_case(
+    criterion: &Criterion,
     cycle: &Cycle,
-    plants: &[PlantResults],
-    sources: &[PlantSource],
-    cases: &mut [CaseResult],
+    plant: &PlantResults,
+    source: &PlantSource,
+    result: &mut CaseResult,
     observer: &dyn RunObserver,
 ) -> Result<(), Error> {
-    let f = &study.file;
-    for (j, result) in cases.iter_mut().enumerate() {
-        let (p, case) = (j / f.cases.len(), &f.cases[j % f.cases.len()]);
-        let (plant, source) = (&plants[p], &sources[p]);
-        observer.stage("verify", &format!("{} / {}", plant.name, case.name));
-        let criterion = &criteria[j];
-        let soc0 = criterion.soc0;
-        result.verify = replay(
-            source.factory.as_ref(),
-            cycle,
-            &result.trajectory,
-            &plant.info,
-            case.t0_c,
-            soc0,
-        )
-        .map_err(|e| match e {
-            Error::Plant(source) => Error::PlantFailed {
-                plant: plant.name.clone(),
-                stage: "verify",
-                source,
-            },
-            other => other,
-        })?;
-        result
-            .verify
-            .set_reference(result.fuel_g, result.soc_final, result.soc_value_g);
-        let basis = MetricBasis {
-            plant: &plant.info,
-            criterion,
-            distance_m: plant.demand.demand.distance_m(),
-        };
-        result.verify.metrics = Metrics::of(
-            basis,
-            result.verify.fuel_g,
-            result.verify.engine_out_g,
-            &result.verify.trace.soc,
-        );
-    }
+    observer.stage("verify", &format!("{} / {}", plant.name, result.case));
+    result.verify = replay(
+        source.factory.as_ref(),
+        cycle,
+        &result.trajectory,
+        &plant.info,
+        result.t0_c,
+        criterion.soc0,
+    )
+    .map_err(|e| match e {
+        Error::Plant(source) => Error::PlantFailed {
+            plant: plant.name.clone(),
+            stage: "verify",
+            source,
+        },
+        other => other,
+    })?;
+    result
+        .verify
+        .set_reference(result.fuel_g, result.soc_final, result.soc_value_g);
+    let basis = MetricBasis {
+        plant: &plant.info,
+        criterion,
+        distance_m: plant.demand.demand.distance_m(),
+    };
+    result.verify.metrics = Metrics::of(
+        basis,
+        result.verify.fuel_g,
+        result.verify.engine_out_g,
+        &result.verify.trace.soc,
+    );
     Ok(())
 }
 

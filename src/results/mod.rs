@@ -33,6 +33,8 @@
 //!                            omega_s [rad/s], f_em2 [N], f_trn [N], f_brk [N], fuel_flow [kg/s]
 //!     verify/                the dynamic replay at each sample time (N+1):
 //!                            soc [1], coolant_temp [degC], fuel [g] (cumulative), v_veh [m/s]
+//! /failures/<i>              (only when something failed) attrs plant, case ("" when the
+//!                                  whole plant failed), stage, message; in study order
 //! ```
 //! Attributes added after format version 1 was first written (`fuel_lhv`,
 //! `split_commands`, `demand_max_speed_error_kmh`, `dp_evaluations_per_s`,
@@ -73,8 +75,12 @@ pub struct StudyResults {
     /// Per plant (study order): name, facts, demand, maps and where the maps
     /// came from.
     pub plants: Vec<PlantResults>,
-    /// Per (plant, case) in study order (plant-major).
+    /// Per (plant, case) that succeeded, in study order (plant-major).
     pub cases: Vec<CaseResult>,
+    /// The plants and cases that failed while the others went on, in study
+    /// order (empty when everything succeeded, or with
+    /// [`crate::RunOptions::strict`]).
+    pub failures: Vec<Failure>,
     /// Wall time of the run, s.
     pub wall_s: f64,
     /// Version of the capsimo that ran the study.
@@ -93,6 +99,37 @@ impl StudyResults {
     pub fn plant(&self, name: &str) -> Option<&PlantResults> {
         self.plants.iter().find(|p| p.name == name)
     }
+
+    /// The failure of one (plant, case), or of its whole plant, if it failed.
+    pub fn failure(&self, plant: &str, case: &str) -> Option<&Failure> {
+        self.failures
+            .iter()
+            .find(|f| f.plant == plant && f.case.as_deref().is_none_or(|c| c == case))
+    }
+
+    /// The baseline (plant, case) names when the baseline failed, so that
+    /// nothing could be normalised (every `normalized` is NaN).
+    pub fn baseline_failed(&self) -> Option<(&str, &str)> {
+        let f = &self.study.file;
+        let (bp, bc) = self.study.baseline().ok()?;
+        let (plant, case) = (f.plants[bp].name.as_str(), f.cases[bc].name.as_str());
+        self.failure(plant, case).map(|_| (plant, case))
+    }
+}
+
+/// A plant or case that failed while the rest of the study went on.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Failure {
+    /// Plant name.
+    pub plant: String,
+    /// Case name; `None` when the plant itself failed (its file, demand run,
+    /// outputs or maps) and none of its cases ran.
+    pub case: Option<String>,
+    /// The stage that failed: `plant` (its file), `demand`, `criterion` (it
+    /// lacks an output the criterion needs), `maps`, `dp` or `verify`.
+    pub stage: String,
+    /// The error, as the run reported it.
+    pub message: String,
 }
 
 /// The per-plant part of the results.

@@ -9,8 +9,8 @@ use capsimo_plant::{Cycle, PlantInfo};
 use capsimo_qsmodel::MapSet;
 
 use super::{
-    CaseResult, DemandRun, FORMAT, FORMAT_VERSION, Metrics, PlantResults, Replay, ReplayTrace,
-    StudyResults,
+    CaseResult, DemandRun, FORMAT, FORMAT_VERSION, Failure, Metrics, PlantResults, Replay,
+    ReplayTrace, StudyResults,
 };
 use crate::Error;
 use crate::study::Study;
@@ -108,7 +108,30 @@ fn read_contents(file: &hdf5::File, study: Study) -> hdf5::Result<StudyResults> 
         cycle,
         plants,
         cases,
+        failures: read_failures(file)?,
     })
+}
+
+/// The `/failures/<i>` groups (none in a file of a run where all succeeded).
+fn read_failures(file: &hdf5::File) -> hdf5::Result<Vec<Failure>> {
+    let Ok(group) = file.group("failures") else {
+        return Ok(Vec::new());
+    };
+    let mut names = group.member_names()?;
+    names.sort_by_key(|n| n.parse::<usize>().unwrap_or(usize::MAX));
+    names
+        .iter()
+        .map(|n| {
+            let g = group.group(n)?;
+            let case = read_str_attr(&g, "case")?;
+            Ok(Failure {
+                plant: read_str_attr(&g, "plant")?,
+                case: (!case.is_empty()).then_some(case),
+                stage: read_str_attr(&g, "stage")?,
+                message: read_str_attr(&g, "message")?,
+            })
+        })
+        .collect()
 }
 
 fn read_plant(g: &hdf5::Group, name: String, h_s: f64) -> hdf5::Result<PlantResults> {

@@ -42,10 +42,16 @@ pub fn table1(results: &StudyResults) -> String {
         let _ = write!(out, "{:>width$}", c.name);
     }
     out.push('\n');
+    // A failed (plant, case) shows as `failed`, its reason in the details.
+    let cell = |p: usize, c: usize| results.case(&f.plants[p].name, &f.cases[c].name);
     for (p, plant) in f.plants.iter().enumerate() {
         let _ = write!(out, "{:<label$}", plant.name);
         for c in 0..cases {
-            let _ = write!(out, "{:>width$.3}", results.cases[p * cases + c].normalized);
+            match cell(p, c) {
+                Some(r) => write!(out, "{:>width$.3}", r.normalized),
+                None => write!(out, "{:>width$}", "failed"),
+            }
+            .ok();
         }
         out.push('\n');
     }
@@ -60,11 +66,23 @@ pub fn table1(results: &StudyResults) -> String {
         };
         let _ = write!(out, "{name:<label$}");
         for c in 0..cases {
-            let base = results.cases[base_plant * cases + c].fuel_g;
-            let this = results.cases[p * cases + c].fuel_g;
-            let _ = write!(out, "{:>width$.2}", (base - this) / base * 100.0);
+            match (cell(base_plant, c), cell(p, c)) {
+                (Some(base), Some(this)) => write!(
+                    out,
+                    "{:>width$.2}",
+                    (base.fuel_g - this.fuel_g) / base.fuel_g * 100.0
+                ),
+                _ => write!(out, "{:>width$}", "-"),
+            }
+            .ok();
         }
         out.push('\n');
+    }
+    if let Some((plant, case)) = results.baseline_failed() {
+        let _ = writeln!(
+            out,
+            "(not normalised: the baseline {plant} / {case} failed)"
+        );
     }
     out
 }
@@ -104,6 +122,16 @@ pub fn details(results: &StudyResults) -> String {
             c.verify.soc_difference,
             c.verify.corrected_discrepancy_pct,
             c.dp_wall_s
+        );
+    }
+    for f in &results.failures {
+        let _ = writeln!(
+            out,
+            "{:<12} {:<11} failed in {}: {}",
+            f.plant,
+            f.case.as_deref().unwrap_or("(all)"),
+            f.stage,
+            f.message
         );
     }
     out

@@ -5,7 +5,7 @@
 
 use serde::{Deserialize, Deserializer, Serialize};
 
-use super::{CaseResult, Metrics, PlantResults, StudyResults};
+use super::{CaseResult, Failure, Metrics, PlantResults, StudyResults};
 
 /// A number that JSON writes as `null` when it is NaN (serde_json's rule),
 /// read back as NaN.
@@ -125,6 +125,10 @@ pub struct StudySummary {
     pub cases: Vec<CaseSummary>,
     /// Every plant.
     pub plants: Vec<PlantSummary>,
+    /// The plants and cases that failed while the others went on
+    /// (empty when all succeeded).
+    #[serde(default)]
+    pub failed: Vec<Failure>,
     /// Wall time of the run, s.
     #[serde(deserialize_with = "nan_if_null")]
     pub wall_s: f64,
@@ -189,6 +193,7 @@ impl StudySummary {
             cycle: results.cycle.name().to_string(),
             cases: results.cases.iter().map(CaseSummary::of).collect(),
             plants: results.plants.iter().map(PlantSummary::of).collect(),
+            failed: results.failures.clone(),
             wall_s: results.wall_s,
         }
     }

@@ -45,6 +45,16 @@ fn write_all(file: &hdf5::File, r: &StudyResults) -> hdf5::Result<()> {
         };
         write_case(&pg.create_group(&c.case)?, c)?;
     }
+    if !r.failures.is_empty() {
+        let failures = file.create_group("failures")?;
+        for (i, f) in r.failures.iter().enumerate() {
+            let g = failures.create_group(&i.to_string())?;
+            write_str_attr(&g, "plant", &f.plant)?;
+            write_str_attr(&g, "case", f.case.as_deref().unwrap_or(""))?;
+            write_str_attr(&g, "stage", &f.stage)?;
+            write_str_attr(&g, "message", &f.message)?;
+        }
+    }
     Ok(())
 }
 

@@ -66,6 +66,10 @@ fn fmu_host() -> anyhow::Result<ExitCode> {
     anyhow::bail!("FMU host processes need a Unix system")
 }
 
+/// Exit code of a run or sweep that finished with some plants, cases or
+/// variants failed and the others' results kept.
+pub const SOME_FAILED: u8 = 3;
+
 fn main() -> ExitCode {
     // A closed pipe (`capsimo cycles | head -1`) ends the program quietly, as
     // it ends other Unix tools, instead of a panic in `println!`.
@@ -89,7 +93,7 @@ fn main() -> ExitCode {
         Command::Cycles(args) => cycles::run(&args).map(|()| ExitCode::SUCCESS),
         Command::Simulate(args) => simulate::run(&args).map(|()| ExitCode::SUCCESS),
         Command::Maps(args) => maps::run(&args).map(|()| ExitCode::SUCCESS),
-        Command::Run(args) => run::run(&args).map(|()| ExitCode::SUCCESS),
+        Command::Run(args) => run::run(&args),
         Command::Sweep(args) => sweep::run(&args),
         Command::Check(args) => run::check(&args).map(|()| ExitCode::SUCCESS),
         Command::ExportFmu(args) => export_fmu::run(&args).map(|()| ExitCode::SUCCESS),

@@ -1,6 +1,7 @@
 //! `capsimo run` and `capsimo check`: a whole study.
 
 use std::path::PathBuf;
+use std::process::ExitCode;
 
 use capsimo::results::report;
 use capsimo::{RunOptions, Study, run_study};
@@ -28,6 +29,11 @@ pub struct RunArgs {
     /// No progress on stderr.
     #[arg(short, long)]
     quiet: bool,
+    /// Stop at the first plant or case that fails. By default a failed one
+    /// is reported (a `failed` row, `failed` in --json, /failures in the
+    /// results file), the others go on, and the exit code is 3.
+    #[arg(long)]
+    strict: bool,
 }
 
 /// Arguments of `capsimo check`.
@@ -40,7 +46,9 @@ pub struct CheckArgs {
     json: bool,
 }
 
-pub fn run(args: &RunArgs) -> anyhow::Result<()> {
+/// Runs the study; exit code 0, or [`crate::SOME_FAILED`] when some plant or case
+/// failed and the others' results were kept.
+pub fn run(args: &RunArgs) -> anyhow::Result<ExitCode> {
     let study = Study::load(&args.study)?;
     // Fail before the run, not after it, when an output cannot be written.
     if let Some(path) = &args.output {
@@ -57,6 +65,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         cache_dir: args.cache_dir.clone(),
         no_cache: args.no_cache,
         stop: crate::interrupt::stop(),
+        strict: args.strict,
     };
     let progress = crate::progress::RunProgress::new(args.quiet);
     let results = run_study(&study, &options, &progress);
@@ -84,7 +93,15 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         println!("{}", report::metrics_table(&results));
         println!("wall time {:.1} s", results.wall_s);
     }
-    Ok(())
+    if results.failures.is_empty() {
+        Ok(ExitCode::SUCCESS)
+    } else {
+        eprintln!(
+            "capsimo: {} of the study's plants or cases failed (listed above); the others' results were kept",
+            results.failures.len()
+        );
+        Ok(ExitCode::from(crate::SOME_FAILED))
+    }
 }
 
 pub fn check(args: &CheckArgs) -> anyhow::Result<()> {

@@ -5,9 +5,6 @@ use std::process::ExitCode;
 
 use capsimo_sweep::{Sweep, SweepObserver, SweepOptions, Variant, run_sweep};
 
-/// Exit code of a sweep that finished with some variants failed.
-pub const SOME_FAILED: u8 = 3;
-
 /// Arguments of `capsimo sweep`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -130,7 +127,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             outcome.failed,
             outcome.records.len()
         );
-        ExitCode::from(SOME_FAILED)
+        ExitCode::from(crate::SOME_FAILED)
     } else {
         ExitCode::SUCCESS
     })

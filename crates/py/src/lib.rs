@@ -163,9 +163,11 @@ fn plants_arg(
 /// `capsimo.PlantProtocol`); such entries may omit `file`. `output` writes
 /// the HDF5 results file (atomically; nothing is written on error).
 /// `progress=True` prints stage lines to stderr; a callable gets
-/// `(stage, what)`.
+/// `(stage, what)`. A plant or case that fails is recorded in
+/// `StudyResult.failures` and the others go on; the run raises only when
+/// nothing succeeded, or at the first failure with `strict=True`.
 #[pyfunction]
-#[pyo3(signature = (study, *, plants=None, base_dir=None, output=None, cache_dir=None, no_cache=false, progress=None))]
+#[pyo3(signature = (study, *, plants=None, base_dir=None, output=None, cache_dir=None, no_cache=false, progress=None, strict=false))]
 // One parameter per Python keyword argument (a struct would change the Python API).
 #[allow(clippy::too_many_arguments)]
 fn run(
@@ -177,6 +179,7 @@ fn run(
     cache_dir: Option<PathBuf>,
     no_cache: bool,
     progress: Option<&Bound<'_, PyAny>>,
+    strict: bool,
 ) -> PyResult<StudyResult> {
     let study = study_arg(study, base_dir)?;
     // Fail before the run, not after it, when the results cannot be written.
@@ -210,6 +213,7 @@ fn run(
         cache_dir,
         no_cache,
         stop: StopFlag::new(),
+        strict,
     };
     let observer = Progress::new(progress)?;
     let outcome = interrupt::detach_interruptible(py, &options.stop, || {

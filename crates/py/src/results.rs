@@ -67,14 +67,27 @@ impl StudyResult {
             .iter()
             .position(|c| c.plant == plant && c.case == case)
             .ok_or_else(|| {
+                let why = self.inner.failure(plant, case).map_or(String::new(), |f| {
+                    format!(": it failed in {}: {}", f.stage, f.message)
+                });
                 pyo3::exceptions::PyKeyError::new_err(format!(
-                    "no case \"{plant}/{case}\" in these results"
+                    "no case \"{plant}/{case}\" in these results{why}"
                 ))
             })?;
         Ok(PyCaseResult {
             owner: self.inner.clone(),
             index,
         })
+    }
+
+    /// The plants and cases that failed while the others went on, in study
+    /// order: dicts `{plant, case (None: the whole plant), stage, message}`
+    /// (empty when everything succeeded).
+    #[getter]
+    fn failures<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let list = serde_json::to_value(&self.inner.failures)
+            .map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))?;
+        json_to_py(py, &list)
     }
 
     /// Names of the plants, in study order.

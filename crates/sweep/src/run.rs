@@ -87,6 +87,8 @@ pub fn run_variant(
                 cache_dir,
                 no_cache: false,
                 stop: options.stop.clone(),
+                // A variant is one outcome: it fails as a whole.
+                strict: true,
             },
             observer,
         )?;

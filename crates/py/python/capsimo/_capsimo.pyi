@@ -196,6 +196,10 @@ class StudyResult:
     def cases(self) -> list[CaseResult]: ...
     def case(self, plant: str, case: str) -> CaseResult: ...
     @property
+    def failures(self) -> list[dict[str, Any]]:
+        """The plants and cases that failed while the others went on:
+        ``{plant, case (None: the whole plant), stage, message}``."""
+    @property
     def plants(self) -> list[str]: ...
     @property
     def study_toml(self) -> str: ...
@@ -241,13 +245,16 @@ def run(
     cache_dir: StrPath | None = None,
     no_cache: bool = False,
     progress: Progress = None,
+    strict: bool = False,
 ) -> StudyResult:
     """Runs a whole study (path or dict of the TOML schema): demand, maps
     (cached for plant files), DP per case, verification. ``plants`` supplies
     Python plants by study name; ``output`` writes the HDF5 results file;
     ``progress=True`` prints stage lines on stderr, a callable gets
-    ``(stage, what)``. Raises StudyError, PlantError, CycleError, MapError,
-    DpError, OutputError."""
+    ``(stage, what)``. A plant or case that fails is recorded in
+    ``StudyResult.failures`` and the others go on; raises (StudyError,
+    PlantError, CycleError, MapError, DpError, OutputError) only when nothing
+    succeeded, or at the first failure with ``strict=True``."""
 
 def check(study: StrPath | dict[str, Any], *, base_dir: StrPath | None = None) -> dict[str, Any]:
     """Validates a study and estimates the DP per case (``capsimo check --json``)."""
