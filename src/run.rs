@@ -102,8 +102,8 @@ fn run_guarded(
                 plants.push(Some(plant));
                 sources.push(Some(source));
             }
-            Err((stage, e)) => {
-                failures.record(p, None, stage, e)?;
+            Err(f) => {
+                failures.record(p, None, f.0, f.1)?;
                 plants.push(None);
                 sources.push(None);
             }
@@ -115,14 +115,14 @@ fn run_guarded(
         let (Some(plant), Some(source)) = (&plants[p], &sources[p]) else {
             continue;
         };
-        let verified = solved.map_err(|e| ("dp", e)).and_then(|mut result| {
+        let verified = solved.map_err(|e| failed("dp", e)).and_then(|mut result| {
             verify_case(&criteria[j], &cycle, plant, source, &mut result, observer)
                 .map(|()| result)
-                .map_err(|e| ("verify", e))
+                .map_err(|e| failed("verify", e))
         });
         match verified {
             Ok(result) => cases.push(result),
-            Err((stage, e)) => failures.record(p, Some(c), stage, e)?,
+            Err(f) => failures.record(p, Some(c), f.0, f.1)?,
         }
     }
     let failures = failures.into_list(study, cases.is_empty())?;
@@ -138,6 +138,16 @@ fn run_guarded(
     })
 }
 
+/// The stage that failed and its error (boxed: errors are large).
+type StageFailure = Box<(&'static str, Error)>;
+
+fn failed(stage: &'static str, error: Error) -> StageFailure {
+    Box::new((stage, error))
+}
+
+/// Each job's outcome (`plant * cases + case`), in study order.
+type CaseOutcomes = Vec<(usize, Result<CaseResult, Error>)>;
+
 /// One plant's demand run and maps (the stage that failed, if one did):
 /// everything its cases' DPs need.
 #[allow(clippy::too_many_arguments)] // the run's parts, each used once
@@ -150,10 +160,12 @@ fn prepare_plant(
     options: &RunOptions,
     observer: &dyn RunObserver,
     resolver: &dyn PlantResolver,
-) -> Result<(PlantResults, PlantSource), (&'static str, Error)> {
+) -> Result<(PlantResults, PlantSource), StageFailure> {
     let f = &study.file;
     let plant = &f.plants[p];
-    let source = resolver.resolve(study, plant).map_err(|e| ("plant", e))?;
+    let source = resolver
+        .resolve(study, plant)
+        .map_err(|e| failed("plant", e))?;
     let source = PlantSource {
         factory: Box::new(GuardedFactory::new(source.factory, options.stop.clone())),
         ..source
@@ -166,12 +178,12 @@ fn prepare_plant(
         f.max_speed_error_kmh,
         &plant.name,
     )
-    .map_err(|e| ("demand", e))?;
-    check_plant_outputs(study, criteria, p, &info).map_err(|e| ("criterion", e))?;
+    .map_err(|e| failed("demand", e))?;
+    check_plant_outputs(study, criteria, p, &info).map_err(|e| failed("criterion", e))?;
     observer.stage("maps", &plant.name);
     let maps = cache
         .maps(&plant.name, &source, &f.maps, observer.maps())
-        .map_err(|e| ("maps", e))?;
+        .map_err(|e| failed("maps", e))?;
     let results = PlantResults {
         name: plant.name.clone(),
         file: source.file.clone().unwrap_or_default(),
@@ -271,7 +283,7 @@ fn solve_cases(
     plants: &[Option<PlantResults>],
     observer: &dyn RunObserver,
     stop: &StopFlag,
-) -> Result<Vec<(usize, Result<CaseResult, Error>)>, Error> {
+) -> Result<CaseOutcomes, Error> {
     let f = &study.file;
     let ready: Vec<bool> = plants.iter().map(Option::is_some).collect();
     let groups = backward_groups(criteria, f.cases.len(), &ready);
@@ -282,7 +294,7 @@ fn solve_cases(
     let lanes = parallel_cases(study, samples, gears, has_em2, groups.len())?;
     // Each lane takes the next group as it gets free (groups differ in cost).
     let next = AtomicUsize::new(0);
-    let mut solved: Vec<(usize, Result<CaseResult, Error>)> = (0..lanes)
+    let mut solved: CaseOutcomes = (0..lanes)
         .into_par_iter()
         .flat_map_iter(|_| {
             let mut done = Vec::new();
