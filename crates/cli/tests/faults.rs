@@ -14,12 +14,21 @@ use common::{capsimo, failed, root};
 
 /// A faulty plant file in `dir` around the reference combined plant.
 fn faulty(dir: &Path, fault: &str, after_s: f64) -> PathBuf {
-    let path = dir.join(format!("{fault}.toml"));
+    faulty_when(dir, fault, after_s, "always")
+}
+
+/// [`faulty`] acting only `when` (`[fault] when`: "always" or "gear-held").
+fn faulty_when(dir: &Path, fault: &str, after_s: f64, when: &str) -> PathBuf {
+    let path = if when == "always" {
+        dir.join(format!("{fault}.toml"))
+    } else {
+        dir.join(format!("{fault}-{when}.toml"))
+    };
     let healthy = root().join("plants/compact-combined.toml");
     std::fs::write(
         &path,
         format!(
-            "kind = \"faulty\"\nwraps = \"{}\"\n\n[fault]\nkind = \"{fault}\"\nafter_s = {after_s:?}\nslow_s_per_call = 0.02\n",
+            "kind = \"faulty\"\nwraps = \"{}\"\n\n[fault]\nkind = \"{fault}\"\nafter_s = {after_s:?}\nslow_s_per_call = 0.02\nwhen = \"{when}\"\n",
             healthy.display()
         ),
     )
@@ -167,10 +176,8 @@ fn maps_name_the_plant_map_point_time_and_signal_of_each_fault() {
 }
 
 #[test]
-fn a_run_on_a_faulty_plant_is_an_error_and_the_cache_keeps_only_complete_entries() {
+fn a_plant_failing_over_the_cycle_is_named_with_the_demand_stage_and_nothing_is_cached() {
     let dir = tempfile::tempdir().unwrap();
-    // Demand simulation fails (panic at 30 s of the cycle), then map generation
-    // fails (a plant healthy over the cycle that panics in a map point).
     for (fault, after_s, says) in [
         ("panic", 30.0, "panicked in `advance`"),
         ("nan", 90.0, "`fuel_flow` = NaN"),
@@ -192,23 +199,85 @@ fn a_run_on_a_faulty_plant_is_an_error_and_the_cache_keeps_only_complete_entries
         let err = failed(&out);
         assert!(err.contains(says), "{fault}: {err}");
         assert!(
-            err.contains("sick") || err.contains("compact-combined"),
-            "{fault} names the plant: {err}"
+            err.contains("plant \"sick\" (demand over the cycle)"),
+            "{fault} names the plant and the stage: {err}"
         );
         assert!(!dir.path().join("results.h5").exists());
-        assert!(
-            temp_files(dir.path()).is_empty(),
-            "{fault}: {:?}",
-            temp_files(dir.path())
-        );
-        // Whatever the cache holds is complete (no map file was started).
-        if let Ok(entries) = std::fs::read_dir(dir.path().join("cache")) {
-            for e in entries.flatten() {
-                let name = e.file_name().to_string_lossy().into_owned();
-                assert!(!name.contains(".tmp-"), "{name}");
-            }
-        }
+        assert!(temp_files(dir.path()).is_empty(), "{fault}");
+        // The demand run comes before the maps: no map was started.
+        assert!(!dir.path().join("cache").exists(), "{fault}");
     }
+}
+
+#[test]
+fn a_run_on_a_faulty_plant_is_an_error_and_the_cache_keeps_only_complete_entries() {
+    // A healthy plant, then one that is healthy over the cycle (the demand
+    // run passes) and reads NaN from its first map point on: its fault acts
+    // only while a gear is held, as in every map point.
+    let dir = tempfile::tempdir().unwrap();
+    let healthy = root().join("plants/compact-combined-downsized.toml");
+    let sick = faulty_when(dir.path(), "nan", 0.0, "gear-held");
+    let study = dir.path().join("study.toml");
+    std::fs::write(
+        &study,
+        format!(
+            "name = \"faults\"\ncycle = \"nedc\"\n\n[[plant]]\nname = \"well\"\nfile = \"{}\"\n\n[[plant]]\nname = \"sick\"\nfile = \"{}\"\n\n[[case]]\nname = \"hot\"\nt0_c = 90.0\n\n[dp]\nsoc_points = 21\ncoolant_points = 3\nice_torque_points = 5\n{}",
+            healthy.display(),
+            sick.display(),
+            common::COARSE_MAPS
+        ),
+    )
+    .unwrap();
+    let out = in_dir(
+        dir.path(),
+        &[
+            "run",
+            study.to_str().unwrap(),
+            "-o",
+            "results.h5",
+            "--quiet",
+            "--cache-dir",
+            "cache",
+        ],
+    );
+    let err = failed(&out);
+    // The map, the plant (as it names itself: the wrapped one) and the grid
+    // point, then the plant's fault.
+    let (map, rest) = err
+        .strip_prefix("error: map ")
+        .and_then(|e| e.split_once(": plant \"compact-combined\" failed at "))
+        .unwrap_or_else(|| panic!("names the map and the plant: {err}"));
+    assert!(!map.is_empty() && !map.contains(' '), "{err}");
+    let (point, cause) = rest.split_once('\n').unwrap();
+    assert!(
+        point.contains(" = ") && point.contains("soc = "),
+        "names the point: {err}"
+    );
+    assert!(
+        cause.contains("`fuel_flow` = NaN at t = "),
+        "the fault: {err}"
+    );
+    assert!(!err.contains("demand"), "the demand run passed: {err}");
+    assert!(!dir.path().join("results.h5").exists());
+    assert!(
+        temp_files(dir.path()).is_empty(),
+        "{:?}",
+        temp_files(dir.path())
+    );
+    // The cache holds the healthy plant's complete, readable entry and none
+    // of the sick plant.
+    let entries: Vec<PathBuf> = std::fs::read_dir(dir.path().join("cache"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    let name = |p: &PathBuf| p.file_name().unwrap().to_string_lossy().into_owned();
+    assert_eq!(entries.len(), 1, "{entries:?}");
+    assert!(
+        name(&entries[0]).starts_with("compact-combined-downsized-"),
+        "{entries:?}"
+    );
+    let maps = capsimo_qsmodel::MapSet::load(&entries[0]).unwrap();
+    assert!(maps.em2.is_some(), "the combined plant's full set");
 }
 
 #[test]

@@ -11,7 +11,13 @@
 //! kind = "panic"                    # panic | nan | infinite | never-settles | error | slow | none
 //! after_s = 30.0                    # simulation time since reset from which the fault acts, s
 //! slow_s_per_call = 0.05            # "slow" only: wall time added to each advance call, s
+//! when = "always"                   # always | gear-held: only while the inputs hold a gear
 //! ```
+//!
+//! `when = "gear-held"` makes the fault act only while the inputs hold a gear
+//! (`gear_hold` set): every map point holds one, a cycle simulation with the
+//! plant's own controller does not, so the plant is healthy over the cycle
+//! (the demand run) and fails inside map generation.
 //!
 //! "never-settles" adds an oscillation (amplitude 2e-3 1/s, period 4 s) to the
 //! reported `dsoc_dt`, a signal every map watches, so no point reaches an
@@ -44,6 +50,18 @@ pub enum Fault {
     Slow,
 }
 
+/// When the fault acts (besides `after_s`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Trigger {
+    /// Whatever the inputs.
+    #[default]
+    Always,
+    /// Only while the inputs hold a gear ([`PlantInputs::gear_hold`] set), as
+    /// map points do and a cycle driven by the plant's own controller does not.
+    GearHeld,
+}
+
 /// The `kind = "faulty"` plant file.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -64,6 +82,8 @@ struct FaultSection {
     after_s: f64,
     #[serde(default = "default_slow_s")]
     slow_s_per_call: f64,
+    #[serde(default)]
+    when: Trigger,
 }
 
 fn default_slow_s() -> f64 {
@@ -76,6 +96,7 @@ pub struct FaultyPlantFactory {
     fault: Fault,
     after_s: f64,
     slow_s_per_call: f64,
+    when: Trigger,
 }
 
 impl FaultyPlantFactory {
@@ -86,6 +107,7 @@ impl FaultyPlantFactory {
             fault,
             after_s,
             slow_s_per_call: 0.05,
+            when: Trigger::Always,
         }
     }
 
@@ -131,6 +153,7 @@ impl FaultyPlantFactory {
             fault: fault.kind,
             after_s: fault.after_s,
             slow_s_per_call: fault.slow_s_per_call,
+            when: fault.when,
         })
     }
 }
@@ -142,6 +165,8 @@ impl PlantFactory for FaultyPlantFactory {
             fault: self.fault,
             after_s: self.after_s,
             slow_s_per_call: self.slow_s_per_call,
+            when: self.when,
+            gear_held: false,
         }))
     }
 
@@ -156,11 +181,18 @@ pub struct FaultyPlant {
     fault: Fault,
     after_s: f64,
     slow_s_per_call: f64,
+    when: Trigger,
+    /// Whether the last inputs held a gear.
+    gear_held: bool,
 }
 
 impl FaultyPlant {
     fn acting(&self) -> bool {
-        self.inner.observe().t_s >= self.after_s
+        let triggered = match self.when {
+            Trigger::Always => true,
+            Trigger::GearHeld => self.gear_held,
+        };
+        triggered && self.inner.observe().t_s >= self.after_s
     }
 }
 
@@ -174,6 +206,7 @@ impl Plant for FaultyPlant {
     }
 
     fn set_inputs(&mut self, inputs: &PlantInputs) -> Result<(), PlantError> {
+        self.gear_held = inputs.gear_hold.is_some();
         self.inner.set_inputs(inputs)
     }
 
@@ -265,5 +298,35 @@ mod tests {
             load("kind = \"faulty\"\nwraps = \"nowhere.toml\"\n[fault]\nkind = \"nan\"\n");
         assert!(missing.err().unwrap().to_string().contains("nowhere.toml"));
         assert!(load(&file("kind = \"none\"")).is_ok());
+    }
+
+    #[test]
+    fn a_gear_held_fault_acts_only_while_a_gear_is_held() {
+        let healthy =
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../plants/compact-combined.toml");
+        let factory = load(&format!(
+            "kind = \"faulty\"\nwraps = \"{}\"\n[fault]\nkind = \"nan\"\nwhen = \"gear-held\"\n",
+            healthy.display()
+        ))
+        .unwrap();
+        let mut plant = factory.create().unwrap();
+        plant.reset(&InitialState::default()).unwrap();
+        let free = PlantInputs {
+            v_dem_mps: 5.0,
+            ..PlantInputs::default()
+        };
+        plant.set_inputs(&free).unwrap();
+        plant.advance(0.1).unwrap();
+        assert!(plant.observe().fuel_flow_kg_s.is_finite());
+        plant
+            .set_inputs(&PlantInputs {
+                gear_hold: Some(1),
+                ..free
+            })
+            .unwrap();
+        plant.advance(0.1).unwrap();
+        assert!(plant.observe().fuel_flow_kg_s.is_nan());
+        plant.set_inputs(&free).unwrap();
+        assert!(plant.observe().fuel_flow_kg_s.is_finite());
     }
 }
