@@ -1,7 +1,8 @@
 //! Replays every input the fuzzers found a problem with (minimised, under
 //! `tests/fuzz-regressions/<target>/`) through the same target body the fuzz
 //! binaries run (`fuzz/targets.rs`): each must now return a typed error or a
-//! value, never panic. Also writes the HDF5 seed files of the fuzz corpus.
+//! value within a deadline, never panic or hang; each target replays as many
+//! inputs as `REPLAYED` says. Also writes the HDF5 seed files of the fuzz corpus.
 
 #[path = "../fuzz/targets.rs"]
 mod targets;
@@ -12,28 +13,75 @@ fn regressions_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fuzz-regressions")
 }
 
+/// How many regression inputs each target's folder holds: replaying fewer
+/// (a folder moved, renamed or emptied) or more (an input added without
+/// updating this table) fails. Every target is listed, 0 for none.
+const REPLAYED: &[(&str, usize)] = &[
+    ("study_file", 0),
+    ("plant_file", 0),
+    ("cycle_csv", 5),
+    ("map_file", 0),
+    ("results_file", 2),
+    ("model_description", 0),
+    ("fmu_zip", 0),
+];
+
+/// Time one input may take before it counts as a hang, s: the fuzz runs'
+/// `-timeout` (`scripts/dev.sh fuzz`).
+const DEADLINE_S: u64 = 10;
+
+/// Runs `target` on the input at `path` in a thread of its own: `Ok(true)`
+/// when it returned, `Ok(false)` when it panicked, `Err` when it was still
+/// running at the deadline (the thread is left behind; the process ends it).
+fn replay(target: targets::Target, path: &Path) -> Result<bool, String> {
+    let data = std::fs::read(path).unwrap();
+    let (tx, rx) = std::sync::mpsc::channel();
+    let (name, body) = target;
+    std::thread::Builder::new()
+        .name(format!("{name}: {}", path.display()))
+        .spawn(move || {
+            let returned = std::panic::catch_unwind(|| body(&data)).is_ok();
+            // The receiver may have given up at the deadline.
+            let _ = tx.send(returned);
+        })
+        .unwrap();
+    rx.recv_timeout(std::time::Duration::from_secs(DEADLINE_S))
+        .map_err(|_| format!("{} still running after {DEADLINE_S} s", path.display()))
+}
+
 #[test]
 fn every_regression_input_passes_its_target() {
-    let mut replayed = 0;
+    assert_eq!(
+        REPLAYED.iter().map(|(n, _)| *n).collect::<Vec<_>>(),
+        targets::TARGETS.iter().map(|(n, _)| *n).collect::<Vec<_>>(),
+        "REPLAYED lists every target, in order"
+    );
     let mut failed = Vec::new();
-    for (name, target) in targets::TARGETS {
-        let Ok(entries) = std::fs::read_dir(regressions_dir().join(name)) else {
-            continue;
+    for (&target, &(name, expected)) in targets::TARGETS.iter().zip(REPLAYED) {
+        let dir = regressions_dir().join(name);
+        let paths: Vec<PathBuf> = match std::fs::read_dir(&dir) {
+            Ok(entries) => entries.map(|e| e.unwrap().path()).collect(),
+            Err(_) if expected == 0 => Vec::new(),
+            Err(e) => panic!(
+                "{name}: {expected} inputs expected in {}: {e}",
+                dir.display()
+            ),
         };
-        for entry in entries {
-            let path = entry.unwrap().path();
-            let data = std::fs::read(&path).unwrap();
-            if std::panic::catch_unwind(|| target(&data)).is_err() {
-                failed.push(path.display().to_string());
+        assert_eq!(
+            paths.len(),
+            expected,
+            "{name}: inputs in {}: {paths:?}",
+            dir.display()
+        );
+        for path in &paths {
+            match replay(target, path) {
+                Ok(true) => {}
+                Ok(false) => failed.push(format!("{} panicked", path.display())),
+                Err(hang) => failed.push(hang),
             }
-            replayed += 1;
         }
     }
-    assert!(
-        failed.is_empty(),
-        "{} of {replayed} inputs panicked: {failed:?}",
-        failed.len()
-    );
+    assert!(failed.is_empty(), "{failed:?}");
 }
 
 #[test]
