@@ -815,3 +815,75 @@ fn a_combined_car_can_brake_without_charging_the_battery() {
     }
     assert!(braking >= 5, "{braking} braking samples");
 }
+
+#[test]
+fn a_full_plug_in_battery_brakes_by_friction_and_the_dp_stays_feasible() {
+    // The plug-in case: soc 0.9 at the top of the DP grid, a free final soc,
+    // and a car braking from 12 m/s, then driving the urban trip. Every
+    // regenerative option would take the battery above the grid (infeasible)
+    // while it is full; friction braking keeps the DP feasible.
+    let mass = 1400.0;
+    let mut demand = demand();
+    for k in (0..12).rev() {
+        let v = f64::from(k) + 0.5;
+        demand.v_mps.insert(0, v);
+        demand.f_n.insert(0, -mass + 150.0 + 0.4 * v * v);
+    }
+    let settings = DpSettings {
+        soc_min: 0.4,
+        soc_max: 0.9,
+        soc_points: 51,
+        ..grids()
+    };
+    let crit = Criterion {
+        soc0: 0.9,
+        soc_max: 0.9,
+        final_soc: crate::FinalSoc::Free,
+        final_soc_floor: Some(0.4),
+        ..criterion()
+    };
+    let maps = AnalyticMaps { em2: true };
+    let p = HevProblem::new(&maps, demand, crit, settings).unwrap();
+    let solver = crate::solver(&settings).unwrap();
+    let value = p.backward(&solver, &mut capsimo_dp::NoObserver).unwrap();
+    let optimum = p
+        .optimum(&value, 60.0)
+        .expect("a feasible optimum from soc 0.9");
+    assert!(optimum.cost.is_finite(), "{}", optimum.cost);
+    let t = &optimum.trajectory;
+    assert!(t.soc.iter().all(|&s| s <= 0.9 + 1e-9), "{:?}", t.soc);
+    // Braking samples where the battery is full: regenerating as much as the
+    // car can in neutral (EM2 braking) would take it above the grid. There
+    // the friction brakes take the force (EM2 regenerates at most what fits).
+    let h = p.demand().h_s;
+    let mut full = 0;
+    for k in (0..p.samples())
+        .filter(|&k| p.demand().f_n[k] < 0.0 && p.demand().v_mps[k] >= STANDSTILL_MPS)
+    {
+        let state = QsState {
+            coolant_temp_c: t.coolant_temp_c[k],
+            soc: t.soc[k],
+        };
+        let sample = p.demand().sample(k).unwrap();
+        let regen_per_s = p.options(k).lists[0]
+            .iter()
+            .filter_map(|o| p.qs().result(&sample, &o.point, &state))
+            .map(|r| r.soc_rate_per_s)
+            .fold(f64::NEG_INFINITY, f64::max);
+        assert!(regen_per_s > 0.0, "sample {k}: no regenerative option");
+        if t.soc[k] + regen_per_s * h > 0.9 {
+            assert!(
+                t.f_brk_n[k] < 0.0 && t.soc[k + 1] <= 0.9 + 1e-9,
+                "sample {k} at soc {}: F_EM2 {} N, F_brk {} N of {} N",
+                t.soc[k],
+                t.f_em2_n[k],
+                t.f_brk_n[k],
+                p.demand().f_n[k]
+            );
+            full += 1;
+        }
+    }
+    assert!(full >= 10, "{full} braking samples at a full battery");
+    // The battery is used once it has room: the trip ends below where it began.
+    assert!(t.soc[t.soc.len() - 1] < 0.9 - 0.01, "{:?}", t.soc);
+}
