@@ -4,7 +4,9 @@
 use std::io::Write;
 use std::path::Path;
 
-use capsimo_fmu::md::{MAX_MODEL_DESCRIPTION_BYTES, MAX_VARIABLES, ModelDescription};
+use capsimo_fmu::md::{
+    MAX_MODEL_DESCRIPTION_BYTES, MAX_VARIABLES, MAX_XML_NODES, ModelDescription,
+};
 use capsimo_fmu::unzip::{Limits, MAX_ENTRIES, MAX_ENTRY_BYTES, unpack, unpack_with};
 use zip::write::SimpleFileOptions;
 
@@ -239,4 +241,38 @@ fn more_variables_than_the_limit_are_refused_before_parsing() {
     let md =
         ModelDescription::parse(&md_with_variables(MAX_VARIABLES), Path::new("ok.fmu")).unwrap();
     assert_eq!(md.variables.len(), MAX_VARIABLES);
+}
+
+/// A valid model description with `n` empty `<a/>` elements in its
+/// `<VendorAnnotations>`: `n` plus 7 XML nodes (the document, the root, and
+/// `CoSimulation`, `ModelVariables`, one variable, its `<Real/>` and
+/// `VendorAnnotations` elements), 4 bytes each.
+fn md_with_nodes(n: usize) -> String {
+    let head = r#"<fmiModelDescription fmiVersion="2.0" modelName="m" guid="{1}"><CoSimulation modelIdentifier="m"/><ModelVariables><ScalarVariable name="x" valueReference="0" causality="output"><Real/></ScalarVariable></ModelVariables><VendorAnnotations>"#;
+    let mut xml = String::with_capacity(head.len() + 4 * n + 64);
+    xml.push_str(head);
+    for _ in 0..n {
+        xml.push_str("<a/>");
+    }
+    xml + "</VendorAnnotations></fmiModelDescription>"
+}
+
+#[test]
+fn more_xml_nodes_than_the_limit_are_refused() {
+    let limit = MAX_XML_NODES as usize;
+    // Over the node limit, under the byte and variable limits.
+    let xml = md_with_nodes(limit - 7 + 1);
+    assert!((xml.len() as u64) < MAX_MODEL_DESCRIPTION_BYTES);
+    let err = ModelDescription::parse(&xml, Path::new("nodes.fmu"))
+        .unwrap_err()
+        .to_string();
+    assert_eq!(
+        err,
+        format!(
+            "FMU nodes.fmu: refused: `modelDescription.xml` goes over the limit of {MAX_XML_NODES} XML nodes"
+        ),
+    );
+    // At the limit it parses.
+    let md = ModelDescription::parse(&md_with_nodes(limit - 7), Path::new("ok.fmu")).unwrap();
+    assert_eq!(md.variables.len(), 1);
 }

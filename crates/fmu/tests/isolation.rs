@@ -385,23 +385,28 @@ fn isolation_and_call_timeout_s_are_checked_with_the_key_named() {
             Path::new("p.toml"),
         )
     };
+    // The key's line: where `[info]` was (the setting goes just above it).
+    let line = 1 + text.lines().position(|l| l.trim() == "[info]").unwrap();
+    let unknown = format!(
+        "p.toml: line {line}, column 13: isolation: unknown variant `thread`, expected `process` or `none`"
+    );
     for (top, expected) in [
         (
             "call_timeout_s = 0.0",
-            "call_timeout_s = 0: expected a finite timeout > 0 s",
+            "p.toml: call_timeout_s = 0: expected a finite timeout > 0 s",
         ),
         (
             "call_timeout_s = -2.0",
-            "call_timeout_s = -2: expected a finite timeout > 0 s",
+            "p.toml: call_timeout_s = -2: expected a finite timeout > 0 s",
         ),
         (
             "call_timeout_s = inf",
-            "call_timeout_s = inf: expected a finite timeout > 0 s",
+            "p.toml: call_timeout_s = inf: expected a finite timeout > 0 s",
         ),
-        ("isolation = \"thread\"", "isolation"),
+        ("isolation = \"thread\"", unknown.as_str()),
     ] {
-        let err = with(top).unwrap_err().to_string();
-        assert!(err.contains(expected), "{top}: {err}");
+        // The file, the key, the value given and what is expected.
+        assert_eq!(with(top).unwrap_err().to_string(), expected, "{top}");
     }
     let ok = with("isolation = \"none\"\ncall_timeout_s = 2.5").unwrap();
     assert_eq!(
