@@ -14,7 +14,7 @@ use capsimo::{
 
 #[test]
 fn shipped_studies_load_and_validate() {
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("studies");
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("studies");
     let mut n = 0;
     for entry in std::fs::read_dir(&dir).unwrap() {
         let path = entry.unwrap().path();
