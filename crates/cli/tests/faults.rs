@@ -238,6 +238,9 @@ fn a_run_on_a_faulty_plant_is_an_error_and_the_cache_keeps_only_complete_entries
             "--quiet",
             "--cache-dir",
             "cache",
+            // The whole run fails with the first error (without it the
+            // healthy plant's results would be kept: tests/case_failures.rs).
+            "--strict",
         ],
     );
     let err = failed(&out);
