@@ -67,7 +67,7 @@ pub enum Error {
     /// A results file's checksum is missing or does not match its bytes
     /// (damaged, or changed after capsimo wrote it); it was not opened.
     #[error(
-        "{0}. If the file was edited on purpose, read it unchecked: `capsimo.load_results(path, verify=False)` in Python, `results::read_hdf5_with(path, Verify::Skip)` in Rust"
+        "{0}. If the file was edited on purpose, read it unchecked: `capsimo report --no-verify`, `capsimo.load_results(path, verify=False)` in Python, `results::read_hdf5_with(path, Verify::Skip)` in Rust"
     )]
     Damaged(Box<capsimo_files::checksum::ChecksumError>),
     /// Writing (or reading back) an output file failed; nothing partial is

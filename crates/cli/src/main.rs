@@ -42,6 +42,8 @@ enum Command {
     Maps(maps::Args),
     /// Run a study: demand, maps, DP per case, verification, Table 1.
     Run(run::RunArgs),
+    /// Print the report (tables, or --json) of a results file of `capsimo run -o`.
+    Report(run::ReportArgs),
     /// Run every variant of a study's [sweep] (resumable; exit code 3 when some failed).
     Sweep(sweep::Args),
     /// Validate a study file and estimate the DP's memory and time.
@@ -94,6 +96,7 @@ fn main() -> ExitCode {
         Command::Simulate(args) => simulate::run(&args).map(|()| ExitCode::SUCCESS),
         Command::Maps(args) => maps::run(&args).map(|()| ExitCode::SUCCESS),
         Command::Run(args) => run::run(&args),
+        Command::Report(args) => run::report(&args).map(|()| ExitCode::SUCCESS),
         Command::Sweep(args) => sweep::run(&args),
         Command::Check(args) => run::check(&args).map(|()| ExitCode::SUCCESS),
         Command::ExportFmu(args) => export_fmu::run(&args).map(|()| ExitCode::SUCCESS),

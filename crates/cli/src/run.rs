@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use capsimo::results::report;
+use capsimo::results::{StudyResults, Verify, report};
 use capsimo::{RunOptions, Study, run_study};
 
 /// Arguments of `capsimo run`.
@@ -82,17 +82,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<ExitCode> {
             }
         }
     }
-    if args.json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&report::summary_json(&results))?
-        );
-    } else {
-        println!("{}", report::details(&results));
-        println!("{}", report::table1(&results));
-        println!("{}", report::metrics_table(&results));
-        println!("wall time {:.1} s", results.wall_s);
-    }
+    print_report(&results, args.json)?;
     if results.failures.is_empty() {
         Ok(ExitCode::SUCCESS)
     } else {
@@ -102,6 +92,48 @@ pub fn run(args: &RunArgs) -> anyhow::Result<ExitCode> {
         );
         Ok(ExitCode::from(crate::SOME_FAILED))
     }
+}
+
+/// The run's report on stdout: the details, Table 1 and the metrics, or
+/// the JSON summary.
+fn print_report(results: &StudyResults, json: bool) -> anyhow::Result<()> {
+    if json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&report::summary_json(results))?
+        );
+    } else {
+        println!("{}", report::details(results));
+        println!("{}", report::table1(results));
+        println!("{}", report::metrics_table(results));
+        println!("wall time {:.1} s", results.wall_s);
+    }
+    Ok(())
+}
+
+/// Arguments of `capsimo report`.
+#[derive(clap::Args, Debug)]
+pub struct ReportArgs {
+    /// Results file written by `capsimo run -o`.
+    results: PathBuf,
+    /// Print one JSON object (what `capsimo run --json` printed) instead of the tables.
+    #[arg(long)]
+    json: bool,
+    /// Read the file without checking its SHA-256 checksum first (for a file
+    /// edited on purpose; libhdf5 then reads whatever bytes it holds).
+    #[arg(long)]
+    no_verify: bool,
+}
+
+/// `capsimo report`: the report of a results file, as its run printed it.
+pub fn report(args: &ReportArgs) -> anyhow::Result<()> {
+    let verify = if args.no_verify {
+        Verify::Skip
+    } else {
+        Verify::Checksum
+    };
+    let results = capsimo::results::read_hdf5_with(&args.results, verify)?;
+    print_report(&results, args.json)
 }
 
 pub fn check(args: &CheckArgs) -> anyhow::Result<()> {

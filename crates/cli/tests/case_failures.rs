@@ -76,6 +76,15 @@ fn run(dir: &Path, args: &[&str]) -> std::process::Output {
         .unwrap()
 }
 
+fn run_report(dir: &Path, args: &[&str]) -> std::process::Output {
+    capsimo()
+        .arg("report")
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .unwrap()
+}
+
 /// A `--json` report's case without its wall times and rates.
 fn without_timings(case: &serde_json::Value) -> serde_json::Value {
     let mut case = case.clone();
@@ -173,6 +182,42 @@ fn a_failing_plant_and_case_are_recorded_and_every_other_result_is_kept() {
     );
     assert_eq!(attr("1", "message"), panic);
     assert!(file.group("cases/sick").is_err() && file.group("plants/sick").is_err());
+    drop((g, file));
+
+    // `capsimo report` prints what the run printed, failures included.
+    let out = run_report(dir.path(), &["both.h5", "--json"]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let reported: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(reported["failed"], report["failed"]);
+    assert_eq!(
+        without_timings(&reported["cases"][0]),
+        without_timings(&cases[0])
+    );
+    // Edited after the run (a valid HDF5 file, another checksum): refused,
+    // unless --no-verify.
+    let file = hdf5::File::open_rw(dir.path().join("both.h5")).unwrap();
+    capsimo_files::h5::write_str_attr(&file, "note", "edited").unwrap();
+    file.close().unwrap();
+    let out = run_report(dir.path(), &["both.h5"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("both.h5: the file is damaged or was changed after capsimo wrote it"),
+        "{err}"
+    );
+    assert!(err.contains("capsimo report --no-verify"), "{err}");
+    let out = run_report(dir.path(), &["both.h5", "--no-verify", "--json"]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 
     // The text report: a failed cell, a failed row with the reason.
     let out = run(dir.path(), &["run", both.to_str().unwrap()]);
