@@ -94,6 +94,45 @@ fn without_timings(case: &serde_json::Value) -> serde_json::Value {
     case
 }
 
+/// `capsimo report` prints what the run printed (`report`), failures
+/// included; a file edited after the run is refused unless `--no-verify`.
+fn report_reads_the_file_back(dir: &Path, report: &serde_json::Value) {
+    // `capsimo report` prints what the run printed, failures included.
+    let out = run_report(dir, &["both.h5", "--json"]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let reported: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(reported["failed"], report["failed"]);
+    assert_eq!(
+        without_timings(&reported["cases"][0]),
+        without_timings(&report["cases"][0])
+    );
+    // Edited after the run (a valid HDF5 file, another checksum): refused,
+    // unless --no-verify.
+    let file = hdf5::File::open_rw(dir.join("both.h5")).unwrap();
+    capsimo_files::h5::write_str_attr(&file, "note", "edited").unwrap();
+    file.close().unwrap();
+    let out = run_report(dir, &["both.h5"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("both.h5: the file is damaged or was changed after capsimo wrote it"),
+        "{err}"
+    );
+    assert!(err.contains("capsimo report --no-verify"), "{err}");
+    let out = run_report(dir, &["both.h5", "--no-verify", "--json"]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
 #[test]
 fn a_failing_plant_and_case_are_recorded_and_every_other_result_is_kept() {
     let dir = tempfile::tempdir().unwrap();
@@ -184,40 +223,7 @@ fn a_failing_plant_and_case_are_recorded_and_every_other_result_is_kept() {
     assert!(file.group("cases/sick").is_err() && file.group("plants/sick").is_err());
     drop((g, file));
 
-    // `capsimo report` prints what the run printed, failures included.
-    let out = run_report(dir.path(), &["both.h5", "--json"]);
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let reported: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert_eq!(reported["failed"], report["failed"]);
-    assert_eq!(
-        without_timings(&reported["cases"][0]),
-        without_timings(&cases[0])
-    );
-    // Edited after the run (a valid HDF5 file, another checksum): refused,
-    // unless --no-verify.
-    let file = hdf5::File::open_rw(dir.path().join("both.h5")).unwrap();
-    capsimo_files::h5::write_str_attr(&file, "note", "edited").unwrap();
-    file.close().unwrap();
-    let out = run_report(dir.path(), &["both.h5"]);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(1), "{err}");
-    assert!(
-        err.contains("both.h5: the file is damaged or was changed after capsimo wrote it"),
-        "{err}"
-    );
-    assert!(err.contains("capsimo report --no-verify"), "{err}");
-    let out = run_report(dir.path(), &["both.h5", "--no-verify", "--json"]);
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    report_reads_the_file_back(dir.path(), &report);
 
     // The text report: a failed cell, a failed row with the reason.
     let out = run(dir.path(), &["run", both.to_str().unwrap()]);
