@@ -66,9 +66,17 @@ impl SweepObserver for Progress {
 }
 
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
+    let stop = crate::interrupt::stop();
     if let Some(dir) = &args.emit {
-        let sweep = Sweep::load(&args.study, dir)?;
+        let sweep = Sweep::load_with_stop(&args.study, dir, &stop)?;
         for v in &sweep.variants {
+            if stop.is_raised() {
+                // The folders are written (complete); only the list is cut.
+                return Err(capsimo::Error::Interrupted {
+                    stage: "sweep listing",
+                }
+                .into());
+            }
             let values: Vec<String> = v
                 .parameters
                 .iter()
@@ -82,13 +90,13 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         .output
         .as_ref()
         .expect("clap requires --output without --emit");
-    let sweep = Sweep::load(&args.study, out)?;
+    let sweep = Sweep::load_with_stop(&args.study, out, &stop)?;
     let options = SweepOptions {
         jobs: args.jobs,
         fresh: args.fresh,
         cache_dir: args.cache_dir.clone(),
         write_h5: true,
-        stop: crate::interrupt::stop(),
+        stop,
     };
     let outcome = run_sweep(&sweep, &options, &Progress { quiet: args.quiet })?;
     // The table is written: a figure that cannot be drawn is a warning.

@@ -32,6 +32,7 @@ mod plan;
 mod record;
 mod run;
 mod spec;
+mod stop;
 mod table;
 mod variant;
 
@@ -40,5 +41,7 @@ pub use plan::Sweep;
 pub use record::{ParameterValue, Parameters, RECORD_VERSION, VariantMeta, VariantRecord};
 pub use run::{QuietSweep, SweepObserver, SweepOptions, SweepOutcome, run_sweep, run_variant};
 pub use spec::{Axis, MAX_VARIANTS, SweepMode, SweepSpec, Target};
-pub use table::{Column, SweepRow, Values, columns, csv, rows, write_tables};
+pub use table::{
+    Column, SweepRow, Values, columns, csv, rows, write_tables, write_tables_with_stop,
+};
 pub use variant::{Variant, variant_dir};

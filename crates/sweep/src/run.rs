@@ -165,9 +165,9 @@ pub fn run_sweep(
     leaders.extend(followers);
     let done = AtomicUsize::new(skipped);
     run_pool(sweep, &leaders, options, observer, (&done, total))?;
-    let records = sweep.records()?;
+    let records = sweep.records_with_stop(&options.stop)?;
     let failed = records.iter().filter(|r| r.error.is_some()).count();
-    crate::table::write_tables_of(sweep, &records)?;
+    crate::table::write_tables_of(sweep, &records, &options.stop)?;
     Ok(SweepOutcome {
         records,
         skipped,

@@ -3,12 +3,16 @@
 //! (the same columns as datasets with units, and each variant's full
 //! results linked in as `variants/ID` when they were written).
 
+use std::cell::Cell;
+
 use capsimo::results::CaseSummary;
+use capsimo_plant::StopFlag;
 use serde::Serialize;
 
 use crate::error::SweepError;
 use crate::plan::Sweep;
 use crate::record::{Parameters, VariantRecord, write_text};
+use crate::stop::{self, Point};
 use crate::variant::variant_dir;
 
 /// One row of the sweep table: a variant × plant × case, or the variant
@@ -185,6 +189,14 @@ pub fn rows(cols: &[Column]) -> usize {
 /// The table as CSV text (a header of the column names; text quoted where
 /// needed; numbers in full precision, empty where missing).
 pub fn csv(cols: &[Column]) -> String {
+    match csv_checked(cols, || Ok::<(), std::convert::Infallible>(())) {
+        Ok(text) => text,
+        Err(never) => match never {},
+    }
+}
+
+/// [`csv`], calling `check` before each row (the first error ends it).
+fn csv_checked<E>(cols: &[Column], mut check: impl FnMut() -> Result<(), E>) -> Result<String, E> {
     let quote = |s: &str| {
         if s.contains([',', '"', '\n', '\r']) {
             format!("\"{}\"", s.replace('"', "\"\""))
@@ -199,6 +211,7 @@ pub fn csv(cols: &[Column]) -> String {
         .join(",");
     out.push('\n');
     for i in 0..rows(cols) {
+        check()?;
         let cells: Vec<String> = cols
             .iter()
             .map(|c| match &c.values {
@@ -210,40 +223,79 @@ pub fn csv(cols: &[Column]) -> String {
         out.push_str(&cells.join(","));
         out.push('\n');
     }
-    out
+    Ok(out)
 }
 
 /// Writes `DIR/sweep.csv` and `DIR/sweep.h5` from the finished records
-/// (an error when a variant is not finished); returns the records.
+/// (an error when a variant is not finished); returns the records. Not
+/// stoppable: see [`write_tables_with_stop`].
 pub fn write_tables(sweep: &Sweep) -> Result<Vec<VariantRecord>, SweepError> {
-    let records = sweep.records()?;
-    write_tables_of(sweep, &records)?;
+    write_tables_with_stop(sweep, &StopFlag::new())
+}
+
+/// [`write_tables`] that ends once `stop` is raised (looked at before each
+/// record read, each CSV row, each HDF5 column and variant link) with
+/// [`capsimo::Error::Interrupted`], leaving both table files as they were.
+pub fn write_tables_with_stop(
+    sweep: &Sweep,
+    stop: &StopFlag,
+) -> Result<Vec<VariantRecord>, SweepError> {
+    let records = sweep.records_with_stop(stop)?;
+    write_tables_of(sweep, &records, stop)?;
     Ok(records)
 }
 
-/// Writes `DIR/sweep.csv` and `DIR/sweep.h5` of `records` (each atomically).
-pub(crate) fn write_tables_of(sweep: &Sweep, records: &[VariantRecord]) -> Result<(), SweepError> {
+/// Writes `DIR/sweep.csv` and `DIR/sweep.h5` of `records` (each
+/// atomically). Stopped, it writes neither: the CSV text is made first,
+/// then the HDF5 file (its temporary file removed when stopped), and only
+/// then are both moved into place, with no look at `stop` between.
+pub(crate) fn write_tables_of(
+    sweep: &Sweep,
+    records: &[VariantRecord],
+    stop: &StopFlag,
+) -> Result<(), SweepError> {
     let cols = columns(sweep, records);
-    write_text(&sweep.out_dir.join("sweep.csv"), &csv(&cols))?;
+    let text = csv_checked(&cols, || stop::check(stop, stop::TABLE, Point::Row))?;
     let path = sweep.out_dir.join("sweep.h5");
-    capsimo_files::h5::create_checked(&path, |file| write_h5(file, sweep, &cols, records))
-        .map_err(|e| SweepError::output(&path, e.to_string()))
+    // A stop inside the HDF5 writer is an hdf5 error to it; `stopped`
+    // tells the two apart.
+    let stopped = Cell::new(false);
+    let check = || match stop::check(stop, stop::TABLE, Point::Hdf5) {
+        Ok(()) => Ok(()),
+        Err(_) => {
+            stopped.set(true);
+            Err(hdf5::Error::from("stopped"))
+        }
+    };
+    capsimo_files::h5::create_checked(&path, |file| write_h5(file, sweep, &cols, records, &check))
+        .map_err(|e| {
+            if stopped.get() {
+                SweepError::Run(capsimo::Error::Interrupted { stage: stop::TABLE })
+            } else {
+                SweepError::output(&path, e.to_string())
+            }
+        })?;
+    write_text(&sweep.out_dir.join("sweep.csv"), &text)
 }
 
 /// The HDF5 file of the table: group `table` with one dataset per column
 /// (numbers with their `units`, text as strings), the study text as an
 /// attribute, and `variants/ID` external links to the variants' results.
+/// `check` is called before each column and each link (its error ends
+/// the writing).
 fn write_h5(
     file: &hdf5::File,
     sweep: &Sweep,
     cols: &[Column],
     records: &[VariantRecord],
+    check: &dyn Fn() -> hdf5::Result<()>,
 ) -> hdf5::Result<()> {
     use capsimo_files::h5;
     h5::write_str_attr(file, "study_toml", &sweep.study.text)?;
     h5::write_attr(file, "variant_count", records.len() as u64)?;
     let table = file.create_group("table")?;
     for c in cols {
+        check()?;
         match &c.values {
             Values::Number(v) => {
                 h5::write_series(&table, &c.name, c.unit, v)?;
@@ -262,6 +314,7 @@ fn write_h5(
     }
     let variants = file.create_group("variants")?;
     for r in records {
+        check()?;
         let results = variant_dir(&sweep.out_dir, &r.id).join("results.h5");
         if results.is_file() {
             // Relative to sweep.h5's folder: the output folder can move.

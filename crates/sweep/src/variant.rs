@@ -9,12 +9,14 @@ use toml::{Table, Value};
 
 use capsimo::{Error, Study, StudyError};
 use capsimo_files::fingerprint::fnv1a;
+use capsimo_plant::StopFlag;
 use capsimo_plant::reference::PlantParams;
 use capsimo_plant::reference::sizing::{Component, POWER_SCALE_KEY, SizingError};
 
 use crate::error::SweepError;
 use crate::record::{ParameterValue, Parameters, RECORD_VERSION, VariantMeta, write_text};
 use crate::spec::{SweepSpec, Target, sweep_key};
+use crate::stop::{self, Point};
 
 /// A concrete variant: which values it takes, its files and its study.
 #[derive(Clone, Debug)]
@@ -95,24 +97,31 @@ struct Base {
 /// Every variant of `spec` on `study`, each checked: a value the study
 /// or a plant file rejects is an error naming the sweep key and the value,
 /// with the file's own message (its plant file is loaded as written).
+/// `stop` is looked at before each variant: once raised, the expansion
+/// ends with [`capsimo::Error::Interrupted`].
 pub fn variants(
     study: &Study,
     spec: &SweepSpec,
     out_dir: &Path,
+    stop: &StopFlag,
 ) -> Result<Vec<Variant>, SweepError> {
     let base = Base::read(study)?;
     let mut out: Vec<Variant> = Vec::new();
     // Folders this call creates: removed again when a later variant is
-    // refused (a refused sweep leaves nothing; earlier runs' folders stay).
+    // refused or the expansion is stopped (it then leaves nothing; earlier
+    // runs' folders stay).
     let mut created = Vec::new();
     for (index, combo) in spec.combinations().into_iter().enumerate() {
-        let parameters: Vec<(String, Value)> = spec
-            .axes
-            .iter()
-            .zip(&combo)
-            .map(|(a, &i)| (a.key.clone(), a.values[i].clone()))
-            .collect();
-        match build(study, spec, &base, index, parameters, out_dir) {
+        let built = stop::check(stop, stop::EXPANSION, Point::Variant).and_then(|()| {
+            let parameters: Vec<(String, Value)> = spec
+                .axes
+                .iter()
+                .zip(&combo)
+                .map(|(a, &i)| (a.key.clone(), a.values[i].clone()))
+                .collect();
+            build(study, spec, &base, index, parameters, out_dir)
+        });
+        match built {
             Ok((v, fresh)) => {
                 if fresh {
                     created.push(variant_dir(out_dir, &v.id));
