@@ -41,10 +41,11 @@ fn names(dir: &Path) -> BTreeSet<String> {
         .unwrap_or_default()
 }
 
-fn assert_interrupted<T: std::fmt::Debug>(r: Result<T, SweepError>, what: &str) {
+fn assert_interrupted<T>(r: Result<T, SweepError>, what: &str) {
     match r {
         Err(e) if e.is_interrupted() => {}
-        other => panic!("{what}: expected the interruption, got {other:?}"),
+        Err(e) => panic!("{what}: expected the interruption, got the error {e}"),
+        Ok(_) => panic!("{what}: expected the interruption, it finished"),
     }
 }
 
@@ -153,7 +154,6 @@ fn the_table_building_stops_at_any_record_row_column_or_link_and_writes_neither_
     let out = sweep.out_dir.clone();
     // The looks of a complete write: a record each, a CSV row each, an
     // HDF5 column each and a link look each.
-    hook::reset();
     let records = write_tables_with_stop(&sweep, &StopFlag::new()).unwrap();
     let columns = crate::table::columns(&sweep, &records).len();
     let looks = [
@@ -161,9 +161,6 @@ fn the_table_building_stops_at_any_record_row_column_or_link_and_writes_neither_
         (Point::Row, 3),
         (Point::Hdf5, columns + 3),
     ];
-    for (point, n) in looks {
-        assert_eq!(hook::seen(point), n, "{point:?}");
-    }
     let read = |n: &str| std::fs::read(out.join(n)).unwrap();
     let first = Some((read("sweep.csv"), read("sweep.h5")));
     assert!(String::from_utf8_lossy(&first.as_ref().unwrap().0).contains("first 2"));
@@ -192,6 +189,9 @@ fn the_table_building_stops_at_any_record_row_column_or_link_and_writes_neither_
     tables_are(&out, &None, "last link, no earlier table");
     hook::reset();
     write_tables_with_stop(&sweep, &StopFlag::new()).unwrap();
+    for (point, n) in looks {
+        assert_eq!(hook::seen(point), n, "looks at {point:?}");
+    }
     assert!(String::from_utf8_lossy(&read("sweep.csv")).contains("second 2"));
 }
 
