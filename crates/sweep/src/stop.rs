@@ -13,7 +13,7 @@ use crate::error::SweepError;
 /// is raised. `point` names the place for the tests' hook.
 pub(crate) fn check(stop: &StopFlag, stage: &'static str, point: Point) -> Result<(), SweepError> {
     #[cfg(test)]
-    hook::reached(point, stop);
+    hook::reached(point);
     #[cfg(not(test))]
     let _ = point;
     if stop.is_raised() {
@@ -48,22 +48,23 @@ mod tests;
 /// for the n-th time (per thread, so tests running at once do not meet).
 #[cfg(test)]
 pub(crate) mod hook {
-    use std::cell::Cell;
+    use std::cell::{Cell, RefCell};
 
     use super::{Point, StopFlag};
 
     thread_local! {
-        /// The point to raise the flag at, and how many visits are left
-        /// before it is raised.
-        static AT: Cell<Option<(Point, usize)>> = const { Cell::new(None) };
+        /// The point to raise a flag at, how many visits are left before
+        /// it is raised, and the flag (the caller's own: a loop that looks
+        /// at another flag does not see it).
+        static AT: RefCell<Option<(Point, usize, StopFlag)>> = const { RefCell::new(None) };
         /// Visits of every point so far, per point (in [`Point`] order).
         static SEEN: Cell<[usize; 4]> = const { Cell::new([0; 4]) };
     }
 
-    /// Raises the flag on the `n`-th visit (1-based) of `point` from now;
+    /// Raises `flag` on the `n`-th visit (1-based) of `point` from now;
     /// the visit counts start again from 0.
-    pub(crate) fn raise_at(point: Point, n: usize) {
-        AT.set(Some((point, n)));
+    pub(crate) fn raise_at(point: Point, n: usize, flag: &StopFlag) {
+        AT.set(Some((point, n, flag.clone())));
         SEEN.set([0; 4]);
     }
 
@@ -79,19 +80,21 @@ pub(crate) mod hook {
         SEEN.set([0; 4]);
     }
 
-    pub(super) fn reached(point: Point, stop: &StopFlag) {
+    pub(super) fn reached(point: Point) {
         let mut seen = SEEN.get();
         seen[point as usize] += 1;
         SEEN.set(seen);
-        if let Some((at, n)) = AT.get()
-            && at == point
-        {
-            if n <= 1 {
-                AT.set(None);
-                stop.raise();
-            } else {
-                AT.set(Some((at, n - 1)));
+        AT.with_borrow_mut(|at| {
+            if let Some((p, n, flag)) = at
+                && *p == point
+            {
+                if *n <= 1 {
+                    flag.raise();
+                    *at = None;
+                } else {
+                    *n -= 1;
+                }
             }
-        }
+        });
     }
 }

@@ -60,7 +60,7 @@ fn the_expansion_stops_at_any_variant_and_leaves_only_earlier_runs_folders() {
     let path = study(dir.path(), &[5.0, 6.0, 7.0, 8.0]);
     for k in 1..=4 {
         let stop = StopFlag::new();
-        hook::raise_at(Point::Variant, k);
+        hook::raise_at(Point::Variant, k, &stop);
         let r = Sweep::load_with_stop(&path, &out, &stop);
         assert_interrupted(r, &format!("raised before variant {k}"));
         assert_eq!(
@@ -169,8 +169,9 @@ fn the_table_building_stops_at_any_record_row_column_or_link_and_writes_neither_
     for (i, (point, n)) in looks.into_iter().enumerate() {
         for k in 1..=n {
             let what = format!("stopped at {point:?} {k}");
-            hook::raise_at(point, k);
-            assert_interrupted(write_tables_with_stop(&sweep, &StopFlag::new()), &what);
+            let stop = StopFlag::new();
+            hook::raise_at(point, k, &stop);
+            assert_interrupted(write_tables_with_stop(&sweep, &stop), &what);
             assert_eq!(hook::seen(point), k, "{what}: the loop went on");
             for (later, _) in &looks[i + 1..] {
                 assert_eq!(hook::seen(*later), 0, "{what}: {later:?} was reached");
@@ -181,11 +182,9 @@ fn the_table_building_stops_at_any_record_row_column_or_link_and_writes_neither_
     // Without a first table, an interrupted write leaves none.
     std::fs::remove_file(out.join("sweep.csv")).unwrap();
     std::fs::remove_file(out.join("sweep.h5")).unwrap();
-    hook::raise_at(Point::Hdf5, columns + 3);
-    assert_interrupted(
-        write_tables_with_stop(&sweep, &StopFlag::new()),
-        "last link",
-    );
+    let stop = StopFlag::new();
+    hook::raise_at(Point::Hdf5, columns + 3, &stop);
+    assert_interrupted(write_tables_with_stop(&sweep, &stop), "last link");
     tables_are(&out, &None, "last link, no earlier table");
     hook::reset();
     write_tables_with_stop(&sweep, &StopFlag::new()).unwrap();
@@ -200,15 +199,16 @@ fn a_sweep_run_stopped_while_its_table_is_built_writes_no_table() {
     // Every variant is finished: the run goes straight to the table.
     let dir = tempfile::tempdir().unwrap();
     let sweep = finished_sweep(dir.path(), "done");
-    let options = SweepOptions::default();
-    hook::raise_at(Point::Record, 2);
-    let r = run_sweep(&sweep, &options, &QuietSweep);
-    assert_interrupted(r.map(|o| o.records.len()), "stopped reading the records");
-    tables_are(&sweep.out_dir, &None, "sweep run stopped");
-    hook::raise_at(Point::Row, 3);
-    let r = run_sweep(&sweep, &SweepOptions::default(), &QuietSweep);
-    assert_interrupted(r.map(|o| o.records.len()), "stopped writing the rows");
-    tables_are(&sweep.out_dir, &None, "sweep run stopped");
+    for (point, k, later) in [(Point::Record, 2, Point::Row), (Point::Row, 3, Point::Hdf5)] {
+        let what = format!("sweep run stopped at {point:?} {k}");
+        let options = SweepOptions::default();
+        hook::raise_at(point, k, &options.stop);
+        let r = run_sweep(&sweep, &options, &QuietSweep);
+        assert_interrupted(r, &what);
+        assert_eq!(hook::seen(point), k, "{what}: the loop went on");
+        assert_eq!(hook::seen(later), 0, "{what}: {later:?} was reached");
+        tables_are(&sweep.out_dir, &None, &what);
+    }
     hook::reset();
     let outcome = run_sweep(&sweep, &SweepOptions::default(), &QuietSweep).unwrap();
     assert_eq!((outcome.skipped, outcome.failed), (3, 3));
