@@ -31,16 +31,21 @@ pub const TARGETS: &[Target] = &[
     ("fmu_zip", fmu_zip),
 ];
 
-/// Writes `data` to a fresh file in a temporary folder (in RAM under /dev/shm
-/// where there is one) and hands its path to `f`.
-fn with_file(data: &[u8], name: &str, f: impl FnOnce(&Path)) {
+/// A fresh temporary folder (in RAM under /dev/shm where there is one).
+fn temp_dir() -> tempfile::TempDir {
     let shm = Path::new("/dev/shm");
-    let dir = if shm.is_dir() {
+    if shm.is_dir() {
         tempfile::tempdir_in(shm)
     } else {
         tempfile::tempdir()
     }
-    .expect("a temporary folder for the fuzz input");
+    .expect("a temporary folder for the fuzz input")
+}
+
+/// Writes `data` to a fresh file in a temporary folder and hands its path
+/// to `f`.
+fn with_file(data: &[u8], name: &str, f: impl FnOnce(&Path)) {
+    let dir = temp_dir();
     let path: PathBuf = dir.path().join(name);
     std::fs::File::create(&path)
         .and_then(|mut file| file.write_all(data))
@@ -48,7 +53,8 @@ fn with_file(data: &[u8], name: &str, f: impl FnOnce(&Path)) {
     f(&path);
 }
 
-/// A study file (TOML): parse and validate it, then pick its baseline.
+/// A study file (TOML): parse and validate it, pick its baseline, and
+/// expand its `[sweep]` ([`study_sweep`]).
 pub fn study_file(data: &[u8]) {
     let Ok(text) = std::str::from_utf8(data) else {
         return;
@@ -56,7 +62,46 @@ pub fn study_file(data: &[u8]) {
     if let Ok(study) = capsimo::Study::parse(text, Path::new("fuzz-study.toml")) {
         let _ = study.baseline();
         let _ = study.cycle_arg();
+        let _ = study_sweep(study);
     }
+}
+
+/// The plant file every plant of a fuzzed sweep is given: the study's own
+/// paths are replaced, so that a fuzzed path makes the target read no file
+/// of the machine (`/dev/zero`, …).
+const SWEEP_PLANT: &str = include_str!("../plants/compact-combined.toml");
+
+/// Most variants the target builds and writes (a folder each). The sweep's
+/// own limit, `MAX_VARIANTS`, is checked first, from the list lengths.
+const FUZZ_VARIANTS: usize = 16;
+
+/// A study's `[sweep]`: its spec (the variant limit, checked from the list
+/// lengths before anything is built), and for a sweep of at most
+/// [`FUZZ_VARIANTS`] variants the whole expansion: every variant built,
+/// written to a temporary folder and checked by the plant file's and the
+/// study's rules, as `capsimo sweep --emit` does. Returns the number of
+/// variants expanded (`None`: no sweep, a refused one, or one too large to
+/// expand here).
+pub fn study_sweep(study: capsimo::Study) -> Option<usize> {
+    use capsimo_sweep::{MAX_VARIANTS, Sweep, SweepSpec};
+    let spec = SweepSpec::of(&study).ok()??;
+    let count = spec.variant_count();
+    assert!(count <= MAX_VARIANTS, "{count} variants passed the limit");
+    if count > FUZZ_VARIANTS {
+        return None;
+    }
+    assert_eq!(spec.combinations().len(), count);
+    let dir = temp_dir();
+    let mut study = study;
+    for (i, plant) in study.file.plants.iter_mut().enumerate() {
+        let path = dir.path().join(format!("plant-{i}.toml"));
+        std::fs::write(&path, SWEEP_PLANT).expect("writing the sweep's plant file");
+        plant.file = Some(path);
+    }
+    study.path = dir.path().join("fuzz-study.toml");
+    let sweep = Sweep::new(study, &dir.path().join("out")).ok()?;
+    assert_eq!(sweep.variants.len(), count);
+    Some(count)
 }
 
 /// A plant file (TOML), read both as a reference plant and as an FMU plant.
