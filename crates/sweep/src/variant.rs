@@ -253,6 +253,10 @@ fn apply_axes(
         plants: vec![None; base.plants.len()],
         scalings: vec![vec![]; base.plants.len()],
     };
+    // The study's own cycle, unless an axis sets it: a CSV path, too, must
+    // name the same file from the variant's folder.
+    let cycle = resolve_cycle(study, &study.file.cycle);
+    edits.study.insert("cycle".into(), Value::String(cycle));
     for (axis, (key, value)) in spec.axes.iter().zip(parameters) {
         match &axis.target {
             Target::Cycle => {
@@ -421,13 +425,23 @@ fn sizing_error(study: &Study, key: &str, e: SizingError) -> SweepError {
     StudyError::key(&study.path, sweep_key(key), e.to_string()).into()
 }
 
-/// A shipped cycle name as it is; a CSV path absolute (against the study).
+/// A shipped cycle name as it is; a CSV path absolute (against the study's
+/// folder, itself made absolute: the variant's study lives elsewhere).
 fn resolve_cycle(study: &Study, name: &str) -> String {
     if capsimo_plant::Cycle::shipped_description(name).is_some() || Path::new(name).is_absolute() {
         name.to_string()
     } else {
-        study.base_dir().join(name).display().to_string()
+        absolute(&study.base_dir().join(name))
     }
+}
+
+/// `path` made absolute against the current folder (a study given by a
+/// relative path has a relative folder), as text.
+fn absolute(path: &Path) -> String {
+    std::path::absolute(path)
+        .unwrap_or_else(|_| path.to_path_buf())
+        .display()
+        .to_string()
 }
 
 /// Sets `path` of `plant` to `value`: the key must exist, and the value be
@@ -544,7 +558,7 @@ fn set_plant_paths(study: &Study, table: &mut Table, changed: &[(String, String)
         let path = if changed.iter().any(|(n, _)| n == &plant.name) {
             format!("{PLANTS_DIR}/{}.toml", plant.name)
         } else if let Some(p) = study.plant_path(plant) {
-            p.display().to_string()
+            absolute(&p)
         } else {
             continue;
         };
