@@ -159,7 +159,10 @@ fn each_axis_changes_its_variant_and_a_variant_equals_a_plain_run_of_its_study()
     let mut results = Vec::new();
     for v in variants {
         assert!(v["error"].is_null(), "{v}");
-        let folder = dir.path().join("out/variants").join(v["id"].as_str().unwrap());
+        let folder = dir
+            .path()
+            .join("out/variants")
+            .join(v["id"].as_str().unwrap());
         let p = &v["parameters"];
         // The emitted study names the variant's values.
         let study = Study::load(&folder.join("study.toml")).unwrap();
@@ -174,7 +177,11 @@ fn each_axis_changes_its_variant_and_a_variant_equals_a_plain_run_of_its_study()
         // The variant ran on its cycle, with its plant.
         let run = read_hdf5(&folder.join("results.h5")).unwrap();
         let on = Cycle::load(&expected_cycle).unwrap().resample(1.0).unwrap();
-        assert!(run.cycle == on, "variant {}: not run on {cycle}", v["index"]);
+        assert!(
+            run.cycle == on,
+            "variant {}: not run on {cycle}",
+            v["index"]
+        );
         let ah = p["combined.battery.capacity_ah"].as_f64().unwrap();
         let battery = run.plants[0].info.battery.unwrap();
         assert_eq!(battery.capacity_ah, ah, "variant {}", v["index"]);
@@ -219,7 +226,10 @@ fn variants_of_a_study_given_by_a_relative_path_name_its_files_absolutely() {
     // The study's own CSV cycle, and a plant that no axis changes: the
     // emitted study (in another folder) must still find both.
     let dir = tempfile::tempdir().unwrap();
-    let path = study_dir(dir.path(), "[sweep]\ncriterion.c4_gear_shift = [0.0, 1.0]\n");
+    let path = study_dir(
+        dir.path(),
+        "[sweep]\ncriterion.c4_gear_shift = [0.0, 1.0]\n",
+    );
     let text = std::fs::read_to_string(&path)
         .unwrap()
         .replace("cycle = \"nedc\"", "cycle = \"short.csv\"");
@@ -243,6 +253,10 @@ fn variants_of_a_study_given_by_a_relative_path_name_its_files_absolutely() {
         );
         Cycle::load(&study.cycle_arg()).unwrap();
         let plant = study.plant_path(&study.file.plants[0]).unwrap();
-        assert!(plant.is_absolute() && plant.is_file(), "{}", plant.display());
+        assert!(
+            plant.is_absolute() && plant.is_file(),
+            "{}",
+            plant.display()
+        );
     }
 }

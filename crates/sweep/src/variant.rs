@@ -3,6 +3,7 @@
 //! inspected and run alone), and its id: a hash of everything that defines
 //! it (the variant's study and plant texts and capsimo's version).
 
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 use toml::{Table, Value};
@@ -111,6 +112,9 @@ pub fn variants(
     // refused or the expansion is stopped (it then leaves nothing; earlier
     // runs' folders stay).
     let mut created = Vec::new();
+    // The index of each id: two variants of one id would share a folder
+    // and a record.
+    let mut ids: HashMap<String, usize> = HashMap::new();
     for (index, combo) in spec.combinations().into_iter().enumerate() {
         let built = stop::check(stop, stop::EXPANSION, Point::Variant).and_then(|()| {
             let parameters: Vec<(String, Value)> = spec
@@ -121,11 +125,16 @@ pub fn variants(
                 .collect();
             build(study, spec, &base, index, parameters, out_dir)
         });
+        let built = built.and_then(|(v, fresh)| match ids.get(&v.id) {
+            Some(&first) => Err(duplicate(study, &out[first], &v)),
+            None => Ok((v, fresh)),
+        });
         match built {
             Ok((v, fresh)) => {
                 if fresh {
                     created.push(variant_dir(out_dir, &v.id));
                 }
+                ids.insert(v.id.clone(), index);
                 out.push(v);
             }
             Err(e) => {
@@ -137,6 +146,31 @@ pub fn variants(
         }
     }
     Ok(out)
+}
+
+/// Variant `again` makes the same files as variant `first`: refused (the
+/// values repeat, or differ only in how they are written, e.g. `5` and
+/// `5.0`).
+fn duplicate(study: &Study, first: &Variant, again: &Variant) -> SweepError {
+    let values = |v: &Variant| {
+        v.parameters
+            .iter()
+            .map(|(k, x)| format!("{k} = {x}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    StudyError::key(
+        &study.path,
+        "sweep",
+        format!(
+            "variant {} ({}) is variant {} ({}) again: the values give the same study and plant files; give each value once",
+            again.index,
+            values(again),
+            first.index,
+            values(first)
+        ),
+    )
+    .into()
 }
 
 impl Base {

@@ -90,6 +90,23 @@ fn bad_sweep_keys_and_values_name_the_key() {
 }
 
 #[test]
+fn values_that_make_the_same_variant_twice_are_refused_before_anything_runs() {
+    // Written twice, or once as an integer and once as a number: one plant
+    // file, one id, one folder and record for two variants.
+    let e = error("[sweep]\n\"combined.battery.capacity_ah\" = [5, 6.0, 5.0]\n");
+    assert!(
+        e.contains("variant 2 (combined.battery.capacity_ah = 5.0) is variant 0 (combined.battery.capacity_ah = 5) again")
+            && e.contains("give each value once"),
+        "{e}"
+    );
+    let e = error("[sweep]\ncriterion.c4_gear_shift = [0.5, 0.5]\n");
+    assert!(
+        e.contains("variant 1 (criterion.c4_gear_shift = 0.5) is variant 0"),
+        "{e}"
+    );
+}
+
+#[test]
 fn variants_are_plant_files_of_their_own_with_the_mass_following() {
     let dir = tempfile::tempdir().unwrap();
     let path = study(
