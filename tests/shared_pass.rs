@@ -124,7 +124,28 @@ fn cases_sharing_a_backward_pass_equal_their_separate_solves_bit_for_bit() {
         &QuietRun,
     )
     .unwrap();
-    // The passes were shared: the second case of each group names the first.
+    for (p, plant) in plants.iter().enumerate() {
+        for (c, case) in CASES.iter().enumerate() {
+            let name = format!("alone-{p}-{c}");
+            let alone = study(dir.path(), &name, &[plant], &[*case]);
+            let alone = run_study(&alone, &options, &QuietRun).unwrap();
+            let (a, b) = (&shared.cases[p * CASES.len() + c], &alone.cases[0]);
+            assert_eq!((&a.plant, &a.case), (&b.plant, &b.case));
+            assert!(b.dp_backward_from.is_none());
+            assert!(
+                solved(a) == solved(b),
+                "{}/{}: the shared pass gives another result than a solve of its own (fuel {} g against {} g, cost {} against {})",
+                a.plant,
+                a.case,
+                a.fuel_g,
+                b.fuel_g,
+                a.cost,
+                b.cost
+            );
+        }
+    }
+    // And the passes were shared: the second case of each group names the
+    // first (so the equality above is not that of separate solves).
     let labels: Vec<(&str, &str, Option<&str>)> = shared
         .cases
         .iter()
@@ -146,26 +167,6 @@ fn cases_sharing_a_backward_pass_equal_their_separate_solves_bit_for_bit() {
         ]);
     }
     assert_eq!(labels, expected);
-    for (p, plant) in plants.iter().enumerate() {
-        for (c, case) in CASES.iter().enumerate() {
-            let name = format!("alone-{p}-{c}");
-            let alone = study(dir.path(), &name, &[plant], &[*case]);
-            let alone = run_study(&alone, &options, &QuietRun).unwrap();
-            let (a, b) = (&shared.cases[p * CASES.len() + c], &alone.cases[0]);
-            assert_eq!((&a.plant, &a.case), (&b.plant, &b.case));
-            assert!(b.dp_backward_from.is_none());
-            assert!(
-                solved(a) == solved(b),
-                "{}/{}: the shared pass gives another result than a solve of its own (fuel {} g against {} g, cost {} against {})",
-                a.plant,
-                a.case,
-                a.fuel_g,
-                b.fuel_g,
-                a.cost,
-                b.cost
-            );
-        }
-    }
     // The groups differ: a case given another group's value function would
     // change (the test can tell).
     let fuel = |p: usize, c: usize| shared.cases[p * CASES.len() + c].fuel_g;
