@@ -85,7 +85,8 @@ pub enum Error {
         "interrupted: stopped on request before the {stage} finished; nothing of it was written"
     )]
     Interrupted {
-        /// What was stopped (`run`, `sweep`, `maps`).
+        /// What was stopped (`run`, `maps`, `sweep`, `sweep expansion`,
+        /// `sweep table`, `sweep listing`).
         stage: &'static str,
     },
     /// A plant failed while the study simulated it over the cycle (the
