@@ -115,6 +115,8 @@ fn cases_sharing_a_backward_pass_equal_their_separate_solves_bit_for_bit() {
     let options = RunOptions {
         // The map cache shared by the test suite (keyed like the real cache).
         cache_dir: Some(PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("map-cache")),
+        // Every case solved, or an error: the cases' indices stay the study's.
+        strict: true,
         ..Default::default()
     };
     let all: Vec<&String> = plants.iter().collect();

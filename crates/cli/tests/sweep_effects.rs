@@ -11,29 +11,7 @@ use std::path::{Path, PathBuf};
 use capsimo::Study;
 use capsimo::plant::Cycle;
 use capsimo::results::{StudyResults, read_hdf5};
-use common::{capsimo, ok, root};
-
-/// Coarse map grids (as in tests/run.rs): seconds per plant.
-const COARSE_MAPS: &str = r#"
-[maps.ice]
-omega_s_rad_s = { start = 80.0, stop = 600.0, n = 7 }
-temp_c = { start = 20.0, stop = 100.0, n = 3 }
-tau_s_nm = { start = -80.0, stop = 180.0, n = 14 }
-
-[maps.em1]
-omega_s_rad_s = { start = 80.0, stop = 600.0, n = 7 }
-soc = { start = 0.3, stop = 0.7, n = 2 }
-tau_em1_nm = { start = -100.0, stop = 100.0, n = 11 }
-
-[maps.trn]
-v_veh_mps = { start = 1.0, stop = 45.0, n = 6 }
-f_trn_n = { start = -4000.0, stop = 6000.0, n = 13 }
-
-[maps.em2]
-v_veh_mps = { start = 1.0, stop = 45.0, n = 6 }
-soc = { start = 0.3, stop = 0.7, n = 2 }
-f_em2_n = { start = -3000.0, stop = 3000.0, n = 13 }
-"#;
+use common::{COARSE_MAPS, capsimo, ok, root};
 
 /// The study: its own cycle (NEDC) is never run, every variant names its
 /// cycle; a coarse DP (Table 1's weights) on one case.
