@@ -3,18 +3,21 @@
 //! inspected and run alone), and its id: a hash of everything that defines
 //! it (the variant's study and plant texts and capsimo's version).
 
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 use toml::{Table, Value};
 
 use capsimo::{Error, Study, StudyError};
 use capsimo_files::fingerprint::fnv1a;
+use capsimo_plant::StopFlag;
 use capsimo_plant::reference::PlantParams;
 use capsimo_plant::reference::sizing::{Component, POWER_SCALE_KEY, SizingError};
 
 use crate::error::SweepError;
 use crate::record::{ParameterValue, Parameters, RECORD_VERSION, VariantMeta, write_text};
 use crate::spec::{SweepSpec, Target, sweep_key};
+use crate::stop::{self, Point};
 
 /// A concrete variant: which values it takes, its files and its study.
 #[derive(Clone, Debug)]
@@ -95,28 +98,43 @@ struct Base {
 /// Every variant of `spec` on `study`, each checked: a value the study
 /// or a plant file rejects is an error naming the sweep key and the value,
 /// with the file's own message (its plant file is loaded as written).
+/// `stop` is looked at before each variant: once raised, the expansion
+/// ends with [`capsimo::Error::Interrupted`].
 pub fn variants(
     study: &Study,
     spec: &SweepSpec,
     out_dir: &Path,
+    stop: &StopFlag,
 ) -> Result<Vec<Variant>, SweepError> {
     let base = Base::read(study)?;
     let mut out: Vec<Variant> = Vec::new();
     // Folders this call creates: removed again when a later variant is
-    // refused (a refused sweep leaves nothing; earlier runs' folders stay).
+    // refused or the expansion is stopped (it then leaves nothing; earlier
+    // runs' folders stay).
     let mut created = Vec::new();
+    // The index of each id: two variants of one id would share a folder
+    // and a record.
+    let mut ids: HashMap<String, usize> = HashMap::new();
     for (index, combo) in spec.combinations().into_iter().enumerate() {
-        let parameters: Vec<(String, Value)> = spec
-            .axes
-            .iter()
-            .zip(&combo)
-            .map(|(a, &i)| (a.key.clone(), a.values[i].clone()))
-            .collect();
-        match build(study, spec, &base, index, parameters, out_dir) {
+        let built = stop::check(stop, stop::EXPANSION, Point::Variant).and_then(|()| {
+            let parameters: Vec<(String, Value)> = spec
+                .axes
+                .iter()
+                .zip(&combo)
+                .map(|(a, &i)| (a.key.clone(), a.values[i].clone()))
+                .collect();
+            build(study, spec, &base, index, parameters, out_dir)
+        });
+        let built = built.and_then(|(v, fresh)| match ids.get(&v.id) {
+            Some(&first) => Err(duplicate(study, &out[first], &v)),
+            None => Ok((v, fresh)),
+        });
+        match built {
             Ok((v, fresh)) => {
                 if fresh {
                     created.push(variant_dir(out_dir, &v.id));
                 }
+                ids.insert(v.id.clone(), index);
                 out.push(v);
             }
             Err(e) => {
@@ -128,6 +146,31 @@ pub fn variants(
         }
     }
     Ok(out)
+}
+
+/// Variant `again` makes the same files as variant `first`: refused (the
+/// values repeat, or differ only in how they are written, e.g. `5` and
+/// `5.0`).
+fn duplicate(study: &Study, first: &Variant, again: &Variant) -> SweepError {
+    let values = |v: &Variant| {
+        v.parameters
+            .iter()
+            .map(|(k, x)| format!("{k} = {x}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    StudyError::key(
+        &study.path,
+        "sweep",
+        format!(
+            "variant {} ({}) is variant {} ({}) again: the values give the same study and plant files; give each value once",
+            again.index,
+            values(again),
+            first.index,
+            values(first)
+        ),
+    )
+    .into()
 }
 
 impl Base {
@@ -244,6 +287,10 @@ fn apply_axes(
         plants: vec![None; base.plants.len()],
         scalings: vec![vec![]; base.plants.len()],
     };
+    // The study's own cycle, unless an axis sets it: a CSV path, too, must
+    // name the same file from the variant's folder.
+    let cycle = resolve_cycle(study, &study.file.cycle);
+    edits.study.insert("cycle".into(), Value::String(cycle));
     for (axis, (key, value)) in spec.axes.iter().zip(parameters) {
         match &axis.target {
             Target::Cycle => {
@@ -412,13 +459,23 @@ fn sizing_error(study: &Study, key: &str, e: SizingError) -> SweepError {
     StudyError::key(&study.path, sweep_key(key), e.to_string()).into()
 }
 
-/// A shipped cycle name as it is; a CSV path absolute (against the study).
+/// A shipped cycle name as it is; a CSV path absolute (against the study's
+/// folder, itself made absolute: the variant's study lives elsewhere).
 fn resolve_cycle(study: &Study, name: &str) -> String {
     if capsimo_plant::Cycle::shipped_description(name).is_some() || Path::new(name).is_absolute() {
         name.to_string()
     } else {
-        study.base_dir().join(name).display().to_string()
+        absolute(&study.base_dir().join(name))
     }
+}
+
+/// `path` made absolute against the current folder (a study given by a
+/// relative path has a relative folder), as text.
+fn absolute(path: &Path) -> String {
+    std::path::absolute(path)
+        .unwrap_or_else(|_| path.to_path_buf())
+        .display()
+        .to_string()
 }
 
 /// Sets `path` of `plant` to `value`: the key must exist, and the value be
@@ -535,7 +592,7 @@ fn set_plant_paths(study: &Study, table: &mut Table, changed: &[(String, String)
         let path = if changed.iter().any(|(n, _)| n == &plant.name) {
             format!("{PLANTS_DIR}/{}.toml", plant.name)
         } else if let Some(p) = study.plant_path(plant) {
-            p.display().to_string()
+            absolute(&p)
         } else {
             continue;
         };
