@@ -16,6 +16,7 @@ isolated FMUs, docs/fmu.md): the slow variant is slow, not failed, and its
 cases equal its healthy twin's (the same weight) bit for bit.
 """
 
+import concurrent.futures
 import json
 import os
 import signal
@@ -283,3 +284,35 @@ def test_the_soak_ends_with_exactly_the_healthy_variants_finished_and_each_fault
     errors = table["error"].fillna("")
     assert (errors != "").sum() == len(rows) - len(healthy), table[["variant", "error"]]
     assert np.isfinite(table.loc[errors == "", "fuel_g"].to_numpy()).all()
+
+
+def test_a_lost_task_is_raised_only_after_every_other_task_ended(tmp_path):
+    class Lost(concurrent.futures.Future):
+        """A task whose result is waited for, or not."""
+
+        awaited = []
+
+        def result(self, timeout=None):
+            Lost.awaited.append(self)
+            return super().result(timeout)
+
+    class Executor:
+        def __init__(self):
+            self.futures = []
+
+        def submit(self, fn, folder, cache):
+            f = Lost()
+            if not self.futures:
+                f.set_exception(RuntimeError("Attempted to run task on 4 different workers (KilledWorker)"))
+            else:
+                f.set_result(None)
+            self.futures.append(f)
+            return f
+
+    executor = Executor()
+    study = write_study(tmp_path, plan(8))
+    with pytest.raises(RuntimeError, match="KilledWorker") as raised:
+        capsimo.sweep(study, tmp_path / "out", executor=executor, cache_dir=SHARED_CACHE)
+    assert len(executor.futures) == 8
+    assert Lost.awaited == executor.futures, "every task is waited for before the first failure is raised"
+    assert "1 of 8 variant tasks failed" in "".join(raised.value.__notes__)

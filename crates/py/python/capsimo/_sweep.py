@@ -8,6 +8,14 @@ per unfinished variant. The workers need capsimo installed and ``out`` (a
 shared folder), the study's plant files and the map cache reachable at the
 same paths. Each task writes its variant's ``result.json``; a variant that
 fails records its error and the others go on.
+
+A worker that dies (SIGKILL, out of memory, a lost machine) is Dask's to
+handle: the scheduler gives its unfinished tasks to another worker, up to
+``distributed.scheduler.allowed-failures`` (default 3) deaths per task, after
+which that task's future raises ``KilledWorker``. A killed variant leaves no
+record (records are written atomically at its end), so the re-run starts it
+afresh. ``sweep`` waits for every task before it raises the first task's
+exception, so that the other variants still finish and keep their records.
 """
 
 from __future__ import annotations
@@ -40,7 +48,9 @@ def sweep(
     unless ``fresh``. ``executor``: ``None`` (run here, ``jobs`` variants at
     a time), or an object with ``submit(fn, *args)`` returning futures with
     ``result()`` (``dask.distributed.Client``, ``concurrent.futures``
-    executors). Raises ``StudyError`` for a bad ``[sweep]`` (naming the key).
+    executors). Raises ``StudyError`` for a bad ``[sweep]`` (naming the key),
+    and a task's own exception (Dask's ``KilledWorker``: its workers died
+    more often than ``allowed-failures``) once every other task has ended.
     """
     out = os.fspath(out)
     cache = None if cache_dir is None else os.fspath(cache_dir)
@@ -53,8 +63,18 @@ def sweep(
             for v in plan
             if not v["done"]
         ]
+        # Every task to its end before raising: a future dropped here would
+        # cancel its task (Dask forgets tasks nobody holds).
+        failures = []
         for f in futures:
-            f.result()
+            try:
+                f.result()
+            except Exception as e:  # noqa: BLE001 (raised below, after the others)
+                failures.append(e)
+        if failures:
+            first = failures[0]
+            first.add_note(f"capsimo.sweep: {len(failures)} of {len(futures)} variant tasks failed; the others finished")
+            raise first
     columns = _capsimo.sweep_table(study, out)
     try:
         import pandas  # type: ignore[import-untyped]  # (no pandas-stubs in the venv)
