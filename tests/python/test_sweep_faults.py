@@ -73,8 +73,10 @@ slow_s_per_call = 0.0
 """
 
 # (fault kind, after_s, slow_s_per_call, what its error must say). The map
-# stage runs the plant for far longer than a cycle, so "slow" adds only 50 us
-# per advance call (a few seconds over the maps); it is slow, not failed.
+# stage runs the plant far longer than a cycle (a line's points follow each
+# other without a reset, so no after_s spares it), so "slow" adds only 50 us
+# per advance call: its maps take ~80 s the first time on the shared 2-core
+# machine, then come from the shared cache. It is slow, not failed.
 FAULTS = {
     "panic": (30.0, 0.0, "injected fault: panic"),
     "nan": (30.0, 0.0, "`fuel_flow` = NaN"),
@@ -273,7 +275,10 @@ def test_the_soak_ends_with_exactly_the_healthy_variants_finished_and_each_fault
     # Slow is not wrong: the slow variant's cases equal its healthy twin's.
     slow = next(i for i, row in enumerate(rows) if row[0] == "slow")
     assert rows[0][0] == "none" and rows[0][3] == rows[slow][3]
-    untimed = lambda r: [{k: v for k, v in c.items() if k not in TIMES} for c in r["cases"]]  # noqa: E731
+
+    def untimed(r):
+        return [{k: v for k, v in c.items() if k not in TIMES} for c in r["cases"]]
+
     assert untimed(by_index[slow]) == untimed(by_index[0])
     finished = {i for i, r in by_index.items() if r["error"] is None}
     healthy = {i for i, row in enumerate(rows) if FAULTS.get(row[0], (0, 0, None))[2] is None}
