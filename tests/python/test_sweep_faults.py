@@ -3,13 +3,14 @@ variant runs (issue 25 item 3), and a soak mixing fault-injecting plants with
 healthy variants ends with exactly the healthy ones finished (item 5).
 
 One sweep serves both: healthy variants (the combined car behind a
-``kind = "faulty"`` plant with ``fault.kind = "none"``) and four faulty ones —
-panic, NaN, never-settles and slow — on two worker processes. When a worker
+``kind = "faulty"`` plant with ``fault.kind = "none"``) and faulty ones —
+panic, NaN, never-settles, and at full size slow — on two worker processes. When a worker
 is seen executing the variant half-way through the sweep (healthy, with a
 finer DP grid so that it runs for seconds), that worker process is
 SIGKILLed. The same study run undisturbed, here in this
 process, is the reference. ``CAPSIMO_SOAK_VARIANTS=40`` runs the full-size
-soak (36 healthy + 4 faulty); the default is 8 (4 + 4, coarse grids).
+soak (36 healthy + 4 faulty); the default is 8 (5 healthy + 3 faulty,
+coarse grids; the slow one's maps alone would cost ~80 s on a cold cache).
 
 A reference plant has no call timeout (``call_timeout_s`` exists only for
 isolated FMUs, docs/fmu.md): the slow variant is slow, not failed, and its
@@ -91,13 +92,14 @@ KILLED_SOC_POINTS = 81
 
 def plan(n: int) -> list:
     """The sweep's variants, in order: (fault kind, after_s, slow_s, c3 weight,
-    DP soc points). Four faulty ones spread over the sweep, the rest healthy
+    DP soc points). Three or four faulty ones spread over the sweep, the rest healthy
     and distinct by their engine-switch weight; the one half-way has the fine
     DP grid."""
-    order = ["panic", "nan", "slow", "never-settles"]
-    spots = {round((k + 0.5) * n / 4): kind for k, kind in enumerate(order)}
-    if len(spots) != 4 or max(spots) >= n or n // 2 in spots:
-        raise ValueError(f"{n} variants: too few for four faulty ones apart")
+    # "slow" only at full size: its maps cost ~80 s on a cold cache (CI's).
+    order = ["panic", "nan", "slow", "never-settles"] if n >= 20 else ["panic", "nan", "never-settles"]
+    spots = {round((k + 0.25) * n / len(order)): kind for k, kind in enumerate(order)}
+    if len(spots) != len(order) or max(spots) >= n or n // 2 in spots:
+        raise ValueError(f"{n} variants: too few for {len(order)} faulty ones apart")
     rows = []
     for i in range(n):
         kind = spots.get(i, "none")
@@ -273,13 +275,12 @@ def test_the_soak_ends_with_exactly_the_healthy_variants_finished_and_each_fault
         else:
             assert r["error"] is not None and says in r["error"], (i, kind, r["error"])
     # Slow is not wrong: the slow variant's cases equal its healthy twin's.
-    slow = next(i for i, row in enumerate(rows) if row[0] == "slow")
-    assert rows[0][0] == "none" and rows[0][3] == rows[slow][3]
-
     def untimed(r):
         return [{k: v for k, v in c.items() if k not in TIMES} for c in r["cases"]]
 
-    assert untimed(by_index[slow]) == untimed(by_index[0])
+    for slow in (i for i, row in enumerate(rows) if row[0] == "slow"):
+        assert rows[0][0] == "none" and rows[0][3] == rows[slow][3]
+        assert untimed(by_index[slow]) == untimed(by_index[0])
     finished = {i for i, r in by_index.items() if r["error"] is None}
     healthy = {i for i, row in enumerate(rows) if FAULTS.get(row[0], (0, 0, None))[2] is None}
     assert finished == healthy
