@@ -49,7 +49,8 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     if let Some(path) = &args.plant_file {
         let params = capsimo::plant::PlantParams::load(&args.plant)?;
         let text = export::plant_file_toml(&params, &relative_to(&args.output, path), &done.guid);
-        std::fs::write(path, text).with_context(|| format!("cannot write {}", path.display()))?;
+        capsimo_files::write_atomically(path, |tmp| std::fs::write(tmp, &text))
+            .with_context(|| format!("cannot write {}", path.display()))?;
         println!("plant file {}", path.display());
     }
     Ok(())

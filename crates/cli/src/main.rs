@@ -75,6 +75,16 @@ fn main() -> ExitCode {
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
+    // Under a file-size limit (`ulimit -f`) a write past it raises SIGXFSZ,
+    // whose default action kills the process with a core dump; ignored, the
+    // write fails with EFBIG and becomes a named error naming the file
+    // (capsimo_files::WriteError::Full), the previous file kept. (Python
+    // ignores SIGXFSZ the same way.)
+    #[cfg(unix)]
+    // SAFETY: as above; SIG_IGN runs no code.
+    unsafe {
+        libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
+    }
     // A panic inside a plant becomes an error naming the plant and the
     // call (capsimo_plant::guard): no second report from the panic hook.
     let report_panic = std::panic::take_hook();

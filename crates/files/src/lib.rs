@@ -12,6 +12,9 @@
 //! - [`checksum`]: the SHA-256 every capsimo HDF5 file carries in its user
 //!   block, checked before libhdf5 opens the file ([`h5::create_checked`],
 //!   [`h5::open_checked`]).
+//! - [`full`]: a full disk (ENOSPC) or a reached file-size limit (EFBIG)
+//!   recognised in any writer's error, so that it becomes
+//!   [`WriteError::Full`] naming the target.
 //! - [`fingerprint`]: stable content hashes (FNV-1a) for cache keys and ids.
 //!
 //! ```
@@ -26,6 +29,7 @@ use std::path::{Path, PathBuf};
 
 pub mod checksum;
 pub mod fingerprint;
+pub mod full;
 #[cfg(feature = "hdf5")]
 pub mod h5;
 
@@ -44,6 +48,20 @@ pub enum WriteError<E> {
         /// The rename's error.
         source: std::io::Error,
     },
+    /// The disk filled (or the process's file-size limit was reached) while
+    /// the file was written or flushed: the temporary file was removed and
+    /// the target, if it existed, is unchanged.
+    #[error(
+        "{full} writing {}: nothing was written there (a previous file, if any, is unchanged); {}",
+        path.display(),
+        full.remedy()
+    )]
+    Full {
+        /// The target path.
+        path: PathBuf,
+        /// Which condition.
+        full: full::Full,
+    },
     /// The writer panicked (the temporary file was removed).
     #[error("the writer panicked: {message}")]
     Panicked {
@@ -58,6 +76,7 @@ impl<E> WriteError<E> {
         match self {
             WriteError::Write(e) => WriteError::Write(f(e)),
             WriteError::Persist { path, source } => WriteError::Persist { path, source },
+            WriteError::Full { path, full } => WriteError::Full { path, full },
             WriteError::Panicked { message } => WriteError::Panicked { message },
         }
     }
@@ -89,19 +108,32 @@ pub fn temp_path(path: &Path) -> PathBuf {
 /// (fsync), renamed over `path` and the folder flushed too, so that after a
 /// power loss `path` holds the old or the new content, never a torn one;
 /// when it fails or panics the temporary file is removed and `path` is
-/// untouched.
-pub fn write_atomically<E>(
+/// untouched. A writer's error that says the disk is full or the file too
+/// large (ENOSPC, EFBIG: recognised in its text, `{e:#}`, by
+/// [`full::Full::of_text`]) becomes [`WriteError::Full`], as does a flush or
+/// rename failing so.
+pub fn write_atomically<E: std::fmt::Display>(
     path: &Path,
     write: impl FnOnce(&Path) -> Result<(), E>,
 ) -> Result<(), WriteError<E>> {
     let tmp = temp_path(path);
     let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| write(&tmp)));
+    let full = |full| WriteError::Full {
+        path: path.to_path_buf(),
+        full,
+    };
     let result = match outcome {
-        Ok(Ok(())) => persist(&tmp, path).map_err(|source| WriteError::Persist {
-            path: path.to_path_buf(),
-            source,
+        Ok(Ok(())) => persist(&tmp, path).map_err(|source| match full::Full::of_io(&source) {
+            Some(f) => full(f),
+            None => WriteError::Persist {
+                path: path.to_path_buf(),
+                source,
+            },
         }),
-        Ok(Err(e)) => Err(WriteError::Write(e)),
+        Ok(Err(e)) => Err(match full::Full::of_text(&format!("{e:#}")) {
+            Some(f) => full(f),
+            None => WriteError::Write(e),
+        }),
         Err(panic) => Err(WriteError::Panicked {
             message: panic_message(panic.as_ref()),
         }),
@@ -229,6 +261,39 @@ mod tests {
         }
         assert_eq!(std::fs::read_to_string(&path).unwrap(), "old");
         assert_eq!(entries(dir.path()), ["a.h5"]);
+    }
+
+    #[test]
+    fn a_writer_that_fills_the_disk_is_a_named_full_error_and_leaves_no_temporary() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("maps.h5");
+        std::fs::write(&path, "old").unwrap();
+        // ENOSPC as Rust's I/O gives it, and EFBIG as libhdf5 words it.
+        let no_space = write_atomically(&path, |tmp| {
+            std::fs::write(tmp, "half")?;
+            Err(std::io::Error::from_raw_os_error(28))
+        });
+        let too_large = write_atomically(&path, |tmp| {
+            std::fs::write(tmp, "half").unwrap();
+            Err("H5FD__sec2_truncate(): unable to extend file properly, errno = 27, error message = 'File too large'")
+        });
+        for (got, full) in [
+            (no_space.map_err(|e| e.to_string()), full::Full::NoSpace),
+            (too_large.map_err(|e| e.to_string()), full::Full::TooLarge),
+        ] {
+            let msg = got.unwrap_err();
+            assert!(msg.contains(&format!("(os error {})", full.errno())), "{msg}");
+            assert!(msg.contains(&format!("writing {}", path.display())), "{msg}");
+        }
+        let no_space = write_atomically(&path, |_| Err(full::Full::NoSpace.io_error()));
+        match no_space {
+            Err(WriteError::Full { path: p, full }) => {
+                assert_eq!((p, full), (path.clone(), full::Full::NoSpace));
+            }
+            other => panic!("{other:?}"),
+        }
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), "old");
+        assert_eq!(entries(dir.path()), ["maps.h5"]);
     }
 
     #[test]

@@ -312,20 +312,23 @@ pub fn export_fmu(plant_file: &Path, output: &Path, slave: &Path) -> Result<Expo
         path: output.to_path_buf(),
         message: format!("cannot write the archive: {e}"),
     };
+    // The archive is built in memory (a few MiB) and then written: a full
+    // disk is then one failed write of a plain file, and no half-finished
+    // `ZipWriter` is dropped (its drop would finish it and print its error).
+    let mut zip = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
+    let options = zip::write::SimpleFileOptions::default()
+        .compression_method(zip::CompressionMethod::Deflated)
+        .unix_permissions(0o755);
+    for (name, bytes) in entries {
+        zip.start_file(name, options).map_err(zip_error)?;
+        zip.write_all(bytes).map_err(io("cannot write"))?;
+    }
+    let archive = zip.finish().map_err(zip_error)?.into_inner();
     capsimo_files::write_atomically(output, |tmp| {
-        let file = std::fs::File::create(tmp)
+        let mut file = std::fs::File::create(tmp)
             .map_err(io("cannot create a temporary file beside the output"))?;
-        let mut zip = zip::ZipWriter::new(file);
-        let options = zip::write::SimpleFileOptions::default()
-            .compression_method(zip::CompressionMethod::Deflated)
-            .unix_permissions(0o755);
-        for (name, bytes) in entries {
-            zip.start_file(name, options).map_err(zip_error)?;
-            zip.write_all(bytes).map_err(io("cannot write"))?;
-        }
-        zip.finish()
-            .map_err(zip_error)?
-            .sync_all()
+        file.write_all(&archive)
+            .and_then(|()| file.sync_all())
             .map_err(io("cannot write"))
     })
     .map_err(|e| match e {

@@ -66,7 +66,8 @@ pub struct SweepOutcome {
 /// them, the plants' map facts, the error, the wall time and where it ran);
 /// returns it. Errors of the variant itself (a plant error,
 /// an infeasible DP, a panic) are in the record; `Err` only when the folder
-/// cannot be read or the record not written. Needs nothing but the folder:
+/// cannot be read, the record not written, the run was stopped or the disk
+/// filled (then no record is left, so a re-run redoes the variant). Needs nothing but the folder:
 /// this is what a cluster's worker runs.
 pub fn run_variant(
     dir: &Path,
@@ -108,6 +109,16 @@ pub fn run_variant(
     if options.stop.is_raised() && outcome.is_err() {
         return Err(Error::Interrupted { stage: "sweep" }.into());
     }
+    // Nor is one whose files found the disk full (or over the file-size
+    // limit): that is not the variant's fault and would fail every variant
+    // after it, so the sweep stops with the error, and a re-run after
+    // space is freed redoes the variant.
+    let outcome = match outcome {
+        Err(e) if capsimo_files::full::Full::of_text(&e.to_string()).is_some() => {
+            return Err(e.into());
+        }
+        other => other,
+    };
     let (cases, plants, error) = match outcome {
         Ok((cases, plants)) => (cases, plants, None),
         Err(e) => (vec![], vec![], Some(e.to_string())),
