@@ -72,10 +72,7 @@ impl Full {
                 || lower.contains(&format!("errno = {n}'"))
                 || lower.ends_with(&format!("errno = {n}"))
         };
-        if has(ENOSPC)
-            || lower.contains("no space left on device")
-            || lower.contains(NO_SPACE)
-        {
+        if has(ENOSPC) || lower.contains("no space left on device") || lower.contains(NO_SPACE) {
             Some(Full::NoSpace)
         } else if has(EFBIG) || lower.contains("file too large") {
             Some(Full::TooLarge)
@@ -108,7 +105,10 @@ mod tests {
     fn io_errors_are_recognised_by_errno_and_kind() {
         let no_space = std::io::Error::from_raw_os_error(28);
         assert_eq!(Full::of_io(&no_space), Some(Full::NoSpace));
-        assert_eq!(Full::of_io(&Full::TooLarge.io_error()), Some(Full::TooLarge));
+        assert_eq!(
+            Full::of_io(&Full::TooLarge.io_error()),
+            Some(Full::TooLarge)
+        );
         let kind = std::io::Error::from(std::io::ErrorKind::StorageFull);
         assert_eq!(Full::of_io(&kind), Some(Full::NoSpace));
         let other = std::io::Error::from_raw_os_error(13);
@@ -128,7 +128,10 @@ mod tests {
             Full::of_text(&Full::TooLarge.to_string()),
             Some(Full::TooLarge)
         );
-        assert_eq!(Full::of_text(&Full::NoSpace.to_string()), Some(Full::NoSpace));
+        assert_eq!(
+            Full::of_text(&Full::NoSpace.to_string()),
+            Some(Full::NoSpace)
+        );
         for other in [
             "errno = 2, error message = 'No such file or directory'",
             "Permission denied (os error 13)",

@@ -275,15 +275,23 @@ mod tests {
         });
         let too_large = write_atomically(&path, |tmp| {
             std::fs::write(tmp, "half").unwrap();
-            Err("H5FD__sec2_truncate(): unable to extend file properly, errno = 27, error message = 'File too large'")
+            Err(
+                "H5FD__sec2_truncate(): unable to extend file properly, errno = 27, error message = 'File too large'",
+            )
         });
         for (got, full) in [
             (no_space.map_err(|e| e.to_string()), full::Full::NoSpace),
             (too_large.map_err(|e| e.to_string()), full::Full::TooLarge),
         ] {
             let msg = got.unwrap_err();
-            assert!(msg.contains(&format!("(os error {})", full.errno())), "{msg}");
-            assert!(msg.contains(&format!("writing {}", path.display())), "{msg}");
+            assert!(
+                msg.contains(&format!("(os error {})", full.errno())),
+                "{msg}"
+            );
+            assert!(
+                msg.contains(&format!("writing {}", path.display())),
+                "{msg}"
+            );
         }
         let no_space = write_atomically(&path, |_| Err(full::Full::NoSpace.io_error()));
         match no_space {
