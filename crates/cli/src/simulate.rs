@@ -88,8 +88,8 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         })?;
     let wall_s = start.elapsed().as_secs_f64();
     if let Some(out) = &args.out {
-        trajectory::write(out, &run, &plant.info().name)
-            .with_context(|| format!("writing {}", out.display()))?;
+        // The error names the file already ("writing PATH").
+        trajectory::write(out, &run, &plant.info().name)?;
     }
     let summary = Summary {
         plant: plant.info().name,

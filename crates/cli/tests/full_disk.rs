@@ -1,6 +1,6 @@
 //! A disk that fills while capsimo writes, through the real `capsimo` binary:
 //! results (`run -o`), maps (`maps -o`), the map cache, sweep variants and
-//! tables, and FMUs (`export-fmu`). Each ends in a named error that names
+//! tables, FMUs (`export-fmu`) and trajectories (`simulate --out`). Each ends in a named error that names
 //! the file and says the disk is full (or the file too large), with the
 //! previous file's bytes unchanged, no temporary file left, and no signal.
 //!
@@ -253,6 +253,29 @@ fn export_fmu_past_the_file_size_limit_keeps_the_previous_fmu() {
     assert!(!err.contains("ZipWriter"), "{err}");
     assert_kept(&target, &previous, dir.path());
     assert!(!dir.path().join("combined-fmu.toml").exists());
+}
+
+#[test]
+fn simulate_trajectories_past_the_file_size_limit_keep_the_previous_files() {
+    let dir = tempfile::tempdir().unwrap();
+    for name in ["demand.h5", "demand.csv"] {
+        let target = dir.path().join(name);
+        let previous = format!("the previous {name}").into_bytes();
+        std::fs::write(&target, &previous).unwrap();
+        let mut cmd = capsimo();
+        cmd.args([
+            "simulate",
+            "--plant",
+            &plant("compact-mild"),
+            "--cycle",
+            "nedc",
+        ])
+        .arg("--out")
+        .arg(&target);
+        let out = limited(cmd, 8 << 10);
+        assert_full(&out, &target, TOO_LARGE);
+        assert_kept(&target, &previous, dir.path());
+    }
 }
 
 /// `capsimo sweep` of the fixture's study into `out` (cache `cache`).
