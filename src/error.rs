@@ -70,6 +70,15 @@ pub enum Error {
         "{0}. If the file was edited on purpose, read it unchecked: `capsimo report --no-verify`, `capsimo.load_results(path, verify=False)` in Python, `results::read_hdf5_with(path, Verify::Skip)` in Rust"
     )]
     Damaged(Box<capsimo_files::checksum::ChecksumError>),
+    /// The disk filled (or the file-size limit was reached) while an output
+    /// file was written; nothing was written there.
+    #[error("{}", full.message(path))]
+    DiskFull {
+        /// The output file.
+        path: PathBuf,
+        /// Which condition.
+        full: capsimo_files::full::Full,
+    },
     /// Writing (or reading back) an output file failed; nothing partial is
     /// left behind.
     #[error("{}: {message}", path.display())]
@@ -144,6 +153,25 @@ impl Error {
             path: path.to_path_buf(),
             message: message.into(),
         }
+    }
+
+    /// The error of a failed atomic write of `path`: [`Error::DiskFull`]
+    /// when the disk filled, else [`Error::Output`].
+    pub fn of_write<E: std::fmt::Display>(path: &Path, e: capsimo_files::WriteError<E>) -> Self {
+        match e {
+            capsimo_files::WriteError::Full { path, full } => Error::DiskFull { path, full },
+            other => Error::output(path, other.to_string()),
+        }
+    }
+
+    /// Whether the disk filled (or the file-size limit was reached) while a
+    /// file was written: not the fault of a plant or case, and every later
+    /// write would fail too.
+    pub fn is_disk_full(&self) -> bool {
+        matches!(
+            self,
+            Error::DiskFull { .. } | Error::Maps(capsimo_qsmodel::QsError::DiskFull { .. })
+        )
     }
 
     /// The plant error inside this error, if a plant failed (directly, during

@@ -243,7 +243,8 @@ impl Failures {
         stage: &'static str,
         error: Error,
     ) -> Result<(), Error> {
-        if self.strict || self.stop.is_raised() {
+        // A full disk is nobody's failure, and would fail the rest too.
+        if self.strict || self.stop.is_raised() || error.is_disk_full() {
             return Err(error);
         }
         let key = p * (self.cases + 1) + c.map_or(0, |c| c + 1);

@@ -18,7 +18,7 @@ pub fn check_output(path: &Path) -> Result<(), Error> {
 pub fn write_hdf5(results: &StudyResults, path: &Path) -> Result<(), Error> {
     check_output(path)?;
     capsimo_files::h5::create_checked(path, |file| write_all(file, results))
-        .map_err(|e| Error::output(path, e.to_string()))
+        .map_err(|e| Error::of_write(path, e))
 }
 
 fn write_all(file: &hdf5::File, r: &StudyResults) -> hdf5::Result<()> {

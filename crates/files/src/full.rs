@@ -33,6 +33,17 @@ impl Full {
         }
     }
 
+    /// The message of a write of `path` that failed so: what happened, that
+    /// nothing was written there, and what to do. Every error type holding a
+    /// [`Full`] renders it with this.
+    pub fn message(self, path: &std::path::Path) -> String {
+        format!(
+            "{self} writing {}: nothing was written there (a previous file, if any, is unchanged); {}",
+            path.display(),
+            self.remedy()
+        )
+    }
+
     /// What to do about it, e.g. "free some space and run again".
     pub fn remedy(self) -> &'static str {
         match self {

@@ -51,11 +51,7 @@ pub enum WriteError<E> {
     /// The disk filled (or the process's file-size limit was reached) while
     /// the file was written or flushed: the temporary file was removed and
     /// the target, if it existed, is unchanged.
-    #[error(
-        "{full} writing {}: nothing was written there (a previous file, if any, is unchanged); {}",
-        path.display(),
-        full.remedy()
-    )]
+    #[error("{}", full.message(path))]
     Full {
         /// The target path.
         path: PathBuf,

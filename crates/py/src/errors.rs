@@ -99,7 +99,9 @@ pub fn to_py(error: &Error) -> PyErr {
         Error::Cycle(_) => CycleError::new_err(text),
         Error::Maps(e) => qs_to_py(e, text),
         Error::Dp(_) | Error::Case(_) => DpError::new_err(text),
-        Error::Output { .. } | Error::Damaged(_) => OutputError::new_err(text),
+        Error::Output { .. } | Error::Damaged(_) | Error::DiskFull { .. } => {
+            OutputError::new_err(text)
+        }
         _ => CapsimoError::new_err(text),
     }
 }

@@ -78,6 +78,15 @@ pub enum QsError {
     /// file was not opened.
     #[error(transparent)]
     Checksum(#[from] capsimo_files::checksum::ChecksumError),
+    /// The disk filled (or the file-size limit was reached) while a map
+    /// file was written; nothing was written there.
+    #[error("{}", full.message(path))]
+    DiskFull {
+        /// The map file.
+        path: PathBuf,
+        /// Which condition.
+        full: capsimo_files::full::Full,
+    },
     /// Reading or writing an HDF5 map file failed.
     #[error("{path}: {message}")]
     Hdf5 {

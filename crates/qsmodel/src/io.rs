@@ -355,9 +355,12 @@ impl MapSet {
     /// `path`, atomically, with the file's checksum.
     pub fn save(&self, path: &Path, report: Option<&GenerationReport>) -> Result<(), QsError> {
         capsimo_files::h5::create_checked(path, |file| write_all(file, self, report)).map_err(|e| {
-            QsError::Hdf5 {
-                path: path.to_path_buf(),
-                message: e.to_string(),
+            match e {
+                capsimo_files::WriteError::Full { path, full } => QsError::DiskFull { path, full },
+                other => QsError::Hdf5 {
+                    path: path.to_path_buf(),
+                    message: other.to_string(),
+                },
             }
         })
     }

@@ -116,7 +116,7 @@ pub fn run_variant(
     // after it, so the sweep stops with the error, and a re-run after
     // space is freed redoes the variant.
     let outcome = match outcome {
-        Err(e) if capsimo_files::full::Full::of_text(&e.to_string()).is_some() => {
+        Err(e) if e.is_disk_full() => {
             return Err(e.into());
         }
         other => other,
