@@ -4,6 +4,7 @@
 //! run without the failing ones, and records each failure in the text
 //! report, the JSON, the results file and the exit code (3).
 
+#[macro_use]
 mod common;
 
 use std::path::{Path, PathBuf};
@@ -11,27 +12,15 @@ use std::path::{Path, PathBuf};
 use common::{capsimo, root};
 
 /// Coarse maps and a coarse DP: this is about which results are kept.
-const COARSE: &str = r#"
+const COARSE: &str = concat!(
+    r#"
 [dp]
 soc_points = 21
 coolant_points = 3
 ice_torque_points = 5
-[maps.ice]
-omega_s_rad_s = { start = 100.0, stop = 500.0, n = 3 }
-temp_c = { start = 40.0, stop = 90.0, n = 2 }
-tau_s_nm = { start = -40.0, stop = 160.0, n = 6 }
-[maps.em1]
-omega_s_rad_s = { start = 100.0, stop = 500.0, n = 3 }
-soc = { start = 0.4, stop = 0.6, n = 2 }
-tau_em1_nm = { start = -80.0, stop = 80.0, n = 5 }
-[maps.trn]
-v_veh_mps = { start = 2.0, stop = 34.0, n = 3 }
-f_trn_n = { start = -3000.0, stop = 4000.0, n = 6 }
-[maps.em2]
-v_veh_mps = { start = 2.0, stop = 34.0, n = 3 }
-soc = { start = 0.4, stop = 0.6, n = 2 }
-f_em2_n = { start = -2000.0, stop = 2000.0, n = 5 }
-"#;
+"#,
+    tiny_maps!()
+);
 
 /// The healthy plant's cases: `hot`, and `tight`, whose final soc window
 /// (±1e-5) no soc grid state reaches, so its DP is infeasible.

@@ -4,6 +4,7 @@
 //! running process. Each fault is a named error (plant, call or map point,
 //! time, signal), never a crash; nothing partial is left behind.
 
+#[macro_use]
 mod common;
 
 use std::path::{Path, PathBuf};
@@ -37,25 +38,14 @@ fn faulty_when(dir: &Path, fault: &str, after_s: f64, when: &str) -> PathBuf {
 }
 
 /// Coarse map grids (and a short detector cap) so that a fault shows fast.
-const COARSE_MAPS: &str = r#"
-[maps.ice]
-omega_s_rad_s = { start = 100.0, stop = 500.0, n = 3 }
-temp_c = { start = 40.0, stop = 90.0, n = 2 }
-tau_s_nm = { start = -40.0, stop = 160.0, n = 6 }
-[maps.em1]
-omega_s_rad_s = { start = 100.0, stop = 500.0, n = 3 }
-soc = { start = 0.4, stop = 0.6, n = 2 }
-tau_em1_nm = { start = -80.0, stop = 80.0, n = 5 }
-[maps.trn]
-v_veh_mps = { start = 2.0, stop = 34.0, n = 3 }
-f_trn_n = { start = -3000.0, stop = 4000.0, n = 6 }
-[maps.em2]
-v_veh_mps = { start = 2.0, stop = 34.0, n = 3 }
-soc = { start = 0.4, stop = 0.6, n = 2 }
-f_em2_n = { start = -2000.0, stop = 2000.0, n = 5 }
-[maps.detector]
+const COARSE_MAPS: &str = concat!(
+    r#"
+"#,
+    tiny_maps!(),
+    r#"[maps.detector]
 max_time_s = 20.0
-"#;
+"#
+);
 
 /// A `capsimo maps` input: the plant with coarse grids.
 fn maps_input(dir: &Path, plant: &Path) -> PathBuf {

@@ -11,6 +11,7 @@
 //! root (mount), and says so on stderr when it is skipped.
 #![cfg(target_os = "linux")]
 
+#[macro_use]
 mod common;
 
 use std::os::unix::process::{CommandExt, ExitStatusExt};
@@ -21,7 +22,8 @@ use std::sync::OnceLock;
 use common::{capsimo, plant};
 
 /// Coarse map grids and DP so that a study runs in seconds.
-const COARSE: &str = r#"
+const COARSE: &str = concat!(
+    r#"
 [criterion]
 final_soc_tolerance = 0.02
 
@@ -30,24 +32,12 @@ soc_points = 41
 coolant_points = 3
 ice_torque_points = 5
 
-[maps.ice]
-omega_s_rad_s = { start = 100.0, stop = 500.0, n = 3 }
-temp_c = { start = 40.0, stop = 90.0, n = 2 }
-tau_s_nm = { start = -40.0, stop = 160.0, n = 6 }
-[maps.em1]
-omega_s_rad_s = { start = 100.0, stop = 500.0, n = 3 }
-soc = { start = 0.4, stop = 0.6, n = 2 }
-tau_em1_nm = { start = -80.0, stop = 80.0, n = 5 }
-[maps.trn]
-v_veh_mps = { start = 2.0, stop = 34.0, n = 3 }
-f_trn_n = { start = -3000.0, stop = 4000.0, n = 6 }
-[maps.em2]
-v_veh_mps = { start = 2.0, stop = 34.0, n = 3 }
-soc = { start = 0.4, stop = 0.6, n = 2 }
-f_em2_n = { start = -2000.0, stop = 2000.0, n = 5 }
-[maps.detector]
+"#,
+    tiny_maps!(),
+    r#"[maps.detector]
 max_time_s = 60.0
-"#;
+"#
+);
 
 /// The one-plant, one-case study in `dir` (with a two-variant `[sweep]`).
 fn study(dir: &Path) -> PathBuf {
