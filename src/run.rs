@@ -167,7 +167,10 @@ fn prepare_plant(
         .resolve(study, plant)
         .map_err(|e| failed("plant", e))?;
     let source = PlantSource {
-        factory: Box::new(GuardedFactory::new(source.factory, options.stop.clone())),
+        factory: Box::new(
+            GuardedFactory::new(source.factory, options.stop.clone())
+                .with_call_limit(plant.call_timeout_s),
+        ),
         ..source
     };
     observer.stage("demand", &plant.name);

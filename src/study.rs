@@ -86,6 +86,12 @@ pub struct StudyPlant {
     /// full and may deplete), between the study's `[criterion]` and a case's.
     #[serde(default)]
     pub criterion: CriterionLayer,
+    /// Wall-time limit of one plant call (`reset`, `advance`), s: a call
+    /// that takes longer fails this plant (once it returns: an in-process
+    /// call cannot be interrupted; an isolated FMU's own `call_timeout_s`
+    /// kills a call that never returns). `None`: no limit.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub call_timeout_s: Option<f64>,
 }
 
 impl StudyFile {
@@ -364,6 +370,17 @@ impl Study {
         }
         self.unique_names(f.plants.iter().map(|p| p.name.as_str()), "plant.name")?;
         self.unique_names(f.cases.iter().map(|c| c.name.as_str()), "case.name")?;
+        for (i, p) in f.plants.iter().enumerate() {
+            if let Some(limit) = p.call_timeout_s
+                && !(limit.is_finite() && limit > 0.0)
+            {
+                return Err(err(
+                    &format!("plant[{i}].call_timeout_s"),
+                    limit.to_string(),
+                    "a wall-time limit > 0 s per plant call",
+                ));
+            }
+        }
         if !(f.max_speed_error_kmh.is_finite() && f.max_speed_error_kmh > 0.0) {
             return Err(err(
                 "max_speed_error_kmh",
@@ -600,6 +617,10 @@ c4_gear_shift = 0.0
             (
                 GOOD.replace("name = \"b\"", "name = \"a\""),
                 "plant.name = \"a\": expected unique",
+            ),
+            (
+                GOOD.replace("name = \"b\"", "name = \"b\"\ncall_timeout_s = 0.0"),
+                "plant[1].call_timeout_s = 0: expected a wall-time limit > 0 s per plant call",
             ),
             (
                 GOOD.replace(

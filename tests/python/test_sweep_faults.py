@@ -3,18 +3,18 @@ variant runs (issue 25 item 3), and a soak mixing fault-injecting plants with
 healthy variants ends with exactly the healthy ones finished (item 5).
 
 One sweep serves both: healthy variants (the combined car behind a
-``kind = "faulty"`` plant with ``fault.kind = "none"``) and faulty ones —
-panic, NaN, never-settles, and at full size slow — on two worker processes. When a worker
+``kind = "faulty"`` plant with ``fault.kind = "none"``) and four faulty ones —
+panic, NaN, never-settles and slow past the call timeout — on two worker
+processes. When a worker
 is seen executing the variant half-way through the sweep (healthy, with a
 finer DP grid so that it runs for seconds), that worker process is
 SIGKILLed. The same study run undisturbed, here in this
 process, is the reference. ``CAPSIMO_SOAK_VARIANTS=40`` runs the full-size
-soak (36 healthy + 4 faulty); the default is 8 (5 healthy + 3 faulty,
-coarse grids; the slow one's maps alone would cost ~80 s on a cold cache).
+soak (36 healthy + 4 faulty); the default is 10 (6 + 4, coarse grids).
 
-A reference plant has no call timeout (``call_timeout_s`` exists only for
-isolated FMUs, docs/fmu.md): the slow variant is slow, not failed, and its
-cases equal its healthy twin's (the same weight) bit for bit.
+The slow plant takes 0.5 s a call against the study's ``call_timeout_s =
+0.2`` (a wall-time limit per plant call, checked when the call returns), so
+it fails at its first call with the limit named.
 """
 
 import concurrent.futures
@@ -34,7 +34,7 @@ from conftest import ROOT, SHARED_CACHE
 
 distributed = pytest.importorskip("distributed")
 
-VARIANTS = int(os.environ.get("CAPSIMO_SOAK_VARIANTS", "8"))
+VARIANTS = int(os.environ.get("CAPSIMO_SOAK_VARIANTS", "10"))
 
 STUDY = """
 name = "sweep-faults"
@@ -44,6 +44,7 @@ baseline = "combined/cold"
 [[plant]]
 name = "combined"
 file = "{plant}"
+call_timeout_s = 0.2
 
 [dp]
 soc_points = 21
@@ -73,16 +74,14 @@ after_s = 0.0
 slow_s_per_call = 0.0
 """
 
-# (fault kind, after_s, slow_s_per_call, what its error must say). The map
-# stage runs the plant far longer than a cycle (a line's points follow each
-# other without a reset, so no after_s spares it), so "slow" adds only 50 us
-# per advance call: its maps take ~80 s the first time on the shared 2-core
-# machine, then come from the shared cache. It is slow, not failed.
+# (fault kind, after_s, slow_s_per_call, what its error must say). "slow"
+# takes 0.5 s a call against the study's call_timeout_s of 0.2 s: its first
+# call fails it (a healthy call takes microseconds).
 FAULTS = {
     "panic": (30.0, 0.0, "injected fault: panic"),
     "nan": (30.0, 0.0, "`fuel_flow` = NaN"),
     "never-settles": (0.0, 0.0, "did not settle"),
-    "slow": (0.0, 5e-5, None),
+    "slow": (0.0, 0.5, "over its limit of 0.2 s per call"),
 }
 
 # The variant whose worker is killed, half-way through the sweep: healthy,
@@ -92,11 +91,10 @@ KILLED_SOC_POINTS = 81
 
 def plan(n: int) -> list:
     """The sweep's variants, in order: (fault kind, after_s, slow_s, c3 weight,
-    DP soc points). Three or four faulty ones spread over the sweep, the rest healthy
+    DP soc points). Four faulty ones spread over the sweep, the rest healthy
     and distinct by their engine-switch weight; the one half-way has the fine
     DP grid."""
-    # "slow" only at full size: its maps cost ~80 s on a cold cache (CI's).
-    order = ["panic", "nan", "slow", "never-settles"] if n >= 20 else ["panic", "nan", "never-settles"]
+    order = ["panic", "nan", "slow", "never-settles"]
     spots = {round((k + 0.25) * n / len(order)): kind for k, kind in enumerate(order)}
     if len(spots) != len(order) or max(spots) >= n or n // 2 in spots:
         raise ValueError(f"{n} variants: too few for {len(order)} faulty ones apart")
@@ -104,7 +102,7 @@ def plan(n: int) -> list:
     for i in range(n):
         kind = spots.get(i, "none")
         after, slow = FAULTS[kind][:2] if kind != "none" else (0.0, 0.0)
-        c3 = 0.0 if kind == "slow" else round(0.1 * i, 6)  # "slow": variant 0's twin
+        c3 = round(0.1 * i, 6)
         rows.append((kind, after, slow, c3, KILLED_SOC_POINTS if i == n // 2 else 21))
     return rows
 
@@ -274,13 +272,6 @@ def test_the_soak_ends_with_exactly_the_healthy_variants_finished_and_each_fault
             assert len(r["cases"]) == 2
         else:
             assert r["error"] is not None and says in r["error"], (i, kind, r["error"])
-    # Slow is not wrong: the slow variant's cases equal its healthy twin's.
-    def untimed(r):
-        return [{k: v for k, v in c.items() if k not in TIMES} for c in r["cases"]]
-
-    for slow in (i for i, row in enumerate(rows) if row[0] == "slow"):
-        assert rows[0][0] == "none" and rows[0][3] == rows[slow][3]
-        assert untimed(by_index[slow]) == untimed(by_index[0])
     finished = {i for i, r in by_index.items() if r["error"] is None}
     healthy = {i for i, row in enumerate(rows) if FAULTS.get(row[0], (0, 0, None))[2] is None}
     assert finished == healthy
@@ -316,9 +307,9 @@ def test_a_lost_task_is_raised_only_after_every_other_task_ended(tmp_path):
             return f
 
     executor = Executor()
-    study = write_study(tmp_path, plan(8))
+    study = write_study(tmp_path, plan(10))
     with pytest.raises(RuntimeError, match="KilledWorker") as raised:
         capsimo.sweep(study, tmp_path / "out", executor=executor, cache_dir=SHARED_CACHE)
-    assert len(executor.futures) == 8
+    assert len(executor.futures) == 10
     assert Lost.awaited == executor.futures, "every task is waited for before the first failure is raised"
-    assert "1 of 8 variant tasks failed" in "".join(raised.value.__notes__)
+    assert "1 of 10 variant tasks failed" in "".join(raised.value.__notes__)

@@ -62,6 +62,22 @@ pub enum PlantError {
         /// The panic's message.
         message: String,
     },
+    /// A call took longer than the plant's wall-time limit
+    /// ([`crate::GuardedFactory::with_call_limit`], the study's
+    /// `call_timeout_s`); it returned, but too late.
+    #[error(
+        "the plant took {took_s:.3} s in `{call}` at t = {t_s:.3} s, over its limit of {limit_s} s per call (`call_timeout_s`)"
+    )]
+    CallTimeout {
+        /// The call (`reset`, `advance`).
+        call: &'static str,
+        /// Simulation time at the call's start, s.
+        t_s: f64,
+        /// Wall time the call took, s.
+        took_s: f64,
+        /// The limit, s.
+        limit_s: f64,
+    },
     /// A stop was asked for ([`crate::guard::StopFlag`], e.g. Ctrl-C): the
     /// simulation ended at the next plant call.
     #[error("interrupted at t = {t_s:.3} s")]

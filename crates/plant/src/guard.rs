@@ -54,12 +54,27 @@ impl StopFlag {
 pub struct GuardedFactory {
     inner: Box<dyn PlantFactory>,
     stop: StopFlag,
+    call_limit_s: Option<f64>,
 }
 
 impl GuardedFactory {
     /// Guards the plants `inner` creates; they stop once `stop` is raised.
     pub fn new(inner: Box<dyn PlantFactory>, stop: StopFlag) -> Self {
-        GuardedFactory { inner, stop }
+        GuardedFactory {
+            inner,
+            stop,
+            call_limit_s: None,
+        }
+    }
+
+    /// Limits the wall time of each `reset` and `advance` call to
+    /// `limit_s`, s (`None`: no limit): a call that took longer is an error
+    /// ([`PlantError::CallTimeout`]) once it returns. An in-process call
+    /// cannot be interrupted; a call that never returns needs an isolated
+    /// FMU's `call_timeout_s`, which kills its host process.
+    pub fn with_call_limit(mut self, limit_s: Option<f64>) -> Self {
+        self.call_limit_s = limit_s;
+        self
     }
 }
 
@@ -84,6 +99,7 @@ impl PlantFactory for GuardedFactory {
             info,
             obs: Observation::default(),
             stop: self.stop.clone(),
+            call_limit_s: self.call_limit_s,
             failed: None,
         }))
     }
@@ -130,6 +146,8 @@ pub struct GuardedPlant {
     /// The last checked observation.
     obs: Observation,
     stop: StopFlag,
+    /// Wall-time limit of one call, s.
+    call_limit_s: Option<f64>,
     /// The message of the panic that failed the plant for good, if one did.
     failed: Option<String>,
 }
@@ -154,11 +172,21 @@ impl GuardedPlant {
             return Err(PlantError::Interrupted { t_s });
         }
         let inner = self.inner.as_mut();
+        let start = std::time::Instant::now();
         let result = guarded(name, t_s, || f(inner));
         if let Err(PlantError::Panicked { message, .. }) = &result {
             self.failed = Some(message.clone());
         }
-        result
+        let took_s = start.elapsed().as_secs_f64();
+        match self.call_limit_s {
+            Some(limit_s) if result.is_ok() && took_s > limit_s => Err(PlantError::CallTimeout {
+                call: name,
+                t_s,
+                took_s,
+                limit_s,
+            }),
+            _ => result,
+        }
     }
 
     /// Reads and checks the inner plant's observation after a call.
@@ -249,6 +277,31 @@ mod tests {
         assert!(again.to_string().contains("panicked before"), "{again}");
         // A new plant from the same factory works until its own fault.
         assert!(drive(factory.create().unwrap().as_mut(), 1.0).is_ok());
+    }
+
+    #[test]
+    fn a_call_over_the_wall_time_limit_is_an_error_naming_call_time_and_limit() {
+        let (factory, _) = faulty(Fault::Slow, 0.5);
+        let factory = factory.with_call_limit(Some(0.02));
+        let mut plant = factory.create().unwrap();
+        // Healthy (fast) calls until 0.5 s, then 50 ms a call.
+        let err = drive(plant.as_mut(), 2.0).unwrap_err();
+        let PlantError::CallTimeout {
+            call,
+            t_s,
+            took_s,
+            limit_s,
+        } = &err
+        else {
+            panic!("{err}")
+        };
+        assert_eq!((*call, *limit_s), ("advance", 0.02));
+        assert!((0.4..0.7).contains(t_s) && *took_s >= 0.05, "{err}");
+        let text = err.to_string();
+        assert!(text.contains("over its limit of 0.02 s per call"), "{text}");
+        // Without the limit the same plant is only slow.
+        let (slow, _) = faulty(Fault::Slow, 1.5);
+        assert!(drive(slow.create().unwrap().as_mut(), 1.6).is_ok());
     }
 
     #[test]
