@@ -20,6 +20,7 @@ it fails at its first call with the limit named.
 import concurrent.futures
 import json
 import os
+import re
 import signal
 import threading
 import time
@@ -239,7 +240,11 @@ def test_a_killed_worker_s_variant_is_rerun_and_the_table_equals_an_undisturbed_
         if a.dtype.kind == "f":
             assert a.tobytes() == b.tobytes(), col
         else:
-            assert [str(x) for x in a] == [str(x) for x in b], col
+            # A call-timeout error says how long the call took (wall time).
+            def untimed(x):
+                return re.sub(r"took \d+\.\d+ s", "took … s", str(x))
+
+            assert [untimed(x) for x in a] == [untimed(x) for x in b], col
     # No variant folder half-written: no temporary file anywhere, every
     # record complete (both cases, or an error and none), healthy variants
     # with their results file.
