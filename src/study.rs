@@ -588,6 +588,20 @@ c4_gear_shift = 0.0
     }
 
     #[test]
+    fn a_case_without_its_name_or_t0_is_named_with_its_line() {
+        let m = message(&GOOD.replace("name = \"cold\"\nt0_c = 30.0\n", "name = \"cold\"\n"));
+        assert!(
+            m.contains("missing field `t0_c`") && m.contains("line 17, column 1"),
+            "{m}"
+        );
+        let m = message(&GOOD.replace("name = \"cold\"\nt0_c = 30.0\n", "t0_c = 30.0\n"));
+        assert!(
+            m.contains("missing field `name`") && m.contains("line 17, column 1"),
+            "{m}"
+        );
+    }
+
+    #[test]
     fn bad_values_name_key_value_and_expectation() {
         let cases = [
             (

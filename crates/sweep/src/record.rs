@@ -192,6 +192,23 @@ mod tests {
     use super::*;
 
     #[test]
+    fn a_folder_without_a_readable_variant_file_is_named() {
+        let dir = tempfile::tempdir().unwrap();
+        let expect = |why: &str| {
+            let e = VariantMeta::read(dir.path()).unwrap_err().to_string();
+            assert!(
+                e.contains("variant.json") && e.contains("not a sweep variant's folder"),
+                "{why}: {e}"
+            );
+        };
+        expect("no file");
+        std::fs::write(meta_path_in(dir.path()), "{ not json").unwrap();
+        expect("not JSON");
+        std::fs::write(meta_path_in(dir.path()), r#"{"version": 0}"#).unwrap();
+        expect("another record version");
+    }
+
+    #[test]
     fn parameter_values_keep_their_kind_through_json() {
         let values: Parameters = [
             ("a".to_string(), ParameterValue::Integer(75)),
