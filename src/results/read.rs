@@ -3,6 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
+use capsimo_files::checksum::ChecksumError;
 use capsimo_files::h5::{OpenError, Verify, open_checked, read_attr, read_series, read_str_attr};
 use capsimo_hev::{Demand, PowertrainTrajectory};
 use capsimo_plant::{Cycle, PlantInfo};
@@ -53,7 +54,12 @@ pub fn read_hdf5(path: &Path) -> Result<StudyResults, Error> {
 /// [`Verify::Skip`] (a file edited on purpose, e.g. with h5py).
 pub fn read_hdf5_with(path: &Path, verify: Verify) -> Result<StudyResults, Error> {
     let file = open_checked(path, verify).map_err(|e| match e {
+        // Unreadable is not damaged: no hint to skip the check.
+        OpenError::Checksum(ChecksumError::Io { source, .. }) => {
+            Error::output(path, format!("cannot read the file: {source}"))
+        }
         OpenError::Checksum(source) => Error::Damaged(Box::new(source)),
+        OpenError::Hdf5 { message, .. } => Error::output(path, message),
         other => Error::output(path, other.to_string()),
     })?;
     read(&file).map_err(|e| Error::output(path, e))

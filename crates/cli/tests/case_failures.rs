@@ -113,6 +113,17 @@ fn report_reads_the_file_back(dir: &Path, report: &serde_json::Value) {
         "{err}"
     );
     assert!(err.contains("capsimo report --no-verify"), "{err}");
+    let out = run_report(dir, &["missing.h5"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("missing.h5: cannot read the file: No such file"),
+        "{err}"
+    );
+    assert!(
+        !err.contains("--no-verify"),
+        "a missing file is not damaged: {err}"
+    );
     let out = run_report(dir, &["both.h5", "--no-verify", "--json"]);
     assert_eq!(
         out.status.code(),
