@@ -1,4 +1,4 @@
-//! The demand of a plant on the study's cycle: the forward simulation with
+//! The demand of a plant on one of the study's cycles: the forward simulation with
 //! its own controller (paper Section 2.3), checked against the cycle.
 
 use capsimo_hev::Demand;
@@ -57,6 +57,7 @@ pub fn simulate_demand(
     Ok((
         info,
         DemandRun {
+            cycle: cycle.name().to_string(),
             demand: Demand::from_run(&run, cycle),
             v_samples_mps: run.samples.iter().map(|o| o.v_veh_mps).collect(),
             f_samples_n: run.samples.iter().map(|o| o.f_veh_n).collect(),

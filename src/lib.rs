@@ -35,12 +35,15 @@ pub use capsimo_qsmodel as qsmodel;
 mod assess;
 mod cache;
 mod check;
+mod cycles;
 mod demand;
 pub mod error;
+mod normalise;
 mod observer;
 mod plants;
 pub mod results;
 mod run;
+mod solve;
 pub mod study;
 pub mod verify;
 

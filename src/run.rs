@@ -2,24 +2,24 @@
 //! → results (paper Fig. 1).
 
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
-use capsimo_hev::{Criterion, HevError, HevProblem, solver};
-use capsimo_plant::{Cycle, GuardedFactory, PlantInfo, StopFlag, fuel_l_per_100km};
-use rayon::prelude::*;
+use capsimo_hev::Criterion;
+use capsimo_plant::{Cycle, GuardedFactory, PlantInfo, StopFlag};
 
 use crate::assess::{asks_assessment, assess_plant};
 use crate::cache::MapCache;
 use crate::check::check_memory;
+use crate::cycles::StudyCycles;
 use crate::demand::simulate_demand;
-use crate::error::{CaseError, Error, InfeasibleHint};
-use crate::observer::{DpProgress, RunObserver};
+use crate::error::Error;
+use crate::observer::RunObserver;
 use crate::plants::{FileResolver, PlantResolver, PlantSource};
 use crate::results::{
-    CaseResult, Failure, MetricBasis, Metrics, PlantAssessment, PlantResults, Replay, StudyResults,
+    CaseResult, DemandRun, Failure, MetricBasis, Metrics, PlantAssessment, PlantResults, StudyResults,
 };
-use crate::study::{Case, Study};
+use crate::solve::{CaseJobs, solve_cases};
+use crate::study::Study;
 use crate::verify::replay;
 
 /// Forward gears of the largest powertrain the DP handles, 1.
@@ -78,10 +78,16 @@ fn run_guarded(
 ) -> Result<StudyResults, Error> {
     let start = Instant::now();
     let f = &study.file;
-    let cycle = Cycle::load(&study.cycle_arg())?.resample(f.step_s)?;
+    let cycles = StudyCycles::load(study)?;
     // Refuse a DP that cannot fit before any simulation starts, sized for
-    // the largest powertrain the DP handles (the plants are not known yet).
-    check_memory(study, cycle.len() - 1, LARGEST_GEARBOX, WITH_EM2)?;
+    // the longest cycle and the largest powertrain the DP handles (the
+    // plants are not known yet).
+    check_memory(
+        study,
+        cycles.longest_intervals(),
+        LARGEST_GEARBOX,
+        WITH_EM2,
+    )?;
     let cache = MapCache {
         dir: options
             .cache_dir
@@ -97,7 +103,7 @@ fn run_guarded(
     let mut assessments = Vec::new();
     for p in 0..f.plants.len() {
         let (mut assessment, prepared) = prepare_plant(
-            study, p, &criteria, &cycle, &cache, options, observer, resolver,
+            study, p, &criteria, &cycles, &cache, options, observer, resolver,
         );
         match prepared {
             Ok(Some((plant, source))) => {
@@ -121,13 +127,18 @@ fn run_guarded(
         assessments.extend(assessment);
     }
     let mut cases = Vec::new();
-    for (j, solved) in solve_cases(study, &criteria, &plants, observer, &options.stop)? {
+    let jobs = CaseJobs {
+        study,
+        criteria: &criteria,
+        cycles: &cycles,
+    };
+    for (j, solved) in solve_cases(&jobs, &plants, observer, &options.stop)? {
         let (p, c) = (j / f.cases.len(), j % f.cases.len());
         let (Some(plant), Some(source)) = (&plants[p], &sources[p]) else {
             continue;
         };
         let verified = solved.map_err(|e| failed("dp", e)).and_then(|mut result| {
-            verify_case(&criteria[j], &cycle, plant, source, &mut result, observer)
+            verify_case(&criteria[j], cycles.of(c), plant, source, &mut result, observer)
                 .map(|()| result)
                 .map_err(|e| failed("verify", e))
         });
@@ -138,10 +149,12 @@ fn run_guarded(
     }
     // Plants skipped for their requirements are results, not failures.
     let failures = failures.into_list(study, cases.is_empty() && assessments.is_empty())?;
-    normalise(study, &mut cases)?;
+    let case_cycles = cycles.case_names();
+    crate::normalise::normalise(study, &case_cycles, &mut cases);
     Ok(StudyResults {
         study: study.clone(),
-        cycle,
+        cycles: cycles.cycles,
+        case_cycles,
         plants: plants.into_iter().flatten().collect(),
         cases,
         failures,
@@ -160,9 +173,6 @@ fn failed(stage: &'static str, error: Error) -> StageFailure {
     Box::new((stage, error))
 }
 
-/// Each job's outcome (`plant * cases + case`), in study order.
-type CaseOutcomes = Vec<(usize, Result<CaseResult, Error>)>;
-
 /// A plant's demand run and maps, or `None` when it missed a requirement
 /// and is not evaluated (the stage that failed, if one did).
 type Prepared = Result<Option<(PlantResults, PlantSource)>, StageFailure>;
@@ -174,7 +184,7 @@ fn prepare_plant(
     study: &Study,
     p: usize,
     criteria: &[Criterion],
-    cycle: &Cycle,
+    cycles: &StudyCycles,
     cache: &MapCache,
     options: &RunOptions,
     observer: &dyn RunObserver,
@@ -206,32 +216,57 @@ fn prepare_plant(
     if skip {
         return (assessment, Ok(None));
     }
-    let prepared = demand_and_maps(study, p, criteria, cycle, cache, observer, source);
+    let prepared = demand_and_maps(study, p, criteria, cycles, cache, observer, source);
     (assessment, prepared.map(Some))
 }
 
-/// Plant `p`'s demand run and maps.
+/// Plant `p`'s demand run on each cycle its cases use, and its maps (once:
+/// they do not depend on the cycle).
 fn demand_and_maps(
     study: &Study,
     p: usize,
     criteria: &[Criterion],
-    cycle: &Cycle,
+    cycles: &StudyCycles,
     cache: &MapCache,
     observer: &dyn RunObserver,
     source: PlantSource,
 ) -> Result<(PlantResults, PlantSource), StageFailure> {
     let f = &study.file;
     let plant = &f.plants[p];
-    observer.stage("demand", &plant.name);
-    let (info, demand) = simulate_demand(
-        source.factory.as_ref(),
-        cycle,
-        f.plant_criterion(p).soc0,
-        f.max_speed_error_kmh,
-        &plant.name,
-    )
-    .map_err(|e| failed("demand", e))?;
-    check_plant_outputs(study, criteria, p, &info).map_err(|e| failed("criterion", e))?;
+    let used = cycles.used();
+    let mut demands: Vec<DemandRun> = Vec::with_capacity(used.len());
+    let mut info = None;
+    for &k in &used {
+        let cycle = &cycles.cycles[k];
+        // One cycle: the stage names the plant, as before cases had cycles.
+        let what = if used.len() > 1 {
+            format!("{} / {}", plant.name, cycle.name())
+        } else {
+            plant.name.clone()
+        };
+        observer.stage("demand", &what);
+        let (facts, demand) = simulate_demand(
+            source.factory.as_ref(),
+            cycle,
+            f.plant_criterion(p).soc0,
+            f.max_speed_error_kmh,
+            &plant.name,
+        )
+        .map_err(|e| failed("demand", e))?;
+        if info.is_none() {
+            check_plant_outputs(study, criteria, p, &facts).map_err(|e| failed("criterion", e))?;
+            info = Some(facts);
+        }
+        demands.push(demand);
+    }
+    let info = info.ok_or_else(|| {
+        failed(
+            "demand",
+            Error::Internal {
+                message: "a study without cases".to_string(),
+            },
+        )
+    })?;
     observer.stage("maps", &plant.name);
     let maps = cache
         .maps(&plant.name, &source, &f.maps, observer.maps())
@@ -240,29 +275,13 @@ fn demand_and_maps(
         name: plant.name.clone(),
         file: source.file.clone().unwrap_or_default(),
         info,
-        demand,
+        demands,
         maps: maps.maps,
         maps_file: maps.file,
         maps_cached: maps.cached,
         maps_wall_s: maps.wall_s,
     };
     Ok((results, source))
-}
-
-/// Fuel relative to the baseline case; NaN for every case when the
-/// baseline failed (the report says so, [`StudyResults::baseline_failed`]).
-fn normalise(study: &Study, cases: &mut [CaseResult]) -> Result<(), Error> {
-    let f = &study.file;
-    let (bp, bc) = study.baseline()?;
-    let (plant, case) = (&f.plants[bp].name, &f.cases[bc].name);
-    let base = cases
-        .iter()
-        .find(|c| &c.plant == plant && &c.case == case)
-        .map_or(f64::NAN, |c| c.fuel_g);
-    for c in cases {
-        c.normalized = c.fuel_g / base;
-    }
-    Ok(())
 }
 
 /// The plants and cases that failed while the rest went on, in study order.
@@ -325,80 +344,6 @@ impl Failures {
     }
 }
 
-/// The DP of every (plant, case) of the plants that are ready, several at
-/// once where memory allows (each also runs in parallel inside); a result
-/// per job (`plant * cases + case`), in study order. Cases of a plant whose
-/// criteria need the same backward pass (they differ only in the initial
-/// state) share one value function.
-fn solve_cases(
-    study: &Study,
-    criteria: &[Criterion],
-    plants: &[Option<PlantResults>],
-    observer: &dyn RunObserver,
-    stop: &StopFlag,
-) -> Result<CaseOutcomes, Error> {
-    let f = &study.file;
-    let ready: Vec<bool> = plants.iter().map(Option::is_some).collect();
-    let groups = backward_groups(criteria, f.cases.len(), &ready);
-    let alive = || plants.iter().flatten();
-    let gears = alive().map(|p| p.info.gears).max().unwrap_or(1);
-    let has_em2 = alive().any(|p| p.info.has_em2);
-    let samples = alive().next().map_or(0, |p| p.demand.demand.len());
-    let lanes = parallel_cases(study, samples, gears, has_em2, groups.len())?;
-    // Each lane takes the next group as it gets free (groups differ in cost).
-    let next = AtomicUsize::new(0);
-    let mut solved: CaseOutcomes = (0..lanes)
-        .into_par_iter()
-        .flat_map_iter(|_| {
-            let mut done = Vec::new();
-            loop {
-                let g = next.fetch_add(1, Ordering::Relaxed);
-                let Some(group) = groups.get(g) else {
-                    break done;
-                };
-                let Some(plant) = &plants[group.plant] else {
-                    continue;
-                };
-                let results = solve_group(study, criteria, plant, group, observer, stop);
-                let jobs = group.cases.iter().map(|&c| group.plant * f.cases.len() + c);
-                done.extend(jobs.zip(results));
-            }
-        })
-        .collect();
-    solved.sort_by_key(|(j, _)| *j);
-    Ok(solved)
-}
-
-/// The cases of one plant that one backward pass serves (indices into the
-/// study's cases, in study order).
-struct BackwardGroup {
-    plant: usize,
-    cases: Vec<usize>,
-}
-
-/// Groups the cases of every plant that is `ready` by the backward pass
-/// they need ([`Criterion::same_backward`]), in study order.
-fn backward_groups(criteria: &[Criterion], cases: usize, ready: &[bool]) -> Vec<BackwardGroup> {
-    let mut groups = Vec::new();
-    for plant in (0..ready.len()).filter(|&p| ready[p]) {
-        let first = groups.len();
-        let of = |c: usize| &criteria[plant * cases + c];
-        for c in 0..cases {
-            let shared = groups[first..]
-                .iter_mut()
-                .find(|g: &&mut BackwardGroup| of(g.cases[0]).same_backward(of(c)));
-            match shared {
-                Some(g) => g.cases.push(c),
-                None => groups.push(BackwardGroup {
-                    plant,
-                    cases: vec![c],
-                }),
-            }
-        }
-    }
-    groups
-}
-
 /// The replay of one case's optimal control in the dynamic plant, and its
 /// metrics. Cases are replayed one after another, since a plant factory may
 /// hand out a single instance at a time.
@@ -430,10 +375,13 @@ fn verify_case(
     result
         .verify
         .set_reference(result.fuel_g, result.soc_final, result.soc_value_g);
+    let distance_m = plant
+        .demand(cycle.name())
+        .map_or_else(|| cycle.distance_m(), |d| d.demand.distance_m());
     let basis = MetricBasis {
         plant: &plant.info,
         criterion,
-        distance_m: plant.demand.demand.distance_m(),
+        distance_m,
     };
     result.verify.metrics = Metrics::of(
         basis,
@@ -485,210 +433,3 @@ const ENGINE_OUT_OUTPUTS: [&str; 3] = [
     "the engine-out CO flow (output `co_flow`; [engine.emissions] of a reference plant)",
 ];
 
-/// Solves the DP of one plant's cases that share a backward pass: one
-/// backward pass, then one forward pass per case; a result per case. The
-/// first case's DP wall includes the backward pass, the others' only their
-/// forward pass (and name the first in `dp_backward_from`).
-fn solve_group(
-    study: &Study,
-    criteria: &[Criterion],
-    plant: &PlantResults,
-    group: &BackwardGroup,
-    observer: &dyn RunObserver,
-    stop: &StopFlag,
-) -> Vec<Result<CaseResult, Error>> {
-    let f = &study.file;
-    let cases: Vec<&Case> = group.cases.iter().map(|&c| &f.cases[c]).collect();
-    let first = cases[0];
-    observer.stage("dp", &format!("{} / {}", plant.name, first.name));
-    let of = |n: usize| criteria[group.plant * f.cases.len() + group.cases[n]];
-    let criterion = of(0);
-    let fail = |case: &Case, e: capsimo_dp::DpError| {
-        let hint = infeasible_hint(&e, study, &criterion, plant.demand.demand.h_s);
-        Error::from(CaseError {
-            plant: plant.name.clone(),
-            case: case.name.clone(),
-            error: e,
-            hint,
-        })
-    };
-    let made = HevProblem::new(&plant.maps, plant.demand.demand.clone(), criterion, f.dp)
-        .map(|p| p.with_plant_facts(plant.info.fuel_density_kg_per_m3, plant.info.battery))
-        .and_then(|p| Ok((p, solver(&f.dp)?)));
-    let problem = match made {
-        Ok(p) => p,
-        Err(e) => return cases.iter().map(|_| Err(Error::from(e.clone()))).collect(),
-    };
-    let (problem, solver) = problem;
-    let start = Instant::now();
-    let mut progress = DpProgress {
-        observer,
-        plant: &plant.name,
-        case: &first.name,
-        every: 1,
-        stop,
-    };
-    let value = match problem.backward(&solver, &mut progress) {
-        Ok(v) => v,
-        Err(e) => {
-            return cases
-                .iter()
-                .map(|case| Err(fail(case, e.clone())))
-                .collect();
-        }
-    };
-    let mut clock = start;
-    cases
-        .iter()
-        .enumerate()
-        .map(|(n, case)| {
-            if n > 0 {
-                observer.stage("dp", &format!("{} / {}", plant.name, case.name));
-                clock = Instant::now();
-            }
-            let soc0 = of(n).soc0;
-            let optimum = problem
-                .optimum_from(&value, case.t0_c, soc0)
-                .map_err(|e| match e {
-                    HevError::Dp(e) => fail(case, e),
-                    other => Error::Internal {
-                        message: other.to_string(),
-                    },
-                })?;
-            let dp_wall_s = clock.elapsed().as_secs_f64();
-            observer.dp_done(&plant.name, &case.name, dp_wall_s);
-            let solved = Solved {
-                optimum,
-                dp_wall_s,
-                dp_backward_from: (n > 0).then(|| first.name.clone()),
-            };
-            Ok(case_result(&problem, &solver, &value, plant, case, solved))
-        })
-        .collect()
-}
-
-/// One case's optimum as the DP left it.
-struct Solved {
-    optimum: capsimo_hev::Optimum,
-    /// The case's DP wall time, s.
-    dp_wall_s: f64,
-    /// The case whose backward pass it reused, if any.
-    dp_backward_from: Option<String>,
-}
-
-/// The result of one case from its optimum.
-fn case_result<M: capsimo_qsmodel::PowertrainMaps>(
-    problem: &HevProblem<'_, M>,
-    solver: &capsimo_dp::Solver,
-    value: &capsimo_dp::ValueFunction,
-    plant: &PlantResults,
-    case: &Case,
-    solved: Solved,
-) -> CaseResult {
-    let Solved {
-        optimum,
-        dp_wall_s,
-        dp_backward_from,
-    } = solved;
-    let trajectory = optimum.trajectory;
-    let demand = problem.demand();
-    let fuel_g = trajectory.fuel_g(demand.h_s);
-    CaseResult {
-        plant: plant.name.clone(),
-        case: case.name.clone(),
-        t0_c: case.t0_c,
-        fuel_g,
-        fuel_l_per_100km: fuel_l_per_100km(
-            fuel_g / 1000.0,
-            plant.info.fuel_density_kg_per_m3,
-            demand.distance_m(),
-        ),
-        normalized: f64::NAN,
-        soc_final: *trajectory.soc.last().unwrap_or(&problem.criterion().soc0),
-        engine_starts: trajectory.engine_starts(),
-        gear_shifts: trajectory.gear_shifts(),
-        cost: optimum.cost,
-        soc_value_g: optimum.soc_value_g,
-        metrics: Metrics::of(
-            MetricBasis {
-                plant: &plant.info,
-                criterion: problem.criterion(),
-                distance_m: demand.distance_m(),
-            },
-            fuel_g,
-            trajectory.engine_out_g(demand.h_s),
-            &trajectory.soc,
-        ),
-        verify: Replay::default(),
-        dp_wall_s,
-        dp_backward_from,
-        dp_memory_bytes: solver.estimate_memory(problem).bytes,
-        dp_evaluations_per_s: value.stats().evaluations_per_second(),
-        trajectory,
-    }
-}
-
-/// Says what an infeasible DP means for the study: the sample and time of
-/// the stage, and which study keys set the constraint that failed.
-fn infeasible_hint(
-    error: &capsimo_dp::DpError,
-    study: &Study,
-    criterion: &Criterion,
-    h_s: f64,
-) -> Option<InfeasibleHint> {
-    use capsimo_dp::Infeasibility;
-    let capsimo_dp::DpError::Infeasible {
-        stage, constraint, ..
-    } = error
-    else {
-        return None;
-    };
-    let d = &study.file.dp;
-    let (stage, sample) = (*stage, stage / 2);
-    let t_s = sample as f64 * h_s;
-    Some(match constraint {
-        Infeasibility::FinalSet => {
-            let (lo, hi) = criterion.final_window();
-            InfeasibleHint::FinalWindow {
-                stage,
-                sample,
-                t_s,
-                mode: criterion.final_soc,
-                lo,
-                hi,
-                tolerance: criterion.final_soc_tolerance,
-                soc_step: d.soc_step(),
-                soc_points: d.soc_points,
-            }
-        }
-        Infeasibility::NoAdmissibleControl => InfeasibleHint::NoControl {
-            stage,
-            sample,
-            t_s,
-            soc_min: d.soc_min,
-            soc_max: d.soc_max,
-            coolant_min_c: d.coolant_min_c,
-            coolant_max_c: d.coolant_max_c,
-        },
-        Infeasibility::Penalty => InfeasibleHint::Penalty { stage, sample, t_s },
-    })
-}
-
-/// How many cases' DPs run at once: as many as the memory limit holds
-/// (each holds its whole value function and policy), at most one per worker
-/// thread and per case.
-fn parallel_cases(
-    study: &Study,
-    samples: usize,
-    gears: u8,
-    has_em2: bool,
-    cases: usize,
-) -> Result<usize, Error> {
-    let per_case = check_memory(study, samples, gears, has_em2)?.memory.bytes;
-    let limit = study.file.dp.memory_limit_bytes();
-    let by_memory = usize::try_from(limit / per_case.max(1)).unwrap_or(usize::MAX);
-    Ok(by_memory
-        .min(rayon::current_num_threads())
-        .min(cases)
-        .max(1))
-}

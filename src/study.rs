@@ -161,11 +161,17 @@ pub struct Case {
     /// The case's criterion keys (any key of `[criterion]`, e.g.
     /// `c3_engine_switch = 0.0`), applied last.
     pub criterion: CriterionLayer,
+    /// The case's own cycle (`cycle = "hwfet"`: a shipped name or a CSV
+    /// path, resolved as the study's `cycle`); `None`: the study's.
+    pub cycle: Option<String>,
+    /// The case's own baseline, as `"plant/case"` (`baseline = ...`);
+    /// `None`: the study's rule (docs/studies.md, "Normalisation").
+    pub baseline: Option<String>,
 }
 
 /// The keys of a `[[case]]` table: its own, then the criterion's.
 static CASE_KEYS: std::sync::LazyLock<Vec<&'static str>> = std::sync::LazyLock::new(|| {
-    ["name", "t0_c"]
+    ["name", "t0_c", "cycle", "baseline"]
         .into_iter()
         .chain(CriterionLayer::KEYS.iter().copied())
         .collect()
@@ -192,15 +198,18 @@ impl<'de> Deserialize<'de> for Case {
         impl<'de> Visitor<'de> for CaseVisitor {
             type Value = Case;
             fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-                f.write_str("a [[case]] table: name, t0_c and criterion keys")
+                f.write_str("a [[case]] table: name, t0_c, cycle, baseline and criterion keys")
             }
             fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Case, A::Error> {
                 let (mut name, mut t0_c) = (None, None);
+                let (mut cycle, mut baseline) = (None, None);
                 let mut criterion = CriterionLayer::default();
                 while let Some(CaseKey(key)) = map.next_key::<CaseKey>()? {
                     match key {
                         "name" => name = Some(map.next_value()?),
                         "t0_c" => t0_c = Some(map.next_value()?),
+                        "cycle" => cycle = Some(map.next_value()?),
+                        "baseline" => baseline = Some(map.next_value()?),
                         k if criterion.read_key(k, &mut map)? => {}
                         k => return Err(A::Error::unknown_field(k, &CASE_KEYS)),
                     }
@@ -209,6 +218,8 @@ impl<'de> Deserialize<'de> for Case {
                     name: name.ok_or_else(|| A::Error::missing_field("name"))?,
                     t0_c: t0_c.ok_or_else(|| A::Error::missing_field("t0_c"))?,
                     criterion,
+                    cycle,
+                    baseline,
                 })
             }
         }
@@ -239,6 +250,7 @@ impl Study {
     pub fn from_toml(text: &str, path: &Path) -> Result<Study, StudyError> {
         let study = Self::parse(text, path)?;
         study.check_plant_files()?;
+        study.check_case_cycles()?;
         Ok(study)
     }
 
@@ -283,41 +295,96 @@ impl Study {
     /// The cycle argument resolved: a shipped name stays as it is, a path is
     /// made relative to the study's folder.
     pub fn cycle_arg(&self) -> String {
-        if capsimo_plant::Cycle::shipped_description(&self.file.cycle).is_some() {
-            return self.file.cycle.clone();
+        self.resolve_cycle(&self.file.cycle)
+    }
+
+    /// The cycle argument of case `case` (index) resolved as
+    /// [`Study::cycle_arg`]: its own `cycle`, else the study's.
+    pub fn case_cycle_arg(&self, case: usize) -> String {
+        self.file.cases[case]
+            .cycle
+            .as_deref()
+            .map_or_else(|| self.cycle_arg(), |c| self.resolve_cycle(c))
+    }
+
+    /// A cycle name or path as [`Study::cycle_arg`] resolves it.
+    fn resolve_cycle(&self, cycle: &str) -> String {
+        if capsimo_plant::Cycle::shipped_description(cycle).is_some() {
+            return cycle.to_string();
         }
-        let p = Path::new(&self.file.cycle);
+        let p = Path::new(cycle);
         if p.is_absolute() {
-            self.file.cycle.clone()
+            cycle.to_string()
         } else {
             self.base_dir().join(p).display().to_string()
         }
     }
 
+    /// The error of case `case` (index) whose `cycle` cannot be loaded,
+    /// naming the key, the value and what is expected (`problem`: what went
+    /// wrong, e.g. the file looked for).
+    pub fn bad_case_cycle(&self, case: usize, problem: &str) -> StudyError {
+        let c = &self.file.cases[case];
+        StudyError::invalid(
+            &self.path,
+            format!("case \"{}\" cycle", c.name),
+            format!("\"{}\"", c.cycle.as_deref().unwrap_or(&self.file.cycle)),
+            format!(
+                "a shipped cycle name ({}) or a CSV cycle file ({problem})",
+                capsimo_plant::Cycle::shipped_names()
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        )
+    }
+
+    /// Checks that every case's own `cycle` is a shipped name or an
+    /// existing file (its content is checked when the run loads it).
+    pub fn check_case_cycles(&self) -> Result<(), StudyError> {
+        for (c, case) in self.file.cases.iter().enumerate() {
+            let Some(cycle) = &case.cycle else {
+                continue;
+            };
+            let arg = self.resolve_cycle(cycle);
+            if capsimo_plant::Cycle::shipped_description(&arg).is_none()
+                && !Path::new(&arg).is_file()
+            {
+                return Err(self.bad_case_cycle(c, &format!("looked for {arg}")));
+            }
+        }
+        Ok(())
+    }
+
     /// The baseline as (plant index, case index).
     pub fn baseline(&self) -> Result<(usize, usize), StudyError> {
-        let Some(spec) = &self.file.baseline else {
-            return Ok((0, 0));
-        };
+        match &self.file.baseline {
+            Some(spec) => self.parse_baseline("baseline", spec),
+            None => Ok((0, 0)),
+        }
+    }
+
+    /// Case `case`'s own `baseline` (index) as (plant index, case index),
+    /// `None` when it names none.
+    pub fn case_baseline(&self, case: usize) -> Result<Option<(usize, usize)>, StudyError> {
+        let c = &self.file.cases[case];
+        c.baseline
+            .as_deref()
+            .map(|spec| self.parse_baseline(&format!("case \"{}\" baseline", c.name), spec))
+            .transpose()
+    }
+
+    /// A `"plant/case"` of key `key` as (plant index, case index).
+    fn parse_baseline(&self, key: &str, spec: &str) -> Result<(usize, usize), StudyError> {
+        let names = |it: &mut dyn Iterator<Item = &str>| it.collect::<Vec<_>>().join(", ");
         let bad = || {
             StudyError::invalid(
                 &self.path,
-                "baseline",
+                key,
                 format!("\"{spec}\""),
                 format!(
                     "\"plant/case\" naming one of the plants ({}) and cases ({})",
-                    self.file
-                        .plants
-                        .iter()
-                        .map(|p| p.name.as_str())
-                        .collect::<Vec<_>>()
-                        .join(", "),
-                    self.file
-                        .cases
-                        .iter()
-                        .map(|c| c.name.as_str())
-                        .collect::<Vec<_>>()
-                        .join(", ")
+                    names(&mut self.file.plants.iter().map(|p| p.name.as_str())),
+                    names(&mut self.file.cases.iter().map(|c| c.name.as_str())),
                 ),
             )
         };
@@ -410,6 +477,9 @@ impl Study {
         self.validate_cases(&criteria)?;
         self.validate_dp(&criteria)?;
         self.baseline()?;
+        for c in 0..f.cases.len() {
+            self.case_baseline(c)?;
+        }
         self.validate_assessment()
     }
 

@@ -103,7 +103,9 @@ impl StudyResults {
         let info = &self.plant(&c.plant)?.info;
         let litres = capsimo_plant::fuel_litres(c.fuel_g / 1000.0, info.fuel_density_kg_per_m3);
         let kwh = c.metrics.electricity_kwh.unwrap_or(0.0);
-        let km = self.cycle.distance_m() / 1000.0;
+        // Per km of the case's own cycle.
+        let cycle = self.cycle_named(&c.cycle).unwrap_or_else(|| self.cycle());
+        let km = cycle.distance_m() / 1000.0;
         let per_km = criterion.energy_cost(litres, kwh) / km;
         let t = capsimo_cost::tco(component, per_km, spec);
         Some(CaseTco {

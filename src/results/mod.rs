@@ -8,19 +8,23 @@
 //! file beside the target and renamed into place, so an error never leaves a
 //! partial file.
 //! ```text
-//! /                          attrs format = "capsimo-results", format_version = 1,
+//! /                          attrs format = "capsimo-results", format_version = 2,
 //!                                  capsimo_version, study_name, study_toml, wall_s [s]
-//! /cycle                     attrs name; t [s], v_dem [m/s], grade [1]   (resampled at step_s)
+//! /cycles/<cycle>            every cycle of the study, by name: attrs name, order (0 the
+//!                                  study's `cycle`, then as cases name them), cases (the
+//!                                  case names on it, one per line); t [s], v_dem [m/s],
+//!                                  grade [1]   (resampled at step_s)
 //! /plants/<plant>            attrs file, gears, has_em2, mass_kg [kg], fuel_density [kg/m^3],
 //!                                  engine_kw [kW], engine_displacement_l [L], em1_kw [kW],
 //!                                  em2_kw [kW] (ratings the plant tells), plug_in,
-//!                                  fuel_lhv [J/kg], split_commands, own_controller_fuel_g [g],
-//!                                  demand_max_speed_error_kmh [km/h], maps_wall_s [s],
+//!                                  fuel_lhv [J/kg], split_commands, maps_wall_s [s],
 //!                                  maps_cached, maps_file
-//!   demand/                  t [s], v_veh [m/s], f_veh [N]     (forward simulation, per sample)
+//!   demand/<cycle>/          per cycle its cases use: attrs own_controller_fuel_g [g],
+//!                                  max_speed_error_kmh [km/h];
+//!                            t [s], v_veh [m/s], f_veh [N]     (forward simulation, per sample)
 //!                            v_interval [m/s], f_interval [N]  (the QS demand, per interval)
 //!   maps/                    the map set (layout of capsimo-qsmodel's map files)
-//! /cases/<plant>/<case>      attrs t0_c [degC], fuel_g [g], fuel_l_per_100km [L/100km],
+//! /cases/<plant>/<case>      attrs cycle (its cycle's name), t0_c [degC], fuel_g [g], fuel_l_per_100km [L/100km],
 //!                                  normalized [1], soc_final [1], engine_starts, gear_shifts,
 //!                                  cost, dp_wall_s [s], dp_memory_bytes [B],
 //!                                  dp_evaluations_per_s [1/s], dp_backward_from (the
@@ -43,7 +47,11 @@
 //! /failures/<i>              (only when something failed) attrs plant, case ("" when the
 //!                                  whole plant failed), stage, message; in study order
 //! ```
-//! Attributes added after format version 1 was first written (`fuel_lhv`,
+//! Format version 1 (before cases had cycles) had one `/cycle` group, each
+//! plant's `demand/` series directly in it with `own_controller_fuel_g` and
+//! `demand_max_speed_error_kmh` on the plant, and no case `cycle`: it is
+//! still read, every case on that cycle. Attributes added after format
+//! version 1 was first written (`fuel_lhv`,
 //! `split_commands`, `demand_max_speed_error_kmh`, `dp_evaluations_per_s`,
 //! `verify_max_speed_error_kmh`) read as NaN or false from older files.
 
@@ -66,21 +74,25 @@ pub use assessment::{CaseTco, CostBasis, PlantAssessment};
 pub use capsimo_files::h5::Verify;
 pub use metrics::{MetricBasis, Metrics};
 pub use read::{read_hdf5, read_hdf5_with};
-pub use summary::{CaseSummary, PlantSummary, ReplaySummary, StudySummary};
+pub use summary::{CaseSummary, DemandSummary, PlantSummary, ReplaySummary, StudySummary};
 pub use write::{check_output, write_hdf5};
 
 /// Value of the root `format` attribute.
 pub const FORMAT: &str = "capsimo-results";
 /// Value of the root `format_version` attribute.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 
 /// Everything a study run produces (or a results file holds).
 #[derive(Clone, Debug)]
 pub struct StudyResults {
     /// The study as run.
     pub study: Study,
-    /// The cycle resampled at the study's step.
-    pub cycle: Cycle,
+    /// Every cycle of the study resampled at its step, each once: the
+    /// study's `cycle` first ([`StudyResults::cycle`]), then each other
+    /// cycle a case names, in case order. Names are unique.
+    pub cycles: Vec<Cycle>,
+    /// The cycle name of each of the study's cases, in study order.
+    pub case_cycles: Vec<String>,
     /// Per plant (study order): name, facts, demand, maps and where the maps
     /// came from.
     pub plants: Vec<PlantResults>,
@@ -103,6 +115,17 @@ pub struct StudyResults {
 }
 
 impl StudyResults {
+    /// The study's own cycle (its `cycle` key), resampled: the cycle of
+    /// every case that names none.
+    pub fn cycle(&self) -> &Cycle {
+        &self.cycles[0]
+    }
+
+    /// The cycle named `name` (a [`CaseResult::cycle`]), if the study has it.
+    pub fn cycle_named(&self, name: &str) -> Option<&Cycle> {
+        self.cycles.iter().find(|c| c.name() == name)
+    }
+
     /// The result of one (plant, case), if present.
     pub fn case(&self, plant: &str, case: &str) -> Option<&CaseResult> {
         self.cases
@@ -122,13 +145,50 @@ impl StudyResults {
             .find(|f| f.plant == plant && f.case.as_deref().is_none_or(|c| c == case))
     }
 
-    /// The baseline (plant, case) names when the baseline failed, so that
-    /// nothing could be normalised (every `normalized` is NaN).
+    /// The baseline (plant, case) names when the study's baseline failed,
+    /// so that none of the cases normalised to it could be (their
+    /// `normalized` is NaN).
     pub fn baseline_failed(&self) -> Option<(&str, &str)> {
         let f = &self.study.file;
         let (bp, bc) = self.study.baseline().ok()?;
         let (plant, case) = (f.plants[bp].name.as_str(), f.cases[bc].name.as_str());
         self.failure(plant, case).map(|_| (plant, case))
+    }
+
+    /// The baseline ("plant", "case") case `c` is normalised to: the rule
+    /// of docs/studies.md, "Normalisation" (per cycle).
+    pub fn baseline_of(&self, c: &CaseResult) -> Option<(String, String)> {
+        crate::normalise::baseline_names(&self.study, &self.case_cycles, c)
+    }
+
+    /// The baselines that did not run (failed, or their plant missed a
+    /// requirement), each with the cases normalised to it (whose
+    /// `normalized` is NaN), in study order.
+    pub fn missing_baselines(&self) -> Vec<((String, String), Vec<&CaseResult>)> {
+        let mut out: Vec<((String, String), Vec<&CaseResult>)> = Vec::new();
+        for c in &self.cases {
+            let Some(b) = self.baseline_of(c) else {
+                continue;
+            };
+            if self.case(&b.0, &b.1).is_some() {
+                continue;
+            }
+            match out.iter_mut().find(|(x, _)| *x == b) {
+                Some((_, cases)) => cases.push(c),
+                None => out.push((b, vec![c])),
+            }
+        }
+        out
+    }
+
+    /// Whether the cases run on more than one cycle.
+    pub fn several_cycles(&self) -> bool {
+        self.case_cycles.iter().any(|c| *c != self.case_cycles[0])
+    }
+
+    /// The names of [`StudyResults::cycles`], in order.
+    pub fn cycle_names(&self) -> Vec<String> {
+        self.cycles.iter().map(|c| c.name().to_string()).collect()
     }
 }
 
@@ -156,8 +216,9 @@ pub struct PlantResults {
     pub file: PathBuf,
     /// Static facts.
     pub info: PlantInfo,
-    /// Demand on the cycle.
-    pub demand: DemandRun,
+    /// Demand on each cycle its cases use, in the order of
+    /// [`StudyResults::cycles`] (each names its cycle).
+    pub demands: Vec<DemandRun>,
     /// The QS maps.
     pub maps: MapSet,
     /// Where the maps came from: the cache file path (empty when not cached).
@@ -168,10 +229,19 @@ pub struct PlantResults {
     pub maps_wall_s: f64,
 }
 
-/// The demand of one plant on the study's cycle: its forward simulation
-/// with its own controller.
+impl PlantResults {
+    /// The demand on the cycle named `cycle`, if the plant ran it.
+    pub fn demand(&self, cycle: &str) -> Option<&DemandRun> {
+        self.demands.iter().find(|d| d.cycle == cycle)
+    }
+}
+
+/// The demand of one plant on one cycle: its forward simulation with its
+/// own controller.
 #[derive(Clone, Debug, PartialEq)]
 pub struct DemandRun {
+    /// The cycle's name ([`Cycle::name`]).
+    pub cycle: String,
     /// Per-interval demand for the QS model.
     pub demand: Demand,
     /// Vehicle speed at each cycle sample of the forward simulation, m/s.
@@ -191,13 +261,17 @@ pub struct CaseResult {
     pub plant: String,
     /// Case name.
     pub case: String,
+    /// The name of the case's cycle ([`Cycle::name`], one of
+    /// [`StudyResults::cycles`]).
+    pub cycle: String,
     /// Initial coolant temperature, °C.
     pub t0_c: f64,
     /// Optimal fuel, g.
     pub fuel_g: f64,
     /// Optimal fuel per distance, L/100 km.
     pub fuel_l_per_100km: f64,
-    /// Fuel relative to the baseline case, 1.
+    /// Fuel relative to the case's baseline on its cycle, 1 (NaN when it
+    /// did not run, [`StudyResults::missing_baselines`]).
     pub normalized: f64,
     /// Final soc of the optimal trajectory, 1.
     pub soc_final: f64,

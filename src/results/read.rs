@@ -69,34 +69,82 @@ fn read(file: &hdf5::File) -> Result<StudyResults, String> {
     let path = Path::new(file.filename().as_str()).to_path_buf();
     let format: String = read_str_attr(file, "format").unwrap_or_default();
     let version: u64 = read_attr(file, "format_version").unwrap_or(0);
-    if format != FORMAT || version != u64::from(FORMAT_VERSION) {
+    if format != FORMAT || !(1..=u64::from(FORMAT_VERSION)).contains(&version) {
         return Err(format!(
-            "not a capsimo results file (format `{format}` version {version}; expected `{FORMAT}` version {FORMAT_VERSION})"
+            "not a capsimo results file (format `{format}` version {version}; expected `{FORMAT}` version 1 to {FORMAT_VERSION})"
         ));
     }
     let study_toml = read_str_attr(file, "study_toml").map_err(|e| e.to_string())?;
     // The study as it was run; its plant files need not exist here.
     let study = Study::parse(&study_toml, &path)
         .map_err(|e| format!("the stored study is invalid: {}", e.problem))?;
-    read_contents(file, study).map_err(|e| e.to_string())
+    read_contents(file, study, version).map_err(|e| e.to_string())
 }
 
-fn read_contents(file: &hdf5::File, study: Study) -> hdf5::Result<StudyResults> {
-    let cycle_group = file.group("cycle")?;
-    let cycle = Cycle::new(
-        &read_str_attr(&cycle_group, "name")?,
-        v(&cycle_group, "t")?,
-        v(&cycle_group, "v_dem")?,
-        v(&cycle_group, "grade")?,
+/// A cycle group's samples.
+fn read_cycle(g: &hdf5::Group) -> hdf5::Result<Cycle> {
+    Cycle::new(
+        &read_str_attr(g, "name")?,
+        v(g, "t")?,
+        v(g, "v_dem")?,
+        v(g, "grade")?,
     )
-    .map_err(|e| hdf5::Error::from(e.to_string()))?;
+    .map_err(|e| hdf5::Error::from(e.to_string()))
+}
+
+/// The cycles in order and each case's cycle name (in study order): from
+/// `/cycles` (version 2), or the one `/cycle` of every case (version 1).
+fn read_cycles(
+    file: &hdf5::File,
+    study: &Study,
+    version: u64,
+) -> hdf5::Result<(Vec<Cycle>, Vec<String>)> {
+    let cases = &study.file.cases;
+    if version < 2 {
+        let cycle = read_cycle(&file.group("cycle")?)?;
+        let names = vec![cycle.name().to_string(); cases.len()];
+        return Ok((vec![cycle], names));
+    }
+    let group = file.group("cycles")?;
+    let mut cycles = Vec::new();
+    let mut case_cycles = vec![String::new(); cases.len()];
+    for name in group.member_names()? {
+        let g = group.group(&name)?;
+        let order: u64 = read_attr(&g, "order")?;
+        for case in read_str_attr(&g, "cases")?.lines() {
+            if let Some(k) = cases.iter().position(|c| c.name == case) {
+                case_cycles[k].clone_from(&name);
+            }
+        }
+        cycles.push((order, read_cycle(&g)?));
+    }
+    cycles.sort_by_key(|(order, _)| *order);
+    if cycles.is_empty() {
+        return Err(hdf5::Error::from("the file has no cycle (/cycles is empty)"));
+    }
+    Ok((cycles.into_iter().map(|(_, c)| c).collect(), case_cycles))
+}
+
+fn read_contents(file: &hdf5::File, study: Study, version: u64) -> hdf5::Result<StudyResults> {
+    let (cycles, case_cycles) = read_cycles(file, &study, version)?;
     let h_s = study.file.step_s;
     let plant_order: Vec<String> = study.file.plants.iter().map(|p| p.name.clone()).collect();
     let case_order: Vec<String> = study.file.cases.iter().map(|c| c.name.clone()).collect();
     let plants_group = file.group("plants")?;
     let mut plants = Vec::new();
     for name in ordered(plants_group.member_names()?, &plant_order) {
-        plants.push(read_plant(&plants_group.group(&name)?, name, h_s)?);
+        let g = plants_group.group(&name)?;
+        let demands = if version < 2 {
+            vec![read_demand(&g.group("demand")?, &g, cycles[0].name(), h_s)?]
+        } else {
+            let d = g.group("demand")?;
+            let mut names = d.member_names()?;
+            let order = |n: &String| cycles.iter().position(|c| c.name() == n);
+            names.sort_by_key(order);
+            let read = |n: &String| read_demand(&d.group(n)?, &d.group(n)?, n, h_s);
+            names.iter().map(read).collect::<hdf5::Result<_>>()?
+        };
+        plants.push(read_plant(&g, name, demands)?);
     }
     let cases_group = file.group("cases")?;
     let plant_names: Vec<String> = plants.iter().map(|p| p.name.clone()).collect();
@@ -104,7 +152,10 @@ fn read_contents(file: &hdf5::File, study: Study) -> hdf5::Result<StudyResults> 
     for plant in ordered(cases_group.member_names()?, &plant_names) {
         let pg = cases_group.group(&plant)?;
         for case in ordered(pg.member_names()?, &case_order) {
-            cases.push(read_case(&pg.group(&case)?, &plant, case)?);
+            let g = pg.group(&case)?;
+            // Version 1: every case on the one cycle.
+            let cycle = read_str_attr(&g, "cycle").unwrap_or_else(|_| cycles[0].name().to_string());
+            cases.push(read_case(&g, &plant, case, cycle)?);
         }
     }
     let (mut assessments, cost_basis) = super::assessment::h5::read(file)?;
@@ -117,7 +168,8 @@ fn read_contents(file: &hdf5::File, study: Study) -> hdf5::Result<StudyResults> 
         capsimo_version: read_str_attr(file, "capsimo_version")?,
         wall_s: read_attr(file, "wall_s")?,
         study,
-        cycle,
+        cycles,
+        case_cycles,
         plants,
         cases,
         failures: read_failures(file)?,
@@ -146,8 +198,31 @@ fn read_failures(file: &hdf5::File) -> hdf5::Result<Vec<Failure>> {
         .collect()
 }
 
-fn read_plant(g: &hdf5::Group, name: String, h_s: f64) -> hdf5::Result<PlantResults> {
-    let d = g.group("demand")?;
+/// One demand run: its series in `d`, its attributes on `attrs` (the plant
+/// group in version 1, where they were `own_controller_fuel_g` and
+/// `demand_max_speed_error_kmh`; the demand's own group since).
+fn read_demand(
+    d: &hdf5::Group,
+    attrs: &hdf5::Group,
+    cycle: &str,
+    h_s: f64,
+) -> hdf5::Result<DemandRun> {
+    Ok(DemandRun {
+        cycle: cycle.to_string(),
+        demand: Demand {
+            v_mps: v(d, "v_interval")?,
+            f_n: v(d, "f_interval")?,
+            h_s,
+        },
+        v_samples_mps: v(d, "v_veh")?,
+        f_samples_n: v(d, "f_veh")?,
+        own_controller_fuel_g: read_attr(attrs, "own_controller_fuel_g")?,
+        max_speed_error_kmh: read_attr(attrs, "max_speed_error_kmh")
+            .unwrap_or_else(|_| f_or_nan(attrs, "demand_max_speed_error_kmh")),
+    })
+}
+
+fn read_plant(g: &hdf5::Group, name: String, demands: Vec<DemandRun>) -> hdf5::Result<PlantResults> {
     let maps =
         MapSet::read_from_group(&g.group("maps")?).map_err(|e| hdf5::Error::from(e.to_string()))?;
     let gears: u64 = read_attr(g, "gears")?;
@@ -183,17 +258,7 @@ fn read_plant(g: &hdf5::Group, name: String, h_s: f64) -> hdf5::Result<PlantResu
             },
             plug_in: flag(g, "plug_in").unwrap_or(false),
         },
-        demand: DemandRun {
-            demand: Demand {
-                v_mps: v(&d, "v_interval")?,
-                f_n: v(&d, "f_interval")?,
-                h_s,
-            },
-            v_samples_mps: v(&d, "v_veh")?,
-            f_samples_n: v(&d, "f_veh")?,
-            own_controller_fuel_g: read_attr(g, "own_controller_fuel_g")?,
-            max_speed_error_kmh: f_or_nan(g, "demand_max_speed_error_kmh"),
-        },
+        demands,
         maps,
         maps_file: PathBuf::from(read_str_attr(g, "maps_file")?),
         maps_cached: flag(g, "maps_cached")?,
@@ -217,7 +282,12 @@ fn read_trajectory(g: &hdf5::Group) -> hdf5::Result<PowertrainTrajectory> {
     Ok(t)
 }
 
-fn read_case(g: &hdf5::Group, plant: &str, case: String) -> hdf5::Result<CaseResult> {
+fn read_case(
+    g: &hdf5::Group,
+    plant: &str,
+    case: String,
+    cycle: String,
+) -> hdf5::Result<CaseResult> {
     let soc_final: f64 = read_attr(g, "soc_final")?;
     let verify_soc_final: f64 = read_attr(g, "verify_soc_final")?;
     let verify_metrics =
@@ -230,6 +300,7 @@ fn read_case(g: &hdf5::Group, plant: &str, case: String) -> hdf5::Result<CaseRes
     }
     Ok(CaseResult {
         plant: plant.to_string(),
+        cycle,
         t0_c: read_attr(g, "t0_c")?,
         fuel_g: read_attr(g, "fuel_g")?,
         fuel_l_per_100km: read_attr(g, "fuel_l_per_100km")?,

@@ -32,7 +32,13 @@ pub fn table1(results: &StudyResults) -> String {
     let widest = |names: &mut dyn Iterator<Item = usize>, minimum: usize| {
         names.max().unwrap_or(0).max(minimum) + 2
     };
-    let width = widest(&mut f.cases.iter().map(|c| c.name.len()), 10);
+    // A row of each case's cycle when the cases run on several.
+    let several = results.several_cycles();
+    let on = if several { &results.case_cycles[..] } else { &[] };
+    let width = widest(
+        &mut f.cases.iter().map(|c| c.name.len()).chain(on.iter().map(String::len)),
+        10,
+    );
     let label = widest(
         &mut f.plants.iter().map(|p| p.name.len()),
         "Improvement [%]".len() + 2,
@@ -43,6 +49,13 @@ pub fn table1(results: &StudyResults) -> String {
         let _ = write!(out, "{:>width$}", c.name);
     }
     out.push('\n');
+    if several {
+        let _ = write!(out, "{:<label$}", "cycle");
+        for cycle in on {
+            let _ = write!(out, "{cycle:>width$}");
+        }
+        out.push('\n');
+    }
     // A failed (plant, case) shows as `failed`, its reason in the details.
     let cell = |p: usize, c: usize| results.case(&f.plants[p].name, &f.cases[c].name);
     for (p, plant) in f.plants.iter().enumerate() {
@@ -83,23 +96,41 @@ pub fn table1(results: &StudyResults) -> String {
         }
         out.push('\n');
     }
-    if let Some((plant, case)) = results.baseline_failed() {
-        let _ = writeln!(
-            out,
-            "(not normalised: the baseline {plant} / {case} failed)"
-        );
+    for ((plant, case), on) in results.missing_baselines() {
+        let why = if results.failure(&plant, &case).is_some() {
+            "failed"
+        } else {
+            "did not run"
+        };
+        let _ = write!(out, "(not normalised: the baseline {plant} / {case} {why}");
+        if several {
+            let mut names: Vec<&str> = on.iter().map(|c| c.case.as_str()).collect();
+            names.dedup();
+            let _ = write!(out, ", for cases {}", names.join(", "));
+        }
+        out.push_str(")\n");
     }
     out
 }
 
-/// Per-case details: fuel, soc, switching counts, verification, DP time.
+/// Per-case details: fuel, soc, switching counts, verification, DP time;
+/// each case's cycle too when the cases run on several.
 pub fn details(results: &StudyResults) -> String {
     let mut out = String::new();
+    let several = results.several_cycles();
+    let cycle_of = |cycle: &str| {
+        if several {
+            format!("{cycle:<10} ")
+        } else {
+            String::new()
+        }
+    };
     let _ = writeln!(
         out,
-        "{:<12} {:<11} {:>8} {:>9} {:>9} {:>7} {:>7} {:>10} {:>9} {:>9} {:>8} {:>8}",
+        "{:<12} {:<11} {}{:>8} {:>9} {:>9} {:>7} {:>7} {:>10} {:>9} {:>9} {:>8} {:>8}",
         "plant",
         "case",
+        cycle_of("cycle"),
         "fuel g",
         "L/100km",
         "soc end",
@@ -114,9 +145,10 @@ pub fn details(results: &StudyResults) -> String {
     for c in &results.cases {
         let _ = writeln!(
             out,
-            "{:<12} {:<11} {:>8.1} {:>9.2} {:>9.4} {:>7} {:>7} {:>10.1} {:>9.2} {:>9.4} {:>8.2} {:>8.2}",
+            "{:<12} {:<11} {}{:>8.1} {:>9.2} {:>9.4} {:>7} {:>7} {:>10.1} {:>9.2} {:>9.4} {:>8.2} {:>8.2}",
             c.plant,
             c.case,
+            cycle_of(&c.cycle),
             c.fuel_g,
             c.fuel_l_per_100km,
             c.soc_final,

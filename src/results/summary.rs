@@ -53,6 +53,10 @@ pub struct CaseSummary {
     pub plant: String,
     /// Case name.
     pub case: String,
+    /// The name of the case's cycle (empty in a record written before
+    /// cases had cycles).
+    #[serde(default)]
+    pub cycle: String,
     /// Initial coolant temperature, °C.
     #[serde(deserialize_with = "nan_if_null")]
     pub t0_c: f64,
@@ -97,6 +101,19 @@ pub struct CaseSummary {
     pub tco: Option<CaseTco>,
 }
 
+/// One demand run of a plant, as summarised (`--json`'s `plants[].demands`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DemandSummary {
+    /// The cycle's name.
+    pub cycle: String,
+    /// Fuel of the plant's own controller over the cycle, g.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub own_controller_fuel_g: f64,
+    /// Largest speed error of the demand run, km/h.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub max_speed_error_kmh: f64,
+}
+
 /// One plant of a study, as summarised (`--json`'s `plants`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PlantSummary {
@@ -104,12 +121,17 @@ pub struct PlantSummary {
     pub plant: String,
     /// Plant file.
     pub file: String,
-    /// Fuel of the plant's own controller over the cycle, g.
+    /// Fuel of the plant's own controller over its first cycle (the
+    /// study's, when a case runs on it), g; every cycle's in `demands`.
     #[serde(deserialize_with = "nan_if_null")]
     pub own_controller_fuel_g: f64,
-    /// Largest speed error of the demand run, km/h.
+    /// Largest speed error of that demand run, km/h.
     #[serde(deserialize_with = "nan_if_null")]
     pub demand_max_speed_error_kmh: f64,
+    /// The demand run on each cycle its cases use (empty in a record
+    /// written before cases had cycles).
+    #[serde(default)]
+    pub demands: Vec<DemandSummary>,
     /// The map file used.
     pub maps_file: String,
     /// Whether the maps came from the cache.
@@ -124,8 +146,12 @@ pub struct PlantSummary {
 pub struct StudySummary {
     /// The study's name.
     pub study: String,
-    /// The cycle's name.
+    /// The name of the study's cycle (its `cycle` key).
     pub cycle: String,
+    /// The names of every cycle of the study: its own first, then each
+    /// other one a case names.
+    #[serde(default)]
+    pub cycles: Vec<String>,
     /// Every case, plant-major.
     pub cases: Vec<CaseSummary>,
     /// Every plant.
@@ -153,6 +179,7 @@ impl CaseSummary {
         CaseSummary {
             plant: c.plant.clone(),
             case: c.case.clone(),
+            cycle: c.cycle.clone(),
             t0_c: c.t0_c,
             fuel_g: c.fuel_g,
             fuel_l_per_100km: c.fuel_l_per_100km,
@@ -186,11 +213,21 @@ impl CaseSummary {
 impl PlantSummary {
     /// The summary of plant `p`.
     pub fn of(p: &PlantResults) -> PlantSummary {
+        let first = p.demands.first();
         PlantSummary {
             plant: p.name.clone(),
             file: p.file.display().to_string(),
-            own_controller_fuel_g: p.demand.own_controller_fuel_g,
-            demand_max_speed_error_kmh: p.demand.max_speed_error_kmh,
+            own_controller_fuel_g: first.map_or(f64::NAN, |d| d.own_controller_fuel_g),
+            demand_max_speed_error_kmh: first.map_or(f64::NAN, |d| d.max_speed_error_kmh),
+            demands: p
+                .demands
+                .iter()
+                .map(|d| DemandSummary {
+                    cycle: d.cycle.clone(),
+                    own_controller_fuel_g: d.own_controller_fuel_g,
+                    max_speed_error_kmh: d.max_speed_error_kmh,
+                })
+                .collect(),
             maps_file: p.maps_file.display().to_string(),
             maps_cached: p.maps_cached,
             maps_wall_s: p.maps_wall_s,
@@ -203,7 +240,8 @@ impl StudySummary {
     pub fn of(results: &StudyResults) -> StudySummary {
         StudySummary {
             study: results.study.file.name.clone(),
-            cycle: results.cycle.name().to_string(),
+            cycle: results.cycle().name().to_string(),
+            cycles: results.cycle_names(),
             cases: results
                 .cases
                 .iter()
@@ -227,6 +265,7 @@ mod tests {
         let s = CaseSummary {
             plant: "p".into(),
             case: "c".into(),
+            cycle: "nedc".into(),
             t0_c: 20.0,
             fuel_g: 400.5,
             fuel_l_per_100km: 4.9,

@@ -29,14 +29,10 @@ fn write_all(file: &hdf5::File, r: &StudyResults) -> hdf5::Result<()> {
     write_str_attr(file, "study_name", &r.study.file.name)?;
     write_str_attr(file, "study_toml", &r.study.text)?;
     write_attr(file, "wall_s", r.wall_s)?;
-    let cycle = file.create_group("cycle")?;
-    write_str_attr(&cycle, "name", r.cycle.name())?;
-    write_series(&cycle, "t", "s", r.cycle.time_s())?;
-    write_series(&cycle, "v_dem", "m/s", r.cycle.speed_mps())?;
-    write_series(&cycle, "grade", "1", r.cycle.grade())?;
+    write_cycles(file, r)?;
     let plants = file.create_group("plants")?;
     for p in &r.plants {
-        write_plant(&plants.create_group(&p.name)?, p, r.cycle.time_s())?;
+        write_plant(&plants.create_group(&p.name)?, p, r)?;
     }
     let cases = file.create_group("cases")?;
     for c in &r.cases {
@@ -45,6 +41,7 @@ fn write_all(file: &hdf5::File, r: &StudyResults) -> hdf5::Result<()> {
             Err(_) => cases.create_group(&c.plant)?,
         };
         let g = pg.create_group(&c.case)?;
+        write_str_attr(&g, "cycle", &c.cycle)?;
         write_case(&g, c)?;
         if let Some(tco) = r.tco(c) {
             assessment::h5::write_tco(&g, &tco)?;
@@ -64,7 +61,32 @@ fn write_all(file: &hdf5::File, r: &StudyResults) -> hdf5::Result<()> {
     Ok(())
 }
 
-fn write_plant(g: &hdf5::Group, p: &PlantResults, t: &[f64]) -> hdf5::Result<()> {
+/// `/cycles/<name>`: every cycle, its place (`order`, 0 the study's) and
+/// the cases on it.
+fn write_cycles(file: &hdf5::File, r: &StudyResults) -> hdf5::Result<()> {
+    let cycles = file.create_group("cycles")?;
+    for (order, cycle) in r.cycles.iter().enumerate() {
+        let g = cycles.create_group(cycle.name())?;
+        write_str_attr(&g, "name", cycle.name())?;
+        write_attr(&g, "order", order as u64)?;
+        let cases: Vec<&str> = r
+            .study
+            .file
+            .cases
+            .iter()
+            .zip(&r.case_cycles)
+            .filter(|(_, on)| *on == cycle.name())
+            .map(|(c, _)| c.name.as_str())
+            .collect();
+        write_str_attr(&g, "cases", &cases.join("\n"))?;
+        write_series(&g, "t", "s", cycle.time_s())?;
+        write_series(&g, "v_dem", "m/s", cycle.speed_mps())?;
+        write_series(&g, "grade", "1", cycle.grade())?;
+    }
+    Ok(())
+}
+
+fn write_plant(g: &hdf5::Group, p: &PlantResults, results: &StudyResults) -> hdf5::Result<()> {
     write_str_attr(g, "file", &p.file.display().to_string())?;
     write_attr(g, "gears", u64::from(p.info.gears))?;
     write_attr(g, "has_em2", u64::from(p.info.has_em2))?;
@@ -88,21 +110,22 @@ fn write_plant(g: &hdf5::Group, p: &PlantResults, t: &[f64]) -> hdf5::Result<()>
         }
     }
     write_attr(g, "plug_in", u64::from(p.info.plug_in))?;
-    write_attr(g, "own_controller_fuel_g", p.demand.own_controller_fuel_g)?;
-    write_attr(
-        g,
-        "demand_max_speed_error_kmh",
-        p.demand.max_speed_error_kmh,
-    )?;
     write_attr(g, "maps_wall_s", p.maps_wall_s)?;
     write_attr(g, "maps_cached", u64::from(p.maps_cached))?;
     write_str_attr(g, "maps_file", &p.maps_file.display().to_string())?;
-    let d = g.create_group("demand")?;
-    write_series(&d, "t", "s", t)?;
-    write_series(&d, "v_veh", "m/s", &p.demand.v_samples_mps)?;
-    write_series(&d, "f_veh", "N", &p.demand.f_samples_n)?;
-    write_series(&d, "v_interval", "m/s", &p.demand.demand.v_mps)?;
-    write_series(&d, "f_interval", "N", &p.demand.demand.f_n)?;
+    let demands = g.create_group("demand")?;
+    for demand in &p.demands {
+        let d = demands.create_group(&demand.cycle)?;
+        write_attr(&d, "own_controller_fuel_g", demand.own_controller_fuel_g)?;
+        write_attr(&d, "max_speed_error_kmh", demand.max_speed_error_kmh)?;
+        let t = results
+            .cycle_named(&demand.cycle).map_or(&[][..], |c| c.time_s());
+        write_series(&d, "t", "s", t)?;
+        write_series(&d, "v_veh", "m/s", &demand.v_samples_mps)?;
+        write_series(&d, "f_veh", "N", &demand.f_samples_n)?;
+        write_series(&d, "v_interval", "m/s", &demand.demand.v_mps)?;
+        write_series(&d, "f_interval", "N", &demand.demand.f_n)?;
+    }
     let maps = g.create_group("maps")?;
     p.maps
         .write_to_group(&maps, None)
