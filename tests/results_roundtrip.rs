@@ -34,10 +34,11 @@ fn results_file_round_trip() {
 
     assert_eq!(back.study.file.name, "roundtrip");
     assert_eq!(back.study.text, study.text);
-    assert_eq!(back.cycle, run.cycle);
+    assert_eq!(back.cycles, run.cycles);
+    assert_eq!(back.case_cycles, run.case_cycles);
     assert_eq!(back.plants.len(), 1);
     assert_eq!(back.plants[0].info, run.plants[0].info);
-    assert_eq!(back.plants[0].demand, run.plants[0].demand);
+    assert_eq!(back.plants[0].demands, run.plants[0].demands);
     // The file holds the same StudyResults: every report reads the same.
     use capsimo::results::report;
     assert_eq!(report::summary_json(&back), report::summary_json(&run));

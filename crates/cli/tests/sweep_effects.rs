@@ -108,8 +108,8 @@ fn same_results(a: &StudyResults, b: &StudyResults, what: &str) {
             })
             .collect();
         (
-            format!("{:?}", r.cycle),
-            format!("{:?}", r.plants[0].demand),
+            format!("{:?}", r.cycles),
+            format!("{:?}", r.plants[0].demands),
             cases,
         )
     };
@@ -156,7 +156,7 @@ fn each_axis_changes_its_variant_and_a_variant_equals_a_plain_run_of_its_study()
         let run = read_hdf5(&folder.join("results.h5")).unwrap();
         let on = Cycle::load(&expected_cycle).unwrap().resample(1.0).unwrap();
         assert!(
-            run.cycle == on,
+            *run.cycle() == on,
             "variant {}: not run on {cycle}",
             v["index"]
         );
@@ -185,8 +185,8 @@ fn each_axis_changes_its_variant_and_a_variant_equals_a_plain_run_of_its_study()
     let case = |i: usize, key: &str| results[i].0[key].as_f64().unwrap();
     // The cycle: another length and distance.
     let (short, jp) = (&results[0].1, &results[1].1);
-    assert_eq!((short.cycle.len(), jp.cycle.len()), (240, 661));
-    assert!(jp.cycle.distance_m() > 2.0 * short.cycle.distance_m());
+    assert_eq!((short.cycle().len(), jp.cycle().len()), (240, 661));
+    assert!(jp.cycle().distance_m() > 2.0 * short.cycle().distance_m());
     // The gear-shift weight: far fewer shifts at a high weight.
     let (shifts, heavy) = (case(0, "gear_shifts"), case(2, "gear_shifts"));
     assert!(

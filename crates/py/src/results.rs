@@ -136,16 +136,35 @@ impl StudyResult {
         })
     }
 
-    /// The demand of `plant` on the cycle: dict of numpy arrays `t` [s],
+    /// The demand of `plant` on a cycle (by name, default its first: the
+    /// study's cycle when a case runs on it): dict of numpy arrays `t` [s],
     /// `v_veh` [m/s], `f_veh` [N] per cycle sample (forward simulation) and
     /// `v_interval` [m/s], `f_interval` [N] per interval (the QS demand).
-    fn demand<'py>(slf: &Bound<'py, Self>, plant: &str) -> PyResult<Bound<'py, PyDict>> {
+    #[pyo3(signature = (plant, cycle=None))]
+    fn demand<'py>(
+        slf: &Bound<'py, Self>,
+        plant: &str,
+        cycle: Option<&str>,
+    ) -> PyResult<Bound<'py, PyDict>> {
         let this = slf.get();
         let i = this.plant_index(plant)?;
         let results = &this.inner;
-        let p = &results.plants[i].demand;
+        let demands = &results.plants[i].demands;
+        let found = match cycle {
+            Some(name) => demands.iter().find(|d| d.cycle == name),
+            None => demands.first(),
+        };
+        let p = found.ok_or_else(|| {
+            let names: Vec<&str> = demands.iter().map(|d| d.cycle.as_str()).collect();
+            pyo3::exceptions::PyKeyError::new_err(format!(
+                "no demand of plant \"{plant}\" on cycle \"{}\" in these results (its cycles: {})",
+                cycle.unwrap_or_default(),
+                names.join(", ")
+            ))
+        })?;
+        let times = results.cycle_named(&p.cycle).map_or(&[][..], |c| c.time_s());
         let d: [&[f64]; 5] = [
-            results.cycle.time_s(),
+            times,
             &p.v_samples_mps,
             &p.f_samples_n,
             &p.demand.v_mps,
@@ -163,27 +182,20 @@ impl StudyResult {
         Ok(out)
     }
 
-    /// The cycle resampled at the study's step: dict with `name` and numpy
-    /// arrays `t` [s], `v_dem` [m/s], `grade` [1].
+    /// The study's cycle (its `cycle` key) resampled at the study's step:
+    /// dict with `name` and numpy arrays `t` [s], `v_dem` [m/s], `grade` [1].
     #[getter]
     fn cycle<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyDict>> {
-        let cycle = &slf.get().inner.cycle;
-        let (name, t, v, g) = (
-            cycle.name(),
-            cycle.time_s(),
-            cycle.speed_mps(),
-            cycle.grade(),
-        );
-        let out = PyDict::new(slf.py());
-        out.set_item("name", name)?;
-        let owner = slf.as_any();
-        // SAFETY: as in `demand`.
-        unsafe {
-            out.set_item("t", view1(owner, t)?)?;
-            out.set_item("v_dem", view1(owner, v)?)?;
-            out.set_item("grade", view1(owner, g)?)?;
-        }
-        Ok(out)
+        cycle_dict(slf, 0)
+    }
+
+    /// Every cycle of the study (its own first, then each other one a case
+    /// names), each a dict as `cycle`.
+    #[getter]
+    fn cycles<'py>(slf: &Bound<'py, Self>) -> PyResult<Vec<Bound<'py, PyDict>>> {
+        (0..slf.get().inner.cycles.len())
+            .map(|k| cycle_dict(slf, k))
+            .collect()
     }
 
     /// Writes the results to an HDF5 file (the layout of `capsimo run -o`),
@@ -228,6 +240,22 @@ impl StudyResult {
     }
 }
 
+/// Cycle `k` of the results as a dict: `name` and numpy views `t` [s],
+/// `v_dem` [m/s], `grade` [1].
+fn cycle_dict<'py>(slf: &Bound<'py, StudyResult>, k: usize) -> PyResult<Bound<'py, PyDict>> {
+    let cycle = &slf.get().inner.cycles[k];
+    let out = PyDict::new(slf.py());
+    out.set_item("name", cycle.name())?;
+    let owner = slf.as_any();
+    // SAFETY: the cycle lives in `self.inner` (an immutable Arc) that `owner` keeps alive.
+    unsafe {
+        out.set_item("t", view1(owner, cycle.time_s())?)?;
+        out.set_item("v_dem", view1(owner, cycle.speed_mps())?)?;
+        out.set_item("grade", view1(owner, cycle.grade())?)?;
+    }
+    Ok(out)
+}
+
 /// One (plant, case) of a study: figures as attributes, the optimal
 /// trajectory as numpy arrays.
 #[pyclass(module = "capsimo", name = "CaseResult", frozen)]
@@ -254,6 +282,11 @@ impl PyCaseResult {
     fn case(&self) -> &str {
         &self.get().case
     }
+    /// The name of the case's cycle (one of `StudyResult.cycles`).
+    #[getter]
+    fn cycle(&self) -> &str {
+        &self.get().cycle
+    }
     /// Initial coolant temperature, degC.
     #[getter]
     fn t0_c(&self) -> f64 {
@@ -269,7 +302,8 @@ impl PyCaseResult {
     fn fuel_l_per_100km(&self) -> f64 {
         self.get().fuel_l_per_100km
     }
-    /// Fuel relative to the study's baseline case.
+    /// Fuel relative to the case's baseline on its cycle (NaN when the
+    /// baseline did not run).
     #[getter]
     fn normalized(&self) -> f64 {
         self.get().normalized
@@ -372,7 +406,12 @@ impl PyCaseResult {
         let this = slf.get();
         let trace = &this.get().verify.trace;
         let n = trace.soc.len();
-        let times = this.owner.cycle.time_s();
+        let case = this.get();
+        let times = this
+            .owner
+            .cycle_named(&case.cycle)
+            .unwrap_or_else(|| this.owner.cycle())
+            .time_s();
         let t = times.get(..n).ok_or_else(|| {
             errors::CapsimoError::new_err(format!(
                 "the replay of {}/{} has {n} samples, the cycle only {}",

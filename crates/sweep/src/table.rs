@@ -128,7 +128,8 @@ const CASE_FIELDS: [(&str, &str, CaseField); 21] = [
 ];
 
 /// The table of `records` as columns: `variant`, `index`, the varied
-/// keys, `added_mass_kg`, `plant`, `case`, the case fields, `error`.
+/// keys, `added_mass_kg`, `plant`, `case`, `cycle` (the case's), the case
+/// fields, `error`.
 pub fn columns(sweep: &Sweep, records: &[VariantRecord]) -> Vec<Column> {
     let rows = SweepRow::of(records);
     let text = |f: &dyn Fn(&SweepRow) -> String| Values::Text(rows.iter().map(f).collect());
@@ -182,6 +183,11 @@ pub fn columns(sweep: &Sweep, records: &[VariantRecord]) -> Vec<Column> {
         "case",
         "",
         text(&|r| r.case.as_ref().map(|c| c.case.clone()).unwrap_or_default()),
+    ));
+    cols.push(column(
+        "cycle",
+        "",
+        text(&|r| r.case.as_ref().map(|c| c.cycle.clone()).unwrap_or_default()),
     ));
     for (name, unit, field) in CASE_FIELDS {
         cols.push(column(

@@ -291,6 +291,15 @@ fn apply_axes(
     // name the same file from the variant's folder.
     let cycle = resolve_cycle(study, &study.file.cycle);
     edits.study.insert("cycle".into(), Value::String(cycle));
+    // A case's own cycle, too (a `cycle` axis sets the study's alone).
+    if let Some(Value::Array(cases)) = edits.study.get_mut("case") {
+        for case in cases.iter_mut().filter_map(Value::as_table_mut) {
+            if let Some(own) = case.get("cycle").and_then(Value::as_str) {
+                let own = resolve_cycle(study, own);
+                case.insert("cycle".into(), Value::String(own));
+            }
+        }
+    }
     for (axis, (key, value)) in spec.axes.iter().zip(parameters) {
         match &axis.target {
             Target::Cycle => {
