@@ -22,7 +22,7 @@ pub fn estimate_study(study: &Study) -> Result<serde_json::Value, Error> {
         };
         let info = plant_factory(&path)?.create()?.info();
         gears = gears.max(info.gears);
-        has_em2 |= info.has_em2;
+        has_em2 |= info.parts.em2;
     }
     let cycle = Cycle::load(&study.cycle_arg())?.resample(f.step_s)?;
     let samples = cycle.len() - 1;

@@ -342,7 +342,7 @@ fn solve_cases(
     let groups = backward_groups(criteria, f.cases.len(), &ready);
     let alive = || plants.iter().flatten();
     let gears = alive().map(|p| p.info.gears).max().unwrap_or(1);
-    let has_em2 = alive().any(|p| p.info.has_em2);
+    let has_em2 = alive().any(|p| p.info.parts.em2);
     let samples = alive().next().map_or(0, |p| p.demand.demand.len());
     let lanes = parallel_cases(study, samples, gears, has_em2, groups.len())?;
     // Each lane takes the next group as it gets free (groups differ in cost).

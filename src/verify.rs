@@ -28,7 +28,7 @@ pub fn forced_inputs(traj: &PowertrainTrajectory, k: usize, info: &PlantInfo) ->
         SplitCommand {
             engine_on: Some(on),
             ice_torque_nm: on.then_some(traj.tau_ice_nm[k]),
-            em2_force_n: info.has_em2.then_some(traj.f_em2_n[k]),
+            em2_force_n: info.parts.em2.then_some(traj.f_em2_n[k]),
             shaft_speed_rad_s: (on && gear == 0).then_some(traj.omega_s_rad_s[k]),
         }
     } else {

@@ -172,7 +172,7 @@ mod tests {
         PlantInfo {
             name: "p".into(),
             gears: 6,
-            has_em2: true,
+            parts: capsimo_plant::Parts::HYBRID,
             split_commands: true,
             mass_kg: 1400.0,
             fuel_lhv_j_per_kg: 42.6e6,

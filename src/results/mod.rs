@@ -11,7 +11,7 @@
 //! /                          attrs format = "capsimo-results", format_version = 1,
 //!                                  capsimo_version, study_name, study_toml, wall_s [s]
 //! /cycle                     attrs name; t [s], v_dem [m/s], grade [1]   (resampled at step_s)
-//! /plants/<plant>            attrs file, gears, has_em2, mass_kg [kg], fuel_density [kg/m^3],
+//! /plants/<plant>            attrs file, gears, has_em1, has_em2, has_battery, stop_start, mass_kg [kg], fuel_density [kg/m^3],
 //!                                  engine_kw [kW], engine_displacement_l [L], em1_kw [kW],
 //!                                  em2_kw [kW] (ratings the plant tells), plug_in,
 //!                                  fuel_lhv [J/kg], split_commands, own_controller_fuel_g [g],

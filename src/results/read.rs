@@ -156,7 +156,14 @@ fn read_plant(g: &hdf5::Group, name: String, h_s: f64) -> hdf5::Result<PlantResu
         info: PlantInfo {
             name: maps.info.plant_name.clone(),
             gears: u8::try_from(gears).map_err(|e| hdf5::Error::from(e.to_string()))?,
-            has_em2: flag(g, "has_em2")?,
+            // Files before the parts were recorded hold only has_em2 (and
+            // every plant had EM1, a battery and stop/start).
+            parts: capsimo_plant::Parts {
+                em1: flag(g, "has_em1").unwrap_or(true),
+                em2: flag(g, "has_em2")?,
+                battery: flag(g, "has_battery").unwrap_or(true),
+                stop_start: flag(g, "stop_start").unwrap_or(true),
+            },
             split_commands: flag(g, "split_commands").unwrap_or(false),
             mass_kg: read_attr(g, "mass_kg")?,
             fuel_lhv_j_per_kg: f_or_nan(g, "fuel_lhv"),

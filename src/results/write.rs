@@ -67,7 +67,9 @@ fn write_all(file: &hdf5::File, r: &StudyResults) -> hdf5::Result<()> {
 fn write_plant(g: &hdf5::Group, p: &PlantResults, t: &[f64]) -> hdf5::Result<()> {
     write_str_attr(g, "file", &p.file.display().to_string())?;
     write_attr(g, "gears", u64::from(p.info.gears))?;
-    write_attr(g, "has_em2", u64::from(p.info.has_em2))?;
+    for (key, flag) in capsimo_plant::Parts::KEYS.iter().zip(p.info.parts.flags()) {
+        write_attr(g, key, u64::from(flag))?;
+    }
     write_attr(g, "split_commands", u64::from(p.info.split_commands))?;
     write_attr(g, "mass_kg", p.info.mass_kg)?;
     write_attr(g, "fuel_density", p.info.fuel_density_kg_per_m3)?;

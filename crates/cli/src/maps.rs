@@ -115,12 +115,17 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         };
         println!("{}", serde_json::to_string_pretty(&summary)?);
     } else {
-        print_table(&plant, &args.output, &report, maps.em2.is_some());
+        print_table(&plant, &args.output, &report, &maps);
     }
     Ok(())
 }
 
-fn print_table(plant: &str, output: &Path, report: &GenerationReport, has_em2: bool) {
+fn print_table(
+    plant: &str,
+    output: &Path,
+    report: &GenerationReport,
+    maps: &capsimo_qsmodel::MapSet,
+) {
     println!("maps of {plant} -> {}", output.display());
     println!(
         "{:<11}{:>8}{:>9}{:>11}{:>12}{:>18}{:>13}{:>9}",
@@ -134,8 +139,14 @@ fn print_table(plant: &str, output: &Path, report: &GenerationReport, has_em2: b
         "wall s"
     );
     for kind in MapKind::ALL {
-        if kind == MapKind::Em2 && !has_em2 {
-            println!("{:<11}{:>8}", "em2", "- (no EM2)");
+        let absent = match kind {
+            MapKind::Em1 if maps.em1.is_none() => Some("- (no EM1)"),
+            MapKind::Trn if maps.trn.is_none() => Some("- (no gearbox)"),
+            MapKind::Em2 if maps.em2.is_none() => Some("- (no EM2)"),
+            _ => None,
+        };
+        if let Some(why) = absent {
+            println!("{:<11}{:>8}", kind.name(), why);
             continue;
         }
         let s = report.stats(kind);

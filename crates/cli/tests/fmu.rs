@@ -46,7 +46,7 @@ fn export_fmu_writes_an_fmi2_archive_and_a_plant_file() {
     let factory = capsimo::plant_factory(&dir.path().join("combined-fmu.toml")).unwrap();
     let info = factory.create().unwrap().info();
     assert_eq!(
-        (info.name.as_str(), info.gears, info.has_em2),
+        (info.name.as_str(), info.gears, info.parts.em2),
         ("compact-combined-fmu", 6, true)
     );
 }
@@ -183,8 +183,14 @@ series_speed_points = 4
     let (a, b) = (maps("builtin"), maps("fmu"));
     let deviations = [
         map_deviation(&flat(&a.ice.0), &flat(&b.ice.0)),
-        map_deviation(&flat(&a.em1.0), &flat(&b.em1.0)),
-        map_deviation(&flat(&a.trn.0), &flat(&b.trn.0)),
+        map_deviation(
+            &flat(&a.em1.as_ref().unwrap().0),
+            &flat(&b.em1.as_ref().unwrap().0),
+        ),
+        map_deviation(
+            &flat(&a.trn.as_ref().unwrap().0),
+            &flat(&b.trn.as_ref().unwrap().0),
+        ),
     ];
     println!(
         "optimal fuel: built-in {builtin:.3} g, FMU {fmu:.3} g ({diff_pct:.4} %); map wall time built-in {:.2} s, FMU {:.2} s; map deviations {deviations:?}",

@@ -76,8 +76,8 @@ fn maps_json_lists_every_map_and_writes_a_loadable_file() {
         // The feasible nodes are those of the file written.
         let feasible = match map {
             "ice" => maps.ice.0.feasible(),
-            "em1" => maps.em1.0.feasible(),
-            _ => maps.trn.0.feasible(),
+            "em1" => maps.em1.as_ref().unwrap().0.feasible(),
+            _ => maps.trn.as_ref().unwrap().0.feasible(),
         };
         assert_eq!(feasible.len() as u64, lines * load_points, "{map}");
         let in_file = feasible.iter().filter(|&&f| f).count() as u64;

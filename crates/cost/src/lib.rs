@@ -187,24 +187,26 @@ impl ComponentCost {
 }
 
 /// The sizes a cost needs: peak powers, kW, and the battery's nominal
-/// energy, kWh; `em2_kw` is `None` for a plant without an EM2.
+/// energy, kWh; a part the plant does not have ([`PlantInfo::parts`]) is
+/// `None` and costs nothing.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ComponentSizes {
     /// Engine peak power, kW.
     pub engine_kw: f64,
-    /// EM1 peak power, kW.
-    pub em1_kw: f64,
+    /// EM1 peak power, kW (`None`: the plant has no EM1).
+    pub em1_kw: Option<f64>,
     /// EM2 peak power, kW (`None`: the plant has no EM2).
     pub em2_kw: Option<f64>,
-    /// Battery energy at its nominal voltage (soc 0 → 1), kWh.
-    pub battery_kwh: f64,
+    /// Battery energy at its nominal voltage (soc 0 → 1), kWh (`None`: the
+    /// plant has no traction battery).
+    pub battery_kwh: Option<f64>,
 }
 
 impl ComponentSizes {
-    /// The sizes of `info`'s plant. The engine, EM1 and the battery are
-    /// always priced, so a plant that does not tell their ratings gets
-    /// [`CostError::MissingRating`]; EM2 is absent (cost 0) where
-    /// [`PlantInfo::has_em2`] is false, and a missing rating otherwise.
+    /// The sizes of `info`'s plant. The engine is always priced, and so is
+    /// each part [`PlantInfo::parts`] says the plant has: a plant that does
+    /// not tell their ratings gets [`CostError::MissingRating`]. A part it
+    /// does not have is absent (cost 0).
     pub fn of(info: &PlantInfo) -> Result<ComponentSizes, CostError> {
         let need = |r: Rating| {
             let v = info.rating(r).ok_or_else(|| CostError::MissingRating {
@@ -223,15 +225,13 @@ impl ComponentSizes {
                 })
             }
         };
+        let parts = info.parts;
+        let part = |present: bool, r: Rating| present.then(|| need(r)).transpose();
         Ok(ComponentSizes {
             engine_kw: need(Rating::EngineKw)?,
-            em1_kw: need(Rating::Em1Kw)?,
-            em2_kw: if info.has_em2 {
-                Some(need(Rating::Em2Kw)?)
-            } else {
-                None
-            },
-            battery_kwh: need(Rating::BatteryKwh)?,
+            em1_kw: part(parts.em1, Rating::Em1Kw)?,
+            em2_kw: part(parts.em2, Rating::Em2Kw)?,
+            battery_kwh: part(parts.battery, Rating::BatteryKwh)?,
         })
     }
 }
@@ -332,9 +332,11 @@ impl Pricing {
     pub fn cost_of(&self, sizes: &ComponentSizes) -> ComponentCost {
         let m = self.markup;
         let engine_usd = m * self.engine.at(sizes.engine_kw);
-        let em1_usd = m * self.em.at(sizes.em1_kw);
+        let em1_usd = sizes.em1_kw.map_or(0.0, |kw| m * self.em.at(kw));
         let em2_usd = sizes.em2_kw.map_or(0.0, |kw| m * self.em.at(kw));
-        let battery_usd = m * self.battery.at(sizes.battery_kwh);
+        let battery_usd = sizes
+            .battery_kwh
+            .map_or(0.0, |kwh| m * self.battery.at(kwh));
         ComponentCost {
             engine_usd,
             em1_usd,

@@ -26,12 +26,12 @@ fn the_reference_ratings_are_the_hand_computed_sizes() {
     // Peaks of the plant file's torque curves: 151 N·m × 628.3 rad/s,
     // 70 N·m × 350 rad/s, 55 N·m × 890 rad/s.
     assert!(close(s.engine_kw, 94.8733, 1e-12), "{s:?}");
-    assert!(close(s.em1_kw, 24.5, 1e-12), "{s:?}");
+    assert!(close(s.em1_kw.unwrap(), 24.5, 1e-12), "{s:?}");
     assert!(close(s.em2_kw.unwrap(), 48.95, 1e-12), "{s:?}");
     // 75 cells × 7 A·h × the cell OCV at soc 0.5 (between 3.518 V at 0.4
     // and 3.616 V at 0.6: 3.567 V) = 1.872675 kWh.
     assert!(
-        close(s.battery_kwh, 75.0 * 7.0 * 3.567 / 1000.0, 1e-12),
+        close(s.battery_kwh.unwrap(), 75.0 * 7.0 * 3.567 / 1000.0, 1e-12),
         "{s:?}"
     );
     let mild = ComponentSizes::of(&plant_info("compact-mild.toml")).unwrap();
@@ -157,9 +157,9 @@ fn the_coefficients_name_the_dollar_year_and_recompute_the_cost() {
         .collect();
     let sizes = ComponentSizes {
         engine_kw: 60.0,
-        em1_kw: 15.0,
+        em1_kw: Some(15.0),
         em2_kw: None,
-        battery_kwh: 1.2,
+        battery_kwh: Some(1.2),
     };
     let cost = p.cost_of(&sizes);
     let by_hand = c["markup"]
@@ -246,7 +246,7 @@ fn a_missing_rating_names_the_plant_and_the_rating() {
     );
     assert!(msg.contains("[cost]"), "{msg}");
     // Without EM2 the same missing rating is an absent machine.
-    info.has_em2 = false;
+    info.parts.em2 = false;
     assert_eq!(pricing.component_cost(&info).unwrap().em2_usd, 0.0);
     info.battery = None;
     let msg = pricing.component_cost(&info).unwrap_err().to_string();

@@ -211,8 +211,7 @@ guid = "{guid}"
 
 [info]
 gears = {gears}
-has_em2 = {has_em2}
-mass_kg = {mass:?}
+{parts}mass_kg = {mass:?}
 fuel_lhv_j_per_kg = {lhv:?}
 fuel_density_kg_per_m3 = {rho:?}
 battery_capacity_ah = {cap:?}
@@ -258,7 +257,13 @@ omega_s = "omega_s"
 {emissions}"#,
         name = params.name,
         gears = params.driveline.gear_ratios.len(),
-        has_em2 = params.em2.is_some(),
+        parts = params
+            .parts()
+            .flags()
+            .iter()
+            .zip(capsimo_plant::Parts::KEYS)
+            .map(|(v, k)| format!("{k} = {v}\n"))
+            .collect::<String>(),
         mass = params.vehicle.mass_kg,
         lhv = e.fuel_lhv_j_per_kg,
         rho = e.fuel_density_kg_per_m3,

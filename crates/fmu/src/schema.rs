@@ -110,10 +110,19 @@ pub enum Isolation {
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct InfoSection {
-    /// Number of forward gears.
+    /// Number of forward gears (0: a fixed reduction, no gearbox).
     pub gears: u8,
     /// Whether the plant has EM2.
     pub has_em2: bool,
+    /// Whether the plant has EM1 on the engine shaft (default true).
+    #[serde(default = "yes")]
+    pub has_em1: bool,
+    /// Whether the plant has a traction battery (default true).
+    #[serde(default = "yes")]
+    pub has_battery: bool,
+    /// Whether the engine may stop and restart during a trip (default true).
+    #[serde(default = "yes")]
+    pub stop_start: bool,
     /// Vehicle test mass, kg.
     pub mass_kg: f64,
     /// Fuel lower heating value, J/kg (default 42.6e6, gasoline).
@@ -144,6 +153,10 @@ pub struct InfoSection {
     /// Whether the battery charges from the grid (default `false`).
     #[serde(default)]
     pub plug_in: bool,
+}
+
+fn yes() -> bool {
+    true
 }
 
 fn lhv() -> f64 {

@@ -168,7 +168,7 @@ fn max_deviation(a: &mut dyn Plant, b: &mut dyn Plant) -> f64 {
         }
     };
     compare(a, b);
-    for (inputs, steps, dt) in scenarios(a.info().has_em2) {
+    for (inputs, steps, dt) in scenarios(a.info().parts.em2) {
         a.set_inputs(&inputs).unwrap();
         b.set_inputs(&inputs).unwrap();
         compare(a, b);
@@ -195,7 +195,9 @@ fn the_exported_fmu_behaves_exactly_like_the_built_in_plant() {
         let (mut a, mut b) = (fmu.create().unwrap(), reference.create().unwrap());
         let info = a.info();
         assert!(
-            info.split_commands && info.gears == 6 && info.has_em2 == (name == "compact-combined")
+            info.split_commands
+                && info.gears == 6
+                && info.parts.em2 == (name == "compact-combined")
         );
         // The optional engine-out outputs are mapped: the FMU reports them as the plant does.
         assert_eq!(info.emissions, b.info().emissions);
@@ -533,7 +535,7 @@ fn the_example_plant_file_maps_an_exported_fmu() {
         (
             info.name.as_str(),
             info.gears,
-            info.has_em2,
+            info.parts.em2,
             info.split_commands
         ),
         ("compact-combined-fmu", 6, true, true)

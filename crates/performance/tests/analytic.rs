@@ -81,7 +81,10 @@ impl Plant for Analytic {
         PlantInfo {
             name: "analytic".into(),
             gears: 1,
-            has_em2: false,
+            parts: capsimo_plant::Parts {
+                em2: false,
+                ..capsimo_plant::Parts::HYBRID
+            },
             split_commands: false,
             mass_kg: M,
             fuel_lhv_j_per_kg: 42.7e6,

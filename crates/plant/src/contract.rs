@@ -284,10 +284,13 @@ impl Observation {
 pub struct PlantInfo {
     /// Human-readable name, e.g. the parameter file's name.
     pub name: String,
-    /// Number of forward gears (gear values are `0..=gears`, 0 = neutral).
+    /// Number of forward gears (gear values are `0..=gears`, 0 = neutral);
+    /// 0: no gearbox, a fixed reduction (a series car's traction machine).
     pub gears: u8,
-    /// Whether the plant has an EM2 (a mild parallel HEV has none).
-    pub has_em2: bool,
+    /// Which power sources the plant has besides its engine (EM1, EM2, a
+    /// traction battery) and whether its engine may stop and restart
+    /// ([`crate::topology`]).
+    pub parts: crate::Parts,
     /// Whether [`SplitCommand`] fields are honoured.
     pub split_commands: bool,
     /// Vehicle test mass, kg (used only to report and to scale tolerances).
@@ -409,7 +412,7 @@ pub fn check_inputs(inputs: &PlantInputs, info: &PlantInfo) -> Result<(), PlantE
             &format!("a gear in 0..={}", info.gears),
         ));
     }
-    if inputs.enables.em2 && !info.has_em2 && inputs.split.em2_force_n.is_some_and(|f| f != 0.0) {
+    if inputs.enables.em2 && !info.parts.em2 && inputs.split.em2_force_n.is_some_and(|f| f != 0.0) {
         return Err(PlantError::invalid_input(
             "split.em2_force_n",
             inputs.split.em2_force_n.unwrap_or(0.0),
@@ -517,7 +520,10 @@ mod tests {
         PlantInfo {
             name: "test".into(),
             gears: 6,
-            has_em2: false,
+            parts: crate::Parts {
+                em2: false,
+                ..crate::Parts::HYBRID
+            },
             split_commands: false,
             mass_kg: 1000.0,
             fuel_lhv_j_per_kg: 42.5e6,
@@ -661,7 +667,7 @@ mod tests {
         // Split commands are accepted when the plant supports them, but must be finite.
         let supporting = PlantInfo {
             split_commands: true,
-            has_em2: true,
+            parts: crate::Parts::HYBRID,
             ..info
         };
         let split = SplitCommand {

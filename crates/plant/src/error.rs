@@ -96,6 +96,15 @@ pub enum PlantError {
         /// What needs it, e.g. `"[cost]"`.
         needed_by: String,
     },
+    /// A plant declares parts that make no topology capsimo optimises
+    /// ([`crate::Parts::topology`]).
+    #[error("plant `{plant}` declares a topology capsimo cannot optimise: {problem}")]
+    UnsupportedTopology {
+        /// The plant's name.
+        plant: String,
+        /// What is missing or inconsistent, naming the keys.
+        problem: String,
+    },
     /// An external plant backend (FMU, Python) failed.
     #[error("{backend} plant: {message}")]
     Backend {

@@ -39,6 +39,7 @@ pub mod ode;
 pub mod ratings;
 pub mod reference;
 pub mod simulate;
+pub mod topology;
 
 pub use contract::{
     BatteryFacts, ENGINE_OUT_FIELDS, Enables, InitialState, Observation, Plant, PlantFactory,
@@ -53,3 +54,4 @@ pub use reference::{PlantKind, PlantParams, ReferencePlant, ReferencePlantFactor
 pub use simulate::{
     CycleRun, SimulateOptions, drive_cycle, fuel_l_per_100km, fuel_litres, simulate_cycle,
 };
+pub use topology::{Parts, Topology};

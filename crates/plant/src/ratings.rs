@@ -157,7 +157,10 @@ mod tests {
         PlantInfo {
             name: "p".into(),
             gears: 6,
-            has_em2: false,
+            parts: crate::Parts {
+                em2: false,
+                ..crate::Parts::HYBRID
+            },
             split_commands: false,
             mass_kg: 1500.0,
             fuel_lhv_j_per_kg: 42.5e6,

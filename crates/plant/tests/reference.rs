@@ -729,8 +729,8 @@ fn the_plant_must_be_reset_and_rejects_bad_steps() {
     );
     let info = p.info();
     assert_eq!(info.gears, 6);
-    assert!(info.has_em2 && info.split_commands);
-    assert!(!plant("mild").info().has_em2);
+    assert!(info.parts.em2 && info.split_commands);
+    assert!(!plant("mild").info().parts.em2);
 }
 
 /// What the QS model needs when the ICE is off: the coolant's cooling rate vs

@@ -226,36 +226,40 @@ fn slice<const N: usize>(
     }
 }
 
-/// The maps as heat maps: fuel flow of f_ICE (hot), the soc rates of f_EM1
-/// and f_EM2 (at soc 0.5), the shaft torque of f_trn (3rd gear).
+/// The maps the plant has as heat maps: fuel flow of f_ICE (hot), the soc
+/// rates of f_EM1 and f_EM2 (at soc 0.5), the shaft torque of f_trn (3rd
+/// gear, or the highest below it).
 fn map_slices(maps: &MapSet) -> Vec<crate::Heatmap> {
     let hot = maps.ice.map().axes()[1].stop().min(90.0);
-    let mut out = vec![
-        slice(
-            maps.ice.map(),
-            Fixed::Y(hot),
-            0,
-            1000.0,
-            format!("f_ICE fuel flow at T = {hot:.0} °C"),
-            ["ω_s [rad/s]", "τ_ICE [N·m]", "ṁ_f [g/s]"],
-        ),
-        slice(
-            maps.em1.map(),
+    let mut out = vec![slice(
+        maps.ice.map(),
+        Fixed::Y(hot),
+        0,
+        1000.0,
+        format!("f_ICE fuel flow at T = {hot:.0} °C"),
+        ["ω_s [rad/s]", "τ_ICE [N·m]", "ṁ_f [g/s]"],
+    )];
+    if let Some(em1) = &maps.em1 {
+        out.push(slice(
+            em1.map(),
             Fixed::Y(0.5),
             0,
             100.0,
             "f_EM1 soc rate at soc = 0.5".into(),
             ["ω_s [rad/s]", "τ_EM1 [N·m]", "d soc/dt [%/s]"],
-        ),
-        slice(
-            maps.trn.map(),
-            Fixed::X(3.0),
+        ));
+    }
+    if let Some(trn) = &maps.trn {
+        let gear = maps.info.gears.min(3);
+        out.push(slice(
+            trn.map(),
+            Fixed::X(f64::from(gear)),
             1,
             1.0,
-            "f_trn shaft torque in gear 3".into(),
+            format!("f_trn shaft torque in gear {gear}"),
             ["v_veh [m/s]", "F_trn [N]", "τ_s [N·m]"],
-        ),
-    ];
+        ));
+    }
     if let Some(em2) = &maps.em2 {
         out.push(slice(
             em2.map(),

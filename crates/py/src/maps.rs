@@ -51,8 +51,18 @@ impl Maps {
         let owner = slf.as_any();
         match kind {
             MapKind::Ice => map_dict(owner, &IceMap::META, set.ice.map()),
-            MapKind::Em1 => map_dict(owner, &Em1Map::META, set.em1.map()),
-            MapKind::Trn => map_dict(owner, &TrnMap::META, set.trn.map()),
+            MapKind::Em1 => match &set.em1 {
+                Some(m) => map_dict(owner, &Em1Map::META, m.map()),
+                None => Err(pyo3::exceptions::PyKeyError::new_err(
+                    "em1: this plant has no EM1",
+                )),
+            },
+            MapKind::Trn => match &set.trn {
+                Some(m) => map_dict(owner, &TrnMap::META, m.map()),
+                None => Err(pyo3::exceptions::PyKeyError::new_err(
+                    "trn: this plant has no gearbox (gears = 0)",
+                )),
+            },
             MapKind::Em2 => match &set.em2 {
                 Some(m) => map_dict(owner, &Em2Map::META, m.map()),
                 None => Err(pyo3::exceptions::PyKeyError::new_err(
@@ -218,7 +228,7 @@ impl Maps {
         Self::map_of(slf, MapKind::EngineOff)
     }
 
-    /// Provenance: `plant_name`, `gears`, `has_em2`, `mode`, `config_toml`,
+    /// Provenance: `plant_name`, `gears`, `has_em1`, `has_em2`, `has_battery`, `stop_start`, `mode`, `config_toml`,
     /// `ratios_rad_per_m` (list, rad/m per gear), `emissions` (list of the
     /// engine-out flows the plant reports: `nox`, `hc`, `co`).
     #[getter]
@@ -227,7 +237,12 @@ impl Maps {
         let d = PyDict::new(py);
         d.set_item("plant_name", &set.info.plant_name)?;
         d.set_item("gears", set.info.gears)?;
-        d.set_item("has_em2", set.em2.is_some())?;
+        for (key, flag) in capsimo_plant::Parts::KEYS
+            .iter()
+            .zip(set.info.parts.flags())
+        {
+            d.set_item(*key, flag)?;
+        }
         d.set_item("mode", &set.info.mode)?;
         d.set_item("config_toml", &set.info.config_toml)?;
         d.set_item(

@@ -166,14 +166,22 @@ fn parse_info(d: &Bound<'_, PyAny>, class_name: &str) -> PyResult<PlantInfo> {
             .ok_or_else(|| pyo3::exceptions::PyKeyError::new_err(format!("info() has no `{key}`")))
     };
     let gears: i64 = need("gears")?.extract()?;
-    let gears = u8::try_from(gears)
-        .ok()
-        .filter(|&g| g >= 1)
-        .ok_or_else(|| {
-            pyo3::exceptions::PyValueError::new_err(format!(
-                "info()['gears'] = {gears}: expected 1..=255 forward gears"
-            ))
-        })?;
+    let gears = u8::try_from(gears).ok().ok_or_else(|| {
+        pyo3::exceptions::PyValueError::new_err(format!(
+            "info()['gears'] = {gears}: expected 0..=255 forward gears (0: a fixed reduction)"
+        ))
+    })?;
+    // The parts besides has_em2 default to a hybrid's (EM1, battery, stop/start).
+    let flag = |key: &str| -> PyResult<bool> {
+        match get(key)? {
+            Some(v) => v.extract::<bool>().map_err(|_| {
+                pyo3::exceptions::PyTypeError::new_err(format!(
+                    "info()['{key}'] = {v}: expected True or False"
+                ))
+            }),
+            None => Ok(true),
+        }
+    };
     let num = |key: &str, default: Option<f64>| -> PyResult<f64> {
         let v = match get(key)? {
             Some(v) => v.extract::<f64>()?,
@@ -194,7 +202,12 @@ fn parse_info(d: &Bound<'_, PyAny>, class_name: &str) -> PyResult<PlantInfo> {
             None => class_name.to_string(),
         },
         gears,
-        has_em2: need("has_em2")?.extract()?,
+        parts: capsimo_plant::Parts {
+            em1: flag("has_em1")?,
+            em2: need("has_em2")?.extract()?,
+            battery: flag("has_battery")?,
+            stop_start: flag("stop_start")?,
+        },
         split_commands: match get("split_commands")? {
             Some(v) => v.extract()?,
             None => false,

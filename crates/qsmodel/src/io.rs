@@ -3,11 +3,12 @@
 //! Layout (row-major; every dataset has a `units` attribute):
 //! ```text
 //! /                      attrs format = "capsimo-maps", format_version = 3, plant_name,
-//!                              gears, has_em2, mode, config_toml, [report_json],
+//!                              gears, has_em1, has_em2, has_battery, stop_start, mode, config_toml, [report_json],
 //!                              emissions ("nox,hc,co": the engine-out flows the
 //!                              plant reports; the ice map's other flows are 0)
 //! /ratios_rad_per_m      [gears]        measured ω_s / v_veh per gear
-//! /<map> (ice, em1, trn, em2)  attrs title (f_ICE…), axes = "x,y,z", outputs = "a,b"
+//! /<map> (ice, em1, trn, em2: em1 only with EM1, trn only with gears > 0,
+//!        em2 only with EM2)  attrs title (f_ICE…), axes = "x,y,z", outputs = "a,b"
 //!   <x>, <y>, <z>        1-D axes, attrs units, start, step
 //!   <output>…            [nx, ny, nz]   values (extrapolated beyond the bounds)
 //!   feasible             [nx, ny, nz]   uint8, 1 inside the operating region
@@ -230,7 +231,12 @@ fn write_all(
     write_attr(file, "format_version", FORMAT_VERSION)?;
     write_str(file, "plant_name", &maps.info.plant_name)?;
     write_attr(file, "gears", u32::from(maps.info.gears))?;
-    write_attr(file, "has_em2", u8::from(maps.em2.is_some()))?;
+    for (key, flag) in capsimo_plant::Parts::KEYS
+        .iter()
+        .zip(maps.info.parts.flags())
+    {
+        write_attr(file, key, u8::from(flag))?;
+    }
     write_str(file, "mode", &maps.info.mode)?;
     write_str(file, "config_toml", &maps.info.config_toml)?;
     let emissions: Vec<&str> = maps.info.emissions.iter().map(|s| s.key()).collect();
@@ -246,8 +252,12 @@ fn write_all(
         &maps.info.ratios_rad_per_m,
     )?;
     write_map(file, &IceMap::META, maps.ice.map())?;
-    write_map(file, &Em1Map::META, maps.em1.map())?;
-    write_map(file, &TrnMap::META, maps.trn.map())?;
+    if let Some(em1) = &maps.em1 {
+        write_map(file, &Em1Map::META, em1.map())?;
+    }
+    if let Some(trn) = &maps.trn {
+        write_map(file, &TrnMap::META, trn.map())?;
+    }
     if let Some(em2) = &maps.em2 {
         write_map(file, &Em2Map::META, em2.map())?;
     }
@@ -300,10 +310,20 @@ fn read_all(file: &hdf5::Group) -> hdf5::Result<MapSet> {
         return Err(format!("not a capsimo map file (format `{format}` version {version})").into());
     }
     let gears: u32 = read_attr(file, "gears")?;
-    let has_em2: u8 = read_attr(file, "has_em2")?;
+    // Files written before the parts were recorded hold only has_em2 (and
+    // every plant had EM1, a battery, stop/start and a gearbox).
+    let flag = |key: &str| read_attr::<u8>(file, key).map(|v| v != 0);
+    let parts = capsimo_plant::Parts {
+        em1: flag("has_em1").unwrap_or(true),
+        em2: flag("has_em2")?,
+        battery: flag("has_battery").unwrap_or(true),
+        stop_start: flag("stop_start").unwrap_or(true),
+    };
+    let gears = u8::try_from(gears).map_err(|e| hdf5::Error::from(e.to_string()))?;
     let info = MapSetInfo {
         plant_name: read_str(file, "plant_name")?,
-        gears: u8::try_from(gears).map_err(|e| hdf5::Error::from(e.to_string()))?,
+        gears,
+        parts,
         config_toml: read_str(file, "config_toml")?,
         mode: read_str(file, "mode")?,
         ratios_rad_per_m: read_series(file, "ratios_rad_per_m")?,
@@ -338,9 +358,17 @@ fn read_all(file: &hdf5::Group) -> hdf5::Result<MapSet> {
     };
     Ok(MapSet {
         ice: IceMap(read_map(file, &IceMap::META)?),
-        em1: Em1Map(read_map(file, &Em1Map::META)?),
-        trn: TrnMap(read_map(file, &TrnMap::META)?),
-        em2: if has_em2 != 0 {
+        em1: if parts.em1 {
+            Some(Em1Map(read_map(file, &Em1Map::META)?))
+        } else {
+            None
+        },
+        trn: if gears > 0 {
+            Some(TrnMap(read_map(file, &TrnMap::META)?))
+        } else {
+            None
+        },
+        em2: if parts.em2 {
             Some(Em2Map(read_map(file, &Em2Map::META)?))
         } else {
             None

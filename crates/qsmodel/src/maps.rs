@@ -259,8 +259,10 @@ impl EngineOff {
 pub struct MapSetInfo {
     /// The plant's name.
     pub plant_name: String,
-    /// Forward gears of the plant.
+    /// Forward gears of the plant (0: a fixed reduction, no `f_trn`).
     pub gears: u8,
+    /// The plant's parts ([`capsimo_plant::Parts`]): which maps exist.
+    pub parts: capsimo_plant::Parts,
     /// The generating configuration ([`crate::MapGrids`]) as TOML.
     pub config_toml: String,
     /// `adaptive` or `fixed_horizon`.
@@ -276,10 +278,10 @@ pub struct MapSetInfo {
 pub struct MapSet {
     /// `f_ICE`.
     pub ice: IceMap,
-    /// `f_EM1`.
-    pub em1: Em1Map,
-    /// `f_trn`.
-    pub trn: TrnMap,
+    /// `f_EM1` (`None` for a plant without EM1).
+    pub em1: Option<Em1Map>,
+    /// `f_trn` (`None` for a plant without a gearbox, `gears = 0`).
+    pub trn: Option<TrnMap>,
     /// `f_EM2` (`None` for a plant without EM2).
     pub em2: Option<Em2Map>,
     /// Engine-off curves.

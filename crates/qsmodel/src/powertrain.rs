@@ -12,8 +12,12 @@ use crate::maps::MapSet;
 /// What the QS model needs of a powertrain's maps (paper eq. 4). Every
 /// function returns `None` outside the model's operating region.
 pub trait PowertrainMaps: Sync {
-    /// Whether the powertrain has an EM2 on the rear axle.
-    fn has_em2(&self) -> bool;
+    /// The powertrain's parts (EM1, EM2, battery, stop/start).
+    fn parts(&self) -> capsimo_plant::Parts;
+    /// Whether the powertrain has an EM2 at the wheels.
+    fn has_em2(&self) -> bool {
+        self.parts().em2
+    }
     /// Number of forward gears G (gears are 0 = neutral, 1..=G).
     fn gears(&self) -> u8;
     /// `f_ICE`: at shaft speed ω (rad/s), engine torque τ (N·m) and coolant
@@ -72,8 +76,8 @@ pub struct IcePoint {
 
 /// The generated maps of a plant, seen through [`PowertrainMaps`].
 impl PowertrainMaps for MapSet {
-    fn has_em2(&self) -> bool {
-        self.em2.is_some()
+    fn parts(&self) -> capsimo_plant::Parts {
+        self.info.parts
     }
 
     fn gears(&self) -> u8 {
@@ -90,7 +94,11 @@ impl PowertrainMaps for MapSet {
             .map(|o| IcePoint {
                 fuel_kg_s: o.fuel_kg_s,
                 coolant_rate_k_s: o.dtemp_k_per_s,
-                aux_soc_rate: o.dsoc_aux_per_s,
+                aux_soc_rate: if self.info.parts.battery {
+                    o.dsoc_aux_per_s
+                } else {
+                    0.0
+                },
                 engine_out_kg_s: o.engine_out_kg_s,
             })
     }
@@ -111,18 +119,21 @@ impl PowertrainMaps for MapSet {
     // nodes: an electric machine's power τ·ω plus losses is close to linear in
     // ω at fixed torque. Torque bounds there are those of the lowest speed
     // (the constant-torque region).
+    //
+    // Without EM1 the shaft takes no torque but the engine's: only a zero
+    // EM1 torque is feasible, and it draws nothing.
     #[inline]
     fn em1(&self, omega_rad_s: f64, torque_nm: f64, soc: f64) -> Option<f64> {
-        let soc = clamp_to(&self.em1.map().axes()[1], soc);
-        let axis = &self.em1.map().axes()[0];
+        let Some(em1) = &self.em1 else {
+            return (torque_nm == 0.0).then_some(0.0);
+        };
+        let soc = clamp_to(&em1.map().axes()[1], soc);
+        let axis = &em1.map().axes()[0];
         if omega_rad_s >= axis.start() || axis.len() < 2 {
-            return self.em1.eval(omega_rad_s, torque_nm, soc);
+            return em1.eval(omega_rad_s, torque_nm, soc);
         }
         let (w0, w1) = (axis.start(), axis.start() + axis.step());
-        let (r0, r1) = (
-            self.em1.eval(w0, torque_nm, soc)?,
-            self.em1.eval(w1, torque_nm, soc)?,
-        );
+        let (r0, r1) = (em1.eval(w0, torque_nm, soc)?, em1.eval(w1, torque_nm, soc)?);
         Some(r0 + (omega_rad_s.max(0.0) - w0) / (w1 - w0) * (r1 - r0))
     }
 
@@ -130,41 +141,39 @@ impl PowertrainMaps for MapSet {
     // soc nodes (also below the lowest speed, a linear blend of two speeds),
     // constant beyond them (clamped).
     fn em1_soc_nodes(&self) -> Option<Vec<f64>> {
-        let axis = &self.em1.map().axes()[1];
+        let axis = &self.em1.as_ref()?.map().axes()[1];
         Some((0..axis.len()).map(|i| axis.node(i)).collect())
     }
 
     #[inline]
     fn em1_torque_bounds(&self, omega_rad_s: f64, soc: f64) -> Option<(f64, f64)> {
-        let omega_rad_s = omega_rad_s.max(self.em1.map().axes()[0].start());
-        finite_pair(
-            self.em1
-                .torque_bounds(omega_rad_s, clamp_to(&self.em1.map().axes()[1], soc)),
-        )
+        let Some(em1) = &self.em1 else {
+            return Some((0.0, 0.0));
+        };
+        let omega_rad_s = omega_rad_s.max(em1.map().axes()[0].start());
+        finite_pair(em1.torque_bounds(omega_rad_s, clamp_to(&em1.map().axes()[1], soc)))
     }
 
     #[inline]
     fn trn(&self, gear: u8, v_mps: f64, force_n: f64) -> Option<(f64, f64)> {
         // Below the map's lowest speed (launch) the torque is that of its
         // lowest speed and the shaft speed scales with v (a locked gear).
-        let axis = &self.trn.map().axes()[1];
+        let trn = self.trn.as_ref()?;
+        let axis = &trn.map().axes()[1];
         let at = clamp_to(axis, v_mps);
         let scale = if v_mps < at && at > 0.0 {
             v_mps.max(0.0) / at
         } else {
             1.0
         };
-        self.trn
-            .eval(gear, at, force_n)
+        trn.eval(gear, at, force_n)
             .map(|o| (o.omega_s_rad_s * scale, o.tau_s_nm))
     }
 
     #[inline]
     fn trn_force_bounds(&self, gear: u8, v_mps: f64) -> Option<(f64, f64)> {
-        finite_pair(
-            self.trn
-                .force_bounds(gear, clamp_to(&self.trn.map().axes()[1], v_mps)),
-        )
+        let trn = self.trn.as_ref()?;
+        finite_pair(trn.force_bounds(gear, clamp_to(&trn.map().axes()[1], v_mps)))
     }
 
     #[inline]
@@ -186,7 +195,12 @@ impl PowertrainMaps for MapSet {
             .dtemp_k_per_s(clamp_to(self.engine_off.cooling.axis(), coolant_temp_c))
     }
 
+    // Without a traction battery there is no soc to drain (the engine
+    // carries the auxiliaries through an alternator, inside f_ICE's fuel).
     fn aux_soc_rate(&self, soc: f64) -> f64 {
+        if !self.info.parts.battery {
+            return 0.0;
+        }
         self.engine_off
             .aux
             .eval(clamp_to(self.engine_off.aux.axis(), soc))[0]

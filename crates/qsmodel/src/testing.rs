@@ -369,7 +369,10 @@ impl Plant for AnalyticPlant {
                 "analytic-mild".into()
             },
             gears: self.p.ratios.len() as u8,
-            has_em2: self.has_em2,
+            parts: capsimo_plant::Parts {
+                em2: self.has_em2,
+                ..capsimo_plant::Parts::HYBRID
+            },
             split_commands: false,
             mass_kg: self.p.mass_kg,
             fuel_lhv_j_per_kg: LHV_J_PER_KG,

@@ -82,13 +82,15 @@ fn maps_match_the_closed_form_within_half_a_percent() {
         p.expected_ice(w, tau, t, soc_hold)
     });
     assert!(n > 300, "only {n} feasible ICE nodes");
-    let n = check_map("em1", maps.em1.map(), |w, s, tau| {
+    let n = check_map("em1", maps.em1.as_ref().expect("EM1").map(), |w, s, tau| {
         [p.expected_em1(w, tau, s)]
     });
     assert!(n > 300, "only {n} feasible EM1 nodes");
-    let n = check_map("trn", maps.trn.map(), |g, v, f| {
-        p.expected_trn(g as u8, v, f)
-    });
+    let n = check_map(
+        "trn",
+        maps.trn.as_ref().expect("a gearbox").map(),
+        |g, v, f| p.expected_trn(g as u8, v, f),
+    );
     assert!(n > 500, "only {n} feasible trn nodes");
     let n = check_map("em2", maps.em2.as_ref().unwrap().map(), |v, s, f| {
         [p.expected_em2(v, f, s)]

@@ -104,6 +104,8 @@ fn engine_and_transmission_steady_states_off_the_grid() {
         // The transmission map at the same operating point: ω_s and τ_s from F_veh.
         let t = m
             .trn
+            .as_ref()
+            .expect("a gearbox")
             .eval(gear, obs.v_veh_mps, obs.f_veh_n)
             .expect("inside the trn map");
         assert!(
@@ -216,11 +218,11 @@ fn em1_map_covers_the_highest_shaft_speeds() {
     let f = factory();
     let m = maps();
     let e = &f.params().em1;
-    let axes = m.em1.map().axes();
+    let axes = m.em1.as_ref().expect("EM1").map().axes();
     let mut checked = 0;
     for w in axes[0].nodes().into_iter().filter(|&w| w >= 480.0) {
         for soc in axes[1].nodes() {
-            let (lo, hi) = m.em1.torque_bounds(w, soc);
+            let (lo, hi) = m.em1.as_ref().expect("EM1").torque_bounds(w, soc);
             let curve = e.max_torque_nm(w);
             // The key subtracts f_ICE's drag bound at the held temperature,
             // not the plant's exact friction: within 2 N·m of the curve.

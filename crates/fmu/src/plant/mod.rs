@@ -124,7 +124,12 @@ impl FmuPlantFactory {
         let info = PlantInfo {
             name,
             gears: i.gears,
-            has_em2: i.has_em2,
+            parts: capsimo_plant::Parts::from_flags([
+                i.has_em1,
+                i.has_em2,
+                i.has_battery,
+                i.stop_start,
+            ]),
             split_commands: map.split_commands(i.has_em2),
             mass_kg: i.mass_kg,
             fuel_lhv_j_per_kg: i.fuel_lhv_j_per_kg,

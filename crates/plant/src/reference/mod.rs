@@ -126,7 +126,7 @@ impl ReferencePlant {
         let info = PlantInfo {
             name: p.name.clone(),
             gears: model.gears(),
-            has_em2: p.em2.is_some(),
+            parts: p.parts(),
             split_commands: true,
             mass_kg: p.vehicle.mass_kg,
             fuel_lhv_j_per_kg: p.engine.fuel_lhv_j_per_kg,

@@ -391,6 +391,14 @@ fn toml_error(path: &Path, text: &str, e: &toml::de::Error) -> PlantError {
 }
 
 impl PlantParams {
+    /// The parts this parameter file describes ([`crate::PlantInfo::parts`]).
+    pub fn parts(&self) -> crate::Parts {
+        crate::Parts {
+            em2: self.em2.is_some(),
+            ..crate::Parts::HYBRID
+        }
+    }
+
     /// Reads, parses and validates a parameter file.
     pub fn load(path: &Path) -> Result<PlantParams, PlantError> {
         let text = std::fs::read_to_string(path).map_err(|e| PlantError::Parameters {

@@ -28,6 +28,22 @@ pub(super) struct Hold {
     pub soc: f64,
     /// Held coolant temperature, °C.
     pub temp_c: f64,
+    /// Shaft speed held through `split.shaft_speed_rad_s` with the vehicle
+    /// standing, rad/s: the lines of `f_ICE` and `f_EM1` of a plant without
+    /// a gearbox, whose shaft no gear ties to the wheels. `None`: the speed
+    /// is the vehicle's, `v_dem`.
+    pub shaft_rad_s: Option<f64>,
+}
+
+impl Hold {
+    /// The held speed as measured in `obs` and its target: the shaft's
+    /// (rad/s) for a shaft-held line, else the vehicle's (m/s).
+    pub fn speed(&self, obs: &capsimo_plant::Observation) -> (f64, f64) {
+        match self.shaft_rad_s {
+            Some(w) => (obs.omega_s_rad_s, w),
+            None => (obs.v_veh_mps, self.v_dem),
+        }
+    }
 }
 
 /// One sweep line.
@@ -135,6 +151,7 @@ impl MapGenerator<'_> {
                 v_dem: 0.0,
                 soc,
                 temp_c,
+                shaft_rad_s: None,
             };
             LineSpec::new(
                 MapKind::EngineOff,
@@ -167,6 +184,7 @@ impl MapGenerator<'_> {
                 v_dem: v,
                 soc: h.soc,
                 temp_c: h.temp_c,
+                shaft_rad_s: None,
             };
             LineSpec {
                 response: Some(TAU_S),
@@ -230,6 +248,7 @@ impl MapGenerator<'_> {
                 v_dem: v,
                 soc,
                 temp_c,
+                shaft_rad_s: None,
             };
             LineSpec {
                 move_start: true,
@@ -248,7 +267,8 @@ impl MapGenerator<'_> {
 
     /// A line of `f_ICE` or `f_EM1` at shaft speed `at.omega`: the gear whose
     /// vehicle speed is closest to the preferred one (not runnable when no
-    /// gear realises the speed within the allowed range).
+    /// gear realises the speed within the allowed range); without a gearbox,
+    /// the shaft speed held by command at standstill.
     fn shaft_line(
         &self,
         map: MapKind,
@@ -258,6 +278,25 @@ impl MapGenerator<'_> {
         nodes: Vec<f64>,
     ) -> LineSpec {
         let ShaftPoint { omega, temp_c, soc } = at;
+        let (second, enables) = if map == MapKind::Ice {
+            (format!("temp = {temp_c} degC"), Enables::ICE_MAP)
+        } else {
+            (format!("soc = {soc}"), Enables::EM1_MAP)
+        };
+        if self.info.gears == 0 {
+            let label = format!("omega_s = {omega} rad/s, {second} (standstill, shaft held)");
+            let hold = Hold {
+                gear: 0,
+                v_dem: 0.0,
+                soc,
+                temp_c,
+                shaft_rad_s: Some(omega),
+            };
+            return LineSpec {
+                move_start: map == MapKind::Em1,
+                ..LineSpec::new(map, index, label, enables, hold, Load::Shaft, nodes)
+            };
+        }
         let s = &self.grids.shaft_speed;
         let choice = ratios
             .iter()
@@ -271,17 +310,13 @@ impl MapGenerator<'_> {
                     .total_cmp(&(b.1 - s.v_pref_mps).abs())
             });
         let (gear, v) = choice.unwrap_or((1, 0.0));
-        let (second, enables) = if map == MapKind::Ice {
-            (format!("temp = {temp_c} degC"), Enables::ICE_MAP)
-        } else {
-            (format!("soc = {soc}"), Enables::EM1_MAP)
-        };
         let label = format!("omega_s = {omega} rad/s, {second} (gear {gear}, v_dem = {v:.3} m/s)");
         let hold = Hold {
             gear,
             v_dem: v,
             soc,
             temp_c,
+            shaft_rad_s: None,
         };
         LineSpec {
             runnable: choice.is_some(),

@@ -111,6 +111,18 @@ impl<'a> MapGenerator<'a> {
             });
         }
         let info = factory.create()?.info();
+        info.topology()?;
+        if info.gears == 0 && !info.split_commands {
+            return Err(QsError::Config {
+                key: "split_commands".into(),
+                message: format!(
+                    "plant `{}` has no gearbox (gears = 0), so its f_ICE and f_EM1 are measured \
+                     with the shaft speed held by the split command shaft_speed_rad_s at \
+                     standstill; it must take split commands",
+                    info.name
+                ),
+            });
+        }
         let (ice, em1) = (&grids.ice, &grids.em1);
         if em1.omega_s_rad_s.start < ice.omega_s_rad_s.start
             || em1.omega_s_rad_s.stop > ice.omega_s_rad_s.stop
@@ -141,9 +153,10 @@ impl<'a> MapGenerator<'a> {
         &self.info
     }
 
-    /// Generates every map: engine-off curves, `f_trn` (which also gives the
-    /// gear ratios), `f_ICE`, `f_EM1` (keyed by the ICE drag) and `f_EM2`
-    /// (skipped for a plant without EM2).
+    /// Generates the maps of the parts the plant has: engine-off curves,
+    /// `f_trn` (which also gives the gear ratios; skipped without a gearbox),
+    /// `f_ICE`, `f_EM1` (keyed by the ICE drag; skipped without EM1) and
+    /// `f_EM2` (skipped without EM2).
     pub fn generate(
         &self,
         observer: &dyn GenerationObserver,
@@ -155,10 +168,20 @@ impl<'a> MapGenerator<'a> {
             report: GenerationReport::default(),
         };
         let engine_off = self.engine_off_map(&mut run)?;
-        let (trn, ratios) = self.trn_map(&mut run)?;
+        let parts = self.info.parts;
+        let (trn, ratios) = if self.info.gears > 0 {
+            let (trn, ratios) = self.trn_map(&mut run)?;
+            (Some(trn), ratios)
+        } else {
+            (None, Vec::new())
+        };
         let ice = self.ice_map(&mut run, &ratios)?;
-        let em1 = self.em1_map(&mut run, &ratios, &ice, &engine_off)?;
-        let em2 = if self.info.has_em2 {
+        let em1 = if parts.em1 {
+            Some(self.em1_map(&mut run, &ratios, &ice, &engine_off)?)
+        } else {
+            None
+        };
+        let em2 = if parts.em2 {
             Some(self.em2_map(&mut run, &engine_off)?)
         } else {
             None
@@ -172,6 +195,7 @@ impl<'a> MapGenerator<'a> {
         let info = MapSetInfo {
             plant_name: self.info.name.clone(),
             gears: self.info.gears,
+            parts,
             config_toml: self.grids.to_toml_string()?,
             mode: self.options.mode.describe(),
             ratios_rad_per_m: ratios,

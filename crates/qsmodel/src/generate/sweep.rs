@@ -111,11 +111,8 @@ impl Worker<'_> {
                 break;
             }
             // Too slow: the sources cannot drive the road load, a negative load helps.
-            let d = if self.obs.v_veh_mps < spec.hold.v_dem {
-                -1.0
-            } else {
-                1.0
-            };
+            let (speed, target) = spec.hold.speed(&self.obs);
+            let d = if speed < target { -1.0 } else { 1.0 };
             if dir != 0.0 && d != dir {
                 break; // it fails on both sides
             }

@@ -6,7 +6,7 @@ use capsimo_plant::{InitialState, Observation, Plant, PlantInputs};
 use super::lines::{LineSpec, Load};
 use super::options::Mode;
 use super::report::PointStatus;
-use super::signals::{self, F_VEH, N_SIGNALS, Signals, TAU_S, V_VEH};
+use super::signals::{self, F_VEH, N_SIGNALS, OMEGA_S, Signals, TAU_S, V_VEH};
 use crate::config::MapGrids;
 use crate::detector::{EquilibriumDetector, Verdict};
 use crate::error::QsError;
@@ -58,14 +58,19 @@ pub(super) struct Worker<'g> {
 }
 
 /// The speed tests of one point (see
-/// [`FeasibilityConfig`](crate::config::FeasibilityConfig)).
+/// [`FeasibilityConfig`](crate::config::FeasibilityConfig)): on the vehicle
+/// speed (m/s), or for a shaft-held line on the shaft speed (rad/s), with
+/// the tolerances of a vehicle line at the preferred speed
+/// `shaft_speed.v_pref_mps` taken relative to the held speed.
 struct SpeedCheck {
-    /// Demanded speed, m/s.
+    /// Demanded speed, m/s (rad/s for a shaft-held line).
     v_dem: f64,
-    /// Speed error beyond which a growing error means infeasible, m/s.
+    /// Speed error beyond which a growing error means infeasible, m/s (rad/s).
     tol: f64,
-    /// Largest speed error of a settled point, m/s.
+    /// Largest speed error of a settled point, m/s (rad/s).
     settled_tol: f64,
+    /// The watched speed signal (`V_VEH` or `OMEGA_S`).
+    signal: usize,
     /// Samples over which the growth of the speed error is judged (1 s).
     lag: usize,
 }
@@ -73,12 +78,24 @@ struct SpeedCheck {
 impl SpeedCheck {
     fn new(grids: &MapGrids, spec: &LineSpec) -> Self {
         let f = &grids.feasibility;
+        let lag = ((1.0 / grids.detector.dt_s).round() as usize).max(1);
+        if let Some(w) = spec.hold.shaft_rad_s {
+            let v_ref = grids.shaft_speed.v_pref_mps;
+            return SpeedCheck {
+                v_dem: w,
+                tol: (f.speed_tol_mps / v_ref + f.speed_tol_rel) * w,
+                settled_tol: f.settled_speed_tol_mps / v_ref * w,
+                signal: OMEGA_S,
+                lag,
+            };
+        }
         let v_dem = spec.hold.v_dem;
         SpeedCheck {
             v_dem,
             tol: f.speed_tol_mps + f.speed_tol_rel * v_dem,
             settled_tol: f.settled_speed_tol_mps,
-            lag: ((1.0 / grids.detector.dt_s).round() as usize).max(1),
+            signal: V_VEH,
+            lag,
         }
     }
 
@@ -136,6 +153,12 @@ impl<'g> Worker<'g> {
             v_dem_mps: h.v_dem,
             ..PlantInputs::default()
         };
+        if let Some(w) = h.shaft_rad_s {
+            // No gear ties the shaft to the wheels: the plant holds it at
+            // the commanded speed, with the engine running for f_ICE.
+            self.inputs.split.shaft_speed_rad_s = Some(w);
+            self.inputs.split.engine_on = Some(spec.enables.ice);
+        }
         self.obs = self.plant.observe();
         Ok(())
     }
@@ -207,7 +230,12 @@ impl<'g> Worker<'g> {
         horizon: Option<f64>,
         check: &SpeedCheck,
     ) -> Option<(PointStatus, usize)> {
-        let err = (self.obs.v_veh_mps - check.v_dem).abs();
+        let measured = if check.signal == OMEGA_S {
+            self.obs.omega_s_rad_s
+        } else {
+            self.obs.v_veh_mps
+        };
+        let err = (measured - check.v_dem).abs();
         if let Some(h) = horizon {
             return (self.detector.elapsed_s() >= h - 1e-9)
                 .then(|| (check.settled_if_held(err), 0));
@@ -215,7 +243,7 @@ impl<'g> Worker<'g> {
         // Speed error beyond the tolerance and still growing: the plant cannot hold it.
         let growing = self
             .detector
-            .past(V_VEH, check.lag)
+            .past(check.signal, check.lag)
             .is_some_and(|v| err > (v - check.v_dem).abs() + 1e-3 * check.tol);
         if err > check.tol && growing {
             return Some((PointStatus::Infeasible, 0));

@@ -27,8 +27,11 @@ fn drag(omega: f64, temp: f64) -> f64 {
 }
 
 impl PowertrainMaps for AnalyticMaps {
-    fn has_em2(&self) -> bool {
-        self.em2
+    fn parts(&self) -> capsimo_plant::Parts {
+        capsimo_plant::Parts {
+            em2: self.em2,
+            ..capsimo_plant::Parts::HYBRID
+        }
     }
     fn gears(&self) -> u8 {
         ANALYTIC_RATIOS.len() as u8
