@@ -59,6 +59,8 @@ mod trajectory;
 
 #[cfg(test)]
 mod tests;
+#[cfg(test)]
+mod tests_topology;
 
 pub use criterion::{Criterion, CriterionLayer, FinalSoc, StageWeights};
 pub use demand::Demand;

@@ -64,6 +64,9 @@ pub(crate) fn stage_options<M: PowertrainMaps>(
     } else {
         vec![0]
     };
+    // Without stop/start the engine cannot stop: at standstill and in
+    // neutral it idles (or runs), in gear it may still cut fuel (dragged).
+    let can_stop = m.parts().stop_start;
     if f_em2.is_finite() {
         let stopped = OperatingPoint {
             omega_s_rad_s: 0.0,
@@ -76,7 +79,9 @@ pub(crate) fn stage_options<M: PowertrainMaps>(
         let series = series_points(qs, settings, &stopped);
         for &gear in &decoupled_gears {
             let off = usize::from(gear) * 2;
-            push(&mut lists[off], em2_index, stopped);
+            if can_stop {
+                push(&mut lists[off], em2_index, stopped);
+            }
             for &point in &series {
                 push(&mut lists[off + 1], em2_index, point);
             }
@@ -88,7 +93,7 @@ pub(crate) fn stage_options<M: PowertrainMaps>(
     let idle_em2 = em2_forces.iter().position(|&f| f == 0.0);
     if let (false, true, Some(zero)) = (
         standstill,
-        m.has_em2() && f_veh < 0.0 && f_em2 != 0.0,
+        can_stop && m.has_em2() && f_veh < 0.0 && f_em2 != 0.0,
         idle_em2,
     ) {
         let friction = OperatingPoint {
@@ -157,7 +162,9 @@ fn em2_forces<M: PowertrainMaps>(
     values
 }
 
-/// Series mode: the decoupled engine drives EM1 at a chosen speed and torque.
+/// Series mode: the decoupled engine drives EM1 at a chosen speed and
+/// torque. Without EM1 nothing takes its torque: it idles (its lowest
+/// speed, no torque).
 fn series_points<M: PowertrainMaps>(
     qs: &QsModel<'_, M>,
     settings: &DpSettings,
@@ -165,6 +172,13 @@ fn series_points<M: PowertrainMaps>(
 ) -> Vec<OperatingPoint> {
     let m = qs.maps();
     let (w_lo, w_hi) = m.ice_speed_range();
+    if !m.parts().em1 {
+        return vec![OperatingPoint {
+            omega_s_rad_s: w_lo,
+            tau_ice_nm: 0.0,
+            ..*stopped
+        }];
+    }
     let mut points = Vec::new();
     for omega in linspace(
         w_lo,
@@ -184,7 +198,10 @@ fn series_points<M: PowertrainMaps>(
     points
 }
 
-/// A running engine in gear: the gridded engine torques and the engine alone.
+/// A running engine in gear: the gridded engine torques and the engine
+/// alone. Without EM1 only the engine alone: it gives the shaft torque,
+/// whatever it is (down to its drag, where the maps say at each
+/// temperature).
 fn running_in_gear<M: PowertrainMaps>(
     qs: &QsModel<'_, M>,
     settings: &DpSettings,
@@ -194,6 +211,16 @@ fn running_in_gear<M: PowertrainMaps>(
     let Some((_, tmax)) = qs.maps().ice_torque_bounds(omega, settings.coolant_max_c) else {
         return Vec::new();
     };
+    if !qs.maps().parts().em1 {
+        return if tau_s <= tmax {
+            vec![OperatingPoint {
+                tau_ice_nm: tau_s,
+                ..*running
+            }]
+        } else {
+            Vec::new()
+        };
+    }
     let taus = linspace(0.0, tmax, settings.ice_torque_points);
     // The engine alone (EM1 idle, τ_EM1 = 0 exactly): between two grid
     // torques EM1 would run at a small torque, where its losses jump

@@ -99,13 +99,25 @@ pub struct HevProblem<'m, M: PowertrainMaps> {
     weights: StageWeights,
     /// Whether any weight is on the soc change (electricity, wear).
     soc_terms: bool,
+    /// Whether the powertrain has a traction battery. Without one soc is
+    /// no state: its axis has the solver's two points, nothing moves along
+    /// it, and no soc term (window, terminal cost, final window) applies.
+    battery: bool,
     /// Read the per-stage tables at grid points (the fast path); `false`
     /// evaluates the maps directly everywhere (to check the tables).
     pub(crate) use_tables: bool,
 }
 
-/// The DP state space of the HEV problem for a powertrain with `gears` forward gears.
-pub fn state_space(settings: &DpSettings, gears: u8) -> Result<StateSpace, capsimo_dp::DpError> {
+/// The DP state space of the HEV problem for a powertrain with `gears`
+/// forward gears (0: a fixed reduction, one gear value), with or without a
+/// traction `battery` (without: a soc axis of two points on which nothing
+/// moves, the fewest the solver's axes take).
+pub fn state_space(
+    settings: &DpSettings,
+    gears: u8,
+    battery: bool,
+) -> Result<StateSpace, capsimo_dp::DpError> {
+    let soc_points = if battery { settings.soc_points } else { 2 };
     StateSpace::new(
         vec![
             ContinuousAxis::new(
@@ -114,12 +126,7 @@ pub fn state_space(settings: &DpSettings, gears: u8) -> Result<StateSpace, capsi
                 settings.coolant_max_c,
                 settings.coolant_points,
             )?,
-            ContinuousAxis::new(
-                "soc",
-                settings.soc_min,
-                settings.soc_max,
-                settings.soc_points,
-            )?,
+            ContinuousAxis::new("soc", settings.soc_min, settings.soc_max, soc_points)?,
         ],
         vec![
             DiscreteAxis::new("gear", usize::from(gears) + 1)?,
@@ -137,7 +144,11 @@ impl<'m, M: PowertrainMaps> HevProblem<'m, M> {
         settings: DpSettings,
     ) -> Result<Self, capsimo_dp::DpError> {
         let gears = maps.gears();
-        let space = state_space(&settings, gears)?;
+        let parts = maps.parts();
+        parts
+            .topology(gears)
+            .map_err(|reason| capsimo_dp::DpError::InvalidProblem { reason })?;
+        let space = state_space(&settings, gears, parts.battery)?;
         let temps = space.continuous()[TEMP].values();
         let socs = space.continuous()[SOC].values();
         Ok(HevProblem {
@@ -149,9 +160,15 @@ impl<'m, M: PowertrainMaps> HevProblem<'m, M> {
             temps,
             socs,
             gears,
-            hard_soc: criterion.hard_soc_bounds(),
+            // Without a battery soc never moves, and no bound applies.
+            hard_soc: if parts.battery {
+                criterion.hard_soc_bounds()
+            } else {
+                (f64::NEG_INFINITY, f64::INFINITY)
+            },
             weights: criterion.stage_weights(DEFAULT_FUEL_DENSITY_KG_PER_M3, None),
             soc_terms: false,
+            battery: parts.battery,
             use_tables: true,
         })
     }
@@ -168,7 +185,7 @@ impl<'m, M: PowertrainMaps> HevProblem<'m, M> {
         self.weights = self
             .criterion
             .stage_weights(fuel_density_kg_per_m3, battery);
-        self.soc_terms = self.weights.has_soc_terms();
+        self.soc_terms = self.battery && self.weights.has_soc_terms();
         self
     }
 
@@ -421,7 +438,7 @@ impl<'m, M: PowertrainMaps> HevProblem<'m, M> {
                 coolant_temp_c: x[TEMP],
                 soc: x[SOC],
             },
-            penalty: self.criterion.soc_window_penalty(x[SOC]) * h,
+            penalty: self.soc_window_penalty(x[SOC]) * h,
             discrete: d,
         };
         match state.grid_index() {
@@ -490,6 +507,16 @@ impl<'m, M: PowertrainMaps> HevProblem<'m, M> {
         sink.push(o.id, &next, from.discrete, cost);
     }
 
+    /// The criterion's soc-window penalty rate at `soc` (1), per second; 0
+    /// without a battery.
+    fn soc_window_penalty(&self, soc: f64) -> f64 {
+        if self.battery {
+            self.criterion.soc_window_penalty(soc)
+        } else {
+            0.0
+        }
+    }
+
     /// Whether a next soc keeps the criterion's hard soc bounds.
     #[inline]
     fn within_hard_bounds(&self, soc: f64) -> bool {
@@ -543,7 +570,7 @@ impl<M: PowertrainMaps> HevProblem<'_, M> {
         let (socs, j0, n) = (row.last_values(), row.first_last_index(), row.len());
         let penalty: Vec<f64> = socs
             .iter()
-            .map(|&soc| self.criterion.soc_window_penalty(soc) * h)
+            .map(|&soc| self.soc_window_penalty(soc) * h)
             .collect();
         let start = data.offsets[slot] * self.temps.len() + i * list.len();
         let rows = &data.rows[start..start + list.len()];
@@ -702,10 +729,16 @@ impl<M: PowertrainMaps> Problem for HevProblem<'_, M> {
     }
 
     fn terminal_cost(&self, state: &State<'_>) -> f64 {
+        if !self.battery {
+            return 0.0;
+        }
         self.criterion.terminal_cost(state.continuous()[SOC])
     }
 
     fn final_set(&self) -> FinalSet {
+        if !self.battery {
+            return FinalSet::unconstrained();
+        }
         let (lo, hi) = self.criterion.final_window();
         FinalSet::unconstrained().with_window(SOC, lo, hi)
     }

@@ -123,7 +123,8 @@ pub fn estimate(
     has_em2: bool,
     samples: usize,
 ) -> Result<DpEstimate, capsimo_dp::DpError> {
-    let space = state_space(settings, gears)?;
+    // Sized with a battery: an upper bound for a plant without one.
+    let space = state_space(settings, gears, true)?;
     let states = space.num_states().unwrap_or(usize::MAX);
     let stages = 2 * samples;
     let memory =

@@ -70,7 +70,7 @@ pub use grid::{Axis, Map3, Table1};
 pub use maps::{
     Em1Map, Em2Map, EngineOff, IceMap, IceOut, MapKind, MapMeta, MapSet, MapSetInfo, TrnMap, TrnOut,
 };
-pub use powertrain::{IcePoint, PowertrainMaps};
+pub use powertrain::{IcePoint, PowertrainMaps, absent};
 pub use qs::{
     Em1Part, IcePart, OperatingPoint, QsControl, QsModel, QsResult, QsState, STANDSTILL_MPS,
     SampleDemand,

@@ -61,6 +61,24 @@ pub trait PowertrainMaps: Sync {
     fn aux_soc_rate(&self, soc: f64) -> f64;
 }
 
+/// What a part the powertrain does not have answers through
+/// [`PowertrainMaps`] (one home for generated and closed-form maps).
+pub mod absent {
+    /// `f_EM1` without EM1: the shaft takes no torque but the engine's, so
+    /// only a zero EM1 torque is feasible, and it draws nothing (1/s).
+    pub fn em1_soc_rate(torque_nm: f64) -> Option<f64> {
+        (torque_nm == 0.0).then_some(0.0)
+    }
+
+    /// EM1's torque range without EM1, N·m.
+    pub const EM1_TORQUE_BOUNDS: (f64, f64) = (0.0, 0.0);
+
+    /// The auxiliary soc rate without a traction battery, 1/s: the engine
+    /// carries the auxiliaries through an alternator (inside `f_ICE`'s
+    /// fuel), and there is no soc to drain.
+    pub const AUX_SOC_RATE: f64 = 0.0;
+}
+
 /// Outputs of `f_ICE` at one point.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct IcePoint {
@@ -97,7 +115,7 @@ impl PowertrainMaps for MapSet {
                 aux_soc_rate: if self.info.parts.battery {
                     o.dsoc_aux_per_s
                 } else {
-                    0.0
+                    absent::AUX_SOC_RATE
                 },
                 engine_out_kg_s: o.engine_out_kg_s,
             })
@@ -119,13 +137,10 @@ impl PowertrainMaps for MapSet {
     // nodes: an electric machine's power τ·ω plus losses is close to linear in
     // ω at fixed torque. Torque bounds there are those of the lowest speed
     // (the constant-torque region).
-    //
-    // Without EM1 the shaft takes no torque but the engine's: only a zero
-    // EM1 torque is feasible, and it draws nothing.
     #[inline]
     fn em1(&self, omega_rad_s: f64, torque_nm: f64, soc: f64) -> Option<f64> {
         let Some(em1) = &self.em1 else {
-            return (torque_nm == 0.0).then_some(0.0);
+            return absent::em1_soc_rate(torque_nm);
         };
         let soc = clamp_to(&em1.map().axes()[1], soc);
         let axis = &em1.map().axes()[0];
@@ -148,7 +163,7 @@ impl PowertrainMaps for MapSet {
     #[inline]
     fn em1_torque_bounds(&self, omega_rad_s: f64, soc: f64) -> Option<(f64, f64)> {
         let Some(em1) = &self.em1 else {
-            return Some((0.0, 0.0));
+            return Some(absent::EM1_TORQUE_BOUNDS);
         };
         let omega_rad_s = omega_rad_s.max(em1.map().axes()[0].start());
         finite_pair(em1.torque_bounds(omega_rad_s, clamp_to(&em1.map().axes()[1], soc)))
@@ -195,11 +210,9 @@ impl PowertrainMaps for MapSet {
             .dtemp_k_per_s(clamp_to(self.engine_off.cooling.axis(), coolant_temp_c))
     }
 
-    // Without a traction battery there is no soc to drain (the engine
-    // carries the auxiliaries through an alternator, inside f_ICE's fuel).
     fn aux_soc_rate(&self, soc: f64) -> f64 {
         if !self.info.parts.battery {
-            return 0.0;
+            return absent::AUX_SOC_RATE;
         }
         self.engine_off
             .aux

@@ -461,4 +461,4 @@ impl PlantFactory for AnalyticFactory {
 }
 
 mod maps;
-pub use maps::{ANALYTIC_RATIOS, ANALYTIC_WHEEL_RADIUS_M, AnalyticMaps};
+pub use maps::{ANALYTIC_RATIOS, ANALYTIC_WHEEL_RADIUS_M, AnalyticMaps, AnalyticTopology};

@@ -2,7 +2,7 @@
 //! [`PowertrainMaps`] whose every lookup is a formula, for testing the QS
 //! model and the DP problem without generating maps.
 
-use crate::powertrain::{IcePoint, PowertrainMaps};
+use crate::powertrain::{IcePoint, PowertrainMaps, absent};
 
 /// Wheel radius of [`AnalyticMaps`], m.
 pub const ANALYTIC_WHEEL_RADIUS_M: f64 = 0.3;
@@ -118,5 +118,106 @@ impl PowertrainMaps for AnalyticMaps {
     }
     fn aux_soc_rate(&self, _soc: f64) -> f64 {
         -400.0 / E_BATT_J
+    }
+}
+
+/// [`AnalyticMaps`] with some parts taken away: a conventional car (no EM1,
+/// EM2 or battery), or a series car (no gearbox), for testing the DP of
+/// every topology. A missing part answers as
+/// [`absent`](crate::powertrain::absent) says.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AnalyticTopology {
+    /// The parts the car has.
+    pub parts: capsimo_plant::Parts,
+    /// Whether it has the three-speed gearbox (`false`: gears = 0, a fixed
+    /// reduction; EM2 drives the wheels).
+    pub gearbox: bool,
+}
+
+impl AnalyticTopology {
+    /// The conventional car (with or without stop/start).
+    pub fn conventional(stop_start: bool) -> Self {
+        AnalyticTopology {
+            parts: capsimo_plant::Parts::conventional(stop_start),
+            gearbox: true,
+        }
+    }
+
+    /// The series car: engine and EM1 as its generator, EM2 at the wheels,
+    /// no gearbox.
+    pub fn series() -> Self {
+        AnalyticTopology {
+            parts: capsimo_plant::Parts::HYBRID,
+            gearbox: false,
+        }
+    }
+
+    fn full(&self) -> AnalyticMaps {
+        AnalyticMaps {
+            em2: self.parts.em2,
+        }
+    }
+}
+
+impl PowertrainMaps for AnalyticTopology {
+    fn parts(&self) -> capsimo_plant::Parts {
+        self.parts
+    }
+    fn gears(&self) -> u8 {
+        if self.gearbox { self.full().gears() } else { 0 }
+    }
+    fn ice(&self, omega: f64, tau: f64, temp: f64) -> Option<IcePoint> {
+        let p = self.full().ice(omega, tau, temp)?;
+        Some(IcePoint {
+            aux_soc_rate: if self.parts.battery {
+                p.aux_soc_rate
+            } else {
+                absent::AUX_SOC_RATE
+            },
+            ..p
+        })
+    }
+    fn ice_torque_bounds(&self, omega: f64, temp: f64) -> Option<(f64, f64)> {
+        self.full().ice_torque_bounds(omega, temp)
+    }
+    fn ice_speed_range(&self) -> (f64, f64) {
+        self.full().ice_speed_range()
+    }
+    fn em1(&self, omega: f64, tau: f64, soc: f64) -> Option<f64> {
+        if self.parts.em1 {
+            self.full().em1(omega, tau, soc)
+        } else {
+            absent::em1_soc_rate(tau)
+        }
+    }
+    fn em1_torque_bounds(&self, omega: f64, soc: f64) -> Option<(f64, f64)> {
+        if self.parts.em1 {
+            self.full().em1_torque_bounds(omega, soc)
+        } else {
+            Some(absent::EM1_TORQUE_BOUNDS)
+        }
+    }
+    fn trn(&self, gear: u8, v: f64, f: f64) -> Option<(f64, f64)> {
+        self.gearbox.then(|| self.full().trn(gear, v, f))?
+    }
+    fn trn_force_bounds(&self, gear: u8, v: f64) -> Option<(f64, f64)> {
+        self.gearbox
+            .then(|| self.full().trn_force_bounds(gear, v))?
+    }
+    fn em2(&self, v: f64, f: f64, soc: f64) -> Option<f64> {
+        self.full().em2(v, f, soc)
+    }
+    fn em2_force_bounds(&self, v: f64, soc: f64) -> Option<(f64, f64)> {
+        self.full().em2_force_bounds(v, soc)
+    }
+    fn engine_off_coolant_rate(&self, temp: f64) -> f64 {
+        self.full().engine_off_coolant_rate(temp)
+    }
+    fn aux_soc_rate(&self, soc: f64) -> f64 {
+        if self.parts.battery {
+            self.full().aux_soc_rate(soc)
+        } else {
+            absent::AUX_SOC_RATE
+        }
     }
 }
