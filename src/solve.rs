@@ -47,7 +47,7 @@ pub fn solve_cases(
     let groups = backward_groups(criteria, &jobs.cycles.of_case, &ready);
     let alive = || plants.iter().flatten();
     let gears = alive().map(|p| p.info.gears).max().unwrap_or(1);
-    let has_em2 = alive().any(|p| p.info.has_em2);
+    let has_em2 = alive().any(|p| p.info.parts.em2);
     // Sized for the longest demand: every lane may get it.
     let samples = alive()
         .flat_map(|p| p.demands.iter().map(|d| d.demand.len()))

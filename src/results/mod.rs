@@ -14,7 +14,7 @@
 //!                                  study's `cycle`, then as cases name them), cases (the
 //!                                  case names on it, one per line); t [s], v_dem [m/s],
 //!                                  grade [1]   (resampled at step_s)
-//! /plants/<plant>            attrs file, gears, has_em2, mass_kg [kg], fuel_density [kg/m^3],
+//! /plants/<plant>            attrs file, gears, has_em1, has_em2, has_battery, stop_start, mass_kg [kg], fuel_density [kg/m^3],
 //!                                  engine_kw [kW], engine_displacement_l [L], em1_kw [kW],
 //!                                  em2_kw [kW] (ratings the plant tells), plug_in,
 //!                                  fuel_lhv [J/kg], split_commands, maps_wall_s [s],
