@@ -28,7 +28,11 @@ pub fn baseline_of(study: &Study, case_cycles: &[String], case: usize) -> (usize
 }
 
 /// The ("plant", "case") names case `c` is normalised to.
-pub fn baseline_names(study: &Study, case_cycles: &[String], c: &CaseResult) -> Option<(String, String)> {
+pub fn baseline_names(
+    study: &Study,
+    case_cycles: &[String],
+    c: &CaseResult,
+) -> Option<(String, String)> {
     let f = &study.file;
     let k = f.cases.iter().position(|k| k.name == c.case)?;
     let (bp, bc) = baseline_of(study, case_cycles, k);

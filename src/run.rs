@@ -16,7 +16,8 @@ use crate::error::Error;
 use crate::observer::RunObserver;
 use crate::plants::{FileResolver, PlantResolver, PlantSource};
 use crate::results::{
-    CaseResult, DemandRun, Failure, MetricBasis, Metrics, PlantAssessment, PlantResults, StudyResults,
+    CaseResult, DemandRun, Failure, MetricBasis, Metrics, PlantAssessment, PlantResults,
+    StudyResults,
 };
 use crate::solve::{CaseJobs, solve_cases};
 use crate::study::Study;
@@ -82,12 +83,7 @@ fn run_guarded(
     // Refuse a DP that cannot fit before any simulation starts, sized for
     // the longest cycle and the largest powertrain the DP handles (the
     // plants are not known yet).
-    check_memory(
-        study,
-        cycles.longest_intervals(),
-        LARGEST_GEARBOX,
-        WITH_EM2,
-    )?;
+    check_memory(study, cycles.longest_intervals(), LARGEST_GEARBOX, WITH_EM2)?;
     let cache = MapCache {
         dir: options
             .cache_dir
@@ -138,9 +134,16 @@ fn run_guarded(
             continue;
         };
         let verified = solved.map_err(|e| failed("dp", e)).and_then(|mut result| {
-            verify_case(&criteria[j], cycles.of(c), plant, source, &mut result, observer)
-                .map(|()| result)
-                .map_err(|e| failed("verify", e))
+            verify_case(
+                &criteria[j],
+                cycles.of(c),
+                plant,
+                source,
+                &mut result,
+                observer,
+            )
+            .map(|()| result)
+            .map_err(|e| failed("verify", e))
         });
         match verified {
             Ok(result) => cases.push(result),
@@ -432,4 +435,3 @@ const ENGINE_OUT_OUTPUTS: [&str; 3] = [
     "the engine-out HC flow (output `hc_flow`; [engine.emissions] of a reference plant)",
     "the engine-out CO flow (output `co_flow`; [engine.emissions] of a reference plant)",
 ];
-

@@ -904,6 +904,66 @@ c4_gear_shift = 0.0
     }
 
     #[test]
+    fn a_case_names_its_own_cycle_and_baseline() {
+        let dir = tempfile::tempdir().unwrap();
+        write(dir.path(), "a.toml", "");
+        write(dir.path(), "mine.csv", "0,0\n1,1\n");
+        let text = GOOD.replace(
+            "c4_gear_shift = 0.0\n",
+            "c4_gear_shift = 0.0\ncycle = \"mine.csv\"\nbaseline = \"a/free\"\n",
+        );
+        let text = text.replace("t0_c = 30.0\n\n", "t0_c = 30.0\ncycle = \"HWFET\"\n\n");
+        let s = Study::load(&write(dir.path(), "study.toml", &text)).unwrap();
+        assert_eq!(s.case_cycle_arg(0), "HWFET");
+        assert_eq!(
+            s.case_cycle_arg(1),
+            dir.path().join("mine.csv").display().to_string()
+        );
+        assert_eq!(s.cycle_arg(), "nedc");
+        assert_eq!(
+            (s.case_baseline(0).unwrap(), s.case_baseline(1).unwrap()),
+            (None, Some((0, 1)))
+        );
+        // A case without its own cycle is on the study's.
+        let s = load(GOOD).unwrap();
+        assert_eq!(s.case_cycle_arg(0), "nedc");
+    }
+
+    #[test]
+    fn a_bad_case_cycle_or_baseline_names_the_key_before_anything_runs() {
+        let cycle = |c: &str| {
+            GOOD.replace(
+                "c4_gear_shift = 0.0\n",
+                &format!("c4_gear_shift = 0.0\ncycle = \"{c}\"\n"),
+            )
+        };
+        for c in ["foo", "missing.csv"] {
+            let m = message(&cycle(c));
+            assert!(
+                m.contains(&format!("case \"free\" cycle = \"{c}\""))
+                    && m.contains("expected a shipped cycle name (")
+                    && m.contains("hwfet")
+                    && m.contains("or a CSV cycle file (looked for"),
+                "{m}"
+            );
+        }
+        let m = message(&cycle("1").replace("cycle = \"1\"", "cycle = 1"));
+        assert!(
+            m.contains("invalid type") && m.contains("case[1].cycle"),
+            "{m}"
+        );
+        let m = message(&GOOD.replace(
+            "c4_gear_shift = 0.0\n",
+            "c4_gear_shift = 0.0\nbaseline = \"a/warm\"\n",
+        ));
+        assert!(
+            m.contains("case \"free\" baseline = \"a/warm\"")
+                && m.contains("naming one of the plants (a, b) and cases (cold, free)"),
+            "{m}"
+        );
+    }
+
+    #[test]
     fn missing_required_keys_are_named() {
         let m = message(&GOOD.replace("cycle = \"nedc\"\n", ""));
         assert!(m.contains("missing field `cycle`"), "{m}");

@@ -120,7 +120,9 @@ fn read_cycles(
     }
     cycles.sort_by_key(|(order, _)| *order);
     if cycles.is_empty() {
-        return Err(hdf5::Error::from("the file has no cycle (/cycles is empty)"));
+        return Err(hdf5::Error::from(
+            "the file has no cycle (/cycles is empty)",
+        ));
     }
     Ok((cycles.into_iter().map(|(_, c)| c).collect(), case_cycles))
 }
@@ -222,7 +224,11 @@ fn read_demand(
     })
 }
 
-fn read_plant(g: &hdf5::Group, name: String, demands: Vec<DemandRun>) -> hdf5::Result<PlantResults> {
+fn read_plant(
+    g: &hdf5::Group,
+    name: String,
+    demands: Vec<DemandRun>,
+) -> hdf5::Result<PlantResults> {
     let maps =
         MapSet::read_from_group(&g.group("maps")?).map_err(|e| hdf5::Error::from(e.to_string()))?;
     let gears: u64 = read_attr(g, "gears")?;

@@ -34,9 +34,17 @@ pub fn table1(results: &StudyResults) -> String {
     };
     // A row of each case's cycle when the cases run on several.
     let several = results.several_cycles();
-    let on = if several { &results.case_cycles[..] } else { &[] };
+    let on = if several {
+        &results.case_cycles[..]
+    } else {
+        &[]
+    };
     let width = widest(
-        &mut f.cases.iter().map(|c| c.name.len()).chain(on.iter().map(String::len)),
+        &mut f
+            .cases
+            .iter()
+            .map(|c| c.name.len())
+            .chain(on.iter().map(String::len)),
         10,
     );
     let label = widest(

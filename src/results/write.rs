@@ -121,7 +121,8 @@ fn write_plant(g: &hdf5::Group, p: &PlantResults, results: &StudyResults) -> hdf
         write_attr(&d, "own_controller_fuel_g", demand.own_controller_fuel_g)?;
         write_attr(&d, "max_speed_error_kmh", demand.max_speed_error_kmh)?;
         let t = results
-            .cycle_named(&demand.cycle).map_or(&[][..], |c| c.time_s());
+            .cycle_named(&demand.cycle)
+            .map_or(&[][..], |c| c.time_s());
         write_series(&d, "t", "s", t)?;
         write_series(&d, "v_veh", "m/s", &demand.v_samples_mps)?;
         write_series(&d, "f_veh", "N", &demand.f_samples_n)?;

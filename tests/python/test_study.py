@@ -77,8 +77,12 @@ def test_case_objects_and_trajectory_arrays(table1):
     assert "Normalized fuel" in r.table() and "Improvement" in r.table()
     assert "replay g" in r.details()
     assert r.cycle["name"] == "nedc" and len(r.cycle["t"]) == 1181
+    assert [k["name"] for k in r.cycles] == ["nedc"] and c.cycle == "nedc"
     d = r.demand("mild")
     assert len(d["v_veh"]) == 1181 and len(d["f_interval"]) == 1180
+    np.testing.assert_array_equal(r.demand("mild", "nedc")["f_veh"], d["f_veh"])
+    with pytest.raises(KeyError, match="no demand of plant \"mild\" on cycle \"hwfet\""):
+        r.demand("mild", "hwfet")
     assert "table1" in r.study_toml and r.wall_s > 0
     assert r.python_plants == {}
     assert "StudyResult" in repr(r) and "combined/cold" in repr(c)
@@ -108,19 +112,23 @@ def test_to_hdf5_is_read_by_h5py_with_the_documented_layout(table1, tmp_path):
     r.to_hdf5(path)
     assert [p.name for p in tmp_path.iterdir()] == ["table1.h5"]
     with h5py.File(path, "r") as f:
-        assert f.attrs["format"] == "capsimo-results" and f.attrs["format_version"] == 1
+        assert f.attrs["format"] == "capsimo-results" and f.attrs["format_version"] == 2
         assert f.attrs["study_name"] == "table1" and "[[case]]" in f.attrs["study_toml"]
-        assert f["cycle/t"].attrs["units"] == "s" and f["cycle/v_dem"].attrs["units"] == "m/s"
+        assert list(f["cycles"]) == ["nedc"] and f["cycles/nedc"].attrs["order"] == 0
+        assert f["cycles/nedc"].attrs["cases"] == "cold\nhot\ncold-free"
+        assert f["cycles/nedc/t"].attrs["units"] == "s" and f["cycles/nedc/v_dem"].attrs["units"] == "m/s"
         for plant in ("mild", "combined"):
             g = f[f"plants/{plant}"]
             assert g.attrs["gears"] == 6 and g.attrs["has_em2"] == (plant == "combined")
-            assert g["demand/f_veh"].attrs["units"] == "N"
+            assert list(g["demand"]) == ["nedc"] and g["demand/nedc/f_veh"].attrs["units"] == "N"
+            assert g["demand/nedc"].attrs["own_controller_fuel_g"] > 0
             assert g["maps"].attrs["format"] == "capsimo-maps"
             assert g["maps/ice/fuel_flow"].attrs["units"] == "kg/s"
             np.testing.assert_array_equal(g["maps/ice/fuel_flow"][()], r.maps(plant).ice["fuel_flow"])
         for c in r.cases:
             g = f[f"cases/{c.plant}/{c.case}"]
             assert g.attrs["fuel_g"] == c.fuel_g and g.attrs["normalized"] == c.normalized
+            assert g.attrs["cycle"] == "nedc"
             for name, units in TRAJECTORY.items():
                 assert g[name].attrs["units"] == units, name
                 np.testing.assert_array_equal(g[name][()], c.trajectory[name].astype(g[name].dtype))

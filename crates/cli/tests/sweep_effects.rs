@@ -238,3 +238,56 @@ fn variants_of_a_study_given_by_a_relative_path_name_its_files_absolutely() {
         );
     }
 }
+
+#[test]
+fn cases_on_their_own_cycles_carry_them_through_a_sweep_and_its_table() {
+    // Two cases: the study's CSV cycle and a case's own (another CSV,
+    // relative to the study, which a variant's study must still find).
+    let dir = tempfile::tempdir().unwrap();
+    let path = study_dir(dir.path(), "[sweep]\ncriterion.c4_gear_shift = [0.0, 1.0]\n");
+    let jp = std::fs::read_to_string(root().join("cycles/jp_10_15.csv")).unwrap();
+    let other: Vec<&str> = jp.lines().take(121).collect();
+    std::fs::write(dir.path().join("other.csv"), other.join("\n") + "\n").unwrap();
+    let text = std::fs::read_to_string(&path)
+        .unwrap()
+        .replace("cycle = \"nedc\"", "cycle = \"short.csv\"")
+        .replace(
+            "t0_c = 30.0\n",
+            "t0_c = 30.0\n\n[[case]]\nname = \"other\"\nt0_c = 30.0\ncycle = \"other.csv\"\n",
+        );
+    std::fs::write(&path, text).unwrap();
+    let out = capsimo()
+        .current_dir(dir.path())
+        .args(["sweep", "effects.toml", "-o", "out", "--json", "-q"])
+        .arg("--cache-dir")
+        .arg(Path::new(env!("CARGO_TARGET_TMPDIR")).join("map-cache"))
+        .output()
+        .unwrap();
+    let json: serde_json::Value = serde_json::from_str(&ok(&out)).unwrap();
+    for v in json["variants"].as_array().unwrap() {
+        let cycles: Vec<&str> = v["cases"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|c| c["cycle"].as_str().unwrap())
+            .collect();
+        assert_eq!(cycles, ["short", "other"], "{v}");
+    }
+    let csv = std::fs::read_to_string(dir.path().join("out/sweep.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let at = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (case, cycle) = (at("case"), at("cycle"));
+    assert_eq!(cycle, case + 1, "{header:?}");
+    let rows: Vec<(String, String)> = lines
+        .map(|l| {
+            let cells: Vec<&str> = l.split(',').collect();
+            (cells[case].to_string(), cells[cycle].to_string())
+        })
+        .collect();
+    let expected = ["cold", "other", "cold", "other"].map(|c| {
+        let on = if c == "cold" { "short" } else { "other" };
+        (c.to_string(), on.to_string())
+    });
+    assert_eq!(rows, expected);
+}

@@ -162,7 +162,9 @@ impl StudyResult {
                 names.join(", ")
             ))
         })?;
-        let times = results.cycle_named(&p.cycle).map_or(&[][..], |c| c.time_s());
+        let times = results
+            .cycle_named(&p.cycle)
+            .map_or(&[][..], |c| c.time_s());
         let d: [&[f64]; 5] = [
             times,
             &p.v_samples_mps,

@@ -93,6 +93,9 @@ class CaseResult:
     @property
     def case(self) -> str: ...
     @property
+    def cycle(self) -> str:
+        """The name of the case's cycle (one of ``StudyResult.cycles``)."""
+    @property
     def t0_c(self) -> float:
         """Initial coolant temperature, degC."""
     @property
@@ -102,7 +105,8 @@ class CaseResult:
     def fuel_l_per_100km(self) -> float: ...
     @property
     def normalized(self) -> float:
-        """Fuel relative to the baseline case."""
+        """Fuel relative to the case's baseline on its cycle (NaN when the
+        baseline did not run)."""
     @property
     def soc_final(self) -> float: ...
     @property
@@ -216,13 +220,18 @@ class StudyResult:
     def wall_s(self) -> float: ...
     @property
     def cycle(self) -> dict[str, Any]:
-        """name and numpy arrays t, v_dem, grade (resampled at step_s)."""
+        """The study's cycle: name and numpy arrays t, v_dem, grade
+        (resampled at step_s)."""
+    @property
+    def cycles(self) -> list[dict[str, Any]]:
+        """Every cycle of the study (its own first), each as ``cycle``."""
     @property
     def python_plants(self) -> dict[str, PlantCalls]:
         """Calls into Python plants during the run."""
     def maps(self, plant: str) -> Maps: ...
-    def demand(self, plant: str) -> dict[str, F64]:
-        """t, v_veh, f_veh per sample; v_interval, f_interval per interval."""
+    def demand(self, plant: str, cycle: str | None = None) -> dict[str, F64]:
+        """The plant's demand on ``cycle`` (a name; default its first): t,
+        v_veh, f_veh per sample; v_interval, f_interval per interval."""
     def to_hdf5(self, path: StrPath) -> None:
         """Writes the results file (layout of ``capsimo run -o``), atomically."""
     def table(self) -> str:
