@@ -2,14 +2,13 @@
 //! simulation, and the memory check every run makes first.
 
 use capsimo_hev::{DpEstimate, estimate};
-use capsimo_plant::Cycle;
 
 use crate::error::Error;
 use crate::plants::plant_factory;
 use crate::study::Study;
 
 /// What `capsimo check` reports: sizes, memory and a time estimate of the DP
-/// per case, without generating maps. JSON object with `dp_states`,
+/// per case (on the longest cycle a case runs on), without generating maps. JSON object with `dp_states`,
 /// `dp_stages`, `dp_memory_bytes`, `dp_memory_limit_bytes`, `dp_evaluations`,
 /// `dp_seconds_estimate`, `samples`, `cases`, `plants`.
 pub fn estimate_study(study: &Study) -> Result<serde_json::Value, Error> {
@@ -24,8 +23,8 @@ pub fn estimate_study(study: &Study) -> Result<serde_json::Value, Error> {
         gears = gears.max(info.gears);
         has_em2 |= info.parts.em2;
     }
-    let cycle = Cycle::load(&study.cycle_arg())?.resample(f.step_s)?;
-    let samples = cycle.len() - 1;
+    // Sized for the longest cycle a case runs on.
+    let samples = crate::cycles::StudyCycles::load(study)?.longest_intervals();
     let e = check_memory(study, samples, gears, has_em2)?;
     Ok(serde_json::json!({
         "study": f.name,

@@ -83,3 +83,35 @@ fn results_file_round_trip() {
         a.soc_value_g
     );
 }
+
+/// A results file of format version 1 (before cases had cycles: one
+/// `/cycle`, each plant's `demand/` series in its group), written by
+/// capsimo before that change (`tests/data/results-v1.h5`: the mild plant on
+/// the first 60 s of JP 10-15, one case), still reads: every case on its one
+/// cycle, the plant's demand on it.
+#[test]
+fn a_results_file_of_format_version_1_still_reads() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/results-v1.h5");
+    let r = capsimo::results::read_hdf5(&path).unwrap();
+    let names: Vec<&str> = r.cycles.iter().map(|c| c.name()).collect();
+    assert_eq!(names, ["short60"]);
+    assert_eq!(r.cycle().len(), 61);
+    assert_eq!(r.case_cycles, ["short60"]);
+    assert_eq!(r.cases.len(), 1);
+    assert_eq!(r.cases[0].cycle, "short60");
+    let demand = r.plants[0].demand("short60").unwrap();
+    assert_eq!(r.plants[0].demands.len(), 1);
+    assert_eq!(demand.demand.len(), 60);
+    assert!(demand.own_controller_fuel_g > 0.0 && demand.max_speed_error_kmh.is_finite());
+    assert_eq!(r.cases[0].normalized, 1.0);
+    let json = capsimo::results::report::summary_json(&r);
+    assert_eq!(json["cycles"], serde_json::json!(["short60"]));
+    assert_eq!(json["cases"][0]["cycle"], "short60");
+    // Written again, it is a file of the current version holding the same.
+    let dir = tempfile::tempdir().unwrap();
+    let again = dir.path().join("again.h5");
+    capsimo::results::write_hdf5(&r, &again).unwrap();
+    let back = capsimo::results::read_hdf5(&again).unwrap();
+    assert_eq!(back.plants[0].demands, r.plants[0].demands);
+    assert_eq!(capsimo::results::report::summary_json(&back), json);
+}
