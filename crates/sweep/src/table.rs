@@ -128,8 +128,8 @@ const CASE_FIELDS: [(&str, &str, CaseField); 21] = [
 ];
 
 /// The table of `records` as columns: `variant`, `index`, the varied
-/// keys, `added_mass_kg`, `plant`, `case`, `cycle` (the case's), the case
-/// fields, `error`.
+/// keys, `added_mass_kg`, `plant`, `case`, `cycle` (the name of the case's
+/// cycle; `case_cycle` when an axis is `cycle`), the case fields, `error`.
 pub fn columns(sweep: &Sweep, records: &[VariantRecord]) -> Vec<Column> {
     let rows = SweepRow::of(records);
     let text = |f: &dyn Fn(&SweepRow) -> String| Values::Text(rows.iter().map(f).collect());
@@ -184,8 +184,10 @@ pub fn columns(sweep: &Sweep, records: &[VariantRecord]) -> Vec<Column> {
         "",
         text(&|r| r.case.as_ref().map(|c| c.case.clone()).unwrap_or_default()),
     ));
+    // The case's cycle (its name); `case_cycle` beside a `cycle` axis.
+    let axis_named_cycle = sweep.spec.axes.iter().any(|a| a.key == "cycle");
     cols.push(column(
-        "cycle",
+        if axis_named_cycle { "case_cycle" } else { "cycle" },
         "",
         text(&|r| r.case.as_ref().map(|c| c.cycle.clone()).unwrap_or_default()),
     ));
