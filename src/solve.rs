@@ -116,15 +116,15 @@ pub fn backward_groups(
     for plant in (0..ready.len()).filter(|&p| ready[p]) {
         let first = groups.len();
         let of = |c: usize| &criteria[plant * cases + c];
-        for c in 0..cases {
+        for (c, &cycle) in of_case.iter().enumerate() {
             let shared = groups[first..].iter_mut().find(|g: &&mut BackwardGroup| {
-                g.cycle == of_case[c] && of(g.cases[0]).same_backward(of(c))
+                g.cycle == cycle && of(g.cases[0]).same_backward(of(c))
             });
             match shared {
                 Some(g) => g.cases.push(c),
                 None => groups.push(BackwardGroup {
                     plant,
-                    cycle: of_case[c],
+                    cycle,
                     cases: vec![c],
                 }),
             }

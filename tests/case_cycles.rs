@@ -234,9 +234,15 @@ fn cases_on_two_cycles_share_maps_run_on_their_cycle_and_normalise_per_cycle() {
         fuel("mild", "b-cold").to_bits()
     );
 
+    written_and_reported(dir.path(), &r);
+}
+
+/// The results file of `r` holds each case's cycle, every cycle and
+/// demand; `--json` and the text report carry them.
+fn written_and_reported(dir: &Path, r: &StudyResults) {
     // The results file holds each case's cycle, every cycle and demand.
-    let path = dir.path().join("two.h5");
-    capsimo::results::write_hdf5(&r, &path).unwrap();
+    let path = dir.join("two.h5");
+    capsimo::results::write_hdf5(r, &path).unwrap();
     let back = capsimo::results::read_hdf5(&path).unwrap();
     assert_eq!(back.cycles, r.cycles);
     assert_eq!(back.case_cycles, r.case_cycles);
@@ -246,10 +252,10 @@ fn cases_on_two_cycles_share_maps_run_on_their_cycle_and_normalise_per_cycle() {
     let cycles: Vec<&str> = back.cases.iter().map(|c| c.cycle.as_str()).collect();
     let written: Vec<&str> = r.cases.iter().map(|c| c.cycle.as_str()).collect();
     assert_eq!(cycles, written);
-    assert_eq!(report::summary_json(&back), report::summary_json(&r));
-    assert_eq!(report::table1(&back), report::table1(&r));
+    assert_eq!(report::summary_json(&back), report::summary_json(r));
+    assert_eq!(report::table1(&back), report::table1(r));
     // --json: each case's cycle, the list of cycles.
-    let json = report::summary_json(&r);
+    let json = report::summary_json(r);
     assert_eq!(json["cycle"], "jp-start");
     assert_eq!(
         json["cycles"],
@@ -258,7 +264,7 @@ fn cases_on_two_cycles_share_maps_run_on_their_cycle_and_normalise_per_cycle() {
     assert_eq!(json["cases"][1]["cycle"], "hwfet-start");
     assert_eq!(json["plants"][0]["demands"][1]["cycle"], "hwfet-start");
     // The text report shows each case's cycle.
-    let table = report::table1(&r);
+    let table = report::table1(r);
     assert!(
         table.lines().nth(1).is_some_and(|l| l.starts_with("cycle")
             && l.contains("jp-start")

@@ -244,7 +244,10 @@ fn cases_on_their_own_cycles_carry_them_through_a_sweep_and_its_table() {
     // Two cases: the study's CSV cycle and a case's own (another CSV,
     // relative to the study, which a variant's study must still find).
     let dir = tempfile::tempdir().unwrap();
-    let path = study_dir(dir.path(), "[sweep]\ncriterion.c4_gear_shift = [0.0, 1.0]\n");
+    let path = study_dir(
+        dir.path(),
+        "[sweep]\ncriterion.c4_gear_shift = [0.0, 1.0]\n",
+    );
     let jp = std::fs::read_to_string(root().join("cycles/jp_10_15.csv")).unwrap();
     let other: Vec<&str> = jp.lines().take(121).collect();
     std::fs::write(dir.path().join("other.csv"), other.join("\n") + "\n").unwrap();

@@ -187,7 +187,11 @@ pub fn columns(sweep: &Sweep, records: &[VariantRecord]) -> Vec<Column> {
     // The case's cycle (its name); `case_cycle` beside a `cycle` axis.
     let axis_named_cycle = sweep.spec.axes.iter().any(|a| a.key == "cycle");
     cols.push(column(
-        if axis_named_cycle { "case_cycle" } else { "cycle" },
+        if axis_named_cycle {
+            "case_cycle"
+        } else {
+            "cycle"
+        },
         "",
         text(&|r| r.case.as_ref().map(|c| c.cycle.clone()).unwrap_or_default()),
     ));
