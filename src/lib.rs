@@ -38,7 +38,6 @@ mod check;
 mod cycles;
 mod demand;
 pub mod error;
-mod normalise;
 mod observer;
 mod plants;
 pub mod results;

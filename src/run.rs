@@ -153,7 +153,7 @@ fn run_guarded(
     // Plants skipped for their requirements are results, not failures.
     let failures = failures.into_list(study, cases.is_empty() && assessments.is_empty())?;
     let case_cycles = cycles.case_names();
-    crate::normalise::normalise(study, &case_cycles, &mut cases);
+    crate::results::normalise(study, &case_cycles, &mut cases);
     Ok(StudyResults {
         study: study.clone(),
         cycles: cycles.cycles,

@@ -64,6 +64,7 @@ use capsimo_qsmodel::MapSet;
 use crate::study::Study;
 
 mod assessment;
+mod baseline;
 mod metrics;
 mod read;
 pub mod report;
@@ -71,6 +72,7 @@ mod summary;
 mod write;
 
 pub use assessment::{CaseTco, CostBasis, PlantAssessment};
+pub(crate) use baseline::normalise;
 pub use capsimo_files::h5::Verify;
 pub use metrics::{MetricBasis, Metrics};
 pub use read::{read_hdf5, read_hdf5_with};
@@ -158,7 +160,7 @@ impl StudyResults {
     /// The baseline ("plant", "case") case `c` is normalised to: the rule
     /// of docs/studies.md, "Normalisation" (per cycle).
     pub fn baseline_of(&self, c: &CaseResult) -> Option<(String, String)> {
-        crate::normalise::baseline_names(&self.study, &self.case_cycles, c)
+        baseline::baseline_names(&self.study, &self.case_cycles, c)
     }
 
     /// The baselines that did not run (failed, or their plant missed a

@@ -7,7 +7,7 @@
 //! on C. A case whose baseline did not run (it failed, or its plant missed a
 //! requirement) is NaN, and the report says why.
 
-use crate::results::CaseResult;
+use super::CaseResult;
 use crate::study::Study;
 
 /// The (plant, case) indices case `case` (index) of any plant is normalised
