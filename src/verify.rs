@@ -2,10 +2,11 @@
 //! "Verification") — the honest measure of the QS model's accuracy.
 //!
 //! For every interval the plant gets the optimal gear (held), engine state
-//! and, when it takes split commands, the engine torque, the EM2 force and —
-//! in series mode — the shaft speed; its own driver still closes the speed
-//! loop, so EM1 takes the remainder of the shaft torque and the brakes the
-//! rest. Fuel and final soc are compared with the QS model's prediction.
+//! and, when it takes split commands, the engine torque (with an EM1 to
+//! take the rest of the shaft torque), the EM2 force and — in series mode —
+//! the shaft speed; its own driver still closes the speed loop, so EM1 (or,
+//! without EM1, the engine) takes the remainder of the shaft torque and the
+//! brakes the rest. Fuel and final soc are compared with the QS model's prediction.
 //! The replay runs the plant crate's one simulation loop
 //! ([`capsimo_plant::drive_cycle`]).
 
@@ -27,7 +28,8 @@ pub fn forced_inputs(traj: &PowertrainTrajectory, k: usize, info: &PlantInfo) ->
     let split = if info.split_commands {
         SplitCommand {
             engine_on: Some(on),
-            ice_torque_nm: on.then_some(traj.tau_ice_nm[k]),
+            // Without EM1 the engine gives the shaft torque the driver asks.
+            ice_torque_nm: (on && info.parts.em1).then_some(traj.tau_ice_nm[k]),
             em2_force_n: info.parts.em2.then_some(traj.f_em2_n[k]),
             shaft_speed_rad_s: (on && gear == 0).then_some(traj.omega_s_rad_s[k]),
         }

@@ -37,8 +37,11 @@ calling the class with no arguments and drives it exactly like a built-in
 plant, through nothing but this contract:
 
 ``info() -> dict``
-    Static facts: ``gears`` (forward gears, int), ``has_em2`` (bool),
-    ``mass_kg``; optional ``name`` (default: the class name),
+    Static facts: ``gears`` (forward gears, int; 0: a fixed reduction),
+    ``has_em2`` (bool), ``mass_kg``; optional ``has_em1``, ``has_battery``
+    and ``stop_start`` (bools, default True: the parts of a hybrid; a
+    conventional car has none of them, a series car no gearbox), ``name``
+    (default: the class name),
     ``split_commands`` (default False), ``fuel_lhv_j_per_kg`` (default
     42.6e6), ``fuel_density_kg_per_m3`` (default 745), and together
     ``battery_capacity_ah`` [A·h] and ``battery_nominal_voltage_v`` [V]

@@ -177,7 +177,7 @@ class Maps:
         """temp, dtemp_dt, dsoc_aux_dt, soc, dsoc_aux_dt_vs_soc."""
     @property
     def info(self) -> dict[str, Any]:
-        """plant_name, gears, has_em2, mode, config_toml, ratios_rad_per_m,
+        """plant_name, gears, has_em1, has_em2, has_battery, stop_start, mode, config_toml, ratios_rad_per_m,
         emissions."""
     @property
     def report(self) -> dict[str, Any] | None:

@@ -75,8 +75,10 @@ class Observation(TypedDict, total=False):
 
 
 class PlantInfoDict(TypedDict, total=False):
-    """What ``info`` returns: ``gears``, ``has_em2`` and ``mass_kg`` [kg] are
-    required; ``fuel_lhv_j_per_kg`` [J/kg], ``fuel_density_kg_per_m3``
+    """What ``info`` returns: ``gears`` (0: a fixed reduction, no gearbox),
+    ``has_em2`` and ``mass_kg`` [kg] are required; ``has_em1``,
+    ``has_battery`` and ``stop_start`` (default True: a hybrid's parts)
+    optional, as are ``fuel_lhv_j_per_kg`` [J/kg], ``fuel_density_kg_per_m3``
     [kg/m^3], ``battery_capacity_ah`` [A*h] and ``battery_nominal_voltage_v``
     [V] optional; ``emissions`` lists the engine-out flows observe() reports
     ("nox", "hc", "co")."""
@@ -84,6 +86,9 @@ class PlantInfoDict(TypedDict, total=False):
     name: str
     gears: int
     has_em2: bool
+    has_em1: bool
+    has_battery: bool
+    stop_start: bool
     split_commands: bool
     mass_kg: float
     fuel_lhv_j_per_kg: float
