@@ -192,6 +192,11 @@ fn prepare_plant(
         ),
         ..source
     };
+    // A topology capsimo cannot optimise is refused before any simulation.
+    let topology = source.factory.create().and_then(|p| p.info().topology());
+    if let Err(e) = topology {
+        return (None, Err(failed("plant", e.into())));
+    }
     if asks_assessment(&study.file) {
         observer.stage("assessment", &plant.name);
     }

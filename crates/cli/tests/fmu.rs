@@ -90,6 +90,34 @@ fn a_broken_fmu_in_a_study_is_an_error_not_a_crash() {
     assert!(err.contains("combined.fmu: not a zip archive"), "{err}");
 }
 
+#[test]
+fn a_plant_file_declaring_a_topology_capsimo_cannot_optimise_is_refused_naming_the_key() {
+    let dir = tempfile::tempdir().unwrap();
+    export(dir.path());
+    let file = dir.path().join("combined-fmu.toml");
+    let text = std::fs::read_to_string(&file).unwrap();
+    assert!(text.contains("has_battery = true"), "{text}");
+    std::fs::write(
+        &file,
+        text.replace("has_battery = true", "has_battery = false"),
+    )
+    .unwrap();
+    let study = "name = \"s\"\ncycle = \"nedc\"\n[[plant]]\nname = \"fmu\"\nfile = \"combined-fmu.toml\"\n[[case]]\nname = \"hot\"\nt0_c = 90.0\n";
+    std::fs::write(dir.path().join("study.toml"), study).unwrap();
+    let out = run_in(&["run", "study.toml"], dir.path());
+    let err = failed(&out);
+    assert!(
+        err.contains("declares a topology capsimo cannot optimise")
+            && err.contains("EM1 and EM2 without a traction battery (has_battery = false)"),
+        "{err}"
+    );
+    // Refused before any simulation: no demand run, no maps.
+    assert!(
+        !err.contains("] demand") && !err.contains("] maps"),
+        "{err}"
+    );
+}
+
 /// Largest relative difference of two map arrays, relative to the larger magnitude of the map.
 fn map_deviation(a: &[f64], b: &[f64]) -> f64 {
     let scale = a
