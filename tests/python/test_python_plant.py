@@ -229,3 +229,19 @@ def test_emission_declarations_and_weights_the_plant_cannot_meet_are_named():
     study["criterion"]["c_hc_per_g"] = 1.0
     with pytest.raises(capsimo.PlantError, match=r"c_hc_per_g.*engine-out HC flow"):
         capsimo.run(study, plants={"mine": Sooty})
+
+
+def test_a_python_plant_declares_its_parts_and_an_unsupported_topology_is_named():
+    class NoBattery(SimpleHybrid):
+        def info(self):
+            return {**super().info(), "has_battery": False}
+
+    with pytest.raises(capsimo.PlantError, match=r"cannot optimise: EM1 without a traction battery \(has_battery = false\)"):
+        capsimo.generate_maps(NoBattery)
+
+    class Flag(SimpleHybrid):
+        def info(self):
+            return {**super().info(), "stop_start": "yes"}
+
+    with pytest.raises(capsimo.PlantError, match=r"Flag.info\(\) raised TypeError: info\(\)\['stop_start'\] = yes: expected True or False"):
+        capsimo.simulate(Flag, "jp_10_15")
