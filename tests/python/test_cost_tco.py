@@ -85,8 +85,9 @@ def test_every_tco_is_the_discounted_energy_of_the_cases_fuel_and_electricity(pr
     study = priced["study"]
     crit, tco = study["criterion"], study["tco"]
     with h5py.File(priced["h5"], "r") as f:
-        t, v = f["cycle/t"][:], f["cycle/v_dem"][:]
-        km = np.sum(0.5 * (v[1:] + v[:-1]) * np.diff(t)) / 1000.0
+        def km_of(cycle):
+            t, v = f[f"cycles/{cycle}/t"][:], f[f"cycles/{cycle}/v_dem"][:]
+            return np.sum(0.5 * (v[1:] + v[:-1]) * np.diff(t)) / 1000.0
         # Year by year, paid at the end of each year; the half year at 7.5.
         r, n = tco["discount_rate"], tco["years"]
         factor = sum((1 + r) ** -y for y in range(1, int(n) + 1)) + (n - int(n)) * (1 + r) ** -n
@@ -96,6 +97,7 @@ def test_every_tco_is_the_discounted_energy_of_the_cases_fuel_and_electricity(pr
             component = f[f"assessments/{plant}/component_cost"].attrs["total_usd"]
             for case in group.values():
                 a = case.attrs
+                km = km_of(a["cycle"])  # per km of the case's own cycle
                 litres = a["fuel_g"] / 1000.0 / density * 1000.0
                 kwh = a.get("metric_electricity_kwh", 0.0)
                 per_km = (litres * crit["fuel_price_per_l"]
