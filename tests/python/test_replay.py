@@ -20,7 +20,7 @@ def run_cases(table1):
 
 def test_results_file_has_the_replay_trace(table1):
     with h5py.File(table1["h5"], "r") as f:
-        assert f["cycle/t"].shape == (1181,)
+        assert f["cycles/nedc/t"].shape == (1181,)
         for plant, case, summary in run_cases(table1):
             g = f[f"cases/{plant}/{case}"]
             a = g.attrs
@@ -38,7 +38,7 @@ def test_results_file_has_the_replay_trace(table1):
             assert math.isclose(fuel[-1], a["verify_fuel_g"], rel_tol=1e-9)
             assert np.all(np.diff(fuel) >= 0.0), (plant, case)
             # The speeds are those the replay's speed error was taken of.
-            v_dem = f["cycle/v_dem"][()]
+            v_dem = f["cycles/nedc/v_dem"][()]
             assert v[0] == v_dem[0]
             err_kmh = np.max(np.abs(v[1:] - v_dem[1:])) * 3.6
             assert math.isclose(err_kmh, summary["verify"]["max_speed_error_kmh"], rel_tol=1e-9), (plant, case)
@@ -67,7 +67,7 @@ def test_replay_getter_returns_the_file_arrays(table1):
     loaded = capsimo.load_results(table1["h5"])
     run = table1["py"]
     with h5py.File(table1["h5"], "r") as f:
-        t_cycle = f["cycle/t"][()]
+        t_cycle = f["cycles/nedc/t"][()]
         for plant, case, _ in run_cases(table1):
             g = f[f"cases/{plant}/{case}"]
             for c in (loaded.case(plant, case), run.case(plant, case)):
