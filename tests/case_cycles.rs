@@ -235,6 +235,26 @@ fn cases_on_two_cycles_share_maps_run_on_their_cycle_and_normalise_per_cycle() {
     );
 
     written_and_reported(dir.path(), &r);
+    // Had the baseline plant's case on HWFET failed, the report names it
+    // for the cases normalised to it, and only those.
+    let mut failed = r.clone();
+    failed
+        .cases
+        .retain(|c| (c.plant.as_str(), c.case.as_str()) != ("mild", "b-cold"));
+    failed.failures.push(capsimo::results::Failure {
+        plant: "mild".into(),
+        case: Some("b-cold".into()),
+        stage: "dp".into(),
+        message: "infeasible".into(),
+    });
+    let table = report::table1(&failed);
+    assert!(
+        table.contains(
+            "(not normalised: the baseline mild / b-cold failed, for cases b-cold, b-hot)\n"
+        ),
+        "{table}"
+    );
+    assert_eq!(table.matches("not normalised").count(), 1, "{table}");
 }
 
 /// The results file of `r` holds each case's cycle, every cycle and

@@ -17,7 +17,7 @@ pub fn case_json(results: &StudyResults, c: &CaseResult) -> Value {
 /// The JSON summary ([`StudySummary`]): `{ "cases": [ {plant, case, fuel_g,
 /// fuel_l_per_100km, normalized, soc_final, engine_starts, gear_shifts,
 /// verify: {fuel_g, discrepancy_pct, soc_final, …}, dp_wall_s, …} ],
-/// "plants": [..], "study", "cycle", "wall_s" }`.
+/// "plants": [..], "study", "cycle", "cycles", "wall_s" }`.
 pub fn summary_json(results: &StudyResults) -> Value {
     serde_json::to_value(StudySummary::of(results)).unwrap_or(Value::Null)
 }
@@ -112,8 +112,13 @@ pub fn table1(results: &StudyResults) -> String {
         };
         let _ = write!(out, "(not normalised: the baseline {plant} / {case} {why}");
         if several {
-            let mut names: Vec<&str> = on.iter().map(|c| c.case.as_str()).collect();
-            names.dedup();
+            // Each case once, in study order.
+            let names: Vec<&str> = f
+                .cases
+                .iter()
+                .map(|k| k.name.as_str())
+                .filter(|k| on.iter().any(|c| c.case == *k))
+                .collect();
             let _ = write!(out, ", for cases {}", names.join(", "));
         }
         out.push_str(")\n");

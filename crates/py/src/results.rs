@@ -41,7 +41,7 @@ impl StudyResult {
 #[pymethods]
 impl StudyResult {
     /// The summary as a dict: exactly the object `capsimo run --json` prints
-    /// (`study`, `cycle`, `cases`, `plants`, `wall_s`). For loaded results,
+    /// (`study`, `cycle`, `cycles`, `cases`, `plants`, `wall_s`). For loaded results,
     /// values a results file does not store are None.
     #[getter]
     fn summary<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
