@@ -239,7 +239,12 @@ fn demand_and_maps(
     check_plant_outputs(study, criteria, p, &info).map_err(|e| failed("criterion", e))?;
     observer.stage("maps", &plant.name);
     let maps = cache
-        .maps(&plant.name, &source, &f.maps, observer.maps())
+        .maps(
+            &plant.name,
+            &source,
+            &f.maps_of(p).map_err(|e| failed("maps", e.into()))?,
+            observer.maps(),
+        )
         .map_err(|e| failed("maps", e))?;
     let results = PlantResults {
         name: plant.name.clone(),
@@ -451,7 +456,8 @@ fn verify_case(
 
 /// Refuses, before any map is made, a case whose criterion needs what the
 /// plant does not tell (its battery, for electricity and wear terms; an
-/// engine-out flow, for an emission term).
+/// engine-out flow, for an emission term). A plant without a traction
+/// battery needs none: it draws no electricity and wears no battery.
 fn check_plant_outputs(
     study: &Study,
     criteria: &[Criterion],
@@ -467,7 +473,8 @@ fn check_plant_outputs(
             output,
         };
         let criterion = &criteria[p * f.cases.len() + c];
-        if let (Some(key), None) = (criterion.needs_battery(), info.battery) {
+        let battery_unknown = info.parts.battery && info.battery.is_none();
+        if let (Some(key), true) = (criterion.needs_battery(), battery_unknown) {
             return Err(missing(
                 key,
                 "its battery (battery_capacity_ah, battery_nominal_voltage_v)",

@@ -87,6 +87,18 @@ fn default_speed_error() -> f64 {
     3.0
 }
 
+/// Puts every key of `over` into `base`, descending into tables both have.
+fn merge_tables(base: &mut toml::Table, over: &toml::Table) {
+    for (key, value) in over {
+        match (base.get_mut(key), value) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge_tables(b, o),
+            _ => {
+                base.insert(key.clone(), value.clone());
+            }
+        }
+    }
+}
+
 /// One concept of a study.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -107,9 +119,38 @@ pub struct StudyPlant {
     /// kills a call that never returns). `None`: no limit.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub call_timeout_s: Option<f64>,
+    /// This plant's own map grids over the study's `[maps]`, key by key
+    /// (e.g. `maps = { em1.tau_em1_nm = { start = -200.0, stop = 200.0, n = 21 } }`
+    /// for a series car's generator, whose torque the study's grid does not
+    /// reach). `None`: the study's grids.
+    #[serde(default)]
+    pub maps: Option<toml::Table>,
 }
 
 impl StudyFile {
+    /// The map grids of plant `plant` (index): the study's `[maps]` with the
+    /// plant's own `maps` keys over them (merged table by table).
+    pub fn maps_of(
+        &self,
+        plant: usize,
+    ) -> Result<capsimo_qsmodel::MapGrids, capsimo_qsmodel::QsError> {
+        let Some(own) = &self.plants[plant].maps else {
+            return Ok(self.maps.clone());
+        };
+        let study = self.maps.to_toml_string()?;
+        let mut grids: toml::Table =
+            toml::from_str(&study).map_err(|e| capsimo_qsmodel::QsError::Config {
+                key: "maps".into(),
+                message: e.to_string(),
+            })?;
+        merge_tables(&mut grids, own);
+        let text = toml::to_string(&grids).map_err(|e| capsimo_qsmodel::QsError::Config {
+            key: "maps".into(),
+            message: e.to_string(),
+        })?;
+        capsimo_qsmodel::MapGrids::from_toml_str(&text)
+    }
+
     /// The criterion of case `case` on plant `plant` (indices): the
     /// defaults, then the study's `[criterion]`, then the plant's keys, then
     /// the case's: the one place where the layers meet.
@@ -406,6 +447,15 @@ impl Study {
         f.maps
             .validate()
             .map_err(|e| StudyError::key(&self.path, "[maps]", e.to_string()))?;
+        for (p, plant) in f.plants.iter().enumerate() {
+            f.maps_of(p).map_err(|e| {
+                StudyError::key(
+                    &self.path,
+                    &format!("[[plant]] \"{}\": maps", plant.name),
+                    e.to_string(),
+                )
+            })?;
+        }
         let criteria = f.criteria();
         self.validate_cases(&criteria)?;
         self.validate_dp(&criteria)?;
@@ -837,5 +887,34 @@ c4_gear_shift = 0.0
     fn missing_required_keys_are_named() {
         let m = message(&GOOD.replace("cycle = \"nedc\"\n", ""));
         assert!(m.contains("missing field `cycle`"), "{m}");
+    }
+
+    #[test]
+    fn a_plant_overrides_the_studys_map_grids_key_by_key() {
+        let own = "name = \"b\"\nfile = \"a.toml\"\nmaps = { em1.tau_em1_nm = { start = -200.0, stop = 200.0, n = 41 } }\n";
+        let text = GOOD.replace("name = \"b\"\nfile = \"a.toml\"\n", own);
+        let s = load(&format!(
+            "{text}\n[maps.em1]\nsoc = {{ start = 0.3, stop = 0.7, n = 5 }}\n"
+        ))
+        .unwrap();
+        let (a, b) = (s.file.maps_of(0).unwrap(), s.file.maps_of(1).unwrap());
+        assert_eq!(a, s.file.maps);
+        assert_eq!(
+            b.em1.tau_em1_nm,
+            capsimo_qsmodel::GridSpec::new(-200.0, 200.0, 41)
+        );
+        // The rest are the study's, the plant's table's other keys included.
+        assert_eq!(b.em1.soc, s.file.maps.em1.soc);
+        assert_eq!(b.em1.soc.n, 5);
+        assert_eq!(b.ice, a.ice);
+        let bad = GOOD.replace(
+            "name = \"b\"\nfile = \"a.toml\"\n",
+            "name = \"b\"\nfile = \"a.toml\"\nmaps = { em1.tau_em1_nm = { start = 200.0, stop = -200.0, n = 41 } }\n",
+        );
+        let m = message(&bad);
+        assert!(
+            m.contains("[[plant]] \"b\": maps") && m.contains("em1.tau_em1_nm"),
+            "{m}"
+        );
     }
 }

@@ -30,7 +30,8 @@ pub struct Metrics {
     /// samples; `None` when the plant tells no battery facts.
     pub battery_throughput_ah: Option<f64>,
     /// Net electricity drawn from the battery, kWh (positive: it ended
-    /// with less charge); `None` without battery facts.
+    /// with less charge); 0 for a plant without a traction battery, `None`
+    /// for one that tells no battery facts.
     pub electricity_kwh: Option<f64>,
     /// Energy cost, money units: fuel litres at the fuel price plus the net
     /// electricity, replaced at the plug through the charger, at the
@@ -63,7 +64,13 @@ impl Metrics {
             (Some(a), Some(b)) => a - b,
             _ => 0.0,
         };
-        let electricity_kwh = battery.map(|b| b.energy_kwh(net_dsoc));
+        // A car without a traction battery draws no electricity: its energy
+        // cost is its fuel's.
+        let electricity_kwh = if basis.plant.parts.battery {
+            battery.map(|b| b.energy_kwh(net_dsoc))
+        } else {
+            Some(0.0)
+        };
         let throughput: f64 = soc.windows(2).map(|w| (w[1] - w[0]).abs()).sum();
         let co2_g = c.co2_g(fuel_g, electricity_kwh.unwrap_or(0.0));
         let engine_out_g = Species::ALL.map(|s| {
