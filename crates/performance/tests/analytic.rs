@@ -81,10 +81,7 @@ impl Plant for Analytic {
         PlantInfo {
             name: "analytic".into(),
             gears: 1,
-            parts: capsimo_plant::Parts {
-                em2: false,
-                ..capsimo_plant::Parts::HYBRID
-            },
+            parts: capsimo_plant::Parts::MILD,
             split_commands: false,
             mass_kg: M,
             fuel_lhv_j_per_kg: 42.7e6,

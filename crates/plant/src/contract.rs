@@ -284,12 +284,9 @@ impl Observation {
 pub struct PlantInfo {
     /// Human-readable name, e.g. the parameter file's name.
     pub name: String,
-    /// Number of forward gears (gear values are `0..=gears`, 0 = neutral);
-    /// 0: no gearbox, a fixed reduction (a series car's traction machine).
+    /// Forward gears (gear values `0..=gears`, 0 = neutral); 0: a fixed reduction.
     pub gears: u8,
-    /// Which power sources the plant has besides its engine (EM1, EM2, a
-    /// traction battery) and whether its engine may stop and restart
-    /// ([`crate::topology`]).
+    /// The parts besides the engine (EM1, EM2, battery, stop/start: [`crate::topology`]).
     pub parts: crate::Parts,
     /// Whether [`SplitCommand`] fields are honoured.
     pub split_commands: bool,
@@ -520,10 +517,7 @@ mod tests {
         PlantInfo {
             name: "test".into(),
             gears: 6,
-            parts: crate::Parts {
-                em2: false,
-                ..crate::Parts::HYBRID
-            },
+            parts: crate::Parts::MILD,
             split_commands: false,
             mass_kg: 1000.0,
             fuel_lhv_j_per_kg: 42.5e6,

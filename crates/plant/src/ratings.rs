@@ -157,10 +157,7 @@ mod tests {
         PlantInfo {
             name: "p".into(),
             gears: 6,
-            parts: crate::Parts {
-                em2: false,
-                ..crate::Parts::HYBRID
-            },
+            parts: crate::Parts::MILD,
             split_commands: false,
             mass_kg: 1500.0,
             fuel_lhv_j_per_kg: 42.5e6,

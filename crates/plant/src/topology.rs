@@ -46,6 +46,12 @@ impl Parts {
         stop_start: true,
     };
 
+    /// The mild parallel hybrid: EM1 and a battery, no EM2.
+    pub const MILD: Parts = Parts {
+        em2: false,
+        ..Parts::HYBRID
+    };
+
     /// A conventional car: no electric machine, no traction battery, with or
     /// without stop/start.
     pub const fn conventional(stop_start: bool) -> Parts {
