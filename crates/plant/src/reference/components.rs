@@ -5,6 +5,7 @@
 //! parameters and the operating point, shared by the dynamics and the ECU.
 
 use super::params::{
+    DrivelineParams,
     BatteryParams, EmissionParams, EngineParams, MachineParams, ThermalParams, VehicleParams,
 };
 
@@ -137,6 +138,23 @@ impl EmissionParams {
 }
 
 impl MachineParams {
+    /// A machine that is not there: no torque, no inertia, no loss (the EM1
+    /// of a conventional car, never enabled).
+    pub(crate) fn none() -> MachineParams {
+        MachineParams {
+            inertia_kg_m2: 0.0,
+            max_torque_speed_rad_s: vec![0.0, 1.0],
+            max_torque_nm: vec![0.0, 0.0],
+            max_regen_torque_nm: 0.0,
+            loss_copper_w_per_nm2: 0.0,
+            loss_iron_w_s_per_rad: 0.0,
+            loss_windage_w_s3_per_rad3: 0.0,
+            loss_constant_w: 0.0,
+            gate_torque_nm: 1.0,
+            reduction_ratio: 1.0,
+        }
+    }
+
     /// Largest motoring torque at machine speed `omega`, N·m.
     pub fn max_torque_nm(&self, omega: f64) -> f64 {
         interp(
@@ -243,6 +261,23 @@ impl BatteryParams {
     /// Charge that 1 of soc stands for, C.
     pub fn capacity_c(&self) -> f64 {
         self.capacity_ah * 3600.0
+    }
+}
+
+impl DrivelineParams {
+    /// The driveline of a series car: no gears, so the clutch never closes
+    /// and the shaft drives nothing but EM1.
+    pub(crate) fn none() -> DrivelineParams {
+        DrivelineParams {
+            gear_ratios: Vec::new(),
+            efficiency: 1.0,
+            stiffness_nm_per_rad: 1.0,
+            damping_nm_s_per_rad: 0.0,
+            clutch_capacity_nm: 0.0,
+            shift_time_s: 0.0,
+            sync_timeout_s: 1.0,
+            lock_slip_rad_s: 1.0,
+        }
     }
 }
 

@@ -7,7 +7,7 @@
 //! integration interval.
 
 use super::components::smooth_sign;
-use super::params::{BatteryParams, PlantParams};
+use super::params::{DrivelineParams, MachineParams, PlantParams};
 use crate::contract::PlantInputs;
 
 /// Index of the vehicle speed, m/s.
@@ -59,6 +59,12 @@ pub(crate) struct Command {
     pub clutch_nm: f64,
     /// Engaged gear (0 = neutral).
     pub gear: u8,
+    /// Starter torque on the crankshaft (stop/start conventional car, while
+    /// cranking), N·m.
+    pub starter_nm: f64,
+    /// Electrical power the alternator delivers (conventional car: the aux
+    /// load and the 12 V battery's recharge while the engine turns), W.
+    pub alternator_w: f64,
 }
 
 impl Default for Command {
@@ -72,6 +78,8 @@ impl Default for Command {
             clutch: Clutch::Open,
             clutch_nm: 0.0,
             gear: 0,
+            starter_nm: 0.0,
+            alternator_w: 0.0,
         }
     }
 }
@@ -163,6 +171,10 @@ impl Ledger {
 pub(crate) struct Model {
     /// The parameter file.
     pub p: PlantParams,
+    /// The driveline (a series car's: no gears, the clutch never closes).
+    pub dl: DrivelineParams,
+    /// EM1 (a conventional car's: a machine without torque, never enabled).
+    pub em1: MachineParams,
     /// Equivalent vehicle mass (body + wheels + EM2 rotor), kg.
     pub m_eq: f64,
     /// Engine + EM1 inertia, kg·m².
@@ -181,11 +193,19 @@ impl Model {
             j_wheels += em2.inertia_kg_m2 * em2.reduction_ratio * em2.reduction_ratio;
         }
         let m_eq = p.vehicle.mass_kg + j_wheels / (r * r);
-        let j_shaft = p.engine.inertia_kg_m2 + p.em1.inertia_kg_m2;
-        let r1 = p.battery.polarization_resistance_ohm();
-        let c1 = p.battery.polarization_capacitance_f();
+        let em1 = p.em1.clone().unwrap_or_else(MachineParams::none);
+        let dl = p.driveline.clone().unwrap_or_else(DrivelineParams::none);
+        let j_shaft = p.engine.inertia_kg_m2 + em1.inertia_kg_m2;
+        let (r1, c1) = p.battery.as_ref().map_or((1.0, 1.0), |b| {
+            (
+                b.polarization_resistance_ohm(),
+                b.polarization_capacitance_f(),
+            )
+        });
         Model {
             p,
+            dl,
+            em1,
             m_eq,
             j_shaft,
             r1,
@@ -198,20 +218,20 @@ impl Model {
         if g == 0 {
             0.0
         } else {
-            self.p.driveline.gear_ratios[usize::from(g) - 1]
+            self.dl.gear_ratios[usize::from(g) - 1]
         }
     }
 
     /// Number of forward gears.
     pub(crate) fn gears(&self) -> u8 {
-        self.p.driveline.gear_ratios.len() as u8
+        self.dl.gear_ratios.len() as u8
     }
 
     /// Kinetic and elastic energy stored in the mechanics, J.
     pub(crate) fn mechanical_energy_j(&self, x: &[f64; N]) -> f64 {
         0.5 * self.m_eq * x[V] * x[V]
             + 0.5 * self.j_shaft * x[W] * x[W]
-            + 0.5 * self.p.driveline.stiffness_nm_per_rad * x[PHI] * x[PHI]
+            + 0.5 * self.dl.stiffness_nm_per_rad * x[PHI] * x[PHI]
     }
 
     /// Energy stored in the polarisation capacitance, J.
@@ -256,11 +276,15 @@ impl Model {
         let r = p.vehicle.wheel_radius_m;
         let tau1 = if en.em1 {
             cmd.em1_nm
-                .clamp(-p.em1.max_regen_nm(w), p.em1.max_torque_nm(w))
+                .clamp(-self.em1.max_regen_nm(w), self.em1.max_torque_nm(w))
         } else {
             0.0
         };
-        let loss1 = if en.em1 { p.em1.loss_w(tau1, w) } else { 0.0 };
+        let loss1 = if en.em1 {
+            self.em1.loss_w(tau1, w)
+        } else {
+            0.0
+        };
         let p1 = tau1 * w + loss1;
         let (tau2, loss2, f_em2, p2) = match &p.em2 {
             Some(m) if en.em2 => {
@@ -287,10 +311,21 @@ impl Model {
     /// efficiency when charging.
     #[inline(always)]
     fn battery(&self, soc: f64, urc: f64, p_batt: f64, inp: &PlantInputs) -> Battery {
-        let b: &BatteryParams = &self.p.battery;
+        let Some(b) = &self.p.battery else {
+            // No traction battery: the soc observation only integrates the
+            // external rate (the contract's hold loops need it to move).
+            return Battery {
+                ocv: 0.0,
+                r0: 0.0,
+                i: 0.0,
+                i_eff: 0.0,
+                dsoc: inp.soc_ext_per_s,
+                durc: 0.0,
+            };
+        };
         let ocv = b.ocv_v(soc);
         let r0 = b.resistance_ohm(soc, p_batt);
-        let i = BatteryParams::current_a(ocv - urc, r0, p_batt);
+        let i = super::params::BatteryParams::current_a(ocv - urc, r0, p_batt);
         let i_eff = if i > 0.0 {
             i
         } else {
@@ -312,7 +347,7 @@ impl Model {
     /// at shaft speed `w` and wheel speed `ww` (rad/s).
     #[inline(always)]
     fn driveline(&self, x: &[f64; N], w: f64, ww: f64, cmd: &Command) -> Driveline {
-        let d = &self.p.driveline;
+        let d = &self.dl;
         let r = self.p.vehicle.wheel_radius_m;
         let ig = self.ratio(cmd.gear);
         let eta_loss = 1.0 - d.efficiency;
@@ -372,11 +407,17 @@ impl Model {
 
         let e = self.engine(w, temp, cmd, inp);
         let m = self.machines(w, ww, cmd, inp);
-        let b: &BatteryParams = &p.battery;
-        let p_batt = m.p1 + m.p2 + b.aux_power_w;
+        let aux = p.aux_power_w();
+        let lv = self.low_voltage(w, cmd, aux);
+        let p_batt = if p.battery.is_some() {
+            m.p1 + m.p2 + aux
+        } else {
+            0.0
+        };
         let bt = self.battery(soc, urc, p_batt, inp);
         let d = self.driveline(x, w, ww, cmd);
-        let dw = (e.tau + m.tau1 - inp.tau_load_nm - d.tau_in) / self.j_shaft;
+        let dw = (e.tau + m.tau1 + cmd.starter_nm - lv.tau_alt - inp.tau_load_nm - d.tau_in)
+            / self.j_shaft;
 
         // Friction brakes and road load.
         let f_brake = if en.brake {
@@ -400,17 +441,20 @@ impl Model {
         let (ocv, i, i_eff) = (bt.ocv, bt.i, bt.i_eff);
         let l = &mut dx[LEDGER..];
         l[0] = e.p_fuel;
-        l[1] = ocv * i_eff;
+        l[1] = ocv * i_eff + lv.p_12v;
         l[2] = e.p_fuel - e.tau * w;
-        l[3] = m.loss1 + m.loss2;
+        l[3] = m.loss1 + m.loss2 + lv.loss;
         l[4] = bt.r0 * i * i + urc * urc / self.r1 + ocv * (i_eff - i);
-        l[5] = b.aux_power_w;
+        l[5] = aux;
         l[6] = d.p_drv;
         l[7] = -f_brake * v;
         l[8] = (f_roll + f_aero) * v;
         l[9] = f_grade * v;
         l[10] = inp.f_load_n * v + inp.tau_load_nm * w;
-        l[11] = ocv * b.capacity_c() * inp.soc_ext_per_s;
+        l[11] = p
+            .battery
+            .as_ref()
+            .map_or(0.0, |b| ocv * b.capacity_c() * inp.soc_ext_per_s);
 
         Outputs {
             fuel_kg_s: e.p_fuel / p.engine.fuel_lhv_j_per_kg,
@@ -427,6 +471,35 @@ impl Model {
             i_batt_a: i,
             dsoc: bt.dsoc,
             dtemp,
+        }
+    }
+
+    /// The 12 V side of a conventional car at shaft speed `w` (rad/s): the
+    /// alternator's torque on the shaft for the commanded electrical power
+    /// (less when the shaft turns too slowly), the starter's electrical draw,
+    /// and the net power the 12 V battery gives (`aux` W of load). Nothing for
+    /// a hybrid, whose aux load is on the traction battery.
+    #[inline(always)]
+    fn low_voltage(&self, w: f64, cmd: &Command, aux: f64) -> LowVoltage {
+        let Some(alt) = &self.p.alternator else {
+            return LowVoltage::default();
+        };
+        let w_min = 0.5 * self.p.engine.min_fuel_speed_rad_s;
+        let tau_alt = if w > 0.0 {
+            cmd.alternator_w / (alt.efficiency * w.max(w_min))
+        } else {
+            0.0
+        };
+        let p_mech = tau_alt * w;
+        let p_el = p_mech * alt.efficiency;
+        let crank_w = match &self.p.starter {
+            Some(s) if cmd.starter_nm > 0.0 => s.crank_power_w,
+            _ => 0.0,
+        };
+        LowVoltage {
+            tau_alt,
+            p_12v: aux + crank_w - p_el,
+            loss: p_mech - p_el + crank_w - cmd.starter_nm * w,
         }
     }
 
@@ -475,6 +548,18 @@ struct Machines {
     f_em2: f64,
     /// EM2 electrical power, W.
     p2: f64,
+}
+
+/// The 12 V side of a conventional car (alternator, starter, 12 V battery).
+#[derive(Default)]
+struct LowVoltage {
+    /// Alternator torque on the shaft, N·m.
+    tau_alt: f64,
+    /// Net power the 12 V battery gives (aux and cranking less the
+    /// alternator's output), W.
+    p_12v: f64,
+    /// Alternator and starter losses, W.
+    loss: f64,
 }
 
 /// The battery's part of the right-hand side.

@@ -32,6 +32,7 @@
 //! braking, EM2 boost, brakes) in `allocation`.
 
 mod allocation;
+mod conventional;
 mod driver;
 mod mode;
 mod shift;
@@ -75,6 +76,12 @@ pub(crate) struct Ecu {
     braking_timer_s: f64,
     low_demand_timer_s: f64,
     charge_request: bool,
+    /// Time the car has stood with nothing demanded (stop/start), s.
+    standstill_timer_s: f64,
+    /// Charge the 12 V battery gave that the alternator has yet to repay, J.
+    lv_deficit_j: f64,
+    /// Recent peak of the driver's force demand (conventional shift schedule), N.
+    f_peak_n: f64,
 }
 
 /// Torque limits of the shaft machines and the front force conversion.
@@ -127,8 +134,12 @@ impl<'a> TickState<'a> {
         let p = &m.p;
         let v = x[V];
         let soc = x[SOC];
-        let (p_dis, p_chg) = p.battery.power_limits_w(soc, x[URC]);
-        let aux = p.battery.aux_power_w;
+        let (p_dis, p_chg) = p
+            .battery
+            .as_ref()
+            .map_or((0.0, 0.0), |b| b.power_limits_w(soc, x[URC]));
+        // A conventional car's aux load is on the alternator, not on the machines' budget.
+        let aux = p.battery.as_ref().map_or(0.0, |b| b.aux_power_w);
         TickState {
             m,
             inp,
@@ -181,6 +192,9 @@ impl Ecu {
             braking_timer_s: 0.0,
             low_demand_timer_s: 0.0,
             charge_request: false,
+            standstill_timer_s: 0.0,
+            lv_deficit_j: 0.0,
+            f_peak_n: 0.0,
         }
     }
 
@@ -246,6 +260,8 @@ impl Ecu {
             clutch,
             clutch_nm,
             gear: self.gear,
+            starter_nm: 0.0,
+            alternator_w: 0.0,
         }
     }
 
@@ -272,9 +288,10 @@ impl Ecu {
         };
         Self::em2_limits(&t, &mut lim, t.p_el_dis, t.p_el_chg);
 
+        let f_sched = self.schedule_demand_n(m, f_dem, dt);
         let gear_target = match inp.gear_hold {
             Some(g) => g,
-            None => self.schedule(m, t.v, f_dem, t.temp, inp, When::Driving),
+            None => self.schedule(m, t.v, f_sched, t.temp, inp, When::Driving),
         };
         let front_possible = gear_target > 0 && (inp.enables.ice || inp.enables.em1);
         let demand = self.assess_demand(&t, lim.f2_max, front_possible);
@@ -282,7 +299,8 @@ impl Ecu {
         self.start_stop(&t, &demand);
         self.change_gear(gear_target);
         let w_sync = m.ratio(self.gear) * t.ww;
-        self.update_clutch(&t, front_possible && !self.electric, w_sync);
+        let clutch_wanted = front_possible && !self.electric && self.clutch_allowed(&t);
+        self.update_clutch(&t, clutch_wanted, w_sync);
 
         // Limits of the shaft.
         let p = &m.p;
@@ -290,7 +308,7 @@ impl Ecu {
         lim.t_ice_max = p.engine.max_brake_torque_nm(t.w, t.temp);
         let fuel = self.engine_on
             && inp.enables.ice
-            && t.w >= p.engine.min_fuel_speed_rad_s
+            && t.w >= Self::fuel_speed_rad_s(m)
             && t.w < p.engine.max_speed_rad_s;
         let alloc = match self.phase {
             Phase::Locked => self.allocate_locked(&t, &mut lim, fuel),
@@ -299,6 +317,7 @@ impl Ecu {
         };
         let mut cmd = self.top_up_and_brake(&t, &lim, alloc);
         cmd.fuel = fuel;
+        self.low_voltage(&t, &mut cmd);
         cmd
     }
 

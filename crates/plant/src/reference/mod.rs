@@ -133,9 +133,9 @@ impl ReferencePlant {
             fuel_density_kg_per_m3: p.engine.fuel_density_kg_per_m3,
             // Series cells: the pack's charge is one cell's; its nominal
             // voltage the open-circuit voltage at half charge.
-            battery: Some(BatteryFacts {
-                capacity_ah: p.battery.capacity_ah,
-                nominal_voltage_v: p.battery.ocv_v(0.5),
+            battery: p.battery.as_ref().map(|b| BatteryFacts {
+                capacity_ah: b.capacity_ah,
+                nominal_voltage_v: b.ocv_v(0.5),
             }),
             emissions: if p.engine.emissions.is_some() {
                 Species::ALL.to_vec()
@@ -148,7 +148,7 @@ impl ReferencePlant {
                 em1_kw: p.peak_power_kw(Component::Em1),
                 em2_kw: p.peak_power_kw(Component::Em2),
             },
-            plug_in: p.battery.plug_in,
+            plug_in: p.battery.as_ref().is_some_and(|b| b.plug_in),
         };
         Ok(ReferencePlant {
             model,
@@ -222,7 +222,7 @@ impl ReferencePlant {
         let was_locked = self.cmd.clutch == Clutch::Locked && self.cmd.gear > 0;
         let locked = cmd.clutch == Clutch::Locked && cmd.gear > 0;
         if was_locked && (!locked || cmd.gear != self.cmd.gear) {
-            let k = self.model.p.driveline.stiffness_nm_per_rad;
+            let k = self.model.dl.stiffness_nm_per_rad;
             self.x[LEDGER + 6] += 0.5 * k * self.x[PHI] * self.x[PHI];
             self.x[PHI] = 0.0;
         }
@@ -274,6 +274,10 @@ impl Plant for ReferencePlant {
         }
         check_inputs(inputs, &self.info)?;
         self.inputs = *inputs;
+        // A part the plant does not have cannot be enabled.
+        let parts = self.info.parts;
+        self.inputs.enables.em1 &= parts.em1;
+        self.inputs.enables.em2 &= parts.em2;
         if self.fresh {
             // Before the first step: start the driveline consistently with the inputs.
             self.cmd = self.ecu.initialise(&self.model, &mut self.x, &self.inputs);

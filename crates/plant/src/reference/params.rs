@@ -3,15 +3,28 @@
 //! Every key carries its unit in its name (`mass_kg`, `inertia_kg_m2`, …);
 //! unknown and missing keys are errors, and [`PlantParams::validate`] checks
 //! every range, naming the key (`engine.displacement_l = -1: expected > 0`).
-//! The variant is chosen by `kind = "combined"` (needs an `[em2]` table) or
-//! `kind = "mild"` (must have none). See `plants/compact-combined.toml` for a
-//! commented example with the public source of every value.
+//! The variant is chosen by `kind`, which fixes the tables a file must have
+//! and must not have:
+//!
+//! | kind | `[driveline]` | `[em1]` | `[em2]` | `[battery]` | `[alternator]` | `[starter]` |
+//! |---|---|---|---|---|---|---|
+//! | `"combined"` | yes | yes | yes | yes | no | no |
+//! | `"mild"` | yes | yes | no | yes | no | no |
+//! | `"conventional"` | yes | no | no | no | yes | optional (stop/start) |
+//! | `"series"` | no | yes | yes | yes | no | no |
+//!
+//! The `[controller]` keys of the energy management, the shift schedule and
+//! the series thermostat are likewise required or forbidden by kind (see
+//! [`ControllerParams`]). See `plants/compact-combined.toml` for a commented
+//! example with the public source of every value.
 
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
 use crate::error::{FileProblem, PlantError, TomlProblem};
+
+mod validate;
 
 /// Which powertrain a parameter file describes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize)]
@@ -21,31 +34,61 @@ pub enum PlantKind {
     Combined,
     /// Mild parallel HEV: the same car without EM2.
     Mild,
+    /// Conventional car: the same engine and gearbox, no electric machine and
+    /// no traction battery; the engine carries the auxiliary load through an
+    /// alternator (with a `[starter]` table: stop/start).
+    Conventional,
+    /// Series HEV: the engine drives EM1 as a generator only; EM2 drives the
+    /// wheels through a fixed reduction; no clutch and no gearbox.
+    Series,
+}
+
+impl PlantKind {
+    /// The kind as written in a file (`"combined"`, …).
+    pub fn key(self) -> &'static str {
+        match self {
+            PlantKind::Combined => "combined",
+            PlantKind::Mild => "mild",
+            PlantKind::Conventional => "conventional",
+            PlantKind::Series => "series",
+        }
+    }
 }
 
 /// A whole parameter file.
 #[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct PlantParams {
-    /// `"combined"` or `"mild"`.
+    /// `"combined"`, `"mild"`, `"conventional"` or `"series"`.
     pub kind: PlantKind,
     /// Human-readable name of the concept.
     pub name: String,
     /// Body, wheels and road load.
     pub vehicle: VehicleParams,
-    /// Clutch, gearbox, final drive and half shafts.
-    pub driveline: DrivelineParams,
+    /// Clutch, gearbox, final drive and half shafts (none for a series car).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub driveline: Option<DrivelineParams>,
     /// Gasoline engine.
     pub engine: EngineParams,
     /// Coolant circuit.
     pub thermal: ThermalParams,
-    /// Starter-generator on the engine shaft.
-    pub em1: MachineParams,
-    /// Rear-axle machine (combined plant only).
-    #[serde(skip_serializing_if = "Option::is_none")]
+    /// Starter-generator on the engine shaft (the generator of a series car;
+    /// none for a conventional one).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub em1: Option<MachineParams>,
+    /// Rear-axle machine (combined), traction machine (series).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub em2: Option<MachineParams>,
-    /// Traction battery and auxiliary load.
-    pub battery: BatteryParams,
+    /// Traction battery and auxiliary load (none for a conventional car).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub battery: Option<BatteryParams>,
+    /// Alternator carrying the auxiliary load (conventional car only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub alternator: Option<AlternatorParams>,
+    /// Starter of a stop/start conventional car (without it the engine runs
+    /// throughout the trip).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub starter: Option<StarterParams>,
     /// Driver (speed) controller.
     pub driver: DriverParams,
     /// Rule-based energy management, start/stop and shift logic.
@@ -175,41 +218,6 @@ pub struct EmissionParams {
     pub co_cold_factor: f64,
 }
 
-impl EmissionParams {
-    fn check(&self, c: &mut Section) {
-        let n = self.speed_rad_s.len();
-        if self.nox_g_per_kg_fuel.len() != n {
-            c.fail(
-                "nox_g_per_kg_fuel",
-                format!("{} rows", self.nox_g_per_kg_fuel.len()),
-                &format!("{n} (one per `{}`)", c.key("speed_rad_s")),
-            );
-            return;
-        }
-        if !c.axis("speed_rad_s", &self.speed_rad_s) {
-            return;
-        }
-        for (i, row) in self.nox_g_per_kg_fuel.iter().enumerate() {
-            c.table(
-                ("torque_nm", &self.torque_nm),
-                (&format!("nox_g_per_kg_fuel[{i}]"), row),
-                0.0,
-                200.0,
-            );
-        }
-        c.range("hc_g_per_kg_fuel", self.hc_g_per_kg_fuel, 0.0, 500.0);
-        c.range("co_g_per_kg_fuel", self.co_g_per_kg_fuel, 0.0, 3000.0);
-        c.range("cold_temp_c", self.cold_temp_c, -40.0, 60.0);
-        c.range("hot_temp_c", self.hot_temp_c, self.cold_temp_c + 1.0, 130.0);
-        for (key, f) in [
-            ("nox_cold_factor", self.nox_cold_factor),
-            ("hc_cold_factor", self.hc_cold_factor),
-            ("co_cold_factor", self.co_cold_factor),
-        ] {
-            c.range(key, f, 0.0, 20.0);
-        }
-    }
-}
 
 /// Lumped coolant thermal model.
 #[derive(Clone, Debug, Deserialize, Serialize)]
@@ -256,6 +264,41 @@ pub struct MachineParams {
     pub gate_torque_nm: f64,
     /// Ratio of the fixed reduction to the axle (EM2), 1; 1 for EM1.
     pub reduction_ratio: f64,
+}
+
+/// The alternator of a conventional car: the engine carries the auxiliary
+/// electrical load as an extra torque `aux_power_w / (efficiency · ω)`
+/// while it runs. While a stop/start engine stands, the 12 V battery carries
+/// the load (and the starter's cranking); the alternator repays that charge
+/// at `recharge_power_w` once the engine runs again, so the energy is booked
+/// as engine load within the trip (what is still owed at the end is in
+/// [`crate::reference::Ledger::aux_deficit_j`]).
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct AlternatorParams {
+    /// Auxiliary electrical load, W.
+    pub aux_power_w: f64,
+    /// Alternator efficiency (electrical out / mechanical in), 1.
+    pub efficiency: f64,
+    /// Extra electrical power that recharges the 12 V battery after a stop, W.
+    pub recharge_power_w: f64,
+}
+
+/// The starter of a stop/start conventional car: it cranks the stopped
+/// engine to its lowest fuelled speed when the driver wants to move.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct StarterParams {
+    /// Torque the starter applies to the crankshaft while cranking, N·m.
+    pub crank_torque_nm: f64,
+    /// Electrical power the starter draws from the 12 V battery while
+    /// cranking, W.
+    pub crank_power_w: f64,
+    /// Time at standstill (brake held, nothing demanded) before the engine
+    /// stops, s.
+    pub stop_delay_s: f64,
+    /// Coolant temperature below which the engine is not stopped (warm-up), °C.
+    pub min_coolant_temp_c: f64,
 }
 
 /// Battery pack (equivalent circuit with one RC branch) and auxiliary load.
@@ -312,62 +355,109 @@ pub struct DriverParams {
     pub hold_force_n: f64,
 }
 
+/// The value of a `[controller]` key the file does not have (NaN).
+fn absent() -> f64 {
+    f64::NAN
+}
+
+/// Whether a `[controller]` key is absent ([`absent`]).
+fn is_absent(v: &f64) -> bool {
+    v.is_nan()
+}
+
 /// Rule-based energy management and transmission control (the ECU).
+///
+/// Which keys a file has depends on its kind (see
+/// [`ControllerParams::keys`]): the energy management (`soc_*`, `ev_*`,
+/// `series_*`, `lps_*`, `engine_min_*`, `regen_min_speed_mps`) belongs to the
+/// hybrids, the shift schedule (`shift_*`) to every car with a gearbox, the
+/// thermostat (`thermostat_*`, with `engine_min_*`, `series_charge_power_w`
+/// and `regen_min_speed_mps`) to the series car. An absent key reads as NaN
+/// and is never used.
 #[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct ControllerParams {
     /// ECU sampling period, s.
     pub tick_s: f64,
     /// Target state of charge, 1.
+    #[serde(default = "absent", skip_serializing_if = "is_absent")]
     pub soc_target: f64,
     /// Below this soc the engine runs (and the combined plant drives in series
     /// mode at low speed), 1.
+    #[serde(default = "absent", skip_serializing_if = "is_absent")]
     pub soc_low: f64,
     /// Hysteresis of the soc thresholds, 1.
+    #[serde(default = "absent", skip_serializing_if = "is_absent")]
     pub soc_hysteresis: f64,
     /// Largest wheel power of electric driving, W.
+    #[serde(default = "absent", skip_serializing_if = "is_absent")]
     pub ev_max_power_w: f64,
     /// Largest speed of electric driving, m/s.
+    #[serde(default = "absent", skip_serializing_if = "is_absent")]
     pub ev_max_speed_mps: f64,
     /// Hysteresis of the power and speed thresholds (fraction), 1.
+    #[serde(default = "absent", skip_serializing_if = "is_absent")]
     pub threshold_hysteresis: f64,
     /// Shortest engine-on time, s.
+    #[serde(default = "absent", skip_serializing_if = "is_absent")]
     pub engine_min_on_s: f64,
     /// Shortest engine-off time, s.
+    #[serde(default = "absent", skip_serializing_if = "is_absent")]
     pub engine_min_off_s: f64,
     /// Largest speed of series mode (combined), m/s.
+    #[serde(default = "absent", skip_serializing_if = "is_absent")]
     pub series_max_speed_mps: f64,
     /// Engine speed in series mode and standstill charging, rad/s.
+    #[serde(default = "absent", skip_serializing_if = "is_absent")]
     pub series_speed_rad_s: f64,
     /// Largest extra charging power in series mode, W.
+    #[serde(default = "absent", skip_serializing_if = "is_absent")]
     pub series_charge_power_w: f64,
     /// Load-point shift: charging torque per unit of soc below target, N·m.
+    #[serde(default = "absent", skip_serializing_if = "is_absent")]
     pub lps_torque_per_soc_nm: f64,
     /// Load-point shift: largest charging torque, N·m.
+    #[serde(default = "absent", skip_serializing_if = "is_absent")]
     pub lps_max_torque_nm: f64,
     /// Load-point shift: lowest engine torque when driving, as a fraction of
     /// full load, 1.
+    #[serde(default = "absent", skip_serializing_if = "is_absent")]
     pub lps_min_load_fraction: f64,
     /// Load-point shift: the torque floor fades out below this soc, 1.
+    #[serde(default = "absent", skip_serializing_if = "is_absent")]
     pub lps_floor_max_soc: f64,
     /// Speed below which regenerative braking fades out, m/s.
+    #[serde(default = "absent", skip_serializing_if = "is_absent")]
     pub regen_min_speed_mps: f64,
     /// Bandwidth of the shaft speed controller (sync, idle, series), 1/s.
     pub speed_control_bandwidth_per_s: f64,
     /// Lowest engine speed the shift schedule aims for at no load, rad/s.
+    #[serde(default = "absent", skip_serializing_if = "is_absent")]
     pub shift_low_speed_rad_s: f64,
     /// Lowest engine speed the shift schedule aims for at `shift_reference_power_w`, rad/s.
+    #[serde(default = "absent", skip_serializing_if = "is_absent")]
     pub shift_high_speed_rad_s: f64,
     /// Wheel power at which the schedule aims for `shift_high_speed_rad_s`, W.
+    #[serde(default = "absent", skip_serializing_if = "is_absent")]
     pub shift_reference_power_w: f64,
     /// Highest engine speed before an upshift is forced, rad/s.
+    #[serde(default = "absent", skip_serializing_if = "is_absent")]
     pub shift_max_speed_rad_s: f64,
     /// Speed hysteresis between up- and downshift, rad/s.
+    #[serde(default = "absent", skip_serializing_if = "is_absent")]
     pub shift_hysteresis_rad_s: f64,
     /// Share of the available shaft torque a gear may need, 1.
+    #[serde(default = "absent", skip_serializing_if = "is_absent")]
     pub shift_torque_reserve: f64,
     /// Shortest time between two shifts, s.
+    #[serde(default = "absent", skip_serializing_if = "is_absent")]
     pub shift_min_dwell_s: f64,
+    /// Series thermostat: the engine starts below this soc, 1.
+    #[serde(default = "absent", skip_serializing_if = "is_absent")]
+    pub thermostat_soc_on: f64,
+    /// Series thermostat: the engine stops above this soc, 1.
+    #[serde(default = "absent", skip_serializing_if = "is_absent")]
+    pub thermostat_soc_off: f64,
 }
 
 /// Settings of the adaptive Dormand–Prince integrator.
@@ -393,9 +483,24 @@ fn toml_error(path: &Path, text: &str, e: &toml::de::Error) -> PlantError {
 impl PlantParams {
     /// The parts this parameter file describes ([`crate::PlantInfo::parts`]).
     pub fn parts(&self) -> crate::Parts {
-        crate::Parts {
-            em2: self.em2.is_some(),
-            ..crate::Parts::HYBRID
+        match self.kind {
+            PlantKind::Conventional => crate::Parts::conventional(self.starter.is_some()),
+            _ => crate::Parts {
+                em1: self.em1.is_some(),
+                em2: self.em2.is_some(),
+                battery: self.battery.is_some(),
+                stop_start: true,
+            },
+        }
+    }
+
+    /// The auxiliary electrical load, W: the battery's, or the alternator's
+    /// for a conventional car.
+    pub fn aux_power_w(&self) -> f64 {
+        match (&self.battery, &self.alternator) {
+            (Some(b), _) => b.aux_power_w,
+            (None, Some(a)) => a.aux_power_w,
+            (None, None) => 0.0,
         }
     }
 
@@ -424,461 +529,5 @@ impl PlantParams {
             problem: Box::new(problem),
         })
     }
-
-    /// Checks every range; the error names the key, its value and what was expected.
-    ///
-    /// Only the first failure is reported, so the sections are checked in the
-    /// order of the file.
-    pub fn validate(&self) -> Result<(), FileProblem> {
-        let mut c = Check::default();
-        self.vehicle.check(&mut c.section("vehicle"));
-        self.driveline.check(&mut c.section("driveline"));
-        self.engine.check(&mut c.section("engine"));
-        self.thermal.check(&mut c.section("thermal"));
-        self.em1.check(&mut c.section("em1"));
-        match (self.kind, &self.em2) {
-            (PlantKind::Combined, Some(m)) => m.check(&mut c.section("em2")),
-            (PlantKind::Combined, None) => c.fail(
-                "em2",
-                "missing",
-                "an [em2] table: kind = \"combined\" needs one",
-            ),
-            (PlantKind::Mild, Some(_)) => c.fail(
-                "em2",
-                "present",
-                "no [em2] table: kind = \"mild\" has no EM2 (remove [em2] or set kind = \"combined\")",
-            ),
-            (PlantKind::Mild, None) => {}
-        }
-        self.battery.check(&mut c.section("battery"));
-        self.driver.check(&mut c.section("driver"));
-        self.controller
-            .check(&mut c.section("controller"), &self.engine, &self.battery);
-        self.solver.check(&mut c.section("solver"));
-        c.finish()
-    }
 }
 
-impl VehicleParams {
-    fn check(&self, c: &mut Section) {
-        c.range("mass_kg", self.mass_kg, 300.0, 5000.0);
-        c.range("drag_area_m2", self.drag_area_m2, 0.1, 3.0);
-        c.range("rolling_coefficient", self.rolling_coefficient, 0.0, 0.05);
-        c.range("wheel_radius_m", self.wheel_radius_m, 0.15, 0.6);
-        c.range("wheel_inertia_kg_m2", self.wheel_inertia_kg_m2, 0.0, 5.0);
-        c.range(
-            "air_density_kg_per_m3",
-            self.air_density_kg_per_m3,
-            0.5,
-            1.5,
-        );
-        c.range("gravity_m_per_s2", self.gravity_m_per_s2, 9.7, 9.9);
-        c.range(
-            "standstill_speed_m_per_s",
-            self.standstill_speed_m_per_s,
-            0.01,
-            1.0,
-        );
-    }
-}
-
-impl DrivelineParams {
-    fn check(&self, c: &mut Section) {
-        let ratios = &self.gear_ratios;
-        if ratios.is_empty() || ratios.len() > 12 {
-            c.fail("gear_ratios", format!("{} ratios", ratios.len()), "1..=12");
-        }
-        for (i, &r) in ratios.iter().enumerate() {
-            c.range(&format!("gear_ratios[{i}]"), r, 0.5, 40.0);
-            if i > 0 && r >= ratios[i - 1] {
-                c.fail(
-                    &format!("gear_ratios[{i}]"),
-                    r,
-                    "below the ratio of the gear before",
-                );
-            }
-        }
-        c.range("efficiency", self.efficiency, 0.5, 1.0);
-        c.positive("stiffness_nm_per_rad", self.stiffness_nm_per_rad);
-        c.positive("damping_nm_s_per_rad", self.damping_nm_s_per_rad);
-        c.positive("clutch_capacity_nm", self.clutch_capacity_nm);
-        c.range("shift_time_s", self.shift_time_s, 0.0, 2.0);
-        c.range("sync_timeout_s", self.sync_timeout_s, 0.05, 5.0);
-        c.range("lock_slip_rad_s", self.lock_slip_rad_s, 0.1, 50.0);
-    }
-}
-
-impl EngineParams {
-    fn check(&self, c: &mut Section) {
-        let idle = self.idle_speed_rad_s;
-        c.range("displacement_l", self.displacement_l, 0.3, 8.0);
-        c.positive("inertia_kg_m2", self.inertia_kg_m2);
-        c.range("idle_speed_rad_s", idle, 40.0, 200.0);
-        c.range(
-            "min_fuel_speed_rad_s",
-            self.min_fuel_speed_rad_s,
-            20.0,
-            idle,
-        );
-        c.range("max_speed_rad_s", self.max_speed_rad_s, idle * 2.0, 1500.0);
-        c.table(
-            ("full_load_speed_rad_s", &self.full_load_speed_rad_s),
-            ("full_load_torque_nm", &self.full_load_torque_nm),
-            0.0,
-            2000.0,
-        );
-        c.table(
-            ("willans_speed_rad_s", &self.willans_speed_rad_s),
-            ("willans_efficiency", &self.willans_efficiency),
-            0.05,
-            0.6,
-        );
-        c.table(
-            ("willans_speed_rad_s", &self.willans_speed_rad_s),
-            ("friction_torque_hot_nm", &self.friction_torque_hot_nm),
-            0.0,
-            500.0,
-        );
-        c.range(
-            "willans_efficiency_scale",
-            self.willans_efficiency_scale,
-            0.5,
-            1.2,
-        );
-        c.range(
-            "friction_reference_temp_c",
-            self.friction_reference_temp_c,
-            40.0,
-            130.0,
-        );
-        c.positive("oil_viscosity_b_k", self.oil_viscosity_b_k);
-        c.range("oil_viscosity_c_k", self.oil_viscosity_c_k, 50.0, 400.0);
-        c.range(
-            "friction_viscosity_exponent",
-            self.friction_viscosity_exponent,
-            0.0,
-            1.0,
-        );
-        c.range("fuel_lhv_j_per_kg", self.fuel_lhv_j_per_kg, 1e7, 1.3e8);
-        c.range(
-            "fuel_density_kg_per_m3",
-            self.fuel_density_kg_per_m3,
-            400.0,
-            1100.0,
-        );
-        if let Some(e) = &self.emissions {
-            e.check(&mut c.sub("emissions"));
-        }
-    }
-}
-
-impl ThermalParams {
-    fn check(&self, c: &mut Section) {
-        let open = self.thermostat_open_c;
-        c.range("capacity_j_per_k", self.capacity_j_per_k, 5e3, 1e6);
-        c.range(
-            "coolant_heat_fraction",
-            self.coolant_heat_fraction,
-            0.0,
-            0.6,
-        );
-        c.range("ambient_temp_c", self.ambient_temp_c, -40.0, 50.0);
-        c.range("thermostat_open_c", open, 50.0, 120.0);
-        c.range(
-            "thermostat_full_c",
-            self.thermostat_full_c,
-            open + 1.0,
-            130.0,
-        );
-        c.positive(
-            "radiator_conductance_w_per_k",
-            self.radiator_conductance_w_per_k,
-        );
-        c.positive(
-            "convection_conductance_w_per_k",
-            self.convection_conductance_w_per_k,
-        );
-    }
-}
-
-impl MachineParams {
-    /// The same checks for EM1 and EM2 (the section names the machine).
-    fn check(&self, c: &mut Section) {
-        c.positive("inertia_kg_m2", self.inertia_kg_m2);
-        c.table(
-            ("max_torque_speed_rad_s", &self.max_torque_speed_rad_s),
-            ("max_torque_nm", &self.max_torque_nm),
-            0.0,
-            5000.0,
-        );
-        c.range("max_regen_torque_nm", self.max_regen_torque_nm, 0.0, 5000.0);
-        c.range(
-            "loss_copper_w_per_nm2",
-            self.loss_copper_w_per_nm2,
-            0.0,
-            100.0,
-        );
-        c.range(
-            "loss_iron_w_s_per_rad",
-            self.loss_iron_w_s_per_rad,
-            0.0,
-            100.0,
-        );
-        c.range(
-            "loss_windage_w_s3_per_rad3",
-            self.loss_windage_w_s3_per_rad3,
-            0.0,
-            1.0,
-        );
-        c.range("loss_constant_w", self.loss_constant_w, 0.0, 1e4);
-        c.range("gate_torque_nm", self.gate_torque_nm, 1e-3, 100.0);
-        c.range("reduction_ratio", self.reduction_ratio, 0.1, 30.0);
-    }
-}
-
-impl BatteryParams {
-    fn check(&self, c: &mut Section) {
-        let cells = self.cells_in_series;
-        if cells == 0 || cells > 1000 {
-            c.fail("cells_in_series", cells, "1..=1000");
-        }
-        c.range("capacity_ah", self.capacity_ah, 0.1, 500.0);
-        let soc = ("soc_breakpoints", self.soc_breakpoints.as_slice());
-        c.table(soc, ("cell_ocv_v", &self.cell_ocv_v), 0.5, 5.0);
-        c.table(
-            soc,
-            (
-                "cell_resistance_discharge_ohm",
-                &self.cell_resistance_discharge_ohm,
-            ),
-            1e-5,
-            1.0,
-        );
-        c.table(
-            soc,
-            (
-                "cell_resistance_charge_ohm",
-                &self.cell_resistance_charge_ohm,
-            ),
-            1e-5,
-            1.0,
-        );
-        if self.soc_breakpoints.first().is_some_and(|&s| s > 0.0)
-            || self.soc_breakpoints.last().is_some_and(|&s| s < 1.0)
-        {
-            c.fail(
-                "soc_breakpoints",
-                format!("{:?}", self.soc_breakpoints),
-                "breakpoints spanning 0..=1",
-            );
-        }
-        c.range(
-            "cell_polarization_resistance_ohm",
-            self.cell_polarization_resistance_ohm,
-            1e-6,
-            1.0,
-        );
-        c.range(
-            "polarization_time_constant_s",
-            self.polarization_time_constant_s,
-            0.1,
-            1000.0,
-        );
-        c.range("coulombic_efficiency", self.coulombic_efficiency, 0.8, 1.0);
-        c.positive("max_discharge_current_a", self.max_discharge_current_a);
-        c.positive("max_charge_current_a", self.max_charge_current_a);
-        c.range("soc_min", self.soc_min, 0.0, 0.9);
-        c.range("soc_max", self.soc_max, self.soc_min + 0.05, 1.0);
-        c.range("aux_power_w", self.aux_power_w, 0.0, 1e4);
-    }
-}
-
-impl DriverParams {
-    fn check(&self, c: &mut Section) {
-        c.range("kp_per_s", self.kp_per_s, 0.01, 20.0);
-        c.range("ki_per_s2", self.ki_per_s2, 0.0, 20.0);
-        c.range("integrator_limit_n", self.integrator_limit_n, 0.0, 1e5);
-        c.range("feedforward_filter_s", self.feedforward_filter_s, 0.0, 5.0);
-        c.range("hold_force_n", self.hold_force_n, 0.0, 2e4);
-    }
-}
-
-impl ControllerParams {
-    /// Several bounds come from the engine speeds and the battery's soc window.
-    fn check(&self, c: &mut Section, e: &EngineParams, b: &BatteryParams) {
-        c.range("tick_s", self.tick_s, 0.001, 0.2);
-        c.range("soc_target", self.soc_target, b.soc_min, b.soc_max);
-        c.range("soc_low", self.soc_low, b.soc_min, self.soc_target);
-        c.range("soc_hysteresis", self.soc_hysteresis, 0.0, 0.2);
-        c.range("ev_max_power_w", self.ev_max_power_w, 0.0, 2e5);
-        c.range("ev_max_speed_mps", self.ev_max_speed_mps, 0.0, 60.0);
-        c.range("threshold_hysteresis", self.threshold_hysteresis, 0.0, 0.9);
-        c.range("engine_min_on_s", self.engine_min_on_s, 0.0, 60.0);
-        c.range("engine_min_off_s", self.engine_min_off_s, 0.0, 60.0);
-        c.range("series_max_speed_mps", self.series_max_speed_mps, 0.0, 60.0);
-        let (idle, max) = (e.idle_speed_rad_s, e.max_speed_rad_s);
-        c.range("series_speed_rad_s", self.series_speed_rad_s, idle, max);
-        c.range(
-            "series_charge_power_w",
-            self.series_charge_power_w,
-            0.0,
-            1e5,
-        );
-        c.range(
-            "lps_torque_per_soc_nm",
-            self.lps_torque_per_soc_nm,
-            0.0,
-            1e4,
-        );
-        c.range("lps_max_torque_nm", self.lps_max_torque_nm, 0.0, 500.0);
-        c.range(
-            "lps_min_load_fraction",
-            self.lps_min_load_fraction,
-            0.0,
-            0.9,
-        );
-        c.range(
-            "lps_floor_max_soc",
-            self.lps_floor_max_soc,
-            self.soc_target,
-            b.soc_max,
-        );
-        c.range("regen_min_speed_mps", self.regen_min_speed_mps, 0.0, 10.0);
-        // A correction held for one tick overshoots once bandwidth · tick nears 1.
-        c.range(
-            "speed_control_bandwidth_per_s",
-            self.speed_control_bandwidth_per_s,
-            0.1,
-            0.9 / self.tick_s.max(1e-3),
-        );
-        let low = self.shift_low_speed_rad_s;
-        c.range("shift_low_speed_rad_s", low, e.min_fuel_speed_rad_s, max);
-        let high = self.shift_high_speed_rad_s;
-        c.range("shift_high_speed_rad_s", high, low, max);
-        c.positive("shift_reference_power_w", self.shift_reference_power_w);
-        c.range(
-            "shift_max_speed_rad_s",
-            self.shift_max_speed_rad_s,
-            high,
-            max,
-        );
-        c.range(
-            "shift_hysteresis_rad_s",
-            self.shift_hysteresis_rad_s,
-            0.0,
-            200.0,
-        );
-        c.range("shift_torque_reserve", self.shift_torque_reserve, 0.1, 1.0);
-        c.range("shift_min_dwell_s", self.shift_min_dwell_s, 0.0, 20.0);
-    }
-}
-
-impl SolverParams {
-    fn check(&self, c: &mut Section) {
-        c.range("rtol", self.rtol, 1e-10, 1e-2);
-        c.range("atol_speed_mps", self.atol_speed_mps, 1e-10, 1.0);
-        c.range("max_step_s", self.max_step_s, 1e-4, 10.0);
-    }
-}
-
-/// Collects the first validation failure.
-#[derive(Default)]
-struct Check {
-    error: Option<FileProblem>,
-}
-
-impl Check {
-    /// Records `key = value: expected …` unless an earlier check failed.
-    fn fail(&mut self, key: &str, value: impl std::fmt::Display, expected: &str) {
-        if self.error.is_none() {
-            self.error = Some(FileProblem::Invalid {
-                key: key.to_string(),
-                value: value.to_string(),
-                expected: expected.to_string(),
-            });
-        }
-    }
-
-    /// The checks of one TOML table, whose keys are named `table.key`.
-    fn section<'a>(&'a mut self, table: &'a str) -> Section<'a> {
-        Section {
-            check: self,
-            table: table.into(),
-        }
-    }
-
-    fn finish(self) -> Result<(), FileProblem> {
-        self.error.map_or(Ok(()), Err)
-    }
-}
-
-/// The checks of one TOML table; every key is prefixed with the table's name.
-struct Section<'a> {
-    check: &'a mut Check,
-    table: std::borrow::Cow<'a, str>,
-}
-
-impl Section<'_> {
-    fn key(&self, key: &str) -> String {
-        format!("{}.{key}", self.table)
-    }
-
-    /// The checks of a table nested in this one (`engine.emissions`).
-    fn sub(&mut self, table: &str) -> Section<'_> {
-        Section {
-            table: format!("{}.{table}", self.table).into(),
-            check: &mut *self.check,
-        }
-    }
-
-    fn fail(&mut self, key: &str, value: impl std::fmt::Display, expected: &str) {
-        let key = self.key(key);
-        self.check.fail(&key, value, expected);
-    }
-
-    /// A finite value within `lo..=hi`.
-    fn range(&mut self, key: &str, value: f64, lo: f64, hi: f64) {
-        if !(value.is_finite() && value >= lo && value <= hi) {
-            self.fail(key, value, &format!("{lo}..={hi}"));
-        }
-    }
-
-    /// A finite value > 0.
-    fn positive(&mut self, key: &str, value: f64) {
-        if !(value.is_finite() && value > 0.0) {
-            self.fail(key, value, "> 0");
-        }
-    }
-
-    /// A lookup table: at least two finite, increasing breakpoints `x`, and
-    /// one value `y` per breakpoint within `ylo..=yhi`. Each is `(key, values)`.
-    fn table(&mut self, x: (&str, &[f64]), y: (&str, &[f64]), ylo: f64, yhi: f64) {
-        let ((xkey, xs), (ykey, ys)) = (x, y);
-        if !self.axis(xkey, xs) {
-            return;
-        }
-        if xs.len() != ys.len() {
-            let expected = format!("{} (one per `{}`)", xs.len(), self.key(xkey));
-            self.fail(ykey, format!("{} values", ys.len()), &expected);
-            return;
-        }
-        for (i, &y) in ys.iter().enumerate() {
-            self.range(&format!("{ykey}[{i}]"), y, ylo, yhi);
-        }
-    }
-
-    /// Breakpoints: at least two, finite and increasing; whether they are.
-    fn axis(&mut self, key: &str, xs: &[f64]) -> bool {
-        if xs.len() < 2 {
-            self.fail(key, format!("{} breakpoints", xs.len()), "at least 2");
-            return false;
-        }
-        for i in 0..xs.len() {
-            if !xs[i].is_finite() || (i > 0 && xs[i] <= xs[i - 1]) {
-                self.fail(&format!("{key}[{i}]"), xs[i], "finite and increasing");
-                return false;
-            }
-        }
-        true
-    }
-}

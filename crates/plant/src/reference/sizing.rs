@@ -177,10 +177,10 @@ impl PlantParams {
                 &self.engine.full_load_speed_rad_s,
                 &self.engine.full_load_torque_nm,
             )),
-            Component::Em1 => Some(peak_kw(
-                &self.em1.max_torque_speed_rad_s,
-                &self.em1.max_torque_nm,
-            )),
+            Component::Em1 => self
+                .em1
+                .as_ref()
+                .map(|m| peak_kw(&m.max_torque_speed_rad_s, &m.max_torque_nm)),
             Component::Em2 => self
                 .em2
                 .as_ref()
@@ -209,7 +209,11 @@ impl PlantParams {
                 self.thermal.capacity_j_per_k *= s;
                 kw
             }
-            Component::Em1 => self.em1.scale_power(s),
+            Component::Em1 => self
+                .em1
+                .as_mut()
+                .ok_or(SizingError::Missing { section: "em1" })?
+                .scale_power(s),
             Component::Em2 => self
                 .em2
                 .as_mut()
@@ -219,19 +223,21 @@ impl PlantParams {
         Ok((s - 1.0) * component.kg_per_kw() * kw)
     }
 
-    /// The battery's size.
-    pub fn battery_size(&self) -> BatterySize {
-        BatterySize {
-            cells_in_series: self.battery.cells_in_series,
-            capacity_ah: self.battery.capacity_ah,
-        }
+    /// The traction battery's size (`None` for a car without one).
+    pub fn battery_size(&self) -> Option<BatterySize> {
+        self.battery.as_ref().map(|b| BatterySize {
+            cells_in_series: b.cells_in_series,
+            capacity_ah: b.capacity_ah,
+        })
     }
 
     /// The battery's size changed from `before` to what `self` holds now:
     /// scales the current limits by the capacity ratio (same C-rate);
-    /// returns the mass added, kg.
-    pub fn follow_battery(&mut self, before: BatterySize) -> f64 {
-        let b = &mut self.battery;
+    /// returns the mass added, kg (0 without a battery before and now).
+    pub fn follow_battery(&mut self, before: Option<BatterySize>) -> f64 {
+        let (Some(b), Some(before)) = (&mut self.battery, before) else {
+            return 0.0;
+        };
         let ratio = b.capacity_ah / before.capacity_ah;
         if ratio != 1.0 {
             b.max_discharge_current_a *= ratio;
@@ -303,11 +309,11 @@ mod tests {
             0.75 * before.thermal.capacity_j_per_k
         );
         let size = p.battery_size();
-        p.battery.capacity_ah = 14.0;
+        p.battery.as_mut().unwrap().capacity_ah = 14.0;
         let kg = p.follow_battery(size);
         // ESS_LI7: 0.37824 kg per cell of 7.035 A·h; 75 cells gain 7 A·h each.
         assert!((kg - 75.0 * 7.0 * 0.37824 / 7.035).abs() < 1e-9, "{kg}");
-        assert_eq!(p.battery.max_charge_current_a, 250.0);
+        assert_eq!(p.battery.as_ref().unwrap().max_charge_current_a, 250.0);
         p.add_mass(10.0);
         assert_eq!(p.vehicle.mass_kg, before.vehicle.mass_kg + 10.0);
         assert_eq!(
@@ -350,7 +356,7 @@ mod tests {
         p.add_mass(kg);
         p.scale_power(Component::Em2, 1.5).unwrap();
         let size = p.battery_size();
-        p.battery.capacity_ah = 14.0;
+        p.battery.as_mut().unwrap().capacity_ah = 14.0;
         p.follow_battery(size);
         let scaled = super::super::ReferencePlant::new(p.clone()).unwrap().info();
         let ratio = |r: Rating| scaled.rating(r).unwrap() / info.rating(r).unwrap();

@@ -46,7 +46,7 @@ impl Ecu {
         let m = t.m;
         let p = &m.p;
         let split = t.inp.split;
-        let (v, r, eta) = (t.v, p.vehicle.wheel_radius_m, p.driveline.efficiency);
+        let (v, r, eta) = (t.v, p.vehicle.wheel_radius_m, t.m.dl.efficiency);
         let ig = m.ratio(self.gear);
         let mut f2 = 0.0;
         if t.em2 {
@@ -206,29 +206,30 @@ impl Ecu {
         let m = t.m;
         let p = &m.p;
         let split = t.inp.split;
-        let (w, r, eta, dt) = (t.w, p.vehicle.wheel_radius_m, p.driveline.efficiency, t.dt);
+        let (w, r, eta, dt) = (t.w, p.vehicle.wheel_radius_m, t.m.dl.efficiency, t.dt);
         let idle = p.engine.idle_speed_rad_s;
         let ig = m.ratio(self.gear);
         let f2 = em2_force(t, lim, 0.0);
         Self::em1_limits(t, lim, t.p_el_dis, t.p_el_chg, 1.0);
         let slip = w - w_sync;
         let tau_dem = (t.f_dem - f2).max(0.0) * r / (ig * eta);
-        let cap = p.driveline.clutch_capacity_nm;
+        let cap = t.m.dl.clutch_capacity_nm;
         // Held at standstill with nothing demanded (the driver brakes, v_dem
         // 0) the clutch stays open: an AMT does not creep against the brakes
         // (a running engine would burn its output in the clutch). Launching,
         // it transmits at least 10 N·m so the slip closes from above.
-        let held = tau_dem <= 0.0 && t.inp.v_dem_mps <= 0.0;
+        // A conventional car coming to rest brakes declutched too.
+        let held = tau_dem <= 0.0 && (t.inp.v_dem_mps <= 0.0 || Self::conventional(m));
         let clutch_nm = if slip >= 0.0 && held {
             0.0
         } else if slip >= 0.0 {
-            tau_dem.clamp(10.0, cap)
+            Self::launch_torque_nm(t, lim, tau_dem).clamp(10.0, cap)
         } else {
             -(m.j_shaft * (-slip) / (4.0 * dt)).clamp(5.0, 0.3 * cap)
         };
         // Aim a little above the gearbox speed so that the slip closes from above.
-        let target = (w_sync + 0.5 * p.driveline.lock_slip_rad_s).max(if self.engine_on {
-            idle
+        let target = (w_sync + 0.5 * t.m.dl.lock_slip_rad_s).max(if self.engine_on {
+            Self::launch_speed_rad_s(t, lim, tau_dem, w_sync)
         } else {
             0.0
         });
@@ -314,7 +315,7 @@ impl Ecu {
 
     /// Electrical power of EM1 at torque `tau` and speed `w` (the ECU's estimate), W.
     fn em1_power_w(m: &Model, tau: f64, w: f64) -> f64 {
-        tau * w + m.p.em1.loss_w(tau, w)
+        tau * w + m.em1.loss_w(tau, w)
     }
 
     /// EM1 torque limits (at the shaft speed, when EM1 is enabled) from its
@@ -327,7 +328,7 @@ impl Ecu {
             lim.t1_max = 0.0;
             return;
         }
-        let e = &m.p.em1;
+        let e = &m.em1;
         lim.t1_max = e
             .max_torque_nm(w)
             .min(e.torque_for_power_nm(p_dis, w))
@@ -355,6 +356,8 @@ impl Ecu {
         let target = match ice_cmd {
             Some(t) => t,
             None if tau_dem <= 0.0 => -lim.friction,
+            // Without EM1 nothing shifts the load point.
+            None if m.p.em1.is_none() => tau_dem.clamp(0.0, lim.t_ice_max),
             None => {
                 let charge = (c.lps_torque_per_soc_nm * (c.soc_target - soc))
                     .clamp(-c.lps_max_torque_nm, c.lps_max_torque_nm);
@@ -391,7 +394,16 @@ impl Ecu {
         let k = m.p.controller.speed_control_bandwidth_per_s;
         let err = target - w;
         let ki = 0.25 * k * k * m.j_shaft;
-        self.speed_integ_nm = (self.speed_integ_nm + ki * err * dt).clamp(-60.0, 60.0);
+        let integ = (self.speed_integ_nm + ki * err * dt).clamp(-60.0, 60.0);
+        let tau_net = m.j_shaft * k * err + integ + tau_clutch;
+        // Anti-windup of an engine that holds the speed alone: no integration
+        // while its torque saturates in the direction of the error.
+        let saturated = fuel
+            && !em1
+            && (err < 0.0 && tau_net < -lim.friction || err > 0.0 && tau_net > lim.t_ice_max);
+        if !saturated {
+            self.speed_integ_nm = integ;
+        }
         let tau_net = m.j_shaft * k * err + self.speed_integ_nm + tau_clutch;
         match (fuel, em1) {
             (true, true) => {

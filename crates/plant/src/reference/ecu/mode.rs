@@ -141,7 +141,9 @@ impl Ecu {
         };
         let mut forced = d.urgent && on && !self.engine_on;
         if t.sole_ice() {
-            on = true;
+            // A conventional stop/start engine stops at standstill; any
+            // other engine that must run on its own runs.
+            on = self.stop_start_conventional(t).unwrap_or(true);
             forced = true;
         }
         if let Some(b) = t.inp.split.engine_on {

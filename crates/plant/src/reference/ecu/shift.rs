@@ -41,14 +41,23 @@ impl Ecu {
             + (c.shift_high_speed_rad_s - c.shift_low_speed_rad_s)
                 * (power / c.shift_reference_power_w).min(1.0);
         let current = self.gear.max(1);
-        let eta = p.driveline.efficiency;
+        let eta = m.dl.efficiency;
+        let conventional = Self::conventional(m);
         let feasible = |g: u8| {
             let wg = m.ratio(g) * ww;
             // A gear other than the current one must leave room below the upshift speed.
+            // A conventional car also leaves room for the speed it gains
+            // over half the dwell (the shortest time before a downshift) at the demanded acceleration (no kick-down into
+            // a gear it must leave again at once).
+            let gain = if conventional {
+                m.ratio(g) * (f_dem.max(0.0) / m.m_eq) * 0.5 * c.shift_min_dwell_s / r
+            } else {
+                0.0
+            };
             let margin = if g == current {
                 0.0
             } else {
-                2.0 * c.shift_hysteresis_rad_s
+                2.0 * c.shift_hysteresis_rad_s + gain
             };
             if wg > c.shift_max_speed_rad_s - margin {
                 return false;
@@ -56,13 +65,20 @@ impl Ecu {
             if f_dem <= 0.0 {
                 return true;
             }
-            let need = f_dem * r / (m.ratio(g) * eta);
+            // A conventional car upshifts only into a gear that carries a
+            // quarter more than the demand: the shift's torque gap raises it.
+            let upshift_margin = if conventional && g > current {
+                1.25
+            } else {
+                1.0
+            };
+            let need = upshift_margin * f_dem * r / (m.ratio(g) * eta);
             let mut avail = 0.0;
             if en.ice {
                 avail += p.engine.max_brake_torque_nm(wg, temp);
             }
             if en.em1 {
-                avail += p.em1.max_torque_nm(wg);
+                avail += m.em1.max_torque_nm(wg);
             }
             need <= c.shift_torque_reserve * avail || avail == 0.0
         };
@@ -83,8 +99,13 @@ impl Ecu {
                 best = g;
             }
         }
+        if best == 0 && conventional && !initial {
+            // No gear carries the demand with its reserve: the one that gives
+            // the most wheel force at full load, of those above idle with
+            // room for the dwell's speed gain.
+            best = Self::strongest_gear(m, ww, f_dem, temp).unwrap_or(0);
+        }
         if best == 0 {
-            // Too slow for every gear's threshold: the lowest gear that is not over-revving.
             // Too slow for every threshold: the lowest gear with room below the upshift speed.
             let room = c.shift_max_speed_rad_s - 2.0 * c.shift_hysteresis_rad_s;
             best = (1..=n).find(|&g| m.ratio(g) * ww <= room).unwrap_or(n);
@@ -92,14 +113,33 @@ impl Ecu {
         if initial {
             return best;
         }
+        // A conventional car at full load in its gear stays in it (an
+        // upshift would lose power) until the engine nears its top speed.
+        if conventional
+            && best > current
+            && !feasible(current)
+            && m.ratio(current) * ww < c.shift_max_speed_rad_s - c.shift_hysteresis_rad_s
+        {
+            best = current;
+        }
         // No new decision while a shift is under way (unless the engine over-revs).
         let shifting = matches!(self.phase, Phase::Syncing | Phase::Slipping)
             && self.shift_timer_s < c.shift_min_dwell_s;
         if shifting && m.ratio(current) * ww <= c.shift_max_speed_rad_s {
             return current;
         }
-        let current_ok =
-            feasible(current) && m.ratio(current) * ww >= p.engine.min_fuel_speed_rad_s;
+        // The dwell holds the current gear while it can: a conventional car
+        // does not kick down again right after a shift (its torque gap would
+        // raise the demand and start a hunt) while the gear carries the
+        // demand at full load above idle; a hybrid while it carries it with
+        // the torque reserve.
+        let current_ok = if Self::conventional(m) {
+            let wc = m.ratio(current) * ww;
+            let need = f_dem.max(0.0) * r / (m.ratio(current) * eta);
+            wc >= p.engine.idle_speed_rad_s && need <= p.engine.max_brake_torque_nm(wc, temp)
+        } else {
+            feasible(current) && m.ratio(current) * ww >= p.engine.min_fuel_speed_rad_s
+        };
         if best > current && self.shift_timer_s < c.shift_min_dwell_s && current_ok {
             return current;
         }
@@ -107,6 +147,27 @@ impl Ecu {
             return current;
         }
         best
+    }
+
+    /// The gear with the most full-load wheel force at wheel speed `ww`
+    /// (rad/s) among those whose engine speed is above idle and leaves room
+    /// below the forced upshift for the dwell's speed gain at demand `f_dem`
+    /// (N); `None` if no gear does.
+    fn strongest_gear(m: &Model, ww: f64, f_dem: f64, temp: f64) -> Option<u8> {
+        let c = &m.p.controller;
+        let e = &m.p.engine;
+        let r = m.p.vehicle.wheel_radius_m;
+        (1..=m.gears())
+            .filter(|&g| {
+                let wg = m.ratio(g) * ww;
+                let gain = m.ratio(g) * (f_dem.max(0.0) / m.m_eq) * 0.5 * c.shift_min_dwell_s / r;
+                wg >= e.idle_speed_rad_s
+                    && wg <= c.shift_max_speed_rad_s - 2.0 * c.shift_hysteresis_rad_s - gain
+            })
+            .max_by(|&a, &b| {
+                let force = |g: u8| m.ratio(g) * e.max_brake_torque_nm(m.ratio(g) * ww, temp);
+                force(a).total_cmp(&force(b))
+            })
     }
 
     /// Takes the scheduled gear; a shift under torque opens the clutch to
@@ -135,9 +196,20 @@ impl Ecu {
         // for its torque (a commanded running engine slips the clutch at idle
         // instead of being dragged up from standstill by EM1).
         let forced_running = t.inp.split.ice_torque_nm.is_some();
+        // A conventional car declutches before the engine falls below idle
+        // (it cannot be restarted in gear); a hybrid just above its lowest
+        // fuelled speed (EM1 holds it there).
+        let conventional = Self::conventional(t.m);
+        // (on the shaft's own speed too: the half shafts' shuffle swings it
+        // around the gearbox speed in low gears).
+        let (margin, w_low) = if conventional {
+            (idle - min_fuel, w.min(w_sync))
+        } else {
+            (2.0, w_sync)
+        };
         let needs_idle = self.engine_on
             && en.ice
-            && w_sync < min_fuel + 2.0
+            && w_low < min_fuel + margin
             && (t.sole_ice() || !en.em1 || t.p_el_dis < 1000.0 || forced_running);
         if !want_locked {
             if self.phase != Phase::Open {
@@ -148,19 +220,19 @@ impl Ecu {
         let slip = w - w_sync;
         match self.phase {
             Phase::Open => self.set_phase(Phase::Syncing),
-            Phase::Locked if self.engine_on && en.ice && w < min_fuel && needs_idle => {
+            Phase::Locked if needs_idle && (w < min_fuel || conventional) => {
                 self.set_phase(Phase::Slipping)
             }
             _ => {}
         }
         if self.phase == Phase::Syncing {
-            if slip.abs() < p.driveline.lock_slip_rad_s
-                && self.phase_timer_s >= p.driveline.shift_time_s - 1e-9
+            if slip.abs() < t.m.dl.lock_slip_rad_s
+                && self.phase_timer_s >= t.m.dl.shift_time_s - 1e-9
                 && !needs_idle
             {
                 self.set_phase(Phase::Locked);
-            } else if self.phase_timer_s >= p.driveline.sync_timeout_s
-                || (self.phase_timer_s >= p.driveline.shift_time_s - 1e-9
+            } else if self.phase_timer_s >= t.m.dl.sync_timeout_s
+                || (self.phase_timer_s >= t.m.dl.shift_time_s - 1e-9
                     && (slip > 0.0 && w > idle || needs_idle && fuelled_now))
             {
                 // Upshift (shaft faster than the gearbox): close slipping, the
@@ -169,7 +241,7 @@ impl Ecu {
             }
         } else if self.phase == Phase::Slipping {
             let bump_start = !fuelled_now && !en.em1;
-            let tol = p.driveline.lock_slip_rad_s;
+            let tol = t.m.dl.lock_slip_rad_s;
             // The slip may pass zero within a tick: lock on a small overshoot too.
             let lockable = if bump_start {
                 slip.abs() < tol

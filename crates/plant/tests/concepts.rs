@@ -1,0 +1,58 @@
+//! The conventional, stop/start and series reference plants (issue 27):
+//! they load, follow the cycles with their own controllers, and book their
+//! energy honestly.
+
+use capsimo_plant::{
+    Cycle, CycleRun, InitialState, Plant, PlantError, ReferencePlant, SimulateOptions,
+    simulate_cycle,
+};
+
+fn path(name: &str) -> String {
+    format!("{}/../../plants/{name}.toml", env!("CARGO_MANIFEST_DIR"))
+}
+
+fn plant(name: &str) -> ReferencePlant {
+    ReferencePlant::from_file(path(name).as_ref()).unwrap()
+}
+
+fn drive(p: &mut ReferencePlant, cycle: &str, t0: f64) -> CycleRun {
+    let init = InitialState {
+        soc: 0.5,
+        coolant_temp_c: t0,
+        v_veh_mps: 0.0,
+    };
+    simulate_cycle(
+        p,
+        &Cycle::shipped(cycle).unwrap(),
+        &init,
+        &SimulateOptions::default(),
+    )
+    .unwrap()
+}
+
+const CONVENTIONAL: [&str; 2] = ["compact-conventional", "compact-conventional-stop-start"];
+const CYCLES: [&str; 5] = ["nedc", "wltc_3b", "udds", "hwfet", "us06"];
+
+#[test]
+fn the_conventional_plants_follow_every_cycle_within_2_kmh() {
+    for name in CONVENTIONAL {
+        for cycle in CYCLES {
+            for t0 in [20.0, 90.0] {
+                let mut p = plant(name);
+                let run = drive(&mut p, cycle, t0);
+                let err_kmh = run.max_speed_error_mps * 3.6;
+                eprintln!(
+                    "{name} {cycle} T0 {t0}: {err_kmh:.2} km/h, {:.2} L/100 km",
+                    run.fuel_l_per_100km()
+                );
+                assert!(
+                    err_kmh < 2.0,
+                    "{name} {cycle} T0 {t0}: {err_kmh:.2} km/h at t = {} s",
+                    run.max_speed_error_t_s
+                );
+                assert!(run.fuel_kg > 0.0);
+                assert_eq!(run.soc_final(), 0.5, "{name}: no battery, soc constant");
+            }
+        }
+    }
+}
