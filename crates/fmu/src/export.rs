@@ -201,7 +201,15 @@ pub fn plant_file_toml(params: &PlantParams, fmu: &str, guid: &str) -> String {
             let _ = writeln!(ratings, "{key} = {v:?}");
         }
     }
-    let plug_in = params.battery.plug_in;
+    let plug_in = params.battery.as_ref().is_some_and(|b| b.plug_in);
+    // A car without a traction battery declares none.
+    let battery = params.battery.as_ref().map_or(String::new(), |b| {
+        format!(
+            "battery_capacity_ah = {:?}\nbattery_nominal_voltage_v = {:?}\n",
+            b.capacity_ah,
+            b.ocv_v(0.5)
+        )
+    });
     format!(
         r#"# FMU plant: the capsimo reference plant "{name}" exported with `capsimo export-fmu`.
 kind = "fmu"
@@ -214,9 +222,7 @@ gears = {gears}
 {parts}mass_kg = {mass:?}
 fuel_lhv_j_per_kg = {lhv:?}
 fuel_density_kg_per_m3 = {rho:?}
-battery_capacity_ah = {cap:?}
-battery_nominal_voltage_v = {volt:?}
-plug_in = {plug_in}
+{battery}plug_in = {plug_in}
 {ratings}
 [inputs]
 ice_enable = "u_ice"
@@ -256,7 +262,7 @@ tau_s = "tau_s"
 omega_s = "omega_s"
 {emissions}"#,
         name = params.name,
-        gears = params.driveline.gear_ratios.len(),
+        gears = params.driveline.as_ref().map_or(0, |d| d.gear_ratios.len()),
         parts = params
             .parts()
             .flags()
@@ -267,8 +273,6 @@ omega_s = "omega_s"
         mass = params.vehicle.mass_kg,
         lhv = e.fuel_lhv_j_per_kg,
         rho = e.fuel_density_kg_per_m3,
-        cap = params.battery.capacity_ah,
-        volt = params.battery.ocv_v(0.5),
         // The engine-out flows are mapped only when the plant reports them
         // (the FMU's outputs are then nonzero).
         emissions = if e.emissions.is_some() {

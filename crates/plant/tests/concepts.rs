@@ -56,3 +56,28 @@ fn the_conventional_plants_follow_every_cycle_within_2_kmh() {
         }
     }
 }
+
+#[test]
+fn the_series_plant_follows_every_cycle_within_2_kmh_in_gear_0() {
+    for cycle in CYCLES {
+        for t0 in [20.0, 90.0] {
+            let mut p = plant("compact-series");
+            assert_eq!(p.info().gears, 0);
+            let run = drive(&mut p, cycle, t0);
+            let err_kmh = run.max_speed_error_mps * 3.6;
+            eprintln!(
+                "series {cycle} T0 {t0}: {err_kmh:.2} km/h, {:.2} L/100 km, soc {:.3}",
+                run.fuel_l_per_100km(),
+                run.soc_final()
+            );
+            assert!(
+                err_kmh < 2.0,
+                "series {cycle} T0 {t0}: {err_kmh:.2} km/h at t = {} s",
+                run.max_speed_error_t_s
+            );
+            assert!(run.samples.iter().all(|o| o.gear == 0));
+            let soc = run.soc_final();
+            assert!((0.3..0.8).contains(&soc), "series {cycle}: final soc {soc}");
+        }
+    }
+}

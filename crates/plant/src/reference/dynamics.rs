@@ -175,6 +175,8 @@ pub(crate) struct Model {
     pub dl: DrivelineParams,
     /// EM1 (a conventional car's: a machine without torque, never enabled).
     pub em1: MachineParams,
+    /// The engine's operating line (series car only).
+    pub line: Option<super::ecu::OperatingLine>,
     /// Equivalent vehicle mass (body + wheels + EM2 rotor), kg.
     pub m_eq: f64,
     /// Engine + EM1 inertia, kg·m².
@@ -202,10 +204,12 @@ impl Model {
                 b.polarization_capacitance_f(),
             )
         });
+        let line = super::ecu::OperatingLine::new(&p);
         Model {
             p,
             dl,
             em1,
+            line,
             m_eq,
             j_shaft,
             r1,

@@ -35,7 +35,10 @@ mod allocation;
 mod conventional;
 mod driver;
 mod mode;
+mod series;
 mod shift;
+
+pub(crate) use series::OperatingLine;
 
 use super::dynamics::{Clutch, Command, Model, N, PHI, SOC, TEMP, URC, V, W};
 use crate::contract::PlantInputs;

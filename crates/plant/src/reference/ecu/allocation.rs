@@ -108,6 +108,39 @@ impl Ecu {
         let w = t.w;
         Self::em1_limits(t, lim, t.p_el_dis, t.p_el_chg, 1.0);
         let mut f2 = em2_force(t, lim, t.f_dem);
+        if Self::series(t) {
+            // The generator is asked for what EM2 wants within its own
+            // curve (the battery alone limits it less than with the
+            // generator's power).
+            Self::em2_limits(t, lim, 1e9, 1e9);
+            let f2_want = t
+                .inp
+                .split
+                .em2_force_n
+                .unwrap_or(t.f_dem)
+                .clamp(lim.f2_min, lim.f2_max);
+            // No clutch: the shaft carries only the contract's load torque.
+            let (ice, em1) = match self.series_shaft(t, lim, f2_want) {
+                Some((target, ice_target)) => {
+                    let load = t.inp.tau_load_nm;
+                    self.speed_control(t, lim, target, load, ice_target, fuel)
+                }
+                None => {
+                    self.speed_integ_nm = 0.0;
+                    (-lim.friction, 0.0)
+                }
+            };
+            let p1 = Self::em1_power_w(m, em1, w);
+            Self::em2_limits(t, lim, t.p_el_dis - p1, t.p_el_chg + p1);
+            f2 = f2_want.clamp(lim.f2_min, lim.f2_max);
+            return Allocation {
+                ice,
+                em1,
+                clutch_nm: 0.0,
+                f_front: 0.0,
+                f2,
+            };
+        }
         let (ice, em1) = match self.open_shaft_target(t, w_sync) {
             Some(target) => {
                 let ice_target =
@@ -207,7 +240,6 @@ impl Ecu {
         let p = &m.p;
         let split = t.inp.split;
         let (w, r, eta, dt) = (t.w, p.vehicle.wheel_radius_m, t.m.dl.efficiency, t.dt);
-        let idle = p.engine.idle_speed_rad_s;
         let ig = m.ratio(self.gear);
         let f2 = em2_force(t, lim, 0.0);
         Self::em1_limits(t, lim, t.p_el_dis, t.p_el_chg, 1.0);

@@ -140,6 +140,9 @@ impl Ecu {
             (want || !em1_can) && !stopped
         };
         let mut forced = d.urgent && on && !self.engine_on;
+        if Self::series(t) {
+            (on, forced) = self.thermostat(t);
+        }
         if t.sole_ice() {
             // A conventional stop/start engine stops at standstill; any
             // other engine that must run on its own runs.

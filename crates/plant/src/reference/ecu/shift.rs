@@ -32,6 +32,10 @@ impl Ecu {
         let en = inp.enables;
         let r = p.vehicle.wheel_radius_m;
         let n = m.gears();
+        if n == 0 {
+            // A fixed reduction: no gear to choose.
+            return 0;
+        }
         if v < 1.0 {
             return 1;
         }

@@ -1,0 +1,135 @@
+//! The series car's energy management: a thermostat on the state of charge
+//! (the engine starts below `thermostat_soc_on`, stops above
+//! `thermostat_soc_off`, each after its minimum on or off time) and
+//! operating-line generation (the engine at its most efficient torque for
+//! the power asked, the speed held by EM1).
+
+use super::{Ecu, Limits, TickState};
+use crate::reference::components::interp;
+use crate::reference::params::{PlantKind, PlantParams};
+
+/// Power steps of the operating line, 1.
+const LINE_POWERS: usize = 41;
+/// Speed steps searched for each power, 1.
+const LINE_SPEEDS: usize = 200;
+/// Generator (EM1 and inverter) efficiency the power command assumes, 1.
+const GENERATOR_EFFICIENCY: f64 = 0.9;
+/// EM2 (motor and inverter) efficiency the power command assumes, 1.
+const MOTOR_EFFICIENCY: f64 = 0.9;
+
+/// The engine's operating line: for each mechanical power the speed at
+/// which the hot engine burns least fuel, within its full-load curve and
+/// EM1's generating torque.
+#[derive(Clone, Debug)]
+pub(crate) struct OperatingLine {
+    /// Engine brake powers, W (increasing from 0).
+    power_w: Vec<f64>,
+    /// Engine speed for each power, rad/s.
+    speed_rad_s: Vec<f64>,
+}
+
+impl OperatingLine {
+    /// The line of a series plant's engine and EM1 (`None` for other kinds).
+    pub(crate) fn new(p: &PlantParams) -> Option<OperatingLine> {
+        if p.kind != PlantKind::Series {
+            return None;
+        }
+        let em1 = p.em1.as_ref()?;
+        let e = &p.engine;
+        let hot = e.friction_reference_temp_c;
+        let (lo, hi) = (e.idle_speed_rad_s, e.max_speed_rad_s * 0.98);
+        let speeds: Vec<f64> = (0..LINE_SPEEDS)
+            .map(|i| lo + (hi - lo) * i as f64 / (LINE_SPEEDS - 1) as f64)
+            .collect();
+        let limit = |w: f64| e.max_brake_torque_nm(w, hot).min(em1.max_regen_nm(w));
+        let p_max = speeds.iter().map(|&w| limit(w) * w).fold(0.0, f64::max);
+        let mut power_w = Vec::with_capacity(LINE_POWERS);
+        let mut speed_rad_s = Vec::with_capacity(LINE_POWERS);
+        for k in 0..LINE_POWERS {
+            let pw = p_max * k as f64 / (LINE_POWERS - 1) as f64;
+            let best = speeds
+                .iter()
+                .filter(|&&w| pw / w <= limit(w))
+                .map(|&w| (w, e.fuel_power_w(pw / w, e.friction_nm(w, hot), w)))
+                .min_by(|a, b| a.1.total_cmp(&b.1));
+            if let Some((w, _)) = best {
+                power_w.push(pw);
+                speed_rad_s.push(w);
+            }
+        }
+        Some(OperatingLine {
+            power_w,
+            speed_rad_s,
+        })
+    }
+
+    /// The highest power on the line, W.
+    pub(crate) fn max_power_w(&self) -> f64 {
+        self.power_w.last().copied().unwrap_or(0.0)
+    }
+
+    /// The speed for engine power `p_w` (W), rad/s.
+    pub(crate) fn speed_rad_s(&self, p_w: f64) -> f64 {
+        interp(&self.power_w, &self.speed_rad_s, p_w)
+    }
+}
+
+impl Ecu {
+    /// Whether the plant is a series car (no gearbox, EM1 generating only).
+    pub(super) fn series(t: &TickState) -> bool {
+        t.m.line.is_some()
+    }
+
+    /// The thermostat: the engine is wanted on below `thermostat_soc_on` and
+    /// stays on until the soc exceeds `thermostat_soc_off`; it also starts
+    /// when the battery alone cannot supply EM2's demand. Returns whether it
+    /// is wanted on and whether that skips the dwell (the power shortfall).
+    pub(super) fn thermostat(&mut self, t: &TickState) -> (bool, bool) {
+        let c = &t.m.p.controller;
+        if t.soc < c.thermostat_soc_on {
+            self.charge_request = true;
+        } else if t.soc > c.thermostat_soc_off {
+            self.charge_request = false;
+        }
+        let p_el = (t.p_dem / MOTOR_EFFICIENCY).max(0.0);
+        let short = p_el > 0.9 * t.p_el_dis;
+        (self.charge_request || short, short && !self.engine_on)
+    }
+
+    /// The engine power the series car asks for, W: what EM2 draws (`f2` N
+    /// at the wheels) and the aux load, plus the charging power while the
+    /// thermostat asks for charge, through the generator; on the line.
+    fn series_power_w(&self, t: &TickState, f2: f64) -> f64 {
+        let c = &t.m.p.controller;
+        let p_em2 = if f2 >= 0.0 {
+            f2 * t.v / MOTOR_EFFICIENCY
+        } else {
+            f2 * t.v * MOTOR_EFFICIENCY
+        };
+        let charge = if self.charge_request {
+            c.series_charge_power_w
+        } else {
+            0.0
+        };
+        let line = t.m.line.as_ref().map_or(0.0, OperatingLine::max_power_w);
+        ((p_em2 + t.aux + charge) / GENERATOR_EFFICIENCY).clamp(0.0, line)
+    }
+
+    /// The series car's shaft target with EM2 at `f2` (N): the commanded
+    /// speed of a split command (held by EM1, or by the engine's governor
+    /// when EM1 is disabled, even with the engine off), else the operating
+    /// line's speed for the power asked while the engine runs; and the
+    /// engine torque for it (N·m).
+    pub(super) fn series_shaft(&self, t: &TickState, lim: &Limits, f2: f64) -> Option<(f64, f64)> {
+        let line = t.m.line.as_ref()?;
+        let idle = t.m.p.engine.idle_speed_rad_s;
+        let p_eng = self.series_power_w(t, f2);
+        let w_line = line.speed_rad_s(p_eng);
+        let torque = (p_eng / t.w.max(idle)).min(lim.t_ice_max);
+        match t.inp.split.shaft_speed_rad_s {
+            Some(w) => Some((w, t.inp.split.ice_torque_nm.unwrap_or(torque))),
+            None if self.engine_on => Some((w_line, t.inp.split.ice_torque_nm.unwrap_or(torque))),
+            None => None,
+        }
+    }
+}
