@@ -39,7 +39,13 @@ fn shipped_files_load_with_their_kind() {
 
 #[test]
 fn every_value_names_its_source() {
-    for kind in ["combined", "mild"] {
+    for kind in [
+        "combined",
+        "mild",
+        "conventional",
+        "conventional-stop-start",
+        "series",
+    ] {
         let file = text(kind);
         let lines: Vec<&str> = file.lines().collect();
         for (i, line) in lines.iter().enumerate() {
@@ -210,4 +216,123 @@ fn bad_emission_tables_are_named_with_their_nested_key() {
         let e = error(&t.replacen(from, to, 1));
         assert!(e.contains(key), "expected `{key}` in: {e}");
     }
+}
+
+fn file(name: &str) -> String {
+    std::fs::read_to_string(format!(
+        "{}/../../plants/{name}.toml",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .unwrap()
+}
+
+/// The text of a file with the table `[name]` (up to the next table) removed.
+fn without_table(text: &str, name: &str) -> String {
+    let start = text.find(&format!("\n[{name}]\n")).unwrap();
+    let end = text[start + 2..].find("\n[").map_or(text.len(), |e| start + 2 + e);
+    format!("{}{}", &text[..start], &text[end..])
+}
+
+/// The table `[name]` of a file (up to the next table).
+fn table(text: &str, name: &str) -> String {
+    let start = text.find(&format!("\n[{name}]\n")).unwrap();
+    let end = text[start + 2..].find("\n[").map_or(text.len(), |e| start + 2 + e);
+    text[start..end].to_string()
+}
+
+#[test]
+fn the_new_kinds_load_with_their_parts() {
+    use capsimo_plant::Parts;
+    let conv = PlantParams::from_toml_str(&file("compact-conventional"), Path::new("c")).unwrap();
+    assert_eq!(conv.kind, PlantKind::Conventional);
+    assert_eq!(conv.parts(), Parts::conventional(false));
+    let ss = file("compact-conventional-stop-start");
+    let ss = PlantParams::from_toml_str(&ss, Path::new("s")).unwrap();
+    assert_eq!(ss.parts(), Parts::conventional(true));
+    let series = PlantParams::from_toml_str(&file("compact-series"), Path::new("s")).unwrap();
+    assert_eq!(series.kind, PlantKind::Series);
+    assert_eq!(series.parts(), Parts::HYBRID);
+    assert!(series.driveline.is_none());
+    for name in [
+        "compact-conventional",
+        "compact-conventional-stop-start",
+        "compact-series",
+    ] {
+        let path = format!("{}/../../plants/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+        let f = ReferencePlantFactory::from_file(path.as_ref()).unwrap();
+        let info = capsimo_plant::PlantFactory::create(&f).unwrap().info();
+        assert!(info.topology().is_ok(), "{name}");
+        if name == "compact-series" {
+            assert_eq!(info.gears, 0);
+            assert!(info.battery.is_some() && info.ratings.em2_kw.is_some());
+        } else {
+            assert_eq!(info.gears, 6);
+            assert!(info.battery.is_none(), "{name}: no traction battery");
+            assert_eq!((info.ratings.em1_kw, info.ratings.em2_kw), (None, None));
+            assert!(info.ratings.engine_kw.is_some());
+        }
+    }
+}
+
+#[test]
+fn a_kind_with_a_table_it_must_not_have_or_lacks_names_the_table() {
+    let conv = file("compact-conventional");
+    let mild = text("mild");
+    // A conventional car with the mild car's EM1 or battery.
+    let e = error(&format!("{conv}{}", table(&mild, "em1")));
+    assert!(
+        e.contains("em1") && e.contains("a conventional plant has") && e.contains("remove [em1]"),
+        "{e}"
+    );
+    let e = error(&format!("{conv}{}", table(&mild, "battery")));
+    assert!(e.contains("remove [battery]"), "{e}");
+    let e = error(&without_table(&conv, "alternator"));
+    assert!(e.contains("alternator") && e.contains("needs one"), "{e}");
+    // A hybrid with a starter, a series car with a gearbox or without EM1.
+    let ss = file("compact-conventional-stop-start");
+    let e = error(&format!("{mild}{}", table(&ss, "starter")));
+    assert!(e.contains("remove [starter]"), "{e}");
+    let series = file("compact-series");
+    let e = error(&format!("{series}{}", table(&conv, "driveline")));
+    assert!(e.contains("remove [driveline]"), "{e}");
+    let e = error(&without_table(&series, "em1"));
+    assert!(e.contains("em1") && e.contains("needs one"), "{e}");
+}
+
+#[test]
+fn controller_keys_follow_the_kind_and_bad_new_values_name_the_key() {
+    let conv = file("compact-conventional");
+    // A hybrid's energy-management key in a conventional file.
+    let e = error(&conv.replace("[controller]\n", "[controller]\nsoc_target = 0.5\n"));
+    assert!(
+        e.contains("controller.soc_target") && e.contains("remove it"),
+        "{e}"
+    );
+    // A key the kind needs.
+    let series = file("compact-series");
+    let no_on = series
+        .lines()
+        .filter(|l| !l.starts_with("thermostat_soc_on"))
+        .collect::<Vec<_>>()
+        .join("\n");
+    let e = error(&no_on);
+    assert!(
+        e.contains("controller.thermostat_soc_on") && e.contains("needs it"),
+        "{e}"
+    );
+    let e = error(&series.replace("thermostat_soc_off = 0.6", "thermostat_soc_off = 0.4"));
+    assert!(e.contains("controller.thermostat_soc_off = 0.4"), "{e}");
+    let e = error(&conv.replace("efficiency = 0.6 ", "efficiency = 1.5 "));
+    assert!(e.contains("alternator.efficiency = 1.5"), "{e}");
+    let ss = file("compact-conventional-stop-start");
+    let e = error(&ss.replace("stop_delay_s = 1.0", "stop_delay_s = -1.0"));
+    assert!(e.contains("starter.stop_delay_s = -1"), "{e}");
+    // The combined file still needs its shift schedule.
+    let no_shift = text("combined")
+        .lines()
+        .filter(|l| !l.starts_with("shift_min_dwell_s"))
+        .collect::<Vec<_>>()
+        .join("\n");
+    let e = error(&no_shift);
+    assert!(e.contains("controller.shift_min_dwell_s"), "{e}");
 }

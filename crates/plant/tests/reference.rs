@@ -106,7 +106,7 @@ fn energy_balance_closes_over_a_cycle() {
             let soc0 = run.init.soc;
             let l = p.ledger();
             // Battery energy from the soc change and the OCV table, independent of the ledger.
-            let b = &p.params().battery;
+            let b = p.params().battery.as_ref().unwrap();
             let soc1 = run.soc_final();
             let n = 2000;
             let mut e_batt = 0.0;
@@ -345,7 +345,7 @@ fn f_ice_pattern_settles_and_only_the_engine_drives() {
             );
             // Only the aux load drains the battery.
             let aux_rate =
-                p.params().battery.aux_power_w / (270.0 * p.params().battery.capacity_ah * 3600.0);
+                p.params().aux_power_w() / (270.0 * p.params().battery.as_ref().unwrap().capacity_ah * 3600.0);
             assert!(
                 o.dsoc_dt_per_s < 0.0 && o.dsoc_dt_per_s > -2.0 * aux_rate,
                 "{name}: dsoc {}",
@@ -437,7 +437,7 @@ fn f_trn_pattern_settles_in_every_gear() {
                 );
                 assert_eq!(o.gear, gear);
                 assert!((o.v_veh_mps - v).abs() < 0.01, "{name}: v {}", o.v_veh_mps);
-                let ratio = p.params().driveline.gear_ratios[usize::from(gear) - 1];
+                let ratio = p.params().driveline.as_ref().unwrap().gear_ratios[usize::from(gear) - 1];
                 assert!(
                     (o.omega_s_rad_s - ratio * v / p.params().vehicle.wheel_radius_m).abs() < 0.05,
                     "{name}: omega_s"
@@ -793,7 +793,7 @@ fn a_commanded_engine_torque_at_launch_slips_the_clutch_with_the_engine_fuelled(
             p.set_inputs(&inputs).unwrap();
             p.advance(dt).unwrap();
             let o = p.observe();
-            let gearbox_speed = o.v_veh_mps * p.params().driveline.gear_ratios[1]
+            let gearbox_speed = o.v_veh_mps * p.params().driveline.as_ref().unwrap().gear_ratios[1]
                 / p.params().vehicle.wheel_radius_m;
             if i as f64 * dt >= 1.0 {
                 let inside = p.internals();

@@ -119,6 +119,9 @@ impl Ecu {
                 .em2_force_n
                 .unwrap_or(t.f_dem)
                 .clamp(lim.f2_min, lim.f2_max);
+            // EM1 may feed what the battery takes plus what EM2 draws.
+            let p_em2 = (f2_want * t.v).max(0.0) / 0.9;
+            Self::em1_limits(t, lim, t.p_el_dis, t.p_el_chg + p_em2, 1.0);
             // No clutch: the shaft carries only the contract's load torque.
             let (ice, em1) = match self.series_shaft(t, lim, f2_want) {
                 Some((target, ice_target)) => {

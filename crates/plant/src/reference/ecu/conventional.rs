@@ -92,11 +92,13 @@ impl Ecu {
             let w = t.w.max(0.5 * p.engine.min_fuel_speed_rad_s);
             let tau_alt = cmd.alternator_w / (alt.efficiency * w);
             // On overrun (fuel cut, the engine dragged) the car drives the
-            // alternator; otherwise the engine adds its torque.
-            if cmd.ice_nm > -p.engine.friction_nm(t.w, t.temp) + 1e-6 {
-                let max = p.engine.max_brake_torque_nm(t.w, t.temp);
-                cmd.ice_nm = (cmd.ice_nm + tau_alt).min(max);
-            }
+            // alternator; above it the engine adds the alternator's torque,
+            // fading in over one alternator torque above the fuel cut so
+            // that the request stays continuous (no limit cycle at the edge).
+            let friction = p.engine.friction_nm(t.w, t.temp);
+            let share = ((cmd.ice_nm + friction) / tau_alt.max(1e-9)).clamp(0.0, 1.0);
+            let max = p.engine.max_brake_torque_nm(t.w, t.temp);
+            cmd.ice_nm = (cmd.ice_nm + share * tau_alt).min(max);
         } else {
             // The 12 V battery carries the load while the engine does not run.
             self.lv_deficit_j += alt.aux_power_w * t.dt;
