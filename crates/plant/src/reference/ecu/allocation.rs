@@ -258,7 +258,11 @@ impl Ecu {
         let clutch_nm = if slip >= 0.0 && held {
             0.0
         } else if slip >= 0.0 {
-            Self::launch_torque_nm(t, lim, tau_dem).clamp(10.0, cap)
+            // (A conventional car's engine idles above the gearbox anyway:
+            // no floor, whose step would make a limit cycle where the
+            // demand crosses zero.)
+            let floor = if Self::conventional(m) { 0.0 } else { 10.0 };
+            Self::launch_torque_nm(t, lim, tau_dem, w_sync).clamp(floor, cap)
         } else {
             -(m.j_shaft * (-slip) / (4.0 * dt)).clamp(5.0, 0.3 * cap)
         };

@@ -9,6 +9,9 @@ use crate::reference::dynamics::{Command, Model};
 /// engine fires from there, the speed above which the dynamics fuel it), 1.
 const CRANK_FIRE_SHARE: f64 = 0.6;
 
+/// Below this speed a slipping conventional car is launching, m/s.
+const LAUNCH_SPEED_MPS: f64 = 5.0;
+
 /// Decay of the conventional shift schedule's peak demand, N/s.
 const PEAK_DECAY_N_PER_S: f64 = 500.0;
 
@@ -108,15 +111,22 @@ impl Ecu {
     /// The clutch torque of a slipping launch for the demanded `tau_dem`
     /// (N·m at the clutch): a conventional car's engine alone feeds the
     /// clutch, so it gets no more than the engine has in hand at its speed
-    /// (nothing at its lowest fuelled speed, 90 % of full load from idle
-    /// up), lest the launch stall it; a hybrid's EM1 helps, so it gets it all.
-    pub(super) fn launch_torque_nm(t: &TickState, lim: &Limits, tau_dem: f64) -> f64 {
+    /// (nothing at its lowest fuelled speed, rising to 90 % of full load at
+    /// the launch speed, so that the engine revs up to it), lest the launch
+    /// stall it; a hybrid's EM1 helps, so it gets it all. `w_sync` is the
+    /// gearbox speed, rad/s.
+    pub(super) fn launch_torque_nm(
+        t: &TickState,
+        lim: &Limits,
+        tau_dem: f64,
+        w_sync: f64,
+    ) -> f64 {
         if !Self::conventional(t.m) {
             return tau_dem;
         }
-        let e = &t.m.p.engine;
-        let (idle, min_fuel) = (e.idle_speed_rad_s, e.min_fuel_speed_rad_s);
-        let share = ((t.w - min_fuel) / (idle - min_fuel)).clamp(0.0, 1.0);
+        let min_fuel = t.m.p.engine.min_fuel_speed_rad_s;
+        let w_launch = Self::launch_speed_rad_s(t, lim, tau_dem, w_sync);
+        let share = ((t.w - min_fuel) / (w_launch - min_fuel).max(1.0)).clamp(0.0, 1.0);
         tau_dem.min(0.9 * lim.t_ice_max * share)
     }
 
@@ -132,15 +142,17 @@ impl Ecu {
     ) -> f64 {
         let p = &t.m.p;
         let idle = p.engine.idle_speed_rad_s;
-        // Only while launching (the gearbox below idle), not when an upshift
-        // closes slipping.
-        if !Self::conventional(t.m) || lim.t_ice_max <= 0.0 || w_sync >= idle {
+        // Only while launching (below LAUNCH_SPEED_MPS), not when an upshift
+        // closes slipping; the clutch locks once the gearbox reaches it.
+        if !Self::conventional(t.m) || lim.t_ice_max <= 0.0 || t.v >= LAUNCH_SPEED_MPS {
             return idle;
         }
         let c = &p.controller;
         let load = (tau_dem / lim.t_ice_max).clamp(0.0, 1.0);
-        idle + (c.shift_low_speed_rad_s - idle).max(0.0) * load
-            + (c.shift_high_speed_rad_s - c.shift_low_speed_rad_s).max(0.0) * (load - 0.5).max(0.0)
+        let w = idle
+            + (c.shift_low_speed_rad_s - idle).max(0.0) * load
+            + (c.shift_high_speed_rad_s - c.shift_low_speed_rad_s).max(0.0) * (load - 0.5).max(0.0);
+        if w_sync >= w { idle } else { w }
     }
 
     /// The demand the shift schedule sees, N: the driver's `f_dem` for a

@@ -16,6 +16,10 @@ const LINE_SPEEDS: usize = 200;
 const GENERATOR_EFFICIENCY: f64 = 0.9;
 /// EM2 (motor and inverter) efficiency the power command assumes, 1.
 const MOTOR_EFFICIENCY: f64 = 0.9;
+/// Share of the battery's power EM2 may want before the engine starts
+/// whatever the soc (early enough that EM2 still gets its demand while EM1
+/// cranks), 1.
+const SHORT_SHARE: f64 = 0.6;
 
 /// The engine's operating line: for each mechanical power the speed at
 /// which the hot engine burns least fuel, within its full-load curve and
@@ -82,7 +86,7 @@ impl Ecu {
 
     /// The thermostat: the engine is wanted on below `thermostat_soc_on` and
     /// stays on until the soc exceeds `thermostat_soc_off`; it also starts
-    /// when the battery alone cannot supply EM2's demand. Returns whether it
+    /// when EM2 wants more than [`SHORT_SHARE`] of what the battery gives. Returns whether it
     /// is wanted on and whether that skips the dwell (the power shortfall).
     pub(super) fn thermostat(&mut self, t: &TickState) -> (bool, bool) {
         let c = &t.m.p.controller;
@@ -92,7 +96,7 @@ impl Ecu {
             self.charge_request = false;
         }
         let p_el = (t.p_dem / MOTOR_EFFICIENCY).max(0.0);
-        let short = p_el > 0.9 * t.p_el_dis;
+        let short = p_el > SHORT_SHARE * t.p_el_dis;
         (self.charge_request || short, short && !self.engine_on)
     }
 

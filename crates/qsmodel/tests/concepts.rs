@@ -1,0 +1,58 @@
+//! Maps of the conventional, stop/start and series reference plants (issue
+//! 27): only the parts present, no unsettled point inside the operating
+//! region at the default grids, and a plausible engine map.
+
+use capsimo_plant::reference::ReferencePlantFactory;
+use capsimo_qsmodel::{GenerationReport, GeneratorOptions, MapGenerator, MapGrids, MapSet, NoObserver};
+
+fn generate(name: &str) -> (MapSet, GenerationReport) {
+    let path = format!("{}/../../plants/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+    let f = ReferencePlantFactory::from_file(path.as_ref()).unwrap();
+    let generator = MapGenerator::new(&f, MapGrids::default(), GeneratorOptions::default()).unwrap();
+    let (maps, report) = generator.generate(&NoObserver).unwrap();
+    let points: usize = [&report.ice, &report.em1, &report.trn, &report.em2, &report.engine_off]
+        .iter()
+        .map(|s| s.points)
+        .sum();
+    eprintln!("{name}: {points} points, wall {:.2} s", report.wall_s);
+    (maps, report)
+}
+
+#[test]
+fn conventional_maps_have_the_engine_and_gearbox_only_and_settle() {
+    for name in ["compact-conventional", "compact-conventional-stop-start"] {
+        let (maps, report) = generate(name);
+        assert!(report.unsettled.is_empty(), "{name}: {:?}", report.unsettled);
+        assert!(maps.em1.is_none() && maps.em2.is_none(), "{name}");
+        assert!(maps.trn.is_some(), "{name}: a gearbox has f_trn");
+        assert_eq!(maps.info.ratios_rad_per_m.len(), 6);
+        assert!(report.ice.settled > 1000 && report.trn.settled > 400, "{name}");
+        assert_eq!(maps.info.parts.stop_start, name.ends_with("stop-start"));
+    }
+}
+
+#[test]
+fn series_maps_have_no_gearbox_and_a_plausible_engine() {
+    let (maps, report) = generate("compact-series");
+    assert!(report.unsettled.is_empty(), "{:?}", report.unsettled);
+    assert!(maps.trn.is_none() && maps.info.ratios_rad_per_m.is_empty());
+    assert_eq!(maps.info.gears, 0);
+    assert!(maps.em1.is_some() && maps.em2.is_some());
+    assert!(report.ice.settled > 1000 && report.em1.settled > 500);
+    // The engine's best BSFC on its map against its source (ADVISOR FC_SI95:
+    // ~245 g/kWh at 2000-3500 rpm and 109-140 N·m; the Willans fit gives
+    // the plant's own value near it).
+    let mut best = f64::INFINITY;
+    for omega in [210.0, 260.0, 310.0, 360.0] {
+        for tau in [110.0, 125.0, 140.0] {
+            let out = maps.ice.eval(omega, tau, 90.0).expect("inside the map");
+            let bsfc_g_per_kwh = out.fuel_kg_s * 1e3 / (omega * tau / 1e3) * 3600.0;
+            best = best.min(bsfc_g_per_kwh);
+        }
+    }
+    assert!((230.0..270.0).contains(&best), "best BSFC {best:.1} g/kWh");
+    // EM1 as a generator: it absorbs the engine's full-load torque at the
+    // operating line's high-power end.
+    let (lo, _) = maps.em1.as_ref().unwrap().torque_bounds(500.0, 0.5);
+    assert!(lo < -140.0, "EM1 generating bound at 500 rad/s: {lo}");
+}
