@@ -127,7 +127,8 @@ fn engine_grade_bound_pct(p: &PlantParams, v: f64) -> f64 {
     let drag = 0.5 * veh.air_density_kg_per_m3 * veh.drag_area_m2 * v * v;
     // sin θ from m g (sin θ + c_r cos θ) ≤ η P / v − drag, with cos θ ≈ 1
     // (an upper bound: cos θ < 1 only lowers the rolling resistance a little).
-    let sin = (p.driveline.efficiency * kw * 1000.0 / v - drag) / (m * g) - veh.rolling_coefficient;
+    let sin = (p.driveline.as_ref().unwrap().efficiency * kw * 1000.0 / v - drag) / (m * g)
+        - veh.rolling_coefficient;
     100.0 * sin / (1.0 - sin * sin).sqrt()
 }
 

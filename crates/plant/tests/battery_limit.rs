@@ -11,7 +11,12 @@ fn a_full_demand_acceleration_keeps_the_battery_current_within_its_limit() {
         "/../../plants/compact-combined.toml"
     );
     let factory = ReferencePlantFactory::from_file(path.as_ref()).unwrap();
-    let limit = factory.params().battery.as_ref().unwrap().max_discharge_current_a;
+    let limit = factory
+        .params()
+        .battery
+        .as_ref()
+        .unwrap()
+        .max_discharge_current_a;
     let mut plant = factory.create_reference().unwrap();
     let init = InitialState {
         soc: 0.5,

@@ -3,8 +3,8 @@
 //! energy honestly.
 
 use capsimo_plant::{
-    Cycle, CycleRun, InitialState, Plant, PlantError, ReferencePlant, SimulateOptions,
-    simulate_cycle,
+    Cycle, CycleRun, Enables, InitialState, Plant, PlantInputs, ReferencePlant, SimulateOptions,
+    SplitCommand, simulate_cycle,
 };
 
 fn path(name: &str) -> String {
@@ -93,6 +93,136 @@ fn the_series_plant_follows_every_cycle_within_2_kmh_in_gear_0() {
             assert!(run.samples.iter().all(|o| o.gear == 0));
             let soc = run.soc_final();
             assert!((0.3..0.8).contains(&soc), "series {cycle}: final soc {soc}");
+        }
+    }
+}
+
+/// A public figure for a comparable car: FASTSim 3.1 (NREL, BSD-3-Clause)
+/// with its rule-based control gives a 1644 kg conventional sedan 6.7-6.8
+/// L/100 km on UDDS, NEDC and WLTC (REFERENCE-DATA.md). The reference
+/// conventional car (1361 kg, an older 1.9 L port-injected engine) must lie
+/// within 15 % of 6.75 L/100 km on NEDC and WLTC from a type-approval cold
+/// start (30 °C) and hot; stop/start saves 2-12 % on NEDC.
+#[test]
+fn conventional_fuel_is_near_a_public_figure_and_stop_start_saves() {
+    let public = 6.75;
+    let mut nedc = [0.0; 2];
+    for (k, name) in CONVENTIONAL.iter().enumerate() {
+        for cycle in ["nedc", "wltc_3b"] {
+            for t0 in [30.0, 90.0] {
+                let l = drive(&mut plant(name), cycle, t0).fuel_l_per_100km();
+                eprintln!("{name} {cycle} T0 {t0}: {l:.2} L/100 km (public {public})");
+                assert!(
+                    (l / public - 1.0).abs() < 0.15,
+                    "{name} {cycle} T0 {t0}: {l:.2} L/100 km"
+                );
+                if cycle == "nedc" && t0 == 30.0 {
+                    nedc[k] = l;
+                }
+            }
+        }
+    }
+    let saving = 1.0 - nedc[1] / nedc[0];
+    assert!(
+        (0.02..0.12).contains(&saving),
+        "stop/start saves {saving:.3}"
+    );
+}
+
+/// The stop/start car stops its engine at standstill once warm and
+/// restarts it with the starter; the plain car idles throughout. The 12 V
+/// battery's energy (aux while stopped, cranking) is booked and the energy
+/// balance of the conventional cars closes.
+#[test]
+fn stop_start_stops_at_standstill_and_the_energy_balance_closes() {
+    for name in CONVENTIONAL {
+        let mut p = plant(name);
+        let run = drive(&mut p, "nedc", 90.0);
+        // Standstill samples (demand 0, car at rest) with no fuel.
+        // (The first sample is the reset's, before the ECU's first tick.)
+        let stopped = run
+            .samples
+            .iter()
+            .zip(&run.v_dem_mps)
+            .skip(1)
+            .filter(|(o, v)| **v == 0.0 && o.v_veh_mps.abs() < 0.01)
+            .map(|(o, _)| o.fuel_flow_kg_s == 0.0)
+            .collect::<Vec<_>>();
+        let share = stopped.iter().filter(|&&b| b).count() as f64 / stopped.len() as f64;
+        if name.ends_with("stop-start") {
+            assert!(
+                share > 0.6,
+                "{name}: engine off on {share:.2} of standstill"
+            );
+        } else {
+            assert_eq!(share, 0.0, "{name}: the engine idles at standstill");
+        }
+        let l = p.ledger();
+        let sinks = p.mechanical_energy_j()
+            + l.engine_loss_j
+            + l.machine_loss_j
+            + l.aux_j
+            + l.driveline_loss_j
+            + l.brake_j
+            + l.road_j
+            + l.grade_j
+            + l.external_load_j;
+        let sources = l.fuel_j + l.battery_chemical_j;
+        let rel = (sources - sinks).abs() / l.fuel_j;
+        assert!(
+            rel < 0.01,
+            "{name}: sources {sources:.0} J, sinks {sinks:.0} J"
+        );
+        // The aux energy is carried by the engine: what the 12 V battery
+        // still owes at the end is small beside it.
+        assert!(
+            l.aux_j > 0.0 && l.battery_chemical_j.abs() < 0.25 * l.aux_j,
+            "{name}: {l:?}"
+        );
+    }
+}
+
+/// The series car's shaft holds a commanded speed at standstill, as the map
+/// generator's f_ICE and f_EM1 lines need: with the engine alone (EM1
+/// disabled) against the load torque, τ_s = τ_load at equilibrium; with EM1
+/// alone the unfuelled engine is dragged.
+#[test]
+fn the_series_shaft_holds_a_commanded_speed_with_either_source() {
+    for (enables, engine_on, load) in [
+        (Enables::ICE_MAP, true, 60.0),
+        (Enables::EM1_MAP, false, 20.0),
+    ] {
+        let mut p = plant("compact-series");
+        p.reset(&InitialState {
+            soc: 0.5,
+            coolant_temp_c: 90.0,
+            v_veh_mps: 0.0,
+        })
+        .unwrap();
+        let inputs = PlantInputs {
+            enables,
+            tau_load_nm: load,
+            split: SplitCommand {
+                shaft_speed_rad_s: Some(250.0),
+                engine_on: Some(engine_on),
+                ..SplitCommand::default()
+            },
+            ..PlantInputs::default()
+        };
+        p.set_inputs(&inputs).unwrap();
+        p.advance(20.0).unwrap();
+        let o = p.observe();
+        let i = p.internals();
+        assert!((o.omega_s_rad_s - 250.0).abs() < 1.0, "{enables:?}: {o:?}");
+        assert!((o.tau_s_nm - load).abs() < 1e-6, "{enables:?}: {o:?}");
+        assert_eq!(o.gear, 0);
+        assert!(o.v_veh_mps.abs() < 1e-3, "{o:?}");
+        if engine_on {
+            assert!(i.engine_fuelled && i.em1_nm == 0.0, "{i:?}");
+            assert!((i.ice_nm - load).abs() < 2.0, "engine torque {}", i.ice_nm);
+        } else {
+            assert!(!i.engine_fuelled && i.ice_nm < 0.0, "{i:?}");
+            assert!((i.em1_nm + i.ice_nm - load).abs() < 2.0, "{i:?}");
         }
     }
 }

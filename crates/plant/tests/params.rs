@@ -229,14 +229,18 @@ fn file(name: &str) -> String {
 /// The text of a file with the table `[name]` (up to the next table) removed.
 fn without_table(text: &str, name: &str) -> String {
     let start = text.find(&format!("\n[{name}]\n")).unwrap();
-    let end = text[start + 2..].find("\n[").map_or(text.len(), |e| start + 2 + e);
+    let end = text[start + 2..]
+        .find("\n[")
+        .map_or(text.len(), |e| start + 2 + e);
     format!("{}{}", &text[..start], &text[end..])
 }
 
 /// The table `[name]` of a file (up to the next table).
 fn table(text: &str, name: &str) -> String {
     let start = text.find(&format!("\n[{name}]\n")).unwrap();
-    let end = text[start + 2..].find("\n[").map_or(text.len(), |e| start + 2 + e);
+    let end = text[start + 2..]
+        .find("\n[")
+        .map_or(text.len(), |e| start + 2 + e);
     text[start..end].to_string()
 }
 

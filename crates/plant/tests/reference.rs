@@ -344,8 +344,8 @@ fn f_ice_pattern_settles_and_only_the_engine_drives() {
                 i.ice_nm
             );
             // Only the aux load drains the battery.
-            let aux_rate =
-                p.params().aux_power_w() / (270.0 * p.params().battery.as_ref().unwrap().capacity_ah * 3600.0);
+            let aux_rate = p.params().aux_power_w()
+                / (270.0 * p.params().battery.as_ref().unwrap().capacity_ah * 3600.0);
             assert!(
                 o.dsoc_dt_per_s < 0.0 && o.dsoc_dt_per_s > -2.0 * aux_rate,
                 "{name}: dsoc {}",
@@ -437,7 +437,8 @@ fn f_trn_pattern_settles_in_every_gear() {
                 );
                 assert_eq!(o.gear, gear);
                 assert!((o.v_veh_mps - v).abs() < 0.01, "{name}: v {}", o.v_veh_mps);
-                let ratio = p.params().driveline.as_ref().unwrap().gear_ratios[usize::from(gear) - 1];
+                let ratio =
+                    p.params().driveline.as_ref().unwrap().gear_ratios[usize::from(gear) - 1];
                 assert!(
                     (o.omega_s_rad_s - ratio * v / p.params().vehicle.wheel_radius_m).abs() < 0.05,
                     "{name}: omega_s"

@@ -172,7 +172,7 @@ fn em2_map_covers_speeds_above_its_electric_top_speed() {
     let m = maps();
     let p = f.params();
     let (b, m2, r) = (
-        &p.battery,
+        p.battery.as_ref().unwrap(),
         p.em2.as_ref().unwrap(),
         p.vehicle.wheel_radius_m,
     );
@@ -217,7 +217,7 @@ fn em2_map_covers_speeds_above_its_electric_top_speed() {
 fn em1_map_covers_the_highest_shaft_speeds() {
     let f = factory();
     let m = maps();
-    let e = &f.params().em1;
+    let e = f.params().em1.as_ref().unwrap();
     let axes = m.em1.as_ref().expect("EM1").map().axes();
     let mut checked = 0;
     for w in axes[0].nodes().into_iter().filter(|&w| w >= 480.0) {

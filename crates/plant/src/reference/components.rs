@@ -5,8 +5,8 @@
 //! parameters and the operating point, shared by the dynamics and the ECU.
 
 use super::params::{
-    DrivelineParams,
-    BatteryParams, EmissionParams, EngineParams, MachineParams, ThermalParams, VehicleParams,
+    BatteryParams, DrivelineParams, EmissionParams, EngineParams, MachineParams, ThermalParams,
+    VehicleParams,
 };
 
 /// Linear interpolation in a table with increasing `xs`, clamped at the ends.

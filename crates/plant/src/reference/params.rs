@@ -218,7 +218,6 @@ pub struct EmissionParams {
     pub co_cold_factor: f64,
 }
 
-
 /// Lumped coolant thermal model.
 #[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
@@ -530,4 +529,3 @@ impl PlantParams {
         })
     }
 }
-

@@ -115,12 +115,7 @@ impl Ecu {
     /// the launch speed, so that the engine revs up to it), lest the launch
     /// stall it; a hybrid's EM1 helps, so it gets it all. `w_sync` is the
     /// gearbox speed, rad/s.
-    pub(super) fn launch_torque_nm(
-        t: &TickState,
-        lim: &Limits,
-        tau_dem: f64,
-        w_sync: f64,
-    ) -> f64 {
+    pub(super) fn launch_torque_nm(t: &TickState, lim: &Limits, tau_dem: f64, w_sync: f64) -> f64 {
         if !Self::conventional(t.m) {
             return tau_dem;
         }

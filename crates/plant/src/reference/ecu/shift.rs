@@ -126,6 +126,26 @@ impl Ecu {
         {
             best = current;
         }
+        let full_load_ok = feasible(current);
+        self.dwell(m, ww, f_dem, temp, (best, current), full_load_ok)
+    }
+
+    /// The shift dwell and the no-decision-while-shifting rule applied to
+    /// the schedule's choice `(best, current)` at wheel speed `ww` (rad/s)
+    /// and demand `f_dem` (N); `feasible_now` says whether the current gear
+    /// carries the demand with its reserve.
+    fn dwell(
+        &self,
+        m: &Model,
+        ww: f64,
+        f_dem: f64,
+        temp: f64,
+        (best, current): (u8, u8),
+        feasible_now: bool,
+    ) -> u8 {
+        let p = &m.p;
+        let c = &p.controller;
+        let (r, eta) = (p.vehicle.wheel_radius_m, m.dl.efficiency);
         // No new decision while a shift is under way (unless the engine over-revs).
         let shifting = matches!(self.phase, Phase::Syncing | Phase::Slipping)
             && self.shift_timer_s < c.shift_min_dwell_s;
@@ -142,7 +162,7 @@ impl Ecu {
             let need = f_dem.max(0.0) * r / (m.ratio(current) * eta);
             wc >= p.engine.idle_speed_rad_s && need <= p.engine.max_brake_torque_nm(wc, temp)
         } else {
-            feasible(current) && m.ratio(current) * ww >= p.engine.min_fuel_speed_rad_s
+            feasible_now && m.ratio(current) * ww >= p.engine.min_fuel_speed_rad_s
         };
         if best > current && self.shift_timer_s < c.shift_min_dwell_s && current_ok {
             return current;

@@ -393,7 +393,10 @@ impl ControllerParams {
                 (false, false) => c.fail(
                     key,
                     value,
-                    &format!("no such key: kind = \"{}\" has no use for it; remove it", kind.key()),
+                    &format!(
+                        "no such key: kind = \"{}\" has no use for it; remove it",
+                        kind.key()
+                    ),
                 ),
                 _ => {}
             }
@@ -420,7 +423,12 @@ impl ControllerParams {
         if Group::Series.applies(kind) {
             let on = self.thermostat_soc_on;
             c.range("thermostat_soc_on", on, soc_min, soc_max);
-            c.range("thermostat_soc_off", self.thermostat_soc_off, on + 0.01, soc_max);
+            c.range(
+                "thermostat_soc_off",
+                self.thermostat_soc_off,
+                on + 0.01,
+                soc_max,
+            );
         }
         if Group::Gearbox.applies(kind) {
             self.check_shift(c, e.min_fuel_speed_rad_s, max);
@@ -492,15 +500,27 @@ impl PlantParams {
         use PlantKind::*;
         let (drv, em1, em2, batt, alt, starter) = match kind {
             Combined => (Required, Required, Required, Required, Forbidden, Forbidden),
-            Mild => (Required, Required, Forbidden, Required, Forbidden, Forbidden),
-            Conventional => (Required, Forbidden, Forbidden, Forbidden, Required, Optional),
-            Series => (Forbidden, Required, Required, Required, Forbidden, Forbidden),
+            Mild => (
+                Required, Required, Forbidden, Required, Forbidden, Forbidden,
+            ),
+            Conventional => (
+                Required, Forbidden, Forbidden, Forbidden, Required, Optional,
+            ),
+            Series => (
+                Forbidden, Required, Required, Required, Forbidden, Forbidden,
+            ),
         };
         let why = match kind {
             Combined => "a combined plant has a gearbox, EM1, EM2 and a traction battery",
-            Mild => "a mild plant has a gearbox, EM1 and a traction battery, no EM2 (kind = \"combined\" has one)",
-            Conventional => "a conventional plant has a gearbox and an alternator, no EM1, no EM2 and no traction battery",
-            Series => "a series plant has EM1 (generator), EM2 (traction) and a traction battery, no clutch or gearbox",
+            Mild => {
+                "a mild plant has a gearbox, EM1 and a traction battery, no EM2 (kind = \"combined\" has one)"
+            }
+            Conventional => {
+                "a conventional plant has a gearbox and an alternator, no EM1, no EM2 and no traction battery"
+            }
+            Series => {
+                "a series plant has EM1 (generator), EM2 (traction) and a traction battery, no clutch or gearbox"
+            }
         };
         [
             ("driveline", drv, why),
@@ -508,7 +528,11 @@ impl PlantParams {
             ("em2", em2, why),
             ("battery", batt, why),
             ("alternator", alt, why),
-            ("starter", starter, "only a conventional plant has a stop/start starter (a hybrid starts its engine with EM1)"),
+            (
+                "starter",
+                starter,
+                "only a conventional plant has a stop/start starter (a hybrid starts its engine with EM1)",
+            ),
         ]
     }
 
@@ -534,12 +558,18 @@ impl PlantParams {
                 (Need::Required, false) => c.fail(
                     table,
                     "missing",
-                    &format!("a [{table}] table: kind = \"{}\" needs one ({why})", self.kind.key()),
+                    &format!(
+                        "a [{table}] table: kind = \"{}\" needs one ({why})",
+                        self.kind.key()
+                    ),
                 ),
                 (Need::Forbidden, true) => c.fail(
                     table,
                     "present",
-                    &format!("no [{table}] table: kind = \"{}\" ({why}); remove [{table}]", self.kind.key()),
+                    &format!(
+                        "no [{table}] table: kind = \"{}\" ({why}); remove [{table}]",
+                        self.kind.key()
+                    ),
                 ),
                 _ => {}
             }
