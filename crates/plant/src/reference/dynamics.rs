@@ -122,7 +122,10 @@ pub(crate) struct Outputs {
 pub struct Ledger {
     /// Fuel chemical energy burnt.
     pub fuel_j: f64,
-    /// Chemical energy taken from the battery (`∫ OCV·i_eff dt`).
+    /// Chemical energy taken from the traction battery (`∫ OCV·i_eff dt`);
+    /// for a conventional car the 12 V battery's net energy (the aux load
+    /// while the engine stands and the cranking, less the alternator's
+    /// recharge).
     pub battery_chemical_j: f64,
     /// Engine losses (fuel power − brake power; friction when motored).
     pub engine_loss_j: f64,

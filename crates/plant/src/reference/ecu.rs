@@ -18,6 +18,13 @@
 //!   load-point shifting otherwise; regeneration through EM1.
 //! * **Start/stop** with minimum on and off times and hysteresis on every
 //!   threshold; EM1 cranks the engine.
+//! * **Conventional** (`conventional`): the engine alone; it idles, launches
+//!   by clutch slip, declutches above idle, carries the alternator's torque;
+//!   with a starter it stops at standstill and restarts on demand; a shift
+//!   schedule guarded against hunting (no EM1 fills the torque gap).
+//! * **Series** (`series`): no gearbox; a thermostat on soc, the engine on
+//!   its operating line with EM1 holding the speed, EM2 driving and
+//!   regenerating.
 //! * **Shifts**: speed- and load-dependent schedule with hysteresis and a
 //!   minimum dwell; a shift opens the clutch (torque interruption), EM1 (or the
 //!   engine) synchronises the shaft, and the clutch closes when the slip is

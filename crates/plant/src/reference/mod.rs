@@ -1,5 +1,8 @@
 //! The built-in reference plants: a compact combined (series-parallel) HEV and
-//! the same car as a mild parallel HEV (paper Section 2.2, Fig. 2, Section 3).
+//! the same car as a mild parallel HEV (paper Section 2.2, Fig. 2, Section 3),
+//! as a conventional car (engine and gearbox, alternator, optional stop/start
+//! starter) and as a series HEV (engine-driven generator EM1, traction
+//! machine EM2, no gearbox: gears = 0).
 //!
 //! A real ODE model behind the black-box contract:
 //! * **Continuous states** `x_c`: vehicle speed, engine/EM1 shaft speed,
@@ -89,7 +92,7 @@ pub struct Internals {
     pub twist_rad: f64,
 }
 
-/// A reference plant instance (combined or mild HEV).
+/// A reference plant instance (combined, mild, conventional or series).
 #[derive(Clone, Debug)]
 pub struct ReferencePlant {
     model: Model,

@@ -270,8 +270,8 @@ pub struct MachineParams {
 /// while it runs. While a stop/start engine stands, the 12 V battery carries
 /// the load (and the starter's cranking); the alternator repays that charge
 /// at `recharge_power_w` once the engine runs again, so the energy is booked
-/// as engine load within the trip (what is still owed at the end is in
-/// [`crate::reference::Ledger::aux_deficit_j`]).
+/// as engine load within the trip (the 12 V battery's net energy, what it
+/// still owes at the end, is [`crate::reference::Ledger::battery_chemical_j`]).
 #[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct AlternatorParams {
