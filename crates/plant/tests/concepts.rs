@@ -189,8 +189,8 @@ fn stop_start_stops_at_standstill_and_the_energy_balance_closes() {
 #[test]
 fn the_series_shaft_holds_a_commanded_speed_with_either_source() {
     for (enables, engine_on, load) in [
-        (Enables::ICE_MAP, true, 60.0),
-        (Enables::EM1_MAP, false, 20.0),
+        (Enables::ICE_MAP, true, 100.0),
+        (Enables::EM1_MAP, false, 80.0),
     ] {
         let mut p = plant("compact-series");
         p.reset(&InitialState {
@@ -225,4 +225,46 @@ fn the_series_shaft_holds_a_commanded_speed_with_either_source() {
             assert!((i.em1_nm + i.ice_nm - load).abs() < 2.0, "{i:?}");
         }
     }
+}
+
+/// While the stop/start engine stands, the 12 V battery carries the aux
+/// load and the ledger books it; once the engine runs, the alternator
+/// repays it at `recharge_power_w`.
+#[test]
+fn the_12_v_battery_carries_the_aux_load_while_the_engine_stands() {
+    let mut p = plant("compact-conventional-stop-start");
+    let aux = p.params().aux_power_w();
+    let recharge = p.params().alternator.as_ref().unwrap().recharge_power_w;
+    p.reset(&InitialState {
+        soc: 0.5,
+        coolant_temp_c: 90.0,
+        v_veh_mps: 0.0,
+    })
+    .unwrap();
+    p.set_inputs(&PlantInputs::default()).unwrap();
+    p.advance(41.0).unwrap();
+    assert!(!p.engine_on() && p.observe().fuel_flow_kg_s == 0.0);
+    // The engine stopped after the 1 s delay (and ran down): 40 s of aux.
+    let owed = p.ledger().battery_chemical_j;
+    assert!(
+        (owed - aux * 40.0).abs() < 0.03 * aux * 40.0,
+        "12 V energy {owed:.0} J, aux over 40 s {:.0} J",
+        aux * 40.0
+    );
+    // Demand a speed: the starter cranks (its energy is owed too), then the
+    // alternator repays the charge.
+    p.set_inputs(&PlantInputs {
+        v_dem_mps: 5.0,
+        ..PlantInputs::default()
+    })
+    .unwrap();
+    p.advance(5.0).unwrap();
+    assert!(p.engine_on() && p.observe().fuel_flow_kg_s > 0.0);
+    let after_start = p.ledger().battery_chemical_j;
+    p.advance(20.0).unwrap();
+    let repaid = after_start - p.ledger().battery_chemical_j;
+    assert!(
+        (repaid - recharge * 20.0).abs() < 0.1 * recharge * 20.0,
+        "repaid {repaid:.0} J in 20 s at {recharge} W"
+    );
 }
