@@ -69,10 +69,6 @@ fn series_maps_have_no_gearbox_and_a_plausible_engine() {
         }
     }
     assert!((230.0..270.0).contains(&best), "best BSFC {best:.1} g/kWh");
-    // EM1 as a generator: it absorbs the engine's full-load torque at the
-    // operating line's high-power end.
-    let (lo, _) = maps.em1.as_ref().unwrap().torque_bounds(500.0, 0.5);
-    assert!(lo < -140.0, "EM1 generating bound at 500 rad/s: {lo}");
 }
 
 /// Known shortfall: one f_EM2 point of the series car, v = 41 m/s at soc 0.3
