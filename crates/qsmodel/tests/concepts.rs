@@ -8,10 +8,15 @@ use capsimo_qsmodel::{
 };
 
 fn generate(name: &str) -> (MapSet, GenerationReport) {
+    generate_with(name, MapGrids::default())
+}
+
+/// The maps of a shipped plant file at `grids`, with their point count and
+/// wall time printed.
+fn generate_with(name: &str, grids: MapGrids) -> (MapSet, GenerationReport) {
     let path = format!("{}/../../plants/{name}.toml", env!("CARGO_MANIFEST_DIR"));
     let f = ReferencePlantFactory::from_file(path.as_ref()).unwrap();
-    let generator =
-        MapGenerator::new(&f, MapGrids::default(), GeneratorOptions::default()).unwrap();
+    let generator = MapGenerator::new(&f, grids, GeneratorOptions::default()).unwrap();
     let (maps, report) = generator.generate(&NoObserver).unwrap();
     let points: usize = [
         &report.ice,
@@ -80,4 +85,25 @@ fn series_maps_have_no_gearbox_and_a_plausible_engine() {
 fn series_em2_map_settles_everywhere() {
     let (_, report) = generate("compact-series");
     assert!(report.unsettled.is_empty(), "{:?}", report.unsettled);
+}
+
+/// The default f_EM1 torque grid (±100 N·m, sized for the hybrids' 25 kW
+/// EM1) clips the series car's generator, which takes the engine's full
+/// load (~160 N·m): a series study needs a wider `[maps.em1] tau_em1_nm`.
+/// With ±250 N·m the shaft-held lines settle and go beyond ±100 N·m, up to
+/// what the battery alone accepts (its 125 A charge limit, ~35 kW at soc
+/// 0.5: ~140 N·m at 300 rad/s), since on an f_EM1 line nothing else takes
+/// EM1's power.
+#[test]
+fn a_wider_em1_grid_gives_the_series_generator_its_full_range() {
+    let (d, _) = generate("compact-series");
+    let (lo_default, _) = d.em1.as_ref().unwrap().torque_bounds(300.0, 0.5);
+    assert!(lo_default >= -100.0, "default grid bound {lo_default}");
+    let mut grids = MapGrids::default();
+    grids.em1.tau_em1_nm = capsimo_qsmodel::GridSpec::new(-250.0, 250.0, 51);
+    let (maps, report) = generate_with("compact-series", grids);
+    let em1: Vec<_> = report.unsettled.iter().filter(|u| u.map == "em1").collect();
+    assert!(em1.is_empty(), "{em1:?}");
+    let (lo, _) = maps.em1.as_ref().unwrap().torque_bounds(300.0, 0.5);
+    assert!(lo < -120.0, "EM1 generating bound at 300 rad/s: {lo} N·m");
 }
