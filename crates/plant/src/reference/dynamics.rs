@@ -179,7 +179,7 @@ pub(crate) struct Model {
     /// EM1 (a conventional car's: a machine without torque, never enabled).
     pub em1: MachineParams,
     /// The engine's operating line (series car only).
-    pub line: Option<super::ecu::OperatingLine>,
+    pub line: Option<super::operating_line::OperatingLine>,
     /// Equivalent vehicle mass (body + wheels + EM2 rotor), kg.
     pub m_eq: f64,
     /// Engine + EM1 inertia, kg·m².
@@ -207,7 +207,7 @@ impl Model {
                 b.polarization_capacitance_f(),
             )
         });
-        let line = super::ecu::OperatingLine::new(&p);
+        let line = super::operating_line::OperatingLine::new(&p);
         Model {
             p,
             dl,

@@ -45,8 +45,6 @@ mod mode;
 mod series;
 mod shift;
 
-pub(crate) use series::OperatingLine;
-
 use super::dynamics::{Clutch, Command, Model, N, PHI, SOC, TEMP, URC, V, W};
 use crate::contract::PlantInputs;
 use shift::When;

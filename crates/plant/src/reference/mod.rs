@@ -42,6 +42,7 @@
 mod components;
 mod dynamics;
 mod ecu;
+mod operating_line;
 pub mod params;
 pub mod sizing;
 

@@ -5,13 +5,8 @@
 //! the power asked, the speed held by EM1).
 
 use super::{Ecu, Limits, TickState};
-use crate::reference::components::interp;
-use crate::reference::params::{PlantKind, PlantParams};
+use crate::reference::operating_line::OperatingLine;
 
-/// Power steps of the operating line, 1.
-const LINE_POWERS: usize = 41;
-/// Speed steps searched for each power, 1.
-const LINE_SPEEDS: usize = 200;
 /// Generator (EM1 and inverter) efficiency the power command assumes, 1.
 const GENERATOR_EFFICIENCY: f64 = 0.9;
 /// EM2 (motor and inverter) efficiency the power command assumes, 1.
@@ -20,63 +15,6 @@ const MOTOR_EFFICIENCY: f64 = 0.9;
 /// whatever the soc (early enough that EM2 still gets its demand while EM1
 /// cranks), 1.
 const SHORT_SHARE: f64 = 0.6;
-
-/// The engine's operating line: for each mechanical power the speed at
-/// which the hot engine burns least fuel, within its full-load curve and
-/// EM1's generating torque.
-#[derive(Clone, Debug)]
-pub(crate) struct OperatingLine {
-    /// Engine brake powers, W (increasing from 0).
-    power_w: Vec<f64>,
-    /// Engine speed for each power, rad/s.
-    speed_rad_s: Vec<f64>,
-}
-
-impl OperatingLine {
-    /// The line of a series plant's engine and EM1 (`None` for other kinds).
-    pub(crate) fn new(p: &PlantParams) -> Option<OperatingLine> {
-        if p.kind != PlantKind::Series {
-            return None;
-        }
-        let em1 = p.em1.as_ref()?;
-        let e = &p.engine;
-        let hot = e.friction_reference_temp_c;
-        let (lo, hi) = (e.idle_speed_rad_s, e.max_speed_rad_s * 0.98);
-        let speeds: Vec<f64> = (0..LINE_SPEEDS)
-            .map(|i| lo + (hi - lo) * i as f64 / (LINE_SPEEDS - 1) as f64)
-            .collect();
-        let limit = |w: f64| e.max_brake_torque_nm(w, hot).min(em1.max_regen_nm(w));
-        let p_max = speeds.iter().map(|&w| limit(w) * w).fold(0.0, f64::max);
-        let mut power_w = Vec::with_capacity(LINE_POWERS);
-        let mut speed_rad_s = Vec::with_capacity(LINE_POWERS);
-        for k in 0..LINE_POWERS {
-            let pw = p_max * k as f64 / (LINE_POWERS - 1) as f64;
-            let best = speeds
-                .iter()
-                .filter(|&&w| pw / w <= limit(w))
-                .map(|&w| (w, e.fuel_power_w(pw / w, e.friction_nm(w, hot), w)))
-                .min_by(|a, b| a.1.total_cmp(&b.1));
-            if let Some((w, _)) = best {
-                power_w.push(pw);
-                speed_rad_s.push(w);
-            }
-        }
-        Some(OperatingLine {
-            power_w,
-            speed_rad_s,
-        })
-    }
-
-    /// The highest power on the line, W.
-    pub(crate) fn max_power_w(&self) -> f64 {
-        self.power_w.last().copied().unwrap_or(0.0)
-    }
-
-    /// The speed for engine power `p_w` (W), rad/s.
-    pub(crate) fn speed_rad_s(&self, p_w: f64) -> f64 {
-        interp(&self.power_w, &self.speed_rad_s, p_w)
-    }
-}
 
 impl Ecu {
     /// Whether the plant is a series car (no gearbox, EM1 generating only).
