@@ -13,6 +13,10 @@ pub use capsimo_hev::{Criterion, CriterionLayer, DpSettings, FinalSoc};
 
 use crate::error::{FileProblem, StudyError};
 
+mod case;
+mod refs;
+pub use case::Case;
+
 /// Most `[[case]]` tables a study may have: each case is a DP run of seconds
 /// to minutes, so more is a mistake (a sweep is the tool for many designs).
 /// Checked when the study is parsed, before anything runs.
@@ -87,6 +91,18 @@ fn default_speed_error() -> f64 {
     3.0
 }
 
+/// Puts every key of `over` into `base`, descending into tables both have.
+fn merge_tables(base: &mut toml::Table, over: &toml::Table) {
+    for (key, value) in over {
+        match (base.get_mut(key), value) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge_tables(b, o),
+            _ => {
+                base.insert(key.clone(), value.clone());
+            }
+        }
+    }
+}
+
 /// One concept of a study.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -107,9 +123,38 @@ pub struct StudyPlant {
     /// kills a call that never returns). `None`: no limit.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub call_timeout_s: Option<f64>,
+    /// This plant's own map grids over the study's `[maps]`, key by key
+    /// (e.g. `maps = { em1.tau_em1_nm = { start = -200.0, stop = 200.0, n = 21 } }`
+    /// for a series car's generator, whose torque the study's grid does not
+    /// reach). `None`: the study's grids.
+    #[serde(default)]
+    pub maps: Option<toml::Table>,
 }
 
 impl StudyFile {
+    /// The map grids of plant `plant` (index): the study's `[maps]` with the
+    /// plant's own `maps` keys over them (merged table by table).
+    pub fn maps_of(
+        &self,
+        plant: usize,
+    ) -> Result<capsimo_qsmodel::MapGrids, capsimo_qsmodel::QsError> {
+        let Some(own) = &self.plants[plant].maps else {
+            return Ok(self.maps.clone());
+        };
+        let study = self.maps.to_toml_string()?;
+        let mut grids: toml::Table =
+            toml::from_str(&study).map_err(|e| capsimo_qsmodel::QsError::Config {
+                key: "maps".into(),
+                message: e.to_string(),
+            })?;
+        merge_tables(&mut grids, own);
+        let text = toml::to_string(&grids).map_err(|e| capsimo_qsmodel::QsError::Config {
+            key: "maps".into(),
+            message: e.to_string(),
+        })?;
+        capsimo_qsmodel::MapGrids::from_toml_str(&text)
+    }
+
     /// The criterion of case `case` on plant `plant` (indices): the
     /// defaults, then the study's `[criterion]`, then the plant's keys, then
     /// the case's: the one place where the layers meet.
@@ -149,73 +194,6 @@ impl StudyFile {
     }
 }
 
-/// One case: initial conditions and the case's layer of the criterion.
-/// Deserialises from a `[[case]]` table: `name`, `t0_c` and any key of
-/// `[criterion]` beside them; unknown keys are refused with their place.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Case {
-    /// Name used in tables and results (e.g. `"cold"`).
-    pub name: String,
-    /// Initial coolant temperature, °C.
-    pub t0_c: f64,
-    /// The case's criterion keys (any key of `[criterion]`, e.g.
-    /// `c3_engine_switch = 0.0`), applied last.
-    pub criterion: CriterionLayer,
-}
-
-/// The keys of a `[[case]]` table: its own, then the criterion's.
-static CASE_KEYS: std::sync::LazyLock<Vec<&'static str>> = std::sync::LazyLock::new(|| {
-    ["name", "t0_c"]
-        .into_iter()
-        .chain(CriterionLayer::KEYS.iter().copied())
-        .collect()
-});
-
-/// A key of a `[[case]]` table, refused while it is read when unknown (so
-/// that the error points at the key).
-struct CaseKey(&'static str);
-
-impl<'de> Deserialize<'de> for CaseKey {
-    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<CaseKey, D::Error> {
-        let key = std::borrow::Cow::<'de, str>::deserialize(d)?;
-        match CASE_KEYS.iter().find(|k| **k == key) {
-            Some(k) => Ok(CaseKey(k)),
-            None => Err(serde::de::Error::unknown_field(&key, &CASE_KEYS)),
-        }
-    }
-}
-
-impl<'de> Deserialize<'de> for Case {
-    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Case, D::Error> {
-        use serde::de::{Error as _, MapAccess, Visitor};
-        struct CaseVisitor;
-        impl<'de> Visitor<'de> for CaseVisitor {
-            type Value = Case;
-            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-                f.write_str("a [[case]] table: name, t0_c and criterion keys")
-            }
-            fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Case, A::Error> {
-                let (mut name, mut t0_c) = (None, None);
-                let mut criterion = CriterionLayer::default();
-                while let Some(CaseKey(key)) = map.next_key::<CaseKey>()? {
-                    match key {
-                        "name" => name = Some(map.next_value()?),
-                        "t0_c" => t0_c = Some(map.next_value()?),
-                        k if criterion.read_key(k, &mut map)? => {}
-                        k => return Err(A::Error::unknown_field(k, &CASE_KEYS)),
-                    }
-                }
-                Ok(Case {
-                    name: name.ok_or_else(|| A::Error::missing_field("name"))?,
-                    t0_c: t0_c.ok_or_else(|| A::Error::missing_field("t0_c"))?,
-                    criterion,
-                })
-            }
-        }
-        d.deserialize_struct("Case", &CASE_KEYS, CaseVisitor)
-    }
-}
-
 /// A loaded, validated study: the file's content plus where it came from.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Study {
@@ -239,6 +217,7 @@ impl Study {
     pub fn from_toml(text: &str, path: &Path) -> Result<Study, StudyError> {
         let study = Self::parse(text, path)?;
         study.check_plant_files()?;
+        study.check_case_cycles()?;
         Ok(study)
     }
 
@@ -278,63 +257,6 @@ impl Study {
         } else {
             self.base_dir().join(file)
         })
-    }
-
-    /// The cycle argument resolved: a shipped name stays as it is, a path is
-    /// made relative to the study's folder.
-    pub fn cycle_arg(&self) -> String {
-        if capsimo_plant::Cycle::shipped_description(&self.file.cycle).is_some() {
-            return self.file.cycle.clone();
-        }
-        let p = Path::new(&self.file.cycle);
-        if p.is_absolute() {
-            self.file.cycle.clone()
-        } else {
-            self.base_dir().join(p).display().to_string()
-        }
-    }
-
-    /// The baseline as (plant index, case index).
-    pub fn baseline(&self) -> Result<(usize, usize), StudyError> {
-        let Some(spec) = &self.file.baseline else {
-            return Ok((0, 0));
-        };
-        let bad = || {
-            StudyError::invalid(
-                &self.path,
-                "baseline",
-                format!("\"{spec}\""),
-                format!(
-                    "\"plant/case\" naming one of the plants ({}) and cases ({})",
-                    self.file
-                        .plants
-                        .iter()
-                        .map(|p| p.name.as_str())
-                        .collect::<Vec<_>>()
-                        .join(", "),
-                    self.file
-                        .cases
-                        .iter()
-                        .map(|c| c.name.as_str())
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                ),
-            )
-        };
-        let (plant, case) = spec.split_once('/').ok_or_else(bad)?;
-        let p = self
-            .file
-            .plants
-            .iter()
-            .position(|x| x.name == plant)
-            .ok_or_else(bad)?;
-        let c = self
-            .file
-            .cases
-            .iter()
-            .position(|x| x.name == case)
-            .ok_or_else(bad)?;
-        Ok((p, c))
     }
 
     /// Checks that every plant file named exists.
@@ -406,10 +328,22 @@ impl Study {
         f.maps
             .validate()
             .map_err(|e| StudyError::key(&self.path, "[maps]", e.to_string()))?;
+        for (p, plant) in f.plants.iter().enumerate() {
+            f.maps_of(p).map_err(|e| {
+                StudyError::key(
+                    &self.path,
+                    format!("[[plant]] \"{}\": maps", plant.name),
+                    e.to_string(),
+                )
+            })?;
+        }
         let criteria = f.criteria();
         self.validate_cases(&criteria)?;
         self.validate_dp(&criteria)?;
         self.baseline()?;
+        for c in 0..f.cases.len() {
+            self.case_baseline(c)?;
+        }
         self.validate_assessment()
     }
 
@@ -834,8 +768,97 @@ c4_gear_shift = 0.0
     }
 
     #[test]
+    fn a_case_names_its_own_cycle_and_baseline() {
+        let dir = tempfile::tempdir().unwrap();
+        write(dir.path(), "a.toml", "");
+        write(dir.path(), "mine.csv", "0,0\n1,1\n");
+        let text = GOOD.replace(
+            "c4_gear_shift = 0.0\n",
+            "c4_gear_shift = 0.0\ncycle = \"mine.csv\"\nbaseline = \"a/free\"\n",
+        );
+        let text = text.replace("t0_c = 30.0\n\n", "t0_c = 30.0\ncycle = \"HWFET\"\n\n");
+        let s = Study::load(&write(dir.path(), "study.toml", &text)).unwrap();
+        assert_eq!(s.case_cycle_arg(0), "HWFET");
+        assert_eq!(
+            s.case_cycle_arg(1),
+            dir.path().join("mine.csv").display().to_string()
+        );
+        assert_eq!(s.cycle_arg(), "nedc");
+        assert_eq!(
+            (s.case_baseline(0).unwrap(), s.case_baseline(1).unwrap()),
+            (None, Some((0, 1)))
+        );
+        // A case without its own cycle is on the study's.
+        let s = load(GOOD).unwrap();
+        assert_eq!(s.case_cycle_arg(0), "nedc");
+    }
+
+    #[test]
+    fn a_bad_case_cycle_or_baseline_names_the_key_before_anything_runs() {
+        let cycle = |c: &str| {
+            GOOD.replace(
+                "c4_gear_shift = 0.0\n",
+                &format!("c4_gear_shift = 0.0\ncycle = \"{c}\"\n"),
+            )
+        };
+        for c in ["foo", "missing.csv"] {
+            let m = message(&cycle(c));
+            assert!(
+                m.contains(&format!("case \"free\" cycle = \"{c}\""))
+                    && m.contains("expected a shipped cycle name (")
+                    && m.contains("hwfet")
+                    && m.contains("or a CSV cycle file (looked for"),
+                "{m}"
+            );
+        }
+        let m = message(&cycle("1").replace("cycle = \"1\"", "cycle = 1"));
+        assert!(
+            m.contains("invalid type") && m.contains("case[1].cycle"),
+            "{m}"
+        );
+        let m = message(&GOOD.replace(
+            "c4_gear_shift = 0.0\n",
+            "c4_gear_shift = 0.0\nbaseline = \"a/warm\"\n",
+        ));
+        assert!(
+            m.contains("case \"free\" baseline = \"a/warm\"")
+                && m.contains("naming one of the plants (a, b) and cases (cold, free)"),
+            "{m}"
+        );
+    }
+
+    #[test]
     fn missing_required_keys_are_named() {
         let m = message(&GOOD.replace("cycle = \"nedc\"\n", ""));
         assert!(m.contains("missing field `cycle`"), "{m}");
+    }
+
+    #[test]
+    fn a_plant_overrides_the_studys_map_grids_key_by_key() {
+        let own = "name = \"b\"\nfile = \"a.toml\"\nmaps = { em1.tau_em1_nm = { start = -200.0, stop = 200.0, n = 41 } }\n";
+        let text = GOOD.replace("name = \"b\"\nfile = \"a.toml\"\n", own);
+        let s = load(&format!(
+            "{text}\n[maps.em1]\nsoc = {{ start = 0.3, stop = 0.7, n = 5 }}\n"
+        ))
+        .unwrap();
+        let (a, b) = (s.file.maps_of(0).unwrap(), s.file.maps_of(1).unwrap());
+        assert_eq!(a, s.file.maps);
+        assert_eq!(
+            b.em1.tau_em1_nm,
+            capsimo_qsmodel::GridSpec::new(-200.0, 200.0, 41)
+        );
+        // The rest are the study's, the plant's table's other keys included.
+        assert_eq!(b.em1.soc, s.file.maps.em1.soc);
+        assert_eq!(b.em1.soc.n, 5);
+        assert_eq!(b.ice, a.ice);
+        let bad = GOOD.replace(
+            "name = \"b\"\nfile = \"a.toml\"\n",
+            "name = \"b\"\nfile = \"a.toml\"\nmaps = { em1.tau_em1_nm = { start = 200.0, stop = -200.0, n = 41 } }\n",
+        );
+        let m = message(&bad);
+        assert!(
+            m.contains("[[plant]] \"b\": maps") && m.contains("em1.tau_em1_nm"),
+            "{m}"
+        );
     }
 }
