@@ -1,5 +1,8 @@
 //! The built-in reference plants: a compact combined (series-parallel) HEV and
-//! the same car as a mild parallel HEV (paper Section 2.2, Fig. 2, Section 3).
+//! the same car as a mild parallel HEV (paper Section 2.2, Fig. 2, Section 3),
+//! as a conventional car (engine and gearbox, alternator, optional stop/start
+//! starter) and as a series HEV (engine-driven generator EM1, traction
+//! machine EM2, no gearbox: gears = 0).
 //!
 //! A real ODE model behind the black-box contract:
 //! * **Continuous states** `x_c`: vehicle speed, engine/EM1 shaft speed,
@@ -39,6 +42,7 @@
 mod components;
 mod dynamics;
 mod ecu;
+mod operating_line;
 pub mod params;
 pub mod sizing;
 
@@ -89,7 +93,7 @@ pub struct Internals {
     pub twist_rad: f64,
 }
 
-/// A reference plant instance (combined or mild HEV).
+/// A reference plant instance (combined, mild, conventional or series).
 #[derive(Clone, Debug)]
 pub struct ReferencePlant {
     model: Model,
@@ -133,9 +137,9 @@ impl ReferencePlant {
             fuel_density_kg_per_m3: p.engine.fuel_density_kg_per_m3,
             // Series cells: the pack's charge is one cell's; its nominal
             // voltage the open-circuit voltage at half charge.
-            battery: Some(BatteryFacts {
-                capacity_ah: p.battery.capacity_ah,
-                nominal_voltage_v: p.battery.ocv_v(0.5),
+            battery: p.battery.as_ref().map(|b| BatteryFacts {
+                capacity_ah: b.capacity_ah,
+                nominal_voltage_v: b.ocv_v(0.5),
             }),
             emissions: if p.engine.emissions.is_some() {
                 Species::ALL.to_vec()
@@ -148,7 +152,7 @@ impl ReferencePlant {
                 em1_kw: p.peak_power_kw(Component::Em1),
                 em2_kw: p.peak_power_kw(Component::Em2),
             },
-            plug_in: p.battery.plug_in,
+            plug_in: p.battery.as_ref().is_some_and(|b| b.plug_in),
         };
         Ok(ReferencePlant {
             model,
@@ -222,7 +226,7 @@ impl ReferencePlant {
         let was_locked = self.cmd.clutch == Clutch::Locked && self.cmd.gear > 0;
         let locked = cmd.clutch == Clutch::Locked && cmd.gear > 0;
         if was_locked && (!locked || cmd.gear != self.cmd.gear) {
-            let k = self.model.p.driveline.stiffness_nm_per_rad;
+            let k = self.model.dl.stiffness_nm_per_rad;
             self.x[LEDGER + 6] += 0.5 * k * self.x[PHI] * self.x[PHI];
             self.x[PHI] = 0.0;
         }
@@ -274,6 +278,10 @@ impl Plant for ReferencePlant {
         }
         check_inputs(inputs, &self.info)?;
         self.inputs = *inputs;
+        // A part the plant does not have cannot be enabled.
+        let parts = self.info.parts;
+        self.inputs.enables.em1 &= parts.em1;
+        self.inputs.enables.em2 &= parts.em2;
         if self.fresh {
             // Before the first step: start the driveline consistently with the inputs.
             self.cmd = self.ecu.initialise(&self.model, &mut self.x, &self.inputs);

@@ -46,7 +46,7 @@ impl Ecu {
         let m = t.m;
         let p = &m.p;
         let split = t.inp.split;
-        let (v, r, eta) = (t.v, p.vehicle.wheel_radius_m, p.driveline.efficiency);
+        let (v, r, eta) = (t.v, p.vehicle.wheel_radius_m, t.m.dl.efficiency);
         let ig = m.ratio(self.gear);
         let mut f2 = 0.0;
         if t.em2 {
@@ -108,6 +108,42 @@ impl Ecu {
         let w = t.w;
         Self::em1_limits(t, lim, t.p_el_dis, t.p_el_chg, 1.0);
         let mut f2 = em2_force(t, lim, t.f_dem);
+        if Self::series(t) {
+            // The generator is asked for what EM2 wants within its own
+            // curve (the battery alone limits it less than with the
+            // generator's power).
+            Self::em2_limits(t, lim, 1e9, 1e9);
+            let f2_want = t
+                .inp
+                .split
+                .em2_force_n
+                .unwrap_or(t.f_dem)
+                .clamp(lim.f2_min, lim.f2_max);
+            // EM1 may feed what the battery takes plus what EM2 draws.
+            let p_em2 = (f2_want * t.v).max(0.0) / 0.9;
+            Self::em1_limits(t, lim, t.p_el_dis, t.p_el_chg + p_em2, 1.0);
+            // No clutch: the shaft carries only the contract's load torque.
+            let (ice, em1) = match self.series_shaft(t, lim, f2_want) {
+                Some((target, ice_target)) => {
+                    let load = t.inp.tau_load_nm;
+                    self.speed_control(t, lim, target, load, ice_target, fuel)
+                }
+                None => {
+                    self.speed_integ_nm = 0.0;
+                    (-lim.friction, 0.0)
+                }
+            };
+            let p1 = Self::em1_power_w(m, em1, w);
+            Self::em2_limits(t, lim, t.p_el_dis - p1, t.p_el_chg + p1);
+            f2 = f2_want.clamp(lim.f2_min, lim.f2_max);
+            return Allocation {
+                ice,
+                em1,
+                clutch_nm: 0.0,
+                f_front: 0.0,
+                f2,
+            };
+        }
         let (ice, em1) = match self.open_shaft_target(t, w_sync) {
             Some(target) => {
                 let ice_target =
@@ -206,29 +242,33 @@ impl Ecu {
         let m = t.m;
         let p = &m.p;
         let split = t.inp.split;
-        let (w, r, eta, dt) = (t.w, p.vehicle.wheel_radius_m, p.driveline.efficiency, t.dt);
-        let idle = p.engine.idle_speed_rad_s;
+        let (w, r, eta, dt) = (t.w, p.vehicle.wheel_radius_m, t.m.dl.efficiency, t.dt);
         let ig = m.ratio(self.gear);
         let f2 = em2_force(t, lim, 0.0);
         Self::em1_limits(t, lim, t.p_el_dis, t.p_el_chg, 1.0);
         let slip = w - w_sync;
         let tau_dem = (t.f_dem - f2).max(0.0) * r / (ig * eta);
-        let cap = p.driveline.clutch_capacity_nm;
+        let cap = t.m.dl.clutch_capacity_nm;
         // Held at standstill with nothing demanded (the driver brakes, v_dem
         // 0) the clutch stays open: an AMT does not creep against the brakes
         // (a running engine would burn its output in the clutch). Launching,
         // it transmits at least 10 N·m so the slip closes from above.
-        let held = tau_dem <= 0.0 && t.inp.v_dem_mps <= 0.0;
+        // A conventional car coming to rest brakes declutched too.
+        let held = tau_dem <= 0.0 && (t.inp.v_dem_mps <= 0.0 || Self::conventional(m));
         let clutch_nm = if slip >= 0.0 && held {
             0.0
         } else if slip >= 0.0 {
-            tau_dem.clamp(10.0, cap)
+            // (A conventional car's engine idles above the gearbox anyway:
+            // no floor, whose step would make a limit cycle where the
+            // demand crosses zero.)
+            let floor = if Self::conventional(m) { 0.0 } else { 10.0 };
+            Self::launch_torque_nm(t, lim, tau_dem, w_sync).clamp(floor, cap)
         } else {
             -(m.j_shaft * (-slip) / (4.0 * dt)).clamp(5.0, 0.3 * cap)
         };
         // Aim a little above the gearbox speed so that the slip closes from above.
-        let target = (w_sync + 0.5 * p.driveline.lock_slip_rad_s).max(if self.engine_on {
-            idle
+        let target = (w_sync + 0.5 * t.m.dl.lock_slip_rad_s).max(if self.engine_on {
+            Self::launch_speed_rad_s(t, lim, tau_dem, w_sync)
         } else {
             0.0
         });
@@ -314,7 +354,7 @@ impl Ecu {
 
     /// Electrical power of EM1 at torque `tau` and speed `w` (the ECU's estimate), W.
     fn em1_power_w(m: &Model, tau: f64, w: f64) -> f64 {
-        tau * w + m.p.em1.loss_w(tau, w)
+        tau * w + m.em1.loss_w(tau, w)
     }
 
     /// EM1 torque limits (at the shaft speed, when EM1 is enabled) from its
@@ -327,7 +367,7 @@ impl Ecu {
             lim.t1_max = 0.0;
             return;
         }
-        let e = &m.p.em1;
+        let e = &m.em1;
         lim.t1_max = e
             .max_torque_nm(w)
             .min(e.torque_for_power_nm(p_dis, w))
@@ -355,6 +395,8 @@ impl Ecu {
         let target = match ice_cmd {
             Some(t) => t,
             None if tau_dem <= 0.0 => -lim.friction,
+            // Without EM1 nothing shifts the load point.
+            None if m.p.em1.is_none() => tau_dem.clamp(0.0, lim.t_ice_max),
             None => {
                 let charge = (c.lps_torque_per_soc_nm * (c.soc_target - soc))
                     .clamp(-c.lps_max_torque_nm, c.lps_max_torque_nm);
@@ -391,7 +433,16 @@ impl Ecu {
         let k = m.p.controller.speed_control_bandwidth_per_s;
         let err = target - w;
         let ki = 0.25 * k * k * m.j_shaft;
-        self.speed_integ_nm = (self.speed_integ_nm + ki * err * dt).clamp(-60.0, 60.0);
+        let integ = (self.speed_integ_nm + ki * err * dt).clamp(-60.0, 60.0);
+        let tau_net = m.j_shaft * k * err + integ + tau_clutch;
+        // Anti-windup of an engine that holds the speed alone: no integration
+        // while its torque saturates in the direction of the error.
+        let saturated = fuel
+            && !em1
+            && (err < 0.0 && tau_net < -lim.friction || err > 0.0 && tau_net > lim.t_ice_max);
+        if !saturated {
+            self.speed_integ_nm = integ;
+        }
         let tau_net = m.j_shaft * k * err + self.speed_integ_nm + tau_clutch;
         match (fuel, em1) {
             (true, true) => {
