@@ -89,6 +89,21 @@ fn rule_cost<M: PowertrainMaps>(
     let (mut gear, mut on) = (0_u8, false);
     let (mut cost, mut substituted) = (0.0, 0);
     for (k, u) in controls.iter().enumerate() {
+        // Without EM1 a running engine in gear gives exactly the shaft
+        // torque (the QS model's, which the rule's mean torque only nears).
+        let alone = p.demand().sample(k).and_then(|d| {
+            let coupled = u.gear > 0 && u.engine_on && !d.standstill();
+            (coupled && !p.qs().maps().parts().em1)
+                .then(|| p.qs().in_gear(u.gear, &d, 0.0))
+                .flatten()
+        });
+        let u = &match alone {
+            Some((_, running)) => QsControl {
+                tau_ice_nm: running.tau_s_nm,
+                ..*u
+            },
+            None => *u,
+        };
         cost += (c.c3_engine_switch * f64::from(u8::from(u.engine_on != on))
             + c.c4_gear_shift * f64::from(u8::from(u.gear != gear)))
             * h;
@@ -180,7 +195,13 @@ fn dp_is_never_worse_than_the_plants_own_controller_on_the_same_qs_model() {
         no_cache: false,
         ..Default::default()
     };
-    for plant in ["compact-mild.toml", "compact-combined.toml"] {
+    for plant in [
+        "compact-mild.toml",
+        "compact-combined.toml",
+        "compact-conventional.toml",
+        "compact-conventional-stop-start.toml",
+        "compact-series.toml",
+    ] {
         let path = dir.path().join("study.toml");
         std::fs::write(&path, study_text(plant, None)).unwrap();
         let study = Study::load(&path).unwrap();
