@@ -115,7 +115,8 @@ pub(crate) fn stage_options<M: PowertrainMaps>(
                     continue;
                 };
                 push(&mut lists[off], fi, dragged);
-                for point in running_in_gear(qs, settings, &running) {
+                let slipping = dragged.omega_s_rad_s < running.omega_s_rad_s;
+                for point in running_in_gear(qs, settings, &running, slipping) {
                     push(&mut lists[off + 1], fi, point);
                 }
             }
@@ -201,22 +202,33 @@ fn series_points<M: PowertrainMaps>(
 /// A running engine in gear: the gridded engine torques and the engine
 /// alone. Without EM1 only the engine alone: it gives the shaft torque,
 /// whatever it is (down to its drag, where the maps say at each
-/// temperature).
+/// temperature); launching on a `slipping` clutch it may rev above its
+/// lowest speed to give a torque it cannot give there.
 fn running_in_gear<M: PowertrainMaps>(
     qs: &QsModel<'_, M>,
     settings: &DpSettings,
     running: &OperatingPoint,
+    slipping: bool,
 ) -> Vec<OperatingPoint> {
     let (omega, tau_s) = (running.omega_s_rad_s, running.tau_s_nm);
     let Some((_, tmax)) = qs.maps().ice_torque_bounds(omega, settings.coolant_max_c) else {
         return Vec::new();
     };
     if !qs.maps().parts().em1 {
+        let alone = OperatingPoint {
+            tau_ice_nm: tau_s,
+            ..*running
+        };
         return if tau_s <= tmax {
-            vec![OperatingPoint {
-                tau_ice_nm: tau_s,
-                ..*running
-            }]
+            vec![alone]
+        } else if slipping {
+            launch_speeds(qs, settings, tau_s)
+                .into_iter()
+                .map(|w| OperatingPoint {
+                    omega_s_rad_s: w,
+                    ..alone
+                })
+                .collect()
         } else {
             Vec::new()
         };
@@ -233,6 +245,32 @@ fn running_in_gear<M: PowertrainMaps>(
             ..*running
         })
         .collect()
+}
+
+/// The engine speeds (rad/s) of a launch on a slipping clutch that must give
+/// the shaft torque `tau_s` (N·m): the lowest speed of the ICE map's lower
+/// half whose full-load torque reaches it hot, and the lowest cold (a cold
+/// engine's friction takes more); none when no speed does.
+fn launch_speeds<M: PowertrainMaps>(
+    qs: &QsModel<'_, M>,
+    settings: &DpSettings,
+    tau_s: f64,
+) -> Vec<f64> {
+    let m = qs.maps();
+    let (w_lo, w_hi) = m.ice_speed_range();
+    let speeds = linspace(w_lo, w_lo + 0.5 * (w_hi - w_lo), 24);
+    let lowest = |temp_c: f64| {
+        speeds.iter().copied().find(|&w| {
+            m.ice_torque_bounds(w, temp_c)
+                .is_some_and(|(_, hi)| hi >= tau_s)
+        })
+    };
+    let mut out: Vec<f64> = [settings.coolant_max_c, settings.coolant_min_c]
+        .into_iter()
+        .filter_map(lowest)
+        .collect();
+    out.dedup();
+    out
 }
 
 /// `n` evenly spaced values from `lo` to `hi` (just `lo` when `n ≤ 1` or the

@@ -25,6 +25,7 @@
 //!   mode); a stopped engine does not turn.
 //! * In gear: `F_trn = F_veh − F_EM2` goes through `f_trn` to `(ω_s, τ_s)`
 //!   (below the engine's lowest speed the clutch slips: ω_s is raised to it,
+//!   or to the control's `ω_s` where a running engine revs higher to launch,
 //!   and a slipping clutch cannot brake); when `F_trn` is below the
 //!   transmission's lower bound the friction brakes take the rest. A running
 //!   engine gives `τ_ICE` and EM1 the remainder `τ_EM1 = τ_s − τ_ICE`; a
@@ -76,7 +77,8 @@ pub struct QsControl {
     /// EM2 force at the wheels, N (> 0 driving; ignored without EM2).
     pub f_em2_n: f64,
     /// Shaft speed of a running engine in neutral or at standstill (series
-    /// mode), rad/s (ignored in gear).
+    /// mode), rad/s; in gear, the speed of a running engine launching on a
+    /// slipping clutch (at least its lowest speed; ignored otherwise).
     pub omega_s_rad_s: f64,
 }
 
@@ -246,9 +248,16 @@ impl<'m, M: PowertrainMaps + ?Sized> QsModel<'m, M> {
         };
         if !neutral {
             let (dragged, running) = self.in_gear(control.gear, demand, f_em2)?;
+            // A slipping clutch lets a running engine rev above its lowest speed.
+            let omega = if dragged.omega_s_rad_s < running.omega_s_rad_s {
+                running.omega_s_rad_s.max(control.omega_s_rad_s)
+            } else {
+                running.omega_s_rad_s
+            };
             return Some(if control.engine_on {
                 OperatingPoint {
                     tau_ice_nm: tau_ice,
+                    omega_s_rad_s: omega,
                     ..running
                 }
             } else {

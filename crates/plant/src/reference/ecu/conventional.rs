@@ -102,8 +102,14 @@ impl Ecu {
             let share = ((cmd.ice_nm + friction) / tau_alt.max(1e-9)).clamp(0.0, 1.0);
             let max = p.engine.max_brake_torque_nm(t.w, t.temp);
             cmd.ice_nm = (cmd.ice_nm + share * tau_alt).min(max);
+        } else if !cranking && t.w > 0.5 * p.engine.min_fuel_speed_rad_s {
+            // On overrun the car drives the alternator through the dragged
+            // engine: its torque adds to the drag, and the 12 V battery
+            // gives nothing (else a fuel cut would leave a debt that the
+            // fuelled engine repays later: a hidden state no map can see).
+            cmd.alternator_w = alt.aux_power_w;
         } else {
-            // The 12 V battery carries the load while the engine does not run.
+            // The 12 V battery carries the load while the engine stands.
             self.lv_deficit_j += alt.aux_power_w * t.dt;
         }
     }
