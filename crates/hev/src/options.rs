@@ -180,12 +180,16 @@ fn series_points<M: PowertrainMaps>(
             ..*stopped
         }];
     }
+    // A parallel car generates in series mode at low vehicle speeds, where
+    // the lower half of the engine's speed range serves; a series car's
+    // engine does nothing else, up to its full power at its highest speeds.
+    let top = if m.gears() == 0 {
+        w_hi
+    } else {
+        (w_lo + 0.5 * (w_hi - w_lo)).min(w_hi)
+    };
     let mut points = Vec::new();
-    for omega in linspace(
-        w_lo,
-        (w_lo + 0.5 * (w_hi - w_lo)).min(w_hi),
-        settings.series_speed_points,
-    ) {
+    for omega in linspace(w_lo, top, settings.series_speed_points) {
         if let Some((_, tmax)) = m.ice_torque_bounds(omega, settings.coolant_max_c) {
             for tau in linspace(0.0, tmax, settings.ice_torque_points) {
                 points.push(OperatingPoint {
