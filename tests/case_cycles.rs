@@ -14,7 +14,8 @@ use capsimo::results::{CaseResult, StudyResults, report};
 use capsimo::{RunObserver, RunOptions, Study, run_study};
 
 /// Coarse map grids (the cache entries of tests/shared_pass.rs) and DP.
-const SETTINGS: &str = r#"
+const SETTINGS: &str = concat!(
+    r#"
 [criterion]
 c3_engine_switch = 1.0
 c4_gear_shift = 0.2
@@ -22,31 +23,9 @@ soc_min = 0.4
 soc_max = 0.6
 final_soc_tolerance = 0.005
 
-[dp]
-soc_min = 0.3
-soc_max = 0.7
-soc_points = 21
-coolant_min_c = 20.0
-coolant_max_c = 100.0
-coolant_points = 5
-ice_torque_points = 7
-em2_force_points = 7
-series_speed_points = 6
-
-[maps.ice]
-omega_s_rad_s = { start = 80.0, stop = 600.0, n = 7 }
-temp_c = { start = 20.0, stop = 100.0, n = 3 }
-tau_s_nm = { start = -80.0, stop = 180.0, n = 14 }
-
-[maps.em1]
-omega_s_rad_s = { start = 80.0, stop = 600.0, n = 7 }
-soc = { start = 0.3, stop = 0.7, n = 2 }
-tau_em1_nm = { start = -100.0, stop = 100.0, n = 11 }
-
-[maps.trn]
-v_veh_mps = { start = 1.0, stop = 45.0, n = 6 }
-f_trn_n = { start = -4000.0, stop = 6000.0, n = 13 }
-"#;
+"#,
+    include_str!("data/small-dp-maps.toml")
+);
 
 /// The cases: study cycle for `a-cold`; HWFET for the others, `b-hot`
 /// differing from `b-cold` only in its start, `b-own` with a criterion and

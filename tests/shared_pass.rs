@@ -14,7 +14,8 @@ use capsimo::{QuietRun, RunOptions, Study, run_study};
 
 /// Coarse map grids (their own cache entries) and a coarse DP: this test
 /// is about which value function a case gets, not the optimum.
-const SETTINGS: &str = r#"
+const SETTINGS: &str = concat!(
+    r#"
 [criterion]
 c1_fuel_per_kg = 1000.0
 c2_soc_window = 1.0e4
@@ -26,31 +27,9 @@ soc_max = 0.6
 soc0 = 0.5
 final_soc_tolerance = 0.005
 
-[dp]
-soc_min = 0.3
-soc_max = 0.7
-soc_points = 21
-coolant_min_c = 20.0
-coolant_max_c = 100.0
-coolant_points = 5
-ice_torque_points = 7
-em2_force_points = 7
-series_speed_points = 6
-
-[maps.ice]
-omega_s_rad_s = { start = 80.0, stop = 600.0, n = 7 }
-temp_c = { start = 20.0, stop = 100.0, n = 3 }
-tau_s_nm = { start = -80.0, stop = 180.0, n = 14 }
-
-[maps.em1]
-omega_s_rad_s = { start = 80.0, stop = 600.0, n = 7 }
-soc = { start = 0.3, stop = 0.7, n = 2 }
-tau_em1_nm = { start = -100.0, stop = 100.0, n = 11 }
-
-[maps.trn]
-v_veh_mps = { start = 1.0, stop = 45.0, n = 6 }
-f_trn_n = { start = -4000.0, stop = 6000.0, n = 13 }
-"#;
+"#,
+    include_str!("data/small-dp-maps.toml")
+);
 
 /// The plants: the mild reference plant twice, the second starting at
 /// soc 0.54 (a node of the soc grid), so its passes are its own.
