@@ -98,13 +98,16 @@ fn rule_cost<M: PowertrainMaps>(
             if p.qs().maps().parts().em1 {
                 return None;
             }
-            let tau_ice_nm = if u.gear > 0 && !d.standstill() {
-                p.qs().in_gear(u.gear, &d, 0.0)?.1.tau_s_nm
+            let idle = p.qs().maps().ice_speed_range().0;
+            let (tau_ice_nm, omega_s_rad_s) = if u.gear > 0 && !d.standstill() {
+                (p.qs().in_gear(u.gear, &d, 0.0)?.1.tau_s_nm, u.omega_s_rad_s)
             } else {
-                0.0
+                // Its idle governor holds the idle speed within a little.
+                (0.0, u.omega_s_rad_s.max(idle))
             };
             Some(QsControl {
                 tau_ice_nm,
+                omega_s_rad_s,
                 engine_on: true,
                 ..*u
             })
@@ -143,6 +146,16 @@ fn rule_cost<M: PowertrainMaps>(
                 ..*u
             },
             alone.unwrap_or(*u),
+            // A launch on a slipping clutch the rule revved less than the
+            // QS model's full-load torque needs.
+            alone.map_or(*u, |a| QsControl {
+                omega_s_rad_s: a.omega_s_rad_s * 1.5,
+                ..a
+            }),
+            alone.map_or(*u, |a| QsControl {
+                omega_s_rad_s: a.omega_s_rad_s * 2.0,
+                ..a
+            }),
         ];
         let (i, flow) = tries
             .iter()
@@ -156,7 +169,7 @@ fn rule_cost<M: PowertrainMaps>(
         // Without EM1 the engine alone in the rule's gear is the rule's own
         // choice where its fuel cut came and went within the interval (the
         // QS model cannot blend the two): not a substitute.
-        substituted += usize::from(i > 0 && !(i == tries.len() - 1 && alone.is_some()));
+        substituted += usize::from(i > 0 && !(i == tries.len() - 3 && alone.is_some()));
         gear = u.gear;
         on = tries[i].engine_on;
         cost += c.c1_fuel_per_kg * flow.fuel_kg_s * h + c.soc_window_penalty(soc) * h;
@@ -169,6 +182,12 @@ fn rule_cost<M: PowertrainMaps>(
 fn study_text(plant: &str, soc_final: Option<f64>) -> String {
     let plants = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("plants");
     let end = soc_final.map_or(String::new(), |s| format!("soc_final = {s}\n"));
+    // The series car's generator takes more torque than the default grid spans.
+    let maps = if plant.contains("series") {
+        "maps = { em1.tau_em1_nm = { start = -200.0, stop = 200.0, n = 41 } }\n"
+    } else {
+        ""
+    };
     format!(
         r#"name = "own-controller"
 cycle = "nedc"
@@ -177,7 +196,7 @@ baseline = "p/hot"
 [[plant]]
 name = "p"
 file = "{}/{plant}"
-[criterion]
+{maps}[criterion]
 c1_fuel_per_kg = 1000.0
 c2_soc_window = 1.0e4
 c3_engine_switch = 1.0
@@ -208,11 +227,15 @@ fn dp_is_never_worse_than_the_plants_own_controller_on_the_same_qs_model() {
         no_cache: false,
         ..Default::default()
     };
-    // The conventional and series cars are not compared yet: their ECUs'
-    // per-interval choices (a fuel cut that comes and goes within a second,
-    // a thermostat's generation) do not map onto one QS control often
-    // enough (see the closing note of issue 27).
-    for plant in ["compact-mild.toml", "compact-combined.toml"] {
+    // Not yet the conventional car without stop/start (3 % of its samples
+    // need a substitute: fuel cuts that come and go within a second) nor
+    // the series car (20 %: its operating line runs at full load, just
+    // beyond the maps' interpolated torque bound); see the README's caveats.
+    for plant in [
+        "compact-mild.toml",
+        "compact-combined.toml",
+        "compact-conventional-stop-start.toml",
+    ] {
         let path = dir.path().join("study.toml");
         std::fs::write(&path, study_text(plant, None)).unwrap();
         let study = Study::load(&path).unwrap();
@@ -235,7 +258,12 @@ fn dp_is_never_worse_than_the_plants_own_controller_on_the_same_qs_model() {
             dir: shared_cache(),
             refresh: false,
         }
-        .maps(&entry.name, &source, &study.file.maps, &NoObserver)
+        .maps(
+            &entry.name,
+            &source,
+            &study.file.maps_of(0).unwrap(),
+            &NoObserver,
+        )
         .unwrap()
         .maps;
         let criterion = study.file.criterion_of(0, 0);
