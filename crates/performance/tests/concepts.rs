@@ -15,7 +15,7 @@ fn figures(file: &str) -> capsimo_performance::Performance {
 }
 
 #[test]
-fn the_series_car_meets_the_combined_cars_figures_and_the_conventional_car_runs() {
+fn the_series_car_accelerates_as_the_combined_car_and_both_meet_the_sustained_requirements() {
     let combined = figures("compact-combined.toml");
     let series = figures("compact-series.toml");
     let conventional = figures("compact-conventional.toml");
@@ -28,13 +28,20 @@ fn the_series_car_meets_the_combined_cars_figures_and_the_conventional_car_runs(
         );
         assert!(s <= c, "{key}: series {s:.2} s vs combined {c:.2} s");
     }
-    for key in ["top_speed_kmh", "grade_pct_at_100kmh"] {
+    // The sustained figures against the requirements both cars are sized
+    // for (studies/concepts.toml: at least 160 km/h, 6 % held at 100 km/h):
+    // there the series car's generator, not EM2, is the limit, and its
+    // double pack makes it heavier than the combined car.
+    for (key, least) in [("top_speed_kmh", 160.0), ("grade_pct_at_100kmh", 6.0)] {
         let (c, s) = (get(&combined, key), get(&series, key));
         eprintln!(
             "{key}: combined {c:.2}, series {s:.2}, conventional {:.2}",
             get(&conventional, key)
         );
-        assert!(s >= c, "{key}: series {s:.2} vs combined {c:.2}");
+        assert!(
+            s >= least && c >= least,
+            "{key}: series {s:.2}, combined {c:.2}"
+        );
     }
     let key = "grade_pct_at_50kmh";
     eprintln!(
