@@ -7,6 +7,9 @@
 //! soc), two cycles (the first 240 s of JP 10-15, the study's, and the first
 //! 200 s of HWFET), coarse maps and a coarse DP.
 
+mod support;
+use support::solved;
+
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
@@ -104,19 +107,6 @@ fn options() -> RunOptions {
         strict: true,
         ..Default::default()
     }
-}
-
-/// What a case's solve determines, printed: everything but the wall
-/// times, the label of a shared pass and the baseline ratio.
-fn solved(c: &CaseResult) -> String {
-    let c = CaseResult {
-        normalized: 0.0,
-        dp_wall_s: 0.0,
-        dp_evaluations_per_s: 0.0,
-        dp_backward_from: None,
-        ..c.clone()
-    };
-    format!("{c:?}")
 }
 
 fn case<'a>(r: &'a StudyResults, plant: &str, case: &str) -> &'a CaseResult {

@@ -7,9 +7,11 @@
 //! another engine-switch weight. So each plant has two groups of two, and
 //! a case handed another group's or another plant's value function shows.
 
+mod support;
+use support::solved;
+
 use std::path::{Path, PathBuf};
 
-use capsimo::results::CaseResult;
 use capsimo::{QuietRun, RunOptions, Study, run_study};
 
 /// Coarse map grids (their own cache entries) and a coarse DP: this test
@@ -67,20 +69,6 @@ fn study(dir: &Path, name: &str, plants: &[&String], cases: &[(&str, f64, &str)]
     let path = dir.join(format!("{name}.toml"));
     std::fs::write(&path, text).unwrap();
     Study::load(&path).unwrap()
-}
-
-/// What a case's solve determines, printed (every f64 round-trips):
-/// everything but the wall times, the label of a shared pass and the
-/// baseline ratio (another study, another baseline).
-fn solved(c: &CaseResult) -> String {
-    let c = CaseResult {
-        normalized: 0.0,
-        dp_wall_s: 0.0,
-        dp_evaluations_per_s: 0.0,
-        dp_backward_from: None,
-        ..c.clone()
-    };
-    format!("{c:?}")
 }
 
 #[test]

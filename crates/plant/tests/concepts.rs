@@ -158,15 +158,8 @@ fn stop_start_stops_at_standstill_and_the_energy_balance_closes() {
             assert_eq!(share, 0.0, "{name}: the engine idles at standstill");
         }
         let l = p.ledger();
-        let sinks = p.mechanical_energy_j()
-            + l.engine_loss_j
-            + l.machine_loss_j
-            + l.aux_j
-            + l.driveline_loss_j
-            + l.brake_j
-            + l.road_j
-            + l.grade_j
-            + l.external_load_j;
+        // (No battery: its loss is 0.)
+        let sinks = p.mechanical_energy_j() + l.dissipated_j();
         let sources = l.fuel_j + l.battery_chemical_j;
         let rel = (sources - sinks).abs() / l.fuel_j;
         assert!(

@@ -124,16 +124,7 @@ fn energy_balance_closes_over_a_cycle() {
             );
             let sources = l.fuel_j + e_batt;
             let stored = p.mechanical_energy_j() + p.polarization_energy_j();
-            let sinks = stored
-                + l.engine_loss_j
-                + l.machine_loss_j
-                + l.battery_loss_j
-                + l.aux_j
-                + l.driveline_loss_j
-                + l.brake_j
-                + l.road_j
-                + l.grade_j
-                + l.external_load_j;
+            let sinks = stored + l.dissipated_j();
             let rel = (sources - sinks).abs() / l.fuel_j;
             assert!(
                 rel < 0.01,

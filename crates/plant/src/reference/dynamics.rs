@@ -167,6 +167,22 @@ impl Ledger {
             external_soc_j: l[11],
         }
     }
+
+    /// Energy that left the plant or was lost so far, J: engine, machine,
+    /// battery and driveline losses, the auxiliaries, the brakes, the road
+    /// and grade loads and the external load (the sinks of the energy
+    /// balance `fuel + battery = stored + dissipated`).
+    pub fn dissipated_j(&self) -> f64 {
+        self.engine_loss_j
+            + self.machine_loss_j
+            + self.battery_loss_j
+            + self.aux_j
+            + self.driveline_loss_j
+            + self.brake_j
+            + self.road_j
+            + self.grade_j
+            + self.external_load_j
+    }
 }
 
 /// Parameters pre-computed for the right-hand side.
