@@ -177,6 +177,7 @@ mod tests {
 
     fn plant(battery: Option<BatteryFacts>) -> PlantInfo {
         PlantInfo {
+            reports_battery_power: false,
             name: "p".into(),
             gears: 6,
             parts: capsimo_plant::Parts::HYBRID,

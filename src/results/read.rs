@@ -235,6 +235,7 @@ fn read_plant(
     Ok(PlantResults {
         file: PathBuf::from(read_str_attr(g, "file")?),
         info: PlantInfo {
+            reports_battery_power: false,
             name: maps.info.plant_name.clone(),
             gears: u8::try_from(gears).map_err(|e| hdf5::Error::from(e.to_string()))?,
             // Files before the parts were recorded hold only has_em2 (and

@@ -79,6 +79,7 @@ impl Analytic {
 impl Plant for Analytic {
     fn info(&self) -> PlantInfo {
         PlantInfo {
+            reports_battery_power: false,
             name: "analytic".into(),
             gears: 1,
             parts: capsimo_plant::Parts::MILD,

@@ -198,6 +198,14 @@ pub struct Observation {
     /// (NOx, HC, CO), kg/s: optional outputs, meaningful only for the
     /// species [`PlantInfo::emissions`] lists (0 for the others).
     pub engine_out_kg_s: [f64; 3],
+    /// Electrical power out of the traction battery's terminals, W (> 0
+    /// discharging, < 0 charging): an optional output, meaningful only when
+    /// [`PlantInfo::reports_battery_power`] (0 otherwise). With it the QS
+    /// model adds the parts' electrical powers and turns their sum into a
+    /// soc rate through one battery map, instead of adding soc rates each
+    /// measured with its part alone (paper eq. 4), which counts the
+    /// battery's resistive loss once per part.
+    pub battery_power_w: f64,
 }
 
 /// An engine-out pollutant a plant may report (an optional output of the
@@ -309,6 +317,9 @@ pub struct PlantInfo {
     /// Whether the traction battery charges from the grid (a plug-in
     /// hybrid): the electric-range test applies only then.
     pub plug_in: bool,
+    /// Whether [`Observation::battery_power_w`] is reported (an optional
+    /// output; only with a traction battery).
+    pub reports_battery_power: bool,
 }
 
 /// Static facts about a plant's traction battery.
@@ -471,6 +482,9 @@ pub fn check_initial_state(init: &InitialState) -> Result<(), PlantError> {
     Ok(())
 }
 
+/// Name of the optional battery-power output, W ([`Observation::battery_power_w`]).
+pub const BATTERY_POWER_FIELD: &str = "battery_power";
+
 /// Names of the optional engine-out flows, kg/s, in [`Species::ALL`] order.
 pub const ENGINE_OUT_FIELDS: [&str; 3] = ["nox_flow", "hc_flow", "co_flow"];
 
@@ -498,6 +512,14 @@ pub fn check_observation(obs: &Observation, info: &PlantInfo) -> Result<(), Plan
             });
         }
     }
+    if info.reports_battery_power && !obs.battery_power_w.is_finite() {
+        return Err(PlantError::BadObservation {
+            t_s: obs.t_s,
+            field: BATTERY_POWER_FIELD,
+            value: obs.battery_power_w,
+            expected: "a finite power, W".into(),
+        });
+    }
     if obs.gear > info.gears {
         return Err(PlantError::BadObservation {
             t_s: obs.t_s,
@@ -515,6 +537,7 @@ mod tests {
 
     fn info() -> PlantInfo {
         PlantInfo {
+            reports_battery_power: false,
             name: "test".into(),
             gears: 6,
             parts: crate::Parts::MILD,

@@ -42,9 +42,9 @@ pub mod simulate;
 pub mod topology;
 
 pub use contract::{
-    BatteryFacts, ENGINE_OUT_FIELDS, Enables, InitialState, Observation, Plant, PlantFactory,
-    PlantInfo, PlantInputs, Species, SplitCommand, check_initial_state, check_inputs,
-    check_observation,
+    BATTERY_POWER_FIELD, BatteryFacts, ENGINE_OUT_FIELDS, Enables, InitialState, Observation,
+    Plant, PlantFactory, PlantInfo, PlantInputs, Species, SplitCommand, check_initial_state,
+    check_inputs, check_observation,
 };
 pub use cycle::{Cycle, CycleError};
 pub use error::{FileProblem, PlantError};

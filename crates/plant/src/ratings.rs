@@ -155,6 +155,7 @@ mod tests {
 
     fn info() -> PlantInfo {
         PlantInfo {
+            reports_battery_power: false,
             name: "p".into(),
             gears: 6,
             parts: crate::Parts::MILD,

@@ -197,6 +197,7 @@ fn parse_info(d: &Bound<'_, PyAny>, class_name: &str) -> PyResult<PlantInfo> {
         Ok(v)
     };
     Ok(PlantInfo {
+        reports_battery_power: false,
         name: match get("name")? {
             Some(n) => n.extract()?,
             None => class_name.to_string(),
@@ -412,6 +413,7 @@ impl PyPlant {
             });
         }
         let obs = Observation {
+            battery_power_w: 0.0,
             t_s: values[0],
             soc: values[1],
             dsoc_dt_per_s: values[2],

@@ -344,6 +344,7 @@ impl AnalyticPlant {
     fn update_obs(&mut self) {
         let (d, s) = self.deriv(&self.x);
         self.obs = Observation {
+            battery_power_w: 0.0,
             t_s: self.t,
             soc: self.x[4],
             dsoc_dt_per_s: d[4],
@@ -363,6 +364,7 @@ impl AnalyticPlant {
 impl Plant for AnalyticPlant {
     fn info(&self) -> PlantInfo {
         PlantInfo {
+            reports_battery_power: false,
             name: if self.has_em2 {
                 "analytic-combined".into()
             } else {

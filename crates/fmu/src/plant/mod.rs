@@ -122,6 +122,7 @@ impl FmuPlantFactory {
         });
         let i = &file.info;
         let info = PlantInfo {
+            reports_battery_power: false,
             name,
             gears: i.gears,
             parts: capsimo_plant::Parts::from_flags([
@@ -376,6 +377,7 @@ impl Live {
         let engine_out_kg_s = shared.map.engine_out.map(|k| k.map_or(0.0, |k| values[k]));
         let [soc, dsoc, temp, dtemp, _, fuel, v, f, tau, omega, ..] = values;
         let obs = Observation {
+            battery_power_w: 0.0,
             t_s,
             soc,
             dsoc_dt_per_s: dsoc,

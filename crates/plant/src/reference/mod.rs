@@ -153,6 +153,7 @@ impl ReferencePlant {
                 em2_kw: p.peak_power_kw(Component::Em2),
             },
             plug_in: p.battery.as_ref().is_some_and(|b| b.plug_in),
+            reports_battery_power: p.battery.is_some(),
         };
         Ok(ReferencePlant {
             model,
@@ -366,6 +367,7 @@ impl Plant for ReferencePlant {
                 .map_or([0.0; 3], |e| {
                     e.engine_out_kg_s(self.x[W], o.ice_nm, o.fuel_kg_s, self.x[TEMP])
                 }),
+            battery_power_w: o.p_batt_w,
         }
     }
 }
