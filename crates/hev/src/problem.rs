@@ -6,6 +6,7 @@ use capsimo_dp::{
     ContinuousAxis, DiscreteAxis, FinalSet, Problem, Row, RowSink, State, StateSpace,
     TransitionSink,
 };
+use capsimo_qsmodel::battery::BatteryCurve;
 use capsimo_qsmodel::{
     IcePart, PowertrainMaps, QsControl, QsModel, QsResult, QsState, SampleDemand,
 };
@@ -43,13 +44,14 @@ pub struct FlowStage {
     /// options of one state are contiguous), from `offsets[slot] * nT`.
     /// Empty in the forward pass.
     rows: Vec<OptionRow>,
-    /// EM1 soc rates (1/s) per soc index, in rows that [`OptionRow::em1_row`]
+    /// EM1 draws (soc rates 1/s, or W with `f_bat`: [`QsModel::soc_rate`])
+    /// per soc index, in rows that [`OptionRow::em1_row`]
     /// points to (one per option for a running engine, one per option and
     /// temperature for a dragged one: its drag depends on T).
     em1: Vec<f64>,
     /// Offset of each options list in the flattened options.
     offsets: Vec<usize>,
-    /// EM2 soc rate (1/s) per (EM2 force index, soc index).
+    /// EM2 draw (1/s or W) per (EM2 force index, soc index).
     em2: Vec<f64>,
 }
 
@@ -63,8 +65,8 @@ struct OptionRow {
     fuel_cost: f64,
     /// Next coolant temperature, °C (clamped to the grid).
     next_temp_c: f64,
-    /// Soc rate of the auxiliary load, 1/s.
-    aux_soc_rate: f64,
+    /// Draw of the auxiliary load (1/s or W).
+    aux_draw: f64,
     /// Start of the EM1 row in [`FlowStage::em1`]; [`DIRECT`] for an option
     /// evaluated on the maps (a stopped engine: no EM1, aux from soc).
     em1_row: u32,
@@ -99,6 +101,9 @@ pub struct HevProblem<'m, M: PowertrainMaps> {
     weights: StageWeights,
     /// Whether any weight is on the soc change (electricity, wear).
     soc_terms: bool,
+    /// `f_bat` at each soc grid node, when the QS model adds electrical
+    /// powers (empty: the draws are soc rates, eq. 4).
+    battery_curves: Vec<BatteryCurve>,
     /// Whether the powertrain has a traction battery. Without one soc is
     /// no state: its axis has the solver's two points, nothing moves along
     /// it, and no soc term (window, terminal cost, final window) applies.
@@ -151,7 +156,12 @@ impl<'m, M: PowertrainMaps> HevProblem<'m, M> {
         let space = state_space(&settings, gears, parts.battery)?;
         let temps = space.continuous()[TEMP].values();
         let socs = space.continuous()[SOC].values();
+        let battery_curves = match maps.battery() {
+            Some(b) => socs.iter().map(|&s| b.curve(s)).collect(),
+            None => Vec::new(),
+        };
         Ok(HevProblem {
+            battery_curves,
             qs: QsModel::new(maps),
             demand,
             criterion,
@@ -283,17 +293,17 @@ impl<'m, M: PowertrainMaps> HevProblem<'m, M> {
         }
     }
 
-    /// The EM1 soc rate table block of one option.
+    /// The EM1 draw table block of one option.
     fn em1_block(&self, point: &capsimo_qsmodel::OperatingPoint, ice: &[IcePart]) -> Vec<f64> {
         if point.engine_running() {
             // Running engine: τ_EM1 does not depend on T.
-            self.qs.em1_soc_rates(point, point.tau_ice_nm, &self.socs)
+            self.qs.em1_draws(point, point.tau_ice_nm, &self.socs)
         } else if point.omega_s_rad_s > 0.0 {
             // Dragged engine: τ_EM1 = τ_s − drag(ω, T) depends on T and soc.
             let mut block = Vec::with_capacity(self.temps.len() * self.socs.len());
             for row in ice {
                 if row.feasible() {
-                    block.extend(self.qs.em1_soc_rates(point, row.tau_ice_nm, &self.socs));
+                    block.extend(self.qs.em1_draws(point, row.tau_ice_nm, &self.socs));
                 } else {
                     block.extend(self.socs.iter().map(|_| f64::NAN));
                 }
@@ -367,7 +377,7 @@ impl<'m, M: PowertrainMaps> HevProblem<'m, M> {
                             f64::NAN
                         },
                         next_temp_c: self.next_temp_c(temp, ice.coolant_rate_k_s),
-                        aux_soc_rate: ice.aux_soc_rate,
+                        aux_draw: ice.aux_draw,
                         em1_row,
                         em2_row: (usize::from(o.em2_index) * n_socs) as u32,
                     });
@@ -378,7 +388,7 @@ impl<'m, M: PowertrainMaps> HevProblem<'m, M> {
         let mut em2 = Vec::with_capacity(em2_forces.len() * n_socs);
         for &f in &em2_forces {
             for &s in &self.socs {
-                em2.push(self.qs.em2_soc_rate(v, f, s).unwrap_or(f64::NAN));
+                em2.push(self.qs.em2_draw(v, f, s).unwrap_or(f64::NAN));
             }
         }
         FlowStage {
@@ -452,9 +462,12 @@ impl<'m, M: PowertrainMaps> HevProblem<'m, M> {
                         self.direct_transition(&from, o, sink);
                         continue;
                     }
-                    let soc_rate = row.aux_soc_rate
-                        + data.em1[row.em1_row as usize + j]
-                        + data.em2[row.em2_row as usize + j];
+                    let soc_rate = self.soc_rate_at(
+                        j,
+                        row.aux_draw
+                            + data.em1[row.em1_row as usize + j]
+                            + data.em2[row.em2_row as usize + j],
+                    );
                     let next = [row.next_temp_c, from.state.soc + soc_rate * h];
                     if !(row.fuel_cost.is_finite()
                         && soc_rate.is_finite()
@@ -514,6 +527,16 @@ impl<'m, M: PowertrainMaps> HevProblem<'m, M> {
             self.criterion.soc_window_penalty(soc)
         } else {
             0.0
+        }
+    }
+
+    /// The soc rate (1/s) of the draws `draw` at soc grid node `j` (see
+    /// [`QsModel::soc_rate`]).
+    #[inline]
+    fn soc_rate_at(&self, j: usize, draw: f64) -> f64 {
+        match self.battery_curves.get(j) {
+            Some(c) => c.soc_rate(draw),
+            None => draw,
         }
     }
 
@@ -602,15 +625,18 @@ impl<M: PowertrainMaps> HevProblem<'_, M> {
                 em1,
                 em2,
             };
-            next_socs_and_costs(
-                &from,
-                (r.aux_soc_rate, r.fuel_cost, h),
-                self.hard_soc,
-                (&mut next, &mut cost),
-            );
+            let curves = self.battery_curves.get(j0..j0 + n);
+            let out = (&mut next[..], &mut cost[..]);
+            let step = (r.aux_draw, r.fuel_cost, h);
+            match curves {
+                Some(c) => {
+                    next_socs_and_costs(&from, |j, d| c[j].soc_rate(d), step, self.hard_soc, out)
+                }
+                None => next_socs_and_costs(&from, |_, d| d, step, self.hard_soc, out),
+            }
             if self.soc_terms {
                 for j in 0..n {
-                    let soc_rate = r.aux_soc_rate + em1[j] + em2[j];
+                    let soc_rate = self.soc_rate_at(j0 + j, r.aux_draw + em1[j] + em2[j]);
                     cost[j] += self.weights.soc_cost(socs[j], soc_rate * h);
                 }
             }
@@ -620,7 +646,7 @@ impl<M: PowertrainMaps> HevProblem<'_, M> {
 }
 
 /// A row's points for [`next_socs_and_costs`]: socs (1), soc-window
-/// penalties and the EM1 and EM2 soc rates (1/s) of one option.
+/// penalties and the EM1 and EM2 draws (1/s or W) of one option.
 struct RowFrom<'a> {
     socs: &'a [f64],
     penalty: &'a [f64],
@@ -628,14 +654,16 @@ struct RowFrom<'a> {
     em2: &'a [f64],
 }
 
-/// One option's next socs and stage costs over a row: the soc rate is the
-/// auxiliaries' `aux` plus EM1's and EM2's (1/s), over the step `h` (s);
-/// the cost `fuel` (the option's flow cost) plus the point's penalty, NaN
-/// where the rate is not finite or the next soc leaves the hard bounds
-/// `(lo, hi)`. On slices of one length (no bounds checks in the loop).
+/// One option's next socs and stage costs over a row: the soc rate is
+/// `soc_rate(j, draw)` of the auxiliaries' draw `aux` plus EM1's and EM2's
+/// at the row's point `j`, over the step `h` (s); the cost `fuel` (the
+/// option's flow cost) plus the point's penalty, NaN where the rate is not
+/// finite or the next soc leaves the hard bounds `(lo, hi)`. On slices of
+/// one length (no bounds checks in the loop).
 #[inline]
 fn next_socs_and_costs(
     from: &RowFrom<'_>,
+    soc_rate: impl Fn(usize, f64) -> f64,
     (aux, fuel, h): (f64, f64, f64),
     (lo, hi): (f64, f64),
     (next, cost): (&mut [f64], &mut [f64]),
@@ -645,7 +673,7 @@ fn next_socs_and_costs(
     let (socs, penalty) = (&from.socs[..n], &from.penalty[..n]);
     let (em1, em2) = (&from.em1[..n], &from.em2[..n]);
     for j in 0..n {
-        let soc_rate = aux + em1[j] + em2[j];
+        let soc_rate = soc_rate(j, aux + em1[j] + em2[j]);
         let x = socs[j] + soc_rate * h;
         next[j] = x;
         let admissible = soc_rate.is_finite() & (x >= lo) & (x <= hi);

@@ -139,6 +139,9 @@ impl EquilibriumDetector {
         let denom: f64 = (0..n).map(|k| (k as f64 - kbar).powi(2)).sum::<f64>() * dt;
         let m = self.scales.len();
         for (i, &scale) in self.scales.iter().enumerate() {
+            if scale == f64::INFINITY {
+                continue; // not watched (it may even be NaN: an unreported output)
+            }
             let (mut lo, mut hi, mut num) = (f64::INFINITY, f64::NEG_INFINITY, 0.0);
             for k in 0..n {
                 let row = (self.head + k) % n; // oldest first

@@ -95,6 +95,15 @@ pub enum QsError {
         /// What failed.
         message: String,
     },
+    /// The plant's battery-power output does not describe a battery
+    /// (`f_bat`, [`crate::battery`]).
+    #[error("plant \"{plant}\": its battery power (output `battery_power`, W) {problem}")]
+    BatteryPower {
+        /// The plant's name.
+        plant: String,
+        /// What is wrong, with the soc and values.
+        problem: String,
+    },
     /// Map data are inconsistent (sizes, missing groups).
     #[error("invalid map data: {message}")]
     Format {

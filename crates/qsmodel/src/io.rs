@@ -14,8 +14,13 @@
 //!   feasible             [nx, ny, nz]   uint8, 1 inside the operating region
 //!   <z>_min, <z>_max     [nx, ny]       operating-region bounds of the load axis (NaN: none)
 //! /engine_off            temp [nT], dtemp_dt [nT], dsoc_aux_dt [nT],
-//!                        soc [nS], dsoc_aux_dt_vs_soc [nS]
+//!                        soc [nS], dsoc_aux_dt_vs_soc [nS], [p_aux_vs_soc [nS] W]
+//! /battery               f_bat, only from a plant that reports its battery power:
+//!                        soc [nS], p_bat [nP] W, dsoc_dt [nS, nP] 1/s
 //! ```
+//! The electrical powers (`ice/p_aux`, `em1/p_em1`, `em2/p_em2`,
+//! `engine_off/p_aux_vs_soc`, W) are written only from a plant that reports
+//! its battery power; version 3 files (without them) still read.
 //! The file is written to a temporary file in the target's directory and
 //! renamed over the target, so an error never leaves a partial file.
 
@@ -28,6 +33,7 @@ use std::path::{Path, PathBuf};
 
 use capsimo_plant::Species;
 
+use crate::battery::BatteryMap;
 use crate::error::QsError;
 use crate::generate::GenerationReport;
 use crate::grid::{Axis, Map3, Table1};
@@ -36,7 +42,7 @@ use crate::maps::{Em1Map, Em2Map, EngineOff, IceMap, MapMeta, MapSet, MapSetInfo
 /// Value of the root `format` attribute.
 pub const FORMAT: &str = "capsimo-maps";
 /// Value of the root `format_version` attribute.
-pub const FORMAT_VERSION: u32 = 3;
+pub const FORMAT_VERSION: u32 = 4;
 /// Most nodes (product of its three axes' lengths) a map read from a file may
 /// have: 2^20 = 1 048 576 (the reference maps have about 2 000; a node holds up
 /// to 7 values, so at most ~60 MB a map). Checked on the axes' claimed
@@ -90,6 +96,9 @@ fn write_map<const N: usize>(
     let shape2 = (axes[0].len(), axes[1].len());
     for (o, (name, units)) in meta.outputs.iter().enumerate() {
         let data: Vec<f64> = map.values().iter().map(|v| v[o]).collect();
+        if o >= meta.required && !data.iter().any(|v| v.is_finite()) {
+            continue; // an optional output the plant does not report
+        }
         let arr =
             Array3::from_shape_vec(shape3, data).map_err(|e| hdf5::Error::from(e.to_string()))?;
         let ds = g.new_dataset_builder().with_data(&arr).create(*name)?;
@@ -140,6 +149,10 @@ fn read_map<const N: usize>(file: &hdf5::Group, meta: &MapMeta) -> hdf5::Result<
         })?;
     let mut values = vec![[0.0; N]; nodes];
     for (o, (name, _)) in meta.outputs.iter().enumerate() {
+        if o >= meta.required && !g.link_exists(name) {
+            values.iter_mut().for_each(|v| v[o] = f64::NAN);
+            continue; // an optional output the plant did not report
+        }
         let data: Vec<f64> = read_series(&g, name)?;
         if data.len() != nodes {
             return Err(format!(
@@ -178,11 +191,18 @@ pub const MAX_FLOW_KG_S: f64 = 10.0;
 pub fn check_values<const N: usize>(meta: &MapMeta, map: &Map3<N>) -> Result<(), String> {
     let axes = map.axes();
     let (ny, nz) = (axes[1].len(), axes[2].len());
+    // An optional output is either absent (NaN at every node) or checked.
+    let absent: Vec<bool> = (0..N)
+        .map(|o| o >= meta.required && map.values().iter().all(|v| v[o].is_nan()))
+        .collect();
     for (node, (v, &feasible)) in map.values().iter().zip(map.feasible()).enumerate() {
         if !feasible {
             continue;
         }
-        for (&value, (name, units)) in v.iter().zip(meta.outputs) {
+        for (o, (&value, (name, units))) in v.iter().zip(meta.outputs).enumerate() {
+            if absent[o] {
+                continue;
+            }
             let flow = *units == "kg/s";
             let ok = value.is_finite() && (!flow || (0.0..=MAX_FLOW_KG_S).contains(&value));
             if !ok {
@@ -277,16 +297,59 @@ fn write_all(
         ],
     )?;
     let a = &maps.engine_off.aux;
-    write_table(
-        &g,
-        ("soc", "1"),
-        a.axis(),
-        &[(
-            "dsoc_aux_dt_vs_soc",
-            "1/s",
-            a.values().iter().map(|v| v[0]).collect(),
-        )],
-    )
+    let mut columns = vec![(
+        "dsoc_aux_dt_vs_soc",
+        "1/s",
+        a.values().iter().map(|v| v[0]).collect::<Vec<f64>>(),
+    )];
+    if maps.battery.is_some() {
+        columns.push((
+            "p_aux_vs_soc",
+            "W",
+            a.values().iter().map(|v| v[1]).collect(),
+        ));
+    }
+    write_table(&g, ("soc", "1"), a.axis(), &columns)?;
+    if let Some(b) = &maps.battery {
+        write_battery(file, b)?;
+    }
+    Ok(())
+}
+
+/// The `/battery` group: `f_bat`'s axes and soc rates.
+fn write_battery(file: &hdf5::Group, b: &BatteryMap) -> hdf5::Result<()> {
+    let g = file.create_group("battery")?;
+    write_str(&g, "title", "f_bat")?;
+    write_axis(&g, BatteryMap::AXES[0], b.soc_axis())?;
+    write_axis(&g, BatteryMap::AXES[1], b.power_axis())?;
+    let shape = (b.soc_axis().len(), b.power_axis().len());
+    let arr = Array2::from_shape_vec(shape, b.values().to_vec())
+        .map_err(|e| hdf5::Error::from(e.to_string()))?;
+    let (name, units) = BatteryMap::OUTPUT;
+    let ds = g.new_dataset_builder().with_data(&arr).create(name)?;
+    write_str(&ds, "units", units)
+}
+
+/// The `/battery` group, if the file has one.
+fn read_battery(file: &hdf5::Group) -> hdf5::Result<Option<BatteryMap>> {
+    if !file.link_exists("battery") {
+        return Ok(None);
+    }
+    let g = file.group("battery")?;
+    let soc = read_axis(&g, BatteryMap::AXES[0].0)?;
+    let power = read_axis(&g, BatteryMap::AXES[1].0)?;
+    if soc.len().saturating_mul(power.len()) > MAX_MAP_NODES {
+        return Err(format!(
+            "battery: axes of {} x {} nodes, over the limit of {MAX_MAP_NODES}",
+            soc.len(),
+            power.len()
+        )
+        .into());
+    }
+    let values: Vec<f64> = read_series(&g, BatteryMap::OUTPUT.0)?;
+    BatteryMap::new(soc, power, values)
+        .map(Some)
+        .map_err(|e| hdf5::Error::from(format!("{e}; the file is damaged")))
 }
 
 /// The `emissions` attribute: species keys separated by commas.
@@ -306,7 +369,8 @@ fn read_emissions(list: &str) -> hdf5::Result<Vec<Species>> {
 fn read_all(file: &hdf5::Group) -> hdf5::Result<MapSet> {
     let format = read_str(file, "format")?;
     let version: u32 = read_attr(file, "format_version")?;
-    if format != FORMAT || version != FORMAT_VERSION {
+    // Version 3 differs only by the optional powers and `/battery`.
+    if format != FORMAT || !(version == FORMAT_VERSION || version == 3) {
         return Err(format!("not a capsimo map file (format `{format}` version {version})").into());
     }
     let gears: u32 = read_attr(file, "gears")?;
@@ -335,11 +399,28 @@ fn read_all(file: &hdf5::Group) -> hdf5::Result<MapSet> {
     let aux_t: Vec<f64> = read_series(&g, "dsoc_aux_dt")?;
     let soc = read_axis(&g, "soc")?;
     let aux_s: Vec<f64> = read_series(&g, "dsoc_aux_dt_vs_soc")?;
+    let battery = read_battery(file)?;
+    let aux_w: Vec<f64> = if battery.is_some() {
+        read_series(&g, "p_aux_vs_soc")?
+    } else {
+        vec![f64::NAN; aux_s.len()]
+    };
+    if aux_w.len() != aux_s.len() {
+        return Err(format!(
+            "engine_off/p_aux_vs_soc has {} values for {} socs; the file is damaged",
+            aux_w.len(),
+            aux_s.len()
+        )
+        .into());
+    }
     for (name, values) in [
         ("dtemp_dt", &dt),
         ("dsoc_aux_dt", &aux_t),
         ("dsoc_aux_dt_vs_soc", &aux_s),
-    ] {
+    ]
+    .into_iter()
+    .chain(battery.is_some().then_some(("p_aux_vs_soc", &aux_w)))
+    {
         if let Some((i, v)) = values.iter().enumerate().find(|(_, v)| !v.is_finite()) {
             return Err(format!(
                 "engine_off/{name}[{i}] is {v}: expected a finite value; the file is damaged"
@@ -354,7 +435,11 @@ fn read_all(file: &hdf5::Group) -> hdf5::Result<MapSet> {
             dt.into_iter().zip(aux_t).map(|(a, b)| [a, b]).collect(),
         )
         .map_err(to_h5)?,
-        aux: Table1::new(soc, aux_s.into_iter().map(|a| [a]).collect()).map_err(to_h5)?,
+        aux: Table1::new(
+            soc,
+            aux_s.into_iter().zip(aux_w).map(|(a, p)| [a, p]).collect(),
+        )
+        .map_err(to_h5)?,
     };
     Ok(MapSet {
         ice: IceMap(read_map(file, &IceMap::META)?),
@@ -374,6 +459,7 @@ fn read_all(file: &hdf5::Group) -> hdf5::Result<MapSet> {
             None
         },
         engine_off,
+        battery,
         info,
     })
 }

@@ -42,6 +42,7 @@
 //! All quantities are SI (m/s, N, N·m, rad/s, kg, s); coolant temperature in °C.
 #![doc = include_str!("../README.md")]
 
+pub mod battery;
 pub mod config;
 pub mod detector;
 pub mod error;

@@ -14,6 +14,10 @@ pub struct MapMeta {
     pub axes: [(&'static str, &'static str); 3],
     /// Outputs as (name, unit).
     pub outputs: &'static [(&'static str, &'static str)],
+    /// How many of the outputs, from the first, every file holds; the rest
+    /// are optional (the electrical powers, recorded only from a plant that
+    /// reports its battery power: NaN without).
+    pub required: usize,
 }
 
 /// Which map (or curve) a simulation belongs to.
@@ -62,15 +66,18 @@ pub struct IceOut {
     pub dtemp_k_per_s: f64,
     /// d soc/dt of the auxiliary load, 1/s.
     pub dsoc_aux_per_s: f64,
+    /// Electrical power of the auxiliary load at the battery, W (NaN unless
+    /// the plant reports its battery power).
+    pub p_aux_w: f64,
     /// Engine-out NOx, HC and CO flows (`Species::ALL` order), kg/s; 0 for
     /// the species the plant does not report ([`MapSetInfo::emissions`]).
     pub engine_out_kg_s: [f64; 3],
 }
 
-/// `f_ICE(ω_s, τ_ICE, T) → [fuel flow, dT/dt, dsoc_aux/dt, NOx, HC, CO flows]`,
-/// axes `[ω_s, T, τ_s]`.
+/// `f_ICE(ω_s, τ_ICE, T) → [fuel flow, dT/dt, dsoc_aux/dt, NOx, HC, CO
+/// flows, auxiliary power]`, axes `[ω_s, T, τ_s]`.
 #[derive(Clone, Debug, PartialEq)]
-pub struct IceMap(pub Map3<6>);
+pub struct IceMap(pub Map3<7>);
 
 impl IceMap {
     /// Names and units.
@@ -85,7 +92,9 @@ impl IceMap {
             ("nox_flow", "kg/s"),
             ("hc_flow", "kg/s"),
             ("co_flow", "kg/s"),
+            ("p_aux", "W"),
         ],
+        required: 6,
     };
 
     /// The outputs at shaft speed `omega_rad_s` (rad/s), engine torque
@@ -95,10 +104,11 @@ impl IceMap {
     pub fn eval(&self, omega_rad_s: f64, tau_nm: f64, coolant_temp_c: f64) -> Option<IceOut> {
         self.0
             .eval(omega_rad_s, coolant_temp_c, tau_nm)
-            .map(|[f, t, s, nox, hc, co]| IceOut {
+            .map(|[f, t, s, nox, hc, co, p]| IceOut {
                 fuel_kg_s: f.max(0.0),
                 dtemp_k_per_s: t,
                 dsoc_aux_per_s: s,
+                p_aux_w: p,
                 engine_out_kg_s: [nox.max(0.0), hc.max(0.0), co.max(0.0)],
             })
     }
@@ -111,16 +121,18 @@ impl IceMap {
     }
 
     /// The underlying grid map.
-    pub fn map(&self) -> &Map3<6> {
+    pub fn map(&self) -> &Map3<7> {
         &self.0
     }
 }
 
-/// `f_EM1(ω_s, τ_EM1, soc) → soċ_EM1`, axes `[ω_s, soc, τ_EM1]`. `τ_EM1` is
-/// the machine's own torque (shaft torque minus the drag of the unfuelled
-/// ICE), and `soċ_EM1` excludes the auxiliary drain.
+/// `f_EM1(ω_s, τ_EM1, soc) → [soċ_EM1, P_EM1]`, axes `[ω_s, soc, τ_EM1]`.
+/// `τ_EM1` is the machine's own torque (shaft torque minus the drag of the
+/// unfuelled ICE); `soċ_EM1` and the electrical power `P_EM1` (W, at the
+/// battery, > 0 motoring; NaN unless the plant reports its battery power)
+/// exclude the auxiliary load.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Em1Map(pub Map3<1>);
+pub struct Em1Map(pub Map3<2>);
 
 impl Em1Map {
     /// Names and units.
@@ -128,14 +140,24 @@ impl Em1Map {
         name: "em1",
         title: "f_EM1",
         axes: [("omega_s", "rad/s"), ("soc", "1"), ("tau_em1", "N*m")],
-        outputs: &[("dsoc_em1_dt", "1/s")],
+        outputs: &[("dsoc_em1_dt", "1/s"), ("p_em1", "W")],
+        required: 1,
     };
 
     /// d soc/dt of EM1 (1/s) at `omega_rad_s` (rad/s), EM1 torque `tau_nm`
     /// (N·m, > 0 motoring) and `soc`; `None` outside the operating region.
     #[inline]
     pub fn eval(&self, omega_rad_s: f64, tau_nm: f64, soc: f64) -> Option<f64> {
-        self.0.eval(omega_rad_s, soc, tau_nm).map(|[d]| d)
+        self.0.eval(omega_rad_s, soc, tau_nm).map(|[d, _]| d)
+    }
+
+    /// Electrical power of EM1 at the battery (W, > 0 motoring) at
+    /// `omega_rad_s` (rad/s), EM1 torque `tau_nm` (N·m) and `soc`; `None`
+    /// outside the operating region (NaN unless the plant reports its
+    /// battery power).
+    #[inline]
+    pub fn power_w(&self, omega_rad_s: f64, tau_nm: f64, soc: f64) -> Option<f64> {
+        self.0.eval(omega_rad_s, soc, tau_nm).map(|[_, p]| p)
     }
 
     /// Achievable EM1 torque `(min, max)`, N·m; NaN outside the map.
@@ -145,7 +167,7 @@ impl Em1Map {
     }
 
     /// The underlying grid map.
-    pub fn map(&self) -> &Map3<1> {
+    pub fn map(&self) -> &Map3<2> {
         &self.0
     }
 }
@@ -170,6 +192,7 @@ impl TrnMap {
         title: "f_trn",
         axes: [("gear", "1"), ("v_veh", "m/s"), ("f_trn", "N")],
         outputs: &[("omega_s", "rad/s"), ("tau_s", "N*m")],
+        required: 2,
     };
 
     /// Shaft speed and torque in `gear` (≥ 1) at `v_mps` (m/s) for the
@@ -196,10 +219,12 @@ impl TrnMap {
     }
 }
 
-/// `f_EM2(v_veh, F_EM2, soc) → soċ_EM2`, axes `[v_veh, soc, F_EM2]`,
-/// excluding the auxiliary drain.
+/// `f_EM2(v_veh, F_EM2, soc) → [soċ_EM2, P_EM2]`, axes `[v_veh, soc,
+/// F_EM2]`, excluding the auxiliary load; `P_EM2` is EM2's electrical power
+/// at the battery (W, > 0 driving; NaN unless the plant reports its battery
+/// power).
 #[derive(Clone, Debug, PartialEq)]
-pub struct Em2Map(pub Map3<1>);
+pub struct Em2Map(pub Map3<2>);
 
 impl Em2Map {
     /// Names and units.
@@ -207,14 +232,23 @@ impl Em2Map {
         name: "em2",
         title: "f_EM2",
         axes: [("v_veh", "m/s"), ("soc", "1"), ("f_em2", "N")],
-        outputs: &[("dsoc_em2_dt", "1/s")],
+        outputs: &[("dsoc_em2_dt", "1/s"), ("p_em2", "W")],
+        required: 1,
     };
 
     /// d soc/dt of EM2 (1/s) at `v_mps` (m/s), force `f_n` (N, > 0 driving)
     /// and `soc`; `None` outside the operating region.
     #[inline]
     pub fn eval(&self, v_mps: f64, f_n: f64, soc: f64) -> Option<f64> {
-        self.0.eval(v_mps, soc, f_n).map(|[d]| d)
+        self.0.eval(v_mps, soc, f_n).map(|[d, _]| d)
+    }
+
+    /// Electrical power of EM2 at the battery (W, > 0 driving) at `v_mps`
+    /// (m/s), force `f_n` (N) and `soc`; `None` outside the operating region
+    /// (NaN unless the plant reports its battery power).
+    #[inline]
+    pub fn power_w(&self, v_mps: f64, f_n: f64, soc: f64) -> Option<f64> {
+        self.0.eval(v_mps, soc, f_n).map(|[_, p]| p)
     }
 
     /// Achievable EM2 force `(min, max)` at `v_mps` and `soc`, N.
@@ -224,7 +258,7 @@ impl Em2Map {
     }
 
     /// The underlying grid map.
-    pub fn map(&self) -> &Map3<1> {
+    pub fn map(&self) -> &Map3<2> {
         &self.0
     }
 }
@@ -236,8 +270,9 @@ impl Em2Map {
 pub struct EngineOff {
     /// Over coolant temperature (°C): `[dT/dt (K/s), d soc_aux/dt (1/s)]`.
     pub cooling: Table1<2>,
-    /// Over soc: `[d soc_aux/dt (1/s)]`.
-    pub aux: Table1<1>,
+    /// Over soc: `[d soc_aux/dt (1/s), auxiliary power at the battery (W;
+    /// NaN unless the plant reports its battery power)]`.
+    pub aux: Table1<2>,
 }
 
 impl EngineOff {
@@ -286,6 +321,10 @@ pub struct MapSet {
     pub em2: Option<Em2Map>,
     /// Engine-off curves.
     pub engine_off: EngineOff,
+    /// `f_bat`: the battery's soc rate over its terminal power, when the
+    /// plant reports its battery power ([`crate::battery`]); `None`: the QS
+    /// model adds soc rates (paper eq. 4).
+    pub battery: Option<crate::battery::BatteryMap>,
     /// Provenance.
     pub info: MapSetInfo,
 }

@@ -6,8 +6,9 @@
 //! regions. The QS model ([`crate::QsModel`]) composes them; closed-form maps
 //! of tests implement it as well as the generated ones.
 
+use crate::battery::BatteryMap;
 use crate::grid::Axis;
-use crate::maps::MapSet;
+use crate::maps::{Em1Map, MapSet};
 
 /// What the QS model needs of a powertrain's maps (paper eq. 4). Every
 /// function returns `None` outside the model's operating region.
@@ -59,6 +60,29 @@ pub trait PowertrainMaps: Sync {
     fn engine_off_coolant_rate(&self, coolant_temp_c: f64) -> f64;
     /// Soc rate of the auxiliary load with the engine stopped, 1/s, at soc (1).
     fn aux_soc_rate(&self, soc: f64) -> f64;
+    /// `f_bat`, when the maps compose the parts' electrical powers (the
+    /// plant reports its battery power, [`crate::battery`]); `None` (the
+    /// default): eq. 4 adds the parts' soc rates.
+    fn battery(&self) -> Option<&BatteryMap> {
+        None
+    }
+    /// EM1's electrical power at the battery (W, > 0 motoring) at ω (rad/s),
+    /// EM1 torque τ (N·m) and soc (1), excluding the auxiliary load; used
+    /// only with [`battery`](Self::battery). `None` outside the region.
+    fn em1_power(&self, _omega_rad_s: f64, _torque_nm: f64, _soc: f64) -> Option<f64> {
+        None
+    }
+    /// EM2's electrical power at the battery (W, > 0 driving) giving force
+    /// F (N) at speed v (m/s) and soc (1); used only with
+    /// [`battery`](Self::battery). `None` outside the region.
+    fn em2_power(&self, _v_mps: f64, _force_n: f64, _soc: f64) -> Option<f64> {
+        None
+    }
+    /// Electrical power of the auxiliary load at the battery with the engine
+    /// stopped, W, at soc (1); used only with [`battery`](Self::battery).
+    fn aux_power(&self, _soc: f64) -> f64 {
+        f64::NAN
+    }
 }
 
 /// What a part the powertrain does not have answers through
@@ -88,6 +112,9 @@ pub struct IcePoint {
     pub coolant_rate_k_s: f64,
     /// Soc rate of the auxiliary load, 1/s.
     pub aux_soc_rate: f64,
+    /// Electrical power of the auxiliary load at the battery, W (NaN
+    /// without [`PowertrainMaps::battery`]).
+    pub aux_power_w: f64,
     /// Engine-out NOx, HC and CO flows (`Species::ALL` order), kg/s.
     pub engine_out_kg_s: [f64; 3],
 }
@@ -117,6 +144,7 @@ impl PowertrainMaps for MapSet {
                 } else {
                     absent::AUX_SOC_RATE
                 },
+                aux_power_w: o.p_aux_w,
                 engine_out_kg_s: o.engine_out_kg_s,
             })
     }
@@ -132,24 +160,16 @@ impl PowertrainMaps for MapSet {
         (axis.start(), axis.stop())
     }
 
-    // Below the map's lowest speed (an engine dragged at a low gearbox speed)
-    // the soc rate is extrapolated linearly in speed from the two lowest speed
-    // nodes: an electric machine's power τ·ω plus losses is close to linear in
-    // ω at fixed torque. Torque bounds there are those of the lowest speed
-    // (the constant-torque region).
+    // Below the map's lowest speed see `em1_output`; torque bounds there are
+    // those of the lowest speed (the constant-torque region).
     #[inline]
     fn em1(&self, omega_rad_s: f64, torque_nm: f64, soc: f64) -> Option<f64> {
-        let Some(em1) = &self.em1 else {
-            return absent::em1_soc_rate(torque_nm);
-        };
-        let soc = clamp_to(&em1.map().axes()[1], soc);
-        let axis = &em1.map().axes()[0];
-        if omega_rad_s >= axis.start() || axis.len() < 2 {
-            return em1.eval(omega_rad_s, torque_nm, soc);
-        }
-        let (w0, w1) = (axis.start(), axis.start() + axis.step());
-        let (r0, r1) = (em1.eval(w0, torque_nm, soc)?, em1.eval(w1, torque_nm, soc)?);
-        Some(r0 + (omega_rad_s.max(0.0) - w0) / (w1 - w0) * (r1 - r0))
+        em1_output(self, Em1Map::eval, omega_rad_s, torque_nm, soc)
+    }
+
+    #[inline]
+    fn em1_power(&self, omega_rad_s: f64, torque_nm: f64, soc: f64) -> Option<f64> {
+        em1_output(self, Em1Map::power_w, omega_rad_s, torque_nm, soc)
     }
 
     // Trilinear in (ω, soc, τ): at fixed ω and τ linear in soc between the
@@ -199,6 +219,13 @@ impl PowertrainMaps for MapSet {
     }
 
     #[inline]
+    fn em2_power(&self, v_mps: f64, force_n: f64, soc: f64) -> Option<f64> {
+        let em2 = self.em2.as_ref()?;
+        let axes = em2.map().axes();
+        em2.power_w(clamp_to(&axes[0], v_mps), force_n, clamp_to(&axes[1], soc))
+    }
+
+    #[inline]
     fn em2_force_bounds(&self, v_mps: f64, soc: f64) -> Option<(f64, f64)> {
         let em2 = self.em2.as_ref()?;
         let axes = em2.map().axes();
@@ -218,6 +245,45 @@ impl PowertrainMaps for MapSet {
             .aux
             .eval(clamp_to(self.engine_off.aux.axis(), soc))[0]
     }
+
+    fn battery(&self) -> Option<&BatteryMap> {
+        self.battery.as_ref()
+    }
+
+    fn aux_power(&self, soc: f64) -> f64 {
+        self.engine_off
+            .aux
+            .eval(clamp_to(self.engine_off.aux.axis(), soc))[1]
+    }
+}
+
+/// One output of `f_EM1` (`eval`: its soc rate or power) at ω (rad/s), τ
+/// (N·m) and soc (1). Below the map's lowest speed (an engine dragged at a
+/// low gearbox speed) it is extrapolated linearly in speed from the two
+/// lowest speed nodes: an electric machine's power τ·ω plus losses is close
+/// to linear in ω at fixed torque.
+#[inline]
+fn em1_output(
+    maps: &MapSet,
+    eval: impl Fn(&Em1Map, f64, f64, f64) -> Option<f64>,
+    omega_rad_s: f64,
+    torque_nm: f64,
+    soc: f64,
+) -> Option<f64> {
+    let Some(em1) = &maps.em1 else {
+        return absent::em1_soc_rate(torque_nm);
+    };
+    let soc = clamp_to(&em1.map().axes()[1], soc);
+    let axis = &em1.map().axes()[0];
+    if omega_rad_s >= axis.start() || axis.len() < 2 {
+        return eval(em1, omega_rad_s, torque_nm, soc);
+    }
+    let (w0, w1) = (axis.start(), axis.start() + axis.step());
+    let (r0, r1) = (
+        eval(em1, w0, torque_nm, soc)?,
+        eval(em1, w1, torque_nm, soc)?,
+    );
+    Some(r0 + (omega_rad_s.max(0.0) - w0) / (w1 - w0) * (r1 - r0))
 }
 
 fn clamp_to(axis: &Axis, x: f64) -> f64 {

@@ -8,11 +8,16 @@
 //! balances `τ_ICE + τ_EM1 = τ_s` and `F_EM2 + F_trn + F_brk = F_veh`. The
 //! continuous states (coolant temperature `T`, `soc`) then give, through the
 //! maps, the fuel flow, the coolant rate and
-//! `d soc/dt = soċ_aux + soċ_EM1 + soċ_EM2` ([`QsResult`]).
+//! `d soc/dt = soċ_aux + soċ_EM1 + soċ_EM2` ([`QsResult`]) — or, where the
+//! maps have `f_bat` (the plant reports its battery power,
+//! [`crate::battery`]), `d soc/dt = f_bat(P_aux + P_EM1 + P_EM2, soc)`.
+//! Each part's *draw* on the battery is its soc rate (1/s) or its
+//! electrical power (W) accordingly; [`QsModel::soc_rate`] turns the sum of
+//! the draws into the soc rate.
 //!
 //! The split into an operating point (state-independent) and its
 //! state-dependent parts ([`QsModel::ice_part`], [`QsModel::em1_part`],
-//! [`QsModel::em2_soc_rate`]) is what lets a DP tabulate each part once per
+//! [`QsModel::em2_draw`]) is what lets a DP tabulate each part once per
 //! grid node; [`QsModel::evaluate`] composes them for one point.
 //!
 //! ## Semantics (sample demand `F_veh`, `v_veh`)
@@ -120,9 +125,10 @@ pub struct IcePart {
     pub fuel_kg_s: f64,
     /// Coolant temperature rate, K/s.
     pub coolant_rate_k_s: f64,
-    /// Soc rate of the auxiliary load, 1/s; NaN for a stopped engine, whose
-    /// auxiliary drain depends on soc ([`PowertrainMaps::aux_soc_rate`]).
-    pub aux_soc_rate: f64,
+    /// Draw of the auxiliary load ([`QsModel::soc_rate`]: 1/s, or W with
+    /// `f_bat`); NaN for a stopped engine, whose auxiliary draw depends on
+    /// soc ([`QsModel::aux_draw`]).
+    pub aux_draw: f64,
     /// Engine torque, N·m (the drag torque when dragged, 0 when stopped).
     pub tau_ice_nm: f64,
     /// Engine-out NOx, HC and CO flows (`Species::ALL` order), kg/s (0
@@ -135,7 +141,7 @@ impl IcePart {
     pub const INFEASIBLE: IcePart = IcePart {
         fuel_kg_s: f64::NAN,
         coolant_rate_k_s: f64::NAN,
-        aux_soc_rate: f64::NAN,
+        aux_draw: f64::NAN,
         tau_ice_nm: f64::NAN,
         engine_out_kg_s: [f64::NAN; 3],
     };
@@ -149,8 +155,9 @@ impl IcePart {
 /// EM1's part of an operating point at one soc.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Em1Part {
-    /// Soc rate of EM1, 1/s.
-    pub soc_rate: f64,
+    /// EM1's draw on the battery ([`QsModel::soc_rate`]: 1/s, or W with
+    /// `f_bat`).
+    pub draw: f64,
     /// EM1 torque, N·m.
     pub tau_em1_nm: f64,
     /// Friction brake force, N (≤ 0): more than the operating point's when
@@ -167,7 +174,7 @@ pub struct QsResult {
     pub engine_out_kg_s: [f64; 3],
     /// Coolant temperature rate, K/s.
     pub coolant_rate_k_s: f64,
-    /// Total soc rate `soċ_aux + soċ_EM1 + soċ_EM2`, 1/s.
+    /// Soc rate of the sum of the draws ([`QsModel::soc_rate`]), 1/s.
     pub soc_rate_per_s: f64,
     /// Shaft speed, rad/s.
     pub omega_s_rad_s: f64,
@@ -208,6 +215,32 @@ impl<'m, M: PowertrainMaps + ?Sized> QsModel<'m, M> {
     /// The maps.
     pub fn maps(&self) -> &'m M {
         self.maps
+    }
+
+    /// Whether the parts' draws are electrical powers (W, the maps have
+    /// `f_bat`) rather than soc rates (1/s, eq. 4).
+    pub fn draws_are_powers(&self) -> bool {
+        self.maps.battery().is_some()
+    }
+
+    /// The soc rate (1/s) of the sum of the parts' draws `draw` at `soc`
+    /// (1): `f_bat(draw, soc)` with `f_bat`, else the sum itself (eq. 4).
+    #[inline]
+    pub fn soc_rate(&self, draw: f64, soc: f64) -> f64 {
+        match self.maps.battery() {
+            Some(b) => b.soc_rate(draw, soc),
+            None => draw,
+        }
+    }
+
+    /// The auxiliary load's draw with the engine stopped at `soc` (1): its
+    /// soc rate (1/s) or, with `f_bat`, its power (W).
+    pub fn aux_draw(&self, soc: f64) -> f64 {
+        if self.draws_are_powers() {
+            self.maps.aux_power(soc)
+        } else {
+            self.maps.aux_soc_rate(soc)
+        }
     }
 
     /// Evaluates one sample (see the [module docs](self)); `None` where the
@@ -344,7 +377,7 @@ impl<'m, M: PowertrainMaps + ?Sized> QsModel<'m, M> {
                 Some(p) => IcePart {
                     fuel_kg_s: p.fuel_kg_s,
                     coolant_rate_k_s: p.coolant_rate_k_s,
-                    aux_soc_rate: p.aux_soc_rate,
+                    aux_draw: self.ice_aux_draw(&p),
                     tau_ice_nm: point.tau_ice_nm,
                     engine_out_kg_s: p.engine_out_kg_s,
                 },
@@ -356,7 +389,7 @@ impl<'m, M: PowertrainMaps + ?Sized> QsModel<'m, M> {
             return IcePart {
                 fuel_kg_s: 0.0,
                 coolant_rate_k_s: m.engine_off_coolant_rate(coolant_temp_c),
-                aux_soc_rate: f64::NAN,
+                aux_draw: f64::NAN,
                 tau_ice_nm: 0.0,
                 engine_out_kg_s: [0.0; 3],
             };
@@ -370,7 +403,7 @@ impl<'m, M: PowertrainMaps + ?Sized> QsModel<'m, M> {
                 Some(p) => IcePart {
                     fuel_kg_s: 0.0,
                     coolant_rate_k_s: p.coolant_rate_k_s,
-                    aux_soc_rate: p.aux_soc_rate,
+                    aux_draw: self.ice_aux_draw(&p),
                     tau_ice_nm: drag,
                     engine_out_kg_s: [0.0; 3],
                 },
@@ -387,7 +420,7 @@ impl<'m, M: PowertrainMaps + ?Sized> QsModel<'m, M> {
     pub fn em1_part(&self, point: &OperatingPoint, tau_ice_nm: f64, soc: f64) -> Option<Em1Part> {
         if !point.shaft_turning() {
             return Some(Em1Part {
-                soc_rate: 0.0,
+                draw: 0.0,
                 tau_em1_nm: 0.0,
                 f_brk_n: point.f_brk_n,
             });
@@ -411,26 +444,31 @@ impl<'m, M: PowertrainMaps + ?Sized> QsModel<'m, M> {
         } else {
             return None;
         };
-        m.em1(point.omega_s_rad_s, tau_em1, soc)
-            .map(|soc_rate| Em1Part {
-                soc_rate,
-                tau_em1_nm: tau_em1,
-                f_brk_n: f_brk,
-            })
+        let draw = if self.draws_are_powers() {
+            m.em1_power(point.omega_s_rad_s, tau_em1, soc)
+        } else {
+            m.em1(point.omega_s_rad_s, tau_em1, soc)
+        };
+        draw.map(|draw| Em1Part {
+            draw,
+            tau_em1_nm: tau_em1,
+            f_brk_n: f_brk,
+        })
     }
 
-    /// EM1's soc rate (1/s; NaN where infeasible) of an operating point with
-    /// engine torque `tau_ice_nm` (N·m) at each of `socs` (1): the same as
+    /// EM1's draw (1/s or W, [`QsModel::soc_rate`]; NaN where infeasible)
+    /// of an operating point with engine torque `tau_ice_nm` (N·m) at each
+    /// of `socs` (1): the same as
     /// [`QsModel::em1_part`] soc by soc, but where the maps are piecewise
     /// linear in soc ([`PowertrainMaps::em1_soc_nodes`]) it evaluates the
     /// nodes only and interpolates between two nodes that are both feasible
     /// with EM1 at the requested torque — then every soc between them is too,
     /// since the torque bounds are linear there. Other socs are evaluated
     /// directly. Equal to the soc-by-soc evaluation up to rounding.
-    pub fn em1_soc_rates(&self, point: &OperatingPoint, tau_ice_nm: f64, socs: &[f64]) -> Vec<f64> {
+    pub fn em1_draws(&self, point: &OperatingPoint, tau_ice_nm: f64, socs: &[f64]) -> Vec<f64> {
         let direct = |s: f64| {
             self.em1_part(point, tau_ice_nm, s)
-                .map_or(f64::NAN, |r| r.soc_rate)
+                .map_or(f64::NAN, |r| r.draw)
         };
         let nodes = match self.maps.em1_soc_nodes() {
             Some(nodes) if nodes.len() >= 2 && point.shaft_turning() => nodes,
@@ -444,7 +482,7 @@ impl<'m, M: PowertrainMaps + ?Sized> QsModel<'m, M> {
             .map(|&s| {
                 self.em1_part(point, tau_ice_nm, s)
                     .filter(|r| r.tau_em1_nm == want)
-                    .map(|r| r.soc_rate)
+                    .map(|r| r.draw)
             })
             .collect();
         let last = nodes.len() - 1;
@@ -499,13 +537,26 @@ impl<'m, M: PowertrainMaps + ?Sized> QsModel<'m, M> {
         want > hi + margin(hi) || (below_counts && want < lo - margin(lo))
     }
 
-    /// EM2's soc rate (1/s) giving `f_em2_n` (N) at `v_mps` (m/s) and `soc`:
-    /// 0 for a zero force or without EM2.
-    pub fn em2_soc_rate(&self, v_mps: f64, f_em2_n: f64, soc: f64) -> Option<f64> {
+    /// EM2's draw (1/s or W, [`QsModel::soc_rate`]) giving `f_em2_n` (N)
+    /// at `v_mps` (m/s) and `soc`: 0 for a zero force or without EM2.
+    pub fn em2_draw(&self, v_mps: f64, f_em2_n: f64, soc: f64) -> Option<f64> {
         if f_em2_n == 0.0 || !self.maps.has_em2() {
             return Some(0.0);
         }
-        self.maps.em2(v_mps, f_em2_n, soc)
+        if self.draws_are_powers() {
+            self.maps.em2_power(v_mps, f_em2_n, soc)
+        } else {
+            self.maps.em2(v_mps, f_em2_n, soc)
+        }
+    }
+
+    /// The auxiliary draw of an `f_ICE` point (1/s, or W with `f_bat`).
+    fn ice_aux_draw(&self, p: &crate::powertrain::IcePoint) -> f64 {
+        if self.draws_are_powers() {
+            p.aux_power_w
+        } else {
+            p.aux_soc_rate
+        }
     }
 
     /// The whole sample of an operating point at the continuous states.
@@ -519,18 +570,18 @@ impl<'m, M: PowertrainMaps + ?Sized> QsModel<'m, M> {
         if !ice.feasible() {
             return None;
         }
-        let aux = if ice.aux_soc_rate.is_finite() {
-            ice.aux_soc_rate
+        let aux = if ice.aux_draw.is_finite() {
+            ice.aux_draw
         } else {
-            self.maps.aux_soc_rate(state.soc)
+            self.aux_draw(state.soc)
         };
         let em1 = self.em1_part(point, ice.tau_ice_nm, state.soc)?;
-        let em2 = self.em2_soc_rate(demand.v_mps, point.f_em2_n, state.soc)?;
+        let em2 = self.em2_draw(demand.v_mps, point.f_em2_n, state.soc)?;
         Some(QsResult {
             fuel_kg_s: ice.fuel_kg_s,
             engine_out_kg_s: ice.engine_out_kg_s,
             coolant_rate_k_s: ice.coolant_rate_k_s,
-            soc_rate_per_s: aux + em1.soc_rate + em2,
+            soc_rate_per_s: self.soc_rate(aux + em1.draw + em2, state.soc),
             omega_s_rad_s: point.omega_s_rad_s,
             tau_s_nm: ice.tau_ice_nm + em1.tau_em1_nm,
             tau_ice_nm: ice.tau_ice_nm,

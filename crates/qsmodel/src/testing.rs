@@ -137,15 +137,15 @@ impl AnalyticParams {
         -power_w / (self.ocv_v(soc) * self.capacity_c)
     }
 
-    /// Exact `f_ICE`: `[fuel kg/s, dT/dt K/s, d soc_aux/dt 1/s, NOx, HC, CO kg/s]`
-    /// at the held soc (HC and CO: not reported, 0).
+    /// Exact `f_ICE`: `[fuel kg/s, dT/dt K/s, d soc_aux/dt 1/s, NOx, HC, CO
+    /// kg/s, auxiliary power W]` at the held soc (HC and CO: not reported, 0).
     pub fn expected_ice(
         &self,
         omega: f64,
         tau: f64,
         coolant_temp_c: f64,
         soc_hold: f64,
-    ) -> [f64; 6] {
+    ) -> [f64; 7] {
         let fuel = self.fuel(omega, tau, coolant_temp_c);
         [
             fuel,
@@ -154,15 +154,18 @@ impl AnalyticParams {
             NOX_G_PER_KG_FUEL * 1e-3 * fuel,
             0.0,
             0.0,
+            self.aux_w,
         ]
     }
     /// Exact ICE torque range `(drag, max)`, N·m.
     pub fn expected_ice_bounds(&self, omega: f64, coolant_temp_c: f64) -> (f64, f64) {
         (-self.fric_nm(omega, coolant_temp_c), self.ice_tau_max_nm)
     }
-    /// Exact `f_EM1` (without the auxiliary drain), 1/s.
-    pub fn expected_em1(&self, omega: f64, tau_em1: f64, soc: f64) -> f64 {
-        self.dsoc(self.em1_power_w(omega, tau_em1), soc)
+    /// Exact `f_EM1` (without the auxiliary load): `[soc rate 1/s,
+    /// electrical power W]`.
+    pub fn expected_em1(&self, omega: f64, tau_em1: f64, soc: f64) -> [f64; 2] {
+        let p = self.em1_power_w(omega, tau_em1);
+        [self.dsoc(p, soc), p]
     }
     /// Exact `f_trn`: `[ω_s rad/s, τ_s N·m]`.
     pub fn expected_trn(&self, gear: u8, v: f64, f: f64) -> [f64; 2] {
@@ -171,9 +174,17 @@ impl AnalyticParams {
             self.trn_tau_nm(gear, f),
         ]
     }
-    /// Exact `f_EM2` (without the auxiliary drain), 1/s.
-    pub fn expected_em2(&self, v: f64, f: f64, soc: f64) -> f64 {
-        self.dsoc(self.em2_power_w(v, f), soc)
+    /// Exact `f_EM2` (without the auxiliary load): `[soc rate 1/s,
+    /// electrical power W]`.
+    pub fn expected_em2(&self, v: f64, f: f64, soc: f64) -> [f64; 2] {
+        let p = self.em2_power_w(v, f);
+        [self.dsoc(p, soc), p]
+    }
+
+    /// Exact `f_bat`: the soc rate (1/s) at terminal power `p_w` (W) and
+    /// `soc` (a lossless battery: linear in the power).
+    pub fn expected_battery(&self, p_w: f64, soc: f64) -> f64 {
+        self.dsoc(p_w, soc)
     }
     /// Exact engine-off curves: `[dT/dt K/s, d soc_aux/dt 1/s]`.
     pub fn expected_engine_off(&self, coolant_temp_c: f64, soc: f64) -> [f64; 2] {
@@ -344,7 +355,7 @@ impl AnalyticPlant {
     fn update_obs(&mut self) {
         let (d, s) = self.deriv(&self.x);
         self.obs = Observation {
-            battery_power_w: 0.0,
+            battery_power_w: s.power_w,
             t_s: self.t,
             soc: self.x[4],
             dsoc_dt_per_s: d[4],
@@ -364,7 +375,7 @@ impl AnalyticPlant {
 impl Plant for AnalyticPlant {
     fn info(&self) -> PlantInfo {
         PlantInfo {
-            reports_battery_power: false,
+            reports_battery_power: true,
             name: if self.has_em2 {
                 "analytic-combined".into()
             } else {

@@ -83,7 +83,7 @@ fn maps_match_the_closed_form_within_half_a_percent() {
     });
     assert!(n > 300, "only {n} feasible ICE nodes");
     let n = check_map("em1", maps.em1.as_ref().expect("EM1").map(), |w, s, tau| {
-        [p.expected_em1(w, tau, s)]
+        p.expected_em1(w, tau, s)
     });
     assert!(n > 300, "only {n} feasible EM1 nodes");
     let n = check_map(
@@ -93,9 +93,23 @@ fn maps_match_the_closed_form_within_half_a_percent() {
     );
     assert!(n > 500, "only {n} feasible trn nodes");
     let n = check_map("em2", maps.em2.as_ref().unwrap().map(), |v, s, f| {
-        [p.expected_em2(v, f, s)]
+        p.expected_em2(v, f, s)
     });
     assert!(n > 200, "only {n} feasible EM2 nodes");
+    // f_bat of the lossless battery: linear in the power, so exact.
+    let bat = maps
+        .battery
+        .as_ref()
+        .expect("the analytic plant reports its battery power");
+    for soc in [0.3, 0.5, 0.62] {
+        for p_w in [-30e3, -1e3, 0.0, 2.5e3, 40e3, 90e3] {
+            let (got, want) = (bat.soc_rate(p_w, soc), p.expected_battery(p_w, soc));
+            assert!(
+                close(got, want, 1e-5),
+                "f_bat at {p_w} W, soc {soc}: {got} vs {want}"
+            );
+        }
+    }
     let off = &maps.engine_off;
     for t in off.cooling.axis().nodes() {
         let e = p.expected_engine_off(t, soc_hold);
@@ -308,7 +322,7 @@ fn qs_model_reproduces_steady_states_off_grid() {
         r.coolant_rate_k_s,
         ice[1]
     );
-    let dsoc = ice[2] + p.expected_em1(omega, tau_em1, soc) + p.expected_em2(v, 120.0, soc);
+    let dsoc = ice[2] + p.expected_em1(omega, tau_em1, soc)[0] + p.expected_em2(v, 120.0, soc)[0];
     assert!(
         (r.soc_rate_per_s - dsoc).abs() < 0.01 * dsoc.abs(),
         "dsoc {} vs {dsoc}",
@@ -324,8 +338,8 @@ fn qs_model_reproduces_steady_states_off_grid() {
     };
     let r = evaluate(11.0, 500.0, 90.0, 0.5, &u).expect("feasible");
     let expect = p.expected_ice(250.0, 70.0, 90.0, 0.5)[2]
-        + p.expected_em1(250.0, -70.0, 0.5)
-        + p.expected_em2(11.0, 500.0, 0.5);
+        + p.expected_em1(250.0, -70.0, 0.5)[0]
+        + p.expected_em2(11.0, 500.0, 0.5)[0];
     assert!(
         (r.soc_rate_per_s - expect).abs() < 0.01 * expect.abs(),
         "{} vs {expect}",

@@ -248,6 +248,10 @@ fn em1_soc_rows_from_the_map_nodes_equal_the_soc_by_soc_lookup() {
     use capsimo_qsmodel::{OperatingPoint, QsModel};
     let maps = maps();
     let qs = QsModel::new(maps);
+    // The draws are powers (the plant reports its battery power): a floor of
+    // 10 W is about 1e-6 1/s of soc rate for the reference pack (a few MJ).
+    assert!(qs.draws_are_powers());
+    let floor = 10.0;
     let socs: Vec<f64> = (0..=100).map(|i| 0.25 + 0.005 * f64::from(i)).collect();
     let (mut compared, mut feasible) = (0, 0);
     for omega in [20.0, 80.0, 150.0, 260.0, 410.0, 590.0] {
@@ -266,11 +270,9 @@ fn em1_soc_rows_from_the_map_nodes_equal_the_soc_by_soc_lookup() {
                     f_trn_n: 10.0 * tau_s,
                     f_brk_n: 0.0,
                 };
-                let row = qs.em1_soc_rates(&point, tau_ice, &socs);
+                let row = qs.em1_draws(&point, tau_ice, &socs);
                 for (&s, &r) in socs.iter().zip(&row) {
-                    let direct = qs
-                        .em1_part(&point, tau_ice, s)
-                        .map_or(f64::NAN, |p| p.soc_rate);
+                    let direct = qs.em1_part(&point, tau_ice, s).map_or(f64::NAN, |p| p.draw);
                     compared += 1;
                     if direct.is_nan() {
                         assert!(
@@ -281,7 +283,7 @@ fn em1_soc_rows_from_the_map_nodes_equal_the_soc_by_soc_lookup() {
                     }
                     feasible += 1;
                     assert!(
-                        (r - direct).abs() <= 1e-12 * direct.abs().max(1e-6),
+                        (r - direct).abs() <= 1e-12 * direct.abs().max(floor),
                         "ω {omega}, τ_s {tau_s}, τ_ICE {tau_ice}, soc {s}: row {r}, direct {direct}"
                     );
                 }

@@ -53,6 +53,7 @@
 //! `options` and `report` hold the public option and report types.
 
 mod assemble;
+mod battery;
 mod driver;
 mod lines;
 mod options;
@@ -80,7 +81,8 @@ use crate::maps::{Em1Map, Em2Map, EngineOff, IceMap, MapKind, MapSet, MapSetInfo
 use driver::Run;
 use lines::LineSpec;
 use signals::{
-    DSOC_NATURAL, DTEMP_NATURAL, ENGINE_OUT, FUEL_FLOW, N_SIGNALS, OMEGA_S, Signals, TAU_S, V_VEH,
+    BATTERY_POWER, DSOC_NATURAL, DTEMP_NATURAL, ENGINE_OUT, FUEL_FLOW, N_SIGNALS, OMEGA_S, Signals,
+    TAU_S, V_VEH,
 };
 use sweep::LineResult;
 
@@ -186,6 +188,16 @@ impl<'a> MapGenerator<'a> {
         } else {
             None
         };
+        let battery = if self.info.reports_battery_power {
+            Some(battery::battery_map(
+                &self.info.name,
+                &engine_off,
+                em1.as_ref(),
+                em2.as_ref(),
+            )?)
+        } else {
+            None
+        };
         let mut report = run.report;
         report.simulated_s_total = MapKind::ALL
             .iter()
@@ -207,6 +219,7 @@ impl<'a> MapGenerator<'a> {
             trn,
             em2,
             engine_off,
+            battery,
             info,
         };
         Ok((maps, report))
@@ -231,9 +244,10 @@ impl<'a> MapGenerator<'a> {
             .map(settled_or_nan)
             .map(|s| [s[DTEMP_NATURAL], s[DSOC_NATURAL]])
             .collect();
-        let aux: Vec<[f64; 1]> = by_soc
+        let aux: Vec<[f64; 2]> = by_soc
             .iter()
-            .map(|r| [settled_or_nan(r)[DSOC_NATURAL]])
+            .map(settled_or_nan)
+            .map(|s| [s[DSOC_NATURAL], s[BATTERY_POWER]])
             .collect();
         let engine_off = EngineOff {
             cooling: Table1::new(temps, cooling)?,
@@ -268,7 +282,15 @@ impl<'a> MapGenerator<'a> {
         let lines = self.ice_lines(&axes, ratios);
         let out = |_: &LineSpec, s: &Signals| {
             let [nox, hc, co] = ENGINE_OUT.map(|i| s[i]);
-            [s[FUEL_FLOW], s[DTEMP_NATURAL], s[DSOC_NATURAL], nox, hc, co]
+            [
+                s[FUEL_FLOW],
+                s[DTEMP_NATURAL],
+                s[DSOC_NATURAL],
+                nox,
+                hc,
+                co,
+                s[BATTERY_POWER],
+            ]
         };
         let (m, _) = self.sweep_map(run, MapKind::Ice, axes, &lines, out)?;
         Ok(IceMap(m))
@@ -311,11 +333,12 @@ impl<'a> MapGenerator<'a> {
     }
 }
 
-/// The output of `f_EM1` and `f_EM2`: the natural `d soc/dt` less the
-/// auxiliary drain at the line's soc (so that eq. 4's sum does not count the
-/// drain twice).
-fn machine_dsoc(line: &LineSpec, s: &Signals, engine_off: &EngineOff) -> [f64; 1] {
-    [s[DSOC_NATURAL] - engine_off.aux.eval(line.hold.soc)[0]]
+/// The outputs of `f_EM1` and `f_EM2`: the natural `d soc/dt` and the
+/// battery power less the auxiliary load's at the line's soc (so that the
+/// sums of eq. 4 and of `f_bat` do not count the load twice).
+fn machine_dsoc(line: &LineSpec, s: &Signals, engine_off: &EngineOff) -> [f64; 2] {
+    let [aux_dsoc, aux_w] = engine_off.aux.eval(line.hold.soc);
+    [s[DSOC_NATURAL] - aux_dsoc, s[BATTERY_POWER] - aux_w]
 }
 
 /// The overall ratio `ω_s / v` of each of `gears` gears: the median over the

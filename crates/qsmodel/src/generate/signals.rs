@@ -6,7 +6,7 @@ use capsimo_plant::{Observation, PlantInputs};
 use crate::maps::MapKind;
 
 /// Number of signals (the watched ones and the recorded engine-out flows).
-pub(super) const N_SIGNALS: usize = 10;
+pub(super) const N_SIGNALS: usize = 11;
 
 /// The watched signals of one sample, indexed by the constants below (the
 /// order of [`SIGNALS`]).
@@ -30,6 +30,9 @@ pub(super) const DTEMP_NATURAL: usize = 6;
 /// for `f_ICE`, never watched (they follow the fuel flow and the coolant
 /// temperature, which are).
 pub(super) const ENGINE_OUT: [usize; 3] = [7, 8, 9];
+/// Electrical power at the battery's terminals, W (NaN unless the plant
+/// reports it): recorded, never watched (it follows the soc rate, which is).
+pub(super) const BATTERY_POWER: usize = 10;
 
 /// Names of the watched signals, in the order of [`SignalScales::as_array`](crate::config::SignalScales::as_array).
 pub const SIGNALS: [&str; N_SIGNALS] = {
@@ -44,12 +47,14 @@ pub const SIGNALS: [&str; N_SIGNALS] = {
     names[ENGINE_OUT[0]] = capsimo_plant::ENGINE_OUT_FIELDS[0];
     names[ENGINE_OUT[1]] = capsimo_plant::ENGINE_OUT_FIELDS[1];
     names[ENGINE_OUT[2]] = capsimo_plant::ENGINE_OUT_FIELDS[2];
+    names[BATTERY_POWER] = capsimo_plant::BATTERY_POWER_FIELD;
     names
 };
 
 /// The watched signals of an observation; the natural rates are the
-/// observed ones less the external rates the hold controller applies.
-pub(super) fn measure(o: &Observation, inputs: &PlantInputs) -> Signals {
+/// observed ones less the external rates the hold controller applies; the
+/// battery power is NaN unless `battery_power` (the plant reports it).
+pub(super) fn measure(o: &Observation, inputs: &PlantInputs, battery_power: bool) -> Signals {
     let mut s = [0.0; N_SIGNALS];
     s[V_VEH] = o.v_veh_mps;
     s[OMEGA_S] = o.omega_s_rad_s;
@@ -61,6 +66,11 @@ pub(super) fn measure(o: &Observation, inputs: &PlantInputs) -> Signals {
     for (k, &i) in ENGINE_OUT.iter().enumerate() {
         s[i] = o.engine_out_kg_s[k];
     }
+    s[BATTERY_POWER] = if battery_power {
+        o.battery_power_w
+    } else {
+        f64::NAN
+    };
     s
 }
 
@@ -109,6 +119,7 @@ mod tests {
                 "nox_flow",
                 "hc_flow",
                 "co_flow",
+                "battery_power",
             ]
         );
         let expected = [
@@ -123,7 +134,11 @@ mod tests {
         ];
         for (map, w) in expected {
             assert_eq!(watched(map)[..7], w, "{map:?}");
-            assert_eq!(watched(map)[7..], [false; 3], "{map:?}: engine-out flows");
+            assert_eq!(
+                watched(map)[7..],
+                [false; 4],
+                "{map:?}: engine-out flows, power"
+            );
         }
     }
 }

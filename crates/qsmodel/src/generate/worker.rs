@@ -48,6 +48,8 @@ pub(super) struct Worker<'g> {
     plant: Box<dyn Plant>,
     /// The plant's name, for errors.
     plant_name: String,
+    /// Whether the plant reports its battery power (recorded, else NaN).
+    reports_battery_power: bool,
     pub grids: &'g MapGrids,
     pub mode: Mode,
     detector: EquilibriumDetector,
@@ -123,6 +125,7 @@ impl<'g> Worker<'g> {
         let detector = EquilibriumDetector::new(grids.detector, &scales);
         Worker {
             plant_name: plant.info().name,
+            reports_battery_power: plant.info().reports_battery_power,
             plant,
             grids,
             mode,
@@ -219,7 +222,11 @@ impl<'g> Worker<'g> {
         self.plant.advance(dt).map_err(at)?;
         self.simulated_s += dt;
         self.obs = self.plant.observe();
-        Ok(signals::measure(&self.obs, &self.inputs))
+        Ok(signals::measure(
+            &self.obs,
+            &self.inputs,
+            self.reports_battery_power,
+        ))
     }
 
     /// The point's outcome and the signal still moving at the cap, once the
