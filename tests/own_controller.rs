@@ -182,6 +182,11 @@ fn rule_cost<M: PowertrainMaps>(
 fn study_text(plant: &str, soc_final: Option<f64>) -> String {
     let plants = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("plants");
     let end = soc_final.map_or(String::new(), |s| format!("soc_final = {s}\n"));
+    // A soc grid with the final soc on its middle node (a final window
+    // narrower than the grid step can be out of reach of every node).
+    let grid = soc_final.map_or(String::new(), |s| {
+        format!("soc_min = {}\nsoc_max = {}\n", s - 0.2, s + 0.2)
+    });
     // The series car's generator takes more torque than the default grid spans.
     let maps = if plant.contains("series") {
         "maps = { em1.tau_em1_nm = { start = -200.0, stop = 200.0, n = 41 } }\n"
@@ -204,7 +209,7 @@ c4_gear_shift = 0.2
 c5_terminal_soc = 0.0
 final_soc_tolerance = 0.002
 {end}[dp]
-soc_points = 41
+{grid}soc_points = 41
 coolant_points = 9
 [[case]]
 name = "hot"

@@ -70,10 +70,13 @@ fn read_axis(group: &hdf5::Group, name: &str) -> hdf5::Result<Axis> {
     Axis::new(start, step, n).map_err(|e| hdf5::Error::from(e.to_string()))
 }
 
+/// Writes a map; its optional outputs (past `meta.required`) only if
+/// `optional` (the plant reports its battery power).
 fn write_map<const N: usize>(
     file: &hdf5::Group,
     meta: &MapMeta,
     map: &Map3<N>,
+    optional: bool,
 ) -> hdf5::Result<()> {
     let g = file.create_group(meta.name)?;
     write_str(&g, "title", meta.title)?;
@@ -96,7 +99,7 @@ fn write_map<const N: usize>(
     let shape2 = (axes[0].len(), axes[1].len());
     for (o, (name, units)) in meta.outputs.iter().enumerate() {
         let data: Vec<f64> = map.values().iter().map(|v| v[o]).collect();
-        if o >= meta.required && !data.iter().any(|v| v.is_finite()) {
+        if o >= meta.required && !optional {
             continue; // an optional output the plant does not report
         }
         let arr =
@@ -150,8 +153,8 @@ fn read_map<const N: usize>(file: &hdf5::Group, meta: &MapMeta) -> hdf5::Result<
     let mut values = vec![[0.0; N]; nodes];
     for (o, (name, _)) in meta.outputs.iter().enumerate() {
         if o >= meta.required && !g.link_exists(name) {
-            values.iter_mut().for_each(|v| v[o] = f64::NAN);
-            continue; // an optional output the plant did not report
+            values.iter_mut().for_each(|v| v[o] = 0.0);
+            continue; // an optional output the plant did not report: 0
         }
         let data: Vec<f64> = read_series(&g, name)?;
         if data.len() != nodes {
@@ -191,18 +194,11 @@ pub const MAX_FLOW_KG_S: f64 = 10.0;
 pub fn check_values<const N: usize>(meta: &MapMeta, map: &Map3<N>) -> Result<(), String> {
     let axes = map.axes();
     let (ny, nz) = (axes[1].len(), axes[2].len());
-    // An optional output is either absent (NaN at every node) or checked.
-    let absent: Vec<bool> = (0..N)
-        .map(|o| o >= meta.required && map.values().iter().all(|v| v[o].is_nan()))
-        .collect();
     for (node, (v, &feasible)) in map.values().iter().zip(map.feasible()).enumerate() {
         if !feasible {
             continue;
         }
-        for (o, (&value, (name, units))) in v.iter().zip(meta.outputs).enumerate() {
-            if absent[o] {
-                continue;
-            }
+        for (&value, (name, units)) in v.iter().zip(meta.outputs) {
             let flow = *units == "kg/s";
             let ok = value.is_finite() && (!flow || (0.0..=MAX_FLOW_KG_S).contains(&value));
             if !ok {
@@ -271,15 +267,16 @@ fn write_all(
         "rad/m",
         &maps.info.ratios_rad_per_m,
     )?;
-    write_map(file, &IceMap::META, maps.ice.map())?;
+    let powers = maps.battery.is_some();
+    write_map(file, &IceMap::META, maps.ice.map(), powers)?;
     if let Some(em1) = &maps.em1 {
-        write_map(file, &Em1Map::META, em1.map())?;
+        write_map(file, &Em1Map::META, em1.map(), powers)?;
     }
     if let Some(trn) = &maps.trn {
-        write_map(file, &TrnMap::META, trn.map())?;
+        write_map(file, &TrnMap::META, trn.map(), powers)?;
     }
     if let Some(em2) = &maps.em2 {
-        write_map(file, &Em2Map::META, em2.map())?;
+        write_map(file, &Em2Map::META, em2.map(), powers)?;
     }
     let g = file.create_group("engine_off")?;
     let c = &maps.engine_off.cooling;
@@ -403,7 +400,7 @@ fn read_all(file: &hdf5::Group) -> hdf5::Result<MapSet> {
     let aux_w: Vec<f64> = if battery.is_some() {
         read_series(&g, "p_aux_vs_soc")?
     } else {
-        vec![f64::NAN; aux_s.len()]
+        vec![0.0; aux_s.len()]
     };
     if aux_w.len() != aux_s.len() {
         return Err(format!(

@@ -15,8 +15,8 @@ pub struct MapMeta {
     /// Outputs as (name, unit).
     pub outputs: &'static [(&'static str, &'static str)],
     /// How many of the outputs, from the first, every file holds; the rest
-    /// are optional (the electrical powers, recorded only from a plant that
-    /// reports its battery power: NaN without).
+    /// are optional (the electrical powers, written only from a plant that
+    /// reports its battery power: 0 without).
     pub required: usize,
 }
 
@@ -66,7 +66,7 @@ pub struct IceOut {
     pub dtemp_k_per_s: f64,
     /// d soc/dt of the auxiliary load, 1/s.
     pub dsoc_aux_per_s: f64,
-    /// Electrical power of the auxiliary load at the battery, W (NaN unless
+    /// Electrical power of the auxiliary load at the battery, W (0 unless
     /// the plant reports its battery power).
     pub p_aux_w: f64,
     /// Engine-out NOx, HC and CO flows (`Species::ALL` order), kg/s; 0 for
@@ -129,7 +129,7 @@ impl IceMap {
 /// `f_EM1(ω_s, τ_EM1, soc) → [soċ_EM1, P_EM1]`, axes `[ω_s, soc, τ_EM1]`.
 /// `τ_EM1` is the machine's own torque (shaft torque minus the drag of the
 /// unfuelled ICE); `soċ_EM1` and the electrical power `P_EM1` (W, at the
-/// battery, > 0 motoring; NaN unless the plant reports its battery power)
+/// battery, > 0 motoring; 0 unless the plant reports its battery power)
 /// exclude the auxiliary load.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Em1Map(pub Map3<2>);
@@ -153,7 +153,7 @@ impl Em1Map {
 
     /// Electrical power of EM1 at the battery (W, > 0 motoring) at
     /// `omega_rad_s` (rad/s), EM1 torque `tau_nm` (N·m) and `soc`; `None`
-    /// outside the operating region (NaN unless the plant reports its
+    /// outside the operating region (0 unless the plant reports its
     /// battery power).
     #[inline]
     pub fn power_w(&self, omega_rad_s: f64, tau_nm: f64, soc: f64) -> Option<f64> {
@@ -221,7 +221,7 @@ impl TrnMap {
 
 /// `f_EM2(v_veh, F_EM2, soc) → [soċ_EM2, P_EM2]`, axes `[v_veh, soc,
 /// F_EM2]`, excluding the auxiliary load; `P_EM2` is EM2's electrical power
-/// at the battery (W, > 0 driving; NaN unless the plant reports its battery
+/// at the battery (W, > 0 driving; 0 unless the plant reports its battery
 /// power).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Em2Map(pub Map3<2>);
@@ -245,7 +245,7 @@ impl Em2Map {
 
     /// Electrical power of EM2 at the battery (W, > 0 driving) at `v_mps`
     /// (m/s), force `f_n` (N) and `soc`; `None` outside the operating region
-    /// (NaN unless the plant reports its battery power).
+    /// (0 unless the plant reports its battery power).
     #[inline]
     pub fn power_w(&self, v_mps: f64, f_n: f64, soc: f64) -> Option<f64> {
         self.0.eval(v_mps, soc, f_n).map(|[_, p]| p)
@@ -271,7 +271,7 @@ pub struct EngineOff {
     /// Over coolant temperature (°C): `[dT/dt (K/s), d soc_aux/dt (1/s)]`.
     pub cooling: Table1<2>,
     /// Over soc: `[d soc_aux/dt (1/s), auxiliary power at the battery (W;
-    /// NaN unless the plant reports its battery power)]`.
+    /// 0 unless the plant reports its battery power)]`.
     pub aux: Table1<2>,
 }
 

@@ -112,7 +112,7 @@ pub struct IcePoint {
     pub coolant_rate_k_s: f64,
     /// Soc rate of the auxiliary load, 1/s.
     pub aux_soc_rate: f64,
-    /// Electrical power of the auxiliary load at the battery, W (NaN
+    /// Electrical power of the auxiliary load at the battery, W (0
     /// without [`PowertrainMaps::battery`]).
     pub aux_power_w: f64,
     /// Engine-out NOx, HC and CO flows (`Species::ALL` order), kg/s.

@@ -30,7 +30,7 @@ pub(super) const DTEMP_NATURAL: usize = 6;
 /// for `f_ICE`, never watched (they follow the fuel flow and the coolant
 /// temperature, which are).
 pub(super) const ENGINE_OUT: [usize; 3] = [7, 8, 9];
-/// Electrical power at the battery's terminals, W (NaN unless the plant
+/// Electrical power at the battery's terminals, W (0 unless the plant
 /// reports it): recorded, never watched (it follows the soc rate, which is).
 pub(super) const BATTERY_POWER: usize = 10;
 
@@ -53,7 +53,7 @@ pub const SIGNALS: [&str; N_SIGNALS] = {
 
 /// The watched signals of an observation; the natural rates are the
 /// observed ones less the external rates the hold controller applies; the
-/// battery power is NaN unless `battery_power` (the plant reports it).
+/// battery power is 0 unless `battery_power` (the plant reports it).
 pub(super) fn measure(o: &Observation, inputs: &PlantInputs, battery_power: bool) -> Signals {
     let mut s = [0.0; N_SIGNALS];
     s[V_VEH] = o.v_veh_mps;
@@ -69,7 +69,7 @@ pub(super) fn measure(o: &Observation, inputs: &PlantInputs, battery_power: bool
     s[BATTERY_POWER] = if battery_power {
         o.battery_power_w
     } else {
-        f64::NAN
+        0.0
     };
     s
 }

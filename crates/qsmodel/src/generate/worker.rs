@@ -48,7 +48,7 @@ pub(super) struct Worker<'g> {
     plant: Box<dyn Plant>,
     /// The plant's name, for errors.
     plant_name: String,
-    /// Whether the plant reports its battery power (recorded, else NaN).
+    /// Whether the plant reports its battery power (recorded, else 0).
     reports_battery_power: bool,
     pub grids: &'g MapGrids,
     pub mode: Mode,

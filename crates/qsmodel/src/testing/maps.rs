@@ -49,7 +49,7 @@ impl PowertrainMaps for AnalyticMaps {
             fuel_kg_s: fuel,
             coolant_rate_k_s: 0.3 * fuel_power / 1.0e5 - (temp - 20.0) * 1e-4,
             aux_soc_rate: -400.0 / E_BATT_J,
-            aux_power_w: f64::NAN, // no `f_bat`: eq. 4
+            aux_power_w: 0.0, // no `f_bat`: eq. 4
             // NOx per fuel rises with load (as in real engines, so that
             // weighing NOx trades fuel for NOx); HC and CO per fuel constant.
             engine_out_kg_s: [
