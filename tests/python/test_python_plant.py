@@ -231,6 +231,66 @@ def test_emission_declarations_and_weights_the_plant_cannot_meet_are_named():
         capsimo.run(study, plants={"mine": Sooty})
 
 
+class Metered(SimpleHybrid):
+    """Reports the electrical power out of its battery's terminals, W (> 0
+    discharging): the example's electrical load, which its ideal battery
+    draws from the open-circuit voltage."""
+
+    def info(self):
+        return {**super().info(), "battery_power": True}
+
+    def observe(self):
+        obs = dict(super().observe())
+        obs["battery_power_w"] = float(self._split(self.x)[6])
+        return obs
+
+
+def test_a_python_plants_battery_power_reaches_the_simulation():
+    s = capsimo.simulate(Metered, "jp_10_15", t0=90.0)
+    t = s.trajectory
+    assert list(t) == list(capsimo.SERIES["simulation"]) and capsimo.SERIES["simulation"]["battery_power"] == "W"
+    # The plant's power is what drains its soc: d soc/dt = -P / (OCV * capacity).
+    p = Metered()
+    expected = -t["dsoc_dt"] * p.ocv_v(t["soc"]) * p.capacity_c
+    np.testing.assert_allclose(t["battery_power"], expected, rtol=1e-9, atol=1e-6)
+    assert t["battery_power"].max() > 1e3 and t["battery_power"].min() < -1e3  # discharging and charging
+    # A plant that does not report it has no such column.
+    assert "battery_power" not in capsimo.simulate(SimpleHybrid, "jp_10_15", t0=90.0).trajectory
+    assert capsimo.PROTOCOL["battery_power_keys"] == ["battery_power_w"]
+
+
+def test_a_battery_power_the_plant_declares_but_does_not_give_is_named():
+    class Silent(Metered):
+        def observe(self):
+            obs = dict(super().observe())
+            del obs["battery_power_w"]
+            return obs
+
+    with pytest.raises(capsimo.PlantError, match=r"Silent.observe\(\) at t = 0.000 s returned no `battery_power_w`"):
+        capsimo.simulate(Silent, "jp_10_15")
+
+    class Broken(Metered):
+        def observe(self):
+            return {**super().observe(), "battery_power_w": float("inf")}
+
+    with pytest.raises(capsimo.PlantError, match=r"observation `battery_power` = inf at t = 0.000 s: expected a finite power, W"):
+        capsimo.simulate(Broken, "jp_10_15")
+
+    class NotABool(SimpleHybrid):
+        def info(self):
+            return {**super().info(), "battery_power": 1}
+
+    with pytest.raises(capsimo.PlantError, match=r"info\(\)\['battery_power'\] = 1: expected True or False"):
+        capsimo.simulate(NotABool, "jp_10_15")
+
+    class NoBattery(Metered):
+        def info(self):
+            return {**super().info(), "has_battery": False, "has_em1": False}
+
+    with pytest.raises(capsimo.PlantError, match=r"info\(\)\['battery_power'\] = True needs a traction battery"):
+        capsimo.simulate(NoBattery, "jp_10_15")
+
+
 def test_a_python_plant_declares_its_parts_and_an_unsupported_topology_is_named():
     class NoBattery(SimpleHybrid):
         def info(self):

@@ -22,8 +22,9 @@ def test_simulate_matches_the_cli():
     assert s.summary["soc_final"] == pytest.approx(cli["soc_final"], rel=1e-12)
     t = s.trajectory
     assert len(t["t"]) == 1181 and np.all(np.diff(t["t"]) > 0)
+    # The reference plant reports its battery power (W), the last column.
     assert set(t) == {"t", "v_dem", "soc", "dsoc_dt", "coolant_temp", "dcoolant_dt", "gear", "fuel_flow", "v_veh",
-                      "f_veh", "tau_s", "omega_s"}
+                      "f_veh", "tau_s", "omega_s", "battery_power"}
     assert list(t) == list(capsimo.SERIES["simulation"]) and t["gear"].dtype == np.uint8
     assert s.python_plants == {}
     assert "Simulation" in repr(s)
@@ -39,6 +40,7 @@ def test_cycles_and_protocol_constants():
     assert capsimo.SERIES["simulation"] == {
         "t": "s", "v_dem": "m/s", "soc": "1", "dsoc_dt": "1/s", "coolant_temp": "degC", "dcoolant_dt": "K/s",
         "gear": "1", "fuel_flow": "kg/s", "v_veh": "m/s", "f_veh": "N", "tau_s": "N*m", "omega_s": "rad/s",
+        "battery_power": "W",
     }
     assert capsimo.SERIES["replay"] == {"t": "s", "soc": "1", "coolant_temp": "degC", "fuel": "g", "v_veh": "m/s"}
     from python_plant import SimpleHybrid

@@ -60,5 +60,6 @@ def test_stubtest_fails_on_a_renamed_parameter_and_a_dropped_property(tmp_path):
 
 
 def test_the_observation_type_has_exactly_the_keys_a_python_plant_is_asked_for():
-    keys = capsimo.PROTOCOL["observation_keys"] + capsimo.PROTOCOL["engine_out_keys"]
+    protocol = capsimo.PROTOCOL
+    keys = protocol["observation_keys"] + protocol["engine_out_keys"] + protocol["battery_power_keys"]
     assert list(capsimo.Observation.__annotations__) == keys

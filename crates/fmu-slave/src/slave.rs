@@ -156,6 +156,7 @@ impl Slave {
             o.engine_out_kg_s[0],
             o.engine_out_kg_s[1],
             o.engine_out_kg_s[2],
+            o.battery_power_w,
         ];
         vr.checked_sub(vars::FIRST_OUTPUT)
             .and_then(|i| values.get(i as usize).copied())

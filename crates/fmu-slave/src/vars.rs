@@ -109,7 +109,7 @@ pub const ENGINE_ON_SET: u32 = 7;
 pub const ENGINE_ON_CMD: u32 = 8;
 
 /// Names of the Real outputs from [`FIRST_OUTPUT`] on.
-pub const OUTPUT_REALS: [&str; 12] = [
+pub const OUTPUT_REALS: [&str; 13] = [
     "soc",
     "dsoc_dt",
     "T",
@@ -122,10 +122,11 @@ pub const OUTPUT_REALS: [&str; 12] = [
     "nox_flow",
     "hc_flow",
     "co_flow",
+    "battery_power",
 ];
 
 /// Every variable, in `modelDescription.xml` order.
-pub const VARIABLES: [Var; 35] = [
+pub const VARIABLES: [Var; 36] = [
     var(
         "u_ice",
         Boolean,
@@ -424,6 +425,15 @@ pub const VARIABLES: [Var; 35] = [
         "kg/s",
         0.0,
         "engine-out CO mass flow (0 when the plant file has no [engine.emissions])",
+    ),
+    var(
+        "battery_power",
+        Real,
+        FIRST_OUTPUT + 12,
+        Output,
+        "W",
+        0.0,
+        "electrical power out of the traction battery's terminals, > 0 discharging (0 without a [battery])",
     ),
 ];
 

@@ -90,7 +90,7 @@ fn xml_escape(s: &str) -> String {
 }
 
 /// FMI unit definitions of the SI units the variables use: (name, base-unit attributes).
-const UNITS: [(&str, &str); 9] = [
+const UNITS: [(&str, &str); 10] = [
     ("N", r#"kg="1" m="1" s="-2""#),
     ("N.m", r#"kg="1" m="2" s="-2""#),
     ("1/s", r#"s="-1""#),
@@ -100,6 +100,7 @@ const UNITS: [(&str, &str); 9] = [
     ("rad/s", r#"rad="1" s="-1""#),
     ("degC", r#"K="1" offset="273.15""#),
     ("kg/s", r#"kg="1" s="-1""#),
+    ("W", r#"kg="1" m="2" s="-3""#),
 ];
 
 /// The `modelDescription.xml` of the exported plant.
@@ -260,7 +261,7 @@ v_veh = "v_veh"
 f_veh = "F_veh"
 tau_s = "tau_s"
 omega_s = "omega_s"
-{emissions}"#,
+{emissions}{battery_power}"#,
         name = params.name,
         gears = params.driveline.as_ref().map_or(0, |d| d.gear_ratios.len()),
         parts = params
@@ -279,6 +280,13 @@ omega_s = "omega_s"
             "nox_flow = \"nox_flow\"\nhc_flow = \"hc_flow\"\nco_flow = \"co_flow\"\n"
         } else {
             ""
+        },
+        // The battery power is mapped when the reference plant reports it:
+        // with a traction battery.
+        battery_power = if params.battery.is_some() {
+            format!("{0} = \"{0}\"\n", capsimo_plant::BATTERY_POWER_FIELD)
+        } else {
+            String::new()
         },
     )
 }

@@ -256,6 +256,12 @@ pub struct OutputMap {
     /// Engine-out CO flow, kg/s (optional output).
     #[serde(default)]
     pub co_flow: Option<VarMap>,
+    /// Electrical power out of the traction battery's terminals, W (> 0
+    /// discharging, < 0 charging; optional output: mapped, it is reported as
+    /// [`Observation::battery_power_w`](capsimo_plant::Observation::battery_power_w);
+    /// only with `info.has_battery`).
+    #[serde(default)]
+    pub battery_power: Option<VarMap>,
 }
 
 /// A value of `[parameters]`.
@@ -360,6 +366,12 @@ impl FmuPlantFile {
                     .into(),
             );
         }
+        if file.outputs.battery_power.is_some() && !i.has_battery {
+            return bad(format!(
+                "outputs.{}: a battery-power output needs a traction battery; expected info.has_battery = true or no outputs.{0}",
+                capsimo_plant::BATTERY_POWER_FIELD
+            ));
+        }
         if file.inputs.engine_on.is_some() && file.inputs.engine_on_set.is_none() {
             return bad(
                 "inputs.engine_on needs inputs.engine_on_set (a Boolean has no 'none' value)"
@@ -419,6 +431,10 @@ impl FmuPlantFile {
             ("outputs.f_veh", Some(&o.f_veh)),
             ("outputs.tau_s", Some(&o.tau_s)),
             ("outputs.omega_s", Some(&o.omega_s)),
+            ("outputs.nox_flow", o.nox_flow.as_ref()),
+            ("outputs.hc_flow", o.hc_flow.as_ref()),
+            ("outputs.co_flow", o.co_flow.as_ref()),
+            ("outputs.battery_power", o.battery_power.as_ref()),
         ]);
         all.into_iter()
             .filter_map(|(k, m)| m.map(|m| (k.to_string(), m)))

@@ -166,6 +166,9 @@ fn max_deviation(a: &mut dyn Plant, b: &mut dyn Plant) -> f64 {
         for (x, y) in oa.engine_out_kg_s.into_iter().zip(ob.engine_out_kg_s) {
             worst = worst.max((x - y).abs() / (1e-3 + y.abs()));
         }
+        // The optional battery power (W), relative to 1 W.
+        let (x, y) = (oa.battery_power_w, ob.battery_power_w);
+        worst = worst.max((x - y).abs() / (1.0 + y.abs()));
     };
     compare(a, b);
     for (inputs, steps, dt) in scenarios(a.info().parts.em2) {
@@ -202,6 +205,8 @@ fn the_exported_fmu_behaves_exactly_like_the_built_in_plant() {
         // The optional engine-out outputs are mapped: the FMU reports them as the plant does.
         assert_eq!(info.emissions, b.info().emissions);
         assert_eq!(info.emissions.len(), 3);
+        // So is the battery power (the reference plants have a battery).
+        assert!(info.reports_battery_power && b.info().reports_battery_power);
         // The exported plant file declares the reference plant's ratings.
         assert_eq!(info.ratings, b.info().ratings);
         assert_eq!(info.plug_in, b.info().plug_in);
@@ -211,6 +216,44 @@ fn the_exported_fmu_behaves_exactly_like_the_built_in_plant() {
         // A second reset (fmi2Reset path) gives the same run again.
         assert!(max_deviation(a.as_mut(), b.as_mut()) <= 1e-12);
     }
+}
+
+#[test]
+fn the_exported_battery_power_is_the_reference_plants_and_absent_without_a_battery() {
+    let dir = tempfile::tempdir().unwrap();
+    let fmu = FmuPlantFactory::from_file(&exported(dir.path(), "compact-combined")).unwrap();
+    let reference = ReferencePlantFactory::from_file(&plant_params("compact-combined")).unwrap();
+    let (mut a, mut b) = (fmu.create().unwrap(), reference.create().unwrap());
+    let init = InitialState {
+        soc: 0.55,
+        coolant_temp_c: 40.0,
+        v_veh_mps: 12.0,
+    };
+    a.reset(&init).unwrap();
+    b.reset(&init).unwrap();
+    // Discharging, then charging: the sign is the plant's (> 0 discharging).
+    let mut seen = [false; 2];
+    for (inputs, steps, dt) in scenarios(true) {
+        a.set_inputs(&inputs).unwrap();
+        b.set_inputs(&inputs).unwrap();
+        for _ in 0..steps {
+            a.advance(dt).unwrap();
+            b.advance(dt).unwrap();
+            let (pa, pb) = (a.observe().battery_power_w, b.observe().battery_power_w);
+            assert!(
+                (pa - pb).abs() <= 1e-9 * (1.0 + pb.abs()),
+                "{pa} W vs {pb} W"
+            );
+            seen[usize::from(pb < 0.0)] |= pb.abs() > 100.0;
+        }
+    }
+    assert_eq!(seen, [true, true], "the scenarios discharge and charge");
+    // A car without a traction battery: the export maps no battery power.
+    let text = std::fs::read_to_string(exported(dir.path(), "compact-conventional")).unwrap();
+    assert!(!text.contains("battery_power"), "{text}");
+    let conventional =
+        FmuPlantFactory::from_file(&dir.path().join("compact-conventional-fmu.toml"));
+    assert!(!conventional.unwrap().info().reports_battery_power);
 }
 
 #[test]
@@ -435,6 +478,31 @@ fn plant_file_mismatches_are_named_errors(d: &Path, text: &str) {
         ),
         "{e}"
     );
+
+    // The battery-power output mapped to a missing, an input and an Integer variable.
+    let mapped = "battery_power = \"battery_power\"";
+    assert!(text.contains(mapped), "{text}");
+    for (k, (variable, problem)) in [
+        ("P_batt", "no such variable"),
+        ("v_dem", "causality \"input\", expected output or local"),
+        ("gear", "type Integer, expected [Real]"),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let e = load_error_of(
+            d,
+            &format!("battery{k}"),
+            text.replace(mapped, &format!("battery_power = \"{variable}\"")),
+        );
+        assert!(
+            matches!(&e, FmuError::Variable { key, .. } if key == "outputs.battery_power"),
+            "{e}"
+        );
+        let expected =
+            format!("`outputs.battery_power` maps to variable \"{variable}\": {problem}");
+        assert!(e.to_string().contains(&expected), "{e}");
+    }
 }
 
 #[test]
@@ -458,6 +526,17 @@ fn plant_file_mistakes_name_the_key_and_line() {
         (
             text.replace("v_dem = \"v_dem\"\n", ""),
             "missing field `v_dem`",
+        ),
+        (
+            text.replace("has_battery = true", "has_battery = false"),
+            "outputs.battery_power: a battery-power output needs a traction battery",
+        ),
+        (
+            text.replace(
+                "battery_power = \"battery_power\"",
+                "battery_power = { name = \"battery_power\", scale = 0.0 }",
+            ),
+            "outputs.battery_power: scale = 0",
         ),
     ];
     for (k, (bad, expected)) in cases.into_iter().enumerate() {

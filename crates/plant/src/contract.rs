@@ -809,6 +809,43 @@ mod tests {
         assert_eq!(Species::from_key("pm"), None);
     }
 
+    #[test]
+    fn a_reported_battery_power_must_be_finite_and_an_unreported_one_is_not_read() {
+        let reporting = PlantInfo {
+            reports_battery_power: true,
+            ..info()
+        };
+        // Either sign is a power: > 0 discharging, < 0 charging.
+        for p_w in [12.5e3, -8.0e3, 0.0] {
+            let obs = Observation {
+                battery_power_w: p_w,
+                ..Default::default()
+            };
+            assert!(check_observation(&obs, &reporting).is_ok(), "{p_w} W");
+        }
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            let obs = Observation {
+                t_s: 3.0,
+                battery_power_w: bad,
+                ..Default::default()
+            };
+            let err = check_observation(&obs, &reporting).unwrap_err();
+            assert!(
+                matches!(
+                    err,
+                    PlantError::BadObservation {
+                        field: BATTERY_POWER_FIELD,
+                        ..
+                    }
+                ),
+                "{err}"
+            );
+            assert!(err.to_string().contains("battery_power"), "{err}");
+            // Not reported: the slot is not read.
+            assert!(check_observation(&obs, &info()).is_ok(), "{bad}");
+        }
+    }
+
     /// A point mass driven by a first-order speed controller: the smallest
     /// honest plant, to show the trait is object-safe and factory-built.
     struct PointMass {

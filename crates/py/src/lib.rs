@@ -18,8 +18,8 @@ use pyo3::types::{PyDict, PyString};
 
 use capsimo::plant::error::TomlProblem;
 use capsimo::plant::{
-    Cycle, CycleRun, GuardedFactory, InitialState, Observation, PlantFactory, SimulateOptions,
-    Species, StopFlag, simulate_cycle,
+    Cycle, CycleRun, GuardedFactory, InitialState, Observation, PlantFactory, PlantInfo,
+    SimulateOptions, Species, StopFlag, simulate_cycle,
 };
 use capsimo::qsmodel::{GeneratorOptions, MapGenerator, MapGrids, MapSet, Mode, QsError};
 use capsimo::{FileProblem, RunOptions, Study, StudyError, run_study_with};
@@ -355,12 +355,18 @@ fn simulate(
     let start = Instant::now();
     let outcome = interrupt::detach_interruptible(py, &arg.stop, || {
         let mut p = arg.factory().create()?;
-        let name = p.info().name;
-        simulate_cycle(p.as_mut(), &cycle, &init, &options).map(|r| (r, name))
+        let info = p.info();
+        simulate_cycle(p.as_mut(), &cycle, &init, &options).map(|r| (r, info))
     })?;
     let wall_s = start.elapsed().as_secs_f64();
-    let (run, name) =
-        outcome.map_err(|e| errors::chain_plant_cause(py, errors::plant(&e), Some(&e), &raised))?;
+    let (
+        run,
+        PlantInfo {
+            name,
+            reports_battery_power,
+            ..
+        },
+    ) = outcome.map_err(|e| errors::chain_plant_cause(py, errors::plant(&e), Some(&e), &raised))?;
     let summary = PyDict::new(py);
     summary.set_item("plant", &name)?;
     summary.set_item("cycle", cycle.name())?;
@@ -375,6 +381,9 @@ fn simulate(
     summary.set_item("wall_s", wall_s)?;
     let trajectory = PyDict::new(py);
     for (name, _) in names::simulation() {
+        if name == names::BATTERY_POWER.0 && !reports_battery_power {
+            continue;
+        }
         trajectory.set_item(name, simulation_column(py, &run, name)?)?;
     }
     Ok(Simulation {
@@ -386,8 +395,9 @@ fn simulate(
 }
 
 /// One column of `Simulation.trajectory` by its name in
-/// [`names::simulation`]: the demanded speed (m/s), the gear (uint8) or an
-/// observation field (its unit in [`Observation::FIELDS`]).
+/// [`names::simulation`]: the demanded speed (m/s), the gear (uint8), the
+/// battery power (W) or an observation field (its unit in
+/// [`Observation::FIELDS`]).
 fn simulation_column<'py>(
     py: Python<'py>,
     run: &CycleRun,
@@ -399,6 +409,10 @@ fn simulation_column<'py>(
     if name == names::GEAR {
         let gears: Vec<u8> = run.samples.iter().map(|o| o.gear).collect();
         return Ok(owned1(py, gears));
+    }
+    if name == names::BATTERY_POWER.0 {
+        let power: Vec<f64> = run.samples.iter().map(|o| o.battery_power_w).collect();
+        return Ok(owned1(py, power));
     }
     let k = Observation::FIELDS
         .iter()
@@ -531,6 +545,7 @@ fn protocol(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
         "engine_out_keys",
         Species::ALL.map(pyplant::engine_out_key).to_vec(),
     )?;
+    d.set_item("battery_power_keys", vec![pyplant::BATTERY_POWER_KEY])?;
     Ok(d)
 }
 

@@ -2,7 +2,8 @@
 //! from its Rust home: a case's trajectory from
 //! [`PowertrainTrajectory::REAL_SERIES`], its replay from
 //! [`ReplayTrace::SERIES`], a simulation from the contract's
-//! [`Observation::FIELDS`] and the metrics from [`Metrics::entries`]. The
+//! [`Observation::FIELDS`] (and its optional battery power) and the metrics
+//! from [`Metrics::entries`]. The
 //! getters build their dicts in these orders, and the module constants
 //! `capsimo.SERIES` and `capsimo.METRICS` hand the same lists to Python (the
 //! stub refers to them instead of listing the names again).
@@ -42,11 +43,20 @@ pub fn replay() -> impl Iterator<Item = (&'static str, &'static str)> {
     std::iter::once(TIME).chain(ReplayTrace::SERIES)
 }
 
+/// The battery power of a simulation, W (> 0 discharging), the last column:
+/// the contract's optional output, a column only for a plant reporting it
+/// ([`PlantInfo::reports_battery_power`](capsimo::plant::PlantInfo::reports_battery_power)).
+pub const BATTERY_POWER: (&str, &str) = (capsimo::plant::BATTERY_POWER_FIELD, "W");
+
 /// `(name, unit)` of `Simulation.trajectory`, in its order: the
-/// observation's fields with the demanded speed after `t`.
+/// observation's fields with the demanded speed after `t`, then the
+/// battery power ([`BATTERY_POWER`], only for a plant reporting it).
 pub fn simulation() -> impl Iterator<Item = (&'static str, &'static str)> {
     let [first, rest @ ..] = Observation::FIELDS;
-    [first, V_DEM].into_iter().chain(rest)
+    [first, V_DEM]
+        .into_iter()
+        .chain(rest)
+        .chain([BATTERY_POWER])
 }
 
 /// The metric names of `CaseResult.metrics` (and `verify["metrics"]`), in
@@ -85,8 +95,9 @@ mod tests {
     #[test]
     fn the_simulation_columns_are_the_observation_fields_and_the_demanded_speed() {
         let names: Vec<&str> = simulation().map(|(n, _)| n).collect();
-        assert_eq!(names.len(), Observation::FIELDS.len() + 1);
+        assert_eq!(names.len(), Observation::FIELDS.len() + 2);
         assert_eq!(names[..2], [TIME.0, V_DEM.0]);
+        assert_eq!(names.last(), Some(&"battery_power"));
         assert!(Observation::FIELDS.iter().any(|(n, _)| *n == GEAR));
         assert_eq!(TIME, ("t", "s"));
     }

@@ -45,6 +45,13 @@ pub const OBSERVATION_KEYS: [&str; 11] = [
     "omega_s_rad_s",
 ];
 
+/// The `observe()` key of the optional battery power, W (> 0 discharging),
+/// read when `info()['battery_power']` is True.
+pub const BATTERY_POWER_KEY: &str = "battery_power_w";
+
+/// The `info()` key saying whether `observe()` reports [`BATTERY_POWER_KEY`].
+pub const BATTERY_POWER_INFO_KEY: &str = capsimo_plant::BATTERY_POWER_FIELD;
+
 /// Call counts and time spent in Python, shared by a factory's plants.
 #[derive(Debug, Default)]
 pub struct CallStats {
@@ -172,16 +179,29 @@ fn parse_info(d: &Bound<'_, PyAny>, class_name: &str) -> PyResult<PlantInfo> {
         ))
     })?;
     // The parts besides has_em2 default to a hybrid's (EM1, battery, stop/start).
-    let flag = |key: &str| -> PyResult<bool> {
+    let flag_or = |key: &str, default: bool| -> PyResult<bool> {
         match get(key)? {
             Some(v) => v.extract::<bool>().map_err(|_| {
                 pyo3::exceptions::PyTypeError::new_err(format!(
                     "info()['{key}'] = {v}: expected True or False"
                 ))
             }),
-            None => Ok(true),
+            None => Ok(default),
         }
     };
+    let flag = |key: &str| flag_or(key, true);
+    let parts = capsimo_plant::Parts {
+        em1: flag("has_em1")?,
+        em2: need("has_em2")?.extract()?,
+        battery: flag("has_battery")?,
+        stop_start: flag("stop_start")?,
+    };
+    let reports_battery_power = flag_or(BATTERY_POWER_INFO_KEY, false)?;
+    if reports_battery_power && !parts.battery {
+        return Err(pyo3::exceptions::PyValueError::new_err(format!(
+            "info()['{BATTERY_POWER_INFO_KEY}'] = True needs a traction battery: expected info()['has_battery'] = True, or no '{BATTERY_POWER_INFO_KEY}'"
+        )));
+    }
     let num = |key: &str, default: Option<f64>| -> PyResult<f64> {
         let v = match get(key)? {
             Some(v) => v.extract::<f64>()?,
@@ -197,18 +217,13 @@ fn parse_info(d: &Bound<'_, PyAny>, class_name: &str) -> PyResult<PlantInfo> {
         Ok(v)
     };
     Ok(PlantInfo {
-        reports_battery_power: false,
+        reports_battery_power,
         name: match get("name")? {
             Some(n) => n.extract()?,
             None => class_name.to_string(),
         },
         gears,
-        parts: capsimo_plant::Parts {
-            em1: flag("has_em1")?,
-            em2: need("has_em2")?.extract()?,
-            battery: flag("has_battery")?,
-            stop_start: flag("stop_start")?,
-        },
+        parts,
         split_commands: match get("split_commands")? {
             Some(v) => v.extract()?,
             None => false,
@@ -360,8 +375,19 @@ impl PyPlant {
         let mut missing: Option<&'static str> = None;
         let emissions = self.info.emissions.clone();
         let mut engine_out_kg_s = [0.0; 3];
+        let mut battery_power_w = 0.0;
+        let reports_battery_power = self.info.reports_battery_power;
         let values = self.call(&|| "observe()".to_string(), |py, obj| {
             let d = obj.call_method0(intern!(py, "observe"))?;
+            if reports_battery_power {
+                match d.get_item(PyString::intern(py, BATTERY_POWER_KEY)) {
+                    Ok(v) => battery_power_w = v.extract::<f64>()?,
+                    Err(e) if e.is_instance_of::<pyo3::exceptions::PyKeyError>(py) => {
+                        missing = Some(BATTERY_POWER_KEY);
+                    }
+                    Err(e) => return Err(e),
+                }
+            }
             for &s in &emissions {
                 match d.get_item(PyString::intern(py, engine_out_key(s))) {
                     Ok(v) => engine_out_kg_s[s.index()] = v.extract::<f64>()?,
@@ -413,7 +439,7 @@ impl PyPlant {
             });
         }
         let obs = Observation {
-            battery_power_w: 0.0,
+            battery_power_w,
             t_s: values[0],
             soc: values[1],
             dsoc_dt_per_s: values[2],

@@ -58,7 +58,9 @@ pub struct Simulation {
     pub summary: Py<PyDict>,
     /// One value per cycle sample (numpy arrays) with the names and units of
     /// `capsimo.SERIES["simulation"]`: `t` [s], the demanded speed `v_dem`
-    /// [m/s] and the contract's observation fields (`gear` as uint8).
+    /// [m/s], the contract's observation fields (`gear` as uint8) and, for a
+    /// plant reporting it, the battery power `battery_power` [W, > 0
+    /// discharging].
     #[pyo3(get)]
     pub trajectory: Py<PyDict>,
     /// Calls into a Python plant (empty for a plant file).

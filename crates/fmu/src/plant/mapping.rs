@@ -106,10 +106,13 @@ pub(super) struct Mapping {
     /// soc, coolant_temp, v_veh of [`InitialState`](capsimo_plant::InitialState).
     pub(super) initial: [Bound; 3],
     /// In [`Observation::FIELDS`] order without `t`, then the mapped
-    /// engine-out flows (see `engine_out`).
+    /// engine-out flows (see `engine_out`), then the battery power when
+    /// mapped (see `battery_power`).
     pub(super) outputs: Vec<Bound>,
     /// For each [`Species`], its index in `outputs` when the FMU reports it.
     pub(super) engine_out: [Option<usize>; 3],
+    /// The index in `outputs` of the battery power (W), when the FMU reports it.
+    pub(super) battery_power: Option<usize>,
     /// The outputs grouped for one `fmi2GetReal` and one `fmi2GetInteger`:
     /// (value references, indices into `outputs`).
     pub(super) reads: (ReadGroup, ReadGroup),
@@ -179,13 +182,15 @@ fn parameters(
     Ok(parameters)
 }
 
+/// The resolved `[outputs]`: see [`Mapping::outputs`], [`Mapping::engine_out`]
+/// and [`Mapping::battery_power`].
+type Outputs = (Vec<Bound>, [Option<usize>; 3], Option<usize>);
+
 /// The `[outputs]` in [`Observation::FIELDS`](capsimo_plant::Observation::FIELDS)
-/// order without `t`, then the mapped engine-out flows, and for each
-/// [`Species`](capsimo_plant::Species) its index among them when mapped.
-fn outputs(
-    fmu: (&Path, &ModelDescription),
-    o: &OutputMap,
-) -> Result<(Vec<Bound>, [Option<usize>; 3]), FmuError> {
+/// order without `t`, then the mapped engine-out flows, then the mapped
+/// battery power; for each [`Species`](capsimo_plant::Species) its index
+/// among them when mapped, and the battery power's.
+fn outputs(fmu: (&Path, &ModelDescription), o: &OutputMap) -> Result<Outputs, FmuError> {
     let r = |key: &str, m: &VarMap, t: &[VarType]| resolve(fmu, key, m, OUTPUT, t);
     let mut outputs = vec![
         r("outputs.soc", &o.soc, REAL)?,
@@ -208,7 +213,13 @@ fn outputs(
             engine_out[k] = Some(outputs.len() - 1);
         }
     }
-    Ok((outputs, engine_out))
+    let mut battery_power = None;
+    if let Some(m) = &o.battery_power {
+        let key = format!("outputs.{}", capsimo_plant::BATTERY_POWER_FIELD);
+        outputs.push(r(&key, m, REAL)?);
+        battery_power = Some(outputs.len() - 1);
+    }
+    Ok((outputs, engine_out, battery_power))
 }
 
 /// `outputs` grouped for one `fmi2GetReal` and one `fmi2GetInteger`.
@@ -285,10 +296,11 @@ impl Mapping {
             ],
             outputs: Vec::new(),
             engine_out: [None; 3],
+            battery_power: None,
             parameters,
             reads: Default::default(),
         };
-        (map.outputs, map.engine_out) = outputs(fmu, &file.outputs)?;
+        (map.outputs, map.engine_out, map.battery_power) = outputs(fmu, &file.outputs)?;
         map.reads = read_groups(&map.outputs);
         Ok(map)
     }

@@ -122,7 +122,7 @@ impl FmuPlantFactory {
         });
         let i = &file.info;
         let info = PlantInfo {
-            reports_battery_power: false,
+            reports_battery_power: map.battery_power.is_some(),
             name,
             gears: i.gears,
             parts: capsimo_plant::Parts::from_flags([
@@ -353,8 +353,9 @@ impl Live {
     /// Turns the values read (`GetReal`, then `GetInteger`) into `obs`.
     fn convert(&mut self, shared: &Shared, reals: &[f64], ints: &[i32]) -> Result<(), PlantError> {
         let t_s = self.t_s;
-        // The ten outputs of the contract, then up to three engine-out flows.
-        let mut values = [0.0; 13];
+        // The ten outputs of the contract, then up to three engine-out flows
+        // and the battery power.
+        let mut values = [0.0; 14];
         let (real, int) = &shared.map.reads;
         for (&k, v) in real.1.iter().zip(reals) {
             values[k] = *v;
@@ -375,9 +376,10 @@ impl Live {
             });
         }
         let engine_out_kg_s = shared.map.engine_out.map(|k| k.map_or(0.0, |k| values[k]));
+        let battery_power_w = shared.map.battery_power.map_or(0.0, |k| values[k]);
         let [soc, dsoc, temp, dtemp, _, fuel, v, f, tau, omega, ..] = values;
         let obs = Observation {
-            battery_power_w: 0.0,
+            battery_power_w,
             t_s,
             soc,
             dsoc_dt_per_s: dsoc,

@@ -48,13 +48,17 @@ __all__ = [
 __version__: str
 
 PROTOCOL: dict[str, list[str]]
-"""``methods`` of a Python plant, the ``observation_keys`` of observe() and
-its ``engine_out_keys`` (kg/s, for the species ``info()["emissions"]`` lists)."""
+"""``methods`` of a Python plant, the ``observation_keys`` of observe(), its
+``engine_out_keys`` (kg/s, for the species ``info()["emissions"]`` lists) and
+its ``battery_power_keys`` (``battery_power_w``, W, > 0 discharging, when
+``info()["battery_power"]`` is True)."""
 
 SERIES: dict[str, dict[str, str]]
 """Name -> unit of every array of ``CaseResult.trajectory`` (``"trajectory"``),
 ``CaseResult.replay`` (``"replay"``) and ``Simulation.trajectory``
-(``"simulation"``), in the order of those dicts; from the Rust lists."""
+(``"simulation"``), in the order of those dicts; from the Rust lists.
+``Simulation.trajectory`` has the last, ``battery_power`` [W], only for a
+plant reporting it."""
 
 METRICS: list[str]
 """The names of ``CaseResult.metrics`` (and ``verify["metrics"]``), from the
@@ -250,7 +254,9 @@ class Simulation:
     @property
     def trajectory(self) -> dict[str, npt.NDArray[Any]]:
         """One numpy array per cycle sample with the names and units of
-        ``capsimo.SERIES["simulation"]`` (t, v_dem, the observations; gear uint8)."""
+        ``capsimo.SERIES["simulation"]`` (t, v_dem, the observations; gear
+        uint8; ``battery_power`` [W, > 0 discharging] only when the plant
+        reports it)."""
     @property
     def python_plants(self) -> dict[str, PlantCalls]: ...
 

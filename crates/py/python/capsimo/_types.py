@@ -56,7 +56,10 @@ class PlantInputs(TypedDict):
 class Observation(TypedDict, total=False):
     """What ``observe`` returns: the keys of ``capsimo.PROTOCOL["observation_keys"]``
     (``t_s`` optional), then the engine-out flows (kg/s) of
-    ``PROTOCOL["engine_out_keys"]`` for the species ``info()["emissions"]`` lists."""
+    ``PROTOCOL["engine_out_keys"]`` for the species ``info()["emissions"]`` lists,
+    then ``battery_power_w`` (``PROTOCOL["battery_power_keys"]``: the electrical
+    power out of the traction battery's terminals, W, > 0 discharging, < 0
+    charging) when ``info()["battery_power"]`` is True."""
 
     t_s: float
     soc: float
@@ -72,6 +75,7 @@ class Observation(TypedDict, total=False):
     nox_flow_kg_s: float
     hc_flow_kg_s: float
     co_flow_kg_s: float
+    battery_power_w: float
 
 
 class PlantInfoDict(TypedDict, total=False):
@@ -81,7 +85,8 @@ class PlantInfoDict(TypedDict, total=False):
     optional, as are ``fuel_lhv_j_per_kg`` [J/kg], ``fuel_density_kg_per_m3``
     [kg/m^3], ``battery_capacity_ah`` [A*h] and ``battery_nominal_voltage_v``
     [V] optional; ``emissions`` lists the engine-out flows observe() reports
-    ("nox", "hc", "co")."""
+    ("nox", "hc", "co"); ``battery_power`` (default False; True only with a
+    traction battery) says observe() reports ``battery_power_w`` [W]."""
 
     name: str
     gears: int
@@ -96,6 +101,7 @@ class PlantInfoDict(TypedDict, total=False):
     battery_capacity_ah: float
     battery_nominal_voltage_v: float
     emissions: list[str]
+    battery_power: bool
 
 
 @runtime_checkable
