@@ -179,29 +179,14 @@ fn parse_info(d: &Bound<'_, PyAny>, class_name: &str) -> PyResult<PlantInfo> {
         ))
     })?;
     // The parts besides has_em2 default to a hybrid's (EM1, battery, stop/start).
-    let flag_or = |key: &str, default: bool| -> PyResult<bool> {
-        match get(key)? {
-            Some(v) => v.extract::<bool>().map_err(|_| {
-                pyo3::exceptions::PyTypeError::new_err(format!(
-                    "info()['{key}'] = {v}: expected True or False"
-                ))
-            }),
-            None => Ok(default),
-        }
-    };
-    let flag = |key: &str| flag_or(key, true);
+    let flag = |key: &str| bool_item(key, get(key)?, true);
     let parts = capsimo_plant::Parts {
         em1: flag("has_em1")?,
         em2: need("has_em2")?.extract()?,
         battery: flag("has_battery")?,
         stop_start: flag("stop_start")?,
     };
-    let reports_battery_power = flag_or(BATTERY_POWER_INFO_KEY, false)?;
-    if reports_battery_power && !parts.battery {
-        return Err(pyo3::exceptions::PyValueError::new_err(format!(
-            "info()['{BATTERY_POWER_INFO_KEY}'] = True needs a traction battery: expected info()['has_battery'] = True, or no '{BATTERY_POWER_INFO_KEY}'"
-        )));
-    }
+    let reports_battery_power = battery_power_of(get(BATTERY_POWER_INFO_KEY)?, parts)?;
     let num = |key: &str, default: Option<f64>| -> PyResult<f64> {
         let v = match get(key)? {
             Some(v) => v.extract::<f64>()?,
@@ -264,6 +249,34 @@ fn parse_info(d: &Bound<'_, PyAny>, class_name: &str) -> PyResult<PlantInfo> {
             None => false,
         },
     })
+}
+
+/// `info()[key]` (`value`) as a bool, `default` when absent; a non-bool is
+/// an error naming the key.
+fn bool_item(key: &str, value: Option<Bound<'_, PyAny>>, default: bool) -> PyResult<bool> {
+    match value {
+        Some(v) => v.extract::<bool>().map_err(|_| {
+            pyo3::exceptions::PyTypeError::new_err(format!(
+                "info()['{key}'] = {v}: expected True or False"
+            ))
+        }),
+        None => Ok(default),
+    }
+}
+
+/// Whether `observe()` reports the battery power: `info()['battery_power']`
+/// (`value`, default False), True only for a plant with a traction battery.
+fn battery_power_of(
+    value: Option<Bound<'_, PyAny>>,
+    parts: capsimo_plant::Parts,
+) -> PyResult<bool> {
+    let reports = bool_item(BATTERY_POWER_INFO_KEY, value, false)?;
+    if reports && !parts.battery {
+        return Err(pyo3::exceptions::PyValueError::new_err(format!(
+            "info()['{BATTERY_POWER_INFO_KEY}'] = True needs a traction battery: expected info()['has_battery'] = True, or no '{BATTERY_POWER_INFO_KEY}'"
+        )));
+    }
+    Ok(reports)
 }
 
 /// The species of `info()['emissions']` (keys `nox`, `hc`, `co`), in
