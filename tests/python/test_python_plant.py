@@ -276,6 +276,8 @@ def test_a_battery_power_the_plant_declares_but_does_not_give_is_named():
     with pytest.raises(capsimo.PlantError, match=r"observation `battery_power` = inf at t = 0.000 s: expected a finite power, W"):
         capsimo.simulate(Broken, "jp_10_15")
 
+
+def test_a_battery_power_declaration_must_be_a_bool():
     class NotABool(SimpleHybrid):
         def info(self):
             return {**super().info(), "battery_power": 1}
@@ -283,6 +285,8 @@ def test_a_battery_power_the_plant_declares_but_does_not_give_is_named():
     with pytest.raises(capsimo.PlantError, match=r"info\(\)\['battery_power'\] = 1: expected True or False"):
         capsimo.simulate(NotABool, "jp_10_15")
 
+
+def test_a_battery_power_needs_a_battery():
     class NoBattery(Metered):
         def info(self):
             return {**super().info(), "has_battery": False, "has_em1": False}
