@@ -97,9 +97,12 @@ fn a_plant_file_declaring_a_topology_capsimo_cannot_optimise_is_refused_naming_t
     let file = dir.path().join("combined-fmu.toml");
     let text = std::fs::read_to_string(&file).unwrap();
     assert!(text.contains("has_battery = true"), "{text}");
+    // Without a battery, the battery-power output is unmapped too (else the
+    // plant file itself is refused, naming outputs.battery_power).
     std::fs::write(
         &file,
-        text.replace("has_battery = true", "has_battery = false"),
+        text.replace("has_battery = true", "has_battery = false")
+            .replace("battery_power = \"battery_power\"\n", ""),
     )
     .unwrap();
     let study = "name = \"s\"\ncycle = \"nedc\"\n[[plant]]\nname = \"fmu\"\nfile = \"combined-fmu.toml\"\n[[case]]\nname = \"hot\"\nt0_c = 90.0\n";
