@@ -241,7 +241,7 @@ fn the_exported_battery_power_is_the_reference_plants_and_absent_without_a_batte
             b.advance(dt).unwrap();
             let (pa, pb) = (a.observe().battery_power_w, b.observe().battery_power_w);
             assert!(
-                (pa - pb).abs() <= 1e-9 * (1.0 + pb.abs()),
+                (pa - pb).abs() <= 1e-12 * (1.0 + pb.abs()),
                 "{pa} W vs {pb} W"
             );
             seen[usize::from(pb < 0.0)] |= pb.abs() > 100.0;
