@@ -3,6 +3,7 @@
 //! region at the default grids, and a plausible engine map.
 
 use capsimo_plant::reference::ReferencePlantFactory;
+use capsimo_plant::{Enables, InitialState, PlantInputs};
 use capsimo_qsmodel::{
     GenerationReport, GeneratorOptions, MapGenerator, MapGrids, MapSet, NoObserver,
 };
@@ -106,4 +107,72 @@ fn a_wider_em1_grid_gives_the_series_generator_its_full_range() {
     assert!(em1.is_empty(), "{em1:?}");
     let (lo, _) = maps.em1.as_ref().unwrap().torque_bounds(300.0, 0.5);
     assert!(lo < -120.0, "EM1 generating bound at 300 rad/s: {lo} N·m");
+}
+
+/// The conventional car's steady fuel flow (kg/s), shaft speed (rad/s) and
+/// shaft torque (N·m) with its coolant held at `temp_c` (°C) by the
+/// external rate, as the map generator holds it: at standstill (idling,
+/// clutch open) for `gear = None`, else in `gear` at `v_mps` (m/s) with the
+/// engine alone.
+fn conventional_steady(temp_c: f64, gear: Option<u8>, v_mps: f64) -> (f64, f64, f64) {
+    let path = format!(
+        "{}/../../plants/compact-conventional.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let f = ReferencePlantFactory::from_file(path.as_ref()).unwrap();
+    let mut p = capsimo_plant::PlantFactory::create(&f).unwrap();
+    p.reset(&InitialState {
+        soc: 0.5,
+        coolant_temp_c: temp_c,
+        v_veh_mps: v_mps,
+    })
+    .unwrap();
+    let mut inputs = PlantInputs {
+        enables: if gear.is_some() {
+            Enables::ICE_MAP
+        } else {
+            Enables::ALL
+        },
+        gear_hold: gear,
+        v_dem_mps: v_mps,
+        ..PlantInputs::default()
+    };
+    for _ in 0..1200 {
+        let o = p.observe();
+        let natural = o.dcoolant_dt_k_per_s - inputs.coolant_ext_k_per_s;
+        inputs.coolant_ext_k_per_s = -natural - 4.0 * (o.coolant_temp_c - temp_c);
+        p.set_inputs(&inputs).unwrap();
+        p.advance(0.05).unwrap();
+    }
+    let o = p.observe();
+    (o.fuel_flow_kg_s, o.omega_s_rad_s, o.tau_s_nm)
+}
+
+/// `f_ICE`'s lowest speed is the conventional car's idle speed (80 rad/s),
+/// where the QS model idles it at standstill. Its lines run in gear at that
+/// gearbox speed, so the car must hold its clutch locked there (when it
+/// slipped it up to the idle speed, the line ran at 84 rad/s and `f_ICE`
+/// gave every point at 80 rad/s, the idle among them, 3–5 % too much fuel).
+#[test]
+fn the_conventional_engine_map_at_idle_speed_is_the_idling_plant() {
+    let (maps, _) = generate("compact-conventional");
+    let w_idle = maps.ice.map().axes()[0].nodes()[0];
+    for temp_c in [40.0, 80.0] {
+        let (fuel, w, tau) = conventional_steady(temp_c, None, 0.0);
+        assert!((w - w_idle).abs() < 0.5 && tau.abs() < 1e-9, "{w} {tau}");
+        let map = maps.ice.eval(w_idle, 0.0, temp_c).unwrap().fuel_kg_s;
+        assert!(
+            (map / fuel - 1.0).abs() < 0.005,
+            "{temp_c} degC: f_ICE({w_idle} rad/s, 0 N·m) {:.4} g/s, idling plant {:.4} g/s",
+            map * 1e3,
+            fuel * 1e3
+        );
+        // In 6th gear at the idle speed the clutch holds.
+        let v = w_idle / maps.info.ratios_rad_per_m[5];
+        let (_, w6, _) = conventional_steady(temp_c, Some(6), v);
+        assert!(
+            (w6 - w_idle).abs() < 0.5,
+            "6th at {v:.2} m/s: {w6:.2} rad/s"
+        );
+    }
 }

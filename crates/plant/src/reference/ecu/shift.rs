@@ -220,14 +220,17 @@ impl Ecu {
         // for its torque (a commanded running engine slips the clutch at idle
         // instead of being dragged up from standstill by EM1).
         let forced_running = t.inp.split.ice_torque_nm.is_some();
-        // A conventional car declutches before the engine falls below idle
-        // (it cannot be restarted in gear); a hybrid just above its lowest
-        // fuelled speed (EM1 holds it there).
+        // A conventional car declutches before the engine stalls (it cannot
+        // be restarted in gear): halfway between its lowest fuelled speed and
+        // idle, so that it lugs in gear at the idle speed itself (a shaft
+        // speed the map generator realises in gear; declutching at idle
+        // slipped the clutch there and ran the engine above the gearbox); a
+        // hybrid just above its lowest fuelled speed (EM1 holds it there).
         let conventional = Self::conventional(t.m);
         // (on the shaft's own speed too: the half shafts' shuffle swings it
         // around the gearbox speed in low gears).
         let (margin, w_low) = if conventional {
-            (idle - min_fuel, w.min(w_sync))
+            (0.5 * (idle - min_fuel), w.min(w_sync))
         } else {
             (2.0, w_sync)
         };
