@@ -5,6 +5,10 @@ use super::{Ecu, Phase, TickState};
 use crate::contract::PlantInputs;
 use crate::reference::dynamics::Model;
 
+/// ECU ticks ahead over which a conventional car's declutching anticipates
+/// the fall of the gearbox speed while decelerating, 1.
+const DECLUTCH_LEAD_TICKS: f64 = 2.0;
+
 /// When the shift schedule is asked.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(super) enum When {
@@ -224,13 +228,17 @@ impl Ecu {
         // be restarted in gear): halfway between its lowest fuelled speed and
         // idle, so that it lugs in gear at the idle speed itself (a shaft
         // speed the map generator realises in gear; declutching at idle
-        // slipped the clutch there and ran the engine above the gearbox); a
-        // hybrid just above its lowest fuelled speed (EM1 holds it there).
+        // slipped the clutch there and ran the engine above the gearbox),
+        // raised by what the gearbox speed falls in DECLUTCH_LEAD_TICKS at
+        // the demanded deceleration (hard braking in a low gear); a hybrid
+        // just above its lowest fuelled speed (EM1 holds it there).
         let conventional = Self::conventional(t.m);
         // (on the shaft's own speed too: the half shafts' shuffle swings it
         // around the gearbox speed in low gears).
         let (margin, w_low) = if conventional {
-            (0.5 * (idle - min_fuel), w.min(w_sync))
+            let falling = t.m.ratio(self.gear) * (-self.a_ff).max(0.0) / p.vehicle.wheel_radius_m;
+            let lead = falling * DECLUTCH_LEAD_TICKS * p.controller.tick_s;
+            (0.5 * (idle - min_fuel) + lead, w.min(w_sync))
         } else {
             (2.0, w_sync)
         };
