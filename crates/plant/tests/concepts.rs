@@ -63,11 +63,12 @@ fn the_conventional_plants_follow_nedc_wltc_ftp_and_hwfet_within_2_kmh() {
     conventional_cars_follow(&CYCLES[..4]);
 }
 
-/// Known shortfall: on US06 the conventional car lags by up to ~2.1 km/h
-/// during the torque gap of its engine-synchronised 1-2 upshift at
-/// 2.9 m/s² (no EM1 or EM2 fills it); the hybrids pass.
+/// US06's 2.9 m/s² launch at 136 s: the 1-2 upshift's torque gap (no EM1
+/// or EM2 fills it) and 2nd gear's full load below the demand lagged the
+/// car 2.1 km/h until its controller held 1st under a demand 2nd cannot
+/// carry (1.9 km/h); braking hard to a stop in 1st (334 s) it must declutch
+/// early enough not to stall.
 #[test]
-#[ignore = "US06: the conventional car lags ~2.1 km/h in the 1-2 upshift's torque gap at 140 s"]
 fn the_conventional_plants_follow_us06_within_2_kmh() {
     conventional_cars_follow(&CYCLES[4..]);
 }

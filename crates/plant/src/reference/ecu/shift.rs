@@ -130,8 +130,39 @@ impl Ecu {
         {
             best = current;
         }
+        if conventional
+            && best > current
+            && Self::holds_for_power(m, ww, f_dem, temp, (best, current))
+        {
+            best = current;
+        }
         let full_load_ok = feasible(current);
         self.dwell(m, ww, f_dem, temp, (best, current), full_load_ok)
+    }
+
+    /// A conventional car's hold under a high demand (a TCU's kick-down
+    /// hold): it keeps the `current` gear rather than upshift to `best`
+    /// while `best` cannot carry the demand `f_dem` (N) with the torque
+    /// reserve at wheel speed `ww` (rad/s), the current gear gives more
+    /// full-load wheel force, and the engine stays a hysteresis below its top
+    /// speed. The upshift's torque gap (no EM1 fills it) then comes later,
+    /// where the demand has eased, and the higher gear does not lag behind it.
+    fn holds_for_power(
+        m: &Model,
+        ww: f64,
+        f_dem: f64,
+        temp: f64,
+        (best, current): (u8, u8),
+    ) -> bool {
+        let p = &m.p;
+        let (e, c) = (&p.engine, &p.controller);
+        let r = p.vehicle.wheel_radius_m;
+        let full_load = |g: u8| e.max_brake_torque_nm(m.ratio(g) * ww, temp);
+        let need = f_dem.max(0.0) * r / (m.ratio(best) * m.dl.efficiency);
+        let force = |g: u8| m.ratio(g) * full_load(g);
+        need > c.shift_torque_reserve * full_load(best)
+            && force(current) > force(best)
+            && m.ratio(current) * ww < e.max_speed_rad_s - c.shift_hysteresis_rad_s
     }
 
     /// The shift dwell and the no-decision-while-shifting rule applied to
