@@ -227,11 +227,11 @@ fn dp_is_never_worse_than_the_plants_own_controller_on_the_same_qs_model() {
         no_cache: false,
         ..Default::default()
     };
-    // Not yet the conventional car without stop/start (3 % of its samples
-    // need a substitute: fuel cuts that come and go within a second) nor
-    // the series car (20 %: its operating line runs at full load, just
-    // beyond the maps' interpolated torque bound); see the README's caveats.
+    // Not yet the series car (20 % of its samples need a substitute: its
+    // operating line runs at full load, just beyond the maps' interpolated
+    // torque bound); see the README's caveats.
     for plant in [
+        "compact-conventional.toml",
         "compact-mild.toml",
         "compact-combined.toml",
         "compact-conventional-stop-start.toml",
@@ -273,8 +273,17 @@ fn dp_is_never_worse_than_the_plants_own_controller_on_the_same_qs_model() {
             .join(plant);
         let controls = rule_controls(&plant_file, &cycle);
         let (rule, rule_soc, substituted) = rule_cost(&problem, &controls);
+        // Without EM1 every choice of the rule is on the maps: the engine
+        // gives the shaft torque in gear and idles decoupled. (The
+        // conventional car's overrun in gear at 100 rad/s fell below f_ICE's
+        // drag bound while its 80 rad/s lines ran slipping: 18 samples.)
+        let allowed = if plant.contains("conventional") {
+            0
+        } else {
+            controls.len() / 50
+        };
         assert!(
-            substituted * 50 <= controls.len(),
+            substituted <= allowed,
             "{plant}: {substituted} of {} samples substituted",
             controls.len()
         );
