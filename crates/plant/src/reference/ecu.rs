@@ -19,9 +19,11 @@
 //! * **Start/stop** with minimum on and off times and hysteresis on every
 //!   threshold; EM1 cranks the engine.
 //! * **Conventional** (`conventional`): the engine alone; it idles, launches
-//!   by clutch slip, declutches above idle, carries the alternator's torque;
-//!   with a starter it stops at standstill and restarts on demand; a shift
-//!   schedule guarded against hunting (no EM1 fills the torque gap).
+//!   by clutch slip, lugs in gear down to halfway below idle, carries the
+//!   alternator's torque; with a starter it stops at standstill and
+//!   restarts on demand; a shift schedule guarded against hunting (no EM1
+//!   fills the torque gap) that holds its gear under a demand the next one
+//!   cannot carry.
 //! * **Series** (`series`): no gearbox; a thermostat on soc, the engine on
 //!   its operating line with EM1 holding the speed, EM2 driving and
 //!   regenerating.
