@@ -83,13 +83,19 @@ impl PlantResolver for FileResolver {
 
 /// The map-cache key of a plant file's `text`: its TOML content (values,
 /// not layout: comments and formatting do not count, so a sweep's emitted
-/// copy of an unchanged plant shares its maps), and for an FMU plant file
-/// the hash of the FMU it names (a rebuilt FMU must not reuse old maps).
+/// copy of an unchanged plant shares its maps), the reference plants'
+/// [`MODEL_REVISION`](capsimo_plant::reference::MODEL_REVISION) (a changed
+/// behaviour must not reuse old maps), and for an FMU plant file the hash of
+/// the FMU it names (a rebuilt FMU must not reuse old maps either).
 fn plant_file_key(path: &Path, text: String) -> Result<String, Error> {
     let Ok(table) = text.parse::<toml::Table>() else {
         return Ok(text);
     };
     let mut text = table.to_string();
+    text.push_str(&format!(
+        "\n# reference model revision {}",
+        capsimo_plant::reference::MODEL_REVISION
+    ));
     if let Some(fmu) = table.get("fmu").and_then(|v| v.as_str()) {
         let fmu_path = path.parent().unwrap_or(Path::new(".")).join(fmu);
         let bytes = std::fs::read(&fmu_path).map_err(|e| {
@@ -105,4 +111,26 @@ fn plant_file_key(path: &Path, text: String) -> Result<String, Error> {
         ));
     }
     Ok(text)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A reference plant's maps are cached under its file's values and the
+    /// revision of the reference plants' behaviour, not the layout.
+    #[test]
+    fn a_plant_file_key_names_the_reference_model_revision() {
+        let path = Path::new("plants/x.toml");
+        let key = plant_file_key(path, "kind = \"conventional\"   # comment\n".into()).unwrap();
+        let revision = format!(
+            "# reference model revision {}",
+            capsimo_plant::reference::MODEL_REVISION
+        );
+        assert!(key.ends_with(&revision), "{key}");
+        assert_eq!(
+            key,
+            plant_file_key(path, "kind=\"conventional\"\n".into()).unwrap()
+        );
+    }
 }

@@ -51,6 +51,13 @@ use std::path::Path;
 pub use dynamics::Ledger;
 pub use params::{EmissionParams, PlantKind, PlantParams};
 
+/// Revision of the reference plants' behaviour (their dynamics and ECU
+/// rules) for the same parameter file. Map caches key on it, so maps of a
+/// plant file made before a change of behaviour are regenerated. 2: the
+/// conventional car lugs in gear at its idle speed and holds its gear under
+/// a demand the next one cannot carry.
+pub const MODEL_REVISION: u32 = 2;
+
 use crate::contract::{BatteryFacts, Species};
 use crate::contract::{
     InitialState, Observation, Plant, PlantFactory, PlantInfo, PlantInputs, check_initial_state,
