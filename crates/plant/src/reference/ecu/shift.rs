@@ -5,6 +5,10 @@ use super::{Ecu, Phase, TickState};
 use crate::contract::PlantInputs;
 use crate::reference::dynamics::Model;
 
+/// ECU ticks ahead over which a conventional car's declutching anticipates
+/// the fall of the gearbox speed while decelerating, 1.
+const DECLUTCH_LEAD_TICKS: f64 = 2.0;
+
 /// When the shift schedule is asked.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(super) enum When {
@@ -126,8 +130,39 @@ impl Ecu {
         {
             best = current;
         }
+        if conventional
+            && best > current
+            && Self::holds_for_power(m, ww, f_dem, temp, (best, current))
+        {
+            best = current;
+        }
         let full_load_ok = feasible(current);
         self.dwell(m, ww, f_dem, temp, (best, current), full_load_ok)
+    }
+
+    /// A conventional car's hold under a high demand (a TCU's kick-down
+    /// hold): it keeps the `current` gear rather than upshift to `best`
+    /// while `best` cannot carry the demand `f_dem` (N) with the torque
+    /// reserve at wheel speed `ww` (rad/s), the current gear gives more
+    /// full-load wheel force, and the engine stays a hysteresis below its top
+    /// speed. The upshift's torque gap (no EM1 fills it) then comes later,
+    /// where the demand has eased, and the higher gear does not lag behind it.
+    fn holds_for_power(
+        m: &Model,
+        ww: f64,
+        f_dem: f64,
+        temp: f64,
+        (best, current): (u8, u8),
+    ) -> bool {
+        let p = &m.p;
+        let (e, c) = (&p.engine, &p.controller);
+        let r = p.vehicle.wheel_radius_m;
+        let full_load = |g: u8| e.max_brake_torque_nm(m.ratio(g) * ww, temp);
+        let need = f_dem.max(0.0) * r / (m.ratio(best) * m.dl.efficiency);
+        let force = |g: u8| m.ratio(g) * full_load(g);
+        need > c.shift_torque_reserve * full_load(best)
+            && force(current) > force(best)
+            && m.ratio(current) * ww < e.max_speed_rad_s - c.shift_hysteresis_rad_s
     }
 
     /// The shift dwell and the no-decision-while-shifting rule applied to
@@ -220,14 +255,21 @@ impl Ecu {
         // for its torque (a commanded running engine slips the clutch at idle
         // instead of being dragged up from standstill by EM1).
         let forced_running = t.inp.split.ice_torque_nm.is_some();
-        // A conventional car declutches before the engine falls below idle
-        // (it cannot be restarted in gear); a hybrid just above its lowest
-        // fuelled speed (EM1 holds it there).
+        // A conventional car declutches before the engine stalls (it cannot
+        // be restarted in gear): halfway between its lowest fuelled speed and
+        // idle, so that it lugs in gear at the idle speed itself (a shaft
+        // speed the map generator realises in gear; declutching at idle
+        // slipped the clutch there and ran the engine above the gearbox),
+        // raised by what the gearbox speed falls in DECLUTCH_LEAD_TICKS at
+        // the demanded deceleration (hard braking in a low gear); a hybrid
+        // just above its lowest fuelled speed (EM1 holds it there).
         let conventional = Self::conventional(t.m);
         // (on the shaft's own speed too: the half shafts' shuffle swings it
         // around the gearbox speed in low gears).
         let (margin, w_low) = if conventional {
-            (idle - min_fuel, w.min(w_sync))
+            let falling = t.m.ratio(self.gear) * (-self.a_ff).max(0.0) / p.vehicle.wheel_radius_m;
+            let lead = falling * DECLUTCH_LEAD_TICKS * p.controller.tick_s;
+            (0.5 * (idle - min_fuel) + lead, w.min(w_sync))
         } else {
             (2.0, w_sync)
         };
