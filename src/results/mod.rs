@@ -17,6 +17,7 @@
 //! /plants/<plant>            attrs file, gears, has_em1, has_em2, has_battery, stop_start, mass_kg [kg], fuel_density [kg/m^3],
 //!                                  engine_kw [kW], engine_displacement_l [L], em1_kw [kW],
 //!                                  em2_kw [kW] (ratings the plant tells), plug_in,
+//!                                  reports_battery_power (the optional output, W),
 //!                                  fuel_lhv [J/kg], split_commands, maps_wall_s [s],
 //!                                  maps_cached, maps_file
 //!   demand/<cycle>/          per cycle its cases use: attrs own_controller_fuel_g [g],

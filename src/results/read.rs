@@ -235,7 +235,6 @@ fn read_plant(
     Ok(PlantResults {
         file: PathBuf::from(read_str_attr(g, "file")?),
         info: PlantInfo {
-            reports_battery_power: false,
             name: maps.info.plant_name.clone(),
             gears: u8::try_from(gears).map_err(|e| hdf5::Error::from(e.to_string()))?,
             // Files before the parts were recorded hold only has_em2 (and
@@ -271,6 +270,8 @@ fn read_plant(
                 ratings
             },
             plug_in: flag(g, "plug_in").unwrap_or(false),
+            // Older files: no plant reported its battery power.
+            reports_battery_power: flag(g, "reports_battery_power").unwrap_or(false),
         },
         demands,
         maps,

@@ -112,6 +112,11 @@ fn write_plant(g: &hdf5::Group, p: &PlantResults, results: &StudyResults) -> hdf
         }
     }
     write_attr(g, "plug_in", u64::from(p.info.plug_in))?;
+    write_attr(
+        g,
+        "reports_battery_power",
+        u64::from(p.info.reports_battery_power),
+    )?;
     write_attr(g, "maps_wall_s", p.maps_wall_s)?;
     write_attr(g, "maps_cached", u64::from(p.maps_cached))?;
     write_str_attr(g, "maps_file", &p.maps_file.display().to_string())?;

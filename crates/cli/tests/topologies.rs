@@ -56,6 +56,10 @@ fn every_topology_is_optimised_and_replayed_with_only_the_parts_it_has() {
     let series = &plant("series").maps;
     assert!(series.trn.is_none() && series.em1.is_some() && series.em2.is_some());
     assert_eq!(plant("series").info.gears, 0);
+    // The series car reports its battery power: its QS model adds the
+    // machines' powers through f_bat; the conventional car has no battery.
+    assert!(series.battery.is_some() && plant("series").info.reports_battery_power);
+    assert!(conventional.battery.is_none());
     for case in ["city", "highway"] {
         for name in ["conventional", "stop-start"] {
             let t = &r.case(name, case).unwrap().trajectory;
@@ -86,6 +90,19 @@ fn every_topology_is_optimised_and_replayed_with_only_the_parts_it_has() {
         assert_eq!(base.normalized, 1.0, "{case}");
         assert_eq!(s.normalized, s.fuel_g / base.fuel_g, "{case}");
         assert!(s.verify.fuel_g > 0.0 && s.verify.discrepancy_pct.is_finite());
+        // Its optimum holds in the dynamic plant: the replay, priced for its
+        // soc difference, within 3 % (eq. 4's sum of soc rates, counting the
+        // battery's loss once per machine, was 4-12 % off). The conventional
+        // cars need finer f_ICE temperatures than these default maps
+        // (tests/conventional_replay.rs).
+        for name in ["series", "combined"] {
+            let v = &r.case(name, case).unwrap().verify;
+            assert!(
+                v.corrected_discrepancy_pct.abs() <= 3.0,
+                "{name}/{case}: replay {:+.2} % priced for soc",
+                v.corrected_discrepancy_pct
+            );
+        }
     }
     // A stop/start engine stands on the city cycle's stops.
     let ss = &r.case("stop-start", "city").unwrap().trajectory;
