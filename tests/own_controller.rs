@@ -116,6 +116,18 @@ fn rule_cost<M: PowertrainMaps>(
             Some(a) if u.engine_on => a,
             _ => *u,
         };
+        // A series car's line never asks for less than the idle speed (its
+        // lowest point): a mean below it is the spin-up of a start, which the
+        // QS model (no start transient) takes at idle.
+        let series_idle = QsControl {
+            omega_s_rad_s: u.omega_s_rad_s.max(p.qs().maps().ice_speed_range().0),
+            ..*u
+        };
+        let u = if p.gears() == 0 && u.engine_on {
+            &series_idle
+        } else {
+            u
+        };
         cost += (c.c3_engine_switch * f64::from(u8::from(u.engine_on != on))
             + c.c4_gear_shift * f64::from(u8::from(u.gear != gear)))
             * h;
@@ -187,9 +199,15 @@ fn study_text(plant: &str, soc_final: Option<f64>) -> String {
     let grid = soc_final.map_or(String::new(), |s| {
         format!("soc_min = {}\nsoc_max = {}\n", s - 0.2, s + 0.2)
     });
-    // The series car's generator takes more torque than the default grid spans.
+    // The series car's DP finds no path on a 41-point soc grid (a known
+    // limitation of coarse grids with it: docs/studies.md); 161 points do.
+    let soc_points = if plant.contains("series") { 161 } else { 41 };
+    // The series car's generator takes more torque than the default grid
+    // spans, and its line, near full load, a finer engine speed axis (at
+    // 40 rad/s steps the full-load curve, concave at low speed, interpolates
+    // up to 5 % below the plant's).
     let maps = if plant.contains("series") {
-        "maps = { em1.tau_em1_nm = { start = -200.0, stop = 200.0, n = 41 } }\n"
+        "maps = { em1.tau_em1_nm = { start = -200.0, stop = 200.0, n = 41 }, ice.omega_s_rad_s = { start = 80.0, stop = 600.0, n = 27 } }\n"
     } else {
         ""
     };
@@ -204,12 +222,14 @@ file = "{}/{plant}"
 {maps}[criterion]
 c1_fuel_per_kg = 1000.0
 c2_soc_window = 1.0e4
+soc_min = 0.3
+soc_max = 0.7
 c3_engine_switch = 1.0
 c4_gear_shift = 0.2
 c5_terminal_soc = 0.0
 final_soc_tolerance = 0.002
 {end}[dp]
-{grid}soc_points = 41
+{grid}soc_points = {soc_points}
 coolant_points = 9
 [[case]]
 name = "hot"
@@ -232,11 +252,9 @@ fn dp_is_never_worse_than_the_plants_own_controller_on_the_same_qs_model() {
         no_cache: false,
         ..Default::default()
     };
-    // Not yet the series car (20 % of its samples need a substitute: its
-    // operating line runs at full load, just beyond the maps' interpolated
-    // torque bound); see the README's caveats.
     for plant in [
         "compact-conventional.toml",
+        "compact-series.toml",
         "compact-mild.toml",
         "compact-combined.toml",
         "compact-conventional-stop-start.toml",

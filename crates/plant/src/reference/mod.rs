@@ -55,8 +55,9 @@ pub use params::{EmissionParams, PlantKind, PlantParams};
 /// rules) for the same parameter file. Map caches key on it, so maps of a
 /// plant file made before a change of behaviour are regenerated. 2: the
 /// conventional car lugs in gear at its idle speed and holds its gear under
-/// a demand the next one cannot carry.
-pub const MODEL_REVISION: u32 = 2;
+/// a demand the next one cannot carry. 3: the series car's operating line
+/// keeps a 5 % torque reserve below full load.
+pub const MODEL_REVISION: u32 = 3;
 
 use crate::contract::{BatteryFacts, Species};
 use crate::contract::{

@@ -1,6 +1,6 @@
 //! The series car's operating line: for each engine power the speed at
 //! which the hot engine burns least fuel, within its full-load curve and
-//! EM1's generating torque.
+//! EM1's generating torque less a reserve ([`TORQUE_RESERVE`]).
 
 use super::components::interp;
 use super::params::{PlantKind, PlantParams};
@@ -9,6 +9,12 @@ use super::params::{PlantKind, PlantParams};
 const LINE_POWERS: usize = 41;
 /// Speed steps searched for each power, 1.
 const LINE_SPEEDS: usize = 200;
+/// Share of the torque limit (full load, or EM1's generating torque) the
+/// line may use, 1. Production operating lines keep a reserve below full
+/// load (they stay out of full-load enrichment and hold the speed through a
+/// load step); without one, the line of this Willans engine, most efficient
+/// at full load, would run on its full-load curve.
+pub(crate) const TORQUE_RESERVE: f64 = 0.95;
 
 /// The engine's operating line: for each mechanical power the speed at
 /// which the hot engine burns least fuel, within its full-load curve and
@@ -34,7 +40,8 @@ impl OperatingLine {
         let speeds: Vec<f64> = (0..LINE_SPEEDS)
             .map(|i| lo + (hi - lo) * i as f64 / (LINE_SPEEDS - 1) as f64)
             .collect();
-        let limit = |w: f64| e.max_brake_torque_nm(w, hot).min(em1.max_regen_nm(w));
+        let limit =
+            |w: f64| TORQUE_RESERVE * e.max_brake_torque_nm(w, hot).min(em1.max_regen_nm(w));
         let p_max = speeds.iter().map(|&w| limit(w) * w).fold(0.0, f64::max);
         let mut power_w = Vec::with_capacity(LINE_POWERS);
         let mut speed_rad_s = Vec::with_capacity(LINE_POWERS);
