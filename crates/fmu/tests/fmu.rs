@@ -148,7 +148,9 @@ fn scenarios(has_em2: bool) -> Vec<(PlantInputs, usize, f64)> {
     ]
 }
 
-fn max_deviation(a: &mut dyn Plant, b: &mut dyn Plant) -> f64 {
+/// Resets both plants to the comparisons' initial state (soc 0.55, 40 °C,
+/// 12 m/s).
+fn reset_both(a: &mut dyn Plant, b: &mut dyn Plant) {
     let init = InitialState {
         soc: 0.55,
         coolant_temp_c: 40.0,
@@ -156,6 +158,10 @@ fn max_deviation(a: &mut dyn Plant, b: &mut dyn Plant) -> f64 {
     };
     a.reset(&init).unwrap();
     b.reset(&init).unwrap();
+}
+
+fn max_deviation(a: &mut dyn Plant, b: &mut dyn Plant) -> f64 {
+    reset_both(a, b);
     let mut worst: f64 = 0.0;
     let mut compare = |a: &dyn Plant, b: &dyn Plant| {
         let (oa, ob) = (a.observe(), b.observe());
@@ -224,13 +230,7 @@ fn the_exported_battery_power_is_the_reference_plants_and_absent_without_a_batte
     let fmu = FmuPlantFactory::from_file(&exported(dir.path(), "compact-combined")).unwrap();
     let reference = ReferencePlantFactory::from_file(&plant_params("compact-combined")).unwrap();
     let (mut a, mut b) = (fmu.create().unwrap(), reference.create().unwrap());
-    let init = InitialState {
-        soc: 0.55,
-        coolant_temp_c: 40.0,
-        v_veh_mps: 12.0,
-    };
-    a.reset(&init).unwrap();
-    b.reset(&init).unwrap();
+    reset_both(a.as_mut(), b.as_mut());
     // Discharging, then charging: the sign is the plant's (> 0 discharging).
     let mut seen = [false; 2];
     for (inputs, steps, dt) in scenarios(true) {
