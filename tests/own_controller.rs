@@ -112,22 +112,17 @@ fn rule_cost<M: PowertrainMaps>(
                 ..*u
             })
         });
-        let u = &match alone {
+        let mut u = match alone {
             Some(a) if u.engine_on => a,
             _ => *u,
         };
         // A series car's line never asks for less than the idle speed (its
         // lowest point): a mean below it is the spin-up of a start, which the
         // QS model (no start transient) takes at idle.
-        let series_idle = QsControl {
-            omega_s_rad_s: u.omega_s_rad_s.max(p.qs().maps().ice_speed_range().0),
-            ..*u
-        };
-        let u = if p.gears() == 0 && u.engine_on {
-            &series_idle
-        } else {
-            u
-        };
+        if p.gears() == 0 && u.engine_on {
+            u.omega_s_rad_s = u.omega_s_rad_s.max(p.qs().maps().ice_speed_range().0);
+        }
+        let u = &u;
         cost += (c.c3_engine_switch * f64::from(u8::from(u.engine_on != on))
             + c.c4_gear_shift * f64::from(u8::from(u.gear != gear)))
             * h;

@@ -534,9 +534,10 @@ impl<'m, M: PowertrainMaps> HevProblem<'m, M> {
     /// [`QsModel::soc_rate`]).
     #[inline]
     fn soc_rate_at(&self, j: usize, draw: f64) -> f64 {
-        match self.battery_curves.get(j) {
-            Some(c) => c.soc_rate(draw),
-            None => draw,
+        if self.battery_curves.is_empty() {
+            draw
+        } else {
+            self.battery_curves[j].soc_rate(draw)
         }
     }
 
@@ -625,14 +626,13 @@ impl<M: PowertrainMaps> HevProblem<'_, M> {
                 em1,
                 em2,
             };
-            let curves = self.battery_curves.get(j0..j0 + n);
             let out = (&mut next[..], &mut cost[..]);
             let step = (r.aux_draw, r.fuel_cost, h);
-            match curves {
-                Some(c) => {
-                    next_socs_and_costs(&from, |j, d| c[j].soc_rate(d), step, self.hard_soc, out)
-                }
-                None => next_socs_and_costs(&from, |_, d| d, step, self.hard_soc, out),
+            if self.battery_curves.is_empty() {
+                next_socs_and_costs(&from, |_, d| d, step, self.hard_soc, out);
+            } else {
+                let c = &self.battery_curves[j0..j0 + n];
+                next_socs_and_costs(&from, |j, d| c[j].soc_rate(d), step, self.hard_soc, out);
             }
             if self.soc_terms {
                 for j in 0..n {

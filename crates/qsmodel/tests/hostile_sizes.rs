@@ -112,3 +112,44 @@ fn map_axes_whose_grid_is_too_large_are_refused_before_allocating_it() {
     );
     assert!(err.contains("ice: axes of"), "{err}");
 }
+
+#[test]
+fn a_damaged_battery_map_is_named_not_read_as_truth() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = map_file(dir.path());
+    // A NaN soc rate in f_bat.
+    let file = hdf5::File::open_rw(&path).unwrap();
+    let ds = file.dataset("battery/dsoc_dt").unwrap();
+    let mut values: Vec<f64> = ds.read_raw().unwrap();
+    values[7] = f64::NAN;
+    ds.write_raw(&values).unwrap();
+    drop((ds, file));
+    let err = MapSet::load_with(&path, Verify::Skip)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("battery map: value [7] is NaN") && err.contains("the file is damaged"),
+        "{err}"
+    );
+}
+
+#[test]
+fn battery_map_axes_too_large_are_refused_before_allocating_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = map_file(dir.path());
+    replace_with_huge(
+        &path,
+        "battery",
+        "p_bat",
+        &[MAX_MAP_NODES],
+        &["start", "step"],
+    );
+    let err = MapSet::load_with(&path, Verify::Skip)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("battery: axes of")
+            && err.contains(&format!("over the limit of {MAX_MAP_NODES}")),
+        "{err}"
+    );
+}

@@ -68,3 +68,26 @@ fn add_machine(
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grid::Table1;
+
+    #[test]
+    fn a_battery_power_without_electric_machines_is_named() {
+        let socs = Axis::linspace(0.3, 0.7, 3).unwrap();
+        let temps = Axis::linspace(20.0, 100.0, 2).unwrap();
+        let engine_off = EngineOff {
+            cooling: Table1::new(temps, vec![[0.0; 2]; 2]).unwrap(),
+            aux: Table1::new(socs, vec![[-1e-5, 300.0]; 3]).unwrap(),
+        };
+        let msg = battery_map("car", &engine_off, None, None)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            msg.contains("\"car\"") && msg.contains("without electric machines"),
+            "{msg}"
+        );
+    }
+}

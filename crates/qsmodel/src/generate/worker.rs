@@ -123,9 +123,10 @@ impl<'g> Worker<'g> {
             .map(|(&s, w)| if w { s } else { f64::INFINITY })
             .collect();
         let detector = EquilibriumDetector::new(grids.detector, &scales);
+        let info = plant.info();
         Worker {
-            plant_name: plant.info().name,
-            reports_battery_power: plant.info().reports_battery_power,
+            plant_name: info.name,
+            reports_battery_power: info.reports_battery_power,
             plant,
             grids,
             mode,
